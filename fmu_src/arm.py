@@ -1,0 +1,130 @@
+"""Rigid-body dynamics of the two-link planar arm (paper Section 5, Table 1).
+
+    M(q) qddot + C(q, qdot) qdot + G(q) = tau + tau_d
+
+with q = (q1, q2) in rad, qdot in rad/s, tau in N m, masses in kg, lengths in m,
+inertias in kg m^2 and g in m/s^2.  Everything is written on plain floats: the
+matrices are 2x2 and numpy's per-call overhead would dominate the arithmetic.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+
+from . import checks
+
+Vec2 = tuple[float, float]
+Mat2 = tuple[tuple[float, float], tuple[float, float]]
+
+
+@dataclass(frozen=True)
+class ArmParams:
+    """Physical parameters of the arm; the defaults are the paper's true values."""
+
+    m1: float = 0.5
+    m2: float = 1.5
+    l1: float = 1.0
+    l2: float = 0.8
+    J1: float = 5.0
+    J2: float = 5.0
+    g: float = 9.81
+
+    def validate(self, prefix: str = "") -> None:
+        for name in ("m1", "m2", "l1", "l2", "J1", "J2"):
+            checks.positive(prefix + name, getattr(self, name))
+        checks.nonnegative(prefix + "g", self.g)
+
+    def with_payload(self, payload_mass: float) -> "ArmParams":
+        """The arm carrying ``payload_mass`` kg lumped into link 2."""
+        return replace(self, m2=self.m2 + payload_mass)
+
+
+NOMINAL = ArmParams(m1=0.4, m2=1.2)
+"""The model the controllers know (paper Section 5: m1_hat = 0.4 kg, m2_hat = 1.2 kg)."""
+
+
+@dataclass(frozen=True)
+class Coefficients:
+    """The lumped coefficients f1..f6 of the paper's M, C and G."""
+
+    f1: float
+    f2: float
+    f3: float
+    f4: float
+    f5: float
+    f6: float
+
+    @classmethod
+    def of(cls, p: ArmParams) -> "Coefficients":
+        f3 = p.m2 * p.l2**2
+        return cls(
+            f1=(p.m1 + p.m2) * p.l1**2 + p.m2 * p.l2**2 + p.J1,
+            f2=p.m2 * p.l1 * p.l2,
+            f3=f3,
+            f4=f3 + p.J2,
+            f5=(p.m1 + p.m2) * p.l1 * p.g,
+            f6=p.m2 * p.l2 * p.g,
+        )
+
+
+def mass_matrix(c: Coefficients, q: Vec2) -> Mat2:
+    """M(q) = [[f1 + 2 f2 cos q2, f3 + f2 cos q2], [f3 + f2 cos q2, f4]]."""
+    c2 = math.cos(q[1])
+    m12 = c.f3 + c.f2 * c2
+    return ((c.f1 + 2.0 * c.f2 * c2, m12), (m12, c.f4))
+
+
+def coriolis_matrix(c: Coefficients, q: Vec2, qdot: Vec2) -> Mat2:
+    """C(q, qdot) = [[-h qdot2, -h (qdot1 + qdot2)], [h qdot1, 0]] with h = f2 sin q2."""
+    h = c.f2 * math.sin(q[1])
+    return ((-h * qdot[1], -h * (qdot[0] + qdot[1])), (h * qdot[0], 0.0))
+
+
+def coriolis_torque(c: Coefficients, q: Vec2, qdot: Vec2) -> Vec2:
+    """C(q, qdot) qdot, expanded."""
+    h = c.f2 * math.sin(q[1])
+    return (-h * qdot[1] * (2.0 * qdot[0] + qdot[1]), h * qdot[0] * qdot[0])
+
+
+def gravity(c: Coefficients, q: Vec2) -> Vec2:
+    """G(q) = [f5 cos q1 + f6 cos(q1 + q2), f6 cos(q1 + q2)]."""
+    g12 = c.f6 * math.cos(q[0] + q[1])
+    return (c.f5 * math.cos(q[0]) + g12, g12)
+
+
+def potential_energy(c: Coefficients, q: Vec2) -> float:
+    """P(q) = f5 sin q1 + f6 sin(q1 + q2), so that G = dP/dq."""
+    return c.f5 * math.sin(q[0]) + c.f6 * math.sin(q[0] + q[1])
+
+
+def total_energy(c: Coefficients, q: Vec2, qdot: Vec2) -> float:
+    """0.5 qdot' M qdot + P(q)."""
+    (a, b), (_, d) = mass_matrix(c, q)
+    kinetic = 0.5 * (a * qdot[0] ** 2 + 2.0 * b * qdot[0] * qdot[1] + d * qdot[1] ** 2)
+    return kinetic + potential_energy(c, q)
+
+
+def inverse_dynamics(c: Coefficients, q: Vec2, qdot: Vec2, qddot: Vec2) -> Vec2:
+    """tau = M qddot + C qdot + G (the torque that produces ``qddot``)."""
+    (a, b), (_, d) = mass_matrix(c, q)
+    cq = coriolis_torque(c, q, qdot)
+    gq = gravity(c, q)
+    return (
+        a * qddot[0] + b * qddot[1] + cq[0] + gq[0],
+        b * qddot[0] + d * qddot[1] + cq[1] + gq[1],
+    )
+
+
+def forward_dynamics(c: Coefficients, q: Vec2, qdot: Vec2, tau: Vec2) -> Vec2:
+    """qddot = M^-1 (tau - C qdot - G), with the 2x2 inverse written out."""
+    c2 = math.cos(q[1])
+    s2 = math.sin(q[1])
+    a = c.f1 + 2.0 * c.f2 * c2
+    b = c.f3 + c.f2 * c2
+    d = c.f4
+    h = c.f2 * s2
+    g12 = c.f6 * math.cos(q[0] + q[1])
+    r1 = tau[0] + h * qdot[1] * (2.0 * qdot[0] + qdot[1]) - c.f5 * math.cos(q[0]) - g12
+    r2 = tau[1] - h * qdot[0] * qdot[0] - g12
+    det = a * d - b * b
+    return ((d * r1 - b * r2) / det, (a * r2 - b * r1) / det)

@@ -1,0 +1,87 @@
+"""What every control law shares: its output record, the sampled-data update and small helpers.
+
+A law is sampled: at a sampling instant t_k it reads q, qdot and the reference, and returns
+the torque to hold until t_k+1 together with the rates of its internal states.  The states
+then advance by one forward-Euler step, x_k+1 = x_k + h * rate_k, which is the discrete-time
+realisation of the paper's integral and adaptive laws that a digital controller runs.
+"""
+from __future__ import annotations
+
+import math
+from typing import NamedTuple, Sequence
+
+from . import checks
+from .arm import NOMINAL, ArmParams, Coefficients, Vec2, inverse_dynamics
+from .plant import saturate
+from .trajectory import Reference
+
+
+class LawOutput(NamedTuple):
+    """One evaluation of a control law.
+
+    tau: applied torque after saturation (N m); tau_cmd: the law's torque before it;
+    s: sliding variable per joint; e: tracking error q - q_ref (rad);
+    rate: time derivative of the law's internal state, in the order of ``state_names``.
+    """
+
+    tau: Vec2
+    tau_cmd: Vec2
+    s: Vec2
+    e: Vec2
+    rate: tuple
+
+
+def sign(x: float) -> float:
+    return 1.0 if x > 0.0 else (-1.0 if x < 0.0 else 0.0)
+
+
+def sig(x: float, p: float) -> float:
+    """sig(x, p) = |x|^p sign(x)."""
+    return math.copysign(abs(x) ** p, x) if x else 0.0
+
+
+def sat(x: float, zeta: float) -> float:
+    """Boundary-layer saturation: x / zeta inside |x| < zeta, sign(x) outside (paper Remark 6)."""
+    return x / zeta if abs(x) < zeta else sign(x)
+
+
+def norm(v: Sequence[float]) -> float:
+    return math.sqrt(sum(x * x for x in v))
+
+
+def advance(state: tuple, rate: tuple, h: float) -> tuple:
+    """One sampling period of the internal states: x + h * rate."""
+    return tuple(x + h * r for x, r in zip(state, rate))
+
+
+class ControlLaw:
+    """Base of the three laws: nominal model, torque limit, state bookkeeping.
+
+    Subclasses define ``name``, ``state_names``, ``initial_state()`` and ``evaluate``.
+    """
+
+    name: str = ""
+    state_names: tuple[str, ...] = ()
+
+    def __init__(self, params, nominal: ArmParams = NOMINAL, tau_max: float = 150.0):
+        params.validate()
+        nominal.validate(prefix="nominal.")
+        checks.positive("tau_max", tau_max)
+        self.params = params
+        self.nominal = nominal
+        self.tau_max = tau_max
+        self._c0 = Coefficients.of(nominal)
+
+    def initial_state(self) -> tuple:
+        raise NotImplementedError
+
+    def evaluate(self, state: tuple, q: Vec2, qdot: Vec2, ref: Reference) -> LawOutput:
+        raise NotImplementedError
+
+    def _torque(self, q: Vec2, qdot: Vec2, v: Vec2) -> tuple[Vec2, Vec2]:
+        """tau_cmd = M0(q) v + C0(q, qdot) qdot + G0(q), and its saturated value."""
+        tau_cmd = inverse_dynamics(self._c0, q, qdot, v)
+        return self._clip(tau_cmd), tau_cmd
+
+    def _clip(self, tau_cmd: Vec2) -> Vec2:
+        return saturate(tau_cmd, self.tau_max)

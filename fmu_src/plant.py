@@ -1,0 +1,112 @@
+"""The paper's plant: the two-link arm with disturbance, payload pick-up and actuator saturation.
+
+    M(q) qddot + C(q, qdot) qdot + G(q) = sat(tau) + tau_d(t)
+    tau_d(t) = [2 sin t + 0.5 sin(200 pi t), cos 2t + 0.5 sin(200 pi t)]   (N m)
+    sat(tau)_i = clip(tau_i, -tau_max, tau_max)
+
+From ``payload_time`` on, the link-2 mass is ``m2 + payload_mass``.  The state is
+x = (q1, q2, qdot1, qdot2) in rad and rad/s.  Over a communication step the input
+torque is held constant and the state is integrated with RK4 sub-steps; a step that
+straddles the payload time is split there, so the mass change is never smeared.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+from . import checks
+from .arm import ArmParams, Coefficients, Vec2, forward_dynamics
+from .integrators import integrate
+
+TWO_HUNDRED_PI = 200.0 * math.pi
+DEFAULT_SUBSTEPS = 4
+"""RK4 sub-steps per 1 ms communication step; see the README's accuracy table for the choice."""
+
+
+def disturbance(t: float, gain: float = 1.0) -> Vec2:
+    """tau_d(t) of the paper (Section 5), scaled by ``gain``."""
+    fast = 0.5 * math.sin(TWO_HUNDRED_PI * t)
+    return (gain * (2.0 * math.sin(t) + fast), gain * (math.cos(2.0 * t) + fast))
+
+
+def saturate(tau: Vec2, tau_max: float) -> Vec2:
+    """Clip each torque to [-tau_max, tau_max]."""
+    return (min(max(tau[0], -tau_max), tau_max), min(max(tau[1], -tau_max), tau_max))
+
+
+@dataclass(frozen=True)
+class PlantParams:
+    """Everything physical about the simulated arm; defaults are the paper's scenario."""
+
+    arm: ArmParams = field(default_factory=ArmParams)
+    payload_mass: float = 2.0
+    payload_time: float = 2.0
+    disturbance: bool = True
+    disturbance_gain: float = 1.0
+    tau_max: float = 150.0
+    substeps: int = DEFAULT_SUBSTEPS
+    q0: Vec2 = (0.5, 1.5)
+    qdot0: Vec2 = (0.0, 0.0)
+
+    def validate(self) -> None:
+        self.arm.validate()
+        checks.nonnegative("payload_mass", self.payload_mass)
+        checks.finite("payload_time", self.payload_time)
+        checks.nonnegative("disturbance_gain", self.disturbance_gain)
+        checks.positive("tau_max", self.tau_max)
+        checks.at_least_one("substeps", self.substeps)
+        checks.per_joint(checks.finite, "q0", self.q0)
+        checks.per_joint(checks.finite, "qdot0", self.qdot0)
+
+    @property
+    def initial_state(self) -> tuple[float, float, float, float]:
+        return (self.q0[0], self.q0[1], self.qdot0[0], self.qdot0[1])
+
+
+class Plant:
+    """The arm's equations of motion with a held torque; stateless apart from its parameters."""
+
+    def __init__(self, params: PlantParams):
+        params.validate()
+        self.params = params
+        self._before = Coefficients.of(params.arm)
+        self._after = Coefficients.of(params.arm.with_payload(params.payload_mass))
+        self._gain = params.disturbance_gain if params.disturbance else 0.0
+
+    def coefficients(self, t: float) -> Coefficients:
+        """The arm's coefficients in force at time t (payload on from payload_time)."""
+        return self._after if t >= self.params.payload_time else self._before
+
+    def _rhs(self, coeffs: Coefficients, tau: Vec2):
+        gain = self._gain
+
+        def f(t: float, x: tuple) -> tuple:
+            q = (x[0], x[1])
+            qdot = (x[2], x[3])
+            if gain:
+                d = disturbance(t, gain)
+                applied = (tau[0] + d[0], tau[1] + d[1])
+            else:
+                applied = tau
+            qdd = forward_dynamics(coeffs, q, qdot, applied)
+            return (x[2], x[3], qdd[0], qdd[1])
+
+        return f
+
+    def derivative(self, t: float, x: tuple, tau: Vec2) -> tuple:
+        """x' at time t for the commanded torque ``tau`` (saturated here, as the actuator does)."""
+        applied = saturate(tau, self.params.tau_max)
+        return self._rhs(self.coefficients(t), applied)(t, x)
+
+    def step(self, x: tuple, t: float, h: float, tau: Vec2) -> tuple:
+        """The state at t + h, starting from ``x`` at t with ``tau`` held over the step."""
+        applied = saturate(tau, self.params.tau_max)
+        n = self.params.substeps
+        t_end = t + h
+        tp = self.params.payload_time
+        tol = 1e-12 * max(1.0, abs(t_end))
+        if t + tol < tp < t_end - tol:
+            first = min(n - 1, max(1, round(n * (tp - t) / h))) if n > 1 else 1
+            x = integrate(self._rhs(self._before, applied), t, tp, x, first)
+            return integrate(self._rhs(self._after, applied), tp, t_end, x, max(1, n - first))
+        return integrate(self._rhs(self.coefficients(t + tol), applied), t, t_end, x, n)
