@@ -58,6 +58,14 @@ def cmd_reference(controller: str, stop_time: float, step: float, horizon: float
     return 0
 
 
+def cmd_build(out: str) -> int:
+    from .build import build_all
+
+    for path in build_all(out):
+        print(path)
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="cosim", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
@@ -69,6 +77,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--horizon", type=_positive_float("--horizon"), default=2.0, help="IAE/ITAE horizon, s (default 2)")
     p.add_argument("--json", dest="json_file", metavar="FILE", help="write the figures as JSON")
     p.set_defaults(execute=cmd_reference)
+
+    p = sub.add_parser("build", help="build TwoLinkArm.fmu and one controller FMU per law")
+    p.add_argument("--out", default="dist", help="output folder (default dist/)")
+    p.set_defaults(execute=cmd_build)
     return parser
 
 

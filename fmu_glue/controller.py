@@ -1,0 +1,154 @@
+"""The FMI glue every controller slave shares; a law's slave names its law and describes its gains.
+
+Sampled-data semantics: at a communication point t_k the controller reads q, qdot (and the
+reference, when external) and its torque tau_k for the coming step is available at once
+(direct feedthrough: tau depends on the inputs at the same instant).  fmi2DoStep(t_k, h) then
+advances the internal states (integrals, adaptive estimates) over the step:
+z_k+1 = z_k + h * rate(z_k, inputs_k, t_k).
+"""
+from __future__ import annotations
+
+from fmu_src import checks
+from fmu_src.arm import NOMINAL, ArmParams
+from fmu_src.control import advance
+from fmu_src.trajectory import Reference, paper_reference
+
+from .params import build, flatten
+from .slave import Slave
+
+NOMINAL_PARAMETERS = {
+    "m1": ("kg", "nominal mass of link 1 the controller assumes"),
+    "m2": ("kg", "nominal mass of link 2 the controller assumes"),
+    "l1": ("m", "nominal length of link 1"),
+    "l2": ("m", "nominal length of link 2"),
+    "J1": ("kg.m2", "nominal inertia of link 1"),
+    "J2": ("kg.m2", "nominal inertia of link 2"),
+    "g": ("m/s2", "nominal gravitational acceleration"),
+}
+MEASURED = ("q[1]", "q[2]", "qdot[1]", "qdot[2]")
+REFERENCE = ("q_ref[1]", "q_ref[2]", "qdot_ref[1]", "qdot_ref[2]", "qddot_ref[1]", "qddot_ref[2]")
+ALL_INPUTS = MEASURED + REFERENCE
+
+
+class ControllerSlave(Slave):
+    """Subclasses set ``law_class``, ``params_class``, ``gains`` ({name: (unit, text)}) and
+    ``state_descriptions`` ({state name: (unit, text)})."""
+
+    law_class = None
+    params_class = None
+    gains: dict = {}
+    state_descriptions: dict = {}
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        for name, value in flatten(self.params_class()).items():
+            unit, text = self.gains[name.split("[")[0]]
+            self.parameter(name, value, text + _joint_suffix(name), unit)
+        for name, value in flatten(NOMINAL, "nominal.").items():
+            unit, text = NOMINAL_PARAMETERS[name.split(".")[1]]
+            self.parameter(name, value, text, unit)
+        self.parameter("tau_max", 150.0, "torque limit: the output tau is clipped to [-tau_max, tau_max]", "N.m")
+        self.parameter("external_reference", False,
+                       "false: track the paper's q_ref(t); true: track the q_ref, qdot_ref, qddot_ref inputs")
+        start = paper_reference(0.0)
+        for i in (1, 2):
+            self.input(f"q[{i}]", (0.5, 1.5)[i - 1], f"measured angle of joint {i}", "rad")
+        for i in (1, 2):
+            self.input(f"qdot[{i}]", 0.0, f"measured velocity of joint {i}", "rad/s")
+        for label, values, unit in (("q_ref", start.q, "rad"), ("qdot_ref", start.qdot, "rad/s"), ("qddot_ref", start.qddot, "rad/s2")):
+            for i in (1, 2):
+                self.input(f"{label}[{i}]", values[i - 1], f"reference {label} of joint {i} (used when external_reference)", unit)
+        for i in (1, 2):
+            self.output(f"tau[{i}]", lambda i=i: self._evaluate().tau[i - 1],
+                        f"applied (saturated) torque of joint {i}, held over the coming step", "N.m", ALL_INPUTS)
+        for i in (1, 2):
+            self.output(f"s[{i}]", lambda i=i: self._evaluate().s[i - 1], f"sliding variable of joint {i}", None, ALL_INPUTS)
+        for i in (1, 2):
+            self.output(f"e[{i}]", lambda i=i: self._evaluate().e[i - 1], f"tracking error q - q_ref of joint {i}", "rad",
+                        (f"q[{i}]", f"q_ref[{i}]"))
+        for j, name in enumerate(self.law_class.state_names):
+            unit, text = self.state_descriptions[name.split("[")[0]]
+            self.output(name, lambda j=j: self._z[j], text + _joint_suffix(name), unit)
+        self._law = None
+        self._z = ()
+        self._start = 0.0
+        self._time = 0.0
+        self._clock = (0, None)
+        self._cached = None
+
+    def setup_experiment(self, start_time, stop_time=None, tolerance=None):
+        self._start = start_time
+        self._time = start_time
+        self._clock = (0, None)
+        self._cached = None
+
+    def _next_time(self, current_time: float, step_size: float) -> float:
+        """The next communication point, as t0 + k*h from a step counter while the step size
+        is constant (so it equals the master's t0 + k*h to the bit), else current_time + h."""
+        count, h = self._clock
+        if h is None or (step_size == h and current_time == self._time):
+            self._clock = (count + 1, step_size)
+            return self._start + (count + 1) * step_size
+        self._clock = (0, None)
+        self._start = current_time + step_size
+        return self._start
+
+    def exit_initialization_mode(self):
+        v = self.values
+        try:
+            params = build(self.params_class, v)
+            nominal = build(ArmParams, v, "nominal.")
+            self._law = self.law_class(params, nominal=nominal, tau_max=v["tau_max"])
+        except checks.ParameterError as exc:
+            raise self.fail(str(exc)) from None
+        self._z = self._law.initial_state()
+        self._cached = None
+
+    def _inputs_changed(self) -> None:
+        self._cached = None
+
+    def _reference(self, t: float) -> Reference:
+        if not self.values["external_reference"]:
+            return paper_reference(t)
+        v = self.values
+        return Reference(q=(v["q_ref[1]"], v["q_ref[2]"]), qdot=(v["qdot_ref[1]"], v["qdot_ref[2]"]),
+                         qddot=(v["qddot_ref[1]"], v["qddot_ref[2]"]))
+
+    def _evaluate(self):
+        if self._cached is None:
+            v = self.values
+            self._cached = self._law.evaluate(self._z, (v["q[1]"], v["q[2]"]), (v["qdot[1]"], v["qdot[2]"]),
+                                              self._reference(self._time))
+        return self._cached
+
+    def do_step(self, current_time: float, step_size: float) -> bool:
+        names = ALL_INPUTS if self.values["external_reference"] else MEASURED
+        bad = self.non_finite_inputs(names)
+        if bad:
+            return self.refuse_step(current_time, "non-finite input " + ", ".join(bad) + "; inputs must be finite")
+        if current_time != self._time:
+            self._time = current_time
+            self._cached = None
+        self._z = advance(self._z, self._evaluate().rate, step_size)
+        self._time = self._next_time(current_time, step_size)
+        self._cached = None
+        return True
+
+    def _internal_state(self) -> dict:
+        return {"z": list(self._z), "time": self._time, "start": self._start, "clock": list(self._clock)}
+
+    def _restore_internal(self, state: dict) -> None:
+        self._z = tuple(state["z"])
+        self._time = state["time"]
+        self._start = state["start"]
+        self._clock = tuple(state["clock"])
+        if self._law is None:
+            self.exit_initialization_mode()
+            self._z = tuple(state["z"])
+
+
+def _joint_suffix(name: str) -> str:
+    if "[" not in name:
+        return ""
+    index = name[name.index("[") + 1 : -1]
+    return f" (joint {index})" if name.split("[")[0] not in ("a_hat", "a_hat0", "lambda") else f" (coefficient {index})"

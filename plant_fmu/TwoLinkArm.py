@@ -1,0 +1,97 @@
+"""TwoLinkArm: the paper's two-link planar arm as an FMI 2.0 co-simulation slave.
+
+Inputs tau[1], tau[2] (N.m, saturated at tau_max inside, as an actuator does); outputs q[i]
+(rad) and qdot[i] (rad/s).  Over each communication step the input torque is held and the
+state is integrated with ``substeps`` RK4 steps; the disturbance and the payload pick-up are
+functions of time inside the step.  The outputs are the state at the communication point and
+depend on no input at the same instant (ModelStructure declares dependencies="").
+"""
+from __future__ import annotations
+
+import math
+
+from fmu_glue.params import build, flatten
+from fmu_glue.slave import Slave
+from fmu_src import checks
+from fmu_src.arm import ArmParams
+from fmu_src.plant import Plant, PlantParams
+
+PARAMETERS = {
+    "m1": ("kg", "mass of link 1 (true plant)"),
+    "m2": ("kg", "mass of link 2 without payload (true plant)"),
+    "l1": ("m", "length of link 1"),
+    "l2": ("m", "length of link 2"),
+    "J1": ("kg.m2", "inertia of link 1"),
+    "J2": ("kg.m2", "inertia of link 2"),
+    "g": ("m/s2", "gravitational acceleration"),
+    "payload_mass": ("kg", "payload added to link 2 from payload_time on"),
+    "payload_time": ("s", "time at which the payload is picked up"),
+    "disturbance": (None, "true: add tau_d(t) = [2 sin t + 0.5 sin(200 pi t), cos 2t + 0.5 sin(200 pi t)]"),
+    "disturbance_gain": (None, "factor on tau_d (1 = the paper)"),
+    "tau_max": ("N.m", "actuator limit: each input torque is clipped to [-tau_max, tau_max]"),
+    "substeps": (None, "RK4 sub-steps per communication step (>= 1)"),
+    "q0[1]": ("rad", "initial angle of joint 1"),
+    "q0[2]": ("rad", "initial angle of joint 2"),
+    "qdot0[1]": ("rad/s", "initial velocity of joint 1"),
+    "qdot0[2]": ("rad/s", "initial velocity of joint 2"),
+}
+INPUTS = ("tau[1]", "tau[2]")
+
+
+def _defaults() -> dict:
+    p = PlantParams()
+    flat = flatten(p.arm)
+    flat.update({k: v for k, v in flatten(p).items() if not k.startswith("arm.")})
+    return flat
+
+
+class TwoLinkArm(Slave):
+    description = "Two-link planar arm of Liang et al. (2022), Section 5, with disturbance, payload and saturation"
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        for name, value in _defaults().items():
+            unit, text = PARAMETERS[name]
+            self.parameter(name, value, text, unit)
+        for i in (1, 2):
+            self.input(f"tau[{i}]", 0.0, f"commanded torque of joint {i}", "N.m")
+        for j, (name, unit, text) in enumerate(
+            (("q[1]", "rad", "angle of joint 1"), ("q[2]", "rad", "angle of joint 2"),
+             ("qdot[1]", "rad/s", "velocity of joint 1"), ("qdot[2]", "rad/s", "velocity of joint 2"))
+        ):
+            self.output(name, lambda j=j: self._x[j], text, unit)
+        self._plant = None
+        self._x = (0.0, 0.0, 0.0, 0.0)
+
+    def _params(self) -> PlantParams:
+        v = self.values
+        arm = build(ArmParams, v)
+        fields = {k: v[k] for k in ("payload_mass", "payload_time", "disturbance_gain", "tau_max")}
+        return PlantParams(arm=arm, disturbance=bool(v["disturbance"]), substeps=int(v["substeps"]),
+                           q0=(v["q0[1]"], v["q0[2]"]), qdot0=(v["qdot0[1]"], v["qdot0[2]"]), **fields)
+
+    def exit_initialization_mode(self):
+        try:
+            params = self._params()
+            self._plant = Plant(params)
+        except checks.ParameterError as exc:
+            raise self.fail(str(exc)) from None
+        self._x = params.initial_state
+
+    def do_step(self, current_time: float, step_size: float) -> bool:
+        bad = self.non_finite_inputs(INPUTS)
+        if bad:
+            return self.refuse_step(current_time, "non-finite input " + ", ".join(bad) + "; inputs must be finite")
+        x = self._plant.step(self._x, current_time, step_size, (self.values["tau[1]"], self.values["tau[2]"]))
+        if not all(math.isfinite(xi) for xi in x):
+            return self.refuse_step(current_time, f"state became non-finite {x!r} over step {step_size!r} s")
+        self._x = x
+        return True
+
+    def _internal_state(self) -> dict:
+        return {"x": list(self._x)}
+
+    def _restore_internal(self, state: dict) -> None:
+        self._x = tuple(state["x"])
+        if self._plant is None:
+            self._plant = Plant(self._params())

@@ -1,0 +1,54 @@
+"""Loading our FMUs through fmpy only, with their log messages captured."""
+from __future__ import annotations
+
+from fmpy import extract, read_model_description
+from fmpy.fmi2 import FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE
+from fmpy.fmi1 import calloc, free
+
+_unzipped: dict = {}
+
+
+class Instance:
+    """One FMU instance: the fmpy object, its value references by name and its log."""
+
+    def __init__(self, path, name="instance"):
+        path = str(path)
+        if path not in _unzipped:
+            _unzipped[path] = (read_model_description(path), extract(path))
+        self.md, unzip = _unzipped[path]
+        self.vr = {v.name: v.valueReference for v in self.md.modelVariables}
+        self.log: list[tuple[int, str]] = []
+        self._callbacks = fmi2CallbackFunctions()
+        self._callbacks.logger = fmi2CallbackLoggerTYPE(self._on_log)
+        self._callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+        self._callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+        self.fmu = FMU2Slave(guid=self.md.guid, unzipDirectory=unzip, modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName=name)
+        self.fmu.instantiate(callbacks=self._callbacks, loggingOn=True)
+
+    def _on_log(self, env, instance, status, category, message):
+        self.log.append((status, message.decode("utf-8")))
+
+    def initialize(self, parameters: dict | None = None):
+        self.fmu.setupExperiment(startTime=0.0)
+        self.fmu.enterInitializationMode()
+        self.set(parameters or {})
+        self.fmu.exitInitializationMode()
+        return self
+
+    def set(self, values: dict):
+        for name, value in values.items():
+            if isinstance(value, bool):
+                self.fmu.setBoolean([self.vr[name]], [value])
+            elif isinstance(value, int):
+                self.fmu.setInteger([self.vr[name]], [value])
+            else:
+                self.fmu.setReal([self.vr[name]], [value])
+
+    def set_reals(self, names, values):
+        self.fmu.setReal([self.vr[n] for n in names], list(values))
+
+    def get(self, names):
+        return self.fmu.getReal([self.vr[n] for n in names])
+
+    def free(self):
+        self.fmu.freeInstance()

@@ -1,0 +1,228 @@
+"""The FMUs through fmpy only: the standard's rules, honest metadata, equality with fmu_src."""
+import math
+import resource
+import zipfile
+
+import numpy as np
+import pytest
+from fmpy import read_model_description, simulate_fmu
+from fmpy.validation import validate_fmu
+from scipy.integrate import solve_ivp
+
+from fmi_helpers import Instance
+from fmu_src.arm import Coefficients, gravity
+from fmu_src.control import advance
+from fmu_src.laws import make_law
+from fmu_src.plant import Plant, PlantParams
+from fmu_src.trajectory import paper_reference
+
+CONTROLLERS = ["APIDSMController", "ITSMController", "ANFTSMController"]
+ALL = ["TwoLinkArm"] + CONTROLLERS
+LAW_OF = {"APIDSMController": "apidsm", "ITSMController": "itsm", "ANFTSMController": "anftsm"}
+Q = ["q[1]", "q[2]", "qdot[1]", "qdot[2]"]
+TAU = ["tau[1]", "tau[2]"]
+
+
+@pytest.mark.parametrize("name", ALL)
+def test_fmpy_validate_finds_no_problem(fmus, name):
+    assert validate_fmu(str(fmus[name])) == []
+
+
+@pytest.mark.parametrize("name", ALL)
+def test_metadata_is_complete(fmus, name):
+    md = read_model_description(str(fmus[name]))
+    units = {u.name for u in md.unitDefinitions}
+    assert units, "UnitDefinitions missing"
+    for v in md.modelVariables:
+        assert v.description, f"{v.name} has no description"
+        if v.unit is not None:
+            assert v.unit in units
+    ex = md.defaultExperiment
+    assert (float(ex.startTime), float(ex.stopTime), float(ex.stepSize)) == (0.0, 10.0, 1e-3)
+    assert md.coSimulation.canGetAndSetFMUstate
+    with zipfile.ZipFile(fmus[name]) as z:
+        page = z.read("documentation/index.html").decode()
+    for v in md.modelVariables:
+        assert f"<td>{v.name}</td>" in page
+    assert "Equations" in page or "equations" in page
+
+
+def test_plant_outputs_depend_on_no_input(fmus):
+    md = read_model_description(str(fmus["TwoLinkArm"]))
+    assert {u.variable.name for u in md.outputs} == set(Q)
+    assert all(u.dependencies == [] for u in md.outputs)
+    assert {v.unit for v in md.modelVariables if v.name in Q} == {"rad", "rad/s"}
+
+
+@pytest.mark.parametrize("name", CONTROLLERS)
+def test_controller_torque_depends_on_its_inputs(fmus, name):
+    md = read_model_description(str(fmus[name]))
+    inputs = {v.name for v in md.modelVariables if v.causality == "input"}
+    deps = {u.variable.name: {d.name for d in u.dependencies} for u in md.outputs}
+    assert deps["tau[1]"] == deps["tau[2]"] == inputs
+    assert {"q[1]", "qdot[2]", "q_ref[1]", "qddot_ref[2]"} <= inputs
+    assert deps["e[1]"] == {"q[1]", "q_ref[1]"}
+    for state in make_law(LAW_OF[name]).state_names:
+        assert deps[state] == set()
+
+
+def held_torque(t):
+    """Gravity compensation at the start pose plus small sines, in N m."""
+    g = gravity(Coefficients.of(PlantParams().arm), (0.5, 1.5))
+    return (g[0] + 3.0 * math.sin(2.0 * t), g[1] + 2.0 * math.cos(3.0 * t))
+
+
+def test_plant_alone_in_simulate_fmu_equals_fmu_src(fmus):
+    h, n = 1e-3, 2000
+    times = np.arange(n + 1) * h
+    signal = np.array([(t, *held_torque(t)) for t in times], dtype=[("time", float), ("tau[1]", float), ("tau[2]", float)])
+    res = simulate_fmu(str(fmus["TwoLinkArm"]), stop_time=n * h, step_size=h, output_interval=h, input=signal, output=Q)
+    plant = Plant(PlantParams())
+    x = PlantParams().initial_state
+    expected = [x]
+    for k in range(n):
+        x = plant.step(x, k * h, h, held_torque(k * h))
+        expected.append(x)
+    got = np.column_stack([res[name] for name in Q])
+    np.testing.assert_allclose(res["time"], times, atol=1e-12)
+    np.testing.assert_allclose(got, np.array(expected), rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize("name", CONTROLLERS)
+def test_controller_alone_equals_fmu_src(fmus, name):
+    """Feed a measured signal, read tau at once (direct feedthrough), step, repeat."""
+    law = make_law(LAW_OF[name])
+    inst = Instance(fmus[name]).initialize()
+    z = law.initial_state()
+    h = 1e-3
+    for k in range(500):
+        t = k * h
+        ref = paper_reference(t)
+        q = (ref.q[0] + 0.3 * math.exp(-5 * t), ref.q[1] - 0.2 * math.cos(7 * t))
+        qdot = (ref.qdot[0] + 0.1 * math.sin(9 * t), ref.qdot[1])
+        inst.set_reals(Q, q + qdot)
+        out = law.evaluate(z, q, qdot, ref)
+        got = inst.get(TAU + ["s[1]", "s[2]", "e[1]", "e[2]"] + list(law.state_names))
+        assert got == pytest.approx(list(out.tau + out.s + out.e + z), rel=1e-12, abs=1e-12)
+        inst.fmu.doStep(t, h)
+        z = advance(z, out.rate, h)
+    inst.free()
+
+
+def test_controller_tracks_an_external_reference(fmus):
+    law = make_law("apidsm")
+    inst = Instance(fmus["APIDSMController"]).initialize({"external_reference": True})
+    from fmu_src.trajectory import Reference
+    ref = Reference(q=(0.3, -0.4), qdot=(0.1, 0.0), qddot=(0.0, 0.2))
+    inst.set_reals(["q_ref[1]", "q_ref[2]", "qdot_ref[1]", "qdot_ref[2]", "qddot_ref[1]", "qddot_ref[2]"], ref.q + ref.qdot + ref.qddot)
+    inst.set_reals(Q, (0.35, -0.38, 0.0, 0.05))
+    out = law.evaluate(law.initial_state(), (0.35, -0.38), (0.0, 0.05), ref)
+    assert inst.get(TAU) == pytest.approx(list(out.tau), rel=1e-12)
+    inst.free()
+
+
+def closed_loop(plant, ctrl, k0, n, h=1e-3):
+    """n communication steps from t = k0 h; per step the plant outputs, torque and law states."""
+    states = [v.name for v in ctrl.md.modelVariables if v.causality == "output" and v.name.startswith(("a_hat", "integral"))]
+    rows = []
+    for k in range(k0, k0 + n):
+        y = plant.get(Q)
+        ctrl.set_reals(Q, y)
+        tau = ctrl.get(TAU)
+        plant.set_reals(TAU, tau)
+        rows.append(y + tau + ctrl.get(states))
+        ctrl.fmu.doStep(k * h, h)
+        plant.fmu.doStep(k * h, h)
+    return rows + [plant.get(Q) + ctrl.get(states)]
+
+
+@pytest.mark.parametrize("name", CONTROLLERS)
+def test_state_restore_gives_bit_identical_steps(fmus, name):
+    plant = Instance(fmus["TwoLinkArm"], "plant").initialize()
+    ctrl = Instance(fmus[name], "ctrl").initialize()
+    closed_loop(plant, ctrl, 0, 1990)  # to just before the payload pick-up at 2 s
+    saved = (plant.fmu.getFMUstate(), ctrl.fmu.getFMUstate())
+    first = closed_loop(plant, ctrl, 1990, 30)
+    plant.fmu.setFMUstate(saved[0])
+    ctrl.fmu.setFMUstate(saved[1])
+    second = closed_loop(plant, ctrl, 1990, 30)
+    assert first == second
+    assert first[0] != first[-1]
+    plant.free()
+    ctrl.free()
+
+
+@pytest.mark.parametrize("name", ["APIDSMController", "TwoLinkArm"])
+def test_reset_returns_to_fresh_behaviour(fmus, name):
+    plant = Instance(fmus["TwoLinkArm"], "plant").initialize()
+    ctrl = Instance(fmus["APIDSMController"], "ctrl").initialize({"k3[1]": 20.0})
+    fresh = closed_loop(plant, ctrl, 0, 50)
+    target = plant if name == "TwoLinkArm" else ctrl
+    other = ctrl if target is plant else plant
+    target.fmu.reset()
+    target.fmu.setupExperiment(startTime=0.0)
+    target.fmu.enterInitializationMode()
+    if target is ctrl:
+        target.set({"k3[1]": 20.0})
+    target.fmu.exitInitializationMode()
+    other.fmu.reset()
+    other.initialize({"k3[1]": 20.0} if other is ctrl else {})
+    assert closed_loop(plant, ctrl, 0, 50) == fresh
+    plant.free()
+    ctrl.free()
+
+
+def test_two_instances_of_one_fmu_stay_independent(fmus):
+    a = Instance(fmus["APIDSMController"], "a").initialize()
+    b = Instance(fmus["APIDSMController"], "b").initialize({"k1[1]": 20.0})
+    solo = Instance(fmus["APIDSMController"], "solo").initialize()
+    for k in range(100):
+        q = (0.2 + 1e-4 * k, 2.0, 0.0, 0.01)
+        for inst in (a, b, solo):
+            inst.set_reals(Q, q if inst is not b else (0.25, 1.95, 0.1, 0.0))
+        assert a.get(TAU + ["a_hat[0]"]) == solo.get(TAU + ["a_hat[0]"])
+        assert a.get(TAU) != b.get(TAU)
+        for inst in (a, b, solo):
+            inst.fmu.doStep(k * 1e-3, 1e-3)
+    for inst in (a, b, solo):
+        inst.free()
+
+
+def _rss_mib():
+    with open("/proc/self/statm") as f:
+        return int(f.read().split()[1]) * resource.getpagesize() / 2**20
+
+
+def test_instantiate_and_free_fifty_times_keeps_memory_bounded(fmus):
+    def cycle(count):
+        for _ in range(count):
+            inst = Instance(fmus["APIDSMController"]).initialize()
+            inst.set_reals(Q, (0.5, 1.5, 0.0, 0.0))
+            inst.get(TAU)
+            inst.fmu.doStep(0.0, 1e-3)
+            inst.fmu.terminate()
+            inst.free()
+
+    cycle(10)
+    before = _rss_mib()
+    cycle(50)
+    growth = _rss_mib() - before
+    assert growth < 20.0, f"RSS grew by {growth:.1f} MiB over 50 instantiate/free cycles"
+
+
+def test_plant_matches_scipy_with_held_torque(fmus):
+    """DOP853 at rtol 1e-10, restarted every step with the same held torque (split at t_p)."""
+    h, n = 1e-3, 5000
+    plant = Instance(fmus["TwoLinkArm"]).initialize()
+    truth = Plant(PlantParams())
+    x = np.array(PlantParams().initial_state)
+    worst = 0.0
+    for k in range(n):
+        t = k * h
+        tau = held_torque(t)
+        plant.set_reals(TAU, tau)
+        plant.fmu.doStep(t, h)
+        x = solve_ivp(lambda s, y: truth.derivative(s, tuple(y), tau), (t, t + h), x, method="DOP853", rtol=1e-10, atol=1e-12).y[:, -1]
+        worst = max(worst, np.abs(np.array(plant.get(["q[1]", "q[2]"])) - x[:2]).max())
+    plant.free()
+    assert worst < 1e-7
