@@ -7,3 +7,23 @@ class CosimError(Exception):
 
 class UsageError(CosimError):
     """A user-supplied value breaks a rule (a flag, a system description, an override)."""
+
+
+class ConfigurationError(UsageError):
+    """The system description does not fit the FMUs (unknown name, causality, type, unit)."""
+
+
+class AlgebraicLoopError(ConfigurationError):
+    """A cycle of direct feedthrough: the master refuses to iterate it silently."""
+
+
+class FMUError(CosimError):
+    """An FMU returned a status other than fmi2OK/fmi2Warning."""
+
+    def __init__(self, instance: str, function: str, time: float, status: str, detail: str = ""):
+        tail = f": {detail}" if detail else ""
+        super().__init__(f"instance {instance!r}: {function} returned {status} at t = {time:.9g} s{tail}")
+        self.instance = instance
+        self.function = function
+        self.time = time
+        self.status = status

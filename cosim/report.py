@@ -27,7 +27,7 @@ def comparison_table(results: dict, horizon: float, tv_from: float = 0.5) -> str
                 cells.append(f"{fig[key]:>{width}.{prec}f}")
                 cells.append(f"{ref:>{width}.{prec}g}" if ref else f"{'-':>{width}}")
                 cells.append(f"{100.0 * (fig[key] / ref - 1.0):>+7.1f}%" if ref else f"{'-':>8}")
-            lines.append(f"{law:<10} {joint[-1]:<5} " + " ".join(cells) + f" {fig['TV']:>11.1f}")
+            lines.append(f"{law:<10} {joint[-1]:<5} " + " ".join(cells) + (f" {fig['TV']:>11.1f}" if fig["TV"] is not None else f" {'-':>11}"))
     return "\n".join(lines)
 
 

@@ -46,14 +46,17 @@ def total_variation_rate(time, tau, t_from: float = 0.5) -> float:
 
 
 def joint_figures(time, error, tau, horizon: float, tv_from: float = 0.5) -> dict:
-    """{"joint1": {"IAE", "ITAE", "TV"}, "joint2": {...}} from per-joint columns of error and tau."""
+    """{"joint1": {"IAE", "ITAE", "TV"}, "joint2": {...}} from per-joint columns of error and tau.
+
+    TV is None when the run ends before ``tv_from`` (there is no steady part to measure)."""
     error = np.asarray(error, float)
     tau = np.asarray(tau, float)
+    has_tail = float(np.asarray(time)[-1]) > tv_from
     return {
         f"joint{i + 1}": {
             "IAE": iae(time, error[:, i], horizon),
             "ITAE": itae(time, error[:, i], horizon),
-            "TV": total_variation_rate(time, tau[:, i], tv_from),
+            "TV": total_variation_rate(time, tau[:, i], tv_from) if has_tail else None,
         }
         for i in range(error.shape[1])
     }

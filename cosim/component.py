@@ -1,0 +1,118 @@
+"""One FMU instance as the master sees it: variables learned from modelDescription.xml, and
+every FMI call passing through one choke point that turns a bad status into an FMUError."""
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+from fmpy import extract, read_model_description
+from fmpy.fmi1 import FMICallException, calloc, free
+from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
+                       fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
+
+from .errors import ConfigurationError, FMUError
+
+STATUS = ["fmi2OK", "fmi2Warning", "fmi2Discard", "fmi2Error", "fmi2Fatal", "fmi2Pending"]
+
+
+@dataclass(frozen=True)
+class Variable:
+    name: str
+    value_reference: int
+    type: str
+    causality: str
+    variability: str
+    unit: str | None
+    start: object
+    dependencies: tuple[str, ...] | None  # None: depends on every input (attribute absent)
+
+
+class Component:
+    """An instantiated FMU named ``instance``; ``time`` is kept for error messages."""
+
+    def __init__(self, instance: str, path: str, unzip_dir: str | None = None, log=None):
+        self.instance = instance
+        self.path = str(path)
+        try:
+            self.md = read_model_description(self.path)
+        except Exception as exc:  # fmpy raises plain exceptions for unreadable archives
+            raise ConfigurationError(f"instance {instance!r}: cannot read FMU {self.path!r}: {exc}") from None
+        if self.md.coSimulation is None:
+            raise ConfigurationError(f"instance {instance!r}: {self.path!r} is not a co-simulation FMU")
+        self.variables = {}
+        for v in self.md.modelVariables:
+            self.variables[v.name] = Variable(v.name, v.valueReference, v.type, v.causality, v.variability, v.unit, v.start, None)
+        for u in self.md.outputs:
+            deps = None if u.dependencies is None else tuple(d.name for d in u.dependencies)
+            self.variables[u.variable.name] = replace(self.variables[u.variable.name], dependencies=deps)
+        self.unzip_dir = unzip_dir or extract(self.path)
+        self.time = 0.0
+        self.fmu = FMU2Slave(guid=self.md.guid, unzipDirectory=self.unzip_dir,
+                             modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName=instance)
+        self._instantiated = False
+        self.messages: list[tuple[int, str]] = []
+        self._callbacks = fmi2CallbackFunctions()
+        self._callbacks.logger = fmi2CallbackLoggerTYPE(self._on_log)
+        self._callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+        self._callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+
+    def _on_log(self, env, instance, status, category, message) -> None:
+        self.messages.append((status, message.decode("utf-8", "replace")))
+
+    def _last_problem(self) -> str:
+        """The FMU's own explanation: its last error-level message, else its last warning or worse,
+        on one line (pythonfmu's fatal messages only say that a Python call failed)."""
+        errors = [m for s, m in self.messages if s == 3] or [m for s, m in self.messages if s >= 1]
+        return " ".join(errors[-1].split()) if errors else ""
+
+    def variable(self, name: str) -> Variable:
+        try:
+            return self.variables[name]
+        except KeyError:
+            raise ConfigurationError(f"instance {self.instance!r} has no variable {name!r}") from None
+
+    @property
+    def inputs(self):
+        return [v for v in self.variables.values() if v.causality == "input"]
+
+    @property
+    def outputs(self):
+        return [v for v in self.variables.values() if v.causality == "output"]
+
+    def call(self, function: str, *args):
+        """Call fmpy's wrapper of ``function``; a bad status becomes an FMUError."""
+        try:
+            return getattr(self.fmu, function)(*args)
+        except FMICallException as exc:
+            name = "fmi2" + function[0].upper() + function[1:]
+            raise FMUError(self.instance, name, self.time, STATUS[exc.status], self._last_problem()) from None
+        except OSError as exc:
+            raise FMUError(self.instance, function, self.time, "a crash", str(exc)) from None
+
+    def instantiate(self, start_time: float, stop_time: float) -> None:
+        self.time = start_time
+        try:
+            self.fmu.instantiate(callbacks=self._callbacks, loggingOn=True)
+        except Exception as exc:
+            raise FMUError(self.instance, "fmi2Instantiate", start_time, "NULL", str(exc)) from None
+        self._instantiated = True
+        self.call("setupExperiment", None, start_time, stop_time)
+        self.call("enterInitializationMode")
+
+    def set_value(self, name: str, value) -> None:
+        v = self.variable(name)
+        setter = {"Real": "setReal", "Integer": "setInteger", "Boolean": "setBoolean", "String": "setString"}[v.type]
+        self.call(setter, [v.value_reference], [value])
+
+    def get_value(self, name: str):
+        v = self.variable(name)
+        getter = {"Real": "getReal", "Integer": "getInteger", "Boolean": "getBoolean", "String": "getString"}[v.type]
+        return self.call(getter, [v.value_reference])[0]
+
+    def free(self) -> None:
+        if self._instantiated:
+            self._instantiated = False
+            try:
+                self.fmu.terminate()
+            except Exception:  # a failed instance may refuse; freeing must go on
+                pass
+            self.fmu.freeInstance()

@@ -1,0 +1,149 @@
+"""The fixed-step co-simulation master.  It knows only FMI: everything about a component comes
+from its modelDescription.xml through fmpy.
+
+At each communication point t_k = t0 + k*h (k an integer, so the stop time is hit exactly):
+  gauss-seidel: connections are transferred in dependency order, so a direct-feedthrough
+                output is read only after the inputs it depends on were set;
+  jacobi:       every connected output is read first, then every input is set;
+then the outputs are recorded and every component steps from t_k to t_k+1.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from .component import Component
+from .errors import ConfigurationError, CosimError, UsageError
+from .ordering import order_connections
+from .system import Connection, System
+
+ALGORITHMS = ("gauss-seidel", "jacobi")
+
+
+def step_count(start: float, stop: float, step: float, round_stop: bool = False) -> int:
+    if not (math.isfinite(step) and step > 0.0):
+        raise UsageError(f"communication step {step!r} must be a finite number > 0")
+    if not (math.isfinite(stop) and stop > start):
+        raise UsageError(f"stop time {stop!r} must be a finite number after the start time {start!r}")
+    n = round((stop - start) / step)
+    if not round_stop and abs(start + n * step - stop) > 1e-9 * max(1.0, abs(stop)):
+        raise UsageError(f"stop time {stop!r} is not a whole number of steps of {step!r} from {start!r}")
+    return max(n, 1)
+
+
+@dataclass
+class Result:
+    """Recorded samples: ``time`` and one list per column name "instance.variable"."""
+
+    columns: list[str]
+    rows: list[list[float]]
+    stopped: str | None = None  # why the run ended early, if it did
+
+    def column(self, name: str) -> list[float]:
+        j = self.columns.index(name)
+        return [row[j] for row in self.rows]
+
+
+class Master:
+    def __init__(self, system: System, algorithm: str = "gauss-seidel", record: list[str] | None = None):
+        if algorithm not in ALGORITHMS:
+            raise UsageError(f"algorithm {algorithm!r} is not one of {', '.join(ALGORITHMS)}")
+        self.system = system
+        self.algorithm = algorithm
+        self.components: dict[str, Component] = {}
+        try:
+            for name, path in system.components.items():
+                self.components[name] = Component(name, path)
+            self._check_connections()
+            self.order = order_connections(self.components, system.connections) if algorithm == "gauss-seidel" else list(system.connections)
+            self.recorded = self._recorded(record)
+        except BaseException:
+            self.close()
+            raise
+
+    def _endpoint(self, ref: str):
+        instance, variable = Connection.split(ref)
+        if instance not in self.components:
+            raise ConfigurationError(f"{ref!r}: no component named {instance!r} (have {', '.join(self.components)})")
+        return self.components[instance], self.components[instance].variable(variable)
+
+    def _check_connections(self) -> None:
+        fed = {}
+        for c in self.system.connections:
+            (_, src), (_, dst) = self._endpoint(c.src), self._endpoint(c.dst)
+            if src.causality != "output":
+                raise ConfigurationError(f"connection {c.src} -> {c.dst}: source {c.src!r} has causality {src.causality!r}, must be 'output'")
+            if dst.causality != "input":
+                raise ConfigurationError(f"connection {c.src} -> {c.dst}: target {c.dst!r} has causality {dst.causality!r}, must be 'input'")
+            if src.type != dst.type:
+                raise ConfigurationError(f"connection {c.src} -> {c.dst}: type {src.type} does not match {dst.type}")
+            if src.unit and dst.unit and src.unit != dst.unit:
+                raise ConfigurationError(f"connection {c.src} -> {c.dst}: unit {src.unit!r} does not match {dst.unit!r}")
+            if c.dst in fed:
+                raise ConfigurationError(f"input {c.dst!r} is fed twice: from {fed[c.dst]!r} and {c.src!r}")
+            fed[c.dst] = c.src
+        for ref in self.system.parameters:
+            comp, var = self._endpoint(ref)
+            if var.causality not in ("parameter", "input") or var.variability == "constant":
+                raise ConfigurationError(f"cannot set {ref!r}: causality {var.causality!r}, variability {var.variability!r}")
+
+    def _recorded(self, record):
+        if record is None:
+            return [(f"{n}.{v.name}", c, v) for n, c in self.components.items() for v in c.outputs]
+        return [(ref, *self._endpoint(ref)) for ref in record]
+
+    def _transfer(self) -> None:
+        if self.algorithm == "jacobi":
+            values = [(c, self._endpoint(c.src)) for c in self.order]
+            values = [(c, comp.get_value(var.name)) for c, (comp, var) in values]
+            for c, value in values:
+                comp, var = self._endpoint(c.dst)
+                comp.set_value(var.name, value)
+            return
+        for c in self.order:
+            comp, var = self._endpoint(c.src)
+            value = comp.get_value(var.name)
+            comp_dst, var_dst = self._endpoint(c.dst)
+            comp_dst.set_value(var_dst.name, value)
+
+    def _sample(self, t: float) -> list:
+        return [t] + [comp.get_value(var.name) for _, comp, var in self.recorded]
+
+    def run(self, round_stop: bool = False, progress=None) -> Result:
+        s = self.system
+        n = step_count(s.start_time, s.stop_time, s.step, round_stop)
+        result = Result(columns=["time"] + [ref for ref, _, _ in self.recorded], rows=[])
+        for comp in self.components.values():
+            comp.instantiate(s.start_time, s.start_time + n * s.step)
+        for ref, value in s.parameters.items():
+            comp, var = self._endpoint(ref)
+            comp.set_value(var.name, value)
+        for comp in self.components.values():
+            comp.call("exitInitializationMode")
+        try:
+            for k in range(n + 1):
+                t = s.start_time + k * s.step
+                for comp in self.components.values():
+                    comp.time = t
+                self._transfer()
+                result.rows.append(self._sample(t))
+                if k < n:
+                    for comp in self.components.values():
+                        comp.call("doStep", t, s.step, True)
+                if progress:
+                    progress(k, n)
+        except (CosimError, KeyboardInterrupt) as exc:
+            result.stopped = str(exc) or type(exc).__name__
+            exc.partial_result = result
+            raise
+        return result
+
+    def close(self) -> None:
+        for comp in self.components.values():
+            comp.free()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
