@@ -55,7 +55,8 @@ class Master:
             for name, path in system.components.items():
                 self.components[name] = Component(name, path)
             self._check_connections()
-            self.order = order_connections(self.components, system.connections) if algorithm == "gauss-seidel" else list(system.connections)
+            order = order_connections(self.components, system.connections) if algorithm == "gauss-seidel" else system.connections
+            self._links = [(*self._endpoint(c.src), *self._endpoint(c.dst)) for c in order]
             self.recorded = self._recorded(record)
         except BaseException:
             self.close()
@@ -94,17 +95,12 @@ class Master:
 
     def _transfer(self) -> None:
         if self.algorithm == "jacobi":
-            values = [(c, self._endpoint(c.src)) for c in self.order]
-            values = [(c, comp.get_value(var.name)) for c, (comp, var) in values]
-            for c, value in values:
-                comp, var = self._endpoint(c.dst)
-                comp.set_value(var.name, value)
+            values = [src.get_value(out.name) for src, out, _, _ in self._links]
+            for (_, _, dst, inp), value in zip(self._links, values):
+                dst.set_value(inp.name, value)
             return
-        for c in self.order:
-            comp, var = self._endpoint(c.src)
-            value = comp.get_value(var.name)
-            comp_dst, var_dst = self._endpoint(c.dst)
-            comp_dst.set_value(var_dst.name, value)
+        for src, out, dst, inp in self._links:
+            dst.set_value(inp.name, src.get_value(out.name))
 
     def _sample(self, t: float) -> list:
         return [t] + [comp.get_value(var.name) for _, comp, var in self.recorded]

@@ -11,7 +11,8 @@ import dataclasses
 RENAMED = {"lam": "lambda"}
 
 
-def _base(name: str, length: int) -> int:
+def _base(length: int) -> int:
+    """First index: joints count from 1, the adaptive coefficients a0..a2 from 0."""
     return 1 if length == 2 else 0
 
 
@@ -24,7 +25,7 @@ def flatten(obj, prefix: str = "") -> dict:
         if dataclasses.is_dataclass(value):
             flat.update(flatten(value, name + "."))
         elif isinstance(value, tuple):
-            base = _base(name, len(value))
+            base = _base(len(value))
             flat.update({f"{name}[{i + base}]": v for i, v in enumerate(value)})
         else:
             flat[name] = value
@@ -41,7 +42,7 @@ def build(cls, values: dict, prefix: str = "", template=None):
         if dataclasses.is_dataclass(current):
             kwargs[f.name] = build(type(current), values, name + ".", current)
         elif isinstance(current, tuple):
-            base = _base(name, len(current))
+            base = _base(len(current))
             kwargs[f.name] = tuple(values[f"{name}[{i + base}]"] for i in range(len(current)))
         else:
             kwargs[f.name] = values[name]
