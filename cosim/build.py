@@ -18,6 +18,7 @@ import fmu_src
 from fmu_src import anftsm, apidsm, arm, itsm, plant
 
 from .errors import UsageError
+from .shim import compile_shim, wrap
 
 _ROOT = Path(fmu_src.__file__).resolve().parent.parent
 FMUS = {
@@ -60,25 +61,37 @@ def documentation(name: str) -> str:
     )
 
 
-def build_fmu(name: str, out_dir: Path) -> Path:
+def build_script(script: Path, out_dir: Path, shim: Path | None, documentation_folder=None, **options) -> Path:
+    """Build the slave in ``script`` (its class named after the file) with fmu_src and fmu_glue
+    bundled; with ``shim``, its Linux library reports announced errors as fmi2Error."""
     from pythonfmu.builder import FmuBuilder
 
+    script = Path(script)
+    path = Path(FmuBuilder.build_FMU(
+        script,
+        dest=Path(out_dir) / f"{script.stem}.fmu",
+        project_files=[Path(fmu_src.__file__).parent, Path(fmu_glue.__file__).parent],
+        documentation_folder=documentation_folder,
+        **options,
+    ))
+    if shim is not None:
+        wrap(path, script.stem, shim)
+    return path
+
+
+def build_fmu(name: str, out_dir: Path, shim: Path | None = None) -> Path:
+    """Build one of our FMUs, with its documentation folder."""
     package, _ = FMUS[name]
-    script = _ROOT / package / f"{name}.py"
     with tempfile.TemporaryDirectory(prefix="cosim-doc-") as doc:
         Path(doc, "index.html").write_text(documentation(name), encoding="utf-8")
-        path = FmuBuilder.build_FMU(
-            script,
-            dest=out_dir / f"{name}.fmu",
-            project_files=[Path(fmu_src.__file__).parent, Path(fmu_glue.__file__).parent],
-            documentation_folder=doc,
-            canGetAndSetFMUstate=True,
-        )
-    return Path(path)
+        return build_script(_ROOT / package / f"{name}.py", out_dir, shim, doc, canGetAndSetFMUstate=True)
 
 
 def build_all(out_dir: str | Path = "dist", names=tuple(FMUS)) -> list[Path]:
-    """Build the named FMUs (default: all four) into ``out_dir``."""
+    """Build the named FMUs (default: all four) into ``out_dir``.
+
+    Without a C compiler (or off Linux) the FMUs keep pythonfmu's library as it is, which reports
+    refused input as fmi2Fatal; a warning says so."""
     out_dir = Path(out_dir)
     try:
         out_dir.mkdir(parents=True, exist_ok=True)
@@ -86,4 +99,8 @@ def build_all(out_dir: str | Path = "dist", names=tuple(FMUS)) -> list[Path]:
         raise UsageError(f"cannot create the output folder {str(out_dir)!r}: {exc.strerror}") from None
     if str(_ROOT) not in sys.path:
         sys.path.insert(0, str(_ROOT))
-    return [build_fmu(name, out_dir) for name in names]
+    with tempfile.TemporaryDirectory(prefix="cosim-shim-") as work:
+        shim, why_not = compile_shim(Path(work))
+        if shim is None:
+            print(f"cosim build: warning: {why_not}; the FMUs will report refused input as fmi2Fatal", file=sys.stderr)
+        return [build_fmu(name, out_dir, shim) for name in names]

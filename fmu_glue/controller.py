@@ -14,7 +14,7 @@ from fmu_src.control import advance
 from fmu_src.trajectory import Reference, paper_reference
 
 from .params import build, flatten
-from .slave import Slave
+from .slave import Slave, SlaveError
 
 NOMINAL_PARAMETERS = {
     "m1": ("kg", "nominal mass of link 1 the controller assumes"),
@@ -76,7 +76,7 @@ class ControllerSlave(Slave):
         self._clock = (0, None)
         self._cached = None
 
-    def setup_experiment(self, start_time, stop_time=None, tolerance=None):
+    def _setup(self, start_time):
         self._start = start_time
         self._time = start_time
         self._clock = (0, None)
@@ -93,14 +93,14 @@ class ControllerSlave(Slave):
         self._start = current_time + step_size
         return self._start
 
-    def exit_initialization_mode(self):
+    def _initialize(self):
         v = self.values
         try:
             params = build(self.params_class, v)
             nominal = build(ArmParams, v, "nominal.")
             self._law = self.law_class(params, nominal=nominal, tau_max=v["tau_max"])
         except checks.ParameterError as exc:
-            raise self.fail(str(exc)) from None
+            raise SlaveError(str(exc)) from None
         self._z = self._law.initial_state()
         self._cached = None
 
@@ -121,18 +121,13 @@ class ControllerSlave(Slave):
                                               self._reference(self._time))
         return self._cached
 
-    def do_step(self, current_time: float, step_size: float) -> bool:
-        names = ALL_INPUTS if self.values["external_reference"] else MEASURED
-        bad = self.non_finite_inputs(names)
-        if bad:
-            return self.refuse_step(current_time, "non-finite input " + ", ".join(bad) + "; inputs must be finite")
+    def _step(self, current_time: float, step_size: float) -> None:
         if current_time != self._time:
             self._time = current_time
             self._cached = None
         self._z = advance(self._z, self._evaluate().rate, step_size)
         self._time = self._next_time(current_time, step_size)
         self._cached = None
-        return True
 
     def _internal_state(self) -> dict:
         return {"z": list(self._z), "time": self._time, "start": self._start, "clock": list(self._clock)}

@@ -4,11 +4,17 @@ What pythonfmu 0.7 leaves out and this adds: units with UnitDefinitions, a descr
 every variable, ModelStructure with the true output dependencies and the InitialUnknowns,
 a DefaultExperiment, and an FMU state that includes the internal (unregistered) state.
 
-Status mapping of pythonfmu's binary (measured): a Python exception in any call becomes
-fmi2Fatal; ``do_step`` returning False becomes fmi2Discard.  So a bad parameter found in
-``exit_initialization_mode`` is logged at error level and then raised (the host sees
-fmi2Fatal with our message in its log), and a non-finite input found in ``do_step`` is
-logged at error level and the step is refused with fmi2Discard, leaving the instance usable.
+Errors never cross into pythonfmu's binary.  pythonfmu 0.7 answers a Python exception with
+fmi2Fatal after releasing the Python slave, and a host that then frees the instance (as most
+do) corrupts its own interpreter (measured: a segfault at the next garbage collection).  So
+every entry point pythonfmu calls is guarded: a problem (a SlaveError for bad input, or any other
+exception, reported as an internal error) is logged with status fmi2Error naming the variable,
+the value and the rule; the call returns normally; and the instance stays in error: every later
+``fmi2DoStep`` is refused (fmi2Discard, with the first error repeated) until ``fmi2Reset`` or a
+restore of a state saved before the error.  The status shim that `cosim build` wraps around
+pythonfmu's library (cosim/shim/status_shim.c) turns the logged error into the fmi2Error return
+status of the very call that failed.  A bad parameter is found in ``fmi2ExitInitializationMode``,
+a non-finite input in the set call itself (so no output is ever computed from it).
 """
 from __future__ import annotations
 
@@ -25,13 +31,18 @@ from .units import unit_definitions
 KINDS = {float: Real, int: Integer, bool: Boolean}
 
 
+FAILED = object()  # what a guarded call returns when it failed
+
+
 class SlaveError(Exception):
-    """Raised after logging, so that pythonfmu's binary stops the call."""
+    """Bad input or an impossible state: the message names the variable, the value and the rule.
+    Raised inside the slave; the guard of the FMI entry point logs it and stops the call."""
 
 
 class Slave(Fmi2Slave):
     """Subclasses declare variables in __init__ and implement ``_internal_state``,
-    ``_restore_internal``, ``exit_initialization_mode`` and ``do_step``."""
+    ``_restore_internal``, ``_step`` and, where needed, ``_setup`` and ``_initialize``;
+    pythonfmu's own entry points stay here, guarded."""
 
     author = "apidsm-cosim"
     license = "MIT"
@@ -42,6 +53,7 @@ class Slave(Fmi2Slave):
         self._units: dict[int, str] = {}
         self._dependencies: dict[str, tuple[str, ...]] = {}
         self.default_experiment = DefaultExperiment(start_time=0.0, stop_time=10.0, step_size=1e-3)
+        self._error: str | None = None  # the first error; the instance refuses to step while set
 
     # -- declaring variables ------------------------------------------------------------
     def _declare(self, name, start, causality, description, unit=None, variability=None, initial=None, getter=None, setter=None):
@@ -63,6 +75,8 @@ class Slave(Fmi2Slave):
 
     def input(self, name: str, start: float, description: str, unit: str | None = None):
         def set_input(v, name=name):
+            if not math.isfinite(v):
+                raise SlaveError(f"input {name} = {v!r} violates the rule: must be finite")
             self.values[name] = v
             self._inputs_changed()
 
@@ -76,17 +90,70 @@ class Slave(Fmi2Slave):
     def _inputs_changed(self) -> None:
         """Called when an input is set; slaves with direct feedthrough drop cached outputs."""
 
-    # -- errors ---------------------------------------------------------------------------
-    def fail(self, message: str) -> SlaveError:
+    # -- the entry points pythonfmu calls, guarded -------------------------------------------
+    def _record_error(self, message: str) -> None:
         self.log(f"{self.instance_name}: {message}", Fmi2Status.error)
-        return SlaveError(message)
+        if self._error is None:
+            self._error = message
 
-    def refuse_step(self, current_time: float, message: str) -> bool:
-        self.log(f"{self.instance_name}: at t = {current_time:.9g} s: {message}", Fmi2Status.error)
-        return False
+    def _guarded(self, function: str, call, *args):
+        try:
+            return call(*args)
+        except SlaveError as exc:
+            self._record_error(str(exc))
+        except Exception as exc:  # a bug of ours: report it, never hand it to pythonfmu's binary
+            self._record_error(f"internal error in {function}: {type(exc).__name__}: {exc}")
+        return FAILED
 
-    def non_finite_inputs(self, names) -> list[str]:
-        return [f"{n} = {self.values[n]!r}" for n in names if not math.isfinite(self.values[n])]
+    def _setup(self, start_time: float) -> None:
+        """Called by fmi2SetupExperiment."""
+
+    def _initialize(self) -> None:
+        """Called by fmi2ExitInitializationMode: check the parameters, build the model."""
+
+    def _step(self, current_time: float, step_size: float) -> None:
+        raise NotImplementedError
+
+    def setup_experiment(self, start_time, stop_time=None, tolerance=None):
+        self._guarded("fmi2SetupExperiment", self._setup, start_time)
+
+    def exit_initialization_mode(self):
+        self._guarded("fmi2ExitInitializationMode", self._initialize)
+
+    def do_step(self, current_time: float, step_size: float) -> bool:
+        if self._error is not None:
+            self.log(f"{self.instance_name}: at t = {current_time:.9g} s: step refused, the instance is in error "
+                     f"since: {self._error} (call fmi2Reset, or restore a state saved before the error)", Fmi2Status.error)
+            return False
+        return self._guarded("fmi2DoStep", self._step, current_time, step_size) is not FAILED
+
+    def get_real(self, vrs):
+        values = self._guarded("fmi2GetReal", super().get_real, vrs)
+        return [math.nan] * len(vrs) if values is FAILED else values
+
+    def get_integer(self, vrs):
+        values = self._guarded("fmi2GetInteger", super().get_integer, vrs)
+        return [0] * len(vrs) if values is FAILED else values
+
+    def get_boolean(self, vrs):
+        values = self._guarded("fmi2GetBoolean", super().get_boolean, vrs)
+        return [False] * len(vrs) if values is FAILED else values
+
+    def get_string(self, vrs):
+        values = self._guarded("fmi2GetString", super().get_string, vrs)
+        return [""] * len(vrs) if values is FAILED else values
+
+    def set_real(self, vrs, values):
+        self._guarded("fmi2SetReal", super().set_real, vrs, values)
+
+    def set_integer(self, vrs, values):
+        self._guarded("fmi2SetInteger", super().set_integer, vrs, values)
+
+    def set_boolean(self, vrs, values):
+        self._guarded("fmi2SetBoolean", super().set_boolean, vrs, values)
+
+    def set_string(self, vrs, values):
+        self._guarded("fmi2SetString", super().set_string, vrs, values)
 
     # -- model description ----------------------------------------------------------------
     def to_xml(self, model_options=dict()) -> Element:
@@ -115,9 +182,14 @@ class Slave(Fmi2Slave):
         raise NotImplementedError
 
     def _get_fmu_state(self) -> dict:
-        return {"values": dict(self.values), "internal": copy.deepcopy(self._internal_state())}
+        return {"values": dict(self.values), "internal": copy.deepcopy(self._internal_state()), "error": self._error}
 
     def _set_fmu_state(self, state: dict) -> None:
-        self.values = dict(state["values"])
-        self._restore_internal(copy.deepcopy(state["internal"]))
-        self._inputs_changed()
+        def restore():
+            values, internal, error = dict(state["values"]), copy.deepcopy(state["internal"]), state["error"]
+            self.values = values
+            self._restore_internal(internal)
+            self._error = error
+            self._inputs_changed()
+
+        self._guarded("fmi2SetFMUstate", restore)

@@ -11,7 +11,7 @@ from __future__ import annotations
 import math
 
 from fmu_glue.params import build, flatten
-from fmu_glue.slave import Slave
+from fmu_glue.slave import Slave, SlaveError
 from fmu_src import checks
 from fmu_src.arm import ArmParams
 from fmu_src.plant import Plant, PlantParams
@@ -35,7 +35,6 @@ PARAMETERS = {
     "qdot0[1]": ("rad/s", "initial velocity of joint 1"),
     "qdot0[2]": ("rad/s", "initial velocity of joint 2"),
 }
-INPUTS = ("tau[1]", "tau[2]")
 
 
 def _defaults() -> dict:
@@ -70,23 +69,19 @@ class TwoLinkArm(Slave):
         return PlantParams(arm=arm, disturbance=bool(v["disturbance"]), substeps=int(v["substeps"]),
                            q0=(v["q0[1]"], v["q0[2]"]), qdot0=(v["qdot0[1]"], v["qdot0[2]"]), **fields)
 
-    def exit_initialization_mode(self):
+    def _initialize(self):
         try:
             params = self._params()
             self._plant = Plant(params)
         except checks.ParameterError as exc:
-            raise self.fail(str(exc)) from None
+            raise SlaveError(str(exc)) from None
         self._x = params.initial_state
 
-    def do_step(self, current_time: float, step_size: float) -> bool:
-        bad = self.non_finite_inputs(INPUTS)
-        if bad:
-            return self.refuse_step(current_time, "non-finite input " + ", ".join(bad) + "; inputs must be finite")
+    def _step(self, current_time: float, step_size: float) -> None:
         x = self._plant.step(self._x, current_time, step_size, (self.values["tau[1]"], self.values["tau[2]"]))
         if not all(math.isfinite(xi) for xi in x):
-            return self.refuse_step(current_time, f"state became non-finite {x!r} over step {step_size!r} s")
+            raise SlaveError(f"at t = {current_time:.9g} s: the state became non-finite {x!r} over a step of {step_size!r} s")
         self._x = x
-        return True
 
     def _internal_state(self) -> dict:
         return {"x": list(self._x)}

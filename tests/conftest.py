@@ -12,15 +12,15 @@ def fmus(tmp_path_factory):
 
 @pytest.fixture(scope="session")
 def toy_fmus(tmp_path_factory):
-    """Small FMUs that are not ours (a gain, an integrator), built on the same glue."""
+    """Small FMUs that are not ours (a gain, an integrator, one that misbehaves on purpose), built
+    on the same glue and with the same status shim; {name: path}."""
     from pathlib import Path
 
-    from pythonfmu.builder import FmuBuilder
-
-    import fmu_glue
-    import fmu_src
+    from cosim.build import build_script
+    from cosim.shim import compile_shim
 
     out = tmp_path_factory.mktemp("toys")
+    shim, why_not = compile_shim(out)
+    assert shim is not None, why_not
     here = Path(__file__).parent / "slaves"
-    files = [Path(fmu_glue.__file__).parent, Path(fmu_src.__file__).parent]
-    return {name: Path(FmuBuilder.build_FMU(here / f"{name}.py", dest=out / f"{name}.fmu", project_files=files)) for name in ("Gain", "Integrator")}
+    return {name: build_script(here / f"{name}.py", out, shim) for name in ("Gain", "Integrator", "Faulty")}

@@ -11,7 +11,7 @@ _unzipped: dict = {}
 class Instance:
     """One FMU instance: the fmpy object, its value references by name and its log."""
 
-    def __init__(self, path, name="instance"):
+    def __init__(self, path, name="instance", logging_on=True):
         path = str(path)
         if path not in _unzipped:
             _unzipped[path] = (read_model_description(path), extract(path))
@@ -23,7 +23,7 @@ class Instance:
         self._callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
         self._callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
         self.fmu = FMU2Slave(guid=self.md.guid, unzipDirectory=unzip, modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName=name)
-        self.fmu.instantiate(callbacks=self._callbacks, loggingOn=True)
+        self.fmu.instantiate(callbacks=self._callbacks, loggingOn=logging_on)
 
     def _on_log(self, env, instance, status, category, message):
         self.log.append((status, message.decode("utf-8")))

@@ -1,13 +1,11 @@
-"""Bad input inside the FMUs: a clear log message naming the variable, the value and the rule.
-
-pythonfmu 0.7's binary turns any Python exception into fmi2Fatal and a refused step into
-fmi2Discard (measured), so those are the statuses asserted here; see the README.
-"""
+"""Bad input inside the FMUs: fmi2Error from the very call, a log message naming the variable,
+the value and the rule, an instance that refuses to step until it is reset or restored, and a
+host that survives (no exception ever reaches pythonfmu's binary; see fmu_glue/slave.py)."""
 import math
 
 import pytest
 from fmpy.fmi1 import FMICallException
-from fmpy.fmi2 import fmi2Discard, fmi2Error, fmi2Fatal
+from fmpy.fmi2 import fmi2Error, fmi2Fatal
 
 from fmi_helpers import Instance
 
@@ -25,34 +23,129 @@ CASES = [
     ("ANFTSMController", {"beta": 3.0}, "beta", "3.0", "(1, 2)"),
     ("ANFTSMController", {"tau_max": 0.0}, "tau_max", "0.0", "> 0"),
 ]
+GOOD = {"m1": 0.5, "l2": 1.0, "substeps": 4, "J1": 5.0 / 12.0, "q0[2]": 1.5, "zeta": 0.2, "nominal.m2": 1.2,
+        "k1[2]": 5.0, "d": 0.5, "beta": 1.5, "tau_max": 150.0}
 
 
+@pytest.mark.parametrize("logging_on", [True, False])
 @pytest.mark.parametrize("name, values, variable, shown, rule", CASES)
-def test_parameter_out_of_domain_fails_initialization_with_a_message(fmus, name, values, variable, shown, rule):
-    inst = Instance(fmus[name], "bad")
+def test_parameter_out_of_domain_is_fmi2Error_with_a_message(fmus, name, values, variable, shown, rule, logging_on):
+    inst = Instance(fmus[name], "bad", logging_on)
     inst.fmu.setupExperiment(startTime=0.0)
     inst.fmu.enterInitializationMode()
     inst.set(values)
     with pytest.raises(FMICallException) as info:
         inst.fmu.exitInitializationMode()
-    assert info.value.status in (fmi2Error, fmi2Fatal)
+    assert info.value.status == fmi2Error
     errors = [m for s, m in inst.log if s >= fmi2Error]
-    assert any(f"parameter {variable} = {shown}" in m and rule in m and "bad" in m for m in errors), inst.log
+    assert len(errors) == 1, inst.log  # our message, without pythonfmu's contentless fatal echo
+    assert f"parameter {variable} = {shown}" in errors[0] and rule in errors[0] and "bad" in errors[0], errors
+    with pytest.raises(FMICallException) as info:
+        inst.fmu.doStep(0.0, 1e-3)
+    assert info.value.status == fmi2Error
+    assert "step refused" in inst.log[-1][1] and f"parameter {variable} = {shown}" in inst.log[-1][1]
+    inst.fmu.reset()  # back to a fresh instance, which initializes and steps
+    inst.initialize()
+    inst.fmu.doStep(0.0, 1e-3)
+    inst.free()
 
 
 @pytest.mark.parametrize("name, inputs", [("TwoLinkArm", ["tau[1]", "tau[2]"]), ("APIDSMController", ["q[1]", "q[2]", "qdot[1]", "qdot[2]"])])
-@pytest.mark.parametrize("bad", [math.nan, math.inf])
-def test_non_finite_input_refuses_the_step_and_keeps_the_instance_usable(fmus, name, inputs, bad):
+@pytest.mark.parametrize("bad", [math.nan, math.inf, -math.inf])
+def test_non_finite_input_is_refused_by_the_set_call_and_a_saved_state_recovers(fmus, name, inputs, bad):
     inst = Instance(fmus[name], "host").initialize()
-    good = [0.5, 1.5, 0.0, 0.0][: len(inputs)] if name != "TwoLinkArm" else [10.0, 5.0]
+    good = [10.0, 5.0] if name == "TwoLinkArm" else [0.5, 1.5, 0.0, 0.0]
     inst.set_reals(inputs, good)
     inst.fmu.doStep(0.0, 1e-3)
-    inst.set_reals(inputs[:1], [bad])
+    outputs = [v.name for v in inst.md.modelVariables if v.causality == "output"]
+    before = inst.get(outputs)
+    saved = inst.fmu.getFMUstate()
+    with pytest.raises(FMICallException) as info:
+        inst.set_reals(inputs[1:2], [bad])
+    assert info.value.status == fmi2Error
+    message = [m for s, m in inst.log if s == fmi2Error][-1]
+    assert f"input {inputs[1]} = {bad!r}" in message and "finite" in message and "host" in message
+    assert inst.get(outputs) == before  # the refused value changed nothing
+    with pytest.raises(FMICallException):
+        inst.fmu.doStep(1e-3, 1e-3)  # in error: refused
+    inst.fmu.setFMUstate(saved)  # the standard's way back
+    inst.fmu.doStep(1e-3, 1e-3)
+    assert all(math.isfinite(v) for v in inst.get(outputs))
+    inst.fmu.freeFMUstate(saved)
+    inst.free()
+
+
+def test_an_exception_that_reaches_pythonfmu_stays_fmi2Fatal(toy_fmus):
+    """A slave that raises past our guard (as a foreign FMU might) gets pythonfmu's fmi2Fatal;
+    the shim does not dress it up.  After fmi2Fatal the standard forbids further calls, free
+    included (pythonfmu has released the slave already), so this instance is left alone."""
+    inst = Instance(toy_fmus["Faulty"], "bug").initialize({"mode": 1})
+    with pytest.raises(FMICallException) as info:
+        inst.fmu.doStep(0.0, 1e-3)
+    assert info.value.status == fmi2Fatal
+    assert any(s == fmi2Fatal and "doStep" in m for s, m in inst.log), inst.log
+    _leaked_on_purpose.append(inst)
+
+
+_leaked_on_purpose = []
+
+
+@pytest.mark.parametrize("call", ["unknown value reference", "Real getter on an Integer"])
+def test_a_bad_call_by_the_host_is_fmi2Error_not_a_crash(fmus, call):
+    """pythonfmu raises inside its own get_real for these; our guard reports them instead."""
+    inst = Instance(fmus["TwoLinkArm"], "arm").initialize()
+    vr = 10_000 if call == "unknown value reference" else inst.vr["substeps"]
+    with pytest.raises(FMICallException) as info:
+        inst.fmu.getReal([vr])
+    assert info.value.status == fmi2Error
+    assert any("internal error in fmi2GetReal" in m for s, m in inst.log if s == fmi2Error), inst.log
+    inst.free()
+
+
+def test_an_announced_error_in_do_step_is_fmi2Error(toy_fmus):
+    inst = Instance(toy_fmus["Faulty"], "toy").initialize({"mode": 5, "fault_time": 1e-3})
+    inst.fmu.doStep(0.0, 1e-3)  # before the fault time: fine
     with pytest.raises(FMICallException) as info:
         inst.fmu.doStep(1e-3, 1e-3)
-    assert info.value.status == fmi2Discard
-    message = [m for s, m in inst.log if s == fmi2Error][-1]
-    assert f"{inputs[0]} = {bad!r}" in message and "t = 0.001" in message and "finite" in message
-    inst.set_reals(inputs, good)
-    inst.fmu.doStep(1e-3, 1e-3)  # still usable
+    assert info.value.status == fmi2Error
+    assert [m for s, m in inst.log if s >= fmi2Error] == ["toy: at t = 0.001 s: announced error"]
     inst.free()
+
+
+def test_a_percent_sign_in_a_message_reaches_the_host_escaped_as_a_printf_format(fmus):
+    """The standard's logger message is a printf format; the shim escapes '%' so a formatting
+    host prints it as written (FMPy shows the format as it is, hence '%%' here)."""
+    inst = Instance(fmus["TwoLinkArm"], "100%")
+    inst.fmu.setupExperiment(startTime=0.0)
+    inst.fmu.enterInitializationMode()
+    inst.set({"m1": -1.0})
+    with pytest.raises(FMICallException):
+        inst.fmu.exitInitializationMode()
+    assert any(m.startswith("100%%: parameter m1") for s, m in inst.log if s == fmi2Error), inst.log
+
+
+def test_without_the_shim_the_error_is_logged_and_the_next_step_is_refused(tmp_path):
+    """Where the shim cannot be built (no C compiler, Windows), pythonfmu's library reports the
+    failing call as fmi2OK; the error is still logged and the instance refuses to step."""
+    from fmpy.fmi2 import fmi2Discard
+
+    from cosim.build import build_fmu
+
+    inst = Instance(build_fmu("TwoLinkArm", tmp_path, shim=None), "bare")
+    inst.fmu.setupExperiment(startTime=0.0)
+    inst.fmu.enterInitializationMode()
+    inst.set({"m2": -2.0})
+    inst.fmu.exitInitializationMode()  # no exception: fmi2OK
+    assert any("parameter m2 = -2.0" in m for s, m in inst.log if s == fmi2Error), inst.log
+    with pytest.raises(FMICallException) as info:
+        inst.fmu.doStep(0.0, 1e-3)
+    assert info.value.status == fmi2Discard
+    inst.free()
+
+
+def test_a_missing_compiler_is_named(tmp_path, monkeypatch):
+    from cosim.shim import compile_shim
+
+    monkeypatch.setenv("CC", "no-such-compiler-xyz")
+    library, why_not = compile_shim(tmp_path)
+    assert library is None and "no-such-compiler-xyz" in why_not

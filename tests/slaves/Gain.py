@@ -11,8 +11,8 @@ class Gain(Slave):
         self.input("u", 0.0, "input", "m")
         self.output("y", lambda: self.values["k"] * self.values["u"], "output", "m", depends_on=("u",))
 
-    def do_step(self, current_time, step_size):
-        return True
+    def _step(self, current_time, step_size):
+        pass
 
     def _internal_state(self):
         return {}

@@ -12,12 +12,11 @@ class Integrator(Slave):
         self.output("y", lambda: self._x, "state", "m")
         self._x = 0.0
 
-    def exit_initialization_mode(self):
+    def _initialize(self):
         self._x = self.values["x0"]
 
-    def do_step(self, current_time, step_size):
+    def _step(self, current_time, step_size):
         self._x += step_size * self.values["u"]
-        return True
 
     def _internal_state(self):
         return {"x": self._x}

@@ -1,0 +1,228 @@
+/*
+ * FMI 2.0 status shim around pythonfmu's export library.
+ *
+ * pythonfmu 0.7's binary has only two ways to report a problem: a Python exception, which it
+ * answers with fmi2Fatal after releasing the Python slave (the instance is gone; freeing it
+ * afterwards corrupts the interpreter, measured), and do_step returning False (fmi2Discard).
+ * Our slaves therefore never raise into pythonfmu: they log the problem with status fmi2Error and
+ * return normally.  This library is built into each FMU as <modelIdentifier>.so; it loads
+ * pythonfmu's library (shipped beside it as <modelIdentifier>.pythonfmu.so), forwards every FMI
+ * call, and
+ *   - returns the worse of pythonfmu's status and the worst status the slave logged during the
+ *     call, so a logged error comes back as fmi2Error (a logged warning as fmi2Warning);
+ *   - forwards warnings and errors to the host even when debug logging is off (the standard asks
+ *     for a message whenever a function does not return fmi2OK); fmi2OK messages only when the
+ *     host enabled logging.
+ * The forwarding costs one indirect call per FMI call.
+ */
+#define _GNU_SOURCE
+#include <dlfcn.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "fmi2Functions.h"
+
+#define INNER_SUFFIX ".pythonfmu.so"
+
+typedef struct {
+    fmi2Component inner;
+    fmi2CallbackFunctions host;      /* the host's callbacks */
+    fmi2CallbackFunctions to_inner;  /* ours, handed to pythonfmu (it keeps the pointer) */
+    fmi2Boolean logging_on;
+    fmi2Status logged;               /* the worst status logged during the current call */
+} Shim;
+
+static void *inner_lib = NULL;
+
+#define INNER(name) static name##TYPE *inner_##name = NULL;
+INNER(fmi2GetTypesPlatform) INNER(fmi2GetVersion) INNER(fmi2SetDebugLogging) INNER(fmi2Instantiate)
+INNER(fmi2FreeInstance) INNER(fmi2SetupExperiment) INNER(fmi2EnterInitializationMode)
+INNER(fmi2ExitInitializationMode) INNER(fmi2Terminate) INNER(fmi2Reset) INNER(fmi2GetReal)
+INNER(fmi2GetInteger) INNER(fmi2GetBoolean) INNER(fmi2GetString) INNER(fmi2SetReal)
+INNER(fmi2SetInteger) INNER(fmi2SetBoolean) INNER(fmi2SetString) INNER(fmi2GetFMUstate)
+INNER(fmi2SetFMUstate) INNER(fmi2FreeFMUstate) INNER(fmi2SerializedFMUstateSize)
+INNER(fmi2SerializeFMUstate) INNER(fmi2DeSerializeFMUstate) INNER(fmi2GetDirectionalDerivative)
+INNER(fmi2SetRealInputDerivatives) INNER(fmi2GetRealOutputDerivatives) INNER(fmi2DoStep)
+INNER(fmi2CancelStep) INNER(fmi2GetStatus) INNER(fmi2GetRealStatus) INNER(fmi2GetIntegerStatus)
+INNER(fmi2GetBooleanStatus) INNER(fmi2GetStringStatus)
+#undef INNER
+
+/* Load pythonfmu's library from the folder this library was loaded from.  Returns NULL or an
+ * explanation of the failure. */
+static const char *load_inner(void)
+{
+    static char problem[4096];
+    Dl_info info;
+    if (inner_lib) return NULL;
+    if (!dladdr((void *)&load_inner, &info) || !info.dli_fname) return "cannot locate the FMU's own library";
+    size_t n = strlen(info.dli_fname);
+    if (n < 3 || strcmp(info.dli_fname + n - 3, ".so") != 0) return "the FMU's library name does not end in .so";
+    char *path = malloc(n - 3 + sizeof INNER_SUFFIX);
+    if (!path) return "out of memory";
+    memcpy(path, info.dli_fname, n - 3);
+    strcpy(path + n - 3, INNER_SUFFIX);
+    void *lib = dlopen(path, RTLD_NOW | RTLD_LOCAL);
+    if (!lib) {
+        snprintf(problem, sizeof problem, "cannot load %s: %s", path, dlerror());
+        free(path);
+        return problem;
+    }
+    free(path);
+#define BIND(name) \
+    if (!(inner_##name = (name##TYPE *)dlsym(lib, #name))) { \
+        snprintf(problem, sizeof problem, "pythonfmu's library lacks %s", #name); \
+        dlclose(lib); \
+        return problem; \
+    }
+    BIND(fmi2GetTypesPlatform) BIND(fmi2GetVersion) BIND(fmi2SetDebugLogging) BIND(fmi2Instantiate)
+    BIND(fmi2FreeInstance) BIND(fmi2SetupExperiment) BIND(fmi2EnterInitializationMode)
+    BIND(fmi2ExitInitializationMode) BIND(fmi2Terminate) BIND(fmi2Reset) BIND(fmi2GetReal)
+    BIND(fmi2GetInteger) BIND(fmi2GetBoolean) BIND(fmi2GetString) BIND(fmi2SetReal)
+    BIND(fmi2SetInteger) BIND(fmi2SetBoolean) BIND(fmi2SetString) BIND(fmi2GetFMUstate)
+    BIND(fmi2SetFMUstate) BIND(fmi2FreeFMUstate) BIND(fmi2SerializedFMUstateSize)
+    BIND(fmi2SerializeFMUstate) BIND(fmi2DeSerializeFMUstate) BIND(fmi2GetDirectionalDerivative)
+    BIND(fmi2SetRealInputDerivatives) BIND(fmi2GetRealOutputDerivatives) BIND(fmi2DoStep)
+    BIND(fmi2CancelStep) BIND(fmi2GetStatus) BIND(fmi2GetRealStatus) BIND(fmi2GetIntegerStatus)
+    BIND(fmi2GetBooleanStatus) BIND(fmi2GetStringStatus)
+#undef BIND
+    inner_lib = lib;
+    return NULL;
+}
+
+/* The message is a printf format (the standard's rule).  pythonfmu passes plain text as the
+ * format; the shim escapes its '%' so that a formatting host prints the text as it is.  (Hosts
+ * that show the format unformatted, as FMPy does, then show '%%' for '%'.) */
+static void forward_log(const fmi2CallbackFunctions *host, fmi2String instance, fmi2Status status, fmi2String category, fmi2String message)
+{
+    if (!host || !host->logger) return;
+    if (!message) message = "";
+    if (!strchr(message, '%')) {
+        host->logger(host->componentEnvironment, instance, status, category, message);
+        return;
+    }
+    size_t n = strlen(message);
+    char *escaped = malloc(2 * n + 1), *out = escaped;
+    if (!escaped) return;
+    for (const char *in = message; *in; ++in) {
+        if (*in == '%') *out++ = '%';
+        *out++ = *in;
+    }
+    *out = '\0';
+    host->logger(host->componentEnvironment, instance, status, category, escaped);
+    free(escaped);
+}
+
+static void on_inner_log(fmi2ComponentEnvironment env, fmi2String instance, fmi2Status status,
+                         fmi2String category, fmi2String message, ...)
+{
+    Shim *shim = (Shim *)env;
+    if (status > shim->logged && status != fmi2Pending) shim->logged = status;
+    if (status == fmi2OK && !shim->logging_on) return;
+    forward_log(&shim->host, instance, status, category, message);
+}
+
+static fmi2Status settle(Shim *shim, fmi2Status status)
+{
+    if (shim->logged > status) status = shim->logged;
+    shim->logged = fmi2OK;
+    return status;
+}
+
+#define SHIM ((Shim *)c)
+#define BEGIN Shim *shim = SHIM; shim->logged = fmi2OK;
+#define FORWARD(call) return settle(shim, call)
+
+const char *fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }
+const char *fmi2GetVersion(void) { return fmi2Version; }
+
+fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2String fmuGUID,
+                              fmi2String fmuResourceLocation, const fmi2CallbackFunctions *functions,
+                              fmi2Boolean visible, fmi2Boolean loggingOn)
+{
+    const char *problem = load_inner();
+    if (problem) {
+        forward_log(functions, instanceName, fmi2Fatal, "logStatusFatal", problem);
+        return NULL;
+    }
+    if (!functions) return NULL;
+    Shim *shim = calloc(1, sizeof *shim);
+    if (!shim) return NULL;
+    shim->host = *functions;
+    shim->to_inner = *functions;
+    shim->to_inner.logger = on_inner_log;
+    shim->to_inner.componentEnvironment = shim;
+    shim->logging_on = loggingOn;
+    /* pythonfmu logs only with logging on; the shim filters instead, so errors always arrive. */
+    shim->inner = inner_fmi2Instantiate(instanceName, fmuType, fmuGUID, fmuResourceLocation, &shim->to_inner, visible, fmi2True);
+    if (!shim->inner) {
+        free(shim);
+        return NULL;
+    }
+    return shim;
+}
+
+void fmi2FreeInstance(fmi2Component c)
+{
+    if (!c) return;
+    inner_fmi2FreeInstance(SHIM->inner);
+    free(SHIM);
+}
+
+fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean loggingOn, size_t nCategories, const fmi2String categories[])
+{
+    (void)nCategories; (void)categories;
+    SHIM->logging_on = loggingOn;
+    return fmi2OK;
+}
+
+fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefined, fmi2Real tolerance,
+                               fmi2Real startTime, fmi2Boolean stopTimeDefined, fmi2Real stopTime)
+{ BEGIN FORWARD(inner_fmi2SetupExperiment(shim->inner, toleranceDefined, tolerance, startTime, stopTimeDefined, stopTime)); }
+
+fmi2Status fmi2EnterInitializationMode(fmi2Component c) { BEGIN FORWARD(inner_fmi2EnterInitializationMode(shim->inner)); }
+fmi2Status fmi2ExitInitializationMode(fmi2Component c) { BEGIN FORWARD(inner_fmi2ExitInitializationMode(shim->inner)); }
+fmi2Status fmi2Terminate(fmi2Component c) { BEGIN FORWARD(inner_fmi2Terminate(shim->inner)); }
+fmi2Status fmi2Reset(fmi2Component c) { BEGIN FORWARD(inner_fmi2Reset(shim->inner)); }
+
+#define GETSET(name, type) \
+    fmi2Status name(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, type value[]) \
+    { BEGIN FORWARD(inner_##name(shim->inner, vr, nvr, value)); }
+GETSET(fmi2GetReal, fmi2Real)
+GETSET(fmi2GetInteger, fmi2Integer)
+GETSET(fmi2GetBoolean, fmi2Boolean)
+GETSET(fmi2GetString, fmi2String)
+GETSET(fmi2SetReal, const fmi2Real)
+GETSET(fmi2SetInteger, const fmi2Integer)
+GETSET(fmi2SetBoolean, const fmi2Boolean)
+GETSET(fmi2SetString, const fmi2String)
+#undef GETSET
+
+fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *state) { BEGIN FORWARD(inner_fmi2GetFMUstate(shim->inner, state)); }
+fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate state) { BEGIN FORWARD(inner_fmi2SetFMUstate(shim->inner, state)); }
+fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *state) { BEGIN FORWARD(inner_fmi2FreeFMUstate(shim->inner, state)); }
+fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate state, size_t *size)
+{ BEGIN FORWARD(inner_fmi2SerializedFMUstateSize(shim->inner, state, size)); }
+fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate state, fmi2Byte bytes[], size_t size)
+{ BEGIN FORWARD(inner_fmi2SerializeFMUstate(shim->inner, state, bytes, size)); }
+fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte bytes[], size_t size, fmi2FMUstate *state)
+{ BEGIN FORWARD(inner_fmi2DeSerializeFMUstate(shim->inner, bytes, size, state)); }
+
+fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReference vUnknown[], size_t nUnknown,
+                                        const fmi2ValueReference vKnown[], size_t nKnown, const fmi2Real dvKnown[], fmi2Real dvUnknown[])
+{ BEGIN FORWARD(inner_fmi2GetDirectionalDerivative(shim->inner, vUnknown, nUnknown, vKnown, nKnown, dvKnown, dvUnknown)); }
+fmi2Status fmi2SetRealInputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Integer order[], const fmi2Real value[])
+{ BEGIN FORWARD(inner_fmi2SetRealInputDerivatives(shim->inner, vr, nvr, order, value)); }
+fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Integer order[], fmi2Real value[])
+{ BEGIN FORWARD(inner_fmi2GetRealOutputDerivatives(shim->inner, vr, nvr, order, value)); }
+
+fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2Real communicationStepSize, fmi2Boolean noSetFMUStatePriorToCurrentPoint)
+{ BEGIN FORWARD(inner_fmi2DoStep(shim->inner, currentCommunicationPoint, communicationStepSize, noSetFMUStatePriorToCurrentPoint)); }
+fmi2Status fmi2CancelStep(fmi2Component c) { BEGIN FORWARD(inner_fmi2CancelStep(shim->inner)); }
+
+fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind s, fmi2Status *value) { BEGIN FORWARD(inner_fmi2GetStatus(shim->inner, s, value)); }
+fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind s, fmi2Real *value) { BEGIN FORWARD(inner_fmi2GetRealStatus(shim->inner, s, value)); }
+fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind s, fmi2Integer *value) { BEGIN FORWARD(inner_fmi2GetIntegerStatus(shim->inner, s, value)); }
+fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind s, fmi2Boolean *value) { BEGIN FORWARD(inner_fmi2GetBooleanStatus(shim->inner, s, value)); }
+fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind s, fmi2String *value) { BEGIN FORWARD(inner_fmi2GetStringStatus(shim->inner, s, value)); }
