@@ -5,6 +5,7 @@ Every user error ends in a one-line message on stderr and a non-zero exit, never
 from __future__ import annotations
 
 import argparse
+import contextlib
 import math
 import sys
 from pathlib import Path
@@ -87,48 +88,172 @@ def _parse_set(items: list[str]) -> dict:
     return overrides
 
 
-def cmd_run(system: str | None, controller: str, stop_time: float, step: float, set_: list[str], algorithm: str,
-            output: str | None, output_interval: float | None, fmu_dir: str, horizon: float) -> int:
-    from fmu_src.metrics import joint_figures
-
+def _paper_system(controller: str, fmu_dir: str):
     from .build import FMUS, build_all
-    from .master import Master
-    from .recording import write_csv
-    from .report import comparison_table
     from .system import paper_system
 
-    if system is not None:
-        raise UsageError("reading a SYSTEM file (SSP) is not available yet; run without SYSTEM for the paper's system")
     missing = [n for n in FMUS if not (Path(fmu_dir) / f"{n}.fmu").exists()]
     if missing:
         print(f"building the FMUs into {fmu_dir}/", file=sys.stderr)
         build_all(fmu_dir)
-    sysdef = paper_system(controller, fmu_dir)
-    sysdef.stop_time, sysdef.step = stop_time, step
-    sysdef.parameters.update(_parse_set(set_))
-    interval = 1
-    if output_interval is not None:
-        interval = round(output_interval / step)
-        if interval < 1 or abs(interval * step - output_interval) > 1e-9 * output_interval:
-            raise UsageError(f"--output-interval {output_interval:g} must be a whole multiple of --step {step:g}")
-    with Master(sysdef, algorithm=algorithm) as master:
+    return paper_system(controller, fmu_dir)
+
+
+def _configure(system, stop_time, step, set_):
+    if stop_time is not None:
+        system.stop_time = stop_time
+    if step is not None:
+        system.step = step
+    system.parameters.update(_parse_set(set_))
+    return system
+
+
+def _interval_steps(output_interval: float | None, step: float) -> int:
+    if output_interval is None:
+        return 1
+    interval = round(output_interval / step)
+    if interval < 1 or abs(interval * step - output_interval) > 1e-9 * output_interval:
+        raise UsageError(f"--output-interval {output_interval:g} must be a whole multiple of --step {step:g}")
+    return interval
+
+
+def _law_label(system) -> str | None:
+    """The law of the paper's system ("APIDSM", ...), from the controller FMU's file name."""
+    path = system.components.get("controller")
+    stem = Path(path).stem if path else ""
+    return stem[: -len("Controller")] if stem.endswith("Controller") else None
+
+
+def _figures(result, horizon: float):
+    """IAE/ITAE/TV of the paper's closed loop, if ``result`` is one (controller.e/tau recorded)."""
+    from fmu_src.metrics import joint_figures
+
+    needed = ("controller.e[1]", "controller.e[2]", "controller.tau[1]", "controller.tau[2]")
+    if not all(c in result.columns for c in needed):
+        return None
+    time = result.column("time")
+    error = list(zip(result.column(needed[0]), result.column(needed[1])))
+    tau = list(zip(result.column(needed[2]), result.column(needed[3])))
+    return joint_figures(time, error, tau, min(horizon, time[-1]))
+
+
+def _simulate(system, algorithm: str, record, quiet: bool, output: str | None, interval: int):
+    """Run ``system``; on a fault or Ctrl-C write what was recorded (when ``output``) and re-raise."""
+    from .master import Master
+    from .progress import Progress
+    from .recording import write_csv
+
+    with Master(system, algorithm=algorithm, record=record) as master, Progress(enabled=not quiet) as progress:
         try:
-            result = master.run()
+            result = master.run(progress=progress.update)
         except (CosimError, KeyboardInterrupt) as exc:
             partial = getattr(exc, "partial_result", None)
             if output and partial is not None and partial.rows:
                 write_csv(output, partial.columns, partial.rows, interval)
                 print(f"wrote {len(partial.rows)} rows up to t = {partial.rows[-1][0]:g} s to {output}", file=sys.stderr)
             raise
+    if result.stopped:
+        print(f"note: the run ended early: {result.stopped}", file=sys.stderr)
     if output:
         write_csv(output, result.columns, result.rows, interval)
         print(f"wrote {output}")
-    time = result.column("time")
-    error = list(zip(result.column("controller.e[1]"), result.column("controller.e[2]")))
-    tau = list(zip(result.column("controller.tau[1]"), result.column("controller.tau[2]")))
-    law = {"apidsm": "APIDSM", "itsm": "ITSM", "anftsm": "ANFTSM"}[controller]
-    print(comparison_table({law: joint_figures(time, error, tau, min(horizon, stop_time))}, min(horizon, stop_time)))
+    return result
+
+
+def cmd_run(system: str | None, controller: str, stop_time: float | None, step: float | None, set_: list[str],
+            algorithm: str, output: str | None, output_interval: float | None, record: list[str], fmu_dir: str,
+            horizon: float, quiet: bool) -> int:
+    from .report import comparison_table
+    from .ssp import open_system
+
+    if system is not None and controller is not None:
+        raise UsageError("--controller chooses the law of the built-in paper system; a SYSTEM file brings its own")
+    with contextlib.ExitStack() as stack:
+        sysdef = stack.enter_context(open_system(system)) if system else _paper_system(controller or "apidsm", fmu_dir)
+        _configure(sysdef, stop_time, step, set_)
+        interval = _interval_steps(output_interval, sysdef.step)
+        result = _simulate(sysdef, algorithm, record or None, quiet, output, interval)
+        label = _law_label(sysdef)
+    figures = _figures(result, horizon)
+    if figures is not None:
+        print(comparison_table({label or "controller": figures}, min(horizon, result.rows[-1][0])))
+    else:
+        print(f"ran {len(result.rows) - 1} steps to t = {result.rows[-1][0]:g} s; {len(result.columns) - 1} outputs recorded")
     return 0
+
+
+def cmd_export(controller: str, out: str, stop_time: float | None, step: float | None, set_: list[str], fmu_dir: str) -> int:
+    from .master import Master
+    from .ssp import write_ssp
+
+    system = _configure(_paper_system(controller, fmu_dir), stop_time, step, set_)
+    Master(system).close()  # the same checks as a run: names, causalities, units, overrides
+    print(write_ssp(system, out, name=f"paper-{controller}"))
+    return 0
+
+
+def _time_grid(p) -> None:
+    p.add_argument("--stop-time", type=_positive_float("--stop-time"), help="s (default: the system's; 10 for the paper)")
+    p.add_argument("--step", type=_positive_float("--step"), help="communication step, s (default: the system's; 1e-3)")
+
+
+def _overrides(p) -> None:
+    p.add_argument("--set", dest="set_", action="append", default=[], metavar="INSTANCE.VAR=VALUE",
+                   help="override a parameter or start value, e.g. plant.m2=1.8 (repeatable)")
+
+
+def _fmu_dir(p) -> None:
+    p.add_argument("--fmu-dir", default="dist", help="where the FMUs are (built there if missing; default dist/)")
+
+
+def cmd_compare(stop_time: float | None, step: float | None, set_: list[str], horizon: float, json_file: str | None,
+                plots: str | None, algorithm: str, fmu_dir: str, quiet: bool) -> int:
+    from .report import chattering_summary, comparison_table, write_json
+
+    if stop_time is not None and horizon > stop_time:
+        raise UsageError(f"--horizon {horizon:g} must not exceed --stop-time {stop_time:g}")
+    runs, figures = {}, {}
+    for controller in CONTROLLERS:
+        system = _configure(_paper_system(controller, fmu_dir), stop_time, step, set_)
+        label = _law_label(system)
+        if not quiet:
+            print(f"co-simulating {label} ...", file=sys.stderr)
+        runs[label] = _simulate(system, algorithm, None, quiet, None, 1)
+        figures[label] = _figures(runs[label], horizon)
+    print(comparison_table(figures, horizon))
+    print(chattering_summary(figures))
+    if json_file:
+        write_json(json_file, figures)
+        print(f"wrote {json_file}")
+    if plots:
+        from .plots import write_figures
+
+        for path in write_figures(runs, plots):
+            print(f"wrote {path}")
+    return 0
+
+
+def cmd_validate(fmus: list[str], fmu_dir: str) -> int:
+    from .build import FMUS, build_all
+    from .validate import problems
+
+    if not fmus:
+        missing = [n for n in FMUS if not (Path(fmu_dir) / f"{n}.fmu").exists()]
+        if missing:
+            print(f"building the FMUs into {fmu_dir}/", file=sys.stderr)
+            build_all(fmu_dir)
+        fmus = [str(Path(fmu_dir) / f"{n}.fmu") for n in FMUS]
+    total = 0
+    for path in fmus:
+        if not Path(path).is_file():
+            found = ["no such file"]
+        else:
+            found = problems(path)
+        total += len(found)
+        print(f"{path}: {'ok' if not found else f'{len(found)} problem(s)'}")
+        for problem in found:
+            print(f"  - {problem}")
+    return min(total, 125)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -147,19 +272,44 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default="dist", help="output folder (default dist/)")
     p.set_defaults(execute=cmd_build)
 
-    p = sub.add_parser("run", help="co-simulate the paper's system (plant FMU + controller FMU)")
-    p.add_argument("system", nargs="?", help="system file (SSP; not yet available)")
-    p.add_argument("--controller", choices=CONTROLLERS, default="apidsm")
-    p.add_argument("--stop-time", type=_positive_float("--stop-time"), default=10.0, help="s (default 10)")
-    p.add_argument("--step", type=_positive_float("--step"), default=1e-3, help="communication step, s (default 1e-3)")
-    p.add_argument("--set", dest="set_", action="append", default=[], metavar="INSTANCE.VAR=VALUE",
-                   help="override a parameter or start value, e.g. plant.m2=1.8 (repeatable)")
+    p = sub.add_parser("run", help="co-simulate the paper's system, or the system in an SSP file")
+    p.add_argument("system", nargs="?", metavar="SYSTEM", help="a .ssp archive, a .ssd file or a folder with SystemStructure.ssd")
+    p.add_argument("--controller", choices=CONTROLLERS, help="law of the built-in paper system (default apidsm)")
+    _time_grid(p)
+    _overrides(p)
     p.add_argument("--algorithm", choices=("gauss-seidel", "jacobi"), default="gauss-seidel")
-    p.add_argument("--output", metavar="FILE.csv", help="write every output at the communication points")
+    p.add_argument("--output", metavar="FILE.csv", help="write the recorded outputs at the communication points")
     p.add_argument("--output-interval", type=_positive_float("--output-interval"), help="record every H s (a multiple of --step)")
+    p.add_argument("--record", action="append", default=[], metavar="PATTERN",
+                   help="record only outputs matching instance.variable patterns, e.g. 'plant.*' (repeatable)")
     p.add_argument("--horizon", type=_positive_float("--horizon"), default=2.0, help="IAE/ITAE horizon, s (default 2)")
-    p.add_argument("--fmu-dir", default="dist", help="where the FMUs are (built there if missing; default dist/)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    _fmu_dir(p)
     p.set_defaults(execute=cmd_run)
+
+    p = sub.add_parser("validate", help="check FMUs: FMPy's validation plus ours; exit code = number of problems")
+    p.add_argument("fmus", nargs="*", metavar="FMU", help="FMU files (default: the four built ones in --fmu-dir)")
+    _fmu_dir(p)
+    p.set_defaults(execute=cmd_validate)
+
+    p = sub.add_parser("compare", help="co-simulate the three laws: Table 3, chattering, figures 4-13")
+    _time_grid(p)
+    _overrides(p)
+    p.add_argument("--horizon", type=_positive_float("--horizon"), default=2.0, help="IAE/ITAE horizon, s (default 2)")
+    p.add_argument("--json", dest="json_file", metavar="FILE", help="write the figures as JSON (same shape as cosim reference --json)")
+    p.add_argument("--plots", metavar="DIR", help="write PNG figures matching the paper's figures 4-13 into DIR")
+    p.add_argument("--algorithm", choices=("gauss-seidel", "jacobi"), default="gauss-seidel")
+    p.add_argument("--quiet", action="store_true", help="no progress output")
+    _fmu_dir(p)
+    p.set_defaults(execute=cmd_compare)
+
+    p = sub.add_parser("export", help="write the paper's system as an SSP archive with the FMUs inside")
+    p.add_argument("--controller", choices=CONTROLLERS, default="apidsm")
+    p.add_argument("--out", required=True, metavar="FILE.ssp")
+    _time_grid(p)
+    _overrides(p)
+    _fmu_dir(p)
+    p.set_defaults(execute=cmd_export)
     return parser
 
 

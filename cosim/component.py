@@ -2,14 +2,19 @@
 every FMI call passing through one choke point that turns a bad status into an FMUError."""
 from __future__ import annotations
 
+import shutil
+import tempfile
 from dataclasses import dataclass, replace
+from pathlib import Path
 
-from fmpy import extract, read_model_description
+from fmpy import read_model_description
 from fmpy.fmi1 import FMICallException, calloc, free
 from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
-                       fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
+                       fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, fmi2Error, fmi2Fatal,
+                       fmi2LastSuccessfulTime, fmi2Terminated)
 
-from .errors import ConfigurationError, FMUError
+from .archive import extract_archive, parse_xml
+from .errors import ConfigurationError, FMUError, UsageError
 
 STATUS = ["fmi2OK", "fmi2Warning", "fmi2Discard", "fmi2Error", "fmi2Fatal", "fmi2Pending"]
 
@@ -29,12 +34,30 @@ class Variable:
 class Component:
     """An instantiated FMU named ``instance``; ``time`` is kept for error messages."""
 
-    def __init__(self, instance: str, path: str, unzip_dir: str | None = None, log=None):
+    def __init__(self, instance: str, path: str):
         self.instance = instance
         self.path = str(path)
+        self._instantiated = False
+        self.unzip_dir = tempfile.mkdtemp(prefix="cosim-fmu-")
         try:
-            self.md = read_model_description(self.path)
-        except Exception as exc:  # fmpy raises plain exceptions for unreadable archives
+            self._load()
+        except BaseException:
+            shutil.rmtree(self.unzip_dir, ignore_errors=True)
+            raise
+
+    def _load(self) -> None:
+        """Extract the (untrusted) archive, refuse hostile XML, then let fmpy read it."""
+        instance = self.instance
+        if not Path(self.path).is_file():
+            raise ConfigurationError(f"instance {instance!r}: FMU {self.path!r} does not exist")
+        try:
+            extract_archive(self.path, self.unzip_dir, required="modelDescription.xml")
+            parse_xml(Path(self.unzip_dir) / "modelDescription.xml")
+        except UsageError as exc:
+            raise ConfigurationError(f"instance {instance!r}: {exc}") from None
+        try:
+            self.md = read_model_description(self.unzip_dir)
+        except Exception as exc:  # fmpy raises plain exceptions for invalid descriptions
             raise ConfigurationError(f"instance {instance!r}: cannot read FMU {self.path!r}: {exc}") from None
         if self.md.coSimulation is None:
             raise ConfigurationError(f"instance {instance!r}: {self.path!r} is not a co-simulation FMU")
@@ -44,11 +67,10 @@ class Component:
         for u in self.md.outputs:
             deps = None if u.dependencies is None else tuple(d.name for d in u.dependencies)
             self.variables[u.variable.name] = replace(self.variables[u.variable.name], dependencies=deps)
-        self.unzip_dir = unzip_dir or extract(self.path)
         self.time = 0.0
         self.fmu = FMU2Slave(guid=self.md.guid, unzipDirectory=self.unzip_dir,
                              modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName=instance)
-        self._instantiated = False
+        self.failed = None  # None, "fmi2Error" or "fmi2Fatal": what the standard still allows depends on it
         self.messages: list[tuple[int, str]] = []
         self._callbacks = fmi2CallbackFunctions()
         self._callbacks.logger = fmi2CallbackLoggerTYPE(self._on_log)
@@ -83,10 +105,24 @@ class Component:
         try:
             return getattr(self.fmu, function)(*args)
         except FMICallException as exc:
+            if exc.status >= fmi2Error:
+                self.failed = max(self.failed or "", STATUS[exc.status])  # "fmi2Fatal" > "fmi2Error"
             name = "fmi2" + function[0].upper() + function[1:]
             raise FMUError(self.instance, name, self.time, STATUS[exc.status], self._last_problem()) from None
         except OSError as exc:
+            self.failed = STATUS[fmi2Fatal]
             raise FMUError(self.instance, function, self.time, "a crash", str(exc)) from None
+
+    def discard_details(self) -> tuple[bool, float | None]:
+        """After fmi2DoStep returned fmi2Discard: (does the FMU ask to terminate, its last
+        successful time), each from fmi2Get*Status where the FMU supports it."""
+        results = []
+        for getter, kind in (("getBooleanStatus", fmi2Terminated), ("getRealStatus", fmi2LastSuccessfulTime)):
+            try:
+                results.append(getattr(self.fmu, getter)(kind))
+            except FMICallException:
+                results.append(None)
+        return bool(results[0]), results[1]
 
     def instantiate(self, start_time: float, stop_time: float) -> None:
         self.time = start_time
@@ -109,10 +145,19 @@ class Component:
         return self.call(getter, [v.value_reference])[0]
 
     def free(self) -> None:
-        if self._instantiated:
-            self._instantiated = False
-            try:
-                self.fmu.terminate()
-            except Exception:  # a failed instance may refuse; freeing must go on
-                pass
-            self.fmu.freeInstance()
+        """Terminate and free, as far as the standard allows: nothing after fmi2Fatal (the
+        instance is gone; pythonfmu has already released it), no terminate after fmi2Error.
+        The extracted files are removed in any case."""
+        try:
+            if self._instantiated:
+                self._instantiated = False
+                if self.failed == STATUS[fmi2Fatal]:
+                    return
+                if self.failed is None:
+                    try:
+                        self.fmu.terminate()
+                    except Exception:  # a failed instance may refuse; freeing must go on
+                        pass
+                self.fmu.freeInstance()
+        finally:
+            shutil.rmtree(self.unzip_dir, ignore_errors=True)

@@ -27,3 +27,4 @@ class FMUError(CosimError):
         self.function = function
         self.time = time
         self.status = status
+        self.detail = detail

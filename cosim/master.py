@@ -9,11 +9,12 @@ then the outputs are recorded and every component steps from t_k to t_k+1.
 """
 from __future__ import annotations
 
+import fnmatch
 import math
 from dataclasses import dataclass
 
 from .component import Component
-from .errors import ConfigurationError, CosimError, UsageError
+from .errors import ConfigurationError, CosimError, FMUError, UsageError
 from .ordering import order_connections
 from .system import Connection, System
 
@@ -38,6 +39,7 @@ class Result:
     columns: list[str]
     rows: list[list[float]]
     stopped: str | None = None  # why the run ended early, if it did
+    terminated: bool = False  # it ended early because an FMU asked to terminate (not an error)
 
     def column(self, name: str) -> list[float]:
         j = self.columns.index(name)
@@ -89,21 +91,42 @@ class Master:
                 raise ConfigurationError(f"cannot set {ref!r}: causality {var.causality!r}, variability {var.variability!r}")
 
     def _recorded(self, record):
+        """Every output, or those ``record`` names: each entry an "instance.variable" (any
+        causality) or else a shell pattern over the outputs ("plant.*", "*.tau[[]1]")."""
+        everything = [(f"{n}.{v.name}", c, v) for n, c in self.components.items() for v in c.outputs]
         if record is None:
-            return [(f"{n}.{v.name}", c, v) for n, c in self.components.items() for v in c.outputs]
-        return [(ref, *self._endpoint(ref)) for ref in record]
+            return everything
+        chosen = {}
+        for entry in record:
+            instance, _, variable = entry.partition(".")
+            if instance in self.components and variable in self.components[instance].variables:
+                chosen[entry] = (entry, *self._endpoint(entry))
+                continue
+            matches = [item for item in everything if fnmatch.fnmatchcase(item[0], entry)]
+            if not matches:
+                raise UsageError(f"record {entry!r} names no variable and matches no output")
+            chosen.update((item[0], item) for item in matches)
+        return list(chosen.values())
+
+    @staticmethod
+    def _read(comp: Component, var) -> object:
+        """An output's value; a non-finite Real is a fault of that FMU, reported as such."""
+        value = comp.get_value(var.name)
+        if var.type == "Real" and not math.isfinite(value):
+            raise FMUError(comp.instance, "fmi2GetReal", comp.time, "fmi2OK", f"but {var.name} = {value!r} is not finite")
+        return value
 
     def _transfer(self) -> None:
         if self.algorithm == "jacobi":
-            values = [src.get_value(out.name) for src, out, _, _ in self._links]
+            values = [self._read(src, out) for src, out, _, _ in self._links]
             for (_, _, dst, inp), value in zip(self._links, values):
                 dst.set_value(inp.name, value)
             return
         for src, out, dst, inp in self._links:
-            dst.set_value(inp.name, src.get_value(out.name))
+            dst.set_value(inp.name, self._read(src, out))
 
     def _sample(self, t: float) -> list:
-        return [t] + [comp.get_value(var.name) for _, comp, var in self.recorded]
+        return [t] + [self._read(comp, var) for _, comp, var in self.recorded]
 
     def run(self, round_stop: bool = False, progress=None) -> Result:
         s = self.system
@@ -123,9 +146,8 @@ class Master:
                     comp.time = t
                 self._transfer()
                 result.rows.append(self._sample(t))
-                if k < n:
-                    for comp in self.components.values():
-                        comp.call("doStep", t, s.step, True)
+                if k < n and not self._step_all(t, s.step, result):
+                    break
                 if progress:
                     progress(k, n)
         except (CosimError, KeyboardInterrupt) as exc:
@@ -133,6 +155,31 @@ class Master:
             exc.partial_result = result
             raise
         return result
+
+    def _step_all(self, t: float, h: float, result: Result) -> bool:
+        """Step every component from t to t + h; False when one asked to terminate.
+
+        fmi2Discard, per the standard: the FMU completed only part of the step.  If it reports
+        fmi2Terminated (pythonfmu's FMUs always do after a refused step) and logged no error, it
+        wants the simulation to end, and the run ends there normally; otherwise a fixed-step
+        master without rollback cannot continue, so the run stops with an error."""
+        for comp in self.components.values():
+            logged = len(comp.messages)
+            try:
+                comp.call("doStep", t, h, True)
+            except FMUError as exc:
+                if exc.status != "fmi2Discard":
+                    raise
+                terminate, last = comp.discard_details()
+                where = f"; its last successful time is {last:.9g} s" if last is not None else ""
+                if terminate and not any(status >= 3 for status, _ in comp.messages[logged:]):
+                    result.stopped = f"instance {comp.instance!r} asked to terminate at t = {t:.9g} s{where}"
+                    result.terminated = True
+                    return False
+                raise FMUError(comp.instance, "fmi2DoStep", t, "fmi2Discard",
+                               (exc.detail or "the step was not completed") + where
+                               + "; a fixed-step master cannot repeat the step") from None
+        return True
 
     def close(self) -> None:
         for comp in self.components.values():

@@ -31,6 +31,17 @@ def comparison_table(results: dict, horizon: float, tv_from: float = 0.5) -> str
     return "\n".join(lines)
 
 
+def chattering_summary(results: dict, reference: str = "APIDSM") -> str:
+    """One line per law: its torque's total variation per second against ``reference``'s."""
+    if reference not in results or any(j["TV"] is None for j in results[reference].values()):
+        return "chattering: the run is too short to measure (TV needs samples after 0.5 s)"
+    lines = ["chattering (torque total variation per second after 0.5 s, relative to " + reference + "):"]
+    for law, joints in results.items():
+        ratios = [joints[j]["TV"] / results[reference][j]["TV"] for j in joints if joints[j]["TV"] is not None and results[reference][j]["TV"]]
+        lines.append(f"  {law:<8} " + "  ".join(f"joint {j[-1]}: {joints[j]['TV']:9.1f} N m/s ({r:6.1f}x)" for j, r in zip(joints, ratios)))
+    return "\n".join(lines)
+
+
 def write_atomically(path: str | os.PathLike, text: str) -> None:
     """Write ``text`` to ``path`` so that a reader sees the old file or the whole new one."""
     path = Path(path)

@@ -162,6 +162,10 @@ class Slave(Fmi2Slave):
         for vr, unit in self._units.items():
             node = root.find(f"ModelVariables/ScalarVariable[@valueReference='{vr}']")
             node[0].set("unit", unit)
+        for node in root.findall("ModelVariables/ScalarVariable"):
+            value = self.values.get(node.get("name"))
+            if isinstance(value, float) and node[0].get("start") is not None:
+                node[0].set("start", repr(value))  # exact; pythonfmu writes 16 digits (5/3 -> ...667)
         if self._units:
             root.insert(1, unit_definitions(set(self._units.values())))
         root.remove(root.find("ModelStructure"))

@@ -45,3 +45,42 @@ def test_user_errors_are_one_line_without_traceback(fmus, tmp_path, args, words)
     assert proc.returncode != 0
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and words in lines[0], proc.stderr
+
+
+def test_export_then_run_the_archive_gives_the_built_in_run(fmus, tmp_path):
+    fmu_dir = str(next(iter(fmus.values())).parent)
+    common = ["--stop-time", "0.2", "--set", "plant.m2=1.7", "--fmu-dir", fmu_dir]
+    assert cosim("export", "--controller", "anftsm", "--out", "s.ssp", *common, cwd=tmp_path).returncode == 0
+    from_file = cosim("run", "s.ssp", "--output", "a.csv", "--quiet", cwd=tmp_path)
+    built_in = cosim("run", "--controller", "anftsm", *common, "--output", "b.csv", cwd=tmp_path)
+    assert from_file.returncode == 0 and built_in.returncode == 0, from_file.stderr + built_in.stderr
+    assert (tmp_path / "a.csv").read_text() == (tmp_path / "b.csv").read_text()
+    assert "ANFTSM" in from_file.stdout  # the law is recognised from the controller FMU
+
+
+def test_record_patterns_choose_the_columns(fmus, tmp_path):
+    fmu_dir = str(next(iter(fmus.values())).parent)
+    proc = cosim("run", "--stop-time", "0.01", "--record", "plant.*", "--record", "controller.tau[[]1]",
+                 "--output", "r.csv", "--fmu-dir", fmu_dir, cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    header = (tmp_path / "r.csv").read_text().splitlines()[0].split(",")
+    assert header == ["time", "plant.q[1]", "plant.q[2]", "plant.qdot[1]", "plant.qdot[2]", "controller.tau[1]"]
+    assert "ran 10 steps" in proc.stdout  # no IAE table without the error columns
+
+
+@pytest.mark.parametrize(
+    "args, words",
+    [
+        (["run", "missing.ssp"], "'missing.ssp' does not exist"),
+        (["run", "x.ssp", "--controller", "itsm"], "a SYSTEM file brings its own"),
+        (["run", "--record", "plant.nope*"], "matches no output"),
+        (["export", "--out", "x.zip"], "must end in .ssp"),
+        (["compare", "--stop-time", "1", "--horizon", "2"], "--horizon 2 must not exceed"),
+    ],
+)
+def test_more_user_errors_are_one_line(fmus, tmp_path, args, words):
+    (tmp_path / "x.ssp").write_bytes(b"")
+    fmu_dir = str(next(iter(fmus.values())).parent)
+    proc = cosim(*args, "--fmu-dir", fmu_dir, cwd=tmp_path)
+    lines = proc.stderr.strip().splitlines()
+    assert proc.returncode != 0 and len(lines) == 1 and words in lines[0], proc.stderr

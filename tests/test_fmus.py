@@ -226,3 +226,14 @@ def test_plant_matches_scipy_with_held_torque(fmus):
         worst = max(worst, np.abs(np.array(plant.get(["q[1]", "q[2]"])) - x[:2]).max())
     plant.free()
     assert worst < 1e-7
+
+
+@pytest.mark.parametrize("name", ["TwoLinkArm", "APIDSMController", "ITSMController", "ANFTSMController"])
+def test_start_values_in_the_model_description_are_exactly_the_fmus_defaults(fmus, name):
+    """A tool that applies the XML's start values (most do) must get the FMU's own defaults to
+    the bit: pythonfmu alone writes 16 digits, so 5/3 came out as 1.666666666666667."""
+    inst = Instance(fmus[name], "starts")
+    reals = [v for v in inst.md.modelVariables if v.type == "Real" and v.start is not None]
+    values = inst.get([v.name for v in reals])
+    assert [float(v.start) for v in reals] == values
+    inst.free()

@@ -1,0 +1,82 @@
+"""Archives and XML from elsewhere are untrusted.
+
+``extract_archive`` refuses, before writing anything, a file that is not a zip, an entry that
+would land outside the target folder (``../``, an absolute path, a drive letter), a symbolic
+link, and an archive that inflates beyond a size limit.  ``parse_xml`` refuses DTDs, entity
+declarations and external references (defusedxml), so neither entity expansion nor an external
+entity can reach the parser.
+"""
+from __future__ import annotations
+
+import shutil
+import stat
+import zipfile
+from pathlib import Path, PurePosixPath
+
+import defusedxml.ElementTree as SafeET
+from defusedxml import DefusedXmlException
+
+from .errors import UsageError
+
+MAX_INFLATED = 4 << 30  # 4 GiB: far above any FMU here, far below a zip bomb
+
+
+def _unsafe_reason(info: zipfile.ZipInfo) -> str | None:
+    name = info.filename
+    if name.startswith(("/", "\\")) or (len(name) > 1 and name[1] == ":"):
+        return "is an absolute path"
+    if ".." in PurePosixPath(name.replace("\\", "/")).parts:
+        return "leaves the extraction folder (..)"
+    if stat.S_ISLNK(info.external_attr >> 16):
+        return "is a symbolic link"
+    return None
+
+
+def check_archive(path: str | Path, required: str | None = None) -> list[zipfile.ZipInfo]:
+    """The entries of the zip archive ``path`` once every one is found safe."""
+    path = Path(path)
+    if not zipfile.is_zipfile(path):
+        raise UsageError(f"{path.name}: not a zip archive")
+    try:
+        with zipfile.ZipFile(path) as z:
+            infos = z.infolist()
+    except (zipfile.BadZipFile, OSError) as exc:
+        raise UsageError(f"{path.name}: unreadable zip archive: {exc}") from None
+    for info in infos:
+        reason = _unsafe_reason(info)
+        if reason:
+            raise UsageError(f"{path.name}: refused: entry {info.filename!r} {reason}")
+    total = sum(info.file_size for info in infos)
+    if total > MAX_INFLATED:
+        raise UsageError(f"{path.name}: refused: it would inflate to {total} bytes (limit {MAX_INFLATED})")
+    if required and required not in {info.filename for info in infos}:
+        raise UsageError(f"{path.name}: refused: it holds no {required}")
+    return infos
+
+
+def extract_archive(path: str | Path, target: str | Path, required: str | None = None) -> None:
+    """Extract the checked archive ``path`` into the existing folder ``target``."""
+    infos = check_archive(path, required)
+    target = Path(target).resolve()
+    with zipfile.ZipFile(path) as z:
+        for info in infos:
+            destination = (target / info.filename).resolve()
+            if not destination.is_relative_to(target):  # belt and braces after the checks
+                raise UsageError(f"{Path(path).name}: refused: entry {info.filename!r} leaves the extraction folder")
+            if info.is_dir():
+                destination.mkdir(parents=True, exist_ok=True)
+                continue
+            destination.parent.mkdir(parents=True, exist_ok=True)
+            with z.open(info) as source, open(destination, "wb") as sink:
+                shutil.copyfileobj(source, sink)
+
+
+def parse_xml(path: str | Path):
+    """The root element of the XML file ``path``, parsed without DTDs or entities."""
+    path = Path(path)
+    try:
+        return SafeET.parse(path, forbid_dtd=True).getroot()
+    except DefusedXmlException as exc:
+        raise UsageError(f"{path.name}: refused: the XML declares a DTD or entities ({type(exc).__name__})") from None
+    except SafeET.ParseError as exc:
+        raise UsageError(f"{path.name}: not well-formed XML: {exc}") from None

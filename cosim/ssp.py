@@ -1,0 +1,222 @@
+"""Systems in the standard SSP 1.0 form: ``SystemStructure.ssd`` alone, or a ``.ssp`` archive
+holding it with the FMUs under ``resources/``.
+
+Written so that libcosim reads it too: the prefixes ssd/ssc/ssv/osp exactly (its parser matches
+them literally), a Connector for every input and output of each component, parameter values
+bound inline, and the communication step as the OSP FixedStepAlgorithm annotation of the
+DefaultExperiment, which is also where this module reads it from.
+"""
+from __future__ import annotations
+
+import contextlib
+import shutil
+import tempfile
+import zipfile
+from pathlib import Path
+from xml.etree import ElementTree as ET
+
+from fmpy import read_model_description
+
+from .archive import extract_archive, parse_xml
+from .errors import UsageError
+from .system import Connection, System
+
+NS = {
+    "ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
+    "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon",
+    "ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues",
+    "osp": "http://opensimulationplatform.com/SSP/OSPAnnotations",
+}
+for _prefix, _uri in NS.items():
+    ET.register_namespace(_prefix, _uri)
+SSD = "SystemStructure.ssd"
+FMU_TYPE = "application/x-fmu-sharedlibrary"
+OSP_ANNOTATION = "com.opensimulationplatform"
+DEFAULT_STEP = 1e-3
+_KINDS = {"Real": float, "Integer": int, "Boolean": bool}
+
+
+def _q(tag: str) -> str:
+    prefix, name = tag.split(":")
+    return f"{{{NS[prefix]}}}{name}"
+
+
+# -- writing ---------------------------------------------------------------------------------
+def _value_text(value) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    return repr(value) if isinstance(value, float) else str(value)
+
+
+def ssd_text(system: System, sources: dict[str, str], name: str = "system") -> str:
+    """The SystemStructure.ssd of ``system``; ``sources`` maps instance -> its FMU's path as
+    written in the file.  Every parameter is bound: its start value, or the system's override."""
+    root = ET.Element(_q("ssd:SystemStructureDescription"), version="1.0", name=name)
+    sysnode = ET.SubElement(root, _q("ssd:System"), name=name)
+    elements = ET.SubElement(sysnode, _q("ssd:Elements"))
+    for instance, path in system.components.items():
+        md = read_model_description(path)
+        comp = ET.SubElement(elements, _q("ssd:Component"), name=instance, type=FMU_TYPE, source=sources[instance])
+        connectors = ET.SubElement(comp, _q("ssd:Connectors"))
+        for v in md.modelVariables:
+            if v.causality in ("input", "output") and v.type in _KINDS:
+                connector = ET.SubElement(connectors, _q("ssd:Connector"), name=v.name, kind=v.causality)
+                ET.SubElement(connector, _q(f"ssc:{v.type}"))
+        parameters = [(v, system.parameters.get(f"{instance}.{v.name}", v.start)) for v in md.modelVariables
+                      if v.causality == "parameter" and v.type in _KINDS and v.start is not None]
+        extra = [ref for ref in system.parameters if ref.startswith(instance + ".")
+                 and ref.partition(".")[2] not in {v.name for v, _ in parameters}]
+        for v in md.modelVariables:  # overrides of start values of inputs
+            if f"{instance}.{v.name}" in extra and v.type in _KINDS:
+                parameters.append((v, system.parameters[f"{instance}.{v.name}"]))
+        if parameters:
+            bindings = ET.SubElement(comp, _q("ssd:ParameterBindings"))
+            binding = ET.SubElement(bindings, _q("ssd:ParameterBinding"))
+            values = ET.SubElement(binding, _q("ssd:ParameterValues"))
+            pset = ET.SubElement(values, _q("ssv:ParameterSet"), version="1.0", name=f"{instance}-parameters")
+            plist = ET.SubElement(pset, _q("ssv:Parameters"))
+            for v, value in parameters:
+                p = ET.SubElement(plist, _q("ssv:Parameter"), name=v.name)
+                if isinstance(value, str):  # a start value as fmpy read it from modelDescription.xml
+                    value = _parse_value(v.type, value, f"{instance}.{v.name} start")
+                ET.SubElement(p, _q(f"ssv:{v.type}"), value=_value_text(_KINDS[v.type](value)))
+    connections = ET.SubElement(sysnode, _q("ssd:Connections"))
+    for c in system.connections:
+        (se, sc), (ee, ec) = Connection.split(c.src), Connection.split(c.dst)
+        ET.SubElement(connections, _q("ssd:Connection"), startElement=se, startConnector=sc, endElement=ee, endConnector=ec)
+    experiment = ET.SubElement(root, _q("ssd:DefaultExperiment"), startTime=repr(system.start_time), stopTime=repr(system.stop_time))
+    annotations = ET.SubElement(experiment, _q("ssd:Annotations"))
+    annotation = ET.SubElement(annotations, _q("ssc:Annotation"), type=OSP_ANNOTATION)
+    algorithm = ET.SubElement(annotation, _q("osp:Algorithm"))
+    ET.SubElement(algorithm, _q("osp:FixedStepAlgorithm"), baseStepSize=repr(system.step))
+    ET.indent(root)
+    return '<?xml version="1.0" encoding="UTF-8"?>\n' + ET.tostring(root, encoding="unicode") + "\n"
+
+
+def write_ssp(system: System, out: str | Path, name: str = "system") -> Path:
+    """Write ``system`` as a .ssp archive with its FMUs inside (resources/<file>.fmu); the file
+    appears whole or not at all."""
+    out = Path(out)
+    if out.suffix.lower() != ".ssp":
+        raise UsageError(f"--out {str(out)!r}: an SSP archive must end in .ssp")
+    sources, files = {}, {}
+    for instance, path in system.components.items():
+        entry = f"resources/{Path(path).name}"
+        if entry in files and files[entry] != Path(path).resolve():
+            raise UsageError(f"two different FMUs are both named {Path(path).name!r}")
+        files[entry] = Path(path).resolve()
+        sources[instance] = entry
+    partial = out.with_name(f".{out.name}.partial")
+    try:
+        with zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as z:
+            z.writestr(SSD, ssd_text(system, sources, name))
+            for entry, path in files.items():
+                z.write(path, entry)
+        partial.replace(out)
+    except BaseException:
+        partial.unlink(missing_ok=True)
+        raise
+    return out
+
+
+# -- reading ---------------------------------------------------------------------------------
+def _parse_value(kind: str, text: str | None, where: str):
+    if text is None:
+        raise UsageError(f"{where}: the value attribute is missing")
+    try:
+        if kind == "Boolean":
+            if text not in ("true", "false", "1", "0"):
+                raise ValueError
+            return text in ("true", "1")
+        return int(text) if kind == "Integer" else float(text)
+    except ValueError:
+        raise UsageError(f"{where}: {text!r} is not a valid {kind}") from None
+
+
+def _attribute(node, name: str, where: str) -> str:
+    value = node.get(name)
+    if value is None:
+        raise UsageError(f"{where}: attribute {name!r} is missing")
+    return value
+
+
+def read_ssd(ssd: Path) -> System:
+    """The system described by ``ssd``; FMU sources are resolved against the .ssd's folder (the
+    root of an .ssp archive) and must stay inside it."""
+    root = parse_xml(ssd)
+    if root.tag != _q("ssd:SystemStructureDescription"):
+        raise UsageError(f"{ssd.name}: the root element is {root.tag!r}, not ssd:SystemStructureDescription")
+    sysnode = root.find("ssd:System", NS)
+    if sysnode is None:
+        raise UsageError(f"{ssd.name}: no ssd:System element")
+    base = ssd.parent.resolve()
+    components, parameters = {}, {}
+    for comp in sysnode.findall("ssd:Elements/ssd:Component", NS):
+        name = _attribute(comp, "name", f"{ssd.name}: a Component")
+        where = f"{ssd.name}: component {name!r}"
+        if name in components:
+            raise UsageError(f"{where} is defined twice")
+        kind = comp.get("type", FMU_TYPE)
+        if kind != FMU_TYPE:
+            raise UsageError(f"{where}: type {kind!r} is not supported (only {FMU_TYPE})")
+        source = _attribute(comp, "source", where)
+        path = (base / source).resolve()
+        if "://" in source or not path.is_relative_to(base):
+            raise UsageError(f"{where}: source {source!r} points outside the system's folder")
+        if not path.is_file():
+            raise UsageError(f"{where}: source {source!r} does not exist")
+        components[name] = str(path)
+        for binding in comp.findall("ssd:ParameterBindings/ssd:ParameterBinding", NS):
+            if binding.get("source"):
+                raise UsageError(f"{where}: parameter files (ParameterBinding source=) are not supported; bind values inline")
+            for p in binding.findall("ssd:ParameterValues/ssv:ParameterSet/ssv:Parameters/ssv:Parameter", NS):
+                pname = _attribute(p, "name", f"{where}: a Parameter")
+                value = [child for child in p if child.tag in {_q(f"ssv:{k}") for k in _KINDS}]
+                if len(value) != 1:
+                    raise UsageError(f"{where}: parameter {pname!r} needs exactly one ssv:Real, ssv:Integer or ssv:Boolean")
+                kind = value[0].tag.rpartition("}")[2]
+                parameters[f"{name}.{pname}"] = _parse_value(kind, value[0].get("value"), f"{where}: parameter {pname!r}")
+    if not components:
+        raise UsageError(f"{ssd.name}: the system has no components")
+    connections = []
+    for c in sysnode.findall("ssd:Connections/ssd:Connection", NS):
+        ends = [_attribute(c, a, f"{ssd.name}: a Connection") for a in ("startElement", "startConnector", "endElement", "endConnector")]
+        for element in (ends[0], ends[2]):
+            if element not in components:
+                raise UsageError(f"{ssd.name}: connection {ends[0]}.{ends[1]} -> {ends[2]}.{ends[3]}: no component named {element!r}")
+        connections.append(Connection(f"{ends[0]}.{ends[1]}", f"{ends[2]}.{ends[3]}"))
+    system = System(components=components, connections=connections, parameters=parameters)
+    experiment = root.find("ssd:DefaultExperiment", NS)
+    if experiment is not None:
+        system.start_time = _parse_value("Real", experiment.get("startTime", "0"), f"{ssd.name}: DefaultExperiment startTime")
+        if experiment.get("stopTime") is not None:
+            system.stop_time = _parse_value("Real", experiment.get("stopTime"), f"{ssd.name}: DefaultExperiment stopTime")
+        for annotation in experiment.findall("ssd:Annotations/ssc:Annotation", NS):
+            if annotation.get("type") == OSP_ANNOTATION:
+                fixed = annotation.find("osp:Algorithm/osp:FixedStepAlgorithm", NS)
+                if fixed is not None:
+                    system.step = _parse_value("Real", fixed.get("baseStepSize"), f"{ssd.name}: FixedStepAlgorithm baseStepSize")
+    return system
+
+
+@contextlib.contextmanager
+def open_system(path: str | Path):
+    """Yield the System in ``path`` (a .ssp archive, a .ssd file, or a folder holding
+    SystemStructure.ssd).  An archive is extracted, checked entry by entry, into a temporary
+    folder that is removed afterwards, also on error."""
+    path = Path(path)
+    if not path.exists():
+        raise UsageError(f"system {str(path)!r} does not exist")
+    if path.is_dir():
+        path = path / SSD
+        if not path.is_file():
+            raise UsageError(f"folder {str(path.parent)!r} holds no {SSD}")
+    if path.suffix.lower() != ".ssp":
+        yield read_ssd(path)
+        return
+    work = Path(tempfile.mkdtemp(prefix="cosim-ssp-"))
+    try:
+        extract_archive(path, work, required=SSD)
+        yield read_ssd(work / SSD)
+    finally:
+        shutil.rmtree(work, ignore_errors=True)

@@ -1,0 +1,72 @@
+"""`cosim compare` and `cosim validate` end to end, in subprocesses."""
+import io
+import json
+import subprocess
+import sys
+import zipfile
+
+import pytest
+
+from cosim.progress import Progress
+
+
+def cosim(*args, cwd):
+    return subprocess.run([sys.executable, "-m", "cosim", *args], capture_output=True, text=True, cwd=cwd)
+
+
+def test_compare_prints_table3_writes_the_reference_json_shape_and_ten_figures(fmus, tmp_path):
+    fmu_dir = str(next(iter(fmus.values())).parent)
+    grid = ["--stop-time", "1", "--horizon", "1"]
+    done = cosim("compare", *grid, "--json", "co.json", "--plots", "figs", "--fmu-dir", fmu_dir, "--quiet", cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    ref = cosim("reference", "--controller", "all", *grid, "--json", "ref.json", cwd=tmp_path)
+    assert ref.returncode == 0, ref.stderr
+    co, mono = json.loads((tmp_path / "co.json").read_text()), json.loads((tmp_path / "ref.json").read_text())
+    assert co.keys() == mono.keys() == {"APIDSM", "ITSM", "ANFTSM"}
+    for law in co:  # the co-simulation is the monolithic loop to the bit, so the figures agree
+        for joint in ("joint1", "joint2"):
+            for key in ("IAE", "ITAE", "TV"):
+                assert co[law][joint][key] == pytest.approx(mono[law][joint][key], rel=1e-9)
+    for word in ("APIDSM", "ITSM", "ANFTSM", "paper", "chattering"):
+        assert word in done.stdout
+    figures = sorted(p.name for p in (tmp_path / "figs").iterdir())
+    assert [f[:5] for f in figures] == [f"fig{n:02d}" for n in range(4, 14)]
+    for f in figures:
+        data = (tmp_path / "figs" / f).read_bytes()
+        assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 10_000
+
+
+def test_validate_passes_our_fmus_and_counts_the_problems_of_others(fmus, tmp_path):
+    fmu_dir = str(next(iter(fmus.values())).parent)
+    ok = cosim("validate", "--fmu-dir", fmu_dir, cwd=tmp_path)
+    assert ok.returncode == 0 and ok.stdout.count(": ok") == 4, ok.stdout + ok.stderr
+    # an FMU whose outputs lost their dependencies, and a file that is not an FMU
+    with zipfile.ZipFile(fmus["TwoLinkArm"]) as src, zipfile.ZipFile(tmp_path / "nodeps.fmu", "w") as dst:
+        for item in src.infolist():
+            data = src.read(item)
+            if item.filename == "modelDescription.xml":
+                data = data.replace(b' dependencies=""', b"")
+            dst.writestr(item, data)
+    (tmp_path / "junk.fmu").write_text("not a zip")
+    bad = cosim("validate", "nodeps.fmu", "junk.fmu", cwd=tmp_path)
+    assert bad.returncode == 4 + 1, bad.stdout  # four plant outputs without dependencies, one non-zip
+    assert "output 'q[1]' declares no dependencies" in bad.stdout and "not a zip archive" in bad.stdout
+
+
+class _Terminal(io.StringIO):
+    def isatty(self):
+        return True
+
+
+def test_the_progress_bar_draws_on_a_terminal_only_and_clears_its_line():
+    term, pipe = _Terminal(), io.StringIO()
+    for stream in (term, pipe):
+        with Progress(stream=stream, delay=0.0) as progress:
+            for k in range(1001):
+                progress.update(k, 1000)
+    assert "100.0%" in term.getvalue() and term.getvalue().endswith("\r")
+    assert pipe.getvalue() == ""
+    quiet = _Terminal()
+    with Progress(enabled=False, stream=quiet, delay=0.0) as progress:
+        progress.update(1000, 1000)
+    assert quiet.getvalue() == ""

@@ -1,0 +1,90 @@
+"""The master facing FMUs that misbehave: each fault is named (instance, FMI function, time),
+what was recorded before it is kept, and the host process survives."""
+import math
+
+import pytest
+
+from cosim.errors import FMUError
+from cosim.master import Master
+from cosim.system import Connection, System
+
+
+def faulty_system(toy_fmus, mode, fault_time=0.3):
+    return System(
+        components={"clock": str(toy_fmus["Integrator"]), "bad": str(toy_fmus["Faulty"])},
+        connections=[Connection("clock.y", "bad.u")],
+        parameters={"bad.mode": mode, "bad.fault_time": fault_time},
+        stop_time=1.0,
+        step=0.1,
+    )
+
+
+def run_until_fault(system):
+    with Master(system) as master:
+        with pytest.raises(FMUError) as info:
+            master.run()
+    return info.value
+
+
+@pytest.mark.parametrize(
+    "mode, function, status, words",
+    [
+        (1, "fmi2DoStep", "fmi2Fatal", "Fatal py exception"),
+        (2, "fmi2GetReal", "fmi2OK", "y = nan is not finite"),
+        (5, "fmi2DoStep", "fmi2Error", "announced error"),
+    ],
+)
+def test_a_fault_is_named_and_the_recorded_rows_are_kept(toy_fmus, mode, function, status, words):
+    exc = run_until_fault(faulty_system(toy_fmus, mode))
+    assert (exc.instance, exc.function, exc.status) == ("bad", function, status)
+    assert math.isclose(exc.time, 0.3, abs_tol=1e-12)
+    assert words in str(exc) and "'bad'" in str(exc) and "t = 0.3" in str(exc)
+    rows = exc.partial_result.rows
+    last = 0.2 if mode == 2 else 0.3  # a NaN output is caught while sampling t = 0.3
+    assert [round(r[0], 12) for r in rows] == [round(0.1 * k, 12) for k in range(round(last / 0.1) + 1)]
+    assert all(math.isfinite(x) for row in rows for x in row)
+    assert exc.partial_result.stopped == str(exc)
+
+
+def test_after_fmi2Fatal_the_master_calls_nothing_more_and_the_process_lives_on(toy_fmus):
+    """pythonfmu releases the slave on fmi2Fatal; freeing it would corrupt the interpreter.
+    Several fatal runs in a row, with garbage collection between, must leave this process sound."""
+    import gc
+
+    for _ in range(5):
+        run_until_fault(faulty_system(toy_fmus, 1, fault_time=0.0))
+        gc.collect()
+    [dict(a=list(range(10))) for _ in range(10_000)]
+    gc.collect()
+
+
+def test_a_refused_step_that_asks_to_terminate_ends_the_run_normally(toy_fmus):
+    """fmi2Discard plus fmi2Terminated = the FMU asks to end the simulation (FMI 2.0, 4.2.3);
+    pythonfmu reports fmi2Terminated after every refused step."""
+    with Master(faulty_system(toy_fmus, 3)) as master:
+        result = master.run()
+    assert result.terminated and "'bad' asked to terminate at t = 0.3" in result.stopped
+    assert [round(r[0], 12) for r in result.rows] == [0.0, 0.1, 0.2, 0.3]
+
+
+def test_a_discard_without_terminated_stops_the_run_with_an_error(toy_fmus, monkeypatch):
+    """A fixed-step master without rollback cannot repeat a partial step.  pythonfmu cannot
+    answer fmi2Terminated = false, so the status query is replaced here."""
+    from cosim.component import Component
+
+    monkeypatch.setattr(Component, "discard_details", lambda self: (False, 0.3))
+    exc = run_until_fault(faulty_system(toy_fmus, 3))
+    assert (exc.instance, exc.function, exc.status) == ("bad", "fmi2DoStep", "fmi2Discard")
+    assert "last successful time is 0.3 s" in str(exc) and "cannot repeat the step" in str(exc)
+    assert round(exc.partial_result.rows[-1][0], 12) == 0.3
+
+
+def test_a_refused_step_with_an_error_logged_is_not_a_normal_end(tmp_path):
+    """Our FMUs built without the status shim refuse to step (fmi2Discard) after an error; the
+    logged error tells the master that this is no request to terminate."""
+    from cosim.build import build_fmu
+
+    bare = build_fmu("TwoLinkArm", tmp_path, shim=None)
+    system = System(components={"arm": str(bare)}, connections=[], parameters={"arm.m1": -1.0}, stop_time=0.01, step=1e-3)
+    exc = run_until_fault(system)
+    assert (exc.function, exc.status) == ("fmi2DoStep", "fmi2Discard") and "parameter m1 = -1.0" in str(exc)
