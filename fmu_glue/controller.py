@@ -68,7 +68,7 @@ class ControllerSlave(Slave):
                         (f"q[{i}]", f"q_ref[{i}]"))
         for j, name in enumerate(self.law_class.state_names):
             unit, text = self.state_descriptions[name.split("[")[0]]
-            self.output(name, lambda j=j: self._z[j], text + _joint_suffix(name), unit)
+            self.output(name, lambda j=j: self._state_output(j), text + _joint_suffix(name), unit)
         self._law = None
         self._z = ()
         self._start = 0.0
@@ -93,14 +93,20 @@ class ControllerSlave(Slave):
         self._start = current_time + step_size
         return self._start
 
-    def _initialize(self):
+    def _build_law(self):
         v = self.values
         try:
             params = build(self.params_class, v)
             nominal = build(ArmParams, v, "nominal.")
-            self._law = self.law_class(params, nominal=nominal, tau_max=v["tau_max"])
+            return self.law_class(params, nominal=nominal, tau_max=v["tau_max"])
         except checks.ParameterError as exc:
             raise SlaveError(str(exc)) from None
+
+    def _state_output(self, j: int) -> float:
+        return (self._build_law().initial_state() if self.initializing else self._z)[j]
+
+    def _initialize(self):
+        self._law = self._build_law()
         self._z = self._law.initial_state()
         self._cached = None
 
@@ -115,6 +121,11 @@ class ControllerSlave(Slave):
                          qddot=(v["qddot_ref[1]"], v["qddot_ref[2]"]))
 
     def _evaluate(self):
+        if self.initializing:  # outputs read in initialization mode follow the current parameters
+            law = self._build_law()
+            v = self.values
+            return law.evaluate(law.initial_state(), (v["q[1]"], v["q[2]"]), (v["qdot[1]"], v["qdot[2]"]),
+                                self._reference(self._time))
         if self._cached is None:
             v = self.values
             self._cached = self._law.evaluate(self._z, (v["q[1]"], v["q[2]"]), (v["qdot[1]"], v["qdot[2]"]),

@@ -54,6 +54,7 @@ class Slave(Fmi2Slave):
         self._dependencies: dict[str, tuple[str, ...]] = {}
         self.default_experiment = DefaultExperiment(start_time=0.0, stop_time=10.0, step_size=1e-3)
         self._error: str | None = None  # the first error; the instance refuses to step while set
+        self.initializing = True  # until fmi2ExitInitializationMode: outputs follow the parameters
 
     # -- declaring variables ------------------------------------------------------------
     def _declare(self, name, start, causality, description, unit=None, variability=None, initial=None, getter=None, setter=None):
@@ -119,6 +120,7 @@ class Slave(Fmi2Slave):
 
     def exit_initialization_mode(self):
         self._guarded("fmi2ExitInitializationMode", self._initialize)
+        self.initializing = False
 
     def do_step(self, current_time: float, step_size: float) -> bool:
         if self._error is not None:

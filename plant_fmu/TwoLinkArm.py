@@ -58,9 +58,16 @@ class TwoLinkArm(Slave):
             (("q[1]", "rad", "angle of joint 1"), ("q[2]", "rad", "angle of joint 2"),
              ("qdot[1]", "rad/s", "velocity of joint 1"), ("qdot[2]", "rad/s", "velocity of joint 2"))
         ):
-            self.output(name, lambda j=j: self._x[j], text, unit)
+            self.output(name, lambda j=j: self._output(j), text, unit)
         self._plant = None
         self._x = (0.0, 0.0, 0.0, 0.0)
+
+    def _output(self, j: int) -> float:
+        """q and qdot; in initialization mode (importers such as libcosim read outputs there)
+        they are the initial values given by the parameters."""
+        if self.initializing:
+            return self.values[("q0[1]", "q0[2]", "qdot0[1]", "qdot0[2]")[j]]
+        return self._x[j]
 
     def _params(self) -> PlantParams:
         v = self.values

@@ -237,3 +237,27 @@ def test_start_values_in_the_model_description_are_exactly_the_fmus_defaults(fmu
     values = inst.get([v.name for v in reals])
     assert [float(v.start) for v in reals] == values
     inst.free()
+
+
+def test_outputs_can_be_read_in_initialization_mode_and_follow_the_parameters(fmus):
+    """libcosim reads outputs between fmi2EnterInitializationMode and fmi2ExitInitializationMode
+    (the standard allows it for calculated outputs); they must reflect the parameters set so far."""
+    import dataclasses
+
+    from fmu_src.apidsm import APIDSM, APIDSMParams
+
+    plant = Instance(fmus["TwoLinkArm"], "p")
+    plant.fmu.setupExperiment(startTime=0.0)
+    plant.fmu.enterInitializationMode()
+    plant.set({"q0[1]": 0.3, "qdot0[2]": -0.2})
+    assert plant.get(["q[1]", "q[2]", "qdot[1]", "qdot[2]"]) == [0.3, 1.5, 0.0, -0.2]
+    plant.free()
+    ctl = Instance(fmus["APIDSMController"], "c")
+    ctl.fmu.setupExperiment(startTime=0.0)
+    ctl.fmu.enterInitializationMode()
+    ctl.set({"zeta": 0.35, "q[1]": 0.4})
+    law = APIDSM(dataclasses.replace(APIDSMParams(), zeta=0.35))
+    expected = law.evaluate(law.initial_state(), (0.4, 1.5), (0.0, 0.0), paper_reference(0.0))
+    assert ctl.get(["tau[1]", "tau[2]", "s[1]", "a_hat[0]"]) == [*expected.tau, expected.s[0], law.initial_state()[2]]
+    ctl.fmu.exitInitializationMode()
+    ctl.free()
