@@ -256,6 +256,33 @@ def cmd_validate(fmus: list[str], fmu_dir: str) -> int:
     return min(total, 125)
 
 
+def cmd_host_env(fmu_dir: str, check: bool) -> int:
+    from .build import FMUS
+    from .hostenv import base_python, import_check, native_environment, shell_lines
+
+    try:
+        env = native_environment()
+    except RuntimeError as exc:
+        raise UsageError(str(exc)) from None
+    print("# For a native FMI host (Simulink, Dymola, OMSimulator's command line, the FMI Compliance")
+    print("# Checker): set these in the environment the tool starts from.")
+    for line in shell_lines(env):
+        print(line)
+    print("# The FMUs import only the Python standard library; fmu_src, fmu_glue and pythonfmu travel inside.")
+    if not check:
+        return 0
+    fmus = [Path(fmu_dir) / f"{n}.fmu" for n in FMUS]
+    fmus = [f for f in fmus if f.exists()]
+    if not fmus:
+        raise UsageError(f"no FMUs in {fmu_dir}/ to check; run cosim build first (or pass --fmu-dir)")
+    failures = 0
+    for fmu in fmus:
+        problem = import_check(fmu)
+        failures += problem is not None
+        print(f"# check: {fmu.name} imports and instantiates in {base_python()} -I -S: {problem or 'ok'}")
+    return 1 if failures else 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="cosim", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
@@ -291,6 +318,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("fmus", nargs="*", metavar="FMU", help="FMU files (default: the four built ones in --fmu-dir)")
     _fmu_dir(p)
     p.set_defaults(execute=cmd_validate)
+
+    p = sub.add_parser("host-env", help="print what a native tool needs to load the FMUs here, and check it")
+    p.add_argument("--no-check", dest="check", action="store_false", help="print only, do not check the FMUs import")
+    _fmu_dir(p)
+    p.set_defaults(execute=cmd_host_env)
 
     p = sub.add_parser("compare", help="co-simulate the three laws: Table 3, chattering, figures 4-13")
     _time_grid(p)

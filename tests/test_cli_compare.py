@@ -70,3 +70,11 @@ def test_the_progress_bar_draws_on_a_terminal_only_and_clears_its_line():
     with Progress(enabled=False, stream=quiet, delay=0.0) as progress:
         progress.update(1000, 1000)
     assert quiet.getvalue() == ""
+
+
+def test_host_env_prints_the_preload_and_checks_the_fmus_in_a_bare_interpreter(fmus, tmp_path):
+    fmu_dir = str(next(iter(fmus.values())).parent)
+    done = cosim("host-env", "--fmu-dir", fmu_dir, cwd=tmp_path)
+    assert done.returncode == 0, done.stdout + done.stderr
+    assert "export LD_PRELOAD=" in done.stdout and "libpython3" in done.stdout and "export PYTHONHOME=" in done.stdout
+    assert done.stdout.count(": ok") == 4 and "-I -S" in done.stdout

@@ -8,10 +8,13 @@ controller the plant's fresh q before reading its direct-feedthrough torque; the
 from Jacobi is that one-step delay, so it is first order in the step, which the last test checks
 instead of loosening the tolerance.
 """
+import platform
+
 import numpy as np
 import pytest
 
-libcosimpy = pytest.importorskip("libcosimpy", reason="pip install libcosimpy (a test dependency)")
+if (platform.system(), platform.machine()) != ("Linux", "x86_64"):  # the only wheel libcosimpy ships
+    pytest.skip("libcosimpy has wheels for Linux x86_64 only", allow_module_level=True)
 from libcosimpy.CosimEnums import CosimVariableType  # noqa: E402
 from libcosimpy.CosimExecution import CosimExecution  # noqa: E402
 from libcosimpy.CosimLogging import CosimLogLevel, log_output_level  # noqa: E402
