@@ -100,15 +100,18 @@ class Component:
     def outputs(self):
         return [v for v in self.variables.values() if v.causality == "output"]
 
+    def status_error(self, function: str, status: int) -> FMUError:
+        """The FMUError for ``function`` returning ``status``; remembers an fmi2Error/fmi2Fatal."""
+        if status >= fmi2Error:
+            self.failed = max(self.failed or "", STATUS[status])  # "fmi2Fatal" > "fmi2Error"
+        return FMUError(self.instance, function, self.time, STATUS[status], self._last_problem())
+
     def call(self, function: str, *args):
         """Call fmpy's wrapper of ``function``; a bad status becomes an FMUError."""
         try:
             return getattr(self.fmu, function)(*args)
         except FMICallException as exc:
-            if exc.status >= fmi2Error:
-                self.failed = max(self.failed or "", STATUS[exc.status])  # "fmi2Fatal" > "fmi2Error"
-            name = "fmi2" + function[0].upper() + function[1:]
-            raise FMUError(self.instance, name, self.time, STATUS[exc.status], self._last_problem()) from None
+            raise self.status_error("fmi2" + function[0].upper() + function[1:], exc.status) from None
         except OSError as exc:
             self.failed = STATUS[fmi2Fatal]
             raise FMUError(self.instance, function, self.time, "a crash", str(exc)) from None

@@ -13,6 +13,7 @@ import fnmatch
 import math
 from dataclasses import dataclass
 
+from . import plan
 from .component import Component
 from .errors import ConfigurationError, CosimError, FMUError, UsageError
 from .ordering import order_connections
@@ -60,6 +61,7 @@ class Master:
             order = order_connections(self.components, system.connections) if algorithm == "gauss-seidel" else system.connections
             self._links = [(*self._endpoint(c.src), *self._endpoint(c.dst)) for c in order]
             self.recorded = self._recorded(record)
+            self._ops, self._record_slots, self._slot_count = plan.build(self._links, self.recorded, algorithm)
         except BaseException:
             self.close()
             raise
@@ -108,26 +110,6 @@ class Master:
             chosen.update((item[0], item) for item in matches)
         return list(chosen.values())
 
-    @staticmethod
-    def _read(comp: Component, var) -> object:
-        """An output's value; a non-finite Real is a fault of that FMU, reported as such."""
-        value = comp.get_value(var.name)
-        if var.type == "Real" and not math.isfinite(value):
-            raise FMUError(comp.instance, "fmi2GetReal", comp.time, "fmi2OK", f"but {var.name} = {value!r} is not finite")
-        return value
-
-    def _transfer(self) -> None:
-        if self.algorithm == "jacobi":
-            values = [self._read(src, out) for src, out, _, _ in self._links]
-            for (_, _, dst, inp), value in zip(self._links, values):
-                dst.set_value(inp.name, value)
-            return
-        for src, out, dst, inp in self._links:
-            dst.set_value(inp.name, self._read(src, out))
-
-    def _sample(self, t: float) -> list:
-        return [t] + [self._read(comp, var) for _, comp, var in self.recorded]
-
     def run(self, round_stop: bool = False, progress=None) -> Result:
         s = self.system
         n = step_count(s.start_time, s.stop_time, s.step, round_stop)
@@ -139,47 +121,76 @@ class Master:
             comp.set_value(var.name, value)
         for comp in self.components.values():
             comp.call("exitInitializationMode")
+        plan.bind(self._ops)
         try:
-            for k in range(n + 1):
-                t = s.start_time + k * s.step
-                for comp in self.components.values():
-                    comp.time = t
-                self._transfer()
-                result.rows.append(self._sample(t))
-                if k < n and not self._step_all(t, s.step, result):
-                    break
-                if progress:
-                    progress(k, n)
+            self._loop(s.start_time, s.step, n, result, progress)
         except (CosimError, KeyboardInterrupt) as exc:
             result.stopped = str(exc) or type(exc).__name__
             exc.partial_result = result
             raise
         return result
 
-    def _step_all(self, t: float, h: float, result: Result) -> bool:
-        """Step every component from t to t + h; False when one asked to terminate.
+    def _loop(self, t0: float, h: float, n: int, result: Result, progress) -> None:
+        """The hot loop: the plan's batched calls, then the steps.  A status other than fmi2OK or
+        fmi2Warning leaves it for _failed, which names the fault."""
+        program = [(isinstance(op, plan.Get), *op.call, op.slot if isinstance(op, plan.Get) else op.slots, op)
+                   for op in self._ops]
+        steppers = [(comp, comp.fmu.dll.fmi2DoStep, comp.fmu.component) for comp in self.components.values()]
+        slots = [0.0] * self._slot_count
+        record = self._record_slots
+        everything = record == list(range(self._slot_count))
+        rows = result.rows
+        finite = plan.finite
+        for k in range(n + 1):
+            t = t0 + k * h
+            for is_get, f, c, vrs, m, values, where, op in program:
+                if is_get:
+                    if f(c, vrs, m, values) > 1:
+                        self._failed(op.comp, f"fmi2Get{op.type}", t)
+                    got = values[:]
+                    if op.type == "Real" and not finite(got):
+                        bad = next(name for name, v in zip(op.names, got) if not math.isfinite(v))
+                        raise FMUError(op.comp.instance, "fmi2GetReal", t, "fmi2OK", f"but {bad} = {got[op.names.index(bad)]!r} is not finite")
+                    slots[where:where + m] = got
+                else:
+                    values[:] = [slots[i] for i in where]
+                    if f(c, vrs, m, values) > 1:
+                        self._failed(op.comp, f"fmi2Set{op.type}", t)
+            rows.append([t, *slots] if everything else [t] + [slots[i] for i in record])
+            if k < n:
+                for comp, do_step, c in steppers:
+                    logged = len(comp.messages)
+                    status = do_step(c, t, h, 1)
+                    if status > 1 and not self._step_failed(comp, status, t, logged, result):
+                        return
+            if progress:
+                progress(k, n)
+
+    @staticmethod
+    def _failed(comp: Component, function: str, t: float):
+        comp.time = t
+        raise comp.status_error(function, 3)
+
+    def _step_failed(self, comp: Component, status: int, t: float, logged: int, result: Result) -> bool:
+        """fmi2DoStep returned ``status`` > fmi2Warning.  Returns False when the FMU asked to
+        terminate (the run ends normally), raises otherwise.
 
         fmi2Discard, per the standard: the FMU completed only part of the step.  If it reports
         fmi2Terminated (pythonfmu's FMUs always do after a refused step) and logged no error, it
         wants the simulation to end, and the run ends there normally; otherwise a fixed-step
         master without rollback cannot continue, so the run stops with an error."""
-        for comp in self.components.values():
-            logged = len(comp.messages)
-            try:
-                comp.call("doStep", t, h, True)
-            except FMUError as exc:
-                if exc.status != "fmi2Discard":
-                    raise
-                terminate, last = comp.discard_details()
-                where = f"; its last successful time is {last:.9g} s" if last is not None else ""
-                if terminate and not any(status >= 3 for status, _ in comp.messages[logged:]):
-                    result.stopped = f"instance {comp.instance!r} asked to terminate at t = {t:.9g} s{where}"
-                    result.terminated = True
-                    return False
-                raise FMUError(comp.instance, "fmi2DoStep", t, "fmi2Discard",
-                               (exc.detail or "the step was not completed") + where
-                               + "; a fixed-step master cannot repeat the step") from None
-        return True
+        comp.time = t
+        exc = comp.status_error("fmi2DoStep", status)
+        if exc.status != "fmi2Discard":
+            raise exc
+        terminate, last = comp.discard_details()
+        where = f"; its last successful time is {last:.9g} s" if last is not None else ""
+        if terminate and not any(s >= 3 for s, _ in comp.messages[logged:]):
+            result.stopped = f"instance {comp.instance!r} asked to terminate at t = {t:.9g} s{where}"
+            result.terminated = True
+            return False
+        raise FMUError(comp.instance, "fmi2DoStep", t, "fmi2Discard",
+                       (exc.detail or "the step was not completed") + where + "; a fixed-step master cannot repeat the step")
 
     def close(self) -> None:
         for comp in self.components.values():

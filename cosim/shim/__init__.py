@@ -29,7 +29,7 @@ def compile_shim(out_dir: Path) -> tuple[Path | None, str]:
     if not shutil.which(compiler[0]):
         return None, f"no C compiler {compiler[0]!r} found (set CC)"
     library = Path(out_dir) / "status_shim.so"
-    command = [*compiler, "-shared", "-fPIC", "-O2", "-Wall", "-I", str(_fmi_headers()), str(SOURCE), "-o", str(library), "-ldl"]
+    command = [*compiler, "-shared", "-fPIC", "-O2", "-Wall", "-I", str(_fmi_headers()), str(SOURCE), "-o", str(library), "-ldl", "-lpthread"]
     done = subprocess.run(command, capture_output=True, text=True)
     if done.returncode != 0:
         return None, f"compiling the status shim failed: {done.stderr.strip().splitlines()[-1] if done.stderr.strip() else done.returncode}"

@@ -17,6 +17,7 @@
  */
 #define _GNU_SOURCE
 #include <dlfcn.h>
+#include <pthread.h>
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -35,6 +36,8 @@ typedef struct {
 } Shim;
 
 static void *inner_lib = NULL;
+static int live_instances = 0;  /* pythonfmu's library is unloaded with the last instance, as it */
+static pthread_mutex_t lib_lock = PTHREAD_MUTEX_INITIALIZER;  /* was without the shim */
 
 #define INNER(name) static name##TYPE *inner_##name = NULL;
 INNER(fmi2GetTypesPlatform) INNER(fmi2GetVersion) INNER(fmi2SetDebugLogging) INNER(fmi2Instantiate)
@@ -91,6 +94,17 @@ static const char *load_inner(void)
     return NULL;
 }
 
+/* One instance fewer; the last one out unloads pythonfmu's library. */
+static void release_inner(void)
+{
+    pthread_mutex_lock(&lib_lock);
+    if (--live_instances == 0 && inner_lib) {
+        dlclose(inner_lib);
+        inner_lib = NULL;
+    }
+    pthread_mutex_unlock(&lib_lock);
+}
+
 /* The message is a printf format (the standard's rule).  pythonfmu passes plain text as the
  * format; the shim escapes its '%' so that a formatting host prints the text as it is.  (Hosts
  * that show the format unformatted, as FMPy does, then show '%%' for '%'.) */
@@ -141,14 +155,19 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
                               fmi2String fmuResourceLocation, const fmi2CallbackFunctions *functions,
                               fmi2Boolean visible, fmi2Boolean loggingOn)
 {
+    pthread_mutex_lock(&lib_lock);
     const char *problem = load_inner();
+    if (!problem) ++live_instances;
+    pthread_mutex_unlock(&lib_lock);
     if (problem) {
         forward_log(functions, instanceName, fmi2Fatal, "logStatusFatal", problem);
         return NULL;
     }
-    if (!functions) return NULL;
-    Shim *shim = calloc(1, sizeof *shim);
-    if (!shim) return NULL;
+    Shim *shim = functions ? calloc(1, sizeof *shim) : NULL;
+    if (!shim) {
+        release_inner();
+        return NULL;
+    }
     shim->host = *functions;
     shim->to_inner = *functions;
     shim->to_inner.logger = on_inner_log;
@@ -158,6 +177,7 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     shim->inner = inner_fmi2Instantiate(instanceName, fmuType, fmuGUID, fmuResourceLocation, &shim->to_inner, visible, fmi2True);
     if (!shim->inner) {
         free(shim);
+        release_inner();
         return NULL;
     }
     return shim;
@@ -168,6 +188,7 @@ void fmi2FreeInstance(fmi2Component c)
     if (!c) return;
     inner_fmi2FreeInstance(SHIM->inner);
     free(SHIM);
+    release_inner();
 }
 
 fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean loggingOn, size_t nCategories, const fmi2String categories[])

@@ -1,0 +1,126 @@
+"""The master's inner loop as a precomputed plan of batched, raw FMI calls.
+
+At each communication point the master must read some outputs, set some inputs, read what it
+records and step every component.  The plan does each with as few FMI calls as the order
+allows: the consecutive connections that read one component become one ``fmi2GetXxx`` of all
+those value references; the inputs they feed become one ``fmi2SetXxx`` per target component;
+recorded outputs ride along with their component's last transfer read when no input they
+depend on is set after it (else one more read at the end).  The calls go straight to the FMU's
+C functions through preallocated ctypes arrays (FMPy's convenience wrappers build arrays and
+check statuses in Python on every call).
+
+For the paper's loop that is six calls per step: plant outputs, controller inputs, controller
+outputs (torque and everything recorded), plant torque, and the two steps.
+"""
+from __future__ import annotations
+
+import ctypes
+import math
+from dataclasses import dataclass, field
+
+from .errors import ConfigurationError
+
+CTYPES = {"Real": ctypes.c_double, "Integer": ctypes.c_int, "Boolean": ctypes.c_int}
+
+
+@dataclass
+class Get:
+    comp: object
+    type: str
+    names: list
+    slot: int = 0  # first slot its values go to
+    call: tuple = ()
+
+
+@dataclass
+class Set:
+    comp: object
+    type: str
+    names: list
+    sources: list  # (instance, output name) feeding each input
+    slots: list = field(default_factory=list)
+    call: tuple = ()
+
+
+def _raw(comp, function: str, kind: str, names: list[str]) -> tuple:
+    """(C function, component pointer, vr array, count, value array) for one batched call."""
+    vrs = [comp.variable(n).value_reference for n in names]
+    n = len(vrs)
+    return (getattr(comp.fmu.dll, function), comp.fmu.component, (ctypes.c_uint * n)(*vrs), n, (CTYPES[kind] * n)())
+
+
+def _groups(links, algorithm: str) -> list[list]:
+    """Jacobi: one group (every read, then every set).  Gauss-Seidel: runs of consecutive links
+    from one source component, so that a read never moves past a set it depends on."""
+    if algorithm == "jacobi":
+        return [list(links)] if links else []
+    groups: list[list] = []
+    for link in links:
+        if groups and link[0] is groups[-1][-1][0] and link[2] is not link[0]:
+            groups[-1].append(link)
+        else:
+            groups.append([link])
+    return groups
+
+
+def build(links, recorded, algorithm: str):
+    """``links``: (src comp, src var, dst comp, dst var) in transfer order; ``recorded``:
+    (column, comp, var).  Returns (ops, record_slots, slot_count); ops not yet bound."""
+    for src, out, dst, inp in links:
+        if out.type not in CTYPES:
+            raise ConfigurationError(f"connection {src.instance}.{out.name} -> {dst.instance}.{inp.name}: "
+                                     f"{out.type} connections are not supported")
+    ops: list = []
+    for group in _groups(links, algorithm):
+        reads: dict = {}
+        for src, out, _, _ in group:
+            names = reads.setdefault((src.instance, out.type), Get(src, out.type, [])).names
+            if out.name not in names:
+                names.append(out.name)
+        ops += reads.values()
+        writes: dict = {}
+        for src, out, dst, inp in group:
+            op = writes.setdefault((dst.instance, inp.type), Set(dst, inp.type, [], []))
+            op.names.append(inp.name)
+            op.sources.append((src.instance, out.name))
+        ops += writes.values()
+    late: dict = {}
+    for _, comp, var in recorded:
+        if var.type not in CTYPES:
+            raise ConfigurationError(f"cannot record {comp.instance}.{var.name}: {var.type} is not supported")
+        last = max((i for i, op in enumerate(ops) if isinstance(op, Get) and op.comp is comp and op.type == var.type), default=None)
+        if last is not None and var.causality == "output":
+            set_after = {n for op in ops[last + 1:] if isinstance(op, Set) and op.comp is comp for n in op.names}
+            depends = {i.name for i in comp.inputs} if var.dependencies is None else set(var.dependencies)
+            if not depends & set_after:
+                if var.name not in ops[last].names:
+                    ops[last].names.append(var.name)
+                continue
+        names = late.setdefault((comp.instance, var.type), Get(comp, var.type, [])).names
+        if var.name not in names:
+            names.append(var.name)
+    ops += late.values()
+    latest: dict = {}
+    slot = 0
+    for op in ops:
+        if isinstance(op, Get):
+            op.slot = slot
+            for name in op.names:
+                latest[(op.comp.instance, name)] = slot
+                slot += 1
+        else:
+            op.slots = [latest[source] for source in op.sources]
+    record_slots = [latest[(comp.instance, var.name)] for _, comp, var in recorded]
+    return ops, record_slots, slot
+
+
+def bind(ops) -> None:
+    """Attach the raw C functions; the components must be instantiated."""
+    for op in ops:
+        op.call = _raw(op.comp, f"fmi2{'Get' if isinstance(op, Get) else 'Set'}{op.type}", op.type, op.names)
+
+
+def finite(values) -> bool:
+    """True when every value is finite: one sum in the common case, exact when it trips."""
+    total = sum(values)
+    return total - total == 0.0 or all(math.isfinite(v) for v in values)
