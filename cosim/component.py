@@ -72,6 +72,7 @@ class Component:
                              modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName=instance)
         self.failed = None  # None, "fmi2Error" or "fmi2Fatal": what the standard still allows depends on it
         self.messages: list[tuple[int, str]] = []
+        self.errors_logged = 0
         self._callbacks = fmi2CallbackFunctions()
         self._callbacks.logger = fmi2CallbackLoggerTYPE(self._on_log)
         self._callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
@@ -79,6 +80,8 @@ class Component:
 
     def _on_log(self, env, instance, status, category, message) -> None:
         self.messages.append((status, message.decode("utf-8", "replace")))
+        if status >= fmi2Error:
+            self.errors_logged += 1
 
     def _last_problem(self) -> str:
         """The FMU's own explanation: its last error-level message, else its last warning or worse,

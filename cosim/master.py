@@ -145,8 +145,9 @@ class Master:
             t = t0 + k * h
             for is_get, f, c, vrs, m, values, where, op in program:
                 if is_get:
-                    if f(c, vrs, m, values) > 1:
-                        self._failed(op.comp, f"fmi2Get{op.type}", t)
+                    status = f(c, vrs, m, values)
+                    if status > 1:
+                        self._failed(op.comp, f"fmi2Get{op.type}", status, t)
                     got = values[:]
                     if op.type == "Real" and not finite(got):
                         bad = next(name for name, v in zip(op.names, got) if not math.isfinite(v))
@@ -154,30 +155,30 @@ class Master:
                     slots[where:where + m] = got
                 else:
                     values[:] = [slots[i] for i in where]
-                    if f(c, vrs, m, values) > 1:
-                        self._failed(op.comp, f"fmi2Set{op.type}", t)
+                    status = f(c, vrs, m, values)
+                    if status > 1:
+                        self._failed(op.comp, f"fmi2Set{op.type}", status, t)
             rows.append([t, *slots] if everything else [t] + [slots[i] for i in record])
             if k < n:
                 for comp, do_step, c in steppers:
-                    logged = len(comp.messages)
                     status = do_step(c, t, h, 1)
-                    if status > 1 and not self._step_failed(comp, status, t, logged, result):
+                    if status > 1 and not self._step_failed(comp, status, t, result):
                         return
             if progress:
                 progress(k, n)
 
     @staticmethod
-    def _failed(comp: Component, function: str, t: float):
+    def _failed(comp: Component, function: str, status: int, t: float):
         comp.time = t
-        raise comp.status_error(function, 3)
+        raise comp.status_error(function, status)
 
-    def _step_failed(self, comp: Component, status: int, t: float, logged: int, result: Result) -> bool:
+    def _step_failed(self, comp: Component, status: int, t: float, result: Result) -> bool:
         """fmi2DoStep returned ``status`` > fmi2Warning.  Returns False when the FMU asked to
         terminate (the run ends normally), raises otherwise.
 
         fmi2Discard, per the standard: the FMU completed only part of the step.  If it reports
-        fmi2Terminated (pythonfmu's FMUs always do after a refused step) and logged no error, it
-        wants the simulation to end, and the run ends there normally; otherwise a fixed-step
+        fmi2Terminated (pythonfmu's FMUs always do after a refused step) and has logged no error,
+        it wants the simulation to end, and the run ends there normally; otherwise a fixed-step
         master without rollback cannot continue, so the run stops with an error."""
         comp.time = t
         exc = comp.status_error("fmi2DoStep", status)
@@ -185,7 +186,7 @@ class Master:
             raise exc
         terminate, last = comp.discard_details()
         where = f"; its last successful time is {last:.9g} s" if last is not None else ""
-        if terminate and not any(s >= 3 for s, _ in comp.messages[logged:]):
+        if terminate and not comp.errors_logged:
             result.stopped = f"instance {comp.instance!r} asked to terminate at t = {t:.9g} s{where}"
             result.terminated = True
             return False

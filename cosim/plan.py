@@ -100,6 +100,10 @@ def build(links, recorded, algorithm: str):
         if var.name not in names:
             names.append(var.name)
     ops += late.values()
+    column = {(comp.instance, var.name): k for k, (_, comp, var) in enumerate(recorded)}
+    for op in ops:  # values in record order where possible, so a row is one copy of the slots
+        if isinstance(op, Get):
+            op.names.sort(key=lambda name, op=op: column.get((op.comp.instance, name), len(column)))
     latest: dict = {}
     slot = 0
     for op in ops:

@@ -113,3 +113,15 @@ def test_stop_time_must_be_a_whole_number_of_steps(toy_fmus):
     system.stop_time = 0.55
     with pytest.raises(UsageError, match="whole number of steps"):
         run(system)
+
+
+def test_the_paper_loop_costs_six_fmi_calls_per_step(fmus):
+    """Two batched reads, two batched writes (plus the two steps): the recorded outputs ride along
+    with the transfer reads because nothing they depend on is set after them."""
+    from cosim import plan
+
+    with Master(paper_system("apidsm", next(iter(fmus.values())).parent)) as m:
+        kinds = [(type(op).__name__, op.comp.instance, len(op.names)) for op in m._ops]
+        assert kinds == [("Get", "plant", 4), ("Set", "controller", 4), ("Get", "controller", 11), ("Set", "plant", 2)]
+        assert m._record_slots == list(range(15))
+        assert plan.finite([1.0, 2.0]) and not plan.finite([1.0, float("nan")]) and plan.finite([1e308, 1e308])
