@@ -19,8 +19,8 @@ from .arm import ArmParams, Coefficients, Vec2, forward_dynamics
 from .integrators import integrate
 
 TWO_HUNDRED_PI = 200.0 * math.pi
-DEFAULT_SUBSTEPS = 4
-"""RK4 sub-steps per 1 ms communication step; see the README's accuracy table for the choice."""
+DEFAULT_SUBSTEPS = 2
+"""RK4 sub-steps per 1 ms communication step, chosen by accuracy per cost (benchmarks/bench_cosim.py, README)."""
 
 
 def disturbance(t: float, gain: float = 1.0) -> Vec2:

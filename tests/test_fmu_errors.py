@@ -23,7 +23,7 @@ CASES = [
     ("ANFTSMController", {"beta": 3.0}, "beta", "3.0", "(1, 2)"),
     ("ANFTSMController", {"tau_max": 0.0}, "tau_max", "0.0", "> 0"),
 ]
-GOOD = {"m1": 0.5, "l2": 1.0, "substeps": 4, "J1": 5.0 / 12.0, "q0[2]": 1.5, "zeta": 0.2, "nominal.m2": 1.2,
+GOOD = {"m1": 0.5, "l2": 1.0, "substeps": 2, "J1": 5.0 / 12.0, "q0[2]": 1.5, "zeta": 0.2, "nominal.m2": 1.2,
         "k1[2]": 5.0, "d": 0.5, "beta": 1.5, "tau_max": 150.0}
 
 

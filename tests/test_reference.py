@@ -91,3 +91,13 @@ def test_bad_arguments_give_one_line_and_nonzero_exit(args, words):
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and words in lines[0], proc.stderr
     assert "Traceback" not in proc.stderr
+
+
+def test_the_default_sub_steps_keep_the_closed_loop_within_1e_9_rad_of_a_fine_plant():
+    """The accuracy budget behind DEFAULT_SUBSTEPS (benchmarks/bench_cosim.py measures it over
+    10 s: 1 sub-step 8e-10 rad, 2: 5e-11, 4: 3e-12): through the payload pick-up at 2 s."""
+    from fmu_src.plant import DEFAULT_SUBSTEPS
+
+    coarse = simulate(make_law("apidsm"), PlantParams(substeps=DEFAULT_SUBSTEPS), stop_time=2.5)
+    fine = simulate(make_law("apidsm"), PlantParams(substeps=32), stop_time=2.5)
+    assert np.abs(coarse.q - fine.q).max() < 1e-9

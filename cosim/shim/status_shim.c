@@ -52,6 +52,8 @@ INNER(fmi2CancelStep) INNER(fmi2GetStatus) INNER(fmi2GetRealStatus) INNER(fmi2Ge
 INNER(fmi2GetBooleanStatus) INNER(fmi2GetStringStatus)
 #undef INNER
 
+static void at_exit(void);
+
 /* Load pythonfmu's library from the folder this library was loaded from.  Returns NULL or an
  * explanation of the failure. */
 static const char *load_inner(void)
@@ -91,14 +93,37 @@ static const char *load_inner(void)
     BIND(fmi2GetBooleanStatus) BIND(fmi2GetStringStatus)
 #undef BIND
     inner_lib = lib;
+    static int exit_handler_registered = 0;
+    if (!exit_handler_registered) exit_handler_registered = atexit(at_exit) == 0;
     return NULL;
 }
 
-/* One instance fewer; the last one out unloads pythonfmu's library. */
+/* pythonfmu's library cannot be unloaded (its C++ unique symbols make it NODELETE), so it is
+ * finalized at process exit, in the wrong order: the static shared_ptr holding its Python state
+ * is destroyed by the exit handlers first, then the library's destructor resets it again, a
+ * double free (valgrind: an invalid read in finalizePythonInterpreter; glibc: "corrupted
+ * double-linked list" at exit, now and then).  Releasing that state ourselves while it is valid
+ * - when the last instance is freed, and from an exit handler registered after the library was
+ * loaded, hence run before its static destructors - leaves both later steps with nothing to do. */
+static void finalize_inner(void)
+{
+    void (*finalize)(void) = inner_lib ? (void (*)(void))dlsym(inner_lib, "finalizePythonInterpreter") : NULL;
+    if (finalize) finalize();
+}
+
+static void at_exit(void)
+{
+    pthread_mutex_lock(&lib_lock);
+    finalize_inner();
+    pthread_mutex_unlock(&lib_lock);
+}
+
+/* One instance fewer; the last one out releases pythonfmu's library. */
 static void release_inner(void)
 {
     pthread_mutex_lock(&lib_lock);
     if (--live_instances == 0 && inner_lib) {
+        finalize_inner();
         dlclose(inner_lib);
         inner_lib = NULL;
     }
