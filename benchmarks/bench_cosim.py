@@ -93,18 +93,22 @@ def raw_loop(plant_fmu, ctl_fmu, n: int, h: float) -> float:
     pc, cc = plant.c, ctl.c
     rows = []
     start = time.perf_counter()
+    (pv, _, pa), (cv, _, ca), (ov, _, oa), (tv, _, ta) = p_out, c_in, c_out, p_in
+    pstep, cstep = plant.step, ctl.step
     for k in range(n + 1):
         t = k * h
-        pg(pc, p_out[0], 4, p_out[2])
-        c_in[2][:] = p_out[2][:]
-        cs(cc, c_in[0], 4, c_in[2])
-        cg(cc, c_out[0], 11, c_out[2])
-        p_in[2][0], p_in[2][1] = c_out[2][0], c_out[2][1]
-        ps(pc, p_in[0], 2, p_in[2])
-        rows.append([t, *p_out[2], *c_out[2]])
+        pg(pc, pv, 4, pa)
+        x = pa[:]
+        ca[:] = x
+        cs(cc, cv, 4, ca)
+        cg(cc, ov, 11, oa)
+        y = oa[:]
+        ta[0], ta[1] = y[0], y[1]
+        ps(pc, tv, 2, ta)
+        rows.append((t, *x, *y))
         if k < n:
-            plant.step(pc, t, h, 1)
-            ctl.step(cc, t, h, 1)
+            pstep(pc, t, h, 1)
+            cstep(cc, t, h, 1)
     elapsed = time.perf_counter() - start
     plant.free()
     ctl.free()

@@ -38,7 +38,7 @@ class Result:
     """Recorded samples: ``time`` and one list per column name "instance.variable"."""
 
     columns: list[str]
-    rows: list[list[float]]
+    rows: list[tuple]  # one tuple per recorded communication point: (time, value, ...)
     stopped: str | None = None  # why the run ended early, if it did
     terminated: bool = False  # it ended early because an FMU asked to terminate (not an error)
 
@@ -158,7 +158,7 @@ class Master:
                     status = f(c, vrs, m, values)
                     if status > 1:
                         self._failed(op.comp, f"fmi2Set{op.type}", status, t)
-            rows.append([t, *slots] if everything else [t] + [slots[i] for i in record])
+            rows.append((t, *slots) if everything else (t, *[slots[i] for i in record]))  # tuples of floats: untracked by the GC
             if k < n:
                 for comp, do_step, c in steppers:
                     status = do_step(c, t, h, 1)
