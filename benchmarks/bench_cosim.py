@@ -8,6 +8,7 @@ see the same machine.  What is measured:
   loop         our master's run() (the co-simulation loop, FMUs already loaded)
   process      a whole `cosim run --quiet` process (interpreter, imports, loading, loop)
   startup      loading both FMUs, instantiating, initializing, the first step (in process)
+  process startup  a whole `cosim run --stop-time 0.001` process: interpreter, imports, the same
   monolithic   the same models stepped in one Python loop, no FMI (fmu_src.reference)
   raw          a minimal hand-written loop making the same FMI calls on the same FMUs
                (6 per step: plant outputs, controller inputs, controller outputs, plant torque,
@@ -170,7 +171,7 @@ def main() -> None:
     archive = write_ssp(system, work / "paper.ssp")
 
     null_system = System({"plant": str(null_plant), "controller": str(null_ctl)}, system.connections, stop_time=stop)
-    samples: dict[str, list[float]] = {k: [] for k in ("loop", "process", "startup", "monolithic", "raw", "floor", "null loop", "libcosim")}
+    samples: dict[str, list[float]] = {k: [] for k in ("loop", "process", "startup", "process startup", "monolithic", "raw", "floor", "null loop", "libcosim")}
     result = None
     for r in range(args.repeat):
         elapsed, result = our_loop(system)
@@ -185,6 +186,9 @@ def main() -> None:
         samples["startup"].append(startup(system))
         samples["process"].append(timed(lambda: subprocess.run(
             [sys.executable, "-m", "cosim", "run", "--quiet", "--stop-time", repr(stop), "--fmu-dir", str(work / "fmus")],
+            check=True, capture_output=True, cwd=work)))
+        samples["process startup"].append(timed(lambda: subprocess.run(
+            [sys.executable, "-m", "cosim", "run", "--quiet", "--stop-time", repr(h), "--fmu-dir", str(work / "fmus")],
             check=True, capture_output=True, cwd=work)))
         print(f"run {r + 1}/{args.repeat} done", file=sys.stderr)
     med = {k: median(v) for k, v in samples.items()}
@@ -204,7 +208,7 @@ def main() -> None:
     figures = {
         "scenario": f"APIDSM, {stop:g} s, h = {h:g} s, {n} steps, {args.repeat} runs (medians)",
         "seconds": med,
-        "per_step_us": {k: (v * 1e6 / n if v is not None else None) for k, v in med.items() if k not in ("process", "startup")},
+        "per_step_us": {k: (v * 1e6 / n if v is not None else None) for k, v in med.items() if "startup" not in k and k != "process"},
         "master_overhead_per_step_us": (med["null loop"] - med["floor"]) * 1e6 / n,
         "loop_minus_raw_per_step_us": (med["loop"] - med["raw"]) * 1e6 / n,
         "fmu_work_per_step_us": (med["raw"] - med["floor"]) * 1e6 / n,
@@ -216,10 +220,10 @@ def main() -> None:
         "substeps": substeps,
     }
     print(f"\n{figures['scenario']}")
-    for key in ("loop", "process", "startup", "monolithic", "raw", "floor", "null loop", "libcosim"):
+    for key in ("loop", "process", "startup", "process startup", "monolithic", "raw", "floor", "null loop", "libcosim"):
         value = med[key]
-        per = f"{value * 1e6 / n:8.1f} us/step" if value is not None and key not in ("process", "startup") else ""
-        print(f"  {key:<11} {value if value is None else f'{value:8.3f} s'}  {per}")
+        per = f"{value * 1e6 / n:8.1f} us/step" if value is not None and "startup" not in key and key != "process" else ""
+        print(f"  {key:<16} {value if value is None else f'{value:8.3f} s'}  {per}")
     print(f"  master overhead per step (null - floor):   {figures['master_overhead_per_step_us']:.2f} us")
     print(f"  loop - raw on the real FMUs, per step:     {figures['loop_minus_raw_per_step_us']:.2f} us (noisier)")
     print(f"  FMU work per step (raw - floor):           {figures['fmu_work_per_step_us']:.1f} us")
