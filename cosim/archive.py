@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import shutil
 import stat
+import tempfile
 import zipfile
 from pathlib import Path, PurePosixPath
 
@@ -19,6 +20,25 @@ from defusedxml import DefusedXmlException
 from .errors import UsageError
 
 MAX_INFLATED = 4 << 30  # 4 GiB: far above any FMU here, far below a zip bomb
+_LIVE: set[str] = set()  # temporary folders not yet removed (see remove_all_temporary)
+
+
+def temporary_folder(prefix: str) -> str:
+    """A new temporary folder, registered so that even an emergency exit removes it."""
+    path = tempfile.mkdtemp(prefix=prefix)
+    _LIVE.add(path)
+    return path
+
+
+def remove_temporary(path: str) -> None:
+    shutil.rmtree(path, ignore_errors=True)
+    _LIVE.discard(path)
+
+
+def remove_all_temporary() -> None:
+    """For an exit that skips the ``finally`` blocks (the step-timeout watchdog)."""
+    for path in list(_LIVE):
+        remove_temporary(path)
 
 
 def _unsafe_reason(info: zipfile.ZipInfo) -> str | None:

@@ -137,20 +137,31 @@ def _figures(result, horizon: float):
     return joint_figures(time, error, tau, min(horizon, time[-1]))
 
 
-def _simulate(system, algorithm: str, record, quiet: bool, output: str | None, interval: int):
-    """Run ``system``; on a fault or Ctrl-C write what was recorded (when ``output``) and re-raise."""
+def _write_partial(output: str | None, partial, interval: int) -> None:
+    from .recording import write_csv
+
+    if output and partial is not None and partial.rows:
+        write_csv(output, partial.columns, partial.rows, interval)
+        print(f"wrote {len(partial.rows)} rows up to t = {partial.rows[-1][0]:g} s to {output}", file=sys.stderr)
+
+
+def _simulate(system, algorithm: str, record, quiet: bool, output: str | None, interval: int, step_timeout: float | None = None):
+    """Run ``system``; on a fault, Ctrl-C or a step timeout write what was recorded (when
+    ``output``) and stop with the reason."""
     from .master import Master
     from .progress import Progress
     from .recording import write_csv
 
-    with Master(system, algorithm=algorithm, record=record) as master, Progress(enabled=not quiet) as progress:
+    def on_timeout(fault, partial):
+        print(f"cosim: error: {fault}", file=sys.stderr)
+        _write_partial(output, partial, interval)
+
+    master = Master(system, algorithm=algorithm, record=record, step_timeout=step_timeout, on_timeout=on_timeout)
+    with master, Progress(enabled=not quiet) as progress:
         try:
             result = master.run(progress=progress.update)
         except (CosimError, KeyboardInterrupt) as exc:
-            partial = getattr(exc, "partial_result", None)
-            if output and partial is not None and partial.rows:
-                write_csv(output, partial.columns, partial.rows, interval)
-                print(f"wrote {len(partial.rows)} rows up to t = {partial.rows[-1][0]:g} s to {output}", file=sys.stderr)
+            _write_partial(output, getattr(exc, "partial_result", None), interval)
             raise
     if result.stopped:
         print(f"note: the run ended early: {result.stopped}", file=sys.stderr)
@@ -162,7 +173,7 @@ def _simulate(system, algorithm: str, record, quiet: bool, output: str | None, i
 
 def cmd_run(system: str | None, controller: str, stop_time: float | None, step: float | None, set_: list[str],
             algorithm: str, output: str | None, output_interval: float | None, record: list[str], fmu_dir: str,
-            horizon: float, quiet: bool) -> int:
+            horizon: float, quiet: bool, step_timeout: float | None) -> int:
     from .report import comparison_table
     from .ssp import open_system
 
@@ -172,7 +183,7 @@ def cmd_run(system: str | None, controller: str, stop_time: float | None, step: 
         sysdef = stack.enter_context(open_system(system)) if system else _paper_system(controller or "apidsm", fmu_dir)
         _configure(sysdef, stop_time, step, set_)
         interval = _interval_steps(output_interval, sysdef.step)
-        result = _simulate(sysdef, algorithm, record or None, quiet, output, interval)
+        result = _simulate(sysdef, algorithm, record or None, quiet, output, interval, step_timeout)
         label = _law_label(sysdef)
     figures = _figures(result, horizon)
     if figures is not None:
@@ -202,12 +213,17 @@ def _overrides(p) -> None:
                    help="override a parameter or start value, e.g. plant.m2=1.8 (repeatable)")
 
 
+def _step_timeout(p) -> None:
+    p.add_argument("--step-timeout", type=_positive_float("--step-timeout"), metavar="SECONDS",
+                   help="stop (exit code 124, results kept) if one fmi2DoStep takes longer (default: no limit)")
+
+
 def _fmu_dir(p) -> None:
     p.add_argument("--fmu-dir", default="dist", help="where the FMUs are (built there if missing; default dist/)")
 
 
 def cmd_compare(stop_time: float | None, step: float | None, set_: list[str], horizon: float, json_file: str | None,
-                plots: str | None, algorithm: str, fmu_dir: str, quiet: bool) -> int:
+                plots: str | None, algorithm: str, fmu_dir: str, quiet: bool, step_timeout: float | None) -> int:
     from .report import chattering_summary, comparison_table, write_json
 
     if stop_time is not None and horizon > stop_time:
@@ -218,7 +234,13 @@ def cmd_compare(stop_time: float | None, step: float | None, set_: list[str], ho
         label = _law_label(system)
         if not quiet:
             print(f"co-simulating {label} ...", file=sys.stderr)
-        runs[label] = _simulate(system, algorithm, None, quiet, None, 1)
+        try:
+            runs[label] = _simulate(system, algorithm, None, quiet, None, 1, step_timeout)
+        except (CosimError, KeyboardInterrupt):
+            if json_file and figures:
+                write_json(json_file, figures)
+                print(f"stopped during {label}; wrote the figures of {', '.join(figures)} to {json_file}", file=sys.stderr)
+            raise
         figures[label] = _figures(runs[label], horizon)
     print(comparison_table(figures, horizon))
     print(chattering_summary(figures))
@@ -311,6 +333,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="record only outputs matching instance.variable patterns, e.g. 'plant.*' (repeatable)")
     p.add_argument("--horizon", type=_positive_float("--horizon"), default=2.0, help="IAE/ITAE horizon, s (default 2)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    _step_timeout(p)
     _fmu_dir(p)
     p.set_defaults(execute=cmd_run)
 
@@ -332,6 +355,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--plots", metavar="DIR", help="write PNG figures matching the paper's figures 4-13 into DIR")
     p.add_argument("--algorithm", choices=("gauss-seidel", "jacobi"), default="gauss-seidel")
     p.add_argument("--quiet", action="store_true", help="no progress output")
+    _step_timeout(p)
     _fmu_dir(p)
     p.set_defaults(execute=cmd_compare)
 
@@ -354,8 +378,8 @@ def main(argv: list[str] | None = None) -> int:
     except CosimError as exc:
         print(f"cosim: error: {exc}", file=sys.stderr)
         return 1
-    except KeyboardInterrupt:
-        print("cosim: interrupted", file=sys.stderr)
+    except KeyboardInterrupt as exc:
+        print(f"cosim: {exc or 'interrupted'}", file=sys.stderr)
         return 130
     except OSError as exc:
         print(f"cosim: error: {exc}", file=sys.stderr)

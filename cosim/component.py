@@ -2,8 +2,6 @@
 every FMI call passing through one choke point that turns a bad status into an FMUError."""
 from __future__ import annotations
 
-import shutil
-import tempfile
 from dataclasses import dataclass, replace
 from pathlib import Path
 
@@ -13,7 +11,7 @@ from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFr
                        fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, fmi2Error, fmi2Fatal,
                        fmi2LastSuccessfulTime, fmi2Terminated)
 
-from .archive import extract_archive, parse_xml
+from .archive import extract_archive, parse_xml, remove_temporary, temporary_folder
 from .errors import ConfigurationError, FMUError, UsageError
 
 STATUS = ["fmi2OK", "fmi2Warning", "fmi2Discard", "fmi2Error", "fmi2Fatal", "fmi2Pending"]
@@ -38,11 +36,11 @@ class Component:
         self.instance = instance
         self.path = str(path)
         self._instantiated = False
-        self.unzip_dir = tempfile.mkdtemp(prefix="cosim-fmu-")
+        self.unzip_dir = temporary_folder("cosim-fmu-")
         try:
             self._load()
         except BaseException:
-            shutil.rmtree(self.unzip_dir, ignore_errors=True)
+            remove_temporary(self.unzip_dir)
             raise
 
     def _load(self) -> None:
@@ -166,4 +164,4 @@ class Component:
                         pass
                 self.fmu.freeInstance()
         finally:
-            shutil.rmtree(self.unzip_dir, ignore_errors=True)
+            remove_temporary(self.unzip_dir)

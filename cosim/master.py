@@ -9,11 +9,17 @@ then the outputs are recorded and every component steps from t_k to t_k+1.
 """
 from __future__ import annotations
 
+import contextlib
 import fnmatch
 import math
+import os
+import signal
+import sys
+import threading
+import time
 from dataclasses import dataclass
 
-from . import plan
+from . import archive, plan
 from .component import Component
 from .errors import ConfigurationError, CosimError, FMUError, UsageError
 from .ordering import order_connections
@@ -48,11 +54,21 @@ class Result:
 
 
 class Master:
-    def __init__(self, system: System, algorithm: str = "gauss-seidel", record: list[str] | None = None):
+    """``step_timeout``: a wall-clock limit in seconds for one fmi2DoStep.  A call into an FMU
+    cannot be abandoned, so when the limit passes, a watchdog thread hands the rows recorded so far
+    and the fault to ``on_timeout``, removes the temporary folders and ends the process (exit code
+    124): no hang, nothing lost, nothing left behind."""
+
+    def __init__(self, system: System, algorithm: str = "gauss-seidel", record: list[str] | None = None,
+                 step_timeout: float | None = None, on_timeout=None):
         if algorithm not in ALGORITHMS:
             raise UsageError(f"algorithm {algorithm!r} is not one of {', '.join(ALGORITHMS)}")
+        if step_timeout is not None and not (math.isfinite(step_timeout) and step_timeout > 0):
+            raise UsageError(f"step timeout {step_timeout!r} must be a finite number of seconds > 0")
         self.system = system
         self.algorithm = algorithm
+        self.step_timeout = step_timeout
+        self.on_timeout = on_timeout or _report_timeout
         self.components: dict[str, Component] = {}
         try:
             for name, path in system.components.items():
@@ -122,17 +138,22 @@ class Master:
         for comp in self.components.values():
             comp.call("exitInitializationMode")
         plan.bind(self._ops)
-        try:
-            self._loop(s.start_time, s.step, n, result, progress)
-        except (CosimError, KeyboardInterrupt) as exc:
-            result.stopped = str(exc) or type(exc).__name__
-            exc.partial_result = result
-            raise
+        interrupted: list = []
+        watch = [math.inf, None]  # deadline of the step under way, and which step it is
+        with _sigint_sets(interrupted), _Watchdog(self, watch, result):
+            try:
+                self._loop(s.start_time, s.step, n, result, progress, interrupted, watch if self.step_timeout else None)
+            except (CosimError, KeyboardInterrupt) as exc:
+                result.stopped = str(exc) or type(exc).__name__
+                exc.partial_result = result
+                raise
         return result
 
-    def _loop(self, t0: float, h: float, n: int, result: Result, progress) -> None:
+    def _loop(self, t0: float, h: float, n: int, result: Result, progress, interrupted: list, watch) -> None:
         """The hot loop: the plan's batched calls, then the steps.  A status other than fmi2OK or
-        fmi2Warning leaves it for _failed, which names the fault."""
+        fmi2Warning leaves it for _failed, which names the fault; Ctrl-C (``interrupted``) ends it
+        between two steps; ``watch`` (with a step timeout) holds the running step's deadline."""
+        limit = self.step_timeout
         program = [(isinstance(op, plan.Get), *op.call, op.slot if isinstance(op, plan.Get) else op.slots, op)
                    for op in self._ops]
         steppers = [(comp, comp.fmu.dll.fmi2DoStep, comp.fmu.component) for comp in self.components.values()]
@@ -159,9 +180,16 @@ class Master:
                     if status > 1:
                         self._failed(op.comp, f"fmi2Set{op.type}", status, t)
             rows.append((t, *slots) if everything else (t, *[slots[i] for i in record]))  # tuples of floats: untracked by the GC
+            if interrupted:
+                raise KeyboardInterrupt(f"interrupted (SIGINT) at t = {t:.9g} s, after recording it")
             if k < n:
                 for comp, do_step, c in steppers:
+                    if watch is not None:
+                        watch[1] = (comp, t)
+                        watch[0] = time.monotonic() + limit
                     status = do_step(c, t, h, 1)
+                    if watch is not None:
+                        watch[0] = math.inf
                     if status > 1 and not self._step_failed(comp, status, t, result):
                         return
             if progress:
@@ -202,3 +230,56 @@ class Master:
 
     def __exit__(self, *exc):
         self.close()
+
+
+@contextlib.contextmanager
+def _sigint_sets(flag: list):
+    """During a run, Ctrl-C only raises a flag that the loop checks between steps: an exception
+    raised inside an FMU's own Python code would reach pythonfmu as a fatal error."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGINT, lambda signum, frame: flag.append(signum))
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
+class _Watchdog:
+    """With a step timeout: a thread that ends the process when one fmi2DoStep overruns it."""
+
+    def __init__(self, master: Master, watch: list, result: Result):
+        self.master, self.watch, self.result = master, watch, result
+        self.done = threading.Event()
+        self.thread = None
+
+    def __enter__(self):
+        if self.master.step_timeout is not None:
+            self.thread = threading.Thread(target=self._run, name="cosim-step-watchdog", daemon=True)
+            self.thread.start()
+        return self
+
+    def _run(self) -> None:
+        limit = self.master.step_timeout
+        while not self.done.wait(min(0.05, limit / 4)):
+            if time.monotonic() > self.watch[0]:
+                comp, t = self.watch[1]
+                fault = FMUError(comp.instance, "fmi2DoStep", t, "no return",
+                                 f"the step from t = {t:.9g} s did not return within --step-timeout {limit:g} s")
+                self.result.stopped = str(fault)
+                try:
+                    self.master.on_timeout(fault, self.result)
+                finally:
+                    archive.remove_all_temporary()
+                    sys.stderr.flush()
+                    os._exit(124)
+
+    def __exit__(self, *exc):
+        self.done.set()
+        if self.thread is not None:
+            self.thread.join()
+
+
+def _report_timeout(fault: FMUError, result: Result) -> None:
+    print(f"cosim: error: {fault}", file=sys.stderr)

@@ -9,15 +9,13 @@ DefaultExperiment, which is also where this module reads it from.
 from __future__ import annotations
 
 import contextlib
-import shutil
-import tempfile
 import zipfile
 from pathlib import Path
 from xml.etree import ElementTree as ET
 
 from fmpy import read_model_description
 
-from .archive import extract_archive, parse_xml
+from .archive import extract_archive, parse_xml, remove_temporary, temporary_folder
 from .errors import UsageError
 from .system import Connection, System
 
@@ -214,9 +212,9 @@ def open_system(path: str | Path):
     if path.suffix.lower() != ".ssp":
         yield read_ssd(path)
         return
-    work = Path(tempfile.mkdtemp(prefix="cosim-ssp-"))
+    work = temporary_folder("cosim-ssp-")
     try:
         extract_archive(path, work, required=SSD)
-        yield read_ssd(work / SSD)
+        yield read_ssd(Path(work) / SSD)
     finally:
-        shutil.rmtree(work, ignore_errors=True)
+        remove_temporary(work)

@@ -13,15 +13,19 @@ from pathlib import Path
 from fmpy import read_model_description
 from fmpy.validation import validate_fmu
 
-from .archive import check_archive
+from .archive import extract_archive, parse_xml, remove_temporary, temporary_folder
 from .errors import CosimError
 
 
 def static_problems(path: str | Path) -> list[str]:
-    try:
-        check_archive(path, required="modelDescription.xml")
+    work = temporary_folder("cosim-validate-")
+    try:  # untrusted: a safe archive and XML without DTD or entities before FMPy reads it
+        extract_archive(path, work, required="modelDescription.xml")
+        parse_xml(Path(work) / "modelDescription.xml")
     except CosimError as exc:
         return [str(exc)]
+    finally:
+        remove_temporary(work)
     problems = list(validate_fmu(str(path)))
     if problems:
         return problems

@@ -1,0 +1,62 @@
+"""Runs that hang or are interrupted: they stop, say where, keep every row recorded so far in a
+CSV that parses to its last row, and leave no temporary folder behind."""
+import os
+import signal
+import subprocess
+import sys
+import time
+
+from fmpy.util import read_csv
+
+from cosim.ssp import SSD, ssd_text
+from cosim.system import Connection, System
+
+
+def start(args, cwd, tmp):
+    env = {**os.environ, "TMPDIR": str(tmp)}
+    return subprocess.Popen([sys.executable, "-m", "cosim", *args], cwd=cwd, env=env, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+
+
+def hanging_system(toy_fmus, folder):
+    system = System(components={"clock": str(toy_fmus["Integrator"]), "bad": str(toy_fmus["Faulty"])},
+                    connections=[Connection("clock.y", "bad.u")], parameters={"bad.mode": 4, "bad.fault_time": 0.3},
+                    stop_time=1.0, step=0.1)
+    for name, path in system.components.items():  # an SSD may only name FMUs inside its folder
+        (folder / f"{name}.fmu").write_bytes(open(path, "rb").read())
+    (folder / SSD).write_text(ssd_text(system, {name: f"{name}.fmu" for name in system.components}))
+    return folder / SSD
+
+
+def test_a_step_that_never_returns_stops_at_the_step_timeout(toy_fmus, tmp_path):
+    tmp = tmp_path / "tmp"
+    tmp.mkdir()
+    ssd = hanging_system(toy_fmus, tmp_path)
+    began = time.monotonic()
+    proc = start(["run", str(ssd), "--step-timeout", "1", "--output", "out.csv", "--quiet"], tmp_path, tmp)
+    out, err = proc.communicate(timeout=60)
+    assert time.monotonic() - began < 30  # the step itself would sleep an hour
+    assert proc.returncode == 124, err
+    assert "instance 'bad': fmi2DoStep" in err and "t = 0.3" in err and "did not return within --step-timeout 1 s" in err
+    data = read_csv(str(tmp_path / "out.csv"))
+    assert [round(t, 9) for t in data["time"]] == [0.0, 0.1, 0.2, 0.3]
+    assert list(tmp.iterdir()) == []
+
+
+def test_ctrl_c_stops_cleanly_with_the_rows_so_far(fmus, tmp_path):
+    tmp = tmp_path / "tmp"
+    tmp.mkdir()
+    fmu_dir = str(next(iter(fmus.values())).parent)
+    proc = start(["run", "--stop-time", "1000", "--output", "out.csv", "--quiet", "--fmu-dir", fmu_dir], tmp_path, tmp)
+    time.sleep(3.0)  # well into the loop: start-up takes about 0.3 s here
+    proc.send_signal(signal.SIGINT)
+    out, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err
+    assert "interrupted (SIGINT) at t = " in err
+    stopped_at = float(err.split("interrupted (SIGINT) at t = ")[1].split()[0])
+    data = read_csv(str(tmp_path / "out.csv"))
+    assert len(data) > 100 and round(data["time"][-1], 9) == round(stopped_at, 9)
+    assert all(len(row) == len(data.dtype.names) for row in data)  # complete to its last row
+    header = (tmp_path / "out.csv").read_text().splitlines()
+    assert len(header) == len(data) + 1 and header[-1].count(",") == header[0].count(",")
+    assert list(tmp.iterdir()) == []
