@@ -7,6 +7,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 import math
+import os
 import sys
 from pathlib import Path
 
@@ -305,6 +306,45 @@ def cmd_host_env(fmu_dir: str, check: bool) -> int:
     return 1 if failures else 0
 
 
+def cmd_robustness(samples: int, seed: int, workers: int | None, scheduler: str | None, stop_time: float,
+                   json_file: str | None, fmu_dir: str) -> int:
+    import time
+
+    from .report import write_json
+    from .robustness import study, table, worst
+
+    system = _paper_system("apidsm", fmu_dir)
+    began = time.perf_counter()
+    results = study(samples, seed, system.components["plant"], system.components["controller"], stop_time=stop_time,
+                    workers=workers, scheduler=scheduler)
+    elapsed = time.perf_counter() - began
+    print(table(results))
+    passed = sum(r["passed"] for r in results)
+    where = f"on the dask scheduler {scheduler}" if scheduler else f"in {workers or os.cpu_count() or 1} processes"
+    print(f"{passed} of {len(results)} samples passed (seed {seed}; {elapsed:.1f} s {where})")
+    w = worst(results)
+    print(f"worst case: sample {w['index']}: " + ", ".join(f"{k.split('.', 1)[1]} = {v:.4g}" for k, v in w["draws"].items())
+          + (f"; steady error {max(w['steady_error']):.3g} rad" if "steady_error" in w else "")
+          + ("" if w["passed"] else f"; FAILED: {w['reason']}"))
+    if json_file:
+        write_json(json_file, {"seed": seed, "samples": results, "worst": w["index"], "passed": passed})
+        print(f"wrote {json_file}")
+    return 0 if passed == len(results) else 1
+
+
+def _count(name: str):
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{name} must be a whole number, got {text!r}") from None
+        if value < 1:
+            raise argparse.ArgumentTypeError(f"{name} must be at least 1, got {value}")
+        return value
+
+    return parse
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="cosim", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
@@ -358,6 +398,16 @@ def build_parser() -> argparse.ArgumentParser:
     _step_timeout(p)
     _fmu_dir(p)
     p.set_defaults(execute=cmd_compare)
+
+    p = sub.add_parser("robustness", help="APIDSM over random draws of the plant's uncertainty, in parallel")
+    p.add_argument("--samples", type=_count("--samples"), default=20, help="number of draws (default 20)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the draws (default 0); results depend only on it")
+    p.add_argument("--workers", type=_count("--workers"), help="parallel processes (default: one per core)")
+    p.add_argument("--scheduler", metavar="ADDRESS", help="run on a dask.distributed cluster, e.g. tcp://10.0.0.5:8786")
+    p.add_argument("--stop-time", type=_positive_float("--stop-time"), default=10.0, help="s (default 10, at least 10)")
+    p.add_argument("--json", dest="json_file", metavar="FILE", help="write every sample's draws and figures as JSON")
+    _fmu_dir(p)
+    p.set_defaults(execute=cmd_robustness)
 
     p = sub.add_parser("export", help="write the paper's system as an SSP archive with the FMUs inside")
     p.add_argument("--controller", choices=CONTROLLERS, default="apidsm")

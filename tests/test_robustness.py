@@ -1,0 +1,58 @@
+"""`cosim robustness`: random plant uncertainty, samples in parallel processes or on dask; the
+results depend on the seed only."""
+import json
+import subprocess
+import sys
+
+import pytest
+
+from cosim.robustness import draws, study
+
+
+def test_draws_are_the_documented_ranges_and_depend_only_on_seed_and_index():
+    a = [draws(7, i, (0.5, 1.5), (0.2, 2.0)) for i in range(200)]
+    assert a == [draws(7, i, (0.5, 1.5), (0.2, 2.0)) for i in range(200)]
+    assert a[3] != draws(8, 3, (0.5, 1.5), (0.2, 2.0))
+    for lo, hi, key in ((0.35, 0.65, "plant.m1"), (1.05, 1.95, "plant.m2"), (0.0, 3.0, "plant.disturbance_gain"),
+                        (0.0, 3.0, "plant.payload_mass"), (0.5, 8.0, "plant.payload_time"), (-0.8, 1.2, "plant.q0[1]"),
+                        (1.0, 3.0, "plant.q0[2]")):
+        values = [d[key] for d in a]
+        assert lo <= min(values) and max(values) <= hi, key
+        assert max(values) - min(values) > 0.8 * (hi - lo), key  # the whole range is used
+
+
+def test_the_ci_sample_passes_the_same_in_one_process_and_in_two(fmus):
+    plant, controller = str(fmus["TwoLinkArm"]), str(fmus["APIDSMController"])
+    one = study(4, 11, plant, controller, workers=1)
+    two = study(4, 11, plant, controller, workers=2)
+    assert one == two
+    assert all(r["passed"] for r in one), [r["reason"] for r in one]
+    for r in one:  # bounded, within the torque limit, settled
+        assert r["max_abs_tau"] <= r["tau_max"] and r["max_abs_q"] < 10 and max(r["settle_p2p"]) < 0.01
+
+
+def test_a_dask_cluster_gives_the_same_results(fmus):
+    distributed = pytest.importorskip("distributed")
+    plant, controller = str(fmus["TwoLinkArm"]), str(fmus["APIDSMController"])
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
+        on_dask = study(3, 11, plant, controller, scheduler=cluster.scheduler_address)
+    assert on_dask == study(3, 11, plant, controller, workers=1)
+
+
+def test_the_command_prints_the_draws_and_the_worst_case(fmus, tmp_path):
+    fmu_dir = str(next(iter(fmus.values())).parent)
+    done = subprocess.run([sys.executable, "-m", "cosim", "robustness", "--samples", "2", "--seed", "3", "--workers", "2",
+                           "--json", "r.json", "--fmu-dir", fmu_dir], capture_output=True, text=True, cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    assert "2 of 2 samples passed (seed 3" in done.stdout and "worst case: sample" in done.stdout
+    data = json.loads((tmp_path / "r.json").read_text())
+    assert data["seed"] == 3 and len(data["samples"]) == 2 and data["passed"] == 2
+
+
+@pytest.mark.parametrize("args, words", [(["--samples", "0"], "at least 1"), (["--stop-time", "5"], "after the latest payload"),
+                                         (["--scheduler", "tcp://127.0.0.1:9"], "cannot connect")])
+def test_bad_robustness_options_are_one_line(fmus, tmp_path, args, words):
+    fmu_dir = str(next(iter(fmus.values())).parent)
+    done = subprocess.run([sys.executable, "-m", "cosim", "robustness", *args, "--fmu-dir", fmu_dir], capture_output=True, text=True, cwd=tmp_path)
+    lines = done.stderr.strip().splitlines()
+    assert done.returncode != 0 and len(lines) == 1 and words in lines[0], done.stderr
