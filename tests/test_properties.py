@@ -1,0 +1,106 @@
+"""Property-based tests (hypothesis) of everything a user types or hands over: every input either
+works or fails with a one-line CosimError naming the culprit; no other exception, no silent
+wrong result.  Derandomized, so that CI sees the same examples every run."""
+import math
+
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from cosim.cli import _parse_set
+from cosim.errors import CosimError, FMUError, UsageError
+from cosim.master import Master
+from cosim.ssp import SSD, open_system, ssd_text
+from cosim.system import paper_system
+
+FAST = settings(derandomize=True, max_examples=300, deadline=None)
+SLOW = settings(derandomize=True, max_examples=40, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+
+
+@FAST
+@given(st.text(max_size=40))
+def test_any_set_string_parses_or_names_itself(text):
+    try:
+        parsed = _parse_set([text])
+    except UsageError as exc:
+        assert repr(text) in str(exc) and "\n" not in str(exc)
+        return
+    ((ref, value),) = parsed.items()
+    assert "." in ref and ref == text.partition("=")[0].strip()
+    raw = text.partition("=")[2]
+    if isinstance(value, bool):
+        assert raw.strip().lower() == str(value).lower()
+    else:
+        assert math.isfinite(value) and value == float(raw)  # what was typed, not something near it
+
+
+@FAST
+@given(st.sampled_from(["plant", "controller", "x"]), st.from_regex(r"[a-z_\[\]0-9.]{1,12}", fullmatch=True),
+       st.one_of(st.floats(allow_nan=False, allow_infinity=False), st.integers(-10, 10), st.booleans()))
+def test_well_formed_set_strings_round_trip(instance, variable, value):
+    text = f"{instance}.{variable}={value!r}" if not isinstance(value, bool) else f"{instance}.{variable}={value}"
+    assert _parse_set([text]) == {f"{instance}.{variable}": value}
+
+
+PLANT_PARAMETERS = ["m1", "m2", "l1", "l2", "J1", "J2", "g", "payload_mass", "payload_time", "disturbance_gain", "tau_max", "q0[1]", "qdot0[2]"]
+CONTROLLER_PARAMETERS = ["zeta", "eps", "delta", "b", "k1[1]", "k2[2]", "k3[1]", "nominal.m1", "nominal.l2", "tau_max"]
+
+
+@SLOW
+@given(st.sampled_from([("plant", p) for p in PLANT_PARAMETERS] + [("controller", p) for p in CONTROLLER_PARAMETERS]),
+       st.one_of(st.floats(), st.sampled_from([0.0, -0.0, 1e-300, -1.0, 1e300, math.inf, math.nan])))
+def test_any_parameter_value_runs_finite_or_is_refused_by_name(fmus, target, value):
+    instance, name = target
+    system = paper_system("apidsm", next(iter(fmus.values())).parent)
+    system.stop_time, system.step = 0.02, 1e-3
+    system.parameters[f"{instance}.{name}"] = value
+    try:
+        with Master(system) as master:
+            result = master.run()
+    except FMUError as exc:
+        assert exc.instance == instance and f"{name} = " in str(exc) and "violates the rule" in str(exc), str(exc)
+        assert "\n" not in str(exc)
+        return
+    assert all(math.isfinite(x) for row in result.rows for x in row)
+    assert math.isfinite(value)  # a non-finite parameter is never accepted
+
+
+def _mutations():
+    """Edits of a valid SystemStructure.ssd: drop or corrupt attributes and elements, truncate."""
+    victims = ["name=", "source=", "startElement=", "endConnector=", "value=", "kind=", "stopTime=", "baseStepSize=", "<ssd:Connection ", "<ssv:Parameter "]
+    return st.one_of(
+        st.tuples(st.just("replace"), st.sampled_from(victims), st.text(max_size=12)),
+        st.tuples(st.just("truncate"), st.integers(0, 5000), st.just("")),
+        st.tuples(st.just("value"), st.sampled_from(['value="', 'baseStepSize="', 'stopTime="']), st.text(max_size=8)),
+    )
+
+
+@pytest.fixture(scope="module")
+def ssd_folder(fmus, tmp_path_factory):
+    folder = tmp_path_factory.mktemp("ssd")
+    system = paper_system("apidsm", next(iter(fmus.values())).parent)
+    system.stop_time = 0.01
+    for name, path in system.components.items():
+        (folder / f"{name}.fmu").write_bytes(open(path, "rb").read())
+    return folder, ssd_text(system, {name: f"{name}.fmu" for name in system.components})
+
+
+@SLOW
+@given(_mutations())
+def test_any_damaged_system_file_runs_or_fails_with_one_line(ssd_folder, mutation):
+    folder, text = ssd_folder
+    kind, where, junk = mutation
+    if kind == "truncate":
+        text = text[:where]
+    elif kind == "replace":
+        text = text.replace(where, junk, 1)
+    else:
+        text = text.replace(where, where + junk, 1)
+    (folder / SSD).write_text(text)
+    try:
+        with open_system(folder / SSD) as system, Master(system) as master:
+            result = master.run()
+    except CosimError as exc:
+        assert "\n" not in str(exc).strip()
+        return
+    assert result.rows and all(math.isfinite(x) for row in result.rows for x in row)
