@@ -60,3 +60,15 @@ def test_ctrl_c_stops_cleanly_with_the_rows_so_far(fmus, tmp_path):
     header = (tmp_path / "out.csv").read_text().splitlines()
     assert len(header) == len(data) + 1 and header[-1].count(",") == header[0].count(",")
     assert list(tmp.iterdir()) == []
+
+
+def test_ctrl_c_stops_a_comparison_too(fmus, tmp_path):
+    tmp = tmp_path / "tmp"
+    tmp.mkdir()
+    fmu_dir = str(next(iter(fmus.values())).parent)
+    proc = start(["compare", "--stop-time", "1000", "--quiet", "--fmu-dir", fmu_dir], tmp_path, tmp)
+    time.sleep(3.0)
+    proc.send_signal(signal.SIGINT)
+    out, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130 and "interrupted (SIGINT) at t = " in err, err
+    assert list(tmp.iterdir()) == []

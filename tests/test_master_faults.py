@@ -1,6 +1,7 @@
 """The master facing FMUs that misbehave: each fault is named (instance, FMI function, time),
 what was recorded before it is kept, and the host process survives."""
 import math
+import tempfile
 
 import pytest
 
@@ -34,8 +35,10 @@ def run_until_fault(system):
         (5, "fmi2DoStep", "fmi2Error", "announced error"),
     ],
 )
-def test_a_fault_is_named_and_the_recorded_rows_are_kept(toy_fmus, mode, function, status, words):
+def test_a_fault_is_named_and_the_recorded_rows_are_kept(toy_fmus, mode, function, status, words, tmp_path, monkeypatch):
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))  # the FMUs are extracted here, and removed
     exc = run_until_fault(faulty_system(toy_fmus, mode))
+    assert list(tmp_path.iterdir()) == []
     assert (exc.instance, exc.function, exc.status) == ("bad", function, status)
     assert math.isclose(exc.time, 0.3, abs_tol=1e-12)
     assert words in str(exc) and "'bad'" in str(exc) and "t = 0.3" in str(exc)
