@@ -171,8 +171,8 @@ class Master:
                         self._failed(op.comp, f"fmi2Get{op.type}", status, t)
                     got = values[:]
                     if op.type == "Real" and not finite(got):
-                        bad = next(name for name, v in zip(op.names, got) if not math.isfinite(v))
-                        raise FMUError(op.comp.instance, "fmi2GetReal", t, "fmi2OK", f"but {bad} = {got[op.names.index(bad)]!r} is not finite")
+                        name, value = next((n, v) for n, v in zip(op.names, got) if not math.isfinite(v))
+                        raise FMUError(op.comp.instance, "fmi2GetReal", t, "fmi2OK", f"but {name} = {value!r} is not finite")
                     slots[where:where + m] = got
                 else:
                     values[:] = [slots[i] for i in where]

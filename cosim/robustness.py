@@ -17,8 +17,10 @@ workers once, as bytes.
 """
 from __future__ import annotations
 
+import atexit
 import hashlib
 import os
+import shutil
 import tempfile
 from concurrent.futures import ProcessPoolExecutor
 from multiprocessing import get_context
@@ -57,6 +59,7 @@ def _paths(bundle: dict) -> dict[str, str]:
             key = hashlib.sha256(content).hexdigest()
             if key not in _materialized or not Path(_materialized[key]).exists():
                 folder = tempfile.mkdtemp(prefix="cosim-robustness-")
+                atexit.register(shutil.rmtree, folder, True)  # when the worker process ends
                 Path(folder, f"{name}.fmu").write_bytes(content)
                 _materialized[key] = str(Path(folder, f"{name}.fmu"))
             paths[name] = _materialized[key]
