@@ -1,7 +1,9 @@
 """A native host: a C program (tests/native/fmi_host.c, compiled here with the system compiler)
 loads an FMU with dlopen and drives it through the C API, as Simulink or Dymola do.  With the
 environment `cosim host-env` prints it gets fmpy's numbers to the bit; without it, it fails the
-documented way (pythonfmu's library cannot resolve libpython's symbols)."""
+documented way (pythonfmu's library cannot resolve libpython's symbols).  And a Python host made
+of the standard library alone, in the base interpreter without site-packages, gets them too:
+the FMUs run where neither this project nor FMPy is installed."""
 import os
 import shlex
 import shutil
@@ -37,7 +39,8 @@ def native_run(host, fmu, parameters, inputs, outputs, env):
     args += [f"o:{vr[k]}" for k in outputs]
     unzip = extract(str(fmu))
     try:
-        done = subprocess.run([str(host), unzip, md.coSimulation.modelIdentifier, md.guid, str(STEPS), repr(STEP), *args],
+        command = [str(host)] if isinstance(host, (str, Path)) else list(host)
+        done = subprocess.run([*command, unzip, md.coSimulation.modelIdentifier, md.guid, str(STEPS), repr(STEP), *args],
                               capture_output=True, text=True, env=env, timeout=120, cwd=unzip)  # away from the project
     finally:
         shutil.rmtree(unzip, ignore_errors=True)
@@ -72,6 +75,19 @@ def test_a_c_program_runs_the_fmu_and_gets_fmpys_numbers(host, fmus, name):
     native = [[float(x) for x in line.split()] for line in done.stdout.splitlines()]
     assert len(native) == STEPS + 1
     assert native == fmpy_run(fmus[name], parameters, inputs, outputs)
+
+
+@pytest.mark.parametrize("name", list(CASES))
+def test_a_bare_interpreter_without_this_project_or_fmpy_runs_the_fmu_and_gets_fmpys_numbers(fmus, name):
+    """The base interpreter in isolated mode without site-packages (-I -S): the standard library
+    only, as `cosim host-env` promises; the host is tests/native/stdlib_host.py (ctypes)."""
+    from cosim.hostenv import base_python
+
+    parameters, inputs, outputs = CASES[name]
+    host = [base_python(), "-I", "-S", str(Path(__file__).parent / "native" / "stdlib_host.py")]
+    done = native_run(host, fmus[name], parameters, inputs, outputs, dict(os.environ))
+    assert done.returncode == 0, done.stderr
+    assert [[float(x) for x in line.split()] for line in done.stdout.splitlines()] == fmpy_run(fmus[name], parameters, inputs, outputs)
 
 
 def test_without_libpython_preloaded_the_failure_is_the_documented_one(host, fmus):
