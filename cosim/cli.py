@@ -23,17 +23,26 @@ class _Parser(argparse.ArgumentParser):
         self.exit(2, f"{self.prog}: error: {message}\n")
 
 
-def _positive_float(name: str):
-    def parse(text: str) -> float:
+def _checked(name: str, convert, kind: str, rule: str, holds):
+    """An argparse type: ``convert`` the text, then require ``holds(value)``; one-line errors."""
+    def parse(text: str):
         try:
-            value = float(text)
+            value = convert(text)
         except ValueError:
-            raise argparse.ArgumentTypeError(f"{name} must be a number, got {text!r}") from None
-        if not (math.isfinite(value) and value > 0.0):
-            raise argparse.ArgumentTypeError(f"{name} must be a finite number > 0, got {text!r}")
+            raise argparse.ArgumentTypeError(f"{name} must be {kind}, got {text!r}") from None
+        if not holds(value):
+            raise argparse.ArgumentTypeError(f"{name} must be {rule}, got {text!r}")
         return value
 
     return parse
+
+
+def _positive_float(name: str):
+    return _checked(name, float, "a number", "a finite number > 0", lambda v: math.isfinite(v) and v > 0.0)
+
+
+def _count(name: str):
+    return _checked(name, int, "a whole number", "at least 1", lambda v: v >= 1)
 
 
 def cmd_reference(controller: str, stop_time: float, step: float, horizon: float, json_file: str | None) -> int:
@@ -330,19 +339,6 @@ def cmd_robustness(samples: int, seed: int, workers: int | None, scheduler: str 
         write_json(json_file, {"seed": seed, "samples": results, "worst": w["index"], "passed": passed})
         print(f"wrote {json_file}")
     return 0 if passed == len(results) else 1
-
-
-def _count(name: str):
-    def parse(text: str) -> int:
-        try:
-            value = int(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{name} must be a whole number, got {text!r}") from None
-        if value < 1:
-            raise argparse.ArgumentTypeError(f"{name} must be at least 1, got {value}")
-        return value
-
-    return parse
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -199,3 +199,17 @@ class Slave(Fmi2Slave):
             self._inputs_changed()
 
         self._guarded("fmi2SetFMUstate", restore)
+
+
+class Stateless(Slave):
+    """A slave whose outputs are functions of its inputs and parameters alone: nothing to step,
+    nothing to save."""
+
+    def _step(self, current_time: float, step_size: float) -> None:
+        pass
+
+    def _internal_state(self) -> dict:
+        return {}
+
+    def _restore_internal(self, state: dict) -> None:
+        pass

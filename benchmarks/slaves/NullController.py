@@ -1,10 +1,10 @@
 """Benchmark slave: the APIDSM controller's interface (4 measured inputs, 11 outputs), no work."""
-from fmu_glue.slave import Slave
+from fmu_glue.slave import Stateless
 
 OUTPUTS = ("tau[1]", "tau[2]", "s[1]", "s[2]", "e[1]", "e[2]", "integral[1]", "integral[2]", "a_hat[0]", "a_hat[1]", "a_hat[2]")
 
 
-class NullController(Slave):
+class NullController(Stateless):
     description = "does nothing, fast"
 
     def __init__(self, **kwargs):
@@ -13,12 +13,3 @@ class NullController(Slave):
             self.input(name, 0.0, "ignored")
         for name in OUTPUTS:
             self.output(name, lambda: 1.0, "constant", depends_on=("q[1]",) if name.startswith("tau") else ())
-
-    def _step(self, current_time, step_size):
-        pass
-
-    def _internal_state(self):
-        return {}
-
-    def _restore_internal(self, state):
-        pass
