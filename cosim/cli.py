@@ -98,14 +98,21 @@ def _parse_set(items: list[str]) -> dict:
     return overrides
 
 
-def _paper_system(controller: str, fmu_dir: str):
+def _ensure_fmus(fmu_dir: str) -> list[Path]:
+    """Our four FMUs in ``fmu_dir``, built there first if any is missing."""
     from .build import FMUS, build_all
-    from .system import paper_system
 
-    missing = [n for n in FMUS if not (Path(fmu_dir) / f"{n}.fmu").exists()]
-    if missing:
+    paths = [Path(fmu_dir) / f"{n}.fmu" for n in FMUS]
+    if not all(p.exists() for p in paths):
         print(f"building the FMUs into {fmu_dir}/", file=sys.stderr)
         build_all(fmu_dir)
+    return paths
+
+
+def _paper_system(controller: str, fmu_dir: str):
+    from .system import paper_system
+
+    _ensure_fmus(fmu_dir)
     return paper_system(controller, fmu_dir)
 
 
@@ -266,15 +273,10 @@ def cmd_compare(stop_time: float | None, step: float | None, set_: list[str], ho
 
 
 def cmd_validate(fmus: list[str], fmu_dir: str) -> int:
-    from .build import FMUS, build_all
     from .validate import problems
 
     if not fmus:
-        missing = [n for n in FMUS if not (Path(fmu_dir) / f"{n}.fmu").exists()]
-        if missing:
-            print(f"building the FMUs into {fmu_dir}/", file=sys.stderr)
-            build_all(fmu_dir)
-        fmus = [str(Path(fmu_dir) / f"{n}.fmu") for n in FMUS]
+        fmus = [str(p) for p in _ensure_fmus(fmu_dir)]
     total = 0
     for path in fmus:
         if not Path(path).is_file():

@@ -71,12 +71,10 @@ def _paths(bundle: dict) -> dict[str, str]:
 def run_sample(task: dict, bundle: dict) -> dict:
     """Co-simulate one sample; never raises: a fault is a failed sample with its reason."""
     from .master import Master
-    from .system import Connection, System
+    from .system import System, paper_connections
 
     paths = _paths(bundle)
-    connections = [Connection(f"plant.{v}[{i}]", f"controller.{v}[{i}]") for i in (1, 2) for v in ("q", "qdot")]
-    connections += [Connection(f"controller.tau[{i}]", f"plant.tau[{i}]") for i in (1, 2)]
-    system = System(components={"plant": paths["plant"], "controller": paths["controller"]}, connections=connections,
+    system = System(components={"plant": paths["plant"], "controller": paths["controller"]}, connections=paper_connections(),
                     parameters=dict(task["draws"]), stop_time=task["stop_time"], step=task["step"])
     out = {"index": task["index"], "draws": task["draws"], "q0_offset": task["q0_offset"]}
     record = ["plant.q[1]", "plant.q[2]", "plant.qdot[1]", "plant.qdot[2]", "controller.tau[1]", "controller.tau[2]",

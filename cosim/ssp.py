@@ -60,13 +60,13 @@ def ssd_text(system: System, sources: dict[str, str], name: str = "system") -> s
             if v.causality in ("input", "output") and v.type in _KINDS:
                 connector = ET.SubElement(connectors, _q("ssd:Connector"), name=v.name, kind=v.causality)
                 ET.SubElement(connector, _q(f"ssc:{v.type}"))
-        parameters = [(v, system.parameters.get(f"{instance}.{v.name}", v.start)) for v in md.modelVariables
-                      if v.causality == "parameter" and v.type in _KINDS and v.start is not None]
-        extra = [ref for ref in system.parameters if ref.startswith(instance + ".")
-                 and ref.partition(".")[2] not in {v.name for v, _ in parameters}]
-        for v in md.modelVariables:  # overrides of start values of inputs
-            if f"{instance}.{v.name}" in extra and v.type in _KINDS:
-                parameters.append((v, system.parameters[f"{instance}.{v.name}"]))
+        parameters = []  # every override (parameters and start values of inputs), every other parameter's start
+        for v in md.modelVariables:
+            ref = f"{instance}.{v.name}"
+            if v.type in _KINDS and ref in system.parameters:
+                parameters.append((v, system.parameters[ref]))
+            elif v.type in _KINDS and v.causality == "parameter" and v.start is not None:
+                parameters.append((v, v.start))
         if parameters:
             bindings = ET.SubElement(comp, _q("ssd:ParameterBindings"))
             binding = ET.SubElement(bindings, _q("ssd:ParameterBinding"))

@@ -30,18 +30,23 @@ class System:
     step: float = 1e-3
 
 
-def paper_system(controller: str, fmu_dir: str | Path) -> System:
-    """The paper's closed loop: TwoLinkArm and one controller law, q/qdot out, tau back."""
-    from .build import CONTROLLER_FMUS, PLANT_FMU
-
-    fmu_dir = Path(fmu_dir)
+def paper_connections() -> list[Connection]:
+    """The paper's closed loop between instances "plant" and "controller": q/qdot out, tau back."""
     connections = []
     for i in (1, 2):
         connections.append(Connection(f"plant.q[{i}]", f"controller.q[{i}]"))
         connections.append(Connection(f"plant.qdot[{i}]", f"controller.qdot[{i}]"))
     for i in (1, 2):
         connections.append(Connection(f"controller.tau[{i}]", f"plant.tau[{i}]"))
+    return connections
+
+
+def paper_system(controller: str, fmu_dir: str | Path) -> System:
+    """The paper's closed loop: TwoLinkArm and one controller law, from the FMUs in ``fmu_dir``."""
+    from .build import CONTROLLER_FMUS, PLANT_FMU
+
+    fmu_dir = Path(fmu_dir)
     return System(
         components={"plant": str(fmu_dir / f"{PLANT_FMU}.fmu"), "controller": str(fmu_dir / f"{CONTROLLER_FMUS[controller]}.fmu")},
-        connections=connections,
+        connections=paper_connections(),
     )
