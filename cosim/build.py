@@ -9,16 +9,19 @@ from __future__ import annotations
 
 import html
 import importlib
+import os
 import sys
 import tempfile
+import zipfile
 from pathlib import Path
 
 import fmu_glue
 import fmu_src
 from fmu_src import anftsm, apidsm, arm, itsm, plant
 
+from .bundle import isolate
 from .errors import UsageError
-from .shim import compile_shim, wrap
+from .shim import compile_shim, install
 
 _ROOT = Path(fmu_src.__file__).resolve().parent.parent
 FMUS = {
@@ -61,9 +64,29 @@ def documentation(name: str) -> str:
     )
 
 
+def _finish(fmu: Path, model_identifier: str, library: Path | None) -> None:
+    """Rewrite pythonfmu's archive: the bundled Python under names of its own (cosim.bundle),
+    and ``library`` (when there is one) as the Linux library in front of pythonfmu's."""
+    with zipfile.ZipFile(fmu) as z:
+        files = {item.filename: z.read(item) for item in z.infolist()}
+    files = isolate(files, model_identifier)
+    if library is not None:
+        files = install(files, model_identifier, library)
+    partial = fmu.with_name(f".{fmu.name}.partial")
+    try:
+        with zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as z:
+            for name, data in files.items():
+                z.writestr(name, data)
+        os.replace(partial, fmu)
+    except BaseException:
+        partial.unlink(missing_ok=True)
+        raise
+
+
 def build_script(script: Path, out_dir: Path, shim: Path | None, documentation_folder=None, **options) -> Path:
     """Build the slave in ``script`` (its class named after the file) with fmu_src and fmu_glue
-    bundled; with ``shim``, its Linux library reports announced errors as fmi2Error."""
+    bundled under names of its own; with ``shim``, its Linux library brings Python into native
+    hosts and reports announced errors as fmi2Error."""
     from pythonfmu.builder import FmuBuilder
 
     script = Path(script)
@@ -74,8 +97,7 @@ def build_script(script: Path, out_dir: Path, shim: Path | None, documentation_f
         documentation_folder=documentation_folder,
         **options,
     ))
-    if shim is not None:
-        wrap(path, script.stem, shim)
+    _finish(path, script.stem, shim)
     return path
 
 

@@ -216,7 +216,7 @@ def cmd_export(controller: str, out: str, stop_time: float | None, step: float |
 
     system = _configure(_paper_system(controller, fmu_dir), stop_time, step, set_)
     Master(system).close()  # the same checks as a run: names, causalities, units, overrides
-    print(write_ssp(system, out, name=f"paper-{controller}"))
+    print(write_ssp(system, out, name=f"paper_{controller}"))
     return 0
 
 

@@ -13,23 +13,13 @@ from __future__ import annotations
 import os
 import subprocess
 import sys
-import sysconfig
 import tempfile
 from pathlib import Path
 
+from fmpy import read_model_description
+
 from .archive import extract_archive
-
-
-def libpython() -> Path | None:
-    """The shared libpython of this interpreter, or None for a static build."""
-    if sys.platform == "win32":
-        dll = Path(sys.base_prefix) / f"python{sys.version_info.major}{sys.version_info.minor}.dll"
-        return dll if dll.exists() else None
-    name = sysconfig.get_config_var("INSTSONAME") or sysconfig.get_config_var("LDLIBRARY")
-    for folder in (sysconfig.get_config_var("LIBDIR"), sysconfig.get_config_var("LIBPL"), sys.base_prefix + "/lib"):
-        if folder and name and (Path(folder) / name).exists():
-            return Path(folder) / name
-    return None
+from .shim import libpython
 
 
 def native_environment() -> dict[str, str]:
@@ -65,9 +55,10 @@ def import_check(fmu: str | Path) -> str | None:
         extract_archive(fmu, work, required="modelDescription.xml")
         resources = Path(work) / "resources"
         module = (resources / "slavemodule.txt").read_text().strip()
+        model = read_model_description(str(Path(work) / "modelDescription.xml")).coSimulation.modelIdentifier
         code = (
             "import sys; sys.path.insert(0, sys.argv[1]); import importlib; "
-            f"m = importlib.import_module({module!r}); getattr(m, {module!r})(instance_name='check')"
+            f"m = importlib.import_module({module!r}); getattr(m, {model!r})(instance_name='check')"
         )
         done = subprocess.run([base_python(), "-I", "-S", "-c", code, str(resources)], capture_output=True, text=True)
     if done.returncode == 0:

@@ -1,14 +1,19 @@
 """Systems in the standard SSP 1.0 form: ``SystemStructure.ssd`` alone, or a ``.ssp`` archive
 holding it with the FMUs under ``resources/``.
 
-Written so that libcosim reads it too: the prefixes ssd/ssc/ssv/osp exactly (its parser matches
-them literally), a Connector for every input and output of each component, parameter values
-bound inline, and the communication step as the OSP FixedStepAlgorithm annotation of the
-DefaultExperiment, which is also where this module reads it from.
+Written so that libcosim and OMSimulator read it as it is: the prefixes ssd/ssc/ssv/osp exactly
+(libcosim's parser matches them literally), model and system names that are identifiers
+(OMSimulator's importer refuses others), a Connector for every input and output of each
+component, parameter values bound inline, and the communication step twice: as the OSP
+FixedStepAlgorithm annotation of the DefaultExperiment (libcosim's, and where this module reads
+it from) and as OpenModelica's FixedStepMaster annotation of the System (OMSimulator's; without
+it its command line fails with "[NewSystem] internal error").  The stop time is the
+DefaultExperiment's; OMSimulator's command line takes it only as --stopTime.
 """
 from __future__ import annotations
 
 import contextlib
+import re
 import zipfile
 from pathlib import Path
 from xml.etree import ElementTree as ET
@@ -24,13 +29,15 @@ NS = {
     "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon",
     "ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues",
     "osp": "http://opensimulationplatform.com/SSP/OSPAnnotations",
+    "oms": "https://raw.githubusercontent.com/OpenModelica/OMSimulator/master/schema/oms.xsd",
 }
 for _prefix, _uri in NS.items():
     ET.register_namespace(_prefix, _uri)
 SSD = "SystemStructure.ssd"
 FMU_TYPE = "application/x-fmu-sharedlibrary"
 OSP_ANNOTATION = "com.opensimulationplatform"
-DEFAULT_STEP = 1e-3
+OMS_ANNOTATION = "org.openmodelica"
+IDENTIFIER = re.compile(r"[a-zA-Z][a-zA-Z0-9_]*")  # OMSimulator's rule for model and system names
 _KINDS = {"Real": float, "Integer": int, "Boolean": bool}
 
 
@@ -49,6 +56,8 @@ def _value_text(value) -> str:
 def ssd_text(system: System, sources: dict[str, str], name: str = "system") -> str:
     """The SystemStructure.ssd of ``system``; ``sources`` maps instance -> its FMU's path as
     written in the file.  Every parameter is bound: its start value, or the system's override."""
+    if not IDENTIFIER.fullmatch(name):
+        raise UsageError(f"system name {name!r} must be an identifier (a letter, then letters, digits or _)")
     root = ET.Element(_q("ssd:SystemStructureDescription"), version="1.0", name=name)
     sysnode = ET.SubElement(root, _q("ssd:System"), name=name)
     elements = ET.SubElement(sysnode, _q("ssd:Elements"))
@@ -82,6 +91,10 @@ def ssd_text(system: System, sources: dict[str, str], name: str = "system") -> s
     for c in system.connections:
         (se, sc), (ee, ec) = Connection.split(c.src), Connection.split(c.dst)
         ET.SubElement(connections, _q("ssd:Connection"), startElement=se, startConnector=sc, endElement=ee, endConnector=ec)
+    oms = ET.SubElement(ET.SubElement(sysnode, _q("ssd:Annotations")), _q("ssc:Annotation"), type=OMS_ANNOTATION)
+    information = ET.SubElement(ET.SubElement(oms, _q("oms:Annotations")), _q("oms:SimulationInformation"))
+    ET.SubElement(information, _q("oms:FixedStepMaster"), description="oms-ma", stepSize=repr(system.step),
+                  absoluteTolerance="0.0001", relativeTolerance="0.0001")
     experiment = ET.SubElement(root, _q("ssd:DefaultExperiment"), startTime=repr(system.start_time), stopTime=repr(system.stop_time))
     annotations = ET.SubElement(experiment, _q("ssd:Annotations"))
     annotation = ET.SubElement(annotations, _q("ssc:Annotation"), type=OSP_ANNOTATION)

@@ -52,6 +52,7 @@ class Slave(Fmi2Slave):
         self.values: dict = {}
         self._units: dict[int, str] = {}
         self._dependencies: dict[str, tuple[str, ...]] = {}
+        self._initial_dependencies: dict[str, tuple[str, ...] | None] = {}
         self.default_experiment = DefaultExperiment(start_time=0.0, stop_time=10.0, step_size=1e-3)
         self._error: str | None = None  # the first error; the instance refuses to step while set
         self.initializing = True  # until fmi2ExitInitializationMode: outputs follow the parameters
@@ -83,10 +84,14 @@ class Slave(Fmi2Slave):
 
         self._declare(name, float(start), Fmi2Causality.input, description, unit, Fmi2Variability.continuous, setter=set_input)
 
-    def output(self, name: str, getter, description: str, unit: str | None = None, depends_on: tuple[str, ...] = ()):
+    def output(self, name: str, getter, description: str, unit: str | None = None, depends_on: tuple[str, ...] = (),
+               initial_depends_on: tuple[str, ...] | None = None):
+        """An output that depends on the inputs ``depends_on`` at the same instant; in
+        initialization mode on ``initial_depends_on`` (None: those inputs and every parameter)."""
         self._declare(name, 0.0, Fmi2Causality.output, description, unit, Fmi2Variability.continuous,
                       Fmi2Initial.calculated, getter=getter)
         self._dependencies[name] = tuple(depends_on)
+        self._initial_dependencies[name] = None if initial_depends_on is None else tuple(initial_depends_on)
 
     def _inputs_changed(self) -> None:
         """Called when an input is set; slaves with direct feedthrough drop cached outputs."""
@@ -174,10 +179,17 @@ class Slave(Fmi2Slave):
         structure = SubElement(root, "ModelStructure")
         outputs = SubElement(structure, "Outputs")
         initial = SubElement(structure, "InitialUnknowns")
+        parameters = [v.name for v in self.vars.values() if v.causality == Fmi2Causality.parameter]
         for name, deps in self._dependencies.items():
             SubElement(outputs, "Unknown", index=str(index[name]),
                        dependencies=" ".join(str(index[d]) for d in deps))
-            SubElement(initial, "Unknown", index=str(index[name]))
+            # Written out: without the attribute FMI 2.0 reads "depends on every input", and
+            # tools then see an algebraic loop at initialization (OMSimulator did).
+            initial_deps = self._initial_dependencies[name]
+            if initial_deps is None:
+                initial_deps = (*deps, *parameters)
+            SubElement(initial, "Unknown", index=str(index[name]),
+                       dependencies=" ".join(str(index[d]) for d in sorted(set(initial_deps), key=index.get)))
         return root
 
     # -- FMU state --------------------------------------------------------------------------

@@ -36,6 +36,8 @@ PARAMETERS = {
     "qdot0[2]": ("rad/s", "initial velocity of joint 2"),
 }
 
+INITIAL_STATE = ("q0[1]", "q0[2]", "qdot0[1]", "qdot0[2]")  # what q[1], q[2], qdot[1], qdot[2] start from
+
 
 def _defaults() -> dict:
     p = PlantParams()
@@ -58,7 +60,7 @@ class TwoLinkArm(Slave):
             (("q[1]", "rad", "angle of joint 1"), ("q[2]", "rad", "angle of joint 2"),
              ("qdot[1]", "rad/s", "velocity of joint 1"), ("qdot[2]", "rad/s", "velocity of joint 2"))
         ):
-            self.output(name, lambda j=j: self._output(j), text, unit)
+            self.output(name, lambda j=j: self._output(j), text, unit, initial_depends_on=(INITIAL_STATE[j],))
         self._plant = None
         self._x = (0.0, 0.0, 0.0, 0.0)
 
@@ -66,7 +68,7 @@ class TwoLinkArm(Slave):
         """q and qdot; in initialization mode (importers such as libcosim read outputs there)
         they are the initial values given by the parameters."""
         if self.initializing:
-            return self.values[("q0[1]", "q0[2]", "qdot0[1]", "qdot0[2]")[j]]
+            return self.values[INITIAL_STATE[j]]
         return self._x[j]
 
     def _params(self) -> PlantParams:

@@ -1,19 +1,38 @@
 /*
- * FMI 2.0 status shim around pythonfmu's export library.
+ * The Linux library of each of our FMUs: it brings the Python the model runs in, and wraps
+ * pythonfmu's export library for honest FMI statuses.
  *
- * pythonfmu 0.7's binary has only two ways to report a problem: a Python exception, which it
- * answers with fmi2Fatal after releasing the Python slave (the instance is gone; freeing it
- * afterwards corrupts the interpreter, measured), and do_step returning False (fmi2Discard).
- * Our slaves therefore never raise into pythonfmu: they log the problem with status fmi2Error and
- * return normally.  This library is built into each FMU as <modelIdentifier>.so; it loads
- * pythonfmu's library (shipped beside it as <modelIdentifier>.pythonfmu.so), forwards every FMI
- * call, and
- *   - returns the worse of pythonfmu's status and the worst status the slave logged during the
- *     call, so a logged error comes back as fmi2Error (a logged warning as fmi2Warning);
- *   - forwards warnings and errors to the host even when debug logging is off (the standard asks
- *     for a message whenever a function does not return fmi2OK); fmi2OK messages only when the
- *     host enabled logging.
- * The forwarding costs one indirect call per FMI call.
+ * 1. Python for a host that has none.  pythonfmu's library leaves the Python C-API unresolved:
+ *    it runs in the interpreter of the process that loads it.  A Python host (FMPy, libcosimpy)
+ *    has one.  A native host (OMSimulator's command line, Dymola, Simulink, a C program) has
+ *    none, so before pythonfmu's library is loaded this library finds a libpython of the version
+ *    the FMU was built for - the one named by the environment variable LIBPYTHON_VARIABLE if set,
+ *    else the one recorded at build time, else the same soname in the usual places - loads it
+ *    with RTLD_GLOBAL so that pythonfmu's library resolves against it, sets the Python home that
+ *    interpreter needs (unless PYTHONHOME is set) and starts it without signal handlers (the
+ *    host's Ctrl-C stays the host's).  When nothing fits, fmi2Instantiate fails with a message
+ *    naming what was tried, the Python version needed and the variable.
+ * 2. One interpreter per process, never finalized.  pythonfmu's library finalizes the
+ *    interpreter it started when its last instance goes; every FMU carries its own copy of it, so
+ *    with two FMUs in one native process the first one freed killed the interpreter the other was
+ *    still using.  This library starts the interpreter itself, before any pythonfmu library is
+ *    loaded, so none of them owns it, and leaves it running until the process ends.
+ * 3. One Python thread state per host thread, kept.  pythonfmu wraps every call in
+ *    PyGILState_Ensure/Release; in a thread that has no Python thread state (any native host's
+ *    thread) each pair creates and destroys one (measured: about half the cost of a step).  The
+ *    first call from such a thread gives it a thread state that stays.
+ * 4. Honest statuses.  pythonfmu 0.7's binary has only two ways to report a problem: a Python
+ *    exception, which it answers with fmi2Fatal after releasing the Python slave (the instance is
+ *    gone; freeing it afterwards corrupts the interpreter, measured), and do_step returning False
+ *    (fmi2Discard).  Our slaves therefore never raise into pythonfmu: they log the problem with
+ *    status fmi2Error and return normally.  pythonfmu's library ships beside this one as
+ *    <modelIdentifier>.pythonfmu.so; this library forwards every FMI call to it and
+ *      - returns the worse of pythonfmu's status and the worst status the slave logged during
+ *        the call, so a logged error comes back as fmi2Error (a logged warning as fmi2Warning);
+ *      - forwards warnings and errors to the host even when debug logging is off (the standard
+ *        asks for a message whenever a function does not return fmi2OK); fmi2OK messages only
+ *        when the host enabled logging.
+ * The build defines PYTHON_VERSION ("3.11"), PYTHON_LIBRARY and PYTHON_HOME (python_build.h).
  */
 #define _GNU_SOURCE
 #include <dlfcn.h>
@@ -22,8 +41,14 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
+#include <wchar.h>
 
 #include "fmi2Functions.h"
+#include "python_build.h"
+
+#define LIBPYTHON_VARIABLE "APIDSM_COSIM_LIBPYTHON"
+#define PYTHON_SONAME "libpython" PYTHON_VERSION ".so.1.0"
 
 #define INNER_SUFFIX ".pythonfmu.so"
 
@@ -81,6 +106,152 @@ FMI2_FUNCTIONS(INNER)
 #undef INNER
 
 static void at_exit(void);
+
+/* -- Python for the process ------------------------------------------------------------------ */
+
+/* The few C-API functions this library calls, bound with dlsym: it links against no libpython,
+ * so it loads in any host. */
+static struct {
+    int (*IsInitialized)(void);
+    void (*InitializeEx)(int);
+    void *(*SaveThread)(void);
+    void *(*GetThisThreadState)(void);
+    int (*GILStateEnsure)(void);
+    const char *(*GetVersion)(void);
+    void (*SetPythonHome)(const wchar_t *);  /* optional: deprecated since 3.11 */
+} py;
+static int python_ready = 0;
+
+static int bind_python(void *handle)
+{
+    py.IsInitialized = (int (*)(void))dlsym(handle, "Py_IsInitialized");
+    py.InitializeEx = (void (*)(int))dlsym(handle, "Py_InitializeEx");
+    py.SaveThread = (void *(*)(void))dlsym(handle, "PyEval_SaveThread");
+    py.GetThisThreadState = (void *(*)(void))dlsym(handle, "PyGILState_GetThisThreadState");
+    py.GILStateEnsure = (int (*)(void))dlsym(handle, "PyGILState_Ensure");
+    py.GetVersion = (const char *(*)(void))dlsym(handle, "Py_GetVersion");
+    py.SetPythonHome = (void (*)(const wchar_t *))dlsym(handle, "Py_SetPythonHome");
+    return py.IsInitialized && py.InitializeEx && py.SaveThread && py.GetThisThreadState && py.GILStateEnsure && py.GetVersion;
+}
+
+static void append(char *buffer, size_t size, const char *text)
+{
+    size_t used = strlen(buffer);
+    if (used + 1 < size) snprintf(buffer + used, size - used, "%s", text);
+}
+
+/* dlopen one candidate; on success its C-API is bound and its version is the one built for. */
+static void *try_libpython(const char *path, char *tried, size_t size)
+{
+    void *lib = dlopen(path, RTLD_NOW | RTLD_GLOBAL);
+    if (tried[0]) append(tried, size, ", ");
+    append(tried, size, path);
+    if (!lib) {
+        append(tried, size, " (not found)");
+        return NULL;
+    }
+    if (!bind_python(lib)) {
+        append(tried, size, " (not a libpython)");
+        dlclose(lib);
+        return NULL;
+    }
+    const char *version = py.GetVersion();
+    size_t n = strlen(PYTHON_VERSION);
+    if (strncmp(version, PYTHON_VERSION, n) != 0 || version[n] != '.') {
+        char found[64];
+        snprintf(found, sizeof found, " (Python %.*s)", (int)strcspn(version, " "), version);
+        append(tried, size, found);
+        dlclose(lib);
+        return NULL;
+    }
+    return lib;
+}
+
+static int is_python_home(const char *prefix)
+{
+    char os_py[4096];
+    struct stat st;
+    snprintf(os_py, sizeof os_py, "%s/lib/python" PYTHON_VERSION "/os.py", prefix);
+    return stat(os_py, &st) == 0;
+}
+
+/* The home of the libpython this process uses: the recorded one when that library is it,
+ * else the nearest folder above the library holding lib/pythonX.Y/os.py. */
+static void set_python_home(void)
+{
+    static char home[4096];
+    static wchar_t home_w[4096];
+    Dl_info info;
+    char real[4096];
+    if (getenv("PYTHONHOME")) return;  /* the user's choice; Python reads it itself */
+    home[0] = '\0';
+    if (dladdr((void *)py.GetVersion, &info) && info.dli_fname && realpath(info.dli_fname, real)) {
+        char recorded[4096];
+        if (realpath(PYTHON_LIBRARY, recorded) && strcmp(recorded, real) == 0 && is_python_home(PYTHON_HOME)) {
+            snprintf(home, sizeof home, "%s", PYTHON_HOME);
+        } else {
+            for (int up = 0; up < 3 && !home[0]; ++up) {
+                char *slash = strrchr(real, '/');
+                if (!slash || slash == real) break;
+                *slash = '\0';
+                if (is_python_home(real)) snprintf(home, sizeof home, "%s", real);
+            }
+        }
+    }
+    if (!home[0]) return;  /* let the interpreter find its home from its own build settings */
+    if (py.SetPythonHome && mbstowcs(home_w, home, sizeof home_w / sizeof home_w[0]) != (size_t)-1) {
+        py.SetPythonHome(home_w);
+    } else {
+        setenv("PYTHONHOME", home, 0);
+    }
+}
+
+/* Make a running interpreter available to pythonfmu's library; returns NULL or why not. */
+static const char *ensure_python(void)
+{
+    static char problem[8192];
+    if (python_ready) return NULL;
+    if (!bind_python(RTLD_DEFAULT)) {  /* no Python in the process yet: a native host */
+        char tried[4096] = "";
+        const char *override = getenv(LIBPYTHON_VARIABLE);
+        void *lib = NULL;
+        if (override && override[0]) {
+            lib = try_libpython(override, tried, sizeof tried);
+        } else {
+            static const char *const places[] = {
+                PYTHON_LIBRARY, PYTHON_SONAME, "/usr/local/lib/" PYTHON_SONAME,
+                "/usr/lib/x86_64-linux-gnu/" PYTHON_SONAME, "/usr/lib64/" PYTHON_SONAME, "/usr/lib/" PYTHON_SONAME,
+            };
+            for (size_t i = 0; !lib && i < sizeof places / sizeof places[0]; ++i)
+                if (places[i][0]) lib = try_libpython(places[i], tried, sizeof tried);
+        }
+        if (!lib) {
+            snprintf(problem, sizeof problem,
+                     "this FMU runs its model in Python " PYTHON_VERSION " and found no libpython" PYTHON_VERSION
+                     " to load: tried %s; set " LIBPYTHON_VARIABLE " to the path of libpython" PYTHON_VERSION ".so", tried);
+            return problem;
+        }
+    }
+    if (!py.IsInitialized()) {  /* our own interpreter (or a preloaded, unstarted libpython) */
+        set_python_home();
+        py.InitializeEx(0);    /* 0: no signal handlers; the host keeps its own */
+        py.SaveThread();       /* release the GIL, keep this thread's state */
+    }
+    python_ready = 1;
+    return NULL;
+}
+
+/* Give the calling thread a Python thread state that stays, once per thread (see 3. above). */
+static __thread int thread_adopted = 0;
+static inline void adopt_thread(void)
+{
+    if (thread_adopted) return;
+    if (!py.GetThisThreadState()) {
+        py.GILStateEnsure();  /* creates the thread state and takes the GIL ... */
+        py.SaveThread();      /* ... which goes again, while the state stays */
+    }
+    thread_adopted = 1;
+}
 
 /* Load pythonfmu's library from the folder this library was loaded from.  Returns NULL or an
  * explanation of the failure. */
@@ -189,7 +360,7 @@ static fmi2Status settle(Shim *shim, fmi2Status status)
 }
 
 #define SHIM ((Shim *)c)
-#define BEGIN Shim *shim = SHIM; shim->logged = fmi2OK;
+#define BEGIN Shim *shim = SHIM; shim->logged = fmi2OK; adopt_thread();
 #define FORWARD(call) return settle(shim, call)
 
 const char *fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }
@@ -200,7 +371,11 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
                               fmi2Boolean visible, fmi2Boolean loggingOn)
 {
     pthread_mutex_lock(&lib_lock);
-    const char *problem = load_inner();
+    const char *problem = ensure_python();
+    if (!problem) {
+        adopt_thread();
+        problem = load_inner();
+    }
     if (!problem) ++live_instances;
     pthread_mutex_unlock(&lib_lock);
     if (problem) {
@@ -230,6 +405,7 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
 void fmi2FreeInstance(fmi2Component c)
 {
     if (!c) return;
+    adopt_thread();
     inner_fmi2FreeInstance(SHIM->inner);
     free(SHIM);
     release_inner();

@@ -1,0 +1,60 @@
+"""Each FMU's Python under names of its own.
+
+pythonfmu's builder bundles the slave script and its packages (``fmu_src``, ``fmu_glue`` and
+pythonfmu's own Python part) under their plain names, and its library imports them from the
+FMU's resources folder by those names.  Two of our FMUs in one process then share one entry in
+``sys.modules`` per name: the second FMU runs the first one's copy of the code (two builds mix
+silently), or fails when the first one's extraction folder is gone (``No module named
+'fmu_glue.controller'``).  So every bundled module is renamed into a package whose name carries
+the model identifier and a digest of all the bundled code: two FMUs share a module only when they
+bundle the very same code, and no installed package has that name.
+"""
+from __future__ import annotations
+
+import ast
+import hashlib
+import re
+
+BUNDLED = ("fmu_src", "fmu_glue", "pythonfmu")
+SLAVE_MODULE = "resources/slavemodule.txt"
+_FROM = re.compile(rb"^(\s*)from\s+(" + b"|".join(p.encode() for p in BUNDLED) + rb")\b", re.M)
+
+
+def names(model_identifier: str, files: dict[str, bytes]) -> tuple[str, str]:
+    """(slave module, package of the bundled code) for an FMU whose archive holds ``files``."""
+    digest = hashlib.sha256()
+    for name in sorted(n for n in files if n.startswith("resources/") and n.endswith(".py")):
+        digest.update(name.encode() + b"\0" + files[name] + b"\0")
+    module = f"{model_identifier}_{digest.hexdigest()[:16]}"
+    return module, f"{module}_lib"
+
+
+def _rewrite(source: bytes, package: str, where: str) -> bytes:
+    text = _FROM.sub(lambda m: m.group(1) + b"from " + package.encode() + b"." + m.group(2), source)
+    for node in ast.walk(ast.parse(text, where)):
+        modules = [a.name for a in node.names] if isinstance(node, ast.Import) else \
+            [node.module or ""] if isinstance(node, ast.ImportFrom) and node.level == 0 else []
+        for module in modules:
+            if module.split(".")[0] in BUNDLED:
+                raise ValueError(f"{where}: 'import {module}' cannot be renamed; write 'from {module} import ...'")
+    return text
+
+
+def isolate(files: dict[str, bytes], model_identifier: str) -> dict[str, bytes]:
+    """The archive entries ``files`` with the bundled Python moved under names of its own."""
+    script = files[SLAVE_MODULE].decode().strip()
+    module, package = names(model_identifier, files)
+    out = {}
+    for name, data in files.items():
+        parts = name.split("/")
+        if name == SLAVE_MODULE:
+            data, name = module.encode(), name
+        elif name == f"resources/{script}.py":
+            data, name = _rewrite(data, package, name), f"resources/{module}.py"
+        elif parts[0] == "resources" and len(parts) > 2 and parts[1] in BUNDLED:
+            if name.endswith(".py"):
+                data = _rewrite(data, package, name)
+            name = "/".join(["resources", package, *parts[1:]])
+        out[name] = data
+    out[f"resources/{package}/__init__.py"] = b'"""The Python this FMU bundles, under a name of its own."""\n'
+    return out
