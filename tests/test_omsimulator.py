@@ -1,0 +1,112 @@
+"""OpenModelica's OMSimulator runs what `cosim export` writes, as it is: its native command line
+started with nothing set (``env -i``), and its Python API.  Built from its public sources, it
+lives in ../shared/tools (see the README there); without it these tests skip.
+
+What is checked for each law: exit code 0, no algebraic loop reported (the FMUs declare their
+true initial dependencies), nothing left in the working folder but the result file, and the
+plant's q equal to our Gauss-Seidel run to 1e-9 rad (OMSimulator's fixed-step master steps every
+FMU, then updates the inputs in dependency order, as our Gauss-Seidel does; its CSV writes 12
+significant digits and two rows per communication point, the last one of each time being the
+consistent one).
+"""
+import csv
+import subprocess
+import sys
+import tarfile
+from pathlib import Path
+
+import pytest
+
+from cosim.cli import main as cosim
+from cosim.master import Master
+from cosim.ssp import open_system
+
+TOOL = Path(__file__).resolve().parents[2] / "shared" / "tools" / "omsimulator-linux64.tar.xz"
+STOP = 2.2  # through the payload pick-up at 2 s
+LAWS = ("apidsm", "itsm", "anftsm")
+Q = ("q[1]", "q[2]", "qdot[1]", "qdot[2]")
+
+pytestmark = pytest.mark.skipif(not TOOL.exists() or not sys.platform.startswith("linux"),
+                                reason=f"OMSimulator is not here ({TOOL} is absent, or this is not Linux)")
+
+
+@pytest.fixture(scope="module")
+def omsimulator(tmp_path_factory):
+    """The tool, unpacked: (command line, folder of its Python API)."""
+    folder = tmp_path_factory.mktemp("omsimulator")
+    with tarfile.open(TOOL) as tar:
+        tar.extractall(folder, filter="tar")
+    root = folder / "omsimulator"
+    return root / "bin" / "OMSimulator", root / "lib" / "x86_64-linux-gnu"
+
+
+@pytest.fixture(scope="module")
+def exported(fmus, tmp_path_factory):
+    """{law: the .ssp `cosim export` writes for it}."""
+    out = tmp_path_factory.mktemp("exported")
+    fmu_dir = next(iter(fmus.values())).parent
+    archives = {}
+    for law in LAWS:
+        archives[law] = out / f"paper_{law}.ssp"
+        assert cosim(["export", "--controller", law, "--out", str(archives[law]), "--stop-time", str(STOP), "--fmu-dir", str(fmu_dir)]) == 0
+    return archives
+
+
+def gauss_seidel(archive) -> dict[float, list[float]]:
+    with open_system(archive) as system, Master(system, algorithm="gauss-seidel") as m:
+        r = m.run()
+    return {round(t, 9): [r.column(f"plant.{n}")[k] for n in Q] for k, t in enumerate(r.column("time"))}
+
+
+def omsimulator_csv(path: Path, prefix: str) -> dict[float, list[float]]:
+    """{time: plant q, qdot} from OMSimulator's CSV, the last row of each time; its columns are
+    ``<prefix>.plant.<variable>``."""
+    with open(path, newline="") as f:
+        rows = list(csv.reader(f, skipinitialspace=True))
+    header = rows[0]
+    columns = [header.index(f"{prefix}.plant.{n}") for n in Q]
+    return {round(float(row[0]), 9): [float(row[c]) for c in columns] for row in rows[1:]}
+
+
+def assert_equal_to_ours(theirs, ours):
+    assert set(theirs) == set(ours), "the communication points differ"
+    gap = max(abs(a - b) for t in ours for a, b in zip(theirs[t], ours[t]))
+    assert gap < 1e-9, gap
+
+
+@pytest.mark.parametrize("law", LAWS)
+def test_the_command_line_with_nothing_set_runs_our_export(omsimulator, exported, law, tmp_path):
+    command, _ = omsimulator
+    work = tmp_path / "work"
+    work.mkdir()
+    done = subprocess.run(["env", "-i", str(command), str(exported[law]), f"--stopTime={STOP}", "--resultFile=out.csv"],
+                          cwd=work, capture_output=True, text=True, timeout=600)
+    log = done.stdout + done.stderr
+    assert done.returncode == 0, log[-3000:]
+    assert "Alg. loop" not in log and "error" not in log.lower(), log[-3000:]
+    assert sorted(p.name for p in work.iterdir()) == ["out.csv"]
+    assert_equal_to_ours(omsimulator_csv(work / "out.csv", f"paper_{law}.paper_{law}"), gauss_seidel(exported[law]))  # model.system
+
+
+API_RUN = """
+import sys
+from OMSimulator import SSP
+im = SSP(sys.argv[1]).instantiate()
+im.setResultFile("out.csv"); im.setStopTime(float(sys.argv[2]))
+im.setFixedStepSize(1e-3); im.setLoggingInterval(1e-3)
+im.initialize(); im.simulate(); im.terminate(); im.delete()
+"""
+
+
+@pytest.mark.parametrize("law", LAWS)
+def test_the_python_api_runs_our_export(omsimulator, exported, law, tmp_path):
+    _, api = omsimulator
+    work = tmp_path / "work"
+    work.mkdir()
+    done = subprocess.run([sys.executable, "-c", API_RUN, str(exported[law]), str(STOP)], cwd=work, capture_output=True, text=True,
+                          timeout=600, env={"PYTHONPATH": str(api), "PATH": "/usr/bin:/bin"})
+    log = done.stdout + done.stderr
+    assert done.returncode == 0, log[-3000:]
+    assert "Alg. loop" not in log, log[-3000:]
+    assert sorted(p.name for p in work.iterdir()) == ["out.csv"]
+    assert_equal_to_ours(omsimulator_csv(work / "out.csv", f"paper_{law}"), gauss_seidel(exported[law]))  # the system alone
