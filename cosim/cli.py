@@ -298,11 +298,16 @@ def cmd_host_env(fmu_dir: str, check: bool) -> int:
         env = native_environment()
     except RuntimeError as exc:
         raise UsageError(str(exc)) from None
-    print("# For a native FMI host (Simulink, Dymola, OMSimulator's command line, the FMI Compliance")
-    print("# Checker): set these in the environment the tool starts from.")
+    if sys.platform.startswith("linux"):
+        print("# On Linux a native FMI host (OMSimulator's command line, Dymola, Simulink, a C program) needs")
+        print("# nothing set: the FMUs load this libpython themselves (or the one APIDSM_COSIM_LIBPYTHON names).")
+        print("# For unusual setups (a host that preloads Python itself), the equivalent environment:")
+    else:
+        print("# For a native FMI host (Simulink, Dymola, OMSimulator's command line, the FMI Compliance")
+        print("# Checker): set these in the environment the tool starts from.")
     for line in shell_lines(env):
         print(line)
-    print("# The FMUs import only the Python standard library; fmu_src, fmu_glue and pythonfmu travel inside.")
+    print("# The FMUs import only the Python standard library; their model, glue and pythonfmu travel inside.")
     if not check:
         return 0
     fmus = [Path(fmu_dir) / f"{n}.fmu" for n in FMUS]

@@ -1,12 +1,11 @@
 """What a native tool needs to run our FMUs on this machine (`cosim host-env`).
 
 pythonfmu's binary runs the FMU's Python code in the interpreter of the process that loads it.
-A Python host (FMPy, libcosimpy) has one already.  A native host (Simulink, Dymola,
-OMSimulator's command line, a C program) starts one from libpython, whose C-API symbols
-pythonfmu's Linux library leaves unresolved on purpose: the host must preload that libpython
-(LD_PRELOAD; on Windows the python3x.dll folder goes on PATH), and the interpreter must find its
-standard library (PYTHONHOME).  Our FMUs import nothing beyond the standard library: fmu_src,
-fmu_glue and pythonfmu's own Python part travel inside each FMU.
+A Python host (FMPy, libcosimpy) has one already.  On Linux our FMUs' own library loads one into
+a native host (status_shim.c), so nothing is needed; on Windows the host must have the
+python3x.dll folder on PATH and PYTHONHOME set.  The equivalent environment on Linux (LD_PRELOAD,
+PYTHONHOME) remains for unusual setups.  Our FMUs import nothing beyond the standard library:
+their model, glue and pythonfmu's own Python part travel inside each FMU.
 """
 from __future__ import annotations
 

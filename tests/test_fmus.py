@@ -66,6 +66,25 @@ def test_controller_torque_depends_on_its_inputs(fmus, name):
         assert deps[state] == set()
 
 
+@pytest.mark.parametrize("name", ALL)
+def test_initial_unknowns_declare_their_true_dependencies(fmus, name):
+    """Without the attribute FMI 2.0 reads "depends on every input": an initialization loop for
+    any tool (OMSimulator reported one).  The plant starts from its q0, qdot0 parameters alone; a
+    controller's outputs depend at initialization on what they depend on while running, and on
+    parameters (the standard's knowns: inputs and variables with initial exact)."""
+    md = read_model_description(str(fmus[name]))
+    running = {u.variable.name: {d.name for d in u.dependencies} for u in md.outputs}
+    assert {u.variable.name for u in md.initialUnknowns} == set(running)
+    for u in md.initialUnknowns:
+        assert u.dependencies is not None, f"{u.variable.name}: no dependencies attribute"
+        deps = {d.name for d in u.dependencies}
+        inputs = {d.name for d in u.dependencies if d.causality == "input"}
+        assert all(d.causality in ("input", "parameter") for d in u.dependencies), u.variable.name
+        assert inputs == running[u.variable.name], u.variable.name
+        if name == "TwoLinkArm":
+            assert deps == {u.variable.name.replace("[", "0[")}  # q[1] <- q0[1], qdot[2] <- qdot0[2]
+
+
 def held_torque(t):
     """Gravity compensation at the start pose plus small sines, in N m."""
     g = gravity(Coefficients.of(PlantParams().arm), (0.5, 1.5))

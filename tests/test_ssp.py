@@ -47,6 +47,14 @@ def test_the_archive_runs_exactly_as_the_built_in_system(paper, tmp_path):
     assert from_file.columns == direct.columns and from_file.rows == direct.rows
 
 
+def test_the_system_name_must_be_an_identifier_and_the_step_is_written_for_omsimulator_too(paper):
+    with pytest.raises(UsageError, match=r"system name 'paper-itsm' must be an identifier"):
+        ssd_text(paper, {i: f"resources/{i}.fmu" for i in paper.components}, name="paper-itsm")
+    text = ssd_text(paper, {i: f"resources/{i}.fmu" for i in paper.components}, name="paper_itsm")
+    assert 'name="paper_itsm"' in text and '<osp:FixedStepAlgorithm baseStepSize="0.0005"' in text
+    assert '<ssc:Annotation type="org.openmodelica">' in text and '<oms:FixedStepMaster description="oms-ma" stepSize="0.0005"' in text
+
+
 def test_a_bare_ssd_and_a_folder_are_read_too(paper, tmp_path):
     (tmp_path / "fmus").mkdir()
     sources = {}
