@@ -21,7 +21,7 @@ from fmu_src import anftsm, apidsm, arm, itsm, plant
 
 from .bundle import isolate
 from .errors import UsageError
-from .shim import compile_shim, install
+from .shim import Libraries, compile_shim, install
 
 _ROOT = Path(fmu_src.__file__).resolve().parent.parent
 FMUS = {
@@ -51,7 +51,7 @@ def documentation(name: str) -> str:
     rows = []
     for var in slave.vars.values():
         unit = slave._units.get(var.value_reference, "")
-        start = slave.values[var.name] if var.causality.name in ("parameter", "input") else ""
+        start = slave.value(var.name) if var.causality.name in ("parameter", "input") else ""
         rows.append(
             "<tr>" + "".join(f"<td>{html.escape(str(c))}</td>" for c in (var.name, var.causality.name, unit, start, var.description)) + "</tr>"
         )
@@ -64,14 +64,14 @@ def documentation(name: str) -> str:
     )
 
 
-def _finish(fmu: Path, model_identifier: str, library: Path | None) -> None:
+def _finish(fmu: Path, model_identifier: str, libraries: Libraries | None) -> None:
     """Rewrite pythonfmu's archive: the bundled Python under names of its own (cosim.bundle),
-    and ``library`` (when there is one) as the Linux library in front of pythonfmu's."""
+    and our Linux libraries (when there are) in place of pythonfmu's."""
     with zipfile.ZipFile(fmu) as z:
         files = {item.filename: z.read(item) for item in z.infolist()}
     files = isolate(files, model_identifier)
-    if library is not None:
-        files = install(files, model_identifier, library)
+    if libraries is not None:
+        files = install(files, model_identifier, libraries)
     partial = fmu.with_name(f".{fmu.name}.partial")
     try:
         with zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as z:

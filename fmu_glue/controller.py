@@ -58,23 +58,24 @@ class ControllerSlave(Slave):
         for label, values, unit in (("q_ref", start.q, "rad"), ("qdot_ref", start.qdot, "rad/s"), ("qddot_ref", start.qddot, "rad/s2")):
             for i in (1, 2):
                 self.input(f"{label}[{i}]", values[i - 1], f"reference {label} of joint {i} (used when external_reference)", unit)
+        # computed all at once by _refresh, in this order: tau, s, e, the law's states
         for i in (1, 2):
-            self.output(f"tau[{i}]", lambda i=i: self._evaluate().tau[i - 1],
-                        f"applied (saturated) torque of joint {i}, held over the coming step", "N.m", ALL_INPUTS)
+            self.output(f"tau[{i}]", None, f"applied (saturated) torque of joint {i}, held over the coming step", "N.m", ALL_INPUTS)
         for i in (1, 2):
-            self.output(f"s[{i}]", lambda i=i: self._evaluate().s[i - 1], f"sliding variable of joint {i}", None, ALL_INPUTS)
+            self.output(f"s[{i}]", None, f"sliding variable of joint {i}", None, ALL_INPUTS)
         for i in (1, 2):
-            self.output(f"e[{i}]", lambda i=i: self._evaluate().e[i - 1], f"tracking error q - q_ref of joint {i}", "rad",
-                        (f"q[{i}]", f"q_ref[{i}]"))
-        for j, name in enumerate(self.law_class.state_names):
+            self.output(f"e[{i}]", None, f"tracking error q - q_ref of joint {i}", "rad", (f"q[{i}]", f"q_ref[{i}]"))
+        for name in self.law_class.state_names:
             unit, text = self.state_descriptions[name.split("[")[0]]
-            self.output(name, lambda j=j: self._state_output(j), text + _joint_suffix(name), unit)
+            self.output(name, None, text + _joint_suffix(name), unit)
         self._law = None
         self._z = ()
         self._start = 0.0
         self._time = 0.0
         self._clock = (0, None)
         self._cached = None
+        self._measured = tuple(self._inputs[name] for name in MEASURED)
+        self._out = tuple(vr for vr, _ in self._outputs)
 
     def _setup(self, start_time):
         self._start = start_time
@@ -102,43 +103,43 @@ class ControllerSlave(Slave):
         except checks.ParameterError as exc:
             raise SlaveError(str(exc)) from None
 
-    def _state_output(self, j: int) -> float:
-        return (self._build_law().initial_state() if self.initializing else self._z)[j]
-
     def _initialize(self):
         self._law = self._build_law()
         self._z = self._law.initial_state()
-        self._cached = None
-
-    def _inputs_changed(self) -> None:
-        self._cached = None
 
     def _reference(self, t: float) -> Reference:
         if not self.values["external_reference"]:
             return paper_reference(t)
-        v = self.values
-        return Reference(q=(v["q_ref[1]"], v["q_ref[2]"]), qdot=(v["qdot_ref[1]"], v["qdot_ref[2]"]),
-                         qddot=(v["qddot_ref[1]"], v["qddot_ref[2]"]))
+        v = self.value
+        return Reference(q=(v("q_ref[1]"), v("q_ref[2]")), qdot=(v("qdot_ref[1]"), v("qdot_ref[2]")),
+                         qddot=(v("qddot_ref[1]"), v("qddot_ref[2]")))
+
+    def _refresh(self) -> None:
+        """One evaluation of the law for every output; in initialization mode the outputs follow
+        the current parameters (the law built from them, at its initial state)."""
+        reals, (q1, q2, qd1, qd2) = self.reals, self._measured
+        law, z = (self._build_law(), None) if self.initializing else (self._law, self._z)
+        if z is None:
+            z = law.initial_state()
+        out = law.evaluate(z, (reals[q1], reals[q2]), (reals[qd1], reals[qd2]), self._reference(self._time))
+        values = (*out.tau, *out.s, *out.e, *z)
+        for vr, value in zip(self._out, values):
+            reals[vr] = value
+        self._cached = out
+        self.stale[0] = 0
 
     def _evaluate(self):
-        if self.initializing:  # outputs read in initialization mode follow the current parameters
-            law = self._build_law()
-            v = self.values
-            return law.evaluate(law.initial_state(), (v["q[1]"], v["q[2]"]), (v["qdot[1]"], v["qdot[2]"]),
-                                self._reference(self._time))
-        if self._cached is None:
-            v = self.values
-            self._cached = self._law.evaluate(self._z, (v["q[1]"], v["q[2]"]), (v["qdot[1]"], v["qdot[2]"]),
-                                              self._reference(self._time))
+        if self.stale[0]:
+            self._refresh()
         return self._cached
 
     def _step(self, current_time: float, step_size: float) -> None:
         if current_time != self._time:
             self._time = current_time
-            self._cached = None
+            self.stale[0] = 1
         self._z = advance(self._z, self._evaluate().rate, step_size)
         self._time = self._next_time(current_time, step_size)
-        self._cached = None
+        self.stale[0] = 1
 
     def _internal_state(self) -> dict:
         return {"z": list(self._z), "time": self._time, "start": self._start, "clock": list(self._clock)}

@@ -15,11 +15,21 @@ restore of a state saved before the error.  The status shim that `cosim build` w
 pythonfmu's library (cosim/shim/status_shim.c) turns the logged error into the fmi2Error return
 status of the very call that failed.  A bad parameter is found in ``fmi2ExitInitializationMode``,
 a non-finite input in the set call itself (so no output is ever computed from it).
+
+Where the values live.  Parameters are in ``values`` (by name).  Every other variable's value is
+in ``reals`` (by value reference; only Real inputs and outputs are used), and the byte
+``stale[0]`` says the outputs there must be recomputed (``_refresh``) before they are read:
+setting an input, a parameter or restoring sets it, and ``_step`` sets it when the outputs
+change with the step (or writes them itself: ``_publish``-style).  Our Linux library
+(cosim/shim/python_slave.c) swaps in memory of its own for both (``_fmi_attach``), so that it
+sets finite inputs and reads fresh outputs without entering Python; the methods below keep the
+same rules for every other host (pythonfmu's win64 library).
 """
 from __future__ import annotations
 
 import copy
 import math
+from array import array
 from xml.etree.ElementTree import Element, SubElement
 
 from pythonfmu import Boolean, Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real
@@ -29,6 +39,7 @@ from pythonfmu.enums import Fmi2Initial, Fmi2Status
 from .units import unit_definitions
 
 KINDS = {float: Real, int: Integer, bool: Boolean}
+SLOW, INPUT, INPUT_NO_FEEDTHROUGH, OUTPUT = 0, 1, 2, 3  # what a value reference is to python_slave.c
 
 
 FAILED = object()  # what a guarded call returns when it failed
@@ -49,7 +60,11 @@ class Slave(Fmi2Slave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        self.values: dict = {}
+        self.values: dict = {}  # parameters, by name
+        self.reals = array("d")  # inputs and outputs, by value reference
+        self.stale = bytearray(b"\x01")  # [0]: the outputs in reals must be recomputed
+        self._inputs: dict[str, int] = {}  # name -> value reference
+        self._outputs: list[tuple[int, object]] = []  # (value reference, compute)
         self._units: dict[int, str] = {}
         self._dependencies: dict[str, tuple[str, ...]] = {}
         self._initial_dependencies: dict[str, tuple[str, ...] | None] = {}
@@ -60,41 +75,94 @@ class Slave(Fmi2Slave):
     # -- declaring variables ------------------------------------------------------------
     def _declare(self, name, start, causality, description, unit=None, variability=None, initial=None, getter=None, setter=None):
         kind = KINDS[type(start)]
-        self.values[name] = start
-        if getter is None:
-            getter = lambda: self.values[name]  # noqa: E731
-        if setter is None and causality in (Fmi2Causality.parameter, Fmi2Causality.input):
-            setter = lambda v: self.values.__setitem__(name, v)  # noqa: E731
         var = kind(name, causality=causality, description=description, variability=variability,
                    initial=initial, getter=getter, setter=setter)
         self.register_variable(var, nested=False)
+        self.reals.append(0.0)
+        assert len(self.reals) == var.value_reference + 1, "every variable of a Slave is declared through it"
         if unit:
             self._units[var.value_reference] = unit
         return var
 
     def parameter(self, name: str, default, description: str, unit: str | None = None):
-        self._declare(name, default, Fmi2Causality.parameter, description, unit, Fmi2Variability.fixed, Fmi2Initial.exact)
+        def set_parameter(v):
+            self.values[name] = v
+            self.stale[0] = 1
+
+        self.values[name] = default
+        self._declare(name, default, Fmi2Causality.parameter, description, unit, Fmi2Variability.fixed, Fmi2Initial.exact,
+                      getter=lambda: self.values[name], setter=set_parameter)
 
     def input(self, name: str, start: float, description: str, unit: str | None = None):
-        def set_input(v, name=name):
+        def set_input(v):
             if not math.isfinite(v):
                 raise SlaveError(f"input {name} = {v!r} violates the rule: must be finite")
-            self.values[name] = v
-            self._inputs_changed()
+            self.reals[vr] = v
+            self.stale[0] = 1
 
-        self._declare(name, float(start), Fmi2Causality.input, description, unit, Fmi2Variability.continuous, setter=set_input)
+        vr = self._declare(name, float(start), Fmi2Causality.input, description, unit, Fmi2Variability.continuous,
+                           getter=lambda: self.reals[vr], setter=set_input).value_reference
+        self.reals[vr] = float(start)
+        self._inputs[name] = vr
 
-    def output(self, name: str, getter, description: str, unit: str | None = None, depends_on: tuple[str, ...] = (),
+    def output(self, name: str, compute, description: str, unit: str | None = None, depends_on: tuple[str, ...] = (),
                initial_depends_on: tuple[str, ...] | None = None):
-        """An output that depends on the inputs ``depends_on`` at the same instant; in
+        """An output computed by ``compute()`` at a refresh (None: the subclass's ``_refresh``
+        computes it) that depends on the inputs ``depends_on`` at the same instant; in
         initialization mode on ``initial_depends_on`` (None: those inputs and every parameter)."""
-        self._declare(name, 0.0, Fmi2Causality.output, description, unit, Fmi2Variability.continuous,
-                      Fmi2Initial.calculated, getter=getter)
+        vr = self._declare(name, 0.0, Fmi2Causality.output, description, unit, Fmi2Variability.continuous,
+                           Fmi2Initial.calculated, getter=lambda: self._read(vr)).value_reference
+        self._outputs.append((vr, compute))
         self._dependencies[name] = tuple(depends_on)
         self._initial_dependencies[name] = None if initial_depends_on is None else tuple(initial_depends_on)
 
-    def _inputs_changed(self) -> None:
-        """Called when an input is set; slaves with direct feedthrough drop cached outputs."""
+    def value(self, name: str):
+        """The current value of a parameter or an input, by name."""
+        vr = self._inputs.get(name)
+        return self.values[name] if vr is None else self.reals[vr]
+
+    def _read(self, vr: int) -> float:
+        if self.stale[0]:
+            self._refresh()
+        return self.reals[vr]
+
+    def _refresh(self) -> None:
+        """Recompute every output into ``reals``.  Subclasses with a cheaper way (one law
+        evaluation for all outputs) override it; it must clear ``stale[0]``."""
+        reals = self.reals
+        for vr, compute in self._outputs:
+            reals[vr] = compute()
+        self.stale[0] = 0
+
+    # -- the fast path of our Linux library (python_slave.c) ----------------------------------
+    def _fmi_layout(self) -> bytes:
+        """What each value reference is: a Real input (that outputs depend on, or not), a Real
+        output, or something the library leaves to the methods below."""
+        feedthrough = any(self._dependencies.values())
+        kinds = bytearray(len(self.reals))
+        for vr, var in self.vars.items():
+            if isinstance(var, Real) and var.causality == Fmi2Causality.input:
+                kinds[vr] = INPUT if feedthrough else INPUT_NO_FEEDTHROUGH
+            elif isinstance(var, Real) and var.causality == Fmi2Causality.output:
+                kinds[vr] = OUTPUT
+        return bytes(kinds)
+
+    def _fmi_attach(self, reals: memoryview, stale: memoryview) -> None:
+        """Keep inputs, outputs and the stale flag in the library's memory from now on."""
+        reals = reals.cast("d")
+        reals[:] = self.reals
+        stale[0] = self.stale[0]
+        self.reals, self.stale = reals, stale
+
+    def _fmi_detach(self) -> None:
+        """The library's memory is about to go: keep copies."""
+        self.reals, self.stale = array("d", self.reals), bytearray(self.stale)
+
+    def _fmi_refresh(self) -> None:
+        if self._guarded("fmi2GetReal", self._refresh) is FAILED:
+            for vr, _ in self._outputs:
+                self.reals[vr] = math.nan
+            self.stale[0] = 0
 
     # -- the entry points pythonfmu calls, guarded -------------------------------------------
     def _record_error(self, message: str) -> None:
@@ -118,14 +186,17 @@ class Slave(Fmi2Slave):
         """Called by fmi2ExitInitializationMode: check the parameters, build the model."""
 
     def _step(self, current_time: float, step_size: float) -> None:
+        """Advance over the step; set ``stale[0]`` if the outputs changed (or write them)."""
         raise NotImplementedError
 
     def setup_experiment(self, start_time, stop_time=None, tolerance=None):
         self._guarded("fmi2SetupExperiment", self._setup, start_time)
+        self.stale[0] = 1
 
     def exit_initialization_mode(self):
         self._guarded("fmi2ExitInitializationMode", self._initialize)
         self.initializing = False
+        self.stale[0] = 1
 
     def do_step(self, current_time: float, step_size: float) -> bool:
         if self._error is not None:
@@ -170,7 +241,7 @@ class Slave(Fmi2Slave):
             node = root.find(f"ModelVariables/ScalarVariable[@valueReference='{vr}']")
             node[0].set("unit", unit)
         for node in root.findall("ModelVariables/ScalarVariable"):
-            value = self.values.get(node.get("name"))
+            value = self.value(node.get("name")) if node.get("name") in self.values or node.get("name") in self._inputs else None
             if isinstance(value, float) and node[0].get("start") is not None:
                 node[0].set("start", repr(value))  # exact; pythonfmu writes 16 digits (5/3 -> ...667)
         if self._units:
@@ -200,15 +271,20 @@ class Slave(Fmi2Slave):
         raise NotImplementedError
 
     def _get_fmu_state(self) -> dict:
-        return {"values": dict(self.values), "internal": copy.deepcopy(self._internal_state()), "error": self._error}
+        return {"values": dict(self.values), "reals": list(self.reals), "internal": copy.deepcopy(self._internal_state()),
+                "error": self._error}
 
     def _set_fmu_state(self, state: dict) -> None:
         def restore():
-            values, internal, error = dict(state["values"]), copy.deepcopy(state["internal"]), state["error"]
+            values, reals = dict(state["values"]), array("d", state["reals"])
+            internal, error = copy.deepcopy(state["internal"]), state["error"]
+            if len(reals) != len(self.reals):
+                raise SlaveError(f"the state holds {len(reals)} values, this FMU has {len(self.reals)}")
             self.values = values
+            self.reals[:] = reals
             self._restore_internal(internal)
             self._error = error
-            self._inputs_changed()
+            self.stale[0] = 1
 
         self._guarded("fmi2SetFMUstate", restore)
 

@@ -63,6 +63,8 @@ class TwoLinkArm(Slave):
             self.output(name, lambda j=j: self._output(j), text, unit, initial_depends_on=(INITIAL_STATE[j],))
         self._plant = None
         self._x = (0.0, 0.0, 0.0, 0.0)
+        self._tau = tuple(self._inputs[f"tau[{i}]"] for i in (1, 2))
+        self._out = tuple(vr for vr, _ in self._outputs)
 
     def _output(self, j: int) -> float:
         """q and qdot; in initialization mode (importers such as libcosim read outputs there)
@@ -70,6 +72,17 @@ class TwoLinkArm(Slave):
         if self.initializing:
             return self.values[INITIAL_STATE[j]]
         return self._x[j]
+
+    def _refresh(self) -> None:
+        if self.initializing:
+            self._publish(tuple(self.values[name] for name in INITIAL_STATE))
+        else:
+            self._publish(self._x)
+
+    def _publish(self, x) -> None:
+        reals, (a, b, c, d) = self.reals, self._out
+        reals[a], reals[b], reals[c], reals[d] = x
+        self.stale[0] = 0
 
     def _params(self) -> PlantParams:
         v = self.values
@@ -87,10 +100,12 @@ class TwoLinkArm(Slave):
         self._x = params.initial_state
 
     def _step(self, current_time: float, step_size: float) -> None:
-        x = self._plant.step(self._x, current_time, step_size, (self.values["tau[1]"], self.values["tau[2]"]))
+        reals, (i, j) = self.reals, self._tau
+        x = self._plant.step(self._x, current_time, step_size, (reals[i], reals[j]))
         if not all(math.isfinite(xi) for xi in x):
             raise SlaveError(f"at t = {current_time:.9g} s: the state became non-finite {x!r} over a step of {step_size!r} s")
         self._x = x
+        self._publish(x)
 
     def _internal_state(self) -> dict:
         return {"x": list(self._x)}

@@ -75,15 +75,15 @@ def test_non_finite_input_is_refused_by_the_set_call_and_a_saved_state_recovers(
     inst.free()
 
 
-def test_an_exception_that_reaches_pythonfmu_stays_fmi2Fatal(toy_fmus):
-    """A slave that raises past our guard (as a foreign FMU might) gets pythonfmu's fmi2Fatal;
-    the shim does not dress it up.  After fmi2Fatal the standard forbids further calls, free
-    included (pythonfmu has released the slave already), so this instance is left alone."""
+def test_an_exception_that_escapes_the_slave_is_fmi2Fatal_naming_the_function_and_the_exception(toy_fmus):
+    """A slave that raises past our guard (as a foreign FMU might) gets fmi2Fatal, as pythonfmu's
+    library gave; our library names the call and the exception.  After fmi2Fatal the standard
+    forbids further calls, free included, so this instance is left alone."""
     inst = Instance(toy_fmus["Faulty"], "bug").initialize({"mode": 1})
     with pytest.raises(FMICallException) as info:
         inst.fmu.doStep(0.0, 1e-3)
     assert info.value.status == fmi2Fatal
-    assert any(s == fmi2Fatal and "doStep" in m for s, m in inst.log), inst.log
+    assert (fmi2Fatal, "fmi2DoStep: the slave raised RuntimeError: unannounced") in inst.log, inst.log
     _leaked_on_purpose.append(inst)
 
 

@@ -30,7 +30,7 @@ def run_until_fault(system):
 @pytest.mark.parametrize(
     "mode, function, status, words",
     [
-        (1, "fmi2DoStep", "fmi2Fatal", "Fatal py exception"),
+        (1, "fmi2DoStep", "fmi2Fatal", "the slave raised RuntimeError: unannounced"),
         (2, "fmi2GetReal", "fmi2OK", "y = nan is not finite"),
         (5, "fmi2DoStep", "fmi2Error", "announced error"),
     ],

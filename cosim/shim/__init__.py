@@ -1,8 +1,11 @@
-"""The FMUs' Linux library (``status_shim.c``): compiled at build time and put in each FMU in
-front of pythonfmu's library.  It brings the Python the FMU was built with into a native host
-that has none (recorded here: the libpython, its version and its home), keeps one interpreter
-and one thread state per host thread for the whole process, and reports refused input as
-fmi2Error, not fmi2Fatal."""
+"""The FMUs' Linux libraries, compiled at build time, in place of pythonfmu's.
+
+``status_shim.c`` is the library the host loads: it brings the Python the FMU was built with
+into a native host that has none (recorded here: the libpython, its version and its home), keeps
+one interpreter and one thread state per host thread for the whole process, and reports refused
+input as fmi2Error, not fmi2Fatal.  ``python_slave.c`` beside it runs the Python slave (what
+pythonfmu's library does, with a fast path for Real inputs and outputs); it is built with
+Python's stable ABI, against this interpreter's headers."""
 from __future__ import annotations
 
 import os
@@ -11,11 +14,21 @@ import shutil
 import subprocess
 import sys
 import sysconfig
+from dataclasses import dataclass
 from pathlib import Path
 
-SOURCE = Path(__file__).with_name("status_shim.c")
+FRONT_SOURCE = Path(__file__).with_name("status_shim.c")
+SLAVE_SOURCE = Path(__file__).with_name("python_slave.c")
 PLATFORM = "linux64"
-INNER_SUFFIX = ".pythonfmu.so"  # must match INNER_SUFFIX in status_shim.c
+INNER_SUFFIX = ".python.so"  # must match INNER_SUFFIX in status_shim.c and OWN_SUFFIX in python_slave.c
+
+
+@dataclass(frozen=True)
+class Libraries:
+    """The two compiled libraries: the one the host loads, and the slave library behind it."""
+
+    front: Path
+    slave: Path
 
 
 def _fmi_headers() -> Path:
@@ -52,28 +65,43 @@ def python_build_header() -> str:
             f"#define PYTHON_HOME {_c_string(sys.base_prefix)}\n")
 
 
-def compile_shim(out_dir: Path) -> tuple[Path | None, str]:
-    """Compile the library into ``out_dir``; returns (library, "") or (None, why not)."""
+def _compile(compiler: list[str], source: Path, library: Path, includes: list[Path], libraries: list[str]) -> str:
+    """Compile one library; "" or the compiler's last line of complaint."""
+    command = [*compiler, "-shared", "-fPIC", "-O2", "-Wall", *(f"-I{i}" for i in includes), str(source), "-o", str(library),
+               *libraries]
+    done = subprocess.run(command, capture_output=True, text=True)
+    if done.returncode == 0:
+        return ""
+    return done.stderr.strip().splitlines()[-1] if done.stderr.strip() else f"exit code {done.returncode}"
+
+
+def compile_shim(out_dir: Path) -> tuple[Libraries | None, str]:
+    """Compile both libraries into ``out_dir``; returns (libraries, "") or (None, why not)."""
     if not sys.platform.startswith("linux"):
-        return None, f"the FMUs' own library is built for Linux only (this is {sys.platform})"
+        return None, f"the FMUs' own libraries are built for Linux only (this is {sys.platform})"
     compiler = shlex.split(os.environ.get("CC", "cc"))
     if not shutil.which(compiler[0]):
         return None, f"no C compiler {compiler[0]!r} found (set CC)"
-    library = Path(out_dir) / "status_shim.so"
-    (Path(out_dir) / "python_build.h").write_text(python_build_header(), encoding="utf-8")
-    command = [*compiler, "-shared", "-fPIC", "-O2", "-Wall", "-I", str(out_dir), "-I", str(_fmi_headers()), str(SOURCE),
-               "-o", str(library), "-ldl", "-lpthread"]
-    done = subprocess.run(command, capture_output=True, text=True)
-    if done.returncode != 0:
-        return None, f"compiling the status shim failed: {done.stderr.strip().splitlines()[-1] if done.stderr.strip() else done.returncode}"
-    return library, ""
+    out_dir = Path(out_dir)
+    python_headers = Path(sysconfig.get_paths()["include"])
+    if not (python_headers / "Python.h").exists():
+        return None, f"Python's C headers are not installed ({python_headers / 'Python.h'} is missing)"
+    (out_dir / "python_build.h").write_text(python_build_header(), encoding="utf-8")
+    libraries = Libraries(out_dir / "status_shim.so", out_dir / "python_slave.so")
+    for source, library, includes, links in (
+        (FRONT_SOURCE, libraries.front, [out_dir, _fmi_headers()], ["-ldl", "-lpthread"]),
+        (SLAVE_SOURCE, libraries.slave, [python_headers, _fmi_headers()], ["-ldl"]),
+    ):
+        problem = _compile(compiler, source, library, includes, links)
+        if problem:
+            return None, f"compiling {source.name} failed: {problem}"
+    return libraries, ""
 
 
-def install(files: dict[str, bytes], model_identifier: str, library: Path) -> dict[str, bytes]:
-    """The archive entries ``files`` with ``library`` as the Linux library; pythonfmu's library
-    moves beside it."""
-    entry = f"binaries/{PLATFORM}/{model_identifier}.so"
+def install(files: dict[str, bytes], model_identifier: str, libraries: Libraries) -> dict[str, bytes]:
+    """The archive entries ``files`` with our two libraries as the Linux binaries, in place of
+    pythonfmu's (its win64 DLL stays)."""
     out = dict(files)
-    out[f"binaries/{PLATFORM}/{model_identifier}{INNER_SUFFIX}"] = out.pop(entry)
-    out[entry] = library.read_bytes()
+    out[f"binaries/{PLATFORM}/{model_identifier}.so"] = libraries.front.read_bytes()
+    out[f"binaries/{PLATFORM}/{model_identifier}{INNER_SUFFIX}"] = libraries.slave.read_bytes()
     return out

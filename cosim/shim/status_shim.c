@@ -1,37 +1,30 @@
 /*
- * The Linux library of each of our FMUs: it brings the Python the model runs in, and wraps
- * pythonfmu's export library for honest FMI statuses.
+ * The Linux library of each of our FMUs, the one the host loads: it brings the Python the model
+ * runs in, then forwards every FMI call to python_slave.c (shipped beside it as
+ * <modelIdentifier>.python.so, which runs the Python slave) and makes the statuses honest.
  *
- * 1. Python for a host that has none.  pythonfmu's library leaves the Python C-API unresolved:
- *    it runs in the interpreter of the process that loads it.  A Python host (FMPy, libcosimpy)
- *    has one.  A native host (OMSimulator's command line, Dymola, Simulink, a C program) has
- *    none, so before pythonfmu's library is loaded this library finds a libpython of the version
- *    the FMU was built for - the one named by the environment variable LIBPYTHON_VARIABLE if set,
- *    else the one recorded at build time, else the same soname in the usual places - loads it
- *    with RTLD_GLOBAL so that pythonfmu's library resolves against it, sets the Python home that
+ * 1. Python for a host that has none.  The slave library leaves the Python C-API unresolved: it
+ *    runs in the interpreter of the process that loads it.  A Python host (FMPy, libcosimpy) has
+ *    one.  A native host (OMSimulator's command line, Dymola, Simulink, a C program) has none, so
+ *    before the slave library is loaded this one finds a libpython of the version the FMU was
+ *    built for - the one named by the environment variable LIBPYTHON_VARIABLE if set, else the
+ *    one recorded at build time, else the same soname in the usual places - loads it with
+ *    RTLD_GLOBAL so that the slave library resolves against it, sets the Python home that
  *    interpreter needs (unless PYTHONHOME is set) and starts it without signal handlers (the
  *    host's Ctrl-C stays the host's).  When nothing fits, fmi2Instantiate fails with a message
  *    naming what was tried, the Python version needed and the variable.
- * 2. One interpreter per process, never finalized.  pythonfmu's library finalizes the
- *    interpreter it started when its last instance goes; every FMU carries its own copy of it, so
- *    with two FMUs in one native process the first one freed killed the interpreter the other was
- *    still using.  This library starts the interpreter itself, before any pythonfmu library is
- *    loaded, so none of them owns it, and leaves it running until the process ends.
- * 3. One Python thread state per host thread, kept.  pythonfmu wraps every call in
- *    PyGILState_Ensure/Release; in a thread that has no Python thread state (any native host's
- *    thread) each pair creates and destroys one (measured: about half the cost of a step).  The
- *    first call from such a thread gives it a thread state that stays.
- * 4. Honest statuses.  pythonfmu 0.7's binary has only two ways to report a problem: a Python
- *    exception, which it answers with fmi2Fatal after releasing the Python slave (the instance is
- *    gone; freeing it afterwards corrupts the interpreter, measured), and do_step returning False
- *    (fmi2Discard).  Our slaves therefore never raise into pythonfmu: they log the problem with
- *    status fmi2Error and return normally.  pythonfmu's library ships beside this one as
- *    <modelIdentifier>.pythonfmu.so; this library forwards every FMI call to it and
- *      - returns the worse of pythonfmu's status and the worst status the slave logged during
- *        the call, so a logged error comes back as fmi2Error (a logged warning as fmi2Warning);
- *      - forwards warnings and errors to the host even when debug logging is off (the standard
- *        asks for a message whenever a function does not return fmi2OK); fmi2OK messages only
- *        when the host enabled logging.
+ * 2. One interpreter per process, never finalized.  Every FMU carries its own copy of these
+ *    libraries; whichever comes first starts the interpreter and none finalizes it (pythonfmu's
+ *    library did, when its last instance went, and with two FMUs in one native process the one
+ *    freed first killed the interpreter the other was still using).
+ * 3. One Python thread state per host thread, kept.  The first call from a thread that has none
+ *    (any native host's thread) gives it one that stays, so that each later call only takes the
+ *    GIL (creating and destroying a thread state around every call was half the cost of a step).
+ * 4. Honest statuses.  The slaves report a problem by logging it with status fmi2Error and
+ *    returning normally; this library returns the worse of the slave library's status and the
+ *    worst status logged during the call, and forwards warnings and errors to the host even when
+ *    debug logging is off (the standard asks for a message whenever a function does not return
+ *    fmi2OK); fmi2OK messages only when the host enabled logging.
  * The build defines PYTHON_VERSION ("3.11"), PYTHON_LIBRARY and PYTHON_HOME (python_build.h).
  */
 #define _GNU_SOURCE
@@ -50,21 +43,21 @@
 #define LIBPYTHON_VARIABLE "APIDSM_COSIM_LIBPYTHON"
 #define PYTHON_SONAME "libpython" PYTHON_VERSION ".so.1.0"
 
-#define INNER_SUFFIX ".pythonfmu.so"
+#define INNER_SUFFIX ".python.so"
 
 typedef struct {
     fmi2Component inner;
     fmi2CallbackFunctions host;      /* the host's callbacks */
-    fmi2CallbackFunctions to_inner;  /* ours, handed to pythonfmu (it keeps the pointer) */
+    fmi2CallbackFunctions to_inner;  /* ours, handed to the slave library (it keeps the pointer) */
     fmi2Boolean logging_on;
     fmi2Status logged;               /* the worst status logged during the current call */
 } Shim;
 
 static void *inner_lib = NULL;
-static int live_instances = 0;  /* pythonfmu's library is unloaded with the last instance, as it */
-static pthread_mutex_t lib_lock = PTHREAD_MUTEX_INITIALIZER;  /* was without the shim */
+static int live_instances = 0;  /* the slave library is unloaded with the last instance */
+static pthread_mutex_t lib_lock = PTHREAD_MUTEX_INITIALIZER;
 
-/* Every FMI 2.0 co-simulation function of pythonfmu's library, as one list: declared and bound from it. */
+/* Every FMI 2.0 co-simulation function of the slave library, as one list: declared and bound from it. */
 #define FMI2_FUNCTIONS(X) \
     X(fmi2GetTypesPlatform) \
     X(fmi2GetVersion) \
@@ -105,7 +98,6 @@ static pthread_mutex_t lib_lock = PTHREAD_MUTEX_INITIALIZER;  /* was without the
 FMI2_FUNCTIONS(INNER)
 #undef INNER
 
-static void at_exit(void);
 
 /* -- Python for the process ------------------------------------------------------------------ */
 
@@ -206,7 +198,7 @@ static void set_python_home(void)
     }
 }
 
-/* Make a running interpreter available to pythonfmu's library; returns NULL or why not. */
+/* Make a running interpreter available to the slave library; returns NULL or why not. */
 static const char *ensure_python(void)
 {
     static char problem[8192];
@@ -253,7 +245,7 @@ static inline void adopt_thread(void)
     thread_adopted = 1;
 }
 
-/* Load pythonfmu's library from the folder this library was loaded from.  Returns NULL or an
+/* Load the slave library from the folder this library was loaded from.  Returns NULL or an
  * explanation of the failure. */
 static const char *load_inner(void)
 {
@@ -276,52 +268,29 @@ static const char *load_inner(void)
     free(path);
 #define BIND(name) \
     if (!(inner_##name = (name##TYPE *)dlsym(lib, #name))) { \
-        snprintf(problem, sizeof problem, "pythonfmu's library lacks %s", #name); \
+        snprintf(problem, sizeof problem, "the slave library lacks %s", #name); \
         dlclose(lib); \
         return problem; \
     }
     FMI2_FUNCTIONS(BIND)
 #undef BIND
     inner_lib = lib;
-    static int exit_handler_registered = 0;
-    if (!exit_handler_registered) exit_handler_registered = atexit(at_exit) == 0;
     return NULL;
 }
 
-/* pythonfmu's library cannot be unloaded (its C++ unique symbols make it NODELETE), so it is
- * finalized at process exit, in the wrong order: the static shared_ptr holding its Python state
- * is destroyed by the exit handlers first, then the library's destructor resets it again, a
- * double free (valgrind: an invalid read in finalizePythonInterpreter; glibc: "corrupted
- * double-linked list" at exit, now and then).  Releasing that state ourselves while it is valid
- * - when the last instance is freed, and from an exit handler registered after the library was
- * loaded, hence run before its static destructors - leaves both later steps with nothing to do. */
-static void finalize_inner(void)
-{
-    void (*finalize)(void) = inner_lib ? (void (*)(void))dlsym(inner_lib, "finalizePythonInterpreter") : NULL;
-    if (finalize) finalize();
-}
-
-static void at_exit(void)
-{
-    pthread_mutex_lock(&lib_lock);
-    finalize_inner();
-    pthread_mutex_unlock(&lib_lock);
-}
-
-/* One instance fewer; the last one out releases pythonfmu's library. */
+/* One instance fewer; the last one out releases the slave library. */
 static void release_inner(void)
 {
     pthread_mutex_lock(&lib_lock);
     if (--live_instances == 0 && inner_lib) {
-        finalize_inner();
         dlclose(inner_lib);
         inner_lib = NULL;
     }
     pthread_mutex_unlock(&lib_lock);
 }
 
-/* The message is a printf format (the standard's rule).  pythonfmu passes plain text as the
- * format; the shim escapes its '%' so that a formatting host prints the text as it is.  (Hosts
+/* The message is a printf format (the standard's rule).  The slave library passes the plain text
+ * as the message; the shim escapes its '%' so that a formatting host prints the text as it is.  (Hosts
  * that show the format unformatted, as FMPy does, then show '%%' for '%'.) */
 static void forward_log(const fmi2CallbackFunctions *host, fmi2String instance, fmi2Status status, fmi2String category, fmi2String message)
 {
@@ -392,7 +361,7 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     shim->to_inner.logger = on_inner_log;
     shim->to_inner.componentEnvironment = shim;
     shim->logging_on = loggingOn;
-    /* pythonfmu logs only with logging on; the shim filters instead, so errors always arrive. */
+    /* logging on for the slave library: the shim filters instead, so errors always arrive. */
     shim->inner = inner_fmi2Instantiate(instanceName, fmuType, fmuGUID, fmuResourceLocation, &shim->to_inner, visible, fmi2True);
     if (!shim->inner) {
         free(shim);

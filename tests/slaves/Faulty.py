@@ -44,6 +44,7 @@ class Faulty(Slave):
                 self._record_error(f"at t = {current_time:.9g} s: announced error")
                 return False
         self._t = current_time + step_size
+        self.stale[0] = 1  # y follows the time
         return True
 
     def _internal_state(self):

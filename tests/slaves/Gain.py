@@ -9,4 +9,4 @@ class Gain(Stateless):
         super().__init__(**kwargs)
         self.parameter("k", 1.0, "gain")
         self.input("u", 0.0, "input", "m")
-        self.output("y", lambda: self.values["k"] * self.values["u"], "output", "m", depends_on=("u",))
+        self.output("y", lambda: self.value("k") * self.value("u"), "output", "m", depends_on=("u",))

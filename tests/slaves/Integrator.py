@@ -16,7 +16,8 @@ class Integrator(Slave):
         self._x = self.values["x0"]
 
     def _step(self, current_time, step_size):
-        self._x += step_size * self.values["u"]
+        self._x += step_size * self.value("u")
+        self.stale[0] = 1
 
     def _internal_state(self):
         return {"x": self._x}

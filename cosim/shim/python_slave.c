@@ -1,0 +1,581 @@
+/*
+ * Our FMUs' Python slave behind the FMI 2.0 co-simulation API, on Linux: what pythonfmu's export
+ * library does (import the slave module from the FMU's resources, instantiate the Fmi2Slave class
+ * named after the model, call its methods, forward its log queue), written for speed.
+ *
+ * Built with the stable ABI (Py_LIMITED_API 3.10), so one build serves any Python 3.10 or newer;
+ * its C-API symbols resolve against the interpreter of the process, which status_shim.c (the
+ * library the host loads, in front of this one) has made available.  It is shipped in the FMU as
+ * <modelIdentifier>.python.so in place of pythonfmu's library.  Why not pythonfmu's: each of its
+ * calls builds Python lists, parses a format string, and decodes four attribute names to drain
+ * the log queue (22 us per step of the paper's loop on FMUs that do nothing), and it answers a
+ * Python exception with fmi2Fatal after releasing the slave, which makes a later fmi2FreeInstance
+ * corrupt the interpreter.
+ *
+ * The fast path.  A slave that offers ``_fmi_layout()`` (fmu_glue.Slave does) keeps the values of
+ * its Real inputs and outputs in memory this library owns (``reals``, indexed by value
+ * reference, handed to the slave as a memoryview) with a flag byte ``stale`` that says its
+ * outputs must be recomputed.  Then fmi2SetReal of finite input values and fmi2GetReal of fresh
+ * outputs never enter Python at all; reading a stale output calls the slave's ``_refresh()``
+ * once; fmi2DoStep is one method call.  Anything else - a parameter, a non-finite input, another
+ * type, an unknown value reference, a slave without the layout - takes the slow path through the
+ * slave's own ``get_real``/``set_real``/... methods, with the same results.
+ *
+ * A Python exception that escapes the slave is logged with its text and answered with fmi2Fatal
+ * (as pythonfmu does), but the slave stays allocated, so freeing the instance is safe.
+ */
+#ifndef _GNU_SOURCE
+#define _GNU_SOURCE
+#endif
+#define Py_LIMITED_API 0x030A0000
+#define PY_SSIZE_T_CLEAN
+#include <Python.h>
+
+#include <dlfcn.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "fmi2Functions.h"
+
+#define OWN_SUFFIX ".python.so"
+#ifndef PyBUF_WRITE
+#define PyBUF_WRITE 0x200  /* PyMemoryView_FromMemory's flag; in the limited API's headers from 3.11 on */
+#endif
+
+enum { SLOW = 0, INPUT = 1, INPUT_NO_FEEDTHROUGH = 2, OUTPUT = 3 };  /* must match fmu_glue.slave */
+
+typedef struct {
+    PyObject *slave, *cls, *kwargs, *log_queue, *strings;
+    fmi2CallbackFunctions host;
+    char *name;
+    double *reals;        /* the fast path's values, by value reference */
+    unsigned char *kinds; /* what each value reference is (the enum above) */
+    unsigned char stale;  /* outputs must be recomputed before they are read */
+    int terminated;       /* the slave refused a step: it asks to end the simulation (as pythonfmu said) */
+    double last_successful_time;
+    size_t count;         /* value references with a kind */
+} Instance;
+
+/* -- logging ----------------------------------------------------------------------------------- */
+
+/* The text goes as the message itself, unformatted: the library in front (status_shim.c), the
+ * only caller of this one, escapes it for the host. */
+static void log_text(Instance *in, fmi2Status status, const char *category, const char *text)
+{
+    if (in->host.logger) in->host.logger(in->host.componentEnvironment, in->name, status, category, text);
+}
+
+/* Hand the slave's queued messages to the host and empty the queue; returns the worst status. */
+static fmi2Status drain_log(Instance *in)
+{
+    fmi2Status worst = fmi2OK;
+    Py_ssize_t n = in->log_queue ? PyList_Size(in->log_queue) : 0;
+    if (n <= 0) return worst;
+    for (Py_ssize_t i = 0; i < n; ++i) {
+        PyObject *msg = PyList_GetItem(in->log_queue, i);
+        PyObject *status = PyObject_GetAttrString(msg, "status");
+        PyObject *category = PyObject_GetAttrString(msg, "category");
+        PyObject *text = PyObject_GetAttrString(msg, "msg");
+        PyObject *text_str = text ? PyObject_Str(text) : NULL;
+        PyObject *category_str = category && category != Py_None ? PyObject_Str(category) : NULL;
+        long s = status ? PyLong_AsLong(status) : (long)fmi2Error;
+        if (s < fmi2OK || s > fmi2Pending) s = fmi2Error;
+        const char *t = text_str ? PyUnicode_AsUTF8AndSize(text_str, NULL) : NULL;
+        const char *c = category_str ? PyUnicode_AsUTF8AndSize(category_str, NULL) : NULL;
+        PyErr_Clear();
+        log_text(in, (fmi2Status)s, c ? c : "logAll", t ? t : "(a message that is not text)");
+        if ((fmi2Status)s > worst && s != fmi2Pending) worst = (fmi2Status)s;
+        Py_XDECREF(status); Py_XDECREF(category); Py_XDECREF(text); Py_XDECREF(text_str); Py_XDECREF(category_str);
+    }
+    PyList_SetSlice(in->log_queue, 0, n, NULL);
+    return worst;
+}
+
+/* Log the pending Python exception as fmi2Fatal, naming the FMI function. */
+static fmi2Status exception(Instance *in, const char *function)
+{
+    PyObject *type, *value, *traceback;
+    PyErr_Fetch(&type, &value, &traceback);
+    PyObject *text = value ? PyObject_Str(value) : NULL;
+    PyObject *type_name = type ? PyObject_GetAttrString(type, "__name__") : NULL;
+    const char *t = text ? PyUnicode_AsUTF8AndSize(text, NULL) : NULL;
+    const char *n = type_name ? PyUnicode_AsUTF8AndSize(type_name, NULL) : NULL;
+    PyErr_Clear();
+    char message[2048];
+    snprintf(message, sizeof message, "%s: the slave raised %s: %s", function, n ? n : "an exception", t ? t : "");
+    drain_log(in);
+    log_text(in, fmi2Fatal, "logStatusFatal", message);
+    Py_XDECREF(text); Py_XDECREF(type_name); Py_XDECREF(type); Py_XDECREF(value); Py_XDECREF(traceback);
+    return fmi2Fatal;
+}
+
+/* The end of every call that entered Python: the result's fate and the log. */
+static fmi2Status finish(Instance *in, PyObject *result, const char *function)
+{
+    if (!result) return exception(in, function);
+    Py_DECREF(result);
+    return drain_log(in);
+}
+
+#define GIL PyGILState_STATE gil_ = PyGILState_Ensure(); fmi2Status status_;
+#define ENTER Instance *in = (Instance *)c; GIL
+#define LEAVE(status) do { status_ = (status); PyGILState_Release(gil_); return status_; } while (0)
+
+/* -- instantiation ----------------------------------------------------------------------------- */
+
+static char *own_model_identifier(void)
+{
+    Dl_info info;
+    if (!dladdr((void *)&own_model_identifier, &info) || !info.dli_fname) return NULL;
+    const char *base = strrchr(info.dli_fname, '/');
+    base = base ? base + 1 : info.dli_fname;
+    size_t n = strlen(base), suffix = strlen(OWN_SUFFIX);
+    if (n <= suffix || strcmp(base + n - suffix, OWN_SUFFIX) != 0) return NULL;
+    char *model = malloc(n - suffix + 1);
+    if (model) { memcpy(model, base, n - suffix); model[n - suffix] = '\0'; }
+    return model;
+}
+
+static int hex(char ch) { return ch >= '0' && ch <= '9' ? ch - '0' : ch >= 'a' && ch <= 'f' ? ch - 'a' + 10 : ch >= 'A' && ch <= 'F' ? ch - 'A' + 10 : -1; }
+
+/* fmuResourceLocation (file:///path, file:/path, file://localhost/path, %-escapes) -> a path. */
+static char *resource_path(const char *uri)
+{
+    if (!uri) return NULL;
+    const char *p = uri;
+    if (strncmp(p, "file://localhost/", 17) == 0) p += 16;
+    else if (strncmp(p, "file:///", 8) == 0) p += 7;
+    else if (strncmp(p, "file:/", 6) == 0) p += 5;
+    char *path = malloc(strlen(p) + 1), *out = path;
+    if (!path) return NULL;
+    for (; *p; ++p) {
+        if (*p == '%' && hex(p[1]) >= 0 && hex(p[2]) >= 0) { *out++ = (char)(hex(p[1]) * 16 + hex(p[2])); p += 2; }
+        else *out++ = *p;
+    }
+    *out = '\0';
+    size_t n = strlen(path);
+    while (n > 1 && path[n - 1] == '/') path[--n] = '\0';
+    return path;
+}
+
+static char *first_line(const char *path)
+{
+    FILE *f = fopen(path, "r");
+    if (!f) return NULL;
+    char line[1024];
+    char *got = fgets(line, sizeof line, f);
+    fclose(f);
+    if (!got) return NULL;
+    line[strcspn(line, "\r\n")] = '\0';
+    return strdup(line);
+}
+
+/* Make the slave object from in->cls and in->kwargs and bind the fast path if it offers one. */
+static int make_slave(Instance *in)
+{
+    PyObject *args = PyTuple_New(0);
+    PyObject *slave = args ? PyObject_Call(in->cls, args, in->kwargs) : NULL;
+    Py_XDECREF(args);
+    if (!slave) return 0;
+    PyObject *queue = PyObject_CallMethod(slave, "_get_log_queue", NULL);
+    if (!queue) { Py_DECREF(slave); return 0; }
+    Py_XDECREF(in->slave); Py_XDECREF(in->log_queue);
+    in->slave = slave;
+    in->log_queue = queue;
+    free(in->reals); free(in->kinds);
+    in->reals = NULL; in->kinds = NULL; in->count = 0; in->stale = 1; in->terminated = 0;
+    if (!PyObject_HasAttrString(slave, "_fmi_layout")) return 1;  /* a foreign slave: the slow path only */
+    PyObject *layout = PyObject_CallMethod(slave, "_fmi_layout", NULL);  /* bytes: a kind per value reference */
+    if (!layout) return 0;
+    char *kinds; Py_ssize_t n;
+    if (PyBytes_AsStringAndSize(layout, &kinds, &n) != 0) { Py_DECREF(layout); return 0; }
+    in->reals = calloc(n ? (size_t)n : 1, sizeof *in->reals);
+    in->kinds = malloc(n ? (size_t)n : 1);
+    if (!in->reals || !in->kinds) { Py_DECREF(layout); PyErr_NoMemory(); return 0; }
+    memcpy(in->kinds, kinds, (size_t)n);
+    in->count = (size_t)n;
+    Py_DECREF(layout);
+    PyObject *reals = PyMemoryView_FromMemory((char *)in->reals, n * (Py_ssize_t)sizeof(double), PyBUF_WRITE);
+    PyObject *stale = PyMemoryView_FromMemory((char *)&in->stale, 1, PyBUF_WRITE);
+    PyObject *bound = reals && stale ? PyObject_CallMethod(slave, "_fmi_attach", "OO", reals, stale) : NULL;
+    Py_XDECREF(reals); Py_XDECREF(stale);
+    if (!bound) return 0;
+    Py_DECREF(bound);
+    return 1;
+}
+
+fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2String fmuGUID,
+                              fmi2String fmuResourceLocation, const fmi2CallbackFunctions *functions,
+                              fmi2Boolean visible, fmi2Boolean loggingOn)
+{
+    (void)fmuGUID; (void)loggingOn;
+    Instance *in = calloc(1, sizeof *in);
+    if (!in || !functions) { free(in); return NULL; }
+    in->host = *functions;
+    in->name = strdup(instanceName ? instanceName : "");
+    char problem[4200] = "";
+    char *model = own_model_identifier(), *resources = resource_path(fmuResourceLocation), *module = NULL;
+    if (fmuType != fmi2CoSimulation) snprintf(problem, sizeof problem, "this FMU supports co-simulation only");
+    else if (!model) snprintf(problem, sizeof problem, "cannot tell the model identifier from this library's file name");
+    else if (!resources) snprintf(problem, sizeof problem, "no fmuResourceLocation given");
+    if (!problem[0]) {
+        char path[4096];
+        snprintf(path, sizeof path, "%s/slavemodule.txt", resources);
+        if (!(module = first_line(path))) snprintf(problem, sizeof problem, "cannot read %s", path);
+    }
+    if (problem[0]) {
+        log_text(in, fmi2Fatal, "logStatusFatal", problem);
+        free(model); free(resources); free(module); free(in->name); free(in);
+        return NULL;
+    }
+    PyGILState_STATE gil = PyGILState_Ensure();
+    int ok = 0;
+    PyObject *sys_path = PySys_GetObject("path");  /* borrowed */
+    PyObject *folder = PyUnicode_FromString(resources);
+    if (sys_path && folder) {
+        int present = PySequence_Contains(sys_path, folder);
+        if (present == 0) present = PyList_Insert(sys_path, 0, folder) == 0 ? 1 : -1;
+        PyObject *mod = present == 1 ? PyImport_ImportModule(module) : NULL;
+        in->cls = mod ? PyObject_GetAttrString(mod, model) : NULL;
+        Py_XDECREF(mod);
+        in->kwargs = in->cls ? Py_BuildValue("{s:s,s:s,s:O}", "instance_name", in->name, "resources", resources,
+                                             "visible", visible ? Py_True : Py_False) : NULL;
+        in->strings = in->kwargs ? PyList_New(0) : NULL;
+        ok = in->strings && make_slave(in);
+    }
+    Py_XDECREF(folder);
+    if (!ok) {
+        exception(in, "fmi2Instantiate");
+        Py_XDECREF(in->slave); Py_XDECREF(in->cls); Py_XDECREF(in->kwargs); Py_XDECREF(in->log_queue); Py_XDECREF(in->strings);
+        PyGILState_Release(gil);
+        free(model); free(resources); free(module); free(in->reals); free(in->kinds); free(in->name); free(in);
+        return NULL;
+    }
+    drain_log(in);
+    PyGILState_Release(gil);
+    free(model); free(resources); free(module);
+    return in;
+}
+
+void fmi2FreeInstance(fmi2Component c)
+{
+    if (!c) return;
+    Instance *in = (Instance *)c;
+    PyGILState_STATE gil = PyGILState_Ensure();
+    if (in->reals && in->slave) {  /* the slave keeps copies: our memory is about to go */
+        PyObject *r = PyObject_CallMethod(in->slave, "_fmi_detach", NULL);
+        if (!r) PyErr_Clear();
+        Py_XDECREF(r);
+    }
+    Py_XDECREF(in->slave); Py_XDECREF(in->cls); Py_XDECREF(in->kwargs); Py_XDECREF(in->log_queue); Py_XDECREF(in->strings);
+    PyGILState_Release(gil);
+    free(in->reals); free(in->kinds); free(in->name); free(in);
+}
+
+/* -- the simple calls --------------------------------------------------------------------------- */
+
+const char *fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }
+const char *fmi2GetVersion(void) { return fmi2Version; }
+
+fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean loggingOn, size_t nCategories, const fmi2String categories[])
+{
+    (void)c; (void)loggingOn; (void)nCategories; (void)categories;
+    return fmi2OK;  /* the library in front filters what reaches the host */
+}
+
+fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefined, fmi2Real tolerance,
+                               fmi2Real startTime, fmi2Boolean stopTimeDefined, fmi2Real stopTime)
+{
+    ENTER
+    PyObject *stop = stopTimeDefined ? PyFloat_FromDouble(stopTime) : (Py_INCREF(Py_None), Py_None);
+    PyObject *tol = toleranceDefined ? PyFloat_FromDouble(tolerance) : (Py_INCREF(Py_None), Py_None);
+    in->last_successful_time = startTime;
+    PyObject *r = PyObject_CallMethod(in->slave, "setup_experiment", "dOO", startTime, stop, tol);
+    Py_XDECREF(stop); Py_XDECREF(tol);
+    in->stale = 1;
+    LEAVE(finish(in, r, "fmi2SetupExperiment"));
+}
+
+#define SIMPLE(fmi, method) \
+    fmi2Status fmi(fmi2Component c) { ENTER PyObject *r = PyObject_CallMethod(in->slave, method, NULL); in->stale = 1; LEAVE(finish(in, r, #fmi)); }
+SIMPLE(fmi2EnterInitializationMode, "enter_initialization_mode")
+SIMPLE(fmi2ExitInitializationMode, "exit_initialization_mode")
+SIMPLE(fmi2Terminate, "terminate")
+#undef SIMPLE
+
+fmi2Status fmi2Reset(fmi2Component c)
+{
+    ENTER
+    LEAVE(make_slave(in) ? drain_log(in) : exception(in, "fmi2Reset"));
+}
+
+fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2Real communicationStepSize, fmi2Boolean noSetFMUStatePriorToCurrentPoint)
+{
+    (void)noSetFMUStatePriorToCurrentPoint;
+    ENTER
+    PyObject *r = PyObject_CallMethod(in->slave, "do_step", "dd", currentCommunicationPoint, communicationStepSize);
+    if (!r) LEAVE(exception(in, "fmi2DoStep"));
+    int accepted = PyObject_IsTrue(r);
+    Py_DECREF(r);
+    fmi2Status logged = drain_log(in);
+    if (accepted < 0) LEAVE(exception(in, "fmi2DoStep"));
+    if (accepted) in->last_successful_time = currentCommunicationPoint + communicationStepSize;
+    else in->terminated = 1;
+    LEAVE(!accepted && logged < fmi2Discard ? fmi2Discard : logged);
+}
+
+fmi2Status fmi2CancelStep(fmi2Component c) { (void)c; return fmi2Error; }  /* fmi2DoStep never returns fmi2Pending */
+
+/* -- values ------------------------------------------------------------------------------------ */
+
+/* The slow path: the slave's own method on lists, for whatever the fast path does not serve. */
+static PyObject *vr_list(const fmi2ValueReference vr[], size_t nvr)
+{
+    PyObject *list = PyList_New((Py_ssize_t)nvr);
+    for (size_t i = 0; list && i < nvr; ++i) PyList_SetItem(list, (Py_ssize_t)i, PyLong_FromUnsignedLong(vr[i]));
+    return list;
+}
+
+static PyObject *call_get(Instance *in, const char *method, const fmi2ValueReference vr[], size_t nvr)
+{
+    PyObject *vrs = vr_list(vr, nvr);
+    PyObject *values = vrs ? PyObject_CallMethod(in->slave, method, "O", vrs) : NULL;
+    Py_XDECREF(vrs);
+    if (values && PyList_Size(values) != (Py_ssize_t)nvr) {
+        PyErr_Format(PyExc_TypeError, "%s returned %zd values for %zu value references", method, PyList_Size(values), nvr);
+        Py_DECREF(values);
+        return NULL;
+    }
+    return values;
+}
+
+static fmi2Status call_set(Instance *in, const char *method, const fmi2ValueReference vr[], size_t nvr, PyObject *values)
+{
+    PyObject *vrs = vr_list(vr, nvr);
+    PyObject *r = vrs && values ? PyObject_CallMethod(in->slave, method, "OO", vrs, values) : NULL;
+    Py_XDECREF(vrs); Py_XDECREF(values);
+    in->stale = 1;
+    return finish(in, r, method);
+}
+
+static int all_fast(const Instance *in, const fmi2ValueReference vr[], size_t nvr, int output)
+{
+    if (!in->reals) return 0;
+    for (size_t i = 0; i < nvr; ++i) {
+        if (vr[i] >= in->count) return 0;
+        unsigned char k = in->kinds[vr[i]];
+        if (output ? k != OUTPUT && k != INPUT && k != INPUT_NO_FEEDTHROUGH : k != INPUT && k != INPUT_NO_FEEDTHROUGH) return 0;
+    }
+    return 1;
+}
+
+fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Real value[])
+{
+    Instance *in = (Instance *)c;
+    if (all_fast(in, vr, nvr, 1)) {
+        if (in->stale) {
+            PyGILState_STATE gil = PyGILState_Ensure();
+            PyObject *r = PyObject_CallMethod(in->slave, "_fmi_refresh", NULL);
+            fmi2Status s = finish(in, r, "fmi2GetReal");
+            PyGILState_Release(gil);
+            if (s > fmi2Warning) return s;
+        }
+        for (size_t i = 0; i < nvr; ++i) value[i] = in->reals[vr[i]];
+        return fmi2OK;
+    }
+    GIL
+    PyObject *values = call_get(in, "get_real", vr, nvr);
+    if (!values) LEAVE(exception(in, "fmi2GetReal"));
+    for (size_t i = 0; i < nvr; ++i) value[i] = PyFloat_AsDouble(PyList_GetItem(values, (Py_ssize_t)i));
+    Py_DECREF(values);
+    if (PyErr_Occurred()) LEAVE(exception(in, "fmi2GetReal"));
+    LEAVE(drain_log(in));
+}
+
+fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Real value[])
+{
+    Instance *in = (Instance *)c;
+    if (all_fast(in, vr, nvr, 0)) {
+        size_t i = 0;
+        while (i < nvr && isfinite(value[i])) ++i;
+        if (i == nvr) {  /* finite inputs: taken as they are; anything else the slave itself refuses */
+            for (i = 0; i < nvr; ++i) {
+                in->reals[vr[i]] = value[i];
+                if (in->kinds[vr[i]] == INPUT) in->stale = 1;
+            }
+            return fmi2OK;
+        }
+    }
+    GIL
+    PyObject *values = PyList_New((Py_ssize_t)nvr);
+    for (size_t i = 0; values && i < nvr; ++i) PyList_SetItem(values, (Py_ssize_t)i, PyFloat_FromDouble(value[i]));
+    LEAVE(call_set(in, "set_real", vr, nvr, values));
+}
+
+fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Integer value[])
+{
+    ENTER
+    PyObject *values = call_get(in, "get_integer", vr, nvr);
+    if (!values) LEAVE(exception(in, "fmi2GetInteger"));
+    for (size_t i = 0; i < nvr; ++i) value[i] = (fmi2Integer)PyLong_AsLong(PyList_GetItem(values, (Py_ssize_t)i));
+    Py_DECREF(values);
+    if (PyErr_Occurred()) LEAVE(exception(in, "fmi2GetInteger"));
+    LEAVE(drain_log(in));
+}
+
+fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Boolean value[])
+{
+    ENTER
+    PyObject *values = call_get(in, "get_boolean", vr, nvr);
+    if (!values) LEAVE(exception(in, "fmi2GetBoolean"));
+    for (size_t i = 0; i < nvr; ++i) value[i] = PyObject_IsTrue(PyList_GetItem(values, (Py_ssize_t)i)) == 1;
+    Py_DECREF(values);
+    if (PyErr_Occurred()) LEAVE(exception(in, "fmi2GetBoolean"));
+    LEAVE(drain_log(in));
+}
+
+fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2String value[])
+{
+    ENTER
+    PyObject *values = call_get(in, "get_string", vr, nvr);
+    if (!values) LEAVE(exception(in, "fmi2GetString"));
+    PyList_SetSlice(in->strings, 0, PyList_Size(in->strings), NULL);  /* valid until the next call */
+    for (size_t i = 0; i < nvr; ++i) {
+        PyObject *bytes = PyUnicode_AsUTF8String(PyList_GetItem(values, (Py_ssize_t)i));
+        if (!bytes) break;
+        PyList_Append(in->strings, bytes);
+        value[i] = PyBytes_AsString(bytes);
+        Py_DECREF(bytes);
+    }
+    Py_DECREF(values);
+    if (PyErr_Occurred()) LEAVE(exception(in, "fmi2GetString"));
+    LEAVE(drain_log(in));
+}
+
+#define SETTER(fmi, type, method, convert) \
+    fmi2Status fmi(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const type value[]) \
+    { \
+        ENTER \
+        PyObject *values = PyList_New((Py_ssize_t)nvr); \
+        for (size_t i = 0; values && i < nvr; ++i) PyList_SetItem(values, (Py_ssize_t)i, convert(value[i])); \
+        LEAVE(call_set(in, method, vr, nvr, values)); \
+    }
+SETTER(fmi2SetInteger, fmi2Integer, "set_integer", PyLong_FromLong)
+SETTER(fmi2SetBoolean, fmi2Boolean, "set_boolean", PyBool_FromLong)
+SETTER(fmi2SetString, fmi2String, "set_string", PyUnicode_FromString)
+#undef SETTER
+
+/* -- FMU state --------------------------------------------------------------------------------- */
+
+fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *state)
+{
+    ENTER
+    PyObject *saved = PyObject_CallMethod(in->slave, "_get_fmu_state", NULL);
+    if (!saved) LEAVE(exception(in, "fmi2GetFMUstate"));
+    if (*state) Py_DECREF((PyObject *)*state);  /* the standard: a given state is overwritten */
+    *state = saved;
+    LEAVE(drain_log(in));
+}
+
+fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate state)
+{
+    ENTER
+    if (!state) { log_text(in, fmi2Error, "logStatusError", "fmi2SetFMUstate: no state given"); LEAVE(fmi2Error); }
+    PyObject *r = PyObject_CallMethod(in->slave, "_set_fmu_state", "O", (PyObject *)state);
+    in->stale = 1;
+    LEAVE(finish(in, r, "fmi2SetFMUstate"));
+}
+
+fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *state)
+{
+    (void)c;
+    if (!state || !*state) return fmi2OK;
+    PyGILState_STATE gil = PyGILState_Ensure();
+    Py_DECREF((PyObject *)*state);
+    PyGILState_Release(gil);
+    *state = NULL;
+    return fmi2OK;
+}
+
+static PyObject *state_bytes(Instance *in, fmi2FMUstate state)
+{
+    return PyObject_CallMethod(in->cls, "_fmu_state_to_bytes", "O", (PyObject *)state);
+}
+
+fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate state, size_t *size)
+{
+    ENTER
+    PyObject *bytes = state ? state_bytes(in, state) : NULL;
+    if (!bytes) LEAVE(exception(in, "fmi2SerializedFMUstateSize"));
+    *size = (size_t)PyBytes_Size(bytes);
+    Py_DECREF(bytes);
+    LEAVE(drain_log(in));
+}
+
+fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate state, fmi2Byte serializedState[], size_t size)
+{
+    ENTER
+    PyObject *bytes = state ? state_bytes(in, state) : NULL;
+    if (!bytes) LEAVE(exception(in, "fmi2SerializeFMUstate"));
+    if ((size_t)PyBytes_Size(bytes) > size) {
+        Py_DECREF(bytes);
+        log_text(in, fmi2Error, "logStatusError", "fmi2SerializeFMUstate: the buffer is smaller than fmi2SerializedFMUstateSize said");
+        LEAVE(fmi2Error);
+    }
+    memcpy(serializedState, PyBytes_AsString(bytes), (size_t)PyBytes_Size(bytes));
+    Py_DECREF(bytes);
+    LEAVE(drain_log(in));
+}
+
+fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedState[], size_t size, fmi2FMUstate *state)
+{
+    ENTER
+    PyObject *bytes = PyBytes_FromStringAndSize(serializedState, (Py_ssize_t)size);
+    PyObject *saved = bytes ? PyObject_CallMethod(in->cls, "_fmu_state_from_bytes", "O", bytes) : NULL;
+    Py_XDECREF(bytes);
+    if (!saved) LEAVE(exception(in, "fmi2DeSerializeFMUstate"));
+    if (*state) Py_DECREF((PyObject *)*state);
+    *state = saved;
+    LEAVE(drain_log(in));
+}
+
+/* -- what our FMUs do not offer (their modelDescription says so) --------------------------------- */
+
+static fmi2Status unsupported(fmi2Component c, const char *function)
+{
+    Instance *in = (Instance *)c;
+    char message[256];
+    snprintf(message, sizeof message, "%s is not supported by this FMU", function);
+    log_text(in, fmi2Error, "logStatusError", message);
+    return fmi2Error;
+}
+
+fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReference vUnknown[], size_t nUnknown,
+                                        const fmi2ValueReference vKnown[], size_t nKnown, const fmi2Real dvKnown[], fmi2Real dvUnknown[])
+{ (void)vUnknown; (void)nUnknown; (void)vKnown; (void)nKnown; (void)dvKnown; (void)dvUnknown; return unsupported(c, "fmi2GetDirectionalDerivative"); }
+fmi2Status fmi2SetRealInputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Integer order[], const fmi2Real value[])
+{ (void)vr; (void)nvr; (void)order; (void)value; return unsupported(c, "fmi2SetRealInputDerivatives"); }
+fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Integer order[], fmi2Real value[])
+{ (void)vr; (void)nvr; (void)order; (void)value; return unsupported(c, "fmi2GetRealOutputDerivatives"); }
+
+/* After a refused step (fmi2Discard) a master asks whether the slave wants to terminate and when
+ * it last stepped successfully; nothing else is known (no step is ever pending): fmi2Discard. */
+fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind s, fmi2Status *value) { (void)c; (void)s; (void)value; return fmi2Discard; }
+fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind s, fmi2Integer *value) { (void)c; (void)s; (void)value; return fmi2Discard; }
+fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind s, fmi2String *value) { (void)c; (void)s; (void)value; return fmi2Discard; }
+
+fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind s, fmi2Real *value)
+{
+    if (s != fmi2LastSuccessfulTime) return fmi2Discard;
+    *value = ((Instance *)c)->last_successful_time;
+    return fmi2OK;
+}
+
+fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind s, fmi2Boolean *value)
+{
+    if (s != fmi2Terminated) return fmi2Discard;
+    *value = ((Instance *)c)->terminated ? fmi2True : fmi2False;
+    return fmi2OK;
+}
