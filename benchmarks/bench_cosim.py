@@ -18,10 +18,17 @@ see the same machine.  What is measured:
   null loop    our master on those do-nothing FMUs: (null loop - floor) / steps is the master's
                own overhead per step, measured where the FMUs' work cannot drown it
   libcosim     libcosimpy running the exported .ssp, recording the same 15 outputs
+  mathematics  the law evaluations, state updates and plant steps of the same run called
+               directly in one Python loop, nothing recorded: what the FMUs must compute
+  process reference  a whole `cosim reference --controller apidsm` process (same models, one
+               Python loop, no FMI)
+  import fmpy  a whole `python -c "import fmpy"` process: the floor of any FMPy-based start-up
 
 Derived: master overhead per step = (null loop - floor) / steps (and, noisier, (loop - raw) /
-steps on the real FMUs); FMU work = raw - floor; packaging
-cost = loop / monolithic.  Accuracy: the largest deviation of q from a reference with the plant
+steps on the real FMUs); FMU work = raw - floor; the slaves' overhead beyond their mathematics =
+raw - floor - mathematics; packaging cost = loop / monolithic.  Each is printed against its
+target (issue 15): process / process reference <= 1.2, loop / monolithic <= 1.2, floor <= 8 us per
+step, slaves' overhead <= 3 us per step, process start-up / import fmpy <= 1.3.  Accuracy: the largest deviation of q from a reference with the plant
 integrated far more finely (64 RK4 sub-steps per step, same sampled controller), for our loop and
 for each sub-step count, with the monolithic cost of each (the choice of the default).
 """
@@ -116,6 +123,24 @@ def raw_loop(plant_fmu, ctl_fmu, n: int, h: float) -> float:
     return elapsed
 
 
+def mathematics(n: int, h: float) -> float:
+    """The co-simulation's computations alone, in its order: the law at t_k, then both states."""
+    from fmu_src.control import advance
+    from fmu_src.plant import Plant
+    from fmu_src.trajectory import paper_reference
+
+    law, params = make_law("apidsm"), PlantParams()
+    plant, x, z = Plant(params), params.initial_state, law.initial_state()
+    start = time.perf_counter()
+    for k in range(n + 1):
+        t = k * h
+        out = law.evaluate(z, (x[0], x[1]), (x[2], x[3]), paper_reference(t))
+        if k < n:
+            z = advance(z, out.rate, h)
+            x = plant.step(x, t, h, out.tau)
+    return time.perf_counter() - start
+
+
 def our_loop(system) -> tuple[float, object]:
     with Master(system) as master:
         start = time.perf_counter()
@@ -171,7 +196,9 @@ def main() -> None:
     archive = write_ssp(system, work / "paper.ssp")
 
     null_system = System({"plant": str(null_plant), "controller": str(null_ctl)}, system.connections, stop_time=stop)
-    samples: dict[str, list[float]] = {k: [] for k in ("loop", "process", "startup", "process startup", "monolithic", "raw", "floor", "null loop", "libcosim")}
+    names = ("loop", "process", "startup", "process startup", "monolithic", "raw", "floor", "null loop", "libcosim",
+             "mathematics", "process reference", "import fmpy")
+    samples: dict[str, list[float]] = {k: [] for k in names}
     result = None
     for r in range(args.repeat):
         elapsed, result = our_loop(system)
@@ -180,6 +207,7 @@ def main() -> None:
         samples["floor"].append(raw_loop(null_plant, null_ctl, n, h))
         samples["null loop"].append(our_loop(null_system)[0])
         samples["monolithic"].append(timed(lambda: simulate(make_law("apidsm"), stop_time=stop, step=h)))
+        samples["mathematics"].append(mathematics(n, h))
         lc = libcosim_loop(archive, stop)
         if lc is not None:
             samples["libcosim"].append(lc)
@@ -190,6 +218,10 @@ def main() -> None:
         samples["process startup"].append(timed(lambda: subprocess.run(
             [sys.executable, "-m", "cosim", "run", "--quiet", "--stop-time", repr(h), "--fmu-dir", str(work / "fmus")],
             check=True, capture_output=True, cwd=work)))
+        samples["process reference"].append(timed(lambda: subprocess.run(
+            [sys.executable, "-m", "cosim", "reference", "--controller", "apidsm", "--stop-time", repr(stop)],
+            check=True, capture_output=True, cwd=work)))
+        samples["import fmpy"].append(timed(lambda: subprocess.run([sys.executable, "-c", "import fmpy"], check=True, cwd=work)))
         print(f"run {r + 1}/{args.repeat} done", file=sys.stderr)
     med = {k: median(v) for k, v in samples.items()}
 
@@ -208,11 +240,15 @@ def main() -> None:
     figures = {
         "scenario": f"APIDSM, {stop:g} s, h = {h:g} s, {n} steps, {args.repeat} runs (medians)",
         "seconds": med,
-        "per_step_us": {k: (v * 1e6 / n if v is not None else None) for k, v in med.items() if "startup" not in k and k != "process"},
+        "per_step_us": {k: (v * 1e6 / n if v is not None else None) for k, v in med.items()
+                        if "process" not in k and k not in ("startup", "import fmpy")},
         "master_overhead_per_step_us": (med["null loop"] - med["floor"]) * 1e6 / n,
         "loop_minus_raw_per_step_us": (med["loop"] - med["raw"]) * 1e6 / n,
         "fmu_work_per_step_us": (med["raw"] - med["floor"]) * 1e6 / n,
         "packaging_cost_cosim_over_monolithic": med["loop"] / med["monolithic"],
+        "slave_overhead_per_step_us": (med["raw"] - med["floor"] - med["mathematics"]) * 1e6 / n,
+        "process_over_process_reference": med["process"] / med["process reference"],
+        "process_startup_over_import_fmpy": med["process startup"] / med["import fmpy"],
         "ours_over_libcosim": med["loop"] / med["libcosim"] if med["libcosim"] else None,
         "faster_than_real_time": stop / med["loop"],
         "max_dq_vs_fine_reference_rad": deviation,
@@ -220,13 +256,22 @@ def main() -> None:
         "substeps": substeps,
     }
     print(f"\n{figures['scenario']}")
-    for key in ("loop", "process", "startup", "process startup", "monolithic", "raw", "floor", "null loop", "libcosim"):
+    for key in names:
         value = med[key]
-        per = f"{value * 1e6 / n:8.1f} us/step" if value is not None and "startup" not in key and key != "process" else ""
+        per = f"{value * 1e6 / n:8.1f} us/step" if value is not None and "process" not in key and key not in ("startup", "import fmpy") else ""
         print(f"  {key:<16} {value if value is None else f'{value:8.3f} s'}  {per}")
     print(f"  master overhead per step (null - floor):   {figures['master_overhead_per_step_us']:.2f} us")
     print(f"  loop - raw on the real FMUs, per step:     {figures['loop_minus_raw_per_step_us']:.2f} us (noisier)")
     print(f"  FMU work per step (raw - floor):           {figures['fmu_work_per_step_us']:.1f} us")
+    print("  against the targets:")
+    for label, value, target, unit in (
+        ("whole cosim run / whole cosim reference", figures["process_over_process_reference"], 1.2, ""),
+        ("loop / monolithic loop", figures["packaging_cost_cosim_over_monolithic"], 1.2, ""),
+        ("FMI floor per step (6 calls, do-nothing FMUs)", med["floor"] * 1e6 / n, 8.0, " us"),
+        ("slaves' overhead beyond their mathematics, per step", figures["slave_overhead_per_step_us"], 3.0, " us"),
+        ("process start-up / python -c 'import fmpy'", figures["process_startup_over_import_fmpy"], 1.3, ""),
+    ):
+        print(f"    {label:<52} {value:6.2f}{unit}  (target <= {target:g}{unit}: {'met' if value <= target else 'NOT met'})")
     print(f"  co-simulation / monolithic:                {figures['packaging_cost_cosim_over_monolithic']:.2f}")
     if figures["ours_over_libcosim"] is not None:
         print(f"  ours / libcosim:                           {figures['ours_over_libcosim']:.2f}")

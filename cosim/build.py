@@ -17,25 +17,17 @@ from pathlib import Path
 
 import fmu_glue
 import fmu_src
-from fmu_src import anftsm, apidsm, arm, itsm, plant
 
 from .bundle import isolate
 from .errors import UsageError
+from .fmus import ALL, PLANT_FMU, SOURCES
 from .shim import Libraries, compile_shim, install
 
 _ROOT = Path(fmu_src.__file__).resolve().parent.parent
-FMUS = {
-    "TwoLinkArm": ("plant_fmu", (plant, arm)),
-    "APIDSMController": ("controller_fmu", (apidsm,)),
-    "ITSMController": ("controller_fmu", (itsm,)),
-    "ANFTSMController": ("controller_fmu", (anftsm,)),
-}
-CONTROLLER_FMUS = {"apidsm": "APIDSMController", "itsm": "ITSMController", "anftsm": "ANFTSMController"}
-PLANT_FMU = "TwoLinkArm"
 
 
 def _slave_class(name: str):
-    package, _ = FMUS[name]
+    package, _ = SOURCES[name]
     module = importlib.import_module(f"{package}.{name}")
     return module, getattr(module, name)
 
@@ -43,7 +35,7 @@ def _slave_class(name: str):
 def documentation(name: str) -> str:
     """The HTML page of one FMU: its purpose, equations and variable table."""
     module, cls = _slave_class(name)
-    _, equation_modules = FMUS[name]
+    equation_modules = [importlib.import_module(m) for m in SOURCES[name][1]]
     slave = cls(instance_name="documentation")
     semantics = [module.__doc__]
     if name != PLANT_FMU:
@@ -103,13 +95,13 @@ def build_script(script: Path, out_dir: Path, shim: Path | None, documentation_f
 
 def build_fmu(name: str, out_dir: Path, shim: Path | None = None) -> Path:
     """Build one of our FMUs, with its documentation folder."""
-    package, _ = FMUS[name]
+    package, _ = SOURCES[name]
     with tempfile.TemporaryDirectory(prefix="cosim-doc-") as doc:
         Path(doc, "index.html").write_text(documentation(name), encoding="utf-8")
         return build_script(_ROOT / package / f"{name}.py", out_dir, shim, doc, canGetAndSetFMUstate=True)
 
 
-def build_all(out_dir: str | Path = "dist", names=tuple(FMUS)) -> list[Path]:
+def build_all(out_dir: str | Path = "dist", names=ALL) -> list[Path]:
     """Build the named FMUs (default: all four) into ``out_dir``.
 
     Without a C compiler (or off Linux) the FMUs keep pythonfmu's library as it is, which reports

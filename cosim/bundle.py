@@ -8,15 +8,32 @@ silently), or fails when the first one's extraction folder is gone (``No module 
 'fmu_glue.controller'``).  So every bundled module is renamed into a package whose name carries
 the model identifier and a digest of all the bundled code: two FMUs share a module only when they
 bundle the very same code, and no installed package has that name.
+
+Two things for start-up on the way: pythonfmu's build tools (its builder and command line, which
+a running slave never uses but its package ``__init__`` imports) are left out, and every module
+goes with its bytecode for the building Python (``__pycache__``, unchecked-hash pycs: the FMU's
+sources never change, and another Python version compiles the sources as usual).
 """
 from __future__ import annotations
 
 import ast
 import hashlib
+import importlib.util
+import py_compile
 import re
+import tempfile
+from pathlib import Path
 
 BUNDLED = ("fmu_src", "fmu_glue", "pythonfmu")
 SLAVE_MODULE = "resources/slavemodule.txt"
+BUILD_TOOLS = ("builder.py", "csvbuilder.py", "deploy.py", "__main__.py")  # of pythonfmu; not run by a slave
+PYTHONFMU_RUNTIME = b'''"""pythonfmu\'s runtime part, as a slave uses it (the build tools stay out of the FMU)."""
+from ._version import __version__
+from .enums import Fmi2Causality, Fmi2Initial, Fmi2Variability
+from .fmi2slave import Fmi2Slave
+from .variables import Boolean, Integer, Real, String
+from .default_experiment import DefaultExperiment
+'''
 _FROM = re.compile(rb"^(\s*)from\s+(" + b"|".join(p.encode() for p in BUNDLED) + rb")\b", re.M)
 
 
@@ -40,13 +57,36 @@ def _rewrite(source: bytes, package: str, where: str) -> bytes:
     return text
 
 
+def _bytecode(entries: dict[str, bytes]) -> dict[str, bytes]:
+    """{__pycache__ entry: unchecked-hash pyc} for every .py entry, compiled by this Python."""
+    pycs = {}
+    with tempfile.TemporaryDirectory(prefix="cosim-pyc-") as work:
+        for name, data in entries.items():
+            if not name.endswith(".py"):
+                continue
+            source = Path(work) / name
+            source.parent.mkdir(parents=True, exist_ok=True)
+            source.write_bytes(data)
+            pyc = Path(importlib.util.cache_from_source(str(source)))
+            py_compile.compile(str(source), cfile=str(pyc), dfile=name, doraise=True,
+                               invalidation_mode=py_compile.PycInvalidationMode.UNCHECKED_HASH)
+            pycs[pyc.relative_to(work).as_posix()] = pyc.read_bytes()
+    return pycs
+
+
 def isolate(files: dict[str, bytes], model_identifier: str) -> dict[str, bytes]:
-    """The archive entries ``files`` with the bundled Python moved under names of its own."""
+    """The archive entries ``files`` with the bundled Python moved under names of its own,
+    pythonfmu's build tools left out, and the bytecode of every module added."""
     script = files[SLAVE_MODULE].decode().strip()
     module, package = names(model_identifier, files)
     out = {}
     for name, data in files.items():
         parts = name.split("/")
+        if parts[:2] == ["resources", "pythonfmu"] and len(parts) == 3:
+            if parts[2] in BUILD_TOOLS:
+                continue
+            if parts[2] == "__init__.py":
+                data = PYTHONFMU_RUNTIME
         if name == SLAVE_MODULE:
             data, name = module.encode(), name
         elif name == f"resources/{script}.py":
@@ -57,4 +97,5 @@ def isolate(files: dict[str, bytes], model_identifier: str) -> dict[str, bytes]:
             name = "/".join(["resources", package, *parts[1:]])
         out[name] = data
     out[f"resources/{package}/__init__.py"] = b'"""The Python this FMU bundles, under a name of its own."""\n'
+    out.update(_bytecode({n: d for n, d in out.items() if n.startswith("resources/")}))
     return out

@@ -12,8 +12,9 @@ import sys
 from pathlib import Path
 
 from .errors import CosimError, UsageError
+from .fmus import ALL as OUR_FMUS, CONTROLLER_FMUS
 
-CONTROLLERS = ("apidsm", "itsm", "anftsm")
+CONTROLLERS = tuple(CONTROLLER_FMUS)
 
 
 class _Parser(argparse.ArgumentParser):
@@ -100,10 +101,10 @@ def _parse_set(items: list[str]) -> dict:
 
 def _ensure_fmus(fmu_dir: str) -> list[Path]:
     """Our four FMUs in ``fmu_dir``, built there first if any is missing."""
-    from .build import FMUS, build_all
-
-    paths = [Path(fmu_dir) / f"{n}.fmu" for n in FMUS]
+    paths = [Path(fmu_dir) / f"{n}.fmu" for n in OUR_FMUS]
     if not all(p.exists() for p in paths):
+        from .build import build_all  # only when building: it imports the models and pythonfmu's builder
+
         print(f"building the FMUs into {fmu_dir}/", file=sys.stderr)
         build_all(fmu_dir)
     return paths
@@ -291,7 +292,6 @@ def cmd_validate(fmus: list[str], fmu_dir: str) -> int:
 
 
 def cmd_host_env(fmu_dir: str, check: bool) -> int:
-    from .build import FMUS
     from .hostenv import base_python, import_check, native_environment, shell_lines
 
     try:
@@ -310,7 +310,7 @@ def cmd_host_env(fmu_dir: str, check: bool) -> int:
     print("# The FMUs import only the Python standard library; their model, glue and pythonfmu travel inside.")
     if not check:
         return 0
-    fmus = [Path(fmu_dir) / f"{n}.fmu" for n in FMUS]
+    fmus = [Path(fmu_dir) / f"{n}.fmu" for n in OUR_FMUS]
     fmus = [f for f in fmus if f.exists()]
     if not fmus:
         raise UsageError(f"no FMUs in {fmu_dir}/ to check; run cosim build first (or pass --fmu-dir)")

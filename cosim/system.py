@@ -5,6 +5,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from .errors import UsageError
+from .fmus import CONTROLLER_FMUS, PLANT_FMU
 
 
 @dataclass(frozen=True)
@@ -43,8 +44,6 @@ def paper_connections() -> list[Connection]:
 
 def paper_system(controller: str, fmu_dir: str | Path) -> System:
     """The paper's closed loop: TwoLinkArm and one controller law, from the FMUs in ``fmu_dir``."""
-    from .build import CONTROLLER_FMUS, PLANT_FMU
-
     fmu_dir = Path(fmu_dir)
     return System(
         components={"plant": str(fmu_dir / f"{PLANT_FMU}.fmu"), "controller": str(fmu_dir / f"{CONTROLLER_FMUS[controller]}.fmu")},

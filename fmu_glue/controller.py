@@ -8,6 +8,8 @@ z_k+1 = z_k + h * rate(z_k, inputs_k, t_k).
 """
 from __future__ import annotations
 
+from array import array
+
 from fmu_src import checks
 from fmu_src.arm import NOMINAL, ArmParams
 from fmu_src.control import advance
@@ -75,7 +77,9 @@ class ControllerSlave(Slave):
         self._clock = (0, None)
         self._cached = None
         self._measured = tuple(self._inputs[name] for name in MEASURED)
-        self._out = tuple(vr for vr, _ in self._outputs)
+        first, last = self._outputs[0][0], self._outputs[-1][0]
+        assert [vr for vr, _ in self._outputs] == list(range(first, last + 1)), "the outputs are declared in one run"
+        self._out = slice(first, last + 1)
 
     def _setup(self, start_time):
         self._start = start_time
@@ -118,13 +122,13 @@ class ControllerSlave(Slave):
         """One evaluation of the law for every output; in initialization mode the outputs follow
         the current parameters (the law built from them, at its initial state)."""
         reals, (q1, q2, qd1, qd2) = self.reals, self._measured
-        law, z = (self._build_law(), None) if self.initializing else (self._law, self._z)
-        if z is None:
+        if self.initializing:
+            law = self._build_law()
             z = law.initial_state()
+        else:
+            law, z = self._law, self._z
         out = law.evaluate(z, (reals[q1], reals[q2]), (reals[qd1], reals[qd2]), self._reference(self._time))
-        values = (*out.tau, *out.s, *out.e, *z)
-        for vr, value in zip(self._out, values):
-            reals[vr] = value
+        reals[self._out] = array("d", (*out.tau, *out.s, *out.e, *z))
         self._cached = out
         self.stale[0] = 0
 

@@ -159,7 +159,10 @@ class Slave(Fmi2Slave):
         self.reals, self.stale = array("d", self.reals), bytearray(self.stale)
 
     def _fmi_refresh(self) -> None:
-        if self._guarded("fmi2GetReal", self._refresh) is FAILED:
+        try:  # _guarded, written out: this is the hot path
+            self._refresh()
+        except Exception as exc:
+            self._report("fmi2GetReal", exc)
             for vr, _ in self._outputs:
                 self.reals[vr] = math.nan
             self.stale[0] = 0
@@ -173,11 +176,14 @@ class Slave(Fmi2Slave):
     def _guarded(self, function: str, call, *args):
         try:
             return call(*args)
-        except SlaveError as exc:
-            self._record_error(str(exc))
-        except Exception as exc:  # a bug of ours: report it, never hand it to pythonfmu's binary
-            self._record_error(f"internal error in {function}: {type(exc).__name__}: {exc}")
+        except Exception as exc:
+            self._report(function, exc)
         return FAILED
+
+    def _report(self, function: str, exc: Exception) -> None:
+        """A SlaveError is bad input; anything else is a bug of ours: reported, never handed to
+        the library that called us."""
+        self._record_error(str(exc) if isinstance(exc, SlaveError) else f"internal error in {function}: {type(exc).__name__}: {exc}")
 
     def _setup(self, start_time: float) -> None:
         """Called by fmi2SetupExperiment."""
@@ -203,7 +209,12 @@ class Slave(Fmi2Slave):
             self.log(f"{self.instance_name}: at t = {current_time:.9g} s: step refused, the instance is in error "
                      f"since: {self._error} (call fmi2Reset, or restore a state saved before the error)", Fmi2Status.error)
             return False
-        return self._guarded("fmi2DoStep", self._step, current_time, step_size) is not FAILED
+        try:  # _guarded, written out: this is the hot path
+            self._step(current_time, step_size)
+            return True
+        except Exception as exc:
+            self._report("fmi2DoStep", exc)
+            return False
 
     def get_real(self, vrs):
         values = self._guarded("fmi2GetReal", super().get_real, vrs)

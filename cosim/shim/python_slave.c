@@ -48,6 +48,7 @@ enum { SLOW = 0, INPUT = 1, INPUT_NO_FEEDTHROUGH = 2, OUTPUT = 3 };  /* must mat
 
 typedef struct {
     PyObject *slave, *cls, *kwargs, *log_queue, *strings;
+    PyObject *do_step, *refresh;  /* the slave's bound methods of the hot path */
     fmi2CallbackFunctions host;
     char *name;
     double *reals;        /* the fast path's values, by value reference */
@@ -172,6 +173,15 @@ static char *first_line(const char *path)
     return strdup(line);
 }
 
+/* Before the fast path's memory goes: the slave that used it keeps copies of the values. */
+static void detach(Instance *in)
+{
+    if (!in->reals || !in->slave) return;
+    PyObject *r = PyObject_CallMethod(in->slave, "_fmi_detach", NULL);
+    if (!r) PyErr_Clear();
+    Py_XDECREF(r);
+}
+
 /* Make the slave object from in->cls and in->kwargs and bind the fast path if it offers one. */
 static int make_slave(Instance *in)
 {
@@ -180,10 +190,14 @@ static int make_slave(Instance *in)
     Py_XDECREF(args);
     if (!slave) return 0;
     PyObject *queue = PyObject_CallMethod(slave, "_get_log_queue", NULL);
-    if (!queue) { Py_DECREF(slave); return 0; }
-    Py_XDECREF(in->slave); Py_XDECREF(in->log_queue);
+    PyObject *do_step = queue ? PyObject_GetAttrString(slave, "do_step") : NULL;
+    if (!do_step) { Py_XDECREF(queue); Py_DECREF(slave); return 0; }
+    detach(in);  /* fmi2Reset: the old slave keeps copies, our memory goes */
+    Py_XDECREF(in->slave); Py_XDECREF(in->log_queue); Py_XDECREF(in->do_step); Py_XDECREF(in->refresh);
     in->slave = slave;
     in->log_queue = queue;
+    in->do_step = do_step;
+    in->refresh = NULL;
     free(in->reals); free(in->kinds);
     in->reals = NULL; in->kinds = NULL; in->count = 0; in->stale = 1; in->terminated = 0;
     if (!PyObject_HasAttrString(slave, "_fmi_layout")) return 1;  /* a foreign slave: the slow path only */
@@ -203,7 +217,7 @@ static int make_slave(Instance *in)
     Py_XDECREF(reals); Py_XDECREF(stale);
     if (!bound) return 0;
     Py_DECREF(bound);
-    return 1;
+    return (in->refresh = PyObject_GetAttrString(slave, "_fmi_refresh")) != NULL;
 }
 
 fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2String fmuGUID,
@@ -248,6 +262,7 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     Py_XDECREF(folder);
     if (!ok) {
         exception(in, "fmi2Instantiate");
+        Py_XDECREF(in->do_step); Py_XDECREF(in->refresh);
         Py_XDECREF(in->slave); Py_XDECREF(in->cls); Py_XDECREF(in->kwargs); Py_XDECREF(in->log_queue); Py_XDECREF(in->strings);
         PyGILState_Release(gil);
         free(model); free(resources); free(module); free(in->reals); free(in->kinds); free(in->name); free(in);
@@ -264,12 +279,9 @@ void fmi2FreeInstance(fmi2Component c)
     if (!c) return;
     Instance *in = (Instance *)c;
     PyGILState_STATE gil = PyGILState_Ensure();
-    if (in->reals && in->slave) {  /* the slave keeps copies: our memory is about to go */
-        PyObject *r = PyObject_CallMethod(in->slave, "_fmi_detach", NULL);
-        if (!r) PyErr_Clear();
-        Py_XDECREF(r);
-    }
+    detach(in);
     Py_XDECREF(in->slave); Py_XDECREF(in->cls); Py_XDECREF(in->kwargs); Py_XDECREF(in->log_queue); Py_XDECREF(in->strings);
+    Py_XDECREF(in->do_step); Py_XDECREF(in->refresh);
     PyGILState_Release(gil);
     free(in->reals); free(in->kinds); free(in->name); free(in);
 }
@@ -315,7 +327,9 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2R
 {
     (void)noSetFMUStatePriorToCurrentPoint;
     ENTER
-    PyObject *r = PyObject_CallMethod(in->slave, "do_step", "dd", currentCommunicationPoint, communicationStepSize);
+    PyObject *t = PyFloat_FromDouble(currentCommunicationPoint), *h = PyFloat_FromDouble(communicationStepSize);
+    PyObject *r = t && h ? PyObject_CallFunctionObjArgs(in->do_step, t, h, NULL) : NULL;
+    Py_XDECREF(t); Py_XDECREF(h);
     if (!r) LEAVE(exception(in, "fmi2DoStep"));
     int accepted = PyObject_IsTrue(r);
     Py_DECREF(r);
@@ -377,7 +391,7 @@ fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
     if (all_fast(in, vr, nvr, 1)) {
         if (in->stale) {
             PyGILState_STATE gil = PyGILState_Ensure();
-            PyObject *r = PyObject_CallMethod(in->slave, "_fmi_refresh", NULL);
+            PyObject *r = PyObject_CallObject(in->refresh, NULL);
             fmi2Status s = finish(in, r, "fmi2GetReal");
             PyGILState_Release(gil);
             if (s > fmi2Warning) return s;
