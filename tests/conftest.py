@@ -12,7 +12,8 @@ def fmus(tmp_path_factory):
 
 @pytest.fixture(scope="session")
 def toy_fmus(tmp_path_factory):
-    """Small FMUs that are not ours (a gain, an integrator, one that misbehaves on purpose), built
+    """Small FMUs that are not ours (a gain, an integrator, one that misbehaves on purpose, one
+    whose state restore is broken), built
     on the same glue and with the same status shim; {name: path}."""
     from pathlib import Path
 
@@ -23,4 +24,5 @@ def toy_fmus(tmp_path_factory):
     shim, why_not = compile_shim(out)
     assert shim is not None, why_not
     here = Path(__file__).parent / "slaves"
-    return {name: build_script(here / f"{name}.py", out, shim) for name in ("Gain", "Integrator", "Faulty")}
+    return {name: build_script(here / f"{name}.py", out, shim, canGetAndSetFMUstate=True)
+            for name in ("Gain", "Integrator", "Faulty", "Forgetful")}

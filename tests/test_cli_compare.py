@@ -78,3 +78,11 @@ def test_host_env_prints_the_preload_and_checks_the_fmus_in_a_bare_interpreter(f
     assert done.returncode == 0, done.stdout + done.stderr
     assert "export LD_PRELOAD=" in done.stdout and "libpython3" in done.stdout and "export PYTHONHOME=" in done.stdout
     assert done.stdout.count(": ok") == 4 and "-I -S" in done.stdout
+
+
+def test_validate_finds_an_fmu_whose_state_restore_is_broken(toy_fmus, tmp_path):
+    """Forgetful.fmu claims canGetAndSetFMUstate and restores nothing: the dynamic check steps on
+    from a restored state and compares."""
+    done = cosim("validate", str(toy_fmus["Forgetful"]), cwd=tmp_path)
+    assert done.returncode == 1, done.stdout + done.stderr
+    assert "Forgetful.fmu" in done.stdout and "stepping again from a restored state gave different outputs" in done.stdout

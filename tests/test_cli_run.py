@@ -84,3 +84,23 @@ def test_more_user_errors_are_one_line(fmus, tmp_path, args, words):
     proc = cosim(*args, "--fmu-dir", fmu_dir, cwd=tmp_path)
     lines = proc.stderr.strip().splitlines()
     assert proc.returncode != 0 and len(lines) == 1 and words in lines[0], proc.stderr
+
+
+def test_run_honours_the_algorithm(fmus, tmp_path):
+    """--algorithm jacobi gives the master's Jacobi run to the digit written, and differs from the
+    default Gauss-Seidel (the controller then sees q one step old)."""
+    from cosim.master import Master
+    from cosim.system import paper_system
+
+    fmu_dir = next(iter(fmus.values())).parent
+    for algorithm in ("jacobi", "gauss-seidel"):
+        proc = cosim("run", "--stop-time", "0.2", "--algorithm", algorithm, "--output", f"{algorithm}.csv", "--fmu-dir", str(fmu_dir),
+                     "--quiet", cwd=tmp_path)
+        assert proc.returncode == 0, proc.stderr
+    jacobi, gauss_seidel = (read_csv(str(tmp_path / f"{a}.csv")) for a in ("jacobi", "gauss-seidel"))
+    system = paper_system("apidsm", fmu_dir)
+    system.stop_time = 0.2
+    with Master(system, algorithm="jacobi") as m:
+        expected = m.run()
+    assert np.allclose(jacobi["plant.q[1]"], expected.column("plant.q[1]"), rtol=1e-12, atol=0)
+    assert np.abs(jacobi["plant.q[1]"] - gauss_seidel["plant.q[1]"]).max() > 1e-6

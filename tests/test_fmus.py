@@ -171,6 +171,28 @@ def test_state_restore_gives_bit_identical_steps(fmus, name):
     ctrl.free()
 
 
+@pytest.mark.parametrize("name", ALL)
+def test_the_saved_state_holds_every_variable_value(fmus, name):
+    """An input set after fmi2GetFMUstate is undone by fmi2SetFMUstate: every Real variable reads
+    back as it was saved, outputs included (they depend on the inputs)."""
+    inst = Instance(fmus[name], "x").initialize()
+    try:
+        md = inst.md
+        reals = [v.name for v in md.modelVariables if v.type == "Real"]
+        inputs = [v.name for v in md.modelVariables if v.causality == "input"]
+        inst.set_reals(inputs, [0.25 + 0.01 * i for i in range(len(inputs))])
+        inst.fmu.doStep(0.0, 1e-3)
+        saved_values = inst.get(reals)
+        state = inst.fmu.getFMUstate()
+        inst.set_reals(inputs, [-0.5 - 0.02 * i for i in range(len(inputs))])
+        assert inst.get(reals) != saved_values
+        inst.fmu.setFMUstate(state)
+        assert inst.get(reals) == saved_values
+        inst.fmu.freeFMUstate(state)
+    finally:
+        inst.free()
+
+
 @pytest.mark.parametrize("name", ["APIDSMController", "TwoLinkArm"])
 def test_reset_returns_to_fresh_behaviour(fmus, name):
     plant = Instance(fmus["TwoLinkArm"], "plant").initialize()

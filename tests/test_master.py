@@ -1,4 +1,6 @@
 """The master against hand-computed toy systems and against the monolithic reference run."""
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -105,6 +107,36 @@ def test_feedback_through_an_integrator_is_not_a_loop(toy_fmus):
 def test_bad_connections_are_refused_before_anything_runs(toy_fmus, connection, message):
     system = System(components={"g1": str(toy_fmus["Gain"]), "g2": str(toy_fmus["Gain"])}, connections=[connection])
     with pytest.raises((ConfigurationError, UsageError), match=message):
+        Master(system)
+
+
+REFERENCE_FMUS = Path(__file__).resolve().parents[2] / "shared" / "tools" / "reference-fmus"
+
+
+@pytest.mark.parametrize(
+    "change, message",
+    [
+        (lambda s: s.connections.__setitem__(0, Connection("plant.q[1]", "controller.qdot[1]")),
+         "connection plant.q[1] -> controller.qdot[1]: unit 'rad' does not match 'rad/s'"),
+        (lambda s: s.connections.append(Connection("plant.q[2]", "controller.q[1]")),
+         "input 'controller.q[1]' is fed twice: from 'plant.q[1]' and 'plant.q[2]'"),
+        (lambda s: s.parameters.__setitem__("plant.q[1]", 1.0), "cannot set 'plant.q[1]': causality 'output'"),
+        (lambda s: s.parameters.__setitem__("controller.tau[1]", 1.0), "cannot set 'controller.tau[1]': causality 'output'"),
+    ],
+)
+def test_the_paper_system_with_a_wrong_connection_or_override_is_refused_with_the_rule(fmus, change, message):
+    system = paper_system("apidsm", next(iter(fmus.values())).parent)
+    change(system)
+    with pytest.raises((ConfigurationError, UsageError)) as info:
+        Master(system)
+    assert message in str(info.value)
+
+
+@pytest.mark.skipif(not (REFERENCE_FMUS / "Feedthrough.fmu").exists(), reason=f"{REFERENCE_FMUS} is absent")
+def test_a_connection_between_two_types_is_refused(fmus):
+    system = System(components={"ft": str(REFERENCE_FMUS / "Feedthrough.fmu"), "plant": str(fmus["TwoLinkArm"])},
+                    connections=[Connection("ft.Int32_output", "plant.tau[1]")])
+    with pytest.raises(ConfigurationError, match=r"connection ft.Int32_output -> plant.tau\[1\]: type Integer does not match Real"):
         Master(system)
 
 

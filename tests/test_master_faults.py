@@ -91,3 +91,16 @@ def test_a_refused_step_with_an_error_logged_is_not_a_normal_end(tmp_path):
     system = System(components={"arm": str(bare)}, connections=[], parameters={"arm.m1": -1.0}, stop_time=0.01, step=1e-3)
     exc = run_until_fault(system)
     assert (exc.function, exc.status) == ("fmi2DoStep", "fmi2Discard") and "parameter m1 = -1.0" in str(exc)
+
+
+def test_after_fmi2Fatal_the_master_calls_nothing_more_on_that_instance(toy_fmus, monkeypatch):
+    """The standard: after fmi2Fatal no function may be called, fmi2FreeInstance included."""
+    from fmpy.fmi2 import FMU2Slave
+
+    calls = []
+    for name in ("terminate", "freeInstance"):
+        original = getattr(FMU2Slave, name)
+        monkeypatch.setattr(FMU2Slave, name, lambda self, *a, _f=original, _n=name: (calls.append((self.instanceName, _n)), _f(self, *a))[1])
+    exc = run_until_fault(faulty_system(toy_fmus, 1))
+    assert exc.status == "fmi2Fatal"
+    assert ("clock", "freeInstance") in calls and not [c for c in calls if c[0] == "bad"], calls
