@@ -23,9 +23,9 @@ ROOT = Path(__file__).resolve().parents[1]
 # (what the change is, file, text, replacement, tests that must fail)
 CHANGES = [
     ("APIDSM dead zone '>= eps' changed to '> eps'", "fmu_src/apidsm.py", "if s_norm >= p.eps:", "if s_norm > p.eps:",
-     ["tests/test_model_truth.py::test_apidsm_adapts_exactly_while_the_sliding_norm_is_at_least_eps"]),
+     ["tests/test_fmu_model_truth.py::test_apidsm_adapts_exactly_while_the_sliding_norm_is_at_least_eps"]),
     ("APIDSM dead-zone threshold eps replaced by zeta", "fmu_src/apidsm.py", "if s_norm >= p.eps:", "if s_norm >= p.zeta:",
-     ["tests/test_model_truth.py::test_apidsm_adapts_exactly_while_the_sliding_norm_is_at_least_eps"]),
+     ["tests/test_fmu_model_truth.py::test_apidsm_adapts_exactly_while_the_sliding_norm_is_at_least_eps"]),
     ("the FMU state restore no longer restores the variable values", "fmu_glue/slave.py", "            self.reals[:] = reals\n", "",
      ["tests/test_fmus.py::test_the_saved_state_holds_every_variable_value"]),
     ("the master's unit-mismatch check disabled", "cosim/master.py", "if src.unit and dst.unit and src.unit != dst.unit:", "if False:",
@@ -36,16 +36,16 @@ CHANGES = [
      ["tests/test_cli_compare.py::test_validate_finds_an_fmu_whose_state_restore_is_broken"]),
     ("the payload removed from the plant", "fmu_src/plant.py", "return self._after if t >= self.params.payload_time else self._before",
      "return self._before",
-     ["tests/test_model_truth.py::test_the_plant_fmu_follows_the_lagrangian_equations_with_disturbance_payload_and_torque_limit"]),
+     ["tests/test_fmu_model_truth.py::test_the_plant_fmu_follows_the_lagrangian_equations_with_disturbance_payload_and_torque_limit"]),
     ("free() calling fmi2FreeInstance after fmi2Fatal", "cosim/component.py", "                if self.failed == STATUS[fmi2Fatal]:\n                    return\n", "",
      ["tests/test_master_faults.py::test_after_fmi2Fatal_the_master_calls_nothing_more_on_that_instance"]),
     ("Coriolis sign flipped in the plant", "fmu_src/arm.py", "r1 = tau[0] + h * qdot[1]", "r1 = tau[0] - h * qdot[1]",
-     ["tests/test_model_truth.py::test_the_plant_fmu_follows_the_lagrangian_equations_with_disturbance_payload_and_torque_limit"]),
+     ["tests/test_fmu_model_truth.py::test_the_plant_fmu_follows_the_lagrangian_equations_with_disturbance_payload_and_torque_limit"]),
     ("Coriolis sign flipped in the controllers' model", "fmu_src/arm.py", "return (-h * qdot[1] * (2.0 * qdot[0] + qdot[1])",
      "return (h * qdot[1] * (2.0 * qdot[0] + qdot[1])",
-     ["tests/test_model_truth.py::test_apidsm_fmu_follows_the_papers_equations_and_adaptation",
-      "tests/test_model_truth.py::test_itsm_fmu_follows_the_papers_equations",
-      "tests/test_model_truth.py::test_anftsm_fmu_follows_the_papers_equations_and_adaptation"]),
+     ["tests/test_fmu_model_truth.py::test_apidsm_fmu_follows_the_papers_equations_and_adaptation",
+      "tests/test_fmu_model_truth.py::test_itsm_fmu_follows_the_papers_equations",
+      "tests/test_fmu_model_truth.py::test_anftsm_fmu_follows_the_papers_equations_and_adaptation"]),
 ]
 
 

@@ -1,59 +1,14 @@
-"""The FMUs against truths written here, independently of fmu_src: model tests, not packaging tests.
-
-- The plant: the two-link arm's equations of motion derived here with sympy from its kinetic and
-  potential energy (Lagrange), the disturbance, the payload as m2 + 2 kg from 2 s and the torque
-  limit written out from the paper (../shared/paper/EQUATIONS.md), integrated by scipy's DOP853,
-  against TwoLinkArm.fmu driven through FMPy with held torques.
-- The laws: the paper's equations of APIDSM, ITSM and ANFTSM written out here with numpy (the
-  nominal model included), against each controller FMU's torque, sliding variable, error and
-  state rates; the APIDSM dead zone on both sides of eps and at eps exactly.
-"""
-import math
-
+"""fmu_src against the truths of paper_truth.py (written independently of it): the plant model
+against the Lagrangian integrated by DOP853, the three laws against the paper's equations from
+states away from the initial ones.  In process, so a mutation tool sees the code (the FMUs run
+their own, renamed copy)."""
 import numpy as np
 import pytest
-import sympy as sp
-from scipy.integrate import solve_ivp
 
-from fmi_helpers import Instance
-
-TRUE_ARM = dict(m1=0.5, m2=1.5, l1=1.0, l2=0.8, J1=5.0, J2=5.0, g=9.81)
-NOMINAL_ARM = dict(TRUE_ARM, m1=0.4, m2=1.2)
-PAYLOAD, PAYLOAD_TIME, TAU_MAX = 2.0, 2.0, 150.0
-H = 1e-3
-
-
-# -- the plant ----------------------------------------------------------------------------------
-def lagrangian_dynamics():
-    """qddot(q, qdot, tau, m2) from L = T - V of the arm: point masses m1, m2 at the ends of the
-    links, rotor inertias J1 about joint 1 (turning with q1) and J2 about joint 2 (turning with q2)."""
-    q1, q2, qd1, qd2, t1, t2, m2 = sp.symbols("q1 q2 qd1 qd2 tau1 tau2 m2")
-    m1, l1, l2, J1, J2, g = (TRUE_ARM[k] for k in ("m1", "l1", "l2", "J1", "J2", "g"))
-    x1, y1 = l1 * sp.cos(q1), l1 * sp.sin(q1)
-    x2, y2 = x1 + l2 * sp.cos(q1 + q2), y1 + l2 * sp.sin(q1 + q2)
-    q, qd = [q1, q2], [qd1, qd2]
-    velocity = lambda expr: sum(sp.diff(expr, qi) * qdi for qi, qdi in zip(q, qd))  # noqa: E731
-    T = (m1 * (velocity(x1) ** 2 + velocity(y1) ** 2) + m2 * (velocity(x2) ** 2 + velocity(y2) ** 2)
-         + J1 * qd1 ** 2 + J2 * qd2 ** 2) / 2
-    V = m1 * g * y1 + m2 * g * y2
-    L = T - V
-    # d/dt dL/dqd - dL/dq = tau:  M(q) qdd + rest(q, qd) = tau
-    M = sp.Matrix(2, 2, lambda i, j: sp.diff(L, qd[i], qd[j]))
-    rest = sp.Matrix([sum(sp.diff(L, qd[i], q[j]) * qd[j] for j in range(2)) - sp.diff(L, q[i]) for i in range(2)])
-    qdd = M.LUsolve(sp.Matrix([t1, t2]) - rest)
-    return sp.lambdify((q1, q2, qd1, qd2, t1, t2, m2), list(qdd), "math", cse=True)
-
-
-def disturbance(t):
-    return (2 * math.sin(t) + 0.5 * math.sin(200 * math.pi * t), math.cos(2 * t) + 0.5 * math.sin(200 * math.pi * t))
-
-
-def commanded(k):
-    """A torque held over step k: near gravity compensation, with a stretch far beyond the limit."""
-    t = k * H
-    if 1.0 <= t < 1.2:
-        return (400.0, -300.0)
-    return (20.0 + 3.0 * math.sin(2 * t), 6.0 + 2.0 * math.cos(3 * t))
+from fmu_src.laws import make_law
+from fmu_src.plant import Plant, PlantParams
+from fmu_src.trajectory import Reference
+from paper_truth import ANFTSM, APIDSM, H, ITSM, STATES, anftsm, apidsm, commanded, itsm, lagrangian_dynamics, truth
 
 
 @pytest.fixture(scope="module")
@@ -61,203 +16,38 @@ def qdd():
     return lagrangian_dynamics()
 
 
-def truth(qdd, steps):
-    x = [0.5, 1.5, 0.0, 0.0]
-    rows = [list(x)]
-    for k in range(steps):
-        tau = [max(-TAU_MAX, min(TAU_MAX, u)) for u in commanded(k)]
-        m2 = TRUE_ARM["m2"] + (PAYLOAD if k * H >= PAYLOAD_TIME else 0.0)
-
-        def f(t, x, tau=tau, m2=m2):
-            d = disturbance(t)
-            a = qdd(x[0], x[1], x[2], x[3], tau[0] + d[0], tau[1] + d[1], m2)
-            return [x[2], x[3], a[0], a[1]]
-
-        x = list(solve_ivp(f, (k * H, (k + 1) * H), x, method="DOP853", rtol=1e-12, atol=1e-12).y[:, -1])
+def test_the_plant_model_follows_the_lagrangian_equations(qdd):
+    """fmu_src.plant.Plant with 8 sub-steps against the same truth as the FMU (same bound)."""
+    plant, x = Plant(PlantParams(substeps=8)), PlantParams().initial_state
+    rows = [x]
+    for k in range(2500):
+        x = plant.step(x, k * H, H, commanded(k))
         rows.append(x)
-    return np.array(rows)
+    gap = np.abs(np.array(rows) - truth(qdd, 2500))
+    assert gap[:, :2].max() < 1e-8 and gap[:, 2:].max() < 1e-6, gap.max(axis=0)
 
 
-def test_the_plant_fmu_follows_the_lagrangian_equations_with_disturbance_payload_and_torque_limit(fmus, qdd):
-    """Bound 1e-8 rad: DOP853 at rtol 1e-12 and RK4 with 8 sub-steps of 0.125 ms (README: 2e-13 rad
-    in the closed loop) are both orders below it; a wrong term (a sign, the payload, the limit, a
-    mass) moves q by 1e-4 rad or more over these 2.5 s."""
-    steps = 2500  # through the payload pick-up at 2 s
-    plant = Instance(fmus["TwoLinkArm"], "plant").initialize({"substeps": 8})
-    rows = [plant.get(["q[1]", "q[2]", "qdot[1]", "qdot[2]"])]
-    for k in range(steps):
-        plant.set_reals(["tau[1]", "tau[2]"], commanded(k))
-        plant.fmu.doStep(k * H, H)
-        rows.append(plant.get(["q[1]", "q[2]", "qdot[1]", "qdot[2]"]))
-    plant.free()
-    gap = np.abs(np.array(rows) - truth(qdd, steps))
-    assert gap[:, :2].max() < 1e-8, gap[:, :2].max()
-    assert gap[:, 2:].max() < 1e-6, gap[:, 2:].max()
-
-
-def test_the_lagrangian_has_the_papers_mass_matrix(qdd):
-    """The derivation above and EQUATIONS.md's M, C, G are the same arm: checked on a grid."""
-    for q1, q2, qd1, qd2 in [(0.3, 1.1, 0.4, -0.7), (-1.0, 2.5, 1.5, 0.2), (2.0, -0.4, -0.3, 0.9)]:
-        tau = (7.0, -3.0)
-        M, C, G = paper_matrices(TRUE_ARM, (q1, q2), (qd1, qd2))
-        expected = np.linalg.solve(M, np.array(tau) - C @ [qd1, qd2] - G)
-        assert np.allclose(qdd(q1, q2, qd1, qd2, *tau, TRUE_ARM["m2"]), expected, rtol=1e-12, atol=1e-12)
-
-
-# -- the laws: the paper's equations, written out ------------------------------------------------
-def paper_matrices(arm, q, qd):
-    m1, m2, l1, l2, J1, J2, g = (arm[k] for k in ("m1", "m2", "l1", "l2", "J1", "J2", "g"))
-    f1, f2, f3 = (m1 + m2) * l1 ** 2 + m2 * l2 ** 2 + J1, m2 * l1 * l2, m2 * l2 ** 2
-    f4, f5, f6 = f3 + J2, (m1 + m2) * l1 * g, m2 * l2 * g
-    c2, h = math.cos(q[1]), f2 * math.sin(q[1])
-    M = np.array([[f1 + 2 * f2 * c2, f3 + f2 * c2], [f3 + f2 * c2, f4]])
-    C = np.array([[-h * qd[1], -h * (qd[0] + qd[1])], [h * qd[0], 0.0]])
-    G = np.array([f5 * math.cos(q[0]) + f6 * math.cos(q[0] + q[1]), f6 * math.cos(q[0] + q[1])])
-    return M, C, G
-
-
-def nominal_torque(q, qd, v):
-    M, C, G = paper_matrices(NOMINAL_ARM, q, qd)
-    return np.clip(M @ v + C @ qd + G, -TAU_MAX, TAU_MAX)
-
-
-def sig(x, p):
-    return np.sign(x) * np.abs(x) ** p
-
-
-APIDSM = dict(k1=np.array([12.0, 12.0]), k2=np.array([25.0, 15.0]), alpha=4.0, k3=np.array([15.0, 10.0]), eps=0.1,
-              delta=12.0, zeta=0.2, a_hat0=np.array([10.0, 5.0, 0.0]))
-
-
-def apidsm(p, integral, a_hat, q, qd, ref):
-    """(tau, s, e, integral rate, a_hat rate) by Section 3 / EQUATIONS.md."""
-    q, qd = np.array(q), np.array(qd)
-    e, ed = q - ref[0], qd - ref[1]
-    phi = np.abs(e) ** p["alpha"] * np.arctan(e)
-    s = ed + p["k1"] * e + p["k2"] * integral
-    N = p["eps"] + (1 + 1 / np.abs(q) - p["eps"]) * np.exp(-p["delta"] * np.abs(s))
-    R = p["k3"] * np.abs(s) * np.arcsinh(p["k2"] / p["k1"] * s) / N
-    d_hat = a_hat[0] + a_hat[1] * np.linalg.norm(q) + a_hat[2] * (qd @ qd)
-    sat = np.where(np.abs(s) < p["zeta"], s / p["zeta"], np.sign(s))
-    v = ref[2] - p["k1"] * ed - p["k2"] * phi - R - d_hat * sat
-    s_norm = np.linalg.norm(s)
-    a_rate = s_norm * np.array([1.0, np.linalg.norm(q), qd @ qd]) if s_norm >= p["eps"] else np.zeros(3)
-    return nominal_torque(q, qd, v), s, e, phi, a_rate
-
-
-ITSM = dict(a=0.5, K1=np.array([9.0, 10.0]), K2=np.array([6.0, 7.0]), k0=1.0, a0=12.0, a2=2.8, d=0.3793, smoothing=0.01)
-
-
-def itsm(p, integral, q, qd, ref):
-    q, qd = np.array(q), np.array(qd)
-    e, ed = q - ref[0], qd - ref[1]
-    beta = 2 * p["a"] / (p["a"] + 1)
-    w = p["K1"] * sig(e, p["a"]) + p["K2"] * sig(ed, beta)
-    s = ed + integral
-    M, C, G = paper_matrices(NOMINAL_ARM, q, qd)
-    tau_eq = M @ (ref[2] - w) + C @ qd + G
-    gain = (p["k0"] + p["a0"] + p["a2"] * (qd @ qd) + p["d"] * np.linalg.norm(tau_eq)) / (1 - p["d"])
-    tau = np.clip(tau_eq - s / (np.linalg.norm(s) + p["smoothing"]) * gain, -TAU_MAX, TAU_MAX)
-    return tau, s, e, w
-
-
-ANFTSM = dict(a=2.0, beta=5 / 3, k1=1.0, k2=1.0, k=50.0, xi=0.5, lam=np.array([1.0, 1.0, 1.0]))
-
-
-def anftsm(p, a_hat, q, qd, ref):
-    q, qd = np.array(q), np.array(qd)
-    e, ed = q - ref[0], qd - ref[1]
-    s = e + p["k1"] * sig(e, p["a"]) + p["k2"] * sig(ed, p["beta"])
-    d_hat = a_hat[0] + a_hat[1] * np.linalg.norm(q) + a_hat[2] * (qd @ qd)
-    v_eq = ref[2] - np.abs(ed) ** (2 - p["beta"]) * (1 + p["a"] * p["k1"] * np.abs(e) ** (p["a"] - 1)) * np.sign(ed) / (p["beta"] * p["k2"])
-    v = v_eq - p["k"] * s - (d_hat + p["xi"]) * np.sign(s)
-    drive = np.linalg.norm(s) * np.linalg.norm(ed) ** (p["beta"] - 1)
-    return nominal_torque(q, qd, v), s, e, p["lam"] * drive * np.array([1.0, np.linalg.norm(q), qd @ qd])
-
-
-STATES = [  # (q, qdot, q_ref, qdot_ref, qddot_ref): near the reference, far from it, across q = 0
-    ((0.52, 1.46), (0.10, -0.05), (0.50, 1.50), (0.0, 0.0), (1.0, -0.5)),
-    ((0.21, 1.999), (0.0, 0.0), (0.20, 2.00), (0.01, -0.02), (4.2, -3.0)),
-    ((1.30, 1.10), (-0.40, 0.60), (1.25, 1.25), (0.05, 0.02), (-0.1, 0.3)),
-    ((-0.30, 2.40), (1.20, -0.80), (0.10, 2.10), (0.30, -0.10), (0.5, 0.2)),
-    ((0.90, 0.70), (0.0, 0.30), (1.00, 0.80), (0.0, 0.0), (0.0, 0.0)),
+LAW_STATES = [  # law states away from the initial ones: integrals and estimates already moved
+    {"apidsm": (0.0, 0.0, 10.0, 5.0, 0.0), "itsm": (0.0, 0.0), "anftsm": (0.0, 0.0, 0.0)},
+    {"apidsm": (0.004, -0.02, 10.3, 5.6, 0.2), "itsm": (0.05, -0.08), "anftsm": (0.4, 0.1, 0.02)},
 ]
-INPUTS = ("q[1]", "q[2]", "qdot[1]", "qdot[2]", "q_ref[1]", "q_ref[2]", "qdot_ref[1]", "qdot_ref[2]", "qddot_ref[1]", "qddot_ref[2]")
 
 
-def controller(fmus, name, parameters=None):
-    return Instance(fmus[name], name).initialize({"external_reference": True, **(parameters or {})})
-
-
-def feed(inst, state):
+@pytest.mark.parametrize("z", LAW_STATES)
+@pytest.mark.parametrize("state", STATES)
+def test_the_three_laws_follow_the_papers_equations(state, z):
     q, qd, qr, qdr, qddr = state
-    inst.set_reals(INPUTS, [*q, *qd, *qr, *qdr, *qddr])
-    return np.array(qr), np.array(qdr), np.array(qddr)
-
-
-@pytest.mark.parametrize("state", STATES)
-def test_apidsm_fmu_follows_the_papers_equations_and_adaptation(fmus, state):
-    inst = controller(fmus, "APIDSMController")
-    try:
-        ref = feed(inst, state)
-        integral, a_hat = np.zeros(2), APIDSM["a_hat0"].copy()
-        for _ in range(2):  # at the start, then with the integral and the estimates one step on
-            tau, s, e, phi, a_rate = apidsm(APIDSM, integral, a_hat, state[0], state[1], ref)
-            got = inst.get(["tau[1]", "tau[2]", "s[1]", "s[2]", "e[1]", "e[2]"])
-            assert np.allclose(got, [*tau, *s, *e], rtol=1e-10, atol=1e-10)
-            inst.fmu.doStep(0.0, H)
-            integral, a_hat = integral + H * phi, a_hat + H * a_rate
-            assert np.allclose(inst.get(["integral[1]", "integral[2]", "a_hat[0]", "a_hat[1]", "a_hat[2]"]), [*integral, *a_hat],
-                               rtol=1e-12, atol=1e-14)
-    finally:
-        inst.free()
-
-
-@pytest.mark.parametrize("s_norm, adapts", [(0.125, True), (0.15, True), (0.05, False)])
-def test_apidsm_adapts_exactly_while_the_sliding_norm_is_at_least_eps(fmus, s_norm, adapts):
-    """Remark 5: a_hat moves while ||s|| >= eps.  With eps = 0.125 and k1 = 0.5 (exact in binary),
-    e = 2 ||s|| on joint 1 at rest gives ||s|| = eps to the bit; 0.15 lies between eps = 0.125 and
-    zeta = 0.2, so a law that took the boundary layer for the dead zone would stand still."""
-    inst = controller(fmus, "APIDSMController", {"eps": 0.125, "k1[1]": 0.5, "k1[2]": 0.5})
-    try:
-        feed(inst, ((2 * s_norm, 0.0), (0.0, 0.0), (0.0, 0.0), (0.0, 0.0), (0.0, 0.0)))
-        assert inst.get(["s[1]", "s[2]"]) == [s_norm, 0.0]
-        before = inst.get(["a_hat[0]", "a_hat[1]", "a_hat[2]"])
-        inst.fmu.doStep(0.0, H)
-        after = inst.get(["a_hat[0]", "a_hat[1]", "a_hat[2]"])
-        expected = [b + H * s_norm * f for b, f in zip(before, (1.0, 2 * s_norm, 0.0))] if adapts else before
-        assert np.allclose(after, expected, rtol=0, atol=1e-15), (before, after)
-    finally:
-        inst.free()
-
-
-@pytest.mark.parametrize("state", STATES)
-def test_itsm_fmu_follows_the_papers_equations(fmus, state):
-    inst = controller(fmus, "ITSMController")
-    try:
-        ref = feed(inst, state)
-        integral = np.zeros(2)
-        for _ in range(2):
-            tau, s, e, w = itsm(ITSM, integral, state[0], state[1], ref)
-            assert np.allclose(inst.get(["tau[1]", "tau[2]", "s[1]", "s[2]", "e[1]", "e[2]"]), [*tau, *s, *e], rtol=1e-10, atol=1e-10)
-            inst.fmu.doStep(0.0, H)
-            integral = integral + H * w
-            assert np.allclose(inst.get(["integral[1]", "integral[2]"]), integral, rtol=1e-12, atol=1e-14)
-    finally:
-        inst.free()
-
-
-@pytest.mark.parametrize("state", STATES)
-def test_anftsm_fmu_follows_the_papers_equations_and_adaptation(fmus, state):
-    inst = controller(fmus, "ANFTSMController")
-    try:
-        ref = feed(inst, state)
-        a_hat = np.zeros(3)
-        for _ in range(2):
-            tau, s, e, rate = anftsm(ANFTSM, a_hat, state[0], state[1], ref)
-            assert np.allclose(inst.get(["tau[1]", "tau[2]", "s[1]", "s[2]", "e[1]", "e[2]"]), [*tau, *s, *e], rtol=1e-10, atol=1e-10)
-            inst.fmu.doStep(0.0, H)
-            a_hat = a_hat + H * rate
-            assert np.allclose(inst.get(["a_hat[0]", "a_hat[1]", "a_hat[2]"]), a_hat, rtol=1e-12, atol=1e-14)
-    finally:
-        inst.free()
+    ref = (np.array(qr), np.array(qdr), np.array(qddr))
+    reference = Reference(q=qr, qdot=qdr, qddot=qddr)
+    for key in ("apidsm", "itsm", "anftsm"):
+        out = make_law(key).evaluate(z[key], q, qd, reference)
+        if key == "apidsm":
+            tau, s, e, phi, a_rate = apidsm(APIDSM, np.array(z[key][:2]), np.array(z[key][2:]), q, qd, ref)
+            rate = [*phi, *a_rate]
+        elif key == "itsm":
+            tau, s, e, rate = itsm(ITSM, np.array(z[key]), q, qd, ref)
+        else:
+            tau, s, e, rate = anftsm(ANFTSM, np.array(z[key]), q, qd, ref)
+        assert np.allclose(out.tau, tau, rtol=1e-10, atol=1e-10), key
+        assert np.allclose([*out.s, *out.e], [*s, *e], rtol=1e-12, atol=1e-14), key
+        assert np.allclose(out.rate, rate, rtol=1e-10, atol=1e-14), key
