@@ -1,0 +1,55 @@
+"""IAE, ITAE and the torque's total variation per second on signals whose figures are known by hand
+(the trapezoidal rule is exact on piecewise-linear signals), with the windows' edges."""
+import numpy as np
+import pytest
+
+from fmu_src.metrics import iae, itae, joint_figures, total_variation_rate
+
+T = np.arange(0.0, 3.0001, 0.5)  # 0, 0.5, ..., 3.0
+
+
+def test_iae_integrates_the_absolute_error_up_to_the_horizon_included():
+    e = np.where(T < 1.6, -2.0, 0.0)  # -2 until 1.5, then 0
+    assert iae(T, e, 1.0) == 2.0  # samples 0, 0.5, 1.0: the one at the horizon counts
+    assert iae(T, e, 1.5) == 3.0
+    assert iae(T, e, 2.0) == 3.0 + 0.5  # the ramp from 2 at 1.5 down to 0 at 2.0
+    assert iae(list(T), list(e), 1.0) == 2.0  # plain lists too
+
+
+def test_itae_weights_by_time():
+    e = np.full(T.shape, 2.0)
+    assert itae(T, e, 1.0) == 1.0  # 2 * integral_0^1 t dt
+    assert itae(T, -e, 2.0) == 4.0
+    assert itae(T + 1.0, e, 2.0) == 3.0  # from the first sample: 2 * integral_1^2 t dt
+
+
+def test_a_horizon_a_rounding_error_away_from_a_sample_keeps_it():
+    t = np.array([0.0, 0.1, 0.2, 0.1 + 0.2])  # the last is 0.30000000000000004
+    assert iae(t, np.ones(4), 0.3) == pytest.approx(0.30000000000000004, abs=0)
+    late = np.array([0.0, 0.1, 0.2, 0.3 + 1.5e-9])  # 1.5e-9 past: a real sample, not rounding
+    assert iae(late, np.ones(4), 0.3) == pytest.approx(0.2, abs=1e-15)
+
+
+def test_too_few_samples_in_the_window_is_an_error_naming_it():
+    with pytest.raises(ValueError, match=r"need at least two samples in \[-inf, 0.2\] s, got 1"):
+        iae(T, np.ones(T.shape), 0.2)
+
+
+def test_total_variation_per_second_counts_from_t_from_on():
+    tau = np.array([100.0, 0.0, 1.0, 0.0, 1.0, 0.0, 5.0])  # at 0, 0.5, ..., 3.0
+    assert total_variation_rate(T, tau, 0.5) == (1 + 1 + 1 + 1 + 5) / 2.5  # from 0.5: the 100 at 0 is out
+    assert total_variation_rate(T, tau) == (1 + 1 + 1 + 1 + 5) / 2.5  # 0.5 s is the default
+    assert total_variation_rate(T, tau, 1.0) == (1 + 1 + 1 + 5) / 2.0
+    assert total_variation_rate(T[:-1], tau[:-1], 1.0) == 3 / 1.5
+
+
+def test_joint_figures_per_joint_and_no_tv_without_a_steady_part():
+    error = np.column_stack([np.full(T.shape, 1.0), np.full(T.shape, -3.0)])
+    tau = np.column_stack([np.zeros(T.shape), np.arange(T.size, dtype=float)])
+    figures = joint_figures(T, error, tau, horizon=2.0)
+    assert figures == {"joint1": {"IAE": 2.0, "ITAE": 2.0, "TV": 0.0},
+                       "joint2": {"IAE": 6.0, "ITAE": 6.0, "TV": 5 / 2.5}}
+    assert joint_figures(T, error, tau, horizon=2.0, tv_from=1.0)["joint2"]["TV"] == 4 / 2.0
+    short = joint_figures(T[:2], error[:2], tau[:2], horizon=0.5)  # ends at 0.5: no steady part
+    assert short["joint1"]["TV"] is None and short["joint2"]["IAE"] == 1.5
+    assert joint_figures(T[:3], error[:3], tau[:3], horizon=0.5)["joint2"]["TV"] == 2.0  # ends at 1.0 > 0.5
