@@ -24,8 +24,8 @@ from __future__ import annotations
 import argparse
 import ctypes
 import json
-import shlex
 import os
+import shlex
 import statistics
 import subprocess
 import sys
@@ -39,8 +39,8 @@ ROOT = HERE.parent
 sys.path.insert(0, str(ROOT))
 
 from fmpy import extract, read_model_description  # noqa: E402
-from fmpy.fmi2 import FMU2Slave  # noqa: E402
 
+from bench_cosim import RawHost  # noqa: E402
 from cosim.build import build_all, build_script  # noqa: E402
 from cosim.shim import _fmi_headers, compile_shim  # noqa: E402
 from cosim.ssp import write_ssp  # noqa: E402
@@ -77,22 +77,12 @@ def native(host: Path, plant, ctrl, steps: int, h: float) -> float:
 
 def ctypes_loop(plant, ctrl, steps: int, h: float) -> float:
     """loop_host.c's loop, call for call, from Python."""
-    hosts = []
-    for path, name in ((plant, "plant"), (ctrl, "controller")):
-        vr, md = vrs(path)
-        fmu = FMU2Slave(guid=md.guid, unzipDirectory=extract(str(path)), modelIdentifier=md.coSimulation.modelIdentifier, instanceName=name)
-        fmu.instantiate()
-        fmu.setupExperiment(startTime=0.0)
-        fmu.enterInitializationMode()
-        fmu.exitInitializationMode()
-        hosts.append((fmu, vr))
-    (pf, pvr), (cf, cvr) = hosts
-    array = lambda kind, values: (kind * len(values))(*values)  # noqa: E731
-    p_out, c_in = array(ctypes.c_uint, [pvr[n] for n in PLANT_OUT]), array(ctypes.c_uint, [cvr[n] for n in PLANT_OUT])
-    c_out, p_in = array(ctypes.c_uint, [cvr[n] for n in TORQUE]), array(ctypes.c_uint, [pvr[n] for n in TORQUE])
-    x, u, xp, up = (ctypes.c_double * 4)(), (ctypes.c_double * 2)(), (ctypes.c_double * 4)(), (ctypes.c_double * 2)()
-    pget, pset, pstep, pc = pf.dll.fmi2GetReal, pf.dll.fmi2SetReal, pf.dll.fmi2DoStep, pf.component
-    cget, cset, cstep, cc = cf.dll.fmi2GetReal, cf.dll.fmi2SetReal, cf.dll.fmi2DoStep, cf.component
+    hosts = RawHost(plant, "plant"), RawHost(ctrl, "controller")
+    (p_out, _, x), (c_in, _, _), (c_out, _, u), (p_in, _, _) = (
+        hosts[0].batch(PLANT_OUT), hosts[1].batch(PLANT_OUT), hosts[1].batch(TORQUE), hosts[0].batch(TORQUE))
+    xp, up = (ctypes.c_double * 4)(), (ctypes.c_double * 2)()
+    pget, pset, pstep, pc = hosts[0].get, hosts[0].set, hosts[0].step, hosts[0].c
+    cget, cset, cstep, cc = hosts[1].get, hosts[1].set, hosts[1].step, hosts[1].c
     rows = []
     start = time.perf_counter()
     for k in range(steps + 1):
@@ -108,9 +98,8 @@ def ctypes_loop(plant, ctrl, steps: int, h: float) -> float:
             pstep(pc, t, h, 1)
             cstep(cc, t, h, 1)
     elapsed = time.perf_counter() - start
-    for fmu, _ in hosts:
-        fmu.terminate()
-        fmu.freeInstance()
+    for host in hosts:
+        host.free()
     return elapsed
 
 

@@ -44,8 +44,7 @@ CHANGES = [
     ("Coriolis sign flipped in the controllers' model", "fmu_src/arm.py", "return (-h * qdot[1] * (2.0 * qdot[0] + qdot[1])",
      "return (h * qdot[1] * (2.0 * qdot[0] + qdot[1])",
      ["tests/test_fmu_model_truth.py::test_apidsm_fmu_follows_the_papers_equations_and_adaptation",
-      "tests/test_fmu_model_truth.py::test_itsm_fmu_follows_the_papers_equations",
-      "tests/test_fmu_model_truth.py::test_anftsm_fmu_follows_the_papers_equations_and_adaptation"]),
+      "tests/test_fmu_model_truth.py::test_the_comparison_law_fmus_follow_the_papers_equations"]),
 ]
 
 

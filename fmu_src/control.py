@@ -68,7 +68,6 @@ class ControlLaw:
         nominal.validate(prefix="nominal.")
         checks.positive("tau_max", tau_max)
         self.params = params
-        self.nominal = nominal
         self.tau_max = tau_max
         self._c0 = Coefficients.of(nominal)
 

@@ -21,11 +21,11 @@ H = 1e-3
 
 
 # -- the plant ----------------------------------------------------------------------------------
-def lagrangian_dynamics():
+def lagrangian_dynamics(arm=TRUE_ARM):
     """qddot(q, qdot, tau, m2) from L = T - V of the arm: point masses m1, m2 at the ends of the
     links, rotor inertias J1 about joint 1 (turning with q1) and J2 about joint 2 (turning with q2)."""
     q1, q2, qd1, qd2, t1, t2, m2 = sp.symbols("q1 q2 qd1 qd2 tau1 tau2 m2")
-    m1, l1, l2, J1, J2, g = (TRUE_ARM[k] for k in ("m1", "l1", "l2", "J1", "J2", "g"))
+    m1, l1, l2, J1, J2, g = (arm[k] for k in ("m1", "l1", "l2", "J1", "J2", "g"))
     x1, y1 = l1 * sp.cos(q1), l1 * sp.sin(q1)
     x2, y2 = x1 + l2 * sp.cos(q1 + q2), y1 + l2 * sp.sin(q1 + q2)
     q, qd = [q1, q2], [qd1, qd2]

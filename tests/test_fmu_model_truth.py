@@ -90,33 +90,25 @@ def test_apidsm_adapts_exactly_while_the_sliding_norm_is_at_least_eps(fmus, s_no
         inst.free()
 
 
-@pytest.mark.parametrize("state", STATES)
-def test_itsm_fmu_follows_the_papers_equations(fmus, state):
-    inst = controller(fmus, "ITSMController")
-    try:
-        ref = feed(inst, state)
-        integral = np.zeros(2)
-        for _ in range(2):
-            tau, s, e, w = itsm(ITSM, integral, state[0], state[1], ref)
-            assert np.allclose(inst.get(["tau[1]", "tau[2]", "s[1]", "s[2]", "e[1]", "e[2]"]), [*tau, *s, *e], rtol=1e-10, atol=1e-10)
-            inst.fmu.doStep(0.0, H)
-            integral = integral + H * w
-            assert np.allclose(inst.get(["integral[1]", "integral[2]"]), integral, rtol=1e-12, atol=1e-14)
-    finally:
-        inst.free()
+# the comparison laws: (FMU, the paper's law, its parameters, the law's state outputs, their start)
+COMPARISON = {
+    "ITSM": ("ITSMController", itsm, ITSM, ["integral[1]", "integral[2]"], np.zeros(2)),
+    "ANFTSM": ("ANFTSMController", anftsm, ANFTSM, ["a_hat[0]", "a_hat[1]", "a_hat[2]"], np.zeros(3)),
+}
 
 
 @pytest.mark.parametrize("state", STATES)
-def test_anftsm_fmu_follows_the_papers_equations_and_adaptation(fmus, state):
-    inst = controller(fmus, "ANFTSMController")
+@pytest.mark.parametrize("law", list(COMPARISON))
+def test_the_comparison_law_fmus_follow_the_papers_equations(fmus, law, state):
+    name, paper_law, params, state_outputs, z = COMPARISON[law]
+    inst = controller(fmus, name)
     try:
         ref = feed(inst, state)
-        a_hat = np.zeros(3)
-        for _ in range(2):
-            tau, s, e, rate = anftsm(ANFTSM, a_hat, state[0], state[1], ref)
+        for _ in range(2):  # at the start, then from the state one step on
+            tau, s, e, rate = paper_law(params, z, state[0], state[1], ref)
             assert np.allclose(inst.get(["tau[1]", "tau[2]", "s[1]", "s[2]", "e[1]", "e[2]"]), [*tau, *s, *e], rtol=1e-10, atol=1e-10)
             inst.fmu.doStep(0.0, H)
-            a_hat = a_hat + H * rate
-            assert np.allclose(inst.get(["a_hat[0]", "a_hat[1]", "a_hat[2]"]), a_hat, rtol=1e-12, atol=1e-14)
+            z = z + H * rate
+            assert np.allclose(inst.get(state_outputs), z, rtol=1e-12, atol=1e-14)
     finally:
         inst.free()

@@ -142,3 +142,11 @@ def test_invalid_gains_are_named(make, culprit):
 def test_unknown_law_is_refused():
     with pytest.raises(ValueError, match="unknown controller 'pid'"):
         make_law("pid")
+
+
+def test_sign_sig_and_sat_at_and_around_zero():
+    from fmu_src.control import sat, sig, sign
+
+    assert [sign(x) for x in (-2.0, -0.0, 0.0, 0.5, 3.0)] == [-1.0, 0.0, 0.0, 1.0, 1.0]
+    assert [sig(x, 0.5) for x in (-4.0, 0.0, 9.0)] == [-2.0, 0.0, 3.0]
+    assert [sat(x, 0.2) for x in (-1.0, -0.1, 0.0, 0.1, 0.2, 5.0)] == [-1.0, -0.5, 0.0, 0.5, 1.0, 1.0]

@@ -28,6 +28,8 @@ def test_a_horizon_a_rounding_error_away_from_a_sample_keeps_it():
     assert iae(t, np.ones(4), 0.3) == pytest.approx(0.30000000000000004, abs=0)
     late = np.array([0.0, 0.1, 0.2, 0.3 + 1.5e-9])  # 1.5e-9 past: a real sample, not rounding
     assert iae(late, np.ones(4), 0.3) == pytest.approx(0.2, abs=1e-15)
+    long = np.array([0.0, 5.0, 10.0 + 5e-9])  # the tolerance grows with the time: 1e-9 relative
+    assert iae(long, np.ones(3), 10.0) == pytest.approx(10.0 + 5e-9, abs=1e-15)
 
 
 def test_too_few_samples_in_the_window_is_an_error_naming_it():
@@ -45,11 +47,11 @@ def test_total_variation_per_second_counts_from_t_from_on():
 
 def test_joint_figures_per_joint_and_no_tv_without_a_steady_part():
     error = np.column_stack([np.full(T.shape, 1.0), np.full(T.shape, -3.0)])
-    tau = np.column_stack([np.zeros(T.shape), np.arange(T.size, dtype=float)])
+    tau = np.column_stack([np.zeros(T.shape), [0.0, 8.0, 0.0, 1.0, 0.0, 1.0, 0.0]])
     figures = joint_figures(T, error, tau, horizon=2.0)
     assert figures == {"joint1": {"IAE": 2.0, "ITAE": 2.0, "TV": 0.0},
-                       "joint2": {"IAE": 6.0, "ITAE": 6.0, "TV": 5 / 2.5}}
+                       "joint2": {"IAE": 6.0, "ITAE": 6.0, "TV": (8 + 1 + 1 + 1 + 1) / 2.5}}
     assert joint_figures(T, error, tau, horizon=2.0, tv_from=1.0)["joint2"]["TV"] == 4 / 2.0
     short = joint_figures(T[:2], error[:2], tau[:2], horizon=0.5)  # ends at 0.5: no steady part
     assert short["joint1"]["TV"] is None and short["joint2"]["IAE"] == 1.5
-    assert joint_figures(T[:3], error[:3], tau[:3], horizon=0.5)["joint2"]["TV"] == 2.0  # ends at 1.0 > 0.5
+    assert joint_figures(T[:3], error[:3], tau[:3], horizon=0.5)["joint2"]["TV"] == 16.0  # ends at 1.0 > 0.5

@@ -116,3 +116,13 @@ def test_the_plant_names_its_arm_parameters_without_a_prefix_and_the_nominal_mod
         PlantParams(arm=ArmParams(m2=-1.0)).validate()
     with pytest.raises(ParameterError, match=r"^parameter nominal\.J1 = 0\.0 violates"):
         ArmParams(J1=0.0).validate(prefix="nominal.")
+
+
+def test_a_boolean_is_not_a_real_and_a_float_is_not_a_count():
+    from fmu_src.checks import at_least_one, finite
+
+    for check, value in ((finite, True), (at_least_one, True), (at_least_one, 2.0), (at_least_one, "3")):
+        with pytest.raises(ParameterError):
+            check("x", value)
+    finite("x", 3)  # an int is a real
+    at_least_one("x", 1)

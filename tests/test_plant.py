@@ -108,3 +108,14 @@ def test_disturbance_has_the_paper_form():
 def test_invalid_plant_parameters_are_named(kwargs, culprit):
     with pytest.raises(ValueError, match=culprit):
         Plant(PlantParams(**kwargs))
+
+
+def test_the_integrator_ends_each_step_exactly_at_its_end_time():
+    """The last sub-step ends at t1 itself, not at t0 + span * n / n (which can miss it by a bit)."""
+    from fmu_src.integrators import integrate
+
+    t0, t1, n = next((a / 10, b / 10, m) for a in range(1, 30) for b in range(a + 1, 40) for m in (3, 5, 7)
+                     if a / 10 + (b / 10 - a / 10) * m / m != b / 10)
+    seen = []
+    integrate(lambda t, x: (seen.append(t), (1.0,))[1], t0, t1, (0.0,), n)
+    assert max(seen) == t1 and min(seen) == t0

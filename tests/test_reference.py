@@ -1,5 +1,6 @@
 """The monolithic reference run against the paper's Table 3 and its chattering claim."""
 import json
+import re
 import subprocess
 import sys
 
@@ -101,3 +102,17 @@ def test_the_default_sub_steps_keep_the_closed_loop_within_1e_9_rad_of_a_fine_pl
     coarse = simulate(make_law("apidsm"), PlantParams(substeps=DEFAULT_SUBSTEPS), stop_time=2.5)
     fine = simulate(make_law("apidsm"), PlantParams(substeps=32), stop_time=2.5)
     assert np.abs(coarse.q - fine.q).max() < 1e-9
+
+
+def test_step_count_counts_whole_steps_from_any_start():
+    assert step_count(0.0, 0.001, 0.001) == 1 and step_count(1.0, 1.5, 0.1) == 5 and step_count(2.0, 12.0, 1e-3) == 10_000
+    for start, stop, step, words in [(0.0, 1.0, 0.0, "step = 0.0 must be > 0"), (0.0, 1.0, -1e-3, "step = -0.001 must be > 0"),
+                                     (1.0, 1.0, 0.1, "stop time = 1.0 must be after the start time 1.0"),
+                                     (0.0, 0.0015, 0.001, "stop time 0.0015 is not a whole number of steps of 0.001 from 0.0")]:
+        with pytest.raises(ValueError, match=f"^{re.escape(words)}$"):
+            step_count(start, stop, step)
+
+
+def test_simulate_defaults_to_the_papers_ten_seconds_at_one_millisecond():
+    trace = simulate(make_law("itsm"))
+    assert len(trace.time) == 10_001 and trace.time[-1] == 10.0 and trace.qdot.shape == (10_001, 2)
