@@ -153,9 +153,8 @@ class ControllerSlave(Slave):
         self._time = state["time"]
         self._start = state["start"]
         self._clock = tuple(state["clock"])
-        if self._law is None:
-            self.exit_initialization_mode()
-            self._z = tuple(state["z"])
+        if self._law is None:  # restored into an instance that was never initialized
+            self._law = self._build_law()
 
 
 def _joint_suffix(name: str) -> str:

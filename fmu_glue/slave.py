@@ -279,11 +279,13 @@ class Slave(Fmi2Slave):
         raise NotImplementedError
 
     def _restore_internal(self, state: dict) -> None:
+        """Take back what _internal_state saved; the parameters and ``initializing`` are already
+        restored, so a model built from the parameters may be built here if it is missing."""
         raise NotImplementedError
 
     def _get_fmu_state(self) -> dict:
         return {"values": dict(self.values), "reals": list(self.reals), "internal": copy.deepcopy(self._internal_state()),
-                "error": self._error}
+                "error": self._error, "initializing": self.initializing}
 
     def _set_fmu_state(self, state: dict) -> None:
         def restore():
@@ -293,6 +295,7 @@ class Slave(Fmi2Slave):
                 raise SlaveError(f"the state holds {len(reals)} values, this FMU has {len(self.reals)}")
             self.values = values
             self.reals[:] = reals
+            self.initializing = state["initializing"]  # a state saved after initialization restores one
             self._restore_internal(internal)
             self._error = error
             self.stale[0] = 1

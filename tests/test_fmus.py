@@ -193,6 +193,30 @@ def test_the_saved_state_holds_every_variable_value(fmus, name):
         inst.free()
 
 
+@pytest.mark.parametrize("name", ALL)
+def test_a_state_restored_into_an_instance_never_initialized_behaves_as_the_saved_one(fmus, name):
+    """Both slaves alike: the restored instance is out of initialization mode, as the saved one
+    was (the plant used to show its q0 start values after such a restore)."""
+    saved_from = Instance(fmus[name], "a").initialize()
+    fresh = Instance(fmus[name], "b")
+    try:
+        reals = [v.name for v in saved_from.md.modelVariables if v.type == "Real"]
+        inputs = [v.name for v in saved_from.md.modelVariables if v.causality == "input"]
+        saved_from.set_reals(inputs, [0.3 + 0.01 * i for i in range(len(inputs))])
+        for k in range(5):
+            saved_from.fmu.doStep(k * 1e-3, 1e-3)
+        state = saved_from.fmu.getFMUstate()
+        fresh.fmu.setFMUstate(state)
+        assert fresh.get(reals) == saved_from.get(reals)
+        saved_from.fmu.doStep(5e-3, 1e-3)
+        fresh.fmu.doStep(5e-3, 1e-3)
+        assert fresh.get(reals) == saved_from.get(reals)
+        saved_from.fmu.freeFMUstate(state)
+    finally:
+        saved_from.free()
+        fresh.free()
+
+
 @pytest.mark.parametrize("name", ["APIDSMController", "TwoLinkArm"])
 def test_reset_returns_to_fresh_behaviour(fmus, name):
     plant = Instance(fmus["TwoLinkArm"], "plant").initialize()
