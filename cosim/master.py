@@ -103,10 +103,13 @@ class Master:
             if c.dst in fed:
                 raise ConfigurationError(f"input {c.dst!r} is fed twice: from {fed[c.dst]!r} and {c.src!r}")
             fed[c.dst] = c.src
-        for ref in self.system.parameters:
+        for ref, value in self.system.parameters.items():
             comp, var = self._endpoint(ref)
             if var.causality not in ("parameter", "input") or var.variability == "constant":
                 raise ConfigurationError(f"cannot set {ref!r}: causality {var.causality!r}, variability {var.variability!r}")
+            rule = _type_rule(var.type, value)
+            if rule:
+                raise UsageError(f"cannot set {ref!r} to {value!r}: {var.type} {ref!r} {rule}")
 
     def _recorded(self, record):
         """Every output, or those ``record`` names: each entry an "instance.variable" (any
@@ -244,6 +247,24 @@ def _sigint_sets(flag: list):
         yield
     finally:
         signal.signal(signal.SIGINT, previous)
+
+
+INT32 = (-(2**31), 2**31 - 1)  # fmi2Integer
+
+
+def _type_rule(kind: str, value) -> str:
+    """"" if ``value`` fits an FMI variable of type ``kind``, else the rule it breaks."""
+    if kind == "Boolean":
+        return "" if isinstance(value, bool) else "takes true or false"
+    if kind == "Integer":
+        if isinstance(value, bool) or not isinstance(value, int) or not INT32[0] <= value <= INT32[1]:
+            return f"takes a whole number in [{INT32[0]}, {INT32[1]}]"
+        return ""
+    if kind == "Real":
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+            return "takes a finite number"
+        return ""
+    return "" if isinstance(value, str) else "takes a string"
 
 
 class _Watchdog:

@@ -101,7 +101,10 @@ class TwoLinkArm(Slave):
 
     def _step(self, current_time: float, step_size: float) -> None:
         reals, (i, j) = self.reals, self._tau
-        x = self._plant.step(self._x, current_time, step_size, (reals[i], reals[j]))
+        try:
+            x = self._plant.step(self._x, current_time, step_size, (reals[i], reals[j]))
+        except (ValueError, OverflowError, ZeroDivisionError):  # math.cos(inf) and the like: the state ran away
+            x = (math.nan,) * 4
         total = x[0] + x[1] + x[2] + x[3]  # inf or nan when any is (exact check only then): the hot path
         if total - total != 0.0 and not all(map(math.isfinite, x)):
             raise SlaveError(f"at t = {current_time:.9g} s: the state became non-finite {x!r} over a step of {step_size!r} s")

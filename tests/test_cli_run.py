@@ -104,3 +104,20 @@ def test_run_honours_the_algorithm(fmus, tmp_path):
         expected = m.run()
     assert np.allclose(jacobi["plant.q[1]"], expected.column("plant.q[1]"), rtol=1e-12, atol=0)
     assert np.abs(jacobi["plant.q[1]"] - gauss_seidel["plant.q[1]"]).max() > 1e-6
+
+
+@pytest.mark.parametrize("assignment, rule", [
+    ("plant.substeps=1.5", "Integer 'plant.substeps' takes a whole number in [-2147483648, 2147483647]"),
+    ("plant.substeps=3.0", "Integer 'plant.substeps' takes a whole number in [-2147483648, 2147483647]"),
+    ("plant.substeps=99999999999999999999", "Integer 'plant.substeps' takes a whole number in [-2147483648, 2147483647]"),
+    ("plant.substeps=4294967297", "Integer 'plant.substeps' takes a whole number in [-2147483648, 2147483647]"),
+    ("plant.substeps=true", "Integer 'plant.substeps' takes a whole number"),
+    ("plant.disturbance=2", "Boolean 'plant.disturbance' takes true or false"),
+    ("plant.m2=true", "Real 'plant.m2' takes a finite number"),
+])
+def test_a_value_that_does_not_fit_the_variables_type_is_refused_before_the_run(fmus, tmp_path, assignment, rule):
+    done = cosim("run", "--stop-time", "0.01", "--set", assignment, "--fmu-dir", str(next(iter(fmus.values())).parent), "--quiet",
+                 cwd=tmp_path)
+    lines = done.stderr.strip().splitlines()
+    assert done.returncode != 0 and len(lines) == 1, done.stderr
+    assert rule in lines[0] and assignment.split("=")[0] in lines[0]

@@ -43,7 +43,7 @@ def test_well_formed_set_strings_round_trip(instance, variable, value):
 
 
 PLANT_PARAMETERS = ["m1", "m2", "l1", "l2", "J1", "J2", "g", "payload_mass", "payload_time", "disturbance_gain", "tau_max", "q0[1]", "qdot0[2]"]
-CONTROLLER_PARAMETERS = ["zeta", "eps", "delta", "b", "k1[1]", "k2[2]", "k3[1]", "nominal.m1", "nominal.l2", "tau_max"]
+CONTROLLER_PARAMETERS = ["zeta", "eps", "delta", "alpha", "k1[1]", "k2[2]", "k3[1]", "nominal.m1", "nominal.l2", "tau_max"]
 
 
 @SLOW
@@ -57,9 +57,15 @@ def test_any_parameter_value_runs_finite_or_is_refused_by_name(fmus, target, val
     try:
         with Master(system) as master:
             result = master.run()
-    except FMUError as exc:
-        assert exc.instance == instance and f"{name} = " in str(exc) and "violates the rule" in str(exc), str(exc)
+    except UsageError as exc:  # the master's own check of the type: a Real must be finite
+        assert not math.isfinite(value) and f"cannot set '{instance}.{name}'" in str(exc) and "takes a finite number" in str(exc)
+        return
+    except FMUError as exc:  # the FMU's check of the domain, or a finite but absurd value that made the state run away
         assert "\n" not in str(exc)
+        if "the state became non-finite" in str(exc):
+            assert exc.instance == "plant" and abs(value) > 1e6, str(exc)
+            return
+        assert exc.instance == instance and f"{name} = " in str(exc) and "violates the rule" in str(exc), str(exc)
         return
     assert all(math.isfinite(x) for row in result.rows for x in row)
     assert math.isfinite(value)  # a non-finite parameter is never accepted
