@@ -5,6 +5,8 @@ import subprocess
 import sys
 import zipfile
 
+import matplotlib.image
+import numpy as np
 import pytest
 
 from cosim.progress import Progress
@@ -31,9 +33,16 @@ def test_compare_prints_table3_writes_the_reference_json_shape_and_ten_figures(f
         assert word in done.stdout
     figures = sorted(p.name for p in (tmp_path / "figs").iterdir())
     assert [f[:5] for f in figures] == [f"fig{n:02d}" for n in range(4, 14)]
+    images = []
     for f in figures:
         data = (tmp_path / "figs" / f).read_bytes()
         assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 10_000
+        image = matplotlib.image.imread(tmp_path / "figs" / f)
+        assert image.shape[0] > 200 and image.shape[1] > 200 and image[..., :3].std() > 0.01, f  # drawn, not blank
+        images.append(image)
+    for i in range(len(images)):  # ten different figures, not one drawn ten times
+        for j in range(i):
+            assert images[i].shape != images[j].shape or not np.array_equal(images[i], images[j]), (figures[i], figures[j])
 
 
 def test_validate_passes_our_fmus_and_counts_the_problems_of_others(fmus, tmp_path):

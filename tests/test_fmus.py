@@ -1,4 +1,5 @@
 """The FMUs through fmpy only: the standard's rules, honest metadata, equality with fmu_src."""
+import html
 import math
 import resource
 import zipfile
@@ -28,6 +29,14 @@ def test_fmpy_validate_finds_no_problem(fmus, name):
     assert validate_fmu(str(fmus[name])) == []
 
 
+PAPER_WORDS = {
+    "TwoLinkArm": ["M(q)", "payload", "sin(200 pi t)", "tau_max"],
+    "APIDSMController": ["asinh", "N(s, y)", "||s|| >= eps", "d_hat"],
+    "ITSMController": ["beta = 2a / (a + 1)", "tau_eq", "(1 - d)"],
+    "ANFTSMController": ["sig(edot, beta)", "xi", "a_hat'"],
+}
+
+
 @pytest.mark.parametrize("name", ALL)
 def test_metadata_is_complete(fmus, name):
     md = read_model_description(str(fmus[name]))
@@ -42,9 +51,11 @@ def test_metadata_is_complete(fmus, name):
     assert md.coSimulation.canGetAndSetFMUstate
     with zipfile.ZipFile(fmus[name]) as z:
         page = z.read("documentation/index.html").decode()
-    for v in md.modelVariables:
-        assert f"<td>{v.name}</td>" in page
-    assert "Equations" in page or "equations" in page
+    for v in md.modelVariables:  # the page's row for each variable says what the model description says
+        row = f"<tr><td>{html.escape(v.name)}</td><td>{v.causality}</td><td>{html.escape(v.unit or '')}</td>"
+        assert row in page and f"<td>{html.escape(v.description)}</td></tr>" in page, v.name
+    for words in PAPER_WORDS[name]:  # the equations, in the paper's notation (EQUATIONS.md)
+        assert html.escape(words) in page, words
 
 
 def test_plant_outputs_depend_on_no_input(fmus):
