@@ -4,9 +4,14 @@ import json
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 
 from cosim.robustness import draws, study
+from fmu_src.arm import ArmParams
+from fmu_src.laws import make_law
+from fmu_src.plant import PlantParams
+from fmu_src.reference import simulate
 
 
 def test_draws_are_the_documented_ranges_and_depend_only_on_seed_and_index():
@@ -27,8 +32,24 @@ def test_the_ci_sample_passes_the_same_in_one_process_and_in_two(fmus):
     two = study(4, 11, plant, controller, workers=2)
     assert one == two
     assert all(r["passed"] for r in one), [r["reason"] for r in one]
-    for r in one:  # bounded, within the torque limit, settled
-        assert r["max_abs_tau"] <= r["tau_max"] and r["max_abs_q"] < 10 and max(r["settle_p2p"]) < 0.01
+    for r in one:  # the figures are those of the same plant in the monolithic loop (co-simulation = monolithic, to the bit)
+        d = r["draws"]
+        params = PlantParams(arm=ArmParams(m1=d["plant.m1"], m2=d["plant.m2"]), disturbance_gain=d["plant.disturbance_gain"],
+                             payload_mass=d["plant.payload_mass"], payload_time=d["plant.payload_time"],
+                             q0=(d["plant.q0[1]"], d["plant.q0[2]"]))
+        trace = simulate(make_law("apidsm"), params, stop_time=10.0, step=1e-3)
+        tail = trace.time >= 9.0 - 1e-9
+        assert r["max_abs_q"] == np.abs(trace.q).max() and r["max_abs_tau"] == np.abs(trace.tau).max()
+        assert r["settle_p2p"] == [np.ptp(trace.e[tail, j]) for j in (0, 1)]
+        assert r["max_abs_tau"] <= 150.0 and r["max_abs_q"] < 10 and max(r["settle_p2p"]) < 0.01
+
+
+def test_a_sample_whose_run_fails_is_a_failed_sample_with_the_reason(fmus):
+    from cosim.robustness import run_sample
+
+    task = {"index": 0, "draws": {"plant.m1": -1.0}, "q0_offset": (0.0, 0.0), "stop_time": 0.01, "step": 1e-3}
+    r = run_sample(task, {"plant": str(fmus["TwoLinkArm"]), "controller": str(fmus["APIDSMController"])})
+    assert r["passed"] is False and "parameter m1 = -1.0 violates the rule: must be > 0" in r["reason"]
 
 
 def test_a_dask_cluster_gives_the_same_results(fmus):
