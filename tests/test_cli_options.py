@@ -6,6 +6,7 @@ import sys
 import zipfile
 
 import numpy as np
+import pytest
 from fmpy import read_model_description
 from fmpy.util import read_csv
 
@@ -98,3 +99,85 @@ def test_a_system_that_starts_later_writes_its_own_time_grid(fmus, tmp_path):
     assert done.returncode == 0, done.stderr
     rows = read_csv(str(tmp_path / "o.csv"))
     assert rows["time"][0] == 1.0 and abs(rows["time"][-1] - 1.1) < 1e-12 and len(rows) == 101
+
+
+def _edited(fmu, target, edit):
+    """A copy of ``fmu`` at ``target`` whose modelDescription.xml went through ``edit``."""
+    with zipfile.ZipFile(fmu) as src, zipfile.ZipFile(target, "w") as dst:
+        for item in src.infolist():
+            data = src.read(item)
+            dst.writestr(item, edit(data) if item.filename == "modelDescription.xml" else data)
+    return target
+
+
+def test_validate_names_a_missing_description_a_missing_step_and_an_undefined_unit(fmus, tmp_path):
+    def edit(xml):
+        xml = xml.replace(b' description="mass of link 1 (true plant)"', b"", 1)
+        start = xml.index(b"<DefaultExperiment")
+        end = xml.index(b"/>", start) + 2
+        return xml[:start] + xml[end:]
+
+    _edited(fmus["TwoLinkArm"], tmp_path / "worse.fmu", edit)
+    _edited(fmus["TwoLinkArm"], tmp_path / "slug.fmu", lambda xml: xml.replace(b'unit="kg"', b'unit="slug"', 1))
+    done = cosim("validate", "worse.fmu", "slug.fmu", cwd=tmp_path)
+    assert done.returncode == 3, done.stdout
+    for words in ("variable 'm1' has no description", "no DefaultExperiment with a stepSize",
+                  'The unit "slug" of variable "m1"'):  # the last is FMPy's own check
+        assert words in done.stdout, done.stdout
+
+
+def test_validate_caps_its_exit_code_at_125(tmp_path):
+    for i in range(130):
+        (tmp_path / f"junk{i}.fmu").write_text("not a zip")
+    done = cosim("validate", *[f"junk{i}.fmu" for i in range(130)], cwd=tmp_path)
+    assert done.returncode == 125 and done.stdout.count("1 problem(s)") == 130
+
+
+def test_export_writes_the_step_it_is_given(fmus, tmp_path):
+    done = cosim("export", "--out", "e.ssp", "--step", "0.002", "--stop-time", "1", "--fmu-dir", fmu_dir(fmus), cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    with zipfile.ZipFile(tmp_path / "e.ssp") as z:
+        ssd = z.read(SSD).decode()
+    assert 'baseStepSize="0.002"' in ssd and 'stepSize="0.002"' in ssd and 'stopTime="1.0"' in ssd
+
+
+def test_compare_honours_step_set_and_algorithm(fmus, tmp_path):
+    """Each option changes the figures the way the same option changes the monolithic loop or
+    the master's run: --step and --set exactly as `cosim reference` on that grid does not, so they
+    are checked against a co-simulation through the API."""
+    import json
+
+    args = ["compare", "--stop-time", "0.6", "--horizon", "0.6", "--fmu-dir", fmu_dir(fmus), "--quiet"]
+    runs = {
+        "plain": [],
+        "step": ["--step", "0.002"],
+        "set": ["--set", "plant.m2=1.8"],
+        "jacobi": ["--algorithm", "jacobi"],
+    }
+    figures = {}
+    for name, extra in runs.items():
+        done = cosim(*args, *extra, "--json", f"{name}.json", cwd=tmp_path)
+        assert done.returncode == 0, done.stderr
+        figures[name] = json.loads((tmp_path / f"{name}.json").read_text())
+    for name in ("step", "set", "jacobi"):
+        assert figures[name]["APIDSM"]["joint1"]["IAE"] != figures["plain"]["APIDSM"]["joint1"]["IAE"], name
+    system = paper_system("apidsm", fmu_dir(fmus))
+    system.stop_time, system.step = 0.6, 0.002
+    with Master(system) as m:
+        r = m.run()
+    e = np.abs(np.array(r.column("controller.e[1]")))
+    expected = float(np.sum((e[1:] + e[:-1]) / 2 * np.diff(np.array(r.column("time")))))
+    assert figures["step"]["APIDSM"]["joint1"]["IAE"] == pytest.approx(expected, rel=1e-12)
+
+
+def test_the_rows_before_an_fmu_fault_are_written_to_the_output(toy_fmus, tmp_path):
+    from cosim.system import Connection, System
+
+    system = System(components={"clock": str(toy_fmus["Integrator"]), "bad": str(toy_fmus["Faulty"])},
+                    connections=[Connection("clock.y", "bad.u")], parameters={"bad.mode": 5, "bad.fault_time": 0.3},
+                    stop_time=1.0, step=0.1)
+    write_ssp(system, tmp_path / "faulty.ssp")
+    done = cosim("run", "faulty.ssp", "--output", "o.csv", "--quiet", cwd=tmp_path)
+    assert done.returncode != 0 and "announced error" in done.stderr
+    rows = read_csv(str(tmp_path / "o.csv"))
+    assert np.allclose(rows["time"], [0.0, 0.1, 0.2, 0.3]) and np.allclose(rows["clock.y"], [0.0, 0.1, 0.2, 0.3])
