@@ -9,6 +9,7 @@ import contextlib
 import math
 import os
 import sys
+from importlib.metadata import version
 from pathlib import Path
 
 from .errors import CosimError, UsageError
@@ -350,6 +351,7 @@ def cmd_robustness(samples: int, seed: int, workers: int | None, scheduler: str 
 
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="cosim", description=__doc__.splitlines()[0])
+    parser.add_argument("--version", action="version", version=f"cosim {version('apidsm-cosim')}")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
     p = sub.add_parser("reference", help="monolithic reference run of the paper's scenario (no FMI)")
@@ -432,7 +434,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"cosim: error: {exc}", file=sys.stderr)
         return 1
     except KeyboardInterrupt as exc:
-        print(f"cosim: {exc or 'interrupted'}", file=sys.stderr)
+        print(f"cosim: {str(exc) or 'interrupted'}", file=sys.stderr)  # the exception itself is always true
         return 130
     except OSError as exc:
         print(f"cosim: error: {exc}", file=sys.stderr)

@@ -222,6 +222,8 @@ def open_system(path: str | Path):
         path = path / SSD
         if not path.is_file():
             raise UsageError(f"folder {str(path.parent)!r} holds no {SSD}")
+    elif path.suffix.lower() not in (".ssp", ".ssd"):
+        raise UsageError(f"system {str(path)!r}: SYSTEM must be an .ssp archive, an .ssd file or a folder holding {SSD}")
     if path.suffix.lower() != ".ssp":
         yield read_ssd(path)
         return

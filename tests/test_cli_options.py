@@ -181,3 +181,31 @@ def test_the_rows_before_an_fmu_fault_are_written_to_the_output(toy_fmus, tmp_pa
     assert done.returncode != 0 and "announced error" in done.stderr
     rows = read_csv(str(tmp_path / "o.csv"))
     assert np.allclose(rows["time"], [0.0, 0.1, 0.2, 0.3]) and np.allclose(rows["clock.y"], [0.0, 0.1, 0.2, 0.3])
+
+
+def test_version_names_the_package_version(tmp_path):
+    from importlib.metadata import version
+
+    done = cosim("--version", cwd=tmp_path)
+    assert done.returncode == 0 and done.stdout.strip() == f"cosim {version('apidsm-cosim')}"
+
+
+def test_a_system_that_is_no_system_file_is_named_with_what_a_system_is(fmus, tmp_path):
+    (tmp_path / "notes.txt").write_text("hello")
+    for given in (str(fmus["TwoLinkArm"]), "notes.txt"):
+        done = cosim("run", given, cwd=tmp_path)
+        lines = done.stderr.strip().splitlines()
+        assert done.returncode != 0 and len(lines) == 1, done.stderr
+        assert f"system {given!r}: SYSTEM must be an .ssp archive, an .ssd file or a folder holding SystemStructure.ssd" in lines[0]
+
+
+def test_an_interruption_without_a_message_still_says_interrupted(monkeypatch, capsys):
+    """Ctrl-C inside a subcommand that adds no words (cosim robustness's pool) printed "cosim: "."""
+    from cosim import cli
+
+    def interrupted(**kwargs):
+        raise KeyboardInterrupt()
+
+    monkeypatch.setattr(cli, "cmd_reference", interrupted)
+    assert cli.main(["reference"]) == 130
+    assert capsys.readouterr().err == "cosim: interrupted\n"
