@@ -56,24 +56,19 @@ class TwoLinkArm(Slave):
             self.parameter(name, value, text, unit)
         for i in (1, 2):
             self.input(f"tau[{i}]", 0.0, f"commanded torque of joint {i}", "N.m")
-        for j, (name, unit, text) in enumerate(
+        for (name, unit, text), start in zip(
             (("q[1]", "rad", "angle of joint 1"), ("q[2]", "rad", "angle of joint 2"),
-             ("qdot[1]", "rad/s", "velocity of joint 1"), ("qdot[2]", "rad/s", "velocity of joint 2"))
+             ("qdot[1]", "rad/s", "velocity of joint 1"), ("qdot[2]", "rad/s", "velocity of joint 2")), INITIAL_STATE
         ):
-            self.output(name, lambda j=j: self._output(j), text, unit, initial_depends_on=(INITIAL_STATE[j],))
+            self.output(name, None, text, unit, initial_depends_on=(start,))  # written by _publish
         self._plant = None
         self._x = (0.0, 0.0, 0.0, 0.0)
         self._tau = tuple(self._inputs[f"tau[{i}]"] for i in (1, 2))
         self._out = tuple(vr for vr, _ in self._outputs)
 
-    def _output(self, j: int) -> float:
+    def _refresh(self) -> None:
         """q and qdot; in initialization mode (importers such as libcosim read outputs there)
         they are the initial values given by the parameters."""
-        if self.initializing:
-            return self.values[INITIAL_STATE[j]]
-        return self._x[j]
-
-    def _refresh(self) -> None:
         if self.initializing:
             self._publish(tuple(self.values[name] for name in INITIAL_STATE))
         else:
