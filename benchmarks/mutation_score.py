@@ -1,9 +1,18 @@
-"""The mutation score of fmu_src (mutmut 3, configured in pyproject.toml's [tool.mutmut]): how many
-small changes to the mathematics the in-process tests catch, per module, and which survive.
+"""The mutation score (mutmut 3): how many small changes to the code the in-process tests catch,
+per module, and which survive.  Two targets:
+
+  fmu_src  the mathematics (plant, laws, metrics), configured in pyproject.toml's [tool.mutmut];
+           run in the project folder (mutants/ holds it);
+  master   the co-simulation master (cosim/master.py, plan, component, ordering, system,
+           recording), configured in [tool.mutation-master]; run in a copy of the tracked files
+           under build/mutation-master/, with the FMUs built once beforehand from the unmutated
+           sources (each mutant runs its tests in a new process: building there would take most of
+           the run).
 
     pip install -e ".[test,mutation]"
-    python benchmarks/mutation_score.py            # runs mutmut (about 30 min on 2 cores), then reports
-    python benchmarks/mutation_score.py --report   # reports the last run (mutants/ holds it)
+    python benchmarks/mutation_score.py                    # fmu_src: about 30 min on 2 cores
+    python benchmarks/mutation_score.py --target master    # the master: about 40 min
+    python benchmarks/mutation_score.py --report [--target master] [--diffs]   # the last run
 
 mutmut was chosen over cosmic-ray because it needs no session database or worker setup, runs each
 mutant only against the tests that execute the mutated function (its stats pass), and keeps all
@@ -16,16 +25,55 @@ from __future__ import annotations
 
 import argparse
 import collections
+import os
+import re
+import shutil
 import subprocess
 import sys
+import tomllib
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
+MASTER_COPY = ROOT / "build" / "mutation-master"
 
 
-def results() -> dict[str, str]:
+def prepare_master_copy() -> dict:
+    """The tracked files copied to MASTER_COPY with [tool.mutation-master] as its mutmut
+    configuration, and the FMUs built there once; the environment the tests need."""
+    if MASTER_COPY.exists():
+        shutil.rmtree(MASTER_COPY)
+    tracked = subprocess.run(["git", "ls-files"], cwd=ROOT, capture_output=True, text=True, check=True).stdout.split()
+    for name in tracked:
+        (MASTER_COPY / name).parent.mkdir(parents=True, exist_ok=True)
+        shutil.copy2(ROOT / name, MASTER_COPY / name)
+    pyproject = (ROOT / "pyproject.toml").read_text()
+    config = tomllib.loads(pyproject)["tool"]["mutation-master"]
+    lines = [f"{key} = [{', '.join(repr(v).replace(chr(39), chr(34)) for v in values)}]" for key, values in config.items()]
+    section = re.compile(r"^\[tool\.mutmut\].*?(?=^\[)", re.S | re.M)
+    (MASTER_COPY / "pyproject.toml").write_text(section.sub("[tool.mutmut]\n" + "\n".join(lines) + "\n\n", pyproject, count=1))
+    prebuilt = MASTER_COPY / "prebuilt"
+    subprocess.run([sys.executable, "-c", PREBUILD, str(prebuilt)], cwd=ROOT, check=True)
+    return {**os.environ, "COSIM_TEST_PREBUILT_FMUS": str(prebuilt)}
+
+
+PREBUILD = """
+import sys
+from pathlib import Path
+from cosim.build import build_all, build_script
+from cosim.shim import compile_shim
+out = Path(sys.argv[1])
+(out / "toys").mkdir(parents=True, exist_ok=True)
+build_all(out / "fmus")
+shim, why_not = compile_shim(out / "toys")
+assert shim is not None, why_not
+for name in ("Gain", "Integrator", "Faulty", "Forgetful"):
+    build_script(Path("tests/slaves") / f"{name}.py", out / "toys", shim, canGetAndSetFMUstate=True)
+"""
+
+
+def results(cwd: Path) -> dict[str, str]:
     """{mutant name: status} from `mutmut results --all true`."""
-    done = subprocess.run([sys.executable, "-m", "mutmut", "results", "--all", "true"], cwd=ROOT, capture_output=True, text=True, check=True)
+    done = subprocess.run([sys.executable, "-m", "mutmut", "results", "--all", "true"], cwd=cwd, capture_output=True, text=True, check=True)
     statuses = {}
     for line in done.stdout.splitlines():
         name, sep, status = line.strip().rpartition(": ")
@@ -38,10 +86,13 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--report", action="store_true", help="only report the last run")
     parser.add_argument("--diffs", action="store_true", help="print the diff of every survivor")
+    parser.add_argument("--target", choices=("fmu_src", "master"), default="fmu_src", help="what to mutate (default fmu_src)")
     args = parser.parse_args()
+    cwd = MASTER_COPY if args.target == "master" else ROOT
     if not args.report:
-        subprocess.run([sys.executable, "-m", "mutmut", "run"], cwd=ROOT, check=False)
-    statuses = results()
+        env = prepare_master_copy() if args.target == "master" else None
+        subprocess.run([sys.executable, "-m", "mutmut", "run"], cwd=cwd, env=env, check=False)
+    statuses = results(cwd)
     by_module: dict[str, collections.Counter] = collections.defaultdict(collections.Counter)
     for name, status in statuses.items():
         by_module[name.split(".x")[0].split(".x\u01c1")[0]][status] += 1

@@ -1,11 +1,20 @@
+import os
+from pathlib import Path
+
 import pytest
 
 from cosim.build import build_all
+
+# Only benchmarks/mutation_score.py sets this: each mutant runs the tests in a new process, and
+# building the FMUs there for every mutant would take most of the run.  The suite never does.
+PREBUILT = os.environ.get("COSIM_TEST_PREBUILT_FMUS")
 
 
 @pytest.fixture(scope="session")
 def fmus(tmp_path_factory):
     """All four FMUs, built once per test session from the sources; {model name: path}."""
+    if PREBUILT:
+        return {path.stem: path for path in sorted(Path(PREBUILT, "fmus").glob("*.fmu"))}
     out = tmp_path_factory.mktemp("fmus")
     return {path.stem: path for path in build_all(out)}
 
@@ -15,14 +24,14 @@ def toy_fmus(tmp_path_factory):
     """Small FMUs that are not ours (a gain, an integrator, one that misbehaves on purpose, one
     whose state restore is broken), built
     on the same glue and with the same status shim; {name: path}."""
-    from pathlib import Path
-
     from cosim.build import build_script
     from cosim.shim import compile_shim
 
+    names = ("Gain", "Integrator", "Faulty", "Forgetful")
+    if PREBUILT:
+        return {name: Path(PREBUILT, "toys", f"{name}.fmu") for name in names}
     out = tmp_path_factory.mktemp("toys")
     shim, why_not = compile_shim(out)
     assert shim is not None, why_not
     here = Path(__file__).parent / "slaves"
-    return {name: build_script(here / f"{name}.py", out, shim, canGetAndSetFMUstate=True)
-            for name in ("Gain", "Integrator", "Faulty", "Forgetful")}
+    return {name: build_script(here / f"{name}.py", out, shim, canGetAndSetFMUstate=True) for name in names}
