@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import html
 import importlib
-import os
 import sys
 import tempfile
 import zipfile
@@ -20,6 +19,7 @@ import fmu_src
 
 from .bundle import isolate
 from .errors import UsageError
+from .files import AtomicFile
 from .fmus import ALL, PLANT_FMU, SOURCES
 from .shim import Libraries, compile_shim, install
 
@@ -64,15 +64,9 @@ def _finish(fmu: Path, model_identifier: str, libraries: Libraries | None) -> No
     files = isolate(files, model_identifier)
     if libraries is not None:
         files = install(files, model_identifier, libraries)
-    partial = fmu.with_name(f".{fmu.name}.partial")
-    try:
-        with zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as z:
-            for name, data in files.items():
-                z.writestr(name, data)
-        os.replace(partial, fmu)
-    except BaseException:
-        partial.unlink(missing_ok=True)
-        raise
+    with AtomicFile(fmu, binary=True) as partial, zipfile.ZipFile(partial.file, "w", zipfile.ZIP_DEFLATED) as z:
+        for name, data in files.items():
+            z.writestr(name, data)
 
 
 def build_script(script: Path, out_dir: Path, shim: Path | None, documentation_folder=None, **options) -> Path:

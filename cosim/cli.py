@@ -13,7 +13,11 @@ from importlib.metadata import version
 from pathlib import Path
 
 from .errors import CosimError, UsageError
+from .files import check_folder, check_writable
 from .fmus import ALL as OUR_FMUS, CONTROLLER_FMUS
+from .supervise import Signals
+
+SIGNALS = Signals()  # SIGINT and SIGTERM, for the whole command: they stop a run between two steps
 
 CONTROLLERS = tuple(CONTROLLER_FMUS)
 
@@ -52,10 +56,10 @@ def cmd_reference(controller: str, stop_time: float, step: float, horizon: float
     from fmu_src.metrics import joint_figures
     from fmu_src.reference import simulate
 
-    from .report import comparison_table, write_json
+    from .report import comparison_table, horizon_for, write_json
 
-    if horizon > stop_time:
-        raise UsageError(f"--horizon {horizon:g} must not exceed --stop-time {stop_time:g}")
+    horizon = horizon_for(horizon, 0.0, stop_time)
+    json_path = check_writable(json_file, "--json") if json_file else None
     keys = CONTROLLERS if controller == "all" else (controller,)
     results = {}
     for key in keys:
@@ -66,9 +70,9 @@ def cmd_reference(controller: str, stop_time: float, step: float, horizon: float
             raise UsageError(str(exc)) from None
         results[law.name] = joint_figures(trace.time, trace.e, trace.tau, horizon)
     print(comparison_table(results, horizon))
-    if json_file:
-        write_json(json_file, results)
-        print(f"wrote {json_file}")
+    if json_path:
+        write_json(json_path, results)
+        print(f"wrote {json_path}")
     return 0
 
 
@@ -143,72 +147,81 @@ def _law_label(system) -> str | None:
     return stem[: -len("Controller")] if stem.endswith("Controller") else None
 
 
-def _figures(result, horizon: float):
-    """IAE/ITAE/TV of the paper's closed loop, if ``result`` is one (controller.e/tau recorded)."""
-    from fmu_src.metrics import joint_figures
-
-    needed = ("controller.e[1]", "controller.e[2]", "controller.tau[1]", "controller.tau[2]")
-    if not all(c in result.columns for c in needed):
-        return None
-    time = result.column("time")
-    error = list(zip(result.column(needed[0]), result.column(needed[1])))
-    tau = list(zip(result.column(needed[2]), result.column(needed[3])))
-    return joint_figures(time, error, tau, min(horizon, time[-1]))
+def _wrote(writer, partial: bool) -> None:
+    if writer is None:
+        return
+    if writer.written:
+        what = f"wrote {writer.written} rows up to t = {writer.last_time} s to {writer.path}"
+    else:
+        what = f"wrote nothing to {writer.path}: no row was recorded"
+    print(what, file=sys.stderr if partial else sys.stdout)
 
 
-def _write_partial(output: str | None, partial, interval: int) -> None:
-    from .recording import write_csv
+def _simulate(system, algorithm: str, record, quiet: bool, output: Path | None, interval: int,
+              step_timeout: float | None = None, horizon: float | None = None, keep_rows: bool = False):
+    """Run ``system`` under the command line's supervision: the rows stream to ``output`` (every
+    ``interval``-th), the paper's figures over ``horizon`` are computed on the way when the
+    controller's error and torque are recorded.  Returns (result, figures or None).
 
-    if output and partial is not None and partial.rows:
-        write_csv(output, partial.columns, partial.rows, interval)
-        print(f"wrote {len(partial.rows)} rows up to t = {partial.rows[-1][0]:g} s to {output}", file=sys.stderr)
-
-
-def _simulate(system, algorithm: str, record, quiet: bool, output: str | None, interval: int, step_timeout: float | None = None):
-    """Run ``system``; on a fault, Ctrl-C or a step timeout write what was recorded (when
-    ``output``) and stop with the reason."""
+    A fault, Ctrl-C, SIGTERM or a step timeout still leaves ``output`` with every row recorded
+    before it, and says how many."""
     from .master import Master
     from .progress import Progress
-    from .recording import write_csv
+    from .recording import CsvWriter
+    from .report import ClosedLoopFigures
+    from .supervise import Interrupted, Watchdog
 
-    def on_timeout(fault, partial):
-        print(f"cosim: error: {fault}", file=sys.stderr)
-        _write_partial(output, partial, interval)
+    master = Master(system, algorithm=algorithm, record=record, watch_steps=step_timeout is not None)
+    writer = CsvWriter(output, interval) if output else None
+    figures = ClosedLoopFigures(horizon) if horizon is not None and ClosedLoopFigures.applies(master.columns) else None
 
-    master = Master(system, algorithm=algorithm, record=record, step_timeout=step_timeout, on_timeout=on_timeout)
-    with master, Progress(enabled=not quiet) as progress:
+    def on_timeout(instance, t):
+        print(f"cosim: error: instance {instance!r}: fmi2DoStep from t = {t:.9g} s did not return within "
+              f"--step-timeout {step_timeout:g} s", file=sys.stderr)
+        if writer is not None:
+            master.deliver()
+            writer.close()
+            _wrote(writer, partial=True)
+
+    with master, Progress(enabled=not quiet) as progress, Watchdog(master, step_timeout, on_timeout):
+        SIGNALS.watch(master)
         try:
-            result = master.run(progress=progress.update)
-        except (CosimError, KeyboardInterrupt) as exc:
-            _write_partial(output, getattr(exc, "partial_result", None), interval)
+            result = master.run([o for o in (writer, figures, progress) if o is not None], keep_rows=keep_rows)
+        except CosimError:
+            _wrote(writer, partial=True)
             raise
+        finally:
+            SIGNALS.watch(None)
+    if result.stop_requested:
+        _wrote(writer, partial=True)
+        raise Interrupted(result.stopped, SIGNALS.exit_code)
     if result.stopped:
         print(f"note: the run ended early: {result.stopped}", file=sys.stderr)
-    if output:
-        write_csv(output, result.columns, result.rows, interval)
-        print(f"wrote {output}")
-    return result
+    _wrote(writer, partial=False)
+    return result, (figures.figures() if figures is not None else None)
 
 
 def cmd_run(system: str | None, controller: str, stop_time: float | None, step: float | None, set_: list[str],
             algorithm: str, output: str | None, output_interval: float | None, record: list[str], fmu_dir: str,
-            horizon: float, quiet: bool, step_timeout: float | None) -> int:
-    from .report import comparison_table
+            horizon: float | None, quiet: bool, step_timeout: float | None) -> int:
+    from .report import comparison_table, horizon_for
     from .ssp import open_system
 
     if system is not None and controller is not None:
         raise UsageError("--controller chooses the law of the built-in paper system; a SYSTEM file brings its own")
+    output_path = check_writable(output, "--output") if output else None
     with contextlib.ExitStack() as stack:
         sysdef = stack.enter_context(open_system(system)) if system else _paper_system(controller or "apidsm", fmu_dir)
         _configure(sysdef, stop_time, step, set_)
         interval = _interval_steps(output_interval, sysdef.step)
-        result = _simulate(sysdef, algorithm, record or None, quiet, output, interval, step_timeout)
+        window = horizon_for(horizon, sysdef.start_time, sysdef.stop_time)
+        result, figures = _simulate(sysdef, algorithm, record or None, quiet, output_path, interval, step_timeout, window)
         label = _law_label(sysdef)
-    figures = _figures(result, horizon)
     if figures is not None:
-        print(comparison_table({label or "controller": figures}, min(horizon, result.rows[-1][0])))
+        print(comparison_table({label or "controller": figures}, window))
     else:
-        print(f"ran {len(result.rows) - 1} steps to t = {result.rows[-1][0]:g} s; {len(result.columns) - 1} outputs recorded")
+        outputs = len(result.columns) - 1
+        print(f"ran {result.count - 1} steps to t = {result.last_time:g} s; {outputs} {'output' if outputs == 1 else 'outputs'} recorded")
     return 0
 
 
@@ -216,10 +229,15 @@ def cmd_export(controller: str, out: str, stop_time: float | None, step: float |
     from .master import Master
     from .ssp import write_ssp
 
+    out_path = check_writable(out, "--out")
     system = _configure(_paper_system(controller, fmu_dir), stop_time, step, set_)
-    Master(system).close()  # the same checks as a run: names, causalities, units, overrides
-    print(write_ssp(system, out, name=f"paper_{controller}"))
+    with Master(system) as master:  # what a run checks before its first step, the FMUs' own checks included
+        master.initialize()
+    print(write_ssp(system, out_path, name=f"paper_{controller}"))
     return 0
+
+
+HORIZON_HELP = "IAE/ITAE over [0, H] s, within the run (default 2, the paper's Table 3; the whole run if shorter)"
 
 
 def _time_grid(p) -> None:
@@ -241,35 +259,38 @@ def _fmu_dir(p) -> None:
     p.add_argument("--fmu-dir", default="dist", help="where the FMUs are (built there if missing; default dist/)")
 
 
-def cmd_compare(stop_time: float | None, step: float | None, set_: list[str], horizon: float, json_file: str | None,
+def cmd_compare(stop_time: float | None, step: float | None, set_: list[str], horizon: float | None, json_file: str | None,
                 plots: str | None, algorithm: str, fmu_dir: str, quiet: bool, step_timeout: float | None) -> int:
-    from .report import chattering_summary, comparison_table, write_json
+    from .report import chattering_summary, comparison_table, horizon_for, write_json
+    from .supervise import Interrupted
 
-    if stop_time is not None and horizon > stop_time:
-        raise UsageError(f"--horizon {horizon:g} must not exceed --stop-time {stop_time:g}")
+    json_path = check_writable(json_file, "--json") if json_file else None
+    plots_path = check_folder(plots, "--plots") if plots else None
     runs, figures = {}, {}
     for controller in CONTROLLERS:
         system = _configure(_paper_system(controller, fmu_dir), stop_time, step, set_)
+        window = horizon_for(horizon, system.start_time, system.stop_time)
         label = _law_label(system)
         if not quiet:
             print(f"co-simulating {label} ...", file=sys.stderr)
         try:
-            runs[label] = _simulate(system, algorithm, None, quiet, None, 1, step_timeout)
-        except (CosimError, KeyboardInterrupt):
-            if json_file and figures:
-                write_json(json_file, figures)
-                print(f"stopped during {label}; wrote the figures of {', '.join(figures)} to {json_file}", file=sys.stderr)
+            runs[label], figures[label] = _simulate(system, algorithm, None, quiet, None, 1, step_timeout, window, keep_rows=True)
+        except (CosimError, Interrupted):
+            if json_path and figures:
+                write_json(json_path, figures)
+                print(f"stopped during {label}; wrote the figures of {', '.join(figures)} to {json_path}", file=sys.stderr)
+            if plots_path:
+                print(f"stopped during {label}; no figures written to {plots_path} (they need all three laws)", file=sys.stderr)
             raise
-        figures[label] = _figures(runs[label], horizon)
-    print(comparison_table(figures, horizon))
+    print(comparison_table(figures, window))
     print(chattering_summary(figures))
-    if json_file:
-        write_json(json_file, figures)
-        print(f"wrote {json_file}")
-    if plots:
+    if json_path:
+        write_json(json_path, figures)
+        print(f"wrote {json_path}")
+    if plots_path:
         from .plots import write_figures
 
-        for path in write_figures(runs, plots):
+        for path in write_figures(runs, plots_path):
             print(f"wrote {path}")
     return 0
 
@@ -358,7 +379,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--controller", choices=CONTROLLERS + ("all",), default="all")
     p.add_argument("--stop-time", type=_positive_float("--stop-time"), default=10.0, help="s (default 10)")
     p.add_argument("--step", type=_positive_float("--step"), default=1e-3, help="sampling period, s (default 1e-3)")
-    p.add_argument("--horizon", type=_positive_float("--horizon"), default=2.0, help="IAE/ITAE horizon, s (default 2)")
+    p.add_argument("--horizon", type=_positive_float("--horizon"), help=HORIZON_HELP)
     p.add_argument("--json", dest="json_file", metavar="FILE", help="write the figures as JSON")
     p.set_defaults(execute=cmd_reference)
 
@@ -376,7 +397,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--output-interval", type=_positive_float("--output-interval"), help="record every H s (a multiple of --step)")
     p.add_argument("--record", action="append", default=[], metavar="PATTERN",
                    help="record only outputs matching instance.variable patterns, e.g. 'plant.*' (repeatable)")
-    p.add_argument("--horizon", type=_positive_float("--horizon"), default=2.0, help="IAE/ITAE horizon, s (default 2)")
+    p.add_argument("--horizon", type=_positive_float("--horizon"), help=HORIZON_HELP)
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     _step_timeout(p)
     _fmu_dir(p)
@@ -395,7 +416,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("compare", help="co-simulate the three laws: Table 3, chattering, figures 4-13")
     _time_grid(p)
     _overrides(p)
-    p.add_argument("--horizon", type=_positive_float("--horizon"), default=2.0, help="IAE/ITAE horizon, s (default 2)")
+    p.add_argument("--horizon", type=_positive_float("--horizon"), help=HORIZON_HELP)
     p.add_argument("--json", dest="json_file", metavar="FILE", help="write the figures as JSON (same shape as cosim reference --json)")
     p.add_argument("--plots", metavar="DIR", help="write PNG figures matching the paper's figures 4-13 into DIR")
     p.add_argument("--algorithm", choices=("gauss-seidel", "jacobi"), default="gauss-seidel")
@@ -428,14 +449,20 @@ def main(argv: list[str] | None = None) -> int:
     args = vars(build_parser().parse_args(argv))
     execute = args.pop("execute")
     args.pop("command")
+    from .supervise import Interrupted
+
     try:
-        return execute(**args)
+        with SIGNALS:
+            return execute(**args)
+    except Interrupted as exc:
+        print(f"cosim: {exc}", file=sys.stderr)
+        return exc.code
     except CosimError as exc:
         print(f"cosim: error: {exc}", file=sys.stderr)
         return 1
     except KeyboardInterrupt as exc:
         print(f"cosim: {str(exc) or 'interrupted'}", file=sys.stderr)  # the exception itself is always true
-        return 130
+        return SIGNALS.exit_code if SIGNALS.received else 130
     except OSError as exc:
         print(f"cosim: error: {exc}", file=sys.stderr)
         return 1

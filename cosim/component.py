@@ -3,18 +3,33 @@ every FMI call passing through one choke point that turns a bad status into an F
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
+from enum import IntEnum
 from pathlib import Path
 
 from fmpy import read_model_description
 from fmpy.fmi1 import FMICallException, calloc, free
 from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
-                       fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, fmi2Error, fmi2Fatal,
-                       fmi2LastSuccessfulTime, fmi2Terminated)
+                       fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, fmi2LastSuccessfulTime, fmi2Terminated)
 
 from .archive import extract_archive, parse_xml, remove_temporary, temporary_folder
 from .errors import ConfigurationError, FMUError, UsageError
 
-STATUS = ["fmi2OK", "fmi2Warning", "fmi2Discard", "fmi2Error", "fmi2Fatal", "fmi2Pending"]
+
+
+class Status(IntEnum):
+    """fmi2Status: what an FMI function returned."""
+
+    OK = 0
+    WARNING = 1
+    DISCARD = 2
+    ERROR = 3
+    FATAL = 4
+    PENDING = 5
+
+    @property
+    def label(self) -> str:
+        """The standard's name: "fmi2OK", "fmi2Discard", ..."""
+        return "fmi2" + self.name.capitalize()
 
 
 @dataclass(frozen=True)
@@ -68,7 +83,7 @@ class Component:
         self.time = 0.0
         self.fmu = FMU2Slave(guid=self.md.guid, unzipDirectory=self.unzip_dir,
                              modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName=instance)
-        self.failed = None  # None, "fmi2Error" or "fmi2Fatal": what the standard still allows depends on it
+        self.failed: Status | None = None  # None, ERROR or FATAL: what the standard still allows depends on it
         self.messages: list[tuple[int, str]] = []
         self.errors_logged = 0
         self._callbacks = fmi2CallbackFunctions()
@@ -78,13 +93,13 @@ class Component:
 
     def _on_log(self, env, instance, status, category, message) -> None:
         self.messages.append((status, message.decode("utf-8", "replace")))
-        if status >= fmi2Error:
+        if status >= Status.ERROR:
             self.errors_logged += 1
 
     def _last_problem(self) -> str:
         """The FMU's own explanation: its last error-level message, else its last warning or worse,
         on one line (pythonfmu's fatal messages only say that a Python call failed)."""
-        errors = [m for s, m in self.messages if s == 3] or [m for s, m in self.messages if s >= 1]
+        errors = [m for s, m in self.messages if s == Status.ERROR] or [m for s, m in self.messages if s >= Status.WARNING]
         return " ".join(errors[-1].split()) if errors else ""
 
     def variable(self, name: str) -> Variable:
@@ -103,9 +118,10 @@ class Component:
 
     def status_error(self, function: str, status: int) -> FMUError:
         """The FMUError for ``function`` returning ``status``; remembers an fmi2Error/fmi2Fatal."""
-        if status >= fmi2Error:
-            self.failed = max(self.failed or "", STATUS[status])  # "fmi2Fatal" > "fmi2Error"
-        return FMUError(self.instance, function, self.time, STATUS[status], self._last_problem())
+        status = Status(status)
+        if status >= Status.ERROR:
+            self.failed = max(self.failed or status, status)  # FATAL outranks ERROR
+        return FMUError(self.instance, function, self.time, status.label, self._last_problem())
 
     def call(self, function: str, *args):
         """Call fmpy's wrapper of ``function``; a bad status becomes an FMUError."""
@@ -114,7 +130,7 @@ class Component:
         except FMICallException as exc:
             raise self.status_error("fmi2" + function[0].upper() + function[1:], exc.status) from None
         except OSError as exc:
-            self.failed = STATUS[fmi2Fatal]
+            self.failed = Status.FATAL
             raise FMUError(self.instance, function, self.time, "a crash", str(exc)) from None
 
     def discard_details(self) -> tuple[bool, float | None]:
@@ -143,11 +159,6 @@ class Component:
         setter = {"Real": "setReal", "Integer": "setInteger", "Boolean": "setBoolean", "String": "setString"}[v.type]
         self.call(setter, [v.value_reference], [value])
 
-    def get_value(self, name: str):
-        v = self.variable(name)
-        getter = {"Real": "getReal", "Integer": "getInteger", "Boolean": "getBoolean", "String": "getString"}[v.type]
-        return self.call(getter, [v.value_reference])[0]
-
     def free(self) -> None:
         """Terminate and free, as far as the standard allows: nothing after fmi2Fatal (the
         instance is gone; pythonfmu has already released it), no terminate after fmi2Error.
@@ -155,7 +166,7 @@ class Component:
         try:
             if self._instantiated:
                 self._instantiated = False
-                if self.failed == STATUS[fmi2Fatal]:
+                if self.failed == Status.FATAL:
                     return
                 if self.failed is None:
                     try:

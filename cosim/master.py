@@ -6,69 +6,96 @@ At each communication point t_k = t0 + k*h (k an integer, so the stop time is hi
                 output is read only after the inputs it depends on were set;
   jacobi:       every connected output is read first, then every input is set;
 then the outputs are recorded and every component steps from t_k to t_k+1.
+
+A run, in order: the components are instantiated (setup), the overrides set and initialization
+ended (initialize); every observer's ``started``; the steps, handing the recorded rows to each
+observer's ``rows`` in blocks; every observer's ``finished`` however the run ended (terminate,
+free).  The master raises and returns: it installs no signal handler and never ends the process.
+``stop()``, from a signal handler or another thread, ends a run cooperatively between two steps.
 """
 from __future__ import annotations
 
-import contextlib
 import fnmatch
 import math
-import os
-import signal
-import sys
-import threading
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
-from . import archive, plan
-from .component import Component
-from .errors import ConfigurationError, CosimError, FMUError, UsageError
+from . import plan
+from .component import Component, Status
+from .errors import ConfigurationError, FMUError, UsageError
 from .ordering import order_connections
 from .system import Connection, System
 
 ALGORITHMS = ("gauss-seidel", "jacobi")
+BLOCK = 1024  # rows handed to the observers at a time
 
 
-def step_count(start: float, stop: float, step: float, round_stop: bool = False) -> int:
+def step_count(start: float, stop: float, step: float) -> int:
+    """The number of communication steps from ``start`` to ``stop``: a whole number, at least 1."""
     if not (math.isfinite(step) and step > 0.0):
         raise UsageError(f"communication step {step!r} must be a finite number > 0")
     if not (math.isfinite(stop) and stop > start):
         raise UsageError(f"stop time {stop!r} must be a finite number after the start time {start!r}")
     n = round((stop - start) / step)
-    if not round_stop and abs(start + n * step - stop) > 1e-9 * max(1.0, abs(stop)):
+    if n < 1 or abs(start + n * step - stop) > 1e-9 * max(1.0, abs(stop)):
         raise UsageError(f"stop time {stop!r} is not a whole number of steps of {step!r} from {start!r}")
-    return max(n, 1)
+    return n
 
 
 @dataclass
 class Result:
-    """Recorded samples: ``time`` and one list per column name "instance.variable"."""
+    """What a run recorded: ``columns`` ("time", then "instance.variable"), ``rows`` (one tuple
+    per communication point, when the run keeps them), ``count`` rows recorded in all."""
 
     columns: list[str]
-    rows: list[tuple]  # one tuple per recorded communication point: (time, value, ...)
+    rows: list[tuple] = field(default_factory=list)
+    count: int = 0
+    last_time: float | None = None  # the time of the last recorded row
     stopped: str | None = None  # why the run ended early, if it did
     terminated: bool = False  # it ended early because an FMU asked to terminate (not an error)
+    stop_requested: bool = False  # it ended early because stop() was called
 
-    def column(self, name: str) -> list[float]:
+    def column(self, name: str) -> list:
         j = self.columns.index(name)
         return [row[j] for row in self.rows]
 
 
+class Observer:
+    """Watches a run; override what you need.  ``rows`` receives each block of recorded rows
+    (tuples: time, then the columns' values), in time order, every row exactly once; ``finished``
+    comes once, after the last block, whether the run ended normally, early or with an error."""
+
+    def started(self, columns: list[str], steps: int, start_time: float, step: float) -> None:
+        pass
+
+    def rows(self, block: list[tuple]) -> None:
+        pass
+
+    def finished(self, result: Result) -> None:
+        pass
+
+
 class Master:
-    """``step_timeout``: a wall-clock limit in seconds for one fmi2DoStep.  A call into an FMU
-    cannot be abandoned, so when the limit passes, a watchdog thread hands the rows recorded so far
-    and the fault to ``on_timeout``, removes the temporary folders and ends the process (exit code
-    124): no hang, nothing lost, nothing left behind."""
+    """The master of ``system``: its FMUs loaded and its connections checked on construction
+    (nothing is instantiated until ``run``).
+
+    ``algorithm``: "gauss-seidel" or "jacobi".  ``record``: what to record (default every output;
+    see ``_recorded``).  ``watch_steps``: keep ``running`` up to date, (instance, t, monotonic
+    start) of the fmi2DoStep under way or None, for a watchdog in another thread.
+    """
 
     def __init__(self, system: System, algorithm: str = "gauss-seidel", record: list[str] | None = None,
-                 step_timeout: float | None = None, on_timeout=None):
+                 watch_steps: bool = False):
         if algorithm not in ALGORITHMS:
             raise UsageError(f"algorithm {algorithm!r} is not one of {', '.join(ALGORITHMS)}")
-        if step_timeout is not None and not (math.isfinite(step_timeout) and step_timeout > 0):
-            raise UsageError(f"step timeout {step_timeout!r} must be a finite number of seconds > 0")
         self.system = system
         self.algorithm = algorithm
-        self.step_timeout = step_timeout
-        self.on_timeout = on_timeout or _report_timeout
+        self.watch_steps = watch_steps
+        self.running: tuple | None = None
+        self.result: Result | None = None
+        self._stop: list[str] = []
+        self._pending: list[tuple] = []
+        self._observers: list[Observer] = []
         self.components: dict[str, Component] = {}
         try:
             for name, path in system.components.items():
@@ -81,6 +108,15 @@ class Master:
         except BaseException:
             self.close()
             raise
+
+    @property
+    def columns(self) -> list[str]:
+        return ["time"] + [ref for ref, _, _ in self.recorded]
+
+    def stop(self, reason: str = "stopped") -> None:
+        """End the run under way after the step in progress (its row is recorded); safe to call
+        from a signal handler or another thread.  ``run`` then returns with ``stopped`` set."""
+        self._stop.append(reason)
 
     def _endpoint(self, ref: str):
         instance, variable = Connection.split(ref)
@@ -129,10 +165,12 @@ class Master:
             chosen.update((item[0], item) for item in matches)
         return list(chosen.values())
 
-    def run(self, round_stop: bool = False, progress=None) -> Result:
+    def initialize(self) -> int:
+        """Instantiate every component, set the overrides and end initialization; returns the
+        number of steps of the run.  The checks a run makes before its first step, the FMUs' own
+        domain checks of the overrides included."""
         s = self.system
-        n = step_count(s.start_time, s.stop_time, s.step, round_stop)
-        result = Result(columns=["time"] + [ref for ref, _, _ in self.recorded], rows=[])
+        n = step_count(s.start_time, s.stop_time, s.step)
         for comp in self.components.values():
             comp.instantiate(s.start_time, s.start_time + n * s.step)
         for ref, value in s.parameters.items():
@@ -140,37 +178,65 @@ class Master:
             comp.set_value(var.name, value)
         for comp in self.components.values():
             comp.call("exitInitializationMode")
-        plan.bind(self._ops)
-        interrupted: list = []
-        watch = [math.inf, None]  # deadline of the step under way, and which step it is
-        with _sigint_sets(interrupted), _Watchdog(self, watch, result):
-            try:
-                self._loop(s.start_time, s.step, n, result, progress, interrupted, watch if self.step_timeout else None)
-            except (CosimError, KeyboardInterrupt) as exc:
+        return n
+
+    def run(self, observers: list[Observer] = (), keep_rows: bool = True) -> Result:
+        """Initialize, step to the stop time and return the Result; ``keep_rows=False`` keeps no
+        rows in memory (the observers get them).  A fault raises FMUError after the observers
+        had every row recorded before it and their ``finished``; ``master.result`` holds the
+        result so far in any case."""
+        s = self.system
+        self._stop.clear()
+        self.result = result = Result(columns=self.columns)
+        self._observers = list(observers) + ([_Keep(result)] if keep_rows else [])
+        try:
+            n = self.initialize()
+            plan.bind(self._ops)
+            for observer in self._observers:
+                observer.started(result.columns, n, s.start_time, s.step)
+            self._loop(s.start_time, s.step, n, result)
+        except BaseException as exc:
+            if result.stopped is None:
                 result.stopped = str(exc) or type(exc).__name__
-                exc.partial_result = result
-                raise
+            raise
+        finally:
+            self.deliver()
+            self.running = None
+            for observer in self._observers:
+                observer.finished(result)
         return result
 
-    def _loop(self, t0: float, h: float, n: int, result: Result, progress, interrupted: list, watch) -> None:
+    def deliver(self) -> None:
+        """Hand the rows recorded since the last block to the observers (the loop does it every
+        BLOCK rows and at the end; a watchdog may do it while a step hangs)."""
+        block, self._pending = self._pending, []
+        if block:
+            self.result.count += len(block)
+            self.result.last_time = block[-1][0]
+            for observer in self._observers:
+                observer.rows(block)
+
+    def _loop(self, t0: float, h: float, n: int, result: Result) -> None:
         """The hot loop: the plan's batched calls, then the steps.  A status other than fmi2OK or
-        fmi2Warning leaves it for _failed, which names the fault; Ctrl-C (``interrupted``) ends it
-        between two steps; ``watch`` (with a step timeout) holds the running step's deadline."""
-        limit = self.step_timeout
+        fmi2Warning leaves it for _failed, which names the fault; stop() ends it between two
+        steps; with ``watch_steps``, ``running`` names the step under way."""
         program = [(isinstance(op, plan.Get), *op.call, op.slot if isinstance(op, plan.Get) else op.slots, op)
                    for op in self._ops]
         steppers = [(comp, comp.fmu.dll.fmi2DoStep, comp.fmu.component) for comp in self.components.values()]
         slots = [0.0] * self._slot_count
         record = self._record_slots
-        everything = record == list(range(self._slot_count))
-        rows = result.rows
+        whole_row = record == list(range(self._slot_count))
+        pending = self._pending
+        stop = self._stop
+        watch = self.watch_steps
         finite = plan.finite
+        monotonic = time.monotonic
         for k in range(n + 1):
             t = t0 + k * h
             for is_get, f, c, vrs, m, values, where, op in program:
                 if is_get:
                     status = f(c, vrs, m, values)
-                    if status > 1:
+                    if status > Status.WARNING:
                         self._failed(op.comp, f"fmi2Get{op.type}", status, t)
                     got = values[:]
                     if op.type == "Real" and not finite(got):
@@ -180,23 +246,25 @@ class Master:
                 else:
                     values[:] = [slots[i] for i in where]
                     status = f(c, vrs, m, values)
-                    if status > 1:
+                    if status > Status.WARNING:
                         self._failed(op.comp, f"fmi2Set{op.type}", status, t)
-            rows.append((t, *slots) if everything else (t, *[slots[i] for i in record]))  # tuples of floats: untracked by the GC
-            if interrupted:
-                raise KeyboardInterrupt(f"interrupted (SIGINT) at t = {t:.9g} s, after recording it")
+            pending.append((t, *slots) if whole_row else (t, *[slots[i] for i in record]))  # tuples of floats: untracked by the GC
+            if len(pending) >= BLOCK:
+                self.deliver()
+                pending = self._pending
+            if stop:
+                result.stopped = f"{stop[0]} at t = {t:.9g} s, after recording it"
+                result.stop_requested = True
+                return
             if k < n:
                 for comp, do_step, c in steppers:
-                    if watch is not None:
-                        watch[1] = (comp, t)
-                        watch[0] = time.monotonic() + limit
+                    if watch:
+                        self.running = (comp.instance, t, monotonic())
                     status = do_step(c, t, h, 1)
-                    if watch is not None:
-                        watch[0] = math.inf
-                    if status > 1 and not self._step_failed(comp, status, t, result):
+                    if watch:
+                        self.running = None
+                    if status > Status.WARNING and not self._step_failed(comp, status, t, result):
                         return
-            if progress:
-                progress(k, n)
 
     @staticmethod
     def _failed(comp: Component, function: str, status: int, t: float):
@@ -213,7 +281,7 @@ class Master:
         master without rollback cannot continue, so the run stops with an error."""
         comp.time = t
         exc = comp.status_error("fmi2DoStep", status)
-        if exc.status != "fmi2Discard":
+        if status != Status.DISCARD:
             raise exc
         terminate, last = comp.discard_details()
         where = f"; its last successful time is {last:.9g} s" if last is not None else ""
@@ -235,20 +303,6 @@ class Master:
         self.close()
 
 
-@contextlib.contextmanager
-def _sigint_sets(flag: list):
-    """During a run, Ctrl-C only raises a flag that the loop checks between steps: an exception
-    raised inside an FMU's own Python code would reach pythonfmu as a fatal error."""
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-    previous = signal.signal(signal.SIGINT, lambda signum, frame: flag.append(signum))
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGINT, previous)
-
-
 INT32 = (-(2**31), 2**31 - 1)  # fmi2Integer
 
 
@@ -267,40 +321,11 @@ def _type_rule(kind: str, value) -> str:
     return "" if isinstance(value, str) else "takes a string"
 
 
-class _Watchdog:
-    """With a step timeout: a thread that ends the process when one fmi2DoStep overruns it."""
+class _Keep(Observer):
+    """Keeps every row in ``result.rows``: what a run returns by default."""
 
-    def __init__(self, master: Master, watch: list, result: Result):
-        self.master, self.watch, self.result = master, watch, result
-        self.done = threading.Event()
-        self.thread = None
+    def __init__(self, result: Result):
+        self.extend = result.rows.extend
 
-    def __enter__(self):
-        if self.master.step_timeout is not None:
-            self.thread = threading.Thread(target=self._run, name="cosim-step-watchdog", daemon=True)
-            self.thread.start()
-        return self
-
-    def _run(self) -> None:
-        limit = self.master.step_timeout
-        while not self.done.wait(min(0.05, limit / 4)):
-            if time.monotonic() > self.watch[0]:
-                comp, t = self.watch[1]
-                fault = FMUError(comp.instance, "fmi2DoStep", t, "no return",
-                                 f"the step from t = {t:.9g} s did not return within --step-timeout {limit:g} s")
-                self.result.stopped = str(fault)
-                try:
-                    self.master.on_timeout(fault, self.result)
-                finally:
-                    archive.remove_all_temporary()
-                    sys.stderr.flush()
-                    os._exit(124)
-
-    def __exit__(self, *exc):
-        self.done.set()
-        if self.thread is not None:
-            self.thread.join()
-
-
-def _report_timeout(fault: FMUError, result: Result) -> None:
-    print(f"cosim: error: {fault}", file=sys.stderr)
+    def rows(self, block: list[tuple]) -> None:
+        self.extend(block)

@@ -7,8 +7,12 @@ from __future__ import annotations
 import sys
 import time
 
+from .master import Observer
 
-class Progress:
+
+class Progress(Observer):
+    """A master observer: the bar follows the blocks of rows the run hands over."""
+
     def __init__(self, enabled: bool = True, stream=None, delay: float = 0.5):
         self.stream = stream or sys.stderr
         self.enabled = enabled and self.stream.isatty()
@@ -17,6 +21,18 @@ class Progress:
         self._next_check = 0
         self._next_draw = self._start + delay
         self._drawn = False
+        self._k = -1
+        self._n = 0
+
+    def started(self, columns, steps, start_time, step) -> None:
+        self._n = steps
+
+    def rows(self, block) -> None:
+        self._k += len(block)
+        self.update(self._k, self._n)
+
+    def finished(self, result) -> None:
+        self.__exit__()
 
     def update(self, k: int, n: int) -> None:
         if not self.enabled or k < self._next_check:

@@ -3,16 +3,22 @@ from __future__ import annotations
 
 import json
 import os
-import tempfile
-from pathlib import Path
 
-from fmu_src.metrics import TABLE3
+import numpy as np
+
+from fmu_src.metrics import TABLE3, RunningFigures
+
+from .errors import UsageError
+from .files import write_text
+from .master import Observer
 
 
 def comparison_table(results: dict, horizon: float, tv_from: float = 0.5) -> str:
-    """``results`` maps controller -> joint -> {"IAE", "ITAE", "TV"}."""
+    """``results`` maps controller -> joint -> {"IAE", "ITAE", "TV"}.  The paper's values stand
+    beside them only over the paper's window, [0, 2] s."""
+    beside = "beside the paper's Table 3" if horizon == PAPER_HORIZON else f"(the paper's Table 3 is over [0, {PAPER_HORIZON:g}] s: not compared)"
     head = (
-        f"IAE and ITAE over [0, {horizon:g}] s beside the paper's Table 3; "
+        f"IAE and ITAE over [0, {horizon:g}] s {beside}; "
         f"TV = torque total variation per second after {tv_from:g} s\n"
         f"{'controller':<10} {'joint':<5} {'IAE':>9} {'paper':>9} {'diff':>8}"
         f" {'ITAE':>10} {'paper':>10} {'diff':>8} {'TV [N m/s]':>11}"
@@ -20,7 +26,7 @@ def comparison_table(results: dict, horizon: float, tv_from: float = 0.5) -> str
     lines = [head]
     for law, joints in results.items():
         for joint, fig in joints.items():
-            paper = TABLE3.get(law, {}).get(joint, {})
+            paper = TABLE3.get(law, {}).get(joint, {}) if horizon == PAPER_HORIZON else {}
             cells = []
             for key, width, prec in (("IAE", 9, 5), ("ITAE", 10, 6)):
                 ref = paper.get(key)
@@ -42,18 +48,46 @@ def chattering_summary(results: dict, reference: str = "APIDSM") -> str:
     return "\n".join(lines)
 
 
-def write_atomically(path: str | os.PathLike, text: str) -> None:
-    """Write ``text`` to ``path`` so that a reader sees the old file or the whole new one."""
-    path = Path(path)
-    fd, tmp = tempfile.mkstemp(dir=path.parent if str(path.parent) else ".", prefix=f".{path.name}.")
-    try:
-        with os.fdopen(fd, "w", newline="") as f:
-            f.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-
-
 def write_json(path: str | os.PathLike, results: dict) -> None:
-    write_atomically(path, json.dumps(results, indent=2) + "\n")
+    write_text(path, json.dumps(results, indent=2) + "\n")
+
+
+PAPER_HORIZON = 2.0
+"""The window of the paper's Table 3, [0, 2] s: its figures are compared over this one only."""
+
+ERROR_COLUMNS = ("controller.e[1]", "controller.e[2]")
+TORQUE_COLUMNS = ("controller.tau[1]", "controller.tau[2]")
+
+
+def horizon_for(given: float | None, start_time: float, stop_time: float) -> float:
+    """The IAE/ITAE horizon, one rule for every command: ``given`` if it lies within the run,
+    else a UsageError; by default the paper's 2 s, or the whole run when it is shorter."""
+    if given is None:
+        return min(PAPER_HORIZON, stop_time)
+    if given > stop_time + 1e-9 * max(1.0, abs(stop_time)) or given <= start_time:
+        raise UsageError(f"--horizon {given:g} must lie within the run, in ({start_time:g}, {stop_time:g}] s (the stop time)")
+    return given
+
+
+class ClosedLoopFigures(Observer):
+    """The paper's figures (IAE, ITAE over [0, horizon], TV) of a run that records the
+    controller's error and torque, computed as the rows stream past (constant memory)."""
+
+    def __init__(self, horizon: float):
+        self.running = RunningFigures(horizon)
+        self._columns = None
+
+    @staticmethod
+    def applies(columns: list[str]) -> bool:
+        return all(c in columns for c in ERROR_COLUMNS + TORQUE_COLUMNS)
+
+    def started(self, columns, steps, start_time, step) -> None:
+        index = columns.index
+        self._columns = [index(c) for c in ("time",) + ERROR_COLUMNS + TORQUE_COLUMNS]
+
+    def rows(self, block) -> None:
+        data = np.array(block, float)[:, self._columns]
+        self.running.add(data[:, 0], data[:, 1:3], data[:, 3:5])
+
+    def figures(self) -> dict:
+        return self.running.figures()

@@ -22,6 +22,7 @@ from fmpy import read_model_description
 
 from .archive import extract_archive, parse_xml, remove_temporary, temporary_folder
 from .errors import UsageError
+from .files import AtomicFile
 from .system import Connection, System
 
 NS = {
@@ -117,16 +118,10 @@ def write_ssp(system: System, out: str | Path, name: str = "system") -> Path:
             raise UsageError(f"two different FMUs are both named {Path(path).name!r}")
         files[entry] = Path(path).resolve()
         sources[instance] = entry
-    partial = out.with_name(f".{out.name}.partial")
-    try:
-        with zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as z:
-            z.writestr(SSD, ssd_text(system, sources, name))
-            for entry, path in files.items():
-                z.write(path, entry)
-        partial.replace(out)
-    except BaseException:
-        partial.unlink(missing_ok=True)
-        raise
+    with AtomicFile(out, binary=True) as partial, zipfile.ZipFile(partial.file, "w", zipfile.ZIP_DEFLATED) as z:
+        z.writestr(SSD, ssd_text(system, sources, name))
+        for entry, path in files.items():
+            z.write(path, entry)
     return out
 
 

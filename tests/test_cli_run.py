@@ -75,7 +75,7 @@ def test_record_patterns_choose_the_columns(fmus, tmp_path):
         (["run", "x.ssp", "--controller", "itsm"], "a SYSTEM file brings its own"),
         (["run", "--record", "plant.nope*"], "matches no output"),
         (["export", "--out", "x.zip"], "must end in .ssp"),
-        (["compare", "--stop-time", "1", "--horizon", "2"], "--horizon 2 must not exceed"),
+        (["compare", "--stop-time", "1", "--horizon", "2"], "--horizon 2 must lie within the run, in (0, 1] s"),
     ],
 )
 def test_more_user_errors_are_one_line(fmus, tmp_path, args, words):

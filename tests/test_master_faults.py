@@ -21,10 +21,11 @@ def faulty_system(toy_fmus, mode, fault_time=0.3):
 
 
 def run_until_fault(system):
+    """The FMUError a run of ``system`` ends in, and the master's result so far."""
     with Master(system) as master:
         with pytest.raises(FMUError) as info:
             master.run()
-    return info.value
+    return info.value, master.result
 
 
 @pytest.mark.parametrize(
@@ -37,16 +38,16 @@ def run_until_fault(system):
 )
 def test_a_fault_is_named_and_the_recorded_rows_are_kept(toy_fmus, mode, function, status, words, tmp_path, monkeypatch):
     monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))  # the FMUs are extracted here, and removed
-    exc = run_until_fault(faulty_system(toy_fmus, mode))
+    exc, partial = run_until_fault(faulty_system(toy_fmus, mode))
     assert list(tmp_path.iterdir()) == []
     assert (exc.instance, exc.function, exc.status) == ("bad", function, status)
     assert math.isclose(exc.time, 0.3, abs_tol=1e-12)
     assert words in str(exc) and "'bad'" in str(exc) and "t = 0.3" in str(exc)
-    rows = exc.partial_result.rows
+    rows = partial.rows
     last = 0.2 if mode == 2 else 0.3  # a NaN output is caught while sampling t = 0.3
     assert [round(r[0], 12) for r in rows] == [round(0.1 * k, 12) for k in range(round(last / 0.1) + 1)]
     assert all(math.isfinite(x) for row in rows for x in row)
-    assert exc.partial_result.stopped == str(exc)
+    assert partial.stopped == str(exc) and partial.count == len(rows) and partial.last_time == rows[-1][0]
 
 
 def test_after_fmi2Fatal_the_master_calls_nothing_more_and_the_process_lives_on(toy_fmus):
@@ -76,10 +77,10 @@ def test_a_discard_without_terminated_stops_the_run_with_an_error(toy_fmus, monk
     from cosim.component import Component
 
     monkeypatch.setattr(Component, "discard_details", lambda self: (False, 0.3))
-    exc = run_until_fault(faulty_system(toy_fmus, 3))
+    exc, partial = run_until_fault(faulty_system(toy_fmus, 3))
     assert (exc.instance, exc.function, exc.status) == ("bad", "fmi2DoStep", "fmi2Discard")
     assert "last successful time is 0.3 s" in str(exc) and "cannot repeat the step" in str(exc)
-    assert round(exc.partial_result.rows[-1][0], 12) == 0.3
+    assert round(partial.rows[-1][0], 12) == 0.3
 
 
 def test_a_refused_step_with_an_error_logged_is_not_a_normal_end(tmp_path):
@@ -89,7 +90,7 @@ def test_a_refused_step_with_an_error_logged_is_not_a_normal_end(tmp_path):
 
     bare = build_fmu("TwoLinkArm", tmp_path, shim=None)
     system = System(components={"arm": str(bare)}, connections=[], parameters={"arm.m1": -1.0}, stop_time=0.01, step=1e-3)
-    exc = run_until_fault(system)
+    exc, _ = run_until_fault(system)
     assert (exc.function, exc.status) == ("fmi2DoStep", "fmi2Discard") and "parameter m1 = -1.0" in str(exc)
 
 
@@ -101,6 +102,6 @@ def test_after_fmi2Fatal_the_master_calls_nothing_more_on_that_instance(toy_fmus
     for name in ("terminate", "freeInstance"):
         original = getattr(FMU2Slave, name)
         monkeypatch.setattr(FMU2Slave, name, lambda self, *a, _f=original, _n=name: (calls.append((self.instanceName, _n)), _f(self, *a))[1])
-    exc = run_until_fault(faulty_system(toy_fmus, 1))
+    exc, _ = run_until_fault(faulty_system(toy_fmus, 1))
     assert exc.status == "fmi2Fatal"
     assert ("clock", "freeInstance") in calls and not [c for c in calls if c[0] == "bad"], calls
