@@ -267,21 +267,22 @@ def cmd_compare(stop_time: float | None, step: float | None, set_: list[str], ho
     json_path = check_writable(json_file, "--json") if json_file else None
     plots_path = check_folder(plots, "--plots") if plots else None
     runs, figures = {}, {}
-    for controller in CONTROLLERS:
-        system = _configure(_paper_system(controller, fmu_dir), stop_time, step, set_)
-        window = horizon_for(horizon, system.start_time, system.stop_time)
-        label = _law_label(system)
-        if not quiet:
-            print(f"co-simulating {label} ...", file=sys.stderr)
-        try:
+    label = None
+    try:
+        for controller in CONTROLLERS:
+            label = CONTROLLER_FMUS[controller][: -len("Controller")]
+            system = _configure(_paper_system(controller, fmu_dir), stop_time, step, set_)
+            window = horizon_for(horizon, system.start_time, system.stop_time)
+            if not quiet:
+                print(f"co-simulating {label} ...", file=sys.stderr)
             runs[label], figures[label] = _simulate(system, algorithm, None, quiet, None, 1, step_timeout, window, keep_rows=True)
-        except (CosimError, Interrupted):
-            if json_path and figures:
-                write_json(json_path, figures)
-                print(f"stopped during {label}; wrote the figures of {', '.join(figures)} to {json_path}", file=sys.stderr)
-            if plots_path:
-                print(f"stopped during {label}; no figures written to {plots_path} (they need all three laws)", file=sys.stderr)
-            raise
+    except (CosimError, Interrupted, KeyboardInterrupt):
+        if json_path and figures:
+            write_json(json_path, figures)
+            print(f"stopped during {label}; wrote the figures of {', '.join(figures)} to {json_path}", file=sys.stderr)
+        if plots_path:
+            print(f"stopped during {label}; no figures written to {plots_path} (they need all three laws)", file=sys.stderr)
+        raise
     print(comparison_table(figures, window))
     print(chattering_summary(figures))
     if json_path:
@@ -351,6 +352,7 @@ def cmd_robustness(samples: int, seed: int, workers: int | None, scheduler: str 
     from .report import write_json
     from .robustness import study, table, worst
 
+    json_path = check_writable(json_file, "--json") if json_file else None
     system = _paper_system("apidsm", fmu_dir)
     began = time.perf_counter()
     results = study(samples, seed, system.components["plant"], system.components["controller"], stop_time=stop_time,
@@ -364,9 +366,9 @@ def cmd_robustness(samples: int, seed: int, workers: int | None, scheduler: str 
     print(f"worst case: sample {w['index']}: " + ", ".join(f"{k.split('.', 1)[1]} = {v:.4g}" for k, v in w["draws"].items())
           + (f"; steady error {max(w['steady_error']):.3g} rad" if "steady_error" in w else "")
           + ("" if w["passed"] else f"; FAILED: {w['reason']}"))
-    if json_file:
-        write_json(json_file, {"seed": seed, "samples": results, "worst": w["index"], "passed": passed})
-        print(f"wrote {json_file}")
+    if json_path:
+        write_json(json_path, {"seed": seed, "samples": results, "worst": w["index"], "passed": passed})
+        print(f"wrote {json_path}")
     return 0 if passed == len(results) else 1
 
 
@@ -466,3 +468,7 @@ def main(argv: list[str] | None = None) -> int:
     except OSError as exc:
         print(f"cosim: error: {exc}", file=sys.stderr)
         return 1
+    finally:  # a signal can land between a temporary folder's creation and the code that owns it
+        from .archive import remove_all_temporary
+
+        remove_all_temporary()
