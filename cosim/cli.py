@@ -14,7 +14,7 @@ from pathlib import Path
 
 from .errors import CosimError, UsageError
 from .files import check_folder, check_writable
-from .fmus import ALL as OUR_FMUS, CONTROLLER_FMUS
+from .fmus import ALL as OUR_FMUS, CONTROLLER_FMUS, LABELS
 from .supervise import Signals
 
 SIGNALS = Signals()  # SIGINT and SIGTERM, for the whole command: they stop a run between two steps
@@ -140,13 +140,6 @@ def _interval_steps(output_interval: float | None, step: float) -> int:
     return interval
 
 
-def _law_label(system) -> str | None:
-    """The law of the paper's system ("APIDSM", ...), from the controller FMU's file name."""
-    path = system.components.get("controller")
-    stem = Path(path).stem if path else ""
-    return stem[: -len("Controller")] if stem.endswith("Controller") else None
-
-
 def _wrote(writer, partial: bool) -> None:
     if writer is None:
         return
@@ -216,9 +209,9 @@ def cmd_run(system: str | None, controller: str, stop_time: float | None, step: 
         interval = _interval_steps(output_interval, sysdef.step)
         window = horizon_for(horizon, sysdef.start_time, sysdef.stop_time)
         result, figures = _simulate(sysdef, algorithm, record or None, quiet, output_path, interval, step_timeout, window)
-        label = _law_label(sysdef)
     if figures is not None:
-        print(comparison_table({label or "controller": figures}, window))
+        label = LABELS[controller or "apidsm"] if system is None else "controller"  # a SYSTEM file's law is its own
+        print(comparison_table({label: figures}, window))
     else:
         outputs = len(result.columns) - 1
         print(f"ran {result.count - 1} steps to t = {result.last_time:g} s; {outputs} {'output' if outputs == 1 else 'outputs'} recorded")
@@ -259,6 +252,29 @@ def _fmu_dir(p) -> None:
     p.add_argument("--fmu-dir", default="dist", help="where the FMUs are (built there if missing; default dist/)")
 
 
+def _overrides_per_law(overrides: dict, fmu_dir: str) -> dict[str, dict]:
+    """{law: its overrides}: a controller override goes to the laws whose FMU has that variable
+    (a note names the others); one that no law has is refused before anything runs."""
+    from fmpy import read_model_description
+
+    _ensure_fmus(fmu_dir)
+    names = {law: {v.name for v in read_model_description(str(Path(fmu_dir) / f"{CONTROLLER_FMUS[law]}.fmu")).modelVariables}
+             for law in CONTROLLERS}
+    per_law = {law: {} for law in CONTROLLERS}
+    for ref, value in overrides.items():
+        instance, _, variable = ref.partition(".")
+        having = [law for law in CONTROLLERS if instance != "controller" or variable in names[law]]
+        if not having:
+            raise UsageError(f"--set {ref}: no law's controller has a variable {variable!r}")
+        if len(having) < len(CONTROLLERS):
+            lacking = [LABELS[law] for law in CONTROLLERS if law not in having]
+            print(f"note: --set {ref} applies to {', '.join(LABELS[law] for law in having)} only;"
+                  f" {', '.join(lacking)} {'has' if len(lacking) == 1 else 'have'} no variable {variable!r}", file=sys.stderr)
+        for law in having:
+            per_law[law][ref] = value
+    return per_law
+
+
 def cmd_compare(stop_time: float | None, step: float | None, set_: list[str], horizon: float | None, json_file: str | None,
                 plots: str | None, algorithm: str, fmu_dir: str, quiet: bool, step_timeout: float | None) -> int:
     from .report import chattering_summary, comparison_table, horizon_for, write_json
@@ -266,12 +282,14 @@ def cmd_compare(stop_time: float | None, step: float | None, set_: list[str], ho
 
     json_path = check_writable(json_file, "--json") if json_file else None
     plots_path = check_folder(plots, "--plots") if plots else None
+    per_law = _overrides_per_law(_parse_set(set_), fmu_dir)
     runs, figures = {}, {}
     label = None
     try:
         for controller in CONTROLLERS:
-            label = CONTROLLER_FMUS[controller][: -len("Controller")]
-            system = _configure(_paper_system(controller, fmu_dir), stop_time, step, set_)
+            label = LABELS[controller]
+            system = _configure(_paper_system(controller, fmu_dir), stop_time, step, [])
+            system.parameters.update(per_law[controller])
             window = horizon_for(horizon, system.start_time, system.stop_time)
             if not quiet:
                 print(f"co-simulating {label} ...", file=sys.stderr)
@@ -296,21 +314,26 @@ def cmd_compare(stop_time: float | None, step: float | None, set_: list[str], ho
     return 0
 
 
-def cmd_validate(fmus: list[str], fmu_dir: str) -> int:
+def _counted(n: int, noun: str) -> str:
+    return f"{n} {noun}{'' if n == 1 else 's'}"
+
+
+def cmd_validate(fmus: list[str], fmu_dir: str, strict: bool) -> int:
     from .validate import problems
 
     if not fmus:
         fmus = [str(p) for p in _ensure_fmus(fmu_dir)]
+        strict = True  # our own FMUs meet our recommendations too
     total = 0
     for path in fmus:
-        if not Path(path).is_file():
-            found = ["no such file"]
-        else:
-            found = problems(path)
-        total += len(found)
-        print(f"{path}: {'ok' if not found else f'{len(found)} problem(s)'}")
-        for problem in found:
-            print(f"  - {problem}")
+        errors, warnings = (["no such file"], []) if not Path(path).is_file() else problems(path)
+        total += len(errors) + (len(warnings) if strict else 0)
+        counts = [_counted(len(found), kind) for found, kind in ((errors, "error"), (warnings, "warning")) if found]
+        print(f"{path}: {', '.join(counts) or 'ok'}")
+        for error in errors:
+            print(f"  - error: {error}")
+        for warning in warnings:
+            print(f"  - warning: {warning}")
     return min(total, 125)
 
 
@@ -350,25 +373,36 @@ def cmd_robustness(samples: int, seed: int, workers: int | None, scheduler: str 
     import time
 
     from .report import write_json
-    from .robustness import study, table, worst
+    from .robustness import Stop, study, table, worst
+    from .supervise import Interrupted
 
     json_path = check_writable(json_file, "--json") if json_file else None
     system = _paper_system("apidsm", fmu_dir)
     began = time.perf_counter()
-    results = study(samples, seed, system.components["plant"], system.components["controller"], stop_time=stop_time,
-                    workers=workers, scheduler=scheduler)
+    stop = Stop()
+    SIGNALS.watch(stop)  # Ctrl-C: the samples under way finish, no other starts
+    try:
+        results = study(samples, seed, system.components["plant"], system.components["controller"], stop_time=stop_time,
+                        workers=workers, scheduler=scheduler, stop=stop)
+    finally:
+        SIGNALS.watch(None)
     elapsed = time.perf_counter() - began
-    print(table(results))
+    if results:
+        print(table(results))
     passed = sum(r["passed"] for r in results)
     where = f"on the dask scheduler {scheduler}" if scheduler else f"in {workers or os.cpu_count() or 1} processes"
     print(f"{passed} of {len(results)} samples passed (seed {seed}; {elapsed:.1f} s {where})")
-    w = worst(results)
-    print(f"worst case: sample {w['index']}: " + ", ".join(f"{k.split('.', 1)[1]} = {v:.4g}" for k, v in w["draws"].items())
-          + (f"; steady error {max(w['steady_error']):.3g} rad" if "steady_error" in w else "")
-          + ("" if w["passed"] else f"; FAILED: {w['reason']}"))
+    if results:
+        w = worst(results)
+        print(f"worst case: sample {w['index']}: " + ", ".join(f"{k.split('.', 1)[1]} = {v:.4g}" for k, v in w["draws"].items())
+              + (f"; steady error {max(w['steady_error']):.3g} rad" if "steady_error" in w else "")
+              + ("" if w["passed"] else f"; FAILED: {w['reason']}"))
     if json_path:
-        write_json(json_path, {"seed": seed, "samples": results, "worst": w["index"], "passed": passed})
-        print(f"wrote {json_path}")
+        write_json(json_path, {"seed": seed, "samples": results, "worst": w["index"] if results else None, "passed": passed,
+                               "complete": stop.reason is None})
+        print(f"wrote {json_path}" + ("" if stop.reason is None else f" ({len(results)} of {samples} samples)"))
+    if stop.reason:
+        raise Interrupted(f"{stop.reason} after {len(results)} of {samples} samples", SIGNALS.exit_code)
     return 0 if passed == len(results) else 1
 
 
@@ -405,8 +439,9 @@ def build_parser() -> argparse.ArgumentParser:
     _fmu_dir(p)
     p.set_defaults(execute=cmd_run)
 
-    p = sub.add_parser("validate", help="check FMUs: FMPy's validation plus ours; exit code = number of problems")
-    p.add_argument("fmus", nargs="*", metavar="FMU", help="FMU files (default: the four built ones in --fmu-dir)")
+    p = sub.add_parser("validate", help="check FMUs: FMPy's validation plus ours; exit code = number of errors")
+    p.add_argument("fmus", nargs="*", metavar="FMU", help="FMU files (default: the four built ones in --fmu-dir, with --strict)")
+    p.add_argument("--strict", action="store_true", help="count the warnings (our recommendations beyond the standard) as errors")
     _fmu_dir(p)
     p.set_defaults(execute=cmd_validate)
 
@@ -429,7 +464,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("robustness", help="APIDSM over random draws of the plant's uncertainty, in parallel")
     p.add_argument("--samples", type=_count("--samples"), default=20, help="number of draws (default 20)")
-    p.add_argument("--seed", type=int, default=0, help="seed of the draws (default 0); results depend only on it")
+    p.add_argument("--seed", type=_checked("--seed", int, "a whole number", "a whole number >= 0", lambda v: v >= 0), default=0,
+                   help="seed of the draws (default 0); results depend only on it")
     p.add_argument("--workers", type=_count("--workers"), help="parallel processes (default: one per core)")
     p.add_argument("--scheduler", metavar="ADDRESS", help="run on a dask.distributed cluster, e.g. tcp://10.0.0.5:8786")
     p.add_argument("--stop-time", type=_positive_float("--stop-time"), default=10.0, help="s (default 10, at least 10)")
@@ -465,6 +501,9 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt as exc:
         print(f"cosim: {str(exc) or 'interrupted'}", file=sys.stderr)  # the exception itself is always true
         return SIGNALS.exit_code if SIGNALS.received else 130
+    except BrokenPipeError:  # the reader went away (cosim ... | head): nothing more to say
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 141
     except OSError as exc:
         print(f"cosim: error: {exc}", file=sys.stderr)
         return 1

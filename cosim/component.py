@@ -2,6 +2,7 @@
 every FMI call passing through one choke point that turns a bad status into an FMUError."""
 from __future__ import annotations
 
+import difflib
 from dataclasses import dataclass, replace
 from enum import IntEnum
 from pathlib import Path
@@ -106,7 +107,9 @@ class Component:
         try:
             return self.variables[name]
         except KeyError:
-            raise ConfigurationError(f"instance {self.instance!r} has no variable {name!r}") from None
+            near = difflib.get_close_matches(name, self.variables, n=3)
+            hint = f"; did you mean {' or '.join(repr(n) for n in near)}?" if near else ""
+            raise ConfigurationError(f"instance {self.instance!r} has no variable {name!r}{hint}") from None
 
     @property
     def inputs(self):

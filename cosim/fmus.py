@@ -11,3 +11,4 @@ SOURCES = {  # model identifier: (package of the slave script, modules whose doc
     "ANFTSMController": ("controller_fmu", ("fmu_src.anftsm",)),
 }
 ALL = tuple(SOURCES)
+LABELS = {law: name[: -len("Controller")] for law, name in CONTROLLER_FMUS.items()}  # as the paper names them: "APIDSM"

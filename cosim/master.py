@@ -142,7 +142,10 @@ class Master:
         for ref, value in self.system.parameters.items():
             comp, var = self._endpoint(ref)
             if var.causality not in ("parameter", "input") or var.variability == "constant":
-                raise ConfigurationError(f"cannot set {ref!r}: causality {var.causality!r}, variability {var.variability!r}")
+                raise ConfigurationError(f"cannot set {ref!r}: causality {var.causality!r}, variability {var.variability!r}"
+                                         " (only parameters and unconnected inputs can be set)")
+            if ref in fed:
+                raise ConfigurationError(f"cannot set {ref!r}: it is an input connected to {fed[ref]!r}, which sets it at every step")
             rule = _type_rule(var.type, value)
             if rule:
                 raise UsageError(f"cannot set {ref!r} to {value!r}: {var.type} {ref!r} {rule}")

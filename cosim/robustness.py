@@ -21,8 +21,9 @@ import atexit
 import hashlib
 import os
 import shutil
+import signal
 import tempfile
-from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from multiprocessing import get_context
 from pathlib import Path
 
@@ -107,9 +108,25 @@ def run_sample(task: dict, bundle: dict) -> dict:
     return {**out, "passed": not reasons, "reason": "; ".join(reasons)}
 
 
+class Stop:
+    """A study's cooperative stop: ``stop(reason)`` (from a signal handler, say) lets the samples
+    under way finish, starts no other, and the study returns the finished ones."""
+
+    def __init__(self):
+        self.reason: str | None = None
+
+    def stop(self, reason: str = "stopped") -> None:
+        self.reason = self.reason or reason
+
+
+def _ignore_signals() -> None:
+    """In a worker: Ctrl-C reaches the whole process group; the parent alone decides."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
 def study(samples: int, seed: int, plant_fmu: str, controller_fmu: str, stop_time: float = 10.0, step: float = 1e-3,
-          workers: int | None = None, scheduler: str | None = None) -> list[dict]:
-    """Every sample's result, in index order."""
+          workers: int | None = None, scheduler: str | None = None, stop: Stop | None = None) -> list[dict]:
+    """Every sample's result, in index order; after ``stop.stop()``, the samples finished by then."""
     from fmpy import read_model_description
 
     from fmu_src.trajectory import paper_reference
@@ -129,11 +146,27 @@ def study(samples: int, seed: int, plant_fmu: str, controller_fmu: str, stop_tim
     if scheduler:
         return _on_dask(scheduler, tasks, plant_fmu, controller_fmu)
     bundle = {"plant": plant_fmu, "controller": controller_fmu}
+    stop = stop or Stop()
     workers = workers or os.cpu_count() or 1
     if workers == 1:
-        return [run_sample(task, bundle) for task in tasks]
-    with ProcessPoolExecutor(max_workers=min(workers, samples), mp_context=get_context("spawn")) as pool:
-        return list(pool.map(run_sample, tasks, [bundle] * len(tasks)))
+        results = []
+        for task in tasks:
+            if stop.reason:
+                break
+            results.append(run_sample(task, bundle))
+        return results
+    results = []
+    with ProcessPoolExecutor(max_workers=min(workers, samples), mp_context=get_context("spawn"), initializer=_ignore_signals) as pool:
+        pending = {pool.submit(run_sample, task, bundle) for task in tasks}
+        while pending:
+            done, pending = wait(pending, timeout=0.2, return_when=FIRST_COMPLETED)
+            results += [f.result() for f in done]
+            if stop.reason:
+                for future in pending:
+                    future.cancel()
+                results += [f.result() for f in wait(pending)[0] if not f.cancelled()]
+                break
+    return sorted(results, key=lambda r: r["index"])
 
 
 def _on_dask(scheduler: str, tasks: list[dict], plant_fmu: str, controller_fmu: str) -> list[dict]:

@@ -1,10 +1,14 @@
-"""`cosim validate`: FMPy's checks of an FMU plus ours.
+"""`cosim validate`: FMPy's checks of an FMU plus ours, in two kinds.
 
-Ours are what an importer of a co-simulation FMU relies on beyond the schema: a safe archive,
-output dependencies stated (without them every input is assumed to feed every output and a
-plant-controller pair looks like an algebraic loop), a description on every variable, units
-that are defined, a DefaultExperiment, and - run, not read - that the FMU instantiates,
-initializes, steps, and, where it claims canGetAndSetFMUstate, restores a saved state exactly.
+Errors break the FMI standard or make the FMU unusable: an unsafe archive or XML, what FMPy's
+validator finds (schema, units that are not defined, ...), not a co-simulation FMU, and - run,
+not read - an FMU that does not instantiate, initialize or step, or that claims
+canGetAndSetFMUstate and does not restore a saved state exactly.
+
+Warnings are what we recommend and the standard allows: output dependencies stated (without them
+an importer assumes every input feeds every output, and a plant-controller pair looks like an
+algebraic loop), a description on every variable, a DefaultExperiment with a stepSize.  Our own
+FMUs are held to both (``--strict``).
 """
 from __future__ import annotations
 
@@ -17,7 +21,7 @@ from .archive import extract_archive, parse_xml, remove_temporary, temporary_fol
 from .errors import CosimError
 
 
-def static_problems(path: str | Path) -> list[str]:
+def static_errors(path: str | Path) -> list[str]:
     work = temporary_folder("cosim-validate-")
     try:  # untrusted: a safe archive and XML without DTD or entities before FMPy reads it
         extract_archive(path, work, required="modelDescription.xml")
@@ -26,28 +30,35 @@ def static_problems(path: str | Path) -> list[str]:
         return [str(exc)]
     finally:
         remove_temporary(work)
-    problems = list(validate_fmu(str(path)))
-    if problems:
-        return problems
+    errors = list(validate_fmu(str(path)))
+    if errors:
+        return errors
     md = read_model_description(str(path))
     if md.coSimulation is None:
-        problems.append("not a co-simulation FMU")
-    for u in md.outputs:
-        if u.dependencies is None:
-            problems.append(f"output {u.variable.name!r} declares no dependencies: importers will assume it depends on every input")
-    for v in md.modelVariables:
-        if not v.description:
-            problems.append(f"variable {v.name!r} has no description")
+        errors.append("not a co-simulation FMU")
     defined = {u.name for u in md.unitDefinitions}
     for v in md.modelVariables:
         if v.unit and v.unit not in defined:
-            problems.append(f"variable {v.name!r}: unit {v.unit!r} is not in UnitDefinitions")
+            errors.append(f"variable {v.name!r}: unit {v.unit!r} is not in UnitDefinitions")
+    return errors
+
+
+def warnings(path: str | Path) -> list[str]:
+    """What we recommend beyond the standard (read an FMU without static errors only)."""
+    md = read_model_description(str(path))
+    found = []
+    for u in md.outputs:
+        if u.dependencies is None:
+            found.append(f"output {u.variable.name!r} declares no dependencies: importers will assume it depends on every input")
+    for v in md.modelVariables:
+        if not v.description:
+            found.append(f"variable {v.name!r} has no description")
     if md.defaultExperiment is None or md.defaultExperiment.stepSize is None:
-        problems.append("no DefaultExperiment with a stepSize")
-    return problems
+        found.append("no DefaultExperiment with a stepSize")
+    return found
 
 
-def dynamic_problems(path: str | Path, steps: int = 10) -> list[str]:
+def dynamic_errors(path: str | Path, steps: int = 10) -> list[str]:
     """Instantiate, initialize with the start values, step; check a saved state restores exactly."""
     from .component import Component
 
@@ -86,6 +97,9 @@ def _run(comp, outputs, start: int, stop: int, step: float) -> list[float]:
     return values
 
 
-def problems(path: str | Path) -> list[str]:
-    found = static_problems(path)
-    return found if found else dynamic_problems(path)
+def problems(path: str | Path) -> tuple[list[str], list[str]]:
+    """(errors, warnings) of the FMU at ``path``."""
+    errors = static_errors(path)
+    if errors:
+        return errors, []
+    return dynamic_errors(path), warnings(path)

@@ -20,6 +20,7 @@ from .integrators import integrate
 
 TWO_HUNDRED_PI = 200.0 * math.pi
 DEFAULT_SUBSTEPS = 2
+MAX_SUBSTEPS = 10_000  # 0.1 us sub-steps at the paper's 1 ms: beyond it only the run time grows
 """RK4 sub-steps per 1 ms communication step, chosen by accuracy per cost (benchmarks/bench_cosim.py, README)."""
 
 
@@ -54,7 +55,7 @@ class PlantParams:
         checks.finite("payload_time", self.payload_time)
         checks.nonnegative("disturbance_gain", self.disturbance_gain)
         checks.positive("tau_max", self.tau_max)
-        checks.at_least_one("substeps", self.substeps)
+        checks.at_least_one("substeps", self.substeps, MAX_SUBSTEPS)
         checks.per_joint(checks.finite, "q0", self.q0)
         checks.per_joint(checks.finite, "qdot0", self.qdot0)
 

@@ -29,7 +29,7 @@ PARAMETERS = {
     "disturbance": (None, "true: add tau_d(t) = [2 sin t + 0.5 sin(200 pi t), cos 2t + 0.5 sin(200 pi t)]"),
     "disturbance_gain": (None, "factor on tau_d (1 = the paper)"),
     "tau_max": ("N.m", "actuator limit: each input torque is clipped to [-tau_max, tau_max]"),
-    "substeps": (None, "RK4 sub-steps per communication step (>= 1)"),
+    "substeps": (None, "RK4 sub-steps per communication step (1 to 10000)"),
     "q0[1]": ("rad", "initial angle of joint 1"),
     "q0[2]": ("rad", "initial angle of joint 2"),
     "qdot0[1]": ("rad/s", "initial velocity of joint 1"),

@@ -58,8 +58,11 @@ def test_validate_passes_our_fmus_and_counts_the_problems_of_others(fmus, tmp_pa
             dst.writestr(item, data)
     (tmp_path / "junk.fmu").write_text("not a zip")
     bad = cosim("validate", "nodeps.fmu", "junk.fmu", cwd=tmp_path)
-    assert bad.returncode == 4 + 1, bad.stdout  # four plant outputs without dependencies, one non-zip
-    assert "output 'q[1]' declares no dependencies" in bad.stdout and "not a zip archive" in bad.stdout
+    assert bad.returncode == 1, bad.stdout  # the non-zip; outputs without dependencies are allowed by the standard
+    assert "nodeps.fmu: 4 warnings\n" in bad.stdout and "junk.fmu: 1 error\n" in bad.stdout
+    assert "  - warning: output 'q[1]' declares no dependencies" in bad.stdout and "  - error: " in bad.stdout and "not a zip archive" in bad.stdout
+    strict = cosim("validate", "--strict", "nodeps.fmu", "junk.fmu", cwd=tmp_path)
+    assert strict.returncode == 4 + 1 and strict.stdout == bad.stdout
 
 
 class _Terminal(io.StringIO):
@@ -95,3 +98,16 @@ def test_validate_finds_an_fmu_whose_state_restore_is_broken(toy_fmus, tmp_path)
     done = cosim("validate", str(toy_fmus["Forgetful"]), cwd=tmp_path)
     assert done.returncode == 1, done.stdout + done.stderr
     assert "Forgetful.fmu" in done.stdout and "stepping again from a restored state gave different outputs" in done.stdout
+
+
+def test_a_controller_override_goes_to_the_laws_that_have_it_and_says_which_lack_it(fmus, tmp_path):
+    fmu_dir = str(next(iter(fmus.values())).parent)
+    done = cosim("compare", "--stop-time", "0.6", "--quiet", "--set", "controller.k3[1]=20", "--json", "k.json", "--fmu-dir", fmu_dir, cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    assert "note: --set controller.k3[1] applies to APIDSM only; ITSM, ANFTSM have no variable 'k3[1]'" in done.stderr
+    plain = cosim("compare", "--stop-time", "0.6", "--quiet", "--json", "p.json", "--fmu-dir", fmu_dir, cwd=tmp_path)
+    changed, unchanged = (json.loads((tmp_path / f"{n}.json").read_text()) for n in ("k", "p"))
+    assert changed["ITSM"] == unchanged["ITSM"] and changed["ANFTSM"] == unchanged["ANFTSM"]
+    assert changed["APIDSM"] != unchanged["APIDSM"] and plain.returncode == 0
+    done = cosim("compare", "--stop-time", "0.6", "--quiet", "--set", "controller.k9[1]=20", "--fmu-dir", fmu_dir, cwd=tmp_path)
+    assert done.returncode == 1 and done.stderr == "cosim: error: --set controller.k9[1]: no law's controller has a variable 'k9[1]'\n"

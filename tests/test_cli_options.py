@@ -2,6 +2,7 @@
 expectations computed apart from the code path under test (the master's Python API, the CSV
 itself, the model description)."""
 import subprocess
+from pathlib import Path
 import sys
 import zipfile
 
@@ -120,7 +121,9 @@ def test_validate_names_a_missing_description_a_missing_step_and_an_undefined_un
     _edited(fmus["TwoLinkArm"], tmp_path / "worse.fmu", edit)
     _edited(fmus["TwoLinkArm"], tmp_path / "slug.fmu", lambda xml: xml.replace(b'unit="kg"', b'unit="slug"', 1))
     done = cosim("validate", "worse.fmu", "slug.fmu", cwd=tmp_path)
-    assert done.returncode == 3, done.stdout
+    assert done.returncode == 1, done.stdout  # FMPy's unit error; the two others are our recommendations
+    assert "worse.fmu: 2 warnings\n" in done.stdout and "slug.fmu: 1 error\n" in done.stdout
+    assert cosim("validate", "--strict", "worse.fmu", "slug.fmu", cwd=tmp_path).returncode == 3
     for words in ("variable 'm1' has no description", "no DefaultExperiment with a stepSize",
                   'The unit "slug" of variable "m1"'):  # the last is FMPy's own check
         assert words in done.stdout, done.stdout
@@ -130,7 +133,7 @@ def test_validate_caps_its_exit_code_at_125(tmp_path):
     for i in range(130):
         (tmp_path / f"junk{i}.fmu").write_text("not a zip")
     done = cosim("validate", *[f"junk{i}.fmu" for i in range(130)], cwd=tmp_path)
-    assert done.returncode == 125 and done.stdout.count("1 problem(s)") == 130
+    assert done.returncode == 125 and done.stdout.count(": 1 error\n") == 130
 
 
 def test_export_writes_the_step_it_is_given(fmus, tmp_path):
@@ -209,3 +212,18 @@ def test_an_interruption_without_a_message_still_says_interrupted(monkeypatch, c
     monkeypatch.setattr(cli, "cmd_reference", interrupted)
     assert cli.main(["reference"]) == 130
     assert capsys.readouterr().err == "cosim: interrupted\n"
+
+
+REFERENCE_FMUS = Path(__file__).resolve().parents[2] / "shared" / "tools" / "reference-fmus"
+
+
+@pytest.mark.skipif(not REFERENCE_FMUS.is_dir(), reason=f"the Modelica Association's Reference FMUs are not at {REFERENCE_FMUS}")
+@pytest.mark.parametrize("name", ["Dahlquist", "Feedthrough", "Stair"])
+def test_validate_passes_the_reference_fmus_and_only_warns_about_our_recommendations(tmp_path, name):
+    fmu = REFERENCE_FMUS / f"{name}.fmu"
+    done = cosim("validate", str(fmu), cwd=tmp_path)
+    assert done.returncode == 0, done.stdout  # FMPy's validator finds nothing either
+    assert "error" not in done.stdout
+    strict = cosim("validate", "--strict", str(fmu), cwd=tmp_path)
+    warned = done.stdout.count("  - warning: ")
+    assert strict.returncode == min(warned, 125) and (warned > 0) == (" warning" in done.stdout.splitlines()[0])

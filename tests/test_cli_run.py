@@ -114,10 +114,16 @@ def test_run_honours_the_algorithm(fmus, tmp_path):
     ("plant.substeps=true", "Integer 'plant.substeps' takes a whole number"),
     ("plant.disturbance=2", "Boolean 'plant.disturbance' takes true or false"),
     ("plant.m2=true", "Real 'plant.m2' takes a finite number"),
+    ("plant.tau[1]=100", "cannot set 'plant.tau[1]': it is an input connected to 'controller.tau[1]', which sets it at every step"),
+    ("controller.q[1]=5", "cannot set 'controller.q[1]': it is an input connected to 'plant.q[1]', which sets it at every step"),
+    ("plant.q[1]=5", "cannot set 'plant.q[1]': causality 'output', variability 'continuous' (only parameters and unconnected inputs can be set)"),
+    ("plant.mm2=1", "instance 'plant' has no variable 'mm2'; did you mean 'm2'?"),
+    ("plant.substeps=20000", "parameter substeps = 20000 violates the rule: must be an integer in [1, 10000]"),
 ])
 def test_a_value_that_does_not_fit_the_variables_type_is_refused_before_the_run(fmus, tmp_path, assignment, rule):
     done = cosim("run", "--stop-time", "0.01", "--set", assignment, "--fmu-dir", str(next(iter(fmus.values())).parent), "--quiet",
                  cwd=tmp_path)
     lines = done.stderr.strip().splitlines()
     assert done.returncode != 0 and len(lines) == 1, done.stderr
-    assert rule in lines[0] and assignment.split("=")[0] in lines[0]
+    instance, variable = assignment.split("=")[0].split(".")
+    assert rule in lines[0] and f"'{instance}" in lines[0] and variable in lines[0]

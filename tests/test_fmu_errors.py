@@ -12,7 +12,8 @@ from fmi_helpers import Instance
 CASES = [
     ("TwoLinkArm", {"m1": -1.0}, "m1", "-1.0", "> 0"),
     ("TwoLinkArm", {"l2": 0.0}, "l2", "0.0", "> 0"),
-    ("TwoLinkArm", {"substeps": 0}, "substeps", "0", "integer >= 1"),
+    ("TwoLinkArm", {"substeps": 0}, "substeps", "0", "integer in [1, 10000]"),
+    ("TwoLinkArm", {"substeps": 10001}, "substeps", "10001", "integer in [1, 10000]"),
     ("TwoLinkArm", {"J1": math.inf}, "J1", "inf", "finite"),
     ("TwoLinkArm", {"q0[2]": math.nan}, "q0[2]", "nan", "finite"),
     ("APIDSMController", {"zeta": 0.0}, "zeta", "0.0", "> 0"),

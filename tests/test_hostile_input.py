@@ -98,5 +98,5 @@ def test_validate_refuses_hostile_xml_before_fmpy_reads_it(fmus, sandbox):
     from cosim.validate import problems
 
     path = archive(sandbox / "xxe.fmu", {**good_fmu_entries(fmus), "modelDescription.xml": ENTITY_XXE})
-    found = problems(path)
+    found, _ = problems(path)
     assert len(found) == 1 and "declares a DTD or entities" in found[0]
