@@ -104,22 +104,31 @@ def _parse_set(items: list[str]) -> dict:
     return overrides
 
 
-def _ensure_fmus(fmu_dir: str) -> list[Path]:
-    """Our four FMUs in ``fmu_dir``, built there first if any is missing."""
-    paths = [Path(fmu_dir) / f"{n}.fmu" for n in OUR_FMUS]
+def _ensure_fmus(fmu_dir: str | None) -> list[Path]:
+    """Our four FMUs: in ``fmu_dir`` (an existing folder; built there if any is missing), or by
+    default in the per-user cache (built there once for the sources as they are)."""
+    if fmu_dir is None:
+        from .cache import fmu_cache
+
+        folder = fmu_cache()
+    else:
+        folder = Path(fmu_dir).expanduser().absolute()
+        if not folder.is_dir():
+            raise UsageError(f"--fmu-dir {str(folder)!r} is not a folder (give an existing one, or leave --fmu-dir out to use the cache)")
+    paths = [folder / f"{n}.fmu" for n in OUR_FMUS]
     if not all(p.exists() for p in paths):
         from .build import build_all  # only when building: it imports the models and pythonfmu's builder
 
-        print(f"building the FMUs into {fmu_dir}/", file=sys.stderr)
-        build_all(fmu_dir)
+        print(f"building the FMUs into {folder}/", file=sys.stderr)
+        folder.mkdir(parents=True, exist_ok=True)
+        build_all(folder)
     return paths
 
 
 def _paper_system(controller: str, fmu_dir: str):
     from .system import paper_system
 
-    _ensure_fmus(fmu_dir)
-    return paper_system(controller, fmu_dir)
+    return paper_system(controller, _ensure_fmus(fmu_dir)[0].parent)
 
 
 def _configure(system, stop_time, step, set_):
@@ -249,7 +258,8 @@ def _step_timeout(p) -> None:
 
 
 def _fmu_dir(p) -> None:
-    p.add_argument("--fmu-dir", default="dist", help="where the FMUs are (built there if missing; default dist/)")
+    p.add_argument("--fmu-dir", metavar="DIR", help="where our FMUs are: an existing folder, where they are built if missing "
+                   "(default: built once per source version into the per-user cache, $XDG_CACHE_HOME or ~/.cache, /apidsm-cosim/)")
 
 
 def _overrides_per_law(overrides: dict, fmu_dir: str) -> dict[str, dict]:
@@ -257,8 +267,8 @@ def _overrides_per_law(overrides: dict, fmu_dir: str) -> dict[str, dict]:
     (a note names the others); one that no law has is refused before anything runs."""
     from fmpy import read_model_description
 
-    _ensure_fmus(fmu_dir)
-    names = {law: {v.name for v in read_model_description(str(Path(fmu_dir) / f"{CONTROLLER_FMUS[law]}.fmu")).modelVariables}
+    folder = _ensure_fmus(fmu_dir)[0].parent
+    names = {law: {v.name for v in read_model_description(str(folder / f"{CONTROLLER_FMUS[law]}.fmu")).modelVariables}
              for law in CONTROLLERS}
     per_law = {law: {} for law in CONTROLLERS}
     for ref, value in overrides.items():
@@ -276,7 +286,8 @@ def _overrides_per_law(overrides: dict, fmu_dir: str) -> dict[str, dict]:
 
 
 def cmd_compare(stop_time: float | None, step: float | None, set_: list[str], horizon: float | None, json_file: str | None,
-                plots: str | None, algorithm: str, fmu_dir: str, quiet: bool, step_timeout: float | None) -> int:
+                plots: str | None, figure_format: str, dpi: int, algorithm: str, fmu_dir: str, quiet: bool,
+                step_timeout: float | None) -> int:
     from .report import chattering_summary, comparison_table, horizon_for, write_json
     from .supervise import Interrupted
 
@@ -309,7 +320,7 @@ def cmd_compare(stop_time: float | None, step: float | None, set_: list[str], ho
     if plots_path:
         from .plots import write_figures
 
-        for path in write_figures(runs, plots_path):
+        for path in write_figures(runs, plots_path, figure_format, dpi):
             print(f"wrote {path}")
     return 0
 
@@ -356,10 +367,12 @@ def cmd_host_env(fmu_dir: str, check: bool) -> int:
     print("# The FMUs import only the Python standard library; their model, glue and pythonfmu travel inside.")
     if not check:
         return 0
-    fmus = [Path(fmu_dir) / f"{n}.fmu" for n in OUR_FMUS]
-    fmus = [f for f in fmus if f.exists()]
-    if not fmus:
-        raise UsageError(f"no FMUs in {fmu_dir}/ to check; run cosim build first (or pass --fmu-dir)")
+    if fmu_dir is None:
+        fmus = _ensure_fmus(None)
+    else:
+        fmus = [f for f in (Path(fmu_dir).absolute() / f"{n}.fmu" for n in OUR_FMUS) if f.exists()]
+        if not fmus:
+            raise UsageError(f"no FMUs in {str(Path(fmu_dir).absolute())!r} to check; run cosim build --out there first (or leave --fmu-dir out)")
     failures = 0
     for fmu in fmus:
         problem = import_check(fmu)
@@ -455,7 +468,9 @@ def build_parser() -> argparse.ArgumentParser:
     _overrides(p)
     p.add_argument("--horizon", type=_positive_float("--horizon"), help=HORIZON_HELP)
     p.add_argument("--json", dest="json_file", metavar="FILE", help="write the figures as JSON (same shape as cosim reference --json)")
-    p.add_argument("--plots", metavar="DIR", help="write PNG figures matching the paper's figures 4-13 into DIR")
+    p.add_argument("--plots", metavar="DIR", help="write figures matching the paper's figures 4-13 into DIR")
+    p.add_argument("--format", dest="figure_format", choices=("png", "pdf", "svg"), default="png", help="of the figures (default png)")
+    p.add_argument("--dpi", type=_count("--dpi"), default=110, help="resolution of PNG figures (default 110)")
     p.add_argument("--algorithm", choices=("gauss-seidel", "jacobi"), default="gauss-seidel")
     p.add_argument("--quiet", action="store_true", help="no progress output")
     _step_timeout(p)

@@ -111,3 +111,36 @@ def test_a_controller_override_goes_to_the_laws_that_have_it_and_says_which_lack
     assert changed["APIDSM"] != unchanged["APIDSM"] and plain.returncode == 0
     done = cosim("compare", "--stop-time", "0.6", "--quiet", "--set", "controller.k9[1]=20", "--fmu-dir", fmu_dir, cwd=tmp_path)
     assert done.returncode == 1 and done.stderr == "cosim: error: --set controller.k9[1]: no law's controller has a variable 'k9[1]'\n"
+
+
+@pytest.mark.parametrize("fmt, magic", [("svg", b"<?xml"), ("pdf", b"%PDF")])
+def test_compare_writes_vector_figures_when_asked(fmus, tmp_path, fmt, magic):
+    fmu_dir = str(next(iter(fmus.values())).parent)
+    done = cosim("compare", "--stop-time", "0.6", "--plots", "figs", "--format", fmt, "--fmu-dir", fmu_dir, "--quiet", cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    figures = sorted((tmp_path / "figs").iterdir())
+    assert len(figures) == 10 and all(f.suffix == f".{fmt}" and f.read_bytes().startswith(magic) for f in figures)
+
+
+def test_the_figures_label_their_units_and_draw_the_proposed_law_on_top(fmus, monkeypatch, tmp_path):
+    import matplotlib.pyplot as plt
+
+    from cosim.master import Master
+    from cosim.plots import write_figures
+    from cosim.system import paper_system
+
+    fmu_dir = next(iter(fmus.values())).parent
+    results = {}
+    for law, label in (("apidsm", "APIDSM"), ("itsm", "ITSM"), ("anftsm", "ANFTSM")):
+        system = paper_system(law, fmu_dir)
+        system.stop_time = 0.2
+        with Master(system) as master:
+            results[label] = master.run()
+    drawn = {}
+    monkeypatch.setattr(plt, "close", lambda fig: drawn.__setitem__(fig.get_suptitle(), fig))
+    write_figures(results, tmp_path)
+    assert [ax.get_ylabel() for ax in drawn["Sliding variables"].axes] == ["joint 1 [rad/s]", "joint 2 [rad/s]"]
+    assert [ax.get_ylabel() for ax in drawn["Adaptive estimates"].axes] == ["a_hat[0] [N m]", "a_hat[1] [N m/rad]", "a_hat[2] [N m s^2/rad^2]"]
+    for ax in drawn["Control torques compared"].axes:
+        top = max(ax.get_lines(), key=lambda line: line.get_zorder())
+        assert top.get_label() == "APIDSM" and sum(line.get_zorder() == top.get_zorder() for line in ax.get_lines()) == 1

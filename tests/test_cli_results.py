@@ -146,3 +146,23 @@ def test_a_comparison_under_a_step_timeout_gives_the_same_figures(fmu_dir, tmp_p
     watched = cosim("compare", "--stop-time", "0.6", "--json", "b.json", "--quiet", "--step-timeout", "30", "--fmu-dir", fmu_dir, cwd=tmp_path)
     assert plain.returncode == watched.returncode == 0, watched.stderr
     assert json.loads((tmp_path / "a.json").read_text()) == json.loads((tmp_path / "b.json").read_text())
+
+
+def test_without_fmu_dir_the_fmus_are_built_once_into_the_per_user_cache(tmp_path):
+    """The user's working folder stays theirs: nothing is written there but what they asked for."""
+    work, cache = tmp_path / "work", tmp_path / "cache"
+    work.mkdir()
+    env = {**os.environ, "XDG_CACHE_HOME": str(cache)}
+    first, again = (subprocess.run([sys.executable, "-m", "cosim", "run", "--stop-time", "0.01", "--quiet"], cwd=work, env=env,
+                                   capture_output=True, text=True) for _ in range(2))
+    assert first.returncode == again.returncode == 0, first.stderr
+    (folder,) = (cache / "apidsm-cosim").iterdir()
+    assert folder.name.startswith("fmus-") and f"building the FMUs into {folder}/" in first.stderr
+    assert "building" not in again.stderr and list(work.iterdir()) == []
+    assert sorted(p.name for p in folder.glob("*.fmu")) == ["ANFTSMController.fmu", "APIDSMController.fmu", "ITSMController.fmu", "TwoLinkArm.fmu"]
+
+
+def test_a_fmu_dir_that_does_not_exist_is_refused_not_created(tmp_path):
+    done = cosim("run", "--stop-time", "0.01", "--fmu-dir", "no/such/dir", cwd=tmp_path)
+    assert done.returncode == 1 and f"--fmu-dir '{tmp_path}/no/such/dir' is not a folder" in done.stderr
+    assert list(tmp_path.iterdir()) == []

@@ -1,0 +1,37 @@
+"""Where the command line keeps the FMUs it builds for itself: a per-user cache, never the
+folder it runs from.  One folder per build input: the sources bundled into the FMUs, the build
+tools and the Python they run on; a change to any of them gets FMUs of its own, so a cached FMU
+is never stale."""
+from __future__ import annotations
+
+import hashlib
+import os
+import sys
+from importlib.metadata import version
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+INPUTS = ("fmu_src", "fmu_glue", "plant_fmu", "controller_fmu", "cosim/shim", "cosim/bundle.py", "cosim/build.py", "cosim/fmus.py")
+
+
+def cache_root() -> Path:
+    """$XDG_CACHE_HOME/apidsm-cosim, else ~/.cache/apidsm-cosim."""
+    base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
+    return Path(base) / "apidsm-cosim"
+
+
+def build_digest() -> str:
+    """A digest of everything that goes into a build."""
+    h = hashlib.sha256(f"{sys.version}|{version('pythonfmu')}|{version('fmpy')}".encode())
+    for name in INPUTS:
+        path = ROOT / name
+        files = sorted(p for p in path.rglob("*") if p.is_file() and "__pycache__" not in p.parts) if path.is_dir() else [path]
+        for file in files:
+            h.update(str(file.relative_to(ROOT)).encode())
+            h.update(file.read_bytes())
+    return h.hexdigest()[:16]
+
+
+def fmu_cache() -> Path:
+    """The cached FMUs' folder for the sources as they are now."""
+    return cache_root() / f"fmus-{build_digest()}"
