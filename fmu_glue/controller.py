@@ -8,6 +8,7 @@ z_k+1 = z_k + h * rate(z_k, inputs_k, t_k).
 """
 from __future__ import annotations
 
+import math
 from array import array
 
 from fmu_src import checks
@@ -127,8 +128,18 @@ class ControllerSlave(Slave):
             z = law.initial_state()
         else:
             law, z = self._law, self._z
-        out = law.evaluate(z, (reals[q1], reals[q2]), (reals[qd1], reals[qd2]), self._reference(self._time))
-        reals[self._out] = array("d", (*out.tau, *out.s, *out.e, *z))
+        q, qdot = (reals[q1], reals[q2]), (reals[qd1], reals[qd2])
+        try:
+            out = law.evaluate(z, q, qdot, self._reference(self._time))
+        except (ValueError, OverflowError, ZeroDivisionError) as exc:  # an input or parameter beyond any meaningful range
+            raise SlaveError(f"at t = {self._time:.9g} s: the control law cannot be evaluated for q = {q!r}, qdot = {qdot!r} "
+                             f"({type(exc).__name__}: {exc})") from None
+        values = (*out.tau, *out.s, *out.e, *z)
+        total = sum(values)  # inf or nan when any is (the exact check only then): the hot path
+        if total - total != 0.0 and not all(map(math.isfinite, values)):
+            raise SlaveError(f"at t = {self._time:.9g} s: the control law gave non-finite outputs {values!r} for "
+                             f"q = {q!r}, qdot = {qdot!r}: a parameter or input lies far outside any physical range")
+        reals[self._out] = array("d", values)
         self._cached = out
         self.stale[0] = 0
 

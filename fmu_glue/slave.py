@@ -181,9 +181,17 @@ class Slave(Fmi2Slave):
         return FAILED
 
     def _report(self, function: str, exc: Exception) -> None:
-        """A SlaveError is bad input; anything else is a bug of ours: reported, never handed to
-        the library that called us."""
-        self._record_error(str(exc) if isinstance(exc, SlaveError) else f"internal error in {function}: {type(exc).__name__}: {exc}")
+        """A SlaveError is bad input, and so is an arithmetic overflow (finite values far beyond
+        any physical range, 1e300 m links and the like); anything else is a bug of ours.  Each is
+        reported, never handed to the library that called us."""
+        if isinstance(exc, SlaveError):
+            message = str(exc)
+        elif isinstance(exc, OverflowError):
+            message = (f"{function}: the model's arithmetic overflowed ({exc}): a parameter or input lies far outside "
+                       "any physical range")
+        else:
+            message = f"internal error in {function}: {type(exc).__name__}: {exc}"
+        self._record_error(message)
 
     def _setup(self, start_time: float) -> None:
         """Called by fmi2SetupExperiment."""

@@ -166,3 +166,14 @@ def test_a_fmu_dir_that_does_not_exist_is_refused_not_created(tmp_path):
     done = cosim("run", "--stop-time", "0.01", "--fmu-dir", "no/such/dir", cwd=tmp_path)
     assert done.returncode == 1 and f"--fmu-dir '{tmp_path}/no/such/dir' is not a folder" in done.stderr
     assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("args, words", [
+    (["--set", "plant.m2=-1"], "parameter m2 = -1.0 violates the rule: must be > 0"),
+    (["--stop-time", "0.0015"], "stop time 0.0015 is not a whole number of steps of 0.001 from 0.0"),
+    (["--set", "controller.q[1]=5"], "cannot set 'controller.q[1]': it is an input connected to 'plant.q[1]'"),
+])
+def test_export_checks_what_a_run_would_check_and_writes_nothing_on_failure(fmu_dir, tmp_path, args, words):
+    done = cosim("export", "--out", "e.ssp", *args, "--fmu-dir", fmu_dir, cwd=tmp_path)
+    assert done.returncode == 1 and words in done.stderr and len(done.stderr.strip().splitlines()) == 1, done.stderr
+    assert list(tmp_path.iterdir()) == []

@@ -71,9 +71,33 @@ def test_the_command_prints_the_draws_and_the_worst_case(fmus, tmp_path):
 
 
 @pytest.mark.parametrize("args, words", [(["--samples", "0"], "at least 1"), (["--stop-time", "5"], "after the latest payload"),
+                                         (["--seed", "-3"], "--seed must be a whole number >= 0, got '-3'"),
                                          (["--scheduler", "tcp://127.0.0.1:9"], "cannot connect")])
 def test_bad_robustness_options_are_one_line(fmus, tmp_path, args, words):
     fmu_dir = str(next(iter(fmus.values())).parent)
     done = subprocess.run([sys.executable, "-m", "cosim", "robustness", *args, "--fmu-dir", fmu_dir], capture_output=True, text=True, cwd=tmp_path)
     lines = done.stderr.strip().splitlines()
     assert done.returncode != 0 and len(lines) == 1 and words in lines[0], done.stderr
+
+
+def test_ctrl_c_keeps_the_finished_samples_and_ends_promptly(fmus, tmp_path):
+    """Ctrl-C reaches the whole process group, workers included: they finish the sample under
+    way, no other starts, and the finished ones are printed and written."""
+    import os
+    import signal
+    import time
+
+    fmu_dir = str(next(iter(fmus.values())).parent)
+    proc = subprocess.Popen([sys.executable, "-m", "cosim", "robustness", "--samples", "40", "--workers", "2", "--json", "r.json",
+                             "--fmu-dir", fmu_dir], cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True)
+    time.sleep(8.0)  # the workers are up and some samples are done (each takes well under a second here)
+    os.killpg(proc.pid, signal.SIGINT)
+    out, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err
+    (line,) = err.strip().splitlines()
+    data = json.loads((tmp_path / "r.json").read_text())
+    n = len(data["samples"])
+    assert line == f"cosim: interrupted (SIGINT) after {n} of 40 samples" and 0 < n < 40
+    assert data["complete"] is False and [s["index"] for s in data["samples"]] == sorted({s["index"] for s in data["samples"]})
+    assert f"{data['passed']} of {n} samples passed" in out and f"({n} of 40 samples)" in out
