@@ -389,15 +389,16 @@ fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
 {
     Instance *in = (Instance *)c;
     if (all_fast(in, vr, nvr, 1)) {
+        fmi2Status s = fmi2OK;
         if (in->stale) {
             PyGILState_STATE gil = PyGILState_Ensure();
             PyObject *r = PyObject_CallObject(in->refresh, NULL);
-            fmi2Status s = finish(in, r, "fmi2GetReal");
+            s = finish(in, r, "fmi2GetReal");
             PyGILState_Release(gil);
             if (s > fmi2Warning) return s;
         }
         for (size_t i = 0; i < nvr; ++i) value[i] = in->reals[vr[i]];
-        return fmi2OK;
+        return s;  /* a warning logged while refreshing is the call's status too */
     }
     GIL
     PyObject *values = call_get(in, "get_real", vr, nvr);

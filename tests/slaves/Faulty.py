@@ -2,11 +2,14 @@
 
 mode: 0 behaves; 1 raises in do_step without logging (an unannounced exception); 2 outputs NaN;
 3 refuses the step (do_step returns False: fmi2Discard); 4 never returns from do_step (sleeps);
-5 reports an error the way our slaves do (logged, fmi2Error through the status shim).
+5 reports an error the way our slaves do (logged, fmi2Error through the status shim); 6 logs a
+warning while computing y (fmi2Warning from fmi2GetReal, the value still delivered).
 It overrides pythonfmu's do_step itself, past the guard of fmu_glue.slave, to misbehave as a
 foreign FMU would.
 """
 import time
+
+from pythonfmu.enums import Fmi2Status
 
 from fmu_glue.slave import Slave
 
@@ -16,7 +19,7 @@ class Faulty(Slave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        self.parameter("mode", 0, "0 ok, 1 raise, 2 NaN output, 3 discard, 4 hang, 5 announced error")
+        self.parameter("mode", 0, "0 ok, 1 raise, 2 NaN output, 3 discard, 4 hang, 5 announced error, 6 warning from y")
         self.parameter("fault_time", 0.0, "time from which the fault happens", "s")
         self.input("u", 0.0, "unused input")
         self.output("y", self._y, "the time, or NaN in mode 2", "s")
@@ -26,6 +29,8 @@ class Faulty(Slave):
         return t >= self.values["fault_time"]
 
     def _y(self):
+        if self.values["mode"] == 6 and self._faulty(self._t):
+            self.log(f"y at t = {self._t:.9g} s is only approximate", Fmi2Status.warning)
         return float("nan") if self.values["mode"] == 2 and self._faulty(self._t) else self._t
 
     def _setup(self, start_time):

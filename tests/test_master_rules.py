@@ -1,0 +1,225 @@
+"""The master's rules, each at its boundary, in-process: the time grid (a whole number of steps,
+within 1e-9 relative), the FMI types an override must fit (fmi2Integer is int32), what can be
+recorded, and the observer protocol's call order (started, rows in blocks, finished, whatever the
+end).  Expectations come from the FMI standard and the documented protocol, not from the code."""
+import math
+
+import pytest
+
+from cosim.errors import FMUError, UsageError
+from cosim.master import BLOCK, Master, Observer, _type_rule, step_count
+from cosim.system import Connection, System
+
+
+@pytest.mark.parametrize("start, stop, step, n", [
+    (0.0, 1.0, 0.1, 10),
+    (1.0, 1.5, 0.1, 5),  # from a start other than 0
+    (0.0, 0.001, 0.001, 1),  # one step is a run
+    (0.0, 10000.00000001, 1.0, 10000),  # within 1e-9 of the stop time, relative to it
+    (-2.0, -1.0, 0.25, 4),
+])
+def test_step_count_is_the_whole_number_of_steps(start, stop, step, n):
+    assert step_count(start, stop, step) == n
+
+
+@pytest.mark.parametrize("start, stop, step, words", [
+    (0.0, 1.0, 0.0, "communication step 0.0 must be a finite number > 0"),
+    (0.0, 1.0, -0.1, "communication step -0.1 must be a finite number > 0"),
+    (0.0, 1.0, math.inf, "communication step inf must be a finite number > 0"),
+    (0.0, 1.0, math.nan, "communication step nan must be a finite number > 0"),
+    (1.0, 1.0, 0.1, "stop time 1.0 must be a finite number after the start time 1.0"),
+    (1.0, 0.5, 0.1, "stop time 0.5 must be a finite number after the start time 1.0"),
+    (0.0, math.inf, 0.1, "stop time inf must be a finite number after the start time 0.0"),
+    (0.0, 0.0015, 0.001, "stop time 0.0015 is not a whole number of steps of 0.001 from 0.0"),
+    (0.0, 0.5 + 1.5e-9, 0.5, "is not a whole number of steps of 0.5"),  # 1.5e-9 off: beyond 1e-9 (of max(1, |stop|))
+    (0.0, 0.0004, 0.001, "stop time 0.0004 is not a whole number of steps of 0.001 from 0.0"),  # rounds to no step
+])
+def test_step_count_refuses_with_the_rule(start, stop, step, words):
+    with pytest.raises(UsageError) as info:
+        step_count(start, stop, step)
+    assert words in str(info.value)
+
+
+INTEGER_RULE = "takes a whole number in [-2147483648, 2147483647]"
+
+
+@pytest.mark.parametrize("kind, value, rule", [
+    ("Boolean", True, ""), ("Boolean", False, ""), ("Boolean", 1, "takes true or false"), ("Boolean", "true", "takes true or false"),
+    ("Integer", 0, ""), ("Integer", -2**31, ""), ("Integer", 2**31 - 1, ""),
+    ("Integer", 2**31, INTEGER_RULE), ("Integer", -2**31 - 1, INTEGER_RULE), ("Integer", True, INTEGER_RULE),
+    ("Integer", 3.0, INTEGER_RULE), ("Integer", "3", INTEGER_RULE),
+    ("Real", 1, ""), ("Real", -1.5, ""), ("Real", 1e308, ""),
+    ("Real", True, "takes a finite number"), ("Real", math.inf, "takes a finite number"), ("Real", math.nan, "takes a finite number"),
+    ("Real", "1.0", "takes a finite number"),
+    ("String", "text", ""), ("String", "", ""), ("String", 1, "takes a string"), ("String", None, "takes a string"),
+])
+def test_an_override_must_fit_its_fmi_type(kind, value, rule):
+    assert _type_rule(kind, value) == rule
+
+
+def chain(toy_fmus, **changes):
+    system = System(components={"src": str(toy_fmus["Integrator"]), "g": str(toy_fmus["Gain"])},
+                    connections=[Connection("src.y", "g.u")], parameters={"g.k": 2.0, "src.x0": 1.0}, stop_time=0.5, step=0.1)
+    for name, value in changes.items():
+        setattr(system, name, value)
+    return system
+
+
+def test_record_takes_any_variable_by_name_and_patterns_over_outputs(toy_fmus):
+    with Master(chain(toy_fmus), record=["g.k", "src.*", "g.y", "src.y"]) as master:
+        assert master.columns == ["time", "g.k", "src.y", "g.y"]  # in the order asked, each once
+        result = master.run()
+    assert result.column("g.k") == [2.0] * 6  # a parameter, recorded by its exact name
+    with Master(chain(toy_fmus)) as master:
+        assert master.columns == ["time", "src.y", "g.y"]  # by default every output
+    for entry in ("g.nope", "nope.y", "*.u"):
+        with pytest.raises(UsageError) as info:
+            Master(chain(toy_fmus), record=[entry])
+        assert str(info.value) == f"record {entry!r} names no variable and matches no output"
+
+
+def test_record_takes_a_variable_whose_name_holds_a_dot(fmus):
+    from cosim.system import paper_system
+
+    system = paper_system("apidsm", next(iter(fmus.values())).parent)
+    system.stop_time = 0.002
+    with Master(system, record=["controller.nominal.m1"]) as master:
+        declared = float(master.components["controller"].variable("nominal.m1").start)
+        assert master.run().column("controller.nominal.m1") == [declared] * 3
+
+
+class Log(Observer):
+    def __init__(self):
+        self.calls = []
+
+    def started(self, columns, steps, start_time, step):
+        self.calls.append(("started", list(columns), steps, start_time, step))
+
+    def rows(self, block):
+        self.calls.append(("rows", list(block)))
+
+    def finished(self, result):
+        self.calls.append(("finished", result))
+
+
+def test_observers_get_started_every_row_once_in_blocks_then_finished(toy_fmus):
+    log = Log()
+    system = chain(toy_fmus, start_time=0.5, stop_time=0.5 + (BLOCK + 10) * 0.001, step=0.001)
+    with Master(system) as master:
+        result = master.run([log])
+        assert master.running is None
+    kinds = [c[0] for c in log.calls]
+    assert kinds == ["started", "rows", "rows", "finished"]
+    assert log.calls[0][1:] == (["time", "src.y", "g.y"], BLOCK + 10, 0.5, 0.001)
+    assert len(log.calls[1][1]) == BLOCK and len(log.calls[2][1]) == 11
+    assert log.calls[1][1] + log.calls[2][1] == result.rows and log.calls[3][1] is result
+    assert result.count == BLOCK + 11 and result.last_time == result.rows[-1][0] and result.stopped is None
+    assert [round(r[0], 9) for r in result.rows[:3]] == [0.5, 0.501, 0.502]
+
+
+def test_without_keep_rows_the_observers_alone_get_the_rows(toy_fmus):
+    log = Log()
+    with Master(chain(toy_fmus)) as master:
+        result = master.run([log], keep_rows=False)
+    assert result.rows == [] and result.count == 6 and round(result.last_time, 12) == 0.5
+    assert [round(r[0], 12) for r in log.calls[1][1]] == [0.0, 0.1, 0.2, 0.3, 0.4, 0.5]
+
+
+def test_after_a_fault_the_observers_have_every_row_and_finished(toy_fmus):
+    log = Log()
+    system = System(components={"clock": str(toy_fmus["Integrator"]), "bad": str(toy_fmus["Faulty"])},
+                    connections=[Connection("clock.y", "bad.u")], parameters={"bad.mode": 5, "bad.fault_time": 0.3},
+                    stop_time=1.0, step=0.1)
+    with Master(system) as master:
+        with pytest.raises(FMUError) as info:
+            master.run([log])
+    assert [c[0] for c in log.calls] == ["started", "rows", "finished"]
+    assert [round(r[0], 12) for r in log.calls[1][1]] == [0.0, 0.1, 0.2, 0.3]
+    assert log.calls[2][1] is master.result and master.result.stopped == str(info.value)
+
+
+def test_stop_ends_the_run_after_the_step_under_way(toy_fmus):
+    class StopAt(Observer):
+        def __init__(self, master):
+            self.master = master
+
+        def rows(self, block):
+            self.master.stop("enough")
+
+    system = chain(toy_fmus, stop_time=(3 * BLOCK) * 0.001, step=0.001)
+    with Master(system) as master:
+        result = master.run([StopAt(master)])
+    assert result.stop_requested and not result.terminated and result.count == BLOCK  # asked while its row was handed over
+    assert result.stopped == f"enough at t = {result.rows[-1][0]:.9g} s, after recording it"
+
+
+class Spy:
+    """Stands in for one raw FMI function of an instance: calls it, records master.running at the
+    call, and answers ``status`` instead of its own from call number ``at`` on."""
+
+    def __init__(self, master, instance, function, status=None, at=0):
+        self.dll = master.components[instance].fmu.dll
+        self.function, self.real = function, getattr(self.dll, function)
+        self.master, self.status, self.at, self.calls, self.running = master, status, at, 0, []
+        setattr(self.dll, function, self)
+
+    def __call__(self, *args):
+        self.running.append(self.master.running)
+        own = self.real(*args)
+        self.calls += 1
+        return self.status if self.status is not None and self.calls > self.at else own
+
+
+@pytest.mark.parametrize("instance, function", [("src", "fmi2GetReal"), ("g", "fmi2SetReal"), ("g", "fmi2DoStep"), ("src", "fmi2DoStep")])
+def test_fmi2warning_from_any_call_of_the_loop_lets_the_run_go_on_unchanged(toy_fmus, instance, function):
+    with Master(chain(toy_fmus)) as master:
+        expected = master.run()
+    with Master(chain(toy_fmus)) as master:
+        spy = Spy(master, instance, function, status=1)
+        result = master.run()
+    assert spy.calls >= 5 and result.rows == expected.rows and result.stopped is None
+
+
+@pytest.mark.parametrize("instance, function, status", [("src", "fmi2GetReal", 3), ("g", "fmi2SetReal", 3), ("g", "fmi2SetReal", 2),
+                                                         ("src", "fmi2GetReal", 4)])
+def test_a_bad_status_from_a_transfer_stops_the_run_naming_the_call(toy_fmus, instance, function, status):
+    names = {2: "fmi2Discard", 3: "fmi2Error", 4: "fmi2Fatal"}
+    with Master(chain(toy_fmus)) as master:
+        Spy(master, instance, function, status=status, at=3)  # the 4th call: at t = 0.3
+        with pytest.raises(FMUError) as info:
+            master.run()
+    exc = info.value
+    assert (exc.instance, exc.function, exc.status) == (instance, function, names[status])
+    assert exc.time == pytest.approx(0.3, abs=1e-12) and f"returned {names[status]} at t = 0.3 s" in str(exc)
+    assert [round(r[0], 12) for r in master.result.rows] == [0.0, 0.1, 0.2]
+
+
+def test_with_watch_steps_running_names_the_step_under_way_and_only_then(toy_fmus):
+    import time
+
+    with Master(chain(toy_fmus), watch_steps=True) as master:
+        spy = Spy(master, "g", "fmi2DoStep")
+        before = time.monotonic()
+        master.run()
+        assert master.running is None
+    assert [(r[0], round(r[1], 12)) for r in spy.running] == [("g", round(0.1 * k, 12)) for k in range(5)]
+    assert all(before <= r[2] <= time.monotonic() for r in spy.running)
+    with Master(chain(toy_fmus)) as master:
+        spy = Spy(master, "g", "fmi2DoStep")
+        master.run()
+    assert spy.running == [None] * 5  # not watched: nothing is kept up to date
+
+
+def test_the_components_step_exactly_to_the_stop_time_and_are_told_it(toy_fmus, monkeypatch):
+    from cosim.component import Component
+
+    told = []
+    real = Component.instantiate
+    monkeypatch.setattr(Component, "instantiate", lambda self, start, stop: told.append((self.instance, start, stop)) or real(self, start, stop))
+    with Master(chain(toy_fmus, start_time=0.2, stop_time=0.7)) as master:
+        spy = Spy(master, "src", "fmi2DoStep")
+        result = master.run()
+        vr = master.components["src"].variable("y").value_reference
+        (after,) = master.components["src"].call("getReal", [vr])
+    assert told == [("src", 0.2, 0.2 + 5 * 0.1), ("g", 0.2, 0.2 + 5 * 0.1)]
+    assert spy.calls == 5 and after == result.rows[-1][1]  # no step beyond the last row
