@@ -223,3 +223,15 @@ def test_the_components_step_exactly_to_the_stop_time_and_are_told_it(toy_fmus, 
         (after,) = master.components["src"].call("getReal", [vr])
     assert told == [("src", 0.2, 0.2 + 5 * 0.1), ("g", 0.2, 0.2 + 5 * 0.1)]
     assert spy.calls == 5 and after == result.rows[-1][1]  # no step beyond the last row
+
+
+def test_jacobi_reads_every_output_before_any_input_is_set_whatever_the_connection_order(toy_fmus):
+    system = chain(toy_fmus)
+    system.components["g2"] = str(toy_fmus["Gain"])
+    system.connections = [Connection("src.y", "g.u"), Connection("g.y", "g2.u")]  # in dependency order this time
+    system.parameters["g2.k"] = 3.0
+    with Master(system, algorithm="jacobi") as master:
+        r = master.run()
+    x = [1.0 + 0.1 * k for k in range(6)]
+    assert r.column("g.y") == pytest.approx([2 * v for v in x], rel=1e-15)
+    assert r.column("g2.y") == pytest.approx([0.0] + [6 * v for v in x[:-1]], rel=1e-15)  # one step late: read before g.u was set

@@ -1,0 +1,214 @@
+"""One FMU instance as the master sees it, in-process: what it learns from the model description,
+how every kind of failure is named (instance, FMI function, time, status, the FMU's own words),
+and what the standard still allows after each failure when the instance is freed."""
+import zipfile
+from pathlib import Path
+
+import pytest
+from fmpy import read_model_description
+
+from cosim.component import Component, Status
+from cosim.errors import ConfigurationError, FMUError
+from cosim.system import Connection
+
+
+def _edited(fmu, target, edit):
+    with zipfile.ZipFile(fmu) as src, zipfile.ZipFile(target, "w") as dst:
+        for item in src.infolist():
+            data = src.read(item)
+            dst.writestr(item, edit(data) if item.filename == "modelDescription.xml" else data)
+    return target
+
+
+def test_variables_are_what_the_model_description_says(toy_fmus):
+    comp = Component("g", toy_fmus["Gain"])
+    try:
+        md = read_model_description(str(toy_fmus["Gain"]))
+        for v in md.modelVariables:
+            got = comp.variable(v.name)
+            assert (got.value_reference, got.type, got.causality, got.variability, got.unit, got.start) == \
+                   (v.valueReference, v.type, v.causality, v.variability, v.unit, v.start)
+        assert comp.variable("y").dependencies == ("u",) and comp.variable("k").dependencies is None
+        assert [v.name for v in comp.inputs] == ["u"] and [v.name for v in comp.outputs] == ["y"]
+        assert Path(comp.unzip_dir).name.startswith("cosim-fmu-")
+    finally:
+        comp.free()
+    assert not Path(comp.unzip_dir).exists()
+
+
+def test_an_output_without_the_dependencies_attribute_depends_on_every_input(toy_fmus, tmp_path):
+    fmu = _edited(toy_fmus["Gain"], tmp_path / "Gain.fmu", lambda xml: xml.replace(b' dependencies="1"', b"").replace(b' dependencies="2"', b""))
+    comp = Component("g", fmu)
+    try:
+        assert comp.variable("y").dependencies is None
+    finally:
+        comp.free()
+
+
+@pytest.mark.parametrize("make, words", [
+    (lambda fmu, tmp: tmp / "missing.fmu", "instance 'x': FMU '{path}' does not exist"),
+    (lambda fmu, tmp: _edited(fmu, tmp / "me.fmu", lambda xml: xml[:xml.index(b"<CoSimulation")] + xml[xml.index(b"/>", xml.index(b"<CoSimulation")) + 2:]
+                              if b"<CoSimulation" in xml else xml), "is not a co-simulation FMU"),
+    (lambda fmu, tmp: _edited(fmu, tmp / "bad.fmu", lambda xml: xml.replace(b'fmiVersion="2.0"', b'fmiVersion="7.0"')), "instance 'x': cannot read FMU '{path}': "),
+])
+def test_an_fmu_that_cannot_be_used_is_named_with_why(toy_fmus, tmp_path, make, words):
+    path = make(toy_fmus["Gain"], tmp_path)
+    with pytest.raises(ConfigurationError) as info:
+        Component("x", path)
+    assert words.format(path=path) in str(info.value)
+
+
+def test_a_misspelled_variable_gets_the_nearest_names(toy_fmus):
+    comp = Component("g", toy_fmus["Gain"])
+    try:
+        with pytest.raises(ConfigurationError) as info:
+            comp.variable("kk")
+        assert str(info.value) == "instance 'g' has no variable 'kk'; did you mean 'k'?"
+        with pytest.raises(ConfigurationError) as info:
+            comp.variable("zzzz")
+        assert str(info.value) == "instance 'g' has no variable 'zzzz'"
+    finally:
+        comp.free()
+
+
+def test_log_messages_are_kept_decoded_and_errors_counted(toy_fmus):
+    comp = Component("g", toy_fmus["Gain"])
+    try:
+        for status, text in ((1, b"careful"), (3, b"first \xff error"), (0, b"fine"), (3, b"second\n  error"), (1, b"later warning")):
+            comp._on_log(None, b"g", status, b"logStatusError", text)
+        assert comp.errors_logged == 2 and comp.messages[1] == (3, "first \ufffd error")
+        assert comp._last_problem() == "second error"  # the last error, on one line, before any later warning
+        comp.messages = [(1, "only a warning"), (0, "ok")]
+        assert comp._last_problem() == "only a warning"
+        comp.messages = [(0, "ok")]
+        assert comp._last_problem() == ""
+    finally:
+        comp.free()
+
+
+def test_a_bad_status_is_named_and_the_worst_failure_is_remembered(toy_fmus):
+    comp = Component("g", toy_fmus["Gain"])
+    try:
+        comp.time = 0.25
+        comp._on_log(None, b"g", 3, b"", b"the reason")
+        exc = comp.status_error("fmi2DoStep", 3)
+        assert (exc.instance, exc.function, exc.time, exc.status, exc.detail) == ("g", "fmi2DoStep", 0.25, "fmi2Error", "the reason")
+        assert comp.failed == Status.ERROR
+        assert comp.status_error("fmi2GetReal", 4).status == "fmi2Fatal" and comp.failed == Status.FATAL
+        comp.status_error("fmi2GetReal", 3)
+        assert comp.failed == Status.FATAL  # an error after a fatal one changes nothing
+        assert comp.status_error("fmi2DoStep", 2).status == "fmi2Discard" and comp.failed == Status.FATAL
+        comp.failed = None
+        comp.status_error("fmi2DoStep", 2)
+        assert comp.failed is None  # a discard is no failure of the instance
+    finally:
+        comp.failed = None
+        comp.free()
+
+
+def test_each_fmi_call_failure_names_its_standard_function(toy_fmus):
+    comp = Component("bad", toy_fmus["Faulty"])
+    try:
+        comp.instantiate(0.0, 1.0)
+        comp.set_value("mode", 5)
+        comp.call("exitInitializationMode")
+        comp.time = 0.5
+        with pytest.raises(FMUError) as info:
+            comp.call("doStep", 0.5, 0.1, True)
+        assert (info.value.function, info.value.status, info.value.time) == ("fmi2DoStep", "fmi2Error", 0.5)
+        assert "announced error" in info.value.detail
+    finally:
+        comp.free()
+
+
+def test_a_crash_in_a_call_is_fatal_and_nothing_more_is_called(toy_fmus, monkeypatch):
+    comp = Component("g", toy_fmus["Gain"])
+    comp.instantiate(0.0, 1.0)
+    comp.time = 0.75
+    monkeypatch.setattr(comp.fmu, "doStep", lambda *a: (_ for _ in ()).throw(OSError("exception: access violation")))
+    with pytest.raises(FMUError) as info:
+        comp.call("doStep", 0.0, 0.1, True)
+    assert (info.value.instance, info.value.function, info.value.time, info.value.status, info.value.detail) == \
+           ("g", "doStep", 0.75, "a crash", "exception: access violation")
+    assert comp.failed == Status.FATAL
+    called = []
+    monkeypatch.setattr(comp.fmu, "terminate", lambda: called.append("terminate"))
+    monkeypatch.setattr(comp.fmu, "freeInstance", lambda: called.append("free"))
+    comp.free()
+    assert called == []  # after fmi2Fatal the instance is gone: not even fmi2FreeInstance
+
+
+def test_an_instance_that_is_not_created_is_named_with_the_reason(toy_fmus, monkeypatch):
+    comp = Component("g", toy_fmus["Gain"])
+    monkeypatch.setattr(comp.fmu, "instantiate", lambda **kw: (_ for _ in ()).throw(Exception("Failed to instantiate model")))
+    try:
+        with pytest.raises(FMUError) as info:
+            comp.instantiate(2.0, 3.0)
+        assert (info.value.instance, info.value.function, info.value.time, info.value.status, info.value.detail) == \
+               ("g", "fmi2Instantiate", 2.0, "NULL", "Failed to instantiate model")
+    finally:
+        comp.free()
+
+
+@pytest.mark.parametrize("failed, expected", [(None, ["terminate", "free"]), (Status.ERROR, ["free"]), (Status.FATAL, [])])
+def test_free_does_what_the_standard_still_allows_once(toy_fmus, monkeypatch, failed, expected):
+    comp = Component("g", toy_fmus["Gain"])
+    told = []
+    real = comp.fmu.setupExperiment
+    monkeypatch.setattr(comp.fmu, "setupExperiment", lambda *a, **k: told.append(a) or real(*a, **k))
+    comp.instantiate(0.5, 2.5)
+    assert told == [(None, 0.5, 2.5)]  # tolerance not given, start and stop time
+    comp.failed = failed
+    called = []
+    real_terminate, real_free = comp.fmu.terminate, comp.fmu.freeInstance
+    monkeypatch.setattr(comp.fmu, "terminate", lambda: called.append("terminate") or real_terminate())
+    monkeypatch.setattr(comp.fmu, "freeInstance", lambda: called.append("free") or real_free())
+    comp.free()
+    comp.free()
+    assert called == expected
+    if failed == Status.FATAL:
+        real_free()  # our toy is alive in fact: release it
+
+
+def test_a_string_variable_is_set_as_a_string(tmp_path):
+    from test_cli_options import REFERENCE_FMUS
+
+    if not REFERENCE_FMUS.is_dir():
+        pytest.skip(f"the Reference FMUs are not at {REFERENCE_FMUS}")
+    comp = Component("ft", REFERENCE_FMUS / "Feedthrough.fmu")
+    try:
+        comp.instantiate(0.0, 1.0)
+        comp.set_value("String_input", "set by the test")
+        vr = comp.variable("String_input").value_reference
+        assert [s.decode() for s in comp.call("getString", [vr])] == ["set by the test"]
+    finally:
+        comp.free()
+
+
+def test_discard_details_report_the_terminate_request_and_the_last_time(toy_fmus):
+    comp = Component("bad", toy_fmus["Faulty"])
+    try:
+        comp.instantiate(0.0, 1.0)
+        comp.set_value("mode", 3)
+        comp.set_value("fault_time", 0.2)
+        comp.call("exitInitializationMode")
+        for k in range(2):
+            comp.call("doStep", 0.1 * k, 0.1, True)
+        with pytest.raises(FMUError):
+            comp.call("doStep", 0.2, 0.1, True)
+        terminate, last = comp.discard_details()
+        assert terminate is True and last == pytest.approx(0.2)
+    finally:
+        comp.free()
+
+
+@pytest.mark.parametrize("ref, parts", [("a.b", ("a", "b")), ("plant.q[1]", ("plant", "q[1]")), ("c.nominal.m1", ("c", "nominal.m1"))])
+def test_a_reference_splits_at_its_first_dot(ref, parts):
+    assert Connection.split(ref) == parts
+
+
+@pytest.mark.parametrize("ref", ["ab", ".b", "a.", "."])
+def test_a_reference_without_both_halves_is_refused(ref):
+    with pytest.raises(Exception) as info:
+        Connection.split(ref)
+    assert str(info.value) == f"{ref!r} is not of the form instance.variable"

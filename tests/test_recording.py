@@ -1,0 +1,86 @@
+"""The CSV writer as the master's observer, in-process: every interval-th row from the first and
+the last one always, grid times as the step's decimals, values as Python writes them back
+exactly, the file invisible until it is whole, nothing left when no row came."""
+import csv
+import os
+import stat
+from decimal import Decimal
+
+import pytest
+
+from cosim.recording import CsvWriter, grid_time
+
+
+@pytest.mark.parametrize("start, step, k, text", [
+    ("0", "0.001", 0, "0"), ("0", "0.001", 9, "0.009"), ("0", "0.001", 1000, "1"), ("0", "0.1", 3, "0.3"),
+    ("1.5", "0.25", 2, "2"), ("-1", "0.5", 1, "-0.5"), ("0", "1e-05", 3, "0.00003"), ("100", "10", 1000, "10100"),
+])
+def test_grid_time_is_the_exact_decimal_of_t0_plus_k_h(start, step, k, text):
+    assert grid_time(Decimal(start), Decimal(step), k) == text
+
+
+def rows(n, step=0.001):
+    return [(k * step, k * 1.5, k % 2 == 0, k) for k in range(n)]
+
+
+def read(path):
+    with open(path, newline="") as f:
+        return list(csv.reader(f))
+
+
+@pytest.mark.parametrize("interval, expected", [(1, list(range(7))), (2, [0, 2, 4, 6]), (4, [0, 4, 6]), (10, [0, 6])])
+def test_every_interval_th_row_and_the_last(tmp_path, interval, expected):
+    writer = CsvWriter(tmp_path / "out.csv", interval)
+    writer.started(["time", "a", "b", "c"], 6, 0.0, 0.001)
+    writer.rows(rows(3))
+    writer.rows(rows(7)[3:])  # blocks of any size
+    writer.close()
+    table = read(tmp_path / "out.csv")
+    assert table[0] == ["time", "a", "b", "c"]
+    assert [row[0] for row in table[1:]] == [grid_time(Decimal("0"), Decimal("0.001"), k) for k in expected]
+    assert [row[1:] for row in table[1:]] == [[repr(k * 1.5), str(k % 2 == 0).lower(), str(k)] for k in expected]
+    assert writer.written == len(expected) and writer.last_time == table[-1][0]
+
+
+def test_values_are_written_as_python_reads_them_back_exactly(tmp_path):
+    values = [0.1 + 0.2, 1e-300, -2.5e17, 123456789.12345679, 5e-324]
+    writer = CsvWriter(tmp_path / "v.csv")
+    writer.started(["time", "x"], len(values) - 1, 0.0, 1.0)
+    writer.rows([(float(k), v) for k, v in enumerate(values)])
+    writer.close()
+    assert [float(row[1]) for row in read(tmp_path / "v.csv")[1:]] == values
+
+
+def test_the_file_appears_whole_or_not_at_all_with_the_umask_permissions(tmp_path):
+    target = tmp_path / "out.csv"
+    target.write_text("old\n")
+    old = os.umask(0o027)
+    try:
+        writer = CsvWriter(target)
+        writer.started(["time", "a"], 3, 0.0, 0.5)
+    finally:
+        os.umask(old)
+    writer.rows([(0.0, 1.0), (0.5, 2.0)])
+    assert target.read_text() == "old\n"  # while the run goes, the old file stays as it was
+    (hidden,) = [p for p in tmp_path.iterdir() if p != target]
+    assert hidden.name.startswith(".out.csv.") and hidden.name.endswith(".partial")
+    writer.close()
+    assert read(target) == [["time", "a"], ["0", "1.0"], ["0.5", "2.0"]]
+    assert sorted(tmp_path.iterdir()) == [target] and stat.S_IMODE(target.stat().st_mode) == 0o640
+    writer.close()  # a second close changes nothing
+    assert read(target)[-1] == ["0.5", "2.0"]
+
+
+def test_a_run_without_rows_leaves_no_file(tmp_path):
+    writer = CsvWriter(tmp_path / "none.csv")
+    writer.started(["time"], 10, 0.0, 1.0)
+    writer.close()
+    assert list(tmp_path.iterdir()) == [] and writer.written == 0
+
+
+def test_finished_closes(tmp_path):
+    writer = CsvWriter(tmp_path / "f.csv", 5)
+    writer.started(["time", "a"], 2, 0.0, 1.0)
+    writer.rows([(0.0, 1.0), (1.0, 2.0), (2.0, 3.0)])
+    writer.finished(None)
+    assert read(tmp_path / "f.csv") == [["time", "a"], ["0", "1.0"], ["2", "3.0"]]
