@@ -3,8 +3,8 @@ per module, and which survive.  Two targets:
 
   fmu_src  the mathematics (plant, laws, metrics), configured in pyproject.toml's [tool.mutmut];
            run in the project folder (mutants/ holds it);
-  master   the co-simulation master (cosim/master.py, plan, component, ordering, system,
-           recording), configured in [tool.mutation-master]; run in a copy of the tracked files
+  master   the co-simulation master library (cosim/master/), configured in
+           [tool.mutation-master]; run in a copy of the tracked files
            under build/mutation-master/, with the FMUs built once beforehand from the unmutated
            sources (each mutant runs its tests in a new process: building there would take most of
            the run).
@@ -59,8 +59,8 @@ def prepare_master_copy() -> dict:
 PREBUILD = """
 import sys
 from pathlib import Path
-from cosim.build import build_all, build_script
-from cosim.shim import compile_shim
+from cosim.toolchain.build import build_all, build_script
+from cosim.toolchain.shim import compile_shim
 out = Path(sys.argv[1])
 (out / "toys").mkdir(parents=True, exist_ok=True)
 build_all(out / "fmus")

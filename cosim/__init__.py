@@ -1,1 +1,25 @@
-"""Co-simulation of FMI 2.0 co-simulation FMUs with fixed communication steps, and the `cosim` CLI."""
+"""Co-simulation of FMI 2.0 co-simulation FMUs with fixed communication steps (cosim.master), the
+paper's application on it (cosim.paper), the toolchain that builds our FMUs (cosim.toolchain) and
+the `cosim` command line (cosim.cli).
+
+    import cosim
+    result = cosim.simulate(cosim.paper_system("apidsm"), stop_time=2.0, record=["plant.q[1]"])
+
+The names load on first use: importing the package costs nothing.
+"""
+from __future__ import annotations
+
+import importlib
+
+_EXPORTS = {
+    "simulate": "cosim.master.api", "Master": "cosim.master.execution", "Observer": "cosim.master.execution",
+    "System": "cosim.master.system", "Connection": "cosim.master.system", "open_system": "cosim.master.ssp",
+    "write_ssp": "cosim.master.ssp", "paper_system": "cosim.paper.system",
+}
+__all__ = sorted(_EXPORTS)
+
+
+def __getattr__(name: str):
+    if name in _EXPORTS:
+        return getattr(importlib.import_module(_EXPORTS[name]), name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

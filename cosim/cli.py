@@ -12,9 +12,9 @@ import sys
 from importlib.metadata import version
 from pathlib import Path
 
-from .errors import CosimError, UsageError
-from .files import check_folder, check_writable
-from .fmus import ALL as OUR_FMUS, CONTROLLER_FMUS, LABELS
+from .master.errors import CosimError, UsageError
+from .master.files import check_folder, check_writable
+from .paper.fmus import ALL as OUR_FMUS, CONTROLLER_FMUS, LABELS
 from .supervise import Signals
 
 SIGNALS = Signals()  # SIGINT and SIGTERM, for the whole command: they stop a run between two steps
@@ -56,7 +56,7 @@ def cmd_reference(controller: str, stop_time: float, step: float, horizon: float
     from fmu_src.metrics import joint_figures
     from fmu_src.reference import simulate
 
-    from .report import comparison_table, horizon_for, write_json
+    from .paper.report import comparison_table, horizon_for, write_json
 
     horizon = horizon_for(horizon, 0.0, stop_time)
     json_path = check_writable(json_file, "--json") if json_file else None
@@ -77,7 +77,7 @@ def cmd_reference(controller: str, stop_time: float, step: float, horizon: float
 
 
 def cmd_build(out: str) -> int:
-    from .build import build_all
+    from .toolchain.build import build_all
 
     for path in build_all(out):
         print(path)
@@ -105,28 +105,13 @@ def _parse_set(items: list[str]) -> dict:
 
 
 def _ensure_fmus(fmu_dir: str | None) -> list[Path]:
-    """Our four FMUs: in ``fmu_dir`` (an existing folder; built there if any is missing), or by
-    default in the per-user cache (built there once for the sources as they are)."""
-    if fmu_dir is None:
-        from .cache import fmu_cache
+    from .toolchain.cache import ensure_fmus
 
-        folder = fmu_cache()
-    else:
-        folder = Path(fmu_dir).expanduser().absolute()
-        if not folder.is_dir():
-            raise UsageError(f"--fmu-dir {str(folder)!r} is not a folder (give an existing one, or leave --fmu-dir out to use the cache)")
-    paths = [folder / f"{n}.fmu" for n in OUR_FMUS]
-    if not all(p.exists() for p in paths):
-        from .build import build_all  # only when building: it imports the models and pythonfmu's builder
-
-        print(f"building the FMUs into {folder}/", file=sys.stderr)
-        folder.mkdir(parents=True, exist_ok=True)
-        build_all(folder)
-    return paths
+    return ensure_fmus(fmu_dir)
 
 
 def _paper_system(controller: str, fmu_dir: str):
-    from .system import paper_system
+    from .paper.system import paper_system
 
     return paper_system(controller, _ensure_fmus(fmu_dir)[0].parent)
 
@@ -149,6 +134,18 @@ def _interval_steps(output_interval: float | None, step: float) -> int:
     return interval
 
 
+def _law_of(system) -> str | None:
+    """The paper's name of the law the system's controller FMU implements ("APIDSM"), from its
+    model identifier, or None when it is not one of ours."""
+    from fmpy import read_model_description
+
+    path = system.components.get("controller")
+    if path is None:
+        return None
+    identifier = read_model_description(path).coSimulation.modelIdentifier
+    return next((LABELS[law] for law, name in CONTROLLER_FMUS.items() if name == identifier), None)
+
+
 def _wrote(writer, partial: bool) -> None:
     if writer is None:
         return
@@ -167,10 +164,10 @@ def _simulate(system, algorithm: str, record, quiet: bool, output: Path | None, 
 
     A fault, Ctrl-C, SIGTERM or a step timeout still leaves ``output`` with every row recorded
     before it, and says how many."""
-    from .master import Master
-    from .progress import Progress
-    from .recording import CsvWriter
-    from .report import ClosedLoopFigures
+    from .master.execution import Master
+    from .master.progress import Progress
+    from .master.recording import CsvWriter
+    from .paper.report import ClosedLoopFigures
     from .supervise import Interrupted, Watchdog
 
     master = Master(system, algorithm=algorithm, record=record, watch_steps=step_timeout is not None)
@@ -206,8 +203,8 @@ def _simulate(system, algorithm: str, record, quiet: bool, output: Path | None, 
 def cmd_run(system: str | None, controller: str, stop_time: float | None, step: float | None, set_: list[str],
             algorithm: str, output: str | None, output_interval: float | None, record: list[str], fmu_dir: str,
             horizon: float | None, quiet: bool, step_timeout: float | None) -> int:
-    from .report import comparison_table, horizon_for
-    from .ssp import open_system
+    from .paper.report import comparison_table, horizon_for
+    from .master.ssp import open_system
 
     if system is not None and controller is not None:
         raise UsageError("--controller chooses the law of the built-in paper system; a SYSTEM file brings its own")
@@ -218,9 +215,9 @@ def cmd_run(system: str | None, controller: str, stop_time: float | None, step: 
         interval = _interval_steps(output_interval, sysdef.step)
         window = horizon_for(horizon, sysdef.start_time, sysdef.stop_time)
         result, figures = _simulate(sysdef, algorithm, record or None, quiet, output_path, interval, step_timeout, window)
+        law = _law_of(sysdef) if figures is not None else None  # while a SYSTEM archive's FMUs are still there
     if figures is not None:
-        label = LABELS[controller or "apidsm"] if system is None else "controller"  # a SYSTEM file's law is its own
-        print(comparison_table({label: figures}, window))
+        print(comparison_table({law or "controller": figures}, window))
     else:
         outputs = len(result.columns) - 1
         print(f"ran {result.count - 1} steps to t = {result.last_time:g} s; {outputs} {'output' if outputs == 1 else 'outputs'} recorded")
@@ -228,8 +225,8 @@ def cmd_run(system: str | None, controller: str, stop_time: float | None, step: 
 
 
 def cmd_export(controller: str, out: str, stop_time: float | None, step: float | None, set_: list[str], fmu_dir: str) -> int:
-    from .master import Master
-    from .ssp import write_ssp
+    from .master.execution import Master
+    from .master.ssp import write_ssp
 
     out_path = check_writable(out, "--out")
     system = _configure(_paper_system(controller, fmu_dir), stop_time, step, set_)
@@ -288,7 +285,7 @@ def _overrides_per_law(overrides: dict, fmu_dir: str) -> dict[str, dict]:
 def cmd_compare(stop_time: float | None, step: float | None, set_: list[str], horizon: float | None, json_file: str | None,
                 plots: str | None, figure_format: str, dpi: int, algorithm: str, fmu_dir: str, quiet: bool,
                 step_timeout: float | None) -> int:
-    from .report import chattering_summary, comparison_table, horizon_for, write_json
+    from .paper.report import chattering_summary, comparison_table, horizon_for, write_json
     from .supervise import Interrupted
 
     json_path = check_writable(json_file, "--json") if json_file else None
@@ -318,7 +315,7 @@ def cmd_compare(stop_time: float | None, step: float | None, set_: list[str], ho
         write_json(json_path, figures)
         print(f"wrote {json_path}")
     if plots_path:
-        from .plots import write_figures
+        from .paper.plots import write_figures
 
         for path in write_figures(runs, plots_path, figure_format, dpi):
             print(f"wrote {path}")
@@ -330,7 +327,7 @@ def _counted(n: int, noun: str) -> str:
 
 
 def cmd_validate(fmus: list[str], fmu_dir: str, strict: bool) -> int:
-    from .validate import problems
+    from .master.validate import problems
 
     if not fmus:
         fmus = [str(p) for p in _ensure_fmus(fmu_dir)]
@@ -349,7 +346,7 @@ def cmd_validate(fmus: list[str], fmu_dir: str, strict: bool) -> int:
 
 
 def cmd_host_env(fmu_dir: str, check: bool) -> int:
-    from .hostenv import base_python, import_check, native_environment, shell_lines
+    from .toolchain.hostenv import base_python, import_check, native_environment, shell_lines
 
     try:
         env = native_environment()
@@ -385,8 +382,8 @@ def cmd_robustness(samples: int, seed: int, workers: int | None, scheduler: str 
                    json_file: str | None, fmu_dir: str) -> int:
     import time
 
-    from .report import write_json
-    from .robustness import Stop, study, table, worst
+    from .paper.report import write_json
+    from .paper.robustness import Stop, study, table, worst
     from .supervise import Interrupted
 
     json_path = check_writable(json_file, "--json") if json_file else None
@@ -523,6 +520,6 @@ def main(argv: list[str] | None = None) -> int:
         print(f"cosim: error: {exc}", file=sys.stderr)
         return 1
     finally:  # a signal can land between a temporary folder's creation and the code that owns it
-        from .archive import remove_all_temporary
+        from .master.archive import remove_all_temporary
 
         remove_all_temporary()

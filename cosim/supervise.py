@@ -10,7 +10,7 @@ import sys
 import threading
 import time
 
-from . import archive
+from .master import archive
 
 EXIT_CODES = {signal.SIGINT: 130, signal.SIGTERM: 143}
 TIMEOUT_EXIT = 124

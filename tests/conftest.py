@@ -3,7 +3,7 @@ from pathlib import Path
 
 import pytest
 
-from cosim.build import build_all
+from cosim.toolchain.build import build_all
 
 # Only benchmarks/mutation_score.py sets this: each mutant runs the tests in a new process, and
 # building the FMUs there for every mutant would take most of the run.  The suite never does.
@@ -24,8 +24,8 @@ def toy_fmus(tmp_path_factory):
     """Small FMUs that are not ours (a gain, an integrator, one that misbehaves on purpose, one
     whose state restore is broken), built
     on the same glue and with the same status shim; {name: path}."""
-    from cosim.build import build_script
-    from cosim.shim import compile_shim
+    from cosim.toolchain.build import build_script
+    from cosim.toolchain.shim import compile_shim
 
     names = ("Gain", "Integrator", "Faulty", "Forgetful")
     if PREBUILT:

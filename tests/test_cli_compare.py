@@ -9,7 +9,7 @@ import matplotlib.image
 import numpy as np
 import pytest
 
-from cosim.progress import Progress
+from cosim.master.progress import Progress
 
 
 def cosim(*args, cwd):
@@ -126,8 +126,8 @@ def test_the_figures_label_their_units_and_draw_the_proposed_law_on_top(fmus, mo
     import matplotlib.pyplot as plt
 
     from cosim.master import Master
-    from cosim.plots import write_figures
-    from cosim.system import paper_system
+    from cosim.paper.plots import write_figures
+    from cosim.paper.system import paper_system
 
     fmu_dir = next(iter(fmus.values())).parent
     results = {}

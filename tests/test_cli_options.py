@@ -12,8 +12,8 @@ from fmpy import read_model_description
 from fmpy.util import read_csv
 
 from cosim.master import Master
-from cosim.ssp import SSD, write_ssp
-from cosim.system import paper_system
+from cosim.master.ssp import SSD, write_ssp
+from cosim.paper.system import paper_system
 
 
 def cosim(*args, cwd):
@@ -174,7 +174,7 @@ def test_compare_honours_step_set_and_algorithm(fmus, tmp_path):
 
 
 def test_the_rows_before_an_fmu_fault_are_written_to_the_output(toy_fmus, tmp_path):
-    from cosim.system import Connection, System
+    from cosim.master.system import Connection, System
 
     system = System(components={"clock": str(toy_fmus["Integrator"]), "bad": str(toy_fmus["Faulty"])},
                     connections=[Connection("clock.y", "bad.u")], parameters={"bad.mode": 5, "bad.fault_time": 0.3},

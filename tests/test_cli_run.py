@@ -90,7 +90,7 @@ def test_run_honours_the_algorithm(fmus, tmp_path):
     """--algorithm jacobi gives the master's Jacobi run to the digit written, and differs from the
     default Gauss-Seidel (the controller then sees q one step old)."""
     from cosim.master import Master
-    from cosim.system import paper_system
+    from cosim.paper.system import paper_system
 
     fmu_dir = next(iter(fmus.values())).parent
     for algorithm in ("jacobi", "gauss-seidel"):

@@ -7,9 +7,9 @@ from pathlib import Path
 import pytest
 from fmpy import read_model_description
 
-from cosim.component import Component, Status
-from cosim.errors import ConfigurationError, FMUError
-from cosim.system import Connection
+from cosim.master.component import Component, Status
+from cosim.master.errors import ConfigurationError, FMUError
+from cosim.master.system import Connection
 
 
 def _edited(fmu, target, edit):

@@ -113,7 +113,7 @@ def changed_law(tmp_path_factory):
     assert "math.asinh(" in text
     law.write_text(text.replace("math.asinh(", "math.atan("))
     out = copy / "dist"
-    done = subprocess.run([sys.executable, "-c", "import sys; from cosim.build import build_all; build_all(sys.argv[1], names=('APIDSMController',))",
+    done = subprocess.run([sys.executable, "-c", "import sys; from cosim.toolchain.build import build_all; build_all(sys.argv[1], names=('APIDSMController',))",
                            str(out)], cwd=copy, capture_output=True, text=True, env={"PYTHONPATH": str(copy), "PATH": "/usr/bin:/bin"})
     assert done.returncode == 0, done.stderr[-3000:]
     return out / "APIDSMController.fmu"

@@ -130,7 +130,7 @@ def test_without_the_shim_the_error_is_logged_and_the_next_step_is_refused(tmp_p
     failing call as fmi2OK; the error is still logged and the instance refuses to step."""
     from fmpy.fmi2 import fmi2Discard
 
-    from cosim.build import build_fmu
+    from cosim.toolchain.build import build_fmu
 
     inst = Instance(build_fmu("TwoLinkArm", tmp_path, shim=None), "bare")
     inst.fmu.setupExperiment(startTime=0.0)
@@ -145,7 +145,7 @@ def test_without_the_shim_the_error_is_logged_and_the_next_step_is_refused(tmp_p
 
 
 def test_a_missing_compiler_is_named(tmp_path, monkeypatch):
-    from cosim.shim import compile_shim
+    from cosim.toolchain.shim import compile_shim
 
     monkeypatch.setenv("CC", "no-such-compiler-xyz")
     library, why_not = compile_shim(tmp_path)

@@ -6,10 +6,10 @@ import zipfile
 
 import pytest
 
-from cosim.errors import UsageError
+from cosim.master.errors import UsageError
 from cosim.master import Master
-from cosim.ssp import SSD, open_system
-from cosim.system import System
+from cosim.master.ssp import SSD, open_system
+from cosim.master.system import System
 
 ENTITY_XXE = b'<?xml version="1.0"?>\n<!DOCTYPE m [<!ENTITY secret SYSTEM "file:///etc/passwd">]>\n<fmiModelDescription>&secret;</fmiModelDescription>\n'
 ENTITY_BOMB = (b'<?xml version="1.0"?>\n<!DOCTYPE m [<!ENTITY a "aaaaaaaaaa">' + b"".join(
@@ -95,7 +95,7 @@ def test_a_hostile_ssp_is_refused_and_its_folder_removed(sandbox, entries, words
 
 
 def test_validate_refuses_hostile_xml_before_fmpy_reads_it(fmus, sandbox):
-    from cosim.validate import problems
+    from cosim.master.validate import problems
 
     path = archive(sandbox / "xxe.fmu", {**good_fmu_entries(fmus), "modelDescription.xml": ENTITY_XXE})
     found, _ = problems(path)

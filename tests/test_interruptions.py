@@ -8,8 +8,8 @@ import time
 
 from fmpy.util import read_csv
 
-from cosim.ssp import SSD, ssd_text
-from cosim.system import Connection, System
+from cosim.master.ssp import SSD, ssd_text
+from cosim.master.system import Connection, System
 
 
 def start(args, cwd, tmp):

@@ -4,9 +4,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from cosim.errors import AlgebraicLoopError, ConfigurationError, UsageError
+from cosim.master.errors import AlgebraicLoopError, ConfigurationError, UsageError
 from cosim.master import Master
-from cosim.system import Connection, System, paper_system
+from cosim.master.system import Connection, System
+from cosim.paper.system import paper_system
 from fmu_src.laws import make_law
 from fmu_src.plant import PlantParams
 from fmu_src.reference import simulate
@@ -150,7 +151,7 @@ def test_stop_time_must_be_a_whole_number_of_steps(toy_fmus):
 def test_the_paper_loop_costs_six_fmi_calls_per_step(fmus):
     """Two batched reads, two batched writes (plus the two steps): the recorded outputs ride along
     with the transfer reads because nothing they depend on is set after them."""
-    from cosim import plan
+    from cosim.master import plan
 
     with Master(paper_system("apidsm", next(iter(fmus.values())).parent)) as m:
         kinds = [(type(op).__name__, op.comp.instance, len(op.names)) for op in m._ops]

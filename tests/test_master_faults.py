@@ -5,9 +5,9 @@ import tempfile
 
 import pytest
 
-from cosim.errors import FMUError
+from cosim.master.errors import FMUError
 from cosim.master import Master
-from cosim.system import Connection, System
+from cosim.master.system import Connection, System
 
 
 def faulty_system(toy_fmus, mode, fault_time=0.3):
@@ -74,7 +74,7 @@ def test_a_refused_step_that_asks_to_terminate_ends_the_run_normally(toy_fmus):
 def test_a_discard_without_terminated_stops_the_run_with_an_error(toy_fmus, monkeypatch):
     """A fixed-step master without rollback cannot repeat a partial step.  pythonfmu cannot
     answer fmi2Terminated = false, so the status query is replaced here."""
-    from cosim.component import Component
+    from cosim.master.component import Component
 
     monkeypatch.setattr(Component, "discard_details", lambda self: (False, 0.3))
     exc, partial = run_until_fault(faulty_system(toy_fmus, 3))
@@ -86,7 +86,7 @@ def test_a_discard_without_terminated_stops_the_run_with_an_error(toy_fmus, monk
 def test_a_refused_step_with_an_error_logged_is_not_a_normal_end(tmp_path):
     """Our FMUs built without the status shim refuse to step (fmi2Discard) after an error; the
     logged error tells the master that this is no request to terminate."""
-    from cosim.build import build_fmu
+    from cosim.toolchain.build import build_fmu
 
     bare = build_fmu("TwoLinkArm", tmp_path, shim=None)
     system = System(components={"arm": str(bare)}, connections=[], parameters={"arm.m1": -1.0}, stop_time=0.01, step=1e-3)

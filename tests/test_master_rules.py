@@ -6,9 +6,9 @@ import math
 
 import pytest
 
-from cosim.errors import FMUError, UsageError
-from cosim.master import BLOCK, Master, Observer, _type_rule, step_count
-from cosim.system import Connection, System
+from cosim.master.errors import FMUError, UsageError
+from cosim.master.execution import BLOCK, Master, Observer, _type_rule, step_count
+from cosim.master.system import Connection, System
 
 
 @pytest.mark.parametrize("start, stop, step, n", [
@@ -79,7 +79,7 @@ def test_record_takes_any_variable_by_name_and_patterns_over_outputs(toy_fmus):
 
 
 def test_record_takes_a_variable_whose_name_holds_a_dot(fmus):
-    from cosim.system import paper_system
+    from cosim.paper.system import paper_system
 
     system = paper_system("apidsm", next(iter(fmus.values())).parent)
     system.stop_time = 0.002
@@ -211,7 +211,7 @@ def test_with_watch_steps_running_names_the_step_under_way_and_only_then(toy_fmu
 
 
 def test_the_components_step_exactly_to_the_stop_time_and_are_told_it(toy_fmus, monkeypatch):
-    from cosim.component import Component
+    from cosim.master.component import Component
 
     told = []
     real = Component.instantiate

@@ -16,8 +16,8 @@ from pathlib import Path
 import pytest
 from fmpy import extract, read_model_description
 
-from cosim.hostenv import native_environment
-from cosim.shim import LIBPYTHON_VARIABLE, _fmi_headers
+from cosim.toolchain.hostenv import native_environment
+from cosim.toolchain.shim import LIBPYTHON_VARIABLE, _fmi_headers
 from fmi_helpers import Instance
 
 pytestmark = pytest.mark.skipif(not sys.platform.startswith("linux"), reason="the host is written for Linux (dlopen, linux64)")
@@ -103,7 +103,7 @@ def test_with_the_host_env_variables_a_c_program_gets_fmpys_numbers_too(host, fm
 def test_a_bare_interpreter_without_this_project_or_fmpy_runs_the_fmu_and_gets_fmpys_numbers(fmus, name):
     """The base interpreter in isolated mode without site-packages (-I -S): the standard library
     only, as `cosim host-env` promises; the host is tests/native/stdlib_host.py (ctypes)."""
-    from cosim.hostenv import base_python
+    from cosim.toolchain.hostenv import base_python
 
     parameters, inputs, outputs = CASES[name]
     host = [base_python(), "-I", "-S", str(Path(__file__).parent / "native" / "stdlib_host.py")]

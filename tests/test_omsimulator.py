@@ -19,7 +19,7 @@ import pytest
 
 from cosim.cli import main as cosim
 from cosim.master import Master
-from cosim.ssp import open_system
+from cosim.master.ssp import open_system
 
 TOOL = Path(__file__).resolve().parents[2] / "shared" / "tools" / "omsimulator-linux64.tar.xz"
 STOP = 2.2  # through the payload pick-up at 2 s

@@ -57,7 +57,8 @@ RULES = [
     (PlantParams, "payload_time", "payload_time", None, math.inf, FINITE, None),
     (PlantParams, "disturbance_gain", "disturbance_gain", None, -1.0, NONNEGATIVE, 0.0),
     (PlantParams, "tau_max", "tau_max", None, 0.0, POSITIVE, None),
-    (PlantParams, "substeps", "substeps", None, 0, "must be an integer >= 1", 1),
+    (PlantParams, "substeps", "substeps", None, 0, "must be an integer in [1, 10000]", 1),
+    (PlantParams, "substeps", "substeps", None, 10001, "must be an integer in [1, 10000]", 10000),
     (PlantParams, "q0", "q0[2]", 1, math.nan, FINITE, None),
     (PlantParams, "qdot0", "qdot0[1]", 0, math.inf, FINITE, None),
 ]

@@ -8,10 +8,10 @@ from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 from cosim.cli import _parse_set
-from cosim.errors import CosimError, FMUError, UsageError
+from cosim.master.errors import CosimError, FMUError, UsageError
 from cosim.master import Master
-from cosim.ssp import SSD, open_system, ssd_text
-from cosim.system import paper_system
+from cosim.master.ssp import SSD, open_system, ssd_text
+from cosim.paper.system import paper_system
 
 FAST = settings(derandomize=True, max_examples=300, deadline=None)
 SLOW = settings(derandomize=True, max_examples=40, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])

@@ -8,7 +8,7 @@ from decimal import Decimal
 
 import pytest
 
-from cosim.recording import CsvWriter, grid_time
+from cosim.master.recording import CsvWriter, grid_time
 
 
 @pytest.mark.parametrize("start, step, k, text", [
@@ -38,7 +38,7 @@ def test_every_interval_th_row_and_the_last(tmp_path, interval, expected):
     table = read(tmp_path / "out.csv")
     assert table[0] == ["time", "a", "b", "c"]
     assert [row[0] for row in table[1:]] == [grid_time(Decimal("0"), Decimal("0.001"), k) for k in expected]
-    assert [row[1:] for row in table[1:]] == [[repr(k * 1.5), str(k % 2 == 0).lower(), str(k)] for k in expected]
+    assert [row[1:] for row in table[1:]] == [[repr(k * 1.5), "1" if k % 2 == 0 else "0", str(k)] for k in expected]
     assert writer.written == len(expected) and writer.last_time == table[-1][0]
 
 

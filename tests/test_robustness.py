@@ -7,7 +7,7 @@ import sys
 import numpy as np
 import pytest
 
-from cosim.robustness import draws, study
+from cosim.paper.robustness import draws, study
 from fmu_src.arm import ArmParams
 from fmu_src.laws import make_law
 from fmu_src.plant import PlantParams
@@ -45,7 +45,7 @@ def test_the_ci_sample_passes_the_same_in_one_process_and_in_two(fmus):
 
 
 def test_a_sample_whose_run_fails_is_a_failed_sample_with_the_reason(fmus):
-    from cosim.robustness import run_sample
+    from cosim.paper.robustness import run_sample
 
     task = {"index": 0, "draws": {"plant.m1": -1.0}, "q0_offset": (0.0, 0.0), "stop_time": 0.01, "step": 1e-3}
     r = run_sample(task, {"plant": str(fmus["TwoLinkArm"]), "controller": str(fmus["APIDSMController"])})

@@ -4,10 +4,10 @@ import zipfile
 import pytest
 from fmpy import read_model_description
 
-from cosim.errors import UsageError
+from cosim.master.errors import UsageError
 from cosim.master import Master
-from cosim.ssp import SSD, open_system, ssd_text, write_ssp
-from cosim.system import paper_system
+from cosim.master.ssp import SSD, open_system, ssd_text, write_ssp
+from cosim.paper.system import paper_system
 
 
 @pytest.fixture

@@ -17,7 +17,7 @@ from pathlib import Path
 
 from fmpy import read_model_description
 
-from .archive import extract_archive
+from ..master.archive import extract_archive
 from .shim import libpython
 
 

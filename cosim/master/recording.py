@@ -10,7 +10,7 @@ import csv
 from decimal import Decimal
 
 from .files import AtomicFile
-from .master import Observer
+from .execution import Observer
 
 
 def grid_time(start: Decimal, step: Decimal, k: int) -> str:
@@ -20,7 +20,13 @@ def grid_time(start: Decimal, step: Decimal, k: int) -> str:
 
 
 def _text(value) -> str:
-    return repr(value) if isinstance(value, float) else str(value).lower() if isinstance(value, bool) else str(value)
+    """A float as Python reads it back exactly, a Boolean as 1 or 0 (fmpy.util.read_csv reads
+    every column as a number), anything else as it is."""
+    if isinstance(value, float):
+        return repr(value)
+    if isinstance(value, bool):
+        return "1" if value else "0"
+    return str(value)
 
 
 class CsvWriter(Observer):

@@ -10,8 +10,8 @@ import sys
 from importlib.metadata import version
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
-INPUTS = ("fmu_src", "fmu_glue", "plant_fmu", "controller_fmu", "cosim/shim", "cosim/bundle.py", "cosim/build.py", "cosim/fmus.py")
+ROOT = Path(__file__).resolve().parents[2]
+INPUTS = ("fmu_src", "fmu_glue", "plant_fmu", "controller_fmu", "cosim/toolchain", "cosim/paper/fmus.py")
 
 
 def cache_root() -> Path:
@@ -35,3 +35,26 @@ def build_digest() -> str:
 def fmu_cache() -> Path:
     """The cached FMUs' folder for the sources as they are now."""
     return cache_root() / f"fmus-{build_digest()}"
+
+
+def ensure_fmus(fmu_dir: str | os.PathLike | None = None) -> list[Path]:
+    """Our four FMUs: in ``fmu_dir`` (an existing folder; built there if any is missing), or by
+    default in the per-user cache (built there once for the sources as they are).  Building is
+    said on stderr."""
+    from ..master.errors import UsageError
+    from ..paper.fmus import ALL
+
+    if fmu_dir is None:
+        folder = fmu_cache()
+    else:
+        folder = Path(fmu_dir).expanduser().absolute()
+        if not folder.is_dir():
+            raise UsageError(f"--fmu-dir {str(folder)!r} is not a folder (give an existing one, or leave --fmu-dir out to use the cache)")
+    paths = [folder / f"{name}.fmu" for name in ALL]
+    if not all(p.exists() for p in paths):
+        from .build import build_all  # only when building: it imports the models and pythonfmu's builder
+
+        print(f"building the FMUs into {folder}/", file=sys.stderr)
+        folder.mkdir(parents=True, exist_ok=True)
+        build_all(folder)
+    return paths

@@ -18,9 +18,9 @@ import fmu_glue
 import fmu_src
 
 from .bundle import isolate
-from .errors import UsageError
-from .files import AtomicFile
-from .fmus import ALL, PLANT_FMU, SOURCES
+from ..master.errors import UsageError
+from ..master.files import AtomicFile
+from ..paper.fmus import ALL, PLANT_FMU, SOURCES
 from .shim import Libraries, compile_shim, install
 
 _ROOT = Path(fmu_src.__file__).resolve().parent.parent

@@ -7,7 +7,7 @@ from __future__ import annotations
 import sys
 import time
 
-from .master import Observer
+from .execution import Observer
 
 
 class Progress(Observer):

@@ -8,9 +8,9 @@ import numpy as np
 
 from fmu_src.metrics import TABLE3, RunningFigures
 
-from .errors import UsageError
-from .files import write_text
-from .master import Observer
+from ..master.errors import UsageError
+from ..master.files import write_text
+from ..master.execution import Observer
 
 
 def comparison_table(results: dict, horizon: float, tv_from: float = 0.5) -> str:

@@ -223,7 +223,7 @@ class Master:
         """The hot loop: the plan's batched calls, then the steps.  A status other than fmi2OK or
         fmi2Warning leaves it for _failed, which names the fault; stop() ends it between two
         steps; with ``watch_steps``, ``running`` names the step under way."""
-        program = [(isinstance(op, plan.Get), *op.call, op.slot if isinstance(op, plan.Get) else op.slots, op)
+        program = [(isinstance(op, plan.Get), *op.call, op.slot if isinstance(op, plan.Get) else op.slots, op.type, op)
                    for op in self._ops]
         steppers = [(comp, comp.fmu.dll.fmi2DoStep, comp.fmu.component) for comp in self.components.values()]
         slots = [0.0] * self._slot_count
@@ -236,18 +236,23 @@ class Master:
         monotonic = time.monotonic
         for k in range(n + 1):
             t = t0 + k * h
-            for is_get, f, c, vrs, m, values, where, op in program:
+            for is_get, f, c, vrs, m, values, where, kind, op in program:
                 if is_get:
                     status = f(c, vrs, m, values)
                     if status > Status.WARNING:
                         self._failed(op.comp, f"fmi2Get{op.type}", status, t)
                     got = values[:]
-                    if op.type == "Real" and not finite(got):
-                        name, value = next((n, v) for n, v in zip(op.names, got) if not math.isfinite(v))
-                        raise FMUError(op.comp.instance, "fmi2GetReal", t, "fmi2OK", f"but {name} = {value!r} is not finite")
+                    if kind == "Real":
+                        if not finite(got):
+                            name, value = next((n, v) for n, v in zip(op.names, got) if not math.isfinite(v))
+                            raise FMUError(op.comp.instance, "fmi2GetReal", t, "fmi2OK", f"but {name} = {value!r} is not finite")
+                    elif kind == "Boolean":
+                        got = [v != 0 for v in got]
+                    elif kind == "String":  # copied out now: the FMU's buffers are valid until its next call
+                        got = [v.decode("utf-8", "replace") if v is not None else "" for v in got]
                     slots[where:where + m] = got
                 else:
-                    values[:] = [slots[i] for i in where]
+                    values[:] = [slots[i] for i in where] if kind != "String" else [slots[i].encode("utf-8") for i in where]
                     status = f(c, vrs, m, values)
                     if status > Status.WARNING:
                         self._failed(op.comp, f"fmi2Set{op.type}", status, t)
@@ -313,7 +318,7 @@ def _type_rule(kind: str, value) -> str:
     """"" if ``value`` fits an FMI variable of type ``kind``, else the rule it breaks."""
     if kind == "Boolean":
         return "" if isinstance(value, bool) else "takes true or false"
-    if kind == "Integer":
+    if kind in ("Integer", "Enumeration"):
         if isinstance(value, bool) or not isinstance(value, int) or not INT32[0] <= value <= INT32[1]:
             return f"takes a whole number in [{INT32[0]}, {INT32[1]}]"
         return ""

@@ -159,7 +159,8 @@ class Component:
 
     def set_value(self, name: str, value) -> None:
         v = self.variable(name)
-        setter = {"Real": "setReal", "Integer": "setInteger", "Boolean": "setBoolean", "String": "setString"}[v.type]
+        setter = {"Real": "setReal", "Integer": "setInteger", "Enumeration": "setInteger", "Boolean": "setBoolean",
+                  "String": "setString"}[v.type]
         self.call(setter, [v.value_reference], [value])
 
     def free(self) -> None:

@@ -18,9 +18,10 @@ import ctypes
 import math
 from dataclasses import dataclass, field
 
-from .errors import ConfigurationError
 
-CTYPES = {"Real": ctypes.c_double, "Integer": ctypes.c_int, "Boolean": ctypes.c_int}
+CTYPES = {"Real": ctypes.c_double, "Integer": ctypes.c_int, "Enumeration": ctypes.c_int, "Boolean": ctypes.c_int,
+          "String": ctypes.c_char_p}
+FUNCTION_TYPE = {"Enumeration": "Integer"}  # FMI 2.0 reads and writes enumerations as fmi2Integer
 
 
 @dataclass
@@ -66,10 +67,6 @@ def _groups(links, algorithm: str) -> list[list]:
 def build(links, recorded, algorithm: str):
     """``links``: (src comp, src var, dst comp, dst var) in transfer order; ``recorded``:
     (column, comp, var).  Returns (ops, record_slots, slot_count); ops not yet bound."""
-    for src, out, dst, inp in links:
-        if out.type not in CTYPES:
-            raise ConfigurationError(f"connection {src.instance}.{out.name} -> {dst.instance}.{inp.name}: "
-                                     f"{out.type} connections are not supported")
     ops: list = []
     for group in _groups(links, algorithm):
         reads: dict = {}
@@ -86,8 +83,6 @@ def build(links, recorded, algorithm: str):
         ops += writes.values()
     late: dict = {}
     for _, comp, var in recorded:
-        if var.type not in CTYPES:
-            raise ConfigurationError(f"cannot record {comp.instance}.{var.name}: {var.type} is not supported")
         last = max((i for i, op in enumerate(ops) if isinstance(op, Get) and op.comp is comp and op.type == var.type), default=None)
         if last is not None and var.causality == "output":
             set_after = {n for op in ops[last + 1:] if isinstance(op, Set) and op.comp is comp for n in op.names}
@@ -121,7 +116,8 @@ def build(links, recorded, algorithm: str):
 def bind(ops) -> None:
     """Attach the raw C functions; the components must be instantiated."""
     for op in ops:
-        op.call = _raw(op.comp, f"fmi2{'Get' if isinstance(op, Get) else 'Set'}{op.type}", op.type, op.names)
+        kind = FUNCTION_TYPE.get(op.type, op.type)
+        op.call = _raw(op.comp, f"fmi2{'Get' if isinstance(op, Get) else 'Set'}{kind}", op.type, op.names)
 
 
 def finite(values) -> bool:

@@ -29,7 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import CosimError, UsageError
+from ..master.errors import CosimError, UsageError
 
 Q_BOUND, QDOT_BOUND, SETTLE_P2P, SETTLE_WINDOW = 10.0, 100.0, 0.01, 1.0
 
@@ -71,8 +71,9 @@ def _paths(bundle: dict) -> dict[str, str]:
 
 def run_sample(task: dict, bundle: dict) -> dict:
     """Co-simulate one sample; never raises: a fault is a failed sample with its reason."""
-    from .master import Master
-    from .system import System, paper_connections
+    from ..master.execution import Master
+    from ..master.system import System
+    from .system import paper_connections
 
     paths = _paths(bundle)
     system = System(components={"plant": paths["plant"], "controller": paths["controller"]}, connections=paper_connections(),

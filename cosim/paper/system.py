@@ -1,0 +1,48 @@
+"""The paper's system: the two-link arm and one controller law in a closed loop."""
+from __future__ import annotations
+
+from pathlib import Path
+
+from ..master.errors import UsageError
+from ..master.system import Connection, System
+from .fmus import CONTROLLER_FMUS, PLANT_FMU
+
+
+def paper_connections() -> list[Connection]:
+    """The paper's closed loop between instances "plant" and "controller": q/qdot out, tau back."""
+    connections = []
+    for i in (1, 2):
+        connections.append(Connection(f"plant.q[{i}]", f"controller.q[{i}]"))
+        connections.append(Connection(f"plant.qdot[{i}]", f"controller.qdot[{i}]"))
+    for i in (1, 2):
+        connections.append(Connection(f"controller.tau[{i}]", f"plant.tau[{i}]"))
+    return connections
+
+
+def paper_system(controller: str = "apidsm", fmu_dir: str | Path | None = None) -> System:
+    """The paper's closed loop: the two-link arm and one controller law, 10 s at 1 ms.
+
+    Parameters
+    ----------
+    controller : {"apidsm", "itsm", "anftsm"}
+        The law: the paper's proposed APIDSM, or one of the two it is compared with.
+    fmu_dir : str or Path, optional
+        A folder holding our FMUs.  Default: the per-user cache, where they are built once.
+
+    Returns
+    -------
+    System
+        Instances "plant" (TwoLinkArm) and "controller", connected q, qdot -> controller and
+        tau -> plant; no overrides, so every parameter is the paper's.
+    """
+    if controller not in CONTROLLER_FMUS:
+        raise UsageError(f"controller {controller!r} is not one of {', '.join(CONTROLLER_FMUS)}")
+    if fmu_dir is None:
+        from ..toolchain.cache import ensure_fmus
+
+        fmu_dir = ensure_fmus()[0].parent
+    fmu_dir = Path(fmu_dir)
+    return System(
+        components={"plant": str(fmu_dir / f"{PLANT_FMU}.fmu"), "controller": str(fmu_dir / f"{CONTROLLER_FMUS[controller]}.fmu")},
+        connections=paper_connections(),
+    )

@@ -1,0 +1,72 @@
+"""The Python API as a notebook user meets it: the README's example runs as written in a process
+where nothing was prepared, and simulate() returns what the master recorded, typed, for a System,
+an SSP archive or an SSD, leaving the given System as it was."""
+import os
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import cosim
+from cosim.master import Master, UsageError
+from cosim.paper.system import paper_system
+
+README = Path(__file__).resolve().parents[1] / "README.md"
+
+
+def test_the_readmes_example_runs_as_written(tmp_path):
+    text = README.read_text()
+    section = text[text.index("## The Python API"):]
+    code = re.search(r"```python\n(.*?)```", section, re.S)[1]
+    env = {**os.environ, "XDG_CACHE_HOME": str(tmp_path / "cache")}  # a user who never built anything
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=tmp_path, env=env, timeout=300)
+    assert done.returncode == 0, done.stderr
+    names, last = done.stdout.splitlines()
+    assert names == "('time', 'plant.q[1]', 'controller.tau[1]', 'controller.tau[2]')"
+    assert abs(float(last) - 1.0) < 0.5  # joint 1 near its reference after 3 s (the figures themselves are tested elsewhere)
+
+
+@pytest.fixture
+def system(fmus):
+    s = paper_system("apidsm", next(iter(fmus.values())).parent)
+    s.stop_time = 0.05
+    return s
+
+
+def test_simulate_returns_the_masters_rows_typed_and_leaves_the_system_alone(system):
+    before = (dict(system.parameters), system.stop_time, system.step)
+    result = cosim.simulate(system, stop_time=0.02, parameters={"plant.m2": 1.8}, record=["plant.q[1]", "plant.m2"])
+    assert (dict(system.parameters), system.stop_time, system.step) == before
+    changed = paper_system("apidsm", Path(system.components["plant"]).parent)
+    changed.stop_time, changed.parameters = 0.02, {"plant.m2": 1.8}
+    with Master(changed, record=["plant.q[1]", "plant.m2"]) as master:
+        rows = master.run().rows
+    assert result.dtype.names == ("time", "plant.q[1]", "plant.m2") and len(result) == 21
+    assert [tuple(r) for r in result.tolist()] == rows and set(result["plant.m2"]) == {1.8}
+
+
+def test_simulate_reads_an_archive_and_a_bare_ssd_alike(system, tmp_path):
+    from cosim.master.ssp import SSD, ssd_text, write_ssp
+
+    archive = write_ssp(system, tmp_path / "p.ssp")
+    folder = tmp_path / "folder"
+    folder.mkdir()
+    for name, path in system.components.items():
+        (folder / f"{name}.fmu").write_bytes(Path(path).read_bytes())
+    (folder / SSD).write_text(ssd_text(system, {name: f"{name}.fmu" for name in system.components}))
+    direct = cosim.simulate(system, algorithm="jacobi")
+    for source in (archive, folder / SSD, folder):
+        again = cosim.simulate(source, algorithm="jacobi")
+        assert again.dtype == direct.dtype and np.array_equal(again, direct)
+
+
+def test_simulate_refuses_bad_arguments_by_name(system):
+    with pytest.raises(UsageError, match="algorithm 'euler' is not one of gauss-seidel, jacobi"):
+        cosim.simulate(system, algorithm="euler")
+    with pytest.raises(UsageError, match=r"stop time 0.0015 is not a whole number of steps of 0.001"):
+        cosim.simulate(system, stop_time=0.0015)
+    with pytest.raises(UsageError, match="controller 'pid' is not one of apidsm, itsm, anftsm"):
+        paper_system("pid")

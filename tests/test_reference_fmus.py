@@ -1,0 +1,79 @@
+"""The master library on FMUs that are not ours: the Modelica Association's Reference FMUs
+(Dahlquist, Feedthrough, Stair), alone and connected, every FMI type set, connected and recorded,
+each result equal to fmpy.simulate_fmu on the same FMU."""
+from pathlib import Path
+
+import numpy as np
+import pytest
+from fmpy import simulate_fmu
+
+from cosim.master import Connection, System, simulate
+
+HERE = Path(__file__).resolve().parents[2] / "shared" / "tools" / "reference-fmus"
+pytestmark = pytest.mark.skipif(not HERE.is_dir(), reason=f"the Reference FMUs are not at {HERE}")
+
+
+def fmu(name):
+    return str(HERE / f"{name}.fmu")
+
+
+def fmpy_run(name, stop, step, start_values=None):
+    return simulate_fmu(fmu(name), stop_time=stop, output_interval=step, fmi_type="CoSimulation", start_values=start_values or {})
+
+
+@pytest.mark.parametrize("name, stop, step", [("Dahlquist", 1.0, 0.1), ("Stair", 3.0, 0.2)])
+def test_alone_each_gives_fmpys_result(name, stop, step):
+    ours = simulate(System({"m": fmu(name)}, [], stop_time=stop, step=step))
+    theirs = fmpy_run(name, stop, step)
+    assert ours.dtype.names == ("time",) + tuple(f"m.{n}" for n in theirs.dtype.names[1:])
+    for field in theirs.dtype.names[1:]:
+        assert ours[f"m.{field}"].dtype == theirs[field].dtype
+        np.testing.assert_array_equal(ours[f"m.{field}"], theirs[field])
+    np.testing.assert_allclose(ours["time"], theirs["time"], rtol=0, atol=1e-12)
+
+
+VALUES = {"Float64_continuous_input": 1.5, "Float64_discrete_input": -2.25, "Int32_input": -7, "Boolean_input": True,
+          "Enumeration_input": 2, "String_input": "a, \"quoted\" text"}
+
+
+def test_feedthrough_takes_and_gives_every_type():
+    ours = simulate(System({"ft": fmu("Feedthrough")}, [], parameters={f"ft.{k}": v for k, v in VALUES.items()}, stop_time=0.3, step=0.1))
+    theirs = fmpy_run("Feedthrough", 0.3, 0.1, VALUES)
+    for field in theirs.dtype.names[1:]:
+        np.testing.assert_array_equal(ours[f"ft.{field}"], theirs[field])
+    assert ours.dtype["ft.Boolean_output"] == np.bool_ and ours.dtype["ft.Int32_output"] == np.int32
+    assert list(ours["ft.String_output"]) == [VALUES["String_input"]] * 4  # FMPy does not record strings; we do
+
+
+def test_connected_integer_real_boolean_and_string_flow_through():
+    """Stair's counter (Integer) and Dahlquist's x (Real) into Feedthrough: with Gauss-Seidel the
+    outputs are the sources' values at the same point, which FMPy gives for each source alone."""
+    system = System({"stair": fmu("Stair"), "dq": fmu("Dahlquist"), "ft": fmu("Feedthrough"), "ft2": fmu("Feedthrough")},
+                    [Connection("stair.counter", "ft.Int32_input"), Connection("dq.x", "ft.Float64_continuous_input"),
+                     Connection("ft.Boolean_output", "ft2.Boolean_input"), Connection("ft.String_output", "ft2.String_input"),
+                     Connection("ft.Enumeration_output", "ft2.Enumeration_input"), Connection("ft.Int32_output", "ft2.Int32_input")],
+                    parameters={"ft.Boolean_input": True, "ft.String_input": "through", "ft.Enumeration_input": 2}, stop_time=2.0, step=0.2)
+    ours = simulate(system)
+    np.testing.assert_array_equal(ours["ft.Int32_output"], fmpy_run("Stair", 2.0, 0.2)["counter"])
+    np.testing.assert_array_equal(ours["ft.Float64_continuous_output"], fmpy_run("Dahlquist", 2.0, 0.2)["x"])
+    assert list(ours["ft2.Boolean_output"]) == [True] * 11 and list(ours["ft2.String_output"]) == ["through"] * 11
+    assert list(ours["ft2.Enumeration_output"]) == [2] * 11
+    counter = fmpy_run("Stair", 2.0, 0.2)["counter"]
+    np.testing.assert_array_equal(ours["ft2.Int32_output"], counter)
+    jacobi = simulate(system, algorithm="jacobi")  # every output read before any input is set: one step late per hop
+    np.testing.assert_array_equal(jacobi["ft.Int32_output"], counter)
+    np.testing.assert_array_equal(jacobi["ft2.Int32_output"], np.concatenate(([0], counter[:-1])))
+
+
+def test_a_csv_of_every_type_reads_back(tmp_path):
+    from cosim.master import CsvWriter
+
+    writer = CsvWriter(tmp_path / "ft.csv")
+    simulate(System({"ft": fmu("Feedthrough")}, [], parameters={f"ft.{k}": v for k, v in VALUES.items()}, stop_time=0.1, step=0.1),
+             observers=[writer])
+    import csv
+
+    with open(tmp_path / "ft.csv", newline="") as f:
+        rows = list(csv.DictReader(f))
+    assert [r["ft.String_output"] for r in rows] == [VALUES["String_input"]] * 2
+    assert [r["ft.Boolean_output"] for r in rows] == ["1", "1"] and [r["ft.Int32_output"] for r in rows] == ["-7", "-7"]
