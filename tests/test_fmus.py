@@ -13,13 +13,13 @@ from scipy.integrate import solve_ivp
 from fmi_helpers import Instance
 from fmu_src.arm import Coefficients, gravity
 from fmu_src.control import advance
-from fmu_src.laws import make_law
+from fmu_src.laws import LAWS, make_law
 from fmu_src.plant import Plant, PlantParams
 from fmu_src.trajectory import paper_reference
 
-CONTROLLERS = ["APIDSMController", "ITSMController", "ANFTSMController"]
+CONTROLLERS = [law.fmu for law in LAWS.values()]
 ALL = ["TwoLinkArm"] + CONTROLLERS
-LAW_OF = {"APIDSMController": "apidsm", "ITSMController": "itsm", "ANFTSMController": "anftsm"}
+LAW_OF = {law.fmu: law.key for law in LAWS.values()}
 Q = ["q[1]", "q[2]", "qdot[1]", "qdot[2]"]
 TAU = ["tau[1]", "tau[2]"]
 

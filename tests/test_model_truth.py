@@ -102,7 +102,7 @@ def paper_gains(key):
 @pytest.mark.parametrize("state", STATES)
 @pytest.mark.parametrize("key", ["apidsm", "itsm", "anftsm"])
 def test_the_laws_follow_the_papers_equations_with_other_gains(key, state):
-    law = LAWS[key][0](PARAMS[key](**GAINS[key]))
+    law = LAWS[key].load()[0](PARAMS[key](**GAINS[key]))
     z = {"apidsm": (0.01, -0.03, 2.5, 1.0, 0.2), "itsm": (0.02, 0.05), "anftsm": (0.3, 0.2, 0.1)}[key]
     q, qd, qr, qdr, qddr = state
     ref = (np.array(qr), np.array(qdr), np.array(qddr))
@@ -133,7 +133,7 @@ def test_the_apidsm_law_adapts_exactly_while_the_sliding_norm_is_at_least_eps(s_
 
 def test_itsm_as_printed_has_no_switching_term_on_the_surface():
     """smoothing = 0 and s = 0 exactly: s/||s|| is taken as 0, the torque is the equivalent one."""
-    law = LAWS["itsm"][0](dataclasses.replace(ITSMParams(), smoothing=0.0))
+    law = LAWS["itsm"].load()[0](dataclasses.replace(ITSMParams(), smoothing=0.0))
     ref = Reference(q=(0.5, 1.5), qdot=(0.0, 0.0), qddot=(0.2, -0.1))
     out = law.evaluate((0.0, 0.0), (0.5, 1.5), (0.0, 0.0), ref)
     M, C, G = paper_matrices(dict(TRUE_ARM, m1=0.4, m2=1.2), (0.5, 1.5), (0.0, 0.0))
