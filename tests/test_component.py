@@ -158,7 +158,8 @@ def test_free_does_what_the_standard_still_allows_once(toy_fmus, monkeypatch, fa
     monkeypatch.setattr(comp.fmu, "setupExperiment", lambda *a, **k: told.append(a) or real(*a, **k))
     comp.instantiate(0.5, 2.5)
     assert told == [(None, 0.5, 2.5)]  # tolerance not given, start and stop time
-    comp.failed = failed
+    if failed is not None:  # else as it comes: a fresh instance has not failed
+        comp.failed = failed
     called = []
     real_terminate, real_free = comp.fmu.terminate, comp.fmu.freeInstance
     monkeypatch.setattr(comp.fmu, "terminate", lambda: called.append("terminate") or real_terminate())
@@ -212,3 +213,32 @@ def test_a_reference_without_both_halves_is_refused(ref):
     with pytest.raises(Exception) as info:
         Connection.split(ref)
     assert str(info.value) == f"{ref!r} is not of the form instance.variable"
+
+
+def test_the_nearest_names_are_at_most_three_closest_first():
+    from test_cli_options import REFERENCE_FMUS
+
+    if not REFERENCE_FMUS.is_dir():
+        pytest.skip(f"the Reference FMUs are not at {REFERENCE_FMUS}")
+    comp = Component("ft", REFERENCE_FMUS / "Feedthrough.fmu")
+    try:
+        with pytest.raises(ConfigurationError) as info:
+            comp.variable("Int32_outpt")
+        assert str(info.value) == "instance 'ft' has no variable 'Int32_outpt'; did you mean 'Int32_output' or 'Int32_input'?"
+        with pytest.raises(ConfigurationError) as info:
+            comp.variable("Float64_output")  # six Float64_ names are near: three are offered
+        assert str(info.value).count(" or ") == 2 and str(info.value).endswith("?")
+    finally:
+        comp.free()
+
+
+def test_a_discard_without_a_terminate_request_is_reported_as_such(toy_fmus, monkeypatch):
+    comp = Component("bad", toy_fmus["Faulty"])
+    try:
+        comp.instantiate(0.0, 1.0)
+        comp.call("exitInitializationMode")
+        monkeypatch.setattr(comp.fmu, "getBooleanStatus", lambda kind: False)
+        monkeypatch.setattr(comp.fmu, "getRealStatus", lambda kind: 0.7)
+        assert comp.discard_details() == (False, 0.7)
+    finally:
+        comp.free()

@@ -125,3 +125,12 @@ def test_a_warning_logged_while_an_output_is_computed_makes_fmi2GetReal_return_f
         assert inst.fmu.dll.fmi2GetReal(inst.fmu.component, vr, 1, value) == 0  # fresh now: nothing computed, nothing logged
     finally:
         inst.free()
+
+
+def test_a_discard_from_an_fmu_that_cannot_say_its_last_time_is_named_without_it(toy_fmus, monkeypatch):
+    from cosim.master.component import Component
+
+    monkeypatch.setattr(Component, "discard_details", lambda self: (False, None))
+    exc, partial = run_until_fault(faulty_system(toy_fmus, 3))
+    assert str(exc) == ("instance 'bad': fmi2DoStep returned fmi2Discard at t = 0.3 s: the step was not completed; "
+                        "a fixed-step master cannot repeat the step")

@@ -235,3 +235,131 @@ def test_jacobi_reads_every_output_before_any_input_is_set_whatever_the_connecti
     x = [1.0 + 0.1 * k for k in range(6)]
     assert r.column("g.y") == pytest.approx([2 * v for v in x], rel=1e-15)
     assert r.column("g2.y") == pytest.approx([0.0] + [6 * v for v in x[:-1]], rel=1e-15)  # one step late: read before g.u was set
+
+
+def test_the_algorithm_is_named_or_refused_with_the_choices(toy_fmus):
+    with pytest.raises(UsageError) as info:
+        Master(chain(toy_fmus), algorithm="euler")
+    assert str(info.value) == "algorithm 'euler' is not one of gauss-seidel, jacobi"
+    with Master(chain(toy_fmus), algorithm="jacobi") as master:
+        assert master.algorithm == "jacobi"
+
+
+def test_jacobi_runs_a_feedthrough_cycle_that_gauss_seidel_refuses(toy_fmus):
+    """Jacobi reads every output of the previous point first, so a cycle of direct feedthrough is
+    no algebraic loop for it: each gain sees the other's output one step late."""
+    from cosim.master.errors import AlgebraicLoopError
+
+    system = System(components={"a": str(toy_fmus["Gain"]), "b": str(toy_fmus["Gain"])},
+                    connections=[Connection("a.y", "b.u"), Connection("b.y", "a.u")], parameters={"a.k": 2.0, "b.k": 3.0},
+                    stop_time=0.3, step=0.1)
+    with pytest.raises(AlgebraicLoopError) as info:
+        Master(system)
+    assert str(info.value) == "algebraic loop (a cycle of direct feedthrough) through a.u -> a.y -> b.u -> b.y -> a.u"
+    with Master(system, algorithm="jacobi") as master:
+        r = master.run()
+    assert r.column("a.y") == [0.0] * 4 and r.column("b.y") == [0.0] * 4  # zero start inputs: the loop stays at rest
+
+
+def test_an_unknown_instance_is_named_with_those_there_are(toy_fmus):
+    system = chain(toy_fmus)
+    system.connections = [Connection("nope.y", "g.u")]
+    with pytest.raises(UsageError) as info:
+        Master(system)
+    assert str(info.value) == "'nope.y': no component named 'nope' (have src, g)"
+
+
+@pytest.mark.parametrize("change, message", [
+    (lambda s: s.parameters.update({"g.k": "text"}), "cannot set 'g.k' to 'text': Real 'g.k' takes a finite number"),
+    (lambda s: s.parameters.update({"g.u": 1.0}), "cannot set 'g.u': it is an input connected to 'src.y', which sets it at every step"),
+    (lambda s: s.parameters.update({"g.y": 1.0}), "cannot set 'g.y': causality 'output', variability 'continuous' (only parameters and unconnected inputs can be set)"),
+])
+def test_an_override_that_cannot_be_set_is_refused_before_anything_runs(toy_fmus, change, message):
+    system = chain(toy_fmus)
+    change(system)
+    with pytest.raises(UsageError) as info:
+        Master(system)
+    assert str(info.value) == message
+
+
+def test_an_unconnected_input_can_be_set(toy_fmus):
+    system = chain(toy_fmus)
+    system.connections = []
+    system.parameters["g.u"] = 4.0
+    with Master(system, record=["g.y"]) as master:
+        assert master.run().column("g.y") == [8.0] * 6
+
+
+def test_a_type_mismatch_between_connected_variables_is_named(toy_fmus):
+    system = System(components={"s": str(toy_fmus["Faulty"]), "g": str(toy_fmus["Gain"])}, connections=[Connection("s.mode", "g.u")])
+    with pytest.raises(UsageError) as info:
+        Master(system)
+    assert "source 's.mode' has causality 'parameter', must be 'output'" in str(info.value)
+
+
+def test_stop_without_a_reason_says_stopped_and_an_interrupt_without_words_is_named(toy_fmus):
+    class Stopper(Observer):
+        def __init__(self, master, raise_it=False):
+            self.master, self.raise_it = master, raise_it
+
+        def started(self, columns, steps, start_time, step):
+            if self.raise_it:
+                raise KeyboardInterrupt()
+            self.master.stop()
+
+    with Master(chain(toy_fmus)) as master:
+        result = master.run([Stopper(master)])
+    assert result.stopped == "stopped at t = 0 s, after recording it" and result.count == 1
+    with Master(chain(toy_fmus)) as master:
+        with pytest.raises(KeyboardInterrupt):
+            master.run([Stopper(master, raise_it=True)])
+    assert master.result.stopped == "KeyboardInterrupt"
+
+
+def test_between_steps_nothing_is_running_and_rows_are_as_wide_as_the_columns(fmus):
+    from cosim.paper.system import paper_system
+
+    seen = []
+
+    class Look(Observer):
+        def __init__(self, master):
+            self.master = master
+
+        def rows(self, block):
+            seen.append((self.master.running, {len(r) for r in block}))
+
+    system = paper_system("apidsm", next(iter(fmus.values())).parent)
+    system.stop_time = 1.5  # more than one block
+    with Master(system, watch_steps=True) as master:
+        master.run([Look(master)])
+        width = len(master.columns)
+    assert seen == [(None, {width})] * len(seen) and len(seen) == 2
+
+
+def test_a_component_whose_outputs_declare_no_dependencies_is_taken_as_feedthrough_from_every_input(toy_fmus, tmp_path):
+    from test_component import _edited
+
+    blind = _edited(toy_fmus["Gain"], tmp_path / "Gain.fmu", lambda xml: xml.replace(b' dependencies="1"', b"").replace(b' dependencies="2"', b""))
+    system = chain(toy_fmus)
+    system.components["g"] = str(blind)
+    with Master(system) as master:
+        r = master.run()
+    assert r.column("g.y") == pytest.approx([2 * (1.0 + 0.1 * k) for k in range(6)], rel=1e-15)  # read after its input was set
+
+
+def test_jacobi_reads_a_recorded_output_again_after_its_input_is_set(toy_fmus):
+    """The recorded g.y rides along with the transfer read only if no input it depends on is set
+    after that read; under Jacobi g.u is set after every read, so g.y is read again, fresh
+    (inputs with names that differ from g's, so that only the right component counts)."""
+    from test_reference_fmus import HERE
+
+    if not HERE.is_dir():
+        pytest.skip(f"the Reference FMUs are not at {HERE}")
+    system = chain(toy_fmus)
+    system.components["ft"] = str(HERE / "Feedthrough.fmu")
+    system.connections = [Connection("src.y", "g.u"), Connection("g.y", "ft.Float64_continuous_input")]
+    with Master(system, algorithm="jacobi", record=["g.y", "ft.Float64_continuous_output"]) as master:
+        r = master.run()
+    x = [1.0 + 0.1 * k for k in range(6)]
+    assert r.column("g.y") == pytest.approx([2 * v for v in x], rel=1e-15)
+    assert r.column("ft.Float64_continuous_output") == pytest.approx([0.0] + [2 * v for v in x[:-1]], rel=1e-15)

@@ -84,3 +84,18 @@ def test_finished_closes(tmp_path):
     writer.rows([(0.0, 1.0), (1.0, 2.0), (2.0, 3.0)])
     writer.finished(None)
     assert read(tmp_path / "f.csv") == [["time", "a"], ["0", "1.0"], ["2", "3.0"]]
+
+
+def test_before_it_starts_the_writer_has_written_nothing_and_closing_it_is_harmless(tmp_path):
+    writer = CsvWriter(tmp_path / "x.csv")
+    assert writer.written == 0 and writer.last_time is None
+    writer.close()
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_lines_end_in_a_bare_newline(tmp_path):
+    writer = CsvWriter(tmp_path / "n.csv")
+    writer.started(["time", "a"], 1, 0.0, 1.0)
+    writer.rows([(0.0, 1.0), (1.0, 2.0)])
+    writer.close()
+    assert (tmp_path / "n.csv").read_bytes() == b"time,a\n0,1.0\n1,2.0\n"
