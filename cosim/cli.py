@@ -9,7 +9,6 @@ import contextlib
 import math
 import os
 import sys
-from importlib.metadata import version
 from pathlib import Path
 
 from .master.errors import CosimError, UsageError
@@ -27,6 +26,18 @@ class _Parser(argparse.ArgumentParser):
 
     def error(self, message: str):
         self.exit(2, f"{self.prog}: error: {message}\n")
+
+
+class _Version(argparse.Action):
+    """--version, looked up only when asked (importlib.metadata costs 20 ms at every start)."""
+
+    def __init__(self, option_strings, dest, **kwargs):
+        super().__init__(option_strings, dest, nargs=0, default=argparse.SUPPRESS, **kwargs)
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        from importlib.metadata import version
+
+        parser.exit(0, f"cosim {version('apidsm-cosim')}\n")
 
 
 def _checked(name: str, convert, kind: str, rule: str, holds):
@@ -418,7 +429,7 @@ def cmd_robustness(samples: int, seed: int, workers: int | None, scheduler: str 
 
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="cosim", description=__doc__.splitlines()[0])
-    parser.add_argument("--version", action="version", version=f"cosim {version('apidsm-cosim')}")
+    parser.add_argument("--version", action=_Version, help="print the version and exit")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
     p = sub.add_parser("reference", help="monolithic reference run of the paper's scenario (no FMI)")

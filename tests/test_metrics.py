@@ -55,3 +55,35 @@ def test_joint_figures_per_joint_and_no_tv_without_a_steady_part():
     short = joint_figures(T[:2], error[:2], tau[:2], horizon=0.5)  # ends at 0.5: no steady part
     assert short["joint1"]["TV"] is None and short["joint2"]["IAE"] == 1.5
     assert joint_figures(T[:3], error[:3], tau[:3], horizon=0.5)["joint2"]["TV"] == 16.0  # ends at 1.0 > 0.5
+
+
+@pytest.mark.parametrize("blocks", [[10001], [1024] * 9 + [785], [1, 2, 3, 5000, 4995]])
+@pytest.mark.parametrize("horizon, stop", [(2.0, 10.0), (10.0, 10.0), (0.3, 0.4)])
+def test_running_figures_in_any_blocks_equal_the_whole_array_figures(blocks, horizon, stop):
+    from fmu_src.running import RunningFigures
+
+    rng = np.random.default_rng(7)
+    n = round(stop / 1e-3) + 1
+    time = np.arange(n) * 1e-3
+    error, tau = rng.normal(size=(n, 2)), rng.normal(size=(n, 2)) * 50
+    expected = joint_figures(time, error, tau, horizon)
+    running, i = RunningFigures(horizon), 0
+    for size in blocks:
+        running.add(time[i:i + size].tolist(), error[i:i + size].tolist(), tau[i:i + size].tolist())
+        i += size
+    running.add(time[i:].tolist(), error[i:].tolist(), tau[i:].tolist())
+    got = running.figures()
+    for joint, figures in expected.items():
+        for key, value in figures.items():
+            assert (got[joint][key] is None) == (value is None)
+            if value is not None:
+                assert got[joint][key] == pytest.approx(value, rel=1e-12), (joint, key)
+
+
+def test_running_figures_need_two_samples_in_the_window():
+    from fmu_src.running import RunningFigures
+
+    running = RunningFigures(0.1)
+    running.add([0.0], [(1.0, 1.0)], [(0.0, 0.0)])
+    with pytest.raises(ValueError, match="need at least two samples"):
+        running.figures()

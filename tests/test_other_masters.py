@@ -23,7 +23,7 @@ from libcosimpy.CosimSlave import CosimLocalSlave  # noqa: E402
 
 from cosim.master import Master  # noqa: E402
 from cosim.master.ssp import open_system, write_ssp  # noqa: E402
-from cosim.paper.system import paper_system# noqa: E402
+from cosim.paper.system import paper_system  # noqa: E402
 
 STOP = 2.2  # through the payload pick-up at 2 s
 NS = 1_000_000_000

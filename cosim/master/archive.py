@@ -74,21 +74,26 @@ def check_archive(path: str | Path, required: str | None = None) -> list[zipfile
     return infos
 
 
-def extract_archive(path: str | Path, target: str | Path, required: str | None = None) -> None:
-    """Extract the checked archive ``path`` into the existing folder ``target``."""
+def extract_archive(path: str | Path, target: str | Path, required: str | None = None, keep=None) -> None:
+    """Extract the checked archive ``path`` into the existing folder ``target``: every entry, or
+    those whose name ``keep`` accepts."""
     infos = check_archive(path, required)
     target = Path(target).resolve()
+    made = {target}
     with zipfile.ZipFile(path) as z:
         for info in infos:
+            if keep is not None and not keep(info.filename):
+                continue
             destination = (target / info.filename).resolve()
             if not destination.is_relative_to(target):  # belt and braces after the checks
                 raise UsageError(f"{Path(path).name}: refused: entry {info.filename!r} leaves the extraction folder")
-            if info.is_dir():
-                destination.mkdir(parents=True, exist_ok=True)
-                continue
-            destination.parent.mkdir(parents=True, exist_ok=True)
-            with z.open(info) as source, open(destination, "wb") as sink:
-                shutil.copyfileobj(source, sink)
+            folder = destination if info.is_dir() else destination.parent
+            if folder not in made:
+                folder.mkdir(parents=True, exist_ok=True)
+                made.add(folder)
+            if not info.is_dir():
+                with z.open(info) as source, open(destination, "wb") as sink:
+                    shutil.copyfileobj(source, sink)
 
 
 def parse_xml(path: str | Path):

@@ -7,6 +7,7 @@ from dataclasses import dataclass, replace
 from enum import IntEnum
 from pathlib import Path
 
+import fmpy
 from fmpy import read_model_description
 from fmpy.fmi1 import FMICallException, calloc, free
 from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
@@ -45,6 +46,12 @@ class Variable:
     dependencies: tuple[str, ...] | None  # None: depends on every input (attribute absent)
 
 
+def _needed(name: str) -> bool:
+    """What an importer on this platform uses of an FMU: its description, its resources and its
+    binaries for this platform (not the other platforms', the documentation or the sources)."""
+    return name == "modelDescription.xml" or name.startswith(("resources/", f"binaries/{fmpy.platform}/"))
+
+
 class Component:
     """An instantiated FMU named ``instance``; ``time`` is kept for error messages."""
 
@@ -65,7 +72,7 @@ class Component:
         if not Path(self.path).is_file():
             raise ConfigurationError(f"instance {instance!r}: FMU {self.path!r} does not exist")
         try:
-            extract_archive(self.path, self.unzip_dir, required="modelDescription.xml")
+            extract_archive(self.path, self.unzip_dir, required="modelDescription.xml", keep=_needed)
             parse_xml(Path(self.unzip_dir) / "modelDescription.xml")
         except UsageError as exc:
             raise ConfigurationError(f"instance {instance!r}: {exc}") from None

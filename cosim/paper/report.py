@@ -4,9 +4,8 @@ from __future__ import annotations
 import json
 import os
 
-import numpy as np
-
-from fmu_src.metrics import TABLE3, RunningFigures
+from fmu_src.running import RunningFigures
+from fmu_src.table3 import TABLE3
 
 from ..master.errors import UsageError
 from ..master.files import write_text
@@ -86,8 +85,8 @@ class ClosedLoopFigures(Observer):
         self._columns = [index(c) for c in ("time",) + ERROR_COLUMNS + TORQUE_COLUMNS]
 
     def rows(self, block) -> None:
-        data = np.array(block, float)[:, self._columns]
-        self.running.add(data[:, 0], data[:, 1:3], data[:, 3:5])
+        t, e1, e2, u1, u2 = self._columns
+        self.running.add([r[t] for r in block], [(r[e1], r[e2]) for r in block], [(r[u1], r[u2]) for r in block])
 
     def figures(self) -> dict:
         return self.running.figures()
