@@ -145,15 +145,10 @@ def _interval_steps(output_interval: float | None, step: float) -> int:
     return interval
 
 
-def _law_of(system) -> str | None:
+def _law_of(identifiers: dict) -> str | None:
     """The paper's name of the law the system's controller FMU implements ("APIDSM"), from its
     model identifier, or None when it is not one of ours."""
-    from fmpy import read_model_description
-
-    path = system.components.get("controller")
-    if path is None:
-        return None
-    identifier = read_model_description(path).coSimulation.modelIdentifier
+    identifier = identifiers.get("controller")
     return next((LABELS[law] for law, name in CONTROLLER_FMUS.items() if name == identifier), None)
 
 
@@ -171,7 +166,8 @@ def _simulate(system, algorithm: str, record, quiet: bool, output: Path | None, 
               step_timeout: float | None = None, horizon: float | None = None, keep_rows: bool = False):
     """Run ``system`` under the command line's supervision: the rows stream to ``output`` (every
     ``interval``-th), the paper's figures over ``horizon`` are computed on the way when the
-    controller's error and torque are recorded.  Returns (result, figures or None).
+    controller's error and torque are recorded.  Returns (result, figures or None, {instance:
+    model identifier}).
 
     A fault, Ctrl-C, SIGTERM or a step timeout still leaves ``output`` with every row recorded
     before it, and says how many."""
@@ -181,7 +177,8 @@ def _simulate(system, algorithm: str, record, quiet: bool, output: Path | None, 
     from .paper.report import ClosedLoopFigures
     from .supervise import Interrupted, Watchdog
 
-    master = Master(system, algorithm=algorithm, record=record, watch_steps=step_timeout is not None)
+    with SIGNALS.deferred():  # not in the middle of loading the FMUs
+        master = Master(system, algorithm=algorithm, record=record, watch_steps=step_timeout is not None)
     writer = CsvWriter(output, interval) if output else None
     figures = ClosedLoopFigures(horizon) if horizon is not None and ClosedLoopFigures.applies(master.columns) else None
 
@@ -193,6 +190,7 @@ def _simulate(system, algorithm: str, record, quiet: bool, output: Path | None, 
             writer.close()
             _wrote(writer, partial=True)
 
+    identifiers = {name: comp.md.coSimulation.modelIdentifier for name, comp in master.components.items()}
     with master, Progress(enabled=not quiet) as progress, Watchdog(master, step_timeout, on_timeout):
         SIGNALS.watch(master)
         try:
@@ -208,7 +206,7 @@ def _simulate(system, algorithm: str, record, quiet: bool, output: Path | None, 
     if result.stopped:
         print(f"note: the run ended early: {result.stopped}", file=sys.stderr)
     _wrote(writer, partial=False)
-    return result, (figures.figures() if figures is not None else None)
+    return result, (figures.figures() if figures is not None else None), identifiers
 
 
 def cmd_run(system: str | None, controller: str, stop_time: float | None, step: float | None, set_: list[str],
@@ -225,10 +223,9 @@ def cmd_run(system: str | None, controller: str, stop_time: float | None, step: 
         _configure(sysdef, stop_time, step, set_)
         interval = _interval_steps(output_interval, sysdef.step)
         window = horizon_for(horizon, sysdef.start_time, sysdef.stop_time)
-        result, figures = _simulate(sysdef, algorithm, record or None, quiet, output_path, interval, step_timeout, window)
-        law = _law_of(sysdef) if figures is not None else None  # while a SYSTEM archive's FMUs are still there
+        result, figures, identifiers = _simulate(sysdef, algorithm, record or None, quiet, output_path, interval, step_timeout, window)
     if figures is not None:
-        print(comparison_table({law or "controller": figures}, window))
+        print(comparison_table({_law_of(identifiers) or "controller": figures}, window))
     else:
         outputs = len(result.columns) - 1
         print(f"ran {result.count - 1} steps to t = {result.last_time:g} s; {outputs} {'output' if outputs == 1 else 'outputs'} recorded")
@@ -312,7 +309,7 @@ def cmd_compare(stop_time: float | None, step: float | None, set_: list[str], ho
             window = horizon_for(horizon, system.start_time, system.stop_time)
             if not quiet:
                 print(f"co-simulating {label} ...", file=sys.stderr)
-            runs[label], figures[label] = _simulate(system, algorithm, None, quiet, None, 1, step_timeout, window, keep_rows=True)
+            runs[label], figures[label], _ = _simulate(system, algorithm, None, quiet, None, 1, step_timeout, window, keep_rows=True)
     except (CosimError, Interrupted, KeyboardInterrupt):
         if json_path and figures:
             write_json(json_path, figures)

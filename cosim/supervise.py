@@ -4,6 +4,7 @@ fmi2DoStep overruns --step-timeout (a call into an FMU cannot be abandoned), and
 output file holds exactly the rows the message reports and no temporary folder is left."""
 from __future__ import annotations
 
+import contextlib
 import os
 import signal
 import sys
@@ -26,6 +27,8 @@ class Signals:
         self.received: int | None = None
         self._target = None
         self._previous = {}
+        self._deferring = False
+        self._deferred = False
 
     def watch(self, target) -> None:
         self._target = target
@@ -41,9 +44,25 @@ class Signals:
     def _handle(self, signum, frame) -> None:
         if self.received is None:
             self.received = signum
-        if self._target is None:
+        if self._target is not None:
+            self._target.stop(self.reason)
+        elif self._deferring:
+            self._deferred = True
+        else:
             raise KeyboardInterrupt(self.reason)
-        self._target.stop(self.reason)
+
+    @contextlib.contextmanager
+    def deferred(self):
+        """A signal within the block takes effect at its end: for work that must not be cut in
+        the middle (loading FMUs creates temporary folders and registers them for removal)."""
+        self._deferring, self._deferred = True, False
+        try:
+            yield
+        finally:
+            self._deferring = False
+        if self._deferred:
+            self._deferred = False
+            raise KeyboardInterrupt(self.reason)
 
     def __enter__(self):
         if threading.current_thread() is threading.main_thread():

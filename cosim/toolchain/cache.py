@@ -5,9 +5,9 @@ is never stale."""
 from __future__ import annotations
 
 import hashlib
+import importlib.util
 import os
 import sys
-from importlib.metadata import version
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -21,8 +21,15 @@ def cache_root() -> Path:
 
 
 def build_digest() -> str:
-    """A digest of everything that goes into a build."""
-    h = hashlib.sha256(f"{sys.version}|{version('pythonfmu')}|{version('fmpy')}".encode())
+    """A digest of everything that goes into a build: our sources, the Python version and
+    pythonfmu's own files (read, not imported: this runs at every start of the command line)."""
+    h = hashlib.sha256(sys.version.encode())
+    pythonfmu = importlib.util.find_spec("pythonfmu")
+    if pythonfmu is not None and pythonfmu.origin:
+        for name in ("_version.py", "fmi2slave.py", "builder.py"):
+            part = Path(pythonfmu.origin).with_name(name)
+            if part.exists():
+                h.update(part.read_bytes())
     for name in INPUTS:
         path = ROOT / name
         files = sorted(p for p in path.rglob("*") if p.is_file() and "__pycache__" not in p.parts) if path.is_dir() else [path]
