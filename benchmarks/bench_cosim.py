@@ -37,6 +37,7 @@ from __future__ import annotations
 import argparse
 import ctypes
 import json
+import os
 import statistics
 import subprocess
 import sys
@@ -201,6 +202,11 @@ def main() -> None:
              "mathematics", "process reference", "import fmpy")
     samples: dict[str, list[float]] = {k: [] for k in names}
     result = None
+    # the processes as a user's installation runs them: with compiled bytecode (an environment
+    # with PYTHONDONTWRITEBYTECODE set would compile every module at every start), warmed up once
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+    for command in (["run", "--quiet", "--stop-time", repr(h), "--fmu-dir", str(work / "fmus")], ["reference", "--stop-time", repr(h)]):
+        subprocess.run([sys.executable, "-m", "cosim", *command], check=True, capture_output=True, cwd=work, env=env)
     for r in range(args.repeat):
         elapsed, result = our_loop(system)
         samples["loop"].append(elapsed)
@@ -215,14 +221,14 @@ def main() -> None:
         samples["startup"].append(startup(system))
         samples["process"].append(timed(lambda: subprocess.run(
             [sys.executable, "-m", "cosim", "run", "--quiet", "--stop-time", repr(stop), "--fmu-dir", str(work / "fmus")],
-            check=True, capture_output=True, cwd=work)))
+            check=True, capture_output=True, cwd=work, env=env)))
         samples["process startup"].append(timed(lambda: subprocess.run(
             [sys.executable, "-m", "cosim", "run", "--quiet", "--stop-time", repr(h), "--fmu-dir", str(work / "fmus")],
-            check=True, capture_output=True, cwd=work)))
+            check=True, capture_output=True, cwd=work, env=env)))
         samples["process reference"].append(timed(lambda: subprocess.run(
             [sys.executable, "-m", "cosim", "reference", "--controller", "apidsm", "--stop-time", repr(stop)],
-            check=True, capture_output=True, cwd=work)))
-        samples["import fmpy"].append(timed(lambda: subprocess.run([sys.executable, "-c", "import fmpy"], check=True, cwd=work)))
+            check=True, capture_output=True, cwd=work, env=env)))
+        samples["import fmpy"].append(timed(lambda: subprocess.run([sys.executable, "-c", "import fmpy"], check=True, cwd=work, env=env)))
         print(f"run {r + 1}/{args.repeat} done", file=sys.stderr)
     med = {k: median(v) for k, v in samples.items()}
 

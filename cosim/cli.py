@@ -37,7 +37,8 @@ class _Version(argparse.Action):
     def __call__(self, parser, namespace, values, option_string=None):
         from importlib.metadata import version
 
-        parser.exit(0, f"cosim {version('apidsm-cosim')}\n")
+        print(f"cosim {version('apidsm-cosim')}")
+        parser.exit(0)
 
 
 def _checked(name: str, convert, kind: str, rule: str, holds):

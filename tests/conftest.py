@@ -20,6 +20,12 @@ def fmus(tmp_path_factory):
 
 
 @pytest.fixture(scope="session")
+def fmu_dir(fmus) -> str:
+    """The folder of the four FMUs built for this session."""
+    return str(next(iter(fmus.values())).parent)
+
+
+@pytest.fixture(scope="session")
 def toy_fmus(tmp_path_factory):
     """Small FMUs that are not ours (a gain, an integrator, one that misbehaves on purpose, one
     whose state restore is broken), built

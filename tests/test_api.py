@@ -30,8 +30,8 @@ def test_the_readmes_example_runs_as_written(tmp_path):
 
 
 @pytest.fixture
-def system(fmus):
-    s = paper_system("apidsm", next(iter(fmus.values())).parent)
+def system(fmus, fmu_dir):
+    s = paper_system("apidsm", fmu_dir)
     s.stop_time = 0.05
     return s
 

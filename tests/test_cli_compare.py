@@ -16,8 +16,7 @@ def cosim(*args, cwd):
     return subprocess.run([sys.executable, "-m", "cosim", *args], capture_output=True, text=True, cwd=cwd)
 
 
-def test_compare_prints_table3_writes_the_reference_json_shape_and_ten_figures(fmus, tmp_path):
-    fmu_dir = str(next(iter(fmus.values())).parent)
+def test_compare_prints_table3_writes_the_reference_json_shape_and_ten_figures(fmus, tmp_path, fmu_dir):
     grid = ["--stop-time", "1", "--horizon", "1"]
     done = cosim("compare", *grid, "--json", "co.json", "--plots", "figs", "--fmu-dir", fmu_dir, "--quiet", cwd=tmp_path)
     assert done.returncode == 0, done.stderr
@@ -45,8 +44,7 @@ def test_compare_prints_table3_writes_the_reference_json_shape_and_ten_figures(f
             assert images[i].shape != images[j].shape or not np.array_equal(images[i], images[j]), (figures[i], figures[j])
 
 
-def test_validate_passes_our_fmus_and_counts_the_problems_of_others(fmus, tmp_path):
-    fmu_dir = str(next(iter(fmus.values())).parent)
+def test_validate_passes_our_fmus_and_counts_the_problems_of_others(fmus, tmp_path, fmu_dir):
     ok = cosim("validate", "--fmu-dir", fmu_dir, cwd=tmp_path)
     assert ok.returncode == 0 and ok.stdout.count(": ok") == 4, ok.stdout + ok.stderr
     # an FMU whose outputs lost their dependencies, and a file that is not an FMU
@@ -84,8 +82,7 @@ def test_the_progress_bar_draws_on_a_terminal_only_and_clears_its_line():
     assert quiet.getvalue() == ""
 
 
-def test_host_env_prints_the_preload_and_checks_the_fmus_in_a_bare_interpreter(fmus, tmp_path):
-    fmu_dir = str(next(iter(fmus.values())).parent)
+def test_host_env_prints_the_preload_and_checks_the_fmus_in_a_bare_interpreter(fmus, tmp_path, fmu_dir):
     done = cosim("host-env", "--fmu-dir", fmu_dir, cwd=tmp_path)
     assert done.returncode == 0, done.stdout + done.stderr
     assert "export LD_PRELOAD=" in done.stdout and "libpython3" in done.stdout and "export PYTHONHOME=" in done.stdout
@@ -100,8 +97,7 @@ def test_validate_finds_an_fmu_whose_state_restore_is_broken(toy_fmus, tmp_path)
     assert "Forgetful.fmu" in done.stdout and "stepping again from a restored state gave different outputs" in done.stdout
 
 
-def test_a_controller_override_goes_to_the_laws_that_have_it_and_says_which_lack_it(fmus, tmp_path):
-    fmu_dir = str(next(iter(fmus.values())).parent)
+def test_a_controller_override_goes_to_the_laws_that_have_it_and_says_which_lack_it(fmus, tmp_path, fmu_dir):
     done = cosim("compare", "--stop-time", "0.6", "--quiet", "--set", "controller.k3[1]=20", "--json", "k.json", "--fmu-dir", fmu_dir, cwd=tmp_path)
     assert done.returncode == 0, done.stderr
     assert "note: --set controller.k3[1] applies to APIDSM only; ITSM, ANFTSM have no variable 'k3[1]'" in done.stderr
@@ -114,22 +110,19 @@ def test_a_controller_override_goes_to_the_laws_that_have_it_and_says_which_lack
 
 
 @pytest.mark.parametrize("fmt, magic", [("svg", b"<?xml"), ("pdf", b"%PDF")])
-def test_compare_writes_vector_figures_when_asked(fmus, tmp_path, fmt, magic):
-    fmu_dir = str(next(iter(fmus.values())).parent)
+def test_compare_writes_vector_figures_when_asked(fmus, tmp_path, fmt, magic, fmu_dir):
     done = cosim("compare", "--stop-time", "0.6", "--plots", "figs", "--format", fmt, "--fmu-dir", fmu_dir, "--quiet", cwd=tmp_path)
     assert done.returncode == 0, done.stderr
     figures = sorted((tmp_path / "figs").iterdir())
     assert len(figures) == 10 and all(f.suffix == f".{fmt}" and f.read_bytes().startswith(magic) for f in figures)
 
 
-def test_the_figures_label_their_units_and_draw_the_proposed_law_on_top(fmus, monkeypatch, tmp_path):
+def test_the_figures_label_their_units_and_draw_the_proposed_law_on_top(fmus, monkeypatch, tmp_path, fmu_dir):
     import matplotlib.pyplot as plt
 
     from cosim.master import Master
     from cosim.paper.plots import write_figures
     from cosim.paper.system import paper_system
-
-    fmu_dir = next(iter(fmus.values())).parent
     results = {}
     for law, label in (("apidsm", "APIDSM"), ("itsm", "ITSM"), ("anftsm", "ANFTSM")):
         system = paper_system(law, fmu_dir)

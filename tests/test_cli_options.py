@@ -20,10 +20,6 @@ def cosim(*args, cwd):
     return subprocess.run([sys.executable, "-m", "cosim", *args], capture_output=True, text=True, cwd=cwd)
 
 
-def fmu_dir(fmus):
-    return str(next(iter(fmus.values())).parent)
-
-
 def test_build_writes_the_four_fmus_where_asked(tmp_path):
     done = cosim("build", "--out", "here", cwd=tmp_path)
     assert done.returncode == 0, done.stderr
@@ -34,15 +30,15 @@ def test_build_writes_the_four_fmus_where_asked(tmp_path):
         assert md.coSimulation.modelIdentifier == name[:-4]
 
 
-def test_run_with_a_larger_step_keeps_its_grid(fmus, tmp_path):
-    done = cosim("run", "--stop-time", "0.1", "--step", "0.002", "--output", "o.csv", "--fmu-dir", fmu_dir(fmus), "--quiet", cwd=tmp_path)
+def test_run_with_a_larger_step_keeps_its_grid(fmus, tmp_path, fmu_dir):
+    done = cosim("run", "--stop-time", "0.1", "--step", "0.002", "--output", "o.csv", "--fmu-dir", fmu_dir, "--quiet", cwd=tmp_path)
     assert done.returncode == 0, done.stderr
     rows = read_csv(str(tmp_path / "o.csv"))
     assert len(rows) == 51 and np.allclose(np.diff(rows["time"]), 0.002, rtol=0, atol=1e-12)
 
 
-def test_a_system_file_takes_overrides(fmus, tmp_path):
-    system = paper_system("apidsm", fmu_dir(fmus))
+def test_a_system_file_takes_overrides(fmus, tmp_path, fmu_dir):
+    system = paper_system("apidsm", fmu_dir)
     system.stop_time = 0.2
     write_ssp(system, tmp_path / "p.ssp")
     for name, extra in (("plain.csv", []), ("heavy.csv", ["--set", "plant.m2=1.8"])):
@@ -56,8 +52,8 @@ def test_a_system_file_takes_overrides(fmus, tmp_path):
     assert not np.array_equal(plain["plant.q[1]"], heavy["plant.q[1]"])
 
 
-def test_the_horizon_is_the_window_of_the_printed_figures(fmus, tmp_path):
-    done = cosim("run", "--stop-time", "1", "--horizon", "0.5", "--output", "o.csv", "--fmu-dir", fmu_dir(fmus), "--quiet", cwd=tmp_path)
+def test_the_horizon_is_the_window_of_the_printed_figures(fmus, tmp_path, fmu_dir):
+    done = cosim("run", "--stop-time", "1", "--horizon", "0.5", "--output", "o.csv", "--fmu-dir", fmu_dir, "--quiet", cwd=tmp_path)
     assert done.returncode == 0, done.stderr
     rows = read_csv(str(tmp_path / "o.csv"))
     t = rows["time"][rows["time"] <= 0.5 + 1e-12]
@@ -86,8 +82,8 @@ def test_validate_names_a_missing_file(tmp_path):
     assert "gone.fmu" in done.stdout + done.stderr
 
 
-def test_a_system_that_starts_later_writes_its_own_time_grid(fmus, tmp_path):
-    system = paper_system("apidsm", fmu_dir(fmus))
+def test_a_system_that_starts_later_writes_its_own_time_grid(fmus, tmp_path, fmu_dir):
+    system = paper_system("apidsm", fmu_dir)
     system.stop_time = 1.1
     archive = write_ssp(system, tmp_path / "p.ssp")
     with zipfile.ZipFile(archive) as z:
@@ -136,21 +132,21 @@ def test_validate_caps_its_exit_code_at_125(tmp_path):
     assert done.returncode == 125 and done.stdout.count(": 1 error\n") == 130
 
 
-def test_export_writes_the_step_it_is_given(fmus, tmp_path):
-    done = cosim("export", "--out", "e.ssp", "--step", "0.002", "--stop-time", "1", "--fmu-dir", fmu_dir(fmus), cwd=tmp_path)
+def test_export_writes_the_step_it_is_given(fmus, tmp_path, fmu_dir):
+    done = cosim("export", "--out", "e.ssp", "--step", "0.002", "--stop-time", "1", "--fmu-dir", fmu_dir, cwd=tmp_path)
     assert done.returncode == 0, done.stderr
     with zipfile.ZipFile(tmp_path / "e.ssp") as z:
         ssd = z.read(SSD).decode()
     assert 'baseStepSize="0.002"' in ssd and 'stepSize="0.002"' in ssd and 'stopTime="1.0"' in ssd
 
 
-def test_compare_honours_step_set_and_algorithm(fmus, tmp_path):
+def test_compare_honours_step_set_and_algorithm(fmus, tmp_path, fmu_dir):
     """Each option changes the figures the way the same option changes the monolithic loop or
     the master's run: --step and --set exactly as `cosim reference` on that grid does not, so they
     are checked against a co-simulation through the API."""
     import json
 
-    args = ["compare", "--stop-time", "0.6", "--horizon", "0.6", "--fmu-dir", fmu_dir(fmus), "--quiet"]
+    args = ["compare", "--stop-time", "0.6", "--horizon", "0.6", "--fmu-dir", fmu_dir, "--quiet"]
     runs = {
         "plain": [],
         "step": ["--step", "0.002"],
@@ -164,7 +160,7 @@ def test_compare_honours_step_set_and_algorithm(fmus, tmp_path):
         figures[name] = json.loads((tmp_path / f"{name}.json").read_text())
     for name in ("step", "set", "jacobi"):
         assert figures[name]["APIDSM"]["joint1"]["IAE"] != figures["plain"]["APIDSM"]["joint1"]["IAE"], name
-    system = paper_system("apidsm", fmu_dir(fmus))
+    system = paper_system("apidsm", fmu_dir)
     system.stop_time, system.step = 0.6, 0.002
     with Master(system) as m:
         r = m.run()

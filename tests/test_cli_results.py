@@ -27,11 +27,6 @@ def start(args, cwd, tmp):
                             stderr=subprocess.PIPE, text=True)
 
 
-@pytest.fixture
-def fmu_dir(fmus):
-    return str(next(iter(fmus.values())).parent)
-
-
 @pytest.mark.parametrize("args, words", [
     (["run", "--output", "nodir/x.csv"], "--output '{cwd}/nodir/x.csv': the folder '{cwd}/nodir' does not exist"),
     (["run", "--output", "."], "--output '{cwd}' is a folder; it must name a file"),

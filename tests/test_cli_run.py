@@ -14,8 +14,7 @@ def cosim(*args, cwd):
     return subprocess.run([sys.executable, "-m", "cosim", *args], capture_output=True, text=True, cwd=cwd)
 
 
-def test_run_writes_a_csv_that_fmpy_reads_and_matches_the_reference(fmus, tmp_path):
-    fmu_dir = next(iter(fmus.values())).parent
+def test_run_writes_a_csv_that_fmpy_reads_and_matches_the_reference(fmus, tmp_path, fmu_dir):
     proc = cosim("run", "--stop-time", "0.5", "--output", "out.csv", "--output-interval", "0.01", "--fmu-dir", str(fmu_dir), "--horizon", "0.5", cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr
     assert "APIDSM" in proc.stdout and "IAE" in proc.stdout
@@ -39,16 +38,14 @@ def test_run_writes_a_csv_that_fmpy_reads_and_matches_the_reference(fmus, tmp_pa
         (["--controller", "pid"], "pid"),
     ],
 )
-def test_user_errors_are_one_line_without_traceback(fmus, tmp_path, args, words):
-    fmu_dir = next(iter(fmus.values())).parent
+def test_user_errors_are_one_line_without_traceback(fmus, tmp_path, args, words, fmu_dir):
     proc = cosim("run", "--stop-time", "0.1", "--fmu-dir", str(fmu_dir), *args, cwd=tmp_path)
     assert proc.returncode != 0
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and words in lines[0], proc.stderr
 
 
-def test_export_then_run_the_archive_gives_the_built_in_run(fmus, tmp_path):
-    fmu_dir = str(next(iter(fmus.values())).parent)
+def test_export_then_run_the_archive_gives_the_built_in_run(fmus, tmp_path, fmu_dir):
     common = ["--stop-time", "0.2", "--set", "plant.m2=1.7", "--fmu-dir", fmu_dir]
     assert cosim("export", "--controller", "anftsm", "--out", "s.ssp", *common, cwd=tmp_path).returncode == 0
     from_file = cosim("run", "s.ssp", "--output", "a.csv", "--quiet", cwd=tmp_path)
@@ -58,8 +55,7 @@ def test_export_then_run_the_archive_gives_the_built_in_run(fmus, tmp_path):
     assert "ANFTSM" in from_file.stdout  # the law is recognised from the controller FMU
 
 
-def test_record_patterns_choose_the_columns(fmus, tmp_path):
-    fmu_dir = str(next(iter(fmus.values())).parent)
+def test_record_patterns_choose_the_columns(fmus, tmp_path, fmu_dir):
     proc = cosim("run", "--stop-time", "0.01", "--record", "plant.*", "--record", "controller.tau[[]1]",
                  "--output", "r.csv", "--fmu-dir", fmu_dir, cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr
@@ -78,21 +74,18 @@ def test_record_patterns_choose_the_columns(fmus, tmp_path):
         (["compare", "--stop-time", "1", "--horizon", "2"], "--horizon 2 must lie within the run, in (0, 1] s"),
     ],
 )
-def test_more_user_errors_are_one_line(fmus, tmp_path, args, words):
+def test_more_user_errors_are_one_line(fmus, tmp_path, args, words, fmu_dir):
     (tmp_path / "x.ssp").write_bytes(b"")
-    fmu_dir = str(next(iter(fmus.values())).parent)
     proc = cosim(*args, "--fmu-dir", fmu_dir, cwd=tmp_path)
     lines = proc.stderr.strip().splitlines()
     assert proc.returncode != 0 and len(lines) == 1 and words in lines[0], proc.stderr
 
 
-def test_run_honours_the_algorithm(fmus, tmp_path):
+def test_run_honours_the_algorithm(fmus, tmp_path, fmu_dir):
     """--algorithm jacobi gives the master's Jacobi run to the digit written, and differs from the
     default Gauss-Seidel (the controller then sees q one step old)."""
     from cosim.master import Master
     from cosim.paper.system import paper_system
-
-    fmu_dir = next(iter(fmus.values())).parent
     for algorithm in ("jacobi", "gauss-seidel"):
         proc = cosim("run", "--stop-time", "0.2", "--algorithm", algorithm, "--output", f"{algorithm}.csv", "--fmu-dir", str(fmu_dir),
                      "--quiet", cwd=tmp_path)
@@ -120,8 +113,8 @@ def test_run_honours_the_algorithm(fmus, tmp_path):
     ("plant.mm2=1", "instance 'plant' has no variable 'mm2'; did you mean 'm2'?"),
     ("plant.substeps=20000", "parameter substeps = 20000 violates the rule: must be an integer in [1, 10000]"),
 ])
-def test_a_value_that_does_not_fit_the_variables_type_is_refused_before_the_run(fmus, tmp_path, assignment, rule):
-    done = cosim("run", "--stop-time", "0.01", "--set", assignment, "--fmu-dir", str(next(iter(fmus.values())).parent), "--quiet",
+def test_a_value_that_does_not_fit_the_variables_type_is_refused_before_the_run(fmus, tmp_path, assignment, rule, fmu_dir):
+    done = cosim("run", "--stop-time", "0.01", "--set", assignment, "--fmu-dir", fmu_dir, "--quiet",
                  cwd=tmp_path)
     lines = done.stderr.strip().splitlines()
     assert done.returncode != 0 and len(lines) == 1, done.stderr

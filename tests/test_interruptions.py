@@ -43,10 +43,9 @@ def test_a_step_that_never_returns_stops_at_the_step_timeout(toy_fmus, tmp_path)
     assert list(tmp.iterdir()) == []
 
 
-def test_ctrl_c_stops_cleanly_with_the_rows_so_far(fmus, tmp_path):
+def test_ctrl_c_stops_cleanly_with_the_rows_so_far(fmus, tmp_path, fmu_dir):
     tmp = tmp_path / "tmp"
     tmp.mkdir()
-    fmu_dir = str(next(iter(fmus.values())).parent)
     proc = start(["run", "--stop-time", "1000", "--output", "out.csv", "--quiet", "--fmu-dir", fmu_dir], tmp_path, tmp)
     time.sleep(3.0)  # well into the loop: start-up takes about 0.3 s here
     proc.send_signal(signal.SIGINT)
@@ -62,10 +61,9 @@ def test_ctrl_c_stops_cleanly_with_the_rows_so_far(fmus, tmp_path):
     assert list(tmp.iterdir()) == []
 
 
-def test_ctrl_c_stops_a_comparison_too(fmus, tmp_path):
+def test_ctrl_c_stops_a_comparison_too(fmus, tmp_path, fmu_dir):
     tmp = tmp_path / "tmp"
     tmp.mkdir()
-    fmu_dir = str(next(iter(fmus.values())).parent)
     proc = start(["compare", "--stop-time", "1000", "--quiet", "--fmu-dir", fmu_dir], tmp_path, tmp)
     time.sleep(3.0)
     proc.send_signal(signal.SIGINT)

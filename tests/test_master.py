@@ -19,8 +19,8 @@ def run(system, algorithm="gauss-seidel"):
 
 
 @pytest.mark.parametrize("law", ["apidsm", "itsm", "anftsm"])
-def test_cosimulation_equals_the_monolithic_reference(fmus, law):
-    system = paper_system(law, next(iter(fmus.values())).parent)
+def test_cosimulation_equals_the_monolithic_reference(fmus, law, fmu_dir):
+    system = paper_system(law, fmu_dir)
     system.stop_time = 2.5  # through the payload pick-up at 2 s
     result = run(system)
     ref = simulate(make_law(law), stop_time=2.5)
@@ -29,8 +29,7 @@ def test_cosimulation_equals_the_monolithic_reference(fmus, law):
     assert np.abs(q - ref.q).max() < 1e-9
 
 
-def test_cosimulation_converges_as_the_communication_step_shrinks(fmus):
-    fmu_dir = next(iter(fmus.values())).parent
+def test_cosimulation_converges_as_the_communication_step_shrinks(fmus, fmu_dir):
     finals = {}
     for h in (4e-3, 2e-3, 1e-3, 5e-4):
         system = paper_system("apidsm", fmu_dir)
@@ -125,8 +124,8 @@ REFERENCE_FMUS = Path(__file__).resolve().parents[2] / "shared" / "tools" / "ref
         (lambda s: s.parameters.__setitem__("controller.tau[1]", 1.0), "cannot set 'controller.tau[1]': causality 'output'"),
     ],
 )
-def test_the_paper_system_with_a_wrong_connection_or_override_is_refused_with_the_rule(fmus, change, message):
-    system = paper_system("apidsm", next(iter(fmus.values())).parent)
+def test_the_paper_system_with_a_wrong_connection_or_override_is_refused_with_the_rule(fmus, change, message, fmu_dir):
+    system = paper_system("apidsm", fmu_dir)
     change(system)
     with pytest.raises((ConfigurationError, UsageError)) as info:
         Master(system)
@@ -148,12 +147,12 @@ def test_stop_time_must_be_a_whole_number_of_steps(toy_fmus):
         run(system)
 
 
-def test_the_paper_loop_costs_six_fmi_calls_per_step(fmus):
+def test_the_paper_loop_costs_six_fmi_calls_per_step(fmus, fmu_dir):
     """Two batched reads, two batched writes (plus the two steps): the recorded outputs ride along
     with the transfer reads because nothing they depend on is set after them."""
     from cosim.master import plan
 
-    with Master(paper_system("apidsm", next(iter(fmus.values())).parent)) as m:
+    with Master(paper_system("apidsm", fmu_dir)) as m:
         kinds = [(type(op).__name__, op.comp.instance, len(op.names)) for op in m._ops]
         assert kinds == [("Get", "plant", 4), ("Set", "controller", 4), ("Get", "controller", 11), ("Set", "plant", 2)]
         assert m._record_slots == list(range(15))

@@ -78,10 +78,10 @@ def test_record_takes_any_variable_by_name_and_patterns_over_outputs(toy_fmus):
         assert str(info.value) == f"record {entry!r} names no variable and matches no output"
 
 
-def test_record_takes_a_variable_whose_name_holds_a_dot(fmus):
+def test_record_takes_a_variable_whose_name_holds_a_dot(fmus, fmu_dir):
     from cosim.paper.system import paper_system
 
-    system = paper_system("apidsm", next(iter(fmus.values())).parent)
+    system = paper_system("apidsm", fmu_dir)
     system.stop_time = 0.002
     with Master(system, record=["controller.nominal.m1"]) as master:
         declared = float(master.components["controller"].variable("nominal.m1").start)
@@ -316,7 +316,7 @@ def test_stop_without_a_reason_says_stopped_and_an_interrupt_without_words_is_na
     assert master.result.stopped == "KeyboardInterrupt"
 
 
-def test_between_steps_nothing_is_running_and_rows_are_as_wide_as_the_columns(fmus):
+def test_between_steps_nothing_is_running_and_rows_are_as_wide_as_the_columns(fmus, fmu_dir):
     from cosim.paper.system import paper_system
 
     seen = []
@@ -328,7 +328,7 @@ def test_between_steps_nothing_is_running_and_rows_are_as_wide_as_the_columns(fm
         def rows(self, block):
             seen.append((self.master.running, {len(r) for r in block}))
 
-    system = paper_system("apidsm", next(iter(fmus.values())).parent)
+    system = paper_system("apidsm", fmu_dir)
     system.stop_time = 1.5  # more than one block
     with Master(system, watch_steps=True) as master:
         master.run([Look(master)])

@@ -41,10 +41,9 @@ def omsimulator(tmp_path_factory):
 
 
 @pytest.fixture(scope="module")
-def exported(fmus, tmp_path_factory):
+def exported(fmus, tmp_path_factory, fmu_dir):
     """{law: the .ssp `cosim export` writes for it}."""
     out = tmp_path_factory.mktemp("exported")
-    fmu_dir = next(iter(fmus.values())).parent
     archives = {}
     for law in LAWS:
         archives[law] = out / f"paper_{law}.ssp"

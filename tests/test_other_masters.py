@@ -31,8 +31,8 @@ OUTPUTS = ("q[1]", "q[2]", "qdot[1]", "qdot[2]")
 
 
 @pytest.fixture
-def system(fmus):
-    system = paper_system("apidsm", next(iter(fmus.values())).parent)
+def system(fmus, fmu_dir):
+    system = paper_system("apidsm", fmu_dir)
     system.stop_time = STOP
     system.parameters["plant.m2"] = 1.7  # an override must travel too
     return system

@@ -55,12 +55,12 @@ PER_TARGET = settings(derandomize=True, max_examples=6, deadline=None, suppress_
 @example(value=-1.0)
 @example(value=1e300)
 @example(value=math.nan)
-def test_any_parameter_value_runs_finite_or_is_refused_by_name(fmus, target, value):
+def test_any_parameter_value_runs_finite_or_is_refused_by_name(fmu_dir, target, value):
     """Every target, each with the edge values and a few drawn ones: a value is refused naming the
     variable and the rule, or it is taken as given (read back from the FMU) and the run stays finite."""
     instance, name = target
     ref = f"{instance}.{name}"
-    system = paper_system("apidsm", next(iter(fmus.values())).parent)
+    system = paper_system("apidsm", fmu_dir)
     system.stop_time, system.step = 0.02, 1e-3
     system.parameters[ref] = value
     try:
@@ -96,9 +96,9 @@ def _mutations():
 
 
 @pytest.fixture(scope="module")
-def ssd_folder(fmus, tmp_path_factory):
+def ssd_folder(fmus, tmp_path_factory, fmu_dir):
     folder = tmp_path_factory.mktemp("ssd")
-    system = paper_system("apidsm", next(iter(fmus.values())).parent)
+    system = paper_system("apidsm", fmu_dir)
     system.stop_time = 0.01
     system.parameters["plant.m2"] = 1.8  # bound in the file, so that an edit of its value has a known effect
     for name, path in system.components.items():

@@ -60,8 +60,7 @@ def test_a_dask_cluster_gives_the_same_results(fmus):
     assert on_dask == study(3, 11, plant, controller, workers=1)
 
 
-def test_the_command_prints_the_draws_and_the_worst_case(fmus, tmp_path):
-    fmu_dir = str(next(iter(fmus.values())).parent)
+def test_the_command_prints_the_draws_and_the_worst_case(fmus, tmp_path, fmu_dir):
     done = subprocess.run([sys.executable, "-m", "cosim", "robustness", "--samples", "2", "--seed", "3", "--workers", "2",
                            "--json", "r.json", "--fmu-dir", fmu_dir], capture_output=True, text=True, cwd=tmp_path)
     assert done.returncode == 0, done.stderr
@@ -73,21 +72,18 @@ def test_the_command_prints_the_draws_and_the_worst_case(fmus, tmp_path):
 @pytest.mark.parametrize("args, words", [(["--samples", "0"], "at least 1"), (["--stop-time", "5"], "after the latest payload"),
                                          (["--seed", "-3"], "--seed must be a whole number >= 0, got '-3'"),
                                          (["--scheduler", "tcp://127.0.0.1:9"], "cannot connect")])
-def test_bad_robustness_options_are_one_line(fmus, tmp_path, args, words):
-    fmu_dir = str(next(iter(fmus.values())).parent)
+def test_bad_robustness_options_are_one_line(fmus, tmp_path, args, words, fmu_dir):
     done = subprocess.run([sys.executable, "-m", "cosim", "robustness", *args, "--fmu-dir", fmu_dir], capture_output=True, text=True, cwd=tmp_path)
     lines = done.stderr.strip().splitlines()
     assert done.returncode != 0 and len(lines) == 1 and words in lines[0], done.stderr
 
 
-def test_ctrl_c_keeps_the_finished_samples_and_ends_promptly(fmus, tmp_path):
+def test_ctrl_c_keeps_the_finished_samples_and_ends_promptly(fmus, tmp_path, fmu_dir):
     """Ctrl-C reaches the whole process group, workers included: they finish the sample under
     way, no other starts, and the finished ones are printed and written."""
     import os
     import signal
     import time
-
-    fmu_dir = str(next(iter(fmus.values())).parent)
     proc = subprocess.Popen([sys.executable, "-m", "cosim", "robustness", "--samples", "40", "--workers", "2", "--json", "r.json",
                              "--fmu-dir", fmu_dir], cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             start_new_session=True)

@@ -11,8 +11,8 @@ from cosim.paper.system import paper_system
 
 
 @pytest.fixture
-def paper(fmus):
-    system = paper_system("itsm", next(iter(fmus.values())).parent)
+def paper(fmus, fmu_dir):
+    system = paper_system("itsm", fmu_dir)
     system.stop_time, system.step = 0.3, 5e-4
     system.parameters.update({"plant.m2": 1.8, "plant.substeps": 2, "controller.d": 0.6, "plant.disturbance": False})
     return system

@@ -51,7 +51,7 @@ class CsvWriter(Observer):
         self._writer.writerow(columns)
 
     def rows(self, block) -> None:
-        interval, writer, k = self.interval, self._writer, self._k
+        interval, k = self.interval, self._k
         for row in block:
             if k % interval == 0:
                 self._write(k, row)
