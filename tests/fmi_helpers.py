@@ -52,3 +52,18 @@ class Instance:
 
     def free(self):
         self.fmu.freeInstance()
+
+
+def ssd_folder(system, folder):
+    """``system`` as a folder holding its FMUs (an SSD may only name FMUs inside its folder) and
+    its SystemStructure.ssd; returns the SSD's path."""
+    from pathlib import Path
+
+    from cosim.master.ssp import SSD, ssd_text
+
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    for name, path in system.components.items():
+        (folder / f"{name}.fmu").write_bytes(Path(path).read_bytes())
+    (folder / SSD).write_text(ssd_text(system, {name: f"{name}.fmu" for name in system.components}))
+    return folder / SSD

@@ -49,14 +49,12 @@ def test_simulate_returns_the_masters_rows_typed_and_leaves_the_system_alone(sys
 
 
 def test_simulate_reads_an_archive_and_a_bare_ssd_alike(system, tmp_path):
-    from cosim.master.ssp import SSD, ssd_text, write_ssp
+    from cosim.master.ssp import SSD, write_ssp
+    from fmi_helpers import ssd_folder
 
     archive = write_ssp(system, tmp_path / "p.ssp")
-    folder = tmp_path / "folder"
-    folder.mkdir()
-    for name, path in system.components.items():
-        (folder / f"{name}.fmu").write_bytes(Path(path).read_bytes())
-    (folder / SSD).write_text(ssd_text(system, {name: f"{name}.fmu" for name in system.components}))
+    ssd = ssd_folder(system, tmp_path / "folder")
+    folder = ssd.parent
     direct = cosim.simulate(system, algorithm="jacobi")
     for source in (archive, folder / SSD, folder):
         again = cosim.simulate(source, algorithm="jacobi")

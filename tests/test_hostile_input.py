@@ -68,8 +68,15 @@ def test_a_hostile_fmu_is_refused_before_anything_runs(fmus, sandbox, make, word
     assert not (sandbox / "escaped.txt").exists()
 
 
-def test_a_good_fmu_loads_in_the_sandbox(fmus, sandbox):
-    load(archive(sandbox / "good.fmu", good_fmu_entries(fmus)))
+def test_a_good_fmu_loads_and_runs_in_the_sandbox(fmus, sandbox):
+    """The control case of the hostile ones: the same archive, rewritten without a hostile entry,
+    loads, runs like the original and leaves nothing behind (the sandbox fixture checks that)."""
+    copy = archive(sandbox / "good.fmu", good_fmu_entries(fmus))
+    results = []
+    for path in (copy, fmus["TwoLinkArm"]):
+        with Master(System(components={"x": str(path)}, connections=[], stop_time=0.01)) as master:
+            results.append(master.run().rows)
+    assert results[0] == results[1] and len(results[0]) == 11
 
 
 SSD_TEXT = b'<?xml version="1.0"?><ssd:SystemStructureDescription xmlns:ssd="http://ssp-standard.org/SSP1/SystemStructureDescription" version="1.0" name="s"><ssd:System name="s"><ssd:Elements/></ssd:System></ssd:SystemStructureDescription>'

@@ -8,7 +8,7 @@ import time
 
 from fmpy.util import read_csv
 
-from cosim.master.ssp import SSD, ssd_text
+from fmi_helpers import ssd_folder
 from cosim.master.system import Connection, System
 
 
@@ -22,10 +22,7 @@ def hanging_system(toy_fmus, folder):
     system = System(components={"clock": str(toy_fmus["Integrator"]), "bad": str(toy_fmus["Faulty"])},
                     connections=[Connection("clock.y", "bad.u")], parameters={"bad.mode": 4, "bad.fault_time": 0.3},
                     stop_time=1.0, step=0.1)
-    for name, path in system.components.items():  # an SSD may only name FMUs inside its folder
-        (folder / f"{name}.fmu").write_bytes(open(path, "rb").read())
-    (folder / SSD).write_text(ssd_text(system, {name: f"{name}.fmu" for name in system.components}))
-    return folder / SSD
+    return ssd_folder(system, folder)
 
 
 def test_a_step_that_never_returns_stops_at_the_step_timeout(toy_fmus, tmp_path):

@@ -56,10 +56,15 @@ def test_after_fmi2Fatal_the_master_calls_nothing_more_and_the_process_lives_on(
     import gc
 
     for _ in range(5):
-        run_until_fault(faulty_system(toy_fmus, 1, fault_time=0.0))
+        exc, _ = run_until_fault(faulty_system(toy_fmus, 1, fault_time=0.0))
+        assert (exc.function, exc.status) == ("fmi2DoStep", "fmi2Fatal")
         gc.collect()
     [dict(a=list(range(10))) for _ in range(10_000)]
     gc.collect()
+    with Master(faulty_system(toy_fmus, 0)) as master:  # and the same FMU still works in it
+        result = master.run()
+    assert [round(r[0], 12) for r in result.rows] == [round(0.1 * k, 12) for k in range(11)] and result.stopped is None
+    assert [round(v, 12) for v in result.column("bad.y")] == [round(0.1 * k, 12) for k in range(11)]
 
 
 def test_a_refused_step_that_asks_to_terminate_ends_the_run_normally(toy_fmus):

@@ -10,7 +10,8 @@ from hypothesis import strategies as st
 from cosim.cli import _parse_set
 from cosim.master.errors import CosimError, FMUError, UsageError
 from cosim.master import Master
-from cosim.master.ssp import SSD, open_system, ssd_text
+from cosim.master.ssp import SSD, open_system
+from fmi_helpers import ssd_folder
 from cosim.paper.system import paper_system
 
 FAST = settings(derandomize=True, max_examples=300, deadline=None)
@@ -96,14 +97,13 @@ def _mutations():
 
 
 @pytest.fixture(scope="module")
-def ssd_folder(fmus, tmp_path_factory, fmu_dir):
-    folder = tmp_path_factory.mktemp("ssd")
+def valid_ssd(tmp_path_factory, fmu_dir):
+    """A folder with the paper's system and the text of its valid SystemStructure.ssd."""
     system = paper_system("apidsm", fmu_dir)
     system.stop_time = 0.01
     system.parameters["plant.m2"] = 1.8  # bound in the file, so that an edit of its value has a known effect
-    for name, path in system.components.items():
-        (folder / f"{name}.fmu").write_bytes(open(path, "rb").read())
-    return folder, ssd_text(system, {name: f"{name}.fmu" for name in system.components})
+    ssd = ssd_folder(system, tmp_path_factory.mktemp("ssd"))
+    return ssd.parent, ssd.read_text()
 
 
 @SLOW
@@ -111,10 +111,10 @@ def ssd_folder(fmus, tmp_path_factory, fmu_dir):
 @example(("mass", "m2", 2.5))
 @example(("stop", "stopTime", 3))
 @example(("truncate", 0, ""))
-def test_any_damaged_system_file_runs_as_it_says_or_fails_with_one_line(ssd_folder, mutation):
+def test_any_damaged_system_file_runs_as_it_says_or_fails_with_one_line(valid_ssd, mutation):
     """Damage fails with one line that names the file or the element at fault; a valid edit runs,
     and runs as edited: the parameter has the new value, the run ends at the new stop time."""
-    folder, text = ssd_folder
+    folder, text = valid_ssd
     kind, where, junk = mutation
     expected_m2, expected_rows = 1.8, 11
     if kind == "truncate":
