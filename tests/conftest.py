@@ -41,3 +41,19 @@ def toy_fmus(tmp_path_factory):
     assert shim is not None, why_not
     here = Path(__file__).parent / "slaves"
     return {name: build_script(here / f"{name}.py", out, shim, canGetAndSetFMUstate=True) for name in names}
+
+
+@pytest.fixture
+def new_instance():
+    """Makes fmi_helpers.Instance objects and frees every one at teardown, whatever the outcome."""
+    from fmi_helpers import Instance
+
+    made = []
+
+    def make(*args, **kwargs):
+        made.append(Instance(*args, **kwargs))
+        return made[-1]
+
+    yield make
+    for inst in made:
+        inst.free()

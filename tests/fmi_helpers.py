@@ -51,7 +51,10 @@ class Instance:
         return self.fmu.getReal([self.vr[n] for n in names])
 
     def free(self):
-        self.fmu.freeInstance()
+        """fmi2FreeInstance, once (a test may free early; the fixture frees the rest)."""
+        if not getattr(self, "freed", False):
+            self.freed = True
+            self.fmu.freeInstance()
 
 
 def ssd_folder(system, folder):

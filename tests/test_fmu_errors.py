@@ -7,7 +7,6 @@ import pytest
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import fmi2Error, fmi2Fatal
 
-from fmi_helpers import Instance
 
 CASES = [
     ("TwoLinkArm", {"m1": -1.0}, "m1", "-1.0", "> 0"),
@@ -30,8 +29,8 @@ GOOD = {"m1": 0.5, "l2": 1.0, "substeps": 2, "J1": 5.0 / 12.0, "q0[2]": 1.5, "ze
 
 @pytest.mark.parametrize("logging_on", [True, False])
 @pytest.mark.parametrize("name, values, variable, shown, rule", CASES)
-def test_parameter_out_of_domain_is_fmi2Error_with_a_message(fmus, name, values, variable, shown, rule, logging_on):
-    inst = Instance(fmus[name], "bad", logging_on)
+def test_parameter_out_of_domain_is_fmi2Error_with_a_message(fmus, name, values, variable, shown, rule, logging_on, new_instance):
+    inst = new_instance(fmus[name], "bad", logging_on)
     inst.fmu.setupExperiment(startTime=0.0)
     inst.fmu.enterInitializationMode()
     inst.set(values)
@@ -53,8 +52,8 @@ def test_parameter_out_of_domain_is_fmi2Error_with_a_message(fmus, name, values,
 
 @pytest.mark.parametrize("name, inputs", [("TwoLinkArm", ["tau[1]", "tau[2]"]), ("APIDSMController", ["q[1]", "q[2]", "qdot[1]", "qdot[2]"])])
 @pytest.mark.parametrize("bad", [math.nan, math.inf, -math.inf])
-def test_non_finite_input_is_refused_by_the_set_call_and_a_saved_state_recovers(fmus, name, inputs, bad):
-    inst = Instance(fmus[name], "host").initialize()
+def test_non_finite_input_is_refused_by_the_set_call_and_a_saved_state_recovers(fmus, name, inputs, bad, new_instance):
+    inst = new_instance(fmus[name], "host").initialize()
     good = [10.0, 5.0] if name == "TwoLinkArm" else [0.5, 1.5, 0.0, 0.0]
     inst.set_reals(inputs, good)
     inst.fmu.doStep(0.0, 1e-3)
@@ -76,11 +75,11 @@ def test_non_finite_input_is_refused_by_the_set_call_and_a_saved_state_recovers(
     inst.free()
 
 
-def test_an_exception_that_escapes_the_slave_is_fmi2Fatal_naming_the_function_and_the_exception(toy_fmus):
+def test_an_exception_that_escapes_the_slave_is_fmi2Fatal_naming_the_function_and_the_exception(toy_fmus, new_instance):
     """A slave that raises past our guard (as a foreign FMU might) gets fmi2Fatal, as pythonfmu's
     library gave; our library names the call and the exception.  After fmi2Fatal the standard
     forbids further calls, free included, so this instance is left alone."""
-    inst = Instance(toy_fmus["Faulty"], "bug").initialize({"mode": 1})
+    inst = new_instance(toy_fmus["Faulty"], "bug").initialize({"mode": 1})
     with pytest.raises(FMICallException) as info:
         inst.fmu.doStep(0.0, 1e-3)
     assert info.value.status == fmi2Fatal
@@ -92,9 +91,9 @@ _leaked_on_purpose = []
 
 
 @pytest.mark.parametrize("call", ["unknown value reference", "Real getter on an Integer"])
-def test_a_bad_call_by_the_host_is_fmi2Error_not_a_crash(fmus, call):
+def test_a_bad_call_by_the_host_is_fmi2Error_not_a_crash(fmus, call, new_instance):
     """pythonfmu raises inside its own get_real for these; our guard reports them instead."""
-    inst = Instance(fmus["TwoLinkArm"], "arm").initialize()
+    inst = new_instance(fmus["TwoLinkArm"], "arm").initialize()
     vr = 10_000 if call == "unknown value reference" else inst.vr["substeps"]
     with pytest.raises(FMICallException) as info:
         inst.fmu.getReal([vr])
@@ -103,8 +102,8 @@ def test_a_bad_call_by_the_host_is_fmi2Error_not_a_crash(fmus, call):
     inst.free()
 
 
-def test_an_announced_error_in_do_step_is_fmi2Error(toy_fmus):
-    inst = Instance(toy_fmus["Faulty"], "toy").initialize({"mode": 5, "fault_time": 1e-3})
+def test_an_announced_error_in_do_step_is_fmi2Error(toy_fmus, new_instance):
+    inst = new_instance(toy_fmus["Faulty"], "toy").initialize({"mode": 5, "fault_time": 1e-3})
     inst.fmu.doStep(0.0, 1e-3)  # before the fault time: fine
     with pytest.raises(FMICallException) as info:
         inst.fmu.doStep(1e-3, 1e-3)
@@ -113,10 +112,10 @@ def test_an_announced_error_in_do_step_is_fmi2Error(toy_fmus):
     inst.free()
 
 
-def test_a_percent_sign_in_a_message_reaches_the_host_escaped_as_a_printf_format(fmus):
+def test_a_percent_sign_in_a_message_reaches_the_host_escaped_as_a_printf_format(fmus, new_instance):
     """The standard's logger message is a printf format; the shim escapes '%' so a formatting
     host prints it as written (FMPy shows the format as it is, hence '%%' here)."""
-    inst = Instance(fmus["TwoLinkArm"], "100%")
+    inst = new_instance(fmus["TwoLinkArm"], "100%")
     inst.fmu.setupExperiment(startTime=0.0)
     inst.fmu.enterInitializationMode()
     inst.set({"m1": -1.0})
@@ -125,14 +124,14 @@ def test_a_percent_sign_in_a_message_reaches_the_host_escaped_as_a_printf_format
     assert any(m.startswith("100%%: parameter m1") for s, m in inst.log if s == fmi2Error), inst.log
 
 
-def test_without_the_shim_the_error_is_logged_and_the_next_step_is_refused(tmp_path):
+def test_without_the_shim_the_error_is_logged_and_the_next_step_is_refused(tmp_path, new_instance):
     """Where the shim cannot be built (no C compiler, Windows), pythonfmu's library reports the
     failing call as fmi2OK; the error is still logged and the instance refuses to step."""
     from fmpy.fmi2 import fmi2Discard
 
     from cosim.toolchain.build import build_fmu
 
-    inst = Instance(build_fmu("TwoLinkArm", tmp_path, shim=None), "bare")
+    inst = new_instance(build_fmu("TwoLinkArm", tmp_path, shim=None), "bare")
     inst.fmu.setupExperiment(startTime=0.0)
     inst.fmu.enterInitializationMode()
     inst.set({"m2": -2.0})

@@ -5,7 +5,6 @@ against the paper's equations; the APIDSM dead zone on both sides of eps and at 
 import numpy as np
 import pytest
 
-from fmi_helpers import Instance
 from paper_truth import (ANFTSM, APIDSM, H, ITSM, STATES, TRUE_ARM, anftsm, apidsm, commanded, itsm, lagrangian_dynamics,
                          paper_matrices, truth)
 
@@ -15,12 +14,12 @@ def qdd():
     return lagrangian_dynamics()
 
 
-def test_the_plant_fmu_follows_the_lagrangian_equations_with_disturbance_payload_and_torque_limit(fmus, qdd):
+def test_the_plant_fmu_follows_the_lagrangian_equations_with_disturbance_payload_and_torque_limit(fmus, qdd, new_instance):
     """Bound 1e-8 rad: DOP853 at rtol 1e-12 and RK4 with 8 sub-steps of 0.125 ms (README: 2e-13 rad
     in the closed loop) are both orders below it; a wrong term (a sign, the payload, the limit, a
     mass) moves q by 1e-4 rad or more over these 2.5 s."""
     steps = 2500  # through the payload pick-up at 2 s
-    plant = Instance(fmus["TwoLinkArm"], "plant").initialize({"substeps": 8})
+    plant = new_instance(fmus["TwoLinkArm"], "plant").initialize({"substeps": 8})
     rows = [plant.get(["q[1]", "q[2]", "qdot[1]", "qdot[2]"])]
     for k in range(steps):
         plant.set_reals(["tau[1]", "tau[2]"], commanded(k))
@@ -44,8 +43,8 @@ def test_the_lagrangian_has_the_papers_mass_matrix(qdd):
 INPUTS = ("q[1]", "q[2]", "qdot[1]", "qdot[2]", "q_ref[1]", "q_ref[2]", "qdot_ref[1]", "qdot_ref[2]", "qddot_ref[1]", "qddot_ref[2]")
 
 
-def controller(fmus, name, parameters=None):
-    return Instance(fmus[name], name).initialize({"external_reference": True, **(parameters or {})})
+def controller(new_instance, fmus, name, parameters=None):
+    return new_instance(fmus[name], name).initialize({"external_reference": True, **(parameters or {})})
 
 
 def feed(inst, state):
@@ -55,8 +54,8 @@ def feed(inst, state):
 
 
 @pytest.mark.parametrize("state", STATES)
-def test_apidsm_fmu_follows_the_papers_equations_and_adaptation(fmus, state):
-    inst = controller(fmus, "APIDSMController")
+def test_apidsm_fmu_follows_the_papers_equations_and_adaptation(fmus, state, new_instance):
+    inst = controller(new_instance, fmus, "APIDSMController")
     try:
         ref = feed(inst, state)
         integral, a_hat = np.zeros(2), APIDSM["a_hat0"].copy()
@@ -73,11 +72,11 @@ def test_apidsm_fmu_follows_the_papers_equations_and_adaptation(fmus, state):
 
 
 @pytest.mark.parametrize("s_norm, adapts", [(0.125, True), (0.15, True), (0.05, False)])
-def test_apidsm_adapts_exactly_while_the_sliding_norm_is_at_least_eps(fmus, s_norm, adapts):
+def test_apidsm_adapts_exactly_while_the_sliding_norm_is_at_least_eps(fmus, s_norm, adapts, new_instance):
     """Remark 5: a_hat moves while ||s|| >= eps.  With eps = 0.125 and k1 = 0.5 (exact in binary),
     e = 2 ||s|| on joint 1 at rest gives ||s|| = eps to the bit; 0.15 lies between eps = 0.125 and
     zeta = 0.2, so a law that took the boundary layer for the dead zone would stand still."""
-    inst = controller(fmus, "APIDSMController", {"eps": 0.125, "k1[1]": 0.5, "k1[2]": 0.5})
+    inst = controller(new_instance, fmus, "APIDSMController", {"eps": 0.125, "k1[1]": 0.5, "k1[2]": 0.5})
     try:
         feed(inst, ((2 * s_norm, 0.0), (0.0, 0.0), (0.0, 0.0), (0.0, 0.0), (0.0, 0.0)))
         assert inst.get(["s[1]", "s[2]"]) == [s_norm, 0.0]
@@ -99,9 +98,9 @@ COMPARISON = {
 
 @pytest.mark.parametrize("state", STATES)
 @pytest.mark.parametrize("law", list(COMPARISON))
-def test_the_comparison_law_fmus_follow_the_papers_equations(fmus, law, state):
+def test_the_comparison_law_fmus_follow_the_papers_equations(fmus, law, state, new_instance):
     name, paper_law, params, state_outputs, z = COMPARISON[law]
-    inst = controller(fmus, name)
+    inst = controller(new_instance, fmus, name)
     try:
         ref = feed(inst, state)
         for _ in range(2):  # at the start, then from the state one step on

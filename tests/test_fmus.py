@@ -10,7 +10,6 @@ from fmpy import read_model_description, simulate_fmu
 from fmpy.validation import validate_fmu
 from scipy.integrate import solve_ivp
 
-from fmi_helpers import Instance
 from fmu_src.arm import Coefficients, gravity
 from fmu_src.control import advance
 from fmu_src.laws import LAWS, make_law
@@ -119,10 +118,10 @@ def test_plant_alone_in_simulate_fmu_equals_fmu_src(fmus):
 
 
 @pytest.mark.parametrize("name", CONTROLLERS)
-def test_controller_alone_equals_fmu_src(fmus, name):
+def test_controller_alone_equals_fmu_src(fmus, name, new_instance):
     """Feed a measured signal, read tau at once (direct feedthrough), step, repeat."""
     law = make_law(LAW_OF[name])
-    inst = Instance(fmus[name]).initialize()
+    inst = new_instance(fmus[name]).initialize()
     z = law.initial_state()
     h = 1e-3
     for k in range(500):
@@ -139,9 +138,9 @@ def test_controller_alone_equals_fmu_src(fmus, name):
     inst.free()
 
 
-def test_controller_tracks_an_external_reference(fmus):
+def test_controller_tracks_an_external_reference(fmus, new_instance):
     law = make_law("apidsm")
-    inst = Instance(fmus["APIDSMController"]).initialize({"external_reference": True})
+    inst = new_instance(fmus["APIDSMController"]).initialize({"external_reference": True})
     from fmu_src.trajectory import Reference
     ref = Reference(q=(0.3, -0.4), qdot=(0.1, 0.0), qddot=(0.0, 0.2))
     inst.set_reals(["q_ref[1]", "q_ref[2]", "qdot_ref[1]", "qdot_ref[2]", "qddot_ref[1]", "qddot_ref[2]"], ref.q + ref.qdot + ref.qddot)
@@ -167,9 +166,9 @@ def closed_loop(plant, ctrl, k0, n, h=1e-3):
 
 
 @pytest.mark.parametrize("name", CONTROLLERS)
-def test_state_restore_gives_bit_identical_steps(fmus, name):
-    plant = Instance(fmus["TwoLinkArm"], "plant").initialize()
-    ctrl = Instance(fmus[name], "ctrl").initialize()
+def test_state_restore_gives_bit_identical_steps(fmus, name, new_instance):
+    plant = new_instance(fmus["TwoLinkArm"], "plant").initialize()
+    ctrl = new_instance(fmus[name], "ctrl").initialize()
     closed_loop(plant, ctrl, 0, 1990)  # to just before the payload pick-up at 2 s
     saved = (plant.fmu.getFMUstate(), ctrl.fmu.getFMUstate())
     first = closed_loop(plant, ctrl, 1990, 30)
@@ -183,10 +182,10 @@ def test_state_restore_gives_bit_identical_steps(fmus, name):
 
 
 @pytest.mark.parametrize("name", ALL)
-def test_the_saved_state_holds_every_variable_value(fmus, name):
+def test_the_saved_state_holds_every_variable_value(fmus, name, new_instance):
     """An input set after fmi2GetFMUstate is undone by fmi2SetFMUstate: every Real variable reads
     back as it was saved, outputs included (they depend on the inputs)."""
-    inst = Instance(fmus[name], "x").initialize()
+    inst = new_instance(fmus[name], "x").initialize()
     try:
         md = inst.md
         reals = [v.name for v in md.modelVariables if v.type == "Real"]
@@ -205,11 +204,11 @@ def test_the_saved_state_holds_every_variable_value(fmus, name):
 
 
 @pytest.mark.parametrize("name", ALL)
-def test_a_state_restored_into_an_instance_never_initialized_behaves_as_the_saved_one(fmus, name):
+def test_a_state_restored_into_an_instance_never_initialized_behaves_as_the_saved_one(fmus, name, new_instance):
     """Both slaves alike: the restored instance is out of initialization mode, as the saved one
     was (the plant used to show its q0 start values after such a restore)."""
-    saved_from = Instance(fmus[name], "a").initialize()
-    fresh = Instance(fmus[name], "b")
+    saved_from = new_instance(fmus[name], "a").initialize()
+    fresh = new_instance(fmus[name], "b")
     try:
         reals = [v.name for v in saved_from.md.modelVariables if v.type == "Real"]
         inputs = [v.name for v in saved_from.md.modelVariables if v.causality == "input"]
@@ -229,9 +228,9 @@ def test_a_state_restored_into_an_instance_never_initialized_behaves_as_the_save
 
 
 @pytest.mark.parametrize("name", ["APIDSMController", "TwoLinkArm"])
-def test_reset_returns_to_fresh_behaviour(fmus, name):
-    plant = Instance(fmus["TwoLinkArm"], "plant").initialize()
-    ctrl = Instance(fmus["APIDSMController"], "ctrl").initialize({"k3[1]": 20.0})
+def test_reset_returns_to_fresh_behaviour(fmus, name, new_instance):
+    plant = new_instance(fmus["TwoLinkArm"], "plant").initialize()
+    ctrl = new_instance(fmus["APIDSMController"], "ctrl").initialize({"k3[1]": 20.0})
     fresh = closed_loop(plant, ctrl, 0, 50)
     target = plant if name == "TwoLinkArm" else ctrl
     other = ctrl if target is plant else plant
@@ -248,10 +247,10 @@ def test_reset_returns_to_fresh_behaviour(fmus, name):
     ctrl.free()
 
 
-def test_two_instances_of_one_fmu_stay_independent(fmus):
-    a = Instance(fmus["APIDSMController"], "a").initialize()
-    b = Instance(fmus["APIDSMController"], "b").initialize({"k1[1]": 20.0})
-    solo = Instance(fmus["APIDSMController"], "solo").initialize()
+def test_two_instances_of_one_fmu_stay_independent(fmus, new_instance):
+    a = new_instance(fmus["APIDSMController"], "a").initialize()
+    b = new_instance(fmus["APIDSMController"], "b").initialize({"k1[1]": 20.0})
+    solo = new_instance(fmus["APIDSMController"], "solo").initialize()
     for k in range(100):
         q = (0.2 + 1e-4 * k, 2.0, 0.0, 0.01)
         for inst in (a, b, solo):
@@ -269,10 +268,10 @@ def _rss_mib():
         return int(f.read().split()[1]) * resource.getpagesize() / 2**20
 
 
-def test_instantiate_and_free_fifty_times_keeps_memory_bounded(fmus):
+def test_instantiate_and_free_fifty_times_keeps_memory_bounded(fmus, new_instance):
     def cycle(count):
         for _ in range(count):
-            inst = Instance(fmus["APIDSMController"]).initialize()
+            inst = new_instance(fmus["APIDSMController"]).initialize()
             inst.set_reals(Q, (0.5, 1.5, 0.0, 0.0))
             inst.get(TAU)
             inst.fmu.doStep(0.0, 1e-3)
@@ -286,10 +285,10 @@ def test_instantiate_and_free_fifty_times_keeps_memory_bounded(fmus):
     assert growth < 20.0, f"RSS grew by {growth:.1f} MiB over 50 instantiate/free cycles"
 
 
-def test_plant_matches_scipy_with_held_torque(fmus):
+def test_plant_matches_scipy_with_held_torque(fmus, new_instance):
     """DOP853 at rtol 1e-10, restarted every step with the same held torque (split at t_p)."""
     h, n = 1e-3, 5000
-    plant = Instance(fmus["TwoLinkArm"]).initialize()
+    plant = new_instance(fmus["TwoLinkArm"]).initialize()
     truth = Plant(PlantParams())
     x = np.array(PlantParams().initial_state)
     worst = 0.0
@@ -305,30 +304,30 @@ def test_plant_matches_scipy_with_held_torque(fmus):
 
 
 @pytest.mark.parametrize("name", ["TwoLinkArm", "APIDSMController", "ITSMController", "ANFTSMController"])
-def test_start_values_in_the_model_description_are_exactly_the_fmus_defaults(fmus, name):
+def test_start_values_in_the_model_description_are_exactly_the_fmus_defaults(fmus, name, new_instance):
     """A tool that applies the XML's start values (most do) must get the FMU's own defaults to
     the bit: pythonfmu alone writes 16 digits, so 5/3 came out as 1.666666666666667."""
-    inst = Instance(fmus[name], "starts")
+    inst = new_instance(fmus[name], "starts")
     reals = [v for v in inst.md.modelVariables if v.type == "Real" and v.start is not None]
     values = inst.get([v.name for v in reals])
     assert [float(v.start) for v in reals] == values
     inst.free()
 
 
-def test_outputs_can_be_read_in_initialization_mode_and_follow_the_parameters(fmus):
+def test_outputs_can_be_read_in_initialization_mode_and_follow_the_parameters(fmus, new_instance):
     """libcosim reads outputs between fmi2EnterInitializationMode and fmi2ExitInitializationMode
     (the standard allows it for calculated outputs); they must reflect the parameters set so far."""
     import dataclasses
 
     from fmu_src.apidsm import APIDSM, APIDSMParams
 
-    plant = Instance(fmus["TwoLinkArm"], "p")
+    plant = new_instance(fmus["TwoLinkArm"], "p")
     plant.fmu.setupExperiment(startTime=0.0)
     plant.fmu.enterInitializationMode()
     plant.set({"q0[1]": 0.3, "qdot0[2]": -0.2})
     assert plant.get(["q[1]", "q[2]", "qdot[1]", "qdot[2]"]) == [0.3, 1.5, 0.0, -0.2]
     plant.free()
-    ctl = Instance(fmus["APIDSMController"], "c")
+    ctl = new_instance(fmus["APIDSMController"], "c")
     ctl.fmu.setupExperiment(startTime=0.0)
     ctl.fmu.enterInitializationMode()
     ctl.set({"zeta": 0.35, "q[1]": 0.4})

@@ -65,13 +65,15 @@ def native_run(host, fmu, parameters, inputs, outputs, env):
 def fmpy_run(fmu, parameters, inputs, outputs):
     inst = Instance(fmu, "fmpy").initialize(parameters)
     rows = []
-    for k in range(STEPS + 1):
-        t = k * STEP
-        inst.set_reals(list(inputs), list(inputs.values()))
-        rows.append([t, *inst.get(outputs)])
-        if k < STEPS:
-            inst.fmu.doStep(t, STEP)
-    inst.free()
+    try:
+        for k in range(STEPS + 1):
+            t = k * STEP
+            inst.set_reals(list(inputs), list(inputs.values()))
+            rows.append([t, *inst.get(outputs)])
+            if k < STEPS:
+                inst.fmu.doStep(t, STEP)
+    finally:
+        inst.free()
     return rows
 
 
