@@ -37,6 +37,8 @@ def test_a_step_that_never_returns_stops_at_the_step_timeout(toy_fmus, tmp_path)
     assert "instance 'bad': fmi2DoStep" in err and "t = 0.3" in err and "did not return within --step-timeout 1 s" in err
     data = read_csv(str(tmp_path / "out.csv"))
     assert [round(t, 9) for t in data["time"]] == [0.0, 0.1, 0.2, 0.3]
+    assert f"wrote 4 rows up to t = 0.3 s to {tmp_path / 'out.csv'}" in err  # exactly what the file holds
+    assert "from t = 0.3 s did not return" in err  # the step under way, not an earlier one
     assert list(tmp.iterdir()) == []
 
 

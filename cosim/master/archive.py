@@ -56,21 +56,21 @@ def check_archive(path: str | Path, required: str | None = None) -> list[zipfile
     """The entries of the zip archive ``path`` once every one is found safe."""
     path = Path(path)
     if not zipfile.is_zipfile(path):
-        raise UsageError(f"{path.name}: not a zip archive")
+        raise UsageError(f"{str(path)!r}: not a zip archive")
     try:
         with zipfile.ZipFile(path) as z:
             infos = z.infolist()
     except (zipfile.BadZipFile, OSError) as exc:
-        raise UsageError(f"{path.name}: unreadable zip archive: {exc}") from None
+        raise UsageError(f"{str(path)!r}: unreadable zip archive: {exc}") from None
     for info in infos:
         reason = _unsafe_reason(info)
         if reason:
-            raise UsageError(f"{path.name}: refused: entry {info.filename!r} {reason}")
+            raise UsageError(f"{str(path)!r}: refused: entry {info.filename!r} {reason}")
     total = sum(info.file_size for info in infos)
     if total > MAX_INFLATED:
-        raise UsageError(f"{path.name}: refused: it would inflate to {total} bytes (limit {MAX_INFLATED})")
+        raise UsageError(f"{str(path)!r}: refused: it would inflate to {total} bytes (limit {MAX_INFLATED})")
     if required and required not in {info.filename for info in infos}:
-        raise UsageError(f"{path.name}: refused: it holds no {required}")
+        raise UsageError(f"{str(path)!r}: refused: it holds no {required}")
     return infos
 
 
@@ -86,7 +86,7 @@ def extract_archive(path: str | Path, target: str | Path, required: str | None =
                 continue
             destination = (target / info.filename).resolve()
             if not destination.is_relative_to(target):  # belt and braces after the checks
-                raise UsageError(f"{Path(path).name}: refused: entry {info.filename!r} leaves the extraction folder")
+                raise UsageError(f"{str(path)!r}: refused: entry {info.filename!r} leaves the extraction folder")
             folder = destination if info.is_dir() else destination.parent
             if folder not in made:
                 folder.mkdir(parents=True, exist_ok=True)
@@ -96,12 +96,14 @@ def extract_archive(path: str | Path, target: str | Path, required: str | None =
                     shutil.copyfileobj(source, sink)
 
 
-def parse_xml(path: str | Path):
-    """The root element of the XML file ``path``, parsed without DTDs or entities."""
+def parse_xml(path: str | Path, shown: str | None = None):
+    """The root element of the XML file ``path``, parsed without DTDs or entities; errors name
+    it as ``shown`` (the file the user knows, when ``path`` is inside an extracted archive)."""
     path = Path(path)
+    shown = shown or repr(str(path))
     try:
         return SafeET.parse(path, forbid_dtd=True).getroot()
     except DefusedXmlException as exc:
-        raise UsageError(f"{path.name}: refused: the XML declares a DTD or entities ({type(exc).__name__})") from None
+        raise UsageError(f"{shown}: refused: the XML declares a DTD or entities ({type(exc).__name__})") from None
     except SafeET.ParseError as exc:
-        raise UsageError(f"{path.name}: not well-formed XML: {exc}") from None
+        raise UsageError(f"{shown}: not well-formed XML: {exc}") from None

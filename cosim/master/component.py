@@ -73,7 +73,7 @@ class Component:
             raise ConfigurationError(f"instance {instance!r}: FMU {self.path!r} does not exist")
         try:
             extract_archive(self.path, self.unzip_dir, required="modelDescription.xml", keep=_needed)
-            parse_xml(Path(self.unzip_dir) / "modelDescription.xml")
+            parse_xml(Path(self.unzip_dir) / "modelDescription.xml", shown=f"{self.path!r}: modelDescription.xml")
         except UsageError as exc:
             raise ConfigurationError(f"instance {instance!r}: {exc}") from None
         try:

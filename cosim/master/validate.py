@@ -25,7 +25,7 @@ def static_errors(path: str | Path) -> list[str]:
     work = temporary_folder("cosim-validate-")
     try:  # untrusted: a safe archive and XML without DTD or entities before FMPy reads it
         extract_archive(path, work, required="modelDescription.xml")
-        parse_xml(Path(work) / "modelDescription.xml")
+        parse_xml(Path(work) / "modelDescription.xml", shown=f"{str(path)!r}: modelDescription.xml")
     except CosimError as exc:
         return [str(exc)]
     finally:
