@@ -12,6 +12,7 @@ import math
 from array import array
 
 from fmu_src import checks
+from fmu_src.actuator import TAU_MAX
 from fmu_src.arm import NOMINAL, ArmParams
 from fmu_src.control import advance
 from fmu_src.trajectory import Reference, paper_reference
@@ -50,7 +51,7 @@ class ControllerSlave(Slave):
         for name, value in flatten(NOMINAL, "nominal.").items():
             unit, text = NOMINAL_PARAMETERS[name.split(".")[1]]
             self.parameter(name, value, text, unit)
-        self.parameter("tau_max", 150.0, "torque limit: the output tau is clipped to [-tau_max, tau_max]", "N.m")
+        self.parameter("tau_max", TAU_MAX, "torque limit: the output tau is clipped to [-tau_max, tau_max]", "N.m")
         self.parameter("external_reference", False,
                        "false: track the paper's q_ref(t); true: track the q_ref, qdot_ref, qddot_ref inputs")
         start = paper_reference(0.0)

@@ -19,7 +19,7 @@ from dataclasses import dataclass
 
 from . import checks
 from .arm import Vec2
-from .control import ControlLaw, LawOutput, norm, sat
+from .control import ControlLaw, LawOutput, norm, boundary_layer
 from .trajectory import Reference
 
 
@@ -76,7 +76,7 @@ class APIDSM(ControlLaw):
         for i in range(2):
             gain = p.eps + (1.0 + 1.0 / max(abs(q[i]), p.y_min) - p.eps) * math.exp(-p.delta * abs(s[i]))
             reach = p.k3[i] * abs(s[i]) * math.asinh(p.k2[i] / p.k1[i] * s[i]) / gain
-            v.append(ref.qddot[i] - p.k1[i] * ed[i] - p.k2[i] * phi[i] - reach - d_hat * sat(s[i], p.zeta))
+            v.append(ref.qddot[i] - p.k1[i] * ed[i] - p.k2[i] * phi[i] - reach - d_hat * boundary_layer(s[i], p.zeta))
         tau, tau_cmd = self._torque(q, qdot, (v[0], v[1]))
         s_norm = norm(s)
         if s_norm >= p.eps:

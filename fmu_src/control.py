@@ -11,8 +11,8 @@ import math
 from typing import NamedTuple, Sequence
 
 from . import checks
+from .actuator import TAU_MAX, clip_torque
 from .arm import NOMINAL, ArmParams, Coefficients, Vec2, inverse_dynamics
-from .plant import saturate
 from .trajectory import Reference
 
 
@@ -40,8 +40,9 @@ def sig(x: float, p: float) -> float:
     return math.copysign(abs(x) ** p, x) if x else 0.0
 
 
-def sat(x: float, zeta: float) -> float:
-    """Boundary-layer saturation: x / zeta inside |x| < zeta, sign(x) outside (paper Remark 6)."""
+def boundary_layer(x: float, zeta: float) -> float:
+    """The paper's sat(x) (Remark 6): x / zeta inside the boundary layer |x| < zeta, sign(x)
+    outside; not to be confused with the actuator's clip_torque."""
     return x / zeta if abs(x) < zeta else sign(x)
 
 
@@ -63,7 +64,7 @@ class ControlLaw:
     name: str = ""
     state_names: tuple[str, ...] = ()
 
-    def __init__(self, params, nominal: ArmParams = NOMINAL, tau_max: float = 150.0):
+    def __init__(self, params, nominal: ArmParams = NOMINAL, tau_max: float = TAU_MAX):
         params.validate()
         nominal.validate(prefix="nominal.")
         checks.positive("tau_max", tau_max)
@@ -80,7 +81,7 @@ class ControlLaw:
     def _torque(self, q: Vec2, qdot: Vec2, v: Vec2) -> tuple[Vec2, Vec2]:
         """tau_cmd = M0(q) v + C0(q, qdot) qdot + G0(q), and its saturated value."""
         tau_cmd = inverse_dynamics(self._c0, q, qdot, v)
-        return self._clip(tau_cmd), tau_cmd
+        return self._clip_torque(tau_cmd), tau_cmd
 
-    def _clip(self, tau_cmd: Vec2) -> Vec2:
-        return saturate(tau_cmd, self.tau_max)
+    def _clip_torque(self, tau_cmd: Vec2) -> Vec2:
+        return clip_torque(tau_cmd, self.tau_max)

@@ -69,4 +69,4 @@ class ITSM(ControlLaw):
         denominator = norm(s) + p.smoothing
         unit = (s[0] / denominator, s[1] / denominator) if denominator > 0.0 else (0.0, 0.0)
         tau_cmd = (tau_eq[0] - unit[0] * magnitude, tau_eq[1] - unit[1] * magnitude)
-        return LawOutput(self._clip(tau_cmd), tau_cmd, s, e, w)
+        return LawOutput(self._clip_torque(tau_cmd), tau_cmd, s, e, w)

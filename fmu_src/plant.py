@@ -15,6 +15,7 @@ import math
 from dataclasses import dataclass, field
 
 from . import checks
+from .actuator import TAU_MAX, clip_torque
 from .arm import ArmParams, Coefficients, Vec2, forward_dynamics
 from .integrators import integrate
 
@@ -30,11 +31,6 @@ def disturbance(t: float, gain: float = 1.0) -> Vec2:
     return (gain * (2.0 * math.sin(t) + fast), gain * (math.cos(2.0 * t) + fast))
 
 
-def saturate(tau: Vec2, tau_max: float) -> Vec2:
-    """Clip each torque to [-tau_max, tau_max]."""
-    return (min(max(tau[0], -tau_max), tau_max), min(max(tau[1], -tau_max), tau_max))
-
-
 @dataclass(frozen=True)
 class PlantParams:
     """Everything physical about the simulated arm; defaults are the paper's scenario."""
@@ -44,7 +40,7 @@ class PlantParams:
     payload_time: float = 2.0
     disturbance: bool = True
     disturbance_gain: float = 1.0
-    tau_max: float = 150.0
+    tau_max: float = TAU_MAX
     substeps: int = DEFAULT_SUBSTEPS
     q0: Vec2 = (0.5, 1.5)
     qdot0: Vec2 = (0.0, 0.0)
@@ -96,12 +92,12 @@ class Plant:
 
     def derivative(self, t: float, x: tuple, tau: Vec2) -> tuple:
         """x' at time t for the commanded torque ``tau`` (saturated here, as the actuator does)."""
-        applied = saturate(tau, self.params.tau_max)
+        applied = clip_torque(tau, self.params.tau_max)
         return self._rhs(self.coefficients(t), applied)(t, x)
 
     def step(self, x: tuple, t: float, h: float, tau: Vec2) -> tuple:
         """The state at t + h, starting from ``x`` at t with ``tau`` held over the step."""
-        applied = saturate(tau, self.params.tau_max)
+        applied = clip_torque(tau, self.params.tau_max)
         n = self.params.substeps
         t_end = t + h
         tp = self.params.payload_time

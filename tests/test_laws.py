@@ -144,9 +144,9 @@ def test_unknown_law_is_refused():
         make_law("pid")
 
 
-def test_sign_sig_and_sat_at_and_around_zero():
-    from fmu_src.control import sat, sig, sign
+def test_sign_sig_and_the_boundary_layer_at_and_around_zero():
+    from fmu_src.control import boundary_layer, sig, sign
 
     assert [sign(x) for x in (-2.0, -0.0, 0.0, 0.5, 3.0)] == [-1.0, 0.0, 0.0, 1.0, 1.0]
     assert [sig(x, 0.5) for x in (-4.0, 0.0, 9.0)] == [-2.0, 0.0, 3.0]
-    assert [sat(x, 0.2) for x in (-1.0, -0.1, 0.0, 0.1, 0.2, 5.0)] == [-1.0, -0.5, 0.0, 0.5, 1.0, 1.0]
+    assert [boundary_layer(x, 0.2) for x in (-1.0, -0.1, 0.0, 0.1, 0.2, 5.0)] == [-1.0, -0.5, 0.0, 0.5, 1.0, 1.0]

@@ -6,7 +6,8 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from fmu_src import arm
-from fmu_src.plant import Plant, PlantParams, disturbance, saturate
+from fmu_src.actuator import clip_torque
+from fmu_src.plant import Plant, PlantParams, disturbance
 
 FREE = PlantParams(disturbance=False, payload_mass=0.0)
 
@@ -88,8 +89,8 @@ def test_step_straddling_the_payload_time_lands_on_it():
 
 
 def test_saturation_clips_each_joint():
-    assert saturate((200.0, -151.0), 150.0) == (150.0, -150.0)
-    assert saturate((10.0, -20.0), 150.0) == (10.0, -20.0)
+    assert clip_torque((200.0, -151.0), 150.0) == (150.0, -150.0)
+    assert clip_torque((10.0, -20.0), 150.0) == (10.0, -20.0)
     p = Plant(PlantParams(disturbance=False))
     np.testing.assert_array_equal(p.derivative(0.0, (0.5, 1.5, 0, 0), (1e6, -1e6)), p.derivative(0.0, (0.5, 1.5, 0, 0), (150.0, -150.0)))
 
