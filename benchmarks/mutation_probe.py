@@ -49,7 +49,7 @@ CHANGES = [
 
 
 def copy_project(target: Path) -> None:
-    shutil.copytree(ROOT, target, ignore=shutil.ignore_patterns(".git", ".venv", "__pycache__", "dist", "*.fmu", ".pytest_cache", "mutants"))
+    shutil.copytree(ROOT, target, ignore=shutil.ignore_patterns(".git", ".venv", "__pycache__", "dist", "build", "*.fmu", ".pytest_cache", "mutants"))
 
 
 def probe(change, keep: bool) -> tuple[bool, str]:

@@ -70,3 +70,16 @@ def ssd_folder(system, folder):
         (folder / f"{name}.fmu").write_bytes(Path(path).read_bytes())
     (folder / SSD).write_text(ssd_text(system, {name: f"{name}.fmu" for name in system.components}))
     return folder / SSD
+
+
+def shared_tool(*parts: str):
+    """``../shared/tools/<parts>`` beside the project (found from any copy of it, the mutation
+    runs' included), or where it would be when it is absent."""
+    from pathlib import Path
+
+    here = Path(__file__).resolve()
+    for folder in here.parents:
+        candidate = folder / "shared" / "tools"
+        if candidate.is_dir():
+            return candidate.joinpath(*parts)
+    return here.parents[2] / "shared" / "tools" / Path(*parts)

@@ -2,7 +2,6 @@
 expectations computed apart from the code path under test (the master's Python API, the CSV
 itself, the model description)."""
 import subprocess
-from pathlib import Path
 import sys
 import zipfile
 
@@ -14,6 +13,7 @@ from fmpy.util import read_csv
 from cosim.master import Master
 from cosim.master.ssp import SSD, write_ssp
 from cosim.paper.system import paper_system
+from fmi_helpers import shared_tool
 
 
 def cosim(*args, cwd):
@@ -210,7 +210,7 @@ def test_an_interruption_without_a_message_still_says_interrupted(monkeypatch, c
     assert capsys.readouterr().err == "cosim: interrupted\n"
 
 
-REFERENCE_FMUS = Path(__file__).resolve().parents[2] / "shared" / "tools" / "reference-fmus"
+REFERENCE_FMUS = shared_tool("reference-fmus")
 
 
 @pytest.mark.skipif(not REFERENCE_FMUS.is_dir(), reason=f"the Modelica Association's Reference FMUs are not at {REFERENCE_FMUS}")

@@ -1,5 +1,4 @@
 """The master against hand-computed toy systems and against the monolithic reference run."""
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -11,6 +10,7 @@ from cosim.paper.system import paper_system
 from fmu_src.laws import make_law
 from fmu_src.plant import PlantParams
 from fmu_src.reference import simulate
+from fmi_helpers import shared_tool
 
 
 def run(system, algorithm="gauss-seidel"):
@@ -110,7 +110,7 @@ def test_bad_connections_are_refused_before_anything_runs(toy_fmus, connection, 
         Master(system)
 
 
-REFERENCE_FMUS = Path(__file__).resolve().parents[2] / "shared" / "tools" / "reference-fmus"
+REFERENCE_FMUS = shared_tool("reference-fmus")
 
 
 @pytest.mark.parametrize(

@@ -20,8 +20,9 @@ import pytest
 from cosim.cli import main as cosim
 from cosim.master import Master
 from cosim.master.ssp import open_system
+from fmi_helpers import shared_tool
 
-TOOL = Path(__file__).resolve().parents[2] / "shared" / "tools" / "omsimulator-linux64.tar.xz"
+TOOL = shared_tool("omsimulator-linux64.tar.xz")
 STOP = 2.2  # through the payload pick-up at 2 s
 LAWS = ("apidsm", "itsm", "anftsm")
 Q = ("q[1]", "q[2]", "qdot[1]", "qdot[2]")

@@ -1,15 +1,15 @@
 """The master library on FMUs that are not ours: the Modelica Association's Reference FMUs
 (Dahlquist, Feedthrough, Stair), alone and connected, every FMI type set, connected and recorded,
 each result equal to fmpy.simulate_fmu on the same FMU."""
-from pathlib import Path
 
 import numpy as np
 import pytest
 from fmpy import simulate_fmu
 
 from cosim.master import Connection, System, simulate
+from fmi_helpers import shared_tool
 
-HERE = Path(__file__).resolve().parents[2] / "shared" / "tools" / "reference-fmus"
+HERE = shared_tool("reference-fmus")
 pytestmark = pytest.mark.skipif(not HERE.is_dir(), reason=f"the Reference FMUs are not at {HERE}")
 
 

@@ -101,3 +101,47 @@ def test_a_mismatching_override_in_the_file_is_caught_by_the_master(paper, tmp_p
     with open_system(ssd) as back:
         with pytest.raises(UsageError, match="no variable 'm3'"):
             Master(back)
+
+
+def test_the_ssd_has_what_ssp_1_0_asks_for_and_what_the_other_masters_read(paper):
+    """Element by element against SSP 1.0 (SystemStructureDescription, System, Elements, Component
+    of type application/x-fmu-sharedlibrary, a typed Connector per FMU input and output,
+    ParameterSet version 1.0, Connections, DefaultExperiment) and the annotations libcosim
+    (OSP FixedStepAlgorithm) and OMSimulator (FixedStepMaster) take the step from."""
+    from xml.etree import ElementTree as ET
+
+    from fmpy import read_model_description
+
+    from cosim.master.ssp import NS, ssd_text
+
+    paper.parameters.update({"plant.m2": 1.8, "plant.substeps": 3, "controller.external_reference": False})
+    root = ET.fromstring(ssd_text(paper, {n: f"resources/{n}.fmu" for n in paper.components}, "paper"))
+    q = lambda tag: "{%s}%s" % (NS[tag.split(":")[0]], tag.split(":")[1])  # noqa: E731
+    assert root.tag == q("ssd:SystemStructureDescription") and root.get("version") == "1.0" and root.get("name") == "paper"
+    system = root.find("ssd:System", NS)
+    assert system.get("name") == "paper"
+    components = system.findall("ssd:Elements/ssd:Component", NS)
+    assert [c.get("name") for c in components] == list(paper.components)
+    kinds = {"Real": "ssc:Real", "Integer": "ssc:Integer", "Boolean": "ssc:Boolean", "String": "ssc:String"}
+    for comp in components:
+        assert comp.get("type") == "application/x-fmu-sharedlibrary" and comp.get("source") == f"resources/{comp.get('name')}.fmu"
+        md = read_model_description(paper.components[comp.get("name")])
+        expected = [(v.name, v.causality, kinds[v.type]) for v in md.modelVariables if v.causality in ("input", "output")]
+        got = [(c.get("name"), c.get("kind"), next(iter(c)).tag) for c in comp.findall("ssd:Connectors/ssd:Connector", NS)]
+        assert sorted(got) == sorted((n, k, q(t)) for n, k, t in expected)
+        (pset,) = comp.findall("ssd:ParameterBindings/ssd:ParameterBinding/ssd:ParameterValues/ssv:ParameterSet", NS)
+        assert pset.get("version") == "1.0" and pset.get("name") == f"{comp.get('name')}-parameters"
+        bound = {p.get("name"): (next(iter(p)).tag, next(iter(p)).get("value")) for p in pset.findall("ssv:Parameters/ssv:Parameter", NS)}
+        if comp.get("name") == "plant":
+            assert bound["m2"] == (q("ssv:Real"), "1.8") and bound["substeps"] == (q("ssv:Integer"), "3")
+        else:
+            assert bound["external_reference"] == (q("ssv:Boolean"), "false")
+    connections = [(c.get("startElement"), c.get("startConnector"), c.get("endElement"), c.get("endConnector"))
+                   for c in system.findall("ssd:Connections/ssd:Connection", NS)]
+    assert connections == [(*c.src.split(".", 1), *c.dst.split(".", 1)) for c in paper.connections]
+    experiment = root.find("ssd:DefaultExperiment", NS)
+    assert (float(experiment.get("startTime")), float(experiment.get("stopTime"))) == (paper.start_time, paper.stop_time)
+    osp = experiment.find("ssd:Annotations/ssc:Annotation[@type='com.opensimulationplatform']/osp:Algorithm/osp:FixedStepAlgorithm", NS)
+    assert float(osp.get("baseStepSize")) == paper.step
+    oms = system.find("ssd:Annotations/ssc:Annotation[@type='org.openmodelica']/oms:Annotations/oms:SimulationInformation/oms:FixedStepMaster", NS)
+    assert float(oms.get("stepSize")) == paper.step

@@ -35,7 +35,7 @@ class Progress(Observer):
         self.__exit__()
 
     def update(self, k: int, n: int) -> None:
-        if not self.enabled or k < self._next_check:
+        if not self.enabled or (k < self._next_check and k < n):  # the last row always gets through
             return
         self._next_check = k + max(1, n // 1000)
         now = time.perf_counter()

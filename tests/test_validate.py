@@ -1,0 +1,56 @@
+"""`cosim validate`'s checks in-process: what the FMI standard requires (errors) apart from what
+we recommend (warnings), on our FMUs, on the Reference FMUs and on FMUs broken on purpose."""
+import pytest
+
+from cosim.master.validate import dynamic_errors, problems, static_errors, warnings
+from fmi_helpers import shared_tool
+from test_component import _edited
+
+REFERENCE_FMUS = shared_tool("reference-fmus")
+
+
+@pytest.mark.parametrize("name", ["TwoLinkArm", "APIDSMController", "ITSMController", "ANFTSMController"])
+def test_our_fmus_have_neither_errors_nor_warnings(fmus, name):
+    assert problems(fmus[name]) == ([], [])
+
+
+@pytest.mark.skipif(not REFERENCE_FMUS.is_dir(), reason=f"the Reference FMUs are not at {REFERENCE_FMUS}")
+@pytest.mark.parametrize("name, warned", [("Dahlquist", ["variable 'der(x)' has no description", "variable 'k' has no description"]),
+                                          ("Stair", None), ("Feedthrough", None)])
+def test_the_reference_fmus_have_no_errors_only_our_recommendations(name, warned):
+    errors, found = problems(REFERENCE_FMUS / f"{name}.fmu")
+    assert errors == []
+    if warned is not None:
+        assert found == warned
+    assert all(w.startswith(("variable ", "output ", "no DefaultExperiment")) for w in found)
+
+
+def test_outputs_without_dependencies_a_missing_description_and_step_are_warnings(fmus, tmp_path):
+    def edit(xml):
+        xml = xml.replace(b' dependencies=""', b"").replace(b' description="mass of link 1 (true plant)"', b"", 1)
+        start = xml.index(b"<DefaultExperiment")
+        return xml[:start] + xml[xml.index(b"/>", start) + 2:]
+
+    errors, found = problems(_edited(fmus["TwoLinkArm"], tmp_path / "worse.fmu", edit))
+    assert errors == []
+    assert found == [f"output '{n}' declares no dependencies: importers will assume it depends on every input"
+                     for n in ("q[1]", "q[2]", "qdot[1]", "qdot[2]")] + ["variable 'm1' has no description", "no DefaultExperiment with a stepSize"]
+
+
+def test_an_undefined_unit_a_non_zip_and_a_non_cosimulation_fmu_are_errors(fmus, tmp_path):
+    slug = _edited(fmus["TwoLinkArm"], tmp_path / "slug.fmu", lambda xml: xml.replace(b'unit="kg"', b'unit="slug"', 1))
+    errors, found = problems(slug)
+    assert any('The unit "slug" of variable "m1"' in e for e in errors) and found == []
+    (tmp_path / "junk.fmu").write_text("not a zip")
+    assert problems(tmp_path / "junk.fmu") == ([f"{str(tmp_path / 'junk.fmu')!r}: not a zip archive"], [])
+    me = _edited(fmus["TwoLinkArm"], tmp_path / "me.fmu", lambda xml: xml.replace(b"<CoSimulation", b"<ModelExchange"))
+    assert "not a co-simulation FMU" in static_errors(me) or static_errors(me)  # FMPy's schema check or ours
+
+
+def test_the_dynamic_check_finds_a_broken_restore(toy_fmus):
+    assert dynamic_errors(toy_fmus["Forgetful"]) == ["canGetAndSetFMUstate: stepping again from a restored state gave different outputs"]
+    assert dynamic_errors(toy_fmus["Integrator"]) == []
+
+
+def test_a_clean_fmu_has_no_warnings(fmus):
+    assert warnings(fmus["APIDSMController"]) == []
