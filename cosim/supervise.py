@@ -76,6 +76,9 @@ class Signals:
         self._previous.clear()
 
 
+SIGNALS = Signals()  # the command line's, for the whole command: SIGINT and SIGTERM stop a run between two steps
+
+
 class Interrupted(Exception):
     """A run ended by SIGINT/SIGTERM; the command line prints ``message`` and exits ``code``."""
 

@@ -201,11 +201,12 @@ def test_a_system_that_is_no_system_file_is_named_with_what_a_system_is(fmus, tm
 def test_an_interruption_without_a_message_still_says_interrupted(monkeypatch, capsys):
     """Ctrl-C inside a subcommand that adds no words (cosim robustness's pool) printed "cosim: "."""
     from cosim import cli
+    from cosim.commands import reference
 
     def interrupted(**kwargs):
         raise KeyboardInterrupt()
 
-    monkeypatch.setattr(cli, "cmd_reference", interrupted)
+    monkeypatch.setattr(reference, "cmd_reference", interrupted)
     assert cli.main(["reference"]) == 130
     assert capsys.readouterr().err == "cosim: interrupted\n"
 

@@ -7,7 +7,7 @@ import pytest
 from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
-from cosim.cli import _parse_set
+from cosim.commands.common import _parse_set
 from cosim.master.errors import CosimError, FMUError, UsageError
 from cosim.master import Master
 from cosim.master.ssp import SSD, open_system

@@ -1,0 +1,17 @@
+"""`cosim build`: our four FMUs into a folder."""
+from __future__ import annotations
+
+
+
+def register(sub) -> None:
+    p = sub.add_parser("build", help="build TwoLinkArm.fmu and one controller FMU per law")
+    p.add_argument("--out", default="dist", help="output folder (default dist/)")
+    p.set_defaults(execute=cmd_build)
+
+
+def cmd_build(out: str) -> int:
+    from ..toolchain.build import build_all
+
+    for path in build_all(out):
+        print(path)
+    return 0

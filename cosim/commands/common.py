@@ -1,0 +1,177 @@
+"""What the subcommands share: argument types with one-line errors, the options several take,
+the FMUs and the paper's system, and a run under the command line's supervision."""
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from pathlib import Path
+
+from ..master.errors import CosimError, UsageError
+from ..paper.fmus import CONTROLLER_FMUS, LABELS
+from ..supervise import SIGNALS
+
+CONTROLLERS = tuple(CONTROLLER_FMUS)
+
+
+def _checked(name: str, convert, kind: str, rule: str, holds):
+    """An argparse type: ``convert`` the text, then require ``holds(value)``; one-line errors."""
+    def parse(text: str):
+        try:
+            value = convert(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{name} must be {kind}, got {text!r}") from None
+        if not holds(value):
+            raise argparse.ArgumentTypeError(f"{name} must be {rule}, got {text!r}")
+        return value
+
+    return parse
+
+
+def _positive_float(name: str):
+    return _checked(name, float, "a number", "a finite number > 0", lambda v: math.isfinite(v) and v > 0.0)
+
+
+def _count(name: str):
+    return _checked(name, int, "a whole number", "at least 1", lambda v: v >= 1)
+
+
+def _parse_set(items: list[str]) -> dict:
+    overrides = {}
+    for item in items:
+        ref, sep, text = item.partition("=")
+        if not sep or "." not in ref:
+            raise UsageError(f"--set {item!r} must look like instance.variable=value")
+        low = text.strip().lower()
+        if low in ("true", "false"):
+            overrides[ref.strip()] = low == "true"
+            continue
+        try:
+            value = int(text) if text.strip().lstrip("+-").isdigit() else float(text)
+        except ValueError:
+            raise UsageError(f"--set {item!r}: value {text!r} is not a number or true/false") from None
+        if isinstance(value, float) and not math.isfinite(value):
+            raise UsageError(f"--set {item!r}: value must be finite")
+        overrides[ref.strip()] = value
+    return overrides
+
+
+def _ensure_fmus(fmu_dir: str | None) -> list[Path]:
+    from ..toolchain.cache import ensure_fmus
+
+    return ensure_fmus(fmu_dir)
+
+
+def _paper_system(controller: str, fmu_dir: str):
+    from ..paper.system import paper_system
+
+    return paper_system(controller, _ensure_fmus(fmu_dir)[0].parent)
+
+
+def _configure(system, stop_time, step, set_):
+    if stop_time is not None:
+        system.stop_time = stop_time
+    if step is not None:
+        system.step = step
+    system.parameters.update(_parse_set(set_))
+    return system
+
+
+def _interval_steps(output_interval: float | None, step: float) -> int:
+    if output_interval is None:
+        return 1
+    interval = round(output_interval / step)
+    if interval < 1 or abs(interval * step - output_interval) > 1e-9 * output_interval:
+        raise UsageError(f"--output-interval {output_interval:g} must be a whole multiple of --step {step:g}")
+    return interval
+
+
+def _law_of(identifiers: dict) -> str | None:
+    """The paper's name of the law the system's controller FMU implements ("APIDSM"), from its
+    model identifier, or None when it is not one of ours."""
+    identifier = identifiers.get("controller")
+    return next((LABELS[law] for law, name in CONTROLLER_FMUS.items() if name == identifier), None)
+
+
+def _wrote(writer, partial: bool) -> None:
+    if writer is None:
+        return
+    if writer.written:
+        what = f"wrote {writer.written} rows up to t = {writer.last_time} s to {writer.path}"
+    else:
+        what = f"wrote nothing to {writer.path}: no row was recorded"
+    print(what, file=sys.stderr if partial else sys.stdout)
+
+
+def _simulate(system, algorithm: str, record, quiet: bool, output: Path | None, interval: int,
+              step_timeout: float | None = None, horizon: float | None = None, keep_rows: bool = False):
+    """Run ``system`` under the command line's supervision: the rows stream to ``output`` (every
+    ``interval``-th), the paper's figures over ``horizon`` are computed on the way when the
+    controller's error and torque are recorded.  Returns (result, figures or None, {instance:
+    model identifier}).
+
+    A fault, Ctrl-C, SIGTERM or a step timeout still leaves ``output`` with every row recorded
+    before it, and says how many."""
+    from ..master.execution import Master
+    from ..master.progress import Progress
+    from ..master.recording import CsvWriter
+    from ..paper.report import ClosedLoopFigures
+    from ..supervise import Interrupted, Watchdog
+
+    with SIGNALS.deferred():  # not in the middle of loading the FMUs
+        master = Master(system, algorithm=algorithm, record=record, watch_steps=step_timeout is not None)
+    writer = CsvWriter(output, interval) if output else None
+    figures = ClosedLoopFigures(horizon) if horizon is not None and ClosedLoopFigures.applies(master.columns) else None
+
+    def on_timeout(instance, t):
+        print(f"cosim: error: instance {instance!r}: fmi2DoStep from t = {t:.9g} s did not return within "
+              f"--step-timeout {step_timeout:g} s", file=sys.stderr)
+        if writer is not None:
+            master.deliver()
+            writer.close()
+            _wrote(writer, partial=True)
+
+    identifiers = {name: comp.md.coSimulation.modelIdentifier for name, comp in master.components.items()}
+    with master, Progress(enabled=not quiet) as progress, Watchdog(master, step_timeout, on_timeout):
+        SIGNALS.watch(master)
+        try:
+            result = master.run([o for o in (writer, figures, progress) if o is not None], keep_rows=keep_rows)
+        except CosimError:
+            _wrote(writer, partial=True)
+            raise
+        finally:
+            SIGNALS.watch(None)
+    if result.stop_requested:
+        _wrote(writer, partial=True)
+        raise Interrupted(result.stopped, SIGNALS.exit_code)
+    if result.stopped:
+        print(f"note: the run ended early: {result.stopped}", file=sys.stderr)
+    _wrote(writer, partial=False)
+    return result, (figures.figures() if figures is not None else None), identifiers
+
+
+HORIZON_HELP = "IAE/ITAE over [0, H] s, within the run (default 2, the paper's Table 3; the whole run if shorter)"
+
+
+def _time_grid(p) -> None:
+    p.add_argument("--stop-time", type=_positive_float("--stop-time"), help="s (default: the system's; 10 for the paper)")
+    p.add_argument("--step", type=_positive_float("--step"), help="communication step, s (default: the system's; 1e-3)")
+
+
+def _overrides(p) -> None:
+    p.add_argument("--set", dest="set_", action="append", default=[], metavar="INSTANCE.VAR=VALUE",
+                   help="override a parameter or start value, e.g. plant.m2=1.8 (repeatable)")
+
+
+def _step_timeout(p) -> None:
+    p.add_argument("--step-timeout", type=_positive_float("--step-timeout"), metavar="SECONDS",
+                   help="stop (exit code 124, results kept) if one fmi2DoStep takes longer (default: no limit)")
+
+
+def _fmu_dir(p) -> None:
+    p.add_argument("--fmu-dir", metavar="DIR", help="where our FMUs are: an existing folder, where they are built if missing "
+                   "(default: built once per source version into the per-user cache, $XDG_CACHE_HOME or ~/.cache, /apidsm-cosim/)")
+
+
+def _counted(n: int, noun: str) -> str:
+    return f"{n} {noun}{'' if n == 1 else 's'}"

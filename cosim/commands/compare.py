@@ -1,0 +1,88 @@
+"""`cosim compare`: the three laws co-simulated: Table 3, chattering, figures 4-13."""
+from __future__ import annotations
+
+import sys
+
+from ..master.errors import CosimError
+from ..master.files import check_folder, check_writable
+from .common import (CONTROLLER_FMUS, CONTROLLERS, HORIZON_HELP, LABELS, UsageError, _configure, _count, _ensure_fmus, _fmu_dir,
+                     _overrides, _paper_system, _parse_set, _positive_float, _simulate, _step_timeout, _time_grid)
+
+
+def register(sub) -> None:
+    p = sub.add_parser("compare", help="co-simulate the three laws: Table 3, chattering, figures 4-13")
+    _time_grid(p)
+    _overrides(p)
+    p.add_argument("--horizon", type=_positive_float("--horizon"), help=HORIZON_HELP)
+    p.add_argument("--json", dest="json_file", metavar="FILE", help="write the figures as JSON (same shape as cosim reference --json)")
+    p.add_argument("--plots", metavar="DIR", help="write figures matching the paper's figures 4-13 into DIR")
+    p.add_argument("--format", dest="figure_format", choices=("png", "pdf", "svg"), default="png", help="of the figures (default png)")
+    p.add_argument("--dpi", type=_count("--dpi"), default=110, help="resolution of PNG figures (default 110)")
+    p.add_argument("--algorithm", choices=("gauss-seidel", "jacobi"), default="gauss-seidel")
+    p.add_argument("--quiet", action="store_true", help="no progress output")
+    _step_timeout(p)
+    _fmu_dir(p)
+    p.set_defaults(execute=cmd_compare)
+
+
+def _overrides_per_law(overrides: dict, fmu_dir: str) -> dict[str, dict]:
+    """{law: its overrides}: a controller override goes to the laws whose FMU has that variable
+    (a note names the others); one that no law has is refused before anything runs."""
+    from fmpy import read_model_description
+
+    folder = _ensure_fmus(fmu_dir)[0].parent
+    names = {law: {v.name for v in read_model_description(str(folder / f"{CONTROLLER_FMUS[law]}.fmu")).modelVariables}
+             for law in CONTROLLERS}
+    per_law = {law: {} for law in CONTROLLERS}
+    for ref, value in overrides.items():
+        instance, _, variable = ref.partition(".")
+        having = [law for law in CONTROLLERS if instance != "controller" or variable in names[law]]
+        if not having:
+            raise UsageError(f"--set {ref}: no law's controller has a variable {variable!r}")
+        if len(having) < len(CONTROLLERS):
+            lacking = [LABELS[law] for law in CONTROLLERS if law not in having]
+            print(f"note: --set {ref} applies to {', '.join(LABELS[law] for law in having)} only;"
+                  f" {', '.join(lacking)} {'has' if len(lacking) == 1 else 'have'} no variable {variable!r}", file=sys.stderr)
+        for law in having:
+            per_law[law][ref] = value
+    return per_law
+
+
+def cmd_compare(stop_time: float | None, step: float | None, set_: list[str], horizon: float | None, json_file: str | None,
+                plots: str | None, figure_format: str, dpi: int, algorithm: str, fmu_dir: str, quiet: bool,
+                step_timeout: float | None) -> int:
+    from ..paper.report import chattering_summary, comparison_table, horizon_for, write_json
+    from ..supervise import Interrupted
+
+    json_path = check_writable(json_file, "--json") if json_file else None
+    plots_path = check_folder(plots, "--plots") if plots else None
+    per_law = _overrides_per_law(_parse_set(set_), fmu_dir)
+    runs, figures = {}, {}
+    label = None
+    try:
+        for controller in CONTROLLERS:
+            label = LABELS[controller]
+            system = _configure(_paper_system(controller, fmu_dir), stop_time, step, [])
+            system.parameters.update(per_law[controller])
+            window = horizon_for(horizon, system.start_time, system.stop_time)
+            if not quiet:
+                print(f"co-simulating {label} ...", file=sys.stderr)
+            runs[label], figures[label], _ = _simulate(system, algorithm, None, quiet, None, 1, step_timeout, window, keep_rows=True)
+    except (CosimError, Interrupted, KeyboardInterrupt):
+        if json_path and figures:
+            write_json(json_path, figures)
+            print(f"stopped during {label}; wrote the figures of {', '.join(figures)} to {json_path}", file=sys.stderr)
+        if plots_path:
+            print(f"stopped during {label}; no figures written to {plots_path} (they need all three laws)", file=sys.stderr)
+        raise
+    print(comparison_table(figures, window))
+    print(chattering_summary(figures))
+    if json_path:
+        write_json(json_path, figures)
+        print(f"wrote {json_path}")
+    if plots_path:
+        from ..paper.plots import write_figures
+
+        for path in write_figures(runs, plots_path, figure_format, dpi):
+            print(f"wrote {path}")
+    return 0

@@ -1,0 +1,49 @@
+"""`cosim run`: the paper's system, or any SSP system, co-simulated."""
+from __future__ import annotations
+
+import contextlib
+
+from ..master.files import check_writable
+from .common import (CONTROLLERS, HORIZON_HELP, UsageError, _configure, _fmu_dir, _interval_steps, _law_of,
+                     _overrides, _paper_system, _positive_float, _simulate, _step_timeout, _time_grid)
+
+
+def register(sub) -> None:
+    p = sub.add_parser("run", help="co-simulate the paper's system, or the system in an SSP file")
+    p.add_argument("system", nargs="?", metavar="SYSTEM", help="a .ssp archive, a .ssd file or a folder with SystemStructure.ssd")
+    p.add_argument("--controller", choices=CONTROLLERS, help="law of the built-in paper system (default apidsm)")
+    _time_grid(p)
+    _overrides(p)
+    p.add_argument("--algorithm", choices=("gauss-seidel", "jacobi"), default="gauss-seidel")
+    p.add_argument("--output", metavar="FILE.csv", help="write the recorded outputs at the communication points")
+    p.add_argument("--output-interval", type=_positive_float("--output-interval"), help="record every H s (a multiple of --step)")
+    p.add_argument("--record", action="append", default=[], metavar="PATTERN",
+                   help="record only outputs matching instance.variable patterns, e.g. 'plant.*' (repeatable)")
+    p.add_argument("--horizon", type=_positive_float("--horizon"), help=HORIZON_HELP)
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    _step_timeout(p)
+    _fmu_dir(p)
+    p.set_defaults(execute=cmd_run)
+
+
+def cmd_run(system: str | None, controller: str, stop_time: float | None, step: float | None, set_: list[str],
+            algorithm: str, output: str | None, output_interval: float | None, record: list[str], fmu_dir: str,
+            horizon: float | None, quiet: bool, step_timeout: float | None) -> int:
+    from ..paper.report import comparison_table, horizon_for
+    from ..master.ssp import open_system
+
+    if system is not None and controller is not None:
+        raise UsageError("--controller chooses the law of the built-in paper system; a SYSTEM file brings its own")
+    output_path = check_writable(output, "--output") if output else None
+    with contextlib.ExitStack() as stack:
+        sysdef = stack.enter_context(open_system(system)) if system else _paper_system(controller or "apidsm", fmu_dir)
+        _configure(sysdef, stop_time, step, set_)
+        interval = _interval_steps(output_interval, sysdef.step)
+        window = horizon_for(horizon, sysdef.start_time, sysdef.stop_time)
+        result, figures, identifiers = _simulate(sysdef, algorithm, record or None, quiet, output_path, interval, step_timeout, window)
+    if figures is not None:
+        print(comparison_table({_law_of(identifiers) or "controller": figures}, window))
+    else:
+        outputs = len(result.columns) - 1
+        print(f"ran {result.count - 1} steps to t = {result.last_time:g} s; {outputs} {'output' if outputs == 1 else 'outputs'} recorded")
+    return 0
