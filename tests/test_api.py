@@ -68,3 +68,16 @@ def test_simulate_refuses_bad_arguments_by_name(system):
         cosim.simulate(system, stop_time=0.0015)
     with pytest.raises(UsageError, match="controller 'pid' is not one of apidsm, itsm, anftsm"):
         paper_system("pid")
+
+
+def test_every_argument_reaches_the_run_for_a_system_and_for_a_file(system, tmp_path):
+    from cosim.master.ssp import write_ssp
+
+    archive = write_ssp(system, tmp_path / "p.ssp")
+    for source in (system, archive):
+        r = cosim.simulate(source, start_time=0.5, stop_time=0.51, step=0.002, parameters={"plant.m2": 2.5, "plant.q0[1]": 0.7},
+                           record=["plant.m2", "plant.q[1]"], algorithm="jacobi")
+        assert r.dtype.names == ("time", "plant.m2", "plant.q[1]")
+        assert len(r) == 6 and r["time"][0] == 0.5 and abs(r["time"][-1] - 0.51) < 1e-12
+        assert set(r["plant.m2"]) == {2.5} and r["plant.q[1]"][0] == 0.7
+    assert system.start_time == 0.0 and system.components and "plant.m2" not in system.parameters

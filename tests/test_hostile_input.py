@@ -3,6 +3,7 @@ written outside the extraction folder, and the temporary folders are gone afterw
 import stat
 import tempfile
 import zipfile
+from pathlib import Path
 
 import pytest
 
@@ -12,6 +13,7 @@ from cosim.master.ssp import SSD, open_system
 from cosim.master.system import System
 
 ENTITY_XXE = b'<?xml version="1.0"?>\n<!DOCTYPE m [<!ENTITY secret SYSTEM "file:///etc/passwd">]>\n<fmiModelDescription>&secret;</fmiModelDescription>\n'
+DOCTYPE_ONLY = b'<?xml version="1.0"?>\n<!DOCTYPE fmiModelDescription>\n<fmiModelDescription/>\n'  # a DTD, no entity: refused too
 ENTITY_BOMB = (b'<?xml version="1.0"?>\n<!DOCTYPE m [<!ENTITY a "aaaaaaaaaa">' + b"".join(
     f'<!ENTITY {chr(98 + i)} "{("&" + chr(97 + i) + ";") * 10}">'.encode() for i in range(8)) + b']>\n<fmiModelDescription>&i;</fmiModelDescription>\n')
 
@@ -58,6 +60,10 @@ def load(path):
         (lambda e, d: archive(d / "empty.fmu", {"resources/x.txt": b"x"}), "holds no modelDescription.xml"),
         (lambda e, d: archive(d / "xxe.fmu", {**e, "modelDescription.xml": ENTITY_XXE}), "declares a DTD or entities"),
         (lambda e, d: archive(d / "bomb.fmu", {**e, "modelDescription.xml": ENTITY_BOMB}), "declares a DTD or entities"),
+        (lambda e, d: archive(d / "dtd.fmu", {**e, "modelDescription.xml": DOCTYPE_ONLY}), "declares a DTD or entities (DTDForbidden)"),
+        (lambda e, d: archive(d / "drive.fmu", {**e, "C:/escaped.txt": b"x"}), "entry 'C:/escaped.txt' is an absolute path"),
+        (lambda e, d: archive(d / "back.fmu", {**e, "\\escaped.txt": b"x"}), "entry '\\\\escaped.txt' is an absolute path"),
+        (lambda e, d: archive(d / "dots.fmu", {**e, "resources\\..\\..\\escaped.txt": b"x"}), "leaves the extraction folder"),
     ],
 )
 def test_a_hostile_fmu_is_refused_before_anything_runs(fmus, sandbox, make, words):
@@ -107,3 +113,14 @@ def test_validate_refuses_hostile_xml_before_fmpy_reads_it(fmus, sandbox):
     path = archive(sandbox / "xxe.fmu", {**good_fmu_entries(fmus), "modelDescription.xml": ENTITY_XXE})
     found, _ = problems(path)
     assert len(found) == 1 and "declares a DTD or entities" in found[0]
+
+
+def test_temporary_folders_are_registered_until_removed_and_all_removed_in_an_emergency(sandbox):
+    from cosim.master import archive as arc
+
+    kept, gone = arc.temporary_folder("cosim-test-"), arc.temporary_folder("cosim-test-")
+    assert {kept, gone} <= arc._LIVE
+    arc.remove_temporary(gone)
+    assert gone not in arc._LIVE and not Path(gone).exists()
+    arc.remove_all_temporary()
+    assert kept not in arc._LIVE and not Path(kept).exists()

@@ -363,3 +363,13 @@ def test_jacobi_reads_a_recorded_output_again_after_its_input_is_set(toy_fmus):
     x = [1.0 + 0.1 * k for k in range(6)]
     assert r.column("g.y") == pytest.approx([2 * v for v in x], rel=1e-15)
     assert r.column("ft.Float64_continuous_output") == pytest.approx([0.0] + [2 * v for v in x[:-1]], rel=1e-15)
+
+
+def test_an_algebraic_loop_is_named_without_what_hangs_off_it(toy_fmus):
+    from cosim.master.errors import AlgebraicLoopError
+
+    system = System(components={"a": str(toy_fmus["Gain"]), "b": str(toy_fmus["Gain"]), "c": str(toy_fmus["Gain"])},
+                    connections=[Connection("b.y", "c.u"), Connection("a.y", "b.u"), Connection("b.y", "a.u")])
+    with pytest.raises(AlgebraicLoopError) as info:
+        Master(system)
+    assert str(info.value) == "algebraic loop (a cycle of direct feedthrough) through a.u -> a.y -> b.u -> b.y -> a.u"
