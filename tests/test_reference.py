@@ -106,8 +106,8 @@ def test_the_default_sub_steps_keep_the_closed_loop_within_1e_9_rad_of_a_fine_pl
 
 def test_step_count_counts_whole_steps_from_any_start():
     assert step_count(0.0, 0.001, 0.001) == 1 and step_count(1.0, 1.5, 0.1) == 5 and step_count(2.0, 12.0, 1e-3) == 10_000
-    for start, stop, step, words in [(0.0, 1.0, 0.0, "step = 0.0 must be > 0"), (0.0, 1.0, -1e-3, "step = -0.001 must be > 0"),
-                                     (1.0, 1.0, 0.1, "stop time = 1.0 must be after the start time 1.0"),
+    for start, stop, step, words in [(0.0, 1.0, 0.0, "step = 0.0 must be a finite number > 0"), (0.0, 1.0, -1e-3, "step = -0.001 must be a finite number > 0"),
+                                     (1.0, 1.0, 0.1, "stop time = 1.0 must be a finite number after the start time 1.0"),
                                      (0.0, 0.0015, 0.001, "stop time 0.0015 is not a whole number of steps of 0.001 from 0.0")]:
         with pytest.raises(ValueError, match=f"^{re.escape(words)}$"):
             step_count(start, stop, step)

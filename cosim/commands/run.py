@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import contextlib
 
+from ..master.algorithms import ALGORITHMS
 from ..master.files import check_writable
 from .common import (CONTROLLERS, HORIZON_HELP, UsageError, _configure, _fmu_dir, _interval_steps, _law_of,
                      _overrides, _paper_system, _positive_float, _simulate, _step_timeout, _time_grid)
@@ -14,7 +15,7 @@ def register(sub) -> None:
     p.add_argument("--controller", choices=CONTROLLERS, help="law of the built-in paper system (default apidsm)")
     _time_grid(p)
     _overrides(p)
-    p.add_argument("--algorithm", choices=("gauss-seidel", "jacobi"), default="gauss-seidel")
+    p.add_argument("--algorithm", choices=tuple(ALGORITHMS), default="gauss-seidel")
     p.add_argument("--output", metavar="FILE.csv", help="write the recorded outputs at the communication points")
     p.add_argument("--output-interval", type=_positive_float("--output-interval"), help="record every H s (a multiple of --step)")
     p.add_argument("--record", action="append", default=[], metavar="PATTERN",

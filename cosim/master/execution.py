@@ -21,12 +21,11 @@ import time
 from dataclasses import dataclass, field
 
 from . import plan
+from .algorithms import ALGORITHMS
 from .component import Component, Status
 from .errors import ConfigurationError, FMUError, UsageError
-from .ordering import order_connections
 from .system import Connection, System
 
-ALGORITHMS = ("gauss-seidel", "jacobi")
 BLOCK = 1024  # rows handed to the observers at a time
 
 
@@ -79,17 +78,20 @@ class Master:
     """The master of ``system``: its FMUs loaded and its connections checked on construction
     (nothing is instantiated until ``run``).
 
-    ``algorithm``: "gauss-seidel" or "jacobi".  ``record``: what to record (default every output;
+    ``algorithm``: "gauss-seidel", "jacobi" (cosim.master.algorithms) or an object like them.  ``record``: what to record (default every output;
     see ``_recorded``).  ``watch_steps``: keep ``running`` up to date, (instance, t, monotonic
     start) of the fmi2DoStep under way or None, for a watchdog in another thread.
     """
 
-    def __init__(self, system: System, algorithm: str = "gauss-seidel", record: list[str] | None = None,
+    def __init__(self, system: System, algorithm="gauss-seidel", record: list[str] | None = None,
                  watch_steps: bool = False):
-        if algorithm not in ALGORITHMS:
-            raise UsageError(f"algorithm {algorithm!r} is not one of {', '.join(ALGORITHMS)}")
+        if isinstance(algorithm, str):
+            if algorithm not in ALGORITHMS:
+                raise UsageError(f"algorithm {algorithm!r} is not one of {', '.join(ALGORITHMS)}")
+            algorithm = ALGORITHMS[algorithm]
         self.system = system
-        self.algorithm = algorithm
+        self.algorithm = algorithm.name
+        self._algorithm = algorithm
         self.watch_steps = watch_steps
         self.running: tuple | None = None
         self.result: Result | None = None
@@ -101,7 +103,7 @@ class Master:
             for name, path in system.components.items():
                 self.components[name] = Component(name, path)
             self._check_connections()
-            order = order_connections(self.components, system.connections) if algorithm == "gauss-seidel" else system.connections
+            order = algorithm.order(self.components, system.connections)
             self._links = [(*self._endpoint(c.src), *self._endpoint(c.dst)) for c in order]
             self.recorded = self._recorded(record)
             self._ops, self._record_slots, self._slot_count = plan.build(self._links, self.recorded, algorithm)

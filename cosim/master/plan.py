@@ -50,25 +50,11 @@ def _raw(comp, function: str, kind: str, names: list[str]) -> tuple:
     return (getattr(comp.fmu.dll, function), comp.fmu.component, (ctypes.c_uint * n)(*vrs), n, (CTYPES[kind] * n)())
 
 
-def _groups(links, algorithm: str) -> list[list]:
-    """Jacobi: one group (every read, then every set).  Gauss-Seidel: runs of consecutive links
-    from one source component, so that a read never moves past a set it depends on."""
-    if algorithm == "jacobi":
-        return [list(links)] if links else []
-    groups: list[list] = []
-    for link in links:
-        if groups and link[0] is groups[-1][-1][0] and link[2] is not link[0]:
-            groups[-1].append(link)
-        else:
-            groups.append([link])
-    return groups
-
-
-def build(links, recorded, algorithm: str):
+def build(links, recorded, algorithm):
     """``links``: (src comp, src var, dst comp, dst var) in transfer order; ``recorded``:
     (column, comp, var).  Returns (ops, record_slots, slot_count); ops not yet bound."""
     ops: list = []
-    for group in _groups(links, algorithm):
+    for group in algorithm.groups(links):
         reads: dict = {}
         for src, out, _, _ in group:
             names = reads.setdefault((src.instance, out.type), Get(src, out.type, [])).names
