@@ -37,12 +37,10 @@ def open_interval(name: str, value: float, low: float, high: float) -> None:
         raise ParameterError(name, value, f"must lie in ({low:g}, {high:g})")
 
 
-def at_least_one(name: str, value: int, most: int | None = None) -> None:
-    """A whole number >= 1 (and <= ``most``, when given)."""
-    if isinstance(value, bool) or not isinstance(value, int) or value < 1:
-        raise ParameterError(name, value, "must be an integer >= 1" if most is None else f"must be an integer in [1, {most}]")
-    if most is not None and value > most:
-        raise ParameterError(name, value, f"must be an integer in [1, {most}]")
+def whole_in_range(name: str, value: int, least: int, most: int) -> None:
+    """A whole number in [least, most]."""
+    if isinstance(value, bool) or not isinstance(value, int) or not least <= value <= most:
+        raise ParameterError(name, value, f"must be an integer in [{least}, {most}]")
 
 
 def per_joint(check, name: str, values: tuple, *args) -> None:

@@ -51,7 +51,7 @@ class PlantParams:
         checks.finite("payload_time", self.payload_time)
         checks.nonnegative("disturbance_gain", self.disturbance_gain)
         checks.positive("tau_max", self.tau_max)
-        checks.at_least_one("substeps", self.substeps, MAX_SUBSTEPS)
+        checks.whole_in_range("substeps", self.substeps, 1, MAX_SUBSTEPS)
         checks.per_joint(checks.finite, "q0", self.q0)
         checks.per_joint(checks.finite, "qdot0", self.qdot0)
 

@@ -378,6 +378,7 @@ def test_an_algebraic_loop_is_named_without_what_hangs_off_it(toy_fmus):
 @pytest.mark.parametrize("start, stop, step", [
     (0.0, 1.0, 0.1), (1.0, 1.5, 0.1), (0.0, 0.001, 0.001), (0.0, 10000.00000001, 1.0), (-2.0, -1.0, 0.25), (0.0, 1.0, 0.0),
     (0.0, 1.0, math.inf), (0.0, 1.0, math.nan), (1.0, 1.0, 0.1), (0.0, math.inf, 0.1), (0.0, 0.0015, 0.001), (0.0, 0.0004, 0.001),
+    (0.0, 0.5 + 1.5e-9, 0.5), (0.0, 0.5 + 0.5e-9, 0.5),
 ])
 def test_the_monolithic_loop_counts_steps_by_the_masters_rule(start, stop, step):
     """Two layers that may not import each other, one rule: the same count or both refuse."""

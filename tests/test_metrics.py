@@ -87,3 +87,17 @@ def test_running_figures_need_two_samples_in_the_window():
     running.add([0.0], [(1.0, 1.0)], [(0.0, 0.0)])
     with pytest.raises(ValueError, match="need at least two samples"):
         running.figures()
+
+
+def test_running_figures_with_exactly_two_samples_in_the_window_and_the_tail():
+    from fmu_src.running import RunningFigures
+
+    running = RunningFigures(0.1, tv_from=0.5)
+    running.add([0.0, 0.1], [(1.0, 2.0), (3.0, 4.0)], [(0.0, 0.0), (1.0, 1.0)])
+    running.add([0.5, 0.6], [(0.0, 0.0), (0.0, 0.0)], [(2.0, 2.0), (5.0, 1.0)])
+    got = running.figures()
+    expected = joint_figures([0.0, 0.1, 0.5, 0.6], [(1.0, 2.0), (3.0, 4.0), (0.0, 0.0), (0.0, 0.0)],
+                             [(0.0, 0.0), (1.0, 1.0), (2.0, 2.0), (5.0, 1.0)], 0.1)
+    for joint in expected:
+        assert got[joint] == pytest.approx(expected[joint], rel=1e-12)
+    assert got["joint1"]["TV"] == pytest.approx(3.0 / 0.1)

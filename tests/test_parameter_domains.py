@@ -120,10 +120,14 @@ def test_the_plant_names_its_arm_parameters_without_a_prefix_and_the_nominal_mod
 
 
 def test_a_boolean_is_not_a_real_and_a_float_is_not_a_count():
-    from fmu_src.checks import at_least_one, finite
+    from fmu_src.checks import finite, whole_in_range
 
-    for check, value in ((finite, True), (at_least_one, True), (at_least_one, 2.0), (at_least_one, "3")):
+    def count(name, value):
+        whole_in_range(name, value, 1, 10)
+
+    for check, value in ((finite, True), (count, True), (count, 2.0), (count, "3"), (count, 0), (count, 11)):
         with pytest.raises(ParameterError):
             check("x", value)
     finite("x", 3)  # an int is a real
-    at_least_one("x", 1)
+    count("x", 1)
+    count("x", 10)
