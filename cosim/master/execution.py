@@ -91,7 +91,6 @@ class Master:
             algorithm = ALGORITHMS[algorithm]
         self.system = system
         self.algorithm = algorithm.name
-        self._algorithm = algorithm
         self.watch_steps = watch_steps
         self.running: tuple | None = None
         self.result: Result | None = None
