@@ -84,16 +84,16 @@ def test_ctrl_c_keeps_the_finished_samples_and_ends_promptly(fmus, tmp_path, fmu
     import os
     import signal
     import time
-    proc = subprocess.Popen([sys.executable, "-m", "cosim", "robustness", "--samples", "40", "--workers", "2", "--json", "r.json",
+    proc = subprocess.Popen([sys.executable, "-m", "cosim", "robustness", "--samples", "200", "--workers", "2", "--json", "r.json",
                              "--fmu-dir", fmu_dir], cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             start_new_session=True)
-    time.sleep(8.0)  # the workers are up and some samples are done (each takes well under a second here)
+    time.sleep(10.0)  # the workers are up and some samples are done (each takes about a second here; 200 take minutes)
     os.killpg(proc.pid, signal.SIGINT)
     out, err = proc.communicate(timeout=60)
     assert proc.returncode == 130, err
     (line,) = err.strip().splitlines()
     data = json.loads((tmp_path / "r.json").read_text())
     n = len(data["samples"])
-    assert line == f"cosim: interrupted (SIGINT) after {n} of 40 samples" and 0 < n < 40
+    assert line == f"cosim: interrupted (SIGINT) after {n} of 200 samples" and 0 < n < 200
     assert data["complete"] is False and [s["index"] for s in data["samples"]] == sorted({s["index"] for s in data["samples"]})
-    assert f"{data['passed']} of {n} samples passed" in out and f"({n} of 40 samples)" in out
+    assert f"{data['passed']} of {n} samples passed" in out and f"({n} of 200 samples)" in out
