@@ -10,7 +10,6 @@ import os
 import sys
 
 from .commands import COMMANDS
-from .commands.common import _parse_set  # noqa: F401  (kept importable from here)
 from .master.errors import CosimError
 from .supervise import SIGNALS
 

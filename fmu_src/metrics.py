@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import numpy as np
 
-from .table3 import TABLE3  # noqa: F401  (the paper's values, kept importable from here)
 
 
 def _window(time: np.ndarray, values: np.ndarray, start: float, stop: float):

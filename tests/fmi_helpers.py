@@ -83,3 +83,17 @@ def shared_tool(*parts: str):
         if candidate.is_dir():
             return candidate.joinpath(*parts)
     return here.parents[2] / "shared" / "tools" / Path(*parts)
+
+
+REFERENCE_FMUS = shared_tool("reference-fmus")  # the Modelica Association's Reference FMUs
+
+
+def edited_fmu(fmu, target, edit):
+    """A copy of ``fmu`` at ``target`` whose modelDescription.xml went through ``edit`` (bytes to bytes)."""
+    import zipfile
+
+    with zipfile.ZipFile(fmu) as src, zipfile.ZipFile(target, "w") as dst:
+        for item in src.infolist():
+            data = src.read(item)
+            dst.writestr(item, edit(data) if item.filename == "modelDescription.xml" else data)
+    return target

@@ -3,13 +3,13 @@ import io
 import json
 import subprocess
 import sys
-import zipfile
 
 import matplotlib.image
 import numpy as np
 import pytest
 
 from cosim.master.progress import Progress
+from fmi_helpers import edited_fmu
 
 
 def cosim(*args, cwd):
@@ -48,12 +48,7 @@ def test_validate_passes_our_fmus_and_counts_the_problems_of_others(fmus, tmp_pa
     ok = cosim("validate", "--fmu-dir", fmu_dir, cwd=tmp_path)
     assert ok.returncode == 0 and ok.stdout.count(": ok") == 4, ok.stdout + ok.stderr
     # an FMU whose outputs lost their dependencies, and a file that is not an FMU
-    with zipfile.ZipFile(fmus["TwoLinkArm"]) as src, zipfile.ZipFile(tmp_path / "nodeps.fmu", "w") as dst:
-        for item in src.infolist():
-            data = src.read(item)
-            if item.filename == "modelDescription.xml":
-                data = data.replace(b' dependencies=""', b"")
-            dst.writestr(item, data)
+    edited_fmu(fmus["TwoLinkArm"], tmp_path / "nodeps.fmu", lambda xml: xml.replace(b' dependencies=""', b""))
     (tmp_path / "junk.fmu").write_text("not a zip")
     bad = cosim("validate", "nodeps.fmu", "junk.fmu", cwd=tmp_path)
     assert bad.returncode == 1, bad.stdout  # the non-zip; outputs without dependencies are allowed by the standard

@@ -13,7 +13,7 @@ from fmpy.util import read_csv
 from cosim.master import Master
 from cosim.master.ssp import SSD, write_ssp
 from cosim.paper.system import paper_system
-from fmi_helpers import shared_tool
+from fmi_helpers import REFERENCE_FMUS, edited_fmu
 
 
 def cosim(*args, cwd):
@@ -98,13 +98,6 @@ def test_a_system_that_starts_later_writes_its_own_time_grid(fmus, tmp_path, fmu
     assert rows["time"][0] == 1.0 and abs(rows["time"][-1] - 1.1) < 1e-12 and len(rows) == 101
 
 
-def _edited(fmu, target, edit):
-    """A copy of ``fmu`` at ``target`` whose modelDescription.xml went through ``edit``."""
-    with zipfile.ZipFile(fmu) as src, zipfile.ZipFile(target, "w") as dst:
-        for item in src.infolist():
-            data = src.read(item)
-            dst.writestr(item, edit(data) if item.filename == "modelDescription.xml" else data)
-    return target
 
 
 def test_validate_names_a_missing_description_a_missing_step_and_an_undefined_unit(fmus, tmp_path):
@@ -114,8 +107,8 @@ def test_validate_names_a_missing_description_a_missing_step_and_an_undefined_un
         end = xml.index(b"/>", start) + 2
         return xml[:start] + xml[end:]
 
-    _edited(fmus["TwoLinkArm"], tmp_path / "worse.fmu", edit)
-    _edited(fmus["TwoLinkArm"], tmp_path / "slug.fmu", lambda xml: xml.replace(b'unit="kg"', b'unit="slug"', 1))
+    edited_fmu(fmus["TwoLinkArm"], tmp_path / "worse.fmu", edit)
+    edited_fmu(fmus["TwoLinkArm"], tmp_path / "slug.fmu", lambda xml: xml.replace(b'unit="kg"', b'unit="slug"', 1))
     done = cosim("validate", "worse.fmu", "slug.fmu", cwd=tmp_path)
     assert done.returncode == 1, done.stdout  # FMPy's unit error; the two others are our recommendations
     assert "worse.fmu: 2 warnings\n" in done.stdout and "slug.fmu: 1 error\n" in done.stdout
@@ -211,7 +204,6 @@ def test_an_interruption_without_a_message_still_says_interrupted(monkeypatch, c
     assert capsys.readouterr().err == "cosim: interrupted\n"
 
 
-REFERENCE_FMUS = shared_tool("reference-fmus")
 
 
 @pytest.mark.skipif(not REFERENCE_FMUS.is_dir(), reason=f"the Modelica Association's Reference FMUs are not at {REFERENCE_FMUS}")

@@ -1,7 +1,6 @@
 """One FMU instance as the master sees it, in-process: what it learns from the model description,
 how every kind of failure is named (instance, FMI function, time, status, the FMU's own words),
 and what the standard still allows after each failure when the instance is freed."""
-import zipfile
 from pathlib import Path
 
 import pytest
@@ -10,14 +9,9 @@ from fmpy import read_model_description
 from cosim.master.component import Component, Status
 from cosim.master.errors import ConfigurationError, FMUError
 from cosim.master.system import Connection
+from fmi_helpers import REFERENCE_FMUS, edited_fmu
 
 
-def _edited(fmu, target, edit):
-    with zipfile.ZipFile(fmu) as src, zipfile.ZipFile(target, "w") as dst:
-        for item in src.infolist():
-            data = src.read(item)
-            dst.writestr(item, edit(data) if item.filename == "modelDescription.xml" else data)
-    return target
 
 
 def test_variables_are_what_the_model_description_says(toy_fmus):
@@ -37,7 +31,7 @@ def test_variables_are_what_the_model_description_says(toy_fmus):
 
 
 def test_an_output_without_the_dependencies_attribute_depends_on_every_input(toy_fmus, tmp_path):
-    fmu = _edited(toy_fmus["Gain"], tmp_path / "Gain.fmu", lambda xml: xml.replace(b' dependencies="1"', b"").replace(b' dependencies="2"', b""))
+    fmu = edited_fmu(toy_fmus["Gain"], tmp_path / "Gain.fmu", lambda xml: xml.replace(b' dependencies="1"', b"").replace(b' dependencies="2"', b""))
     comp = Component("g", fmu)
     try:
         assert comp.variable("y").dependencies is None
@@ -47,9 +41,9 @@ def test_an_output_without_the_dependencies_attribute_depends_on_every_input(toy
 
 @pytest.mark.parametrize("make, words", [
     (lambda fmu, tmp: tmp / "missing.fmu", "instance 'x': FMU '{path}' does not exist"),
-    (lambda fmu, tmp: _edited(fmu, tmp / "me.fmu", lambda xml: xml[:xml.index(b"<CoSimulation")] + xml[xml.index(b"/>", xml.index(b"<CoSimulation")) + 2:]
+    (lambda fmu, tmp: edited_fmu(fmu, tmp / "me.fmu", lambda xml: xml[:xml.index(b"<CoSimulation")] + xml[xml.index(b"/>", xml.index(b"<CoSimulation")) + 2:]
                               if b"<CoSimulation" in xml else xml), "is not a co-simulation FMU"),
-    (lambda fmu, tmp: _edited(fmu, tmp / "bad.fmu", lambda xml: xml.replace(b'fmiVersion="2.0"', b'fmiVersion="7.0"')), "instance 'x': cannot read FMU '{path}': "),
+    (lambda fmu, tmp: edited_fmu(fmu, tmp / "bad.fmu", lambda xml: xml.replace(b'fmiVersion="2.0"', b'fmiVersion="7.0"')), "instance 'x': cannot read FMU '{path}': "),
 ])
 def test_an_fmu_that_cannot_be_used_is_named_with_why(toy_fmus, tmp_path, make, words):
     path = make(toy_fmus["Gain"], tmp_path)
@@ -172,8 +166,6 @@ def test_free_does_what_the_standard_still_allows_once(toy_fmus, monkeypatch, fa
 
 
 def test_a_string_variable_is_set_as_a_string(tmp_path):
-    from test_cli_options import REFERENCE_FMUS
-
     if not REFERENCE_FMUS.is_dir():
         pytest.skip(f"the Reference FMUs are not at {REFERENCE_FMUS}")
     comp = Component("ft", REFERENCE_FMUS / "Feedthrough.fmu")
@@ -216,8 +208,6 @@ def test_a_reference_without_both_halves_is_refused(ref):
 
 
 def test_the_nearest_names_are_at_most_three_closest_first():
-    from test_cli_options import REFERENCE_FMUS
-
     if not REFERENCE_FMUS.is_dir():
         pytest.skip(f"the Reference FMUs are not at {REFERENCE_FMUS}")
     comp = Component("ft", REFERENCE_FMUS / "Feedthrough.fmu")

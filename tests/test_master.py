@@ -10,7 +10,7 @@ from cosim.paper.system import paper_system
 from fmu_src.laws import make_law
 from fmu_src.plant import PlantParams
 from fmu_src.reference import simulate
-from fmi_helpers import shared_tool
+from fmi_helpers import REFERENCE_FMUS
 
 
 def run(system, algorithm="gauss-seidel"):
@@ -110,7 +110,6 @@ def test_bad_connections_are_refused_before_anything_runs(toy_fmus, connection, 
         Master(system)
 
 
-REFERENCE_FMUS = shared_tool("reference-fmus")
 
 
 @pytest.mark.parametrize(

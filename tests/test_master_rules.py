@@ -337,9 +337,9 @@ def test_between_steps_nothing_is_running_and_rows_are_as_wide_as_the_columns(fm
 
 
 def test_a_component_whose_outputs_declare_no_dependencies_is_taken_as_feedthrough_from_every_input(toy_fmus, tmp_path):
-    from test_component import _edited
+    from fmi_helpers import edited_fmu
 
-    blind = _edited(toy_fmus["Gain"], tmp_path / "Gain.fmu", lambda xml: xml.replace(b' dependencies="1"', b"").replace(b' dependencies="2"', b""))
+    blind = edited_fmu(toy_fmus["Gain"], tmp_path / "Gain.fmu", lambda xml: xml.replace(b' dependencies="1"', b"").replace(b' dependencies="2"', b""))
     system = chain(toy_fmus)
     system.components["g"] = str(blind)
     with Master(system) as master:

@@ -9,7 +9,7 @@ import pytest
 
 from cosim.cli import main
 from fmu_src.laws import make_law
-from fmu_src.metrics import TABLE3
+from fmu_src.table3 import TABLE3
 from fmu_src.plant import PlantParams
 from fmu_src.reference import simulate, step_count
 

@@ -7,9 +7,9 @@ import pytest
 from fmpy import simulate_fmu
 
 from cosim.master import Connection, System, simulate
-from fmi_helpers import shared_tool
+from fmi_helpers import REFERENCE_FMUS
 
-HERE = shared_tool("reference-fmus")
+HERE = REFERENCE_FMUS
 pytestmark = pytest.mark.skipif(not HERE.is_dir(), reason=f"the Reference FMUs are not at {HERE}")
 
 

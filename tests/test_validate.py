@@ -3,10 +3,8 @@ we recommend (warnings), on our FMUs, on the Reference FMUs and on FMUs broken o
 import pytest
 
 from cosim.master.validate import dynamic_errors, problems, static_errors, warnings
-from fmi_helpers import shared_tool
-from test_component import _edited
+from fmi_helpers import REFERENCE_FMUS, edited_fmu
 
-REFERENCE_FMUS = shared_tool("reference-fmus")
 
 
 @pytest.mark.parametrize("name", ["TwoLinkArm", "APIDSMController", "ITSMController", "ANFTSMController"])
@@ -31,19 +29,19 @@ def test_outputs_without_dependencies_a_missing_description_and_step_are_warning
         start = xml.index(b"<DefaultExperiment")
         return xml[:start] + xml[xml.index(b"/>", start) + 2:]
 
-    errors, found = problems(_edited(fmus["TwoLinkArm"], tmp_path / "worse.fmu", edit))
+    errors, found = problems(edited_fmu(fmus["TwoLinkArm"], tmp_path / "worse.fmu", edit))
     assert errors == []
     assert found == [f"output '{n}' declares no dependencies: importers will assume it depends on every input"
                      for n in ("q[1]", "q[2]", "qdot[1]", "qdot[2]")] + ["variable 'm1' has no description", "no DefaultExperiment with a stepSize"]
 
 
 def test_an_undefined_unit_a_non_zip_and_a_non_cosimulation_fmu_are_errors(fmus, tmp_path):
-    slug = _edited(fmus["TwoLinkArm"], tmp_path / "slug.fmu", lambda xml: xml.replace(b'unit="kg"', b'unit="slug"', 1))
+    slug = edited_fmu(fmus["TwoLinkArm"], tmp_path / "slug.fmu", lambda xml: xml.replace(b'unit="kg"', b'unit="slug"', 1))
     errors, found = problems(slug)
     assert any('The unit "slug" of variable "m1"' in e for e in errors) and found == []
     (tmp_path / "junk.fmu").write_text("not a zip")
     assert problems(tmp_path / "junk.fmu") == ([f"{str(tmp_path / 'junk.fmu')!r}: not a zip archive"], [])
-    me = _edited(fmus["TwoLinkArm"], tmp_path / "me.fmu", lambda xml: xml.replace(b"<CoSimulation", b"<ModelExchange"))
+    me = edited_fmu(fmus["TwoLinkArm"], tmp_path / "me.fmu", lambda xml: xml.replace(b"<CoSimulation", b"<ModelExchange"))
     assert "not a co-simulation FMU" in static_errors(me) or static_errors(me)  # FMPy's schema check or ours
 
 

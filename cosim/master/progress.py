@@ -56,6 +56,7 @@ class Progress(Observer):
         return self
 
     def __exit__(self, *exc):
-        if self._drawn:
+        if self._drawn:  # once: the bar is both an observer (finished) and a context manager
+            self._drawn = False
             self.stream.write("\r" + " " * 79 + "\r")
             self.stream.flush()
