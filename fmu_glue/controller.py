@@ -1,4 +1,5 @@
-"""The FMI glue every controller slave shares; a law's slave names its law and describes its gains.
+"""The FMI glue every controller slave shares; a law's slave names its law.  The parameters, the
+law's states and their units and descriptions come from the law's own fields (fmu_src.fields).
 
 Sampled-data semantics: at a communication point t_k the controller reads q, qdot (and the
 reference, when external) and its torque tau_k for the coming step is available at once
@@ -10,50 +11,44 @@ from __future__ import annotations
 
 import math
 from array import array
+from dataclasses import dataclass
 
-from fmu_src import checks
+from fmu_src import checks, fields
 from fmu_src.actuator import TAU_MAX
 from fmu_src.arm import NOMINAL, ArmParams
 from fmu_src.control import advance
 from fmu_src.trajectory import Reference, paper_reference
 
-from .params import build, flatten
 from .slave import Slave, SlaveError
 
-NOMINAL_PARAMETERS = {
-    "m1": ("kg", "nominal mass of link 1 the controller assumes"),
-    "m2": ("kg", "nominal mass of link 2 the controller assumes"),
-    "l1": ("m", "nominal length of link 1"),
-    "l2": ("m", "nominal length of link 2"),
-    "J1": ("kg.m2", "nominal inertia of link 1"),
-    "J2": ("kg.m2", "nominal inertia of link 2"),
-    "g": ("m/s2", "nominal gravitational acceleration"),
-}
+NOMINAL_PREFIX, NOMINAL_QUALIFIER = "nominal.", "nominal model the controller assumes"
+
+
+@dataclass(frozen=True)
+class Settings(fields.Parameters):
+    """What every controller FMU has beside its law's gains and nominal model."""
+
+    tau_max: float = fields.parameter(TAU_MAX, "torque limit: the output tau is clipped to [-tau_max, tau_max]", "N.m",
+                                      fields.POSITIVE)
+    external_reference: bool = fields.parameter(
+        False, "false: track the paper's q_ref(t); true: track the q_ref, qdot_ref, qddot_ref inputs", domain=fields.FLAG)
+
 MEASURED = ("q[1]", "q[2]", "qdot[1]", "qdot[2]")
 REFERENCE = ("q_ref[1]", "q_ref[2]", "qdot_ref[1]", "qdot_ref[2]", "qddot_ref[1]", "qddot_ref[2]")
 ALL_INPUTS = MEASURED + REFERENCE
 
 
 class ControllerSlave(Slave):
-    """Subclasses set ``law_class``, ``params_class``, ``gains`` ({name: (unit, text)}) and
-    ``state_descriptions`` ({state name: (unit, text)})."""
+    """Subclasses set ``law_class`` and ``params_class``."""
 
     law_class = None
     params_class = None
-    gains: dict = {}
-    state_descriptions: dict = {}
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        for name, value in flatten(self.params_class()).items():
-            unit, text = self.gains[name.split("[")[0]]
-            self.parameter(name, value, text + _joint_suffix(name), unit)
-        for name, value in flatten(NOMINAL, "nominal.").items():
-            unit, text = NOMINAL_PARAMETERS[name.split(".")[1]]
-            self.parameter(name, value, text, unit)
-        self.parameter("tau_max", TAU_MAX, "torque limit: the output tau is clipped to [-tau_max, tau_max]", "N.m")
-        self.parameter("external_reference", False,
-                       "false: track the paper's q_ref(t); true: track the q_ref, qdot_ref, qddot_ref inputs")
+        for variable in (fields.variables(self.params_class()) + fields.variables(NOMINAL, NOMINAL_PREFIX, NOMINAL_QUALIFIER)
+                         + fields.variables(Settings())):
+            self.parameter_of(variable)
         start = paper_reference(0.0)
         for i in (1, 2):
             self.input(f"q[{i}]", (0.5, 1.5)[i - 1], f"measured angle of joint {i}", "rad")
@@ -69,9 +64,9 @@ class ControllerSlave(Slave):
             self.output(f"s[{i}]", None, f"sliding variable of joint {i}", None, ALL_INPUTS)
         for i in (1, 2):
             self.output(f"e[{i}]", None, f"tracking error q - q_ref of joint {i}", "rad", (f"q[{i}]", f"q_ref[{i}]"))
-        for name in self.law_class.state_names:
-            unit, text = self.state_descriptions[name.split("[")[0]]
-            self.output(name, None, text + _joint_suffix(name), unit)
+        for state in self.law_class.states:
+            for name, text in zip(state.names, state.descriptions()):
+                self.output(name, None, text, state.unit)
         self._law = None
         self._z = ()
         self._start = 0.0
@@ -103,8 +98,8 @@ class ControllerSlave(Slave):
     def _build_law(self):
         v = self.values
         try:
-            params = build(self.params_class, v)
-            nominal = build(ArmParams, v, "nominal.")
+            params = fields.build(self.params_class, v)
+            nominal = fields.build(ArmParams, v, NOMINAL_PREFIX)
             return self.law_class(params, nominal=nominal, tau_max=v["tau_max"])
         except checks.ParameterError as exc:
             raise SlaveError(str(exc)) from None
@@ -168,9 +163,3 @@ class ControllerSlave(Slave):
         if self._law is None:  # restored into an instance that was never initialized
             self._law = self._build_law()
 
-
-def _joint_suffix(name: str) -> str:
-    if "[" not in name:
-        return ""
-    index = name[name.index("[") + 1 : -1]
-    return f" (joint {index})" if name.split("[")[0] not in ("a_hat", "a_hat0", "lambda") else f" (coefficient {index})"

@@ -66,6 +66,7 @@ class Slave(Fmi2Slave):
         self._inputs: dict[str, int] = {}  # name -> value reference
         self._outputs: list[tuple[int, object]] = []  # (value reference, compute)
         self._units: dict[int, str] = {}
+        self._bounds: dict[int, dict[str, str]] = {}  # value reference -> {"min": ..., "max": ...}
         self._dependencies: dict[str, tuple[str, ...]] = {}
         self._initial_dependencies: dict[str, tuple[str, ...] | None] = {}
         self.default_experiment = DefaultExperiment(start_time=0.0, stop_time=10.0, step_size=1e-3)
@@ -84,14 +85,24 @@ class Slave(Fmi2Slave):
             self._units[var.value_reference] = unit
         return var
 
-    def parameter(self, name: str, default, description: str, unit: str | None = None):
+    def parameter(self, name: str, default, description: str, unit: str | None = None, minimum=None, maximum=None):
+        """A fixed parameter; ``minimum``/``maximum`` become FMI's (inclusive) min and max."""
         def set_parameter(v):
             self.values[name] = v
             self.stale[0] = 1
 
         self.values[name] = default
-        self._declare(name, default, Fmi2Causality.parameter, description, unit, Fmi2Variability.fixed, Fmi2Initial.exact,
-                      getter=lambda: self.values[name], setter=set_parameter)
+        vr = self._declare(name, default, Fmi2Causality.parameter, description, unit, Fmi2Variability.fixed,
+                           Fmi2Initial.exact, getter=lambda: self.values[name], setter=set_parameter).value_reference
+        bounds = {"min": minimum, "max": maximum}
+        if any(b is not None for b in bounds.values()):
+            self._bounds[vr] = {k: repr(type(default)(b)) for k, b in bounds.items() if b is not None}
+
+    def parameter_of(self, variable) -> None:
+        """The parameter described by an fmu_src.fields.Variable: its unit, description and the
+        closed bounds of its domain."""
+        self.parameter(variable.name, variable.default, variable.description, variable.unit,
+                       variable.domain.minimum, variable.domain.maximum)
 
     def input(self, name: str, start: float, description: str, unit: str | None = None):
         def set_input(v):
@@ -259,6 +270,10 @@ class Slave(Fmi2Slave):
         for vr, unit in self._units.items():
             node = root.find(f"ModelVariables/ScalarVariable[@valueReference='{vr}']")
             node[0].set("unit", unit)
+        for vr, bounds in self._bounds.items():
+            node = root.find(f"ModelVariables/ScalarVariable[@valueReference='{vr}']")
+            for key, value in bounds.items():
+                node[0].set(key, value)
         for node in root.findall("ModelVariables/ScalarVariable"):
             value = self.value(node.get("name")) if node.get("name") in self.values or node.get("name") in self._inputs else None
             if isinstance(value, float) and node[0].get("start") is not None:

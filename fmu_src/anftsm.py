@@ -15,42 +15,33 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from . import checks
+from .fields import COEFFICIENTS, NONNEGATIVE, POSITIVE, Parameters, State, between, parameter, state_names
 from .arm import Vec2
 from .control import ControlLaw, LawOutput, norm, sig, sign
 from .trajectory import Reference
 
 
 @dataclass(frozen=True)
-class ANFTSMParams:
-    a: float = 2.0
-    beta: float = 5.0 / 3.0
-    k1: float = 1.0
-    k2: float = 1.0
-    k: float = 50.0
-    xi: float = 0.5
-    lam: tuple[float, float, float] = (1.0, 1.0, 1.0)
-    a_hat0: tuple[float, float, float] = (0.0, 0.0, 0.0)
-
-    def validate(self) -> None:
-        checks.positive("a", self.a)
-        checks.open_interval("beta", self.beta, 1.0, 2.0)
-        checks.nonnegative("k1", self.k1)
-        checks.positive("k2", self.k2)
-        checks.positive("k", self.k)
-        checks.nonnegative("xi", self.xi)
-        for name, triple in (("lambda", self.lam), ("a_hat0", self.a_hat0)):
-            if len(triple) != 3:
-                raise checks.ParameterError(name, triple, "must have three entries")
-            for i, x in enumerate(triple):
-                checks.nonnegative(f"{name}[{i}]", x)
+class ANFTSMParams(Parameters):
+    a: float = parameter(2.0, "exponent a of sig(e, a) in the sliding surface", domain=POSITIVE)
+    beta: float = parameter(5.0 / 3.0, "exponent beta of sig(edot, beta)", domain=between(1.0, 2.0))
+    k1: float = parameter(1.0, "gain on sig(e, a) in the sliding surface", domain=NONNEGATIVE)
+    k2: float = parameter(1.0, "gain on sig(edot, beta) in the sliding surface", domain=POSITIVE)
+    k: float = parameter(50.0, "linear reaching gain", "1/s2", POSITIVE)
+    xi: float = parameter(0.5, "margin added to the adaptive bound in the switching term", "rad/s2", NONNEGATIVE)
+    lam: tuple[float, float, float] = parameter((1.0, 1.0, 1.0), "adaptation rate of a_hat", domain=NONNEGATIVE,
+                                                entries=COEFFICIENTS, fmi_name="lambda")
+    a_hat0: tuple[float, float, float] = parameter(
+        (0.0, 0.0, 0.0), "initial adaptive estimate a_hat of d_hat = a0 + a1 ||q|| + a2 ||qdot||^2", domain=NONNEGATIVE,
+        entries=COEFFICIENTS)
 
 
 class ANFTSM(ControlLaw):
     """State: (a_hat[0], a_hat[1], a_hat[2])."""
 
     name = "ANFTSM"
-    state_names = ("a_hat[0]", "a_hat[1]", "a_hat[2]")
+    states = (State("a_hat", COEFFICIENTS, None, "adaptive estimate a_hat of the disturbance bound"),)
+    state_names = state_names(states)
 
     def initial_state(self) -> tuple:
         return tuple(self.params.a_hat0)

@@ -17,46 +17,39 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from . import checks
+from .fields import COEFFICIENTS, JOINTS, NONNEGATIVE, POSITIVE, Parameters, State, between, parameter, state_names
 from .arm import Vec2
 from .control import ControlLaw, LawOutput, norm, boundary_layer
 from .trajectory import Reference
 
 
 @dataclass(frozen=True)
-class APIDSMParams:
+class APIDSMParams(Parameters):
     """Gains of Section 5.1 (per joint where the paper gives two values)."""
 
-    k1: Vec2 = (12.0, 12.0)
-    k2: Vec2 = (25.0, 15.0)
-    alpha: float = 4.0
-    k3: Vec2 = (15.0, 10.0)
-    eps: float = 0.1
-    delta: float = 12.0
-    zeta: float = 0.2
-    a_hat0: tuple[float, float, float] = (10.0, 5.0, 0.0)
-    y_min: float = 1e-6
-
-    def validate(self) -> None:
-        checks.per_joint(checks.positive, "k1", self.k1)
-        checks.per_joint(checks.positive, "k2", self.k2)
-        checks.nonnegative("alpha", self.alpha)
-        checks.per_joint(checks.positive, "k3", self.k3)
-        checks.open_interval("eps", self.eps, 0.0, 1.0)
-        checks.positive("delta", self.delta)
-        checks.positive("zeta", self.zeta)
-        if len(self.a_hat0) != 3:
-            raise checks.ParameterError("a_hat0", self.a_hat0, "must have three entries")
-        for i, a in enumerate(self.a_hat0):
-            checks.nonnegative(f"a_hat0[{i}]", a)
-        checks.positive("y_min", self.y_min)
+    k1: Vec2 = parameter((12.0, 12.0), "proportional gain of the sliding surface s = edot + k1 e + k2 int(phi(e))", "1/s",
+                         POSITIVE, entries=JOINTS)
+    k2: Vec2 = parameter((25.0, 15.0), "integral terminal gain of the sliding surface", "1/s2", POSITIVE, entries=JOINTS)
+    alpha: float = parameter(4.0, "exponent of phi(e) = |e|^alpha atan(e)", domain=NONNEGATIVE)
+    k3: Vec2 = parameter((15.0, 10.0), "gain of the reaching law R(s) = k3 |s| asinh(b s) / N(s, y)", domain=POSITIVE,
+                         entries=JOINTS)
+    eps: float = parameter(0.1, "floor of the variable gain N and dead zone of the adaptation (||s|| < eps)",
+                           domain=between(0.0, 1.0))
+    delta: float = parameter(12.0, "decay rate of the variable gain N in |s|", domain=POSITIVE)
+    zeta: float = parameter(0.2, "boundary layer of sat(s)", domain=POSITIVE)
+    a_hat0: tuple[float, float, float] = parameter(
+        (10.0, 5.0, 0.0), "initial adaptive estimate a_hat of d_hat = a0 + a1 ||q|| + a2 ||qdot||^2", domain=NONNEGATIVE,
+        entries=COEFFICIENTS)
+    y_min: float = parameter(1e-6, "floor of |q_i| in 1/|y| of the variable gain", "rad", POSITIVE)
 
 
 class APIDSM(ControlLaw):
     """State: (integral[1], integral[2], a_hat[0], a_hat[1], a_hat[2])."""
 
     name = "APIDSM"
-    state_names = ("integral[1]", "integral[2]", "a_hat[0]", "a_hat[1]", "a_hat[2]")
+    states = (State("integral", JOINTS, None, "integral of phi(e) in the sliding surface"),
+              State("a_hat", COEFFICIENTS, None, "adaptive estimate a_hat of the disturbance bound"))
+    state_names = state_names(states)
 
     def initial_state(self) -> tuple:
         return (0.0, 0.0) + tuple(self.params.a_hat0)

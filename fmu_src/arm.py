@@ -11,28 +11,23 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, replace
 
-from . import checks
+from .fields import NONNEGATIVE, POSITIVE, Parameters, parameter
 
 Vec2 = tuple[float, float]
 Mat2 = tuple[tuple[float, float], tuple[float, float]]
 
 
 @dataclass(frozen=True)
-class ArmParams:
+class ArmParams(Parameters):
     """Physical parameters of the arm; the defaults are the paper's true values."""
 
-    m1: float = 0.5
-    m2: float = 1.5
-    l1: float = 1.0
-    l2: float = 0.8
-    J1: float = 5.0
-    J2: float = 5.0
-    g: float = 9.81
-
-    def validate(self, prefix: str = "") -> None:
-        for name in ("m1", "m2", "l1", "l2", "J1", "J2"):
-            checks.positive(prefix + name, getattr(self, name))
-        checks.nonnegative(prefix + "g", self.g)
+    m1: float = parameter(0.5, "mass of link 1", "kg", POSITIVE)
+    m2: float = parameter(1.5, "mass of link 2 without payload", "kg", POSITIVE)
+    l1: float = parameter(1.0, "length of link 1", "m", POSITIVE)
+    l2: float = parameter(0.8, "length of link 2", "m", POSITIVE)
+    J1: float = parameter(5.0, "inertia of link 1", "kg.m2", POSITIVE)
+    J2: float = parameter(5.0, "inertia of link 2", "kg.m2", POSITIVE)
+    g: float = parameter(9.81, "gravitational acceleration", "m/s2", NONNEGATIVE)
 
     def with_payload(self, payload_mass: float) -> "ArmParams":
         """The arm carrying ``payload_mass`` kg lumped into link 2."""

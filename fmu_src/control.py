@@ -58,10 +58,13 @@ def advance(state: tuple, rate: tuple, h: float) -> tuple:
 class ControlLaw:
     """Base of the three laws: nominal model, torque limit, state bookkeeping.
 
-    Subclasses define ``name``, ``state_names``, ``initial_state()`` and ``evaluate``.
+    Subclasses define ``name``, ``states`` (fields.State: what each state is, its unit and its
+    description), ``state_names`` (their entries, in the order of the state tuple),
+    ``initial_state()`` and ``evaluate``.
     """
 
     name: str = ""
+    states: tuple = ()
     state_names: tuple[str, ...] = ()
 
     def __init__(self, params, nominal: ArmParams = NOMINAL, tau_max: float = TAU_MAX):

@@ -16,43 +16,37 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from . import checks
+from .fields import JOINTS, NONNEGATIVE, POSITIVE, Parameters, State, between, parameter, state_names
 from .arm import Vec2, inverse_dynamics
 from .control import ControlLaw, LawOutput, norm, sig
 from .trajectory import Reference
 
 
 @dataclass(frozen=True)
-class ITSMParams:
-    a: float = 0.5
-    K1: Vec2 = (9.0, 10.0)
-    K2: Vec2 = (6.0, 7.0)
-    k0: float = 1.0
-    a0: float = 12.0
-    a2: float = 2.8
-    d: float = 0.3793
-    smoothing: float = 0.01
+class ITSMParams(Parameters):
+    a: float = parameter(0.5, "terminal exponent a; beta = 2a / (a + 1)", domain=between(0.0, 1.0))
+    K1: Vec2 = parameter((9.0, 10.0), "gain on sig(e, a) in the integral of the sliding surface", domain=POSITIVE,
+                         entries=JOINTS)
+    K2: Vec2 = parameter((6.0, 7.0), "gain on sig(edot, beta) in the integral of the sliding surface", domain=POSITIVE,
+                         entries=JOINTS)
+    k0: float = parameter(1.0, "constant of the switching gain", "N.m", NONNEGATIVE)
+    a0: float = parameter(12.0, "bound coefficient a0 of the switching gain", "N.m", NONNEGATIVE)
+    a2: float = parameter(2.8, "bound coefficient a2 on ||qdot||^2 of the switching gain", domain=NONNEGATIVE)
+    d: float = parameter(0.3793, "relative bound d on ||tau_eq|| of the switching gain", domain=between(0.0, 1.0))
+    smoothing: float = parameter(0.01, "boundary of s / (||s|| + smoothing); 0 is the law as printed", "rad/s",
+                                 NONNEGATIVE)
 
     @property
     def beta(self) -> float:
         return 2.0 * self.a / (self.a + 1.0)
-
-    def validate(self) -> None:
-        checks.open_interval("a", self.a, 0.0, 1.0)
-        checks.per_joint(checks.positive, "K1", self.K1)
-        checks.per_joint(checks.positive, "K2", self.K2)
-        checks.nonnegative("k0", self.k0)
-        checks.nonnegative("a0", self.a0)
-        checks.nonnegative("a2", self.a2)
-        checks.open_interval("d", self.d, 0.0, 1.0)
-        checks.nonnegative("smoothing", self.smoothing)
 
 
 class ITSM(ControlLaw):
     """State: (integral[1], integral[2]), the integral of w."""
 
     name = "ITSM"
-    state_names = ("integral[1]", "integral[2]")
+    states = (State("integral", JOINTS, "rad/s", "integral part of the sliding surface"),)
+    state_names = state_names(states)
 
     def initial_state(self) -> tuple:
         return (0.0, 0.0)

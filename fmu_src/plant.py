@@ -12,9 +12,9 @@ straddles the payload time is split there, so the mass change is never smeared.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
-from . import checks
+from .fields import FLAG, JOINTS, NONNEGATIVE, POSITIVE, Parameters, group, parameter, whole
 from .actuator import TAU_MAX, clip_torque
 from .arm import ArmParams, Coefficients, Vec2, forward_dynamics
 from .integrators import integrate
@@ -32,28 +32,20 @@ def disturbance(t: float, gain: float = 1.0) -> Vec2:
 
 
 @dataclass(frozen=True)
-class PlantParams:
+class PlantParams(Parameters):
     """Everything physical about the simulated arm; defaults are the paper's scenario."""
 
-    arm: ArmParams = field(default_factory=ArmParams)
-    payload_mass: float = 2.0
-    payload_time: float = 2.0
-    disturbance: bool = True
-    disturbance_gain: float = 1.0
-    tau_max: float = TAU_MAX
-    substeps: int = DEFAULT_SUBSTEPS
-    q0: Vec2 = (0.5, 1.5)
-    qdot0: Vec2 = (0.0, 0.0)
-
-    def validate(self) -> None:
-        self.arm.validate()
-        checks.nonnegative("payload_mass", self.payload_mass)
-        checks.finite("payload_time", self.payload_time)
-        checks.nonnegative("disturbance_gain", self.disturbance_gain)
-        checks.positive("tau_max", self.tau_max)
-        checks.whole_in_range("substeps", self.substeps, 1, MAX_SUBSTEPS)
-        checks.per_joint(checks.finite, "q0", self.q0)
-        checks.per_joint(checks.finite, "qdot0", self.qdot0)
+    arm: ArmParams = group(ArmParams, "true plant", inline=True)
+    payload_mass: float = parameter(2.0, "payload added to link 2 from payload_time on", "kg", NONNEGATIVE)
+    payload_time: float = parameter(2.0, "time at which the payload is picked up", "s")
+    disturbance: bool = parameter(
+        True, "true: add tau_d(t) = [2 sin t + 0.5 sin(200 pi t), cos 2t + 0.5 sin(200 pi t)]", domain=FLAG)
+    disturbance_gain: float = parameter(1.0, "factor on tau_d (1 = the paper)", domain=NONNEGATIVE)
+    tau_max: float = parameter(TAU_MAX, "actuator limit: each input torque is clipped to [-tau_max, tau_max]", "N.m",
+                               POSITIVE)
+    substeps: int = parameter(DEFAULT_SUBSTEPS, "RK4 sub-steps per communication step", domain=whole(1, MAX_SUBSTEPS))
+    q0: Vec2 = parameter((0.5, 1.5), "initial angle", "rad", entries=JOINTS)
+    qdot0: Vec2 = parameter((0.0, 0.0), "initial velocity", "rad/s", entries=JOINTS)
 
     @property
     def initial_state(self) -> tuple[float, float, float, float]:

@@ -10,40 +10,11 @@ from __future__ import annotations
 
 import math
 
-from fmu_glue.params import build, flatten
 from fmu_glue.slave import Slave, SlaveError
-from fmu_src import checks
-from fmu_src.arm import ArmParams
+from fmu_src import checks, fields
 from fmu_src.plant import Plant, PlantParams
 
-PARAMETERS = {
-    "m1": ("kg", "mass of link 1 (true plant)"),
-    "m2": ("kg", "mass of link 2 without payload (true plant)"),
-    "l1": ("m", "length of link 1"),
-    "l2": ("m", "length of link 2"),
-    "J1": ("kg.m2", "inertia of link 1"),
-    "J2": ("kg.m2", "inertia of link 2"),
-    "g": ("m/s2", "gravitational acceleration"),
-    "payload_mass": ("kg", "payload added to link 2 from payload_time on"),
-    "payload_time": ("s", "time at which the payload is picked up"),
-    "disturbance": (None, "true: add tau_d(t) = [2 sin t + 0.5 sin(200 pi t), cos 2t + 0.5 sin(200 pi t)]"),
-    "disturbance_gain": (None, "factor on tau_d (1 = the paper)"),
-    "tau_max": ("N.m", "actuator limit: each input torque is clipped to [-tau_max, tau_max]"),
-    "substeps": (None, "RK4 sub-steps per communication step (1 to 10000)"),
-    "q0[1]": ("rad", "initial angle of joint 1"),
-    "q0[2]": ("rad", "initial angle of joint 2"),
-    "qdot0[1]": ("rad/s", "initial velocity of joint 1"),
-    "qdot0[2]": ("rad/s", "initial velocity of joint 2"),
-}
-
 INITIAL_STATE = ("q0[1]", "q0[2]", "qdot0[1]", "qdot0[2]")  # what q[1], q[2], qdot[1], qdot[2] start from
-
-
-def _defaults() -> dict:
-    p = PlantParams()
-    flat = flatten(p.arm)
-    flat.update({k: v for k, v in flatten(p).items() if not k.startswith("arm.")})
-    return flat
 
 
 class TwoLinkArm(Slave):
@@ -51,9 +22,8 @@ class TwoLinkArm(Slave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        for name, value in _defaults().items():
-            unit, text = PARAMETERS[name]
-            self.parameter(name, value, text, unit)
+        for variable in fields.variables(PlantParams()):
+            self.parameter_of(variable)
         for i in (1, 2):
             self.input(f"tau[{i}]", 0.0, f"commanded torque of joint {i}", "N.m")
         for (name, unit, text), start in zip(
@@ -80,11 +50,7 @@ class TwoLinkArm(Slave):
         self.stale[0] = 0
 
     def _params(self) -> PlantParams:
-        v = self.values
-        arm = build(ArmParams, v)
-        fields = {k: v[k] for k in ("payload_mass", "payload_time", "disturbance_gain", "tau_max")}
-        return PlantParams(arm=arm, disturbance=bool(v["disturbance"]), substeps=int(v["substeps"]),
-                           q0=(v["q0[1]"], v["q0[2]"]), qdot0=(v["qdot0[1]"], v["qdot0[2]"]), **fields)
+        return fields.build(PlantParams, self.values)
 
     def _initialize(self):
         try:

@@ -102,7 +102,7 @@ def test_a_system_that_starts_later_writes_its_own_time_grid(fmus, tmp_path, fmu
 
 def test_validate_names_a_missing_description_a_missing_step_and_an_undefined_unit(fmus, tmp_path):
     def edit(xml):
-        xml = xml.replace(b' description="mass of link 1 (true plant)"', b"", 1)
+        xml = xml.replace(b' description="mass of link 1 (true plant); must be &gt; 0"', b"", 1)
         start = xml.index(b"<DefaultExperiment")
         end = xml.index(b"/>", start) + 2
         return xml[:start] + xml[end:]

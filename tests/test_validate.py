@@ -25,7 +25,7 @@ def test_the_reference_fmus_have_no_errors_only_our_recommendations(name, warned
 
 def test_outputs_without_dependencies_a_missing_description_and_step_are_warnings(fmus, tmp_path):
     def edit(xml):
-        xml = xml.replace(b' dependencies=""', b"").replace(b' description="mass of link 1 (true plant)"', b"", 1)
+        xml = xml.replace(b' dependencies=""', b"").replace(b' description="mass of link 1 (true plant); must be &gt; 0"', b"", 1)
         start = xml.index(b"<DefaultExperiment")
         return xml[:start] + xml[xml.index(b"/>", start) + 2:]
 
