@@ -24,10 +24,8 @@ def test_variables_are_what_the_model_description_says(toy_fmus):
                    (v.valueReference, v.type, v.causality, v.variability, v.unit, v.start)
         assert comp.variable("y").dependencies == ("u",) and comp.variable("k").dependencies is None
         assert [v.name for v in comp.inputs] == ["u"] and [v.name for v in comp.outputs] == ["y"]
-        assert Path(comp.unzip_dir).name.startswith("cosim-fmu-")
     finally:
         comp.free()
-    assert not Path(comp.unzip_dir).exists()
 
 
 def test_an_output_without_the_dependencies_attribute_depends_on_every_input(toy_fmus, tmp_path):

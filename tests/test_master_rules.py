@@ -158,10 +158,11 @@ class Spy:
     call, and answers ``status`` instead of its own from call number ``at`` on."""
 
     def __init__(self, master, instance, function, status=None, at=0):
-        self.dll = master.components[instance].fmu.dll
-        self.function, self.real = function, getattr(self.dll, function)
+        comp = master.components[instance]
+        own = comp.raw_function
+        self.function, self.real = function, own(function)
         self.master, self.status, self.at, self.calls, self.running = master, status, at, 0, []
-        setattr(self.dll, function, self)
+        comp.raw_function = lambda name: self if name == function else own(name)
 
     def __call__(self, *args):
         self.running.append(self.master.running)

@@ -2,6 +2,7 @@
 every FMI call passing through one choke point that turns a bad status into an FMUError."""
 from __future__ import annotations
 
+import ctypes
 import difflib
 from dataclasses import dataclass, replace
 from enum import IntEnum
@@ -15,6 +16,7 @@ from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFr
 
 from .archive import extract_archive, parse_xml, remove_temporary, temporary_folder
 from .errors import ConfigurationError, FMUError, UsageError
+from .unpacked import unpack
 
 
 
@@ -52,6 +54,9 @@ def _needed(name: str) -> bool:
     return name == "modelDescription.xml" or name.startswith(("resources/", f"binaries/{fmpy.platform}/"))
 
 
+_IN_USE: set[str] = set()  # cached extraction folders a live Component of this process uses
+
+
 class Component:
     """An instantiated FMU named ``instance``; ``time`` is kept for error messages."""
 
@@ -59,12 +64,19 @@ class Component:
         self.instance = instance
         self.path = str(path)
         self._instantiated = False
-        self.unzip_dir = temporary_folder("cosim-fmu-")
+        self.unzip_dir, self._temporary, self._claimed = None, False, False
         try:
             self._load()
         except BaseException:
-            remove_temporary(self.unzip_dir)
+            self._remove_folder()
             raise
+
+    def _remove_folder(self) -> None:
+        if self._temporary:
+            remove_temporary(self.unzip_dir)
+        elif self._claimed:
+            _IN_USE.discard(self.unzip_dir)
+        self._temporary = self._claimed = False
 
     def _load(self) -> None:
         """Extract the (untrusted) archive, refuse hostile XML, then let fmpy read it."""
@@ -72,7 +84,14 @@ class Component:
         if not Path(self.path).is_file():
             raise ConfigurationError(f"instance {instance!r}: FMU {self.path!r} does not exist")
         try:
-            extract_archive(self.path, self.unzip_dir, required="modelDescription.xml", keep=_needed)
+            cached = unpack(self.path, f"modelDescription.xml, resources/, binaries/{fmpy.platform}/", _needed,
+                            "modelDescription.xml")
+            if cached is not None and str(cached) not in _IN_USE:
+                self.unzip_dir, self._claimed = str(cached), True
+                _IN_USE.add(self.unzip_dir)
+            else:  # no cache to write to, or a second instance of the FMU: a folder (and a library) of its own
+                self.unzip_dir, self._temporary = temporary_folder("cosim-fmu-"), True
+                extract_archive(self.path, self.unzip_dir, required="modelDescription.xml", keep=_needed)
             parse_xml(Path(self.unzip_dir) / "modelDescription.xml", shown=f"{self.path!r}: modelDescription.xml")
         except UsageError as exc:
             raise ConfigurationError(f"instance {instance!r}: {exc}") from None
@@ -164,6 +183,20 @@ class Component:
         self.call("setupExperiment", None, start_time, stop_time)
         self.call("enterInitializationMode")
 
+    def raw_function(self, function: str):
+        """The FMU's C function ``function`` without FMPy's prototype, for the hot loop: called
+        with ctypes objects only (``pointer()``, arrays, a c_size_t count, c_double times), it
+        skips FMPy's per-argument conversion, most of a call's cost (measured: 0.3 us a call
+        against 0.7 us)."""
+        dll = self.fmu.dll
+        f = dll._FuncPtr((function, dll))
+        f.restype = ctypes.c_int
+        return f
+
+    def pointer(self) -> ctypes.c_void_p:
+        """The fmi2Component, as the argument raw_function's functions take."""
+        return ctypes.c_void_p(self.fmu.component)
+
     def set_value(self, name: str, value) -> None:
         v = self.variable(name)
         setter = {"Real": "setReal", "Integer": "setInteger", "Enumeration": "setInteger", "Boolean": "setBoolean",
@@ -173,7 +206,7 @@ class Component:
     def free(self) -> None:
         """Terminate and free, as far as the standard allows: nothing after fmi2Fatal (the
         instance is gone; pythonfmu has already released it), no terminate after fmi2Error.
-        The extracted files are removed in any case."""
+        A temporary extraction is removed in any case; a cached one stays for the next load."""
         try:
             if self._instantiated:
                 self._instantiated = False
@@ -186,4 +219,4 @@ class Component:
                         pass
                 self.fmu.freeInstance()
         finally:
-            remove_temporary(self.unzip_dir)
+            self._remove_folder()

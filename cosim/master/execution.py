@@ -15,6 +15,7 @@ free).  The master raises and returns: it installs no signal handler and never e
 """
 from __future__ import annotations
 
+import ctypes
 import fnmatch
 import math
 import time
@@ -226,7 +227,8 @@ class Master:
         steps; with ``watch_steps``, ``running`` names the step under way."""
         program = [(isinstance(op, plan.Get), *op.call, op.slot if isinstance(op, plan.Get) else op.slots, op.type, op)
                    for op in self._ops]
-        steppers = [(comp, comp.fmu.dll.fmi2DoStep, comp.fmu.component) for comp in self.components.values()]
+        steppers = [(comp, comp.raw_function("fmi2DoStep"), comp.pointer()) for comp in self.components.values()]
+        now, step = ctypes.c_double(), ctypes.c_double(h)
         slots = [0.0] * self._slot_count
         record = self._record_slots
         whole_row = record == list(range(self._slot_count))
@@ -251,7 +253,7 @@ class Master:
                         got = [v != 0 for v in got]
                     elif kind == "String":  # copied out now: the FMU's buffers are valid until its next call
                         got = [v.decode("utf-8", "replace") if v is not None else "" for v in got]
-                    slots[where:where + m] = got
+                    slots[where:where + len(got)] = got
                 else:
                     values[:] = [slots[i] for i in where] if kind != "String" else [slots[i].encode("utf-8") for i in where]
                     status = f(c, vrs, m, values)
@@ -266,10 +268,11 @@ class Master:
                 result.stop_requested = True
                 return
             if k < n:
+                now.value = t
                 for comp, do_step, c in steppers:
                     if watch:
                         self.running = (comp.instance, t, monotonic())
-                    status = do_step(c, t, h, 1)
+                    status = do_step(c, now, step, 1)
                     if watch:
                         self.running = None
                     if status > Status.WARNING and not self._step_failed(comp, status, t, result):

@@ -47,7 +47,7 @@ def _raw(comp, function: str, kind: str, names: list[str]) -> tuple:
     """(C function, component pointer, vr array, count, value array) for one batched call."""
     vrs = [comp.variable(n).value_reference for n in names]
     n = len(vrs)
-    return (getattr(comp.fmu.dll, function), comp.fmu.component, (ctypes.c_uint * n)(*vrs), n, (CTYPES[kind] * n)())
+    return (comp.raw_function(function), comp.pointer(), (ctypes.c_uint * n)(*vrs), ctypes.c_size_t(n), (CTYPES[kind] * n)())
 
 
 def build(links, recorded, algorithm):
