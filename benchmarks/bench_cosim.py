@@ -85,11 +85,14 @@ class RawHost:
         self.fmu.setupExperiment(startTime=0.0)
         self.fmu.enterInitializationMode()
         self.fmu.exitInitializationMode()
-        self.c = self.fmu.component
-        self.get, self.set, self.step = self.fmu.dll.fmi2GetReal, self.fmu.dll.fmi2SetReal, self.fmu.dll.fmi2DoStep
+        self.c = ctypes.c_void_p(self.fmu.component)
+        dll = self.fmu.dll
+        # the C functions without FMPy's prototypes, called with ctypes objects: the cheapest call
+        # ctypes offers (as the master's loop makes them)
+        self.get, self.set, self.step = (dll._FuncPtr((name, dll)) for name in ("fmi2GetReal", "fmi2SetReal", "fmi2DoStep"))
 
     def batch(self, names):
-        return (ctypes.c_uint * len(names))(*[self.vr[n] for n in names]), len(names), (ctypes.c_double * len(names))()
+        return (ctypes.c_uint * len(names))(*[self.vr[n] for n in names]), ctypes.c_size_t(len(names)), (ctypes.c_double * len(names))()
 
     def free(self):
         self.fmu.terminate()
@@ -103,22 +106,24 @@ def raw_loop(plant_fmu, ctl_fmu, n: int, h: float) -> float:
     pc, cc = plant.c, ctl.c
     rows = []
     start = time.perf_counter()
-    (pv, _, pa), (cv, _, ca), (ov, _, oa), (tv, _, ta) = p_out, c_in, c_out, p_in
+    (pv, pn, pa), (cv, cn, ca), (ov, on, oa), (tv, tn, ta) = p_out, c_in, c_out, p_in
     pstep, cstep = plant.step, ctl.step
+    now, step = ctypes.c_double(), ctypes.c_double(h)
     for k in range(n + 1):
         t = k * h
-        pg(pc, pv, 4, pa)
+        pg(pc, pv, pn, pa)
         x = pa[:]
         ca[:] = x
-        cs(cc, cv, 4, ca)
-        cg(cc, ov, 11, oa)
+        cs(cc, cv, cn, ca)
+        cg(cc, ov, on, oa)
         y = oa[:]
         ta[0], ta[1] = y[0], y[1]
-        ps(pc, tv, 2, ta)
+        ps(pc, tv, tn, ta)
         rows.append((t, *x, *y))
         if k < n:
-            pstep(pc, t, h, 1)
-            cstep(cc, t, h, 1)
+            now.value = t
+            pstep(pc, now, step, 1)
+            cstep(cc, now, step, 1)
     elapsed = time.perf_counter() - start
     plant.free()
     ctl.free()

@@ -57,3 +57,17 @@ def new_instance():
     yield make
     for inst in made:
         inst.free()
+
+
+@pytest.fixture(params=["C loop", "Python loop"])
+def each_loop(request, monkeypatch):
+    """Runs a test once with the master's C loop and once with its Python loop (as on a machine
+    without a C compiler): the two must make the same calls and give the same results."""
+    from cosim.master import native
+
+    if request.param == "C loop":
+        run, why = native.library()
+        assert run is not None, why
+    else:
+        monkeypatch.setattr(native, "library", lambda: (None, "no C compiler (the test's choice)"))
+    return request.param

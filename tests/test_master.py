@@ -12,6 +12,8 @@ from fmu_src.plant import PlantParams
 from fmu_src.reference import simulate
 from fmi_helpers import REFERENCE_FMUS
 
+pytestmark = pytest.mark.usefixtures("each_loop")  # every test with the C loop and with the Python loop
+
 
 def run(system, algorithm="gauss-seidel"):
     with Master(system, algorithm=algorithm) as m:

@@ -9,6 +9,8 @@ from cosim.master.errors import FMUError
 from cosim.master import Master
 from cosim.master.system import Connection, System
 
+pytestmark = pytest.mark.usefixtures("each_loop")  # every test with the C loop and with the Python loop
+
 
 def faulty_system(toy_fmus, mode, fault_time=0.3):
     return System(

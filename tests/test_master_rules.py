@@ -10,6 +10,8 @@ from cosim.master.errors import FMUError, UsageError
 from cosim.master.execution import BLOCK, Master, Observer, _type_rule, step_count
 from cosim.master.system import Connection, System
 
+pytestmark = pytest.mark.usefixtures("each_loop")  # every test with the C loop and with the Python loop
+
 
 @pytest.mark.parametrize("start, stop, step, n", [
     (0.0, 1.0, 0.1, 10),

@@ -10,7 +10,8 @@ from cosim.master import Connection, System, simulate
 from fmi_helpers import REFERENCE_FMUS
 
 HERE = REFERENCE_FMUS
-pytestmark = pytest.mark.skipif(not HERE.is_dir(), reason=f"the Reference FMUs are not at {HERE}")
+pytestmark = [pytest.mark.skipif(not HERE.is_dir(), reason=f"the Reference FMUs are not at {HERE}"),
+              pytest.mark.usefixtures("each_loop")]  # with the C loop and with the Python loop
 
 
 def fmu(name):

@@ -18,10 +18,11 @@ from __future__ import annotations
 import ctypes
 import fnmatch
 import math
+import threading
 import time
 from dataclasses import dataclass, field
 
-from . import plan
+from . import native, plan
 from .algorithms import ALGORITHMS
 from .component import Component, Status
 from .errors import ConfigurationError, FMUError, UsageError
@@ -81,11 +82,14 @@ class Master:
 
     ``algorithm``: "gauss-seidel", "jacobi" (cosim.master.algorithms) or an object like them.  ``record``: what to record (default every output;
     see ``_recorded``).  ``watch_steps``: keep ``running`` up to date, (instance, t, monotonic
-    start) of the fmi2DoStep under way or None, for a watchdog in another thread.
+    start) of the fmi2DoStep under way or None, for a watchdog in another thread.  ``native``:
+    run the loop in C (cosim.master.native) when every transfer is fmi2Real: None (the default)
+    when a C compiler is at hand, True always (an error without one), False never; the calls and
+    the results are the same either way.
     """
 
     def __init__(self, system: System, algorithm="gauss-seidel", record: list[str] | None = None,
-                 watch_steps: bool = False):
+                 watch_steps: bool = False, native: bool | None = None):
         if isinstance(algorithm, str):
             if algorithm not in ALGORITHMS:
                 raise UsageError(f"algorithm {algorithm!r} is not one of {', '.join(ALGORITHMS)}")
@@ -93,7 +97,11 @@ class Master:
         self.system = system
         self.algorithm = algorithm.name
         self.watch_steps = watch_steps
-        self.running: tuple | None = None
+        self.native = native
+        self._running: tuple | None = None
+        self._control = None  # the C loop's shared state while it runs
+        self._block = None  # (its row buffer, row width, rows of the block already taken)
+        self._lock = threading.Lock()
         self.result: Result | None = None
         self._stop: list[str] = []
         self._pending: list[tuple] = []
@@ -119,6 +127,22 @@ class Master:
         """End the run under way after the step in progress (its row is recorded); safe to call
         from a signal handler or another thread.  ``run`` then returns with ``stopped`` set."""
         self._stop.append(reason)
+        control = self._control
+        if control is not None:
+            control.stop = 1
+
+    @property
+    def running(self) -> tuple | None:
+        """With ``watch_steps``: (instance, t, monotonic start) of the fmi2DoStep under way, else None."""
+        control = self._control
+        if control is not None:
+            j = control.running
+            return (self._stepping[j], control.running_t, control.running_since) if j >= 0 else None
+        return self._running
+
+    @running.setter
+    def running(self, value) -> None:
+        self._running = value
 
     def _endpoint(self, ref: str):
         instance, variable = Connection.split(ref)
@@ -214,7 +238,9 @@ class Master:
     def deliver(self) -> None:
         """Hand the rows recorded since the last block to the observers (the loop does it every
         BLOCK rows and at the end; a watchdog may do it while a step hangs)."""
-        block, self._pending = self._pending, []
+        with self._lock:
+            self._take_block()
+            block, self._pending = self._pending, []
         if block:
             self.result.count += len(block)
             self.result.last_time = block[-1][0]
@@ -222,6 +248,96 @@ class Master:
                 observer.rows(block)
 
     def _loop(self, t0: float, h: float, n: int, result: Result) -> None:
+        run = self._native_loop()
+        if run is None:
+            self._python_loop(t0, h, n, result)
+        else:
+            self._c_loop(run, t0, h, n, result)
+
+    def _native_loop(self):
+        """The C loop's entry point when this run uses it, else None."""
+        if self.native is False or any(op.type != "Real" for op in self._ops):
+            if self.native:
+                raise UsageError("the C loop serves only systems whose connections and recorded variables are all Real")
+            return None
+        run, why = native.library()
+        if run is None and self.native:
+            raise UsageError(f"native=True, but {why}")
+        return run
+
+    def _take_block(self) -> None:
+        """Move the rows the C loop completed since the last take into ``_pending``."""
+        control, block = self._control, self._block
+        if control is None or block is None:
+            return
+        rows, width, taken = block
+        done = control.rows_done
+        if done > taken:
+            flat = rows[taken * width:done * width]
+            self._pending.extend(zip(*[iter(flat)] * width))
+            self._block = (rows, width, done)
+
+    def _c_loop(self, run, t0: float, h: float, n: int, result: Result) -> None:
+        """The same loop as _python_loop, in C (cosim/master/native/loop.c), BLOCK rows a call."""
+        keep: list = []
+        ops = (native.Op * max(1, len(self._ops)))()
+        for i, op in enumerate(self._ops):
+            f, c, vrs, m, values = op.call
+            get = isinstance(op, plan.Get)
+            slots = (ctypes.c_long * max(1, len(op.names)))(*([op.slot] if get else op.slots))
+            keep.append(slots)
+            ops[i] = native.Op(int(get), native.address(f, native.TRANSFER, keep), c.value, ctypes.addressof(vrs), m.value,
+                               ctypes.addressof(values), ctypes.addressof(slots))
+        comps = list(self.components.values())
+        steppers = (native.Stepper * max(1, len(comps)))()
+        for j, comp in enumerate(comps):
+            steppers[j] = native.Stepper(native.address(comp.raw_function("fmi2DoStep"), native.STEP, keep), comp.pointer().value)
+        self._stepping = [comp.instance for comp in comps]
+        record = (ctypes.c_long * max(1, len(self._record_slots)))(*self._record_slots)
+        width = 1 + len(self._record_slots)
+        rows = (ctypes.c_double * (BLOCK * width))()
+        slots = (ctypes.c_double * max(1, self._slot_count))()
+        control = native.Control(running=-1)
+        self._control = control
+        if self._stop:
+            control.stop = 1
+        k, resume = 0, 0
+        try:
+            while True:
+                with self._lock:
+                    self._block = (rows, width, 0)
+                k = run(ops, len(self._ops), steppers, len(comps), slots, record, len(self._record_slots), rows, BLOCK, k, n,
+                        t0, h, int(self.watch_steps), resume, ctypes.byref(control))
+                with self._lock:
+                    self._take_block()
+                    self._block = None
+                if len(self._pending) >= BLOCK:
+                    self.deliver()
+                what = control.what
+                if what == native.BLOCK_FULL:
+                    resume = 1
+                    continue
+                if what == native.DONE:
+                    return
+                t = t0 + control.k * h
+                if what == native.STOPPED:
+                    result.stopped = f"{self._stop[0] if self._stop else 'stopped'} at t = {t:.9g} s, after recording it"
+                    result.stop_requested = True
+                    return
+                if what == native.STEP_FAILED:
+                    if not self._step_failed(comps[control.index], control.status, t, result):
+                        return
+                op = self._ops[control.index]
+                if what == native.NOT_FINITE:
+                    name, value = op.names[control.status], op.call[4][control.status]
+                    raise FMUError(op.comp.instance, "fmi2GetReal", t, "fmi2OK", f"but {name} = {value!r} is not finite")
+                self._failed(op.comp, f"fmi2{'Get' if isinstance(op, plan.Get) else 'Set'}Real", control.status, t)
+        finally:
+            with self._lock:
+                self._take_block()
+                self._control = self._block = None
+
+    def _python_loop(self, t0: float, h: float, n: int, result: Result) -> None:
         """The hot loop: the plan's batched calls, then the steps.  A status other than fmi2OK or
         fmi2Warning leaves it for _failed, which names the fault; stop() ends it between two
         steps; with ``watch_steps``, ``running`` names the step under way."""

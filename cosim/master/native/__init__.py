@@ -1,0 +1,122 @@
+"""The hot loop in C (loop.c), compiled on first use into the per-user cache.
+
+``library()`` gives the loaded library, or None with the reason when there is no C compiler
+(``$CC``, else ``cc``) or it fails; the master then runs its Python loop, which makes the same
+calls with the same results.  The build is keyed by a digest of the source, the compiler
+command and the machine, and written under another name and renamed, so concurrent first runs
+never load half a library.
+"""
+from __future__ import annotations
+
+import ctypes
+import hashlib
+import os
+import platform
+import shlex
+import shutil
+import subprocess
+import tempfile
+from pathlib import Path
+
+SOURCE = Path(__file__).with_name("loop.c")
+FLAGS = ("-O2", "-std=c99", "-ffp-contract=off", "-shared", "-fPIC")
+
+# why cosim_run_block returned (loop.c's enum)
+BLOCK_FULL, DONE, STOPPED, TRANSFER_FAILED, NOT_FINITE, STEP_FAILED = range(6)
+
+TRANSFER = ctypes.CFUNCTYPE(ctypes.c_int, ctypes.c_void_p, ctypes.POINTER(ctypes.c_uint), ctypes.c_size_t,
+                            ctypes.POINTER(ctypes.c_double))
+STEP = ctypes.CFUNCTYPE(ctypes.c_int, ctypes.c_void_p, ctypes.c_double, ctypes.c_double, ctypes.c_int)
+
+
+class Op(ctypes.Structure):
+    _fields_ = [("is_get", ctypes.c_int), ("f", ctypes.c_void_p), ("c", ctypes.c_void_p),
+                ("vr", ctypes.c_void_p), ("n", ctypes.c_size_t), ("values", ctypes.c_void_p), ("slots", ctypes.c_void_p)]
+
+
+class Stepper(ctypes.Structure):
+    _fields_ = [("f", ctypes.c_void_p), ("c", ctypes.c_void_p)]
+
+
+class Control(ctypes.Structure):
+    _fields_ = [("stop", ctypes.c_int), ("running", ctypes.c_int), ("running_t", ctypes.c_double),
+                ("running_since", ctypes.c_double), ("rows_done", ctypes.c_long), ("what", ctypes.c_int),
+                ("index", ctypes.c_int), ("status", ctypes.c_int), ("k", ctypes.c_long)]
+
+
+_loaded: tuple | None = None
+
+
+def _cache() -> Path:
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return Path(base) / "apidsm-cosim" / "native"
+
+
+def _build(compiler: list[str], target: Path) -> str:
+    """Compile loop.c into ``target``; "" or the compiler's complaint."""
+    target.parent.mkdir(parents=True, exist_ok=True)
+    fd, partial = tempfile.mkstemp(prefix=".partial-", suffix=".so", dir=target.parent)
+    os.close(fd)
+    try:
+        done = subprocess.run([*compiler, *FLAGS, str(SOURCE), "-o", partial], capture_output=True, text=True)
+        if done.returncode != 0:
+            lines = (done.stderr or done.stdout).strip().splitlines()
+            return lines[-1] if lines else f"exit status {done.returncode}"
+        os.replace(partial, target)
+        return ""
+    finally:
+        if os.path.exists(partial):
+            os.unlink(partial)
+
+
+def library():
+    """(the loaded library or None, why not) - built and loaded once per process."""
+    global _loaded
+    if _loaded is None:
+        _loaded = _load()
+    return _loaded
+
+
+def _load():
+    compiler = shlex.split(os.environ.get("CC", "cc"))
+    if not compiler or not shutil.which(compiler[0]):
+        return None, f"no C compiler {compiler[0] if compiler else ''!r} found (set CC)"
+    key = hashlib.sha256(SOURCE.read_bytes() + repr((compiler, FLAGS, platform.machine())).encode()).hexdigest()[:16]
+    problem = ""
+    for folder in (_cache(), Path(tempfile.gettempdir()) / f"cosim-native-{os.getuid()}"):
+        target = folder / f"loop-{key}.so"
+        try:
+            if not target.is_file():
+                problem = _build(compiler, target)
+                if problem:
+                    return None, f"the C loop did not compile: {problem}"
+            lib = ctypes.CDLL(str(target))
+        except OSError as exc:
+            problem = str(exc)
+            continue
+        run = lib.cosim_run_block
+        run.restype = ctypes.c_long
+        run.argtypes = [ctypes.c_void_p, ctypes.c_int, ctypes.c_void_p, ctypes.c_int, ctypes.c_void_p, ctypes.c_void_p,
+                        ctypes.c_int, ctypes.c_void_p, ctypes.c_long, ctypes.c_long, ctypes.c_long, ctypes.c_double,
+                        ctypes.c_double, ctypes.c_int, ctypes.c_int, ctypes.c_void_p]
+        return run, ""
+    return None, f"cannot build or load the C loop: {problem}"
+
+
+def address(function, prototype, keep: list) -> int:
+    """The C address of ``function``: a ctypes function's own, or that of a callback made for a
+    Python callable standing in for one (a test's spy), which gets its arguments as ctypes
+    objects again, as the raw functions take them (the callback is kept alive in ``keep``)."""
+    if isinstance(function, ctypes._CFuncPtr):
+        return ctypes.cast(function, ctypes.c_void_p).value
+    kinds = prototype._argtypes_
+
+    def adapter(*args):
+        return function(*(kind(a) if kind in _SIMPLE else a for kind, a in zip(kinds, args)))
+
+    callback = prototype(adapter)
+    keep.append(callback)
+    return ctypes.cast(callback, ctypes.c_void_p).value
+
+
+_SIMPLE = (ctypes.c_void_p, ctypes.c_size_t, ctypes.c_double)

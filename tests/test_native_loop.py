@@ -1,0 +1,94 @@
+"""The master's C loop (cosim/master/native) against its Python loop: the same FMI calls in the
+same order with the same arguments, the same rows to the bit, and a clear word when it cannot
+serve.  (Every test of test_master*.py and test_reference_fmus.py also runs with each loop.)"""
+import ctypes
+
+import pytest
+
+from cosim.master import native
+from cosim.master.errors import UsageError
+from cosim.master.execution import BLOCK, Master
+from cosim.master.system import Connection, System
+from cosim.paper.system import paper_system
+from fmi_helpers import REFERENCE_FMUS
+
+
+def recorded_calls(master, log):
+    """Every raw FMI call of the loop, logged as (instance, function, first value or time)."""
+    for comp in master.components.values():
+        own = comp.raw_function
+
+        def spy(function, comp=comp, own=own):
+            real = own(function)
+
+            def call(c, *args):
+                status = real(c, *args)
+                if function == "fmi2DoStep":
+                    log.append((comp.instance, function, args[0].value))
+                else:
+                    vrs, n, values = args
+                    log.append((comp.instance, function, tuple(vrs[i] for i in range(n.value)), tuple(values[i] for i in range(n.value))))
+                return status
+
+            return call
+
+        comp.raw_function = spy
+
+
+@pytest.mark.parametrize("controller", ["apidsm", "anftsm"])
+def test_the_c_loop_makes_the_python_loops_calls_and_gives_its_rows_to_the_bit(fmu_dir, controller):
+    system = paper_system(controller, fmu_dir)
+    system.stop_time = 2.5 * BLOCK * 0.001  # three blocks, the last one partial
+    runs = {}
+    for loop in (True, False):
+        log = []
+        with Master(system, native=loop) as master:
+            recorded_calls(master, log)
+            result = master.run()
+        runs[loop] = (result.rows, log, result.count)
+    assert runs[True] == runs[False]
+    rows, log, count = runs[True]
+    assert count == len(rows) == round(2.5 * BLOCK) + 1 and len(log) == 6 * (count - 1) + 4  # six calls a step, four at the end
+
+
+def test_native_true_without_a_compiler_is_refused_with_the_reason(toy_fmus, monkeypatch):
+    monkeypatch.setattr(native, "library", lambda: (None, "no C compiler 'cc' found (set CC)"))
+    system = System(components={"g": str(toy_fmus["Gain"])}, connections=[], stop_time=0.2, step=0.1)
+    with Master(system, native=True) as master, pytest.raises(UsageError, match=r"^native=True, but no C compiler 'cc' found \(set CC\)$"):
+        master.run()
+    with Master(system) as master:  # the default runs the Python loop instead
+        assert master.run().count == 3
+
+
+@pytest.mark.skipif(not (REFERENCE_FMUS / "Feedthrough.fmu").is_file(), reason=f"the Reference FMUs are not at {REFERENCE_FMUS}")
+def test_a_system_with_other_types_than_real_runs_the_python_loop_and_native_true_says_why():
+    system = System(components={"a": str(REFERENCE_FMUS / "Feedthrough.fmu"), "b": str(REFERENCE_FMUS / "Feedthrough.fmu")},
+                    connections=[Connection("a.Boolean_output", "b.Boolean_input")], stop_time=0.2, step=0.1)
+    with Master(system) as master:
+        assert master.run().count == 3
+    with Master(system, native=True) as master, pytest.raises(UsageError, match="only systems whose connections and recorded variables are all Real"):
+        master.run()
+
+
+def test_a_compiler_that_fails_leaves_the_python_loop_with_the_compilers_words(tmp_path, monkeypatch):
+    compiler = tmp_path / "cc"
+    compiler.write_text("#!/bin/sh\necho 'loop.c:1: error: this compiler refuses' >&2\nexit 1\n")
+    compiler.chmod(0o755)
+    monkeypatch.setenv("CC", str(compiler))
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
+    monkeypatch.setattr(native, "_loaded", None)
+    run, why = native.library()
+    assert run is None and why == "the C loop did not compile: loop.c:1: error: this compiler refuses"
+    assert not list((tmp_path / "cache" / "apidsm-cosim" / "native").iterdir())  # nothing half-written is left
+
+
+def test_the_library_is_built_once_into_the_cache(tmp_path, monkeypatch):
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
+    monkeypatch.setattr(native, "_loaded", None)
+    run, why = native.library()
+    assert run is not None, why
+    (built,) = (tmp_path / "cache" / "apidsm-cosim" / "native").iterdir()
+    stamp = built.stat().st_mtime_ns
+    monkeypatch.setattr(native, "_loaded", None)
+    assert native.library()[0] is not None and built.stat().st_mtime_ns == stamp
+    assert isinstance(run, ctypes._CFuncPtr)
