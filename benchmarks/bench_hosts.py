@@ -78,25 +78,27 @@ def native(host: Path, plant, ctrl, steps: int, h: float) -> float:
 def ctypes_loop(plant, ctrl, steps: int, h: float) -> float:
     """loop_host.c's loop, call for call, from Python."""
     hosts = RawHost(plant, "plant"), RawHost(ctrl, "controller")
-    (p_out, _, x), (c_in, _, _), (c_out, _, u), (p_in, _, _) = (
+    (p_out, four, x), (c_in, _, _), (c_out, two, u), (p_in, _, _) = (
         hosts[0].batch(PLANT_OUT), hosts[1].batch(PLANT_OUT), hosts[1].batch(TORQUE), hosts[0].batch(TORQUE))
     xp, up = (ctypes.c_double * 4)(), (ctypes.c_double * 2)()
     pget, pset, pstep, pc = hosts[0].get, hosts[0].set, hosts[0].step, hosts[0].c
     cget, cset, cstep, cc = hosts[1].get, hosts[1].set, hosts[1].step, hosts[1].c
+    now, step = ctypes.c_double(), ctypes.c_double(h)
     rows = []
     start = time.perf_counter()
     for k in range(steps + 1):
         t = k * h
-        pget(pc, p_out, 4, x)
-        cset(cc, c_in, 4, x)
-        cget(cc, c_out, 2, u)
-        pset(pc, p_in, 2, u)
-        pget(pc, p_out, 4, xp)
-        cget(cc, c_out, 2, up)
+        pget(pc, p_out, four, x)
+        cset(cc, c_in, four, x)
+        cget(cc, c_out, two, u)
+        pset(pc, p_in, two, u)
+        pget(pc, p_out, four, xp)
+        cget(cc, c_out, two, up)
         rows.append((t, *xp, *up))
         if k < steps:
-            pstep(pc, t, h, 1)
-            cstep(cc, t, h, 1)
+            now.value = t
+            pstep(pc, now, step, 1)
+            cstep(cc, now, step, 1)
     elapsed = time.perf_counter() - start
     for host in hosts:
         host.free()

@@ -6,8 +6,10 @@ Every user error ends in a one-line message on stderr and a non-zero exit, never
 from __future__ import annotations
 
 import argparse
+import atexit
 import os
 import sys
+import threading
 
 from .commands import COMMANDS
 from .master.errors import CosimError
@@ -73,3 +75,26 @@ def main(argv: list[str] | None = None) -> int:
 
         remove_all_temporary()
 
+
+def run() -> None:
+    """The console script (and ``python -m cosim``): main(), then a quick exit.
+
+    Once a command has returned, everything it used is closed: its files, its FMUs freed and their
+    libraries unloaded (FMPy unloads them in fmi2FreeInstance).  What is left is the interpreter
+    tearing down its modules and collecting their garbage, about 40 ms here, a fifth of a short
+    run.  So the streams are flushed, the atexit handlers run (logging's flush, the finalizers of
+    temporary folders), and the process ends.  Only when no other thread is alive: one that is
+    would be joined by a normal exit."""
+    code = main()
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except BrokenPipeError:
+            code = code or 141
+        except (OSError, ValueError):
+            pass
+    finish = getattr(atexit, "_run_exitfuncs", None)
+    if finish is None or threading.active_count() > 1:
+        raise SystemExit(code)
+    finish()
+    os._exit(code)

@@ -10,7 +10,7 @@ z_k+1 = z_k + h * rate(z_k, inputs_k, t_k).
 from __future__ import annotations
 
 import math
-from array import array
+import struct
 from dataclasses import dataclass
 
 from fmu_src import checks, fields
@@ -76,7 +76,8 @@ class ControllerSlave(Slave):
         self._measured = tuple(self._inputs[name] for name in MEASURED)
         first, last = self._outputs[0][0], self._outputs[-1][0]
         assert [vr for vr, _ in self._outputs] == list(range(first, last + 1)), "the outputs are declared in one run"
-        self._out = slice(first, last + 1)
+        self._pack, self._offset = struct.Struct(f"{last + 1 - first}d").pack_into, first * 8  # the outputs' bytes in reals
+        self._reference_at = paper_reference
 
     def _setup(self, start_time):
         self._start = start_time
@@ -107,10 +108,19 @@ class ControllerSlave(Slave):
     def _initialize(self):
         self._law = self._build_law()
         self._z = self._law.initial_state()
+        self._bind_reference()
+
+    def _bind_reference(self) -> None:
+        """The reference the hot path reads, chosen once: external_reference is fixed from
+        initialization on."""
+        self._reference_at = self._inputs_reference if self.values["external_reference"] else paper_reference
 
     def _reference(self, t: float) -> Reference:
         if not self.values["external_reference"]:
             return paper_reference(t)
+        return self._inputs_reference(t)
+
+    def _inputs_reference(self, t: float) -> Reference:
         v = self.value
         return Reference(q=(v("q_ref[1]"), v("q_ref[2]")), qdot=(v("qdot_ref[1]"), v("qdot_ref[2]")),
                          qddot=(v("qddot_ref[1]"), v("qddot_ref[2]")))
@@ -119,14 +129,14 @@ class ControllerSlave(Slave):
         """One evaluation of the law for every output; in initialization mode the outputs follow
         the current parameters (the law built from them, at its initial state)."""
         reals, (q1, q2, qd1, qd2) = self.reals, self._measured
+        q, qdot = (reals[q1], reals[q2]), (reals[qd1], reals[qd2])
         if self.initializing:
             law = self._build_law()
-            z = law.initial_state()
+            z, reference = law.initial_state(), self._reference(self._time)
         else:
-            law, z = self._law, self._z
-        q, qdot = (reals[q1], reals[q2]), (reals[qd1], reals[qd2])
+            law, z, reference = self._law, self._z, self._reference_at(self._time)
         try:
-            out = law.evaluate(z, q, qdot, self._reference(self._time))
+            out = law.evaluate(z, q, qdot, reference)
         except (ValueError, OverflowError, ZeroDivisionError) as exc:  # an input or parameter beyond any meaningful range
             raise SlaveError(f"at t = {self._time:.9g} s: the control law cannot be evaluated for q = {q!r}, qdot = {qdot!r} "
                              f"({type(exc).__name__}: {exc})") from None
@@ -135,20 +145,17 @@ class ControllerSlave(Slave):
         if total - total != 0.0 and not all(map(math.isfinite, values)):
             raise SlaveError(f"at t = {self._time:.9g} s: the control law gave non-finite outputs {values!r} for "
                              f"q = {q!r}, qdot = {qdot!r}: a parameter or input lies far outside any physical range")
-        reals[self._out] = array("d", values)
+        self._pack(reals, self._offset, *values)
         self._cached = out
         self.stale[0] = 0
-
-    def _evaluate(self):
-        if self.stale[0]:
-            self._refresh()
-        return self._cached
 
     def _step(self, current_time: float, step_size: float) -> None:
         if current_time != self._time:
             self._time = current_time
             self.stale[0] = 1
-        self._z = advance(self._z, self._evaluate().rate, step_size)
+        if self.stale[0]:
+            self._refresh()
+        self._z = advance(self._z, self._cached.rate, step_size)
         self._time = self._next_time(current_time, step_size)
         self.stale[0] = 1
 
@@ -162,4 +169,5 @@ class ControllerSlave(Slave):
         self._clock = tuple(state["clock"])
         if self._law is None:  # restored into an instance that was never initialized
             self._law = self._build_law()
+        self._bind_reference()
 

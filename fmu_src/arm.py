@@ -38,16 +38,20 @@ NOMINAL = ArmParams(m1=0.4, m2=1.2)
 """The model the controllers know (paper Section 5: m1_hat = 0.4 kg, m2_hat = 1.2 kg)."""
 
 
-@dataclass(frozen=True)
 class Coefficients:
-    """The lumped coefficients f1..f6 of the paper's M, C and G."""
+    """The lumped coefficients f1..f6 of the paper's M, C and G (a plain class: the FMUs import
+    this module at instantiation, and a frozen dataclass takes half a millisecond to create)."""
 
-    f1: float
-    f2: float
-    f3: float
-    f4: float
-    f5: float
-    f6: float
+    __slots__ = ("f1", "f2", "f3", "f4", "f5", "f6")
+
+    def __init__(self, f1: float, f2: float, f3: float, f4: float, f5: float, f6: float):
+        self.f1, self.f2, self.f3, self.f4, self.f5, self.f6 = f1, f2, f3, f4, f5, f6
+
+    def __eq__(self, other) -> bool:
+        return isinstance(other, Coefficients) and all(getattr(self, k) == getattr(other, k) for k in self.__slots__)
+
+    def __repr__(self) -> str:
+        return "Coefficients(" + ", ".join(f"{k}={getattr(self, k)!r}" for k in self.__slots__) + ")"
 
     @classmethod
     def of(cls, p: ArmParams) -> "Coefficients":

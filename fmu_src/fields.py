@@ -12,23 +12,25 @@ is a prefix (``nominal.m1``), or no prefix at all when its field is ``inline``.
 from __future__ import annotations
 
 import dataclasses
-from dataclasses import dataclass
 from typing import Callable
 
 from . import checks
 
 
+# The small records below are plain classes, not dataclasses: each FMU imports this module when it
+# is instantiated, and a dataclass costs about half a millisecond to create.
+
 # -- domains -------------------------------------------------------------------------------------
-@dataclass(frozen=True)
 class Domain:
     """The values a parameter may take.  ``rule`` is the text a violation reports;
     ``minimum``/``maximum`` are the closed bounds an FMU can declare (FMI's min and max are
     inclusive, so an open bound is left to the check)."""
 
-    rule: str
-    check: Callable[[str, object], None]
-    minimum: float | None = None
-    maximum: float | None = None
+    __slots__ = ("rule", "check", "minimum", "maximum")
+
+    def __init__(self, rule: str, check: Callable[[str, object], None], minimum: float | None = None,
+                 maximum: float | None = None):
+        self.rule, self.check, self.minimum, self.maximum = rule, check, minimum, maximum
 
     def __call__(self, name: str, value) -> None:
         self.check(name, value)
@@ -52,14 +54,14 @@ def whole(least: int, most: int) -> Domain:
 
 
 # -- entries of a tuple-valued parameter or state ------------------------------------------------
-@dataclass(frozen=True)
 class Entries:
-    """How a tuple is laid out: its length, the first index and the word for one entry."""
+    """How a tuple is laid out: its length, the first index, the word for one entry ("joint":
+    "(joint 1)") and the rule a tuple of another length violates."""
 
-    length: int
-    first: int
-    word: str  # "joint": "(joint 1)"
-    wrong_length: str  # the rule a tuple of another length violates
+    __slots__ = ("length", "first", "word", "wrong_length")
+
+    def __init__(self, length: int, first: int, word: str, wrong_length: str):
+        self.length, self.first, self.word, self.wrong_length = length, first, word, wrong_length
 
     def names(self, name: str) -> tuple[str, ...]:
         return tuple(f"{name}[{i}]" for i in range(self.first, self.first + self.length))
@@ -88,14 +90,13 @@ def group(factory, qualifier: str = "", *, inline: bool = False):
     return dataclasses.field(default_factory=factory, metadata={"qualifier": qualifier, "inline": inline})
 
 
-@dataclass(frozen=True)
 class State:
     """One (vector) state of a control law, published as outputs ``name[i]``."""
 
-    name: str
-    entries: Entries
-    unit: str | None
-    text: str
+    __slots__ = ("name", "entries", "unit", "text")
+
+    def __init__(self, name: str, entries: Entries, unit: str | None, text: str):
+        self.name, self.entries, self.unit, self.text = name, entries, unit, text
 
     @property
     def names(self) -> tuple[str, ...]:
@@ -111,15 +112,16 @@ def state_names(states) -> tuple[str, ...]:
 
 
 # -- reading them --------------------------------------------------------------------------------
-@dataclass(frozen=True)
 class Variable:
     """One scalar parameter as an FMU declares it."""
 
-    name: str
-    default: object
-    unit: str | None
-    description: str
-    domain: Domain
+    __slots__ = ("name", "default", "unit", "description", "domain")
+
+    def __init__(self, name: str, default, unit: str | None, description: str, domain: Domain):
+        self.name, self.default, self.unit, self.description, self.domain = name, default, unit, description, domain
+
+    def __repr__(self) -> str:
+        return f"Variable({self.name!r}, {self.default!r}, {self.unit!r}, {self.description!r})"
 
 
 def _name(f: dataclasses.Field) -> str:

@@ -70,7 +70,9 @@ class TwoLinkArm(Slave):
         if total - total != 0.0 and not all(map(math.isfinite, x)):
             raise SlaveError(f"at t = {current_time:.9g} s: the state became non-finite {x!r} over a step of {step_size!r} s")
         self._x = x
-        self._publish(x)
+        reals, (a, b, c, d) = self.reals, self._out  # _publish, written out: the hot path
+        reals[a], reals[b], reals[c], reals[d] = x
+        self.stale[0] = 0
 
     def _internal_state(self) -> dict:
         return {"x": list(self._x)}

@@ -122,3 +122,24 @@ def test_only_the_most_recently_used_extractions_are_kept(toy_fmus, cache, tmp_p
     loaded(toy_fmus["Gain"]).free()  # a fourth: the least recently used are gone
     kept = sorted(p.name for p in cache.iterdir())
     assert len(kept) == 2 and folders[2].name in kept and folders[0].name not in kept and folders[1].name not in kept
+
+
+def test_fmpys_reading_of_the_model_description_is_kept_and_a_damaged_one_read_again(toy_fmus, cache, monkeypatch):
+    import fmpy
+
+    from cosim.master import unpacked as module
+
+    reads = []
+    real = fmpy.read_model_description
+    monkeypatch.setattr(fmpy, "read_model_description", lambda *a, **k: reads.append(a) or real(*a, **k))
+    first = loaded(toy_fmus["Gain"])
+    first.free()
+    kept = Path(first.unzip_dir) / f".modelDescription.fmpy-{fmpy.__version__}.pickle"
+    assert kept.is_file() and len(reads) == 1
+    again = loaded(toy_fmus["Gain"])
+    again.free()
+    assert len(reads) == 1 and again.md.guid == first.md.guid
+    assert [v.name for v in again.md.modelVariables] == [v.name for v in first.md.modelVariables]
+    kept.write_bytes(b"not a pickle")
+    third = module.model_description(first.unzip_dir)
+    assert len(reads) == 2 and third.guid == first.md.guid and kept.read_bytes() != b"not a pickle"

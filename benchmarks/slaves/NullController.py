@@ -13,3 +13,12 @@ class NullController(Stateless):
             self.input(name, 0.0, "ignored")
         for name in OUTPUTS:
             self.output(name, lambda: 1.0, "constant", depends_on=("q[1]",) if name.startswith("tau") else ())
+        self._written = False
+
+    def _refresh(self) -> None:
+        """No work at all: the constant outputs are computed once; a refresh after that only
+        says they are fresh."""
+        if not self._written:
+            super()._refresh()
+            self._written = True
+        self.stale[0] = 0

@@ -11,11 +11,7 @@ from __future__ import annotations
 import shutil
 import stat
 import tempfile
-import zipfile
 from pathlib import Path, PurePosixPath
-
-import defusedxml.ElementTree as SafeET
-from defusedxml import DefusedXmlException
 
 from .errors import UsageError
 
@@ -41,7 +37,7 @@ def remove_all_temporary() -> None:
         remove_temporary(path)
 
 
-def _unsafe_reason(info: zipfile.ZipInfo) -> str | None:
+def _unsafe_reason(info) -> str | None:
     name = info.filename
     if name.startswith(("/", "\\")) or (len(name) > 1 and name[1] == ":"):
         return "is an absolute path"
@@ -52,8 +48,9 @@ def _unsafe_reason(info: zipfile.ZipInfo) -> str | None:
     return None
 
 
-def check_archive(path: str | Path, required: str | None = None) -> list[zipfile.ZipInfo]:
-    """The entries of the zip archive ``path`` once every one is found safe."""
+def check_archive(path: str | Path, required: str | None = None) -> list:
+    """The zipfile.ZipInfo entries of the zip archive ``path`` once every one is found safe."""
+    import zipfile  # here, not at the top: a run that finds its FMUs extracted never needs it
     path = Path(path)
     if not zipfile.is_zipfile(path):
         raise UsageError(f"{str(path)!r}: not a zip archive")
@@ -77,6 +74,8 @@ def check_archive(path: str | Path, required: str | None = None) -> list[zipfile
 def extract_archive(path: str | Path, target: str | Path, required: str | None = None, keep=None) -> None:
     """Extract the checked archive ``path`` into the existing folder ``target``: every entry, or
     those whose name ``keep`` accepts."""
+    import zipfile
+
     infos = check_archive(path, required)
     target = Path(target).resolve()
     made = {target}
@@ -99,6 +98,9 @@ def extract_archive(path: str | Path, target: str | Path, required: str | None =
 def parse_xml(path: str | Path, shown: str | None = None):
     """The root element of the XML file ``path``, parsed without DTDs or entities; errors name
     it as ``shown`` (the file the user knows, when ``path`` is inside an extracted archive)."""
+    import defusedxml.ElementTree as SafeET
+    from defusedxml import DefusedXmlException
+
     path = Path(path)
     shown = shown or repr(str(path))
     try:

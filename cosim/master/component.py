@@ -3,7 +3,6 @@ every FMI call passing through one choke point that turns a bad status into an F
 from __future__ import annotations
 
 import ctypes
-import difflib
 from dataclasses import dataclass, replace
 from enum import IntEnum
 from pathlib import Path
@@ -16,7 +15,7 @@ from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFr
 
 from .archive import extract_archive, parse_xml, remove_temporary, temporary_folder
 from .errors import ConfigurationError, FMUError, UsageError
-from .unpacked import unpack
+from .unpacked import model_description, unpack
 
 
 
@@ -86,17 +85,17 @@ class Component:
         try:
             cached = unpack(self.path, f"modelDescription.xml, resources/, binaries/{fmpy.platform}/", _needed,
                             "modelDescription.xml")
-            if cached is not None and str(cached) not in _IN_USE:
+            if cached is not None and str(cached) not in _IN_USE:  # its XML was checked when it was extracted
                 self.unzip_dir, self._claimed = str(cached), True
                 _IN_USE.add(self.unzip_dir)
             else:  # no cache to write to, or a second instance of the FMU: a folder (and a library) of its own
                 self.unzip_dir, self._temporary = temporary_folder("cosim-fmu-"), True
                 extract_archive(self.path, self.unzip_dir, required="modelDescription.xml", keep=_needed)
-            parse_xml(Path(self.unzip_dir) / "modelDescription.xml", shown=f"{self.path!r}: modelDescription.xml")
+                parse_xml(Path(self.unzip_dir) / "modelDescription.xml", shown=f"{self.path!r}: modelDescription.xml")
         except UsageError as exc:
             raise ConfigurationError(f"instance {instance!r}: {exc}") from None
         try:
-            self.md = read_model_description(self.unzip_dir)
+            self.md = read_model_description(self.unzip_dir) if self._temporary else model_description(self.unzip_dir)
         except Exception as exc:  # fmpy raises plain exceptions for invalid descriptions
             raise ConfigurationError(f"instance {instance!r}: cannot read FMU {self.path!r}: {exc}") from None
         if self.md.coSimulation is None:
@@ -133,6 +132,8 @@ class Component:
         try:
             return self.variables[name]
         except KeyError:
+            import difflib
+
             near = difflib.get_close_matches(name, self.variables, n=3)
             hint = f"; did you mean {' or '.join(repr(n) for n in near)}?" if near else ""
             raise ConfigurationError(f"instance {self.instance!r} has no variable {name!r}{hint}") from None

@@ -6,9 +6,6 @@ file: a reader never sees half a file, and an interrupted run still leaves every
 """
 from __future__ import annotations
 
-import csv
-from decimal import Decimal
-
 from .files import AtomicFile
 from .execution import Observer
 
@@ -45,6 +42,9 @@ class CsvWriter(Observer):
         self._last = None  # the last row seen, while it is not in the file
 
     def started(self, columns, steps, start_time, step) -> None:
+        import csv
+        from decimal import Decimal
+
         self._start, self._step = Decimal(repr(float(start_time))), Decimal(repr(float(step)))
         self._file = AtomicFile(self.path)
         self._writer = csv.writer(self._file.file, lineterminator="\n")

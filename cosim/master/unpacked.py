@@ -6,21 +6,22 @@ on this platform needs are written out.  For our FMUs that is most of a short ru
 extraction goes to ``$XDG_CACHE_HOME/apidsm-cosim/unpacked/<digest>`` (``~/.cache`` without the
 variable), where the digest is that of the archive's bytes and of what is extracted of it: a
 changed FMU is a new folder, an unchanged one is found again (with its bytecode, when its Python
-wrote some).  A folder is complete once its marker is in place (it is extracted under another
+wrote some, and FMPy's reading of its model description, which costs 3 ms an FMU and 15 ms for the
+first one of a process, where loading the kept reading costs under 1 ms).  A folder is complete once its marker is in place (it is extracted under another
 name and renamed, so two processes never see half of one); the least recently used beyond
 ``KEEP`` are removed.  Where the cache cannot be written, the FMU is extracted into a temporary
 folder as before, and removed after use.
 """
 from __future__ import annotations
 
-import hashlib
 import os
 import shutil
 import tempfile
 import time
 from pathlib import Path
 
-from .archive import extract_archive
+from .archive import extract_archive, parse_xml
+from .digest import digest
 
 KEEP = 32  # cached extractions kept, the most recently used
 MARKER = ".complete"
@@ -33,17 +34,18 @@ def cache_root() -> Path:
 
 
 def _digest(path: Path, rule: str) -> str:
-    h = hashlib.sha256(_VERSION + b"\0" + rule.encode() + b"\0")
+    h = digest(_VERSION + b"\0" + rule.encode() + b"\0")
     with open(path, "rb") as f:
         for chunk in iter(lambda: f.read(1 << 20), b""):
             h.update(chunk)
-    return h.hexdigest()[:32]
+    return h.hexdigest()
 
 
 def unpack(path: str | Path, rule: str, keep, required: str) -> Path | None:
     """The cached folder holding the entries of the FMU ``path`` that ``keep`` accepts (``rule``
     names that choice, for the digest), extracted now if it is not there yet; None when the
-    cache cannot be written.  The archive is checked before anything is extracted (UsageError)."""
+    cache cannot be written.  The archive is checked before anything is extracted, and the XML
+    file ``required`` once extracted (archive.parse_xml), both raising UsageError."""
     root = cache_root()
     try:
         root.mkdir(parents=True, exist_ok=True)
@@ -57,6 +59,7 @@ def unpack(path: str | Path, rule: str, keep, required: str) -> Path | None:
         return None
     try:
         extract_archive(path, work, required=required, keep=keep)
+        parse_xml(work / required, shown=f"{str(path)!r}: {required}")  # once: a cached folder is trusted
         (work / MARKER).write_bytes(b"")
         try:
             os.rename(work, folder)
@@ -71,6 +74,33 @@ def unpack(path: str | Path, rule: str, keep, required: str) -> Path | None:
             shutil.rmtree(work, ignore_errors=True)
     _prune(root)
     return folder
+
+
+def model_description(folder: str | Path):
+    """FMPy's ModelDescription of the cached extraction ``folder``: read (and validated) by FMPy
+    the first time, kept beside it for this FMPy version, loaded from there after that.  A kept
+    reading that does not load is read again."""
+    import pickle
+
+    import fmpy
+    from fmpy import read_model_description
+
+    kept = Path(folder) / f".modelDescription.fmpy-{fmpy.__version__}.pickle"
+    try:
+        return pickle.loads(kept.read_bytes())
+    except Exception:  # absent, or written by something else: read it
+        pass
+    md = read_model_description(str(folder))
+    partial = None
+    try:
+        fd, partial = tempfile.mkstemp(prefix=".partial-", dir=folder)
+        with os.fdopen(fd, "wb") as f:
+            pickle.dump(md, f, protocol=pickle.HIGHEST_PROTOCOL)
+        os.replace(partial, kept)
+    except Exception:  # not kept, then: the next load reads it again
+        if partial and os.path.exists(partial):
+            os.unlink(partial)
+    return md
 
 
 def _prune(root: Path) -> None:

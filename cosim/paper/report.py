@@ -1,7 +1,6 @@
 """Tables of IAE/ITAE/TV beside the paper's Table 3, as text and as JSON-ready dicts."""
 from __future__ import annotations
 
-import json
 import os
 
 from fmu_src.running import RunningFigures
@@ -48,6 +47,8 @@ def chattering_summary(results: dict, reference: str = "APIDSM") -> str:
 
 
 def write_json(path: str | os.PathLike, results: dict) -> None:
+    import json
+
     write_text(path, json.dumps(results, indent=2) + "\n")
 
 

@@ -4,11 +4,12 @@ tools and the Python they run on; a change to any of them gets FMUs of its own, 
 is never stale."""
 from __future__ import annotations
 
-import hashlib
 import importlib.util
 import os
 import sys
 from pathlib import Path
+
+from ..master.digest import digest
 
 ROOT = Path(__file__).resolve().parents[2]
 INPUTS = ("fmu_src", "fmu_glue", "plant_fmu", "controller_fmu", "cosim/toolchain", "cosim/paper/fmus.py")
@@ -23,7 +24,7 @@ def cache_root() -> Path:
 def build_digest() -> str:
     """A digest of everything that goes into a build: our sources, the Python version and
     pythonfmu's own files (read, not imported: this runs at every start of the command line)."""
-    h = hashlib.sha256(sys.version.encode())
+    h = digest(sys.version.encode())
     pythonfmu = importlib.util.find_spec("pythonfmu")
     if pythonfmu is not None and pythonfmu.origin:
         for name in ("_version.py", "fmi2slave.py", "builder.py"):

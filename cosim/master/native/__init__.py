@@ -9,14 +9,10 @@ never load half a library.
 from __future__ import annotations
 
 import ctypes
-import hashlib
 import os
-import platform
-import shlex
-import shutil
-import subprocess
-import tempfile
 from pathlib import Path
+
+from ..digest import digest
 
 SOURCE = Path(__file__).with_name("loop.c")
 FLAGS = ("-O2", "-std=c99", "-ffp-contract=off", "-shared", "-fPIC")
@@ -54,6 +50,9 @@ def _cache() -> Path:
 
 def _build(compiler: list[str], target: Path) -> str:
     """Compile loop.c into ``target``; "" or the compiler's complaint."""
+    import subprocess
+    import tempfile
+
     target.parent.mkdir(parents=True, exist_ok=True)
     fd, partial = tempfile.mkstemp(prefix=".partial-", suffix=".so", dir=target.parent)
     os.close(fd)
@@ -78,10 +77,14 @@ def library():
 
 
 def _load():
+    import shlex
+    import shutil
+    import tempfile
+
     compiler = shlex.split(os.environ.get("CC", "cc"))
     if not compiler or not shutil.which(compiler[0]):
         return None, f"no C compiler {compiler[0] if compiler else ''!r} found (set CC)"
-    key = hashlib.sha256(SOURCE.read_bytes() + repr((compiler, FLAGS, platform.machine())).encode()).hexdigest()[:16]
+    key = digest(SOURCE.read_bytes() + repr((compiler, FLAGS, os.uname().machine)).encode()).hexdigest()
     problem = ""
     for folder in (_cache(), Path(tempfile.gettempdir()) / f"cosim-native-{os.getuid()}"):
         target = folder / f"loop-{key}.so"
