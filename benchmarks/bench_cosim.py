@@ -148,8 +148,8 @@ def mathematics(n: int, h: float) -> float:
     return time.perf_counter() - start
 
 
-def our_loop(system) -> tuple[float, object]:
-    with Master(system) as master:
+def our_loop(system, native=None) -> tuple[float, object]:
+    with Master(system, native=native) as master:
         start = time.perf_counter()
         result = master.run()
         return time.perf_counter() - start, result
@@ -203,8 +203,10 @@ def main() -> None:
     archive = write_ssp(system, work / "paper.ssp")
 
     null_system = System({"plant": str(null_plant), "controller": str(null_ctl)}, system.connections, stop_time=stop)
-    names = ("loop", "process", "startup", "process startup", "monolithic", "raw", "floor", "null loop", "libcosim",
-             "mathematics", "process reference", "import fmpy")
+    others = ("itsm", "anftsm")
+    names = ("loop", "python loop", "process", "startup", "process startup", "monolithic", "raw", "floor", "null loop",
+             "null python loop", "libcosim", "mathematics", "process reference", "import fmpy",
+             *(f"process {law}" for law in others), *(f"process reference {law}" for law in others))
     samples: dict[str, list[float]] = {k: [] for k in names}
     result = None
     # the processes as a user's installation runs them: with compiled bytecode (an environment
@@ -218,6 +220,8 @@ def main() -> None:
         samples["raw"].append(raw_loop(fmus["TwoLinkArm"], fmus["APIDSMController"], n, h))
         samples["floor"].append(raw_loop(null_plant, null_ctl, n, h))
         samples["null loop"].append(our_loop(null_system)[0])
+        samples["python loop"].append(our_loop(system, native=False)[0])
+        samples["null python loop"].append(our_loop(null_system, native=False)[0])
         samples["monolithic"].append(timed(lambda: simulate(make_law("apidsm"), stop_time=stop, step=h)))
         samples["mathematics"].append(mathematics(n, h))
         lc = libcosim_loop(archive, stop)
@@ -234,6 +238,13 @@ def main() -> None:
             [sys.executable, "-m", "cosim", "reference", "--controller", "apidsm", "--stop-time", repr(stop)],
             check=True, capture_output=True, cwd=work, env=env)))
         samples["import fmpy"].append(timed(lambda: subprocess.run([sys.executable, "-c", "import fmpy"], check=True, cwd=work, env=env)))
+        for law in others:
+            samples[f"process {law}"].append(timed(lambda: subprocess.run(
+                [sys.executable, "-m", "cosim", "run", "--quiet", "--controller", law, "--stop-time", repr(stop), "--fmu-dir",
+                 str(work / "fmus")], check=True, capture_output=True, cwd=work, env=env)))
+            samples[f"process reference {law}"].append(timed(lambda: subprocess.run(
+                [sys.executable, "-m", "cosim", "reference", "--controller", law, "--stop-time", repr(stop)],
+                check=True, capture_output=True, cwd=work, env=env)))
         print(f"run {r + 1}/{args.repeat} done", file=sys.stderr)
     med = {k: median(v) for k, v in samples.items()}
 
@@ -259,7 +270,10 @@ def main() -> None:
         "fmu_work_per_step_us": (med["raw"] - med["floor"]) * 1e6 / n,
         "packaging_cost_cosim_over_monolithic": med["loop"] / med["monolithic"],
         "slave_overhead_per_step_us": (med["raw"] - med["floor"] - med["mathematics"]) * 1e6 / n,
+        "slave_overhead_in_our_master_per_step_us": (med["loop"] - med["null loop"] - med["mathematics"]) * 1e6 / n,
+        "python_loop_over_c_loop": med["python loop"] / med["loop"],
         "process_over_process_reference": med["process"] / med["process reference"],
+        **{f"process_over_process_reference_{law}": med[f"process {law}"] / med[f"process reference {law}"] for law in others},
         "process_startup_over_import_fmpy": med["process startup"] / med["import fmpy"],
         "ours_over_libcosim": med["loop"] / med["libcosim"] if med["libcosim"] else None,
         "faster_than_real_time": stop / med["loop"],
@@ -271,19 +285,25 @@ def main() -> None:
     for key in names:
         value = med[key]
         per = f"{value * 1e6 / n:8.1f} us/step" if value is not None and "process" not in key and key not in ("startup", "import fmpy") else ""
-        print(f"  {key:<16} {value if value is None else f'{value:8.3f} s'}  {per}")
-    print(f"  master overhead per step (null - floor):   {figures['master_overhead_per_step_us']:.2f} us")
+        print(f"  {key:<26} {value if value is None else f'{value:8.3f} s'}  {per}")
+    print(f"  master overhead per step (null - floor):   {figures['master_overhead_per_step_us']:.2f} us (negative: our C loop is"
+          " cheaper than the minimal Python host)")
+    print(f"  Python loop / C loop (the fallback):       {figures['python_loop_over_c_loop']:.2f}")
     print(f"  loop - raw on the real FMUs, per step:     {figures['loop_minus_raw_per_step_us']:.2f} us (noisier)")
     print(f"  FMU work per step (raw - floor):           {figures['fmu_work_per_step_us']:.1f} us")
     print("  against the targets:")
     for label, value, target, unit in (
-        ("whole cosim run / whole cosim reference", figures["process_over_process_reference"], 1.2, ""),
+        ("whole cosim run / whole cosim reference (APIDSM)", figures["process_over_process_reference"], 1.2, ""),
+        *((f"whole cosim run / whole cosim reference ({law.upper()})", figures[f"process_over_process_reference_{law}"], 1.2, "")
+          for law in others),
         ("loop / monolithic loop", figures["packaging_cost_cosim_over_monolithic"], 1.2, ""),
-        ("FMI floor per step (6 calls, do-nothing FMUs)", med["floor"] * 1e6 / n, 8.0, " us"),
-        ("slaves' overhead beyond their mathematics, per step", figures["slave_overhead_per_step_us"], 3.0, " us"),
+        ("FMI floor per step, our master (do-nothing FMUs)", med["null loop"] * 1e6 / n, 8.0, " us"),
+        ("FMI floor per step, minimal ctypes host (6 calls)", med["floor"] * 1e6 / n, 8.0, " us"),
+        ("slaves' overhead beyond their mathematics, our master", figures["slave_overhead_in_our_master_per_step_us"], 3.0, " us"),
+        ("slaves' overhead beyond their mathematics, ctypes host", figures["slave_overhead_per_step_us"], 3.0, " us"),
         ("process start-up / python -c 'import fmpy'", figures["process_startup_over_import_fmpy"], 1.3, ""),
     ):
-        print(f"    {label:<52} {value:6.2f}{unit}  (target <= {target:g}{unit}: {'met' if value <= target else 'NOT met'})")
+        print(f"    {label:<55} {value:6.2f}{unit}  (target <= {target:g}{unit}: {'met' if value <= target else 'NOT met'})")
     print(f"  co-simulation / monolithic:                {figures['packaging_cost_cosim_over_monolithic']:.2f}")
     if figures["ours_over_libcosim"] is not None:
         print(f"  ours / libcosim:                           {figures['ours_over_libcosim']:.2f}")
