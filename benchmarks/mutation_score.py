@@ -12,6 +12,7 @@ per module, and which survive.  Two targets:
     pip install -e ".[test,mutation]"
     python benchmarks/mutation_score.py                    # fmu_src: about 30 min on 2 cores
     python benchmarks/mutation_score.py --target master    # the master: about 40 min
+    python benchmarks/mutation_score.py --target master --only 'cosim/master/native/*'   # a part of it
     python benchmarks/mutation_score.py --report [--target master] [--diffs]   # the last run
 
 mutmut was chosen over cosmic-ray because it needs no session database or worker setup, runs each
@@ -37,9 +38,10 @@ ROOT = Path(__file__).resolve().parents[1]
 MASTER_COPY = ROOT / "build" / "mutation-master"
 
 
-def prepare_master_copy() -> dict:
+def prepare_master_copy(only: list[str] | None = None) -> dict:
     """The tracked files copied to MASTER_COPY with [tool.mutation-master] as its mutmut
-    configuration, and the FMUs built there once; the environment the tests need."""
+    configuration (``only``, when given, in place of its only_mutate), and the FMUs built there
+    once; the environment the tests need."""
     if MASTER_COPY.exists():
         shutil.rmtree(MASTER_COPY)
     tracked = subprocess.run(["git", "ls-files"], cwd=ROOT, capture_output=True, text=True, check=True).stdout.split()
@@ -48,6 +50,8 @@ def prepare_master_copy() -> dict:
         shutil.copy2(ROOT / name, MASTER_COPY / name)
     pyproject = (ROOT / "pyproject.toml").read_text()
     config = tomllib.loads(pyproject)["tool"]["mutation-master"]
+    if only:
+        config["only_mutate"] = only
     lines = [f"{key} = [{', '.join(repr(v).replace(chr(39), chr(34)) for v in values)}]" for key, values in config.items()]
     section = re.compile(r"^\[tool\.mutmut\].*?(?=^\[)", re.S | re.M)
     (MASTER_COPY / "pyproject.toml").write_text(section.sub("[tool.mutmut]\n" + "\n".join(lines) + "\n\n", pyproject, count=1))
@@ -87,10 +91,13 @@ def main() -> int:
     parser.add_argument("--report", action="store_true", help="only report the last run")
     parser.add_argument("--diffs", action="store_true", help="print the diff of every survivor")
     parser.add_argument("--target", choices=("fmu_src", "master"), default="fmu_src", help="what to mutate (default fmu_src)")
+    parser.add_argument("--only", action="append", metavar="PATTERN",
+                        help="with --target master: mutate only the files matching PATTERN (repeatable), "
+                             "e.g. 'cosim/master/native/*'")
     args = parser.parse_args()
     cwd = MASTER_COPY if args.target == "master" else ROOT
     if not args.report:
-        env = prepare_master_copy() if args.target == "master" else None
+        env = prepare_master_copy(args.only) if args.target == "master" else None
         subprocess.run([sys.executable, "-m", "mutmut", "run"], cwd=cwd, env=env, check=False)
     statuses = results(cwd)
     by_module: dict[str, collections.Counter] = collections.defaultdict(collections.Counter)
