@@ -13,9 +13,18 @@ FORBIDDEN = ("fmu_src", "fmu_glue", "plant_fmu", "controller_fmu", "pythonfmu", 
              "cosim.supervise")
 
 
+def _package(path: Path) -> str:
+    """The package a module of the library belongs to: cosim.master, or one of its subpackages."""
+    return ".".join(("cosim", "master", *path.parent.relative_to(MASTER).parts))
+
+
+def _name(path: Path) -> str:
+    return _package(path) if path.stem == "__init__" else f"{_package(path)}.{path.stem}"
+
+
 def imports(path: Path) -> set[str]:
     """Every module ``path`` imports, relative imports resolved, wherever the import stands."""
-    package = "cosim.master"
+    package = _package(path)
     found = set()
     for node in ast.walk(ast.parse(path.read_text())):
         if isinstance(node, ast.Import):
@@ -31,14 +40,14 @@ def imports(path: Path) -> set[str]:
     return found
 
 
-@pytest.mark.parametrize("path", sorted(MASTER.glob("*.py")), ids=lambda p: p.name)
+@pytest.mark.parametrize("path", sorted(MASTER.rglob("*.py")), ids=lambda p: str(p.relative_to(MASTER)))
 def test_no_master_module_imports_the_application(path):
     bad = sorted(m for m in imports(path) if m.startswith(FORBIDDEN))
     assert bad == [], f"{path.name} imports {bad}"
 
 
 def test_importing_the_whole_library_loads_nothing_of_the_application():
-    modules = [f"cosim.master.{p.stem}" for p in sorted(MASTER.glob("*.py")) if p.stem != "__init__"]
+    modules = [_name(p) for p in sorted(MASTER.rglob("*.py"))]
     code = ("import importlib, sys\n"
             f"for m in {modules!r}: importlib.import_module(m)\n"
             f"print(sorted(m for m in sys.modules if m.startswith({FORBIDDEN!r})))")
