@@ -92,3 +92,89 @@ def test_the_library_is_built_once_into_the_cache(tmp_path, monkeypatch):
     monkeypatch.setattr(native, "_loaded", None)
     assert native.library()[0] is not None and built.stat().st_mtime_ns == stamp
     assert isinstance(run, ctypes._CFuncPtr)
+
+
+def test_rows_handed_over_while_a_step_runs_are_handed_over_once(toy_fmus):
+    """A watchdog may deliver() the rows so far while an fmi2DoStep runs (here: from inside the
+    step); the run still hands every row to the observers exactly once, in order."""
+    from cosim.master.execution import Observer
+
+    class Seen(Observer):
+        def __init__(self):
+            self.times = []
+
+        def rows(self, block):
+            self.times.extend(row[0] for row in block)
+
+    system = System(components={"src": str(toy_fmus["Integrator"]), "g": str(toy_fmus["Gain"])},
+                    connections=[Connection("src.y", "g.u")], stop_time=(BLOCK + 300) * 0.001, step=0.001)
+    for loop in (True, False):
+        seen = Seen()
+        with Master(system, native=loop) as master:
+            comp = master.components["g"]
+            own = comp.raw_function
+            real = own("fmi2DoStep")
+            calls = []
+
+            def step(c, t, h, flag):
+                calls.append(t.value)
+                if len(calls) in (10, BLOCK + 50, BLOCK + 51):
+                    master.deliver()
+                return real(c, t, h, flag)
+
+            comp.raw_function = lambda name: step if name == "fmi2DoStep" else own(name)
+            result = master.run([seen], keep_rows=False)
+        n = BLOCK + 300
+        assert seen.times == [k * 0.001 for k in range(n + 1)] and result.count == n + 1, loop
+
+
+def test_a_changed_loop_source_is_compiled_anew_and_a_cache_that_cannot_be_written_is_not_needed(tmp_path, monkeypatch):
+    monkeypatch.setattr(native, "_loaded", None)
+    blocker = tmp_path / "file"
+    blocker.write_text("not a folder")
+    monkeypatch.setenv("XDG_CACHE_HOME", str(blocker))  # the per-user cache cannot be made: the temporary folder serves
+    import tempfile
+
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path / "tmp"))
+    (tmp_path / "tmp").mkdir()
+    run, why = native.library()
+    assert run is not None, why
+    (first,) = (tmp_path / "tmp").glob("cosim-native-*/loop-*.so")
+    source = tmp_path / "loop.c"
+    source.write_text(native.SOURCE.read_text() + "\n/* changed */\n")
+    monkeypatch.setattr(native, "SOURCE", source)
+    monkeypatch.setattr(native, "_loaded", None)
+    assert native.library()[0] is not None
+    built = sorted(first.parent.glob("loop-*.so"))
+    assert len(built) == 2 and first in built and not list(first.parent.glob(".partial-*"))
+
+
+def test_the_reloaded_library_runs_a_whole_system_as_the_python_loop_does(toy_fmus, tmp_path, monkeypatch):
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
+    monkeypatch.setattr(native, "_loaded", None)
+    system = System(components={"src": str(toy_fmus["Integrator"]), "g": str(toy_fmus["Gain"])},
+                    connections=[Connection("src.y", "g.u")], parameters={"g.k": 3.0}, stop_time=(2 * BLOCK + 7) * 0.01, step=0.01)
+    with Master(system, native=True) as master:
+        c_rows = master.run().rows
+    with Master(system, native=False) as master:
+        assert master.run().rows == c_rows and len(c_rows) == 2 * BLOCK + 8
+
+
+@pytest.mark.parametrize("cc, words", [
+    ("", "no C compiler '' found (set CC)"),
+    ("no-such-compiler-here", "no C compiler 'no-such-compiler-here' found (set CC)"),
+    ("false", "the C loop did not compile: exit status 1"),  # a compiler that fails without a word
+])
+def test_without_a_working_compiler_the_reason_is_named(cc, words, tmp_path, monkeypatch):
+    monkeypatch.setenv("CC", cc)
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
+    monkeypatch.setattr(native, "_loaded", None)
+    assert native.library() == (None, words)
+
+
+def test_the_native_cache_is_under_xdg_cache_home_or_the_home_folders_cache(tmp_path, monkeypatch):
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "x"))
+    assert native._cache() == tmp_path / "x" / "apidsm-cosim" / "native"
+    monkeypatch.delenv("XDG_CACHE_HOME")
+    monkeypatch.setenv("HOME", str(tmp_path / "home"))
+    assert native._cache() == tmp_path / "home" / ".cache" / "apidsm-cosim" / "native"

@@ -143,3 +143,82 @@ def test_fmpys_reading_of_the_model_description_is_kept_and_a_damaged_one_read_a
     kept.write_bytes(b"not a pickle")
     third = module.model_description(first.unzip_dir)
     assert len(reads) == 2 and third.guid == first.md.guid and kept.read_bytes() != b"not a pickle"
+
+
+def test_the_digest_is_blake2b_of_the_bytes():
+    import hashlib
+
+    from cosim.master.digest import digest
+
+    assert digest(b"abc").hexdigest() == hashlib.blake2b(b"abc", digest_size=16).hexdigest()
+    h = digest()
+    h.update(b"abc")
+    assert h.hexdigest() == digest(b"abc").hexdigest() != digest(b"abd").hexdigest()
+
+
+def test_our_fmu_is_extracted_without_what_this_platform_does_not_use(fmus, cache):
+    comp = Component("plant", fmus["TwoLinkArm"])
+    comp.free()
+    folder = Path(comp.unzip_dir)
+    with zipfile.ZipFile(fmus["TwoLinkArm"]) as z:
+        names = z.namelist()
+    assert any(n.startswith("documentation/") for n in names) and any(n.startswith("binaries/win64/") for n in names)
+    assert (folder / "modelDescription.xml").is_file() and (folder / "resources").is_dir() and (folder / "binaries" / "linux64").is_dir()
+    assert not (folder / "documentation").exists() and not (folder / "binaries" / "win64").exists()
+
+
+def test_an_fmu_without_a_model_description_or_with_a_dtd_is_refused_by_name(toy_fmus, cache, tmp_path):
+    bare = tmp_path / "bare.fmu"
+    with zipfile.ZipFile(toy_fmus["Gain"]) as src, zipfile.ZipFile(bare, "w") as dst:
+        for item in src.infolist():
+            if item.filename != "modelDescription.xml":
+                dst.writestr(item, src.read(item))
+    with pytest.raises(ConfigurationError, match=r"refused: it holds no modelDescription\.xml"):
+        Component("x", bare)
+    dtd = edited_fmu(toy_fmus["Gain"], tmp_path / "dtd.fmu",
+                     lambda xml: xml.replace(b"<fmiModelDescription", b'<!DOCTYPE x [<!ENTITY e "e">]>\n<fmiModelDescription', 1))
+    with pytest.raises(ConfigurationError) as info:
+        Component("y", dtd)
+    assert f"instance 'y': '{dtd}': modelDescription.xml: refused: the XML declares a DTD or entities" in str(info.value)
+    assert [p.name for p in cache.iterdir()] == []  # neither is kept
+
+
+def test_a_kept_reading_that_cannot_be_written_leaves_no_partial_file(toy_fmus, cache, monkeypatch):
+    import pickle
+
+    comp = loaded(toy_fmus["Gain"])
+    comp.free()
+    folder = Path(comp.unzip_dir)
+    for kept in folder.glob(".modelDescription.*"):
+        kept.unlink()
+
+    def failing(*args, **kwargs):
+        raise pickle.PicklingError("no")
+
+    monkeypatch.setattr(pickle, "dump", failing)
+    md = unpacked.model_description(folder)
+    assert md.guid == comp.md.guid
+    assert not list(folder.glob(".partial-*")) and not list(folder.glob(".modelDescription.*"))
+
+
+def test_pruning_removes_old_partial_folders_and_ignores_incomplete_ones(toy_fmus, cache, monkeypatch):
+    import time
+
+    monkeypatch.setattr(unpacked, "KEEP", 1)
+    cache.mkdir(parents=True)
+    old, new, stray = cache / ".partial-old", cache / ".partial-new", cache / "no-marker"
+    for folder in (old, new, stray):
+        folder.mkdir()
+    os.utime(old, (time.time() - 7200, time.time() - 7200))
+    loaded(toy_fmus["Gain"]).free()
+    names = {p.name for p in cache.iterdir()}
+    assert ".partial-old" not in names and {".partial-new", "no-marker"} <= names  # a partial one may still be written
+    assert len([n for n in names if not n.startswith(".") and n != "no-marker"]) == 1
+
+
+def test_the_cache_is_under_xdg_cache_home_or_the_home_folders_cache(tmp_path, monkeypatch):
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "x"))
+    assert unpacked.cache_root() == tmp_path / "x" / "apidsm-cosim" / "unpacked"
+    monkeypatch.delenv("XDG_CACHE_HOME")
+    monkeypatch.setenv("HOME", str(tmp_path / "home"))
+    assert unpacked.cache_root() == tmp_path / "home" / ".cache" / "apidsm-cosim" / "unpacked"

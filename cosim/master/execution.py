@@ -15,6 +15,7 @@ free).  The master raises and returns: it installs no signal handler and never e
 """
 from __future__ import annotations
 
+import contextlib
 import ctypes
 import fnmatch
 import math
@@ -101,7 +102,7 @@ class Master:
         self._running: tuple | None = None
         self._control = None  # the C loop's shared state while it runs
         self._block = None  # (its row buffer, row width, rows of the block already taken)
-        self._lock = threading.Lock()
+        self._lock = threading.RLock()  # the C loop's rows, taken by the loop or by a watchdog's deliver()
         self.result: Result | None = None
         self._stop: list[str] = []
         self._pending: list[tuple] = []
@@ -348,9 +349,9 @@ class Master:
         slots = [0.0] * self._slot_count
         record = self._record_slots
         whole_row = record == list(range(self._slot_count))
-        pending = self._pending
         stop = self._stop
         watch = self.watch_steps
+        lock = self._lock if watch else contextlib.nullcontext()  # a watchdog's deliver() may take the list meanwhile
         finite = plan.finite
         monotonic = time.monotonic
         for k in range(n + 1):
@@ -375,10 +376,11 @@ class Master:
                     status = f(c, vrs, m, values)
                     if status > Status.WARNING:
                         self._failed(op.comp, f"fmi2Set{op.type}", status, t)
-            pending.append((t, *slots) if whole_row else (t, *[slots[i] for i in record]))  # tuples of floats: untracked by the GC
-            if len(pending) >= BLOCK:
+            row = (t, *slots) if whole_row else (t, *[slots[i] for i in record])  # tuples of floats: untracked by the GC
+            with lock:
+                self._pending.append(row)  # read anew at every row: deliver() hands over the list and starts another
+            if len(self._pending) >= BLOCK:
                 self.deliver()
-                pending = self._pending
             if stop:
                 result.stopped = f"{stop[0]} at t = {t:.9g} s, after recording it"
                 result.stop_requested = True
