@@ -3,7 +3,8 @@
 
     python -m cosim.toolchain.docs [README.md]     # build the FMUs, rewrite the tables
 
-The first controller is listed whole; the others list what differs from it.
+The plant and the first controller are listed whole; the other controllers list the variables
+that not all three controllers share.
 """
 from __future__ import annotations
 
