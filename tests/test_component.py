@@ -1,8 +1,6 @@
 """One FMU instance as the master sees it, in-process: what it learns from the model description,
 how every kind of failure is named (instance, FMI function, time, status, the FMU's own words),
 and what the standard still allows after each failure when the instance is freed."""
-from pathlib import Path
-
 import pytest
 from fmpy import read_model_description
 

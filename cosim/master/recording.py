@@ -6,8 +6,13 @@ file: a reader never sees half a file, and an interrupted run still leaves every
 """
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 from .files import AtomicFile
 from .execution import Observer
+
+if TYPE_CHECKING:  # imported where it is used: a run without a CSV never needs decimal
+    from decimal import Decimal
 
 
 def grid_time(start: Decimal, step: Decimal, k: int) -> str:
