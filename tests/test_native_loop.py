@@ -178,3 +178,16 @@ def test_the_native_cache_is_under_xdg_cache_home_or_the_home_folders_cache(tmp_
     monkeypatch.delenv("XDG_CACHE_HOME")
     monkeypatch.setenv("HOME", str(tmp_path / "home"))
     assert native._cache() == tmp_path / "home" / ".cache" / "apidsm-cosim" / "native"
+
+
+def test_another_compiler_gets_a_build_of_its_own(tmp_path, monkeypatch):
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
+    monkeypatch.setattr(native, "_loaded", None)
+    assert native.library()[0] is not None
+    wrapper = tmp_path / "my-cc"
+    wrapper.write_text('#!/bin/sh\nexec cc "$@"\n')
+    wrapper.chmod(0o755)
+    monkeypatch.setenv("CC", str(wrapper))
+    monkeypatch.setattr(native, "_loaded", None)
+    assert native.library()[0] is not None
+    assert len(list((tmp_path / "cache" / "apidsm-cosim" / "native").glob("loop-*.so"))) == 2
