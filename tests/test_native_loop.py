@@ -172,14 +172,6 @@ def test_without_a_working_compiler_the_reason_is_named(cc, words, tmp_path, mon
     assert native.library() == (None, words)
 
 
-def test_the_native_cache_is_under_xdg_cache_home_or_the_home_folders_cache(tmp_path, monkeypatch):
-    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "x"))
-    assert native._cache() == tmp_path / "x" / "apidsm-cosim" / "native"
-    monkeypatch.delenv("XDG_CACHE_HOME")
-    monkeypatch.setenv("HOME", str(tmp_path / "home"))
-    assert native._cache() == tmp_path / "home" / ".cache" / "apidsm-cosim" / "native"
-
-
 def test_another_compiler_gets_a_build_of_its_own(tmp_path, monkeypatch):
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
     monkeypatch.setattr(native, "_loaded", None)

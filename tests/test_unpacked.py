@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from cosim.master import archive, unpacked
+from cosim.master import archive, native, unpacked
 from cosim.master.component import Component
 from cosim.master.errors import ConfigurationError
 from fmi_helpers import edited_fmu
@@ -148,7 +148,7 @@ def test_fmpys_reading_of_the_model_description_is_kept_and_a_damaged_one_read_a
 def test_the_digest_is_blake2b_of_the_bytes():
     import hashlib
 
-    from cosim.master.digest import digest
+    from cosim.master.usercache import digest
 
     assert digest(b"abc").hexdigest() == hashlib.blake2b(b"abc", digest_size=16).hexdigest()
     h = digest()
@@ -216,9 +216,14 @@ def test_pruning_removes_old_partial_folders_and_ignores_incomplete_ones(toy_fmu
     assert len([n for n in names if not n.startswith(".") and n != "no-marker"]) == 1
 
 
-def test_the_cache_is_under_xdg_cache_home_or_the_home_folders_cache(tmp_path, monkeypatch):
+@pytest.mark.parametrize("user, folder", [("unpacked", "unpacked"), ("native", "native"), ("fmus", "")])
+def test_every_cache_is_under_xdg_cache_home_or_the_home_folders_cache(user, folder, tmp_path, monkeypatch):
+    """The extracted FMUs, the C loop and the command line's FMUs: one rule for where they go."""
+    from cosim.toolchain import cache
+
+    where = {"unpacked": unpacked.cache_root, "native": lambda: native._cache_folders()[0], "fmus": cache.cache_root}[user]
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "x"))
-    assert unpacked.cache_root() == tmp_path / "x" / "apidsm-cosim" / "unpacked"
+    assert where() == tmp_path / "x" / "apidsm-cosim" / folder
     monkeypatch.delenv("XDG_CACHE_HOME")
     monkeypatch.setenv("HOME", str(tmp_path / "home"))
-    assert unpacked.cache_root() == tmp_path / "home" / ".cache" / "apidsm-cosim" / "unpacked"
+    assert where() == tmp_path / "home" / ".cache" / "apidsm-cosim" / folder

@@ -21,7 +21,7 @@ import time
 from pathlib import Path
 
 from .archive import extract_archive, parse_xml
-from .digest import digest
+from . import usercache
 
 KEEP = 32  # cached extractions kept, the most recently used
 MARKER = ".complete"
@@ -29,12 +29,11 @@ _VERSION = b"1"  # of the extraction rule: a change gives every FMU a new folder
 
 
 def cache_root() -> Path:
-    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
-    return Path(base) / "apidsm-cosim" / "unpacked"
+    return usercache.root() / "unpacked"
 
 
 def _digest(path: Path, rule: str) -> str:
-    h = digest(_VERSION + b"\0" + rule.encode() + b"\0")
+    h = usercache.digest(_VERSION + b"\0" + rule.encode() + b"\0")
     with open(path, "rb") as f:
         for chunk in iter(lambda: f.read(1 << 20), b""):
             h.update(chunk)

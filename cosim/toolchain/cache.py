@@ -9,22 +9,21 @@ import os
 import sys
 from pathlib import Path
 
-from ..master.digest import digest
+from ..master import usercache
 
 ROOT = Path(__file__).resolve().parents[2]
 INPUTS = ("fmu_src", "fmu_glue", "plant_fmu", "controller_fmu", "cosim/toolchain", "cosim/paper/fmus.py")
 
 
 def cache_root() -> Path:
-    """$XDG_CACHE_HOME/apidsm-cosim, else ~/.cache/apidsm-cosim."""
-    base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
-    return Path(base) / "apidsm-cosim"
+    """$XDG_CACHE_HOME/apidsm-cosim, else ~/.cache/apidsm-cosim (cosim.master.usercache)."""
+    return usercache.root()
 
 
 def build_digest() -> str:
     """A digest of everything that goes into a build: our sources, the Python version and
     pythonfmu's own files (read, not imported: this runs at every start of the command line)."""
-    h = digest(sys.version.encode())
+    h = usercache.digest(sys.version.encode())
     pythonfmu = importlib.util.find_spec("pythonfmu")
     if pythonfmu is not None and pythonfmu.origin:
         for name in ("_version.py", "fmi2slave.py", "builder.py"):

@@ -12,7 +12,7 @@ import ctypes
 import os
 from pathlib import Path
 
-from ..digest import digest
+from .. import usercache
 
 SOURCE = Path(__file__).with_name("loop.c")
 FLAGS = ("-O2", "-std=c99", "-ffp-contract=off", "-shared", "-fPIC")
@@ -43,11 +43,6 @@ class Control(ctypes.Structure):
 _loaded: tuple | None = None
 
 
-def _cache() -> Path:
-    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
-    return Path(base) / "apidsm-cosim" / "native"
-
-
 def _build(compiler: list[str], target: Path) -> str:
     """Compile loop.c into ``target``; "" or the compiler's complaint."""
     import subprocess
@@ -68,6 +63,13 @@ def _build(compiler: list[str], target: Path) -> str:
             os.unlink(partial)
 
 
+def _cache_folders() -> tuple[Path, Path]:
+    """Where the build goes: the per-user cache, else a temporary folder of this user's."""
+    import tempfile
+
+    return usercache.root() / "native", Path(tempfile.gettempdir()) / f"cosim-native-{os.getuid()}"
+
+
 def library():
     """(the loaded library or None, why not) - built and loaded once per process."""
     global _loaded
@@ -79,14 +81,13 @@ def library():
 def _load():
     import shlex
     import shutil
-    import tempfile
 
     compiler = shlex.split(os.environ.get("CC", "cc"))
     if not compiler or not shutil.which(compiler[0]):
         return None, f"no C compiler {compiler[0] if compiler else ''!r} found (set CC)"
-    key = digest(SOURCE.read_bytes() + repr((compiler, FLAGS, os.uname().machine)).encode()).hexdigest()
+    key = usercache.digest(SOURCE.read_bytes() + repr((compiler, FLAGS, os.uname().machine)).encode()).hexdigest()
     problem = ""
-    for folder in (_cache(), Path(tempfile.gettempdir()) / f"cosim-native-{os.getuid()}"):
+    for folder in _cache_folders():
         target = folder / f"loop-{key}.so"
         try:
             if not target.is_file():
