@@ -47,10 +47,13 @@ class Variable:
     dependencies: tuple[str, ...] | None  # None: depends on every input (attribute absent)
 
 
+NEEDED = ("modelDescription.xml", "resources/", f"binaries/{fmpy.platform}/")
+"""What an importer on this platform uses of an FMU: its description, its resources and its
+binaries for this platform (not the other platforms', the documentation or the sources)."""
+
+
 def _needed(name: str) -> bool:
-    """What an importer on this platform uses of an FMU: its description, its resources and its
-    binaries for this platform (not the other platforms', the documentation or the sources)."""
-    return name == "modelDescription.xml" or name.startswith(("resources/", f"binaries/{fmpy.platform}/"))
+    return name == NEEDED[0] or name.startswith(NEEDED[1:])
 
 
 _IN_USE: set[str] = set()  # cached extraction folders a live Component of this process uses
@@ -83,8 +86,7 @@ class Component:
         if not Path(self.path).is_file():
             raise ConfigurationError(f"instance {instance!r}: FMU {self.path!r} does not exist")
         try:
-            cached = unpack(self.path, f"modelDescription.xml, resources/, binaries/{fmpy.platform}/", _needed,
-                            "modelDescription.xml")
+            cached = unpack(self.path, ", ".join(NEEDED), _needed, "modelDescription.xml")
             if cached is not None and str(cached) not in _IN_USE:  # its XML was checked when it was extracted
                 self.unzip_dir, self._claimed = str(cached), True
                 _IN_USE.add(self.unzip_dir)
