@@ -110,15 +110,13 @@ class ControllerSlave(Slave):
         self._z = self._law.initial_state()
         self._bind_reference()
 
-    def _bind_reference(self) -> None:
-        """The reference the hot path reads, chosen once: external_reference is fixed from
-        initialization on."""
-        self._reference_at = self._inputs_reference if self.values["external_reference"] else paper_reference
+    def _reference_source(self):
+        """The reference function external_reference chooses: the inputs, or the paper's q_ref(t)."""
+        return self._inputs_reference if self.values["external_reference"] else paper_reference
 
-    def _reference(self, t: float) -> Reference:
-        if not self.values["external_reference"]:
-            return paper_reference(t)
-        return self._inputs_reference(t)
+    def _bind_reference(self) -> None:
+        """The hot path's reference, chosen once: external_reference is fixed from initialization on."""
+        self._reference_at = self._reference_source()
 
     def _inputs_reference(self, t: float) -> Reference:
         v = self.value
@@ -132,7 +130,7 @@ class ControllerSlave(Slave):
         q, qdot = (reals[q1], reals[q2]), (reals[qd1], reals[qd2])
         if self.initializing:
             law = self._build_law()
-            z, reference = law.initial_state(), self._reference(self._time)
+            z, reference = law.initial_state(), self._reference_source()(self._time)
         else:
             law, z, reference = self._law, self._z, self._reference_at(self._time)
         try:
