@@ -43,6 +43,31 @@ def toy_fmus(tmp_path_factory):
     return {name: build_script(here / f"{name}.py", out, shim, canGetAndSetFMUstate=True) for name in names}
 
 
+@pytest.fixture(scope="session")
+def host(tmp_path_factory):
+    """tests/native/fmi_host.c compiled: a native host of one FMU."""
+    from native_hosts import compile_host
+
+    return compile_host(tmp_path_factory.mktemp("native"), "fmi_host")
+
+
+@pytest.fixture(scope="session")
+def loop_host(tmp_path_factory):
+    """tests/native/loop_host.c compiled: a native host of a plant and a controller in one process."""
+    from native_hosts import compile_host
+
+    return compile_host(tmp_path_factory.mktemp("native"), "loop_host")
+
+
+@pytest.fixture(scope="session")
+def self_contained_fmus(tmp_path_factory):
+    """All four FMUs, self-contained (cosim build --self-contained), built once per session."""
+    if PREBUILT and Path(PREBUILT, "self-contained").is_dir():
+        return {path.stem: path for path in sorted(Path(PREBUILT, "self-contained").glob("*.fmu"))}
+    out = tmp_path_factory.mktemp("self-contained")
+    return {path.stem: path for path in build_all(out, self_contained=True)}
+
+
 @pytest.fixture
 def new_instance():
     """Makes fmi_helpers.Instance objects and frees every one at teardown, whatever the outcome."""

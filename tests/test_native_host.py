@@ -4,77 +4,21 @@ as a user starts a tool: under ``env -i``, nothing set.  The FMUs bring their ow
 (status_shim.c) and give FMPy's numbers to the bit: one FMU alone, and a plant with a controller
 in one process, freed in either order, terminated or not, two instances of each at once, stepped
 from the thread that instantiated them or another.  Where no fitting libpython is to be found the
-failure is a clear fmi2Instantiate error.  And a Python host made of the standard library alone,
+failure is a clear fmi2Instantiate error; a libpython of another version (3.10 or newer) serves
+as well (tests/test_other_machines.py imitates machines that have only such one, or none).  And a Python host made of the standard library alone,
 in the base interpreter without site-packages, gets the same numbers too."""
 import os
-import shlex
-import shutil
-import subprocess
 import sys
 from pathlib import Path
 
 import pytest
-from fmpy import extract, read_model_description
 
+import machines
 from cosim.toolchain.hostenv import native_environment
-from cosim.toolchain.shim import LIBPYTHON_VARIABLE, _fmi_headers
-from fmi_helpers import Instance
+from cosim.toolchain.shim import LIBPYTHON_VARIABLE
+from native_hosts import NOTHING_SET, STEPS, fmpy_loop, fmpy_run, native_loop, native_run
 
 pytestmark = pytest.mark.skipif(not sys.platform.startswith("linux"), reason="the host is written for Linux (dlopen, linux64)")
-STEPS, STEP = 300, 1e-3
-
-
-NOTHING_SET: dict[str, str] = {}  # the environment of `env -i`
-
-
-def compile_host(folder: Path, name: str) -> Path:
-    compiler = shlex.split(os.environ.get("CC", "cc"))
-    assert shutil.which(compiler[0]), "a C compiler is needed (set CC)"
-    exe = folder / name
-    source = Path(__file__).parent / "native" / f"{name}.c"
-    subprocess.run([*compiler, "-O2", "-Wall", "-Werror", "-I", str(_fmi_headers()), str(source), "-o", str(exe), "-ldl", "-lpthread"],
-                   check=True)
-    return exe
-
-
-@pytest.fixture(scope="module")
-def host(tmp_path_factory):
-    return compile_host(tmp_path_factory.mktemp("native"), "fmi_host")
-
-
-@pytest.fixture(scope="module")
-def loop_host(tmp_path_factory):
-    return compile_host(tmp_path_factory.mktemp("native"), "loop_host")
-
-
-def native_run(host, fmu, parameters, inputs, outputs, env):
-    md = read_model_description(str(fmu))
-    vr = {v.name: v.valueReference for v in md.modelVariables}
-    args = [f"p:{vr[k]}={v!r}" for k, v in parameters.items()] + [f"i:{vr[k]}={v!r}" for k, v in inputs.items()]
-    args += [f"o:{vr[k]}" for k in outputs]
-    unzip = extract(str(fmu))
-    try:
-        command = [str(host)] if isinstance(host, (str, Path)) else list(host)
-        done = subprocess.run([*command, unzip, md.coSimulation.modelIdentifier, md.guid, str(STEPS), repr(STEP), *args],
-                              capture_output=True, text=True, env=env, timeout=120, cwd=unzip)  # away from the project
-    finally:
-        shutil.rmtree(unzip, ignore_errors=True)
-    return done
-
-
-def fmpy_run(fmu, parameters, inputs, outputs):
-    inst = Instance(fmu, "fmpy").initialize(parameters)
-    rows = []
-    try:
-        for k in range(STEPS + 1):
-            t = k * STEP
-            inst.set_reals(list(inputs), list(inputs.values()))
-            rows.append([t, *inst.get(outputs)])
-            if k < STEPS:
-                inst.fmu.doStep(t, STEP)
-    finally:
-        inst.free()
-    return rows
 
 
 CASES = {
@@ -115,69 +59,29 @@ def test_a_bare_interpreter_without_this_project_or_fmpy_runs_the_fmu_and_gets_f
 
 
 @pytest.mark.parametrize("override", ["/nonexistent/libpython3.so", "/lib/x86_64-linux-gnu/libc.so.6"])
-def test_without_a_fitting_libpython_instantiate_fails_with_a_message_naming_what_it_tried(host, fmus, override):
+def test_an_override_that_names_no_libpython_fails_instantiate_with_a_message_naming_it(host, fmus, override):
     done = native_run(host, fmus["TwoLinkArm"], {}, {}, ["q[1]"], {LIBPYTHON_VARIABLE: override})
     assert done.returncode == 2, done.stderr  # the host's own "bad status" exit: no crash
     assert "fmi2Instantiate returned NULL" in done.stderr
-    version = f"{sys.version_info.major}.{sys.version_info.minor}"
     message = next(line for line in done.stderr.splitlines() if "libpython" in line)
-    assert override in message and f"Python {version}" in message and LIBPYTHON_VARIABLE in message
+    assert f"{LIBPYTHON_VARIABLE} names {override} ({'not found' if 'nonexistent' in override else 'not a libpython'})" in message
+    assert "CPython 3.10 or newer" in message
 
 
-def test_a_libpython_of_another_version_is_refused_by_name(host, fmus, tmp_path):
-    """A libpython that loads but is not the version the FMU was built for is named with its version."""
-    others = [p for p in Path("/usr/lib/x86_64-linux-gnu").glob("libpython3.*.so.1.0")
-              if not p.name.startswith(f"libpython{sys.version_info.major}.{sys.version_info.minor}.")]
-    if not others:
-        pytest.skip("no libpython of another version on this machine")
-    done = native_run(host, fmus["TwoLinkArm"], {}, {}, ["q[1]"], {LIBPYTHON_VARIABLE: str(others[0])})
+def test_an_override_naming_a_libpython_older_than_3_10_is_refused_with_its_version(host, fmus):
+    old = machines.require("3.9")["3.9"] / "lib" / "libpython3.9.so.1.0"
+    done = native_run(host, fmus["TwoLinkArm"], {}, {}, ["q[1]"], {LIBPYTHON_VARIABLE: str(old)})
     assert done.returncode == 2
-    assert f"{others[0]} (Python 3." in done.stderr
+    assert f"{old} (Python 3.9." in done.stderr and "older than 3.10" in done.stderr
 
 
-PLANT_OUT = ("q[1]", "q[2]", "qdot[1]", "qdot[2]")
-TORQUE = ("tau[1]", "tau[2]")
-LOOP_STEPS = 2500  # through the payload pick-up at 2 s
-
-
-def fmpy_loop(plant_fmu, ctrl_fmu):
-    """The reference: the same calls in the same order through FMPy in this process."""
-    plant, ctrl = Instance(plant_fmu, "plant").initialize(), Instance(ctrl_fmu, "controller").initialize()
-    rows = []
-    try:
-        for k in range(LOOP_STEPS + 1):
-            t = k * STEP
-            ctrl.set_reals(PLANT_OUT, plant.get(PLANT_OUT))
-            plant.set_reals(TORQUE, ctrl.get(TORQUE))
-            rows.append([t, *plant.get(PLANT_OUT), *ctrl.get(TORQUE)])
-            if k < LOOP_STEPS:
-                plant.fmu.doStep(t, STEP)
-                ctrl.fmu.doStep(t, STEP)
-    finally:
-        plant.free()
-        ctrl.free()
-    return rows
-
-
-def native_loop(loop_host, plant_fmu, ctrl_fmu, free="plant-first", loops=1, thread="main", terminate="terminate", env=None):
-    """Run the closed loop in the C host; returns (rows of each loop, completed process)."""
-    mds = [read_model_description(str(f)) for f in (plant_fmu, ctrl_fmu)]
-    pvr, cvr = ({v.name: v.valueReference for v in md.modelVariables} for md in mds)
-    args = [f"pc:{pvr[n]}={cvr[n]}" for n in PLANT_OUT] + [f"cp:{cvr[n]}={pvr[n]}" for n in TORQUE]
-    args += [f"po:{pvr[n]}" for n in PLANT_OUT] + [f"co:{cvr[n]}" for n in TORQUE]
-    dirs = [extract(str(f)) for f in (plant_fmu, ctrl_fmu)]
-    try:
-        ids = [(d, md.coSimulation.modelIdentifier, md.guid) for d, md in zip(dirs, mds)]
-        done = subprocess.run([str(loop_host), *ids[0], *ids[1], str(LOOP_STEPS), repr(STEP), free, str(loops), thread, terminate, *args],
-                              capture_output=True, text=True, env=NOTHING_SET if env is None else env, timeout=300, cwd=dirs[0])
-    finally:
-        for d in dirs:
-            shutil.rmtree(d, ignore_errors=True)
-    rows = [[] for _ in range(loops)]
-    for line in done.stdout.splitlines():
-        loop, *values = line.split()
-        rows[int(loop)].append([float(x) for x in values])
-    return rows, done
+@pytest.mark.parametrize("minor", ["3.10", "3.12", "3.13"])
+def test_an_override_naming_a_libpython_of_another_version_runs_the_fmu_with_fmpys_numbers(host, fmus, minor):
+    library = machines.require(minor)[minor] / "lib" / f"libpython{minor}.so.1.0"
+    parameters, inputs, outputs = CASES["APIDSMController"]
+    done = native_run(host, fmus["APIDSMController"], parameters, inputs, outputs, {LIBPYTHON_VARIABLE: str(library)})
+    assert done.returncode == 0, done.stderr
+    assert [[float(x) for x in line.split()] for line in done.stdout.splitlines()] == fmpy_run(fmus["APIDSMController"], parameters, inputs, outputs)
 
 
 @pytest.fixture(scope="module")

@@ -1,17 +1,19 @@
 """`cosim build`: our four FMUs into a folder."""
 from __future__ import annotations
 
+from .common import _self_contained
 
 
 def register(sub) -> None:
     p = sub.add_parser("build", help="build TwoLinkArm.fmu and one controller FMU per law")
     p.add_argument("--out", default="dist", help="output folder (default dist/)")
+    _self_contained(p)
     p.set_defaults(execute=cmd_build)
 
 
-def cmd_build(out: str) -> int:
+def cmd_build(out: str, self_contained: bool) -> int:
     from ..toolchain.build import build_all
 
-    for path in build_all(out):
+    for path in build_all(out, self_contained=self_contained):
         print(path)
     return 0

@@ -56,16 +56,16 @@ def _parse_set(items: list[str]) -> dict:
     return overrides
 
 
-def _ensure_fmus(fmu_dir: str | None) -> list[Path]:
+def _ensure_fmus(fmu_dir: str | None, self_contained: bool = False) -> list[Path]:
     from ..toolchain.cache import ensure_fmus
 
-    return ensure_fmus(fmu_dir)
+    return ensure_fmus(fmu_dir, self_contained)
 
 
-def _paper_system(controller: str, fmu_dir: str):
+def _paper_system(controller: str, fmu_dir: str, self_contained: bool = False):
     from ..paper.system import paper_system
 
-    return paper_system(controller, _ensure_fmus(fmu_dir)[0].parent)
+    return paper_system(controller, _ensure_fmus(fmu_dir, self_contained)[0].parent)
 
 
 def _configure(system, stop_time, step, set_):
@@ -171,6 +171,12 @@ def _step_timeout(p) -> None:
 def _fmu_dir(p) -> None:
     p.add_argument("--fmu-dir", metavar="DIR", help="where our FMUs are: an existing folder, where they are built if missing "
                    "(default: built once per source version into the per-user cache, $XDG_CACHE_HOME or ~/.cache, /apidsm-cosim/)")
+
+
+def _self_contained(p) -> None:
+    p.add_argument("--self-contained", action="store_true",
+                   help="FMUs that carry their own Python (the build's libpython and the standard-library modules they "
+                        "import), for machines with no CPython 3.10+; Linux x86_64")
 
 
 def _counted(n: int, noun: str) -> str:

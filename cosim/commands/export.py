@@ -2,7 +2,7 @@
 from __future__ import annotations
 
 from ..master.files import check_writable
-from .common import CONTROLLERS, _configure, _fmu_dir, _overrides, _paper_system, _time_grid
+from .common import CONTROLLERS, _configure, _fmu_dir, _overrides, _paper_system, _self_contained, _time_grid
 
 
 def register(sub) -> None:
@@ -12,15 +12,17 @@ def register(sub) -> None:
     _time_grid(p)
     _overrides(p)
     _fmu_dir(p)
+    _self_contained(p)
     p.set_defaults(execute=cmd_export)
 
 
-def cmd_export(controller: str, out: str, stop_time: float | None, step: float | None, set_: list[str], fmu_dir: str) -> int:
+def cmd_export(controller: str, out: str, stop_time: float | None, step: float | None, set_: list[str], fmu_dir: str,
+               self_contained: bool) -> int:
     from ..master.execution import Master
     from ..master.ssp import write_ssp
 
     out_path = check_writable(out, "--out")
-    system = _configure(_paper_system(controller, fmu_dir), stop_time, step, set_)
+    system = _configure(_paper_system(controller, fmu_dir, self_contained), stop_time, step, set_)
     with Master(system) as master:  # what a run checks before its first step, the FMUs' own checks included
         master.initialize()
     print(write_ssp(system, out_path, name=f"paper_{controller}"))

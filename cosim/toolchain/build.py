@@ -32,8 +32,24 @@ def _slave_class(name: str):
     return module, getattr(module, name)
 
 
-def documentation(name: str) -> str:
-    """The HTML page of one FMU: its purpose, equations and variable table."""
+def requirements(self_contained: bool) -> str:
+    """What the FMU needs on the machine that runs it, as HTML."""
+    version = f"{sys.version_info.major}.{sys.version_info.minor}"
+    linux = ("nothing: it carries its own CPython " + version + " (in binaries/linux64/python/); in a Python host of "
+             "3.10 or newer it runs on the host's interpreter instead") if self_contained else (
+             "CPython 3.10 or newer with its shared library (libpython3.X.so.1.0) installed, CPython " + version +
+             " (the build's) preferred; nothing to set. In a Python host (FMPy, libcosimpy) it runs on the host's "
+             "interpreter, of 3.10 or newer. Where no CPython is installed, use a self-contained build "
+             "(cosim build --self-contained)")
+    return ("<h2>What it needs on the target machine</h2><ul>"
+            f"<li>Linux x86_64 (glibc): {html.escape(linux)}.</li>"
+            "<li>Windows x86_64: the binary is PythonFMU's, untested here: CPython " + version + " with the folder of its "
+            "python3X.dll on PATH and PYTHONHOME set.</li><li>Nothing else: the model, its glue and PythonFMU's Python part "
+            "travel inside the FMU; they import only the standard library.</li></ul>")
+
+
+def documentation(name: str, self_contained: bool = False) -> str:
+    """The HTML page of one FMU: its purpose, what it needs, its equations and variable table."""
     module, cls = _slave_class(name)
     equation_modules = [importlib.import_module(m) for m in SOURCES[name][1]]
     slave = cls(instance_name="documentation")
@@ -50,26 +66,31 @@ def documentation(name: str) -> str:
     pre = "".join(f"<pre>{html.escape(text.strip())}</pre>" for text in semantics + [m.__doc__ for m in equation_modules])
     return (
         f"<!DOCTYPE html><html><head><meta charset='utf-8'><title>{name}</title></head><body>"
-        f"<h1>{name}</h1><p>{html.escape(cls.description)}</p><h2>Semantics and equations</h2>{pre}"
+        f"<h1>{name}</h1><p>{html.escape(cls.description)}</p>{requirements(self_contained)}<h2>Semantics and equations</h2>{pre}"
         "<h2>Variables</h2><table border='1'><tr><th>name</th><th>causality</th><th>unit</th><th>start</th>"
         f"<th>description</th></tr>{''.join(rows)}</table></body></html>\n"
     )
 
 
 def _finish(fmu: Path, model_identifier: str, libraries: Libraries | None) -> None:
-    """Rewrite pythonfmu's archive: the bundled Python under names of its own (cosim.bundle),
-    and our Linux libraries (when there are) in place of pythonfmu's."""
+    """Rewrite pythonfmu's archive: the bundled Python under names of its own (bundle.py), our
+    Linux libraries (when there are) in place of pythonfmu's, and for a self-contained build the
+    Python it carries (selfcontained.py)."""
     with zipfile.ZipFile(fmu) as z:
         files = {item.filename: z.read(item) for item in z.infolist()}
     files = isolate(files, model_identifier)
     if libraries is not None:
         files = install(files, model_identifier, libraries)
+    if libraries is not None and libraries.self_contained:
+        from .selfcontained import python_entries
+
+        files.update(python_entries(files, model_identifier))
     with AtomicFile(fmu, binary=True) as partial, zipfile.ZipFile(partial.file, "w", zipfile.ZIP_DEFLATED) as z:
         for name, data in files.items():
             z.writestr(name, data)
 
 
-def build_script(script: Path, out_dir: Path, shim: Path | None, documentation_folder=None, **options) -> Path:
+def build_script(script: Path, out_dir: Path, shim: Libraries | None, documentation_folder=None, **options) -> Path:
     """Build the slave in ``script`` (its class named after the file) with fmu_src and fmu_glue
     bundled under names of its own; with ``shim``, its Linux library brings Python into native
     hosts and reports announced errors as fmi2Error."""
@@ -83,20 +104,25 @@ def build_script(script: Path, out_dir: Path, shim: Path | None, documentation_f
         documentation_folder=documentation_folder,
         **options,
     ))
-    _finish(path, script.stem, shim)
+    try:
+        _finish(path, script.stem, shim)
+    except BaseException:
+        path.unlink(missing_ok=True)  # pythonfmu's archive is not the FMU asked for
+        raise
     return path
 
 
-def build_fmu(name: str, out_dir: Path, shim: Path | None = None) -> Path:
+def build_fmu(name: str, out_dir: Path, shim: Libraries | None = None) -> Path:
     """Build one of our FMUs, with its documentation folder."""
     package, _ = SOURCES[name]
     with tempfile.TemporaryDirectory(prefix="cosim-doc-") as doc:
-        Path(doc, "index.html").write_text(documentation(name), encoding="utf-8")
+        Path(doc, "index.html").write_text(documentation(name, shim is not None and shim.self_contained), encoding="utf-8")
         return build_script(_ROOT / package / f"{name}.py", out_dir, shim, doc, canGetAndSetFMUstate=True)
 
 
-def build_all(out_dir: str | Path = "dist", names=ALL) -> list[Path]:
-    """Build the named FMUs (default: all four) into ``out_dir``.
+def build_all(out_dir: str | Path = "dist", names=ALL, self_contained: bool = False) -> list[Path]:
+    """Build the named FMUs (default: all four) into ``out_dir``; ``self_contained``: each
+    carries the Python it runs in (Linux only).
 
     Without a C compiler (or off Linux) the FMUs keep pythonfmu's library as it is, which reports
     refused input as fmi2Fatal; a warning says so."""
@@ -108,7 +134,9 @@ def build_all(out_dir: str | Path = "dist", names=ALL) -> list[Path]:
     if str(_ROOT) not in sys.path:
         sys.path.insert(0, str(_ROOT))
     with tempfile.TemporaryDirectory(prefix="cosim-shim-") as work:
-        shim, why_not = compile_shim(Path(work))
+        shim, why_not = compile_shim(Path(work), self_contained)
+        if shim is None and self_contained:
+            raise UsageError(f"cannot build self-contained FMUs: {why_not}")
         if shim is None:
             print(f"cosim build: warning: {why_not}; the FMUs will report refused input as fmi2Fatal", file=sys.stderr)
         return [build_fmu(name, out_dir, shim) for name in names]

@@ -57,7 +57,7 @@ def _rewrite(source: bytes, package: str, where: str) -> bytes:
     return text
 
 
-def _bytecode(entries: dict[str, bytes]) -> dict[str, bytes]:
+def bytecode(entries: dict[str, bytes]) -> dict[str, bytes]:
     """{__pycache__ entry: unchecked-hash pyc} for every .py entry, compiled by this Python."""
     pycs = {}
     with tempfile.TemporaryDirectory(prefix="cosim-pyc-") as work:
@@ -97,5 +97,5 @@ def isolate(files: dict[str, bytes], model_identifier: str) -> dict[str, bytes]:
             name = "/".join(["resources", package, *parts[1:]])
         out[name] = data
     out[f"resources/{package}/__init__.py"] = b'"""The Python this FMU bundles, under a name of its own."""\n'
-    out.update(_bytecode({n: d for n, d in out.items() if n.startswith("resources/")}))
+    out.update(bytecode({n: d for n, d in out.items() if n.startswith("resources/")}))
     return out

@@ -39,20 +39,21 @@ def build_digest() -> str:
     return h.hexdigest()[:16]
 
 
-def fmu_cache() -> Path:
-    """The cached FMUs' folder for the sources as they are now."""
-    return cache_root() / f"fmus-{build_digest()}"
+def fmu_cache(self_contained: bool = False) -> Path:
+    """The cached FMUs' folder for the sources as they are now (self-contained ones apart)."""
+    return cache_root() / f"fmus-{build_digest()}{'-self-contained' if self_contained else ''}"
 
 
-def ensure_fmus(fmu_dir: str | os.PathLike | None = None) -> list[Path]:
+def ensure_fmus(fmu_dir: str | os.PathLike | None = None, self_contained: bool = False) -> list[Path]:
     """Our four FMUs: in ``fmu_dir`` (an existing folder; built there if any is missing), or by
     default in the per-user cache (built there once for the sources as they are).  Building is
-    said on stderr."""
+    said on stderr; ``self_contained`` is the kind built (FMUs already in ``fmu_dir`` are used
+    whatever their kind)."""
     from ..master.errors import UsageError
     from ..paper.fmus import ALL
 
     if fmu_dir is None:
-        folder = fmu_cache()
+        folder = fmu_cache(self_contained)
     else:
         folder = Path(fmu_dir).expanduser().absolute()
         if not folder.is_dir():
@@ -61,7 +62,7 @@ def ensure_fmus(fmu_dir: str | os.PathLike | None = None) -> list[Path]:
     if not all(p.exists() for p in paths):
         from .build import build_all  # only when building: it imports the models and pythonfmu's builder
 
-        print(f"building the FMUs into {folder}/", file=sys.stderr)
+        print(f"building the {'self-contained ' if self_contained else ''}FMUs into {folder}/", file=sys.stderr)
         folder.mkdir(parents=True, exist_ok=True)
-        build_all(folder)
+        build_all(folder, self_contained=self_contained)
     return paths

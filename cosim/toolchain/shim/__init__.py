@@ -1,8 +1,9 @@
 """The FMUs' Linux libraries, compiled at build time, in place of pythonfmu's.
 
-``status_shim.c`` is the library the host loads: it brings the Python the FMU was built with
-into a native host that has none (recorded here: the libpython, its version and its home), keeps
-one interpreter and one thread state per host thread for the whole process, and reports refused
+``status_shim.c`` is the library the host loads: it brings a CPython 3.10 or newer into a native
+host that has none (the one a self-contained FMU carries, or the machine's, the build's version
+first; what it needs to know of the build is written here into ``python_build.h``), keeps one
+interpreter and one thread state per host thread for the whole process, and reports refused
 input as fmi2Error, not fmi2Fatal.  ``python_slave.c`` beside it runs the Python slave (what
 pythonfmu's library does, with a fast path for Real inputs and outputs); it is built with
 Python's stable ABI, against this interpreter's headers."""
@@ -20,15 +21,18 @@ from pathlib import Path
 FRONT_SOURCE = Path(__file__).with_name("status_shim.c")
 SLAVE_SOURCE = Path(__file__).with_name("python_slave.c")
 PLATFORM = "linux64"
-INNER_SUFFIX = ".python.so"  # must match INNER_SUFFIX in status_shim.c and OWN_SUFFIX in python_slave.c
+INNER_SUFFIX = ".python.so"  # the slave library's name: <modelIdentifier> + this
+BUNDLED_HOME = "python"  # a self-contained FMU's Python home, in binaries/linux64/
 
 
 @dataclass(frozen=True)
 class Libraries:
-    """The two compiled libraries: the one the host loads, and the slave library behind it."""
+    """The two compiled libraries: the one the host loads, and the slave library behind it;
+    ``self_contained``: the front library runs only the Python the FMU carries."""
 
     front: Path
     slave: Path
+    self_contained: bool = False
 
 
 def _fmi_headers() -> Path:
@@ -37,7 +41,7 @@ def _fmi_headers() -> Path:
     return Path(fmpy.__file__).parent / "c-code"
 
 
-LIBPYTHON_VARIABLE = "APIDSM_COSIM_LIBPYTHON"  # must match LIBPYTHON_VARIABLE in status_shim.c
+LIBPYTHON_VARIABLE = "APIDSM_COSIM_LIBPYTHON"  # the user's choice of libpython for the default FMUs
 
 
 def libpython() -> Path | None:
@@ -56,27 +60,41 @@ def _c_string(text: str) -> str:
     return '"' + text.replace("\\", "\\\\").replace('"', '\\"') + '"'
 
 
-def python_build_header() -> str:
-    """What the library records of the Python the FMUs are built with."""
+def bundled_library() -> str:
+    """Where a self-contained FMU carries its libpython, relative to binaries/linux64/."""
     lib = libpython()
-    version = f"{sys.version_info.major}.{sys.version_info.minor}"
-    return (f"#define PYTHON_VERSION {_c_string(version)}\n"
+    return f"{BUNDLED_HOME}/lib/{lib.name if lib else ''}"
+
+
+def python_build_header() -> str:
+    """What the libraries know of the build: the Python the FMUs are built with, the names the
+    Python side chooses, and the kinds of value reference of fmu_glue.slave."""
+    from fmu_glue import slave
+
+    lib = libpython()
+    kinds = ", ".join(f"{name} = {getattr(slave, name)}" for name in ("SLOW", "INPUT", "INPUT_NO_FEEDTHROUGH", "OUTPUT"))
+    return (f"#define PYTHON_MINOR {sys.version_info.minor}\n"
             f"#define PYTHON_LIBRARY {_c_string(str(lib) if lib else '')}\n"
-            f"#define PYTHON_HOME {_c_string(sys.base_prefix)}\n")
+            f"#define PYTHON_BUNDLED {_c_string(bundled_library())}\n"
+            f"#define PYTHON_BUNDLED_STDLIB {_c_string(BUNDLED_HOME + '/lib/python3.')}  /* + the minor version */\n"
+            f"#define LIBPYTHON_VARIABLE {_c_string(LIBPYTHON_VARIABLE)}\n"
+            f"#define INNER_SUFFIX {_c_string(INNER_SUFFIX)}\n"
+            f"enum {{ {kinds} }};  /* what a value reference is to the fast path */\n")
 
 
-def _compile(compiler: list[str], source: Path, library: Path, includes: list[Path], libraries: list[str]) -> str:
+def _compile(compiler: list[str], source: Path, library: Path, includes: list[Path], libraries: list[str], defines=()) -> str:
     """Compile one library; "" or the compiler's last line of complaint."""
-    command = [*compiler, "-shared", "-fPIC", "-O2", "-Wall", *(f"-I{i}" for i in includes), str(source), "-o", str(library),
-               *libraries]
+    command = [*compiler, "-shared", "-fPIC", "-O2", "-Wall", *(f"-D{d}" for d in defines), *(f"-I{i}" for i in includes),
+               str(source), "-o", str(library), *libraries]
     done = subprocess.run(command, capture_output=True, text=True)
     if done.returncode == 0:
         return ""
     return done.stderr.strip().splitlines()[-1] if done.stderr.strip() else f"exit code {done.returncode}"
 
 
-def compile_shim(out_dir: Path) -> tuple[Libraries | None, str]:
-    """Compile both libraries into ``out_dir``; returns (libraries, "") or (None, why not)."""
+def compile_shim(out_dir: Path, self_contained: bool = False) -> tuple[Libraries | None, str]:
+    """Compile both libraries into ``out_dir``; returns (libraries, "") or (None, why not).
+    ``self_contained``: the front library for FMUs that carry their own Python."""
     if not sys.platform.startswith("linux"):
         return None, f"the FMUs' own libraries are built for Linux only (this is {sys.platform})"
     compiler = shlex.split(os.environ.get("CC", "cc"))
@@ -87,12 +105,15 @@ def compile_shim(out_dir: Path) -> tuple[Libraries | None, str]:
     if not (python_headers / "Python.h").exists():
         return None, f"Python's C headers are not installed ({python_headers / 'Python.h'} is missing)"
     (out_dir / "python_build.h").write_text(python_build_header(), encoding="utf-8")
-    libraries = Libraries(out_dir / "status_shim.so", out_dir / "python_slave.so")
-    for source, library, includes, links in (
-        (FRONT_SOURCE, libraries.front, [out_dir, _fmi_headers()], ["-ldl", "-lpthread"]),
-        (SLAVE_SOURCE, libraries.slave, [python_headers, _fmi_headers()], ["-ldl"]),
+    if self_contained and libpython() is None:
+        return None, "this Python has no shared libpython to carry"
+    front = "status_shim_self_contained.so" if self_contained else "status_shim.so"
+    libraries = Libraries(out_dir / front, out_dir / "python_slave.so", self_contained)
+    for source, library, includes, links, defines in (
+        (FRONT_SOURCE, libraries.front, [out_dir, _fmi_headers()], ["-ldl", "-lpthread"], ["SELF_CONTAINED"] if self_contained else []),
+        (SLAVE_SOURCE, libraries.slave, [out_dir, python_headers, _fmi_headers()], ["-ldl"], []),
     ):
-        problem = _compile(compiler, source, library, includes, links)
+        problem = _compile(compiler, source, library, includes, links, defines)
         if problem:
             return None, f"compiling {source.name} failed: {problem}"
     return libraries, ""

@@ -36,15 +36,14 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
 
 #include "fmi2Functions.h"
-
-#define OWN_SUFFIX ".python.so"
+#include "python_build.h"  /* INNER_SUFFIX, the kinds of value reference (written by the build) */
 #ifndef PyBUF_WRITE
 #define PyBUF_WRITE 0x200  /* PyMemoryView_FromMemory's flag; in the limited API's headers from 3.11 on */
 #endif
 
-enum { SLOW = 0, INPUT = 1, INPUT_NO_FEEDTHROUGH = 2, OUTPUT = 3 };  /* must match fmu_glue.slave */
 
 typedef struct {
     PyObject *slave, *cls, *kwargs, *log_queue, *strings;
@@ -132,8 +131,8 @@ static char *own_model_identifier(void)
     if (!dladdr((void *)&own_model_identifier, &info) || !info.dli_fname) return NULL;
     const char *base = strrchr(info.dli_fname, '/');
     base = base ? base + 1 : info.dli_fname;
-    size_t n = strlen(base), suffix = strlen(OWN_SUFFIX);
-    if (n <= suffix || strcmp(base + n - suffix, OWN_SUFFIX) != 0) return NULL;
+    size_t n = strlen(base), suffix = strlen(INNER_SUFFIX);
+    if (n <= suffix || strcmp(base + n - suffix, INNER_SUFFIX) != 0) return NULL;
     char *model = malloc(n - suffix + 1);
     if (model) { memcpy(model, base, n - suffix); model[n - suffix] = '\0'; }
     return model;
@@ -180,6 +179,36 @@ static void detach(Instance *in)
     PyObject *r = PyObject_CallMethod(in->slave, "_fmi_detach", NULL);
     if (!r) PyErr_Clear();
     Py_XDECREF(r);
+}
+
+/* A self-contained FMU carries the standard-library modules its slave imports.  When the
+ * interpreter it runs in is of that version but was started by another FMU (of ours, carrying
+ * other modules, or a default one), its own folders go at the end of sys.path: the modules the
+ * interpreter has are its own, the ones it lacks come from this FMU.  1, or -1 on an error. */
+static int append_own_stdlib(PyObject *sys_path)
+{
+    Dl_info info;
+    if (!dladdr((void *)&append_own_stdlib, &info) || !info.dli_fname) return 1;
+    PyObject *version = PySys_GetObject("version_info");  /* borrowed */
+    PyObject *minor = version ? PySequence_GetItem(version, 1) : NULL;
+    long m = minor ? PyLong_AsLong(minor) : -1;
+    Py_XDECREF(minor);
+    if (m < 0) return -1;
+    const char *slash = strrchr(info.dli_fname, '/');
+    int n = slash ? (int)(slash - info.dli_fname) : 0;
+    static const char *const parts[] = {"", "/lib-dynload"};
+    for (size_t i = 0; i < sizeof parts / sizeof parts[0]; ++i) {
+        char path[4200];
+        struct stat st;
+        snprintf(path, sizeof path, "%.*s/" PYTHON_BUNDLED_STDLIB "%ld%s", n, info.dli_fname, m, parts[i]);
+        if (stat(path, &st) != 0) continue;
+        PyObject *entry = PyUnicode_FromString(path);
+        int present = entry ? PySequence_Contains(sys_path, entry) : -1;
+        if (present == 0) present = PyList_Append(sys_path, entry) == 0 ? 1 : -1;
+        Py_XDECREF(entry);
+        if (present < 0) return -1;
+    }
+    return 1;
 }
 
 /* Make the slave object from in->cls and in->kwargs and bind the fast path if it offers one. */
@@ -251,6 +280,7 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     if (sys_path && folder) {
         int present = PySequence_Contains(sys_path, folder);
         if (present == 0) present = PyList_Insert(sys_path, 0, folder) == 0 ? 1 : -1;
+        if (present == 1) present = append_own_stdlib(sys_path);
         PyObject *mod = present == 1 ? PyImport_ImportModule(module) : NULL;
         in->cls = mod ? PyObject_GetAttrString(mod, model) : NULL;
         Py_XDECREF(mod);

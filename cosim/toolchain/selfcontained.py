@@ -1,0 +1,113 @@
+"""A self-contained FMU's own Python: the build's libpython and the standard-library modules its
+slave imports, under ``binaries/linux64/python/`` (a Python home: ``lib/libpython3.X.so.1.0``,
+``lib/python3.X/``), so that the FMU runs where no CPython is installed.
+
+Which modules: the ones the slave imports, found by tracing them.  A child process of the base
+interpreter, started as the FMU's library starts its own (isolated, without site-packages),
+imports the slave module and takes one instance through every method the FMU's library calls
+(cosim/toolchain/shim/python_slave.c); every module in ``sys.modules`` then that has a file in
+the standard library goes in, extension modules included.  The ``encodings`` package goes in
+whole: which codec the interpreter needs at start-up depends on the host's locale.
+"""
+from __future__ import annotations
+
+import json
+import shutil
+import subprocess
+import sys
+import sysconfig
+import tempfile
+from pathlib import Path
+
+from .bundle import SLAVE_MODULE, bytecode
+from .hostenv import base_python
+from .shim import BUNDLED_HOME, PLATFORM, libpython
+
+TRACE = r'''
+import json, sys
+resources, module, model = sys.argv[1:4]
+sys.path.insert(0, resources)
+import importlib
+cls = getattr(importlib.import_module(module), model)
+slave = cls(instance_name="trace", resources=resources, visible=False)
+slave._get_log_queue()
+reals = memoryview(bytearray(8 * max(1, len(slave._fmi_layout())))) if hasattr(slave, "_fmi_layout") else None
+if reals is not None:
+    slave._fmi_attach(reals, memoryview(bytearray(1)))
+kinds = {"Real": "real", "Integer": "integer", "Boolean": "boolean", "String": "string"}
+by_type = {}
+for v in slave.vars.values():
+    by_type.setdefault(kinds[type(v).__name__], []).append(v.value_reference)
+slave.setup_experiment(0.0, None, None)
+slave.enter_initialization_mode()
+slave.exit_initialization_mode()
+for kind, vrs in by_type.items():
+    values = getattr(slave, "get_" + kind)(vrs)
+    getattr(slave, "set_" + kind)(vrs, values)
+if reals is not None:
+    slave._fmi_refresh()
+state = slave._get_fmu_state()
+for k in range(3):
+    slave.do_step(k * 1e-3, 1e-3)
+slave._set_fmu_state(cls._fmu_state_from_bytes(cls._fmu_state_to_bytes(state)))
+slave.set_real(by_type["real"][:1], [float("nan")])  # a refusal: the error path's imports
+slave.do_step(3e-3, 1e-3)
+slave.terminate()
+if reals is not None:
+    slave._fmi_detach()
+files = sorted({getattr(m, "__file__", None) or "" for m in list(sys.modules.values())} - {""})
+print(json.dumps(files))
+'''
+
+
+def stdlib_folder() -> Path:
+    return Path(sysconfig.get_paths()["stdlib"])
+
+
+def traced_files(files: dict[str, bytes], model: str) -> list[Path]:
+    """The standard library's files the slave of FMU ``model`` with entries ``files`` imports."""
+    with tempfile.TemporaryDirectory(prefix="cosim-trace-") as work:
+        for name, data in files.items():
+            if name.startswith("resources/") and "__pycache__" not in name:
+                target = Path(work, name)
+                target.parent.mkdir(parents=True, exist_ok=True)
+                target.write_bytes(data)
+        module = files[SLAVE_MODULE].decode().strip()
+        done = subprocess.run([base_python(), "-I", "-S", "-c", TRACE, str(Path(work, "resources")), module, model],
+                              capture_output=True, text=True)
+    if done.returncode != 0:
+        lines = done.stderr.strip().splitlines() or [f"exit code {done.returncode}"]
+        raise RuntimeError(f"tracing the imports of {model}'s slave failed: {lines[-1]}")
+    stdlib = stdlib_folder().resolve()
+    return [Path(f).resolve() for f in json.loads(done.stdout) if Path(f).resolve().is_relative_to(stdlib)]
+
+
+def _stripped(library: Path) -> bytes:
+    """The library without its symbol tables for debugging (a quarter of its size), when `strip`
+    is at hand; else as it is."""
+    strip = shutil.which("strip")
+    if strip is None:
+        return library.read_bytes()
+    with tempfile.TemporaryDirectory(prefix="cosim-strip-") as work:
+        out = Path(work) / library.name
+        if subprocess.run([strip, "--strip-unneeded", "-o", str(out), str(library)], capture_output=True).returncode != 0:
+            return library.read_bytes()
+        return out.read_bytes()
+
+
+def python_entries(files: dict[str, bytes], model: str) -> dict[str, bytes]:
+    """The archive entries of the Python the self-contained FMU ``model`` with entries ``files``
+    carries."""
+    lib = libpython()
+    if lib is None:
+        raise RuntimeError("this Python has no shared libpython to carry")
+    stdlib = stdlib_folder().resolve()
+    version = f"python{sys.version_info.major}.{sys.version_info.minor}"
+    home = f"binaries/{PLATFORM}/{BUNDLED_HOME}"
+    chosen = set(traced_files(files, model))
+    chosen |= {p.resolve() for p in (stdlib / "encodings").glob("*.py")}
+    chosen |= {stdlib / "os.py", stdlib / "LICENSE.txt"}  # the landmark of a Python home; the PSF license travels along
+    entries = {f"{home}/lib/{version}/{p.relative_to(stdlib).as_posix()}": p.read_bytes() for p in sorted(chosen) if p.exists()}
+    entries.update(bytecode({n: d for n, d in entries.items() if n.endswith(".py")}))
+    entries[f"{home}/lib/{lib.name}"] = _stripped(lib)
+    return entries
