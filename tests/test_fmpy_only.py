@@ -6,15 +6,17 @@ of its own, the second FMU of a pair ran the first one's copy of the shared pack
 with "No module named 'fmu_glue.controller'" once the first one's folder was gone.)
 """
 import json
+import os
 import shutil
 import subprocess
 import sys
-import venv
 from importlib.metadata import version
 from itertools import permutations
 from pathlib import Path
 
 import pytest
+
+import machines
 
 ROOT = Path(__file__).resolve().parents[1]
 STOP = 0.05
@@ -80,23 +82,35 @@ else:
 """
 
 
-@pytest.fixture(scope="session")
-def fmpy_venv(tmp_path_factory):
-    """A virtual environment with FMPy (this machine's version) and nothing of this project."""
-    folder = tmp_path_factory.mktemp("fmpy-only") / "venv"
-    venv.create(folder, with_pip=True)
+def clean_environment() -> dict[str, str]:
+    """This environment without what would point a venv's Python at this project's code."""
+    return {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "PYTHONHOME", "PYTHONSTARTUP", "VIRTUAL_ENV")}
+
+
+def make_fmpy_venv(folder: Path, base_python: str) -> Path:
+    """A virtual environment of ``base_python`` with FMPy (this machine's version) and nothing
+    of this project; its Python."""
+    env = clean_environment()
+    subprocess.run([base_python, "-m", "venv", str(folder)], check=True, env=env)
     python = folder / "bin" / "python"
-    done = subprocess.run([str(python), "-m", "pip", "install", "--quiet", f"fmpy=={version('fmpy')}"], capture_output=True, text=True)
+    done = subprocess.run([str(python), "-m", "pip", "install", "--quiet", f"fmpy=={version('fmpy')}"], capture_output=True, text=True, env=env)
     assert done.returncode == 0, done.stderr[-3000:]
     check = subprocess.run([str(python), "-c", "import importlib.util as u; print([m for m in ('cosim', 'fmu_src', 'fmu_glue', 'pythonfmu') if u.find_spec(m)])"],
-                           capture_output=True, text=True, cwd=folder)
+                           capture_output=True, text=True, cwd=folder, env=env)
     assert check.stdout.strip() == "[]", check  # nothing of ours, nor pythonfmu
     return python
 
 
+@pytest.fixture(scope="session")
+def fmpy_venv(tmp_path_factory):
+    """A virtual environment with FMPy and nothing of this project, of this Python."""
+    return make_fmpy_venv(tmp_path_factory.mktemp("fmpy-only") / "venv", getattr(sys, "_base_executable", sys.executable))
+
+
 def run(python, mode: str, paths, cwd) -> list:
     job = json.dumps({"mode": mode, "paths": [str(p) for p in paths], "inputs": INPUTS})
-    done = subprocess.run([str(python), "-c", HOST, repr(STOP), job], capture_output=True, text=True, cwd=cwd, timeout=600)
+    done = subprocess.run([str(python), "-c", HOST, repr(STOP), job], capture_output=True, text=True, cwd=cwd, timeout=600,
+                          env=clean_environment())
     assert done.returncode == 0, done.stderr[-3000:]
     return json.loads(done.stdout.splitlines()[-1])  # FMPy prints its warnings (unset inputs) before
 
@@ -150,3 +164,17 @@ def test_a_changed_build_beside_this_build_runs_its_own_code(fmpy_venv, fmus, al
     assert results == [alone["sequence", str(ours)], alone["sequence", str(changed_law)]] * 2
     together = run(fmpy_venv, "together", [changed_law, ours], tmp_path)
     assert together == [alone["together", str(p)] for p in (changed_law, ours)]
+
+
+@pytest.mark.parametrize("minor", ["3.10", "3.12", "3.13"])
+def test_fmpy_on_another_python_runs_our_default_and_self_contained_fmus_two_at_once_with_our_numbers(
+        fmus, self_contained_fmus, alone, minor, tmp_path):
+    """A notebook user's FMPy on CPython 3.10, 3.12 or 3.13: our FMUs run on that interpreter (the
+    default ones and the self-contained ones alike), plant and controller alive at once, and give
+    the numbers they give on this one."""
+    prefix = machines.require(minor)[minor]
+    python = make_fmpy_venv(tmp_path / "venv", str(prefix / "bin" / f"python{minor}"))
+    for chosen in (fmus, self_contained_fmus):
+        pair = [chosen["TwoLinkArm"], chosen["APIDSMController"]]
+        results = run(python, "together", pair, tmp_path)
+        assert results == [alone["together", str(fmus[n])] for n in ("TwoLinkArm", "APIDSMController")]
