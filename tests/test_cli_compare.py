@@ -80,7 +80,8 @@ def test_the_progress_bar_draws_on_a_terminal_only_and_clears_its_line():
 def test_host_env_prints_the_preload_and_checks_the_fmus_in_a_bare_interpreter(fmus, tmp_path, fmu_dir):
     done = cosim("host-env", "--fmu-dir", fmu_dir, cwd=tmp_path)
     assert done.returncode == 0, done.stdout + done.stderr
-    assert "export LD_PRELOAD=" in done.stdout and "libpython3" in done.stdout and "export PYTHONHOME=" in done.stdout
+    assert "export LD_PRELOAD=" in done.stdout and "libpython3" in done.stdout
+    assert "PYTHONHOME" not in done.stdout  # the interpreter our FMUs start reads none
     assert done.stdout.count(": ok") == 4 and "-I -S" in done.stdout
 
 

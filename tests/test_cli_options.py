@@ -72,7 +72,7 @@ def test_reference_with_one_controller_reports_that_one(tmp_path):
 def test_host_env_without_the_check_prints_the_environment_only(fmus, tmp_path):
     done = cosim("host-env", "--no-check", "--fmu-dir", str(tmp_path / "nothing-here"), cwd=tmp_path)
     assert done.returncode == 0, done.stderr
-    assert "PYTHONHOME=" in done.stdout and "check:" not in done.stdout
+    assert "LD_PRELOAD=" in done.stdout and "check:" not in done.stdout
     assert not (tmp_path / "nothing-here").exists()
 
 

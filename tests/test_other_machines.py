@@ -168,3 +168,41 @@ def test_a_self_contained_fmu_is_at_most_16_mb_and_carries_what_it_imports(self_
             assert stdlib + module in names, (name, module)
         assert any(n.startswith(stdlib + "lib-dynload/math.") for n in names)  # an extension module, traced
         assert not any(n.startswith(stdlib + m) for n in names for m in ("tkinter/", "unittest/", "asyncio/", "sqlite3/"))
+
+
+def host_env(*args, env=None):
+    import os
+    import subprocess
+
+    return subprocess.run([sys.executable, "-m", "cosim", "host-env", *map(str, args)], capture_output=True, text=True,
+                          env={**os.environ, **(env or {})}, timeout=300)
+
+
+def test_host_env_says_which_python_each_fmu_starts_in_a_native_host_here(fmus, self_contained_fmus):
+    from cosim.toolchain.shim import LIBPYTHON_VARIABLE, libpython
+
+    version = f"{sys.version_info.major}.{sys.version_info.minor}.{sys.version_info.micro}"
+    done = host_env(fmus["TwoLinkArm"], self_contained_fmus["TwoLinkArm"])
+    assert done.returncode == 0, done.stdout + done.stderr
+    default, carried = [line for line in done.stdout.splitlines() if "a native host here starts" in line]
+    assert f"CPython {version}, {libpython()}" in default
+    assert f"the FMU's own CPython {version} (python/lib/{libpython().name})" in carried
+    assert "need glibc 2." in default and "need glibc 2." in carried
+    assert done.stdout.count(": ok") == 2
+    other = machines.require("3.12")["3.12"] / "lib" / "libpython3.12.so.1.0"
+    done = host_env(fmus["TwoLinkArm"], env={LIBPYTHON_VARIABLE: str(other)})
+    assert "a native host here starts CPython 3.12." in done.stdout and str(other) in done.stdout
+    done = host_env(fmus["TwoLinkArm"], env={LIBPYTHON_VARIABLE: "/nonexistent/libpython3.12.so"})
+    assert done.returncode == 1
+    assert "a native host here gets: this FMU runs its model in CPython 3.10 or newer" in done.stdout
+
+
+def test_host_env_says_an_fmu_not_of_ours_is_not_ours(fmus):
+    from fmi_helpers import REFERENCE_FMUS
+
+    other = REFERENCE_FMUS / "Dahlquist.fmu"
+    if not other.exists():
+        pytest.skip(f"the Reference FMUs are not here ({other})")
+    done = host_env(other)
+    assert done.returncode == 0, done.stdout + done.stderr
+    assert "Dahlquist.fmu: not built by this project" in done.stdout and "check: Dahlquist" not in done.stdout

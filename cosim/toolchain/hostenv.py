@@ -2,38 +2,42 @@
 
 pythonfmu's binary runs the FMU's Python code in the interpreter of the process that loads it.
 A Python host (FMPy, libcosimpy) has one already.  On Linux our FMUs' own library loads one into
-a native host (status_shim.c), so nothing is needed; on Windows the host must have the
-python3x.dll folder on PATH and PYTHONHOME set.  The equivalent environment on Linux (LD_PRELOAD,
-PYTHONHOME) remains for unusual setups.  Our FMUs import nothing beyond the standard library:
-their model, glue and pythonfmu's own Python part travel inside each FMU.
+a native host (status_shim.c): the one a self-contained FMU carries, or the machine's CPython
+3.10 or newer; ``native_python`` asks an FMU's own library which, so the answer is the library's
+own search, not a copy of it.  On Windows the host must have the python3x.dll folder on PATH and
+PYTHONHOME set.  The equivalent environment on Linux (LD_PRELOAD, PYTHONHOME) remains for unusual
+setups.  Our FMUs import nothing beyond the standard library: their model, glue and pythonfmu's
+own Python part travel inside each FMU.
 """
 from __future__ import annotations
 
+import ctypes
 import os
+import re
+import struct
 import subprocess
 import sys
 import tempfile
+from dataclasses import dataclass
 from pathlib import Path
 
 from fmpy import read_model_description
 
 from ..master.archive import extract_archive
-from .shim import libpython
+from .shim import BUNDLED_HOME, PLATFORM, libpython
 
 
 def native_environment() -> dict[str, str]:
-    """The variables a native host needs, as {name: value}."""
+    """The variables a native host needs, as {name: value}.  On Linux only the preload: the
+    interpreter our library starts finds its home beside its library and reads no PYTHONHOME."""
     lib = libpython()
     if lib is None:
         raise RuntimeError("this Python is built without a shared libpython; native hosts cannot load pythonfmu FMUs with it")
-    env = {"PYTHONHOME": sys.base_prefix}
     if sys.platform == "win32":
-        env["PATH"] = f"{lib.parent}{os.pathsep}%PATH%"
-    elif sys.platform == "darwin":
-        env["DYLD_INSERT_LIBRARIES"] = str(lib)
-    else:
-        env["LD_PRELOAD"] = str(lib)
-    return env
+        return {"PYTHONHOME": sys.base_prefix, "PATH": f"{lib.parent}{os.pathsep}%PATH%"}
+    if sys.platform == "darwin":
+        return {"PYTHONHOME": sys.base_prefix, "DYLD_INSERT_LIBRARIES": str(lib)}
+    return {"LD_PRELOAD": str(lib)}
 
 
 def shell_lines(env: dict[str, str]) -> list[str]:
@@ -64,3 +68,72 @@ def import_check(fmu: str | Path) -> str | None:
         return None
     lines = done.stderr.strip().splitlines()
     return lines[-1] if lines else f"exit code {done.returncode}"
+
+
+@dataclass(frozen=True)
+class NativePython:
+    """What an FMU's Linux library starts in a native host on this machine: ``library`` and
+    ``home`` of the CPython ``version``, ``carried`` when it is the FMU's own, or the ``problem``
+    that host would be told; not ``ours`` when the FMU's library is not this project's."""
+
+    library: str = ""
+    home: str = ""
+    version: str = ""
+    carried: bool = False
+    problem: str = ""
+    ours: bool = True
+
+
+def native_python(fmu: str | Path) -> NativePython:
+    """Ask ``fmu``'s own library which interpreter it would start in a native host here."""
+    if not sys.platform.startswith("linux"):
+        return NativePython(problem=f"the FMUs' own libraries are Linux's (this is {sys.platform})")
+    with tempfile.TemporaryDirectory(prefix="cosim-hostenv-") as work:
+        extract_archive(fmu, work, required="modelDescription.xml")
+        model = read_model_description(str(Path(work) / "modelDescription.xml")).coSimulation.modelIdentifier
+        binaries = Path(work) / "binaries" / PLATFORM
+        try:
+            answer = ctypes.CDLL(str(binaries / f"{model}.so")).cosim_native_python
+        except (OSError, AttributeError):
+            return NativePython(problem="not built by this project: its library does not say which Python it loads", ours=False)
+        answer.restype = ctypes.c_char_p
+        library, home, *rest = answer().decode("utf-8", "replace").split("\n", 2)
+        if not library:
+            return NativePython(problem="\n".join([home, *rest]))
+        carried = Path(library).resolve().is_relative_to((binaries / BUNDLED_HOME).resolve())
+        if carried:
+            library, home = str(Path(library).relative_to(binaries)), BUNDLED_HOME
+        return NativePython(library, home, rest[0] if rest else "", carried)
+
+
+def glibc_floor(files: dict[str, bytes]) -> str | None:
+    """The newest GLIBC_x.y symbol version any ELF file among ``files`` (an FMU's entries) needs:
+    the oldest glibc it runs on.  None when none needs one."""
+    versions = set()
+    for data in files.values():
+        if data[:4] == b"\x7fELF" and data[4] == 2:  # 64-bit
+            versions |= _needed_versions(data)
+    numbers = [tuple(int(x) for x in v.split(".")) for v in (m.group(1) for m in map(re.compile(r"GLIBC_([0-9.]+)$").match, versions) if m)]
+    return ".".join(map(str, max(numbers))) if numbers else None
+
+
+def _needed_versions(elf: bytes) -> set[str]:
+    """The version names of an ELF64 little-endian file's SHT_GNU_verneed section."""
+    shoff, = struct.unpack_from("<Q", elf, 0x28)
+    shentsize, shnum = struct.unpack_from("<HH", elf, 0x3A)
+    sections = [struct.unpack_from("<IIQQQQIIQQ", elf, shoff + i * shentsize) for i in range(shnum)]
+    names = set()
+    for _, kind, _, _, offset, _, link, count, _, _ in sections:
+        if kind != 0x6FFFFFFE:  # SHT_GNU_verneed
+            continue
+        strings = sections[link][4]
+        entry = offset
+        for _ in range(count):
+            _, aux_count, _, aux, following = struct.unpack_from("<HHIII", elf, entry)
+            at = entry + aux
+            for _ in range(aux_count):
+                _, _, _, name, after = struct.unpack_from("<IHHII", elf, at)
+                names.add(elf[strings + name:elf.index(b"\0", strings + name)].decode())
+                at += after
+            entry += following
+    return names
