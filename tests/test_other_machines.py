@@ -206,3 +206,14 @@ def test_host_env_says_an_fmu_not_of_ours_is_not_ours(fmus):
     done = host_env(other)
     assert done.returncode == 0, done.stdout + done.stderr
     assert "Dahlquist.fmu: not built by this project" in done.stdout and "check: Dahlquist" not in done.stdout
+
+
+def test_cosim_run_takes_a_folder_of_self_contained_fmus_like_the_default_ones(fmus, self_contained_fmus, tmp_path):
+    from cosim.cli import main as cosim
+
+    outputs = {}
+    for kind, chosen in (("default", fmus), ("self-contained", self_contained_fmus)):
+        outputs[kind] = tmp_path / f"{kind}.csv"
+        folder = str(next(iter(chosen.values())).parent)
+        assert cosim(["run", "--fmu-dir", folder, "--stop-time", "0.5", "--quiet", "--output", str(outputs[kind])]) == 0
+    assert outputs["default"].read_bytes() == outputs["self-contained"].read_bytes()
