@@ -217,3 +217,15 @@ def test_cosim_run_takes_a_folder_of_self_contained_fmus_like_the_default_ones(f
         folder = str(next(iter(chosen.values())).parent)
         assert cosim(["run", "--fmu-dir", folder, "--stop-time", "0.5", "--quiet", "--output", str(outputs[kind])]) == 0
     assert outputs["default"].read_bytes() == outputs["self-contained"].read_bytes()
+
+
+def test_each_fmus_documentation_says_what_it_needs_on_the_target_machine(fmus, self_contained_fmus):
+    for kind, chosen in (("default", fmus), ("self-contained", self_contained_fmus)):
+        for name, path in chosen.items():
+            with zipfile.ZipFile(path) as z:
+                page = z.read("documentation/index.html").decode()
+            assert "What it needs on the target machine" in page and "Windows x86_64" in page, (kind, name)
+            if kind == "default":
+                assert "CPython 3.10 or newer with its shared library" in page and "cosim build --self-contained" in page
+            else:
+                assert "nothing: it carries its own CPython" in page
