@@ -85,7 +85,17 @@ def shared_tool(*parts: str):
     return here.parents[2] / "shared" / "tools" / Path(*parts)
 
 
-REFERENCE_FMUS = shared_tool("reference-fmus")  # the Modelica Association's Reference FMUs
+def _reference_fmus():
+    """Where the Modelica Association's Reference FMUs are: $COSIM_REFERENCE_FMUS (a folder of
+    them, such as the FMI 2.0 ones of a Reference-FMUs release), else ../shared/tools."""
+    import os
+    from pathlib import Path
+
+    chosen = os.environ.get("COSIM_REFERENCE_FMUS")
+    return Path(chosen).expanduser().absolute() if chosen else shared_tool("reference-fmus")
+
+
+REFERENCE_FMUS = _reference_fmus()
 
 
 def edited_fmu(fmu, target, edit):

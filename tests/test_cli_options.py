@@ -184,11 +184,10 @@ def test_version_names_the_package_version(tmp_path):
 
 def test_a_system_that_is_no_system_file_is_named_with_what_a_system_is(fmus, tmp_path):
     (tmp_path / "notes.txt").write_text("hello")
-    for given in (str(fmus["TwoLinkArm"]), "notes.txt"):
-        done = cosim("run", given, cwd=tmp_path)
-        lines = done.stderr.strip().splitlines()
-        assert done.returncode != 0 and len(lines) == 1, done.stderr
-        assert f"system {given!r}: SYSTEM must be an .ssp archive, an .ssd file or a folder holding SystemStructure.ssd" in lines[0]
+    done = cosim("run", "notes.txt", cwd=tmp_path)
+    lines = done.stderr.strip().splitlines()
+    assert done.returncode != 0 and len(lines) == 1, done.stderr
+    assert "system 'notes.txt': SYSTEM must be an .fmu, an .ssp archive, an .ssd file or a folder holding SystemStructure.ssd" in lines[0]
 
 
 def test_an_interruption_without_a_message_still_says_interrupted(monkeypatch, capsys):

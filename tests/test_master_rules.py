@@ -219,11 +219,16 @@ def test_the_components_step_exactly_to_the_stop_time_and_are_told_it(toy_fmus, 
     told = []
     real = Component.instantiate
     monkeypatch.setattr(Component, "instantiate", lambda self, start, stop: told.append((self.instance, start, stop)) or real(self, start, stop))
+    class AtTheEnd(Observer):  # the run frees the FMUs when it ends: read them before that
+        def finished(self, result):
+            component = master.components["src"]
+            self.after, = component.call("getReal", [component.variable("y").value_reference])
+
+    at_the_end = AtTheEnd()
     with Master(chain(toy_fmus, start_time=0.2, stop_time=0.7)) as master:
         spy = Spy(master, "src", "fmi2DoStep")
-        result = master.run()
-        vr = master.components["src"].variable("y").value_reference
-        (after,) = master.components["src"].call("getReal", [vr])
+        result = master.run([at_the_end])
+    after = at_the_end.after
     assert told == [("src", 0.2, 0.2 + 5 * 0.1), ("g", 0.2, 0.2 + 5 * 0.1)]
     assert spy.calls == 5 and after == result.rows[-1][1]  # no step beyond the last row
 
@@ -415,3 +420,56 @@ def test_an_algorithm_is_an_object_a_new_one_can_be_given(toy_fmus):
             results[master.algorithm if isinstance(algorithm, str) else f"{master.algorithm} object"] = master.run().rows
     assert results["traced object"] == results["gauss-seidel"] and results["jacobi object"] == results["jacobi"]
     assert Traced.seen == [1]  # one connection, one group
+
+
+def counting(monkeypatch):
+    """{"instantiate": n, "free": n} of the FMU instances made and freed (freeInstance reached)."""
+    from cosim.master.component import Component
+
+    counts = {"instantiate": 0, "free": 0}
+    instantiate, free = Component.instantiate, Component.free
+
+    def counted_instantiate(self, start, stop):
+        counts["instantiate"] += 1
+        return instantiate(self, start, stop)
+
+    def counted_free(self):
+        counts["free"] += self._instantiated
+        return free(self)
+
+    monkeypatch.setattr(Component, "instantiate", counted_instantiate)
+    monkeypatch.setattr(Component, "free", counted_free)
+    return counts
+
+
+def test_initialize_then_run_instantiates_each_fmu_once_and_the_run_frees_them(toy_fmus, monkeypatch):
+    counts = counting(monkeypatch)
+    master = Master(chain(toy_fmus))
+    assert master.initialize() == 5
+    result = master.run()
+    assert counts == {"instantiate": 2, "free": 2} and len(result.rows) == 6  # freed by the run itself, no `with` needed
+    with pytest.raises(UsageError, match="has run already: a new run needs a new Master"):
+        master.run()
+    with pytest.raises(UsageError, match="initialized its FMUs already"):
+        master.initialize()
+    master.close()
+    assert counts == {"instantiate": 2, "free": 2}
+
+
+def test_a_run_that_fails_frees_every_instance_too(toy_fmus, monkeypatch):
+    from cosim.master.errors import FMUError
+
+    counts = counting(monkeypatch)
+    master = Master(chain(toy_fmus))
+    Spy(master, "g", "fmi2DoStep", status=3, at=2)
+    with pytest.raises(FMUError):
+        master.run()
+    assert counts == {"instantiate": 2, "free": 2}
+
+
+def test_a_freed_instance_is_refused_by_name_not_called(toy_fmus):
+    master = Master(chain(toy_fmus))
+    master.run()
+    component = master.components["src"]
+    with pytest.raises(UsageError, match="instance 'src' is not instantiated"):
+        component.call("getReal", [component.variable("y").value_reference])

@@ -1,12 +1,16 @@
 """The master library on FMUs that are not ours: the Modelica Association's Reference FMUs
-(Dahlquist, Feedthrough, Stair), alone and connected, every FMI type set, connected and recorded,
+(Dahlquist, Feedthrough, Stair, and every other FMI 2.0 co-simulation FMU in the folder that
+$COSIM_REFERENCE_FMUS names), alone and connected, every FMI type set, connected and recorded,
 each result equal to fmpy.simulate_fmu on the same FMU."""
+
+import warnings
 
 import numpy as np
 import pytest
-from fmpy import simulate_fmu
+from fmpy import read_model_description, simulate_fmu
 
-from cosim.master import Connection, System, simulate
+from cosim.master import Connection, EndedEarly, System, simulate
+from cosim.master.single import fmu_system
 from fmi_helpers import REFERENCE_FMUS
 
 HERE = REFERENCE_FMUS
@@ -16,6 +20,42 @@ pytestmark = [pytest.mark.skipif(not HERE.is_dir(), reason=f"the Reference FMUs 
 
 def fmu(name):
     return str(HERE / f"{name}.fmu")
+
+
+def co_simulation_fmus() -> list[str]:
+    """The FMI 2.0 co-simulation FMUs among the Reference FMUs here, by name."""
+    names = []
+    for path in sorted(HERE.glob("*.fmu")) if HERE.is_dir() else []:
+        md = read_model_description(str(path))
+        if md.fmiVersion == "2.0" and md.coSimulation is not None:
+            names.append(path.stem)
+    return names
+
+
+@pytest.mark.parametrize("name", co_simulation_fmus())
+def test_one_fmu_alone_runs_as_fmpy_runs_it_row_for_row(name):
+    """simulate("X.fmu"): its DefaultExperiment, its outputs, the rows of
+    fmpy.simulate_fmu(step_size=h, output_interval=h) in number, times and values (Stair asks to
+    terminate at 9 s: both keep the row at its last successful time)."""
+    h = fmu_system(fmu(name)).step
+    with warnings.catch_warnings(record=True) as warned:
+        warnings.simplefilter("always")
+        ours = simulate(fmu(name))
+    theirs = simulate_fmu(fmu(name), step_size=h, output_interval=h)
+    assert len(ours) == len(theirs)
+    np.testing.assert_array_equal(ours["time"], theirs["time"])
+    for field in theirs.dtype.names[1:]:
+        np.testing.assert_array_equal(ours[f"{name}.{field}"], theirs[field], err_msg=field)
+    ended_early = ours["time"][-1] < fmu_system(fmu(name)).stop_time
+    assert bool(ours.terminated) == ended_early and bool(ours.stopped) == ended_early
+    assert [w.category for w in warned if issubclass(w.category, EndedEarly)] == ([EndedEarly] if ended_early else [])
+
+
+def test_stair_asking_to_terminate_keeps_the_row_at_its_last_successful_time():
+    with pytest.warns(EndedEarly, match="asked to terminate at t = 9 s"):
+        ours = simulate(fmu("Stair"), stop_time=10.0, step=0.2)
+    assert len(ours) == 46 and ours["time"][-1] == 9.0  # fmpy's rows: 0, 0.2, ..., 9.0
+    assert ours.terminated and ours.stopped == "instance 'Stair' asked to terminate at t = 9 s (its last successful time)"
 
 
 def fmpy_run(name, stop, step, start_values=None):

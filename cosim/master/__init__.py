@@ -14,7 +14,7 @@ from __future__ import annotations
 import importlib
 
 _EXPORTS = {
-    "simulate": "api", "Master": "execution", "Observer": "execution", "Result": "execution", "ALGORITHMS": "algorithms", "GaussSeidel": "algorithms", "Jacobi": "algorithms",
+    "simulate": "api", "SimulationResult": "api", "EndedEarly": "api", "Master": "execution", "Observer": "execution", "Result": "execution", "ALGORITHMS": "algorithms", "GaussSeidel": "algorithms", "Jacobi": "algorithms",
     "System": "system", "Connection": "system", "open_system": "ssp", "write_ssp": "ssp", "Status": "component",
     "CsvWriter": "recording", "CosimError": "errors", "UsageError": "errors", "ConfigurationError": "errors",
     "AlgebraicLoopError": "errors", "FMUError": "errors",

@@ -3,13 +3,48 @@ from __future__ import annotations
 
 import dataclasses
 import os
+import warnings
 
 import numpy as np
 
-from .execution import Master
+from .execution import Master, Observer
 from .system import System
 
 DTYPES = {"Real": np.float64, "Integer": np.int32, "Enumeration": np.int32, "Boolean": np.bool_, "String": object}
+
+
+class EndedEarly(RuntimeWarning):
+    """simulate() warns with this when the run ended before its stop time without an error (an
+    FMU asked to terminate, or ``stop()`` was called)."""
+
+
+class SimulationResult(np.ndarray):
+    """The structured array ``simulate`` returns, which also says how the run ended: ``stopped``
+    (why it ended before the stop time, or None) and ``terminated`` (an FMU asked to end it)."""
+
+    stopped: str | None = None
+    terminated: bool = False
+
+    def __array_finalize__(self, obj) -> None:
+        self.stopped = getattr(obj, "stopped", None)
+        self.terminated = getattr(obj, "terminated", False)
+
+
+class _Columns(Observer):
+    """Writes the rows into a structured array as they come, so that a run holds one copy of its
+    result and a block of rows, never a list of every row."""
+
+    def __init__(self, dtype: np.dtype):
+        self.dtype = dtype
+        self.array: np.ndarray | None = None
+        self.count = 0
+
+    def started(self, columns, steps, start_time, step) -> None:
+        self.array = np.zeros(steps + 2, dtype=self.dtype)  # every point, and a terminating FMU's last one
+
+    def rows(self, block) -> None:
+        self.array[self.count:self.count + len(block)] = block
+        self.count += len(block)
 
 
 def simulate(system: str | os.PathLike | System, stop_time: float | None = None, step: float | None = None,
@@ -20,8 +55,10 @@ def simulate(system: str | os.PathLike | System, stop_time: float | None = None,
     Parameters
     ----------
     system : str, os.PathLike or System
-        An ``.ssp`` archive, a ``SystemStructure.ssd`` file, a folder holding one, or a System
-        (which is left unchanged: the arguments below apply to a copy).
+        An ``.ssp`` archive, a ``SystemStructure.ssd`` file, a folder holding one, one ``.fmu``
+        (run alone as ``fmpy.simulate_fmu`` runs it: its DefaultExperiment, its outputs recorded,
+        the instance named by its model identifier, so its columns are "Model.variable"), or a
+        System (which is left unchanged: the arguments below apply to a copy).
     stop_time : float, optional
         End of the run, s; a whole number of steps after the start time.  Default: the system's.
     step : float, optional
@@ -29,7 +66,8 @@ def simulate(system: str | os.PathLike | System, stop_time: float | None = None,
     parameters : dict, optional
         Overrides ``{"instance.variable": value}`` of parameters and unconnected inputs, set
         before initialization ends.  Real: a finite number; Integer: a whole number in the
-        fmi2Integer range; Boolean: True or False; String: a str.
+        fmi2Integer range; Boolean: True or False; String: a str.  NumPy scalars count as the
+        Python values they hold.
     record : list of str, optional
         What to record: "instance.variable" names (any causality) or shell patterns over the
         outputs ("plant.*").  Default: every output.
@@ -43,10 +81,13 @@ def simulate(system: str | os.PathLike | System, stop_time: float | None = None,
 
     Returns
     -------
-    numpy.ndarray
-        A structured array, one element per communication point: ``time`` (s) and one field per
-        recorded "instance.variable", typed as the variable is (float64, int32, bool, object for
-        String), as ``fmpy.simulate_fmu`` returns its results.
+    SimulationResult
+        A structured array (a numpy.ndarray), one element per communication point: ``time`` (s)
+        and one field per recorded "instance.variable", typed as the variable is (float64, int32,
+        bool, object for String), as ``fmpy.simulate_fmu`` returns its results.  When the run
+        ended early without an error (an FMU asked to terminate: the last row is at its last
+        successful time, as FMPy records it), ``stopped`` says why, ``terminated`` is True, and
+        an ``EndedEarly`` warning says so too.
 
     Raises
     ------
@@ -72,13 +113,17 @@ def simulate(system: str | os.PathLike | System, stop_time: float | None = None,
         return _run(opened, stop_time, step, parameters, record, algorithm, start_time, observers)
 
 
-def _run(system: System, stop_time, step, parameters, record, algorithm, start_time, observers) -> np.ndarray:
+def _run(system: System, stop_time, step, parameters, record, algorithm, start_time, observers) -> SimulationResult:
     for name, value in (("start_time", start_time), ("stop_time", stop_time), ("step", step)):
         if value is not None:
             setattr(system, name, value)
     system.parameters.update(parameters or {})
     with Master(system, algorithm=algorithm, record=record) as master:
-        result = master.run(list(observers))
         kinds = ["Real"] + [var.type for _, _, var in master.recorded]
-    dtype = np.dtype([(name, DTYPES[kind]) for name, kind in zip(result.columns, kinds)])
-    return np.array(result.rows, dtype=dtype)
+        columns = _Columns(np.dtype([(name, DTYPES[kind]) for name, kind in zip(master.columns, kinds)]))
+        result = master.run([*observers, columns], keep_rows=False)
+    array = columns.array[:columns.count].view(SimulationResult)
+    array.stopped, array.terminated = result.stopped, result.terminated
+    if result.stopped:
+        warnings.warn(f"the run ended early: {result.stopped}", EndedEarly, stacklevel=3)
+    return array

@@ -156,7 +156,11 @@ class Component:
         return FMUError(self.instance, function, self.time, status.label, self._last_problem())
 
     def call(self, function: str, *args):
-        """Call fmpy's wrapper of ``function``; a bad status becomes an FMUError."""
+        """Call fmpy's wrapper of ``function``; a bad status becomes an FMUError.  Only between
+        instantiate and free (a freed instance is gone: calling it would crash the process)."""
+        if not self._instantiated:
+            raise UsageError(f"instance {self.instance!r} is not instantiated (a run frees its FMUs when it ends): "
+                             f"cannot call {function}")
         try:
             return getattr(self.fmu, function)(*args)
         except FMICallException as exc:

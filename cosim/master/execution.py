@@ -104,6 +104,8 @@ class Master:
         self._block = None  # (its row buffer, row width, rows of the block already taken)
         self._lock = threading.RLock()  # the C loop's rows, taken by the loop or by a watchdog's deliver()
         self.result: Result | None = None
+        self._steps: int | None = None  # set by initialize(): the instances exist from then on
+        self._ran = False
         self._stop: list[str] = []
         self._pending: list[tuple] = []
         self._observers: list[Observer] = []
@@ -166,7 +168,8 @@ class Master:
             if c.dst in fed:
                 raise ConfigurationError(f"input {c.dst!r} is fed twice: from {fed[c.dst]!r} and {c.src!r}")
             fed[c.dst] = c.src
-        for ref, value in self.system.parameters.items():
+        self._overrides = {ref: plain(value) for ref, value in self.system.parameters.items()}
+        for ref, value in self._overrides.items():
             comp, var = self._endpoint(ref)
             if var.causality not in ("parameter", "input") or var.variability == "constant":
                 raise ConfigurationError(f"cannot set {ref!r}: causality {var.causality!r}, variability {var.variability!r}"
@@ -198,12 +201,16 @@ class Master:
     def initialize(self) -> int:
         """Instantiate every component, set the overrides and end initialization; returns the
         number of steps of the run.  The checks a run makes before its first step, the FMUs' own
-        domain checks of the overrides included."""
+        domain checks of the overrides included.  Once per Master: ``run`` calls it unless it
+        was called already."""
+        if self._steps is not None:
+            raise UsageError("this Master has initialized its FMUs already: a new run needs a new Master")
         s = self.system
         n = step_count(s.start_time, s.stop_time, s.step)
+        self._steps = n
         for comp in self.components.values():
             comp.instantiate(s.start_time, s.start_time + n * s.step)
-        for ref, value in s.parameters.items():
+        for ref, value in self._overrides.items():
             comp, var = self._endpoint(ref)
             comp.set_value(var.name, value)
         for comp in self.components.values():
@@ -211,16 +218,20 @@ class Master:
         return n
 
     def run(self, observers: list[Observer] = (), keep_rows: bool = True) -> Result:
-        """Initialize, step to the stop time and return the Result; ``keep_rows=False`` keeps no
-        rows in memory (the observers get them).  A fault raises FMUError after the observers
-        had every row recorded before it and their ``finished``; ``master.result`` holds the
-        result so far in any case."""
+        """Initialize (unless ``initialize`` was called), step to the stop time and return the
+        Result; ``keep_rows=False`` keeps no rows in memory (the observers get them).  A fault
+        raises FMUError after the observers had every row recorded before it and their
+        ``finished``; ``master.result`` holds the result so far in any case.  However the run
+        ends, every instance is terminated and freed: a Master runs once."""
+        if self._ran:
+            raise UsageError("this Master has run already: a new run needs a new Master")
         s = self.system
+        self._ran = True
         self._stop.clear()
         self.result = result = Result(columns=self.columns)
         self._observers = list(observers) + ([_Keep(result)] if keep_rows else [])
         try:
-            n = self.initialize()
+            n = self.initialize() if self._steps is None else self._steps
             plan.bind(self._ops)
             for observer in self._observers:
                 observer.started(result.columns, n, s.start_time, s.step)
@@ -230,10 +241,13 @@ class Master:
                 result.stopped = str(exc) or type(exc).__name__
             raise
         finally:
-            self.deliver()
-            self.running = None
-            for observer in self._observers:
-                observer.finished(result)
+            try:
+                self.deliver()
+                self.running = None
+                for observer in self._observers:
+                    observer.finished(result)
+            finally:
+                self.close()
         return result
 
     def deliver(self) -> None:
@@ -326,8 +340,8 @@ class Master:
                     result.stop_requested = True
                     return
                 if what == native.STEP_FAILED:
-                    if not self._step_failed(comps[control.index], control.status, t, result):
-                        return
+                    self._step_failed(comps[control.index], control.status, t, h, result)
+                    return
                 op = self._ops[control.index]
                 if what == native.NOT_FINITE:
                     name, value = op.names[control.status], op.call[4][control.status]
@@ -338,12 +352,45 @@ class Master:
                 self._take_block()
                 self._control = self._block = None
 
+    def _program(self) -> list[tuple]:
+        """The plan's calls as the Python loop makes them."""
+        return [(isinstance(op, plan.Get), *op.call, op.slot if isinstance(op, plan.Get) else op.slots, op.type, op)
+                for op in self._ops]
+
+    def _exchange(self, program: list[tuple], slots: list, t: float) -> None:
+        """One communication point's transfers at time ``t``: every Get into ``slots``, every Set
+        from them, in the plan's order."""
+        finite = plan.finite
+        for is_get, f, c, vrs, m, values, where, kind, op in program:
+            if is_get:
+                status = f(c, vrs, m, values)
+                if status > Status.WARNING:
+                    self._failed(op.comp, f"fmi2Get{op.type}", status, t)
+                got = values[:]
+                if kind == "Real":
+                    if not finite(got):
+                        name, value = next((n, v) for n, v in zip(op.names, got) if not math.isfinite(v))
+                        raise FMUError(op.comp.instance, "fmi2GetReal", t, "fmi2OK", f"but {name} = {value!r} is not finite")
+                elif kind == "Boolean":
+                    got = [v != 0 for v in got]
+                elif kind == "String":  # copied out now: the FMU's buffers are valid until its next call
+                    got = [v.decode("utf-8", "replace") if v is not None else "" for v in got]
+                slots[where:where + len(got)] = got
+            else:
+                values[:] = [slots[i] for i in where] if kind != "String" else [slots[i].encode("utf-8") for i in where]
+                status = f(c, vrs, m, values)
+                if status > Status.WARNING:
+                    self._failed(op.comp, f"fmi2Set{op.type}", status, t)
+
+    def _row(self, slots: list, t: float) -> tuple:
+        return (t, *[slots[i] for i in self._record_slots])
+
     def _python_loop(self, t0: float, h: float, n: int, result: Result) -> None:
         """The hot loop: the plan's batched calls, then the steps.  A status other than fmi2OK or
         fmi2Warning leaves it for _failed, which names the fault; stop() ends it between two
         steps; with ``watch_steps``, ``running`` names the step under way."""
-        program = [(isinstance(op, plan.Get), *op.call, op.slot if isinstance(op, plan.Get) else op.slots, op.type, op)
-                   for op in self._ops]
+        program = self._program()
+        exchange = self._exchange
         steppers = [(comp, comp.raw_function("fmi2DoStep"), comp.pointer()) for comp in self.components.values()]
         now, step = ctypes.c_double(), ctypes.c_double(h)
         slots = [0.0] * self._slot_count
@@ -352,30 +399,10 @@ class Master:
         stop = self._stop
         watch = self.watch_steps
         lock = self._lock if watch else contextlib.nullcontext()  # a watchdog's deliver() may take the list meanwhile
-        finite = plan.finite
         monotonic = time.monotonic
         for k in range(n + 1):
             t = t0 + k * h
-            for is_get, f, c, vrs, m, values, where, kind, op in program:
-                if is_get:
-                    status = f(c, vrs, m, values)
-                    if status > Status.WARNING:
-                        self._failed(op.comp, f"fmi2Get{op.type}", status, t)
-                    got = values[:]
-                    if kind == "Real":
-                        if not finite(got):
-                            name, value = next((n, v) for n, v in zip(op.names, got) if not math.isfinite(v))
-                            raise FMUError(op.comp.instance, "fmi2GetReal", t, "fmi2OK", f"but {name} = {value!r} is not finite")
-                    elif kind == "Boolean":
-                        got = [v != 0 for v in got]
-                    elif kind == "String":  # copied out now: the FMU's buffers are valid until its next call
-                        got = [v.decode("utf-8", "replace") if v is not None else "" for v in got]
-                    slots[where:where + len(got)] = got
-                else:
-                    values[:] = [slots[i] for i in where] if kind != "String" else [slots[i].encode("utf-8") for i in where]
-                    status = f(c, vrs, m, values)
-                    if status > Status.WARNING:
-                        self._failed(op.comp, f"fmi2Set{op.type}", status, t)
+            exchange(program, slots, t)
             row = (t, *slots) if whole_row else (t, *[slots[i] for i in record])  # tuples of floats: untracked by the GC
             with lock:
                 self._pending.append(row)  # read anew at every row: deliver() hands over the list and starts another
@@ -393,7 +420,8 @@ class Master:
                     status = do_step(c, now, step, 1)
                     if watch:
                         self.running = None
-                    if status > Status.WARNING and not self._step_failed(comp, status, t, result):
+                    if status > Status.WARNING:
+                        self._step_failed(comp, status, t, h, result)
                         return
 
     @staticmethod
@@ -401,26 +429,36 @@ class Master:
         comp.time = t
         raise comp.status_error(function, status)
 
-    def _step_failed(self, comp: Component, status: int, t: float, result: Result) -> bool:
-        """fmi2DoStep returned ``status`` > fmi2Warning.  Returns False when the FMU asked to
-        terminate (the run ends normally), raises otherwise.
+    def _step_failed(self, comp: Component, status: int, t: float, h: float, result: Result) -> None:
+        """fmi2DoStep from ``t`` returned ``status`` > fmi2Warning: raises, unless the FMU asked to
+        terminate, when the run ends normally (as FMPy ends it).
 
         fmi2Discard, per the standard: the FMU completed only part of the step.  If it reports
         fmi2Terminated (pythonfmu's FMUs always do after a refused step) and has logged no error,
-        it wants the simulation to end, and the run ends there normally; otherwise a fixed-step
-        master without rollback cannot continue, so the run stops with an error."""
+        it wants the simulation to end, and the run ends there normally, with one more row at its
+        last successful time when that lies within the step (read as every output is then; the
+        components after it in this step did not step); otherwise a fixed-step master without
+        rollback cannot continue, so the run stops with an error."""
         comp.time = t
         exc = comp.status_error("fmi2DoStep", status)
         if status != Status.DISCARD:
             raise exc
         terminate, last = comp.discard_details()
         where = f"; its last successful time is {last:.9g} s" if last is not None else ""
-        if terminate and not comp.errors_logged:
-            result.stopped = f"instance {comp.instance!r} asked to terminate at t = {t:.9g} s{where}"
-            result.terminated = True
-            return False
-        raise FMUError(comp.instance, "fmi2DoStep", t, "fmi2Discard",
-                       (exc.detail or "the step was not completed") + where + "; a fixed-step master cannot repeat the step")
+        if not terminate or comp.errors_logged:
+            raise FMUError(comp.instance, "fmi2DoStep", t, "fmi2Discard",
+                           (exc.detail or "the step was not completed") + where + "; a fixed-step master cannot repeat the step")
+        result.terminated = True
+        end = t
+        if last is not None and t < last <= t + h * (1 + 1e-9):
+            end = last
+            slots = [0.0] * self._slot_count
+            self._exchange(self._program(), slots, last)
+            with self._lock:
+                self._take_block()
+                self._pending.append(self._row(slots, last))
+        result.stopped = f"instance {comp.instance!r} asked to terminate at t = {end:.9g} s (its last successful time)" \
+            if end == last else f"instance {comp.instance!r} asked to terminate at t = {t:.9g} s, refusing the step from there"
 
     def close(self) -> None:
         for comp in self.components.values():
@@ -434,6 +472,15 @@ class Master:
 
 
 INT32 = (-(2**31), 2**31 - 1)  # fmi2Integer
+
+
+def plain(value):
+    """A NumPy scalar (np.int64, np.float32, np.bool_, np.str_) as the Python value it holds;
+    anything else as it is.  Checked by duck type: the master does not import NumPy."""
+    item = getattr(value, "item", None)
+    if item is not None and hasattr(value, "dtype") and getattr(value, "shape", None) == ():
+        return item()
+    return value
 
 
 def _type_rule(kind: str, value) -> str:

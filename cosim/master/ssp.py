@@ -207,9 +207,10 @@ def read_ssd(ssd: Path) -> System:
 
 @contextlib.contextmanager
 def open_system(path: str | Path):
-    """Yield the System in ``path`` (a .ssp archive, a .ssd file, or a folder holding
-    SystemStructure.ssd).  An archive is extracted, checked entry by entry, into a temporary
-    folder that is removed afterwards, also on error."""
+    """Yield the System in ``path``: a .ssp archive, a .ssd file, a folder holding
+    SystemStructure.ssd, or one FMU (cosim.master.single: a system of that FMU alone).  An
+    archive is extracted, checked entry by entry, into a temporary folder that is removed
+    afterwards, also on error."""
     path = Path(path)
     if not path.exists():
         raise UsageError(f"system {str(path)!r} does not exist")
@@ -217,8 +218,13 @@ def open_system(path: str | Path):
         path = path / SSD
         if not path.is_file():
             raise UsageError(f"folder {str(path.parent)!r} holds no {SSD}")
+    elif path.suffix.lower() == ".fmu":
+        from .single import fmu_system
+
+        yield fmu_system(path)
+        return
     elif path.suffix.lower() not in (".ssp", ".ssd"):
-        raise UsageError(f"system {str(path)!r}: SYSTEM must be an .ssp archive, an .ssd file or a folder holding {SSD}")
+        raise UsageError(f"system {str(path)!r}: SYSTEM must be an .fmu, an .ssp archive, an .ssd file or a folder holding {SSD}")
     if path.suffix.lower() != ".ssp":
         yield read_ssd(path)
         return

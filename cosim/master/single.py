@@ -1,0 +1,32 @@
+"""One FMU as a system of its own, run as ``fmpy.simulate_fmu`` runs it: one component, named by
+the FMU's model identifier, nothing connected, and the time grid of its DefaultExperiment."""
+from __future__ import annotations
+
+from pathlib import Path
+
+from .errors import UsageError
+from .system import System
+
+
+def fmu_system(path: str | Path) -> System:
+    """The System of the FMU at ``path``: instance ``<modelIdentifier>``; start time and stop time
+    the DefaultExperiment's (else 0 and start + 1 s, as FMPy takes them); the step its stepSize
+    (else FMPy's automatic output interval: 500 to 1000 steps of a round size)."""
+    from fmpy import read_model_description
+    from fmpy.util import auto_interval
+
+    try:
+        md = read_model_description(str(path))
+    except Exception as exc:  # fmpy raises plain exceptions for damaged archives and descriptions
+        raise UsageError(f"cannot read the FMU {str(path)!r}: {exc}") from None
+    if md.coSimulation is None:
+        raise UsageError(f"{str(path)!r} is not a co-simulation FMU (this master runs co-simulation FMUs only)")
+    experiment = md.defaultExperiment
+    start = float(experiment.startTime) if experiment is not None and experiment.startTime is not None else 0.0
+    stop = float(experiment.stopTime) if experiment is not None and experiment.stopTime is not None else start + 1.0
+    if experiment is not None and experiment.stepSize is not None:
+        step = float(experiment.stepSize)
+    else:
+        step = float(auto_interval(stop - start))
+    return System(components={md.coSimulation.modelIdentifier: str(Path(path).absolute())}, connections=[],
+                  start_time=start, stop_time=stop, step=step)
