@@ -81,3 +81,30 @@ def test_every_argument_reaches_the_run_for_a_system_and_for_a_file(system, tmp_
         assert len(r) == 6 and r["time"][0] == 0.5 and abs(r["time"][-1] - 0.51) < 1e-12
         assert set(r["plant.m2"]) == {2.5} and r["plant.q[1]"][0] == 0.7
     assert system.start_time == 0.0 and system.components and "plant.m2" not in system.parameters
+
+
+def test_numpy_scalars_are_taken_as_the_python_values_they_hold(system):
+    """A sweep over np.arange hands simulate() NumPy scalars: each counts as the int, float or
+    bool it holds, with the same result."""
+    record = ["plant.q[1]", "plant.m2", "plant.substeps", "plant.disturbance"]
+    plain = cosim.simulate(system, stop_time=0.02, record=record,
+                           parameters={"plant.m2": 1.75, "plant.substeps": 3, "plant.disturbance": False})
+    for m2, substeps, disturbance in ((np.float32(1.75), np.int64(3), np.bool_(False)),
+                                      (np.float64(1.75), np.int32(3), np.False_),
+                                      (np.arange(1.75, 2.0, 0.5)[0], np.arange(3, 4)[0], np.array(False)[()])):
+        result = cosim.simulate(system, stop_time=0.02, record=record,
+                                parameters={"plant.m2": m2, "plant.substeps": substeps, "plant.disturbance": disturbance})
+        assert np.array_equal(result, plain)
+    assert set(plain["plant.substeps"]) == {3} and not plain["plant.disturbance"].any()
+
+
+def test_a_numpy_array_is_no_scalar_and_is_refused_by_name(system):
+    with pytest.raises(UsageError, match=r"cannot set 'plant.m2' to array\(\[1.8, 1.9\]\): Real 'plant.m2' takes a finite number"):
+        cosim.simulate(system, stop_time=0.02, parameters={"plant.m2": np.array([1.8, 1.9])})
+
+
+def test_one_fmu_runs_alone_from_the_api_with_its_columns_named_by_its_model(fmus):
+    result = cosim.simulate(fmus["TwoLinkArm"], stop_time=0.01, step=1e-3, parameters={"TwoLinkArm.tau[1]": 5.0})
+    assert result.dtype.names == ("time", "TwoLinkArm.q[1]", "TwoLinkArm.q[2]", "TwoLinkArm.qdot[1]", "TwoLinkArm.qdot[2]")
+    assert len(result) == 11 and result["TwoLinkArm.qdot[1]"][-1] != 0.0
+    assert result.stopped is None and not result.terminated

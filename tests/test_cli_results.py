@@ -5,6 +5,8 @@ written as the decimals the step implies, one IAE/ITAE horizon rule in every com
 import json
 import os
 import re
+import shlex
+import shutil
 import signal
 import stat
 import subprocess
@@ -174,3 +176,44 @@ def test_export_checks_what_a_run_would_check_and_writes_nothing_on_failure(fmu_
     done = cosim("export", "--out", "e.ssp", *args, "--fmu-dir", fmu_dir, cwd=tmp_path)
     assert done.returncode == 1 and words in done.stderr and len(done.stderr.strip().splitlines()) == 1, done.stderr
     assert list(tmp_path.iterdir()) == []
+
+
+def test_output_dash_writes_the_rows_alone_to_stdout_and_every_message_to_stderr(fmu_dir, tmp_path):
+    common = ["run", "--stop-time", "0.05", "--quiet", "--fmu-dir", fmu_dir]
+    to_file = cosim(*common, "--output", "r.csv", cwd=tmp_path)
+    to_stdout = cosim(*common, "--output", "-", cwd=tmp_path)
+    assert to_file.returncode == 0 and to_stdout.returncode == 0, to_stdout.stderr
+    assert to_stdout.stdout == (tmp_path / "r.csv").read_text()
+    assert "wrote 51 rows up to t = 0.05 s to standard output" in to_stdout.stderr and "IAE" in to_stdout.stderr
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["r.csv"]  # no file named "-"
+
+
+@pytest.mark.parametrize("given", ["", " "])
+def test_an_output_that_names_no_file_is_refused(fmu_dir, tmp_path, given):
+    done = cosim("run", "--stop-time", "0.05", "--output", given, "--fmu-dir", fmu_dir, cwd=tmp_path)
+    assert done.returncode != 0
+    assert done.stderr.strip() == f"cosim: error: --output {given!r} names no file: give a path, or - for standard output"
+
+
+@pytest.mark.parametrize("existing", [False, True])
+def test_a_full_disk_while_the_rows_stream_leaves_no_partial_file_and_says_so(fmu_dir, tmp_path, existing):
+    """A 200 KB file system (a tmpfs in a private mount namespace: root only), the default run's
+    3 MB of rows: the error names the file and says what became of it; no temporary file stays;
+    a file that was there is as it was."""
+    if os.geteuid() != 0 or not shutil.which("unshare"):
+        pytest.skip("a small file system of its own needs root and unshare")
+    disk = tmp_path / "disk"
+    disk.mkdir()
+    prepare = "echo 'old content' > disk/x.csv && " if existing else ""
+    script = (f"mount -t tmpfs -o size=200k none disk && {prepare}"
+              f"{shlex.quote(sys.executable)} -m cosim run --quiet --output disk/x.csv --fmu-dir {shlex.quote(fmu_dir)}; "
+              "echo exit=$?; ls -A disk; cat disk/x.csv 2>/dev/null")
+    done = subprocess.run(["unshare", "-m", "--propagation", "private", "sh", "-c", script], capture_output=True, text=True,
+                          cwd=tmp_path, timeout=300)
+    path = f"{tmp_path}/disk/x.csv"
+    fate = "is as it was before the run" if existing else "was not created"
+    assert re.fullmatch(re.escape(f"cosim: error: cannot write {path!r}: No space left on device (after ") + r"\d+" +
+                        re.escape(f" rows); nothing was kept: {path!r} {fate}"), done.stderr.strip()), done.stderr
+    lines = done.stdout.splitlines()
+    assert lines[0] != "exit=0" and lines[0].startswith("exit=")
+    assert lines[1:] == (["x.csv", "old content"] if existing else [])  # and no hidden .x.csv.*.partial

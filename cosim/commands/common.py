@@ -94,13 +94,29 @@ def _law_of(identifiers: dict) -> str | None:
 
 
 def _wrote(writer, partial: bool) -> None:
-    if writer is None:
+    """Say what the result file holds: on stdout after a whole run, on stderr after a partial one
+    or when the rows themselves went to stdout."""
+    if writer is None or writer.failed:  # its error said what became of the file
         return
+    where = "standard output" if writer.streaming else str(writer.path)
     if writer.written:
-        what = f"wrote {writer.written} rows up to t = {writer.last_time} s to {writer.path}"
+        what = f"wrote {_counted(writer.written, 'row')} up to t = {writer.last_time} s to {where}"
     else:
-        what = f"wrote nothing to {writer.path}: no row was recorded"
-    print(what, file=sys.stderr if partial else sys.stdout)
+        what = f"wrote nothing to {where}: no row was recorded"
+    print(what, file=sys.stderr if partial or writer.streaming else sys.stdout)
+
+
+def _output(output: str | None, what: str = "--output"):
+    """The --output argument as CsvWriter takes it: None, sys.stdout for "-", or a checked path."""
+    from ..master.files import check_writable
+
+    if output is None:
+        return None
+    if output == "-":
+        return sys.stdout
+    if not output.strip():
+        raise UsageError(f"{what} {output!r} names no file: give a path, or - for standard output")
+    return check_writable(output, what)
 
 
 def _simulate(system, algorithm: str, record, quiet: bool, output: Path | None, interval: int,
@@ -120,7 +136,7 @@ def _simulate(system, algorithm: str, record, quiet: bool, output: Path | None, 
 
     with SIGNALS.deferred():  # not in the middle of loading the FMUs
         master = Master(system, algorithm=algorithm, record=record, watch_steps=step_timeout is not None)
-    writer = CsvWriter(output, interval) if output else None
+    writer = CsvWriter(output, interval) if output is not None else None
     figures = ClosedLoopFigures(horizon) if horizon is not None and ClosedLoopFigures.applies(master.columns) else None
 
     def on_timeout(instance, t):

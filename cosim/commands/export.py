@@ -1,14 +1,23 @@
-"""`cosim export`: the paper's system as an SSP archive with the FMUs inside."""
+"""`cosim export`: a system as an SSP archive with the FMUs inside: the paper's, or one made of
+any FMUs named on the command line (--fmu, --connect)."""
 from __future__ import annotations
 
+from pathlib import Path
+
 from ..master.files import check_writable
-from .common import CONTROLLERS, _configure, _fmu_dir, _overrides, _paper_system, _self_contained, _time_grid
+from .common import CONTROLLERS, UsageError, _configure, _fmu_dir, _overrides, _paper_system, _self_contained, _time_grid
 
 
 def register(sub) -> None:
-    p = sub.add_parser("export", help="write the paper's system as an SSP archive with the FMUs inside")
-    p.add_argument("--controller", choices=CONTROLLERS, default="apidsm")
-    p.add_argument("--out", required=True, metavar="FILE.ssp")
+    p = sub.add_parser("export", help="write a system as an SSP archive with its FMUs inside: the paper's (the default), "
+                                      "or one of the FMUs given with --fmu, connected with --connect")
+    p.add_argument("--controller", choices=CONTROLLERS, help="the law of the paper's system (default apidsm)")
+    p.add_argument("--fmu", action="append", default=[], metavar="INSTANCE=FILE.fmu",
+                   help="a component of a system of your own: its instance name and its FMU (repeatable)")
+    p.add_argument("--connect", action="append", default=[], metavar="OUT=IN",
+                   help="a connection of that system, instance.output=instance.input (repeatable)")
+    p.add_argument("--name", help="the system's name in the archive, an identifier (default: paper_LAW, or system)")
+    p.add_argument("--out", required=True, metavar="FILE.ssp", help="the archive to write (.ssp)")
     _time_grid(p)
     _overrides(p)
     _fmu_dir(p)
@@ -16,14 +25,46 @@ def register(sub) -> None:
     p.set_defaults(execute=cmd_export)
 
 
-def cmd_export(controller: str, out: str, stop_time: float | None, step: float | None, set_: list[str], fmu_dir: str,
-               self_contained: bool) -> int:
+def _own_system(fmus: list[str], connect: list[str]):
+    """The System of --fmu and --connect: every part checked with a one-line error."""
+    from ..master.system import Connection, System
+    from ..master.single import fmu_system
+
+    components = {}
+    for item in fmus:
+        instance, sep, path = item.partition("=")
+        if not sep or not instance or not path:
+            raise UsageError(f"--fmu {item!r} must look like INSTANCE=FILE.fmu")
+        if instance in components:
+            raise UsageError(f"--fmu {item!r}: instance {instance!r} is given twice")
+        if not Path(path).is_file():
+            raise UsageError(f"--fmu {item!r}: no such file {str(Path(path).absolute())!r}")
+        components[instance] = str(Path(path).absolute())
+    connections = []
+    for item in connect:
+        src, sep, dst = item.partition("=")
+        if not sep or "." not in src or "." not in dst:
+            raise UsageError(f"--connect {item!r} must look like instance.output=instance.input")
+        connections.append(Connection(src.strip(), dst.strip()))
+    first = fmu_system(next(iter(components.values())))  # the time grid of the first FMU's DefaultExperiment
+    return System(components, connections, start_time=first.start_time, stop_time=first.stop_time, step=first.step)
+
+
+def cmd_export(controller: str | None, fmu: list[str], connect: list[str], name: str | None, out: str, stop_time: float | None,
+               step: float | None, set_: list[str], fmu_dir: str, self_contained: bool) -> int:
     from ..master.execution import Master
     from ..master.ssp import write_ssp
 
+    if fmu and (controller or fmu_dir or self_contained):
+        raise UsageError("--fmu makes a system of your own FMUs; --controller, --fmu-dir and --self-contained are the paper's")
+    if connect and not fmu:
+        raise UsageError("--connect connects the components given with --fmu")
     out_path = check_writable(out, "--out")
-    system = _configure(_paper_system(controller, fmu_dir, self_contained), stop_time, step, set_)
+    if fmu:
+        system = _configure(_own_system(fmu, connect), stop_time, step, set_)
+    else:
+        system = _configure(_paper_system(controller or "apidsm", fmu_dir, self_contained), stop_time, step, set_)
     with Master(system) as master:  # what a run checks before its first step, the FMUs' own checks included
         master.initialize()
-    print(write_ssp(system, out_path, name=f"paper_{controller}"))
+    print(write_ssp(system, out_path, name=name or ("system" if fmu else f"paper_{controller or 'apidsm'}")))
     return 0

@@ -2,21 +2,23 @@
 from __future__ import annotations
 
 import contextlib
+import sys
 
 from ..master.algorithms import ALGORITHMS
-from ..master.files import check_writable
-from .common import (CONTROLLERS, HORIZON_HELP, UsageError, _configure, _fmu_dir, _interval_steps, _law_of,
+from .common import (CONTROLLERS, HORIZON_HELP, UsageError, _configure, _counted, _fmu_dir, _interval_steps, _law_of, _output,
                      _overrides, _paper_system, _positive_float, _simulate, _step_timeout, _time_grid)
 
 
 def register(sub) -> None:
     p = sub.add_parser("run", help="co-simulate the paper's system, or the system in an SSP file")
-    p.add_argument("system", nargs="?", metavar="SYSTEM", help="a .ssp archive, a .ssd file or a folder with SystemStructure.ssd")
+    p.add_argument("system", nargs="?", metavar="SYSTEM",
+                   help="an .fmu (run alone, as fmpy.simulate_fmu runs it), a .ssp archive, a .ssd file or a folder with SystemStructure.ssd "
+                        "(default: the paper's system)")
     p.add_argument("--controller", choices=CONTROLLERS, help="law of the built-in paper system (default apidsm)")
     _time_grid(p)
     _overrides(p)
     p.add_argument("--algorithm", choices=tuple(ALGORITHMS), default="gauss-seidel")
-    p.add_argument("--output", metavar="FILE.csv", help="write the recorded outputs at the communication points")
+    p.add_argument("--output", metavar="FILE.csv", help="write the recorded outputs at the communication points (- for standard output)")
     p.add_argument("--output-interval", type=_positive_float("--output-interval"), help="record every H s (a multiple of --step)")
     p.add_argument("--record", action="append", default=[], metavar="PATTERN",
                    help="record only outputs matching instance.variable patterns, e.g. 'plant.*' (repeatable)")
@@ -35,7 +37,8 @@ def cmd_run(system: str | None, controller: str, stop_time: float | None, step: 
 
     if system is not None and controller is not None:
         raise UsageError("--controller chooses the law of the built-in paper system; a SYSTEM file brings its own")
-    output_path = check_writable(output, "--output") if output else None
+    output_path = _output(output)
+    say = sys.stderr if output == "-" else sys.stdout  # the rows alone on stdout
     with contextlib.ExitStack() as stack:
         sysdef = stack.enter_context(open_system(system)) if system else _paper_system(controller or "apidsm", fmu_dir)
         _configure(sysdef, stop_time, step, set_)
@@ -43,8 +46,8 @@ def cmd_run(system: str | None, controller: str, stop_time: float | None, step: 
         window = horizon_for(horizon, sysdef.start_time, sysdef.stop_time)
         result, figures, identifiers = _simulate(sysdef, algorithm, record or None, quiet, output_path, interval, step_timeout, window)
     if figures is not None:
-        print(comparison_table({_law_of(identifiers) or "controller": figures}, window))
+        print(comparison_table({_law_of(identifiers) or "controller": figures}, window), file=say)
     else:
-        outputs = len(result.columns) - 1
-        print(f"ran {result.count - 1} steps to t = {result.last_time:g} s; {outputs} {'output' if outputs == 1 else 'outputs'} recorded")
+        print(f"ran {_counted(result.count - 1, 'step')} to t = {result.last_time:g} s; {_counted(len(result.columns) - 1, 'output')} recorded",
+              file=say)
     return 0

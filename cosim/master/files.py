@@ -58,8 +58,10 @@ class AtomicFile:
         return self.path
 
     def discard(self) -> None:
-        self.file.close()
-        Path(self.temporary).unlink(missing_ok=True)
+        try:
+            self.file.close()
+        finally:  # a close that fails (a full disk) must not leave the temporary file behind
+            Path(self.temporary).unlink(missing_ok=True)
 
     def __enter__(self):
         return self

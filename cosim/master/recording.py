@@ -3,36 +3,92 @@
 ``CsvWriter`` is a master observer that streams the rows to the file as the run goes, so memory
 stays flat in the stop time, under a hidden temporary name that ``close()`` renames onto the
 file: a reader never sees half a file, and an interrupted run still leaves every row it reports.
+A write that fails (a full disk) removes the temporary file and raises OutputError: the file
+asked for is then as it was before the run.  It can also write to a stream (standard output).
 """
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+import csv
+import io
+import os
 
-from .files import AtomicFile
+from .errors import CosimError
 from .execution import Observer
-
-if TYPE_CHECKING:  # imported where it is used: a run without a CSV never needs decimal
-    from decimal import Decimal
+from .files import AtomicFile
 
 
-def grid_time(start: Decimal, step: Decimal, k: int) -> str:
-    """The communication point t0 + k*h as the shortest decimal the step implies: "0.009", not
-    "0.009000000000000001" (float(text) is then the float nearest to that decimal)."""
-    return format((start + k * step).normalize(), "f")
+class OutputError(CosimError):
+    """The result file could not be written; the message names it and says what was kept."""
 
 
-def _text(value) -> str:
-    """A float as Python reads it back exactly, a Boolean as 1 or 0 (fmpy.util.read_csv reads
-    every column as a number), anything else as it is."""
+def _decimal(number: float) -> tuple[int, int]:
+    """``number`` as (digits, places): the shortest decimal that reads back as it, 0.009 -> (9, 3)."""
+    text = repr(float(number))
+    if "e" in text or "E" in text:
+        mantissa, _, exponent = text.lower().partition("e")
+        whole, _, fraction = mantissa.partition(".")
+        places = len(fraction.rstrip("0")) - int(exponent)
+        digits = int((whole + fraction.rstrip("0")) or "0")
+        return (digits * 10 ** -places, 0) if places < 0 else (digits, places)
+    whole, _, fraction = text.partition(".")
+    fraction = fraction.rstrip("0")
+    return int(whole + fraction), len(fraction)
+
+
+class GridTimes:
+    """The communication points t0 + k*h as the shortest decimals the start and step imply:
+    "0.009", not "0.009000000000000001" (float(text) is then the float nearest to that decimal).
+    Exact, in integers: no decimal arithmetic per row."""
+
+    def __init__(self, start: float, step: float):
+        (s, sp), (h, hp) = _decimal(start), _decimal(step)
+        self.places = max(sp, hp)
+        self.start = s * 10 ** (self.places - sp)
+        self.step = h * 10 ** (self.places - hp)
+        self.scale = 10 ** self.places
+
+    def text(self, k: int) -> str:
+        value = self.start + k * self.step
+        if not self.places:
+            return str(value)
+        sign = "-" if value < 0 else ""
+        whole, fraction = divmod(abs(value), self.scale)
+        fraction = f"{fraction:0{self.places}d}".rstrip("0")
+        return f"{sign}{whole}.{fraction}" if fraction else f"{sign}{whole}"
+
+
+def grid_time(start: float, step: float, k: int) -> str:
+    """The communication point t0 + k*h as GridTimes writes it."""
+    return GridTimes(start, step).text(k)
+
+
+def _bool_text(value) -> str:
+    return "1" if value else "0"
+
+
+def _string_text(value) -> str:
+    """A text field as the csv module quotes it (fmpy.util.read_csv reads numbers only)."""
+    out = io.StringIO()
+    csv.writer(out, lineterminator="").writerow([value])
+    return out.getvalue()
+
+
+def _formatter(value):
+    """How a column whose values are like ``value`` is written: a float as Python reads it back
+    exactly, a Boolean as 1 or 0 (fmpy.util.read_csv reads every column as a number), an
+    integer as it is, a text quoted as CSV needs."""
     if isinstance(value, float):
-        return repr(value)
+        return float.__repr__
     if isinstance(value, bool):
-        return "1" if value else "0"
-    return str(value)
+        return _bool_text
+    if isinstance(value, int):
+        return int.__repr__
+    return _string_text
 
 
 class CsvWriter(Observer):
-    """Writes every ``interval``-th row from the first, and the last row in any case, to ``path``.
+    """Writes every ``interval``-th row from the first, and the last row in any case, to ``path``
+    (a file, put in place whole when the run ends, or a text stream such as sys.stdout).
 
     ``written`` counts the data rows in the file and ``last_time`` is the time of its last row,
     for a message that says exactly what the file holds."""
@@ -43,33 +99,82 @@ class CsvWriter(Observer):
         self.written = 0
         self.last_time: str | None = None
         self._file: AtomicFile | None = None
+        self._out = None
         self._k = 0
         self._last = None  # the last row seen, while it is not in the file
+        self._formats = None
+        self.failed = False  # a write failed (OutputError): the file holds nothing of this run
+
+    @property
+    def streaming(self) -> bool:
+        return hasattr(self.path, "write")
 
     def started(self, columns, steps, start_time, step) -> None:
-        import csv
-        from decimal import Decimal
-
-        self._start, self._step = Decimal(repr(float(start_time))), Decimal(repr(float(step)))
-        self._file = AtomicFile(self.path)
-        self._writer = csv.writer(self._file.file, lineterminator="\n")
-        self._writer.writerow(columns)
+        self._grid = GridTimes(start_time, step)
+        self._grid_start, self._grid_step = float(start_time), float(step)
+        if self.streaming:
+            self._out = self.path
+        else:
+            self._existed = os.path.exists(self.path)
+            try:
+                self._file = AtomicFile(self.path)
+            except OSError as exc:
+                raise OutputError(f"cannot write {str(self.path)!r}: {exc.strerror or exc}") from None
+            self._out = self._file.file
+        header = io.StringIO()
+        csv.writer(header, lineterminator="\n").writerow(columns)
+        self._emit(header.getvalue())
 
     def rows(self, block) -> None:
+        if self._out is None:
+            return
+        if self._formats is None and block:
+            self._formats = [_formatter(v) for v in block[0][1:]]
         interval, k = self.interval, self._k
+        lines = []
         for row in block:
             if k % interval == 0:
-                self._write(k, row)
+                lines.append(self._line(k, row))
                 self._last = None
             else:
                 self._last = (k, row)
             k += 1
         self._k = k
+        if lines:
+            self._emit("".join(lines))
 
-    def _write(self, k: int, row) -> None:
-        self.last_time = grid_time(self._start, self._step, k)
-        self._writer.writerow([self.last_time, *map(_text, row[1:])])
+    def _line(self, k: int, row) -> str:
+        t = row[0]
+        text = self._grid.text(k)
+        if t != self._grid_start + k * self._grid_step and abs(float(text) - t) > 1e-9 * max(1.0, abs(t)):
+            text = repr(t)  # off the grid: the last successful time of an FMU that asked to terminate
+        self.last_time = text
         self.written += 1
+        formats = self._formats
+        if all(f is float.__repr__ for f in formats):
+            return f"{text},{','.join(map(float.__repr__, row[1:]))}\n" if formats else f"{text}\n"
+        return ",".join([text, *(f(v) for f, v in zip(formats, row[1:]))]) + "\n"
+
+    def _emit(self, text: str) -> None:
+        try:
+            self._out.write(text)
+        except OSError as exc:
+            self._fail(exc)
+
+    def _fail(self, exc: OSError):
+        """A write failed: the temporary file goes, and the error says what the file is now."""
+        written, self.written = self.written, 0
+        self._out, self.failed = None, True
+        if self._file is not None:
+            file, self._file = self._file, None
+            try:
+                file.discard()
+            except OSError:
+                pass
+        where = "standard output" if self.streaming else repr(str(self.path))
+        kept = "" if self.streaming else (f"; nothing was kept: {where} is as it was before the run" if self._existed
+                                          else f"; nothing was kept: {where} was not created")
+        raise OutputError(f"cannot write {where}: {exc.strerror or exc} (after {written} rows){kept}") from None
 
     def finished(self, result) -> None:
         self.close()
@@ -77,14 +182,25 @@ class CsvWriter(Observer):
     def close(self) -> None:
         """Write the last row if it is not in yet and put the file in place (once; a run with
         no row leaves no file)."""
-        if self._file is None:
+        if self._out is None:
             return
         if self._last is not None:
-            self._write(*self._last)
+            self._emit(self._line(*self._last))
             self._last = None
-        file, self._file = self._file, None
-        if self.written:
-            file.commit()
-        else:
+        if self.streaming:
+            self._out = None
+            try:
+                self.path.flush()
+            except OSError as exc:
+                self._fail(exc)
+            return
+        file = self._file
+        if not self.written:
+            self._out, self._file = None, None
             file.discard()
-
+            return
+        try:
+            file.commit()
+        except OSError as exc:
+            self._fail(exc)
+        self._out, self._file = None, None
