@@ -31,7 +31,7 @@ def test_run_writes_a_csv_that_fmpy_reads_and_matches_the_reference(fmus, tmp_pa
         (["--set", "plant.m1=-1"], "parameter m1 = -1.0"),
         (["--set", "plant.nothing=1"], "no variable 'nothing'"),
         (["--set", "oops"], "instance.variable=value"),
-        (["--set", "plant.m1=abc"], "not a number"),
+        (["--set", "plant.m1=abc"], "cannot set 'plant.m1' to 'abc': Real 'plant.m1' takes a finite number"),
         (["--step", "0"], "--step"),
         (["--stop-time", "0.1005"], "whole number of steps"),
         (["--output-interval", "0.0015"], "whole multiple"),
@@ -120,3 +120,89 @@ def test_a_value_that_does_not_fit_the_variables_type_is_refused_before_the_run(
     assert done.returncode != 0 and len(lines) == 1, done.stderr
     instance, variable = assignment.split("=")[0].split(".")
     assert rule in lines[0] and f"'{instance}" in lines[0] and variable in lines[0]
+
+
+def reference_fmu(name):
+    from fmi_helpers import REFERENCE_FMUS
+
+    path = REFERENCE_FMUS / f"{name}.fmu"
+    if not path.exists():
+        pytest.skip(f"the Reference FMUs are not here ({path}; set COSIM_REFERENCE_FMUS to a folder of them)")
+    return path
+
+
+def test_run_takes_one_fmu_alone_as_fmpy_runs_it(tmp_path):
+    """Its DefaultExperiment (Stair: 0 to 10 s, step 0.2), its outputs, fmpy's rows: it asks to
+    terminate at 9 s, and the row there is kept, as fmpy keeps it."""
+    from fmpy import simulate_fmu
+
+    stair = reference_fmu("Stair")
+    done = cosim("run", str(stair), "--output", "s.csv", cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    assert done.stderr.strip() == "note: the run ended early: instance 'Stair' asked to terminate at t = 9 s (its last successful time)"
+    assert "wrote 46 rows up to t = 9 s" in done.stdout and "ran 45 steps to t = 9 s; 1 output recorded" in done.stdout
+    ours, theirs = read_csv(str(tmp_path / "s.csv")), simulate_fmu(str(stair), step_size=0.2, output_interval=0.2)
+    assert ours.dtype.names == ("time", "Stair.counter")
+    np.testing.assert_allclose(ours["time"], theirs["time"], rtol=0, atol=1e-12)  # the CSV writes 0.6, fmpy has 3 * 0.2
+    np.testing.assert_array_equal(ours["Stair.counter"], theirs["counter"])
+
+
+def test_set_reaches_a_lone_fmus_parameter_by_its_model_name(tmp_path):
+    from fmpy import simulate_fmu
+
+    dahlquist = reference_fmu("Dahlquist")
+    done = cosim("run", str(dahlquist), "--set", "Dahlquist.k=2", "--stop-time", "1", "--output", "d.csv", cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    theirs = simulate_fmu(str(dahlquist), stop_time=1.0, step_size=0.1, output_interval=0.1, start_values={"k": 2.0})
+    np.testing.assert_array_equal(read_csv(str(tmp_path / "d.csv"))["Dahlquist.x"], theirs["x"])
+
+
+def test_export_makes_an_ssp_of_fmus_named_on_the_command_line_that_runs_as_connected(tmp_path):
+    from fmpy import simulate_fmu
+
+    stair, feedthrough = reference_fmu("Stair"), reference_fmu("Feedthrough")
+    done = cosim("export", "--fmu", f"stair={stair}", "--fmu", f"ft={feedthrough}", "--connect", "stair.counter=ft.Int32_input",
+                 "--set", "ft.String_input=hello", "--stop-time", "3", "--step", "0.2", "--out", "mine.ssp", cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    done = cosim("run", "mine.ssp", "--output", "m.csv", "--record", "ft.Int32_output", cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    ours = read_csv(str(tmp_path / "m.csv"))
+    assert len(ours) == 16 and ours["time"][-1] == 3.0
+    np.testing.assert_array_equal(ours["ft.Int32_output"], simulate_fmu(str(stair), stop_time=3.0, output_interval=0.2)["counter"])
+
+
+@pytest.mark.parametrize("args, words", [
+    (["--fmu", "stair"], "--fmu 'stair' must look like INSTANCE=FILE.fmu"),
+    (["--fmu", "s=gone.fmu"], "--fmu 's=gone.fmu': no such file '{cwd}/gone.fmu'"),
+    (["--fmu", "s={stair}", "--fmu", "s={stair}"], "--fmu 's={stair}': instance 's' is given twice"),
+    (["--fmu", "s={stair}", "--connect", "s.counter"], "--connect 's.counter' must look like instance.output=instance.input"),
+    (["--connect", "a.y=b.u"], "--connect connects the components given with --fmu"),
+    (["--fmu", "s={stair}", "--controller", "itsm"], "--fmu makes a system of your own FMUs; --controller, --fmu-dir and --self-contained are the paper's"),
+    (["--fmu", "s={stair}", "--connect", "s.counter=t.u"], "'t.u': no component named 't' (have s)"),
+])
+def test_export_of_your_own_fmus_names_each_mistake(tmp_path, args, words):
+    stair = reference_fmu("Stair")
+    done = cosim("export", *[a.format(stair=stair) for a in args], "--out", "x.ssp", cwd=tmp_path)
+    lines = done.stderr.strip().splitlines()
+    assert done.returncode != 0 and len(lines) == 1, done.stderr
+    assert words.format(cwd=tmp_path, stair=stair) in lines[0]
+    assert not (tmp_path / "x.ssp").exists()
+
+
+@pytest.mark.parametrize("value, kept", [("hello", "hello"), ('"3"', "3"), ('"true"', "true"), ("two words", "two words")])
+def test_set_gives_a_string_variable_text_and_quoted_numbers_as_text(tmp_path, value, kept):
+    """A value in double quotes is the text inside them; other text that is no number and not
+    true/false is text too."""
+    feedthrough = reference_fmu("Feedthrough")
+    done = cosim("run", str(feedthrough), "--set", f"Feedthrough.String_input={value}", "--stop-time", "0.008",
+                 "--record", "Feedthrough.String_output", "--output", "f.csv", cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    rows = (tmp_path / "f.csv").read_text().splitlines()
+    assert rows[0] == "time,Feedthrough.String_output" and rows[1:] == [f"{t},{kept}" for t in ("0", "0.004", "0.008")]
+
+
+def test_an_unquoted_number_for_a_string_variable_is_refused_with_the_rule(tmp_path):
+    feedthrough = reference_fmu("Feedthrough")
+    done = cosim("run", str(feedthrough), "--set", "Feedthrough.String_input=3", cwd=tmp_path)
+    assert done.returncode != 0
+    assert done.stderr.strip() == "cosim: error: cannot set 'Feedthrough.String_input' to 3: String 'Feedthrough.String_input' takes a string"

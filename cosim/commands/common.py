@@ -37,23 +37,31 @@ def _count(name: str):
 
 
 def _parse_set(items: list[str]) -> dict:
+    """--set INSTANCE.VAR=VALUE items as overrides.  VALUE: true or false is a Boolean, a number a
+    number, text in double quotes the String inside them ('m.s="3"' sets the text 3), and any
+    other text a String; the variable's type then decides whether the value fits."""
     overrides = {}
     for item in items:
         ref, sep, text = item.partition("=")
         if not sep or "." not in ref:
             raise UsageError(f"--set {item!r} must look like instance.variable=value")
-        low = text.strip().lower()
-        if low in ("true", "false"):
-            overrides[ref.strip()] = low == "true"
-            continue
-        try:
-            value = int(text) if text.strip().lstrip("+-").isdigit() else float(text)
-        except ValueError:
-            raise UsageError(f"--set {item!r}: value {text!r} is not a number or true/false") from None
-        if isinstance(value, float) and not math.isfinite(value):
-            raise UsageError(f"--set {item!r}: value must be finite")
-        overrides[ref.strip()] = value
+        overrides[ref.strip()] = _set_value(item, text)
     return overrides
+
+
+def _set_value(item: str, text: str):
+    stripped = text.strip()
+    if len(stripped) >= 2 and stripped[0] == stripped[-1] == '"':
+        return stripped[1:-1]
+    if stripped.lower() in ("true", "false"):
+        return stripped.lower() == "true"
+    try:
+        value = int(stripped) if stripped.lstrip("+-").isdigit() else float(stripped)
+    except ValueError:
+        return text
+    if isinstance(value, float) and not math.isfinite(value):
+        raise UsageError(f"--set {item!r}: value must be finite")
+    return value
 
 
 def _ensure_fmus(fmu_dir: str | None, self_contained: bool = False) -> list[Path]:
@@ -176,7 +184,8 @@ def _time_grid(p) -> None:
 
 def _overrides(p) -> None:
     p.add_argument("--set", dest="set_", action="append", default=[], metavar="INSTANCE.VAR=VALUE",
-                   help="override a parameter or start value, e.g. plant.m2=1.8 (repeatable)")
+                   help="override a parameter or start value, e.g. plant.m2=1.8 (repeatable): true/false, a number, or text; "
+                        "text that looks like a number goes in double quotes, m.s='\"3\"'")
 
 
 def _step_timeout(p) -> None:

@@ -39,7 +39,7 @@ FMU_TYPE = "application/x-fmu-sharedlibrary"
 OSP_ANNOTATION = "com.opensimulationplatform"
 OMS_ANNOTATION = "org.openmodelica"
 IDENTIFIER = re.compile(r"[a-zA-Z][a-zA-Z0-9_]*")  # OMSimulator's rule for model and system names
-_KINDS = {"Real": float, "Integer": int, "Boolean": bool}
+_KINDS = {"Real": float, "Integer": int, "Boolean": bool, "String": str}
 
 
 def _q(tag: str) -> str:
@@ -85,7 +85,7 @@ def ssd_text(system: System, sources: dict[str, str], name: str = "system") -> s
             plist = ET.SubElement(pset, _q("ssv:Parameters"))
             for v, value in parameters:
                 p = ET.SubElement(plist, _q("ssv:Parameter"), name=v.name)
-                if isinstance(value, str):  # a start value as fmpy read it from modelDescription.xml
+                if isinstance(value, str) and v.type != "String":  # a start value as fmpy read it from modelDescription.xml
                     value = _parse_value(v.type, value, f"{instance}.{v.name} start")
                 ET.SubElement(p, _q(f"ssv:{v.type}"), value=_value_text(_KINDS[v.type](value)))
     connections = ET.SubElement(sysnode, _q("ssd:Connections"))
@@ -129,6 +129,8 @@ def write_ssp(system: System, out: str | Path, name: str = "system") -> Path:
 def _parse_value(kind: str, text: str | None, where: str):
     if text is None:
         raise UsageError(f"{where}: the value attribute is missing")
+    if kind == "String":
+        return text
     try:
         if kind == "Boolean":
             if text not in ("true", "false", "1", "0"):
@@ -179,7 +181,7 @@ def read_ssd(ssd: Path) -> System:
                 pname = _attribute(p, "name", f"{where}: a Parameter")
                 value = [child for child in p if child.tag in {_q(f"ssv:{k}") for k in _KINDS}]
                 if len(value) != 1:
-                    raise UsageError(f"{where}: parameter {pname!r} needs exactly one ssv:Real, ssv:Integer or ssv:Boolean")
+                    raise UsageError(f"{where}: parameter {pname!r} needs exactly one ssv:Real, ssv:Integer, ssv:Boolean or ssv:String")
                 kind = value[0].tag.rpartition("}")[2]
                 parameters[f"{name}.{pname}"] = _parse_value(kind, value[0].get("value"), f"{where}: parameter {pname!r}")
     if not components:
