@@ -52,3 +52,49 @@ def test_the_dynamic_check_finds_a_broken_restore(toy_fmus):
 
 def test_a_clean_fmu_has_no_warnings(fmus):
     assert warnings(fmus["APIDSMController"]) == []
+
+
+@pytest.mark.parametrize("mode, words", [
+    ("segfault", "the FMU's code killed the process running its dynamic checks (instantiate, initialize, 10 steps, a state restored) with SIGSEGV"),
+    ("abort", "killed the process running its dynamic checks (instantiate, initialize, 10 steps, a state restored) with SIGABRT"),
+    ("exit", "the process running its dynamic checks (instantiate, initialize, 10 steps, a state restored) ended with exit code 3 before reporting"),
+    ("hang", "its dynamic checks (instantiate, initialize, 10 steps, a state restored) did not finish within 3 s: the FMU hangs"),
+])
+def test_the_validator_survives_an_fmu_that_takes_its_process_down(toy_fmus, tmp_path, mode, words):
+    """The FMU crashes, aborts, exits or hangs in its fifth fmi2DoStep: that is one error, the
+    static findings are still printed, and validate's own exit code is the count."""
+    import os
+    import subprocess
+    import sys
+
+    fmu = toy_fmus["Crashing"]
+    env = {**os.environ, "CRASHING_MODE": mode}
+    done = subprocess.run([sys.executable, "-m", "cosim", "validate", "--timeout", "3", str(fmu)], capture_output=True, text=True,
+                          cwd=tmp_path, env=env, timeout=120)
+    assert done.returncode == 1, done.stdout + done.stderr
+    lines = done.stdout.splitlines()
+    assert lines[0] == f"{fmu}: 1 error" and words in lines[1], done.stdout
+    assert not [line for line in lines[2:] if "error" in line]  # the recommendations, if any, are still there
+    assert sorted(p.name for p in tmp_path.iterdir()) == []
+
+
+def test_the_crashing_fmu_behaves_without_its_mode_and_validate_static_runs_none_of_its_code(toy_fmus, tmp_path):
+    import os
+    import subprocess
+    import sys
+
+    fmu = toy_fmus["Crashing"]
+    assert problems(fmu)[0] == []  # unset: it behaves
+    env = {**os.environ, "CRASHING_MODE": "segfault"}
+    done = subprocess.run([sys.executable, "-m", "cosim", "validate", "--static", str(fmu)], capture_output=True, text=True,
+                          cwd=tmp_path, env=env, timeout=120)
+    assert done.returncode == 0 and done.stdout.startswith(f"{fmu}: "), done.stdout + done.stderr
+
+
+def test_validate_names_a_folder_as_a_folder(tmp_path):
+    import subprocess
+    import sys
+
+    done = subprocess.run([sys.executable, "-m", "cosim", "validate", str(tmp_path)], capture_output=True, text=True, cwd=tmp_path)
+    assert done.returncode == 1
+    assert done.stdout.splitlines() == [f"{tmp_path}: 1 error", "  - error: is a folder, not an FMU file (give the .fmu; an extracted FMU is not validated)"]

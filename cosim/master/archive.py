@@ -13,7 +13,7 @@ import stat
 import tempfile
 from pathlib import Path, PurePosixPath
 
-from .errors import UsageError
+from .errors import ConfigurationError, UsageError
 
 MAX_INFLATED = 4 << 30  # 4 GiB: far above any FMU here, far below a zip bomb
 _LIVE: set[str] = set()  # temporary folders not yet removed (see remove_all_temporary)
@@ -46,6 +46,34 @@ def _unsafe_reason(info) -> str | None:
     if stat.S_ISLNK(info.external_attr >> 16):
         return "is a symbolic link"
     return None
+
+
+def damage_kinds() -> tuple:
+    """The exceptions a damaged entry raises when read (bad deflate data, a wrong CRC-32, a cut
+    entry); a function, so that a run from a cached extraction never imports zipfile (an
+    ``except`` clause evaluates it only when something was raised)."""
+    import zipfile
+    import zlib
+
+    return zipfile.BadZipFile, zlib.error, EOFError
+
+
+def damaged(path, entry: str, exc: BaseException) -> str:
+    """The one-line message for an archive ``path`` whose ``entry`` is damaged."""
+    return f"{str(path)!r}: entry {entry!r} is damaged ({exc}); the file is corrupt: download or copy it again"
+
+
+def read_fmu_description(path: str | Path):
+    """FMPy's ModelDescription of the FMU archive ``path``; a damaged archive or description is a
+    UsageError naming the file (and the entry), not FMPy's traceback."""
+    from fmpy import read_model_description
+
+    try:
+        return read_model_description(str(path))
+    except damage_kinds() as exc:
+        raise ConfigurationError(damaged(path, "modelDescription.xml", exc)) from None
+    except Exception as exc:  # fmpy raises plain exceptions for invalid archives and descriptions
+        raise ConfigurationError(f"cannot read the FMU {str(path)!r}: {exc}") from None
 
 
 def check_archive(path: str | Path, required: str | None = None) -> list:
@@ -91,8 +119,11 @@ def extract_archive(path: str | Path, target: str | Path, required: str | None =
                 folder.mkdir(parents=True, exist_ok=True)
                 made.add(folder)
             if not info.is_dir():
-                with z.open(info) as source, open(destination, "wb") as sink:
-                    shutil.copyfileobj(source, sink)
+                try:
+                    with z.open(info) as source, open(destination, "wb") as sink:
+                        shutil.copyfileobj(source, sink)
+                except damage_kinds() as exc:
+                    raise ConfigurationError(damaged(path, info.filename, exc)) from None
 
 
 def parse_xml(path: str | Path, shown: str | None = None):

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from .archive import read_fmu_description
 from .errors import UsageError
 from .system import System
 
@@ -12,13 +13,9 @@ def fmu_system(path: str | Path) -> System:
     """The System of the FMU at ``path``: instance ``<modelIdentifier>``; start time and stop time
     the DefaultExperiment's (else 0 and start + 1 s, as FMPy takes them); the step its stepSize
     (else FMPy's automatic output interval: 500 to 1000 steps of a round size)."""
-    from fmpy import read_model_description
     from fmpy.util import auto_interval
 
-    try:
-        md = read_model_description(str(path))
-    except Exception as exc:  # fmpy raises plain exceptions for damaged archives and descriptions
-        raise UsageError(f"cannot read the FMU {str(path)!r}: {exc}") from None
+    md = read_fmu_description(path)
     if md.coSimulation is None:
         raise UsageError(f"{str(path)!r} is not a co-simulation FMU (this master runs co-simulation FMUs only)")
     experiment = md.defaultExperiment

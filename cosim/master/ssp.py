@@ -18,9 +18,7 @@ import zipfile
 from pathlib import Path
 from xml.etree import ElementTree as ET
 
-from fmpy import read_model_description
-
-from .archive import extract_archive, parse_xml, remove_temporary, temporary_folder
+from .archive import extract_archive, parse_xml, read_fmu_description, remove_temporary, temporary_folder
 from .errors import UsageError
 from .files import AtomicFile
 from .system import Connection, System
@@ -63,7 +61,7 @@ def ssd_text(system: System, sources: dict[str, str], name: str = "system") -> s
     sysnode = ET.SubElement(root, _q("ssd:System"), name=name)
     elements = ET.SubElement(sysnode, _q("ssd:Elements"))
     for instance, path in system.components.items():
-        md = read_model_description(path)
+        md = read_fmu_description(path)
         comp = ET.SubElement(elements, _q("ssd:Component"), name=instance, type=FMU_TYPE, source=sources[instance])
         connectors = ET.SubElement(comp, _q("ssd:Connectors"))
         for v in md.modelVariables:
@@ -151,7 +149,7 @@ def _attribute(node, name: str, where: str) -> str:
 def read_ssd(ssd: Path) -> System:
     """The system described by ``ssd``; FMU sources are resolved against the .ssd's folder (the
     root of an .ssp archive) and must stay inside it."""
-    root = parse_xml(ssd)
+    root = parse_xml(ssd, shown=str(ssd))
     if root.tag != _q("ssd:SystemStructureDescription"):
         raise UsageError(f"{ssd.name}: the root element is {root.tag!r}, not ssd:SystemStructureDescription")
     sysnode = root.find("ssd:System", NS)
@@ -234,5 +232,12 @@ def open_system(path: str | Path):
     try:
         extract_archive(path, work, required=SSD)
         yield read_ssd(Path(work) / SSD)
+    except UsageError as exc:  # the user's archive, not a temporary folder that is gone by the time they read this
+        text = str(exc)
+        for inside in (str(Path(work).resolve()), work):
+            text = text.replace(inside + "/", f"{path}:").replace(inside, str(path))
+        if text == str(exc):
+            raise
+        raise type(exc)(text) from None
     finally:
         remove_temporary(work)

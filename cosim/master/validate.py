@@ -9,9 +9,18 @@ Warnings are what we recommend and the standard allows: output dependencies stat
 an importer assumes every input feeds every output, and a plant-controller pair looks like an
 algebraic loop), a description on every variable, a DefaultExperiment with a stepSize.  Our own
 FMUs are held to both (``--strict``).
+
+The dynamic checks run the FMU's own code, so they run in a child process with a time limit: an
+FMU that crashes, aborts, hangs or ends its process is an error naming the signal, the time limit
+or the exit code, and the static findings still stand.
 """
 from __future__ import annotations
 
+import json
+import os
+import signal
+import subprocess
+import sys
 from pathlib import Path
 
 from fmpy import read_model_description
@@ -19,6 +28,8 @@ from fmpy.validation import validate_fmu
 
 from .archive import extract_archive, parse_xml, remove_temporary, temporary_folder
 from .errors import CosimError
+
+DYNAMIC_TIMEOUT = 60.0  # s: instantiating, initializing and 20 steps of any sane FMU take far less
 
 
 def static_errors(path: str | Path) -> list[str]:
@@ -58,7 +69,35 @@ def warnings(path: str | Path) -> list[str]:
     return found
 
 
-def dynamic_errors(path: str | Path, steps: int = 10) -> list[str]:
+def dynamic_errors(path: str | Path, steps: int = 10, timeout: float = DYNAMIC_TIMEOUT) -> list[str]:
+    """The dynamic checks of ``_dynamic``, in a child process that has ``timeout`` seconds."""
+    package_root = str(Path(__file__).resolve().parents[2])
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(p for p in (package_root, os.environ.get("PYTHONPATH")) if p)}
+    code = "import json, sys; from cosim.master.validate import _dynamic; print(json.dumps(_dynamic(sys.argv[1], int(sys.argv[2]))))"
+    what = f"its dynamic checks (instantiate, initialize, {steps} steps, a state restored)"
+    try:
+        done = subprocess.run([sys.executable, "-c", code, str(Path(path).absolute()), str(steps)], capture_output=True, text=True,
+                              timeout=timeout, env=env, stdin=subprocess.DEVNULL)
+    except subprocess.TimeoutExpired:
+        return [f"{what} did not finish within {timeout:g} s: the FMU hangs"]
+    said = done.stderr.strip().splitlines()
+    tail = f"; its last words: {said[-1]}" if said else ""
+    if done.returncode < 0:
+        try:
+            name = signal.Signals(-done.returncode).name
+        except ValueError:
+            name = f"signal {-done.returncode}"
+        return [f"the FMU's code killed the process running {what} with {name}{tail}"]
+    lines = done.stdout.strip().splitlines()
+    if done.returncode != 0 or not lines:
+        return [f"the process running {what} ended with exit code {done.returncode} before reporting{tail}"]
+    try:
+        return json.loads(lines[-1])
+    except ValueError:
+        return [f"the process running {what} reported nothing readable: {lines[-1][:200]!r}"]
+
+
+def _dynamic(path: str | Path, steps: int = 10) -> list[str]:
     """Instantiate, initialize with the start values, step; check a saved state restores exactly."""
     from .component import Component
 
@@ -97,9 +136,10 @@ def _run(comp, outputs, start: int, stop: int, step: float) -> list[float]:
     return values
 
 
-def problems(path: str | Path) -> tuple[list[str], list[str]]:
-    """(errors, warnings) of the FMU at ``path``."""
+def problems(path: str | Path, dynamic: bool = True, timeout: float = DYNAMIC_TIMEOUT) -> tuple[list[str], list[str]]:
+    """(errors, warnings) of the FMU at ``path``; ``dynamic``: run its code too (in a child
+    process with ``timeout`` seconds)."""
     errors = static_errors(path)
     if errors:
         return errors, []
-    return dynamic_errors(path), warnings(path)
+    return (dynamic_errors(path, timeout=timeout) if dynamic else []), warnings(path)
