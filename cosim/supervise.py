@@ -80,11 +80,14 @@ SIGNALS = Signals()  # the command line's, for the whole command: SIGINT and SIG
 
 
 class Interrupted(Exception):
-    """A run ended by SIGINT/SIGTERM; the command line prints ``message`` and exits ``code``."""
+    """A run ended by SIGINT/SIGTERM; the command line prints ``message`` and exits ``code``.
+    ``figures``: what the run computed before it (the paper's figures and the time they cover), if
+    anything, for the command to show."""
 
-    def __init__(self, message: str, code: int):
+    def __init__(self, message: str, code: int, figures=None):
         super().__init__(message)
         self.code = code
+        self.figures = figures
 
 
 class Watchdog:

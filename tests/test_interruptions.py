@@ -69,3 +69,45 @@ def test_ctrl_c_stops_a_comparison_too(fmus, tmp_path, fmu_dir):
     out, err = proc.communicate(timeout=60)
     assert proc.returncode == 130 and "interrupted (SIGINT) at t = " in err, err
     assert list(tmp.iterdir()) == []
+
+
+def test_an_interrupted_run_past_the_window_prints_the_whole_table(fmus, tmp_path, fmu_dir):
+    tmp = tmp_path / "tmp"
+    tmp.mkdir()
+    proc = start(["run", "--stop-time", "1000", "--quiet", "--fmu-dir", fmu_dir], tmp_path, tmp)
+    time.sleep(3.0)  # far past t = 2 s: the loop runs 20-50 simulated seconds per second here
+    proc.send_signal(signal.SIGINT)
+    out, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err
+    lines = out.splitlines()
+    assert lines[0].startswith("IAE and ITAE over [0, 2] s beside the paper's Table 3")
+    assert [line.split()[:2] for line in lines[2:]] == [["APIDSM", "1"], ["APIDSM", "2"]]
+    assert "after recording it" not in err  # nothing was saved: no --output
+
+
+def test_an_interrupted_run_inside_the_window_prints_the_part_it_covered_marked_partial(fmus, tmp_path, fmu_dir):
+    tmp = tmp_path / "tmp"
+    tmp.mkdir()
+    proc = start(["run", "--stop-time", "2", "--step", "1e-5", "--quiet", "--fmu-dir", fmu_dir], tmp_path, tmp)
+    time.sleep(2.0)  # 200,000 steps take about 8 s here
+    proc.send_signal(signal.SIGTERM)
+    out, err = proc.communicate(timeout=60)
+    assert proc.returncode == 143, err
+    stopped_at = float(err.split("interrupted (SIGTERM) at t = ")[1].split()[0])
+    head = out.splitlines()[0]
+    assert head.startswith(f"IAE and ITAE over [0, {stopped_at:g}] s (partial: the run was interrupted before the end of the window [0, 2] s")
+    assert "paper" in out.splitlines()[1] and "%" not in out  # no comparison with the paper's values over another window
+
+
+def test_an_interrupted_comparison_prints_the_table_of_the_laws_that_finished(fmus, tmp_path, fmu_dir):
+    tmp = tmp_path / "tmp"
+    tmp.mkdir()
+    proc = start(["compare", "--stop-time", "200", "--fmu-dir", fmu_dir], tmp_path, tmp)
+    for line in proc.stderr:  # "co-simulating APIDSM ...", then ITSM's: APIDSM is done
+        if line.startswith("co-simulating ITSM"):
+            break
+    proc.send_signal(signal.SIGINT)
+    out, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err
+    rows = [line.split()[:2] for line in out.splitlines()[2:]]
+    assert rows == [["APIDSM", "1"], ["APIDSM", "2"]], out

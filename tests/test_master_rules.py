@@ -152,7 +152,7 @@ def test_stop_ends_the_run_after_the_step_under_way(toy_fmus):
     with Master(system) as master:
         result = master.run([StopAt(master)])
     assert result.stop_requested and not result.terminated and result.count == BLOCK  # asked while its row was handed over
-    assert result.stopped == f"enough at t = {result.rows[-1][0]:.9g} s, after recording it"
+    assert result.stopped == f"enough at t = {result.rows[-1][0]:.9g} s"
 
 
 class Spy:
@@ -317,7 +317,7 @@ def test_stop_without_a_reason_says_stopped_and_an_interrupt_without_words_is_na
 
     with Master(chain(toy_fmus)) as master:
         result = master.run([Stopper(master)])
-    assert result.stopped == "stopped at t = 0 s, after recording it" and result.count == 1
+    assert result.stopped == "stopped at t = 0 s" and result.count == 1
     with Master(chain(toy_fmus)) as master:
         with pytest.raises(KeyboardInterrupt):
             master.run([Stopper(master, raise_it=True)])

@@ -167,11 +167,23 @@ def _simulate(system, algorithm: str, record, quiet: bool, output: Path | None, 
             SIGNALS.watch(None)
     if result.stop_requested:
         _wrote(writer, partial=True)
-        raise Interrupted(result.stopped, SIGNALS.exit_code)
+        raise Interrupted(result.stopped, SIGNALS.exit_code, _partial_figures(figures, horizon, result, identifiers))
     if result.stopped:
         print(f"note: the run ended early: {result.stopped}", file=sys.stderr)
     _wrote(writer, partial=False)
     return result, (figures.figures() if figures is not None else None), identifiers
+
+
+def _partial_figures(figures, horizon: float | None, result, identifiers: dict):
+    """(figures, the end of the window they cover, the paper's name of the law) of an
+    interrupted run: over the whole window when the run had passed it, else over the part that
+    ran; None when fewer than two rows did."""
+    if figures is None or result.last_time is None:
+        return None
+    try:
+        return figures.figures(), min(horizon, result.last_time), _law_of(identifiers) or "controller"
+    except ValueError:
+        return None
 
 
 HORIZON_HELP = "IAE/ITAE over [0, H] s, within the run (default 2, the paper's Table 3; the whole run if shorter)"

@@ -70,6 +70,8 @@ def cmd_compare(stop_time: float | None, step: float | None, set_: list[str], ho
                 print(f"co-simulating {label} ...", file=sys.stderr)
             runs[label], figures[label], _ = _simulate(system, algorithm, None, quiet, None, 1, step_timeout, window, keep_rows=True)
     except (CosimError, Interrupted, KeyboardInterrupt):
+        if figures:  # the laws that finished
+            print(comparison_table(figures, window))
         if json_path and figures:
             write_json(json_path, figures)
             print(f"stopped during {label}; wrote the figures of {', '.join(figures)} to {json_path}", file=sys.stderr)

@@ -34,6 +34,7 @@ def cmd_run(system: str | None, controller: str, stop_time: float | None, step: 
             horizon: float | None, quiet: bool, step_timeout: float | None) -> int:
     from ..paper.report import comparison_table, horizon_for
     from ..master.ssp import open_system
+    from ..supervise import Interrupted
 
     if system is not None and controller is not None:
         raise UsageError("--controller chooses the law of the built-in paper system; a SYSTEM file brings its own")
@@ -44,7 +45,13 @@ def cmd_run(system: str | None, controller: str, stop_time: float | None, step: 
         _configure(sysdef, stop_time, step, set_)
         interval = _interval_steps(output_interval, sysdef.step)
         window = horizon_for(horizon, sysdef.start_time, sysdef.stop_time)
-        result, figures, identifiers = _simulate(sysdef, algorithm, record or None, quiet, output_path, interval, step_timeout, window)
+        try:
+            result, figures, identifiers = _simulate(sysdef, algorithm, record or None, quiet, output_path, interval, step_timeout, window)
+        except Interrupted as exc:  # what the run computed before it is shown
+            if exc.figures is not None:
+                computed, covered, law = exc.figures
+                print(comparison_table({law: computed}, covered, window=window), file=say)
+            raise
     if figures is not None:
         print(comparison_table({_law_of(identifiers) or "controller": figures}, window), file=say)
     else:

@@ -53,7 +53,7 @@ class Result:
     rows: list[tuple] = field(default_factory=list)
     count: int = 0
     last_time: float | None = None  # the time of the last recorded row
-    stopped: str | None = None  # why the run ended early, if it did
+    stopped: str | None = None  # why the run ended early, if it did (a stopped run's last row is at the time it names)
     terminated: bool = False  # it ended early because an FMU asked to terminate (not an error)
     stop_requested: bool = False  # it ended early because stop() was called
 
@@ -336,7 +336,7 @@ class Master:
                     return
                 t = t0 + control.k * h
                 if what == native.STOPPED:
-                    result.stopped = f"{self._stop[0] if self._stop else 'stopped'} at t = {t:.9g} s, after recording it"
+                    result.stopped = f"{self._stop[0] if self._stop else 'stopped'} at t = {t:.9g} s"
                     result.stop_requested = True
                     return
                 if what == native.STEP_FAILED:
@@ -409,7 +409,7 @@ class Master:
             if len(self._pending) >= BLOCK:
                 self.deliver()
             if stop:
-                result.stopped = f"{stop[0]} at t = {t:.9g} s, after recording it"
+                result.stopped = f"{stop[0]} at t = {t:.9g} s"
                 result.stop_requested = True
                 return
             if k < n:

@@ -11,10 +11,16 @@ from ..master.files import write_text
 from ..master.execution import Observer
 
 
-def comparison_table(results: dict, horizon: float, tv_from: float = 0.5) -> str:
+def comparison_table(results: dict, horizon: float, tv_from: float = 0.5, window: float | None = None) -> str:
     """``results`` maps controller -> joint -> {"IAE", "ITAE", "TV"}.  The paper's values stand
-    beside them only over the paper's window, [0, 2] s."""
-    beside = "beside the paper's Table 3" if horizon == PAPER_HORIZON else f"(the paper's Table 3 is over [0, {PAPER_HORIZON:g}] s: not compared)"
+    beside them only over the paper's window, [0, 2] s.  ``window``: the horizon asked for, when
+    an interrupted run covered only [0, horizon] of it (the table says it is partial)."""
+    if window is not None and horizon < window:
+        beside = f"(partial: the run was interrupted before the end of the window [0, {window:g}] s; not compared)"
+    elif horizon == PAPER_HORIZON:
+        beside = "beside the paper's Table 3"
+    else:
+        beside = f"(the paper's Table 3 is over [0, {PAPER_HORIZON:g}] s: not compared)"
     head = (
         f"IAE and ITAE over [0, {horizon:g}] s {beside}; "
         f"TV = torque total variation per second after {tv_from:g} s\n"
@@ -24,7 +30,7 @@ def comparison_table(results: dict, horizon: float, tv_from: float = 0.5) -> str
     lines = [head]
     for law, joints in results.items():
         for joint, fig in joints.items():
-            paper = TABLE3.get(law, {}).get(joint, {}) if horizon == PAPER_HORIZON else {}
+            paper = TABLE3.get(law, {}).get(joint, {}) if horizon == PAPER_HORIZON and (window is None or window <= horizon) else {}
             cells = []
             for key, width, prec in (("IAE", 9, 5), ("ITAE", 10, 6)):
                 ref = paper.get(key)
