@@ -38,6 +38,7 @@ import argparse
 import ctypes
 import json
 import os
+import shutil
 import statistics
 import subprocess
 import sys
@@ -191,9 +192,16 @@ def main() -> None:
     parser.add_argument("--stop-time", type=float, default=10.0)
     parser.add_argument("--json", default=str(HERE / "results.json"))
     args = parser.parse_args()
+    work = Path(tempfile.mkdtemp(prefix="cosim-bench-"))
+    try:
+        run_all(args, work)
+    finally:
+        shutil.rmtree(work, ignore_errors=True)
+
+
+def run_all(args, work: Path) -> None:
     h, stop = 1e-3, args.stop_time
     n = round(stop / h)
-    work = Path(tempfile.mkdtemp(prefix="cosim-bench-"))
     fmus = {p.stem: p for p in build_all(work / "fmus")}
     shim, _ = compile_shim(work)
     null_plant = build_script(HERE / "slaves" / "NullPlant.py", work / "null", shim)
@@ -204,7 +212,7 @@ def main() -> None:
 
     null_system = System({"plant": str(null_plant), "controller": str(null_ctl)}, system.connections, stop_time=stop)
     others = ("itsm", "anftsm")
-    names = ("loop", "python loop", "process", "startup", "process startup", "monolithic", "raw", "floor", "null loop",
+    names = ("loop", "python loop", "process", "process output", "startup", "process startup", "monolithic", "raw", "floor", "null loop",
              "null python loop", "libcosim", "mathematics", "process reference", "import fmpy",
              *(f"process {law}" for law in others), *(f"process reference {law}" for law in others))
     samples: dict[str, list[float]] = {k: [] for k in names}
@@ -231,6 +239,9 @@ def main() -> None:
         samples["process"].append(timed(lambda: subprocess.run(
             [sys.executable, "-m", "cosim", "run", "--quiet", "--stop-time", repr(stop), "--fmu-dir", str(work / "fmus")],
             check=True, capture_output=True, cwd=work, env=env)))
+        samples["process output"].append(timed(lambda: subprocess.run(
+            [sys.executable, "-m", "cosim", "run", "--quiet", "--stop-time", repr(stop), "--fmu-dir", str(work / "fmus"),
+             "--output", str(work / "out.csv")], check=True, capture_output=True, cwd=work, env=env)))
         samples["process startup"].append(timed(lambda: subprocess.run(
             [sys.executable, "-m", "cosim", "run", "--quiet", "--stop-time", repr(h), "--fmu-dir", str(work / "fmus")],
             check=True, capture_output=True, cwd=work, env=env)))
@@ -273,6 +284,8 @@ def main() -> None:
         "slave_overhead_in_our_master_per_step_us": (med["loop"] - med["null loop"] - med["mathematics"]) * 1e6 / n,
         "python_loop_over_c_loop": med["python loop"] / med["loop"],
         "process_over_process_reference": med["process"] / med["process reference"],
+        "writer_cost": med["process output"] / med["process"] - 1.0,
+        "process_output_over_process_reference": med["process output"] / med["process reference"],
         **{f"process_over_process_reference_{law}": med[f"process {law}"] / med[f"process reference {law}"] for law in others},
         "process_startup_over_import_fmpy": med["process startup"] / med["import fmpy"],
         "ours_over_libcosim": med["loop"] / med["libcosim"] if med["libcosim"] else None,
@@ -294,6 +307,8 @@ def main() -> None:
     print("  against the targets:")
     for label, value, target, unit in (
         ("whole cosim run / whole cosim reference (APIDSM)", figures["process_over_process_reference"], 1.2, ""),
+        ("the CSV writer's cost: run --output / run - 1", figures["writer_cost"], 0.10, ""),
+        ("whole cosim run --output / whole cosim reference", figures["process_output_over_process_reference"], 1.25, ""),
         *((f"whole cosim run / whole cosim reference ({law.upper()})", figures[f"process_over_process_reference_{law}"], 1.2, "")
           for law in others),
         ("loop / monolithic loop", figures["packaging_cost_cosim_over_monolithic"], 1.2, ""),

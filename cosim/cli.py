@@ -8,6 +8,7 @@ from __future__ import annotations
 import argparse
 import atexit
 import os
+import re
 import sys
 import threading
 
@@ -17,9 +18,11 @@ from .supervise import SIGNALS
 
 
 class _Parser(argparse.ArgumentParser):
-    """argparse, but a usage error is one line: 'cosim: error: ...'."""
+    """argparse, but a usage error is one line: 'cosim: error: ...', naming the option once
+    ("--step must be ...", not argparse's "argument --step: --step must be ...")."""
 
     def error(self, message: str):
+        message = re.sub(r"^argument (\S+): \1 ", r"\1 ", message)
         self.exit(2, f"{self.prog}: error: {message}\n")
 
 

@@ -67,6 +67,8 @@ class Signals:
     def __enter__(self):
         if threading.current_thread() is threading.main_thread():
             for signum in EXIT_CODES:
+                if signum == signal.SIGINT and signal.getsignal(signum) is signal.SIG_IGN:
+                    continue  # inherited as ignored (a job a script started in the background): it stays ignored, as POSIX shells mean it
                 self._previous[signum] = signal.signal(signum, self._handle)
         return self
 

@@ -108,3 +108,13 @@ def test_one_fmu_runs_alone_from_the_api_with_its_columns_named_by_its_model(fmu
     assert result.dtype.names == ("time", "TwoLinkArm.q[1]", "TwoLinkArm.q[2]", "TwoLinkArm.qdot[1]", "TwoLinkArm.qdot[2]")
     assert len(result) == 11 and result["TwoLinkArm.qdot[1]"][-1] != 0.0
     assert result.stopped is None and not result.terminated
+
+
+def test_the_apis_names_are_visible_to_dir_and_tab_completion_before_any_is_used():
+    code = "import cosim, cosim.master; print(sorted(dir(cosim))); print(sorted(dir(cosim.master)))"
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    top, master = (eval(line) for line in done.stdout.splitlines())
+    assert {"simulate", "System", "Connection", "Master", "Observer", "open_system", "write_ssp", "paper_system",
+            "SimulationResult", "EndedEarly", "master"} <= set(top)
+    assert {"simulate", "CsvWriter", "OutputError", "UsageError", "ConfigurationError", "FMUError", "Status"} <= set(master)
+    assert not {"importlib", "annotations", "TYPE_CHECKING"} & (set(top) | set(master))

@@ -6,6 +6,7 @@ import subprocess
 import sys
 import time
 
+import pytest
 from fmpy.util import read_csv
 
 from fmi_helpers import ssd_folder
@@ -111,3 +112,40 @@ def test_an_interrupted_comparison_prints_the_table_of_the_laws_that_finished(fm
     assert proc.returncode == 130, err
     rows = [line.split()[:2] for line in out.splitlines()[2:]]
     assert rows == [["APIDSM", "1"], ["APIDSM", "2"]], out
+
+
+def test_a_long_run_without_a_progress_bar_says_how_long_it_will_take(fmus, tmp_path, fmu_dir):
+    tmp = tmp_path / "tmp"
+    tmp.mkdir()
+    proc = start(["run", "--stop-time", "1e6", "--quiet", "--fmu-dir", fmu_dir], tmp_path, tmp)
+    note = proc.stderr.readline()  # said about a second into the loop
+    proc.send_signal(signal.SIGTERM)
+    out, err = proc.communicate(timeout=60)
+    assert note.startswith("note: this run has 1,000,000,000 steps to t = 1e+06 s; at the pace of its first 1 s it needs about ")
+    assert note.rstrip().endswith("more (no progress bar: --quiet or no terminal; Ctrl-C stops it and keeps what it recorded)")
+    assert proc.returncode == 143 and "interrupted (SIGTERM)" in err
+
+
+def test_a_short_run_says_nothing_of_the_kind(fmus, tmp_path, fmu_dir):
+    done = subprocess.run([sys.executable, "-m", "cosim", "run", "--stop-time", "30", "--quiet", "--fmu-dir", fmu_dir],
+                          capture_output=True, text=True, cwd=tmp_path, timeout=120)
+    assert done.returncode == 0 and done.stderr == "", done.stderr
+
+
+@pytest.mark.parametrize("args", [["run", "--stop-time", "1e6", "--quiet"], ["robustness", "--samples", "400", "--workers", "1"]])
+def test_sigint_inherited_as_ignored_stays_ignored_and_sigterm_still_stops(fmus, tmp_path, fmu_dir, args):
+    """A script that starts cosim in the background (`cosim ... &`) gives it SIGINT ignored, so
+    that a Ctrl-C at the terminal is not for it: every command keeps it so; SIGTERM stops it."""
+    tmp = tmp_path / "tmp"
+    tmp.mkdir()
+    proc = subprocess.Popen([sys.executable, "-m", "cosim", *args, "--fmu-dir", fmu_dir], cwd=tmp_path, env={**os.environ, "TMPDIR": str(tmp)},
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_IGN))
+    time.sleep(2.0)
+    proc.send_signal(signal.SIGINT)
+    time.sleep(1.0)
+    assert proc.poll() is None  # still running
+    proc.send_signal(signal.SIGTERM)
+    out, err = proc.communicate(timeout=60)
+    assert proc.returncode == 143, err
+    assert "interrupted (SIGTERM)" in err

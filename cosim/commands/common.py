@@ -200,6 +200,14 @@ def _overrides(p) -> None:
                         "text that looks like a number goes in double quotes, m.s='\"3\"'")
 
 
+def _algorithm(p) -> None:
+    from ..master.algorithms import ALGORITHMS
+
+    p.add_argument("--algorithm", choices=tuple(ALGORITHMS), default="gauss-seidel",
+                   help="gauss-seidel (default): each input is set from its source's output at the same point, in dependency "
+                        "order; jacobi: every output is read before any input is set (as libcosim does)")
+
+
 def _step_timeout(p) -> None:
     p.add_argument("--step-timeout", type=_positive_float("--step-timeout"), metavar="SECONDS",
                    help="stop (exit code 124, results kept) if one fmi2DoStep takes longer (default: no limit)")
@@ -207,7 +215,8 @@ def _step_timeout(p) -> None:
 
 def _fmu_dir(p) -> None:
     p.add_argument("--fmu-dir", metavar="DIR", help="where our FMUs are: an existing folder, where they are built if missing "
-                   "(default: built once per source version into the per-user cache, $XDG_CACHE_HOME or ~/.cache, /apidsm-cosim/)")
+                   "(default: built once per source version into the per-user cache, $XDG_CACHE_HOME/apidsm-cosim/ "
+                   "or ~/.cache/apidsm-cosim/)")
 
 
 def _self_contained(p) -> None:

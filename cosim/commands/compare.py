@@ -4,9 +4,8 @@ from __future__ import annotations
 import sys
 
 from ..master.errors import CosimError
-from ..master.algorithms import ALGORITHMS
 from ..master.files import check_folder, check_writable
-from .common import (CONTROLLER_FMUS, CONTROLLERS, HORIZON_HELP, LABELS, UsageError, _configure, _count, _ensure_fmus, _fmu_dir,
+from .common import (CONTROLLER_FMUS, CONTROLLERS, HORIZON_HELP, LABELS, UsageError, _algorithm, _configure, _count, _ensure_fmus, _fmu_dir,
                      _overrides, _paper_system, _parse_set, _positive_float, _simulate, _step_timeout, _time_grid)
 
 
@@ -19,7 +18,7 @@ def register(sub) -> None:
     p.add_argument("--plots", metavar="DIR", help="write figures matching the paper's figures 4-13 into DIR")
     p.add_argument("--format", dest="figure_format", choices=("png", "pdf", "svg"), default="png", help="of the figures (default png)")
     p.add_argument("--dpi", type=_count("--dpi"), default=110, help="resolution of PNG figures (default 110)")
-    p.add_argument("--algorithm", choices=tuple(ALGORITHMS), default="gauss-seidel")
+    _algorithm(p)
     p.add_argument("--quiet", action="store_true", help="no progress output")
     _step_timeout(p)
     _fmu_dir(p)

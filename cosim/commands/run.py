@@ -4,8 +4,7 @@ from __future__ import annotations
 import contextlib
 import sys
 
-from ..master.algorithms import ALGORITHMS
-from .common import (CONTROLLERS, HORIZON_HELP, UsageError, _configure, _counted, _fmu_dir, _interval_steps, _law_of, _output,
+from .common import (CONTROLLERS, HORIZON_HELP, UsageError, _algorithm, _configure, _counted, _fmu_dir, _interval_steps, _law_of, _output,
                      _overrides, _paper_system, _positive_float, _simulate, _step_timeout, _time_grid)
 
 
@@ -17,9 +16,10 @@ def register(sub) -> None:
     p.add_argument("--controller", choices=CONTROLLERS, help="law of the built-in paper system (default apidsm)")
     _time_grid(p)
     _overrides(p)
-    p.add_argument("--algorithm", choices=tuple(ALGORITHMS), default="gauss-seidel")
+    _algorithm(p)
     p.add_argument("--output", metavar="FILE.csv", help="write the recorded outputs at the communication points (- for standard output)")
-    p.add_argument("--output-interval", type=_positive_float("--output-interval"), help="record every H s (a multiple of --step)")
+    p.add_argument("--output-interval", type=_positive_float("--output-interval"), metavar="H",
+                   help="record every H s, a whole multiple of --step (default: every step; the last row always)")
     p.add_argument("--record", action="append", default=[], metavar="PATTERN",
                    help="record only outputs matching instance.variable patterns, e.g. 'plant.*' (repeatable)")
     p.add_argument("--horizon", type=_positive_float("--horizon"), help=HORIZON_HELP)

@@ -12,11 +12,22 @@ part (``cosim.master.errors``) costs only that part.
 from __future__ import annotations
 
 import importlib
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from .algorithms import ALGORITHMS, GaussSeidel, Jacobi
+    from .api import EndedEarly, SimulationResult, simulate
+    from .component import Status
+    from .errors import AlgebraicLoopError, ConfigurationError, CosimError, FMUError, UsageError
+    from .execution import Master, Observer, Result
+    from .recording import CsvWriter, OutputError
+    from .ssp import open_system, write_ssp
+    from .system import Connection, System
 
 _EXPORTS = {
     "simulate": "api", "SimulationResult": "api", "EndedEarly": "api", "Master": "execution", "Observer": "execution", "Result": "execution", "ALGORITHMS": "algorithms", "GaussSeidel": "algorithms", "Jacobi": "algorithms",
     "System": "system", "Connection": "system", "open_system": "ssp", "write_ssp": "ssp", "Status": "component",
-    "CsvWriter": "recording", "CosimError": "errors", "UsageError": "errors", "ConfigurationError": "errors",
+    "CsvWriter": "recording", "OutputError": "recording", "CosimError": "errors", "UsageError": "errors", "ConfigurationError": "errors",
     "AlgebraicLoopError": "errors", "FMUError": "errors",
 }
 __all__ = sorted(_EXPORTS)
@@ -26,3 +37,9 @@ def __getattr__(name: str):
     if name in _EXPORTS:
         return getattr(importlib.import_module(f".{_EXPORTS[name]}", __name__), name)
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    """The API's names and the subpackages, for dir() and tab completion."""
+    loaded = {name for name, value in globals().items() if getattr(value, "__package__", "").startswith(__name__)}
+    return sorted(set(_EXPORTS) | loaded)

@@ -49,7 +49,7 @@ class _Columns(Observer):
 
 def simulate(system: str | os.PathLike | System, stop_time: float | None = None, step: float | None = None,
              parameters: dict | None = None, record: list[str] | None = None, algorithm: str = "gauss-seidel",
-             start_time: float | None = None, observers=()) -> np.ndarray:
+             start_time: float | None = None, observers=()) -> SimulationResult:
     """Co-simulate ``system`` with a fixed communication step; return what was recorded.
 
     Parameters
