@@ -15,11 +15,11 @@ import importlib
 from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:
-    from .master.api import EndedEarly, SimulationResult, simulate
-    from .master.execution import Master, Observer
-    from .master.ssp import open_system, write_ssp
-    from .master.system import Connection, System
-    from .paper.system import paper_system
+    from .master.api import EndedEarly, SimulationResult, simulate  # noqa: F401
+    from .master.execution import Master, Observer  # noqa: F401
+    from .master.ssp import open_system, write_ssp  # noqa: F401
+    from .master.system import Connection, System  # noqa: F401
+    from .paper.system import paper_system  # noqa: F401
 
 _EXPORTS = {
     "simulate": "cosim.master.api", "Master": "cosim.master.execution", "Observer": "cosim.master.execution",

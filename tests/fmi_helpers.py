@@ -73,10 +73,14 @@ def ssd_folder(system, folder):
 
 
 def shared_tool(*parts: str):
-    """``../shared/tools/<parts>`` beside the project (found from any copy of it, the mutation
-    runs' included), or where it would be when it is absent."""
+    """``<parts>`` in the folder $COSIM_TOOLS names (OMSimulator's archive, fmusim, the Reference
+    FMUs), else ``../shared/tools/<parts>`` beside the project (found from any copy of it, the
+    mutation runs' included), or where it would be when it is absent."""
+    import os
     from pathlib import Path
 
+    if os.environ.get("COSIM_TOOLS"):
+        return Path(os.environ["COSIM_TOOLS"]).expanduser().absolute().joinpath(*parts)
     here = Path(__file__).resolve()
     for folder in here.parents:
         candidate = folder / "shared" / "tools"

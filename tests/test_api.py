@@ -17,6 +17,7 @@ from cosim.paper.system import paper_system
 README = Path(__file__).resolve().parents[1] / "README.md"
 
 
+@pytest.mark.slow  # starts a process of its own
 def test_the_readmes_example_runs_as_written(tmp_path):
     text = README.read_text()
     section = text[text.index("## The Python API"):]
@@ -110,6 +111,7 @@ def test_one_fmu_runs_alone_from_the_api_with_its_columns_named_by_its_model(fmu
     assert result.stopped is None and not result.terminated
 
 
+@pytest.mark.slow  # starts a process of its own
 def test_the_apis_names_are_visible_to_dir_and_tab_completion_before_any_is_used():
     code = "import cosim, cosim.master; print(sorted(dir(cosim))); print(sorted(dir(cosim.master)))"
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)

@@ -11,6 +11,8 @@ import pytest
 from cosim.master.progress import Progress
 from fmi_helpers import edited_fmu
 
+pytestmark = pytest.mark.slow  # starts processes of its own
+
 
 def cosim(*args, cwd):
     return subprocess.run([sys.executable, "-m", "cosim", *args], capture_output=True, text=True, cwd=cwd)

@@ -15,6 +15,8 @@ from cosim.master.ssp import SSD, write_ssp
 from cosim.paper.system import paper_system
 from fmi_helpers import REFERENCE_FMUS, edited_fmu
 
+pytestmark = pytest.mark.slow  # starts processes of its own
+
 
 def cosim(*args, cwd):
     return subprocess.run([sys.executable, "-m", "cosim", *args], capture_output=True, text=True, cwd=cwd)

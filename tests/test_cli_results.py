@@ -17,6 +17,8 @@ from decimal import Decimal
 import pytest
 from fmpy.util import read_csv
 
+pytestmark = pytest.mark.slow  # starts processes of its own
+
 
 def cosim(*args, cwd, umask=None):
     return subprocess.run([sys.executable, "-m", "cosim", *args], capture_output=True, text=True, cwd=cwd,

@@ -9,6 +9,8 @@ from fmpy.util import read_csv
 from fmu_src.laws import make_law
 from fmu_src.reference import simulate
 
+pytestmark = pytest.mark.slow  # starts processes of its own
+
 
 def cosim(*args, cwd):
     return subprocess.run([sys.executable, "-m", "cosim", *args], capture_output=True, text=True, cwd=cwd)

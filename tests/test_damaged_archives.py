@@ -11,6 +11,8 @@ import pytest
 from cosim.master import ConfigurationError, simulate
 from cosim.master.archive import extract_archive
 
+pytestmark = pytest.mark.slow  # starts processes of its own
+
 ENTRIES = ("modelDescription.xml", "binaries/linux64/TwoLinkArm.so")
 
 

@@ -1,4 +1,4 @@
-"""The FMUs' documentation says what the FMUs do: the README's variable tables are the built FMUs'
+"""The FMUs' documentation says what the FMUs do: the variable tables of docs/fmus.md are the built FMUs'
 model descriptions, and every parameter's documented rule (its description, its FMI min and max)
 is the rule the FMU enforces, read here from the text and tried on the FMU itself."""
 import math
@@ -13,17 +13,17 @@ from fmpy.fmi2 import fmi2Error
 
 from cosim.toolchain import docs
 
-README = Path(__file__).resolve().parents[1] / "README.md"
+PAGE = Path(__file__).resolve().parents[1] / "docs" / "fmus.md"
 
 
-def test_the_readme_tables_are_the_built_fmus_model_descriptions(fmus):
-    text = README.read_text(encoding="utf-8")
+def test_the_documented_tables_are_the_built_fmus_model_descriptions(fmus):
+    text = PAGE.read_text(encoding="utf-8")
     assert docs.BEGIN in text and docs.END in text
     written = text.split(docs.BEGIN)[1].split(docs.END)[0].strip()
-    assert written == docs.section(fmus).strip(), "run `python -m cosim.toolchain.docs README.md`"
+    assert written == docs.section(fmus).strip(), "run `python -m cosim.toolchain.docs`"
 
 
-def test_the_readme_lists_every_variable_of_every_fmu_once(fmus):
+def test_the_tables_list_every_variable_of_every_fmu_once(fmus):
     """The tables leave nothing out: each FMU's variables are in its own table or in the
     first controller's, which the others refer to."""
     section = docs.section(fmus)

@@ -18,6 +18,8 @@ import pytest
 
 import machines
 
+pytestmark = pytest.mark.slow  # starts processes of its own
+
 ROOT = Path(__file__).resolve().parents[1]
 STOP = 0.05
 INPUTS = {  # inputs that make every FMU move: a torque for the plant, a measured state for a controller

@@ -18,8 +18,8 @@ FMUSIM = shared_tool("fmusim")
 STOP, INTERVAL = 0.5, 1e-3
 NAMES = ("TwoLinkArm", "APIDSMController", "ITSMController", "ANFTSMController")
 
-pytestmark = pytest.mark.skipif(not FMUSIM.exists() or not sys.platform.startswith("linux"),
-                                reason=f"fmusim is not here ({FMUSIM} is absent, or this is not Linux)")
+pytestmark = [pytest.mark.slow, pytest.mark.skipif(not FMUSIM.exists() or not sys.platform.startswith("linux"),
+                                reason=f"fmusim is not here ({FMUSIM} is absent, or this is not Linux)")]
 
 
 def fmusim(fmu, work, keep_machine: bool):

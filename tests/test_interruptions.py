@@ -12,6 +12,8 @@ from fmpy.util import read_csv
 from fmi_helpers import ssd_folder
 from cosim.master.system import Connection, System
 
+pytestmark = pytest.mark.slow  # starts processes of its own
+
 
 def start(args, cwd, tmp):
     env = {**os.environ, "TMPDIR": str(tmp)}

@@ -46,6 +46,7 @@ def test_no_master_module_imports_the_application(path):
     assert bad == [], f"{path.name} imports {bad}"
 
 
+@pytest.mark.slow  # starts a process of its own
 def test_importing_the_whole_library_loads_nothing_of_the_application():
     modules = [_name(p) for p in sorted(MASTER.rglob("*.py"))]
     code = ("import importlib, sys\n"

@@ -18,7 +18,7 @@ from cosim.toolchain.hostenv import native_environment
 from cosim.toolchain.shim import LIBPYTHON_VARIABLE
 from native_hosts import NOTHING_SET, STEPS, fmpy_loop, fmpy_run, native_loop, native_run
 
-pytestmark = pytest.mark.skipif(not sys.platform.startswith("linux"), reason="the host is written for Linux (dlopen, linux64)")
+pytestmark = [pytest.mark.slow, pytest.mark.skipif(not sys.platform.startswith("linux"), reason="the host is written for Linux (dlopen, linux64)")]
 
 
 CASES = {

@@ -29,8 +29,8 @@ STOP = 2.2  # through the payload pick-up at 2 s
 LAWS = ("apidsm", "itsm", "anftsm")
 Q = ("q[1]", "q[2]", "qdot[1]", "qdot[2]")
 
-pytestmark = pytest.mark.skipif(not TOOL.exists() or not sys.platform.startswith("linux"),
-                                reason=f"OMSimulator is not here ({TOOL} is absent, or this is not Linux)")
+pytestmark = [pytest.mark.slow, pytest.mark.skipif(not TOOL.exists() or not sys.platform.startswith("linux"),
+                                reason=f"OMSimulator is not here ({TOOL} is absent, or this is not Linux)")]
 
 
 @pytest.fixture(scope="module")

@@ -16,7 +16,7 @@ import pytest
 import machines
 from native_hosts import fmpy_loop, fmpy_run, native_loop, native_run
 
-pytestmark = pytest.mark.skipif(not sys.platform.startswith("linux"), reason="the FMUs' own libraries are Linux's")
+pytestmark = [pytest.mark.slow, pytest.mark.skipif(not sys.platform.startswith("linux"), reason="the FMUs' own libraries are Linux's")]
 
 ONLY = [("3.10", "library-path"), ("3.12", "usr-local"), ("3.13", "path")]
 PLANT_CASE = ({"m2": 1.7, "payload_time": 0.1}, {"tau[1]": 20.0, "tau[2]": -4.0}, ["q[1]", "q[2]", "qdot[1]", "qdot[2]"])

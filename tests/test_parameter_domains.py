@@ -1,4 +1,4 @@
-"""Every parameter's domain, from the documented rules (README's variable tables, the paper's
+"""Every parameter's domain, from the documented rules (the variable tables of docs/fmus.md, the paper's
 ranges): a value outside is refused with a ParameterError naming that parameter as the FMU
 calls it, the value and the rule; a value on the edge of a closed domain is accepted.
 

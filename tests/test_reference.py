@@ -75,6 +75,7 @@ def test_step_count_refuses_uneven_stop_times():
         step_count(0.0, 1.0005, 1e-3)
 
 
+@pytest.mark.slow  # starts a process of its own
 @pytest.mark.parametrize(
     "args, words",
     [

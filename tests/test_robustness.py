@@ -13,6 +13,8 @@ from fmu_src.laws import make_law
 from fmu_src.plant import PlantParams
 from fmu_src.reference import simulate
 
+pytestmark = pytest.mark.slow  # starts processes of its own
+
 
 def test_draws_are_the_documented_ranges_and_depend_only_on_seed_and_index():
     a = [draws(7, i, (0.5, 1.5), (0.2, 2.0)) for i in range(200)]

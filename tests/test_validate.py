@@ -5,6 +5,8 @@ import pytest
 from cosim.master.validate import dynamic_errors, problems, static_errors, warnings
 from fmi_helpers import REFERENCE_FMUS, edited_fmu
 
+pytestmark = pytest.mark.slow  # starts processes of its own
+
 
 
 @pytest.mark.parametrize("name", ["TwoLinkArm", "APIDSMController", "ITSMController", "ANFTSMController"])

@@ -15,14 +15,14 @@ import importlib
 from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:
-    from .algorithms import ALGORITHMS, GaussSeidel, Jacobi
-    from .api import EndedEarly, SimulationResult, simulate
-    from .component import Status
-    from .errors import AlgebraicLoopError, ConfigurationError, CosimError, FMUError, UsageError
-    from .execution import Master, Observer, Result
-    from .recording import CsvWriter, OutputError
-    from .ssp import open_system, write_ssp
-    from .system import Connection, System
+    from .algorithms import ALGORITHMS, GaussSeidel, Jacobi  # noqa: F401
+    from .api import EndedEarly, SimulationResult, simulate  # noqa: F401
+    from .component import Status  # noqa: F401
+    from .errors import AlgebraicLoopError, ConfigurationError, CosimError, FMUError, UsageError  # noqa: F401
+    from .execution import Master, Observer, Result  # noqa: F401
+    from .recording import CsvWriter, OutputError  # noqa: F401
+    from .ssp import open_system, write_ssp  # noqa: F401
+    from .system import Connection, System  # noqa: F401
 
 _EXPORTS = {
     "simulate": "api", "SimulationResult": "api", "EndedEarly": "api", "Master": "execution", "Observer": "execution", "Result": "execution", "ALGORITHMS": "algorithms", "GaussSeidel": "algorithms", "Jacobi": "algorithms",

@@ -1,7 +1,8 @@
-"""The README's tables of our FMUs' variables, written from the FMUs' own modelDescription.xml
-(which fmu_src.fields drives), so the documentation says what the FMUs declare.
+"""The tables of our FMUs' variables in docs/fmus.md, written from the FMUs' own
+modelDescription.xml (which fmu_src.fields drives), so the documentation says what the FMUs
+declare.
 
-    python -m cosim.toolchain.docs [README.md]     # build the FMUs, rewrite the tables
+    python -m cosim.toolchain.docs [docs/fmus.md]     # build the FMUs, rewrite the tables
 
 The plant and the first controller are listed whole; the other controllers list the variables
 that not all three controllers share.
@@ -50,7 +51,7 @@ def _group(name: str) -> str:
 
 
 def section(fmus: dict[str, Path]) -> str:
-    """The README text between BEGIN and END for ``fmus`` ({model name: path}, all four)."""
+    """The page's text between BEGIN and END for ``fmus`` ({model name: path}, all four)."""
     plant, first, *others = ALL
     lines = []
     for name in (plant, first):
@@ -64,15 +65,15 @@ def section(fmus: dict[str, Path]) -> str:
     return "\n".join(lines)
 
 
-def rewrite(readme: Path, fmus: dict[str, Path]) -> bool:
-    """Put ``section(fmus)`` between the markers of ``readme``; True when the text changed."""
-    text = readme.read_text(encoding="utf-8")
+def rewrite(page: Path, fmus: dict[str, Path]) -> bool:
+    """Put ``section(fmus)`` between the markers of ``page``; True when the text changed."""
+    text = page.read_text(encoding="utf-8")
     head, _, rest = text.partition(BEGIN)
     _, _, tail = rest.partition(END)
     if not rest or END not in rest:
-        raise SystemExit(f"{readme}: the markers {BEGIN!r} and {END!r} are missing")
+        raise SystemExit(f"{page}: the markers {BEGIN!r} and {END!r} are missing")
     new = f"{head}{BEGIN}\n\n{section(fmus)}\n{END}{tail}"
-    readme.write_text(new, encoding="utf-8")
+    page.write_text(new, encoding="utf-8")
     return new != text
 
 
@@ -80,11 +81,11 @@ def main(argv=None) -> int:
     from .build import build_all
 
     args = sys.argv[1:] if argv is None else argv
-    readme = Path(args[0] if args else "README.md")
+    page = Path(args[0]) if args else Path(__file__).resolve().parents[2] / "docs" / "fmus.md"
     with tempfile.TemporaryDirectory(prefix="cosim-docs-") as out:
         fmus = {path.stem: path for path in build_all(out)}
-        changed = rewrite(readme, fmus)
-    print(f"{readme}: the variable tables {'rewritten' if changed else 'were up to date'}")
+        changed = rewrite(page, fmus)
+    print(f"{page}: the variable tables {'rewritten' if changed else 'were up to date'}")
     return 0
 
 

@@ -1,0 +1,37 @@
+site_name: APIDSM co-simulation
+site_description: The APIDSM robot controller and the laws it is compared with, as FMI 2.0 co-simulation FMUs, with a co-simulation master
+docs_dir: docs
+site_dir: site
+strict: true
+theme:
+  name: material
+  features:
+    - navigation.sections
+    - content.code.copy
+nav:
+  - Home: index.md
+  - The model: model.md
+  - The FMUs: fmus.md
+  - Using the FMUs in other tools: other-tools.md
+  - The command line: cli.md
+  - The Python API: python-api.md
+  - The master's design: design.md
+  - Reliability: reliability.md
+  - Performance: performance.md
+  - Testing: testing.md
+  - Extending: extending.md
+plugins:
+  - search
+  - mkdocstrings:
+      handlers:
+        python:
+          paths: [.]
+          options:
+            docstring_style: numpy
+            show_source: false
+            heading_level: 3
+markdown_extensions:
+  - admonition
+  - tables
+  - toc:
+      permalink: true
