@@ -51,3 +51,14 @@ def test_a_reader_that_goes_away_is_status_141_without_a_traceback(tmp_path):
     err = writer.stderr.read().decode()
     assert status == 141, err
     assert "Traceback" not in err and "Exception ignored" not in err, err
+
+
+def test_the_command_lines_parser_loads_neither_fmpy_nor_numpy():
+    """Every command pays for what building the parser imports: no FMPy, no NumPy (70-90 ms)."""
+    import subprocess
+    import sys
+
+    code = "import sys, cosim.cli; cosim.cli.build_parser(); print(sorted(m for m in ('fmpy', 'numpy', 'zipfile') if m in sys.modules))"
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.strip() == "[]"

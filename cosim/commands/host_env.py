@@ -3,7 +3,6 @@ needs set, and a check that the FMUs import."""
 from __future__ import annotations
 
 import sys
-import zipfile
 from pathlib import Path
 
 from ..paper.fmus import ALL as OUR_FMUS
@@ -36,6 +35,8 @@ def _chosen(fmus: list[str], fmu_dir: str | None) -> list[Path]:
 
 def _needs(fmu: Path) -> str:
     """What the FMU's Linux binaries need of the C library, from their ELF symbol versions."""
+    import zipfile
+
     from ..toolchain.hostenv import glibc_floor
 
     with zipfile.ZipFile(fmu) as z:

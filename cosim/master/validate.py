@@ -23,9 +23,6 @@ import subprocess
 import sys
 from pathlib import Path
 
-from fmpy import read_model_description
-from fmpy.validation import validate_fmu
-
 from .archive import extract_archive, parse_xml, remove_temporary, temporary_folder
 from .errors import CosimError
 
@@ -33,6 +30,9 @@ DYNAMIC_TIMEOUT = 60.0  # s: instantiating, initializing and 20 steps of any san
 
 
 def static_errors(path: str | Path) -> list[str]:
+    from fmpy import read_model_description  # here: the command line reads DYNAMIC_TIMEOUT at every start
+    from fmpy.validation import validate_fmu
+
     work = temporary_folder("cosim-validate-")
     try:  # untrusted: a safe archive and XML without DTD or entities before FMPy reads it
         extract_archive(path, work, required="modelDescription.xml")
@@ -56,6 +56,8 @@ def static_errors(path: str | Path) -> list[str]:
 
 def warnings(path: str | Path) -> list[str]:
     """What we recommend beyond the standard (read an FMU without static errors only)."""
+    from fmpy import read_model_description
+
     md = read_model_description(str(path))
     found = []
     for u in md.outputs:
@@ -99,6 +101,8 @@ def dynamic_errors(path: str | Path, steps: int = 10, timeout: float = DYNAMIC_T
 
 def _dynamic(path: str | Path, steps: int = 10) -> list[str]:
     """Instantiate, initialize with the start values, step; check a saved state restores exactly."""
+    from fmpy import read_model_description
+
     from .component import Component
 
     md = read_model_description(str(path))
