@@ -52,12 +52,12 @@ sys.path.insert(0, str(HERE.parent))
 from fmpy import extract, read_model_description  # noqa: E402
 from fmpy.fmi2 import FMU2Slave  # noqa: E402
 
-from cosim.toolchain.build import build_all, build_script  # noqa: E402
 from cosim.master import Master  # noqa: E402
-from cosim.toolchain.shim import compile_shim  # noqa: E402
 from cosim.master.ssp import write_ssp  # noqa: E402
 from cosim.master.system import System  # noqa: E402
 from cosim.paper.system import paper_system  # noqa: E402
+from cosim.toolchain.build import build_all, build_script  # noqa: E402
+from cosim.toolchain.shim import compile_shim  # noqa: E402
 from fmu_src.laws import make_law  # noqa: E402
 from fmu_src.plant import DEFAULT_SUBSTEPS, PlantParams  # noqa: E402
 from fmu_src.reference import simulate  # noqa: E402

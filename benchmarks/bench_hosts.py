@@ -38,13 +38,13 @@ HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
 sys.path.insert(0, str(ROOT))
 
+from bench_cosim import RawHost  # noqa: E402
 from fmpy import extract, read_model_description  # noqa: E402
 
-from bench_cosim import RawHost  # noqa: E402
-from cosim.toolchain.build import build_all, build_script  # noqa: E402
-from cosim.toolchain.shim import _fmi_headers, compile_shim  # noqa: E402
 from cosim.master.ssp import write_ssp  # noqa: E402
 from cosim.paper.system import paper_system  # noqa: E402
+from cosim.toolchain.build import build_all, build_script  # noqa: E402
+from cosim.toolchain.shim import _fmi_headers, compile_shim  # noqa: E402
 
 PLANT_OUT = ("q[1]", "q[2]", "qdot[1]", "qdot[2]")
 TORQUE = ("tau[1]", "tau[2]")

@@ -34,12 +34,12 @@ ROOT = HERE.parent
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "tests"))
 
-from fmpy import extract, read_model_description  # noqa: E402
-
 import machines  # noqa: E402
+from fmpy import extract, read_model_description  # noqa: E402
+from native_hosts import compile_host  # noqa: E402
+
 from cosim.toolchain.build import build_all  # noqa: E402
 from cosim.toolchain.hostenv import glibc_floor  # noqa: E402
-from native_hosts import compile_host  # noqa: E402
 
 
 def first_instantiation(host: Path, unzipped: str, md, machine: dict | None) -> float:

@@ -37,7 +37,8 @@ CHANGES = [
     ("the payload removed from the plant", "fmu_src/plant.py", "return self._after if t >= self.params.payload_time else self._before",
      "return self._before",
      ["tests/test_fmu_model_truth.py::test_the_plant_fmu_follows_the_lagrangian_equations_with_disturbance_payload_and_torque_limit"]),
-    ("free() calling fmi2FreeInstance after fmi2Fatal", "cosim/master/component.py", "                if self.failed == Status.FATAL:\n                    return\n", "",
+    ("free() calling fmi2FreeInstance after fmi2Fatal", "cosim/master/component.py",
+     "                if self.failed == Status.FATAL:\n                    return\n", "",
      ["tests/test_master_faults.py::test_after_fmi2Fatal_the_master_calls_nothing_more_on_that_instance"]),
     ("Coriolis sign flipped in the plant", "fmu_src/arm.py", "r1 = tau[0] + h * qdot[1]", "r1 = tau[0] - h * qdot[1]",
      ["tests/test_fmu_model_truth.py::test_the_plant_fmu_follows_the_lagrangian_equations_with_disturbance_payload_and_torque_limit"]),
@@ -54,7 +55,7 @@ def copy_project(target: Path) -> None:
 
 def probe(change, keep: bool) -> tuple[bool, str]:
     """(do the tests catch the change, the first line of the failure they report)."""
-    what, path, text, replacement, tests = change
+    _what, path, text, replacement, tests = change
     work = Path(tempfile.mkdtemp(prefix="cosim-probe-"))
     try:
         copy = work / "project"

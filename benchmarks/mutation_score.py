@@ -31,8 +31,9 @@ import re
 import shutil
 import subprocess
 import sys
-import tomllib
 from pathlib import Path
+
+import tomllib
 
 ROOT = Path(__file__).resolve().parents[1]
 MASTER_COPY = ROOT / "build" / "mutation-master"

@@ -264,8 +264,8 @@ class Slave(Fmi2Slave):
         self._guarded("fmi2SetString", super().set_string, vrs, values)
 
     # -- model description ----------------------------------------------------------------
-    def to_xml(self, model_options=dict()) -> Element:
-        root = super().to_xml(model_options)
+    def to_xml(self, model_options=None) -> Element:
+        root = super().to_xml(model_options or {})
         index = {v.name: i + 1 for i, v in enumerate(self.vars.values())}
         for vr, unit in self._units.items():
             node = root.find(f"ModelVariables/ScalarVariable[@valueReference='{vr}']")

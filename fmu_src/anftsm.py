@@ -15,9 +15,9 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from .fields import COEFFICIENTS, NONNEGATIVE, POSITIVE, Parameters, State, between, parameter, state_names
 from .arm import Vec2
 from .control import ControlLaw, LawOutput, norm, sig, sign
+from .fields import COEFFICIENTS, NONNEGATIVE, POSITIVE, Parameters, State, between, parameter, state_names
 from .trajectory import Reference
 
 

@@ -17,9 +17,9 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from .fields import COEFFICIENTS, JOINTS, NONNEGATIVE, POSITIVE, Parameters, State, between, parameter, state_names
 from .arm import Vec2
-from .control import ControlLaw, LawOutput, norm, boundary_layer
+from .control import ControlLaw, LawOutput, boundary_layer, norm
+from .fields import COEFFICIENTS, JOINTS, NONNEGATIVE, POSITIVE, Parameters, State, between, parameter, state_names
 from .trajectory import Reference
 
 

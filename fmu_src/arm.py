@@ -29,7 +29,7 @@ class ArmParams(Parameters):
     J2: float = parameter(5.0, "inertia of link 2", "kg.m2", POSITIVE)
     g: float = parameter(9.81, "gravitational acceleration", "m/s2", NONNEGATIVE)
 
-    def with_payload(self, payload_mass: float) -> "ArmParams":
+    def with_payload(self, payload_mass: float) -> ArmParams:
         """The arm carrying ``payload_mass`` kg lumped into link 2."""
         return replace(self, m2=self.m2 + payload_mass)
 
@@ -54,7 +54,7 @@ class Coefficients:
         return "Coefficients(" + ", ".join(f"{k}={getattr(self, k)!r}" for k in self.__slots__) + ")"
 
     @classmethod
-    def of(cls, p: ArmParams) -> "Coefficients":
+    def of(cls, p: ArmParams) -> Coefficients:
         f3 = p.m2 * p.l2**2
         return cls(
             f1=(p.m1 + p.m2) * p.l1**2 + p.m2 * p.l2**2 + p.J1,

@@ -8,7 +8,8 @@ realisation of the paper's integral and adaptive laws that a digital controller 
 from __future__ import annotations
 
 import math
-from typing import NamedTuple, Sequence
+from collections.abc import Sequence
+from typing import NamedTuple
 
 from . import checks
 from .actuator import TAU_MAX, clip_torque

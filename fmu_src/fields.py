@@ -12,10 +12,9 @@ is a prefix (``nominal.m1``), or no prefix at all when its field is ``inline``.
 from __future__ import annotations
 
 import dataclasses
-from typing import Callable
+from collections.abc import Callable
 
 from . import checks
-
 
 # The small records below are plain classes, not dataclasses: each FMU imports this module when it
 # is instantiated, and a dataclass costs about half a millisecond to create.
@@ -26,7 +25,7 @@ class Domain:
     ``minimum``/``maximum`` are the closed bounds an FMU can declare (FMI's min and max are
     inclusive, so an open bound is left to the check)."""
 
-    __slots__ = ("rule", "check", "minimum", "maximum")
+    __slots__ = ("check", "maximum", "minimum", "rule")
 
     def __init__(self, rule: str, check: Callable[[str, object], None], minimum: float | None = None,
                  maximum: float | None = None):
@@ -58,7 +57,7 @@ class Entries:
     """How a tuple is laid out: its length, the first index, the word for one entry ("joint":
     "(joint 1)") and the rule a tuple of another length violates."""
 
-    __slots__ = ("length", "first", "word", "wrong_length")
+    __slots__ = ("first", "length", "word", "wrong_length")
 
     def __init__(self, length: int, first: int, word: str, wrong_length: str):
         self.length, self.first, self.word, self.wrong_length = length, first, word, wrong_length
@@ -93,7 +92,7 @@ def group(factory, qualifier: str = "", *, inline: bool = False):
 class State:
     """One (vector) state of a control law, published as outputs ``name[i]``."""
 
-    __slots__ = ("name", "entries", "unit", "text")
+    __slots__ = ("entries", "name", "text", "unit")
 
     def __init__(self, name: str, entries: Entries, unit: str | None, text: str):
         self.name, self.entries, self.unit, self.text = name, entries, unit, text
@@ -115,7 +114,7 @@ def state_names(states) -> tuple[str, ...]:
 class Variable:
     """One scalar parameter as an FMU declares it."""
 
-    __slots__ = ("name", "default", "unit", "description", "domain")
+    __slots__ = ("default", "description", "domain", "name", "unit")
 
     def __init__(self, name: str, default, unit: str | None, description: str, domain: Domain):
         self.name, self.default, self.unit, self.description, self.domain = name, default, unit, description, domain

@@ -1,7 +1,7 @@
 """Fixed-step explicit integrators on tuples of floats."""
 from __future__ import annotations
 
-from typing import Callable, Sequence
+from collections.abc import Callable, Sequence
 
 Derivative = Callable[[float, tuple], tuple]
 

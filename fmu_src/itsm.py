@@ -16,9 +16,9 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from .fields import JOINTS, NONNEGATIVE, POSITIVE, Parameters, State, between, parameter, state_names
 from .arm import Vec2, inverse_dynamics
 from .control import ControlLaw, LawOutput, norm, sig
+from .fields import JOINTS, NONNEGATIVE, POSITIVE, Parameters, State, between, parameter, state_names
 from .trajectory import Reference
 
 

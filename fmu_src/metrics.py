@@ -11,7 +11,6 @@ from __future__ import annotations
 import numpy as np
 
 
-
 def _window(time: np.ndarray, values: np.ndarray, start: float, stop: float):
     tol = 1e-9 * max(1.0, abs(stop))
     keep = (time >= start - tol) & (time <= stop + tol)

@@ -14,9 +14,9 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from .fields import FLAG, JOINTS, NONNEGATIVE, POSITIVE, Parameters, group, parameter, whole
 from .actuator import TAU_MAX, clip_torque
 from .arm import ArmParams, Coefficients, Vec2, forward_dynamics
+from .fields import FLAG, JOINTS, NONNEGATIVE, POSITIVE, Parameters, group, parameter, whole
 from .integrators import integrate
 
 TWO_HUNDRED_PI = 200.0 * math.pi

@@ -7,11 +7,11 @@ import shutil
 import subprocess
 from pathlib import Path
 
+import machines
+from fmi_helpers import Instance
 from fmpy import extract, read_model_description
 
-import machines
 from cosim.toolchain.shim import _fmi_headers
-from fmi_helpers import Instance
 
 STEPS, STEP = 300, 1e-3
 NOTHING_SET: dict[str, str] = {}  # the environment of `env -i`

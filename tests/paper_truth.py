@@ -13,7 +13,6 @@ import numpy as np
 import sympy as sp
 from scipy.integrate import solve_ivp
 
-
 TRUE_ARM = dict(m1=0.5, m2=1.5, l1=1.0, l2=0.8, J1=5.0, J2=5.0, g=9.81)
 NOMINAL_ARM = dict(TRUE_ARM, m1=0.4, m2=1.2)
 PAYLOAD, PAYLOAD_TIME, TAU_MAX = 2.0, 2.0, 150.0

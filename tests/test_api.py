@@ -50,8 +50,9 @@ def test_simulate_returns_the_masters_rows_typed_and_leaves_the_system_alone(sys
 
 
 def test_simulate_reads_an_archive_and_a_bare_ssd_alike(system, tmp_path):
-    from cosim.master.ssp import SSD, write_ssp
     from fmi_helpers import ssd_folder
+
+    from cosim.master.ssp import SSD, write_ssp
 
     archive = write_ssp(system, tmp_path / "p.ssp")
     ssd = ssd_folder(system, tmp_path / "folder")

@@ -7,9 +7,9 @@ import sys
 import matplotlib.image
 import numpy as np
 import pytest
+from fmi_helpers import edited_fmu
 
 from cosim.master.progress import Progress
-from fmi_helpers import edited_fmu
 
 pytestmark = pytest.mark.slow  # starts processes of its own
 

@@ -7,13 +7,13 @@ import zipfile
 
 import numpy as np
 import pytest
+from fmi_helpers import REFERENCE_FMUS, edited_fmu
 from fmpy import read_model_description
 from fmpy.util import read_csv
 
 from cosim.master import Master
 from cosim.master.ssp import SSD, write_ssp
 from cosim.paper.system import paper_system
-from fmi_helpers import REFERENCE_FMUS, edited_fmu
 
 pytestmark = pytest.mark.slow  # starts processes of its own
 

@@ -127,7 +127,7 @@ def test_a_comparison_stopped_by_ctrl_c_keeps_the_finished_laws_figures(fmu_dir,
         assert line, seen
         seen += line
     proc.send_signal(signal.SIGINT)
-    out, err = proc.communicate(timeout=60)
+    _out, err = proc.communicate(timeout=60)
     err = seen + err
     assert proc.returncode == 130, err
     assert f"stopped during ITSM; wrote the figures of APIDSM to {tmp_path / 'c.json'}" in err

@@ -2,14 +2,12 @@
 how every kind of failure is named (instance, FMI function, time, status, the FMU's own words),
 and what the standard still allows after each failure when the instance is freed."""
 import pytest
+from fmi_helpers import REFERENCE_FMUS, edited_fmu
 from fmpy import read_model_description
 
 from cosim.master.component import Component, Status
 from cosim.master.errors import ConfigurationError, FMUError
 from cosim.master.system import Connection
-from fmi_helpers import REFERENCE_FMUS, edited_fmu
-
-
 
 
 def test_variables_are_what_the_model_description_says(toy_fmus):
@@ -39,7 +37,8 @@ def test_an_output_without_the_dependencies_attribute_depends_on_every_input(toy
     (lambda fmu, tmp: tmp / "missing.fmu", "instance 'x': FMU '{path}' does not exist"),
     (lambda fmu, tmp: edited_fmu(fmu, tmp / "me.fmu", lambda xml: xml[:xml.index(b"<CoSimulation")] + xml[xml.index(b"/>", xml.index(b"<CoSimulation")) + 2:]
                               if b"<CoSimulation" in xml else xml), "is not a co-simulation FMU"),
-    (lambda fmu, tmp: edited_fmu(fmu, tmp / "bad.fmu", lambda xml: xml.replace(b'fmiVersion="2.0"', b'fmiVersion="7.0"')), "instance 'x': cannot read FMU '{path}': "),
+    (lambda fmu, tmp: edited_fmu(fmu, tmp / "bad.fmu", lambda xml: xml.replace(b'fmiVersion="2.0"', b'fmiVersion="7.0"')),
+     "instance 'x': cannot read FMU '{path}': "),
 ])
 def test_an_fmu_that_cannot_be_used_is_named_with_why(toy_fmus, tmp_path, make, words):
     path = make(toy_fmus["Gain"], tmp_path)

@@ -14,9 +14,8 @@ from importlib.metadata import version
 from itertools import permutations
 from pathlib import Path
 
-import pytest
-
 import machines
+import pytest
 
 pytestmark = pytest.mark.slow  # starts processes of its own
 
@@ -97,7 +96,8 @@ def make_fmpy_venv(folder: Path, base_python: str) -> Path:
     python = folder / "bin" / "python"
     done = subprocess.run([str(python), "-m", "pip", "install", "--quiet", f"fmpy=={version('fmpy')}"], capture_output=True, text=True, env=env)
     assert done.returncode == 0, done.stderr[-3000:]
-    check = subprocess.run([str(python), "-c", "import importlib.util as u; print([m for m in ('cosim', 'fmu_src', 'fmu_glue', 'pythonfmu') if u.find_spec(m)])"],
+    code = "import importlib.util as u; print([m for m in ('cosim', 'fmu_src', 'fmu_glue', 'pythonfmu') if u.find_spec(m)])"
+    check = subprocess.run([str(python), "-c", code],
                            capture_output=True, text=True, cwd=folder, env=env)
     assert check.stdout.strip() == "[]", check  # nothing of ours, nor pythonfmu
     return python

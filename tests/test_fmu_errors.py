@@ -7,7 +7,6 @@ import pytest
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import fmi2Error, fmi2Fatal
 
-
 CASES = [
     ("TwoLinkArm", {"m1": -1.0}, "m1", "-1.0", "> 0"),
     ("TwoLinkArm", {"l2": 0.0}, "l2", "0.0", "> 0"),

@@ -4,9 +4,7 @@ integrated by DOP853; each controller FMU's torque, sliding variable, error and 
 against the paper's equations; the APIDSM dead zone on both sides of eps and at eps exactly."""
 import numpy as np
 import pytest
-
-from paper_truth import (ANFTSM, APIDSM, H, ITSM, STATES, TRUE_ARM, anftsm, apidsm, commanded, itsm, lagrangian_dynamics,
-                         paper_matrices, truth)
+from paper_truth import ANFTSM, APIDSM, ITSM, STATES, TRUE_ARM, H, anftsm, apidsm, commanded, itsm, lagrangian_dynamics, paper_matrices, truth
 
 
 @pytest.fixture(scope="module")

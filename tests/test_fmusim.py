@@ -7,12 +7,11 @@ import csv
 import subprocess
 import sys
 
+import machines
 import numpy as np
 import pytest
-from fmpy import simulate_fmu
-
-import machines
 from fmi_helpers import shared_tool
+from fmpy import simulate_fmu
 
 FMUSIM = shared_tool("fmusim")
 STOP, INTERVAL = 0.5, 1e-3

@@ -7,8 +7,8 @@ from pathlib import Path
 
 import pytest
 
-from cosim.master.errors import UsageError
 from cosim.master import Master
+from cosim.master.errors import UsageError
 from cosim.master.ssp import SSD, open_system
 from cosim.master.system import System
 
@@ -85,7 +85,8 @@ def test_a_good_fmu_loads_and_runs_in_the_sandbox(fmus, sandbox):
     assert results[0] == results[1] and len(results[0]) == 11
 
 
-SSD_TEXT = b'<?xml version="1.0"?><ssd:SystemStructureDescription xmlns:ssd="http://ssp-standard.org/SSP1/SystemStructureDescription" version="1.0" name="s"><ssd:System name="s"><ssd:Elements/></ssd:System></ssd:SystemStructureDescription>'
+SSD_TEXT = (b'<?xml version="1.0"?><ssd:SystemStructureDescription xmlns:ssd="http://ssp-standard.org/SSP1/SystemStructureDescription" '
+            b'version="1.0" name="s"><ssd:System name="s"><ssd:Elements/></ssd:System></ssd:SystemStructureDescription>')
 
 
 @pytest.mark.parametrize(

@@ -7,9 +7,9 @@ import sys
 import time
 
 import pytest
+from fmi_helpers import ssd_folder
 from fmpy.util import read_csv
 
-from fmi_helpers import ssd_folder
 from cosim.master.system import Connection, System
 
 pytestmark = pytest.mark.slow  # starts processes of its own
@@ -34,7 +34,7 @@ def test_a_step_that_never_returns_stops_at_the_step_timeout(toy_fmus, tmp_path)
     ssd = hanging_system(toy_fmus, tmp_path)
     began = time.monotonic()
     proc = start(["run", str(ssd), "--step-timeout", "1", "--output", "out.csv", "--quiet"], tmp_path, tmp)
-    out, err = proc.communicate(timeout=60)
+    _out, err = proc.communicate(timeout=60)
     assert time.monotonic() - began < 30  # the step itself would sleep an hour
     assert proc.returncode == 124, err
     assert "instance 'bad': fmi2DoStep" in err and "t = 0.3" in err and "did not return within --step-timeout 1 s" in err
@@ -51,7 +51,7 @@ def test_ctrl_c_stops_cleanly_with_the_rows_so_far(fmus, tmp_path, fmu_dir):
     proc = start(["run", "--stop-time", "1000", "--output", "out.csv", "--quiet", "--fmu-dir", fmu_dir], tmp_path, tmp)
     time.sleep(3.0)  # well into the loop: start-up takes about 0.3 s here
     proc.send_signal(signal.SIGINT)
-    out, err = proc.communicate(timeout=60)
+    _out, err = proc.communicate(timeout=60)
     assert proc.returncode == 130, err
     assert "interrupted (SIGINT) at t = " in err
     stopped_at = float(err.split("interrupted (SIGINT) at t = ")[1].split()[0])
@@ -69,7 +69,7 @@ def test_ctrl_c_stops_a_comparison_too(fmus, tmp_path, fmu_dir):
     proc = start(["compare", "--stop-time", "1000", "--quiet", "--fmu-dir", fmu_dir], tmp_path, tmp)
     time.sleep(3.0)
     proc.send_signal(signal.SIGINT)
-    out, err = proc.communicate(timeout=60)
+    _out, err = proc.communicate(timeout=60)
     assert proc.returncode == 130 and "interrupted (SIGINT) at t = " in err, err
     assert list(tmp.iterdir()) == []
 
@@ -122,7 +122,7 @@ def test_a_long_run_without_a_progress_bar_says_how_long_it_will_take(fmus, tmp_
     proc = start(["run", "--stop-time", "1e6", "--quiet", "--fmu-dir", fmu_dir], tmp_path, tmp)
     note = proc.stderr.readline()  # said about a second into the loop
     proc.send_signal(signal.SIGTERM)
-    out, err = proc.communicate(timeout=60)
+    _out, err = proc.communicate(timeout=60)
     assert note.startswith("note: this run has 1,000,000,000 steps to t = 1e+06 s; at the pace of its first 1 s it needs about ")
     assert note.rstrip().endswith("more (no progress bar: --quiet or no terminal; Ctrl-C stops it and keeps what it recorded)")
     assert proc.returncode == 143 and "interrupted (SIGTERM)" in err
@@ -148,6 +148,6 @@ def test_sigint_inherited_as_ignored_stays_ignored_and_sigterm_still_stops(fmus,
     time.sleep(1.0)
     assert proc.poll() is None  # still running
     proc.send_signal(signal.SIGTERM)
-    out, err = proc.communicate(timeout=60)
+    _out, err = proc.communicate(timeout=60)
     assert proc.returncode == 143, err
     assert "interrupted (SIGTERM)" in err

@@ -78,7 +78,9 @@ def test_itsm_equivalent_control_cancels_the_nominal_dynamics(trial, smoothing):
     state = tuple(rng.uniform(-0.1, 0.1, 2))
     out = law.evaluate(state, q, qdot, ref)
     e, ed = np.subtract(q, ref.q), np.subtract(qdot, ref.qdot)
-    sig = lambda x, a: np.abs(x) ** a * np.sign(x)
+    def sig(x, a):
+        return np.abs(x) ** a * np.sign(x)
+
     w = np.multiply(p.K1, sig(e, p.a)) + np.multiply(p.K2, sig(ed, 2 * p.a / (p.a + 1)))
     s = ed + state
     np.testing.assert_allclose(out.s, s, rtol=1e-13)

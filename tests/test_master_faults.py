@@ -5,8 +5,8 @@ import tempfile
 
 import pytest
 
-from cosim.master.errors import FMUError
 from cosim.master import Master
+from cosim.master.errors import FMUError
 from cosim.master.system import Connection, System
 
 pytestmark = pytest.mark.usefixtures("each_loop")  # every test with the C loop and with the Python loop
@@ -136,6 +136,6 @@ def test_a_discard_from_an_fmu_that_cannot_say_its_last_time_is_named_without_it
     from cosim.master.component import Component
 
     monkeypatch.setattr(Component, "discard_details", lambda self: (False, None))
-    exc, partial = run_until_fault(faulty_system(toy_fmus, 3))
+    exc, _partial = run_until_fault(faulty_system(toy_fmus, 3))
     assert str(exc) == ("instance 'bad': fmi2DoStep returned fmi2Discard at t = 0.3 s: the step was not completed; "
                         "a fixed-step master cannot repeat the step")

@@ -3,6 +3,7 @@ within 1e-9 relative), the FMI types an override must fit (fmi2Integer is int32)
 recorded, and the observer protocol's call order (started, rows in blocks, finished, whatever the
 end).  Expectations come from the FMI standard and the documented protocol, not from the code."""
 import math
+from typing import ClassVar
 
 import pytest
 
@@ -280,7 +281,8 @@ def test_an_unknown_instance_is_named_with_those_there_are(toy_fmus):
 @pytest.mark.parametrize("change, message", [
     (lambda s: s.parameters.update({"g.k": "text"}), "cannot set 'g.k' to 'text': Real 'g.k' takes a finite number"),
     (lambda s: s.parameters.update({"g.u": 1.0}), "cannot set 'g.u': it is an input connected to 'src.y', which sets it at every step"),
-    (lambda s: s.parameters.update({"g.y": 1.0}), "cannot set 'g.y': causality 'output', variability 'continuous' (only parameters and unconnected inputs can be set)"),
+    (lambda s: s.parameters.update({"g.y": 1.0}),
+     "cannot set 'g.y': causality 'output', variability 'continuous' (only parameters and unconnected inputs can be set)"),
 ])
 def test_an_override_that_cannot_be_set_is_refused_before_anything_runs(toy_fmus, change, message):
     system = chain(toy_fmus)
@@ -408,7 +410,7 @@ def test_an_algorithm_is_an_object_a_new_one_can_be_given(toy_fmus):
 
     class Traced(GaussSeidel):
         name = "traced"
-        seen = []
+        seen: ClassVar[list] = []
 
         def groups(self, links):
             self.seen.append(len(links))

@@ -2,11 +2,27 @@
 against the Lagrangian integrated by DOP853, the three laws against the paper's equations from
 states away from the initial ones.  In process, so a mutation tool sees the code (the FMUs run
 their own, renamed copy)."""
-import numpy as np
-import pytest
-
 import dataclasses
 
+import numpy as np
+import pytest
+from paper_truth import (
+    ANFTSM,
+    APIDSM,
+    ITSM,
+    STATES,
+    TAU_MAX,
+    TRUE_ARM,
+    H,
+    anftsm,
+    apidsm,
+    commanded,
+    disturbance,
+    itsm,
+    lagrangian_dynamics,
+    paper_matrices,
+    truth,
+)
 from scipy.integrate import solve_ivp
 
 from fmu_src.anftsm import ANFTSMParams
@@ -17,8 +33,6 @@ from fmu_src.laws import LAWS, make_law
 from fmu_src.plant import Plant, PlantParams
 from fmu_src.reference import simulate
 from fmu_src.trajectory import Reference, paper_reference
-from paper_truth import (ANFTSM, APIDSM, H, ITSM, STATES, TAU_MAX, TRUE_ARM, anftsm, apidsm, commanded, disturbance, itsm,
-                         lagrangian_dynamics, paper_matrices, truth)
 
 
 @pytest.fixture(scope="module")
@@ -136,7 +150,7 @@ def test_itsm_as_printed_has_no_switching_term_on_the_surface():
     law = LAWS["itsm"].load()[0](dataclasses.replace(ITSMParams(), smoothing=0.0))
     ref = Reference(q=(0.5, 1.5), qdot=(0.0, 0.0), qddot=(0.2, -0.1))
     out = law.evaluate((0.0, 0.0), (0.5, 1.5), (0.0, 0.0), ref)
-    M, C, G = paper_matrices(dict(TRUE_ARM, m1=0.4, m2=1.2), (0.5, 1.5), (0.0, 0.0))
+    M, _C, G = paper_matrices(dict(TRUE_ARM, m1=0.4, m2=1.2), (0.5, 1.5), (0.0, 0.0))
     assert out.s == (0.0, 0.0)
     assert np.allclose(out.tau, M @ np.array(ref.qddot) + G, rtol=1e-12)
 

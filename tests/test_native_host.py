@@ -11,12 +11,12 @@ import os
 import sys
 from pathlib import Path
 
-import pytest
-
 import machines
+import pytest
+from native_hosts import NOTHING_SET, STEPS, fmpy_loop, fmpy_run, native_loop, native_run
+
 from cosim.toolchain.hostenv import native_environment
 from cosim.toolchain.shim import LIBPYTHON_VARIABLE
-from native_hosts import NOTHING_SET, STEPS, fmpy_loop, fmpy_run, native_loop, native_run
 
 pytestmark = [pytest.mark.slow, pytest.mark.skipif(not sys.platform.startswith("linux"), reason="the host is written for Linux (dlopen, linux64)")]
 

@@ -4,13 +4,13 @@ serve.  (Every test of test_master*.py and test_reference_fmus.py also runs with
 import ctypes
 
 import pytest
+from fmi_helpers import REFERENCE_FMUS
 
 from cosim.master import native
 from cosim.master.errors import UsageError
 from cosim.master.execution import BLOCK, Master
 from cosim.master.system import Connection, System
 from cosim.paper.system import paper_system
-from fmi_helpers import REFERENCE_FMUS
 
 
 def recorded_calls(master, log):

@@ -16,13 +16,13 @@ import sys
 import tarfile
 from pathlib import Path
 
-import pytest
-
 import machines
+import pytest
+from fmi_helpers import shared_tool
+
 from cosim.cli import main as cosim
 from cosim.master import Master
 from cosim.master.ssp import open_system
-from fmi_helpers import shared_tool
 
 TOOL = shared_tool("omsimulator-linux64.tar.xz")
 STOP = 2.2  # through the payload pick-up at 2 s

@@ -11,9 +11,8 @@ import sys
 import zipfile
 from pathlib import Path
 
-import pytest
-
 import machines
+import pytest
 from native_hosts import fmpy_loop, fmpy_run, native_loop, native_run
 
 pytestmark = [pytest.mark.slow, pytest.mark.skipif(not sys.platform.startswith("linux"), reason="the FMUs' own libraries are Linux's")]

@@ -15,15 +15,15 @@ import pytest
 
 if (platform.system(), platform.machine()) != ("Linux", "x86_64"):  # the only wheel libcosimpy ships
     pytest.skip("libcosimpy has wheels for Linux x86_64 only", allow_module_level=True)
-from libcosimpy.CosimEnums import CosimVariableType  # noqa: E402
-from libcosimpy.CosimExecution import CosimExecution  # noqa: E402
-from libcosimpy.CosimLogging import CosimLogLevel, log_output_level  # noqa: E402
-from libcosimpy.CosimObserver import CosimObserver  # noqa: E402
-from libcosimpy.CosimSlave import CosimLocalSlave  # noqa: E402
+from libcosimpy.CosimEnums import CosimVariableType
+from libcosimpy.CosimExecution import CosimExecution
+from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
+from libcosimpy.CosimObserver import CosimObserver
+from libcosimpy.CosimSlave import CosimLocalSlave
 
-from cosim.master import Master  # noqa: E402
-from cosim.master.ssp import open_system, write_ssp  # noqa: E402
-from cosim.paper.system import paper_system  # noqa: E402
+from cosim.master import Master
+from cosim.master.ssp import open_system, write_ssp
+from cosim.paper.system import paper_system
 
 STOP = 2.2  # through the payload pick-up at 2 s
 NS = 1_000_000_000

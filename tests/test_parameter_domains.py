@@ -87,7 +87,7 @@ def test_every_scalar_parameter_refuses_nan_by_its_own_name(cls):
     base = {"lam": "lambda"}
     for f in dataclasses.fields(cls):
         default = getattr(cls(), f.name)
-        if dataclasses.is_dataclass(default) or isinstance(default, (bool, int)) and not isinstance(default, float):
+        if dataclasses.is_dataclass(default) or (isinstance(default, (bool, int)) and not isinstance(default, float)):
             continue
         entries = range(len(default)) if isinstance(default, tuple) else [None]
         for index in entries:

@@ -99,7 +99,7 @@ def test_the_lazy_names_are_the_modules_objects_and_others_are_refused():
     assert set(cosim.master.__all__) >= {"simulate", "Master", "Observer", "System", "Connection", "FMUError", "CsvWriter"}
     for module in (cosim, cosim.master):
         with pytest.raises(AttributeError) as info:
-            module.nothing_here
+            getattr(module, "nothing_here")  # noqa: B009 (the attribute access is the test)
         assert str(info.value) == f"module {module.__name__!r} has no attribute 'nothing_here'"
 
 

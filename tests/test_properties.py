@@ -4,14 +4,14 @@ wrong result.  Derandomized, so that CI sees the same examples every run."""
 import math
 
 import pytest
+from fmi_helpers import ssd_folder
 from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 from cosim.commands.common import _parse_set
-from cosim.master.errors import CosimError, FMUError, UsageError
 from cosim.master import Master
+from cosim.master.errors import CosimError, FMUError, UsageError
 from cosim.master.ssp import SSD, open_system
-from fmi_helpers import ssd_folder
 from cosim.paper.system import paper_system
 
 FAST = settings(derandomize=True, max_examples=300, deadline=None)

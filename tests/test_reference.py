@@ -9,9 +9,9 @@ import pytest
 
 from cosim.cli import main
 from fmu_src.laws import make_law
-from fmu_src.table3 import TABLE3
 from fmu_src.plant import PlantParams
 from fmu_src.reference import simulate, step_count
+from fmu_src.table3 import TABLE3
 
 # Entries the reconstruction reproduces; APIDSM joint 2 ITAE and ITSM joint 1 are explained in the README.
 MATCHING = [

@@ -7,11 +7,11 @@ import warnings
 
 import numpy as np
 import pytest
+from fmi_helpers import REFERENCE_FMUS
 from fmpy import read_model_description, simulate_fmu
 
 from cosim.master import Connection, EndedEarly, System, simulate
 from cosim.master.single import fmu_system
-from fmi_helpers import REFERENCE_FMUS
 
 HERE = REFERENCE_FMUS
 pytestmark = [pytest.mark.skipif(not HERE.is_dir(), reason=f"the Reference FMUs are not at {HERE}"),

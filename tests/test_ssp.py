@@ -4,8 +4,8 @@ import zipfile
 import pytest
 from fmpy import read_model_description
 
-from cosim.master.errors import UsageError
 from cosim.master import Master
+from cosim.master.errors import UsageError
 from cosim.master.ssp import SSD, open_system, ssd_text, write_ssp
 from cosim.paper.system import paper_system
 
@@ -116,7 +116,10 @@ def test_the_ssd_has_what_ssp_1_0_asks_for_and_what_the_other_masters_read(paper
 
     paper.parameters.update({"plant.m2": 1.8, "plant.substeps": 3, "controller.external_reference": False})
     root = ET.fromstring(ssd_text(paper, {n: f"resources/{n}.fmu" for n in paper.components}, "paper"))
-    q = lambda tag: "{%s}%s" % (NS[tag.split(":")[0]], tag.split(":")[1])  # noqa: E731
+    def q(tag):
+        prefix, name = tag.split(":")
+        return f"{{{NS[prefix]}}}{name}"
+
     assert root.tag == q("ssd:SystemStructureDescription") and root.get("version") == "1.0" and root.get("name") == "paper"
     system = root.find("ssd:System", NS)
     assert system.get("name") == "paper"

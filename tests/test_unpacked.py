@@ -6,11 +6,11 @@ import zipfile
 from pathlib import Path
 
 import pytest
+from fmi_helpers import edited_fmu
 
 from cosim.master import archive, native, unpacked
 from cosim.master.component import Component
 from cosim.master.errors import ConfigurationError
-from fmi_helpers import edited_fmu
 
 
 @pytest.fixture

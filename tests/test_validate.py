@@ -1,9 +1,9 @@
 """`cosim validate`'s checks in-process: what the FMI standard requires (errors) apart from what
 we recommend (warnings), on our FMUs, on the Reference FMUs and on FMUs broken on purpose."""
 import pytest
+from fmi_helpers import REFERENCE_FMUS, edited_fmu
 
 from cosim.master.validate import dynamic_errors, problems, static_errors, warnings
-from fmi_helpers import REFERENCE_FMUS, edited_fmu
 
 pytestmark = pytest.mark.slow  # starts processes of its own
 

@@ -5,8 +5,25 @@ import sys
 
 from ..master.errors import CosimError
 from ..master.files import check_folder, check_writable
-from .common import (CONTROLLER_FMUS, CONTROLLERS, HORIZON_HELP, LABELS, UsageError, _algorithm, _configure, _count, _ensure_fmus, _fmu_dir,
-                     _overrides, _paper_system, _parse_set, _positive_float, _simulate, _step_timeout, _time_grid)
+from .common import (
+    CONTROLLER_FMUS,
+    CONTROLLERS,
+    HORIZON_HELP,
+    LABELS,
+    UsageError,
+    _algorithm,
+    _configure,
+    _count,
+    _ensure_fmus,
+    _fmu_dir,
+    _overrides,
+    _paper_system,
+    _parse_set,
+    _positive_float,
+    _simulate,
+    _step_timeout,
+    _time_grid,
+)
 
 
 def register(sub) -> None:

@@ -27,8 +27,8 @@ def register(sub) -> None:
 
 def _own_system(fmus: list[str], connect: list[str]):
     """The System of --fmu and --connect: every part checked with a one-line error."""
-    from ..master.system import Connection, System
     from ..master.single import fmu_system
+    from ..master.system import Connection, System
 
     components = {}
     for item in fmus:

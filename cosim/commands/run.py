@@ -4,8 +4,24 @@ from __future__ import annotations
 import contextlib
 import sys
 
-from .common import (CONTROLLERS, HORIZON_HELP, UsageError, _algorithm, _configure, _counted, _fmu_dir, _interval_steps, _law_of, _output,
-                     _overrides, _paper_system, _positive_float, _simulate, _step_timeout, _time_grid)
+from .common import (
+    CONTROLLERS,
+    HORIZON_HELP,
+    UsageError,
+    _algorithm,
+    _configure,
+    _counted,
+    _fmu_dir,
+    _interval_steps,
+    _law_of,
+    _output,
+    _overrides,
+    _paper_system,
+    _positive_float,
+    _simulate,
+    _step_timeout,
+    _time_grid,
+)
 
 
 def register(sub) -> None:
@@ -32,8 +48,8 @@ def register(sub) -> None:
 def cmd_run(system: str | None, controller: str, stop_time: float | None, step: float | None, set_: list[str],
             algorithm: str, output: str | None, output_interval: float | None, record: list[str], fmu_dir: str,
             horizon: float | None, quiet: bool, step_timeout: float | None) -> int:
-    from ..paper.report import comparison_table, horizon_for
     from ..master.ssp import open_system
+    from ..paper.report import comparison_table, horizon_for
     from ..supervise import Interrupted
 
     if system is not None and controller is not None:

@@ -25,7 +25,9 @@ if TYPE_CHECKING:
     from .system import Connection, System  # noqa: F401
 
 _EXPORTS = {
-    "simulate": "api", "SimulationResult": "api", "EndedEarly": "api", "Master": "execution", "Observer": "execution", "Result": "execution", "ALGORITHMS": "algorithms", "GaussSeidel": "algorithms", "Jacobi": "algorithms",
+    "simulate": "api", "SimulationResult": "api", "EndedEarly": "api",
+    "Master": "execution", "Observer": "execution", "Result": "execution",
+    "ALGORITHMS": "algorithms", "GaussSeidel": "algorithms", "Jacobi": "algorithms",
     "System": "system", "Connection": "system", "open_system": "ssp", "write_ssp": "ssp", "Status": "component",
     "CsvWriter": "recording", "OutputError": "recording", "CosimError": "errors", "UsageError": "errors", "ConfigurationError": "errors",
     "AlgebraicLoopError": "errors", "FMUError": "errors",

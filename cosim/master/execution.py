@@ -170,7 +170,7 @@ class Master:
             fed[c.dst] = c.src
         self._overrides = {ref: plain(value) for ref, value in self.system.parameters.items()}
         for ref, value in self._overrides.items():
-            comp, var = self._endpoint(ref)
+            _comp, var = self._endpoint(ref)
             if var.causality not in ("parameter", "input") or var.variability == "constant":
                 raise ConfigurationError(f"cannot set {ref!r}: causality {var.causality!r}, variability {var.variability!r}"
                                          " (only parameters and unconnected inputs can be set)")

@@ -18,7 +18,6 @@ import ctypes
 import math
 from dataclasses import dataclass, field
 
-
 CTYPES = {"Real": ctypes.c_double, "Integer": ctypes.c_int, "Enumeration": ctypes.c_int, "Boolean": ctypes.c_int,
           "String": ctypes.c_char_p}
 FUNCTION_TYPE = {"Enumeration": "Integer"}  # FMI 2.0 reads and writes enumerations as fmi2Integer

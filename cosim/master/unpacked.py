@@ -20,8 +20,8 @@ import tempfile
 import time
 from pathlib import Path
 
-from .archive import extract_archive, parse_xml
 from . import usercache
+from .archive import extract_archive, parse_xml
 
 KEEP = 32  # cached extractions kept, the most recently used
 MARKER = ".complete"

@@ -17,10 +17,10 @@ from pathlib import Path
 import fmu_glue
 import fmu_src
 
-from .bundle import isolate
 from ..master.errors import UsageError
 from ..master.files import AtomicFile
 from ..paper.fmus import ALL, PLANT_FMU, SOURCES
+from .bundle import isolate
 from .shim import Libraries, compile_shim, install
 
 _ROOT = Path(fmu_src.__file__).resolve().parent.parent

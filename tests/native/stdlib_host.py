@@ -58,7 +58,7 @@ def main(argv):
         if inputs:
             check(lib.fmi2SetReal(c, *set_in), "fmi2SetReal")
         check(lib.fmi2GetReal(c, *get_out), "fmi2GetReal")
-        print(" ".join("%.17g" % v for v in [t, *get_out[2]]))
+        print(" ".join(f"{v:.17g}" for v in [t, *get_out[2]]))
         if k < steps:
             check(lib.fmi2DoStep(c, t, h, 1), "fmi2DoStep")
     check(lib.fmi2Terminate(c), "fmi2Terminate")
