@@ -9,7 +9,7 @@ see the same machine.  What is measured:
   process      a whole `cosim run --quiet` process (interpreter, imports, loading, loop)
   startup      loading both FMUs, instantiating, initializing, the first step (in process)
   process startup  a whole `cosim run --stop-time 0.001` process: interpreter, imports, the same
-  monolithic   the same models stepped in one Python loop, no FMI (fmu_src.reference)
+  monolithic   the same models stepped in one Python loop, no FMI (cosim.paper.reference)
   raw          a minimal hand-written loop making the same FMI calls on the same FMUs
                (6 per step: plant outputs, controller inputs, controller outputs, plant torque,
                two steps), through preallocated ctypes arrays: what any FMI host must pay
@@ -55,12 +55,12 @@ from fmpy.fmi2 import FMU2Slave  # noqa: E402
 from cosim.master import Master  # noqa: E402
 from cosim.master.ssp import write_ssp  # noqa: E402
 from cosim.master.system import System  # noqa: E402
+from cosim.paper.reference import simulate  # noqa: E402
 from cosim.paper.system import paper_system  # noqa: E402
 from cosim.toolchain.build import build_all, build_script  # noqa: E402
 from cosim.toolchain.shim import compile_shim  # noqa: E402
 from fmu_src.laws import make_law  # noqa: E402
 from fmu_src.plant import DEFAULT_SUBSTEPS, PlantParams  # noqa: E402
-from fmu_src.reference import simulate  # noqa: E402
 
 PLANT_OUT = ["q[1]", "q[2]", "qdot[1]", "qdot[2]"]
 CTL_IN = ["q[1]", "q[2]", "qdot[1]", "qdot[2]"]

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 from fmpy.util import read_csv
 
+from cosim.paper.reference import simulate
 from fmu_src.laws import make_law
-from fmu_src.reference import simulate
 
 pytestmark = pytest.mark.slow  # starts processes of its own
 

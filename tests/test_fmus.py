@@ -336,3 +336,49 @@ def test_outputs_can_be_read_in_initialization_mode_and_follow_the_parameters(fm
     assert ctl.get(["tau[1]", "tau[2]", "s[1]", "a_hat[0]"]) == [*expected.tau, expected.s[0], law.initial_state()[2]]
     ctl.fmu.exitInitializationMode()
     ctl.free()
+
+
+def _imported_names(source: bytes) -> set[str]:
+    import ast
+
+    found = set()
+    for node in ast.walk(ast.parse(source)):
+        if isinstance(node, ast.Import):
+            found |= {alias.name.split(".")[0] for alias in node.names}
+        elif isinstance(node, ast.ImportFrom) and node.module and not node.level:
+            found.add(node.module.split(".")[0])
+    return found
+
+
+def _carried_modules(fmu) -> dict[str, bytes]:
+    """{module name within the FMU's bundle, e.g. "fmu_src.plant": source} of fmu_src and fmu_glue."""
+    with zipfile.ZipFile(fmu) as z:
+        entries = {n: z.read(n) for n in z.namelist() if n.endswith(".py") and "_lib/fmu_" in n}
+    return {n.split("_lib/", 1)[1][:-3].replace("/", ".").removesuffix(".__init__"): data for n, data in entries.items()}
+
+
+@pytest.mark.parametrize("name", ALL)
+def test_each_fmu_carries_only_the_code_its_slave_imports(fmus, name, tmp_path):
+    """No other law, no analysis module, nothing that imports NumPy; and exactly the modules of
+    fmu_src and fmu_glue that the slave has imported once it was instantiated, initialized and
+    stepped (in the bare interpreter, from the FMU's own resources)."""
+    import subprocess
+    import sys
+
+    carried = _carried_modules(fmus[name])
+    laws = {law.module for law in LAWS.values()}
+    own = {law.module for law in LAWS.values() if law.fmu == name}
+    assert not (laws - own) & set(carried), f"{name} carries another law"
+    assert "fmu_src.laws" not in carried  # the record of every law: a controller needs its own only
+    assert not [m for m, source in carried.items() if "numpy" in _imported_names(source)], "a carried module imports NumPy"
+    with zipfile.ZipFile(fmus[name]) as z:
+        z.extractall(tmp_path)
+    module = (tmp_path / "resources" / "slavemodule.txt").read_text().strip()
+    code = ("import sys; sys.path.insert(0, sys.argv[1]); import importlib; m = importlib.import_module(sys.argv[2]); "
+            "s = getattr(m, sys.argv[3])(instance_name='x'); s.setup_experiment(0.0, None, None); s.enter_initialization_mode(); "
+            "s.exit_initialization_mode(); s.do_step(0.0, 1e-3); p = sys.argv[2] + '_lib.'; "
+            "print(sorted(n[len(p):] for n in sys.modules if n.startswith(p)))")
+    done = subprocess.run([sys.executable, "-I", "-S", "-c", code, str(tmp_path / "resources"), module, name], capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    imported = {n for n in eval(done.stdout) if n.startswith(("fmu_src", "fmu_glue"))}
+    assert imported == set(carried)

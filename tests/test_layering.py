@@ -1,6 +1,7 @@
-"""The master library knows only FMI and SSP: no module of cosim.master imports the paper's models,
-their FMU glue, the paper's application, the toolchain or the command line, neither by reading
-its imports nor by what importing it loads."""
+"""The packages form one order (LAYERS below): every module imports only its own layer and those
+below it.  And the master library knows only FMI and SSP: no module of cosim.master imports the
+paper's models, their FMU glue, the paper's application, the toolchain or the command line,
+neither by reading its imports nor by what importing it loads."""
 import ast
 import subprocess
 import sys
@@ -55,3 +56,57 @@ def test_importing_the_whole_library_loads_nothing_of_the_application():
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert done.returncode == 0, done.stderr
     assert done.stdout.strip() == "[]"
+
+
+ROOT = Path(__file__).resolve().parents[1]
+LAYERS = (  # lowest first: a module may import its own layer and those below, never one above
+    ("fmu_src",),                        # the mathematics
+    ("fmu_glue",),                       # the FMI glue of the slaves
+    ("plant_fmu", "controller_fmu"),     # the slave scripts
+    ("cosim.master",),                   # the co-simulation library: FMI and SSP only (and apart from the three above: see above)
+    ("cosim.toolchain",),                # what builds our FMUs, and their catalog
+    ("cosim.paper",),                    # the paper's application: its system, analysis, figures, studies
+    ("cosim.supervise", "cosim.commands"),  # the command line's subcommands and their supervision
+    ("cosim.cli", "cosim.__main__", "cosim"),  # the process, and the package's front
+)
+
+
+def _layer(module: str) -> int | None:
+    best = None
+    for index, prefixes in enumerate(LAYERS):
+        for prefix in prefixes:
+            if module == prefix or module.startswith(prefix + "."):
+                if best is None or len(prefix) > len(best[1]):
+                    best = (index, prefix)
+    return None if best is None else best[0]
+
+
+def _module_of(path: Path) -> str:
+    parts = path.relative_to(ROOT).with_suffix("").parts
+    return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
+
+
+def _imports_of(path: Path) -> set[str]:
+    package = _module_of(path) if path.stem == "__init__" else _module_of(path).rpartition(".")[0]
+    found = set()
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.Import):
+            found.update(alias.name for alias in node.names)
+        elif isinstance(node, ast.ImportFrom):
+            if node.level:
+                base = package.rsplit(".", node.level - 1)[0] if node.level > 1 else package
+                found.add(f"{base}.{node.module}" if node.module else base)
+            else:
+                found.add(node.module)
+    return found
+
+
+SOURCES = sorted(p for top in ("fmu_src", "fmu_glue", "plant_fmu", "controller_fmu", "cosim") for p in (ROOT / top).rglob("*.py"))
+
+
+@pytest.mark.parametrize("path", SOURCES, ids=lambda p: str(p.relative_to(ROOT)))
+def test_every_module_imports_only_its_own_layer_and_those_below(path):
+    own = _layer(_module_of(path))
+    assert own is not None, f"{path} belongs to no layer"
+    above = sorted(m for m in _imports_of(path) if (_layer(m) or 0) > own)
+    assert above == [], f"{_module_of(path)} (layer {LAYERS[own]}) imports from above: {above}"

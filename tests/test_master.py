@@ -7,10 +7,10 @@ from fmi_helpers import REFERENCE_FMUS
 from cosim.master import Master
 from cosim.master.errors import AlgebraicLoopError, ConfigurationError, UsageError
 from cosim.master.system import Connection, System
+from cosim.paper.reference import simulate
 from cosim.paper.system import paper_system
 from fmu_src.laws import make_law
 from fmu_src.plant import PlantParams
-from fmu_src.reference import simulate
 
 pytestmark = pytest.mark.usefixtures("each_loop")  # every test with the C loop and with the Python loop
 

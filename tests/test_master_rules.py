@@ -385,24 +385,6 @@ def test_an_algebraic_loop_is_named_without_what_hangs_off_it(toy_fmus):
     assert str(info.value) == "algebraic loop (a cycle of direct feedthrough) through a.u -> a.y -> b.u -> b.y -> a.u"
 
 
-@pytest.mark.parametrize("start, stop, step", [
-    (0.0, 1.0, 0.1), (1.0, 1.5, 0.1), (0.0, 0.001, 0.001), (0.0, 10000.00000001, 1.0), (-2.0, -1.0, 0.25), (0.0, 1.0, 0.0),
-    (0.0, 1.0, math.inf), (0.0, 1.0, math.nan), (1.0, 1.0, 0.1), (0.0, math.inf, 0.1), (0.0, 0.0015, 0.001), (0.0, 0.0004, 0.001),
-    (0.0, 0.5 + 1.5e-9, 0.5), (0.0, 0.5 + 0.5e-9, 0.5),
-])
-def test_the_monolithic_loop_counts_steps_by_the_masters_rule(start, stop, step):
-    """Two layers that may not import each other, one rule: the same count or both refuse."""
-    from fmu_src.reference import step_count as reference_count
-
-    try:
-        expected = step_count(start, stop, step)
-    except UsageError:
-        with pytest.raises(ValueError):
-            reference_count(start, stop, step)
-        return
-    assert reference_count(start, stop, step) == expected
-
-
 def test_an_algorithm_is_an_object_a_new_one_can_be_given(toy_fmus):
     from cosim.master.algorithms import ALGORITHMS, GaussSeidel, Jacobi
 

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from fmu_src.metrics import iae, itae, joint_figures, total_variation_rate
+from cosim.paper.metrics import iae, itae, joint_figures, total_variation_rate
 
 T = np.arange(0.0, 3.0001, 0.5)  # 0, 0.5, ..., 3.0
 
@@ -60,7 +60,7 @@ def test_joint_figures_per_joint_and_no_tv_without_a_steady_part():
 @pytest.mark.parametrize("blocks", [[10001], [1024] * 9 + [785], [1, 2, 3, 5000, 4995]])
 @pytest.mark.parametrize("horizon, stop", [(2.0, 10.0), (10.0, 10.0), (0.3, 0.4)])
 def test_running_figures_in_any_blocks_equal_the_whole_array_figures(blocks, horizon, stop):
-    from fmu_src.running import RunningFigures
+    from cosim.paper.running import RunningFigures
 
     rng = np.random.default_rng(7)
     n = round(stop / 1e-3) + 1
@@ -81,7 +81,7 @@ def test_running_figures_in_any_blocks_equal_the_whole_array_figures(blocks, hor
 
 
 def test_running_figures_need_two_samples_in_the_window():
-    from fmu_src.running import RunningFigures
+    from cosim.paper.running import RunningFigures
 
     running = RunningFigures(0.1)
     running.add([0.0], [(1.0, 1.0)], [(0.0, 0.0)])
@@ -90,7 +90,7 @@ def test_running_figures_need_two_samples_in_the_window():
 
 
 def test_running_figures_with_exactly_two_samples_in_the_window_and_the_tail():
-    from fmu_src.running import RunningFigures
+    from cosim.paper.running import RunningFigures
 
     running = RunningFigures(0.1, tv_from=0.5)
     running.add([0.0, 0.1], [(1.0, 2.0), (3.0, 4.0)], [(0.0, 0.0), (1.0, 1.0)])

@@ -25,13 +25,13 @@ from paper_truth import (
 )
 from scipy.integrate import solve_ivp
 
+from cosim.paper.reference import simulate
 from fmu_src.anftsm import ANFTSMParams
 from fmu_src.apidsm import APIDSMParams
 from fmu_src.arm import ArmParams, Coefficients, forward_dynamics, inverse_dynamics
 from fmu_src.itsm import ITSMParams
 from fmu_src.laws import LAWS, make_law
 from fmu_src.plant import Plant, PlantParams
-from fmu_src.reference import simulate
 from fmu_src.trajectory import Reference, paper_reference
 
 
@@ -164,7 +164,7 @@ def test_make_law_passes_its_options_and_names_the_choices():
 
 
 def test_the_monolithic_closed_loop_follows_the_papers_controller_on_the_lagrangian_plant(qdd):
-    """fmu_src.reference.simulate (APIDSM, 0.3 s) against a closed loop written here: the paper's
+    """cosim.paper.reference.simulate (APIDSM, 0.3 s) against a closed loop written here: the paper's
     APIDSM in numpy, sampled every 1 ms (forward Euler of its states, torque held), and the
     Lagrangian plant with disturbance integrated by DOP853 between samples.  Bound as above."""
     steps = 300

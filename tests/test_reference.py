@@ -1,6 +1,5 @@
 """The monolithic reference run against the paper's Table 3 and its chattering claim."""
 import json
-import re
 import subprocess
 import sys
 
@@ -8,10 +7,11 @@ import numpy as np
 import pytest
 
 from cosim.cli import main
+from cosim.master.errors import UsageError
+from cosim.paper.reference import simulate
+from cosim.paper.table3 import TABLE3
 from fmu_src.laws import make_law
 from fmu_src.plant import PlantParams
-from fmu_src.reference import simulate, step_count
-from fmu_src.table3 import TABLE3
 
 # Entries the reconstruction reproduces; APIDSM joint 2 ITAE and ITSM joint 1 are explained in the README.
 MATCHING = [
@@ -69,10 +69,13 @@ def test_state_and_trace_line_up():
     np.testing.assert_array_equal(tr.q[0], (0.5, 1.5))
 
 
-def test_step_count_refuses_uneven_stop_times():
-    assert step_count(0.0, 10.0, 1e-3) == 10000
-    with pytest.raises(ValueError, match="not a whole number of steps"):
-        step_count(0.0, 1.0005, 1e-3)
+def test_the_monolithic_loop_keeps_the_masters_time_grid_rule():
+    """One rule for both loops (cosim.master.execution.step_count): a stop time that is not a
+    whole number of steps is refused, naming it, before anything runs."""
+    trace = simulate(make_law("apidsm"), stop_time=0.01, step=1e-3)
+    assert len(trace.time) == 11 and trace.time[-1] == 0.01
+    with pytest.raises(UsageError, match=r"^stop time 1.0005 is not a whole number of steps of 0.001 from 0.0$"):
+        simulate(make_law("apidsm"), stop_time=1.0005, step=1e-3)
 
 
 @pytest.mark.slow  # starts a process of its own
@@ -103,15 +106,6 @@ def test_the_default_sub_steps_keep_the_closed_loop_within_1e_9_rad_of_a_fine_pl
     coarse = simulate(make_law("apidsm"), PlantParams(substeps=DEFAULT_SUBSTEPS), stop_time=2.5)
     fine = simulate(make_law("apidsm"), PlantParams(substeps=32), stop_time=2.5)
     assert np.abs(coarse.q - fine.q).max() < 1e-9
-
-
-def test_step_count_counts_whole_steps_from_any_start():
-    assert step_count(0.0, 0.001, 0.001) == 1 and step_count(1.0, 1.5, 0.1) == 5 and step_count(2.0, 12.0, 1e-3) == 10_000
-    for start, stop, step, words in [(0.0, 1.0, 0.0, "step = 0.0 must be a finite number > 0"), (0.0, 1.0, -1e-3, "step = -0.001 must be a finite number > 0"),
-                                     (1.0, 1.0, 0.1, "stop time = 1.0 must be a finite number after the start time 1.0"),
-                                     (0.0, 0.0015, 0.001, "stop time 0.0015 is not a whole number of steps of 0.001 from 0.0")]:
-        with pytest.raises(ValueError, match=f"^{re.escape(words)}$"):
-            step_count(start, stop, step)
 
 
 def test_simulate_defaults_to_the_papers_ten_seconds_at_one_millisecond():

@@ -7,11 +7,11 @@ import sys
 import numpy as np
 import pytest
 
+from cosim.paper.reference import simulate
 from cosim.paper.robustness import draws, study
 from fmu_src.arm import ArmParams
 from fmu_src.laws import make_law
 from fmu_src.plant import PlantParams
-from fmu_src.reference import simulate
 
 pytestmark = pytest.mark.slow  # starts processes of its own
 

@@ -8,8 +8,8 @@ import sys
 from pathlib import Path
 
 from ..master.errors import CosimError, UsageError
-from ..paper.fmus import CONTROLLER_FMUS, LABELS
 from ..supervise import SIGNALS
+from ..toolchain.catalog import CONTROLLER_FMUS, LABELS
 
 CONTROLLERS = tuple(CONTROLLER_FMUS)
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from ..paper.fmus import ALL as OUR_FMUS
+from ..toolchain.catalog import ALL as OUR_FMUS
 from .common import UsageError, _ensure_fmus, _fmu_dir
 
 

@@ -2,7 +2,7 @@
 from __future__ import annotations
 
 from ..master.files import check_writable
-from .common import CONTROLLERS, HORIZON_HELP, UsageError, _positive_float
+from .common import CONTROLLERS, HORIZON_HELP, _positive_float
 
 
 def register(sub) -> None:
@@ -17,9 +17,9 @@ def register(sub) -> None:
 
 def cmd_reference(controller: str, stop_time: float, step: float, horizon: float, json_file: str | None) -> int:
     from fmu_src.laws import make_law
-    from fmu_src.metrics import joint_figures
-    from fmu_src.reference import simulate
 
+    from ..paper.metrics import joint_figures
+    from ..paper.reference import simulate
     from ..paper.report import comparison_table, horizon_for, write_json
 
     horizon = horizon_for(horizon, 0.0, stop_time)
@@ -28,10 +28,7 @@ def cmd_reference(controller: str, stop_time: float, step: float, horizon: float
     results = {}
     for key in keys:
         law = make_law(key)
-        try:
-            trace = simulate(law, stop_time=stop_time, step=step)
-        except ValueError as exc:
-            raise UsageError(str(exc)) from None
+        trace = simulate(law, stop_time=stop_time, step=step)  # a time grid that is not whole is a UsageError, as for a run
         results[law.name] = joint_figures(trace.time, trace.e, trace.tau, horizon)
     print(comparison_table(results, horizon))
     if json_path:

@@ -3,12 +3,11 @@ from __future__ import annotations
 
 import os
 
-from fmu_src.running import RunningFigures
-from fmu_src.table3 import TABLE3
-
 from ..master.errors import UsageError
 from ..master.execution import Observer
 from ..master.files import write_text
+from .running import RunningFigures
+from .table3 import TABLE3
 
 
 def comparison_table(results: dict, horizon: float, tv_from: float = 0.5, window: float | None = None) -> str:

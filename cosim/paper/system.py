@@ -5,7 +5,7 @@ from pathlib import Path
 
 from ..master.errors import UsageError
 from ..master.system import Connection, System
-from .fmus import CONTROLLER_FMUS, PLANT_FMU
+from ..toolchain.catalog import CONTROLLER_FMUS, PLANT_FMU
 
 
 def paper_connections() -> list[Connection]:

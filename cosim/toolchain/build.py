@@ -19,8 +19,8 @@ import fmu_src
 
 from ..master.errors import UsageError
 from ..master.files import AtomicFile
-from ..paper.fmus import ALL, PLANT_FMU, SOURCES
 from .bundle import isolate
+from .catalog import ALL, PLANT_FMU, SOURCES
 from .shim import Libraries, compile_shim, install
 
 _ROOT = Path(fmu_src.__file__).resolve().parent.parent

@@ -9,10 +9,13 @@ silently), or fails when the first one's extraction folder is gone (``No module 
 the model identifier and a digest of all the bundled code: two FMUs share a module only when they
 bundle the very same code, and no installed package has that name.
 
-Two things for start-up on the way: pythonfmu's build tools (its builder and command line, which
-a running slave never uses but its package ``__init__`` imports) are left out, and every module
-goes with its bytecode for the building Python (``__pycache__``, unchecked-hash pycs: the FMU's
-sources never change, and another Python version compiles the sources as usual).
+Each FMU carries only the code it runs: of ``fmu_src`` and ``fmu_glue``, the modules its slave
+script reaches through its imports (read from the sources, ``carried``), so the plant carries no
+law and a controller no other law.  And two things for start-up on the way: pythonfmu's build
+tools (its builder and command line, which a running slave never uses but its package
+``__init__`` imports) are left out, and every module goes with its bytecode for the building
+Python (``__pycache__``, unchecked-hash pycs: the FMU's sources never change, and another Python
+version compiles the sources as usual).
 """
 from __future__ import annotations
 
@@ -25,6 +28,7 @@ import tempfile
 from pathlib import Path
 
 BUNDLED = ("fmu_src", "fmu_glue", "pythonfmu")
+TRACED = ("fmu_src", "fmu_glue")  # carried only as far as the slave's imports reach
 SLAVE_MODULE = "resources/slavemodule.txt"
 BUILD_TOOLS = ("builder.py", "csvbuilder.py", "deploy.py", "__main__.py")  # of pythonfmu; not run by a slave
 PYTHONFMU_RUNTIME = b'''"""pythonfmu\'s runtime part, as a slave uses it (the build tools stay out of the FMU)."""
@@ -44,6 +48,33 @@ def names(model_identifier: str, files: dict[str, bytes]) -> tuple[str, str]:
         digest.update(name.encode() + b"\0" + files[name] + b"\0")
     module = f"{model_identifier}_{digest.hexdigest()[:16]}"
     return module, f"{module}_lib"
+
+
+def carried(files: dict[str, bytes], script: str) -> set[str]:
+    """The entries of TRACED packages that the slave script ``resources/<script>.py`` reaches by
+    its imports, transitively: each module imported, each package on the way, and a name
+    imported from a package when it is a module of it."""
+    todo, seen = [f"resources/{script}.py"], set()
+    while todo:
+        entry = todo.pop()
+        if entry in seen or entry not in files:
+            continue
+        seen.add(entry)
+        package = entry.split("/")[1:-1]  # resources/fmu_src/plant.py -> [fmu_src]
+        for node in ast.walk(ast.parse(files[entry], entry)):
+            if isinstance(node, ast.ImportFrom):
+                base = package[:len(package) - node.level + 1] if node.level else []
+                module = base + (node.module.split(".") if node.module else [])
+                names = [module, *(module + [alias.name] for alias in node.names)]
+            elif isinstance(node, ast.Import):
+                names = [alias.name.split(".") for alias in node.names]
+            else:
+                continue
+            for name in names:
+                if name and name[0] in TRACED:
+                    todo += ["/".join(["resources", *name[:i], "__init__.py"]) for i in range(1, len(name) + 1)]
+                    todo.append("/".join(["resources", *name]) + ".py")
+    return {entry for entry in seen if entry.split("/")[1] in TRACED}
 
 
 def _rewrite(source: bytes, package: str, where: str) -> bytes:
@@ -78,6 +109,8 @@ def isolate(files: dict[str, bytes], model_identifier: str) -> dict[str, bytes]:
     """The archive entries ``files`` with the bundled Python moved under names of its own,
     pythonfmu's build tools left out, and the bytecode of every module added."""
     script = files[SLAVE_MODULE].decode().strip()
+    keep = carried(files, script)
+    files = {n: d for n, d in files.items() if not (n.split("/")[0] == "resources" and n.split("/")[1] in TRACED) or n in keep}
     module, package = names(model_identifier, files)
     out = {}
     for name, data in files.items():

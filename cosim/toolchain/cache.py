@@ -12,7 +12,7 @@ from pathlib import Path
 from ..master import usercache
 
 ROOT = Path(__file__).resolve().parents[2]
-INPUTS = ("fmu_src", "fmu_glue", "plant_fmu", "controller_fmu", "cosim/toolchain", "cosim/paper/fmus.py")
+INPUTS = ("fmu_src", "fmu_glue", "plant_fmu", "controller_fmu", "cosim/toolchain")
 
 
 def cache_root() -> Path:
@@ -50,7 +50,7 @@ def ensure_fmus(fmu_dir: str | os.PathLike | None = None, self_contained: bool =
     said on stderr; ``self_contained`` is the kind built (FMUs already in ``fmu_dir`` are used
     whatever their kind)."""
     from ..master.errors import UsageError
-    from ..paper.fmus import ALL
+    from .catalog import ALL
 
     if fmu_dir is None:
         folder = fmu_cache(self_contained)

@@ -15,7 +15,7 @@ import zipfile
 from pathlib import Path
 from xml.etree import ElementTree
 
-from ..paper.fmus import ALL
+from .catalog import ALL
 
 BEGIN = "<!-- variables: written by `python -m cosim.toolchain.docs` from the built FMUs; do not edit by hand -->"
 END = "<!-- end of variables -->"

@@ -7,29 +7,16 @@ so it is kept as plain as possible.
 """
 from __future__ import annotations
 
-import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 
-from .control import ControlLaw, advance
-from .plant import Plant, PlantParams
-from .trajectory import Reference, paper_reference
+from fmu_src.control import ControlLaw, advance
+from fmu_src.plant import Plant, PlantParams
+from fmu_src.trajectory import Reference, paper_reference
 
-
-def step_count(start: float, stop: float, step: float) -> int:
-    """The number of whole steps from start to stop; raises if they do not divide evenly.  The
-    master's rule (cosim.master.execution.step_count, which may not import this package), the
-    same cases tested on both."""
-    if not (math.isfinite(step) and step > 0.0):
-        raise ValueError(f"step = {step!r} must be a finite number > 0")
-    if not (math.isfinite(stop) and stop > start):
-        raise ValueError(f"stop time = {stop!r} must be a finite number after the start time {start!r}")
-    n = round((stop - start) / step)
-    if n < 1 or abs(start + n * step - stop) > 1e-9 * max(1.0, abs(stop)):
-        raise ValueError(f"stop time {stop!r} is not a whole number of steps of {step!r} from {start!r}")
-    return n
+from ..master.execution import step_count
 
 
 @dataclass

@@ -1,4 +1,4 @@
-"""The figures of fmu_src.metrics (IAE, ITAE over [0, horizon], TV after t_from) of a run whose
+"""The figures of cosim.paper.metrics (IAE, ITAE over [0, horizon], TV after t_from) of a run whose
 samples arrive in blocks: the same trapezoid sums and total variation, summed sample by sample in
 constant memory, in plain Python (a run of the command line needs no NumPy).  They equal
 ``metrics.joint_figures`` over the same samples up to rounding (tests/test_metrics.py)."""
