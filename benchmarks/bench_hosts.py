@@ -12,7 +12,7 @@ Every figure is a median over --repeat runs, the variants interleaved run by run
   ctypes        the same 8 calls per step, in the same order, from a Python process through
                 preallocated ctypes arrays (how FMPy calls an FMU)
   ... null      the same two hosts on do-nothing FMUs with the same interface: the FMI floor
-  omsimulator cli / api   OMSimulator (../shared/tools) on `cosim export`'s .ssp for 10 s:
+  omsimulator cli / api   OMSimulator (the tools folder, see docs/testing.md) on `cosim export`'s .ssp for 10 s:
                 wall time of `env -i OMSimulator paper.ssp --stopTime=10`, and of a Python
                 process running the same through OMSimulator's Python API
 
@@ -37,8 +37,10 @@ from pathlib import Path
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
 sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "tests"))
 
 from bench_cosim import RawHost  # noqa: E402
+from fmi_helpers import shared_tool  # noqa: E402
 from fmpy import extract, read_model_description  # noqa: E402
 
 from cosim.master.ssp import write_ssp  # noqa: E402
@@ -48,7 +50,7 @@ from cosim.toolchain.shim import _fmi_headers, compile_shim  # noqa: E402
 
 PLANT_OUT = ("q[1]", "q[2]", "qdot[1]", "qdot[2]")
 TORQUE = ("tau[1]", "tau[2]")
-OMSIMULATOR = ROOT.parent / "shared" / "tools" / "omsimulator-linux64.tar.xz"
+OMSIMULATOR = shared_tool("omsimulator-linux64.tar.xz")
 API_RUN = """
 import sys
 from OMSimulator import SSP

@@ -12,7 +12,7 @@ exception, reported as an internal error) is logged with status fmi2Error naming
 the value and the rule; the call returns normally; and the instance stays in error: every later
 ``fmi2DoStep`` is refused (fmi2Discard, with the first error repeated) until ``fmi2Reset`` or a
 restore of a state saved before the error.  The status shim that `cosim build` wraps around
-pythonfmu's library (cosim/shim/status_shim.c) turns the logged error into the fmi2Error return
+pythonfmu's library (cosim/toolchain/shim/status_shim.c) turns the logged error into the fmi2Error return
 status of the very call that failed.  A bad parameter is found in ``fmi2ExitInitializationMode``,
 a non-finite input in the set call itself (so no output is ever computed from it).
 
@@ -21,7 +21,7 @@ in ``reals`` (by value reference; only Real inputs and outputs are used), and th
 ``stale[0]`` says the outputs there must be recomputed (``_refresh``) before they are read:
 setting an input, a parameter or restoring sets it, and ``_step`` sets it when the outputs
 change with the step (or writes them itself: ``_publish``-style).  Our Linux library
-(cosim/shim/python_slave.c) swaps in memory of its own for both (``_fmi_attach``), so that it
+(cosim/toolchain/shim/python_slave.c) swaps in memory of its own for both (``_fmi_attach``), so that it
 sets finite inputs and reads fresh outputs without entering Python; the methods below keep the
 same rules for every other host (pythonfmu's win64 library).
 """

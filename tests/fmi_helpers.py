@@ -74,7 +74,7 @@ def ssd_folder(system, folder):
 
 def shared_tool(*parts: str):
     """``<parts>`` in the folder $COSIM_TOOLS names (OMSimulator's archive, fmusim, the Reference
-    FMUs), else ``../shared/tools/<parts>`` beside the project (found from any copy of it, the
+    FMUs), else the tools folder of the workplace beside the project (found from any copy of it, the
     mutation runs' included), or where it would be when it is absent."""
     import os
     from pathlib import Path
@@ -91,7 +91,7 @@ def shared_tool(*parts: str):
 
 def _reference_fmus():
     """Where the Modelica Association's Reference FMUs are: $COSIM_REFERENCE_FMUS (a folder of
-    them, such as the FMI 2.0 ones of a Reference-FMUs release), else ../shared/tools."""
+    them, such as the FMI 2.0 ones of a Reference-FMUs release), else those of shared_tool."""
     import os
     from pathlib import Path
 

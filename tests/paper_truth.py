@@ -3,7 +3,7 @@ test_fmu_model_truth.py on the FMUs).
 
 - The plant: the two-link arm's equations of motion derived here with sympy from its kinetic and
   potential energy (Lagrange), the disturbance, the payload as m2 + 2 kg from 2 s and the torque
-  limit written out from the paper (../shared/paper/EQUATIONS.md), integrated by scipy's DOP853.
+  limit written out from the paper (as docs/model.md reads it), integrated by scipy's DOP853.
 - The laws: the paper's equations of APIDSM, ITSM and ANFTSM written out with numpy (the nominal
   model included).
 """

@@ -1,4 +1,4 @@
-"""fmusim, the Modelica Association's own importer (../shared/tools; FMI 1.0, 2.0 and 3.0), runs
+"""fmusim, the Modelica Association's own importer (FMI 1.0, 2.0 and 3.0; where docs/testing.md says the tools are), runs
 every one of our FMUs as a foreign native host would: started with nothing set, from a folder of
 its own, on this machine for the default FMUs and on a machine without any CPython for the
 self-contained ones (tests/machines.py).  Its results are FMPy's, and it leaves nothing behind

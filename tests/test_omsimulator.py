@@ -1,6 +1,6 @@
 """OpenModelica's OMSimulator runs what `cosim export` writes, as it is: its native command line
 started with nothing set (``env -i``), and its Python API.  Built from its public sources, it
-lives in ../shared/tools (see the README there); without it these tests skip.
+is one of the independent tools (docs/testing.md says where they are looked for); without it these tests skip.
 
 What is checked for each law: exit code 0, no algebraic loop reported (the FMUs declare their
 true initial dependencies), nothing left in the working folder but the result file, and the
