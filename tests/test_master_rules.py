@@ -251,7 +251,7 @@ def test_the_algorithm_is_named_or_refused_with_the_choices(toy_fmus):
         Master(chain(toy_fmus), algorithm="euler")
     assert str(info.value) == "algorithm 'euler' is not one of gauss-seidel, jacobi"
     with Master(chain(toy_fmus), algorithm="jacobi") as master:
-        assert master.algorithm == "jacobi"
+        assert master.algorithm.name == "jacobi"
 
 
 def test_jacobi_runs_a_feedthrough_cycle_that_gauss_seidel_refuses(toy_fmus):
@@ -401,7 +401,7 @@ def test_an_algorithm_is_an_object_a_new_one_can_be_given(toy_fmus):
     results = {}
     for algorithm in ("gauss-seidel", Traced(), "jacobi", Jacobi()):
         with Master(chain(toy_fmus), algorithm=algorithm) as master:
-            results[master.algorithm if isinstance(algorithm, str) else f"{master.algorithm} object"] = master.run().rows
+            results[master.algorithm.name if isinstance(algorithm, str) else f"{master.algorithm.name} object"] = master.run().rows
     assert results["traced object"] == results["gauss-seidel"] and results["jacobi object"] == results["jacobi"]
     assert Traced.seen == [1]  # one connection, one group
 

@@ -8,6 +8,7 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 TOPS = ("fmu_src", "fmu_glue", "plant_fmu", "controller_fmu", "cosim", "tests", "benchmarks", "docs")
+OUTSIDE = ("../" + "shared", "shared/" + "paper")  # the workplace's folder beside the project (spelt apart: this file is read too)
 PATH = re.compile(r"(?<![\w./-])((?:" + "|".join(TOPS) + r")/[\w./*-]*[\w*/])")
 
 
@@ -40,4 +41,4 @@ def test_every_path_it_names_exists(path):
                          ids=lambda p: str(p.relative_to(ROOT)))
 def test_nothing_points_outside_the_project(path):
     text = path.read_text(encoding="utf-8", errors="replace")
-    assert "../shared" not in text and "shared/paper" not in text, f"{path.relative_to(ROOT)} points outside the project"
+    assert not [o for o in OUTSIDE if o in text], f"{path.relative_to(ROOT)} points outside the project"

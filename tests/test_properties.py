@@ -8,7 +8,7 @@ from fmi_helpers import ssd_folder
 from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
-from cosim.commands.common import _parse_set
+from cosim.commands.common import parse_set
 from cosim.master import Master
 from cosim.master.errors import CosimError, FMUError, UsageError
 from cosim.master.ssp import SSD, open_system
@@ -22,7 +22,7 @@ SLOW = settings(derandomize=True, max_examples=40, deadline=None, suppress_healt
 @given(st.text(max_size=40))
 def test_any_set_string_parses_or_names_itself(text):
     try:
-        parsed = _parse_set([text])
+        parsed = parse_set([text])
     except UsageError as exc:
         assert repr(text) in str(exc) and "\n" not in str(exc)
         return
@@ -40,7 +40,7 @@ def test_any_set_string_parses_or_names_itself(text):
        st.one_of(st.floats(allow_nan=False, allow_infinity=False), st.integers(-10, 10), st.booleans()))
 def test_well_formed_set_strings_round_trip(instance, variable, value):
     text = f"{instance}.{variable}={value!r}" if not isinstance(value, bool) else f"{instance}.{variable}={value}"
-    assert _parse_set([text]) == {f"{instance}.{variable}": value}
+    assert parse_set([text]) == {f"{instance}.{variable}": value}
 
 
 PLANT_PARAMETERS = ["m1", "m2", "l1", "l2", "J1", "J2", "g", "payload_mass", "payload_time", "disturbance_gain", "tau_max", "q0[1]", "qdot0[2]"]

@@ -1,13 +1,13 @@
 """`cosim build`: our four FMUs into a folder."""
 from __future__ import annotations
 
-from .common import _self_contained
+from .common import add_self_contained
 
 
 def register(sub) -> None:
     p = sub.add_parser("build", help="build TwoLinkArm.fmu and one controller FMU per law")
     p.add_argument("--out", default="dist", help="output folder (default dist/)")
-    _self_contained(p)
+    add_self_contained(p)
     p.set_defaults(execute=cmd_build)
 
 

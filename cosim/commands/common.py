@@ -14,7 +14,7 @@ from ..toolchain.catalog import CONTROLLER_FMUS, LABELS
 CONTROLLERS = tuple(CONTROLLER_FMUS)
 
 
-def _checked(name: str, convert, kind: str, rule: str, holds):
+def checked_type(name: str, convert, kind: str, rule: str, holds):
     """An argparse type: ``convert`` the text, then require ``holds(value)``; one-line errors."""
     def parse(text: str):
         try:
@@ -28,15 +28,15 @@ def _checked(name: str, convert, kind: str, rule: str, holds):
     return parse
 
 
-def _positive_float(name: str):
-    return _checked(name, float, "a number", "a finite number > 0", lambda v: math.isfinite(v) and v > 0.0)
+def positive_float(name: str):
+    return checked_type(name, float, "a number", "a finite number > 0", lambda v: math.isfinite(v) and v > 0.0)
 
 
-def _count(name: str):
-    return _checked(name, int, "a whole number", "at least 1", lambda v: v >= 1)
+def whole_count(name: str):
+    return checked_type(name, int, "a whole number", "at least 1", lambda v: v >= 1)
 
 
-def _parse_set(items: list[str]) -> dict:
+def parse_set(items: list[str]) -> dict:
     """--set INSTANCE.VAR=VALUE items as overrides.  VALUE: true or false is a Boolean, a number a
     number, text in double quotes the String inside them ('m.s="3"' sets the text 3), and any
     other text a String; the variable's type then decides whether the value fits."""
@@ -64,28 +64,23 @@ def _set_value(item: str, text: str):
     return value
 
 
-def _ensure_fmus(fmu_dir: str | None, self_contained: bool = False) -> list[Path]:
+def fmus_in(fmu_dir: str | None, self_contained: bool = False) -> list[Path]:
     from ..toolchain.cache import ensure_fmus
 
     return ensure_fmus(fmu_dir, self_contained)
 
 
-def _paper_system(controller: str, fmu_dir: str, self_contained: bool = False):
+def paper_system_in(controller: str, fmu_dir: str, self_contained: bool = False):
     from ..paper.system import paper_system
 
-    return paper_system(controller, _ensure_fmus(fmu_dir, self_contained)[0].parent)
+    return paper_system(controller, fmus_in(fmu_dir, self_contained)[0].parent)
 
 
-def _configure(system, stop_time, step, set_):
-    if stop_time is not None:
-        system.stop_time = stop_time
-    if step is not None:
-        system.step = step
-    system.parameters.update(_parse_set(set_))
-    return system
+def configure(system, stop_time, step, set_):
+    return system.override(stop_time=stop_time, step=step, parameters=parse_set(set_))
 
 
-def _interval_steps(output_interval: float | None, step: float) -> int:
+def interval_steps(output_interval: float | None, step: float) -> int:
     if output_interval is None:
         return 1
     interval = round(output_interval / step)
@@ -94,27 +89,27 @@ def _interval_steps(output_interval: float | None, step: float) -> int:
     return interval
 
 
-def _law_of(identifiers: dict) -> str | None:
+def law_of(identifiers: dict) -> str | None:
     """The paper's name of the law the system's controller FMU implements ("APIDSM"), from its
     model identifier, or None when it is not one of ours."""
     identifier = identifiers.get("controller")
     return next((LABELS[law] for law, name in CONTROLLER_FMUS.items() if name == identifier), None)
 
 
-def _wrote(writer, partial: bool) -> None:
+def say_written(writer, partial: bool) -> None:
     """Say what the result file holds: on stdout after a whole run, on stderr after a partial one
     or when the rows themselves went to stdout."""
     if writer is None or writer.failed:  # its error said what became of the file
         return
     where = "standard output" if writer.streaming else str(writer.path)
     if writer.written:
-        what = f"wrote {_counted(writer.written, 'row')} up to t = {writer.last_time} s to {where}"
+        what = f"wrote {counted(writer.written, 'row')} up to t = {writer.last_time} s to {where}"
     else:
         what = f"wrote nothing to {where}: no row was recorded"
     print(what, file=sys.stderr if partial or writer.streaming else sys.stdout)
 
 
-def _output(output: str | None, what: str = "--output"):
+def output_target(output: str | None, what: str = "--output"):
     """The --output argument as CsvWriter takes it: None, sys.stdout for "-", or a checked path."""
     from ..master.files import check_writable
 
@@ -127,7 +122,7 @@ def _output(output: str | None, what: str = "--output"):
     return check_writable(output, what)
 
 
-def _simulate(system, algorithm: str, record, quiet: bool, output: Path | None, interval: int,
+def supervised_run(system, algorithm: str, record, quiet: bool, output: Path | None, interval: int,
               step_timeout: float | None = None, horizon: float | None = None, keep_rows: bool = False):
     """Run ``system`` under the command line's supervision: the rows stream to ``output`` (every
     ``interval``-th), the paper's figures over ``horizon`` are computed on the way when the
@@ -153,7 +148,7 @@ def _simulate(system, algorithm: str, record, quiet: bool, output: Path | None, 
         if writer is not None:
             master.deliver()
             writer.close()
-            _wrote(writer, partial=True)
+            say_written(writer, partial=True)
 
     identifiers = {name: comp.md.coSimulation.modelIdentifier for name, comp in master.components.items()}
     with master, Progress(enabled=not quiet) as progress, Watchdog(master, step_timeout, on_timeout):
@@ -161,16 +156,16 @@ def _simulate(system, algorithm: str, record, quiet: bool, output: Path | None, 
         try:
             result = master.run([o for o in (writer, figures, progress) if o is not None], keep_rows=keep_rows)
         except CosimError:
-            _wrote(writer, partial=True)
+            say_written(writer, partial=True)
             raise
         finally:
             SIGNALS.watch(None)
     if result.stop_requested:
-        _wrote(writer, partial=True)
+        say_written(writer, partial=True)
         raise Interrupted(result.stopped, SIGNALS.exit_code, _partial_figures(figures, horizon, result, identifiers))
     if result.stopped:
         print(f"note: the run ended early: {result.stopped}", file=sys.stderr)
-    _wrote(writer, partial=False)
+    say_written(writer, partial=False)
     return result, (figures.figures() if figures is not None else None), identifiers
 
 
@@ -181,7 +176,7 @@ def _partial_figures(figures, horizon: float | None, result, identifiers: dict):
     if figures is None or result.last_time is None:
         return None
     try:
-        return figures.figures(), min(horizon, result.last_time), _law_of(identifiers) or "controller"
+        return figures.figures(), min(horizon, result.last_time), law_of(identifiers) or "controller"
     except ValueError:
         return None
 
@@ -189,18 +184,18 @@ def _partial_figures(figures, horizon: float | None, result, identifiers: dict):
 HORIZON_HELP = "IAE/ITAE over [0, H] s, within the run (default 2, the paper's Table 3; the whole run if shorter)"
 
 
-def _time_grid(p) -> None:
-    p.add_argument("--stop-time", type=_positive_float("--stop-time"), help="s (default: the system's; 10 for the paper)")
-    p.add_argument("--step", type=_positive_float("--step"), help="communication step, s (default: the system's; 1e-3)")
+def add_time_grid(p) -> None:
+    p.add_argument("--stop-time", type=positive_float("--stop-time"), help="s (default: the system's; 10 for the paper)")
+    p.add_argument("--step", type=positive_float("--step"), help="communication step, s (default: the system's; 1e-3)")
 
 
-def _overrides(p) -> None:
+def add_overrides(p) -> None:
     p.add_argument("--set", dest="set_", action="append", default=[], metavar="INSTANCE.VAR=VALUE",
                    help="override a parameter or start value, e.g. plant.m2=1.8 (repeatable): true/false, a number, or text; "
                         "text that looks like a number goes in double quotes, m.s='\"3\"'")
 
 
-def _algorithm(p) -> None:
+def add_algorithm(p) -> None:
     from ..master.algorithms import ALGORITHMS
 
     p.add_argument("--algorithm", choices=tuple(ALGORITHMS), default="gauss-seidel",
@@ -208,22 +203,22 @@ def _algorithm(p) -> None:
                         "order; jacobi: every output is read before any input is set (as libcosim does)")
 
 
-def _step_timeout(p) -> None:
-    p.add_argument("--step-timeout", type=_positive_float("--step-timeout"), metavar="SECONDS",
+def add_step_timeout(p) -> None:
+    p.add_argument("--step-timeout", type=positive_float("--step-timeout"), metavar="SECONDS",
                    help="stop (exit code 124, results kept) if one fmi2DoStep takes longer (default: no limit)")
 
 
-def _fmu_dir(p) -> None:
+def add_fmu_dir(p) -> None:
     p.add_argument("--fmu-dir", metavar="DIR", help="where our FMUs are: an existing folder, where they are built if missing "
                    "(default: built once per source version into the per-user cache, $XDG_CACHE_HOME/apidsm-cosim/ "
                    "or ~/.cache/apidsm-cosim/)")
 
 
-def _self_contained(p) -> None:
+def add_self_contained(p) -> None:
     p.add_argument("--self-contained", action="store_true",
                    help="FMUs that carry their own Python (the build's libpython and the standard-library modules they "
                         "import), for machines with no CPython 3.10+; Linux x86_64")
 
 
-def _counted(n: int, noun: str) -> str:
+def counted(n: int, noun: str) -> str:
     return f"{n} {noun}{'' if n == 1 else 's'}"

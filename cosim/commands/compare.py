@@ -11,34 +11,34 @@ from .common import (
     HORIZON_HELP,
     LABELS,
     UsageError,
-    _algorithm,
-    _configure,
-    _count,
-    _ensure_fmus,
-    _fmu_dir,
-    _overrides,
-    _paper_system,
-    _parse_set,
-    _positive_float,
-    _simulate,
-    _step_timeout,
-    _time_grid,
+    add_algorithm,
+    add_fmu_dir,
+    add_overrides,
+    add_step_timeout,
+    add_time_grid,
+    configure,
+    fmus_in,
+    paper_system_in,
+    parse_set,
+    positive_float,
+    supervised_run,
+    whole_count,
 )
 
 
 def register(sub) -> None:
     p = sub.add_parser("compare", help="co-simulate the three laws: Table 3, chattering, figures 4-13")
-    _time_grid(p)
-    _overrides(p)
-    p.add_argument("--horizon", type=_positive_float("--horizon"), help=HORIZON_HELP)
+    add_time_grid(p)
+    add_overrides(p)
+    p.add_argument("--horizon", type=positive_float("--horizon"), help=HORIZON_HELP)
     p.add_argument("--json", dest="json_file", metavar="FILE", help="write the figures as JSON (same shape as cosim reference --json)")
     p.add_argument("--plots", metavar="DIR", help="write figures matching the paper's figures 4-13 into DIR")
     p.add_argument("--format", dest="figure_format", choices=("png", "pdf", "svg"), default="png", help="of the figures (default png)")
-    p.add_argument("--dpi", type=_count("--dpi"), default=110, help="resolution of PNG figures (default 110)")
-    _algorithm(p)
+    p.add_argument("--dpi", type=whole_count("--dpi"), default=110, help="resolution of PNG figures (default 110)")
+    add_algorithm(p)
     p.add_argument("--quiet", action="store_true", help="no progress output")
-    _step_timeout(p)
-    _fmu_dir(p)
+    add_step_timeout(p)
+    add_fmu_dir(p)
     p.set_defaults(execute=cmd_compare)
 
 
@@ -47,7 +47,7 @@ def _overrides_per_law(overrides: dict, fmu_dir: str) -> dict[str, dict]:
     (a note names the others); one that no law has is refused before anything runs."""
     from fmpy import read_model_description
 
-    folder = _ensure_fmus(fmu_dir)[0].parent
+    folder = fmus_in(fmu_dir)[0].parent
     names = {law: {v.name for v in read_model_description(str(folder / f"{CONTROLLER_FMUS[law]}.fmu")).modelVariables}
              for law in CONTROLLERS}
     per_law = {law: {} for law in CONTROLLERS}
@@ -73,18 +73,18 @@ def cmd_compare(stop_time: float | None, step: float | None, set_: list[str], ho
 
     json_path = check_writable(json_file, "--json") if json_file else None
     plots_path = check_folder(plots, "--plots") if plots else None
-    per_law = _overrides_per_law(_parse_set(set_), fmu_dir)
+    per_law = _overrides_per_law(parse_set(set_), fmu_dir)
     runs, figures = {}, {}
     label = None
     try:
         for controller in CONTROLLERS:
             label = LABELS[controller]
-            system = _configure(_paper_system(controller, fmu_dir), stop_time, step, [])
+            system = configure(paper_system_in(controller, fmu_dir), stop_time, step, [])
             system.parameters.update(per_law[controller])
             window = horizon_for(horizon, system.start_time, system.stop_time)
             if not quiet:
                 print(f"co-simulating {label} ...", file=sys.stderr)
-            runs[label], figures[label], _ = _simulate(system, algorithm, None, quiet, None, 1, step_timeout, window, keep_rows=True)
+            runs[label], figures[label], _ = supervised_run(system, algorithm, None, quiet, None, 1, step_timeout, window, keep_rows=True)
     except (CosimError, Interrupted, KeyboardInterrupt):
         if figures:  # the laws that finished
             print(comparison_table(figures, window))

@@ -5,7 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from ..master.files import check_writable
-from .common import CONTROLLERS, UsageError, _configure, _fmu_dir, _overrides, _paper_system, _self_contained, _time_grid
+from .common import CONTROLLERS, UsageError, add_fmu_dir, add_overrides, add_self_contained, add_time_grid, configure, paper_system_in
 
 
 def register(sub) -> None:
@@ -18,10 +18,10 @@ def register(sub) -> None:
                    help="a connection of that system, instance.output=instance.input (repeatable)")
     p.add_argument("--name", help="the system's name in the archive, an identifier (default: paper_LAW, or system)")
     p.add_argument("--out", required=True, metavar="FILE.ssp", help="the archive to write (.ssp)")
-    _time_grid(p)
-    _overrides(p)
-    _fmu_dir(p)
-    _self_contained(p)
+    add_time_grid(p)
+    add_overrides(p)
+    add_fmu_dir(p)
+    add_self_contained(p)
     p.set_defaults(execute=cmd_export)
 
 
@@ -61,9 +61,9 @@ def cmd_export(controller: str | None, fmu: list[str], connect: list[str], name:
         raise UsageError("--connect connects the components given with --fmu")
     out_path = check_writable(out, "--out")
     if fmu:
-        system = _configure(_own_system(fmu, connect), stop_time, step, set_)
+        system = configure(_own_system(fmu, connect), stop_time, step, set_)
     else:
-        system = _configure(_paper_system(controller or "apidsm", fmu_dir, self_contained), stop_time, step, set_)
+        system = configure(paper_system_in(controller or "apidsm", fmu_dir, self_contained), stop_time, step, set_)
     with Master(system) as master:  # what a run checks before its first step, the FMUs' own checks included
         master.initialize()
     print(write_ssp(system, out_path, name=name or ("system" if fmu else f"paper_{controller or 'apidsm'}")))

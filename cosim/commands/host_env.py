@@ -6,7 +6,7 @@ import sys
 from pathlib import Path
 
 from ..toolchain.catalog import ALL as OUR_FMUS
-from .common import UsageError, _ensure_fmus, _fmu_dir
+from .common import UsageError, add_fmu_dir, fmus_in
 
 
 def register(sub) -> None:
@@ -15,7 +15,7 @@ def register(sub) -> None:
     p.add_argument("fmus", nargs="*", metavar="FMU", help="FMUs to report on (default: ours, from --fmu-dir or the cache)")
     p.add_argument("--no-check", dest="check", action="store_false",
                    help="print the environment only: no FMU is looked at (their Python is not reported, their import not checked)")
-    _fmu_dir(p)
+    add_fmu_dir(p)
     p.set_defaults(execute=cmd_host_env)
 
 
@@ -26,7 +26,7 @@ def _chosen(fmus: list[str], fmu_dir: str | None) -> list[Path]:
             raise UsageError(f"no such FMU file: {str(Path(missing[0]).absolute())!r}")
         return [Path(f).absolute() for f in fmus]
     if fmu_dir is None:
-        return _ensure_fmus(None)
+        return fmus_in(None)
     found = [f for f in (Path(fmu_dir).absolute() / f"{n}.fmu" for n in OUR_FMUS) if f.exists()]
     if not found:
         raise UsageError(f"no FMUs in {str(Path(fmu_dir).absolute())!r} to check; run cosim build --out there first (or leave --fmu-dir out)")

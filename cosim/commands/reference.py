@@ -2,15 +2,15 @@
 from __future__ import annotations
 
 from ..master.files import check_writable
-from .common import CONTROLLERS, HORIZON_HELP, _positive_float
+from .common import CONTROLLERS, HORIZON_HELP, positive_float
 
 
 def register(sub) -> None:
     p = sub.add_parser("reference", help="monolithic reference run of the paper's scenario (no FMI)")
     p.add_argument("--controller", choices=CONTROLLERS + ("all",), default="all")
-    p.add_argument("--stop-time", type=_positive_float("--stop-time"), default=10.0, help="s (default 10)")
-    p.add_argument("--step", type=_positive_float("--step"), default=1e-3, help="sampling period, s (default 1e-3)")
-    p.add_argument("--horizon", type=_positive_float("--horizon"), help=HORIZON_HELP)
+    p.add_argument("--stop-time", type=positive_float("--stop-time"), default=10.0, help="s (default 10)")
+    p.add_argument("--step", type=positive_float("--step"), default=1e-3, help="sampling period, s (default 1e-3)")
+    p.add_argument("--horizon", type=positive_float("--horizon"), help=HORIZON_HELP)
     p.add_argument("--json", dest="json_file", metavar="FILE", help="write the figures as JSON")
     p.set_defaults(execute=cmd_reference)
 

@@ -5,19 +5,19 @@ import os
 
 from ..master.files import check_writable
 from ..supervise import SIGNALS
-from .common import _checked, _count, _fmu_dir, _paper_system, _positive_float
+from .common import add_fmu_dir, checked_type, paper_system_in, positive_float, whole_count
 
 
 def register(sub) -> None:
     p = sub.add_parser("robustness", help="APIDSM over random draws of the plant's uncertainty, in parallel")
-    p.add_argument("--samples", type=_count("--samples"), default=20, help="number of draws (default 20)")
-    p.add_argument("--seed", type=_checked("--seed", int, "a whole number", "a whole number >= 0", lambda v: v >= 0), default=0,
+    p.add_argument("--samples", type=whole_count("--samples"), default=20, help="number of draws (default 20)")
+    p.add_argument("--seed", type=checked_type("--seed", int, "a whole number", "a whole number >= 0", lambda v: v >= 0), default=0,
                    help="seed of the draws (default 0); results depend only on it")
-    p.add_argument("--workers", type=_count("--workers"), help="parallel processes (default: one per core)")
+    p.add_argument("--workers", type=whole_count("--workers"), help="parallel processes (default: one per core)")
     p.add_argument("--scheduler", metavar="ADDRESS", help="run on a dask.distributed cluster, e.g. tcp://10.0.0.5:8786")
-    p.add_argument("--stop-time", type=_positive_float("--stop-time"), default=10.0, help="s (default 10, at least 10)")
+    p.add_argument("--stop-time", type=positive_float("--stop-time"), default=10.0, help="s (default 10, at least 10)")
     p.add_argument("--json", dest="json_file", metavar="FILE", help="write every sample's draws and figures as JSON")
-    _fmu_dir(p)
+    add_fmu_dir(p)
     p.set_defaults(execute=cmd_robustness)
 
 
@@ -30,7 +30,7 @@ def cmd_robustness(samples: int, seed: int, workers: int | None, scheduler: str 
     from ..supervise import Interrupted
 
     json_path = check_writable(json_file, "--json") if json_file else None
-    system = _paper_system("apidsm", fmu_dir)
+    system = paper_system_in("apidsm", fmu_dir)
     began = time.perf_counter()
     stop = Stop()
     SIGNALS.watch(stop)  # Ctrl-C: the samples under way finish, no other starts

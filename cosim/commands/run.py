@@ -8,19 +8,19 @@ from .common import (
     CONTROLLERS,
     HORIZON_HELP,
     UsageError,
-    _algorithm,
-    _configure,
-    _counted,
-    _fmu_dir,
-    _interval_steps,
-    _law_of,
-    _output,
-    _overrides,
-    _paper_system,
-    _positive_float,
-    _simulate,
-    _step_timeout,
-    _time_grid,
+    add_algorithm,
+    add_fmu_dir,
+    add_overrides,
+    add_step_timeout,
+    add_time_grid,
+    configure,
+    counted,
+    interval_steps,
+    law_of,
+    output_target,
+    paper_system_in,
+    positive_float,
+    supervised_run,
 )
 
 
@@ -30,18 +30,18 @@ def register(sub) -> None:
                    help="an .fmu (run alone, as fmpy.simulate_fmu runs it), a .ssp archive, a .ssd file or a folder with SystemStructure.ssd "
                         "(default: the paper's system)")
     p.add_argument("--controller", choices=CONTROLLERS, help="law of the built-in paper system (default apidsm)")
-    _time_grid(p)
-    _overrides(p)
-    _algorithm(p)
+    add_time_grid(p)
+    add_overrides(p)
+    add_algorithm(p)
     p.add_argument("--output", metavar="FILE.csv", help="write the recorded outputs at the communication points (- for standard output)")
-    p.add_argument("--output-interval", type=_positive_float("--output-interval"), metavar="H",
+    p.add_argument("--output-interval", type=positive_float("--output-interval"), metavar="H",
                    help="record every H s, a whole multiple of --step (default: every step; the last row always)")
     p.add_argument("--record", action="append", default=[], metavar="PATTERN",
                    help="record only outputs matching instance.variable patterns, e.g. 'plant.*' (repeatable)")
-    p.add_argument("--horizon", type=_positive_float("--horizon"), help=HORIZON_HELP)
+    p.add_argument("--horizon", type=positive_float("--horizon"), help=HORIZON_HELP)
     p.add_argument("--quiet", action="store_true", help="no progress bar")
-    _step_timeout(p)
-    _fmu_dir(p)
+    add_step_timeout(p)
+    add_fmu_dir(p)
     p.set_defaults(execute=cmd_run)
 
 
@@ -54,23 +54,23 @@ def cmd_run(system: str | None, controller: str, stop_time: float | None, step: 
 
     if system is not None and controller is not None:
         raise UsageError("--controller chooses the law of the built-in paper system; a SYSTEM file brings its own")
-    output_path = _output(output)
+    output_path = output_target(output)
     say = sys.stderr if output == "-" else sys.stdout  # the rows alone on stdout
     with contextlib.ExitStack() as stack:
-        sysdef = stack.enter_context(open_system(system)) if system else _paper_system(controller or "apidsm", fmu_dir)
-        _configure(sysdef, stop_time, step, set_)
-        interval = _interval_steps(output_interval, sysdef.step)
+        sysdef = stack.enter_context(open_system(system)) if system else paper_system_in(controller or "apidsm", fmu_dir)
+        configure(sysdef, stop_time, step, set_)
+        interval = interval_steps(output_interval, sysdef.step)
         window = horizon_for(horizon, sysdef.start_time, sysdef.stop_time)
         try:
-            result, figures, identifiers = _simulate(sysdef, algorithm, record or None, quiet, output_path, interval, step_timeout, window)
+            result, figures, identifiers = supervised_run(sysdef, algorithm, record or None, quiet, output_path, interval, step_timeout, window)
         except Interrupted as exc:  # what the run computed before it is shown
             if exc.figures is not None:
                 computed, covered, law = exc.figures
                 print(comparison_table({law: computed}, covered, window=window), file=say)
             raise
     if figures is not None:
-        print(comparison_table({_law_of(identifiers) or "controller": figures}, window), file=say)
+        print(comparison_table({law_of(identifiers) or "controller": figures}, window), file=say)
     else:
-        print(f"ran {_counted(result.count - 1, 'step')} to t = {result.last_time:g} s; {_counted(len(result.columns) - 1, 'output')} recorded",
+        print(f"ran {counted(result.count - 1, 'step')} to t = {result.last_time:g} s; {counted(len(result.columns) - 1, 'output')} recorded",
               file=say)
     return 0

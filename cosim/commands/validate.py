@@ -4,7 +4,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from ..master.validate import DYNAMIC_TIMEOUT
-from .common import _counted, _ensure_fmus, _fmu_dir, _positive_float
+from .common import add_fmu_dir, counted, fmus_in, positive_float
 
 
 def register(sub) -> None:
@@ -13,9 +13,9 @@ def register(sub) -> None:
     p.add_argument("fmus", nargs="*", metavar="FMU", help="FMU files (default: the four built ones in --fmu-dir, with --strict)")
     p.add_argument("--strict", action="store_true", help="count the warnings (our recommendations beyond the standard) as errors")
     p.add_argument("--static", action="store_true", help="only read the FMUs: run none of their code (no instantiation, no steps)")
-    p.add_argument("--timeout", type=_positive_float("--timeout"), default=DYNAMIC_TIMEOUT, metavar="SECONDS",
+    p.add_argument("--timeout", type=positive_float("--timeout"), default=DYNAMIC_TIMEOUT, metavar="SECONDS",
                    help=f"time limit of each FMU's dynamic checks (default {DYNAMIC_TIMEOUT:g} s)")
-    _fmu_dir(p)
+    add_fmu_dir(p)
     p.set_defaults(execute=cmd_validate)
 
 
@@ -30,13 +30,13 @@ def cmd_validate(fmus: list[str], fmu_dir: str, strict: bool, static: bool, time
     from ..master.validate import problems
 
     if not fmus:
-        fmus = [str(p) for p in _ensure_fmus(fmu_dir)]
+        fmus = [str(p) for p in fmus_in(fmu_dir)]
         strict = True  # our own FMUs meet our recommendations too
     total = 0
     for path in fmus:
         errors, warnings = (_unreadable(path), []) if _unreadable(path) else problems(path, dynamic=not static, timeout=timeout)
         total += len(errors) + (len(warnings) if strict else 0)
-        counts = [_counted(len(found), kind) for found, kind in ((errors, "error"), (warnings, "warning")) if found]
+        counts = [counted(len(found), kind) for found, kind in ((errors, "error"), (warnings, "warning")) if found]
         print(f"{path}: {', '.join(counts) or 'ok'}")
         for error in errors:
             print(f"  - error: {error}")

@@ -114,10 +114,7 @@ def simulate(system: str | os.PathLike | System, stop_time: float | None = None,
 
 
 def _run(system: System, stop_time, step, parameters, record, algorithm, start_time, observers) -> SimulationResult:
-    for name, value in (("start_time", start_time), ("stop_time", stop_time), ("step", step)):
-        if value is not None:
-            setattr(system, name, value)
-    system.parameters.update(parameters or {})
+    system.override(start_time=start_time, stop_time=stop_time, step=step, parameters=parameters)
     with Master(system, algorithm=algorithm, record=record) as master:
         kinds = ["Real"] + [var.type for _, _, var in master.recorded]
         columns = _Columns(np.dtype([(name, DTYPES[kind]) for name, kind in zip(master.columns, kinds)]))

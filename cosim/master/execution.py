@@ -96,7 +96,7 @@ class Master:
                 raise UsageError(f"algorithm {algorithm!r} is not one of {', '.join(ALGORITHMS)}")
             algorithm = ALGORITHMS[algorithm]
         self.system = system
-        self.algorithm = algorithm.name
+        self.algorithm = algorithm  # an object of cosim.master.algorithms (its name: .name)
         self.watch_steps = watch_steps
         self.native = native
         self._running: tuple | None = None
@@ -344,7 +344,7 @@ class Master:
                     return
                 op = self._ops[control.index]
                 if what == native.NOT_FINITE:
-                    name, value = op.names[control.status], op.call[4][control.status]
+                    name, value = op.names[control.status], op.call.values[control.status]
                     raise FMUError(op.comp.instance, "fmi2GetReal", t, "fmi2OK", f"but {name} = {value!r} is not finite")
                 self._failed(op.comp, f"fmi2{'Get' if isinstance(op, plan.Get) else 'Set'}Real", control.status, t)
         finally:

@@ -17,10 +17,21 @@ from __future__ import annotations
 import ctypes
 import math
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 CTYPES = {"Real": ctypes.c_double, "Integer": ctypes.c_int, "Enumeration": ctypes.c_int, "Boolean": ctypes.c_int,
           "String": ctypes.c_char_p}
 FUNCTION_TYPE = {"Enumeration": "Integer"}  # FMI 2.0 reads and writes enumerations as fmi2Integer
+
+
+class RawCall(NamedTuple):
+    """One batched FMI call, ready to make as ``function(component, vrs, count, values)``."""
+
+    function: object  # the FMU's C function, without FMPy's prototype
+    component: ctypes.c_void_p
+    vrs: object  # a ctypes array of value references
+    count: ctypes.c_size_t
+    values: object  # a ctypes array the values are read into or set from
 
 
 @dataclass
@@ -29,7 +40,7 @@ class Get:
     type: str
     names: list
     slot: int = 0  # first slot its values go to
-    call: tuple = ()
+    call: RawCall | None = None
 
 
 @dataclass
@@ -39,14 +50,13 @@ class Set:
     names: list
     sources: list  # (instance, output name) feeding each input
     slots: list = field(default_factory=list)
-    call: tuple = ()
+    call: RawCall | None = None
 
 
-def _raw(comp, function: str, kind: str, names: list[str]) -> tuple:
-    """(C function, component pointer, vr array, count, value array) for one batched call."""
+def _raw(comp, function: str, kind: str, names: list[str]) -> RawCall:
     vrs = [comp.variable(n).value_reference for n in names]
     n = len(vrs)
-    return (comp.raw_function(function), comp.pointer(), (ctypes.c_uint * n)(*vrs), ctypes.c_size_t(n), (CTYPES[kind] * n)())
+    return RawCall(comp.raw_function(function), comp.pointer(), (ctypes.c_uint * n)(*vrs), ctypes.c_size_t(n), (CTYPES[kind] * n)())
 
 
 def build(links, recorded, algorithm):

@@ -27,3 +27,16 @@ class System:
     start_time: float = 0.0
     stop_time: float = 10.0
     step: float = 1e-3
+
+    def override(self, start_time: float | None = None, stop_time: float | None = None, step: float | None = None,
+                 parameters: dict | None = None) -> System:
+        """Apply what is given (None keeps the system's own): the time grid, and ``parameters``
+        added to the system's overrides; returns the system itself."""
+        if start_time is not None:
+            self.start_time = start_time
+        if stop_time is not None:
+            self.stop_time = stop_time
+        if step is not None:
+            self.step = step
+        self.parameters.update(parameters or {})
+        return self
