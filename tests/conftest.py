@@ -1,4 +1,6 @@
 import os
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -96,3 +98,33 @@ def each_loop(request, monkeypatch):
     else:
         monkeypatch.setattr(native, "library", lambda: (None, "no C compiler (the test's choice)"))
     return request.param
+
+
+@pytest.fixture
+def cosim():
+    """``cosim(*args, cwd, umask=None, env=None)``: the command line, ``python -m cosim ARGS``, run to
+    its end in a process of its own (as a user runs it), its output captured as text."""
+    def run(*args, cwd, umask=None, env=None, timeout=600):
+        return subprocess.run([sys.executable, "-m", "cosim", *map(str, args)], capture_output=True, text=True, cwd=cwd, env=env,
+                              timeout=timeout, preexec_fn=(lambda: os.umask(umask)) if umask is not None else None)
+
+    return run
+
+
+@pytest.fixture
+def start():
+    """``start(args, cwd, tmp)``: the command line started and left running (for signals), its
+    temporary files in ``tmp``, its output piped; any still running at teardown is killed."""
+    started = []
+
+    def begin(args, cwd, tmp, **popen):
+        env = {**os.environ, "TMPDIR": str(tmp)}
+        started.append(subprocess.Popen([sys.executable, "-m", "cosim", *args], cwd=cwd, env=env, stdout=subprocess.PIPE,
+                                        stderr=subprocess.PIPE, text=True, **popen))
+        return started[-1]
+
+    yield begin
+    for proc in started:
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate()

@@ -1,8 +1,6 @@
 """`cosim compare` and `cosim validate` end to end, in subprocesses."""
 import io
 import json
-import subprocess
-import sys
 
 import matplotlib.image
 import numpy as np
@@ -14,11 +12,8 @@ from cosim.master.progress import Progress
 pytestmark = pytest.mark.slow  # starts processes of its own
 
 
-def cosim(*args, cwd):
-    return subprocess.run([sys.executable, "-m", "cosim", *args], capture_output=True, text=True, cwd=cwd)
 
-
-def test_compare_prints_table3_writes_the_reference_json_shape_and_ten_figures(fmus, tmp_path, fmu_dir):
+def test_compare_prints_table3_writes_the_reference_json_shape_and_ten_figures(cosim, fmus, tmp_path, fmu_dir):
     grid = ["--stop-time", "1", "--horizon", "1"]
     done = cosim("compare", *grid, "--json", "co.json", "--plots", "figs", "--fmu-dir", fmu_dir, "--quiet", cwd=tmp_path)
     assert done.returncode == 0, done.stderr
@@ -46,7 +41,7 @@ def test_compare_prints_table3_writes_the_reference_json_shape_and_ten_figures(f
             assert images[i].shape != images[j].shape or not np.array_equal(images[i], images[j]), (figures[i], figures[j])
 
 
-def test_validate_passes_our_fmus_and_counts_the_problems_of_others(fmus, tmp_path, fmu_dir):
+def test_validate_passes_our_fmus_and_counts_the_problems_of_others(cosim, fmus, tmp_path, fmu_dir):
     ok = cosim("validate", "--fmu-dir", fmu_dir, cwd=tmp_path)
     assert ok.returncode == 0 and ok.stdout.count(": ok") == 4, ok.stdout + ok.stderr
     # an FMU whose outputs lost their dependencies, and a file that is not an FMU
@@ -79,7 +74,7 @@ def test_the_progress_bar_draws_on_a_terminal_only_and_clears_its_line():
     assert quiet.getvalue() == ""
 
 
-def test_host_env_prints_the_preload_and_checks_the_fmus_in_a_bare_interpreter(fmus, tmp_path, fmu_dir):
+def test_host_env_prints_the_preload_and_checks_the_fmus_in_a_bare_interpreter(cosim, fmus, tmp_path, fmu_dir):
     done = cosim("host-env", "--fmu-dir", fmu_dir, cwd=tmp_path)
     assert done.returncode == 0, done.stdout + done.stderr
     assert "export LD_PRELOAD=" in done.stdout and "libpython3" in done.stdout
@@ -87,7 +82,7 @@ def test_host_env_prints_the_preload_and_checks_the_fmus_in_a_bare_interpreter(f
     assert done.stdout.count(": ok") == 4 and "-I -S" in done.stdout
 
 
-def test_validate_finds_an_fmu_whose_state_restore_is_broken(toy_fmus, tmp_path):
+def test_validate_finds_an_fmu_whose_state_restore_is_broken(cosim, toy_fmus, tmp_path):
     """Forgetful.fmu claims canGetAndSetFMUstate and restores nothing: the dynamic check steps on
     from a restored state and compares."""
     done = cosim("validate", str(toy_fmus["Forgetful"]), cwd=tmp_path)
@@ -95,7 +90,7 @@ def test_validate_finds_an_fmu_whose_state_restore_is_broken(toy_fmus, tmp_path)
     assert "Forgetful.fmu" in done.stdout and "stepping again from a restored state gave different outputs" in done.stdout
 
 
-def test_a_controller_override_goes_to_the_laws_that_have_it_and_says_which_lack_it(fmus, tmp_path, fmu_dir):
+def test_a_controller_override_goes_to_the_laws_that_have_it_and_says_which_lack_it(cosim, fmus, tmp_path, fmu_dir):
     done = cosim("compare", "--stop-time", "0.6", "--quiet", "--set", "controller.k3[1]=20", "--json", "k.json", "--fmu-dir", fmu_dir, cwd=tmp_path)
     assert done.returncode == 0, done.stderr
     assert "note: --set controller.k3[1] applies to APIDSM only; ITSM, ANFTSM have no variable 'k3[1]'" in done.stderr
@@ -108,7 +103,7 @@ def test_a_controller_override_goes_to_the_laws_that_have_it_and_says_which_lack
 
 
 @pytest.mark.parametrize("fmt, magic", [("svg", b"<?xml"), ("pdf", b"%PDF")])
-def test_compare_writes_vector_figures_when_asked(fmus, tmp_path, fmt, magic, fmu_dir):
+def test_compare_writes_vector_figures_when_asked(cosim, fmus, tmp_path, fmt, magic, fmu_dir):
     done = cosim("compare", "--stop-time", "0.6", "--plots", "figs", "--format", fmt, "--fmu-dir", fmu_dir, "--quiet", cwd=tmp_path)
     assert done.returncode == 0, done.stderr
     figures = sorted((tmp_path / "figs").iterdir())

@@ -1,8 +1,6 @@
 """Documented options of the command line, each exercised end to end in a subprocess, with
 expectations computed apart from the code path under test (the master's Python API, the CSV
 itself, the model description)."""
-import subprocess
-import sys
 import zipfile
 
 import numpy as np
@@ -18,11 +16,8 @@ from cosim.paper.system import paper_system
 pytestmark = pytest.mark.slow  # starts processes of its own
 
 
-def cosim(*args, cwd):
-    return subprocess.run([sys.executable, "-m", "cosim", *args], capture_output=True, text=True, cwd=cwd)
 
-
-def test_build_writes_the_four_fmus_where_asked(tmp_path):
+def test_build_writes_the_four_fmus_where_asked(cosim, tmp_path):
     done = cosim("build", "--out", "here", cwd=tmp_path)
     assert done.returncode == 0, done.stderr
     built = sorted(p.name for p in (tmp_path / "here").iterdir())
@@ -32,14 +27,14 @@ def test_build_writes_the_four_fmus_where_asked(tmp_path):
         assert md.coSimulation.modelIdentifier == name[:-4]
 
 
-def test_run_with_a_larger_step_keeps_its_grid(fmus, tmp_path, fmu_dir):
+def test_run_with_a_larger_step_keeps_its_grid(cosim, fmus, tmp_path, fmu_dir):
     done = cosim("run", "--stop-time", "0.1", "--step", "0.002", "--output", "o.csv", "--fmu-dir", fmu_dir, "--quiet", cwd=tmp_path)
     assert done.returncode == 0, done.stderr
     rows = read_csv(str(tmp_path / "o.csv"))
     assert len(rows) == 51 and np.allclose(np.diff(rows["time"]), 0.002, rtol=0, atol=1e-12)
 
 
-def test_a_system_file_takes_overrides(fmus, tmp_path, fmu_dir):
+def test_a_system_file_takes_overrides(cosim, fmus, tmp_path, fmu_dir):
     system = paper_system("apidsm", fmu_dir)
     system.stop_time = 0.2
     write_ssp(system, tmp_path / "p.ssp")
@@ -54,7 +49,7 @@ def test_a_system_file_takes_overrides(fmus, tmp_path, fmu_dir):
     assert not np.array_equal(plain["plant.q[1]"], heavy["plant.q[1]"])
 
 
-def test_the_horizon_is_the_window_of_the_printed_figures(fmus, tmp_path, fmu_dir):
+def test_the_horizon_is_the_window_of_the_printed_figures(cosim, fmus, tmp_path, fmu_dir):
     done = cosim("run", "--stop-time", "1", "--horizon", "0.5", "--output", "o.csv", "--fmu-dir", fmu_dir, "--quiet", cwd=tmp_path)
     assert done.returncode == 0, done.stderr
     rows = read_csv(str(tmp_path / "o.csv"))
@@ -65,26 +60,26 @@ def test_the_horizon_is_the_window_of_the_printed_figures(fmus, tmp_path, fmu_di
     assert f"{expected:9.5f}" in done.stdout, (expected, done.stdout)
 
 
-def test_reference_with_one_controller_reports_that_one(tmp_path):
+def test_reference_with_one_controller_reports_that_one(cosim, tmp_path):
     done = cosim("reference", "--controller", "itsm", "--stop-time", "0.5", "--horizon", "0.5", cwd=tmp_path)
     assert done.returncode == 0, done.stderr
     assert "ITSM" in done.stdout and "APIDSM" not in done.stdout and "ANFTSM" not in done.stdout
 
 
-def test_host_env_without_the_check_prints_the_environment_only(fmus, tmp_path):
+def test_host_env_without_the_check_prints_the_environment_only(cosim, fmus, tmp_path):
     done = cosim("host-env", "--no-check", "--fmu-dir", str(tmp_path / "nothing-here"), cwd=tmp_path)
     assert done.returncode == 0, done.stderr
     assert "LD_PRELOAD=" in done.stdout and "check:" not in done.stdout
     assert not (tmp_path / "nothing-here").exists()
 
 
-def test_validate_names_a_missing_file(tmp_path):
+def test_validate_names_a_missing_file(cosim, tmp_path):
     done = cosim("validate", "gone.fmu", cwd=tmp_path)
     assert done.returncode != 0
     assert "gone.fmu" in done.stdout + done.stderr
 
 
-def test_a_system_that_starts_later_writes_its_own_time_grid(fmus, tmp_path, fmu_dir):
+def test_a_system_that_starts_later_writes_its_own_time_grid(cosim, fmus, tmp_path, fmu_dir):
     system = paper_system("apidsm", fmu_dir)
     system.stop_time = 1.1
     archive = write_ssp(system, tmp_path / "p.ssp")
@@ -102,7 +97,7 @@ def test_a_system_that_starts_later_writes_its_own_time_grid(fmus, tmp_path, fmu
 
 
 
-def test_validate_names_a_missing_description_a_missing_step_and_an_undefined_unit(fmus, tmp_path):
+def test_validate_names_a_missing_description_a_missing_step_and_an_undefined_unit(cosim, fmus, tmp_path):
     def edit(xml):
         xml = xml.replace(b' description="mass of link 1 (true plant); must be &gt; 0"', b"", 1)
         start = xml.index(b"<DefaultExperiment")
@@ -120,14 +115,14 @@ def test_validate_names_a_missing_description_a_missing_step_and_an_undefined_un
         assert words in done.stdout, done.stdout
 
 
-def test_validate_caps_its_exit_code_at_125(tmp_path):
+def test_validate_caps_its_exit_code_at_125(cosim, tmp_path):
     for i in range(130):
         (tmp_path / f"junk{i}.fmu").write_text("not a zip")
     done = cosim("validate", *[f"junk{i}.fmu" for i in range(130)], cwd=tmp_path)
     assert done.returncode == 125 and done.stdout.count(": 1 error\n") == 130
 
 
-def test_export_writes_the_step_it_is_given(fmus, tmp_path, fmu_dir):
+def test_export_writes_the_step_it_is_given(cosim, fmus, tmp_path, fmu_dir):
     done = cosim("export", "--out", "e.ssp", "--step", "0.002", "--stop-time", "1", "--fmu-dir", fmu_dir, cwd=tmp_path)
     assert done.returncode == 0, done.stderr
     with zipfile.ZipFile(tmp_path / "e.ssp") as z:
@@ -135,7 +130,7 @@ def test_export_writes_the_step_it_is_given(fmus, tmp_path, fmu_dir):
     assert 'baseStepSize="0.002"' in ssd and 'stepSize="0.002"' in ssd and 'stopTime="1.0"' in ssd
 
 
-def test_compare_honours_step_set_and_algorithm(fmus, tmp_path, fmu_dir):
+def test_compare_honours_step_set_and_algorithm(cosim, fmus, tmp_path, fmu_dir):
     """Each option changes the figures the way the same option changes the monolithic loop or
     the master's run: --step and --set exactly as `cosim reference` on that grid does not, so they
     are checked against a co-simulation through the API."""
@@ -164,7 +159,7 @@ def test_compare_honours_step_set_and_algorithm(fmus, tmp_path, fmu_dir):
     assert figures["step"]["APIDSM"]["joint1"]["IAE"] == pytest.approx(expected, rel=1e-12)
 
 
-def test_the_rows_before_an_fmu_fault_are_written_to_the_output(toy_fmus, tmp_path):
+def test_the_rows_before_an_fmu_fault_are_written_to_the_output(cosim, toy_fmus, tmp_path):
     from cosim.master.system import Connection, System
 
     system = System(components={"clock": str(toy_fmus["Integrator"]), "bad": str(toy_fmus["Faulty"])},
@@ -177,14 +172,14 @@ def test_the_rows_before_an_fmu_fault_are_written_to_the_output(toy_fmus, tmp_pa
     assert np.allclose(rows["time"], [0.0, 0.1, 0.2, 0.3]) and np.allclose(rows["clock.y"], [0.0, 0.1, 0.2, 0.3])
 
 
-def test_version_names_the_package_version(tmp_path):
+def test_version_names_the_package_version(cosim, tmp_path):
     from importlib.metadata import version
 
     done = cosim("--version", cwd=tmp_path)
     assert done.returncode == 0 and done.stdout.strip() == f"cosim {version('apidsm-cosim')}"
 
 
-def test_a_system_that_is_no_system_file_is_named_with_what_a_system_is(fmus, tmp_path):
+def test_a_system_that_is_no_system_file_is_named_with_what_a_system_is(cosim, fmus, tmp_path):
     (tmp_path / "notes.txt").write_text("hello")
     done = cosim("run", "notes.txt", cwd=tmp_path)
     lines = done.stderr.strip().splitlines()
@@ -209,7 +204,7 @@ def test_an_interruption_without_a_message_still_says_interrupted(monkeypatch, c
 
 @pytest.mark.skipif(not REFERENCE_FMUS.is_dir(), reason=f"the Modelica Association's Reference FMUs are not at {REFERENCE_FMUS}")
 @pytest.mark.parametrize("name", ["Dahlquist", "Feedthrough", "Stair"])
-def test_validate_passes_the_reference_fmus_and_only_warns_about_our_recommendations(tmp_path, name):
+def test_validate_passes_the_reference_fmus_and_only_warns_about_our_recommendations(cosim, tmp_path, name):
     fmu = REFERENCE_FMUS / f"{name}.fmu"
     done = cosim("validate", str(fmu), cwd=tmp_path)
     assert done.returncode == 0, done.stdout  # FMPy's validator finds nothing either

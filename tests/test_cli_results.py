@@ -20,15 +20,6 @@ from fmpy.util import read_csv
 pytestmark = pytest.mark.slow  # starts processes of its own
 
 
-def cosim(*args, cwd, umask=None):
-    return subprocess.run([sys.executable, "-m", "cosim", *args], capture_output=True, text=True, cwd=cwd,
-                          preexec_fn=(lambda: os.umask(umask)) if umask is not None else None)
-
-
-def start(args, cwd, tmp):
-    env = {**os.environ, "TMPDIR": str(tmp)}
-    return subprocess.Popen([sys.executable, "-m", "cosim", *args], cwd=cwd, env=env, stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True)
 
 
 @pytest.mark.parametrize("args, words", [
@@ -40,7 +31,7 @@ def start(args, cwd, tmp):
     (["export", "--out", "nodir/p.ssp"], "--out '{cwd}/nodir/p.ssp': the folder '{cwd}/nodir' does not exist"),
     (["reference", "--json", "nodir/x.json"], "--json '{cwd}/nodir/x.json': the folder '{cwd}/nodir' does not exist"),
 ])
-def test_a_result_path_that_cannot_be_written_is_refused_before_anything_runs(fmu_dir, tmp_path, args, words):
+def test_a_result_path_that_cannot_be_written_is_refused_before_anything_runs(cosim, fmu_dir, tmp_path, args, words):
     (tmp_path / "notes.txt").write_text("mine")
     done = cosim(*args, "--fmu-dir", fmu_dir, cwd=tmp_path) if args[0] != "reference" else cosim(*args, cwd=tmp_path)
     assert done.returncode == 1 and done.stderr.strip() == "cosim: error: " + words.format(cwd=tmp_path), done.stderr
@@ -56,7 +47,7 @@ def _wrote(err: str):
 
 
 @pytest.mark.parametrize("signum, code", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
-def test_a_signal_stops_the_run_and_the_file_holds_exactly_the_rows_reported(fmu_dir, tmp_path, signum, code):
+def test_a_signal_stops_the_run_and_the_file_holds_exactly_the_rows_reported(start, fmu_dir, tmp_path, signum, code):
     tmp = tmp_path / "tmp"
     tmp.mkdir()
     out = tmp_path / "out.csv"
@@ -83,7 +74,7 @@ def test_a_signal_stops_the_run_and_the_file_holds_exactly_the_rows_reported(fmu
     assert list(tmp.iterdir()) == [] and sorted(p.name for p in tmp_path.iterdir()) == ["out.csv", "tmp"]
 
 
-def test_the_time_column_is_the_grid_decimal_and_the_last_row_is_always_written(fmu_dir, tmp_path):
+def test_the_time_column_is_the_grid_decimal_and_the_last_row_is_always_written(cosim, fmu_dir, tmp_path):
     done = cosim("run", "--stop-time", "0.025", "--step", "0.001", "--output-interval", "0.01", "--output", "a.csv",
                  "--fmu-dir", fmu_dir, cwd=tmp_path)
     assert done.returncode == 0, done.stderr
@@ -97,7 +88,7 @@ def test_the_time_column_is_the_grid_decimal_and_the_last_row_is_always_written(
 
 
 @pytest.mark.parametrize("umask, mode", [(0o022, 0o644), (0o027, 0o640)])
-def test_result_files_get_the_permissions_of_any_new_file(fmu_dir, tmp_path, umask, mode):
+def test_result_files_get_the_permissions_of_any_new_file(cosim, fmu_dir, tmp_path, umask, mode):
     assert cosim("run", "--stop-time", "0.01", "--output", "r.csv", "--fmu-dir", fmu_dir, cwd=tmp_path, umask=umask).returncode == 0
     assert cosim("reference", "--stop-time", "1", "--controller", "apidsm", "--json", "r.json", cwd=tmp_path, umask=umask).returncode == 0
     assert cosim("export", "--out", "r.ssp", "--fmu-dir", fmu_dir, cwd=tmp_path, umask=umask).returncode == 0
@@ -106,7 +97,7 @@ def test_result_files_get_the_permissions_of_any_new_file(fmu_dir, tmp_path, uma
 
 
 @pytest.mark.parametrize("command", [["run"], ["compare"], ["reference"]])
-def test_one_horizon_rule_in_every_command(fmu_dir, tmp_path, command):
+def test_one_horizon_rule_in_every_command(cosim, fmu_dir, tmp_path, command):
     extra = [] if command == ["reference"] else ["--fmu-dir", fmu_dir, "--quiet"]
     done = cosim(*command, "--stop-time", "1", "--horizon", "1.5", *extra, cwd=tmp_path)
     assert done.returncode == 1 and done.stderr.strip() == "cosim: error: --horizon 1.5 must lie within the run, in (0, 1] s (the stop time)"
@@ -117,7 +108,7 @@ def test_one_horizon_rule_in_every_command(fmu_dir, tmp_path, command):
     assert all(row.split()[3:5] == ["-", "-"] for row in rows)  # no paper value, no diff, over another window
 
 
-def test_a_comparison_stopped_by_ctrl_c_keeps_the_finished_laws_figures(fmu_dir, tmp_path):
+def test_a_comparison_stopped_by_ctrl_c_keeps_the_finished_laws_figures(cosim, start, fmu_dir, tmp_path):
     tmp = tmp_path / "tmp"
     tmp.mkdir()
     proc = start(["compare", "--stop-time", "30", "--json", "c.json", "--plots", "figs", "--fmu-dir", fmu_dir], tmp_path, tmp)
@@ -140,7 +131,7 @@ def test_a_comparison_stopped_by_ctrl_c_keeps_the_finished_laws_figures(fmu_dir,
     assert list(tmp.iterdir()) == [] and not (tmp_path / "figs").exists()
 
 
-def test_a_comparison_under_a_step_timeout_gives_the_same_figures(fmu_dir, tmp_path):
+def test_a_comparison_under_a_step_timeout_gives_the_same_figures(cosim, fmu_dir, tmp_path):
     plain = cosim("compare", "--stop-time", "0.6", "--json", "a.json", "--quiet", "--fmu-dir", fmu_dir, cwd=tmp_path)
     watched = cosim("compare", "--stop-time", "0.6", "--json", "b.json", "--quiet", "--step-timeout", "30", "--fmu-dir", fmu_dir, cwd=tmp_path)
     assert plain.returncode == watched.returncode == 0, watched.stderr
@@ -163,7 +154,7 @@ def test_without_fmu_dir_the_fmus_are_built_once_into_the_per_user_cache(tmp_pat
     assert sorted(p.name for p in folder.glob("*.fmu")) == ["ANFTSMController.fmu", "APIDSMController.fmu", "ITSMController.fmu", "TwoLinkArm.fmu"]
 
 
-def test_a_fmu_dir_that_does_not_exist_is_refused_not_created(tmp_path):
+def test_a_fmu_dir_that_does_not_exist_is_refused_not_created(cosim, tmp_path):
     done = cosim("run", "--stop-time", "0.01", "--fmu-dir", "no/such/dir", cwd=tmp_path)
     assert done.returncode == 1 and f"--fmu-dir '{tmp_path}/no/such/dir' is not a folder" in done.stderr
     assert list(tmp_path.iterdir()) == []
@@ -174,13 +165,13 @@ def test_a_fmu_dir_that_does_not_exist_is_refused_not_created(tmp_path):
     (["--stop-time", "0.0015"], "stop time 0.0015 is not a whole number of steps of 0.001 from 0.0"),
     (["--set", "controller.q[1]=5"], "cannot set 'controller.q[1]': it is an input connected to 'plant.q[1]'"),
 ])
-def test_export_checks_what_a_run_would_check_and_writes_nothing_on_failure(fmu_dir, tmp_path, args, words):
+def test_export_checks_what_a_run_would_check_and_writes_nothing_on_failure(cosim, fmu_dir, tmp_path, args, words):
     done = cosim("export", "--out", "e.ssp", *args, "--fmu-dir", fmu_dir, cwd=tmp_path)
     assert done.returncode == 1 and words in done.stderr and len(done.stderr.strip().splitlines()) == 1, done.stderr
     assert list(tmp_path.iterdir()) == []
 
 
-def test_output_dash_writes_the_rows_alone_to_stdout_and_every_message_to_stderr(fmu_dir, tmp_path):
+def test_output_dash_writes_the_rows_alone_to_stdout_and_every_message_to_stderr(cosim, fmu_dir, tmp_path):
     common = ["run", "--stop-time", "0.05", "--quiet", "--fmu-dir", fmu_dir]
     to_file = cosim(*common, "--output", "r.csv", cwd=tmp_path)
     to_stdout = cosim(*common, "--output", "-", cwd=tmp_path)
@@ -191,7 +182,7 @@ def test_output_dash_writes_the_rows_alone_to_stdout_and_every_message_to_stderr
 
 
 @pytest.mark.parametrize("given", ["", " "])
-def test_an_output_that_names_no_file_is_refused(fmu_dir, tmp_path, given):
+def test_an_output_that_names_no_file_is_refused(cosim, fmu_dir, tmp_path, given):
     done = cosim("run", "--stop-time", "0.05", "--output", given, "--fmu-dir", fmu_dir, cwd=tmp_path)
     assert done.returncode != 0
     assert done.stderr.strip() == f"cosim: error: --output {given!r} names no file: give a path, or - for standard output"

@@ -1,6 +1,4 @@
 """`cosim run` end to end in a subprocess: CSV output, printed figures, one-line errors."""
-import subprocess
-import sys
 
 import numpy as np
 import pytest
@@ -12,11 +10,8 @@ from fmu_src.laws import make_law
 pytestmark = pytest.mark.slow  # starts processes of its own
 
 
-def cosim(*args, cwd):
-    return subprocess.run([sys.executable, "-m", "cosim", *args], capture_output=True, text=True, cwd=cwd)
 
-
-def test_run_writes_a_csv_that_fmpy_reads_and_matches_the_reference(fmus, tmp_path, fmu_dir):
+def test_run_writes_a_csv_that_fmpy_reads_and_matches_the_reference(cosim, fmus, tmp_path, fmu_dir):
     proc = cosim("run", "--stop-time", "0.5", "--output", "out.csv", "--output-interval", "0.01", "--fmu-dir", str(fmu_dir), "--horizon", "0.5", cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr
     assert "APIDSM" in proc.stdout and "IAE" in proc.stdout
@@ -40,14 +35,14 @@ def test_run_writes_a_csv_that_fmpy_reads_and_matches_the_reference(fmus, tmp_pa
         (["--controller", "pid"], "pid"),
     ],
 )
-def test_user_errors_are_one_line_without_traceback(fmus, tmp_path, args, words, fmu_dir):
+def test_user_errors_are_one_line_without_traceback(cosim, fmus, tmp_path, args, words, fmu_dir):
     proc = cosim("run", "--stop-time", "0.1", "--fmu-dir", str(fmu_dir), *args, cwd=tmp_path)
     assert proc.returncode != 0
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and words in lines[0], proc.stderr
 
 
-def test_export_then_run_the_archive_gives_the_built_in_run(fmus, tmp_path, fmu_dir):
+def test_export_then_run_the_archive_gives_the_built_in_run(cosim, fmus, tmp_path, fmu_dir):
     common = ["--stop-time", "0.2", "--set", "plant.m2=1.7", "--fmu-dir", fmu_dir]
     assert cosim("export", "--controller", "anftsm", "--out", "s.ssp", *common, cwd=tmp_path).returncode == 0
     from_file = cosim("run", "s.ssp", "--output", "a.csv", "--quiet", cwd=tmp_path)
@@ -57,7 +52,7 @@ def test_export_then_run_the_archive_gives_the_built_in_run(fmus, tmp_path, fmu_
     assert "ANFTSM" in from_file.stdout  # the law is recognised from the controller FMU
 
 
-def test_record_patterns_choose_the_columns(fmus, tmp_path, fmu_dir):
+def test_record_patterns_choose_the_columns(cosim, fmus, tmp_path, fmu_dir):
     proc = cosim("run", "--stop-time", "0.01", "--record", "plant.*", "--record", "controller.tau[[]1]",
                  "--output", "r.csv", "--fmu-dir", fmu_dir, cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr
@@ -76,14 +71,14 @@ def test_record_patterns_choose_the_columns(fmus, tmp_path, fmu_dir):
         (["compare", "--stop-time", "1", "--horizon", "2"], "--horizon 2 must lie within the run, in (0, 1] s"),
     ],
 )
-def test_more_user_errors_are_one_line(fmus, tmp_path, args, words, fmu_dir):
+def test_more_user_errors_are_one_line(cosim, fmus, tmp_path, args, words, fmu_dir):
     (tmp_path / "x.ssp").write_bytes(b"")
     proc = cosim(*args, "--fmu-dir", fmu_dir, cwd=tmp_path)
     lines = proc.stderr.strip().splitlines()
     assert proc.returncode != 0 and len(lines) == 1 and words in lines[0], proc.stderr
 
 
-def test_run_honours_the_algorithm(fmus, tmp_path, fmu_dir):
+def test_run_honours_the_algorithm(cosim, fmus, tmp_path, fmu_dir):
     """--algorithm jacobi gives the master's Jacobi run to the digit written, and differs from the
     default Gauss-Seidel (the controller then sees q one step old)."""
     from cosim.master import Master
@@ -115,7 +110,7 @@ def test_run_honours_the_algorithm(fmus, tmp_path, fmu_dir):
     ("plant.mm2=1", "instance 'plant' has no variable 'mm2'; did you mean 'm2'?"),
     ("plant.substeps=20000", "parameter substeps = 20000 violates the rule: must be an integer in [1, 10000]"),
 ])
-def test_a_value_that_does_not_fit_the_variables_type_is_refused_before_the_run(fmus, tmp_path, assignment, rule, fmu_dir):
+def test_a_value_that_does_not_fit_the_variables_type_is_refused_before_the_run(cosim, fmus, tmp_path, assignment, rule, fmu_dir):
     done = cosim("run", "--stop-time", "0.01", "--set", assignment, "--fmu-dir", fmu_dir, "--quiet",
                  cwd=tmp_path)
     lines = done.stderr.strip().splitlines()
@@ -133,7 +128,7 @@ def reference_fmu(name):
     return path
 
 
-def test_run_takes_one_fmu_alone_as_fmpy_runs_it(tmp_path):
+def test_run_takes_one_fmu_alone_as_fmpy_runs_it(cosim, tmp_path):
     """Its DefaultExperiment (Stair: 0 to 10 s, step 0.2), its outputs, fmpy's rows: it asks to
     terminate at 9 s, and the row there is kept, as fmpy keeps it."""
     from fmpy import simulate_fmu
@@ -149,7 +144,7 @@ def test_run_takes_one_fmu_alone_as_fmpy_runs_it(tmp_path):
     np.testing.assert_array_equal(ours["Stair.counter"], theirs["counter"])
 
 
-def test_set_reaches_a_lone_fmus_parameter_by_its_model_name(tmp_path):
+def test_set_reaches_a_lone_fmus_parameter_by_its_model_name(cosim, tmp_path):
     from fmpy import simulate_fmu
 
     dahlquist = reference_fmu("Dahlquist")
@@ -159,7 +154,7 @@ def test_set_reaches_a_lone_fmus_parameter_by_its_model_name(tmp_path):
     np.testing.assert_array_equal(read_csv(str(tmp_path / "d.csv"))["Dahlquist.x"], theirs["x"])
 
 
-def test_export_makes_an_ssp_of_fmus_named_on_the_command_line_that_runs_as_connected(tmp_path):
+def test_export_makes_an_ssp_of_fmus_named_on_the_command_line_that_runs_as_connected(cosim, tmp_path):
     from fmpy import simulate_fmu
 
     stair, feedthrough = reference_fmu("Stair"), reference_fmu("Feedthrough")
@@ -182,7 +177,7 @@ def test_export_makes_an_ssp_of_fmus_named_on_the_command_line_that_runs_as_conn
     (["--fmu", "s={stair}", "--controller", "itsm"], "--fmu makes a system of your own FMUs; --controller, --fmu-dir and --self-contained are the paper's"),
     (["--fmu", "s={stair}", "--connect", "s.counter=t.u"], "'t.u': no component named 't' (have s)"),
 ])
-def test_export_of_your_own_fmus_names_each_mistake(tmp_path, args, words):
+def test_export_of_your_own_fmus_names_each_mistake(cosim, tmp_path, args, words):
     stair = reference_fmu("Stair")
     done = cosim("export", *[a.format(stair=stair) for a in args], "--out", "x.ssp", cwd=tmp_path)
     lines = done.stderr.strip().splitlines()
@@ -192,7 +187,7 @@ def test_export_of_your_own_fmus_names_each_mistake(tmp_path, args, words):
 
 
 @pytest.mark.parametrize("value, kept", [("hello", "hello"), ('"3"', "3"), ('"true"', "true"), ("two words", "two words")])
-def test_set_gives_a_string_variable_text_and_quoted_numbers_as_text(tmp_path, value, kept):
+def test_set_gives_a_string_variable_text_and_quoted_numbers_as_text(cosim, tmp_path, value, kept):
     """A value in double quotes is the text inside them; other text that is no number and not
     true/false is text too."""
     feedthrough = reference_fmu("Feedthrough")
@@ -203,7 +198,7 @@ def test_set_gives_a_string_variable_text_and_quoted_numbers_as_text(tmp_path, v
     assert rows[0] == "time,Feedthrough.String_output" and rows[1:] == [f"{t},{kept}" for t in ("0", "0.004", "0.008")]
 
 
-def test_an_unquoted_number_for_a_string_variable_is_refused_with_the_rule(tmp_path):
+def test_an_unquoted_number_for_a_string_variable_is_refused_with_the_rule(cosim, tmp_path):
     feedthrough = reference_fmu("Feedthrough")
     done = cosim("run", str(feedthrough), "--set", "Feedthrough.String_input=3", cwd=tmp_path)
     assert done.returncode != 0

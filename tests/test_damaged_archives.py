@@ -1,8 +1,6 @@
 """Archives whose directory is intact but whose bytes are damaged (a download cut or bit-flipped
 in transit): every command says so in one line naming the file and the damaged entry, and the
 API raises ConfigurationError; no traceback, nothing half-extracted left behind."""
-import subprocess
-import sys
 import zipfile
 import zlib
 
@@ -43,9 +41,6 @@ def _central_records(data):
         i = data.find(b"PK\x01\x02", i + 4)
 
 
-def cosim(*args, cwd):
-    return subprocess.run([sys.executable, "-m", "cosim", *map(str, args)], capture_output=True, text=True, cwd=cwd, timeout=300)
-
 
 @pytest.fixture(params=[(e, h) for e in ENTRIES for h in ("deflate", "crc")], ids=lambda p: f"{p[1]}-{p[0].split('/')[-1]}")
 def damaged(request, fmus, tmp_path):
@@ -63,7 +58,7 @@ def test_the_damage_is_real(damaged):
         z.read(entry)
 
 
-def test_every_command_names_the_file_and_the_damaged_entry_in_one_line(damaged, tmp_path):
+def test_every_command_names_the_file_and_the_damaged_entry_in_one_line(cosim, damaged, tmp_path):
     path, entry = damaged
     work = tmp_path / "work"
     work.mkdir()
@@ -79,7 +74,7 @@ def test_every_command_names_the_file_and_the_damaged_entry_in_one_line(damaged,
     assert sorted(p.name for p in work.iterdir()) == []
 
 
-def test_an_ssp_holding_a_damaged_fmu_names_the_archive_and_the_fmu_within(damaged, tmp_path):
+def test_an_ssp_holding_a_damaged_fmu_names_the_archive_and_the_fmu_within(cosim, damaged, tmp_path):
     path, entry = damaged
     ssd = ('<?xml version="1.0"?><ssd:SystemStructureDescription xmlns:ssd="http://ssp-standard.org/SSP1/SystemStructureDescription" '
            'version="1.0" name="s"><ssd:System name="s"><ssd:Elements><ssd:Component name="arm" source="resources/arm.fmu"/>'
@@ -94,7 +89,7 @@ def test_an_ssp_holding_a_damaged_fmu_names_the_archive_and_the_fmu_within(damag
     assert f"'holding.ssp:resources/arm.fmu': entry {entry!r} is damaged (" in lines[0]
 
 
-def test_a_damaged_ssp_entry_is_named_too(fmus, tmp_path):
+def test_a_damaged_ssp_entry_is_named_too(cosim, fmus, tmp_path):
     from cosim.master.ssp import write_ssp
     from cosim.paper.system import paper_system
 

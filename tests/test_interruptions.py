@@ -15,11 +15,6 @@ from cosim.master.system import Connection, System
 pytestmark = pytest.mark.slow  # starts processes of its own
 
 
-def start(args, cwd, tmp):
-    env = {**os.environ, "TMPDIR": str(tmp)}
-    return subprocess.Popen([sys.executable, "-m", "cosim", *args], cwd=cwd, env=env, stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True)
-
 
 def hanging_system(toy_fmus, folder):
     system = System(components={"clock": str(toy_fmus["Integrator"]), "bad": str(toy_fmus["Faulty"])},
@@ -28,7 +23,7 @@ def hanging_system(toy_fmus, folder):
     return ssd_folder(system, folder)
 
 
-def test_a_step_that_never_returns_stops_at_the_step_timeout(toy_fmus, tmp_path):
+def test_a_step_that_never_returns_stops_at_the_step_timeout(start, toy_fmus, tmp_path):
     tmp = tmp_path / "tmp"
     tmp.mkdir()
     ssd = hanging_system(toy_fmus, tmp_path)
@@ -45,7 +40,7 @@ def test_a_step_that_never_returns_stops_at_the_step_timeout(toy_fmus, tmp_path)
     assert list(tmp.iterdir()) == []
 
 
-def test_ctrl_c_stops_cleanly_with_the_rows_so_far(fmus, tmp_path, fmu_dir):
+def test_ctrl_c_stops_cleanly_with_the_rows_so_far(start, fmus, tmp_path, fmu_dir):
     tmp = tmp_path / "tmp"
     tmp.mkdir()
     proc = start(["run", "--stop-time", "1000", "--output", "out.csv", "--quiet", "--fmu-dir", fmu_dir], tmp_path, tmp)
@@ -63,7 +58,7 @@ def test_ctrl_c_stops_cleanly_with_the_rows_so_far(fmus, tmp_path, fmu_dir):
     assert list(tmp.iterdir()) == []
 
 
-def test_ctrl_c_stops_a_comparison_too(fmus, tmp_path, fmu_dir):
+def test_ctrl_c_stops_a_comparison_too(start, fmus, tmp_path, fmu_dir):
     tmp = tmp_path / "tmp"
     tmp.mkdir()
     proc = start(["compare", "--stop-time", "1000", "--quiet", "--fmu-dir", fmu_dir], tmp_path, tmp)
@@ -74,7 +69,7 @@ def test_ctrl_c_stops_a_comparison_too(fmus, tmp_path, fmu_dir):
     assert list(tmp.iterdir()) == []
 
 
-def test_an_interrupted_run_past_the_window_prints_the_whole_table(fmus, tmp_path, fmu_dir):
+def test_an_interrupted_run_past_the_window_prints_the_whole_table(start, fmus, tmp_path, fmu_dir):
     tmp = tmp_path / "tmp"
     tmp.mkdir()
     proc = start(["run", "--stop-time", "1000", "--quiet", "--fmu-dir", fmu_dir], tmp_path, tmp)
@@ -88,7 +83,7 @@ def test_an_interrupted_run_past_the_window_prints_the_whole_table(fmus, tmp_pat
     assert "after recording it" not in err  # nothing was saved: no --output
 
 
-def test_an_interrupted_run_inside_the_window_prints_the_part_it_covered_marked_partial(fmus, tmp_path, fmu_dir):
+def test_an_interrupted_run_inside_the_window_prints_the_part_it_covered_marked_partial(start, fmus, tmp_path, fmu_dir):
     tmp = tmp_path / "tmp"
     tmp.mkdir()
     proc = start(["run", "--stop-time", "2", "--step", "1e-5", "--quiet", "--fmu-dir", fmu_dir], tmp_path, tmp)
@@ -102,7 +97,7 @@ def test_an_interrupted_run_inside_the_window_prints_the_part_it_covered_marked_
     assert "paper" in out.splitlines()[1] and "%" not in out  # no comparison with the paper's values over another window
 
 
-def test_an_interrupted_comparison_prints_the_table_of_the_laws_that_finished(fmus, tmp_path, fmu_dir):
+def test_an_interrupted_comparison_prints_the_table_of_the_laws_that_finished(start, fmus, tmp_path, fmu_dir):
     tmp = tmp_path / "tmp"
     tmp.mkdir()
     proc = start(["compare", "--stop-time", "200", "--fmu-dir", fmu_dir], tmp_path, tmp)
@@ -116,7 +111,7 @@ def test_an_interrupted_comparison_prints_the_table_of_the_laws_that_finished(fm
     assert rows == [["APIDSM", "1"], ["APIDSM", "2"]], out
 
 
-def test_a_long_run_without_a_progress_bar_says_how_long_it_will_take(fmus, tmp_path, fmu_dir):
+def test_a_long_run_without_a_progress_bar_says_how_long_it_will_take(start, fmus, tmp_path, fmu_dir):
     tmp = tmp_path / "tmp"
     tmp.mkdir()
     proc = start(["run", "--stop-time", "1e6", "--quiet", "--fmu-dir", fmu_dir], tmp_path, tmp)

@@ -31,6 +31,9 @@ def test_any_set_string_parses_or_names_itself(text):
     raw = text.partition("=")[2]
     if isinstance(value, bool):
         assert raw.strip().lower() == str(value).lower()
+    elif isinstance(value, str):  # text: as typed, or the text inside double quotes
+        quoted = raw.strip()
+        assert value == (quoted[1:-1] if len(quoted) >= 2 and quoted[0] == quoted[-1] == '"' else raw)
     else:
         assert math.isfinite(value) and value == float(raw)  # what was typed, not something near it
 

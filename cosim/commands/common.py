@@ -140,7 +140,11 @@ def supervised_run(system, algorithm: str, record, quiet: bool, output: Path | N
     with SIGNALS.deferred():  # not in the middle of loading the FMUs
         master = Master(system, algorithm=algorithm, record=record, watch_steps=step_timeout is not None)
     writer = CsvWriter(output, interval) if output is not None else None
-    figures = ClosedLoopFigures(horizon) if horizon is not None and ClosedLoopFigures.applies(master.columns) else None
+    identifiers = {name: comp.md.coSimulation.modelIdentifier for name, comp in master.components.items()}
+    # the paper's figures for the paper's system: our controller FMU as "controller" (known by its
+    # model identifier, not by the names of the columns), its error and torque recorded
+    paper = horizon is not None and law_of(identifiers) is not None and ClosedLoopFigures.applies(master.columns)
+    figures = ClosedLoopFigures(horizon) if paper else None
 
     def on_timeout(instance, t):
         print(f"cosim: error: instance {instance!r}: fmi2DoStep from t = {t:.9g} s did not return within "
@@ -150,7 +154,6 @@ def supervised_run(system, algorithm: str, record, quiet: bool, output: Path | N
             writer.close()
             say_written(writer, partial=True)
 
-    identifiers = {name: comp.md.coSimulation.modelIdentifier for name, comp in master.components.items()}
     with master, Progress(enabled=not quiet) as progress, Watchdog(master, step_timeout, on_timeout):
         SIGNALS.watch(master)
         try:
