@@ -183,3 +183,46 @@ def test_another_compiler_gets_a_build_of_its_own(tmp_path, monkeypatch):
     monkeypatch.setattr(native, "_loaded", None)
     assert native.library()[0] is not None
     assert len(list((tmp_path / "cache" / "apidsm-cosim" / "native").glob("loop-*.so"))) == 2
+
+
+C_TYPES = {"int": ctypes.c_int, "long": ctypes.c_long, "double": ctypes.c_double, "size_t": ctypes.c_size_t}
+TYPE_WORDS = {"unsigned", "int", "long", "double", "size_t", "void", "transfer_fn", "step_fn", "Op", "Stepper", "Control", "Loop"}
+
+
+def _c_structs(source: str) -> dict[str, list[tuple[str, object]]]:
+    """{struct name: [(field, ctypes type)]} of loop.c's typedef structs; a pointer of any kind
+    is c_void_p (the mirror passes addresses), volatile and const are dropped."""
+    import re
+
+    structs = {}
+    for body, name in re.findall(r"typedef struct \{(.*?)\} (\w+);", source, re.S):
+        fields = []
+        for declaration in re.sub(r"/\*.*?\*/", "", body, flags=re.S).split(";"):
+            words = declaration.replace("volatile", "").replace("const", "").replace("*", " * ").split()
+            if not words:
+                continue
+            kind = []
+            while words and words[0] in TYPE_WORDS:
+                kind.append(words.pop(0))
+            for item in " ".join(words).split(","):
+                pointer = "*" in item or kind[-1].endswith("_fn")
+                fields.append((item.replace("*", "").strip(), ctypes.c_void_p if pointer else C_TYPES[" ".join(kind)]))
+        structs[name] = fields
+    return structs
+
+
+def test_loop_c_and_its_ctypes_mirror_agree_field_by_field_and_on_the_enum():
+    import re
+
+    from cosim.master import native
+
+    source = native.SOURCE.read_text()
+    structs = _c_structs(source)
+    assert set(structs) == {"Op", "Stepper", "Control", "Loop"}
+    for name, fields in structs.items():
+        mirror = getattr(native, name)
+        assert [(f, t) for f, t in mirror._fields_] == fields, name
+    (enum,) = re.findall(r"enum \{([^}]*)\};", source)
+    values = dict((k.strip(), int(v)) for k, v in (item.split("=") for item in enum.split(",")))
+    assert values == {k: getattr(native, k) for k in values} and len(values) == 6
+    assert re.search(r"long cosim_run_block\(const Loop \*loop\)", source)

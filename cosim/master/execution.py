@@ -313,24 +313,27 @@ class Master:
         rows = (ctypes.c_double * (BLOCK * width))()
         slots = (ctypes.c_double * max(1, self._slot_count))()
         control = native.Control(running=-1)
+        loop = native.Loop(ctypes.addressof(ops), len(self._ops), ctypes.addressof(steppers), len(comps), ctypes.addressof(slots),
+                           ctypes.addressof(record), len(self._record_slots), ctypes.addressof(rows), BLOCK, 0, n, t0, h,
+                           int(self.watch_steps), 0, ctypes.addressof(control))
         self._control = control
         if self._stop:
             control.stop = 1
-        k, resume = 0, 0
+        k = 0
         try:
             while True:
                 with self._lock:
                     self._block = (rows, width, 0)
-                k = run(ops, len(self._ops), steppers, len(comps), slots, record, len(self._record_slots), rows, BLOCK, k, n,
-                        t0, h, int(self.watch_steps), resume, ctypes.byref(control))
+                k = run(ctypes.byref(loop))
                 with self._lock:
                     self._take_block()
                     self._block = None
                 if len(self._pending) >= BLOCK:
                     self.deliver()
                 what = control.what
+                loop.k0 = k
                 if what == native.BLOCK_FULL:
-                    resume = 1
+                    loop.resume = 1
                     continue
                 if what == native.DONE:
                     return

@@ -17,7 +17,7 @@ from .. import usercache
 SOURCE = Path(__file__).with_name("loop.c")
 FLAGS = ("-O2", "-std=c99", "-ffp-contract=off", "-shared", "-fPIC")
 
-# why cosim_run_block returned (loop.c's enum)
+# why cosim_run_block returned (loop.c's enum; tests/test_native_loop.py compares them)
 BLOCK_FULL, DONE, STOPPED, TRANSFER_FAILED, NOT_FINITE, STEP_FAILED = range(6)
 
 TRANSFER = ctypes.CFUNCTYPE(ctypes.c_int, ctypes.c_void_p, ctypes.POINTER(ctypes.c_uint), ctypes.c_size_t,
@@ -38,6 +38,15 @@ class Control(ctypes.Structure):
     _fields_ = [("stop", ctypes.c_int), ("running", ctypes.c_int), ("running_t", ctypes.c_double),
                 ("running_since", ctypes.c_double), ("rows_done", ctypes.c_long), ("what", ctypes.c_int),
                 ("index", ctypes.c_int), ("status", ctypes.c_int), ("k", ctypes.c_long)]
+
+
+class Loop(ctypes.Structure):
+    """One run, as cosim_run_block takes it."""
+
+    _fields_ = [("ops", ctypes.c_void_p), ("nops", ctypes.c_int), ("steppers", ctypes.c_void_p), ("nsteppers", ctypes.c_int),
+                ("slots", ctypes.c_void_p), ("record", ctypes.c_void_p), ("nrecord", ctypes.c_int), ("rows", ctypes.c_void_p),
+                ("capacity", ctypes.c_long), ("k0", ctypes.c_long), ("n", ctypes.c_long), ("t0", ctypes.c_double), ("h", ctypes.c_double),
+                ("watch", ctypes.c_int), ("resume", ctypes.c_int), ("ctl", ctypes.c_void_p)]
 
 
 _loaded: tuple | None = None
@@ -100,9 +109,7 @@ def _load():
             continue
         run = lib.cosim_run_block
         run.restype = ctypes.c_long
-        run.argtypes = [ctypes.c_void_p, ctypes.c_int, ctypes.c_void_p, ctypes.c_int, ctypes.c_void_p, ctypes.c_void_p,
-                        ctypes.c_int, ctypes.c_void_p, ctypes.c_long, ctypes.c_long, ctypes.c_long, ctypes.c_double,
-                        ctypes.c_double, ctypes.c_int, ctypes.c_int, ctypes.c_void_p]
+        run.argtypes = [ctypes.POINTER(Loop)]
         return run, ""
     return None, f"cannot build or load the C loop: {problem}"
 

@@ -1,12 +1,14 @@
 /*
  * The master's hot loop in C, for a plan whose transfers are all fmi2Real: the same calls in the
- * same order as execution.Master._loop (the plan's batched fmi2GetReal/fmi2SetReal, the row, then
+ * same order as the Python loop (execution.Master._python_loop: the plan's batched
+ * fmi2GetReal/fmi2SetReal, the row, then
  * fmi2DoStep of every component), made through the FMUs' own function pointers, a block of rows
  * at a time.  One call from Python per block instead of six per step.
  *
  * It knows only FMI 2.0's C signatures.  It decides nothing: at the first status above
  * fmi2Warning, a non-finite value read, or a stop request, it returns, and Python names the fault
- * exactly as its own loop does.  Times are t0 + k*h from the integer k, as in Python (compiled with
+ * exactly as its own loop does.  Its structs and its enum have ctypes mirrors in __init__.py,
+ * field by field (tests/test_native_loop.py reads both and compares them).  Times are t0 + k*h from the integer k, as in Python (compiled with
  * -ffp-contract=off, so no fused multiply-add changes a bit).
  */
 #define _POSIX_C_SOURCE 200809L
@@ -32,7 +34,7 @@ typedef struct {
     void *c;
 } Stepper;
 
-typedef struct {            /* shared with Python (execution.py mirrors it field by field) */
+typedef struct {            /* shared with Python while the loop runs */
     volatile int stop;      /* set by Master.stop(): end after the row of the current point */
     volatile int running;   /* index of the component in fmi2DoStep, or -1 (with watch) */
     volatile double running_t, running_since;
@@ -44,6 +46,24 @@ typedef struct {            /* shared with Python (execution.py mirrors it field
 } Control;
 
 enum { BLOCK_FULL = 0, DONE = 1, STOPPED = 2, TRANSFER_FAILED = 3, NOT_FINITE = 4, STEP_FAILED = 5 };
+
+typedef struct {            /* one run: what cosim_run_block works on */
+    const Op *ops;
+    int nops;
+    const Stepper *steppers;
+    int nsteppers;
+    double *slots;          /* the values of the current point, by slot */
+    const long *record;     /* the slot of each recorded column */
+    int nrecord;
+    double *rows;           /* the block's rows: t, then the recorded slots */
+    long capacity;          /* rows in a block */
+    long k0;                /* the point to start from */
+    long n;                 /* the number of steps of the run */
+    double t0, h;
+    int watch;              /* keep ctl->running up to date */
+    int resume;             /* k0's row is recorded already: go on with its steps */
+    Control *ctl;
+} Loop;
 
 static double monotonic(void)
 {
@@ -57,13 +77,20 @@ static double monotonic(void)
  * steps of that point (as the Python loop hands a full block to its observers there); the next
  * call continues with `resume` set and k0 that point.  Returns the point to continue from;
  * ctl->what says why it returned. */
-long cosim_run_block(const Op *ops, int nops, const Stepper *steppers, int nsteppers, double *slots,
-                     const long *record, int nrecord, double *rows, long capacity, long k0, long n,
-                     double t0, double h, int watch, int resume, Control *ctl)
+long cosim_run_block(const Loop *loop)
 {
+    const Op *ops = loop->ops;
+    const Stepper *steppers = loop->steppers;
+    const int nops = loop->nops, nsteppers = loop->nsteppers, nrecord = loop->nrecord, watch = loop->watch;
+    double *slots = loop->slots, *rows = loop->rows;
+    const long *record = loop->record;
+    const long capacity = loop->capacity, n = loop->n;
+    const double t0 = loop->t0, h = loop->h;
+    Control *ctl = loop->ctl;
+    int resume = loop->resume;
     long row = 0;
     ctl->rows_done = 0;
-    for (long k = k0; k <= n; ++k) {
+    for (long k = loop->k0; k <= n; ++k) {
         double t = t0 + (double)k * h;
         ctl->k = k;
         if (resume) { resume = 0; goto after_row; }
