@@ -8,7 +8,8 @@ from typing import ClassVar
 import pytest
 
 from cosim.master.errors import FMUError, UsageError
-from cosim.master.execution import BLOCK, Master, Observer, _type_rule, step_count
+from cosim.master.execution import Master, Observer, _type_rule, step_count
+from cosim.master.loops import BLOCK
 from cosim.master.system import Connection, System
 
 pytestmark = pytest.mark.usefixtures("each_loop")  # every test with the C loop and with the Python loop

@@ -8,7 +8,8 @@ from fmi_helpers import REFERENCE_FMUS
 
 from cosim.master import native
 from cosim.master.errors import UsageError
-from cosim.master.execution import BLOCK, Master
+from cosim.master.execution import Master
+from cosim.master.loops import BLOCK
 from cosim.master.system import Connection, System
 from cosim.paper.system import paper_system
 

@@ -15,21 +15,16 @@ free).  The master raises and returns: it installs no signal handler and never e
 """
 from __future__ import annotations
 
-import contextlib
-import ctypes
 import fnmatch
 import math
 import threading
-import time
 from dataclasses import dataclass, field
 
-from . import native, plan
+from . import loops, plan
 from .algorithms import ALGORITHMS
-from .component import Component, Status
-from .errors import ConfigurationError, FMUError, UsageError
+from .component import Component
+from .errors import ConfigurationError, UsageError
 from .system import Connection, System
-
-BLOCK = 1024  # rows handed to the observers at a time
 
 
 def step_count(start: float, stop: float, step: float) -> int:
@@ -254,7 +249,7 @@ class Master:
         """Hand the rows recorded since the last block to the observers (the loop does it every
         BLOCK rows and at the end; a watchdog may do it while a step hangs)."""
         with self._lock:
-            self._take_block()
+            loops.take_block(self)
             block, self._pending = self._pending, []
         if block:
             self.result.count += len(block)
@@ -263,205 +258,7 @@ class Master:
                 observer.rows(block)
 
     def _loop(self, t0: float, h: float, n: int, result: Result) -> None:
-        run = self._native_loop()
-        if run is None:
-            self._python_loop(t0, h, n, result)
-        else:
-            self._c_loop(run, t0, h, n, result)
-
-    def _native_loop(self):
-        """The C loop's entry point when this run uses it, else None."""
-        if self.native is False or any(op.type != "Real" for op in self._ops):
-            if self.native:
-                raise UsageError("the C loop serves only systems whose connections and recorded variables are all Real")
-            return None
-        run, why = native.library()
-        if run is None and self.native:
-            raise UsageError(f"native=True, but {why}")
-        return run
-
-    def _take_block(self) -> None:
-        """Move the rows the C loop completed since the last take into ``_pending``."""
-        control, block = self._control, self._block
-        if control is None or block is None:
-            return
-        rows, width, taken = block
-        done = control.rows_done
-        if done > taken:
-            flat = rows[taken * width:done * width]
-            self._pending.extend(zip(*[iter(flat)] * width))
-            self._block = (rows, width, done)
-
-    def _c_loop(self, run, t0: float, h: float, n: int, result: Result) -> None:
-        """The same loop as _python_loop, in C (cosim/master/native/loop.c), BLOCK rows a call."""
-        keep: list = []
-        ops = (native.Op * max(1, len(self._ops)))()
-        for i, op in enumerate(self._ops):
-            f, c, vrs, m, values = op.call
-            get = isinstance(op, plan.Get)
-            slots = (ctypes.c_long * max(1, len(op.names)))(*([op.slot] if get else op.slots))
-            keep.append(slots)
-            ops[i] = native.Op(int(get), native.address(f, native.TRANSFER, keep), c.value, ctypes.addressof(vrs), m.value,
-                               ctypes.addressof(values), ctypes.addressof(slots))
-        comps = list(self.components.values())
-        steppers = (native.Stepper * max(1, len(comps)))()
-        for j, comp in enumerate(comps):
-            steppers[j] = native.Stepper(native.address(comp.raw_function("fmi2DoStep"), native.STEP, keep), comp.pointer().value)
-        self._stepping = [comp.instance for comp in comps]
-        record = (ctypes.c_long * max(1, len(self._record_slots)))(*self._record_slots)
-        width = 1 + len(self._record_slots)
-        rows = (ctypes.c_double * (BLOCK * width))()
-        slots = (ctypes.c_double * max(1, self._slot_count))()
-        control = native.Control(running=-1)
-        loop = native.Loop(ctypes.addressof(ops), len(self._ops), ctypes.addressof(steppers), len(comps), ctypes.addressof(slots),
-                           ctypes.addressof(record), len(self._record_slots), ctypes.addressof(rows), BLOCK, 0, n, t0, h,
-                           int(self.watch_steps), 0, ctypes.addressof(control))
-        self._control = control
-        if self._stop:
-            control.stop = 1
-        k = 0
-        try:
-            while True:
-                with self._lock:
-                    self._block = (rows, width, 0)
-                k = run(ctypes.byref(loop))
-                with self._lock:
-                    self._take_block()
-                    self._block = None
-                if len(self._pending) >= BLOCK:
-                    self.deliver()
-                what = control.what
-                loop.k0 = k
-                if what == native.BLOCK_FULL:
-                    loop.resume = 1
-                    continue
-                if what == native.DONE:
-                    return
-                t = t0 + control.k * h
-                if what == native.STOPPED:
-                    result.stopped = f"{self._stop[0] if self._stop else 'stopped'} at t = {t:.9g} s"
-                    result.stop_requested = True
-                    return
-                if what == native.STEP_FAILED:
-                    self._step_failed(comps[control.index], control.status, t, h, result)
-                    return
-                op = self._ops[control.index]
-                if what == native.NOT_FINITE:
-                    name, value = op.names[control.status], op.call.values[control.status]
-                    raise FMUError(op.comp.instance, "fmi2GetReal", t, "fmi2OK", f"but {name} = {value!r} is not finite")
-                self._failed(op.comp, f"fmi2{'Get' if isinstance(op, plan.Get) else 'Set'}Real", control.status, t)
-        finally:
-            with self._lock:
-                self._take_block()
-                self._control = self._block = None
-
-    def _program(self) -> list[tuple]:
-        """The plan's calls as the Python loop makes them."""
-        return [(isinstance(op, plan.Get), *op.call, op.slot if isinstance(op, plan.Get) else op.slots, op.type, op)
-                for op in self._ops]
-
-    def _exchange(self, program: list[tuple], slots: list, t: float) -> None:
-        """One communication point's transfers at time ``t``: every Get into ``slots``, every Set
-        from them, in the plan's order."""
-        finite = plan.finite
-        for is_get, f, c, vrs, m, values, where, kind, op in program:
-            if is_get:
-                status = f(c, vrs, m, values)
-                if status > Status.WARNING:
-                    self._failed(op.comp, f"fmi2Get{op.type}", status, t)
-                got = values[:]
-                if kind == "Real":
-                    if not finite(got):
-                        name, value = next((n, v) for n, v in zip(op.names, got) if not math.isfinite(v))
-                        raise FMUError(op.comp.instance, "fmi2GetReal", t, "fmi2OK", f"but {name} = {value!r} is not finite")
-                elif kind == "Boolean":
-                    got = [v != 0 for v in got]
-                elif kind == "String":  # copied out now: the FMU's buffers are valid until its next call
-                    got = [v.decode("utf-8", "replace") if v is not None else "" for v in got]
-                slots[where:where + len(got)] = got
-            else:
-                values[:] = [slots[i] for i in where] if kind != "String" else [slots[i].encode("utf-8") for i in where]
-                status = f(c, vrs, m, values)
-                if status > Status.WARNING:
-                    self._failed(op.comp, f"fmi2Set{op.type}", status, t)
-
-    def _row(self, slots: list, t: float) -> tuple:
-        return (t, *[slots[i] for i in self._record_slots])
-
-    def _python_loop(self, t0: float, h: float, n: int, result: Result) -> None:
-        """The hot loop: the plan's batched calls, then the steps.  A status other than fmi2OK or
-        fmi2Warning leaves it for _failed, which names the fault; stop() ends it between two
-        steps; with ``watch_steps``, ``running`` names the step under way."""
-        program = self._program()
-        exchange = self._exchange
-        steppers = [(comp, comp.raw_function("fmi2DoStep"), comp.pointer()) for comp in self.components.values()]
-        now, step = ctypes.c_double(), ctypes.c_double(h)
-        slots = [0.0] * self._slot_count
-        record = self._record_slots
-        whole_row = record == list(range(self._slot_count))
-        stop = self._stop
-        watch = self.watch_steps
-        lock = self._lock if watch else contextlib.nullcontext()  # a watchdog's deliver() may take the list meanwhile
-        monotonic = time.monotonic
-        for k in range(n + 1):
-            t = t0 + k * h
-            exchange(program, slots, t)
-            row = (t, *slots) if whole_row else (t, *[slots[i] for i in record])  # tuples of floats: untracked by the GC
-            with lock:
-                self._pending.append(row)  # read anew at every row: deliver() hands over the list and starts another
-            if len(self._pending) >= BLOCK:
-                self.deliver()
-            if stop:
-                result.stopped = f"{stop[0]} at t = {t:.9g} s"
-                result.stop_requested = True
-                return
-            if k < n:
-                now.value = t
-                for comp, do_step, c in steppers:
-                    if watch:
-                        self.running = (comp.instance, t, monotonic())
-                    status = do_step(c, now, step, 1)
-                    if watch:
-                        self.running = None
-                    if status > Status.WARNING:
-                        self._step_failed(comp, status, t, h, result)
-                        return
-
-    @staticmethod
-    def _failed(comp: Component, function: str, status: int, t: float):
-        comp.time = t
-        raise comp.status_error(function, status)
-
-    def _step_failed(self, comp: Component, status: int, t: float, h: float, result: Result) -> None:
-        """fmi2DoStep from ``t`` returned ``status`` > fmi2Warning: raises, unless the FMU asked to
-        terminate, when the run ends normally (as FMPy ends it).
-
-        fmi2Discard, per the standard: the FMU completed only part of the step.  If it reports
-        fmi2Terminated (pythonfmu's FMUs always do after a refused step) and has logged no error,
-        it wants the simulation to end, and the run ends there normally, with one more row at its
-        last successful time when that lies within the step (read as every output is then; the
-        components after it in this step did not step); otherwise a fixed-step master without
-        rollback cannot continue, so the run stops with an error."""
-        comp.time = t
-        exc = comp.status_error("fmi2DoStep", status)
-        if status != Status.DISCARD:
-            raise exc
-        terminate, last = comp.discard_details()
-        where = f"; its last successful time is {last:.9g} s" if last is not None else ""
-        if not terminate or comp.errors_logged:
-            raise FMUError(comp.instance, "fmi2DoStep", t, "fmi2Discard",
-                           (exc.detail or "the step was not completed") + where + "; a fixed-step master cannot repeat the step")
-        result.terminated = True
-        end = t
-        if last is not None and t < last <= t + h * (1 + 1e-9):
-            end = last
-            slots = [0.0] * self._slot_count
-            self._exchange(self._program(), slots, last)
-            with self._lock:
-                self._take_block()
-                self._pending.append(self._row(slots, last))
-        result.stopped = f"instance {comp.instance!r} asked to terminate at t = {end:.9g} s (its last successful time)" \
-            if end == last else f"instance {comp.instance!r} asked to terminate at t = {t:.9g} s, refusing the step from there"
+        loops.run_loop(self, t0, h, n, result)
 
     def close(self) -> None:
         for comp in self.components.values():

@@ -1,0 +1,220 @@
+"""The master's two loops, one communication point after another: in C (cosim/master/native)
+for a plan whose transfers are all fmi2Real, else in Python; the same FMI calls in the same order,
+the same rows, the same faults named the same way.  Each works on its Master: the plan, the
+pending rows and their lock, the stop requests, the step under way."""
+from __future__ import annotations
+
+import contextlib
+import ctypes
+import math
+import time
+from typing import TYPE_CHECKING
+
+from . import native, plan
+from .component import Component, Status
+from .errors import FMUError, UsageError
+
+if TYPE_CHECKING:
+    from .execution import Result
+
+BLOCK = 1024  # rows handed to the observers at a time
+
+
+def run_loop(master, t0: float, h: float, n: int, result: Result) -> None:
+    run = native_entry(master)
+    if run is None:
+        python_loop(master, t0, h, n, result)
+    else:
+        c_loop(master, run, t0, h, n, result)
+
+def native_entry(master):
+    """The C loop's entry point when this run uses it, else None."""
+    if master.native is False or any(op.type != "Real" for op in master._ops):
+        if master.native:
+            raise UsageError("the C loop serves only systems whose connections and recorded variables are all Real")
+        return None
+    run, why = native.library()
+    if run is None and master.native:
+        raise UsageError(f"native=True, but {why}")
+    return run
+
+def take_block(master) -> None:
+    """Move the rows the C loop completed since the last take into ``_pending``."""
+    control, block = master._control, master._block
+    if control is None or block is None:
+        return
+    rows, width, taken = block
+    done = control.rows_done
+    if done > taken:
+        flat = rows[taken * width:done * width]
+        master._pending.extend(zip(*[iter(flat)] * width))
+        master._block = (rows, width, done)
+
+def c_loop(master, run, t0: float, h: float, n: int, result: Result) -> None:
+    """The same loop as python_loop, in C (cosim/master/native/loop.c), BLOCK rows a call."""
+    keep: list = []
+    ops = (native.Op * max(1, len(master._ops)))()
+    for i, op in enumerate(master._ops):
+        f, c, vrs, m, values = op.call
+        get = isinstance(op, plan.Get)
+        slots = (ctypes.c_long * max(1, len(op.names)))(*([op.slot] if get else op.slots))
+        keep.append(slots)
+        ops[i] = native.Op(int(get), native.address(f, native.TRANSFER, keep), c.value, ctypes.addressof(vrs), m.value,
+                           ctypes.addressof(values), ctypes.addressof(slots))
+    comps = list(master.components.values())
+    steppers = (native.Stepper * max(1, len(comps)))()
+    for j, comp in enumerate(comps):
+        steppers[j] = native.Stepper(native.address(comp.raw_function("fmi2DoStep"), native.STEP, keep), comp.pointer().value)
+    master._stepping = [comp.instance for comp in comps]
+    record = (ctypes.c_long * max(1, len(master._record_slots)))(*master._record_slots)
+    width = 1 + len(master._record_slots)
+    rows = (ctypes.c_double * (BLOCK * width))()
+    slots = (ctypes.c_double * max(1, master._slot_count))()
+    control = native.Control(running=-1)
+    loop = native.Loop(ctypes.addressof(ops), len(master._ops), ctypes.addressof(steppers), len(comps), ctypes.addressof(slots),
+                       ctypes.addressof(record), len(master._record_slots), ctypes.addressof(rows), BLOCK, 0, n, t0, h,
+                       int(master.watch_steps), 0, ctypes.addressof(control))
+    master._control = control
+    if master._stop:
+        control.stop = 1
+    k = 0
+    try:
+        while True:
+            with master._lock:
+                master._block = (rows, width, 0)
+            k = run(ctypes.byref(loop))
+            with master._lock:
+                take_block(master)
+                master._block = None
+            if len(master._pending) >= BLOCK:
+                master.deliver()
+            what = control.what
+            loop.k0 = k
+            if what == native.BLOCK_FULL:
+                loop.resume = 1
+                continue
+            if what == native.DONE:
+                return
+            t = t0 + control.k * h
+            if what == native.STOPPED:
+                result.stopped = f"{master._stop[0] if master._stop else 'stopped'} at t = {t:.9g} s"
+                result.stop_requested = True
+                return
+            if what == native.STEP_FAILED:
+                step_failed(master, comps[control.index], control.status, t, h, result)
+                return
+            op = master._ops[control.index]
+            if what == native.NOT_FINITE:
+                name, value = op.names[control.status], op.call.values[control.status]
+                raise FMUError(op.comp.instance, "fmi2GetReal", t, "fmi2OK", f"but {name} = {value!r} is not finite")
+            failed(op.comp, f"fmi2{'Get' if isinstance(op, plan.Get) else 'Set'}Real", control.status, t)
+    finally:
+        with master._lock:
+            take_block(master)
+            master._control = master._block = None
+
+def program_of(master) -> list[tuple]:
+    """The plan's calls as the Python loop makes them."""
+    return [(isinstance(op, plan.Get), *op.call, op.slot if isinstance(op, plan.Get) else op.slots, op.type, op)
+            for op in master._ops]
+
+def exchange(master, program: list[tuple], slots: list, t: float) -> None:
+    """One communication point's transfers at time ``t``: every Get into ``slots``, every Set
+    from them, in the plan's order."""
+    finite = plan.finite
+    for is_get, f, c, vrs, m, values, where, kind, op in program:
+        if is_get:
+            status = f(c, vrs, m, values)
+            if status > Status.WARNING:
+                failed(op.comp, f"fmi2Get{op.type}", status, t)
+            got = values[:]
+            if kind == "Real":
+                if not finite(got):
+                    name, value = next((n, v) for n, v in zip(op.names, got) if not math.isfinite(v))
+                    raise FMUError(op.comp.instance, "fmi2GetReal", t, "fmi2OK", f"but {name} = {value!r} is not finite")
+            elif kind == "Boolean":
+                got = [v != 0 for v in got]
+            elif kind == "String":  # copied out now: the FMU's buffers are valid until its next call
+                got = [v.decode("utf-8", "replace") if v is not None else "" for v in got]
+            slots[where:where + len(got)] = got
+        else:
+            values[:] = [slots[i] for i in where] if kind != "String" else [slots[i].encode("utf-8") for i in where]
+            status = f(c, vrs, m, values)
+            if status > Status.WARNING:
+                failed(op.comp, f"fmi2Set{op.type}", status, t)
+
+def row_of(master, slots: list, t: float) -> tuple:
+    return (t, *[slots[i] for i in master._record_slots])
+
+def python_loop(master, t0: float, h: float, n: int, result: Result) -> None:
+    """The hot loop: the plan's batched calls, then the steps.  A status other than fmi2OK or
+    fmi2Warning leaves it for failed, which names the fault; stop() ends it between two
+    steps; with ``watch_steps``, ``running`` names the step under way."""
+    program = program_of(master)
+    steppers = [(comp, comp.raw_function("fmi2DoStep"), comp.pointer()) for comp in master.components.values()]
+    now, step = ctypes.c_double(), ctypes.c_double(h)
+    slots = [0.0] * master._slot_count
+    record = master._record_slots
+    whole_row = record == list(range(master._slot_count))
+    stop = master._stop
+    watch = master.watch_steps
+    lock = master._lock if watch else contextlib.nullcontext()  # a watchdog's deliver() may take the list meanwhile
+    monotonic = time.monotonic
+    for k in range(n + 1):
+        t = t0 + k * h
+        exchange(master, program, slots, t)
+        row = (t, *slots) if whole_row else (t, *[slots[i] for i in record])  # tuples of floats: untracked by the GC
+        with lock:
+            master._pending.append(row)  # read anew at every row: deliver() hands over the list and starts another
+        if len(master._pending) >= BLOCK:
+            master.deliver()
+        if stop:
+            result.stopped = f"{stop[0]} at t = {t:.9g} s"
+            result.stop_requested = True
+            return
+        if k < n:
+            now.value = t
+            for comp, do_step, c in steppers:
+                if watch:
+                    master.running = (comp.instance, t, monotonic())
+                status = do_step(c, now, step, 1)
+                if watch:
+                    master.running = None
+                if status > Status.WARNING:
+                    step_failed(master, comp, status, t, h, result)
+                    return
+
+def failed(comp: Component, function: str, status: int, t: float):
+    comp.time = t
+    raise comp.status_error(function, status)
+
+def step_failed(master, comp: Component, status: int, t: float, h: float, result: Result) -> None:
+    """fmi2DoStep from ``t`` returned ``status`` > fmi2Warning: raises, unless the FMU asked to
+    terminate, when the run ends normally (as FMPy ends it).
+
+    fmi2Discard, per the standard: the FMU completed only part of the step.  If it reports
+    fmi2Terminated (pythonfmu's FMUs always do after a refused step) and has logged no error,
+    it wants the simulation to end, and the run ends there normally, with one more row at its
+    last successful time when that lies within the step (read as every output is then; the
+    components after it in this step did not step); otherwise a fixed-step master without
+    rollback cannot continue, so the run stops with an error."""
+    comp.time = t
+    exc = comp.status_error("fmi2DoStep", status)
+    if status != Status.DISCARD:
+        raise exc
+    terminate, last = comp.discard_details()
+    where = f"; its last successful time is {last:.9g} s" if last is not None else ""
+    if not terminate or comp.errors_logged:
+        raise FMUError(comp.instance, "fmi2DoStep", t, "fmi2Discard",
+                       (exc.detail or "the step was not completed") + where + "; a fixed-step master cannot repeat the step")
+    result.terminated = True
+    end = t
+    if last is not None and t < last <= t + h * (1 + 1e-9):
+        end = last
+        slots = [0.0] * master._slot_count
+        exchange(master, program_of(master), slots, last)
+        with master._lock:
+            take_block(master)
+            master._pending.append(row_of(master, slots, last))
+    result.stopped = f"instance {comp.instance!r} asked to terminate at t = {end:.9g} s (its last successful time)" \
+        if end == last else f"instance {comp.instance!r} asked to terminate at t = {t:.9g} s, refusing the step from there"
