@@ -9,23 +9,16 @@ from pathlib import Path
 
 import pytest
 
-MASTER = Path(__file__).resolve().parents[1] / "cosim" / "master"
+ROOT = Path(__file__).resolve().parents[1]
+MASTER = ROOT / "cosim" / "master"
 FORBIDDEN = ("fmu_src", "fmu_glue", "plant_fmu", "controller_fmu", "pythonfmu", "cosim.paper", "cosim.toolchain", "cosim.cli",
              "cosim.supervise")
 
 
-def _package(path: Path) -> str:
-    """The package a module of the library belongs to: cosim.master, or one of its subpackages."""
-    return ".".join(("cosim", "master", *path.parent.relative_to(MASTER).parts))
-
-
-def _name(path: Path) -> str:
-    return _package(path) if path.stem == "__init__" else f"{_package(path)}.{path.stem}"
-
-
 def imports(path: Path) -> set[str]:
-    """Every module ``path`` imports, relative imports resolved, wherever the import stands."""
-    package = _package(path)
+    """Every module ``path`` imports, relative imports resolved, wherever the import stands (and
+    ``package.name`` for each name imported from a package, which may be a module of it)."""
+    package = _module_of(path) if path.stem == "__init__" else _module_of(path).rpartition(".")[0]
     found = set()
     for node in ast.walk(ast.parse(path.read_text())):
         if isinstance(node, ast.Import):
@@ -41,6 +34,11 @@ def imports(path: Path) -> set[str]:
     return found
 
 
+def _module_of(path: Path) -> str:
+    parts = path.relative_to(ROOT).with_suffix("").parts
+    return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
+
+
 @pytest.mark.parametrize("path", sorted(MASTER.rglob("*.py")), ids=lambda p: str(p.relative_to(MASTER)))
 def test_no_master_module_imports_the_application(path):
     bad = sorted(m for m in imports(path) if m.startswith(FORBIDDEN))
@@ -49,7 +47,7 @@ def test_no_master_module_imports_the_application(path):
 
 @pytest.mark.slow  # starts a process of its own
 def test_importing_the_whole_library_loads_nothing_of_the_application():
-    modules = [_name(p) for p in sorted(MASTER.rglob("*.py"))]
+    modules = [_module_of(p) for p in sorted(MASTER.rglob("*.py"))]
     code = ("import importlib, sys\n"
             f"for m in {modules!r}: importlib.import_module(m)\n"
             f"print(sorted(m for m in sys.modules if m.startswith({FORBIDDEN!r})))")
@@ -58,7 +56,6 @@ def test_importing_the_whole_library_loads_nothing_of_the_application():
     assert done.stdout.strip() == "[]"
 
 
-ROOT = Path(__file__).resolve().parents[1]
 LAYERS = (  # lowest first: a module may import its own layer and those below, never one above
     ("fmu_src",),                        # the mathematics
     ("fmu_glue",),                       # the FMI glue of the slaves
@@ -81,26 +78,6 @@ def _layer(module: str) -> int | None:
     return None if best is None else best[0]
 
 
-def _module_of(path: Path) -> str:
-    parts = path.relative_to(ROOT).with_suffix("").parts
-    return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
-
-
-def _imports_of(path: Path) -> set[str]:
-    package = _module_of(path) if path.stem == "__init__" else _module_of(path).rpartition(".")[0]
-    found = set()
-    for node in ast.walk(ast.parse(path.read_text())):
-        if isinstance(node, ast.Import):
-            found.update(alias.name for alias in node.names)
-        elif isinstance(node, ast.ImportFrom):
-            if node.level:
-                base = package.rsplit(".", node.level - 1)[0] if node.level > 1 else package
-                found.add(f"{base}.{node.module}" if node.module else base)
-            else:
-                found.add(node.module)
-    return found
-
-
 SOURCES = sorted(p for top in ("fmu_src", "fmu_glue", "plant_fmu", "controller_fmu", "cosim") for p in (ROOT / top).rglob("*.py"))
 
 
@@ -108,5 +85,5 @@ SOURCES = sorted(p for top in ("fmu_src", "fmu_glue", "plant_fmu", "controller_f
 def test_every_module_imports_only_its_own_layer_and_those_below(path):
     own = _layer(_module_of(path))
     assert own is not None, f"{path} belongs to no layer"
-    above = sorted(m for m in _imports_of(path) if (_layer(m) or 0) > own)
+    above = sorted(m for m in imports(path) if (_layer(m) or 0) > own)
     assert above == [], f"{_module_of(path)} (layer {LAYERS[own]}) imports from above: {above}"

@@ -5,6 +5,7 @@ import sys
 
 from ..master.errors import CosimError
 from ..master.files import check_folder, check_writable
+from ..paper import FIGURE_FORMATS
 from .common import (
     CONTROLLER_FMUS,
     CONTROLLERS,
@@ -33,7 +34,7 @@ def register(sub) -> None:
     p.add_argument("--horizon", type=positive_float("--horizon"), help=HORIZON_HELP)
     p.add_argument("--json", dest="json_file", metavar="FILE", help="write the figures as JSON (same shape as cosim reference --json)")
     p.add_argument("--plots", metavar="DIR", help="write figures matching the paper's figures 4-13 into DIR")
-    p.add_argument("--format", dest="figure_format", choices=("png", "pdf", "svg"), default="png", help="of the figures (default png)")
+    p.add_argument("--format", dest="figure_format", choices=FIGURE_FORMATS, default=FIGURE_FORMATS[0], help=f"of the figures (default {FIGURE_FORMATS[0]})")
     p.add_argument("--dpi", type=whole_count("--dpi"), default=110, help="resolution of PNG figures (default 110)")
     add_algorithm(p)
     p.add_argument("--quiet", action="store_true", help="no progress output")

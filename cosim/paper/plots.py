@@ -11,9 +11,11 @@ import numpy as np
 
 from fmu_src.trajectory import paper_reference
 
+from . import FIGURE_FORMATS
+
 PROPOSED = "APIDSM"
 JOINTS = (1, 2)
-FORMATS = ("png", "pdf", "svg")
+FORMATS = FIGURE_FORMATS
 ESTIMATE_UNITS = ("N m", "N m/rad", "N m s^2/rad^2")  # of a_hat[i]: the bound a0 + a1 ||q|| + a2 ||qdot||^2 is a torque
 
 
