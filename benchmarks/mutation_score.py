@@ -71,7 +71,9 @@ out = Path(sys.argv[1])
 build_all(out / "fmus")
 shim, why_not = compile_shim(out / "toys")
 assert shim is not None, why_not
-for name in ("Gain", "Integrator", "Faulty", "Forgetful"):
+sys.path.insert(0, "tests")
+from fmi_helpers import TOY_FMUS
+for name in TOY_FMUS:
     build_script(Path("tests/slaves") / f"{name}.py", out / "toys", shim, canGetAndSetFMUstate=True)
 """
 

@@ -32,10 +32,11 @@ def toy_fmus(tmp_path_factory):
     """Small FMUs that are not ours (a gain, an integrator, one that misbehaves on purpose, one
     whose state restore is broken, one that takes its process down), built
     on the same glue and with the same status shim; {name: path}."""
+    from fmi_helpers import TOY_FMUS as names
+
     from cosim.toolchain.build import build_script
     from cosim.toolchain.shim import compile_shim
 
-    names = ("Gain", "Integrator", "Faulty", "Forgetful", "Crashing")
     if PREBUILT:
         return {name: Path(PREBUILT, "toys", f"{name}.fmu") for name in names}
     out = tmp_path_factory.mktemp("toys")

@@ -99,3 +99,36 @@ def test_lines_end_in_a_bare_newline(tmp_path):
     writer.rows([(0.0, 1.0), (1.0, 2.0)])
     writer.close()
     assert (tmp_path / "n.csv").read_bytes() == b"time,a\n0,1.0\n1,2.0\n"
+
+
+SPECIAL = [0.0, -0.0, 1.0, -150.0, 0.1, 1e16, 1e-5, 1e-4, 2.5e-7, 5e-324, 1.7976931348623157e308, 123456789012345678.0,
+           3.599999999999999, 0.30000000000000004]
+
+
+@pytest.mark.parametrize("start, step, n", [(0.0, 1e-3, 3000), (0.5, 0.002, 999), (-1.0, 0.1, 30), (1e-7, 1e-7, 300), (1e6, 1e-3, 1500)])
+def test_the_c_row_formatter_writes_the_python_lines_byte_for_byte(tmp_path, monkeypatch, start, step, n):
+    """loop.c's cosim_csv_rows (every column a float, every row written) against the writer's
+    Python lines, on random floats of every magnitude and the cases float.__repr__ is particular
+    about; and a row off the grid (an FMU's last successful time) falls back to the Python lines."""
+    import random
+
+    from cosim.master import native
+
+    assert native.csv_rows() is not None, native.library()[1]
+    rnd = random.Random(n)
+    rows = [(start + k * step, *[rnd.choice(SPECIAL) if rnd.random() < 0.3 else rnd.uniform(-1e3, 1e3) * 10 ** rnd.randint(-15, 15)
+                                for _ in range(6)]) for k in range(n + 1)]
+    rows[-1] = (rows[-1][0] + 0.3 * step, *rows[-1][1:])  # off the grid
+    texts = {}
+    for kind in ("c", "python"):
+        if kind == "python":
+            monkeypatch.setattr(native, "csv_rows", lambda: None)
+        writer = CsvWriter(tmp_path / f"{kind}.csv")
+        writer.started(["time", *"abcdef"], n, start, step)
+        for i in range(0, len(rows), 1024):
+            writer.rows(rows[i:i + 1024])
+        assert (writer._fast is not None) == (kind == "c")
+        writer.close()
+        texts[kind] = (tmp_path / f"{kind}.csv").read_bytes()
+    assert texts["c"] == texts["python"]
+    assert texts["c"].count(b"\n") == n + 2

@@ -50,6 +50,7 @@ class Loop(ctypes.Structure):
 
 
 _loaded: tuple | None = None
+_csv: list = []  # [the CSV formatter, or None], once looked up
 
 
 def _build(compiler: list[str], target: Path) -> str:
@@ -87,6 +88,28 @@ def library():
     return _loaded
 
 
+def csv_rows():
+    """loop.c's cosim_csv_rows, called with the GIL held (it calls CPython's own float
+    formatting), with CPython's PyOS_double_to_string and PyMem_Free bound: a function of
+    (rows, nrows, width, k0, t0, h, start, step, places, out, capacity); or None without the
+    C loop's library."""
+    if not _csv:
+        run, _ = library()
+        if run is None:
+            _csv.append(None)
+        else:
+            lib = ctypes.PyDLL(run._library_path)
+            function = lib.cosim_csv_rows
+            function.restype = ctypes.c_long
+            function.argtypes = [ctypes.c_void_p, ctypes.c_long, ctypes.c_int, ctypes.c_long, ctypes.c_double, ctypes.c_double,
+                                 ctypes.c_longlong, ctypes.c_longlong, ctypes.c_int, ctypes.c_void_p, ctypes.c_long,
+                                 ctypes.c_void_p, ctypes.c_void_p]
+            repr_, release = (ctypes.cast(getattr(ctypes.pythonapi, name), ctypes.c_void_p).value
+                              for name in ("PyOS_double_to_string", "PyMem_Free"))
+            _csv.append(lambda *args: function(*args, repr_, release))
+    return _csv[0]
+
+
 def _load():
     import shlex
     import shutil
@@ -110,6 +133,7 @@ def _load():
         run = lib.cosim_run_block
         run.restype = ctypes.c_long
         run.argtypes = [ctypes.POINTER(Loop)]
+        run._library_path = str(target)
         return run, ""
     return None, f"cannot build or load the C loop: {problem}"
 
