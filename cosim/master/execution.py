@@ -9,8 +9,8 @@ then the outputs are recorded and every component steps from t_k to t_k+1.
 
 A run, in order: the components are instantiated (setup), the overrides set and initialization
 ended (initialize); every observer's ``started``; the steps, handing the recorded rows to each
-observer's ``rows`` in blocks; every observer's ``finished`` however the run ended (terminate,
-free).  The master raises and returns: it installs no signal handler and never ends the process.
+observer's ``rows`` in blocks; every observer's ``finished`` however the run ended; then every
+instance is terminated and freed (a Master runs once).  The master raises and returns: it installs no signal handler and never ends the process.
 ``stop()``, from a signal handler or another thread, ends a run cooperatively between two steps.
 """
 from __future__ import annotations
