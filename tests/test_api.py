@@ -121,3 +121,8 @@ def test_the_apis_names_are_visible_to_dir_and_tab_completion_before_any_is_used
             "SimulationResult", "EndedEarly", "master"} <= set(top)
     assert {"simulate", "CsvWriter", "OutputError", "UsageError", "ConfigurationError", "FMUError", "Status"} <= set(master)
     assert not {"importlib", "annotations", "TYPE_CHECKING"} & (set(top) | set(master))
+
+
+def test_a_result_too_large_for_memory_is_refused_by_its_size(system):
+    with pytest.raises(UsageError, match=r"^the result of 1,000,000,000,001 rows of 16 columns would take 128,000 GB: record fewer"):
+        cosim.simulate(system, stop_time=1e9, step=1e-3)

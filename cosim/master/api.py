@@ -7,6 +7,7 @@ import warnings
 
 import numpy as np
 
+from .errors import UsageError
 from .execution import Master, Observer
 from .system import System
 
@@ -40,7 +41,12 @@ class _Columns(Observer):
         self.count = 0
 
     def started(self, columns, steps, start_time, step) -> None:
-        self.array = np.zeros(steps + 2, dtype=self.dtype)  # every point, and a terminating FMU's last one
+        try:  # every point, and a terminating FMU's last one; pages are only touched as rows come
+            self.array = np.zeros(steps + 2, dtype=self.dtype)
+        except MemoryError:
+            need = (steps + 2) * self.dtype.itemsize / 1e9
+            raise UsageError(f"the result of {steps + 1:,} rows of {len(columns)} columns would take {need:,.0f} GB: record fewer "
+                             "variables, a shorter run, or pass an observer (a CsvWriter) and no result") from None
 
     def rows(self, block) -> None:
         self.array[self.count:self.count + len(block)] = block
