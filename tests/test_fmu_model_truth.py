@@ -13,7 +13,7 @@ def qdd():
 
 
 def test_the_plant_fmu_follows_the_lagrangian_equations_with_disturbance_payload_and_torque_limit(fmus, qdd, new_instance):
-    """Bound 1e-8 rad: DOP853 at rtol 1e-12 and RK4 with 8 sub-steps of 0.125 ms (README: 2e-13 rad
+    """Bound 1e-8 rad: DOP853 at rtol 1e-12 and RK4 with 8 sub-steps of 0.125 ms (docs/performance.md: 2e-13 rad
     in the closed loop) are both orders below it; a wrong term (a sign, the payload, the limit, a
     mass) moves q by 1e-4 rad or more over these 2.5 s."""
     steps = 2500  # through the payload pick-up at 2 s

@@ -13,7 +13,7 @@ from cosim.paper.table3 import TABLE3
 from fmu_src.laws import make_law
 from fmu_src.plant import PlantParams
 
-# Entries the reconstruction reproduces; APIDSM joint 2 ITAE and ITSM joint 1 are explained in the README.
+# Entries the reconstruction reproduces; APIDSM joint 2 ITAE and ITSM joint 1 are explained in docs/model.md.
 MATCHING = [
     ("APIDSM", "joint1", "IAE"), ("APIDSM", "joint1", "ITAE"), ("APIDSM", "joint2", "IAE"),
     ("ITSM", "joint2", "IAE"), ("ITSM", "joint2", "ITAE"),

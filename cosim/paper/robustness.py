@@ -9,7 +9,7 @@ on the seed and its index, not on the number or kind of workers.
 A sample passes when the loop stays finite, bounded (|q| <= 10 rad, |qdot| <= 100 rad/s), the
 applied torque within the limit, and the tracking error settles: over the last second it moves
 by less than 0.01 rad (peak to peak) per joint.  The steady error itself is reported, not
-judged: see the README for what it shows.
+judged: see docs/reliability.md for what it shows.
 
 Samples run in parallel processes (spawned, one interpreter each) across the machine's cores,
 or on a dask.distributed cluster given its scheduler's address; there the FMUs travel to the
