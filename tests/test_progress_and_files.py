@@ -108,3 +108,120 @@ def test_an_fmu_error_keeps_its_parts():
     assert str(exc) == "instance 'plant': fmi2DoStep returned fmi2Error at t = 0.25 s: the reason"
     assert (exc.instance, exc.function, exc.time, exc.status, exc.detail) == ("plant", "fmi2DoStep", 0.25, "fmi2Error", "the reason")
     assert str(FMUError("c", "fmi2GetReal", 1.0, "fmi2Fatal")) == "instance 'c': fmi2GetReal returned fmi2Fatal at t = 1 s"
+
+
+class Clock:
+    """time.perf_counter as a test sets it."""
+
+    def __init__(self):
+        self.now = 100.0
+
+    def __call__(self):
+        return self.now
+
+
+@pytest.mark.parametrize("steps, elapsed, rows, said", [
+    (1_000_000, 1.0, 2048, "about 8 minutes more"),       # 487 s left
+    (100_000_000, 2.0, 1024, "about 2 days more"),         # 195,000 s
+    (10**15, 1.5, 4096, "about 11607 years more"),          # 3.7e11 s
+    (200_000, 1.0, 4096, "about 48 s more"),                # under a minute: nothing said
+])
+def test_a_long_run_without_a_bar_says_once_how_long_it_will_take(monkeypatch, steps, elapsed, rows, said):
+    import cosim.master.progress as progress
+
+    clock = Clock()
+    monkeypatch.setattr(progress.time, "perf_counter", clock)
+    stream = io.StringIO()  # no terminal: no bar
+    bar = Progress(stream=stream)
+    bar.started(["time"], steps, 0.0, 0.001)
+    bar.rows([(0.0,)] * 1024)  # at once: too early to judge
+    assert stream.getvalue() == ""
+    clock.now += elapsed
+    bar.rows([(0.0,)] * (rows - 1024))
+    bar.rows([(0.0,)] * 1024)  # said once at most
+    text = stream.getvalue()
+    if said == "about 48 s more":
+        assert text == ""
+        return
+    stop = steps * 0.001
+    assert text == (f"note: this run has {steps:,} steps to t = {stop:g} s; at the pace of its first {elapsed:.0f} s it needs {said} "
+                    "(no progress bar: --quiet or no terminal; Ctrl-C stops it and keeps what it recorded)\n")
+
+
+def test_with_a_bar_no_note_is_said_and_the_durations_have_their_units(monkeypatch):
+    import cosim.master.progress as progress
+
+    clock = Clock()
+    monkeypatch.setattr(progress.time, "perf_counter", clock)
+    term = Terminal()
+    bar = Progress(stream=term, delay=3600.0)  # a bar, not yet drawn
+    bar.started(["time"], 10**9, 0.0, 0.001)
+    clock.now += 2.0
+    bar.rows([(0.0,)] * 1024)
+    assert term.getvalue() == ""
+    assert [progress._duration(s) for s in (30, 119, 120, 7199, 7200, 172799, 172800, 2 * 365.25 * 86400)] == [
+        "30 s", "119 s", "2 minutes", "120 minutes", "2 hours", "48 hours", "2 days", "2 years"]
+
+
+def test_the_simulation_result_keeps_how_the_run_ended_through_slices_and_fields():
+    import numpy as np
+
+    from cosim.master.api import SimulationResult
+
+    plain = np.zeros(3, dtype=[("time", float), ("x", float)]).view(SimulationResult)
+    assert plain.stopped is None and plain.terminated is False
+    plain.stopped, plain.terminated = "asked to terminate", True
+    for part in (plain[:2], plain["x"], plain[1:]):
+        assert isinstance(part, SimulationResult) and part.stopped == "asked to terminate" and part.terminated is True
+
+
+class FullDisk(io.StringIO):
+    def __init__(self, after: int = 0):
+        super().__init__()
+        self.after = after
+
+    def write(self, text):
+        if self.after <= 0:
+            raise OSError(28, "No space left on device")
+        self.after -= 1
+        return super().write(text)
+
+
+def test_a_stream_that_cannot_be_written_is_one_error_naming_it():
+    from cosim.master.recording import CsvWriter, OutputError
+
+    writer = CsvWriter(FullDisk(after=1))  # the header goes, the first block does not
+    writer.started(["time", "x"], 3, 0.0, 0.1)
+    with pytest.raises(OutputError) as info:
+        writer.rows([(0.0, 1.0), (0.1, 2.0)])
+    assert str(info.value) == "cannot write standard output: No space left on device (after 0 rows)"  # none reached it
+    assert writer.failed and writer.written == 0
+    writer.rows([(0.2, 3.0)])  # nothing more is tried
+    writer.close()
+
+
+@pytest.mark.parametrize("existing", [False, True])
+def test_a_file_that_cannot_be_written_leaves_nothing_and_says_what_it_is_now(tmp_path, monkeypatch, existing):
+    from cosim.master import files
+    from cosim.master.recording import CsvWriter, OutputError
+
+    path = tmp_path / "x.csv"
+    if existing:
+        path.write_text("old content\n")
+    real = files.AtomicFile.__init__
+
+    def failing(self, *args, **kwargs):
+        real(self, *args, **kwargs)
+        self.file = FullDisk(after=1)
+        self.file.name = self.temporary
+
+    monkeypatch.setattr(files.AtomicFile, "__init__", failing)
+    writer = CsvWriter(path)
+    writer.started(["time", "x"], 3, 0.0, 0.1)
+    with pytest.raises(OutputError) as info:
+        writer.rows([(0.0, 1.0)])
+    fate = "is as it was before the run" if existing else "was not created"
+    assert str(info.value) == f"cannot write {str(path)!r}: No space left on device (after 0 rows); nothing was kept: {str(path)!r} {fate}"
+    assert sorted(p.name for p in tmp_path.iterdir()) == (["x.csv"] if existing else [])
+    if existing:
+        assert path.read_text() == "old content\n"

@@ -100,3 +100,12 @@ def test_validate_names_a_folder_as_a_folder(tmp_path):
     done = subprocess.run([sys.executable, "-m", "cosim", "validate", str(tmp_path)], capture_output=True, text=True, cwd=tmp_path)
     assert done.returncode == 1
     assert done.stdout.splitlines() == [f"{tmp_path}: 1 error", "  - error: is a folder, not an FMU file (give the .fmu; an extracted FMU is not validated)"]
+
+
+def test_the_dynamic_checks_themselves_in_process(toy_fmus, fmus):
+    """What the child process runs (validate._dynamic), run here: a good FMU has nothing, one
+    whose restore is broken is named, and a step that fails is the FMU's own error."""
+    from cosim.master.validate import _dynamic
+
+    assert _dynamic(fmus["TwoLinkArm"]) == [] and _dynamic(toy_fmus["Integrator"]) == []
+    assert _dynamic(toy_fmus["Forgetful"]) == ["canGetAndSetFMUstate: stepping again from a restored state gave different outputs"]

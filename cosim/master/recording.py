@@ -142,10 +142,11 @@ class CsvWriter(Observer):
         if self._fast is not None and block and self._fast_rows(block):
             return
         interval, k = self.interval, self._k
-        lines = []
+        lines, last = [], None
         for row in block:
             if k % interval == 0:
-                lines.append(self._line(k, row))
+                line, last = self._line(k, row)
+                lines.append(line)
                 self._last = None
             else:
                 self._last = (k, row)
@@ -153,6 +154,8 @@ class CsvWriter(Observer):
         self._k = k
         if lines:
             self._emit("".join(lines))
+            self.written += len(lines)
+            self.last_time = last
 
     def _fast_rows(self, block) -> bool:
         """The block written by loop.c's formatter (the same bytes, four times faster): False
@@ -170,21 +173,20 @@ class CsvWriter(Observer):
             return False
         self._emit(self._buffer.raw[:n].decode("ascii"))
         self._k += len(block)
-        self.written += len(block)
+        self.written += len(block)  # once they are in the file
         self.last_time = grid.text(self._k - 1)
         return True
 
-    def _line(self, k: int, row) -> str:
+    def _line(self, k: int, row) -> tuple[str, str]:
+        """(the row's line, its time as written)."""
         t = row[0]
         text = self._grid.text(k)
         if t != self._grid_start + k * self._grid_step and abs(float(text) - t) > 1e-9 * max(1.0, abs(t)):
             text = repr(t)  # off the grid: the last successful time of an FMU that asked to terminate
-        self.last_time = text
-        self.written += 1
         formats = self._formats
         if all(f is float.__repr__ for f in formats):
-            return f"{text},{','.join(map(float.__repr__, row[1:]))}\n" if formats else f"{text}\n"
-        return ",".join([text, *(f(v) for f, v in zip(formats, row[1:]))]) + "\n"
+            return (f"{text},{','.join(map(float.__repr__, row[1:]))}\n" if formats else f"{text}\n"), text
+        return ",".join([text, *(f(v) for f, v in zip(formats, row[1:]))]) + "\n", text
 
     def _emit(self, text: str) -> None:
         try:
@@ -216,7 +218,10 @@ class CsvWriter(Observer):
         if self._out is None:
             return
         if self._last is not None:
-            self._emit(self._line(*self._last))
+            line, last = self._line(*self._last)
+            self._emit(line)
+            self.written += 1
+            self.last_time = last
             self._last = None
         if self.streaming:
             self._out = None
