@@ -118,3 +118,37 @@ def test_a_csv_of_every_type_reads_back(tmp_path):
         rows = list(csv.DictReader(f))
     assert [r["ft.String_output"] for r in rows] == [VALUES["String_input"]] * 2
     assert [r["ft.Boolean_output"] for r in rows] == ["1", "1"] and [r["ft.Int32_output"] for r in rows] == ["-7", "-7"]
+
+
+@pytest.mark.parametrize("experiment, grid", [
+    (b'<DefaultExperiment startTime="1" stopTime="3" stepSize="0.25"/>', (1.0, 3.0, 0.25)),
+    (b'<DefaultExperiment startTime="2" stepSize="0.1"/>', (2.0, 3.0, 0.1)),  # no stop time: a second, as FMPy takes it
+    (b'<DefaultExperiment startTime="0.5" stopTime="2.5"/>', (0.5, 2.5, 0.004)),  # no step: FMPy's automatic interval over 2 s
+    (b"", (0.0, 1.0, 0.002)),  # none at all
+])
+def test_a_lone_fmus_time_grid_is_its_default_experiment_read_as_fmpy_reads_it(tmp_path, experiment, grid):
+    import re
+
+    from fmi_helpers import edited_fmu
+
+    def edit(xml):
+        return re.sub(rb"<DefaultExperiment[^>]*/>", experiment, xml)
+
+    path = edited_fmu(fmu("Dahlquist"), tmp_path / "Dahlquist.fmu", edit)
+    system = fmu_system(path)
+    assert (system.start_time, system.stop_time, system.step) == grid
+    assert system.components == {"Dahlquist": str(path.absolute())} and system.connections == [] and system.parameters == {}
+    ours = simulate(path)
+    assert ours["time"][0] == grid[0] and abs(ours["time"][-1] - grid[1]) < 1e-12
+
+
+def test_a_lone_fmu_without_co_simulation_is_refused_by_name(tmp_path):
+    import re
+
+    from fmi_helpers import edited_fmu
+
+    from cosim.master import UsageError
+
+    path = edited_fmu(fmu("Dahlquist"), tmp_path / "me.fmu", lambda xml: re.sub(rb"<CoSimulation.*?</CoSimulation>", b"", xml, flags=re.S))
+    with pytest.raises(UsageError, match=rf"^{re.escape(repr(str(path)))} is not a co-simulation FMU \(this master runs co-simulation FMUs only\)$"):
+        fmu_system(path)
