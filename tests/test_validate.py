@@ -109,3 +109,19 @@ def test_the_dynamic_checks_themselves_in_process(toy_fmus, fmus):
 
     assert _dynamic(fmus["TwoLinkArm"]) == [] and _dynamic(toy_fmus["Integrator"]) == []
     assert _dynamic(toy_fmus["Forgetful"]) == ["canGetAndSetFMUstate: stepping again from a restored state gave different outputs"]
+
+
+WHAT = "its dynamic checks (instantiate, initialize, 10 steps, a state restored)"
+
+
+@pytest.mark.parametrize("mode, expected", [
+    ("segfault", f"the FMU's code killed the process running {WHAT} with SIGSEGV"),
+    ("abort", f"the FMU's code killed the process running {WHAT} with SIGABRT"),
+    ("exit", f"the process running {WHAT} ended with exit code 3 before reporting; its last words: leaving now"),
+    ("hang", f"{WHAT} did not finish within 2 s: the FMU hangs"),
+    ("", None),
+])
+def test_dynamic_errors_name_how_the_child_process_ended(toy_fmus, monkeypatch, mode, expected):
+    monkeypatch.setenv("CRASHING_MODE", mode)
+    found = dynamic_errors(toy_fmus["Crashing"], timeout=2.0)
+    assert found == ([] if expected is None else [expected])

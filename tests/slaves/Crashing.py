@@ -1,6 +1,7 @@
 """Test slave that takes its process down in its fifth fmi2DoStep, as a broken foreign FMU would:
 how is read from the environment variable CRASHING_MODE (inherited by the process that runs it):
-"segfault" (a read at address 0), "abort", "hang" (never returns), "exit" (os._exit(3)); anything
+"segfault" (a read at address 0), "abort", "hang" (never returns), "exit" (two lines on stderr, then
+os._exit(3)); anything
 else, or unset: it behaves (y = the number of steps taken)."""
 import ctypes
 import os
@@ -28,6 +29,7 @@ class Crashing(Slave):
             elif mode == "hang":
                 time.sleep(3600)
             elif mode == "exit":
+                os.write(2, b"a last line\nleaving now\n")
                 os._exit(3)
         self.stale[0] = 1
 
