@@ -143,8 +143,8 @@ def supervised_run(system, algorithm: str, record, quiet: bool, output: Path | N
     identifiers = {name: comp.md.coSimulation.modelIdentifier for name, comp in master.components.items()}
     # the paper's figures for the paper's system: our controller FMU as "controller" (known by its
     # model identifier, not by the names of the columns), its error and torque recorded
-    paper = horizon is not None and law_of(identifiers) is not None and ClosedLoopFigures.applies(master.columns)
-    figures = ClosedLoopFigures(horizon) if paper else None
+    law = law_of(identifiers)
+    figures = ClosedLoopFigures(horizon) if horizon is not None and law is not None and ClosedLoopFigures.applies(master.columns) else None
 
     def on_timeout(instance, t):
         print(f"cosim: error: instance {instance!r}: fmi2DoStep from t = {t:.9g} s did not return within "
@@ -165,21 +165,21 @@ def supervised_run(system, algorithm: str, record, quiet: bool, output: Path | N
             SIGNALS.watch(None)
     if result.stop_requested:
         say_written(writer, partial=True)
-        raise Interrupted(result.stopped, SIGNALS.exit_code, _partial_figures(figures, horizon, result, identifiers))
+        raise Interrupted(result.stopped, SIGNALS.exit_code, _partial_figures(figures, horizon, result, law))
     if result.stopped:
         print(f"note: the run ended early: {result.stopped}", file=sys.stderr)
     say_written(writer, partial=False)
     return result, (figures.figures() if figures is not None else None), identifiers
 
 
-def _partial_figures(figures, horizon: float | None, result, identifiers: dict):
+def _partial_figures(figures, horizon: float | None, result, law: str | None):
     """(figures, the end of the window they cover, the paper's name of the law) of an
     interrupted run: over the whole window when the run had passed it, else over the part that
     ran; None when fewer than two rows did."""
     if figures is None or result.last_time is None:
         return None
     try:
-        return figures.figures(), min(horizon, result.last_time), law_of(identifiers) or "controller"
+        return figures.figures(), min(horizon, result.last_time), law
     except ValueError:
         return None
 

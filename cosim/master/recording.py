@@ -106,6 +106,7 @@ class CsvWriter(Observer):
         self._k = 0
         self._last = None  # the last row seen, while it is not in the file
         self._formats = None
+        self._floats = False  # every column a float (set with the formats, from the first block)
         self._fast = None  # loop.c's row formatter, when every column is a float and every row is written
         self._buffer = None
         self.failed = False  # a write failed (OutputError): the file holds nothing of this run
@@ -135,7 +136,8 @@ class CsvWriter(Observer):
             return
         if self._formats is None and block:
             self._formats = [_formatter(v) for v in block[0][1:]]
-            if self.interval == 1 and self._formats and all(f is float.__repr__ for f in self._formats):
+            self._floats = all(f is float.__repr__ for f in self._formats)  # the common case: one join of reprs a line
+            if self.interval == 1 and self._formats and self._floats:
                 from . import native
 
                 self._fast = native.csv_rows()
@@ -184,7 +186,7 @@ class CsvWriter(Observer):
         if t != self._grid_start + k * self._grid_step and abs(float(text) - t) > 1e-9 * max(1.0, abs(t)):
             text = repr(t)  # off the grid: the last successful time of an FMU that asked to terminate
         formats = self._formats
-        if all(f is float.__repr__ for f in formats):
+        if self._floats:
             return (f"{text},{','.join(map(float.__repr__, row[1:]))}\n" if formats else f"{text}\n"), text
         return ",".join([text, *(f(v) for f, v in zip(formats, row[1:]))]) + "\n", text
 

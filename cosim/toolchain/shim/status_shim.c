@@ -346,6 +346,22 @@ static int find_private(struct dl_phdr_info *info, size_t size, void *data)
     return 0;
 }
 
+/* Start the bound libpython, which the process holds but nobody started, as our own (its home
+ * found above it); returns NULL or why not. */
+static const char *start_held(char *problem, size_t size)
+{
+    char home[4096];
+    Dl_info info;
+    const char *file = dladdr((void *)py.GetVersion, &info) && info.dli_fname ? info.dli_fname : "a libpython";
+    if (!py.SetPythonHome || !home_of(file, bound_minor(), home, sizeof home)) {
+        snprintf(problem, size, "the process holds %s, which nobody started, and its standard library (lib/python3.%d/os.py) "
+                 "is not to be found above it", file, bound_minor());
+        return problem;
+    }
+    start_python(home);
+    return NULL;
+}
+
 /* Make a running interpreter available to the slave library; returns NULL or why not. */
 static const char *ensure_python(void)
 {
@@ -354,15 +370,6 @@ static const char *ensure_python(void)
     if (python_ready) return NULL;
     if (bind_python(RTLD_DEFAULT)) {  /* the process's own Python: a Python host, or a preloaded libpython */
         if (bound_minor() < OLDEST_MINOR) goto too_old;
-        if (!py.IsInitialized()) {  /* preloaded but not started: start it as our own */
-            Dl_info info;
-            if (!py.SetPythonHome || !dladdr((void *)py.GetVersion, &info) || !home_of(info.dli_fname, bound_minor(), home, sizeof home)) {
-                snprintf(problem, sizeof problem, "the process holds a libpython that nobody started, and its standard library "
-                         "(lib/python3.%d/os.py) is not to be found above it", bound_minor());
-                return problem;
-            }
-            start_python(home);
-        }
     } else if (dl_iterate_phdr(find_private, private_lib)) {  /* the host's own, private libpython */
         void *lib = dlopen(private_lib, RTLD_NOW | RTLD_NOLOAD);
         if (!lib || !bind_python(lib)) {
@@ -374,17 +381,11 @@ static const char *ensure_python(void)
             snprintf(problem, sizeof problem, "cannot make the process's %s visible to this FMU: %s", private_lib, dlerror());
             return problem;
         }
-        if (!py.IsInitialized()) {
-            if (!py.SetPythonHome || !home_of(private_lib, bound_minor(), home, sizeof home)) {
-                snprintf(problem, sizeof problem, "the process holds %s, not started, without its standard library above it", private_lib);
-                return problem;
-            }
-            start_python(home);
-        }
     } else {  /* a native host: our own interpreter */
         if (!own_python(0, home, sizeof home, problem, sizeof problem)) return problem;
         start_python(home);
     }
+    if (!py.IsInitialized() && start_held(problem, sizeof problem)) return problem;  /* held, not started: ours now */
     python_ready = 1;
     return NULL;
 too_old:
