@@ -28,6 +28,7 @@ same rules for every other host (pythonfmu's win64 library).
 from __future__ import annotations
 
 import copy
+import json
 import math
 from array import array
 from xml.etree.ElementTree import Element, SubElement
@@ -309,6 +310,35 @@ class Slave(Fmi2Slave):
     def _get_fmu_state(self) -> dict:
         return {"values": dict(self.values), "reals": list(self.reals), "internal": copy.deepcopy(self._internal_state()),
                 "error": self._error, "initializing": self.initializing}
+
+    STATE_FORMAT = "apidsm-cosim FMU state"
+
+    @classmethod
+    def _fmu_state_to_bytes(cls, state: dict) -> bytes:
+        """A saved state as bytes (fmi2SerializeFMUstate, fmi3SerializeFMUState): JSON, whose
+        numbers are Python's repr and so round-trip exactly (NaN and infinities included),
+        marked with the model it belongs to."""
+        return json.dumps({"format": cls.STATE_FORMAT, "version": 1, "model": cls.__name__, "state": state},
+                          separators=(",", ":")).encode("utf-8")
+
+    @classmethod
+    def _fmu_state_from_bytes(cls, data: bytes) -> dict:
+        """The state ``_fmu_state_to_bytes`` wrote; anything else is refused with a ValueError
+        saying what it is not (the instance is not touched)."""
+        try:
+            document = json.loads(data.decode("utf-8"))
+        except (UnicodeDecodeError, ValueError) as exc:
+            raise ValueError(f"the {len(data)} bytes given are not a serialized state of this FMU (not its JSON: {exc})") from None
+        if not isinstance(document, dict) or document.get("format") != cls.STATE_FORMAT or not isinstance(document.get("state"), dict):
+            raise ValueError(f"the {len(data)} bytes given are not a serialized state of an apidsm-cosim FMU")
+        if document.get("model") != cls.__name__ or document.get("version") != 1:
+            raise ValueError(f"the serialized state is of {document.get('model')!r} (format version {document.get('version')!r}), "
+                             f"not of {cls.__name__} (version 1)")
+        state = document["state"]
+        missing = [k for k in ("values", "reals", "internal", "error", "initializing") if k not in state]
+        if missing:
+            raise ValueError(f"the serialized state lacks {', '.join(missing)}")
+        return state
 
     def _set_fmu_state(self, state: dict) -> None:
         def restore():

@@ -38,9 +38,11 @@ def _needs(fmu: Path) -> str:
     import zipfile
 
     from ..toolchain.hostenv import glibc_floor
+    from ..toolchain.shim import PLATFORMS
 
+    folders = tuple(f"binaries/{p}/" for p in PLATFORMS.values())
     with zipfile.ZipFile(fmu) as z:
-        floor = glibc_floor({n: z.read(n) for n in z.namelist() if n.startswith("binaries/linux64/")})
+        floor = glibc_floor({n: z.read(n) for n in z.namelist() if n.startswith(folders)})
     return f"; its Linux binaries need glibc {floor} or newer" if floor else ""
 
 

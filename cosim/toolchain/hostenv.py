@@ -24,7 +24,7 @@ from pathlib import Path
 from fmpy import read_model_description
 
 from ..master.archive import extract_archive
-from .shim import BUNDLED_HOME, PLATFORM, libpython
+from .shim import BUNDLED_HOME, PLATFORMS, libpython
 
 
 def native_environment() -> dict[str, str]:
@@ -91,7 +91,8 @@ def native_python(fmu: str | Path) -> NativePython:
     with tempfile.TemporaryDirectory(prefix="cosim-hostenv-") as work:
         extract_archive(fmu, work, required="modelDescription.xml")
         model = read_model_description(str(Path(work) / "modelDescription.xml")).coSimulation.modelIdentifier
-        binaries = Path(work) / "binaries" / PLATFORM
+        binaries = next((b for b in (Path(work) / "binaries" / p for p in PLATFORMS.values()) if (b / f"{model}.so").exists()),
+                        Path(work) / "binaries" / PLATFORMS[2])
         try:
             answer = ctypes.CDLL(str(binaries / f"{model}.so")).cosim_native_python
         except (OSError, AttributeError):

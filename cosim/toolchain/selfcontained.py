@@ -95,15 +95,15 @@ def _stripped(library: Path) -> bytes:
         return out.read_bytes()
 
 
-def python_entries(files: dict[str, bytes], model: str) -> dict[str, bytes]:
+def python_entries(files: dict[str, bytes], model: str, platform: str = PLATFORM) -> dict[str, bytes]:
     """The archive entries of the Python the self-contained FMU ``model`` with entries ``files``
-    carries."""
+    carries, under binaries/``platform``/."""
     lib = libpython()
     if lib is None:
         raise RuntimeError("this Python has no shared libpython to carry")
     stdlib = stdlib_folder().resolve()
     version = f"python{sys.version_info.major}.{sys.version_info.minor}"
-    home = f"binaries/{PLATFORM}/{BUNDLED_HOME}"
+    home = f"binaries/{platform}/{BUNDLED_HOME}"
     chosen = set(traced_files(files, model))
     chosen |= {p.resolve() for p in (stdlib / "encodings").glob("*.py")}
     chosen |= {stdlib / "os.py", stdlib / "LICENSE.txt"}  # the landmark of a Python home; the PSF license travels along

@@ -1,6 +1,7 @@
 """The FMUs' Linux libraries, compiled at build time, in place of pythonfmu's.
 
-``status_shim.c`` is the library the host loads: it brings a CPython 3.10 or newer into a native
+``status_shim.c`` (FMI 2.0) or ``fmi3_shim.c`` (FMI 3.0, the same Python behind the other
+standard's API) is the library the host loads; both include ``python_host.c``, which it brings a CPython 3.10 or newer into a native
 host that has none (the one a self-contained FMU carries, or the machine's, the build's version
 first; what it needs to know of the build is written here into ``python_build.h``), keeps one
 interpreter and one thread state per host thread for the whole process, and reports refused
@@ -18,9 +19,11 @@ import sysconfig
 from dataclasses import dataclass
 from pathlib import Path
 
-FRONT_SOURCE = Path(__file__).with_name("status_shim.c")
+FRONT_SOURCES = {2: Path(__file__).with_name("status_shim.c"), 3: Path(__file__).with_name("fmi3_shim.c")}
+SHARED_SOURCE = Path(__file__).with_name("python_host.c")  # included by both front libraries
 SLAVE_SOURCE = Path(__file__).with_name("python_slave.c")
-PLATFORM = "linux64"
+PLATFORMS = {2: "linux64", 3: "x86_64-linux"}  # each standard's name of the Linux binaries' folder
+PLATFORM = PLATFORMS[2]
 INNER_SUFFIX = ".python.so"  # the slave library's name: <modelIdentifier> + this
 BUNDLED_HOME = "python"  # a self-contained FMU's Python home, in binaries/linux64/
 
@@ -33,6 +36,12 @@ class Libraries:
     front: Path
     slave: Path
     self_contained: bool = False
+    fmi_version: int = 2
+
+    @property
+    def platform(self) -> str:
+        """The folder under binaries/ the libraries go to."""
+        return PLATFORMS[self.fmi_version]
 
 
 def _fmi_headers() -> Path:
@@ -71,6 +80,8 @@ def python_build_header() -> str:
     Python side chooses, and the kinds of value reference of fmu_glue.slave."""
     from fmu_glue import slave
 
+    from ..fmi3 import TIME_VALUE_REFERENCE
+
     lib = libpython()
     kinds = ", ".join(f"{name} = {getattr(slave, name)}" for name in ("SLOW", "INPUT", "INPUT_NO_FEEDTHROUGH", "OUTPUT"))
     return (f"#define PYTHON_MINOR {sys.version_info.minor}\n"
@@ -79,6 +90,7 @@ def python_build_header() -> str:
             f"#define PYTHON_BUNDLED_STDLIB {_c_string(BUNDLED_HOME + '/lib/python3.')}  /* + the minor version */\n"
             f"#define LIBPYTHON_VARIABLE {_c_string(LIBPYTHON_VARIABLE)}\n"
             f"#define INNER_SUFFIX {_c_string(INNER_SUFFIX)}\n"
+            f"#define TIME_VALUE_REFERENCE {TIME_VALUE_REFERENCE}u  /* FMI 3.0's independent variable */\n"
             f"enum {{ {kinds} }};  /* what a value reference is to the fast path */\n")
 
 
@@ -92,9 +104,10 @@ def _compile(compiler: list[str], source: Path, library: Path, includes: list[Pa
     return done.stderr.strip().splitlines()[-1] if done.stderr.strip() else f"exit code {done.returncode}"
 
 
-def compile_shim(out_dir: Path, self_contained: bool = False) -> tuple[Libraries | None, str]:
+def compile_shim(out_dir: Path, self_contained: bool = False, fmi_version: int = 2) -> tuple[Libraries | None, str]:
     """Compile both libraries into ``out_dir``; returns (libraries, "") or (None, why not).
-    ``self_contained``: the front library for FMUs that carry their own Python."""
+    ``self_contained``: the front library for FMUs that carry their own Python; ``fmi_version``:
+    the standard the front library serves (2 or 3)."""
     if not sys.platform.startswith("linux"):
         return None, f"the FMUs' own libraries are built for Linux only (this is {sys.platform})"
     compiler = shlex.split(os.environ.get("CC", "cc"))
@@ -107,10 +120,10 @@ def compile_shim(out_dir: Path, self_contained: bool = False) -> tuple[Libraries
     (out_dir / "python_build.h").write_text(python_build_header(), encoding="utf-8")
     if self_contained and libpython() is None:
         return None, "this Python has no shared libpython to carry"
-    front = "status_shim_self_contained.so" if self_contained else "status_shim.so"
-    libraries = Libraries(out_dir / front, out_dir / "python_slave.so", self_contained)
+    front = f"front{fmi_version}{'_self_contained' if self_contained else ''}.so"
+    libraries = Libraries(out_dir / front, out_dir / "python_slave.so", self_contained, fmi_version)
     for source, library, includes, links, defines in (
-        (FRONT_SOURCE, libraries.front, [out_dir, _fmi_headers()], ["-ldl", "-lpthread"], ["SELF_CONTAINED"] if self_contained else []),
+        (FRONT_SOURCES[fmi_version], libraries.front, [out_dir, _fmi_headers()], ["-ldl", "-lpthread"], ["SELF_CONTAINED"] if self_contained else []),
         (SLAVE_SOURCE, libraries.slave, [out_dir, python_headers, _fmi_headers()], ["-ldl"], []),
     ):
         problem = _compile(compiler, source, library, includes, links, defines)
@@ -121,8 +134,8 @@ def compile_shim(out_dir: Path, self_contained: bool = False) -> tuple[Libraries
 
 def install(files: dict[str, bytes], model_identifier: str, libraries: Libraries) -> dict[str, bytes]:
     """The archive entries ``files`` with our two libraries as the Linux binaries, in place of
-    pythonfmu's (its win64 DLL stays)."""
+    pythonfmu's (its win64 DLL stays in an FMI 2.0 FMU)."""
     out = dict(files)
-    out[f"binaries/{PLATFORM}/{model_identifier}.so"] = libraries.front.read_bytes()
-    out[f"binaries/{PLATFORM}/{model_identifier}{INNER_SUFFIX}"] = libraries.slave.read_bytes()
+    out[f"binaries/{libraries.platform}/{model_identifier}.so"] = libraries.front.read_bytes()
+    out[f"binaries/{libraries.platform}/{model_identifier}{INNER_SUFFIX}"] = libraries.slave.read_bytes()
     return out

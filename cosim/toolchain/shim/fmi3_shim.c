@@ -1,0 +1,597 @@
+/*
+ * The Linux library of each of our FMI 3.0 FMUs, the one the host loads.  It brings Python into
+ * the process exactly as the FMI 2.0 front (status_shim.c) does (python_host.c, shared), and
+ * serves the FMI 3.0 co-simulation API on top of the slave library (python_slave.c), the very
+ * library and Python slave the FMI 2.0 FMUs run: one model code, two standards.
+ *
+ * The translation, call by call:
+ * - fmi3InstantiateCoSimulation -> fmi2Instantiate (the resource path becomes a file URI); event
+ *   mode and early return are not offered (hasEventMode="false"), asking for them is refused.
+ * - fmi3EnterInitializationMode -> fmi2SetupExperiment + fmi2EnterInitializationMode.
+ * - fmi3GetFloat64/Int32/Boolean/String and their setters -> fmi2GetReal/Integer/Boolean/String
+ *   (Booleans converted between fmi3's bool and fmi2's int).  Every variable is a scalar, so
+ *   nValues must equal nValueReferences.  The other types (Float32, the 8-, 16- and 64-bit and
+ *   unsigned integers, Binary, Clock) have no variables here: any value reference given for them
+ *   is refused by name with fmi3Error.
+ * - The independent variable time (TIME_VALUE_REFERENCE, beyond the slave's value references)
+ *   is this library's: the start time, then the end of each step; it cannot be set.
+ * - fmi3DoStep -> fmi2DoStep; terminateSimulation and lastSuccessfulTime are the slave
+ *   library's fmi2Terminated and fmi2LastSuccessfulTime; no event, no early return.
+ * - FMU state and its serialization: the slave library's, with this library's time beside it;
+ *   fmi3Reset and fmi3Terminate: one to one.
+ * - Everything else (model exchange, scheduled execution, derivatives, clocks, configuration
+ *   mode, event mode): fmi3Error with a message; the modelDescription offers none of it.
+ * Statuses are honest as in the 2.0 front: the worse of the slave library's status and the worst
+ * status it logged during the call; warnings and errors always reach the host's logMessage, OK
+ * messages only with logging on.  FMI 3.0 messages are plain text, so nothing is escaped.
+ */
+#include "python_host.c"
+#include "fmi3Functions.h"
+
+typedef struct State3 State3;
+
+typedef struct {
+    fmi2Component inner;
+    fmi2CallbackFunctions to_inner;  /* ours, handed to the slave library (it keeps the pointer) */
+    fmi3InstanceEnvironment environment;
+    fmi3LogMessageCallback log;
+    char *name;
+    int logging_on;
+    fmi2Status logged;               /* the worst status logged during the current call */
+    double time;                     /* the independent variable: the start time, then each step's end */
+} Instance3;
+
+static void drop(Instance3 *in, State3 *state);
+
+static void host_log(Instance3 *in, fmi3Status status, const char *category, const char *message)
+{
+    if (in->log) in->log(in->environment, status, category, message ? message : "");
+}
+
+static void on_inner_log(fmi2ComponentEnvironment env, fmi2String instance, fmi2Status status,
+                         fmi2String category, fmi2String message, ...)
+{
+    (void)instance;
+    Instance3 *in = (Instance3 *)env;
+    if (status == fmi2Pending) status = fmi2OK;
+    if (status > in->logged) in->logged = status;
+    if (status == fmi2OK && !in->logging_on) return;
+    host_log(in, (fmi3Status)status, category, message);
+}
+
+/* fmi2Status and fmi3Status agree from OK to Fatal; the slave library never returns fmi2Pending. */
+static fmi3Status settle(Instance3 *in, fmi2Status status)
+{
+    if (in->logged > status) status = in->logged;
+    in->logged = fmi2OK;
+    return status == fmi2Pending ? fmi3Error : (fmi3Status)status;
+}
+
+static fmi3Status refuse(fmi3Instance instance, const char *format, ...)
+{
+    char message[1024];
+    va_list args;
+    va_start(args, format);
+    vsnprintf(message, sizeof message, format, args);
+    va_end(args);
+    if (instance) host_log((Instance3 *)instance, fmi3Error, "logStatusError", message);
+    return fmi3Error;
+}
+
+#define IN ((Instance3 *)instance)
+#define BEGIN Instance3 *in = IN; in->logged = fmi2OK; adopt_thread();
+#define FORWARD(call) return settle(in, call)
+
+const char *fmi3GetVersion(void) { return fmi3Version; }
+
+fmi3Status fmi3SetDebugLogging(fmi3Instance instance, fmi3Boolean loggingOn, size_t nCategories, const fmi3String categories[])
+{
+    (void)nCategories; (void)categories;
+    IN->logging_on = loggingOn;
+    return fmi3OK;
+}
+
+/* A file URI of a native path, as fmi2Instantiate takes it ('%' and spaces escaped). */
+static char *file_uri(const char *path)
+{
+    size_t n = strlen(path);
+    char *uri = malloc(3 * n + 8), *out = uri;
+    if (!uri) return NULL;
+    out += sprintf(out, "file://");
+    for (const char *p = path; *p; ++p) {
+        if (*p == '%' || *p == ' ') out += sprintf(out, "%%%02X", (unsigned char)*p);
+        else *out++ = *p;
+    }
+    *out = '\0';
+    return uri;
+}
+
+fmi3Instance fmi3InstantiateCoSimulation(fmi3String instanceName, fmi3String instantiationToken, fmi3String resourcePath,
+                                         fmi3Boolean visible, fmi3Boolean loggingOn, fmi3Boolean eventModeUsed,
+                                         fmi3Boolean earlyReturnAllowed, const fmi3ValueReference requiredIntermediateVariables[],
+                                         size_t nRequiredIntermediateVariables, fmi3InstanceEnvironment instanceEnvironment,
+                                         fmi3LogMessageCallback logMessage, fmi3IntermediateUpdateCallback intermediateUpdate)
+{
+    (void)earlyReturnAllowed; (void)requiredIntermediateVariables; (void)nRequiredIntermediateVariables; (void)intermediateUpdate;
+    Instance3 probe = {0};
+    probe.environment = instanceEnvironment;
+    probe.log = logMessage;
+    if (eventModeUsed) {  /* early return is only allowed, never used: no need to refuse it */
+        host_log(&probe, fmi3Fatal, "logStatusFatal", "fmi3InstantiateCoSimulation: this FMU has no event mode "
+                 "(hasEventMode=\"false\"): instantiate it with eventModeUsed = fmi3False");
+        return NULL;
+    }
+    if (!resourcePath) {
+        host_log(&probe, fmi3Fatal, "logStatusFatal", "fmi3InstantiateCoSimulation: no resourcePath given; this FMU "
+                 "runs the Python model in its resources folder");
+        return NULL;
+    }
+    pthread_mutex_lock(&lib_lock);
+    const char *problem = ensure_python();
+    if (!problem) {
+        adopt_thread();
+        problem = load_inner();
+    }
+    if (!problem) ++live_instances;
+    pthread_mutex_unlock(&lib_lock);
+    if (problem) {
+        host_log(&probe, fmi3Fatal, "logStatusFatal", problem);
+        return NULL;
+    }
+    Instance3 *in = calloc(1, sizeof *in);
+    char *uri = file_uri(resourcePath);
+    if (!in || !uri) {
+        free(in); free(uri);
+        release_inner();
+        return NULL;
+    }
+    *in = probe;
+    in->name = strdup(instanceName ? instanceName : "");
+    in->logging_on = loggingOn;
+    in->to_inner.logger = on_inner_log;
+    in->to_inner.allocateMemory = calloc;
+    in->to_inner.freeMemory = free;
+    in->to_inner.componentEnvironment = in;
+    /* logging on for the slave library: this library filters instead, so errors always arrive. */
+    in->inner = inner_fmi2Instantiate(in->name, fmi2CoSimulation, instantiationToken, uri, &in->to_inner, visible, fmi2True);
+    free(uri);
+    if (!in->inner) {
+        free(in->name); free(in);
+        release_inner();
+        return NULL;
+    }
+    return in;
+}
+
+fmi3Instance fmi3InstantiateModelExchange(fmi3String instanceName, fmi3String instantiationToken, fmi3String resourcePath,
+                                          fmi3Boolean visible, fmi3Boolean loggingOn, fmi3InstanceEnvironment instanceEnvironment,
+                                          fmi3LogMessageCallback logMessage)
+{
+    (void)instanceName; (void)instantiationToken; (void)resourcePath; (void)visible; (void)loggingOn;
+    if (logMessage) logMessage(instanceEnvironment, fmi3Fatal, "logStatusFatal", "this FMU supports co-simulation only");
+    return NULL;
+}
+
+fmi3Instance fmi3InstantiateScheduledExecution(fmi3String instanceName, fmi3String instantiationToken, fmi3String resourcePath,
+                                               fmi3Boolean visible, fmi3Boolean loggingOn, fmi3InstanceEnvironment instanceEnvironment,
+                                               fmi3LogMessageCallback logMessage, fmi3ClockUpdateCallback clockUpdate,
+                                               fmi3LockPreemptionCallback lockPreemption, fmi3UnlockPreemptionCallback unlockPreemption)
+{
+    (void)instanceName; (void)instantiationToken; (void)resourcePath; (void)visible; (void)loggingOn;
+    (void)clockUpdate; (void)lockPreemption; (void)unlockPreemption;
+    if (logMessage) logMessage(instanceEnvironment, fmi3Fatal, "logStatusFatal", "this FMU supports co-simulation only");
+    return NULL;
+}
+
+void fmi3FreeInstance(fmi3Instance instance)
+{
+    if (!instance) return;
+    adopt_thread();
+    inner_fmi2FreeInstance(IN->inner);
+    free(IN->name);
+    free(IN);
+    release_inner();
+}
+
+fmi3Status fmi3EnterInitializationMode(fmi3Instance instance, fmi3Boolean toleranceDefined, fmi3Float64 tolerance,
+                                       fmi3Float64 startTime, fmi3Boolean stopTimeDefined, fmi3Float64 stopTime)
+{
+    BEGIN
+    in->time = startTime;
+    fmi3Status status = settle(in, inner_fmi2SetupExperiment(in->inner, toleranceDefined, tolerance, startTime, stopTimeDefined, stopTime));
+    if (status > fmi3Warning) return status;
+    fmi3Status entered = settle(in, inner_fmi2EnterInitializationMode(in->inner));
+    return entered > status ? entered : status;
+}
+
+fmi3Status fmi3ExitInitializationMode(fmi3Instance instance) { BEGIN FORWARD(inner_fmi2ExitInitializationMode(in->inner)); }
+fmi3Status fmi3Terminate(fmi3Instance instance) { BEGIN FORWARD(inner_fmi2Terminate(in->inner)); }
+fmi3Status fmi3Reset(fmi3Instance instance) { BEGIN in->time = 0.0; FORWARD(inner_fmi2Reset(in->inner)); }
+
+/* -- values ----------------------------------------------------------------------------------- */
+
+/* Scalars only: one value per value reference. */
+#define SCALARS(function) \
+    if (nValues != nValueReferences) \
+        return refuse(instance, function ": %zu values for %zu value references: every variable of this FMU is a scalar, " \
+                      "so the counts must be equal", nValues, nValueReferences);
+
+static int asks_time(const fmi3ValueReference valueReferences[], size_t nValueReferences)
+{
+    for (size_t i = 0; i < nValueReferences; ++i) if (valueReferences[i] == TIME_VALUE_REFERENCE) return 1;
+    return 0;
+}
+
+fmi3Status fmi3GetFloat64(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences,
+                          fmi3Float64 values[], size_t nValues)
+{
+    SCALARS("fmi3GetFloat64")
+    BEGIN
+    if (!asks_time(valueReferences, nValueReferences)) FORWARD(inner_fmi2GetReal(in->inner, valueReferences, nValueReferences, values));
+    fmi3Status worst = fmi3OK;  /* time among them: one value at a time */
+    for (size_t i = 0; i < nValueReferences && worst <= fmi3Warning; ++i) {
+        if (valueReferences[i] == TIME_VALUE_REFERENCE) { values[i] = in->time; continue; }
+        fmi3Status status = settle(in, inner_fmi2GetReal(in->inner, &valueReferences[i], 1, &values[i]));
+        if (status > worst) worst = status;
+    }
+    return worst;
+}
+
+fmi3Status fmi3SetFloat64(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences,
+                          const fmi3Float64 values[], size_t nValues)
+{
+    SCALARS("fmi3SetFloat64")
+    if (asks_time(valueReferences, nValueReferences))
+        return refuse(instance, "fmi3SetFloat64: time (value reference %u) is the independent variable: it cannot be set",
+                      TIME_VALUE_REFERENCE);
+    BEGIN FORWARD(inner_fmi2SetReal(in->inner, valueReferences, nValueReferences, values));
+}
+
+fmi3Status fmi3GetInt32(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences,
+                        fmi3Int32 values[], size_t nValues)
+{
+    SCALARS("fmi3GetInt32")
+    BEGIN FORWARD(inner_fmi2GetInteger(in->inner, valueReferences, nValueReferences, values));
+}
+
+fmi3Status fmi3SetInt32(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences,
+                        const fmi3Int32 values[], size_t nValues)
+{
+    SCALARS("fmi3SetInt32")
+    BEGIN FORWARD(inner_fmi2SetInteger(in->inner, valueReferences, nValueReferences, values));
+}
+
+fmi3Status fmi3GetString(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences,
+                         fmi3String values[], size_t nValues)
+{
+    SCALARS("fmi3GetString")
+    BEGIN FORWARD(inner_fmi2GetString(in->inner, valueReferences, nValueReferences, values));
+}
+
+fmi3Status fmi3SetString(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences,
+                         const fmi3String values[], size_t nValues)
+{
+    SCALARS("fmi3SetString")
+    BEGIN FORWARD(inner_fmi2SetString(in->inner, valueReferences, nValueReferences, values));
+}
+
+fmi3Status fmi3GetBoolean(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences,
+                          fmi3Boolean values[], size_t nValues)
+{
+    SCALARS("fmi3GetBoolean")
+    fmi2Boolean *got = calloc(nValues ? nValues : 1, sizeof *got);
+    if (!got) return refuse(instance, "fmi3GetBoolean: out of memory");
+    BEGIN
+    fmi3Status status = settle(in, inner_fmi2GetBoolean(in->inner, valueReferences, nValueReferences, got));
+    for (size_t i = 0; i < nValues; ++i) values[i] = got[i] != fmi2False;
+    free(got);
+    return status;
+}
+
+fmi3Status fmi3SetBoolean(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences,
+                          const fmi3Boolean values[], size_t nValues)
+{
+    SCALARS("fmi3SetBoolean")
+    fmi2Boolean *given = calloc(nValues ? nValues : 1, sizeof *given);
+    if (!given) return refuse(instance, "fmi3SetBoolean: out of memory");
+    for (size_t i = 0; i < nValues; ++i) given[i] = values[i] ? fmi2True : fmi2False;
+    BEGIN
+    fmi3Status status = settle(in, inner_fmi2SetBoolean(in->inner, valueReferences, nValueReferences, given));
+    free(given);
+    return status;
+}
+
+/* The types this FMU has no variable of: asking for none is fine, any value reference is refused. */
+static fmi3Status no_such_type(fmi3Instance instance, const char *function, const char *type,
+                               const fmi3ValueReference valueReferences[], size_t nValueReferences)
+{
+    if (nValueReferences == 0) return fmi3OK;
+    return refuse(instance, "%s: value reference %u is not a %s variable: this FMU's variables are Float64, Int32 and Boolean",
+                  function, valueReferences[0], type);
+}
+
+#define NO_SUCH_TYPE(type, ctype) \
+    fmi3Status fmi3Get##type(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences, \
+                             ctype values[], size_t nValues) \
+    { (void)values; (void)nValues; return no_such_type(instance, "fmi3Get" #type, #type, valueReferences, nValueReferences); } \
+    fmi3Status fmi3Set##type(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences, \
+                             const ctype values[], size_t nValues) \
+    { (void)values; (void)nValues; return no_such_type(instance, "fmi3Set" #type, #type, valueReferences, nValueReferences); }
+NO_SUCH_TYPE(Float32, fmi3Float32)
+NO_SUCH_TYPE(Int8, fmi3Int8)
+NO_SUCH_TYPE(UInt8, fmi3UInt8)
+NO_SUCH_TYPE(Int16, fmi3Int16)
+NO_SUCH_TYPE(UInt16, fmi3UInt16)
+NO_SUCH_TYPE(UInt32, fmi3UInt32)
+NO_SUCH_TYPE(Int64, fmi3Int64)
+NO_SUCH_TYPE(UInt64, fmi3UInt64)
+#undef NO_SUCH_TYPE
+
+fmi3Status fmi3GetBinary(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences,
+                         size_t valueSizes[], fmi3Binary values[], size_t nValues)
+{ (void)valueSizes; (void)values; (void)nValues; return no_such_type(instance, "fmi3GetBinary", "Binary", valueReferences, nValueReferences); }
+fmi3Status fmi3SetBinary(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences,
+                         const size_t valueSizes[], const fmi3Binary values[], size_t nValues)
+{ (void)valueSizes; (void)values; (void)nValues; return no_such_type(instance, "fmi3SetBinary", "Binary", valueReferences, nValueReferences); }
+fmi3Status fmi3GetClock(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences, fmi3Clock values[])
+{ (void)values; return no_such_type(instance, "fmi3GetClock", "Clock", valueReferences, nValueReferences); }
+fmi3Status fmi3SetClock(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences, const fmi3Clock values[])
+{ (void)values; return no_such_type(instance, "fmi3SetClock", "Clock", valueReferences, nValueReferences); }
+
+/* -- stepping ----------------------------------------------------------------------------------- */
+
+fmi3Status fmi3DoStep(fmi3Instance instance, fmi3Float64 currentCommunicationPoint, fmi3Float64 communicationStepSize,
+                      fmi3Boolean noSetFMUStatePriorToCurrentPoint, fmi3Boolean *eventHandlingNeeded,
+                      fmi3Boolean *terminateSimulation, fmi3Boolean *earlyReturn, fmi3Float64 *lastSuccessfulTime)
+{
+    BEGIN
+    fmi3Status status = settle(in, inner_fmi2DoStep(in->inner, currentCommunicationPoint, communicationStepSize,
+                                                    noSetFMUStatePriorToCurrentPoint));
+    fmi2Boolean terminated = fmi2False;
+    fmi2Real last = currentCommunicationPoint + communicationStepSize;
+    if (status != fmi3OK && status != fmi3Warning) {  /* the slave library knows both without Python */
+        if (inner_fmi2GetBooleanStatus(in->inner, fmi2Terminated, &terminated) != fmi2OK) terminated = fmi2False;
+        if (inner_fmi2GetRealStatus(in->inner, fmi2LastSuccessfulTime, &last) != fmi2OK) last = currentCommunicationPoint;
+    }
+    if (eventHandlingNeeded) *eventHandlingNeeded = fmi3False;
+    if (earlyReturn) *earlyReturn = fmi3False;
+    if (terminateSimulation) *terminateSimulation = terminated ? fmi3True : fmi3False;
+    if (lastSuccessfulTime) *lastSuccessfulTime = last;
+    if (status <= fmi3Discard) in->time = last;
+    return status;
+}
+
+/* -- FMU state ---------------------------------------------------------------------------------- */
+
+/* A state is the slave library's with this library's time beside it; serialized, the slave
+ * library's bytes followed by the time's eight.  The library keeps a list of the states it
+ * handed out (as python_slave.c does: a state may be restored into another instance of the FMU),
+ * so that a pointer that is none of them is refused instead of followed, including fmusim
+ * 0.0.39's habit of giving fmi3FreeFMUState the state itself. */
+struct State3 {
+    fmi2FMUstate inner;
+    double time;
+    struct State3 *next;
+};
+
+static State3 *states = NULL;
+static pthread_mutex_t states_lock = PTHREAD_MUTEX_INITIALIZER;
+
+static State3 *ours(Instance3 *in, const void *state)
+{
+    (void)in;
+    pthread_mutex_lock(&states_lock);
+    State3 *found = NULL;
+    for (State3 *s = states; s && state && !found; s = s->next) if (s == state) found = s;
+    pthread_mutex_unlock(&states_lock);
+    return found;
+}
+
+static void drop(Instance3 *in, State3 *state)  /* unlinks and frees, the slave library's state with it */
+{
+    pthread_mutex_lock(&states_lock);
+    for (State3 **link = &states; *link; link = &(*link)->next) {
+        if (*link == state) { *link = state->next; break; }
+    }
+    pthread_mutex_unlock(&states_lock);
+    if (state->inner) inner_fmi2FreeFMUstate(in->inner, &state->inner);
+    free(state);
+}
+
+static fmi3Status not_ours(Instance3 *in, const char *function)
+{
+    return refuse(in, "%s: the FMU state given is not one this FMU handed out (or it was freed)", function);
+}
+
+/* The state *FMUState names (which must be ours) or a new one, linked in; NULL on a refusal. */
+static State3 *state_for(Instance3 *in, fmi3FMUState *FMUState, const char *function, fmi3Status *status)
+{
+    if (!FMUState) { *status = refuse(in, "%s: no place for the state given", function); return NULL; }
+    if (*FMUState) {
+        State3 *state = ours(in, *FMUState);
+        if (!state) *status = not_ours(in, function);
+        return state;
+    }
+    State3 *state = calloc(1, sizeof *state);
+    if (!state) { *status = refuse(in, "%s: out of memory", function); return NULL; }
+    pthread_mutex_lock(&states_lock);
+    state->next = states;
+    states = state;
+    pthread_mutex_unlock(&states_lock);
+    return state;
+}
+
+fmi3Status fmi3GetFMUState(fmi3Instance instance, fmi3FMUState *FMUState)
+{
+    fmi3Status status = fmi3Error;
+    State3 *state = state_for(IN, FMUState, "fmi3GetFMUState", &status);
+    if (!state) return status;
+    BEGIN
+    int fresh = !*FMUState;
+    status = settle(in, inner_fmi2GetFMUstate(in->inner, &state->inner));
+    if (status > fmi3Warning) {
+        if (fresh) drop(in, state);
+        return status;
+    }
+    state->time = in->time;
+    *FMUState = state;
+    return status;
+}
+
+fmi3Status fmi3SetFMUState(fmi3Instance instance, fmi3FMUState FMUState)
+{
+    State3 *state = ours(IN, FMUState);
+    if (!state) return not_ours(IN, "fmi3SetFMUState");
+    BEGIN
+    fmi3Status status = settle(in, inner_fmi2SetFMUstate(in->inner, state->inner));
+    if (status <= fmi3Warning) in->time = state->time;
+    return status;
+}
+
+fmi3Status fmi3FreeFMUState(fmi3Instance instance, fmi3FMUState *FMUState)
+{
+    if (!FMUState) return fmi3OK;
+    BEGIN
+    State3 *mistaken = ours(in, (void *)FMUState);  /* compared only: nothing read through it */
+    if (mistaken) {
+        drop(in, mistaken);
+        /* freed as the host meant it: fmi3OK (fmusim stops at anything else), the note for a host that logs */
+        if (in->logging_on)
+            host_log(in, fmi3OK, "logAll", "fmi3FreeFMUState was given the FMU state itself, not the address of "
+                     "the variable holding it; the state is freed, the variable still points to it");
+        return fmi3OK;
+    }
+    if (!*FMUState) return fmi3OK;
+    State3 *state = ours(in, *FMUState);
+    if (!state) return not_ours(in, "fmi3FreeFMUState");
+    drop(in, state);
+    *FMUState = NULL;
+    return settle(in, fmi2OK);
+}
+
+fmi3Status fmi3SerializedFMUStateSize(fmi3Instance instance, fmi3FMUState FMUState, size_t *size)
+{
+    State3 *state = ours(IN, FMUState);
+    if (!state) return not_ours(IN, "fmi3SerializedFMUStateSize");
+    BEGIN
+    fmi3Status status = settle(in, inner_fmi2SerializedFMUstateSize(in->inner, state->inner, size));
+    if (status <= fmi3Warning) *size += sizeof(double);
+    return status;
+}
+
+fmi3Status fmi3SerializeFMUState(fmi3Instance instance, fmi3FMUState FMUState, fmi3Byte serializedState[], size_t size)
+{
+    State3 *state = ours(IN, FMUState);
+    if (!state) return not_ours(IN, "fmi3SerializeFMUState");
+    BEGIN
+    size_t inner_size = 0;
+    fmi3Status status = settle(in, inner_fmi2SerializedFMUstateSize(in->inner, state->inner, &inner_size));
+    if (status > fmi3Warning) return status;
+    if (inner_size + sizeof(double) > size)
+        return refuse(instance, "fmi3SerializeFMUState: a buffer of %zu bytes is smaller than the %zu fmi3SerializedFMUStateSize said",
+                      size, inner_size + sizeof(double));
+    status = settle(in, inner_fmi2SerializeFMUstate(in->inner, state->inner, (fmi2Byte *)serializedState, inner_size));
+    if (status > fmi3Warning) return status;
+    memcpy(serializedState + inner_size, &state->time, sizeof(double));
+    return status;
+}
+
+fmi3Status fmi3DeserializeFMUState(fmi3Instance instance, const fmi3Byte serializedState[], size_t size, fmi3FMUState *FMUState)
+{
+    if (size < sizeof(double))
+        return refuse(instance, "fmi3DeserializeFMUState: %zu bytes are not a serialized state of this FMU", size);
+    fmi3Status status = fmi3Error;
+    State3 *state = state_for(IN, FMUState, "fmi3DeserializeFMUState", &status);
+    if (!state) return status;
+    BEGIN
+    int fresh = !*FMUState;
+    status = settle(in, inner_fmi2DeSerializeFMUstate(in->inner, (const fmi2Byte *)serializedState, size - sizeof(double),
+                                                      &state->inner));
+    if (status > fmi3Warning) {
+        if (fresh) drop(in, state);
+        return status;
+    }
+    memcpy(&state->time, serializedState + size - sizeof(double), sizeof(double));
+    *FMUState = state;
+    return status;
+}
+
+/* -- what this FMU does not offer (its modelDescription says so) ---------------------------------- */
+
+#define UNSUPPORTED(function) return refuse(instance, "%s is not supported by this FMU (a co-simulation FMU without event mode)", function)
+
+fmi3Status fmi3EnterEventMode(fmi3Instance instance) { UNSUPPORTED("fmi3EnterEventMode"); }
+fmi3Status fmi3EnterStepMode(fmi3Instance instance) { UNSUPPORTED("fmi3EnterStepMode"); }
+fmi3Status fmi3EnterConfigurationMode(fmi3Instance instance) { UNSUPPORTED("fmi3EnterConfigurationMode"); }
+fmi3Status fmi3ExitConfigurationMode(fmi3Instance instance) { UNSUPPORTED("fmi3ExitConfigurationMode"); }
+fmi3Status fmi3EvaluateDiscreteStates(fmi3Instance instance) { UNSUPPORTED("fmi3EvaluateDiscreteStates"); }
+fmi3Status fmi3EnterContinuousTimeMode(fmi3Instance instance) { UNSUPPORTED("fmi3EnterContinuousTimeMode"); }
+
+fmi3Status fmi3GetNumberOfVariableDependencies(fmi3Instance instance, fmi3ValueReference valueReference, size_t *nDependencies)
+{ (void)valueReference; (void)nDependencies; UNSUPPORTED("fmi3GetNumberOfVariableDependencies"); }
+fmi3Status fmi3GetVariableDependencies(fmi3Instance instance, fmi3ValueReference dependent, size_t elementIndicesOfDependent[],
+                                       fmi3ValueReference independents[], size_t elementIndicesOfIndependents[],
+                                       fmi3DependencyKind dependencyKinds[], size_t nDependencies)
+{ (void)dependent; (void)elementIndicesOfDependent; (void)independents; (void)elementIndicesOfIndependents; (void)dependencyKinds;
+  (void)nDependencies; UNSUPPORTED("fmi3GetVariableDependencies"); }
+fmi3Status fmi3GetDirectionalDerivative(fmi3Instance instance, const fmi3ValueReference unknowns[], size_t nUnknowns,
+                                        const fmi3ValueReference knowns[], size_t nKnowns, const fmi3Float64 seed[], size_t nSeed,
+                                        fmi3Float64 sensitivity[], size_t nSensitivity)
+{ (void)unknowns; (void)nUnknowns; (void)knowns; (void)nKnowns; (void)seed; (void)nSeed; (void)sensitivity; (void)nSensitivity;
+  UNSUPPORTED("fmi3GetDirectionalDerivative"); }
+fmi3Status fmi3GetAdjointDerivative(fmi3Instance instance, const fmi3ValueReference unknowns[], size_t nUnknowns,
+                                    const fmi3ValueReference knowns[], size_t nKnowns, const fmi3Float64 seed[], size_t nSeed,
+                                    fmi3Float64 sensitivity[], size_t nSensitivity)
+{ (void)unknowns; (void)nUnknowns; (void)knowns; (void)nKnowns; (void)seed; (void)nSeed; (void)sensitivity; (void)nSensitivity;
+  UNSUPPORTED("fmi3GetAdjointDerivative"); }
+fmi3Status fmi3GetIntervalDecimal(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences,
+                                  fmi3Float64 intervals[], fmi3IntervalQualifier qualifiers[])
+{ (void)valueReferences; (void)nValueReferences; (void)intervals; (void)qualifiers; UNSUPPORTED("fmi3GetIntervalDecimal"); }
+fmi3Status fmi3GetIntervalFraction(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences,
+                                   fmi3UInt64 counters[], fmi3UInt64 resolutions[], fmi3IntervalQualifier qualifiers[])
+{ (void)valueReferences; (void)nValueReferences; (void)counters; (void)resolutions; (void)qualifiers; UNSUPPORTED("fmi3GetIntervalFraction"); }
+fmi3Status fmi3GetShiftDecimal(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences, fmi3Float64 shifts[])
+{ (void)valueReferences; (void)nValueReferences; (void)shifts; UNSUPPORTED("fmi3GetShiftDecimal"); }
+fmi3Status fmi3GetShiftFraction(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences,
+                                fmi3UInt64 counters[], fmi3UInt64 resolutions[])
+{ (void)valueReferences; (void)nValueReferences; (void)counters; (void)resolutions; UNSUPPORTED("fmi3GetShiftFraction"); }
+fmi3Status fmi3SetIntervalDecimal(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences,
+                                  const fmi3Float64 intervals[])
+{ (void)valueReferences; (void)nValueReferences; (void)intervals; UNSUPPORTED("fmi3SetIntervalDecimal"); }
+fmi3Status fmi3SetIntervalFraction(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences,
+                                   const fmi3UInt64 counters[], const fmi3UInt64 resolutions[])
+{ (void)valueReferences; (void)nValueReferences; (void)counters; (void)resolutions; UNSUPPORTED("fmi3SetIntervalFraction"); }
+fmi3Status fmi3SetShiftDecimal(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences,
+                               const fmi3Float64 shifts[])
+{ (void)valueReferences; (void)nValueReferences; (void)shifts; UNSUPPORTED("fmi3SetShiftDecimal"); }
+fmi3Status fmi3SetShiftFraction(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences,
+                                const fmi3UInt64 counters[], const fmi3UInt64 resolutions[])
+{ (void)valueReferences; (void)nValueReferences; (void)counters; (void)resolutions; UNSUPPORTED("fmi3SetShiftFraction"); }
+fmi3Status fmi3UpdateDiscreteStates(fmi3Instance instance, fmi3Boolean *discreteStatesNeedUpdate, fmi3Boolean *terminateSimulation,
+                                    fmi3Boolean *nominalsOfContinuousStatesChanged, fmi3Boolean *valuesOfContinuousStatesChanged,
+                                    fmi3Boolean *nextEventTimeDefined, fmi3Float64 *nextEventTime)
+{ (void)discreteStatesNeedUpdate; (void)terminateSimulation; (void)nominalsOfContinuousStatesChanged; (void)valuesOfContinuousStatesChanged;
+  (void)nextEventTimeDefined; (void)nextEventTime; UNSUPPORTED("fmi3UpdateDiscreteStates"); }
+fmi3Status fmi3CompletedIntegratorStep(fmi3Instance instance, fmi3Boolean noSetFMUStatePriorToCurrentPoint,
+                                       fmi3Boolean *enterEventMode, fmi3Boolean *terminateSimulation)
+{ (void)noSetFMUStatePriorToCurrentPoint; (void)enterEventMode; (void)terminateSimulation; UNSUPPORTED("fmi3CompletedIntegratorStep"); }
+fmi3Status fmi3SetTime(fmi3Instance instance, fmi3Float64 time) { (void)time; UNSUPPORTED("fmi3SetTime"); }
+fmi3Status fmi3SetContinuousStates(fmi3Instance instance, const fmi3Float64 continuousStates[], size_t nContinuousStates)
+{ (void)continuousStates; (void)nContinuousStates; UNSUPPORTED("fmi3SetContinuousStates"); }
+fmi3Status fmi3GetContinuousStateDerivatives(fmi3Instance instance, fmi3Float64 derivatives[], size_t nContinuousStates)
+{ (void)derivatives; (void)nContinuousStates; UNSUPPORTED("fmi3GetContinuousStateDerivatives"); }
+fmi3Status fmi3GetEventIndicators(fmi3Instance instance, fmi3Float64 eventIndicators[], size_t nEventIndicators)
+{ (void)eventIndicators; (void)nEventIndicators; UNSUPPORTED("fmi3GetEventIndicators"); }
+fmi3Status fmi3GetContinuousStates(fmi3Instance instance, fmi3Float64 continuousStates[], size_t nContinuousStates)
+{ (void)continuousStates; (void)nContinuousStates; UNSUPPORTED("fmi3GetContinuousStates"); }
+fmi3Status fmi3GetNominalsOfContinuousStates(fmi3Instance instance, fmi3Float64 nominals[], size_t nContinuousStates)
+{ (void)nominals; (void)nContinuousStates; UNSUPPORTED("fmi3GetNominalsOfContinuousStates"); }
+fmi3Status fmi3GetNumberOfEventIndicators(fmi3Instance instance, size_t *nEventIndicators)
+{ (void)nEventIndicators; UNSUPPORTED("fmi3GetNumberOfEventIndicators"); }
+fmi3Status fmi3GetNumberOfContinuousStates(fmi3Instance instance, size_t *nContinuousStates)
+{ (void)nContinuousStates; UNSUPPORTED("fmi3GetNumberOfContinuousStates"); }
+fmi3Status fmi3GetOutputDerivatives(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences,
+                                    const fmi3Int32 orders[], fmi3Float64 values[], size_t nValues)
+{ (void)valueReferences; (void)nValueReferences; (void)orders; (void)values; (void)nValues; UNSUPPORTED("fmi3GetOutputDerivatives"); }
+fmi3Status fmi3ActivateModelPartition(fmi3Instance instance, fmi3ValueReference clockReference, fmi3Float64 activationTime)
+{ (void)clockReference; (void)activationTime; UNSUPPORTED("fmi3ActivateModelPartition"); }
