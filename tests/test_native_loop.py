@@ -187,7 +187,8 @@ def test_another_compiler_gets_a_build_of_its_own(tmp_path, monkeypatch):
 
 
 C_TYPES = {"int": ctypes.c_int, "long": ctypes.c_long, "double": ctypes.c_double, "size_t": ctypes.c_size_t}
-TYPE_WORDS = {"unsigned", "int", "long", "double", "size_t", "void", "transfer_fn", "step_fn", "Op", "Stepper", "Control", "Loop"}
+TYPE_WORDS = {"unsigned", "int", "long", "double", "size_t", "void", "bool", "transfer_fn", "step_fn", "Op", "Stepper", "Control",
+              "Loop"}
 
 
 def _c_structs(source: str) -> dict[str, list[tuple[str, object]]]:

@@ -11,7 +11,17 @@ from .errors import UsageError
 from .execution import Master, Observer
 from .system import System
 
-DTYPES = {"Real": np.float64, "Integer": np.int32, "Enumeration": np.int32, "Boolean": np.bool_, "String": object}
+DTYPES = {"Float64": np.float64, "Float32": np.float32, "Int8": np.int8, "UInt8": np.uint8, "Int16": np.int16,
+          "UInt16": np.uint16, "Int32": np.int32, "UInt32": np.uint32, "Int64": np.int64, "UInt64": np.uint64,
+          "Enumeration": np.int64, "Boolean": np.bool_, "String": object, "Binary": object}
+"""The column type of each Kind's family (FMI 2.0's Real is Float64, its Integer Int32)."""
+
+
+def _dtype(kind):
+    """A column's NumPy type: its family's; an enumeration's as wide as its standard moves it."""
+    if kind.family == "Enumeration" and kind.bounds[1] < 2**31:
+        return np.int32
+    return DTYPES[kind.family]
 
 
 class EndedEarly(RuntimeWarning):
@@ -122,8 +132,8 @@ def simulate(system: str | os.PathLike | System, stop_time: float | None = None,
 def _run(system: System, stop_time, step, parameters, record, algorithm, start_time, observers) -> SimulationResult:
     system.override(start_time=start_time, stop_time=stop_time, step=step, parameters=parameters)
     with Master(system, algorithm=algorithm, record=record) as master:
-        kinds = ["Real"] + [var.type for _, _, var in master.recorded]
-        columns = _Columns(np.dtype([(name, DTYPES[kind]) for name, kind in zip(master.columns, kinds)]))
+        dtypes = [np.float64] + [_dtype(kind) for kind in master.column_kinds]
+        columns = _Columns(np.dtype(list(zip(master.columns, dtypes))))
         result = master.run([*observers, columns], keep_rows=False)
     array = columns.array[:columns.count].view(SimulationResult)
     array.stopped, array.terminated = result.stopped, result.terminated

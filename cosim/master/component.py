@@ -1,5 +1,7 @@
 """One FMU instance as the master sees it: variables learned from modelDescription.xml, and
-every FMI call passing through one choke point that turns a bad status into an FMUError."""
+every FMI call passing through one choke point that turns a bad status into an FMUError.
+FMI 2.0 and FMI 3.0 co-simulation FMUs alike: the differences (the functions' names and
+arguments, the types, how a refused step says why) stay in here and in kinds.py."""
 from __future__ import annotations
 
 import ctypes
@@ -10,6 +12,7 @@ from pathlib import Path
 import fmpy
 from fmpy import read_model_description
 from fmpy.fmi1 import FMICallException, calloc, free
+from fmpy.fmi3 import FMU3Slave
 from fmpy.fmi2 import (
     FMU2Slave,
     fmi2CallbackAllocateMemoryTYPE,
@@ -22,23 +25,28 @@ from fmpy.fmi2 import (
 
 from .archive import extract_archive, parse_xml, remove_temporary, temporary_folder
 from .errors import ConfigurationError, FMUError, UsageError
+from .kinds import Kind, kind_of
 from .unpacked import model_description, unpack
 
 
 class Status(IntEnum):
-    """fmi2Status: what an FMI function returned."""
+    """fmi2Status and fmi3Status (the same numbers): what an FMI function returned."""
 
     OK = 0
     WARNING = 1
     DISCARD = 2
     ERROR = 3
     FATAL = 4
-    PENDING = 5
+    PENDING = 5  # FMI 2.0 only
 
     @property
     def label(self) -> str:
-        """The standard's name: "fmi2OK", "fmi2Discard", ..."""
-        return "fmi2" + self.name.capitalize()
+        """The FMI 2.0 name: "fmi2OK", "fmi2Discard", ..."""
+        return self.label_in(2)
+
+    def label_in(self, version: int) -> str:
+        """The standard's name in FMI ``version``: "fmi3Discard", ..."""
+        return f"fmi{version}{'OK' if self is Status.OK else self.name.capitalize()}"
 
 
 @dataclass(frozen=True)
@@ -51,11 +59,22 @@ class Variable:
     unit: str | None
     start: object
     dependencies: tuple[str, ...] | None  # None: depends on every input (attribute absent)
+    shape: tuple[int, ...] = ()  # an FMI 3.0 array's extents; () for a scalar
+    kind: Kind | None = None  # how the master transfers it (None: it does not, an FMI 3.0 Clock)
+
+    @property
+    def size(self) -> int:
+        """How many values it holds: 1 for a scalar."""
+        count = 1
+        for extent in self.shape:
+            count *= extent
+        return count
 
 
-NEEDED = ("modelDescription.xml", "resources/", f"binaries/{fmpy.platform}/")
+NEEDED = ("modelDescription.xml", "resources/", f"binaries/{fmpy.platform}/", f"binaries/{fmpy.platform_tuple}/")
 """What an importer on this platform uses of an FMU: its description, its resources and its
-binaries for this platform (not the other platforms', the documentation or the sources)."""
+binaries for this platform, under FMI 2.0's name of it and FMI 3.0's (not the other platforms',
+the documentation or the sources)."""
 
 
 def _needed(name: str) -> bool:
@@ -108,19 +127,28 @@ class Component:
             raise ConfigurationError(f"instance {instance!r}: cannot read FMU {self.path!r}: {exc}") from None
         if self.md.coSimulation is None:
             raise ConfigurationError(f"instance {instance!r}: {self.path!r} is not a co-simulation FMU")
+        version = str(self.md.fmiVersion)
+        if version.split(".")[0] not in ("2", "3"):
+            raise ConfigurationError(f"instance {instance!r}: {self.path!r} is an FMI {version} FMU; this master runs FMI 2.0 and 3.0")
+        self.fmi_version = int(version.split(".")[0])
         self.variables = {}
         for v in self.md.modelVariables:
-            self.variables[v.name] = Variable(v.name, v.valueReference, v.type, v.causality, v.variability, v.unit, v.start, None)
+            shape = tuple(int(n) for n in (getattr(v, "shape", None) or ()))
+            self.variables[v.name] = Variable(v.name, v.valueReference, v.type, v.causality, v.variability, v.unit, v.start, None,
+                                              shape, kind_of(self.fmi_version, v.type))
         for u in self.md.outputs:
             deps = None if u.dependencies is None else tuple(d.name for d in u.dependencies)
             self.variables[u.variable.name] = replace(self.variables[u.variable.name], dependencies=deps)
         self.time = 0.0
-        self.fmu = FMU2Slave(guid=self.md.guid, unzipDirectory=self.unzip_dir,
-                             modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName=instance)
+        slave = FMU2Slave if self.fmi_version == 2 else FMU3Slave
+        self.fmu = slave(guid=self.md.guid, unzipDirectory=self.unzip_dir,
+                         modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName=instance)
         self.failed: Status | None = None  # None, ERROR or FATAL: what the standard still allows depends on it
         self.messages: list[tuple[int, str]] = []
         self.errors_logged = 0
-        self._callbacks = fmi2CallbackFunctions()
+        # FMI 3.0's fmi3DoStep says why it stopped short through these (the loops pass them)
+        self.step_outputs = (ctypes.c_bool(), ctypes.c_bool(), ctypes.c_bool(), ctypes.c_double())
+        self._callbacks = fmi2CallbackFunctions()  # FMI 2.0's; FMPy makes FMI 3.0's logMessage itself and keeps it
         self._callbacks.logger = fmi2CallbackLoggerTYPE(self._on_log)
         self._callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
         self._callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
@@ -129,6 +157,17 @@ class Component:
         self.messages.append((status, message.decode("utf-8", "replace")))
         if status >= Status.ERROR:
             self.errors_logged += 1
+
+    def _on_log3(self, env, status, category, message) -> None:
+        self._on_log(env, None, status, category, message or b"")
+
+    def function_name(self, function: str) -> str:
+        """The standard's name of FMPy's wrapper ``function``: "doStep" -> "fmi3DoStep"."""
+        return f"fmi{self.fmi_version}{function[0].upper()}{function[1:]}"
+
+    def transfer_function(self, get: bool, kind: Kind) -> str:
+        """The C function that reads (``get``) or writes values of ``kind``: "fmi2GetReal", "fmi3SetInt64"."""
+        return f"fmi{self.fmi_version}{'Get' if get else 'Set'}{kind.function}"
 
     def _last_problem(self) -> str:
         """The FMU's own explanation: its last error-level message, else its last warning or worse,
@@ -159,7 +198,7 @@ class Component:
         status = Status(status)
         if status >= Status.ERROR:
             self.failed = max(self.failed or status, status)  # FATAL outranks ERROR
-        return FMUError(self.instance, function, self.time, status.label, self._last_problem())
+        return FMUError(self.instance, function, self.time, status.label_in(self.fmi_version), self._last_problem())
 
     def call(self, function: str, *args):
         """Call fmpy's wrapper of ``function``; a bad status becomes an FMUError.  Only between
@@ -170,14 +209,18 @@ class Component:
         try:
             return getattr(self.fmu, function)(*args)
         except FMICallException as exc:
-            raise self.status_error("fmi2" + function[0].upper() + function[1:], exc.status) from None
+            raise self.status_error(self.function_name(function), exc.status) from None
         except OSError as exc:
             self.failed = Status.FATAL
             raise FMUError(self.instance, function, self.time, "a crash", str(exc)) from None
 
     def discard_details(self) -> tuple[bool, float | None]:
         """After fmi2DoStep returned fmi2Discard: (does the FMU ask to terminate, its last
-        successful time), each from fmi2Get*Status where the FMU supports it."""
+        successful time), each from fmi2Get*Status where the FMU supports it; after fmi3DoStep,
+        from its own terminateSimulation and lastSuccessfulTime."""
+        if self.fmi_version == 3:
+            _, terminate, _, last = self.step_outputs
+            return bool(terminate.value), last.value
         results = []
         for getter, kind in (("getBooleanStatus", fmi2Terminated), ("getRealStatus", fmi2LastSuccessfulTime)):
             try:
@@ -189,12 +232,27 @@ class Component:
     def instantiate(self, start_time: float, stop_time: float) -> None:
         self.time = start_time
         try:
-            self.fmu.instantiate(callbacks=self._callbacks, loggingOn=True)
+            if self.fmi_version == 2:
+                self.fmu.instantiate(callbacks=self._callbacks, loggingOn=True)
+            else:
+                self.fmu.instantiate(loggingOn=True, logMessage=self._on_log3)
         except Exception as exc:
-            raise FMUError(self.instance, "fmi2Instantiate", start_time, "NULL", str(exc)) from None
+            function = "fmi2Instantiate" if self.fmi_version == 2 else "fmi3InstantiateCoSimulation"
+            raise FMUError(self.instance, function, start_time, "NULL", str(exc)) from None
         self._instantiated = True
-        self.call("setupExperiment", None, start_time, stop_time)
-        self.call("enterInitializationMode")
+        if self.fmi_version == 2:
+            self.call("setupExperiment", None, start_time, stop_time)
+            self.call("enterInitializationMode")
+        else:
+            self.call("enterInitializationMode", None, start_time, stop_time)
+
+    def step_arguments(self) -> tuple:
+        """What the raw DoStep takes after (component, t, h, noSetFMUStatePriorToCurrentPoint):
+        nothing in FMI 2.0; in FMI 3.0 where it says whether it needs event handling, wants to
+        terminate, returned early and when it last stepped successfully."""
+        if self.fmi_version == 2:
+            return ()
+        return tuple(ctypes.byref(v) for v in self.step_outputs)
 
     def raw_function(self, function: str):
         """The FMU's C function ``function`` without FMPy's prototype, for the hot loop: called
@@ -211,10 +269,12 @@ class Component:
         return ctypes.c_void_p(self.fmu.component)
 
     def set_value(self, name: str, value) -> None:
+        """Set one variable: a scalar to ``value``, an array to the sequence ``value`` (its
+        elements in row-major order)."""
         v = self.variable(name)
-        setter = {"Real": "setReal", "Integer": "setInteger", "Enumeration": "setInteger", "Boolean": "setBoolean",
-                  "String": "setString"}[v.type]
-        self.call(setter, [v.value_reference], [value])
+        values = list(value) if v.shape else [value]
+        setter = "set" + v.kind.function
+        self.call(setter, [v.value_reference], values)
 
     def free(self) -> None:
         """Terminate and free, as far as the standard allows: nothing after fmi2Fatal (the

@@ -24,6 +24,7 @@ from . import loops, plan
 from .algorithms import ALGORITHMS
 from .component import Component
 from .errors import ConfigurationError, UsageError
+from .kinds import element_names, kind_of, rule
 from .system import Connection, System
 
 
@@ -119,7 +120,14 @@ class Master:
 
     @property
     def columns(self) -> list[str]:
-        return ["time"] + [ref for ref, _, _ in self.recorded]
+        """"time", then each recorded variable: "instance.variable", an FMI 3.0 array's elements
+        each ("instance.y[1]", "instance.y[2]")."""
+        return ["time"] + [column for ref, _, var in self.recorded for column in element_names(ref, var.shape)]
+
+    @property
+    def column_kinds(self) -> list:
+        """The Kind of each column after "time"."""
+        return [var.kind for _, _, var in self.recorded for _ in range(var.size)]
 
     def stop(self, reason: str = "stopped") -> None:
         """End the run under way after the step in progress (its row is recorded); safe to call
@@ -156,8 +164,13 @@ class Master:
                 raise ConfigurationError(f"connection {c.src} -> {c.dst}: source {c.src!r} has causality {src.causality!r}, must be 'output'")
             if dst.causality != "input":
                 raise ConfigurationError(f"connection {c.src} -> {c.dst}: target {c.dst!r} has causality {dst.causality!r}, must be 'input'")
-            if src.type != dst.type:
+            if src.kind is None or dst.kind is None:
+                raise ConfigurationError(f"connection {c.src} -> {c.dst}: a fixed-step master does not transfer "
+                                         f"{src.type if src.kind is None else dst.type} variables")
+            if src.kind.family != dst.kind.family:
                 raise ConfigurationError(f"connection {c.src} -> {c.dst}: type {src.type} does not match {dst.type}")
+            if src.shape != dst.shape:
+                raise ConfigurationError(f"connection {c.src} -> {c.dst}: shape {_shape(src.shape)} does not match {_shape(dst.shape)}")
             if src.unit and dst.unit and src.unit != dst.unit:
                 raise ConfigurationError(f"connection {c.src} -> {c.dst}: unit {src.unit!r} does not match {dst.unit!r}")
             if c.dst in fed:
@@ -171,14 +184,14 @@ class Master:
                                          " (only parameters and unconnected inputs can be set)")
             if ref in fed:
                 raise ConfigurationError(f"cannot set {ref!r}: it is an input connected to {fed[ref]!r}, which sets it at every step")
-            rule = _type_rule(var.type, value)
+            rule = _array_rule(var, value) if var.shape else _type_rule(var.kind, value)
             if rule:
                 raise UsageError(f"cannot set {ref!r} to {value!r}: {var.type} {ref!r} {rule}")
 
     def _recorded(self, record):
         """Every output, or those ``record`` names: each entry an "instance.variable" (any
         causality) or else a shell pattern over the outputs ("plant.*", "*.tau[[]1]")."""
-        everything = [(f"{n}.{v.name}", c, v) for n, c in self.components.items() for v in c.outputs]
+        everything = [(f"{n}.{v.name}", c, v) for n, c in self.components.items() for v in c.outputs if v.kind is not None]
         if record is None:
             return everything
         chosen = {}
@@ -186,6 +199,8 @@ class Master:
             instance, _, variable = entry.partition(".")
             if instance in self.components and variable in self.components[instance].variables:
                 chosen[entry] = (entry, *self._endpoint(entry))
+                if chosen[entry][2].kind is None:
+                    raise UsageError(f"record {entry!r}: a fixed-step master does not read {chosen[entry][2].type} variables")
                 continue
             matches = [item for item in everything if fnmatch.fnmatchcase(item[0], entry)]
             if not matches:
@@ -207,7 +222,7 @@ class Master:
             comp.instantiate(s.start_time, s.start_time + n * s.step)
         for ref, value in self._overrides.items():
             comp, var = self._endpoint(ref)
-            comp.set_value(var.name, value)
+            comp.set_value(var.name, _flat(value) if var.shape else value)
         for comp in self.components.values():
             comp.call("exitInitializationMode")
         return n
@@ -271,9 +286,6 @@ class Master:
         self.close()
 
 
-INT32 = (-(2**31), 2**31 - 1)  # fmi2Integer
-
-
 def plain(value):
     """A NumPy scalar (np.int64, np.float32, np.bool_, np.str_) as the Python value it holds;
     anything else as it is.  Checked by duck type: the master does not import NumPy."""
@@ -283,19 +295,39 @@ def plain(value):
     return value
 
 
-def _type_rule(kind: str, value) -> str:
-    """"" if ``value`` fits an FMI variable of type ``kind``, else the rule it breaks."""
-    if kind == "Boolean":
-        return "" if isinstance(value, bool) else "takes true or false"
-    if kind in ("Integer", "Enumeration"):
-        if isinstance(value, bool) or not isinstance(value, int) or not INT32[0] <= value <= INT32[1]:
-            return f"takes a whole number in [{INT32[0]}, {INT32[1]}]"
-        return ""
-    if kind == "Real":
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-            return "takes a finite number"
-        return ""
-    return "" if isinstance(value, str) else "takes a string"
+def _type_rule(kind, value) -> str:
+    """"" if ``value`` fits an FMI variable of Kind ``kind`` (or of the FMI 2.0 type named so),
+    else the rule it breaks."""
+    return rule(kind_of(2, kind) if isinstance(kind, str) else kind, value)
+
+
+def _shape(shape: tuple) -> str:
+    return "scalar" if not shape else "[" + ",".join(map(str, shape)) + "]"
+
+
+def _flat(value) -> list | None:
+    """The values of a (nested) sequence in row-major order, or None for a scalar."""
+    if isinstance(value, (str, bytes, bytearray)) or not hasattr(value, "__iter__"):
+        return None
+    flat = []
+    for item in value:
+        item = plain(item)
+        inner = _flat(item)
+        flat.extend([item] if inner is None else inner)
+    return flat
+
+
+def _array_rule(var, value) -> str:
+    """"" if ``value`` fills the array ``var`` (a sequence of its size, nested or flat, each
+    element fitting its type), else the rule it breaks."""
+    flat = _flat(value)
+    if flat is None or len(flat) != var.size:
+        return f"is an array of shape {_shape(var.shape)}: it takes a sequence of {var.size} values"
+    for element in flat:
+        broken = rule(var.kind, element)
+        if broken:
+            return f"is an array whose elements each {broken} ({element!r} does not)"
+    return ""
 
 
 class _Keep(Observer):

@@ -1,5 +1,5 @@
 """The master's two loops, one communication point after another: in C (cosim/master/native)
-for a plan whose transfers are all fmi2Real, else in Python; the same FMI calls in the same order,
+for a plan whose transfers are all fmi2Real or fmi3Float64, else in Python; the same FMI calls in the same order,
 the same rows, the same faults named the same way.  Each works on its Master: the plan, the
 pending rows and their lock, the stop requests, the step under way."""
 from __future__ import annotations
@@ -10,7 +10,7 @@ import math
 import time
 from typing import TYPE_CHECKING
 
-from . import native, plan
+from . import kinds, native, plan
 from .component import Component, Status
 from .errors import FMUError, UsageError
 
@@ -27,11 +27,16 @@ def run_loop(master, t0: float, h: float, n: int, result: Result) -> None:
     else:
         c_loop(master, run, t0, h, n, result)
 
+def _kind(op):
+    return op.comp.variable(op.names[0]).kind
+
+
 def native_entry(master):
     """The C loop's entry point when this run uses it, else None."""
-    if master.native is False or any(op.type != "Real" for op in master._ops):
+    if master.native is False or any(_kind(op).family != "Float64" for op in master._ops):
         if master.native:
-            raise UsageError("the C loop serves only systems whose connections and recorded variables are all Real")
+            raise UsageError("the C loop serves only systems whose connections and recorded variables are all Real "
+                             "(FMI 2.0) or Float64 (FMI 3.0)")
         return None
     run, why = native.library()
     if run is None and master.native:
@@ -55,16 +60,22 @@ def c_loop(master, run, t0: float, h: float, n: int, result: Result) -> None:
     keep: list = []
     ops = (native.Op * max(1, len(master._ops)))()
     for i, op in enumerate(master._ops):
-        f, c, vrs, m, values = op.call
-        get = isinstance(op, plan.Get)
-        slots = (ctypes.c_long * max(1, len(op.names)))(*([op.slot] if get else op.slots))
+        call = op.call
+        get, fmi3 = isinstance(op, plan.Get), op.comp.fmi_version == 3
+        slots = (ctypes.c_long * max(1, len(call.values)))(*([op.slot] if get else op.slots))
         keep.append(slots)
-        ops[i] = native.Op(int(get), native.address(f, native.TRANSFER, keep), c.value, ctypes.addressof(vrs), m.value,
-                           ctypes.addressof(values), ctypes.addressof(slots))
+        prototype = native.TRANSFER3 if fmi3 else native.TRANSFER
+        ops[i] = native.Op(int(get), native.address(call.function, prototype, keep), call.component.value, ctypes.addressof(call.vrs),
+                           call.count.value, ctypes.addressof(call.values), ctypes.addressof(slots), int(fmi3), len(call.values))
     comps = list(master.components.values())
     steppers = (native.Stepper * max(1, len(comps)))()
     for j, comp in enumerate(comps):
-        steppers[j] = native.Stepper(native.address(comp.raw_function("fmi2DoStep"), native.STEP, keep), comp.pointer().value)
+        step = comp.raw_function(comp.function_name("doStep"))
+        if comp.fmi_version == 3:
+            outputs = [ctypes.addressof(v) for v in comp.step_outputs]
+            steppers[j] = native.Stepper(native.address(step, native.STEP3, keep), comp.pointer().value, 1, *outputs)
+        else:
+            steppers[j] = native.Stepper(native.address(step, native.STEP, keep), comp.pointer().value)
     master._stepping = [comp.instance for comp in comps]
     record = (ctypes.c_long * max(1, len(master._record_slots)))(*master._record_slots)
     width = 1 + len(master._record_slots)
@@ -105,9 +116,8 @@ def c_loop(master, run, t0: float, h: float, n: int, result: Result) -> None:
                 return
             op = master._ops[control.index]
             if what == native.NOT_FINITE:
-                name, value = op.names[control.status], op.call.values[control.status]
-                raise FMUError(op.comp.instance, "fmi2GetReal", t, "fmi2OK", f"but {name} = {value!r} is not finite")
-            failed(op.comp, f"fmi2{'Get' if isinstance(op, plan.Get) else 'Set'}Real", control.status, t)
+                not_finite(op, op.call.values[:], t)
+            failed(op.comp, op.call.name, control.status, t)
     finally:
         with master._lock:
             take_block(master)
@@ -115,33 +125,68 @@ def c_loop(master, run, t0: float, h: float, n: int, result: Result) -> None:
 
 def program_of(master) -> list[tuple]:
     """The plan's calls as the Python loop makes them."""
-    return [(isinstance(op, plan.Get), *op.call, op.slot if isinstance(op, plan.Get) else op.slots, op.type, op)
-            for op in master._ops]
+    return [(isinstance(op, plan.Get), op.call.function, op.call.component, op.call.vrs, op.call.count, op.call.values,
+             op.call.tail, op.slot if isinstance(op, plan.Get) else op.slots, _kind(op), op) for op in master._ops]
+
+
+def element_names(op) -> list[str]:
+    """The names of the values an op moves, an array's elements each."""
+    return [e for name in op.names for e in kinds.element_names(name, op.comp.variable(name).shape)]
+
+
+def not_finite(op, values, t: float):
+    name, value = next((n, v) for n, v in zip(element_names(op), values) if not math.isfinite(v))
+    raise FMUError(op.comp.instance, op.call.name, t, Status.OK.label_in(op.comp.fmi_version), f"but {name} = {value!r} is not finite")
+
+
+def _get_binary(op, t: float) -> list:
+    call = op.call
+    status = call.function(call.component, call.vrs, call.count, call.sizes, call.values, *call.tail)
+    if status > Status.WARNING:
+        failed(op.comp, call.name, status, t)
+    return [ctypes.string_at(pointer, size) if pointer else b"" for pointer, size in zip(call.values, call.sizes)]
+
+
+def _set_binary(op, data: list, t: float) -> None:
+    call = op.call
+    buffers = [ctypes.create_string_buffer(bytes(d), max(1, len(d))) for d in data]  # alive until the call returns
+    for i, (buffer, d) in enumerate(zip(buffers, data)):
+        call.values[i] = ctypes.cast(buffer, ctypes.POINTER(ctypes.c_uint8))
+        call.sizes[i] = len(d)
+    status = call.function(call.component, call.vrs, call.count, call.sizes, call.values, *call.tail)
+    if status > Status.WARNING:
+        failed(op.comp, call.name, status, t)
+
 
 def exchange(master, program: list[tuple], slots: list, t: float) -> None:
     """One communication point's transfers at time ``t``: every Get into ``slots``, every Set
     from them, in the plan's order."""
     finite = plan.finite
-    for is_get, f, c, vrs, m, values, where, kind, op in program:
+    for is_get, f, c, vrs, m, values, tail, where, kind, op in program:
+        python = kind.python
         if is_get:
-            status = f(c, vrs, m, values)
-            if status > Status.WARNING:
-                failed(op.comp, f"fmi2Get{op.type}", status, t)
-            got = values[:]
-            if kind == "Real":
-                if not finite(got):
-                    name, value = next((n, v) for n, v in zip(op.names, got) if not math.isfinite(v))
-                    raise FMUError(op.comp.instance, "fmi2GetReal", t, "fmi2OK", f"but {name} = {value!r} is not finite")
-            elif kind == "Boolean":
-                got = [v != 0 for v in got]
-            elif kind == "String":  # copied out now: the FMU's buffers are valid until its next call
-                got = [v.decode("utf-8", "replace") if v is not None else "" for v in got]
+            if python is bytes:
+                got = _get_binary(op, t)
+            else:
+                status = f(c, vrs, m, values, *tail)
+                if status > Status.WARNING:
+                    failed(op.comp, op.call.name, status, t)
+                got = values[:]
+                if python is float:
+                    if not finite(got):
+                        not_finite(op, got, t)
+                elif python is bool:
+                    got = [v != 0 for v in got]
+                elif python is str:  # copied out now: the FMU's buffers are valid until its next call
+                    got = [v.decode("utf-8", "replace") if v is not None else "" for v in got]
             slots[where:where + len(got)] = got
+        elif python is bytes:
+            _set_binary(op, [slots[i] for i in where], t)
         else:
-            values[:] = [slots[i] for i in where] if kind != "String" else [slots[i].encode("utf-8") for i in where]
-            status = f(c, vrs, m, values)
+            values[:] = [slots[i] for i in where] if python is not str else [slots[i].encode("utf-8") for i in where]
+            status = f(c, vrs, m, values, *tail)
             if status > Status.WARNING:
-                failed(op.comp, f"fmi2Set{op.type}", status, t)
+                failed(op.comp, op.call.name, status, t)
 
 def row_of(master, slots: list, t: float) -> tuple:
     return (t, *[slots[i] for i in master._record_slots])
@@ -151,7 +196,8 @@ def python_loop(master, t0: float, h: float, n: int, result: Result) -> None:
     fmi2Warning leaves it for failed, which names the fault; stop() ends it between two
     steps; with ``watch_steps``, ``running`` names the step under way."""
     program = program_of(master)
-    steppers = [(comp, comp.raw_function("fmi2DoStep"), comp.pointer()) for comp in master.components.values()]
+    steppers = [(comp, comp.raw_function(comp.function_name("doStep")), comp.pointer(), comp.step_arguments())
+                for comp in master.components.values()]
     now, step = ctypes.c_double(), ctypes.c_double(h)
     slots = [0.0] * master._slot_count
     record = master._record_slots
@@ -174,10 +220,10 @@ def python_loop(master, t0: float, h: float, n: int, result: Result) -> None:
             return
         if k < n:
             now.value = t
-            for comp, do_step, c in steppers:
+            for comp, do_step, c, outputs in steppers:
                 if watch:
                     master.running = (comp.instance, t, monotonic())
-                status = do_step(c, now, step, 1)
+                status = do_step(c, now, step, 1, *outputs)
                 if watch:
                     master.running = None
                 if status > Status.WARNING:
@@ -199,13 +245,14 @@ def step_failed(master, comp: Component, status: int, t: float, h: float, result
     components after it in this step did not step); otherwise a fixed-step master without
     rollback cannot continue, so the run stops with an error."""
     comp.time = t
-    exc = comp.status_error("fmi2DoStep", status)
+    function = comp.function_name("doStep")
+    exc = comp.status_error(function, status)
     if status != Status.DISCARD:
         raise exc
     terminate, last = comp.discard_details()
     where = f"; its last successful time is {last:.9g} s" if last is not None else ""
     if not terminate or comp.errors_logged:
-        raise FMUError(comp.instance, "fmi2DoStep", t, "fmi2Discard",
+        raise FMUError(comp.instance, function, t, Status.DISCARD.label_in(comp.fmi_version),
                        (exc.detail or "the step was not completed") + where + "; a fixed-step master cannot repeat the step")
     result.terminated = True
     end = t

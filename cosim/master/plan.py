@@ -2,8 +2,9 @@
 
 At each communication point the master must read some outputs, set some inputs, read what it
 records and step every component.  The plan does each with as few FMI calls as the order
-allows: the consecutive connections that read one component become one ``fmi2GetXxx`` of all
-those value references; the inputs they feed become one ``fmi2SetXxx`` per target component;
+allows: the consecutive connections that read one component become one ``fmi2GetXxx`` (or
+``fmi3GetXxx``) of all those value references; the inputs they feed become one ``SetXxx`` per
+target component (an FMI 3.0 array is one value reference and as many slots as it has values);
 recorded outputs ride along with their component's last transfer read when no input they
 depend on is set after it (else one more read at the end).  The calls go straight to the FMU's
 C functions through preallocated ctypes arrays (FMPy's convenience wrappers build arrays and
@@ -19,19 +20,22 @@ import math
 from dataclasses import dataclass, field
 from typing import NamedTuple
 
-CTYPES = {"Real": ctypes.c_double, "Integer": ctypes.c_int, "Enumeration": ctypes.c_int, "Boolean": ctypes.c_int,
-          "String": ctypes.c_char_p}
-FUNCTION_TYPE = {"Enumeration": "Integer"}  # FMI 2.0 reads and writes enumerations as fmi2Integer
-
+from .kinds import Kind
 
 class RawCall(NamedTuple):
-    """One batched FMI call, ready to make as ``function(component, vrs, count, values)``."""
+    """One batched FMI call, ready to make as ``function(component, vrs, count, values, *tail)``
+    (``tail``: FMI 3.0's count of values, which arrays make larger than the count of value
+    references; nothing in FMI 2.0).  A Binary call takes the sizes before the values instead
+    (``sizes``)."""
 
     function: object  # the FMU's C function, without FMPy's prototype
     component: ctypes.c_void_p
     vrs: object  # a ctypes array of value references
     count: ctypes.c_size_t
     values: object  # a ctypes array the values are read into or set from
+    tail: tuple = ()
+    name: str = ""  # the standard's name of the function: "fmi3GetFloat64"
+    sizes: object = None  # a Binary call's ctypes array of sizes
 
 
 @dataclass
@@ -53,10 +57,20 @@ class Set:
     call: RawCall | None = None
 
 
-def _raw(comp, function: str, kind: str, names: list[str]) -> RawCall:
-    vrs = [comp.variable(n).value_reference for n in names]
-    n = len(vrs)
-    return RawCall(comp.raw_function(function), comp.pointer(), (ctypes.c_uint * n)(*vrs), ctypes.c_size_t(n), (CTYPES[kind] * n)())
+def _raw(comp, get: bool, kind: Kind, names: list[str]) -> RawCall:
+    variables = [comp.variable(n) for n in names]
+    n = len(variables)
+    values = sum(v.size for v in variables)
+    function = comp.transfer_function(get, kind)
+    tail = (ctypes.c_size_t(values),) if comp.fmi_version == 3 else ()
+    sizes = (ctypes.c_size_t * values)() if kind.name == "Binary" else None
+    return RawCall(comp.raw_function(function), comp.pointer(), (ctypes.c_uint * n)(*[v.value_reference for v in variables]),
+                   ctypes.c_size_t(n), (kind.ctype * values)(), tail, function, sizes)
+
+
+def size(comp, name: str) -> int:
+    """How many values the variable ``name`` of ``comp`` holds (an FMI 3.0 array's elements)."""
+    return comp.variable(name).size
 
 
 def build(links, recorded, algorithm):
@@ -94,25 +108,24 @@ def build(links, recorded, algorithm):
     for op in ops:  # values in record order where possible, so a row is one copy of the slots
         if isinstance(op, Get):
             op.names.sort(key=lambda name, op=op: column.get((op.comp.instance, name), len(column)))
-    latest: dict = {}
+    latest: dict = {}  # (instance, variable) -> its first slot (an array's elements follow it)
     slot = 0
     for op in ops:
         if isinstance(op, Get):
             op.slot = slot
             for name in op.names:
                 latest[(op.comp.instance, name)] = slot
-                slot += 1
+                slot += size(op.comp, name)
         else:
-            op.slots = [latest[source] for source in op.sources]
-    record_slots = [latest[(comp.instance, var.name)] for _, comp, var in recorded]
+            op.slots = [latest[source] + i for source, name in zip(op.sources, op.names) for i in range(size(op.comp, name))]
+    record_slots = [latest[(comp.instance, var.name)] + i for _, comp, var in recorded for i in range(var.size)]
     return ops, record_slots, slot
 
 
 def bind(ops) -> None:
     """Attach the raw C functions; the components must be instantiated."""
     for op in ops:
-        kind = FUNCTION_TYPE.get(op.type, op.type)
-        op.call = _raw(op.comp, f"fmi2{'Get' if isinstance(op, Get) else 'Set'}{kind}", op.type, op.names)
+        op.call = _raw(op.comp, isinstance(op, Get), op.comp.variable(op.names[0]).kind, op.names)
 
 
 def finite(values) -> bool:

@@ -76,10 +76,16 @@ def _string_text(value) -> str:
     return out.getvalue()
 
 
+def _hex_text(value) -> str:
+    return bytes(value).hex()
+
+
 def _formatter(value):
     """How a column whose values are like ``value`` is written: a float as Python reads it back
     exactly, a Boolean as 1 or 0 (fmpy.util.read_csv reads every column as a number), an
-    integer as it is, a text quoted as CSV needs."""
+    integer as it is, a text quoted as CSV needs, an FMI 3.0 Binary as its bytes in hexadecimal."""
+    if isinstance(value, (bytes, bytearray)):
+        return _hex_text
     if isinstance(value, float):
         return float.__repr__
     if isinstance(value, bool):

@@ -25,13 +25,22 @@ TRANSFER = ctypes.CFUNCTYPE(ctypes.c_int, ctypes.c_void_p, ctypes.POINTER(ctypes
 STEP = ctypes.CFUNCTYPE(ctypes.c_int, ctypes.c_void_p, ctypes.c_double, ctypes.c_double, ctypes.c_int)
 
 
+TRANSFER3 = ctypes.CFUNCTYPE(ctypes.c_int, ctypes.c_void_p, ctypes.POINTER(ctypes.c_uint), ctypes.c_size_t,
+                             ctypes.POINTER(ctypes.c_double), ctypes.c_size_t)
+STEP3 = ctypes.CFUNCTYPE(ctypes.c_int, ctypes.c_void_p, ctypes.c_double, ctypes.c_double, ctypes.c_bool,
+                         ctypes.POINTER(ctypes.c_bool), ctypes.POINTER(ctypes.c_bool), ctypes.POINTER(ctypes.c_bool),
+                         ctypes.POINTER(ctypes.c_double))
+
+
 class Op(ctypes.Structure):
     _fields_ = [("is_get", ctypes.c_int), ("f", ctypes.c_void_p), ("c", ctypes.c_void_p),
-                ("vr", ctypes.c_void_p), ("n", ctypes.c_size_t), ("values", ctypes.c_void_p), ("slots", ctypes.c_void_p)]
+                ("vr", ctypes.c_void_p), ("n", ctypes.c_size_t), ("values", ctypes.c_void_p), ("slots", ctypes.c_void_p),
+                ("fmi3", ctypes.c_int), ("nvalues", ctypes.c_size_t)]
 
 
 class Stepper(ctypes.Structure):
-    _fields_ = [("f", ctypes.c_void_p), ("c", ctypes.c_void_p)]
+    _fields_ = [("f", ctypes.c_void_p), ("c", ctypes.c_void_p), ("fmi3", ctypes.c_int), ("event", ctypes.c_void_p),
+                ("terminate", ctypes.c_void_p), ("early", ctypes.c_void_p), ("last", ctypes.c_void_p)]
 
 
 class Control(ctypes.Structure):

@@ -1,11 +1,12 @@
 /*
- * The master's hot loop in C, for a plan whose transfers are all fmi2Real: the same calls in the
+ * The master's hot loop in C, for a plan whose transfers are all fmi2Real or fmi3Float64: the same calls in the
  * same order as the Python loop (loops.python_loop: the plan's batched
  * fmi2GetReal/fmi2SetReal, the row, then
  * fmi2DoStep of every component), made through the FMUs' own function pointers, a block of rows
  * at a time.  One call from Python per block instead of six per step.
  *
- * It knows only FMI 2.0's C signatures.  It decides nothing: at the first status above
+ * It knows FMI 2.0's C signatures and FMI 3.0's (fmi3GetFloat64 and fmi3SetFloat64 take the count
+ * of values, fmi3DoStep four outputs).  It decides nothing: at the first status above
  * fmi2Warning, a non-finite value read, or a stop request, it returns, and Python names the fault
  * exactly as its own loop does.  Its structs and its enum have ctypes mirrors in __init__.py,
  * field by field (tests/test_native_loop.py reads both and compares them).  Times are t0 + k*h from the integer k, as in Python (compiled with
@@ -14,27 +15,35 @@
 #define _POSIX_C_SOURCE 200809L
 #include <limits.h>
 #include <math.h>
+#include <stdbool.h>
 #include <stddef.h>
 #include <stdio.h>
 #include <string.h>
 #include <time.h>
 
 typedef int (*transfer_fn)(void *c, const unsigned int *vr, size_t nvr, double *value);
+typedef int (*transfer3_fn)(void *c, const unsigned int *vr, size_t nvr, double *value, size_t nvalues);
 typedef int (*step_fn)(void *c, double t, double h, int no_set_prior);
+typedef int (*step3_fn)(void *c, double t, double h, bool no_set_prior, bool *event, bool *terminate, bool *early, double *last);
 
 typedef struct {
     int is_get;
-    transfer_fn f;
+    transfer_fn f;      /* fmi2GetReal/fmi2SetReal, or (fmi3) fmi3GetFloat64/fmi3SetFloat64 */
     void *c;
     const unsigned int *vr;
     size_t n;
     double *values;     /* the call's own value array */
     const long *slots;  /* get: slots[0] is the first slot written; set: the slot of each value */
+    int fmi3;           /* an FMI 3.0 function: it takes the count of values too */
+    size_t nvalues;     /* values moved: n, or more where FMI 3.0 arrays are among them */
 } Op;
 
 typedef struct {
-    step_fn f;
+    step_fn f;          /* fmi2DoStep, or (fmi3) fmi3DoStep */
     void *c;
+    int fmi3;
+    bool *event, *terminate, *early;  /* fmi3DoStep's outputs: the component's own, read by Python after a refusal */
+    double *last;
 } Stepper;
 
 typedef struct {            /* shared with Python while the loop runs */
@@ -100,17 +109,19 @@ long cosim_run_block(const Loop *loop)
         for (int i = 0; i < nops; ++i) {
             const Op *op = &ops[i];
             if (op->is_get) {
-                int status = op->f(op->c, op->vr, op->n, op->values);
+                int status = op->fmi3 ? ((transfer3_fn)op->f)(op->c, op->vr, op->n, op->values, op->nvalues)
+                                      : op->f(op->c, op->vr, op->n, op->values);
                 if (status > 1) { ctl->what = TRANSFER_FAILED; ctl->index = i; ctl->status = status; return k; }
                 double *to = slots + op->slots[0];
-                for (size_t j = 0; j < op->n; ++j) {
+                for (size_t j = 0; j < op->nvalues; ++j) {
                     double v = op->values[j];
                     if (!isfinite(v)) { ctl->what = NOT_FINITE; ctl->index = i; ctl->status = (int)j; return k; }
                     to[j] = v;
                 }
             } else {
-                for (size_t j = 0; j < op->n; ++j) op->values[j] = slots[op->slots[j]];
-                int status = op->f(op->c, op->vr, op->n, op->values);
+                for (size_t j = 0; j < op->nvalues; ++j) op->values[j] = slots[op->slots[j]];
+                int status = op->fmi3 ? ((transfer3_fn)op->f)(op->c, op->vr, op->n, op->values, op->nvalues)
+                                      : op->f(op->c, op->vr, op->n, op->values);
                 if (status > 1) { ctl->what = TRANSFER_FAILED; ctl->index = i; ctl->status = status; return k; }
             }
         }
@@ -124,7 +135,9 @@ long cosim_run_block(const Loop *loop)
         if (k < n) {
             for (int j = 0; j < nsteppers; ++j) {
                 if (watch) { ctl->running_t = t; ctl->running_since = monotonic(); ctl->running = j; }
-                int status = steppers[j].f(steppers[j].c, t, h, 1);
+                const Stepper *st = &steppers[j];
+                int status = st->fmi3 ? ((step3_fn)st->f)(st->c, t, h, true, st->event, st->terminate, st->early, st->last)
+                                      : st->f(st->c, t, h, 1);
                 if (watch) ctl->running = -1;
                 if (status > 1) { ctl->what = STEP_FAILED; ctl->index = j; ctl->status = status; return k; }
             }
