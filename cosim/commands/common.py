@@ -64,16 +64,16 @@ def _set_value(item: str, text: str):
     return value
 
 
-def fmus_in(fmu_dir: str | None, self_contained: bool = False) -> list[Path]:
+def fmus_in(fmu_dir: str | None, self_contained: bool = False, fmi_version: int = 2) -> list[Path]:
     from ..toolchain.cache import ensure_fmus
 
-    return ensure_fmus(fmu_dir, self_contained)
+    return ensure_fmus(fmu_dir, self_contained, fmi_version)
 
 
-def paper_system_in(controller: str, fmu_dir: str, self_contained: bool = False):
+def paper_system_in(controller: str, fmu_dir: str, self_contained: bool = False, fmi_version: int = 2):
     from ..paper.system import paper_system
 
-    return paper_system(controller, fmus_in(fmu_dir, self_contained)[0].parent)
+    return paper_system(controller, fmus_in(fmu_dir, self_contained, fmi_version)[0].parent)
 
 
 def configure(system, stop_time, step, set_):
@@ -215,6 +215,11 @@ def add_fmu_dir(p) -> None:
     p.add_argument("--fmu-dir", metavar="DIR", help="where our FMUs are: an existing folder, where they are built if missing "
                    "(default: built once per source version into the per-user cache, $XDG_CACHE_HOME/apidsm-cosim/ "
                    "or ~/.cache/apidsm-cosim/)")
+
+
+def add_fmi_version(p, what: str = "our FMUs") -> None:
+    p.add_argument("--fmi-version", type=int, choices=(2, 3), default=2,
+                   help=f"the FMI standard of {what}: 2 (FMI 2.0, the default) or 3 (FMI 3.0; Linux x86_64 only)")
 
 
 def add_self_contained(p) -> None:

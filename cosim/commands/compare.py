@@ -13,6 +13,7 @@ from .common import (
     LABELS,
     UsageError,
     add_algorithm,
+    add_fmi_version,
     add_fmu_dir,
     add_overrides,
     add_step_timeout,
@@ -40,15 +41,16 @@ def register(sub) -> None:
     p.add_argument("--quiet", action="store_true", help="no progress output")
     add_step_timeout(p)
     add_fmu_dir(p)
+    add_fmi_version(p, "the paper system's FMUs")
     p.set_defaults(execute=cmd_compare)
 
 
-def _overrides_per_law(overrides: dict, fmu_dir: str) -> dict[str, dict]:
+def _overrides_per_law(overrides: dict, fmu_dir: str, fmi_version: int = 2) -> dict[str, dict]:
     """{law: its overrides}: a controller override goes to the laws whose FMU has that variable
     (a note names the others); one that no law has is refused before anything runs."""
     from fmpy import read_model_description
 
-    folder = fmus_in(fmu_dir)[0].parent
+    folder = fmus_in(fmu_dir, fmi_version=fmi_version)[0].parent
     names = {law: {v.name for v in read_model_description(str(folder / f"{CONTROLLER_FMUS[law]}.fmu")).modelVariables}
              for law in CONTROLLERS}
     per_law = {law: {} for law in CONTROLLERS}
@@ -68,19 +70,19 @@ def _overrides_per_law(overrides: dict, fmu_dir: str) -> dict[str, dict]:
 
 def cmd_compare(stop_time: float | None, step: float | None, set_: list[str], horizon: float | None, json_file: str | None,
                 plots: str | None, figure_format: str, dpi: int, algorithm: str, fmu_dir: str, quiet: bool,
-                step_timeout: float | None) -> int:
+                step_timeout: float | None, fmi_version: int = 2) -> int:
     from ..paper.report import chattering_summary, comparison_table, horizon_for, write_json
     from ..supervise import Interrupted
 
     json_path = check_writable(json_file, "--json") if json_file else None
     plots_path = check_folder(plots, "--plots") if plots else None
-    per_law = _overrides_per_law(parse_set(set_), fmu_dir)
+    per_law = _overrides_per_law(parse_set(set_), fmu_dir, fmi_version)
     runs, figures = {}, {}
     label = None
     try:
         for controller in CONTROLLERS:
             label = LABELS[controller]
-            system = configure(paper_system_in(controller, fmu_dir), stop_time, step, [])
+            system = configure(paper_system_in(controller, fmu_dir, fmi_version=fmi_version), stop_time, step, [])
             system.parameters.update(per_law[controller])
             window = horizon_for(horizon, system.start_time, system.stop_time)
             if not quiet:

@@ -5,7 +5,17 @@ from __future__ import annotations
 from pathlib import Path
 
 from ..master.files import check_writable
-from .common import CONTROLLERS, UsageError, add_fmu_dir, add_overrides, add_self_contained, add_time_grid, configure, paper_system_in
+from .common import (
+    CONTROLLERS,
+    UsageError,
+    add_fmi_version,
+    add_fmu_dir,
+    add_overrides,
+    add_self_contained,
+    add_time_grid,
+    configure,
+    paper_system_in,
+)
 
 
 def register(sub) -> None:
@@ -22,6 +32,7 @@ def register(sub) -> None:
     add_overrides(p)
     add_fmu_dir(p)
     add_self_contained(p)
+    add_fmi_version(p, "the paper system's FMUs")
     p.set_defaults(execute=cmd_export)
 
 
@@ -51,19 +62,20 @@ def _own_system(fmus: list[str], connect: list[str]):
 
 
 def cmd_export(controller: str | None, fmu: list[str], connect: list[str], name: str | None, out: str, stop_time: float | None,
-               step: float | None, set_: list[str], fmu_dir: str, self_contained: bool) -> int:
+               step: float | None, set_: list[str], fmu_dir: str, self_contained: bool, fmi_version: int = 2) -> int:
     from ..master.execution import Master
     from ..master.ssp import write_ssp
 
-    if fmu and (controller or fmu_dir or self_contained):
-        raise UsageError("--fmu makes a system of your own FMUs; --controller, --fmu-dir and --self-contained are the paper's")
+    if fmu and (controller or fmu_dir or self_contained or fmi_version != 2):
+        raise UsageError("--fmu makes a system of your own FMUs; --controller, --fmu-dir, --self-contained and --fmi-version "
+                         "are the paper's")
     if connect and not fmu:
         raise UsageError("--connect connects the components given with --fmu")
     out_path = check_writable(out, "--out")
     if fmu:
         system = configure(_own_system(fmu, connect), stop_time, step, set_)
     else:
-        system = configure(paper_system_in(controller or "apidsm", fmu_dir, self_contained), stop_time, step, set_)
+        system = configure(paper_system_in(controller or "apidsm", fmu_dir, self_contained, fmi_version), stop_time, step, set_)
     with Master(system) as master:  # what a run checks before its first step, the FMUs' own checks included
         master.initialize()
     print(write_ssp(system, out_path, name=name or ("system" if fmu else f"paper_{controller or 'apidsm'}")))

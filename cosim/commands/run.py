@@ -9,6 +9,7 @@ from .common import (
     HORIZON_HELP,
     UsageError,
     add_algorithm,
+    add_fmi_version,
     add_fmu_dir,
     add_overrides,
     add_step_timeout,
@@ -42,22 +43,25 @@ def register(sub) -> None:
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     add_step_timeout(p)
     add_fmu_dir(p)
+    add_fmi_version(p, "the paper system's FMUs")
     p.set_defaults(execute=cmd_run)
 
 
 def cmd_run(system: str | None, controller: str, stop_time: float | None, step: float | None, set_: list[str],
             algorithm: str, output: str | None, output_interval: float | None, record: list[str], fmu_dir: str,
-            horizon: float | None, quiet: bool, step_timeout: float | None) -> int:
+            horizon: float | None, quiet: bool, step_timeout: float | None, fmi_version: int = 2) -> int:
     from ..master.ssp import open_system
     from ..paper.report import comparison_table, horizon_for
     from ..supervise import Interrupted
 
     if system is not None and controller is not None:
         raise UsageError("--controller chooses the law of the built-in paper system; a SYSTEM file brings its own")
+    if system is not None and fmi_version != 2:
+        raise UsageError("--fmi-version chooses the FMUs of the built-in paper system; a SYSTEM file brings its own")
     output_path = output_target(output)
     say = sys.stderr if output == "-" else sys.stdout  # the rows alone on stdout
     with contextlib.ExitStack() as stack:
-        sysdef = stack.enter_context(open_system(system)) if system else paper_system_in(controller or "apidsm", fmu_dir)
+        sysdef = stack.enter_context(open_system(system)) if system else paper_system_in(controller or "apidsm", fmu_dir, fmi_version=fmi_version)
         configure(sysdef, stop_time, step, set_)
         interval = interval_steps(output_interval, sysdef.step)
         window = horizon_for(horizon, sysdef.start_time, sysdef.stop_time)

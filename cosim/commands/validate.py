@@ -4,7 +4,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from ..master.validate import DYNAMIC_TIMEOUT
-from .common import add_fmu_dir, counted, fmus_in, positive_float
+from .common import add_fmi_version, add_fmu_dir, counted, fmus_in, positive_float
 
 
 def register(sub) -> None:
@@ -16,6 +16,7 @@ def register(sub) -> None:
     p.add_argument("--timeout", type=positive_float("--timeout"), default=DYNAMIC_TIMEOUT, metavar="SECONDS",
                    help=f"time limit of each FMU's dynamic checks (default {DYNAMIC_TIMEOUT:g} s)")
     add_fmu_dir(p)
+    add_fmi_version(p, "our FMUs validated when no FMU is given")
     p.set_defaults(execute=cmd_validate)
 
 
@@ -26,11 +27,11 @@ def _unreadable(path: str) -> list[str]:
     return [] if Path(path).is_file() else ["no such file"]
 
 
-def cmd_validate(fmus: list[str], fmu_dir: str, strict: bool, static: bool, timeout: float) -> int:
+def cmd_validate(fmus: list[str], fmu_dir: str, strict: bool, static: bool, timeout: float, fmi_version: int = 2) -> int:
     from ..master.validate import problems
 
     if not fmus:
-        fmus = [str(p) for p in fmus_in(fmu_dir)]
+        fmus = [str(p) for p in fmus_in(fmu_dir, fmi_version=fmi_version)]
         strict = True  # our own FMUs meet our recommendations too
     total = 0
     for path in fmus:

@@ -162,8 +162,12 @@ class Component:
         self._on_log(env, None, status, category, message or b"")
 
     def function_name(self, function: str) -> str:
-        """The standard's name of FMPy's wrapper ``function``: "doStep" -> "fmi3DoStep"."""
-        return f"fmi{self.fmi_version}{function[0].upper()}{function[1:]}"
+        """The standard's name of FMPy's wrapper ``function``: "doStep" -> "fmi3DoStep",
+        "getFMUState" -> "fmi2GetFMUstate" (FMI 2.0 spells it so)."""
+        name = f"fmi{self.fmi_version}{function[0].upper()}{function[1:]}"
+        if self.fmi_version == 2:
+            name = name.replace("FMUState", "FMUstate").replace("fmi2Deserialize", "fmi2DeSerialize")
+        return name
 
     def transfer_function(self, get: bool, kind: Kind) -> str:
         """The C function that reads (``get``) or writes values of ``kind``: "fmi2GetReal", "fmi3SetInt64"."""

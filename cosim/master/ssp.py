@@ -38,6 +38,15 @@ OSP_ANNOTATION = "com.opensimulationplatform"
 OMS_ANNOTATION = "org.openmodelica"
 IDENTIFIER = re.compile(r"[a-zA-Z][a-zA-Z0-9_]*")  # OMSimulator's rule for model and system names
 _KINDS = {"Real": float, "Integer": int, "Boolean": bool, "String": str}
+SSP_TYPES = {"Real": "Real", "Integer": "Integer", "Boolean": "Boolean", "String": "String",  # FMI 2.0
+             "Float64": "Real", "Float32": "Real", "Int8": "Integer", "UInt8": "Integer", "Int16": "Integer",  # FMI 3.0
+             "UInt16": "Integer", "Int32": "Integer", "UInt32": "Integer", "Int64": "Integer", "UInt64": "Integer"}
+"""The SSP 1.0 type of a scalar variable of each FMI type an SSD carries (SSP 1.0 has no arrays,
+no Binary, and an Enumeration needs a type name: those are left out)."""
+
+
+def _ssp_type(v) -> str | None:
+    return None if getattr(v, "shape", None) else SSP_TYPES.get(v.type)
 
 
 def _q(tag: str) -> str:
@@ -65,15 +74,15 @@ def ssd_text(system: System, sources: dict[str, str], name: str = "system") -> s
         comp = ET.SubElement(elements, _q("ssd:Component"), name=instance, type=FMU_TYPE, source=sources[instance])
         connectors = ET.SubElement(comp, _q("ssd:Connectors"))
         for v in md.modelVariables:
-            if v.causality in ("input", "output") and v.type in _KINDS:
+            if v.causality in ("input", "output") and _ssp_type(v):
                 connector = ET.SubElement(connectors, _q("ssd:Connector"), name=v.name, kind=v.causality)
-                ET.SubElement(connector, _q(f"ssc:{v.type}"))
+                ET.SubElement(connector, _q(f"ssc:{_ssp_type(v)}"))
         parameters = []  # every override (parameters and start values of inputs), every other parameter's start
         for v in md.modelVariables:
             ref = f"{instance}.{v.name}"
-            if v.type in _KINDS and ref in system.parameters:
+            if _ssp_type(v) and ref in system.parameters:
                 parameters.append((v, system.parameters[ref]))
-            elif v.type in _KINDS and v.causality == "parameter" and v.start is not None:
+            elif _ssp_type(v) and v.causality == "parameter" and v.start is not None:
                 parameters.append((v, v.start))
         if parameters:
             bindings = ET.SubElement(comp, _q("ssd:ParameterBindings"))
@@ -82,10 +91,11 @@ def ssd_text(system: System, sources: dict[str, str], name: str = "system") -> s
             pset = ET.SubElement(values, _q("ssv:ParameterSet"), version="1.0", name=f"{instance}-parameters")
             plist = ET.SubElement(pset, _q("ssv:Parameters"))
             for v, value in parameters:
+                kind = _ssp_type(v)
                 p = ET.SubElement(plist, _q("ssv:Parameter"), name=v.name)
-                if isinstance(value, str) and v.type != "String":  # a start value as fmpy read it from modelDescription.xml
-                    value = _parse_value(v.type, value, f"{instance}.{v.name} start")
-                ET.SubElement(p, _q(f"ssv:{v.type}"), value=_value_text(_KINDS[v.type](value)))
+                if isinstance(value, str) and kind != "String":  # a start value as fmpy read it from modelDescription.xml
+                    value = _parse_value(kind, value, f"{instance}.{v.name} start")
+                ET.SubElement(p, _q(f"ssv:{kind}"), value=_value_text(_KINDS[kind](value)))
     connections = ET.SubElement(sysnode, _q("ssd:Connections"))
     for c in system.connections:
         (se, sc), (ee, ec) = Connection.split(c.src), Connection.split(c.dst)

@@ -3,7 +3,8 @@
 Errors break the FMI standard or make the FMU unusable: an unsafe archive or XML, what FMPy's
 validator finds (schema, units that are not defined, ...), not a co-simulation FMU, and - run,
 not read - an FMU that does not instantiate, initialize or step, or that claims
-canGetAndSetFMUstate and does not restore a saved state exactly.
+canGetAndSetFMUstate (canSerializeFMUstate) and does not restore a saved (serialized) state
+exactly.  FMI 2.0 and FMI 3.0 FMUs alike: FMPy's validator knows both schemas.
 
 Warnings are what we recommend and the standard allows: output dependencies stated (without them
 an importer assumes every input feeds every output, and a plant-controller pair looks like an
@@ -100,7 +101,8 @@ def dynamic_errors(path: str | Path, steps: int = 10, timeout: float = DYNAMIC_T
 
 
 def _dynamic(path: str | Path, steps: int = 10) -> list[str]:
-    """Instantiate, initialize with the start values, step; check a saved state restores exactly."""
+    """Instantiate, initialize with the start values, step; check a saved state restores exactly,
+    and a serialized one too where the FMU says it can serialize (FMI 2.0 or 3.0 alike)."""
     from fmpy import read_model_description
 
     from .component import Component
@@ -108,7 +110,7 @@ def _dynamic(path: str | Path, steps: int = 10) -> list[str]:
     md = read_model_description(str(path))
     step = float(md.defaultExperiment.stepSize) if md.defaultExperiment and md.defaultExperiment.stepSize else 1e-3
     comp = Component("validate", path)
-    outputs = [v for v in comp.outputs if v.type == "Real"]
+    outputs = [v for v in comp.outputs if v.kind is not None and v.kind.family == "Float64"]
     problems = []
     try:
         comp.instantiate(0.0, steps * step)
@@ -117,13 +119,20 @@ def _dynamic(path: str | Path, steps: int = 10) -> list[str]:
             comp.time = k * step
             comp.call("doStep", k * step, step, True)
         if md.coSimulation.canGetAndSetFMUstate:
-            state = comp.call("getFMUstate")
+            state = comp.call("getFMUState")
             first = _run(comp, outputs, steps // 2, steps, step)
-            comp.call("setFMUstate", state)
+            comp.call("setFMUState", state)
             again = _run(comp, outputs, steps // 2, steps, step)
-            comp.call("freeFMUstate", state)
             if first != again:
                 problems.append("canGetAndSetFMUstate: stepping again from a restored state gave different outputs")
+            if md.coSimulation.canSerializeFMUstate:
+                data = comp.call("serializeFMUState", state)
+                restored = comp.call("deSerializeFMUstate" if comp.fmi_version == 2 else "deserializeFMUState", data)
+                comp.call("setFMUState", restored)
+                if _run(comp, outputs, steps // 2, steps, step) != first:
+                    problems.append("canSerializeFMUstate: stepping again from a serialized and restored state gave different outputs")
+                comp.call("freeFMUState", restored)
+            comp.call("freeFMUState", state)
     except CosimError as exc:
         problems.append(str(exc))
     finally:
@@ -133,10 +142,13 @@ def _dynamic(path: str | Path, steps: int = 10) -> list[str]:
 
 def _run(comp, outputs, start: int, stop: int, step: float) -> list[float]:
     values = []
+    vrs = [v.value_reference for v in outputs]
+    count = sum(v.size for v in outputs)
     for k in range(start, stop):
         comp.time = k * step
         comp.call("doStep", k * step, step, True)
-        values.extend(comp.call("getReal", [v.value_reference for v in outputs]))
+        if outputs:
+            values.extend(comp.call("getReal", vrs) if comp.fmi_version == 2 else comp.call("getFloat64", vrs, count))
     return values
 
 

@@ -19,7 +19,7 @@ def paper_connections() -> list[Connection]:
     return connections
 
 
-def paper_system(controller: str = "apidsm", fmu_dir: str | Path | None = None) -> System:
+def paper_system(controller: str = "apidsm", fmu_dir: str | Path | None = None, fmi_version: int = 2) -> System:
     """The paper's closed loop: the two-link arm and one controller law, 10 s at 1 ms.
 
     Parameters
@@ -28,6 +28,9 @@ def paper_system(controller: str = "apidsm", fmu_dir: str | Path | None = None) 
         The law: the paper's proposed APIDSM, or one of the two it is compared with.
     fmu_dir : str or Path, optional
         A folder holding our FMUs.  Default: the per-user cache, where they are built once.
+    fmi_version : {2, 3}
+        The standard of the FMUs taken from the cache (with ``fmu_dir``, its FMUs are used as
+        they are).
 
     Returns
     -------
@@ -40,7 +43,7 @@ def paper_system(controller: str = "apidsm", fmu_dir: str | Path | None = None) 
     if fmu_dir is None:
         from ..toolchain.cache import ensure_fmus
 
-        fmu_dir = ensure_fmus()[0].parent
+        fmu_dir = ensure_fmus(fmi_version=fmi_version)[0].parent
     fmu_dir = Path(fmu_dir)
     return System(
         components={"plant": str(fmu_dir / f"{PLANT_FMU}.fmu"), "controller": str(fmu_dir / f"{CONTROLLER_FMUS[controller]}.fmu")},

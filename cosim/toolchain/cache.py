@@ -39,30 +39,51 @@ def build_digest() -> str:
     return h.hexdigest()[:16]
 
 
-def fmu_cache(self_contained: bool = False) -> Path:
-    """The cached FMUs' folder for the sources as they are now (self-contained ones apart)."""
-    return cache_root() / f"fmus-{build_digest()}{'-self-contained' if self_contained else ''}"
+def fmu_cache(self_contained: bool = False, fmi_version: int = 2) -> Path:
+    """The cached FMUs' folder for the sources as they are now (self-contained ones and FMI 3.0
+    ones apart)."""
+    return cache_root() / f"fmus-{build_digest()}{'-fmi3' if fmi_version == 3 else ''}{'-self-contained' if self_contained else ''}"
 
 
-def ensure_fmus(fmu_dir: str | os.PathLike | None = None, self_contained: bool = False) -> list[Path]:
+def fmi_version_of(fmu: Path) -> int | None:
+    """The major FMI version an FMU file says it is of (2, 3, ...), or None when it cannot be read."""
+    import re
+    import zipfile
+
+    try:
+        with zipfile.ZipFile(fmu) as z:
+            head = z.open("modelDescription.xml").read(4096)
+    except (OSError, KeyError, zipfile.BadZipFile):
+        return None
+    found = re.search(rb'fmiVersion\s*=\s*["\'](\d+)', head)
+    return int(found.group(1)) if found else None
+
+
+def ensure_fmus(fmu_dir: str | os.PathLike | None = None, self_contained: bool = False, fmi_version: int = 2) -> list[Path]:
     """Our four FMUs: in ``fmu_dir`` (an existing folder; built there if any is missing), or by
     default in the per-user cache (built there once for the sources as they are).  Building is
-    said on stderr; ``self_contained`` is the kind built (FMUs already in ``fmu_dir`` are used
-    whatever their kind)."""
+    said on stderr; ``self_contained`` and ``fmi_version`` are the kind built (FMUs already in
+    ``fmu_dir`` are used whatever their kind, but not of another FMI version: that is refused)."""
     from ..master.errors import UsageError
     from .catalog import ALL
 
     if fmu_dir is None:
-        folder = fmu_cache(self_contained)
+        folder = fmu_cache(self_contained, fmi_version)
     else:
         folder = Path(fmu_dir).expanduser().absolute()
         if not folder.is_dir():
             raise UsageError(f"--fmu-dir {str(folder)!r} is not a folder (give an existing one, or leave --fmu-dir out to use the cache)")
     paths = [folder / f"{name}.fmu" for name in ALL]
+    for path in paths:
+        found = fmi_version_of(path) if path.exists() else None
+        if found is not None and found != fmi_version:
+            raise UsageError(f"--fmu-dir {str(folder)!r} holds {path.name} of FMI {found}.0, and FMI {fmi_version}.0 FMUs were asked "
+                             f"for (--fmi-version {fmi_version}); give a folder of its own to each version")
     if not all(p.exists() for p in paths):
         from .build import build_all  # only when building: it imports the models and pythonfmu's builder
 
-        print(f"building the {'self-contained ' if self_contained else ''}FMUs into {folder}/", file=sys.stderr)
+        kind = ("self-contained " if self_contained else "") + ("FMI 3.0 " if fmi_version == 3 else "")
+        print(f"building the {kind}FMUs into {folder}/", file=sys.stderr)
         folder.mkdir(parents=True, exist_ok=True)
-        build_all(folder, self_contained=self_contained)
+        build_all(folder, self_contained=self_contained, fmi_version=fmi_version)
     return paths
