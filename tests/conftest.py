@@ -47,6 +47,39 @@ def toy_fmus(tmp_path_factory):
 
 
 @pytest.fixture(scope="session")
+def fmus3(tmp_path_factory):
+    """All four FMUs in FMI 3.0 (cosim build --fmi-version 3), built once per session; {model name: path}."""
+    if PREBUILT and Path(PREBUILT, "fmi3").is_dir():
+        return {path.stem: path for path in sorted(Path(PREBUILT, "fmi3").glob("*.fmu"))}
+    out = tmp_path_factory.mktemp("fmus3")
+    return {path.stem: path for path in build_all(out, fmi_version=3)}
+
+
+@pytest.fixture(scope="session")
+def toy_fmus3(tmp_path_factory):
+    """The toy slaves of toy_fmus as FMI 3.0 FMUs, on our FMI 3.0 library; {name: path}."""
+    from fmi_helpers import TOY_FMUS as names
+
+    from cosim.toolchain.build import build_script
+    from cosim.toolchain.shim import compile_shim
+
+    out = tmp_path_factory.mktemp("toys3")
+    shim, why_not = compile_shim(out, fmi_version=3)
+    assert shim is not None, why_not
+    here = Path(__file__).parent / "slaves"
+    return {name: build_script(here / f"{name}.py", out, shim, fmi_version=3, canGetAndSetFMUstate=True) for name in names}
+
+
+@pytest.fixture(scope="session")
+def foreign3(tmp_path_factory):
+    """FMI 3.0 test FMUs that are not ours (tests/fmi3_fmus.py): {"Types3": C, "Mirror3": PythonFMU3}."""
+    from fmi3_fmus import build_mirror3, build_types3
+
+    out = tmp_path_factory.mktemp("foreign3")
+    return {"Types3": build_types3(out), "Mirror3": build_mirror3(out)}
+
+
+@pytest.fixture(scope="session")
 def host(tmp_path_factory):
     """tests/native/fmi_host.c compiled: a native host of one FMU."""
     from native_hosts import compile_host
