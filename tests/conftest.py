@@ -104,6 +104,13 @@ def self_contained_fmus(tmp_path_factory):
     return {path.stem: path for path in build_all(out, self_contained=True)}
 
 
+@pytest.fixture(scope="session")
+def self_contained_fmus3(tmp_path_factory):
+    """All four FMUs in FMI 3.0 and self-contained, built once per session."""
+    out = tmp_path_factory.mktemp("self-contained3")
+    return {path.stem: path for path in build_all(out, self_contained=True, fmi_version=3)}
+
+
 @pytest.fixture
 def new_instance():
     """Makes fmi_helpers.Instance objects and frees every one at teardown, whatever the outcome."""

@@ -31,6 +31,7 @@ import json, sys
 import numpy as np
 from fmpy import read_model_description, simulate_fmu, extract
 from fmpy.fmi2 import FMU2Slave
+from fmpy.fmi3 import FMU3Slave
 
 def inputs_of(path, table):
     md = read_model_description(path)
@@ -53,19 +54,24 @@ def together(paths, table):
         md, values = inputs_of(path, table)
         vr = {v.name: v.valueReference for v in md.modelVariables}
         outs = [v.valueReference for v in md.modelVariables if v.causality == "output"]
-        fmu = FMU2Slave(guid=md.guid, unzipDirectory=extract(path), modelIdentifier=md.coSimulation.modelIdentifier,
-                        instanceName=f"i{i}")
+        three = md.fmiVersion.startswith("3")
+        fmu = (FMU3Slave if three else FMU2Slave)(guid=md.guid, unzipDirectory=extract(path),
+                                                  modelIdentifier=md.coSimulation.modelIdentifier, instanceName=f"i{i}")
         fmu.instantiate()
-        fmu.setupExperiment(startTime=0.0)
-        fmu.enterInitializationMode()
+        if three:
+            fmu.enterInitializationMode(startTime=0.0)
+        else:
+            fmu.setupExperiment(startTime=0.0)
+            fmu.enterInitializationMode()
         fmu.exitInitializationMode()
-        slaves.append((fmu, [vr[n] for n in values], list(values.values()), outs, []))
+        setter, getter = (fmu.setFloat64, fmu.getFloat64) if three else (fmu.setReal, fmu.getReal)
+        slaves.append((fmu, setter, getter, [vr[n] for n in values], list(values.values()), outs, []))
     n = round(STOP / 1e-3)
     for k in range(n + 1):
         t = k * 1e-3
-        for fmu, ivr, ivals, outs, rows in slaves:
-            fmu.setReal(ivr, ivals)
-            rows.append([t, *fmu.getReal(outs)])
+        for fmu, setter, getter, ivr, ivals, outs, rows in slaves:
+            setter(ivr, ivals)
+            rows.append([t, *getter(outs)])
             if k < n:
                 fmu.doStep(t, 1e-3)
     for fmu, *_ in slaves:
@@ -166,6 +172,24 @@ def test_a_changed_build_beside_this_build_runs_its_own_code(fmpy_venv, fmus, al
     assert results == [alone["sequence", str(ours)], alone["sequence", str(changed_law)]] * 2
     together = run(fmpy_venv, "together", [changed_law, ours], tmp_path)
     assert together == [alone["together", str(p)] for p in (changed_law, ours)]
+
+
+def test_our_fmi2_and_fmi3_fmus_alive_at_once_give_each_its_fmi2_numbers(fmpy_venv, fmus, fmus3, alone, tmp_path):
+    """All eight (the four in FMI 2.0 and the four in FMI 3.0) in one FMPy process, stepped
+    interleaved: each FMI 3.0 FMU gives its FMI 2.0 twin's numbers alone, to the bit."""
+    names = list(fmus)
+    results = run(fmpy_venv, "together", [*(fmus[n] for n in names), *(fmus3[n] for n in names)], tmp_path)
+    for name, rows in zip([*names, *names], results):
+        assert rows == alone["together", str(fmus[name])], name
+
+
+def test_every_pair_of_an_fmi2_and_an_fmi3_fmu_one_after_the_other_gives_the_fmi2_numbers(fmpy_venv, fmus, fmus3, alone, tmp_path):
+    names = list(fmus)
+    pairs = [(fmus[a], fmus3[b]) for a in names for b in names] + [(fmus3[a], fmus[b]) for a in names for b in names]
+    paths = [p for pair in pairs for p in pair]
+    results = run(fmpy_venv, "sequence", paths, tmp_path)
+    for path, result in zip(paths, results):
+        assert result == alone["sequence", str(fmus[path.stem])], path
 
 
 @pytest.mark.parametrize("minor", ["3.10", "3.12", "3.13"])

@@ -90,6 +90,46 @@ def test_the_command_line_with_nothing_set_runs_our_export(omsimulator, exported
     assert_equal_to_ours(omsimulator_csv(work / "out.csv", f"paper_{law}.paper_{law}"), gauss_seidel(exported[law]))  # model.system
 
 
+@pytest.fixture(scope="module")
+def exported3(fmus, fmus3, tmp_path_factory):
+    """{name: an .ssp of FMI 3.0 FMUs}: `cosim export --fmi-version 3` for each law, and a mixed
+    system (an FMI 3.0 plant, an FMI 2.0 controller)."""
+    from cosim.master.ssp import write_ssp
+    from cosim.paper.system import paper_system
+
+    out = tmp_path_factory.mktemp("exported3")
+    folder = str(next(iter(fmus3.values())).parent)
+    archives = {}
+    for law in LAWS:
+        archives[law] = out / f"paper_{law}.ssp"
+        assert cosim(["export", "--fmi-version", "3", "--controller", law, "--out", str(archives[law]), "--stop-time", str(STOP),
+                      "--fmu-dir", folder]) == 0
+    mixed = paper_system("apidsm", folder)
+    mixed.components["controller"] = str(fmus["APIDSMController"])
+    mixed.stop_time = STOP
+    archives["mixed"] = write_ssp(mixed, out / "mixed.ssp", name="mixed")
+    return archives
+
+
+@pytest.mark.parametrize("name", [*LAWS, "mixed"])
+def test_the_command_line_with_nothing_set_runs_an_fmi3_export(omsimulator, exported3, name, tmp_path):
+    """OMSimulator's FMI 3.0 import reads no InitialUnknown (it looks for "InitialUnknowns", FMI
+    2.0's word) and takes FMI 3.0's value references for FMI 2.0's indices, so it reports an
+    algebraic loop at initialization that is not there and iterates it; the results are ours
+    all the same."""
+    command, _ = omsimulator
+    work = tmp_path / "work"
+    work.mkdir()
+    done = subprocess.run(["env", "-i", str(command), str(exported3[name]), f"--stopTime={STOP}", "--resultFile=out.csv"],
+                          cwd=work, capture_output=True, text=True, timeout=600)
+    log = done.stdout + done.stderr
+    assert done.returncode == 0, log[-3000:]
+    assert "error" not in log.lower(), log[-3000:]
+    assert sorted(p.name for p in work.iterdir()) == ["out.csv"]
+    model = name if name == "mixed" else f"paper_{name}"
+    assert_equal_to_ours(omsimulator_csv(work / "out.csv", f"{model}.{model}"), gauss_seidel(exported3[name]))
+
+
 API_RUN = """
 import sys
 from OMSimulator import SSP
@@ -143,3 +183,32 @@ def test_the_command_line_runs_our_export_on_a_machine_with_only_another_cpython
     assert "error" not in log.lower(), log[-3000:]
     assert sorted(p.name for p in work.iterdir()) == ["out.csv"]
     assert_equal_to_ours(omsimulator_csv(work / "out.csv", "paper_apidsm.paper_apidsm"), gauss_seidel(exported["apidsm"]))
+
+
+@pytest.fixture(scope="module")
+def exported3_self_contained(tmp_path_factory):
+    """`cosim export --fmi-version 3 --self-contained`, the FMUs built into a fresh per-user cache."""
+    out = tmp_path_factory.mktemp("exported3-self-contained")
+    env = {**os.environ, "XDG_CACHE_HOME": str(out / "cache")}
+    archive = out / "paper_apidsm.ssp"
+    done = subprocess.run([sys.executable, "-m", "cosim", "export", "--fmi-version", "3", "--self-contained", "--out", str(archive),
+                           "--stop-time", str(STOP)], cwd=out, env=env, capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stderr[-3000:]
+    assert "building the self-contained FMI 3.0 FMUs" in done.stderr
+    return archive
+
+
+@pytest.mark.parametrize("kind, keep", [("default", "3.13"), ("self-contained", None)])
+def test_the_command_line_runs_an_fmi3_export_on_a_machine_with_only_another_cpython_or_none(
+        omsimulator, exported3, exported3_self_contained, kind, keep, tmp_path):
+    machines.require(*([keep] if keep else []))
+    command, _ = omsimulator
+    archive = exported3["apidsm"] if kind == "default" else exported3_self_contained
+    work = tmp_path / "work"
+    work.mkdir()
+    done = machines.run([str(command), str(archive), f"--stopTime={STOP}", "--resultFile=out.csv"], keep=keep, way="usr-local", cwd=work)
+    log = done.stdout + done.stderr
+    assert done.returncode == 0, log[-3000:]
+    assert "error" not in log.lower(), log[-3000:]
+    assert sorted(p.name for p in work.iterdir()) == ["out.csv"]
+    assert_equal_to_ours(omsimulator_csv(work / "out.csv", "paper_apidsm.paper_apidsm"), gauss_seidel(exported3["apidsm"]))
