@@ -1,5 +1,5 @@
 site_name: APIDSM co-simulation
-site_description: The APIDSM robot controller and the laws it is compared with, as FMI 2.0 co-simulation FMUs, with a co-simulation master
+site_description: The APIDSM robot controller and the laws it is compared with, as FMI 2.0 and FMI 3.0 co-simulation FMUs, with a co-simulation master
 docs_dir: docs
 site_dir: site
 strict: true
@@ -12,6 +12,7 @@ nav:
   - Home: index.md
   - The model: model.md
   - The FMUs: fmus.md
+  - FMI 2.0 or FMI 3.0: fmi3.md
   - Using the FMUs in other tools: other-tools.md
   - The command line: cli.md
   - The Python API: python-api.md

@@ -174,7 +174,8 @@ def test_export_makes_an_ssp_of_fmus_named_on_the_command_line_that_runs_as_conn
     (["--fmu", "s={stair}", "--fmu", "s={stair}"], "--fmu 's={stair}': instance 's' is given twice"),
     (["--fmu", "s={stair}", "--connect", "s.counter"], "--connect 's.counter' must look like instance.output=instance.input"),
     (["--connect", "a.y=b.u"], "--connect connects the components given with --fmu"),
-    (["--fmu", "s={stair}", "--controller", "itsm"], "--fmu makes a system of your own FMUs; --controller, --fmu-dir and --self-contained are the paper's"),
+    (["--fmu", "s={stair}", "--controller", "itsm"],
+     "--fmu makes a system of your own FMUs; --controller, --fmu-dir, --self-contained and --fmi-version are the paper's"),
     (["--fmu", "s={stair}", "--connect", "s.counter=t.u"], "'t.u': no component named 't' (have s)"),
 ])
 def test_export_of_your_own_fmus_names_each_mistake(cosim, tmp_path, args, words):

@@ -66,8 +66,8 @@ def test_the_csv_holds_each_fmi3_type_as_text_that_reads_back(foreign3, tmp_path
 
     ssd = ssd_folder(System(components={"a": str(foreign3["Types3"])}, connections=[], stop_time=0.2, step=0.1), tmp_path / "sys")
     sets = [f"a.{kind}_in={value}" for kind, value in VALUES.items() if kind not in ("Binary", "String", "Boolean")]
-    done = cosim("run", str(ssd), "--output", "out.csv", *sum((["--set", s] for s in sets), []), "--set", "a.Boolean_in=true",
-                 "--set", 'a.String_in="a, b"', cwd=tmp_path)
+    options = [word for item in sets for word in ("--set", item)]
+    done = cosim("run", str(ssd), "--output", "out.csv", *options, "--set", "a.Boolean_in=true", "--set", 'a.String_in="a, b"', cwd=tmp_path)
     assert done.returncode == 0, done.stderr
     with open(tmp_path / "out.csv", newline="") as f:
         rows = list(csv.reader(f))

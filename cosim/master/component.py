@@ -12,7 +12,6 @@ from pathlib import Path
 import fmpy
 from fmpy import read_model_description
 from fmpy.fmi1 import FMICallException, calloc, free
-from fmpy.fmi3 import FMU3Slave
 from fmpy.fmi2 import (
     FMU2Slave,
     fmi2CallbackAllocateMemoryTYPE,
@@ -22,6 +21,7 @@ from fmpy.fmi2 import (
     fmi2LastSuccessfulTime,
     fmi2Terminated,
 )
+from fmpy.fmi3 import FMU3Slave
 
 from .archive import extract_archive, parse_xml, remove_temporary, temporary_folder
 from .errors import ConfigurationError, FMUError, UsageError

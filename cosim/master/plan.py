@@ -22,6 +22,7 @@ from typing import NamedTuple
 
 from .kinds import Kind
 
+
 class RawCall(NamedTuple):
     """One batched FMI call, ready to make as ``function(component, vrs, count, values, *tail)``
     (``tail``: FMI 3.0's count of values, which arrays make larger than the count of value

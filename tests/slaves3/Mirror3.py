@@ -4,7 +4,7 @@ Boolean, String) is copied to its output at every step: the output after a step 
 the step's start.  No array: PythonFMU3 0.3.4 sets arrays with ``reshape(newshape=...)``, which
 NumPy 2.1 removed (measured: fmi3SetFloat64 of an array returns fmi3Fatal); tests/native/types3.c
 has the array."""
-from pythonfmu3 import Boolean, Fmi3Causality, Fmi3Slave, Fmi3Variability, Float64, Int32, Int64, String, UInt64
+from pythonfmu3 import Boolean, Float64, Fmi3Causality, Fmi3Slave, Fmi3Variability, Int32, Int64, String, UInt64
 from pythonfmu3.enums import Fmi3Initial
 
 SCALARS = ((Float64, "x", 0.0), (Int32, "n", 0), (Int64, "big", 0), (UInt64, "count", 0), (Boolean, "flag", False), (String, "text", ""))
