@@ -69,6 +69,7 @@ from cosim.toolchain.shim import compile_shim
 out = Path(sys.argv[1])
 (out / "toys").mkdir(parents=True, exist_ok=True)
 build_all(out / "fmus")
+build_all(out / "fmi3", fmi_version=3)
 shim, why_not = compile_shim(out / "toys")
 assert shim is not None, why_not
 sys.path.insert(0, "tests")

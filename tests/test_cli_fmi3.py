@@ -34,3 +34,18 @@ def test_fmi_version_mistakes_are_named_in_one_line(cosim, fmu_dir, tmp_path, ar
     done = cosim(*[a.format(fmu_dir=fmu_dir) for a in args], cwd=tmp_path)
     assert done.returncode != 0 and words.format(fmu_dir=fmu_dir) in done.stderr and "Traceback" not in done.stderr
     assert len(done.stderr.strip().splitlines()) == 1, done.stderr
+
+
+def test_validate_checks_our_fmi3_fmus(cosim, fmus3, tmp_path):
+    folder3 = str(next(iter(fmus3.values())).parent)
+    done = cosim("validate", "--fmi-version", "3", "--fmu-dir", folder3, cwd=tmp_path)
+    assert done.returncode == 0, done.stdout + done.stderr
+    assert sorted(line.split("/")[-1] for line in done.stdout.splitlines()) == sorted(f"{n}.fmu: ok" for n in fmus3)
+
+
+def test_each_fmi3_fmus_documentation_says_it_is_the_fmi3_build(fmus3):
+    import zipfile
+
+    for fmu in fmus3.values():
+        page = zipfile.ZipFile(fmu).read("documentation/index.html").decode()
+        assert "This is the FMI 3.0 build of the model" in page and "this FMI 3.0 FMU has Linux binaries only" in page

@@ -70,6 +70,11 @@ def documentation(name: str, self_contained: bool = False, fmi_version: int = 2)
             "<tr>" + "".join(f"<td>{html.escape(str(c))}</td>" for c in (var.name, var.causality.name, unit, start, var.description)) + "</tr>"
         )
     pre = "".join(f"<pre>{html.escape(text.strip())}</pre>" for text in semantics + [m.__doc__ for m in equation_modules])
+    if fmi_version == 3:
+        pre = ("<p>This is the FMI 3.0 build of the model: the same slave, variables and numbers as its FMI 2.0 build. Where the "
+               "text below names an FMI 2.0 call, read its FMI 3.0 counterpart (fmi2DoStep: fmi3DoStep, fmi2SetReal: "
+               "fmi3SetFloat64, fmi2SetupExperiment and fmi2EnterInitializationMode: fmi3EnterInitializationMode, fmi2Error: "
+               "fmi3Error). FMI 3.0 adds the independent variable time; Real variables are Float64, Integer ones Int32.</p>") + pre
     return (
         f"<!DOCTYPE html><html><head><meta charset='utf-8'><title>{name}</title></head><body>"
         f"<h1>{name}</h1><p>{html.escape(cls.description)}</p>{requirements(self_contained, fmi_version)}<h2>Semantics and equations</h2>{pre}"
