@@ -18,10 +18,10 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from cosim.master import Master  # noqa: E402
-from cosim.master.system import System  # noqa: E402
-from cosim.paper.system import paper_connections  # noqa: E402
-from cosim.toolchain.build import build_all  # noqa: E402
+from cosim.master import Master
+from cosim.master.system import System
+from cosim.paper.system import paper_connections
+from cosim.toolchain.build import build_all
 
 VARIANTS = {"FMI 2.0": (2, 2), "FMI 3.0": (3, 3), "3.0 plant, 2.0 controller": (3, 2)}
 

@@ -189,3 +189,15 @@ def test_an_fmi3_discard_asking_to_terminate_ends_the_run_at_its_last_successful
         result = master.run()
     assert result.terminated and "'a' asked to terminate at t = 0.3 s (its last successful time)" in result.stopped
     assert [round(r[0], 12) for r in result.rows] == [0.0, 0.1, 0.2, 0.3]
+
+
+@pytest.mark.usefixtures("each_loop")
+def test_an_fmi3_fmu_that_returns_early_unasked_is_named_as_breaking_the_standard(foreign3):
+    system = float64_chain(foreign3)
+    system.parameters["b.early_at"] = 0.2
+    with Master(system) as master:
+        with pytest.raises(FMUError) as info:
+            master.run()
+    exc = info.value
+    assert (exc.instance, exc.function, exc.status) == ("b", "fmi3DoStep", "fmi3OK")
+    assert "returned early (at t = 0.25 s), which this master does not allow" in str(exc)

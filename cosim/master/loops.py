@@ -196,8 +196,8 @@ def python_loop(master, t0: float, h: float, n: int, result: Result) -> None:
     fmi2Warning leaves it for failed, which names the fault; stop() ends it between two
     steps; with ``watch_steps``, ``running`` names the step under way."""
     program = program_of(master)
-    steppers = [(comp, comp.raw_function(comp.function_name("doStep")), comp.pointer(), comp.step_arguments())
-                for comp in master.components.values()]
+    steppers = [(comp, comp.raw_function(comp.function_name("doStep")), comp.pointer(), comp.step_arguments(),
+                 comp.step_outputs[2] if comp.fmi_version == 3 else None) for comp in master.components.values()]
     now, step = ctypes.c_double(), ctypes.c_double(h)
     slots = [0.0] * master._slot_count
     record = master._record_slots
@@ -220,14 +220,14 @@ def python_loop(master, t0: float, h: float, n: int, result: Result) -> None:
             return
         if k < n:
             now.value = t
-            for comp, do_step, c, outputs in steppers:
+            for comp, do_step, c, outputs, early in steppers:
                 if watch:
                     master.running = (comp.instance, t, monotonic())
                 status = do_step(c, now, step, 1, *outputs)
                 if watch:
                     master.running = None
-                if status > Status.WARNING:
-                    step_failed(master, comp, status, t, h, result)
+                if status > Status.WARNING or (early is not None and early.value):
+                    step_failed(master, comp, native.RETURNED_EARLY if status <= Status.WARNING else status, t, h, result)
                     return
 
 def failed(comp: Component, function: str, status: int, t: float):
@@ -246,6 +246,11 @@ def step_failed(master, comp: Component, status: int, t: float, h: float, result
     rollback cannot continue, so the run stops with an error."""
     comp.time = t
     function = comp.function_name("doStep")
+    if status == native.RETURNED_EARLY:
+        last = comp.step_outputs[3].value
+        raise FMUError(comp.instance, function, t, Status.OK.label_in(comp.fmi_version),
+                       f"but it returned early (at t = {last:.9g} s), which this master does not allow (earlyReturnAllowed = false): "
+                       "the FMU breaks the standard")
     exc = comp.status_error(function, status)
     if status != Status.DISCARD:
         raise exc
