@@ -41,7 +41,8 @@ class _Version(argparse.Action):
 
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="cosim", description="Co-simulate the APIDSM robot controller of Liang et al. (2022) and the laws it is "
-                     "compared with, as FMI 2.0 FMUs: the paper's scenario, Table 3, figures, robustness; and any FMI 2.0 co-simulation FMU or SSP system.")
+                     "compared with, as FMI 2.0 and 3.0 FMUs: the paper's scenario, Table 3, figures, parameter sweeps, robustness; and any FMI 2.0 "
+                     "or 3.0 co-simulation FMU or SSP system.")
     parser.add_argument("--version", action=_Version, help="print the version and exit")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     for command in COMMANDS:

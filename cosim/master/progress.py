@@ -17,7 +17,8 @@ class Progress(Observer):
 
     LONG = 60.0  # s: a run expected to take longer is said once when no bar shows
 
-    def __init__(self, enabled: bool = True, stream=None, delay: float = 0.5):
+    def __init__(self, enabled: bool = True, stream=None, delay: float = 0.5, label: str | None = None):
+        self.label = label  # the bar counts these (k/n points) rather than a run's steps
         self.stream = stream or sys.stderr
         self.enabled = enabled and self.stream.isatty()
         self._noted = self.enabled  # with a bar, the bar says it
@@ -70,7 +71,8 @@ class Progress(Observer):
         bar = "#" * int(30 * fraction)
         elapsed = now - self._start
         eta = elapsed * (1.0 - fraction) / fraction if fraction > 0 else 0.0
-        self.stream.write(f"\r[{bar:<30}] {100 * fraction:5.1f}%  {elapsed:5.1f} s elapsed, {eta:5.1f} s left")
+        count = f"  {k}/{n} {self.label}" if self.label else ""
+        self.stream.write(f"\r[{bar:<30}] {100 * fraction:5.1f}%{count}  {elapsed:5.1f} s elapsed, {eta:5.1f} s left")
         self.stream.flush()
         self._drawn = True
 

@@ -11,25 +11,18 @@ applied torque within the limit, and the tracking error settles: over the last s
 by less than 0.01 rad (peak to peak) per joint.  The steady error itself is reported, not
 judged: see docs/reliability.md for what it shows.
 
-Samples run in parallel processes (spawned, one interpreter each) across the machine's cores,
-or on a dask.distributed cluster given its scheduler's address; there the FMUs travel to the
-workers once, as bytes.
+Samples run where cosim.sweep.distribute runs a study's tasks (the one implementation of it):
+in parallel processes across the machine's cores, or on a dask.distributed cluster given its
+scheduler's address, where the FMUs travel to the workers once, as bytes.
 """
 from __future__ import annotations
-
-import atexit
-import hashlib
-import os
-import shutil
-import signal
-import tempfile
-from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
-from multiprocessing import get_context
-from pathlib import Path
 
 import numpy as np
 
 from ..master.errors import CosimError, UsageError
+from ..sweep.distribute import Stop, distribute, materialize
+
+__all__ = ["Stop", "draws", "run_sample", "study", "table", "worst"]
 
 Q_BOUND, QDOT_BOUND, SETTLE_P2P, SETTLE_WINDOW = 10.0, 100.0, 0.01, 1.0
 
@@ -49,33 +42,13 @@ def draws(seed: int, index: int, masses: tuple[float, float], q_ref0: tuple[floa
     }
 
 
-_materialized: dict[str, str] = {}
-
-
-def _paths(bundle: dict) -> dict[str, str]:
-    """FMU paths from a bundle of paths, or of bytes (written once per worker process)."""
-    paths = {}
-    for name, content in bundle.items():
-        if isinstance(content, (bytes, bytearray)):
-            key = hashlib.sha256(content).hexdigest()
-            if key not in _materialized or not Path(_materialized[key]).exists():
-                folder = tempfile.mkdtemp(prefix="cosim-robustness-")
-                atexit.register(shutil.rmtree, folder, True)  # when the worker process ends
-                Path(folder, f"{name}.fmu").write_bytes(content)
-                _materialized[key] = str(Path(folder, f"{name}.fmu"))
-            paths[name] = _materialized[key]
-        else:
-            paths[name] = str(content)
-    return paths
-
-
 def run_sample(task: dict, bundle: dict) -> dict:
     """Co-simulate one sample; never raises: a fault is a failed sample with its reason."""
     from ..master.execution import Master
     from ..master.system import System
     from .system import paper_connections
 
-    paths = _paths(bundle)
+    paths = materialize(bundle)
     system = System(components={"plant": paths["plant"], "controller": paths["controller"]}, connections=paper_connections(),
                     parameters=dict(task["draws"]), stop_time=task["stop_time"], step=task["step"])
     out = {"index": task["index"], "draws": task["draws"], "q0_offset": task["q0_offset"]}
@@ -109,22 +82,6 @@ def run_sample(task: dict, bundle: dict) -> dict:
     return {**out, "passed": not reasons, "reason": "; ".join(reasons)}
 
 
-class Stop:
-    """A study's cooperative stop: ``stop(reason)`` (from a signal handler, say) lets the samples
-    under way finish, starts no other, and the study returns the finished ones."""
-
-    def __init__(self):
-        self.reason: str | None = None
-
-    def stop(self, reason: str = "stopped") -> None:
-        self.reason = self.reason or reason
-
-
-def _ignore_signals() -> None:
-    """In a worker: Ctrl-C reaches the whole process group; the parent alone decides."""
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-
-
 def study(samples: int, seed: int, plant_fmu: str, controller_fmu: str, stop_time: float = 10.0, step: float = 1e-3,
           workers: int | None = None, scheduler: str | None = None, stop: Stop | None = None) -> list[dict]:
     """Every sample's result, in index order; after ``stop.stop()``, the samples finished by then."""
@@ -144,47 +101,7 @@ def study(samples: int, seed: int, plant_fmu: str, controller_fmu: str, stop_tim
         d = draws(seed, i, masses, q_ref0)
         offset = [d["plant.q0[1]"] - q_ref0[0], d["plant.q0[2]"] - q_ref0[1]]
         tasks.append({"index": i, "draws": d, "q0_offset": offset, "stop_time": stop_time, "step": step})
-    if scheduler:
-        return _on_dask(scheduler, tasks, plant_fmu, controller_fmu)
-    bundle = {"plant": plant_fmu, "controller": controller_fmu}
-    stop = stop or Stop()
-    workers = workers or os.cpu_count() or 1
-    if workers == 1:
-        results = []
-        for task in tasks:
-            if stop.reason:
-                break
-            results.append(run_sample(task, bundle))
-        return results
-    results = []
-    with ProcessPoolExecutor(max_workers=min(workers, samples), mp_context=get_context("spawn"), initializer=_ignore_signals) as pool:
-        pending = {pool.submit(run_sample, task, bundle) for task in tasks}
-        while pending:
-            done, pending = wait(pending, timeout=0.2, return_when=FIRST_COMPLETED)
-            results += [f.result() for f in done]
-            if stop.reason:
-                for future in pending:
-                    future.cancel()
-                results += [f.result() for f in wait(pending)[0] if not f.cancelled()]
-                break
-    return sorted(results, key=lambda r: r["index"])
-
-
-def _on_dask(scheduler: str, tasks: list[dict], plant_fmu: str, controller_fmu: str) -> list[dict]:
-    try:
-        from distributed import Client
-    except ImportError:
-        raise UsageError("--scheduler needs dask.distributed: pip install 'apidsm-cosim[dask]'") from None
-    try:
-        client = Client(scheduler, timeout=3)
-    except (OSError, TimeoutError) as exc:
-        raise UsageError(f"--scheduler {scheduler!r}: cannot connect: {exc}") from None
-    with client:
-        bundle = client.scatter({"plant": Path(plant_fmu).read_bytes(), "controller": Path(controller_fmu).read_bytes()},
-                                broadcast=True)
-        futures = client.map(run_sample, tasks, bundle=bundle, pure=False)
-        results = client.gather(futures)
-    return sorted(results, key=lambda r: r["index"])
+    return distribute(run_sample, tasks, {"plant": plant_fmu, "controller": controller_fmu}, workers, scheduler, stop)
 
 
 def worst(results: list[dict]) -> dict:

@@ -1,0 +1,177 @@
+"""Parameter studies of the paper's system (and of any other): the paper's figures as a study's
+metric, and ``sweep``, the Python API of `cosim sweep`.
+
+For the paper's system (a plant TwoLinkArm and one of our controllers) each point reports the
+figures `cosim run` prints: IAE and ITAE of both joints over [0, horizon] (the paper's 2 s by
+default) and the torque's total variation per second after 0.5 s, computed the same way (so
+the paper's own point gives `cosim run`'s table to the bit).  For any other system, the final
+value and the largest absolute value of each recorded output, or the metrics named.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from ..master.archive import read_fmu_description
+from ..master.errors import UsageError
+from ..master.system import System
+from ..sweep.metrics import DEFAULT, METRICS, Metric
+from ..sweep.points import Vary, grid, latin_hypercube
+from ..sweep.study import ERROR, Study
+from ..toolchain.catalog import CONTROLLER_FMUS, PLANT_FMU
+from .report import ERROR_COLUMNS, TORQUE_COLUMNS, horizon_for
+from .running import RunningFigures
+
+
+class PaperFigures(Metric):
+    """IAE[i], ITAE[i] over [0, horizon] and TV[i] after 0.5 s of joints 1 and 2."""
+
+    name = "paper"
+    record = ERROR_COLUMNS + TORQUE_COLUMNS
+
+    def __init__(self, horizon: float):
+        self.horizon = horizon
+
+    def columns(self, recorded: list[str]) -> list[str]:
+        return [f"{figure}[{j}]" for figure in ("IAE", "ITAE", "TV") for j in (1, 2)]
+
+    def compute(self, time, signals) -> list:
+        running = RunningFigures(self.horizon)
+        error = list(zip(*(signals[c] for c in ERROR_COLUMNS)))
+        tau = list(zip(*(signals[c] for c in TORQUE_COLUMNS)))
+        running.add([float(t) for t in time], [[float(x) for x in e] for e in error], [[float(x) for x in u] for u in tau])
+        figures = running.figures()
+        return [figures[f"joint{j}"][figure] for figure in ("IAE", "ITAE", "TV") for j in (1, 2)]
+
+
+def is_paper_system(system: System) -> bool:
+    """A plant "plant" of our TwoLinkArm and a controller "controller" of one of our laws."""
+    try:
+        plant = read_fmu_description(system.components["plant"]).coSimulation.modelIdentifier
+        controller = read_fmu_description(system.components["controller"]).coSimulation.modelIdentifier
+    except (KeyError, AttributeError, UsageError):
+        return False
+    return plant == PLANT_FMU and controller in CONTROLLER_FMUS.values()
+
+
+def default_metrics(system: System, horizon: float | None) -> tuple[Metric, ...]:
+    if is_paper_system(system):
+        return (PaperFigures(horizon_for(horizon, system.start_time, system.stop_time)),)
+    if horizon is not None:
+        raise UsageError("--horizon is the window of the paper's figures; this system is not the paper's")
+    return DEFAULT
+
+
+def metrics_named(names: list[str], system: System, horizon: float | None) -> tuple[Metric, ...]:
+    """The metrics ``--metric`` names ("paper" for the paper's figures), or the defaults."""
+    if not names:
+        return default_metrics(system, horizon)
+    chosen = []
+    for name in names:
+        if name == "paper":
+            if not is_paper_system(system):
+                raise UsageError("--metric paper: the paper's figures need the paper's system (a plant and one of our controllers)")
+            chosen.append(PaperFigures(horizon_for(horizon, system.start_time, system.stop_time)))
+        elif name in METRICS:
+            chosen.append(METRICS[name])
+        else:
+            raise UsageError(f"--metric {name!r} is not one of paper, {', '.join(METRICS)}")
+    return tuple(chosen)
+
+
+def make_points(vary: dict | list, samples: int | None = None, seed: int = 0) -> tuple[list[Vary], list[dict]]:
+    """The study's points from ``vary``: {name: [values] or (start, stop, count)} (the API) or
+    parsed --vary items; a grid, or a Latin hypercube of ``samples`` points."""
+    varies = [_vary(name, spec) for name, spec in vary.items()] if isinstance(vary, dict) else list(vary)
+    if not varies:
+        raise UsageError("a sweep varies at least one variable (--vary NAME=V1,V2,... or NAME=START:STOP:N)")
+    points = latin_hypercube(varies, samples, seed) if samples is not None else grid(varies)
+    return varies, points
+
+
+def _vary(name: str, spec) -> Vary:
+    if isinstance(spec, tuple) and len(spec) == 3 and isinstance(spec[2], int) and not isinstance(spec[2], bool):
+        return Vary(name, span=(float(spec[0]), float(spec[1]), spec[2]))
+    if hasattr(spec, "__iter__") and not isinstance(spec, str):
+        values = tuple(v.item() if hasattr(v, "item") else v for v in spec)
+        if not values:
+            raise UsageError(f"vary {name!r}: no values given")
+        return Vary(name, values=values)
+    raise UsageError(f"vary {name!r}: give a list of values or a (start, stop, count) range, not {spec!r}")
+
+
+def sweep(system: System | str | None = None, vary: dict | None = None, *, samples: int | None = None, seed: int = 0,
+          controller: str = "apidsm", metrics=None, record: list[str] | None = None, stop_time: float | None = None,
+          step: float | None = None, parameters: dict | None = None, horizon: float | None = None, algorithm: str = "gauss-seidel",
+          workers: int | None = None, scheduler: str | None = None) -> np.ndarray:
+    """A parameter study: every point a co-simulation, one row per point in the points' order.
+
+    Parameters
+    ----------
+    system : System, str or None
+        A ``System``, an ``.ssp``/``.ssd`` (or a folder with one), one ``.fmu``; default: the
+        paper's system with ``controller``.
+    vary : dict
+        ``{"instance.variable": [v1, v2, ...]}`` or ``{"instance.variable": (start, stop, count)}``;
+        every combination (a grid, the first name varying slowest), or ``samples`` points of a
+        Latin hypercube of ``seed`` drawn from the ranges.
+    metrics : list of Metric, optional
+        What each point reports (``cosim.sweep.metrics``: ``per_output(function)`` makes one);
+        default: the paper's figures for the paper's system, else ``final`` and ``max_abs`` of
+        each recorded output (``record`` patterns, default every numeric output).
+    workers, scheduler
+        Worker processes (default one per core; 1: this process), or a dask.distributed
+        scheduler's address.
+
+    Returns
+    -------
+    numpy structured array
+        The CSV's content: the varied values under their names, each result, and ``error``
+        (empty, or why the point has no results: a point that fails does not stop the others).
+    """
+    from ..master.ssp import open_system
+    from .system import paper_system
+
+    if not vary:
+        raise UsageError("sweep() needs vary={'instance.variable': [values] or (start, stop, count)}")
+    if system is None:
+        base = paper_system(controller)
+        return _study(base, vary, samples, seed, metrics, record, stop_time, step, parameters, horizon, algorithm, workers, scheduler)
+    if isinstance(system, System):
+        return _study(system, vary, samples, seed, metrics, record, stop_time, step, parameters, horizon, algorithm, workers, scheduler)
+    with open_system(system) as opened:
+        return _study(opened, vary, samples, seed, metrics, record, stop_time, step, parameters, horizon, algorithm, workers, scheduler)
+
+
+def _study(system, vary, samples, seed, metrics, record, stop_time, step, parameters, horizon, algorithm, workers, scheduler):
+    import dataclasses
+
+    system = dataclasses.replace(system, components=dict(system.components), connections=list(system.connections),
+                                 parameters=dict(system.parameters))
+    system.override(stop_time=stop_time, step=step, parameters=parameters)
+    _, points = make_points(vary, samples, seed)
+    chosen = tuple(metrics) if metrics else default_metrics(system, horizon)
+    study = Study(system, points, chosen, record, algorithm)
+    results = study.run(workers=workers, scheduler=scheduler)
+    return as_array(study.columns, [[*(r["values"][n] for n in study.varied), *r["results"], r["error"]] for r in results])
+
+
+def as_array(columns: list[str], rows: list[list]) -> np.ndarray:
+    """Rows as a structured array: a column of floats (a missing result: NaN), of whole numbers,
+    of Booleans, else of objects; ``error`` of strings."""
+    dtypes = []
+    for j, name in enumerate(columns):
+        values = [row[j] for row in rows]
+        present = [v for v in values if v is not None]
+        if name == ERROR or any(isinstance(v, (str, bytes)) for v in present):
+            dtypes.append((name, object))
+        elif present and all(isinstance(v, bool) for v in present):
+            dtypes.append((name, np.bool_))
+        elif present and all(isinstance(v, int) and not isinstance(v, bool) for v in present) and len(present) == len(values) \
+                and all(-(2**63) <= v < 2**63 for v in present):
+            dtypes.append((name, np.int64))
+        else:
+            dtypes.append((name, np.float64 if all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in present) else object))
+    array = np.empty(len(rows), dtype=dtypes)
+    for j, (name, kind) in enumerate(dtypes):
+        array[name] = [(np.nan if v is None and kind is np.float64 else v) for v in (row[j] for row in rows)]
+    return array

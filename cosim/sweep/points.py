@@ -1,0 +1,102 @@
+"""The points of a parameter study: what ``--vary`` says, as a full grid or a Latin hypercube.
+
+    plant.m2=1.2,1.5,1.8           the values given, in that order
+    controller.k3[1]=10:20:3       3 values evenly from 10 to 20, both ends included
+
+A grid is every combination, the first --vary varying slowest (as nested loops written in the
+order given).  A Latin hypercube (``samples``) draws its points from each varied range
+(scipy.stats.qmc, reproducible by seed); it needs ranges, not lists.
+"""
+from __future__ import annotations
+
+import itertools
+import math
+from dataclasses import dataclass
+
+from ..master.errors import UsageError
+
+
+@dataclass(frozen=True)
+class Vary:
+    """One varied variable, ``instance.variable``: its ``values`` (a list), or a ``span`` (start,
+    stop, count) of evenly spaced values."""
+
+    name: str
+    values: tuple | None = None
+    span: tuple[float, float, int] | None = None
+
+    def grid_values(self) -> tuple:
+        if self.values is not None:
+            return self.values
+        start, stop, count = self.span
+        if count == 1:
+            return (start,)
+        return tuple(start + (stop - start) * i / (count - 1) for i in range(count))
+
+
+def _number(text: str, where: str):
+    """A value as --set reads one (int, float, true/false); the rule in the message."""
+    text = text.strip()
+    if text in ("true", "false"):
+        return text == "true"
+    try:
+        value = int(text)
+    except ValueError:
+        try:
+            value = float(text)
+        except ValueError:
+            raise UsageError(f"{where}: {text!r} is not a number (nor true or false)") from None
+    if isinstance(value, float) and not math.isfinite(value):
+        raise UsageError(f"{where}: {text!r} must be finite")
+    return value
+
+
+def parse_vary(text: str) -> Vary:
+    """``NAME=V1,V2,...`` or ``NAME=START:STOP:N``; a mistake is one UsageError naming the rule."""
+    where = f"--vary {text!r}"
+    name, sep, spec = text.partition("=")
+    name = name.strip()
+    if not sep or "." not in name or not spec.strip():
+        raise UsageError(f"{where} must look like instance.variable=V1,V2,... or instance.variable=START:STOP:N")
+    if ":" in spec:
+        parts = spec.split(":")
+        if len(parts) != 3:
+            raise UsageError(f"{where}: a range is START:STOP:N, three parts")
+        start, stop = (_number(p, where) for p in parts[:2])
+        if isinstance(start, bool) or isinstance(stop, bool):
+            raise UsageError(f"{where}: a range needs numbers at both ends")
+        count = _number(parts[2], where)
+        if isinstance(count, bool) or not isinstance(count, int) or count < 1:
+            raise UsageError(f"{where}: N must be a whole number >= 1, got {parts[2].strip()!r}")
+        return Vary(name, span=(float(start), float(stop), count))
+    values = tuple(_number(v, where) for v in spec.split(","))
+    if len(set(map(repr, values))) != len(values):
+        raise UsageError(f"{where}: a value is given twice")
+    return Vary(name, values=values)
+
+
+def check_names(varies: list[Vary]) -> None:
+    names = [v.name for v in varies]
+    twice = sorted({n for n in names if names.count(n) > 1})
+    if twice:
+        raise UsageError(f"--vary {twice[0]!r} is given twice")
+
+
+def grid(varies: list[Vary]) -> list[dict]:
+    """Every combination of the varied values, the first varying slowest."""
+    check_names(varies)
+    return [dict(zip((v.name for v in varies), combination)) for combination in itertools.product(*(v.grid_values() for v in varies))]
+
+
+def latin_hypercube(varies: list[Vary], samples: int, seed: int) -> list[dict]:
+    """``samples`` points drawn from the varied ranges by a Latin hypercube of ``seed``."""
+    from scipy.stats import qmc
+
+    check_names(varies)
+    listed = [v.name for v in varies if v.span is None]
+    if listed:
+        raise UsageError(f"--samples draws from ranges: give --vary {listed[0]}=START:STOP:N (N is then ignored), not a list")
+    if samples < 1:
+        raise UsageError(f"--samples {samples} must be at least 1")
+    unit = qmc.LatinHypercube(d=len(varies), seed=seed).random(samples)
+    return [{v.name: float(v.span[0] + (v.span[1] - v.span[0]) * row[j]) for j, v in enumerate(varies)} for row in unit]

@@ -1,0 +1,131 @@
+"""A parameter study of any system: each point a co-simulation with some variables set, each
+result row the varied values and the metrics of that run, in the points' order.
+
+``Study`` holds what every point shares (the system, what to record, the metrics) and knows its
+columns before anything runs; ``run_point`` co-simulates one point and never raises (a point that
+fails is a row with its error); ``Study.run`` distributes the points (distribute.py) and keeps
+the rows in order.  A row is the same whichever process computed it, so the same study gives the
+same rows with 1 worker, N workers or a cluster.
+"""
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..master.errors import CosimError, UsageError
+from ..master.execution import Master
+from ..master.system import System
+from .distribute import Stop, distribute, materialize
+from .metrics import DEFAULT, Metric
+
+ERROR = "error"  # the last column: empty, or why the point has no results
+
+
+@dataclass
+class Study:
+    """``system``: the base of every point; ``points``: one {instance.variable: value} each;
+    ``metrics``: what each run reports; ``record``: the outputs the per-output metrics read
+    (None: every numeric output)."""
+
+    system: System
+    points: list[dict]
+    metrics: tuple[Metric, ...] = DEFAULT
+    record: list[str] | None = None
+    algorithm: str = "gauss-seidel"
+    varied: list[str] = field(init=False)
+    signals: list[str] = field(init=False)  # the columns the per-output metrics read
+    needed: list[str] = field(init=False)  # everything recorded
+
+    def __post_init__(self):
+        if not self.points:
+            raise UsageError("a study needs at least one point")
+        self.varied = list(self.points[0])
+        if not self.varied:
+            raise UsageError("a study varies at least one variable (--vary)")
+        if not self.metrics:
+            raise UsageError("a study reports at least one metric")
+        self._check()
+
+    def _check(self) -> None:
+        """Everything a run checks before its first step, with the first point's values: the
+        names, the types, the connections (no FMU code runs)."""
+        system = _with(self.system, self.points[0])
+        with Master(system, algorithm=self.algorithm, record=self.record) as master:
+            numeric = [c for c, kind in zip(master.columns[1:], master.column_kinds) if kind is not None and kind.python is not str
+                       and kind.python is not bytes]
+        self.signals = numeric if self.record is not None or any(m.record is None for m in self.metrics) else []
+        extra = [name for m in self.metrics if m.record for name in m.record]
+        self.needed = list(dict.fromkeys([*self.signals, *extra]))
+        with Master(system, algorithm=self.algorithm, record=self.needed) as master:
+            missing = [name for name in self.needed if name not in master.columns]
+        if missing:
+            raise UsageError(f"the metrics need {missing[0]!r}, which this system does not have")
+
+    @property
+    def result_columns(self) -> list[str]:
+        return [c for m in self.metrics for c in (m.columns(self.signals) if m.record is None else m.columns(list(m.record)))]
+
+    @property
+    def columns(self) -> list[str]:
+        return [*self.varied, *self.result_columns, ERROR]
+
+    def tasks(self, skip: set[int] = frozenset()) -> list[dict]:
+        template = {"connections": self.system.connections, "parameters": self.system.parameters, "start_time": self.system.start_time,
+                    "stop_time": self.system.stop_time, "step": self.system.step, "algorithm": self.algorithm, "needed": self.needed,
+                    "signals": self.signals, "metrics": self.metrics, "width": len(self.result_columns)}
+        return [{"index": i, "values": point, **template} for i, point in enumerate(self.points) if i not in skip]
+
+    def bundle(self) -> dict:
+        return dict(self.system.components)
+
+    def run(self, workers: int | None = None, scheduler: str | None = None, stop: Stop | None = None,
+            on_result: Callable[[dict], None] | None = None, skip: set[int] = frozenset()) -> list[dict]:
+        """Each point's result {"index", "values", "results", "error"}, in point order (those
+        in ``skip`` left out); after ``stop.stop()``, the points finished by then."""
+        return distribute(run_point, self.tasks(skip), self.bundle(), workers, scheduler, stop, on_result)
+
+
+def _with(system: System, values: dict) -> System:
+    return dataclasses.replace(system, components=dict(system.components), connections=list(system.connections),
+                               parameters={**system.parameters, **values})
+
+
+def run_point(task: dict, bundle: dict) -> dict:
+    """Co-simulate one point; never raises: a fault is a row with its error."""
+    paths = materialize(bundle)
+    system = System(components=paths, connections=task["connections"], parameters={**task["parameters"], **task["values"]},
+                    start_time=task["start_time"], stop_time=task["stop_time"], step=task["step"])
+    out = {"index": task["index"], "values": task["values"]}
+    try:
+        with Master(system, algorithm=task["algorithm"], record=task["needed"]) as master:
+            result = master.run()
+        if result.stopped:
+            raise CosimError(f"the run ended early: {result.stopped}")
+        columns = result.columns
+        rows = np.array(result.rows, dtype=object)
+        time = rows[:, 0].astype(float)
+        signals = {name: _column(rows[:, columns.index(name)]) for name in columns[1:]}
+        results = []
+        for metric in task["metrics"]:
+            chosen = {n: signals[n] for n in (task["signals"] if metric.record is None else metric.record)}
+            results.extend(metric.compute(time, chosen))
+    except (CosimError, ValueError, ArithmeticError) as exc:
+        return {**out, "results": [None] * task["width"], "error": " ".join(str(exc).split()) or type(exc).__name__}
+    return {**out, "results": [_plain(v) for v in results], "error": ""}
+
+
+def _column(values: np.ndarray) -> np.ndarray:
+    """A recorded column as NumPy holds it best: floats and Booleans as such, integers as Python
+    ints (a UInt64 does not fit NumPy's int64), anything else as it is."""
+    if all(isinstance(v, float) for v in values):
+        return values.astype(float)
+    if all(isinstance(v, bool) for v in values):
+        return values.astype(bool)
+    return values
+
+
+def _plain(value):
+    return value.item() if hasattr(value, "item") else value
