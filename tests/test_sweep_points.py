@@ -1,0 +1,68 @@
+"""The points of a sweep: --vary's two forms and their mistakes, the grid's order, the Latin
+hypercube's strata and its seed."""
+import numpy as np
+import pytest
+
+from cosim.master.errors import UsageError
+from cosim.sweep.points import Vary, grid, latin_hypercube, parse_vary
+
+
+@pytest.mark.parametrize("text, expected", [
+    ("plant.m2=1.2,1.5,1.8", Vary("plant.m2", values=(1.2, 1.5, 1.8))),
+    ("controller.k3[1]=10:20:3", Vary("controller.k3[1]", span=(10.0, 20.0, 3))),
+    ("plant.substeps=1,2,4", Vary("plant.substeps", values=(1, 2, 4))),
+    ("plant.disturbance=true,false", Vary("plant.disturbance", values=(True, False))),
+    ("a.x=5:5:1", Vary("a.x", span=(5.0, 5.0, 1))),
+])
+def test_vary_reads_a_list_or_a_range(text, expected):
+    assert parse_vary(text) == expected
+
+
+def test_a_range_includes_both_ends_evenly():
+    assert parse_vary("a.x=10:20:3").grid_values() == (10.0, 15.0, 20.0)
+    assert parse_vary("a.x=0:1:5").grid_values() == (0.0, 0.25, 0.5, 0.75, 1.0)
+    assert parse_vary("a.x=2:3:1").grid_values() == (2.0,)
+
+
+@pytest.mark.parametrize("text, words", [
+    ("plant.m2", "must look like instance.variable=V1,V2,... or instance.variable=START:STOP:N"),
+    ("m2=1,2", "must look like instance.variable"),
+    ("plant.m2=", "must look like instance.variable"),
+    ("plant.m2=1,x", "'x' is not a number"),
+    ("plant.m2=1,nan", "'nan' must be finite"),
+    ("plant.m2=1:2", "a range is START:STOP:N, three parts"),
+    ("plant.m2=1:2:0", "N must be a whole number >= 1, got '0'"),
+    ("plant.m2=1:2:2.5", "N must be a whole number >= 1, got '2.5'"),
+    ("plant.m2=true:2:3", "a range needs numbers at both ends"),
+    ("plant.m2=1.5,1.5", "a value is given twice"),
+])
+def test_a_bad_vary_is_refused_with_its_rule(text, words):
+    with pytest.raises(UsageError) as info:
+        parse_vary(text)
+    assert f"--vary {text!r}" in str(info.value) and words in str(info.value)
+
+
+def test_the_grid_is_every_combination_the_first_varying_slowest():
+    points = grid([Vary("a.x", values=(1, 2)), Vary("b.y", values=(10, 20, 30))])
+    assert points == [{"a.x": 1, "b.y": 10}, {"a.x": 1, "b.y": 20}, {"a.x": 1, "b.y": 30},
+                      {"a.x": 2, "b.y": 10}, {"a.x": 2, "b.y": 20}, {"a.x": 2, "b.y": 30}]
+
+
+def test_a_name_varied_twice_is_refused():
+    with pytest.raises(UsageError, match="--vary 'a.x' is given twice"):
+        grid([Vary("a.x", values=(1,)), Vary("a.x", values=(2,))])
+
+
+def test_the_latin_hypercube_hits_each_stratum_once_per_variable_and_follows_its_seed():
+    varies = [parse_vary("a.x=0:10:2"), parse_vary("b.y=-1:1:2")]
+    points = latin_hypercube(varies, 20, seed=4)
+    assert points == latin_hypercube(varies, 20, seed=4) and points != latin_hypercube(varies, 20, seed=5)
+    x = np.array([p["a.x"] for p in points])
+    y = np.array([p["b.y"] for p in points])
+    assert sorted(np.floor(x / 10 * 20).astype(int)) == list(range(20))  # one point per twentieth of each range
+    assert sorted(np.floor((y + 1) / 2 * 20).astype(int)) == list(range(20))
+
+
+def test_the_latin_hypercube_needs_ranges():
+    with pytest.raises(UsageError, match=r"--samples draws from ranges: give --vary a.x=START:STOP:N"):
+        latin_hypercube([parse_vary("a.x=1,2,3")], 5, seed=0)
