@@ -1,7 +1,7 @@
 """The paper's plant: the two-link arm with disturbance, payload pick-up and actuator saturation.
 
     M(q) qddot + C(q, qdot) qdot + G(q) = sat(tau) + tau_d(t)
-    tau_d(t) = [2 sin t + 0.5 sin(200 pi t), cos 2t + 0.5 sin(200 pi t)]   (N m)
+    tau_d(t) = [2 sin t + 0.5 sin(200 pi t + phase), cos 2t + 0.5 sin(200 pi t + phase)]   (N m; phase 0 in the paper)
     sat(tau)_i = clip(tau_i, -tau_max, tau_max)
 
 From ``payload_time`` on, the link-2 mass is ``m2 + payload_mass``.  The state is
@@ -25,9 +25,10 @@ MAX_SUBSTEPS = 10_000  # 0.1 us sub-steps at the paper's 1 ms: beyond it only th
 """RK4 sub-steps per 1 ms communication step, chosen by accuracy per cost (benchmarks/bench_cosim.py, README)."""
 
 
-def disturbance(t: float, gain: float = 1.0) -> Vec2:
-    """tau_d(t) of the paper (Section 5), scaled by ``gain``."""
-    fast = 0.5 * math.sin(TWO_HUNDRED_PI * t)
+def disturbance(t: float, gain: float = 1.0, phase: float = 0.0) -> Vec2:
+    """tau_d(t) of the paper (Section 5), scaled by ``gain``; ``phase`` (rad) shifts its 100 Hz
+    component against the sampling grid (the paper's reading: 0)."""
+    fast = 0.5 * math.sin(TWO_HUNDRED_PI * t + phase)
     return (gain * (2.0 * math.sin(t) + fast), gain * (math.cos(2.0 * t) + fast))
 
 
@@ -41,6 +42,7 @@ class PlantParams(Parameters):
     disturbance: bool = parameter(
         True, "true: add tau_d(t) = [2 sin t + 0.5 sin(200 pi t), cos 2t + 0.5 sin(200 pi t)]", domain=FLAG)
     disturbance_gain: float = parameter(1.0, "factor on tau_d (1 = the paper)", domain=NONNEGATIVE)
+    disturbance_phase: float = parameter(0.0, "phase of tau_d's 100 Hz component, 0.5 sin(200 pi t + phase) (0 = the paper)", "rad")
     tau_max: float = parameter(TAU_MAX, "actuator limit: each input torque is clipped to [-tau_max, tau_max]", "N.m",
                                POSITIVE)
     substeps: int = parameter(DEFAULT_SUBSTEPS, "RK4 sub-steps per communication step", domain=whole(1, MAX_SUBSTEPS))
@@ -61,19 +63,20 @@ class Plant:
         self._before = Coefficients.of(params.arm)
         self._after = Coefficients.of(params.arm.with_payload(params.payload_mass))
         self._gain = params.disturbance_gain if params.disturbance else 0.0
+        self._phase = params.disturbance_phase
 
     def coefficients(self, t: float) -> Coefficients:
         """The arm's coefficients in force at time t (payload on from payload_time)."""
         return self._after if t >= self.params.payload_time else self._before
 
     def _rhs(self, coeffs: Coefficients, tau: Vec2):
-        gain = self._gain
+        gain, phase = self._gain, self._phase
 
         def f(t: float, x: tuple) -> tuple:
             q = (x[0], x[1])
             qdot = (x[2], x[3])
             if gain:
-                d = disturbance(t, gain)
+                d = disturbance(t, gain, phase)
                 applied = (tau[0] + d[0], tau[1] + d[1])
             else:
                 applied = tau

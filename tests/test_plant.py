@@ -102,6 +102,16 @@ def test_disturbance_has_the_paper_form():
     assert disturbance(t, 0.0) == (0.0, 0.0)
 
 
+def test_the_disturbance_phase_shifts_only_its_100_hz_component():
+    t, phase = 0.3, 0.7
+    fast = 0.5 * math.sin(200 * math.pi * t + phase)
+    assert disturbance(t, 1.0, phase) == pytest.approx((2 * math.sin(t) + fast, math.cos(2 * t) + fast))
+    assert disturbance(t, 1.0, 0.0) == disturbance(t)
+    quarter = 1 / 400  # a quarter period of 100 Hz: the phase pi/2 is that much earlier
+    assert disturbance(0.01, 1.0, math.pi / 2)[0] - 2 * math.sin(0.01) == pytest.approx(
+        disturbance(0.01 + quarter)[0] - 2 * math.sin(0.01 + quarter), abs=1e-12)
+
+
 @pytest.mark.parametrize(
     "kwargs, culprit",
     [({"substeps": 0}, "substeps"), ({"tau_max": -5.0}, "tau_max"), ({"payload_mass": -1.0}, "payload_mass"), ({"q0": (0.0, float("inf"))}, r"q0\[2\]")],
