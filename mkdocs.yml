@@ -11,6 +11,7 @@ theme:
 nav:
   - Home: index.md
   - The model: model.md
+  - Table 3, entry by entry: table3.md
   - The FMUs: fmus.md
   - FMI 2.0 or FMI 3.0: fmi3.md
   - Using the FMUs in other tools: other-tools.md
