@@ -18,13 +18,13 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from cosim.master import Master  # noqa: E402
-from cosim.master.component import Component  # noqa: E402
-from cosim.paper.sweeps import PaperFigures  # noqa: E402
-from cosim.paper.system import paper_system  # noqa: E402
-from cosim.sweep import distribute  # noqa: E402
-from cosim.sweep.points import grid, parse_vary  # noqa: E402
-from cosim.sweep.study import Study  # noqa: E402
+from cosim.master import Master
+from cosim.master.component import Component
+from cosim.paper.sweeps import PaperFigures
+from cosim.paper.system import paper_system
+from cosim.sweep import distribute
+from cosim.sweep.points import grid, parse_vary
+from cosim.sweep.study import Study
 
 VARY = ["plant.m2=1.5,1.8", "controller.k3[1]=15,20", "plant.payload_mass=2,3"]
 

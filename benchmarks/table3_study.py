@@ -28,10 +28,10 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from cosim.paper.sweeps import PaperFigures  # noqa: E402
-from cosim.paper.system import paper_system  # noqa: E402
-from cosim.paper.table3 import TABLE3  # noqa: E402
-from cosim.sweep.study import Study  # noqa: E402
+from cosim.paper.sweeps import PaperFigures
+from cosim.paper.system import paper_system
+from cosim.paper.table3 import TABLE3
+from cosim.sweep.study import Study
 
 LAWS = {"APIDSM": "apidsm", "ITSM": "itsm", "ANFTSM": "anftsm"}
 ENTRIES = [(law, joint, figure) for law in LAWS for joint in (1, 2) for figure in ("IAE", "ITAE")]

@@ -149,7 +149,7 @@ def test_sigint_keeps_the_finished_rows_and_resume_completes_the_file_to_the_sam
     while not (tmp_path / "part.csv").exists() and time.monotonic() < deadline:  # the first rows are written
         time.sleep(0.05)
     os.killpg(proc.pid, signal.SIGINT)
-    out, err = proc.communicate(timeout=120)
+    _, err = proc.communicate(timeout=120)
     assert proc.returncode == 130, err
     kept = rows_of(tmp_path / "part.csv")
     n = len(kept) - 1

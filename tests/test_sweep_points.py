@@ -49,7 +49,7 @@ def test_the_grid_is_every_combination_the_first_varying_slowest():
 
 
 def test_a_name_varied_twice_is_refused():
-    with pytest.raises(UsageError, match="--vary 'a.x' is given twice"):
+    with pytest.raises(UsageError, match=r"--vary 'a\.x' is given twice"):
         grid([Vary("a.x", values=(1,)), Vary("a.x", values=(2,))])
 
 
