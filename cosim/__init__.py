@@ -1,6 +1,6 @@
-"""Co-simulation of FMI 2.0 co-simulation FMUs with fixed communication steps (cosim.master), the
-paper's application on it (cosim.paper), the toolchain that builds our FMUs (cosim.toolchain) and
-the `cosim` command line (cosim.cli).
+"""Co-simulation of FMI 2.0 and 3.0 co-simulation FMUs with fixed communication steps (cosim.master),
+parameter studies on it (cosim.sweep), the paper's application (cosim.paper), the toolchain that
+builds our FMUs (cosim.toolchain) and the `cosim` command line (cosim.cli).
 
     import cosim
     result = cosim.simulate(cosim.paper_system("apidsm"), stop_time=2.0, record=["plant.q[1]"])
@@ -19,13 +19,14 @@ if TYPE_CHECKING:
     from .master.execution import Master, Observer  # noqa: F401
     from .master.ssp import open_system, write_ssp  # noqa: F401
     from .master.system import Connection, System  # noqa: F401
+    from .paper.sweeps import sweep  # noqa: F401
     from .paper.system import paper_system  # noqa: F401
 
 _EXPORTS = {
     "simulate": "cosim.master.api", "Master": "cosim.master.execution", "Observer": "cosim.master.execution",
     "System": "cosim.master.system", "Connection": "cosim.master.system", "open_system": "cosim.master.ssp",
     "write_ssp": "cosim.master.ssp", "paper_system": "cosim.paper.system", "SimulationResult": "cosim.master.api",
-    "EndedEarly": "cosim.master.api",
+    "EndedEarly": "cosim.master.api", "sweep": "cosim.paper.sweeps",
 }
 __all__ = sorted(_EXPORTS)
 
