@@ -70,9 +70,11 @@ def write_plots(table, out_dir: str | Path, fmt: str = "png", dpi: int = 110) ->
             ax.set_xlabel(varied[0])
             ax.set_ylabel(varied[1])
             if z.size <= 100:
+                low, high = np.nanmin(z), np.nanmax(z)
                 for (i, j), value in np.ndenumerate(z):
-                    if np.isfinite(value):
-                        ax.text(j, i, f"{value:.3g}", ha="center", va="center", fontsize=7, color="white")
+                    if np.isfinite(value):  # dark text on viridis' light end, light on its dark end
+                        light = high > low and (value - low) / (high - low) > 0.6
+                        ax.text(j, i, f"{value:.3g}", ha="center", va="center", fontsize=7, color="black" if light else "white")
             fig.colorbar(image, ax=ax, label=column)
         else:
             fig, axes = plt.subplots(1, len(varied), figsize=(3.2 * len(varied), 3.2), sharey=True, squeeze=False)
