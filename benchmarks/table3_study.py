@@ -5,8 +5,9 @@ the paper leaves open, measured with the sweep engine (cosim.sweep) on our FMUs.
 
 A reading is one value the paper does not fix (or prints ambiguously), set otherwise than our
 default: APIDSM's boundary-layer width zeta, its dead zone eps, its exponent alpha (alone, and
-zeta and eps together); ITSM's smoothing of s/||s||; ANFTSM's initial estimates, which the paper
-does not give; and for every law the plant's RK4 sub-steps, the phase of the disturbance's 100 Hz
+zeta and eps together), the floor of |y| in its variable gain; ITSM's smoothing of s/||s|| and the
+bound of its switching gain (printed d ||tau||, read as d ||tau_eq||); ANFTSM's initial
+estimates, which the paper does not give; and for every law the plant's RK4 sub-steps, the phase of the disturbance's 100 Hz
 component against the sampling grid, and the sampling period, i.e. how closely the held
 (zero-order-hold) torque approaches a continuous controller.  Each run is 2 s, the paper's
 horizon, at 1 ms unless the period is the reading.
@@ -47,6 +48,11 @@ READINGS = [
     ("APIDSM zeta and eps together", ["APIDSM"],
      [(f"zeta = {z:g}, eps = {e:g}", {"controller.zeta": z, "controller.eps": e}, STEP) for z in (0.02, 0.05) for e in (0.001, 0.01)]),
     ("ITSM smoothing of s/||s|| (0.01)", ["ITSM"], [(f"smoothing = {v:g}", {"controller.smoothing": v}, STEP) for v in (0.0, 0.001, 0.1, 0.5)]),
+    ("ITSM switching bound d ||tau_eq|| (printed: d ||tau||)", ["ITSM"],
+     [("d ||tau||", {"controller.switching_bound": 1}, STEP),
+      ("d ||tau||, smoothing = 0", {"controller.switching_bound": 1, "controller.smoothing": 0.0}, STEP)]),
+    ("APIDSM floor y_min of |y| in N(s, y) (1e-6, ours)", ["APIDSM"],
+     [(f"y_min = {v:g}", {"controller.y_min": v}, STEP) for v in (1e-3, 0.1)]),
     ("ANFTSM initial estimates a_hat(0) (0, not in the paper)", ["ANFTSM"],
      [(f"a_hat0 = ({v:g}, {v:g}, 0)", {"controller.a_hat0[0]": v, "controller.a_hat0[1]": v}, STEP) for v in (1.0, 10.0)]),
     ("plant RK4 sub-steps per 1 ms (2)", list(LAWS), [(f"substeps = {v}", {"plant.substeps": v}, STEP) for v in (1, 4, 16)]),
@@ -116,7 +122,7 @@ def analyse(values: dict) -> dict:
 
 
 def markdown(study: dict, seconds: float, command: str) -> str:
-    lines = [f"Produced by `{command}` ({seconds:.0f} s here); each figure is our value against the paper's, in per cent.", ""]
+    lines = [f"Produced by `{command}` ({seconds:.0f} s here). Each figure is our value against the paper's, in per cent.", ""]
     header = "| reading | setting | " + " | ".join(f"{law} j{j} {f}" for law, j, f in ENTRIES) + " | nine moved by |"
     lines += [header, "|" + "---|" * (len(ENTRIES) + 3)]
     cells = " | ".join(f"{100 * (study['default'][f'{law} {j} {f}'] / paper(law, j, f) - 1):+.1f}" for law, j, f in ENTRIES)
@@ -125,7 +131,8 @@ def markdown(study: dict, seconds: float, command: str) -> str:
         for row in reading["settings"]:
             cells = " | ".join(_cell(row["entries"][f"{law} {j} {f}"], law in reading["laws"], (law, j, f) in UNMATCHED)
                                for law, j, f in ENTRIES)
-            lines.append(f"| {reading['reading']} | {row['setting']} | {cells} | {100 * row['largest_move_of_the_nine']:.2f} % |")
+            lines.append(f"| {_escaped(reading['reading'])} | {_escaped(row['setting'])} | {cells} | "
+                         f"{100 * row['largest_move_of_the_nine']:.2f} % |")
     lines.append("")
     for law, j, f in UNMATCHED:
         key = f"{law} {j} {f}"
@@ -145,6 +152,11 @@ def markdown(study: dict, seconds: float, command: str) -> str:
         lines.append(f"- **{law} joint {j} {f}** (ours {100 * default:+.1f} %): {verdict}. Closest: {best[0]}, {best[1]}: "
                      f"{100 * best[2]:+.1f} %.")
     return "\n".join(lines) + "\n"
+
+
+def _escaped(text: str) -> str:
+    """Text for a Markdown table cell: its bars (the norms' ||) escaped."""
+    return text.replace("|", "\\|")
 
 
 def _cell(entry: dict, concerned: bool, unmatched: bool) -> str:

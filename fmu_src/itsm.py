@@ -6,6 +6,11 @@
     tau_sw = -(s / (||s|| + smoothing)) (k0 + a0 + a2 ||qdot||^2 + d ||tau_eq||) / (1 - d)
     tau    = tau_eq + tau_sw
 
+The printed bound reads ``d ||tau||``, the torque itself, where the derivation bounds by the
+equivalent torque: ``switching_bound = 1`` takes it as printed, ``||tau||`` of the torque being
+computed (tau = tau_eq + tau_sw(||tau||), solved exactly: a quadratic in ||tau||, whose positive
+root is unique because d / (1 - d) < 1); the default 0 is ``||tau_eq||``.
+
 With ``smoothing = 0`` this is the law as printed, whose unit vector s/||s|| is
 discontinuous at s = 0 and chatters; the paper shows no chattering, so it was
 presumably smoothed.  The default boundary of 0.01 (units of s, rad/s) is our choice: the
@@ -18,7 +23,7 @@ from dataclasses import dataclass
 
 from .arm import Vec2, inverse_dynamics
 from .control import ControlLaw, LawOutput, norm, sig
-from .fields import JOINTS, NONNEGATIVE, POSITIVE, Parameters, State, between, parameter, state_names
+from .fields import JOINTS, NONNEGATIVE, POSITIVE, Parameters, State, between, parameter, state_names, whole
 from .trajectory import Reference
 
 
@@ -35,6 +40,8 @@ class ITSMParams(Parameters):
     d: float = parameter(0.3793, "relative bound d on ||tau_eq|| of the switching gain", domain=between(0.0, 1.0))
     smoothing: float = parameter(0.01, "boundary of s / (||s|| + smoothing); 0 is the law as printed", "rad/s",
                                  NONNEGATIVE)
+    switching_bound: int = parameter(0, "the switching gain's d-term: 0 bounds by ||tau_eq||, 1 by ||tau|| (as printed)",
+                                     domain=whole(0, 1))
 
     @property
     def beta(self) -> float:
@@ -59,8 +66,22 @@ class ITSM(ControlLaw):
         w = tuple(p.K1[i] * sig(e[i], p.a) + p.K2[i] * sig(ed[i], beta) for i in range(2))
         s = (ed[0] + state[0], ed[1] + state[1])
         tau_eq = inverse_dynamics(self._c0, q, qdot, (ref.qddot[0] - w[0], ref.qddot[1] - w[1]))
-        magnitude = (p.k0 + p.a0 + p.a2 * (qdot[0] ** 2 + qdot[1] ** 2) + p.d * norm(tau_eq)) / (1.0 - p.d)
         denominator = norm(s) + p.smoothing
         unit = (s[0] / denominator, s[1] / denominator) if denominator > 0.0 else (0.0, 0.0)
+        constant = p.k0 + p.a0 + p.a2 * (qdot[0] ** 2 + qdot[1] ** 2)
+        bound = norm(tau_eq) if p.switching_bound == 0 else torque_norm(tau_eq, unit, constant / (1.0 - p.d), p.d / (1.0 - p.d))
+        magnitude = (constant + p.d * bound) / (1.0 - p.d)
         tau_cmd = (tau_eq[0] - unit[0] * magnitude, tau_eq[1] - unit[1] * magnitude)
         return LawOutput(self._clip_torque(tau_cmd), tau_cmd, s, e, w)
+
+
+def torque_norm(tau_eq: Vec2, unit: Vec2, a: float, b: float) -> float:
+    """r = ||tau_eq - unit (a + b r)||, for 0 <= b < 1 and ||unit|| <= 1: the positive root of
+    (1 - b^2 u^2) r^2 + 2 b (p - a u^2) r - (T^2 - 2 a p + a^2 u^2) = 0, with T = ||tau_eq||,
+    p = unit . tau_eq, u = ||unit|| (the right side is a contraction in r, so there is one)."""
+    u2 = unit[0] ** 2 + unit[1] ** 2
+    p = unit[0] * tau_eq[0] + unit[1] * tau_eq[1]
+    t2 = tau_eq[0] ** 2 + tau_eq[1] ** 2
+    qa, qb, qc = 1.0 - b * b * u2, 2.0 * b * (p - a * u2), -(t2 - 2.0 * a * p + a * a * u2)
+    root = max(0.0, qb * qb - 4.0 * qa * qc) ** 0.5
+    return (-qb + root) / (2.0 * qa)

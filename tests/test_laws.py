@@ -92,6 +92,28 @@ def test_itsm_equivalent_control_cancels_the_nominal_dynamics(trial, smoothing):
     np.testing.assert_allclose(out.rate, w, rtol=1e-13)
 
 
+@pytest.mark.parametrize("smoothing", [0.0, 0.01, 1.0])
+@pytest.mark.parametrize("trial", range(10))
+def test_itsm_bounded_by_its_own_torque_as_printed_solves_its_implicit_equation(trial, smoothing):
+    """switching_bound = 1: tau = tau_eq - unit (k0 + a0 + a2 ||qdot||^2 + d ||tau||) / (1 - d), the
+    torque on both sides; checked by putting the returned torque into the right side."""
+    p = ITSMParams(smoothing=smoothing, switching_bound=1)
+    law = ITSM(p, tau_max=BIG)
+    ref, q, qdot = random_point()
+    state = tuple(rng.uniform(-0.1, 0.1, 2))
+    out = law.evaluate(state, q, qdot, ref)
+    default = ITSM(ITSMParams(smoothing=smoothing), tau_max=BIG).evaluate(state, q, qdot, ref)
+    ed = np.subtract(qdot, ref.qdot)
+    w = np.array(default.rate)
+    s = ed + state
+    tau_eq = np.array(arm.inverse_dynamics(C0, q, qdot, tuple(np.array(ref.qddot) - w)))
+    tau = np.array(out.tau_cmd)
+    unit = s / (np.linalg.norm(s) + smoothing)
+    right = tau_eq - unit * (p.k0 + p.a0 + p.a2 * np.dot(qdot, qdot) + p.d * np.linalg.norm(tau)) / (1 - p.d)
+    np.testing.assert_allclose(tau, right, rtol=1e-11, atol=1e-11)
+    assert np.linalg.norm(tau - np.array(default.tau_cmd)) > 0 or np.linalg.norm(unit) == 0  # the reading changes the torque
+
+
 @pytest.mark.parametrize("trial", range(20))
 def test_anftsm_sdot_equals_its_reaching_law(trial):
     p = ANFTSMParams()
