@@ -5,7 +5,7 @@ import os
 
 from ..master.files import check_writable
 from ..supervise import SIGNALS
-from .common import add_fmu_dir, checked_type, paper_system_in, positive_float, whole_count
+from .common import add_fmi_version, add_fmu_dir, checked_type, paper_system_in, positive_float, whole_count
 
 
 def register(sub) -> None:
@@ -18,11 +18,12 @@ def register(sub) -> None:
     p.add_argument("--stop-time", type=positive_float("--stop-time"), default=10.0, help="s (default 10, at least 10)")
     p.add_argument("--json", dest="json_file", metavar="FILE", help="write every sample's draws and figures as JSON")
     add_fmu_dir(p)
+    add_fmi_version(p, "the paper system's FMUs")
     p.set_defaults(execute=cmd_robustness)
 
 
 def cmd_robustness(samples: int, seed: int, workers: int | None, scheduler: str | None, stop_time: float,
-                   json_file: str | None, fmu_dir: str) -> int:
+                   json_file: str | None, fmu_dir: str, fmi_version: int = 2) -> int:
     import time
 
     from ..paper.report import write_json
@@ -30,7 +31,7 @@ def cmd_robustness(samples: int, seed: int, workers: int | None, scheduler: str 
     from ..supervise import Interrupted
 
     json_path = check_writable(json_file, "--json") if json_file else None
-    system = paper_system_in("apidsm", fmu_dir)
+    system = paper_system_in("apidsm", fmu_dir, fmi_version=fmi_version)
     began = time.perf_counter()
     stop = Stop()
     SIGNALS.watch(stop)  # Ctrl-C: the samples under way finish, no other starts
