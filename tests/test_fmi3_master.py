@@ -201,3 +201,16 @@ def test_an_fmi3_fmu_that_returns_early_unasked_is_named_as_breaking_the_standar
     exc = info.value
     assert (exc.instance, exc.function, exc.status) == ("b", "fmi3DoStep", "fmi3OK")
     assert "returned early (at t = 0.25 s), which this master does not allow" in str(exc)
+
+
+def test_a_sweep_of_an_fmi3_fmu_reports_each_array_element(foreign3):
+    from cosim.sweep.study import Study
+
+    system = System(components={"a": str(foreign3["Types3"])}, connections=[], stop_time=0.3, step=0.1)
+    study = Study(system, [{"a.Float64_in": 1.0, "a.vector_in": [1.0, 2.0, 3.0]}, {"a.Float64_in": 2.0, "a.vector_in": [0.5, 0.0, -1.0]}],
+                  record=["a.vector_out", "a.Int8_out"])
+    assert study.columns == ["a.Float64_in", "a.vector_in", *(f"final(a.vector_out[{i}])" for i in (1, 2, 3)), "final(a.Int8_out)",
+                             *(f"max_abs(a.vector_out[{i}])" for i in (1, 2, 3)), "max_abs(a.Int8_out)", "error"]
+    rows = study.run(workers=1)
+    assert [r["error"] for r in rows] == ["", ""]
+    assert rows[0]["results"] == [2.0, 4.0, 6.0, 0, 2.0, 4.0, 6.0, 0.0] and rows[1]["results"][:3] == [1.0, 0.0, -2.0]

@@ -17,6 +17,7 @@ import numpy as np
 
 from ..master.errors import CosimError, UsageError
 from ..master.execution import Master
+from ..master.kinds import element_names
 from ..master.system import System
 from .distribute import Stop, distribute, materialize
 from .metrics import DEFAULT, Metric
@@ -54,13 +55,13 @@ class Study:
         names, the types, the connections (no FMU code runs)."""
         system = _with(self.system, self.points[0])
         with Master(system, algorithm=self.algorithm, record=self.record) as master:
-            numeric = [c for c, kind in zip(master.columns[1:], master.column_kinds) if kind is not None and kind.python is not str
-                       and kind.python is not bytes]
-        self.signals = numeric if self.record is not None or any(m.record is None for m in self.metrics) else []
+            numeric = [(ref, var) for ref, _, var in master.recorded if var.kind is not None and var.kind.python not in (str, bytes)]
+        used = self.record is not None or any(m.record is None for m in self.metrics)
+        self.signals = [c for ref, var in numeric for c in element_names(ref, var.shape)] if used else []  # an array's elements each
         extra = [name for m in self.metrics if m.record for name in m.record]
-        self.needed = list(dict.fromkeys([*self.signals, *extra]))
+        self.needed = list(dict.fromkeys([*(ref for ref, _ in numeric if used), *extra]))  # what the runs record, by variable
         with Master(system, algorithm=self.algorithm, record=self.needed) as master:
-            missing = [name for name in self.needed if name not in master.columns]
+            missing = [name for name in extra if name not in master.columns]
         if missing:
             raise UsageError(f"the metrics need {missing[0]!r}, which this system does not have")
 
