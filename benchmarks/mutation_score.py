@@ -76,6 +76,14 @@ sys.path.insert(0, "tests")
 from fmi_helpers import TOY_FMUS
 for name in TOY_FMUS:
     build_script(Path("tests/slaves") / f"{name}.py", out / "toys", shim, canGetAndSetFMUstate=True)
+(out / "toys3").mkdir(parents=True, exist_ok=True)
+shim3, why_not = compile_shim(out / "toys3", fmi_version=3)
+assert shim3 is not None, why_not
+for name in TOY_FMUS:
+    build_script(Path("tests/slaves") / f"{name}.py", out / "toys3", shim3, fmi_version=3, canGetAndSetFMUstate=True)
+from fmi3_fmus import build_mirror3, build_types3
+build_types3(out / "foreign3")
+build_mirror3(out / "foreign3")
 """
 
 

@@ -63,6 +63,8 @@ def toy_fmus3(tmp_path_factory):
     from cosim.toolchain.build import build_script
     from cosim.toolchain.shim import compile_shim
 
+    if PREBUILT and Path(PREBUILT, "toys3").is_dir():
+        return {name: Path(PREBUILT, "toys3", f"{name}.fmu") for name in names}
     out = tmp_path_factory.mktemp("toys3")
     shim, why_not = compile_shim(out, fmi_version=3)
     assert shim is not None, why_not
@@ -75,6 +77,8 @@ def foreign3(tmp_path_factory):
     """FMI 3.0 test FMUs that are not ours (tests/fmi3_fmus.py): {"Types3": C, "Mirror3": PythonFMU3}."""
     from fmi3_fmus import build_mirror3, build_types3
 
+    if PREBUILT and Path(PREBUILT, "foreign3").is_dir():
+        return {name: Path(PREBUILT, "foreign3", f"{name}.fmu") for name in ("Types3", "Mirror3")}
     out = tmp_path_factory.mktemp("foreign3")
     return {"Types3": build_types3(out), "Mirror3": build_mirror3(out)}
 
