@@ -174,3 +174,18 @@ def test_sign_sig_and_the_boundary_layer_at_and_around_zero():
     assert [sign(x) for x in (-2.0, -0.0, 0.0, 0.5, 3.0)] == [-1.0, 0.0, 0.0, 1.0, 1.0]
     assert [sig(x, 0.5) for x in (-4.0, 0.0, 9.0)] == [-2.0, 0.0, 3.0]
     assert [boundary_layer(x, 0.2) for x in (-1.0, -0.1, 0.0, 0.1, 0.2, 5.0)] == [-1.0, -0.5, 0.0, 0.5, 1.0, 1.0]
+
+
+@pytest.mark.parametrize("tau_eq, unit, a, b", [
+    ((0.1, 0.2), (0.0, 0.0), 21.0, 0.611),      # s = 0: no switching, so ||tau|| = ||tau_eq||, however small
+    ((120.0, -40.0), (0.6, 0.8), 21.0, 0.611),
+    ((-3.0, 0.5), (-0.1, 0.05), 0.2, 0.3),
+    ((0.0, 0.0), (0.3, -0.2), 1e-3, 0.9),
+])
+def test_itsm_torque_norm_is_the_fixed_point_of_its_equation(tau_eq, unit, a, b):
+    from fmu_src.itsm import torque_norm
+
+    r = 0.0
+    for _ in range(500):  # the right side is a contraction (b * ||unit|| < 1): iterate it to the end
+        r = math.hypot(tau_eq[0] - unit[0] * (a + b * r), tau_eq[1] - unit[1] * (a + b * r))
+    assert torque_norm(tau_eq, unit, a, b) == pytest.approx(r, rel=1e-12, abs=1e-15)

@@ -102,6 +102,18 @@ def test_disturbance_has_the_paper_form():
     assert disturbance(t, 0.0) == (0.0, 0.0)
 
 
+def test_the_plant_applies_the_disturbance_of_its_phase():
+    """With disturbance_phase p the plant's motion is that of phase 0 under the torque plus the
+    difference of the two disturbances: the phase reaches the equations of motion."""
+    t, x, tau = 0.0123, (0.4, 1.2, 0.3, -0.2), (10.0, -5.0)
+    shifted = Plant(PlantParams(disturbance_phase=1.1))
+    extra = tuple(a - b for a, b in zip(disturbance(t, 1.0, 1.1), disturbance(t)))
+    plain = Plant(PlantParams(tau_max=1e9))
+    expected = plain.derivative(t, x, (tau[0] + extra[0], tau[1] + extra[1]))
+    np.testing.assert_allclose(shifted.derivative(t, x, tau), expected, rtol=1e-12, atol=1e-12)
+    assert shifted.derivative(t, x, tau) != Plant(PlantParams()).derivative(t, x, tau)
+
+
 def test_the_disturbance_phase_shifts_only_its_100_hz_component():
     t, phase = 0.3, 0.7
     fast = 0.5 * math.sin(200 * math.pi * t + phase)
