@@ -126,14 +126,7 @@ fmi3Instance fmi3InstantiateCoSimulation(fmi3String instanceName, fmi3String ins
                  "runs the Python model in its resources folder");
         return NULL;
     }
-    pthread_mutex_lock(&lib_lock);
-    const char *problem = ensure_python();
-    if (!problem) {
-        adopt_thread();
-        problem = load_inner();
-    }
-    if (!problem) ++live_instances;
-    pthread_mutex_unlock(&lib_lock);
+    const char *problem = acquire_inner();
     if (problem) {
         host_log(&probe, fmi3Fatal, "logStatusFatal", problem);
         return NULL;
@@ -247,33 +240,20 @@ fmi3Status fmi3SetFloat64(fmi3Instance instance, const fmi3ValueReference valueR
     BEGIN FORWARD(inner_fmi2SetReal(in->inner, valueReferences, nValueReferences, values));
 }
 
-fmi3Status fmi3GetInt32(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences,
-                        fmi3Int32 values[], size_t nValues)
-{
-    SCALARS("fmi3GetInt32")
-    BEGIN FORWARD(inner_fmi2GetInteger(in->inner, valueReferences, nValueReferences, values));
-}
-
-fmi3Status fmi3SetInt32(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences,
-                        const fmi3Int32 values[], size_t nValues)
-{
-    SCALARS("fmi3SetInt32")
-    BEGIN FORWARD(inner_fmi2SetInteger(in->inner, valueReferences, nValueReferences, values));
-}
-
-fmi3Status fmi3GetString(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences,
-                         fmi3String values[], size_t nValues)
-{
-    SCALARS("fmi3GetString")
-    BEGIN FORWARD(inner_fmi2GetString(in->inner, valueReferences, nValueReferences, values));
-}
-
-fmi3Status fmi3SetString(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences,
-                         const fmi3String values[], size_t nValues)
-{
-    SCALARS("fmi3SetString")
-    BEGIN FORWARD(inner_fmi2SetString(in->inner, valueReferences, nValueReferences, values));
-}
+/* The types whose values the slave library takes as they are: Int32 as fmi2Integer (both int),
+ * String as fmi2String (both const char *). */
+#define ONE_TO_ONE(function, ctype, slave_call) \
+    fmi3Status function(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences, \
+                        ctype values[], size_t nValues) \
+    { \
+        SCALARS(#function) \
+        BEGIN FORWARD(slave_call(in->inner, valueReferences, nValueReferences, values)); \
+    }
+ONE_TO_ONE(fmi3GetInt32, fmi3Int32, inner_fmi2GetInteger)
+ONE_TO_ONE(fmi3SetInt32, const fmi3Int32, inner_fmi2SetInteger)
+ONE_TO_ONE(fmi3GetString, fmi3String, inner_fmi2GetString)
+ONE_TO_ONE(fmi3SetString, const fmi3String, inner_fmi2SetString)
+#undef ONE_TO_ONE
 
 fmi3Status fmi3GetBoolean(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences,
                           fmi3Boolean values[], size_t nValues)

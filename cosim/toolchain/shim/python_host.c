@@ -430,6 +430,21 @@ static const char *load_inner(void)
     return NULL;
 }
 
+/* One instance more: Python running in the process, this thread adopted, the slave library
+ * loaded; NULL, or why not (then nothing is counted).  Every instantiation of either front. */
+static const char *acquire_inner(void)
+{
+    pthread_mutex_lock(&lib_lock);
+    const char *problem = ensure_python();
+    if (!problem) {
+        adopt_thread();
+        problem = load_inner();
+    }
+    if (!problem) ++live_instances;
+    pthread_mutex_unlock(&lib_lock);
+    return problem;
+}
+
 /* One instance fewer; the last one out releases the slave library. */
 static void release_inner(void)
 {

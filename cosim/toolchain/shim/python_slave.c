@@ -94,20 +94,29 @@ static fmi2Status drain_log(Instance *in)
 }
 
 /* Log the pending Python exception as fmi2Fatal, naming the FMI function. */
-static fmi2Status exception(Instance *in, const char *function)
+/* The pending Python exception's type name and text, copied out (either may be empty), and the
+ * exception cleared. */
+static void take_exception(char *name, size_t name_size, char *text, size_t text_size)
 {
     PyObject *type, *value, *traceback;
     PyErr_Fetch(&type, &value, &traceback);
-    PyObject *text = value ? PyObject_Str(value) : NULL;
+    PyObject *said = value ? PyObject_Str(value) : NULL;
     PyObject *type_name = type ? PyObject_GetAttrString(type, "__name__") : NULL;
-    const char *t = text ? PyUnicode_AsUTF8AndSize(text, NULL) : NULL;
+    const char *t = said ? PyUnicode_AsUTF8AndSize(said, NULL) : NULL;
     const char *n = type_name ? PyUnicode_AsUTF8AndSize(type_name, NULL) : NULL;
     PyErr_Clear();
-    char message[2048];
-    snprintf(message, sizeof message, "%s: the slave raised %s: %s", function, n ? n : "an exception", t ? t : "");
+    snprintf(name, name_size, "%s", n ? n : "");
+    snprintf(text, text_size, "%s", t ? t : "");
+    Py_XDECREF(said); Py_XDECREF(type_name); Py_XDECREF(type); Py_XDECREF(value); Py_XDECREF(traceback);
+}
+
+static fmi2Status exception(Instance *in, const char *function)
+{
+    char name[256], text[1600], message[2048];
+    take_exception(name, sizeof name, text, sizeof text);
+    snprintf(message, sizeof message, "%s: the slave raised %s: %s", function, name[0] ? name : "an exception", text);
     drain_log(in);
     log_text(in, fmi2Fatal, "logStatusFatal", message);
-    Py_XDECREF(text); Py_XDECREF(type_name); Py_XDECREF(type); Py_XDECREF(value); Py_XDECREF(traceback);
     return fmi2Fatal;
 }
 
@@ -654,15 +663,10 @@ fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate state, fmi2Byte s
 static fmi2Status refused_bytes(Instance *in)
 {
     if (!PyErr_ExceptionMatches(PyExc_ValueError)) return exception(in, "fmi2DeSerializeFMUstate");
-    PyObject *type, *value, *traceback;
-    PyErr_Fetch(&type, &value, &traceback);
-    PyObject *text = value ? PyObject_Str(value) : NULL;
-    const char *t = text ? PyUnicode_AsUTF8AndSize(text, NULL) : NULL;
-    PyErr_Clear();
-    char message[2048];
-    snprintf(message, sizeof message, "fmi2DeSerializeFMUstate: %s", t ? t : "the bytes are not a state of this FMU");
+    char name[256], text[1600], message[2048];
+    take_exception(name, sizeof name, text, sizeof text);
+    snprintf(message, sizeof message, "fmi2DeSerializeFMUstate: %s", text[0] ? text : "the bytes are not a state of this FMU");
     log_text(in, fmi2Error, "logStatusError", message);
-    Py_XDECREF(text); Py_XDECREF(type); Py_XDECREF(value); Py_XDECREF(traceback);
     return fmi2Error;
 }
 

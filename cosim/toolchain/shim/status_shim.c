@@ -91,14 +91,7 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
                               fmi2String fmuResourceLocation, const fmi2CallbackFunctions *functions,
                               fmi2Boolean visible, fmi2Boolean loggingOn)
 {
-    pthread_mutex_lock(&lib_lock);
-    const char *problem = ensure_python();
-    if (!problem) {
-        adopt_thread();
-        problem = load_inner();
-    }
-    if (!problem) ++live_instances;
-    pthread_mutex_unlock(&lib_lock);
+    const char *problem = acquire_inner();
     if (problem) {
         forward_log(functions, instanceName, fmi2Fatal, "logStatusFatal", problem);
         return NULL;
