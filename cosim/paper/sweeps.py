@@ -128,30 +128,26 @@ def sweep(system: System | str | None = None, vary: dict | None = None, *, sampl
         The CSV's content: the varied values under their names, each result, and ``error``
         (empty, or why the point has no results: a point that fails does not stop the others).
     """
+    import contextlib
+    import dataclasses
+
     from ..master.ssp import open_system
     from .system import paper_system
 
     if not vary:
         raise UsageError("sweep() needs vary={'instance.variable': [values] or (start, stop, count)}")
-    if system is None:
-        base = paper_system(controller)
-        return _study(base, vary, samples, seed, metrics, record, stop_time, step, parameters, horizon, algorithm, workers, scheduler)
-    if isinstance(system, System):
-        return _study(system, vary, samples, seed, metrics, record, stop_time, step, parameters, horizon, algorithm, workers, scheduler)
-    with open_system(system) as opened:
-        return _study(opened, vary, samples, seed, metrics, record, stop_time, step, parameters, horizon, algorithm, workers, scheduler)
-
-
-def _study(system, vary, samples, seed, metrics, record, stop_time, step, parameters, horizon, algorithm, workers, scheduler):
-    import dataclasses
-
-    system = dataclasses.replace(system, components=dict(system.components), connections=list(system.connections),
-                                 parameters=dict(system.parameters))
-    system.override(stop_time=stop_time, step=step, parameters=parameters)
-    _, points = make_points(vary, samples, seed)
-    chosen = tuple(metrics) if metrics else default_metrics(system, horizon)
-    study = Study(system, points, chosen, record, algorithm)
-    results = study.run(workers=workers, scheduler=scheduler)
+    with contextlib.ExitStack() as stack:
+        if system is None:
+            base = paper_system(controller)
+        elif isinstance(system, System):
+            base = dataclasses.replace(system, components=dict(system.components), connections=list(system.connections),
+                                       parameters=dict(system.parameters))
+        else:
+            base = stack.enter_context(open_system(system))
+        base.override(stop_time=stop_time, step=step, parameters=parameters)
+        _, points = make_points(vary, samples, seed)
+        study = Study(base, points, tuple(metrics) if metrics else default_metrics(base, horizon), record, algorithm)
+        results = study.run(workers=workers, scheduler=scheduler)
     return as_array(study.columns, [[*(r["values"][n] for n in study.varied), *r["results"], r["error"]] for r in results])
 
 

@@ -54,16 +54,15 @@ class Study:
         """Everything a run checks before its first step, with the first point's values: the
         names, the types, the connections (no FMU code runs)."""
         system = _with(self.system, self.points[0])
+        extra = [name for m in self.metrics if m.record for name in m.record]
         with Master(system, algorithm=self.algorithm, record=self.record) as master:
             numeric = [(ref, var) for ref, _, var in master.recorded if var.kind is not None and var.kind.python not in (str, bytes)]
-        used = self.record is not None or any(m.record is None for m in self.metrics)
-        self.signals = [c for ref, var in numeric for c in element_names(ref, var.shape)] if used else []  # an array's elements each
-        extra = [name for m in self.metrics if m.record for name in m.record]
-        self.needed = list(dict.fromkeys([*(ref for ref, _ in numeric if used), *extra]))  # what the runs record, by variable
-        with Master(system, algorithm=self.algorithm, record=self.needed) as master:
-            missing = [name for name in extra if name not in master.columns]
+            missing = [name for name in extra if not _has(master, name)]
         if missing:
             raise UsageError(f"the metrics need {missing[0]!r}, which this system does not have")
+        used = self.record is not None or any(m.record is None for m in self.metrics)
+        self.signals = [c for ref, var in numeric for c in element_names(ref, var.shape)] if used else []  # an array's elements each
+        self.needed = list(dict.fromkeys([*(ref for ref, _ in numeric if used), *extra]))  # what the runs record, by variable
 
     @property
     def result_columns(self) -> list[str]:
@@ -74,9 +73,8 @@ class Study:
         return [*self.varied, *self.result_columns, ERROR]
 
     def tasks(self, skip: set[int] = frozenset()) -> list[dict]:
-        template = {"connections": self.system.connections, "parameters": self.system.parameters, "start_time": self.system.start_time,
-                    "stop_time": self.system.stop_time, "step": self.system.step, "algorithm": self.algorithm, "needed": self.needed,
-                    "signals": self.signals, "metrics": self.metrics, "width": len(self.result_columns)}
+        template = {"system": self.system, "algorithm": self.algorithm, "needed": self.needed, "signals": self.signals,
+                    "metrics": self.metrics, "width": len(self.result_columns)}
         return [{"index": i, "values": point, **template} for i, point in enumerate(self.points) if i not in skip]
 
     def bundle(self) -> dict:
@@ -89,16 +87,20 @@ class Study:
         return distribute(run_point, self.tasks(skip), self.bundle(), workers, scheduler, stop, on_result)
 
 
-def _with(system: System, values: dict) -> System:
-    return dataclasses.replace(system, components=dict(system.components), connections=list(system.connections),
+def _with(system: System, values: dict, components: dict | None = None) -> System:
+    """``system`` with ``values`` set (and its FMUs at ``components``), as a copy."""
+    return dataclasses.replace(system, components=dict(components or system.components), connections=list(system.connections),
                                parameters={**system.parameters, **values})
+
+
+def _has(master: Master, name: str) -> bool:
+    instance, _, variable = name.partition(".")
+    return instance in master.components and variable in master.components[instance].variables
 
 
 def run_point(task: dict, bundle: dict) -> dict:
     """Co-simulate one point; never raises: a fault is a row with its error."""
-    paths = materialize(bundle)
-    system = System(components=paths, connections=task["connections"], parameters={**task["parameters"], **task["values"]},
-                    start_time=task["start_time"], stop_time=task["stop_time"], step=task["step"])
+    system = _with(task["system"], task["values"], materialize(bundle))
     out = {"index": task["index"], "values": task["values"]}
     try:
         with Master(system, algorithm=task["algorithm"], record=task["needed"]) as master:

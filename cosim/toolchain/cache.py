@@ -74,7 +74,7 @@ def ensure_fmus(fmu_dir: str | os.PathLike | None = None, self_contained: bool =
         if not folder.is_dir():
             raise UsageError(f"--fmu-dir {str(folder)!r} is not a folder (give an existing one, or leave --fmu-dir out to use the cache)")
     paths = [folder / f"{name}.fmu" for name in ALL]
-    for path in paths:
+    for path in paths if fmu_dir is not None else ():  # the cache keeps each version in a folder of its own
         found = fmi_version_of(path) if path.exists() else None
         if found is not None and found != fmi_version:
             raise UsageError(f"--fmu-dir {str(folder)!r} holds {path.name} of FMI {found}.0, and FMI {fmi_version}.0 FMUs were asked "
