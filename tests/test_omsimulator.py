@@ -154,56 +154,38 @@ def test_the_python_api_runs_our_export(omsimulator, exported, law, tmp_path):
     assert_equal_to_ours(omsimulator_csv(work / "out.csv", f"paper_{law}"), gauss_seidel(exported[law]))  # the system alone
 
 
-@pytest.fixture(scope="module")
-def exported_self_contained(tmp_path_factory):
-    """`cosim export --self-contained` as a user runs it: the FMUs built into a fresh per-user cache."""
-    out = tmp_path_factory.mktemp("exported-self-contained")
+def export_self_contained(out, says: str, *options) -> Path:
+    """`cosim export --self-contained [options]` as a user runs it: the FMUs built into a fresh per-user cache."""
     env = {**os.environ, "XDG_CACHE_HOME": str(out / "cache")}
     archive = out / "paper_apidsm.ssp"
-    done = subprocess.run([sys.executable, "-m", "cosim", "export", "--self-contained", "--out", str(archive), "--stop-time", str(STOP)],
-                          cwd=out, env=env, capture_output=True, text=True, timeout=600)
+    done = subprocess.run([sys.executable, "-m", "cosim", "export", *options, "--self-contained", "--out", str(archive), "--stop-time",
+                           str(STOP)], cwd=out, env=env, capture_output=True, text=True, timeout=600)
     assert done.returncode == 0, done.stderr[-3000:]
-    assert "building the self-contained FMUs" in done.stderr
+    assert f"building the {says}" in done.stderr
     return archive
 
 
-@pytest.mark.parametrize("kind, keep", [("default", "3.13"), ("self-contained", None)])
-def test_the_command_line_runs_our_export_on_a_machine_with_only_another_cpython_or_none(
-        omsimulator, exported, exported_self_contained, kind, keep, tmp_path):
-    """Another machine: only CPython 3.13 (installed under /usr/local) for the default FMUs, no
-    CPython at all for the self-contained ones (tests/machines.py); nothing set."""
-    machines.require(*([keep] if keep else []))
-    command, _ = omsimulator
-    archive = exported["apidsm"] if kind == "default" else exported_self_contained
-    work = tmp_path / "work"
-    work.mkdir()
-    done = machines.run([str(command), str(archive), f"--stopTime={STOP}", "--resultFile=out.csv"], keep=keep, way="usr-local", cwd=work)
-    log = done.stdout + done.stderr
-    assert done.returncode == 0, log[-3000:]
-    assert "error" not in log.lower(), log[-3000:]
-    assert sorted(p.name for p in work.iterdir()) == ["out.csv"]
-    assert_equal_to_ours(omsimulator_csv(work / "out.csv", "paper_apidsm.paper_apidsm"), gauss_seidel(exported["apidsm"]))
+@pytest.fixture(scope="module")
+def exported_self_contained(tmp_path_factory):
+    return export_self_contained(tmp_path_factory.mktemp("exported-self-contained"), "self-contained FMUs")
 
 
 @pytest.fixture(scope="module")
 def exported3_self_contained(tmp_path_factory):
-    """`cosim export --fmi-version 3 --self-contained`, the FMUs built into a fresh per-user cache."""
-    out = tmp_path_factory.mktemp("exported3-self-contained")
-    env = {**os.environ, "XDG_CACHE_HOME": str(out / "cache")}
-    archive = out / "paper_apidsm.ssp"
-    done = subprocess.run([sys.executable, "-m", "cosim", "export", "--fmi-version", "3", "--self-contained", "--out", str(archive),
-                           "--stop-time", str(STOP)], cwd=out, env=env, capture_output=True, text=True, timeout=600)
-    assert done.returncode == 0, done.stderr[-3000:]
-    assert "building the self-contained FMI 3.0 FMUs" in done.stderr
-    return archive
+    return export_self_contained(tmp_path_factory.mktemp("exported3-self-contained"), "self-contained FMI 3.0 FMUs", "--fmi-version", "3")
 
 
+@pytest.mark.parametrize("version", [2, 3])
 @pytest.mark.parametrize("kind, keep", [("default", "3.13"), ("self-contained", None)])
-def test_the_command_line_runs_an_fmi3_export_on_a_machine_with_only_another_cpython_or_none(
-        omsimulator, exported3, exported3_self_contained, kind, keep, tmp_path):
+def test_the_command_line_runs_our_export_on_a_machine_with_only_another_cpython_or_none(omsimulator, request, version, kind, keep,
+                                                                                         tmp_path):
+    """Another machine: only CPython 3.13 (installed under /usr/local) for the default FMUs, no
+    CPython at all for the self-contained ones (tests/machines.py); nothing set; FMI 2.0 and 3.0."""
     machines.require(*([keep] if keep else []))
     command, _ = omsimulator
-    archive = exported3["apidsm"] if kind == "default" else exported3_self_contained
+    exports = request.getfixturevalue("exported" if version == 2 else "exported3")
+    archive = exports["apidsm"] if kind == "default" else \
+        request.getfixturevalue("exported_self_contained" if version == 2 else "exported3_self_contained")
     work = tmp_path / "work"
     work.mkdir()
     done = machines.run([str(command), str(archive), f"--stopTime={STOP}", "--resultFile=out.csv"], keep=keep, way="usr-local", cwd=work)
@@ -211,4 +193,4 @@ def test_the_command_line_runs_an_fmi3_export_on_a_machine_with_only_another_cpy
     assert done.returncode == 0, log[-3000:]
     assert "error" not in log.lower(), log[-3000:]
     assert sorted(p.name for p in work.iterdir()) == ["out.csv"]
-    assert_equal_to_ours(omsimulator_csv(work / "out.csv", "paper_apidsm.paper_apidsm"), gauss_seidel(exported3["apidsm"]))
+    assert_equal_to_ours(omsimulator_csv(work / "out.csv", "paper_apidsm.paper_apidsm"), gauss_seidel(exports["apidsm"]))
