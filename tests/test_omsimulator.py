@@ -76,17 +76,24 @@ def assert_equal_to_ours(theirs, ours):
     assert gap < 1e-9, gap
 
 
-@pytest.mark.parametrize("law", LAWS)
-def test_the_command_line_with_nothing_set_runs_our_export(omsimulator, exported, law, tmp_path):
-    command, _ = omsimulator
-    work = tmp_path / "work"
+def run_with_nothing_set(command, archive, work) -> str:
+    """OMSimulator's command line on ``archive`` under ``env -i`` in the new folder ``work``: exit 0,
+    no error said, nothing left but the result file; its log."""
     work.mkdir()
-    done = subprocess.run(["env", "-i", str(command), str(exported[law]), f"--stopTime={STOP}", "--resultFile=out.csv"],
+    done = subprocess.run(["env", "-i", str(command), str(archive), f"--stopTime={STOP}", "--resultFile=out.csv"],
                           cwd=work, capture_output=True, text=True, timeout=600)
     log = done.stdout + done.stderr
     assert done.returncode == 0, log[-3000:]
-    assert "Alg. loop" not in log and "error" not in log.lower(), log[-3000:]
+    assert "error" not in log.lower(), log[-3000:]
     assert sorted(p.name for p in work.iterdir()) == ["out.csv"]
+    return log
+
+
+@pytest.mark.parametrize("law", LAWS)
+def test_the_command_line_with_nothing_set_runs_our_export(omsimulator, exported, law, tmp_path):
+    work = tmp_path / "work"
+    log = run_with_nothing_set(omsimulator[0], exported[law], work)
+    assert "Alg. loop" not in log, log[-3000:]
     assert_equal_to_ours(omsimulator_csv(work / "out.csv", f"paper_{law}.paper_{law}"), gauss_seidel(exported[law]))  # model.system
 
 
@@ -117,15 +124,8 @@ def test_the_command_line_with_nothing_set_runs_an_fmi3_export(omsimulator, expo
     2.0's word) and takes FMI 3.0's value references for FMI 2.0's indices, so it reports an
     algebraic loop at initialization that is not there and iterates it; the results are ours
     all the same."""
-    command, _ = omsimulator
     work = tmp_path / "work"
-    work.mkdir()
-    done = subprocess.run(["env", "-i", str(command), str(exported3[name]), f"--stopTime={STOP}", "--resultFile=out.csv"],
-                          cwd=work, capture_output=True, text=True, timeout=600)
-    log = done.stdout + done.stderr
-    assert done.returncode == 0, log[-3000:]
-    assert "error" not in log.lower(), log[-3000:]
-    assert sorted(p.name for p in work.iterdir()) == ["out.csv"]
+    run_with_nothing_set(omsimulator[0], exported3[name], work)
     model = name if name == "mixed" else f"paper_{name}"
     assert_equal_to_ours(omsimulator_csv(work / "out.csv", f"{model}.{model}"), gauss_seidel(exported3[name]))
 
