@@ -48,7 +48,7 @@ def description(md2: Element, tool: str) -> Element:
         "needsExecutionTool": cs2.get("needsExecutionTool", "false"),
         "canBeInstantiatedOnlyOncePerProcess": "false",
         "canGetAndSetFMUState": cs2.get("canGetAndSetFMUstate", "false"),
-        "canSerializeFMUState": cs2.get("canGetAndSetFMUstate", "false"),
+        "canSerializeFMUState": cs2.get("canSerializeFMUstate", "false"),
         "providesDirectionalDerivatives": "false",
         "providesAdjointDerivatives": "false",
         "canHandleVariableCommunicationStepSize": cs2.get("canHandleVariableCommunicationStepSize", "false"),
