@@ -58,7 +58,6 @@ from cosim.master.system import System  # noqa: E402
 from cosim.paper.reference import simulate  # noqa: E402
 from cosim.paper.system import paper_system  # noqa: E402
 from cosim.toolchain.build import build_all, build_script  # noqa: E402
-from cosim.toolchain.shim import compile_shim  # noqa: E402
 from fmu_src.laws import make_law  # noqa: E402
 from fmu_src.plant import DEFAULT_SUBSTEPS, PlantParams  # noqa: E402
 
@@ -203,9 +202,8 @@ def run_all(args, work: Path) -> None:
     h, stop = 1e-3, args.stop_time
     n = round(stop / h)
     fmus = {p.stem: p for p in build_all(work / "fmus")}
-    shim, _ = compile_shim(work)
-    null_plant = build_script(HERE / "slaves" / "NullPlant.py", work / "null", shim)
-    null_ctl = build_script(HERE / "slaves" / "NullController.py", work / "null", shim)
+    null_plant = build_script(HERE / "slaves" / "NullPlant.py", work / "null")
+    null_ctl = build_script(HERE / "slaves" / "NullController.py", work / "null")
     system = paper_system("apidsm", work / "fmus")
     system.stop_time = stop
     archive = write_ssp(system, work / "paper.ssp")

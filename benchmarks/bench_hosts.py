@@ -46,7 +46,7 @@ from fmpy import extract, read_model_description  # noqa: E402
 from cosim.master.ssp import write_ssp  # noqa: E402
 from cosim.paper.system import paper_system  # noqa: E402
 from cosim.toolchain.build import build_all, build_script  # noqa: E402
-from cosim.toolchain.shim import _fmi_headers, compile_shim  # noqa: E402
+from cosim.toolchain.shim import _fmi_headers  # noqa: E402
 
 PLANT_OUT = ("q[1]", "q[2]", "qdot[1]", "qdot[2]")
 TORQUE = ("tau[1]", "tau[2]")
@@ -123,8 +123,7 @@ def main() -> None:
     steps = round(stop / h)
     work = Path(tempfile.mkdtemp(prefix="cosim-bench-hosts-"))
     fmus = {p.stem: p for p in build_all(work / "fmus")}
-    library, _ = compile_shim(work)
-    null = [build_script(HERE / "slaves" / f"{name}.py", work / "null", library) for name in ("NullPlant", "NullController")]
+    null = [build_script(HERE / "slaves" / f"{name}.py", work / "null") for name in ("NullPlant", "NullController")]
     host = work / "loop_host"
     subprocess.run([*shlex.split(os.environ.get("CC", "cc")), "-O2", "-I", str(_fmi_headers()), str(ROOT / "tests" / "native" / "loop_host.c"),
                     "-o", str(host), "-ldl", "-lpthread"], check=True)

@@ -64,23 +64,18 @@ def prepare_master_copy(only: list[str] | None = None) -> dict:
 PREBUILD = """
 import sys
 from pathlib import Path
-from cosim.toolchain.build import build_all, build_script
-from cosim.toolchain.shim import compile_shim
+from cosim.toolchain.build import build_all, build_script, targets
 out = Path(sys.argv[1])
 (out / "toys").mkdir(parents=True, exist_ok=True)
 build_all(out / "fmus")
 build_all(out / "fmi3", fmi_version=3)
-shim, why_not = compile_shim(out / "toys")
-assert shim is not None, why_not
 sys.path.insert(0, "tests")
 from fmi_helpers import TOY_FMUS
 for name in TOY_FMUS:
-    build_script(Path("tests/slaves") / f"{name}.py", out / "toys", shim, canGetAndSetFMUstate=True)
+    build_script(Path("tests/slaves") / f"{name}.py", out / "toys", canGetAndSetFMUstate=True)
 (out / "toys3").mkdir(parents=True, exist_ok=True)
-shim3, why_not = compile_shim(out / "toys3", fmi_version=3)
-assert shim3 is not None, why_not
 for name in TOY_FMUS:
-    build_script(Path("tests/slaves") / f"{name}.py", out / "toys3", shim3, fmi_version=3, canGetAndSetFMUstate=True)
+    build_script(Path("tests/slaves") / f"{name}.py", out / "toys3", targets(3), canGetAndSetFMUstate=True)
 from fmi3_fmus import build_mirror3, build_types3
 build_types3(out / "foreign3")
 build_mirror3(out / "foreign3")

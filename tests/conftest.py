@@ -35,15 +35,12 @@ def toy_fmus(tmp_path_factory):
     from fmi_helpers import TOY_FMUS as names
 
     from cosim.toolchain.build import build_script
-    from cosim.toolchain.shim import compile_shim
 
     if PREBUILT:
         return {name: Path(PREBUILT, "toys", f"{name}.fmu") for name in names}
     out = tmp_path_factory.mktemp("toys")
-    shim, why_not = compile_shim(out)
-    assert shim is not None, why_not
     here = Path(__file__).parent / "slaves"
-    return {name: build_script(here / f"{name}.py", out, shim, canGetAndSetFMUstate=True) for name in names}
+    return {name: build_script(here / f"{name}.py", out, canGetAndSetFMUstate=True) for name in names}
 
 
 @pytest.fixture(scope="session")
@@ -60,16 +57,13 @@ def toy_fmus3(tmp_path_factory):
     """The toy slaves of toy_fmus as FMI 3.0 FMUs, on our FMI 3.0 library; {name: path}."""
     from fmi_helpers import TOY_FMUS as names
 
-    from cosim.toolchain.build import build_script
-    from cosim.toolchain.shim import compile_shim
+    from cosim.toolchain.build import build_script, targets
 
     if PREBUILT and Path(PREBUILT, "toys3").is_dir():
         return {name: Path(PREBUILT, "toys3", f"{name}.fmu") for name in names}
     out = tmp_path_factory.mktemp("toys3")
-    shim, why_not = compile_shim(out, fmi_version=3)
-    assert shim is not None, why_not
     here = Path(__file__).parent / "slaves"
-    return {name: build_script(here / f"{name}.py", out, shim, fmi_version=3, canGetAndSetFMUstate=True) for name in names}
+    return {name: build_script(here / f"{name}.py", out, targets(3), canGetAndSetFMUstate=True) for name in names}
 
 
 @pytest.fixture(scope="session")
@@ -141,7 +135,7 @@ def each_loop(request, monkeypatch):
         run, why = native.library()
         assert run is not None, why
     else:
-        monkeypatch.setattr(native, "library", lambda: (None, "no C compiler (the test's choice)"))
+        monkeypatch.setattr(native, "library", lambda: (None, "no C loop (the test's choice)"))
     return request.param
 
 

@@ -112,3 +112,22 @@ def edited_fmu(fmu, target, edit):
             data = src.read(item)
             dst.writestr(item, edit(data) if item.filename == "modelDescription.xml" else data)
     return target
+
+
+def on_pythonfmus_library(fmu, folder):
+    """A copy of our FMI 2.0 ``fmu`` in ``folder`` whose Linux binary is pythonfmu's own library
+    (as its Windows DLL is), without ours: how a plain pythonfmu build of the slave behaves."""
+    import zipfile
+    from pathlib import Path
+
+    import pythonfmu
+
+    library = Path(pythonfmu.__file__).parent / "resources" / "binaries" / "linux64" / "libpythonfmu-export.so"
+    target = Path(folder) / Path(fmu).name
+    with zipfile.ZipFile(fmu) as src, zipfile.ZipFile(target, "w") as dst:
+        model = read_model_description(str(fmu)).coSimulation.modelIdentifier
+        for item in src.infolist():
+            if not item.filename.startswith("binaries/linux64/"):
+                dst.writestr(item, src.read(item))
+        dst.writestr(f"binaries/linux64/{model}.so", library.read_bytes())
+    return target

@@ -17,18 +17,28 @@ STEPS, STEP = 300, 1e-3
 NOTHING_SET: dict[str, str] = {}  # the environment of `env -i`
 
 
-def compile_host(folder: Path, name: str) -> Path:
-    compiler = shlex.split(os.environ.get("CC", "cc"))
-    assert shutil.which(compiler[0]), "a C compiler is needed (set CC)"
-    exe = folder / name
+def compile_host(folder: Path, name: str, arch: str | None = None) -> Path:
+    """tests/native/``name``.c compiled with the machine's cc, or with ``arch`` ("x86_64",
+    "aarch64") by the pinned zig for glibc 2.17, so that it runs on every chroot of that
+    architecture (tests/chroots.py)."""
     source = Path(__file__).parent / "native" / f"{name}.c"
+    if arch is None:
+        compiler = shlex.split(os.environ.get("CC", "cc"))
+        assert shutil.which(compiler[0]), "a C compiler is needed (set CC)"
+        exe = folder / name
+    else:
+        from cosim.toolchain.prebuilt import TARGETS, zig
+
+        compiler = [*zig(), "cc", "-target", TARGETS[arch]]
+        exe = folder / f"{name}-{arch}"
     subprocess.run([*compiler, "-O2", "-Wall", "-Werror", "-I", str(_fmi_headers()), str(source), "-o", str(exe), "-ldl", "-lpthread"],
                    check=True)
     return exe
 
 
-def native_run(host, fmu, parameters, inputs, outputs, env, machine=None):
-    """Run one FMU in ``host``; ``machine``: the arguments of machines.command (keep, way)."""
+def native_run(host, fmu, parameters, inputs, outputs, env, machine=None, runner=None):
+    """Run one FMU in ``host``; ``machine``: the arguments of machines.command (keep, way);
+    ``runner``: as native_loop's."""
     md = read_model_description(str(fmu))
     vr = {v.name: v.valueReference for v in md.modelVariables}
     args = [f"p:{vr[k]}={v!r}" for k, v in parameters.items()] + [f"i:{vr[k]}={v!r}" for k, v in inputs.items()]
@@ -37,9 +47,12 @@ def native_run(host, fmu, parameters, inputs, outputs, env, machine=None):
     try:
         command = [str(host)] if isinstance(host, (str, Path)) else list(host)
         argv = [*command, unzip, md.coSimulation.modelIdentifier, md.guid, str(STEPS), repr(STEP), *args]
-        if machine is not None:
-            argv, env = machines.command(argv, env=env, **machine), None
-        done = subprocess.run(argv, capture_output=True, text=True, env=env, timeout=120, cwd=unzip)  # away from the project
+        if runner is not None:
+            done = runner(argv, unzip, [Path(command[0]).parent, Path(unzip)])
+        else:
+            if machine is not None:
+                argv, env = machines.command(argv, env=env, **machine), None
+            done = subprocess.run(argv, capture_output=True, text=True, env=env, timeout=120, cwd=unzip)  # away from the project
     finally:
         shutil.rmtree(unzip, ignore_errors=True)
     return done
@@ -65,17 +78,17 @@ TORQUE = ("tau[1]", "tau[2]")
 LOOP_STEPS = 2500  # through the payload pick-up at 2 s
 
 
-def fmpy_loop(plant_fmu, ctrl_fmu):
+def fmpy_loop(plant_fmu, ctrl_fmu, steps=LOOP_STEPS):
     """The reference: the same calls in the same order through FMPy in this process."""
     plant, ctrl = Instance(plant_fmu, "plant").initialize(), Instance(ctrl_fmu, "controller").initialize()
     rows = []
     try:
-        for k in range(LOOP_STEPS + 1):
+        for k in range(steps + 1):
             t = k * STEP
             ctrl.set_reals(PLANT_OUT, plant.get(PLANT_OUT))
             plant.set_reals(TORQUE, ctrl.get(TORQUE))
             rows.append([t, *plant.get(PLANT_OUT), *ctrl.get(TORQUE)])
-            if k < LOOP_STEPS:
+            if k < steps:
                 plant.fmu.doStep(t, STEP)
                 ctrl.fmu.doStep(t, STEP)
     finally:
@@ -85,9 +98,10 @@ def fmpy_loop(plant_fmu, ctrl_fmu):
 
 
 def native_loop(loop_host, plant_fmu, ctrl_fmu, free="plant-first", loops=1, thread="main", terminate="terminate", env=None,
-                machine=None):
+                machine=None, runner=None, steps=LOOP_STEPS):
     """Run the closed loop in the C host; returns (rows of each loop, completed process).
-    ``machine``: the arguments of machines.command (keep, way)."""
+    ``machine``: the arguments of machines.command (keep, way); ``runner``: runs it elsewhere,
+    a function of (argv, cwd, the folders it reads) returning the completed process."""
     mds = [read_model_description(str(f)) for f in (plant_fmu, ctrl_fmu)]
     pvr, cvr = ({v.name: v.valueReference for v in md.modelVariables} for md in mds)
     args = [f"pc:{pvr[n]}={cvr[n]}" for n in PLANT_OUT] + [f"cp:{cvr[n]}={pvr[n]}" for n in TORQUE]
@@ -95,11 +109,14 @@ def native_loop(loop_host, plant_fmu, ctrl_fmu, free="plant-first", loops=1, thr
     dirs = [extract(str(f)) for f in (plant_fmu, ctrl_fmu)]
     try:
         ids = [(d, md.coSimulation.modelIdentifier, md.guid) for d, md in zip(dirs, mds)]
-        argv = [str(loop_host), *ids[0], *ids[1], str(LOOP_STEPS), repr(STEP), free, str(loops), thread, terminate, *args]
+        argv = [str(loop_host), *ids[0], *ids[1], str(steps), repr(STEP), free, str(loops), thread, terminate, *args]
         env = NOTHING_SET if env is None else env
-        if machine is not None:
-            argv, env = machines.command(argv, env=env, **machine), None
-        done = subprocess.run(argv, capture_output=True, text=True, env=env, timeout=300, cwd=dirs[0])
+        if runner is not None:
+            done = runner(argv, dirs[0], [Path(loop_host).parent, *dirs])
+        else:
+            if machine is not None:
+                argv, env = machines.command(argv, env=env, **machine), None
+            done = subprocess.run(argv, capture_output=True, text=True, env=env, timeout=300, cwd=dirs[0])
     finally:
         for d in dirs:
             shutil.rmtree(d, ignore_errors=True)

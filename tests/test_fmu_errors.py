@@ -123,14 +123,13 @@ def test_a_percent_sign_in_a_message_reaches_the_host_escaped_as_a_printf_format
     assert any(m.startswith("100%%: parameter m1") for s, m in inst.log if s == fmi2Error), inst.log
 
 
-def test_without_the_shim_the_error_is_logged_and_the_next_step_is_refused(tmp_path, new_instance):
-    """Where the shim cannot be built (no C compiler, Windows), pythonfmu's library reports the
-    failing call as fmi2OK; the error is still logged and the instance refuses to step."""
+def test_on_pythonfmus_library_the_error_is_logged_and_the_next_step_is_refused(fmus, tmp_path, new_instance):
+    """On pythonfmu's own library (its Windows DLL is one), the failing call is reported as
+    fmi2OK; the error is still logged and the instance refuses to step."""
+    from fmi_helpers import on_pythonfmus_library
     from fmpy.fmi2 import fmi2Discard
 
-    from cosim.toolchain.build import build_fmu
-
-    inst = new_instance(build_fmu("TwoLinkArm", tmp_path, shim=None), "bare")
+    inst = new_instance(on_pythonfmus_library(fmus["TwoLinkArm"], tmp_path), "bare")
     inst.fmu.setupExperiment(startTime=0.0)
     inst.fmu.enterInitializationMode()
     inst.set({"m2": -2.0})
@@ -142,9 +141,14 @@ def test_without_the_shim_the_error_is_logged_and_the_next_step_is_refused(tmp_p
     inst.free()
 
 
-def test_a_missing_compiler_is_named(tmp_path, monkeypatch):
-    from cosim.toolchain.shim import compile_shim
+def test_an_installation_without_its_prebuilt_library_builds_no_fmu_and_names_the_file(tmp_path, monkeypatch):
+    """No silent fallback to pythonfmu's library: the build refuses, naming what is missing."""
+    from cosim.master.errors import UsageError
+    from cosim.toolchain import shim
+    from cosim.toolchain.build import build_all
 
-    monkeypatch.setenv("CC", "no-such-compiler-xyz")
-    library, why_not = compile_shim(tmp_path)
-    assert library is None and "no-such-compiler-xyz" in why_not
+    monkeypatch.setattr(shim, "PREBUILT", tmp_path / "lib")
+    with pytest.raises(UsageError, match=r"this installation lacks its prebuilt library .*/lib/x86_64-linux/front2.so: reinstall"):
+        build_all(tmp_path / "out", names=("TwoLinkArm",), arch="x86_64")
+    assert not list((tmp_path / "out").glob("*.fmu"))
+

@@ -90,12 +90,12 @@ def test_a_discard_without_terminated_stops_the_run_with_an_error(toy_fmus, monk
     assert round(partial.rows[-1][0], 12) == 0.3
 
 
-def test_a_refused_step_with_an_error_logged_is_not_a_normal_end(tmp_path):
-    """Our FMUs built without the status shim refuse to step (fmi2Discard) after an error; the
+def test_a_refused_step_with_an_error_logged_is_not_a_normal_end(fmus, tmp_path):
+    """Our slaves on pythonfmu's own library refuse to step (fmi2Discard) after an error; the
     logged error tells the master that this is no request to terminate."""
-    from cosim.toolchain.build import build_fmu
+    from fmi_helpers import on_pythonfmus_library
 
-    bare = build_fmu("TwoLinkArm", tmp_path, shim=None)
+    bare = on_pythonfmus_library(fmus["TwoLinkArm"], tmp_path)
     system = System(components={"arm": str(bare)}, connections=[], parameters={"arm.m1": -1.0}, stop_time=0.01, step=1e-3)
     exc, _ = run_until_fault(system)
     assert (exc.function, exc.status) == ("fmi2DoStep", "fmi2Discard") and "parameter m1 = -1.0" in str(exc)

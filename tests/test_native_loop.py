@@ -2,6 +2,7 @@
 same order with the same arguments, the same rows to the bit, and a clear word when it cannot
 serve.  (Every test of test_master*.py and test_reference_fmus.py also runs with each loop.)"""
 import ctypes
+from pathlib import Path
 
 import pytest
 from fmi_helpers import REFERENCE_FMUS
@@ -71,30 +72,6 @@ def test_a_system_with_other_types_than_real_runs_the_python_loop_and_native_tru
         master.run()
 
 
-def test_a_compiler_that_fails_leaves_the_python_loop_with_the_compilers_words(tmp_path, monkeypatch):
-    compiler = tmp_path / "cc"
-    compiler.write_text("#!/bin/sh\necho 'loop.c:1: error: this compiler refuses' >&2\nexit 1\n")
-    compiler.chmod(0o755)
-    monkeypatch.setenv("CC", str(compiler))
-    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
-    monkeypatch.setattr(native, "_loaded", None)
-    run, why = native.library()
-    assert run is None and why == "the C loop did not compile: loop.c:1: error: this compiler refuses"
-    assert not list((tmp_path / "cache" / "apidsm-cosim" / "native").iterdir())  # nothing half-written is left
-
-
-def test_the_library_is_built_once_into_the_cache(tmp_path, monkeypatch):
-    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
-    monkeypatch.setattr(native, "_loaded", None)
-    run, why = native.library()
-    assert run is not None, why
-    (built,) = (tmp_path / "cache" / "apidsm-cosim" / "native").iterdir()
-    stamp = built.stat().st_mtime_ns
-    monkeypatch.setattr(native, "_loaded", None)
-    assert native.library()[0] is not None and built.stat().st_mtime_ns == stamp
-    assert isinstance(run, ctypes._CFuncPtr)
-
-
 def test_rows_handed_over_while_a_step_runs_are_handed_over_once(toy_fmus):
     """A watchdog may deliver() the rows so far while an fmi2DoStep runs (here: from inside the
     step); the run still hands every row to the observers exactly once, in order."""
@@ -129,29 +106,32 @@ def test_rows_handed_over_while_a_step_runs_are_handed_over_once(toy_fmus):
         assert seen.times == [k * 0.001 for k in range(n + 1)] and result.count == n + 1, loop
 
 
-def test_a_changed_loop_source_is_compiled_anew_and_a_cache_that_cannot_be_written_is_not_needed(tmp_path, monkeypatch):
+def test_the_packaged_library_is_loaded_with_no_compiler_at_all(tmp_path, monkeypatch):
+    """The C loop is the package's prebuilt library for this machine: no CC, no cache."""
+    monkeypatch.setenv("CC", "no-such-compiler-here")
+    monkeypatch.setenv("PATH", str(tmp_path))  # no cc on PATH either
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
     monkeypatch.setattr(native, "_loaded", None)
-    blocker = tmp_path / "file"
-    blocker.write_text("not a folder")
-    monkeypatch.setenv("XDG_CACHE_HOME", str(blocker))  # the per-user cache cannot be made: the temporary folder serves
-    import tempfile
-
-    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path / "tmp"))
-    (tmp_path / "tmp").mkdir()
     run, why = native.library()
     assert run is not None, why
-    (first,) = (tmp_path / "tmp").glob("cosim-native-*/loop-*.so")
-    source = tmp_path / "loop.c"
-    source.write_text(native.SOURCE.read_text() + "\n/* changed */\n")
-    monkeypatch.setattr(native, "SOURCE", source)
+    assert isinstance(run, ctypes._CFuncPtr)
+    assert Path(run._library_path) == native.LIBRARY_FOLDER / native._machine() / "loop.so"
+    assert not (tmp_path / "cache").exists()
+
+
+def test_a_machine_the_package_has_no_loop_for_runs_the_python_loop_and_says_why(toy_fmus, tmp_path, monkeypatch):
+    monkeypatch.setattr(native, "LIBRARY_FOLDER", tmp_path)
     monkeypatch.setattr(native, "_loaded", None)
-    assert native.library()[0] is not None
-    built = sorted(first.parent.glob("loop-*.so"))
-    assert len(built) == 2 and first in built and not list(first.parent.glob(".partial-*"))
+    run, why = native.library()
+    assert run is None and why.startswith("the package has no C loop for this machine (linux ")
+    system = System(components={"src": str(toy_fmus["Integrator"])}, connections=[], stop_time=0.01, step=0.001)
+    with Master(system) as master:
+        assert master.run().count == 11
+    with Master(system, native=True) as master, pytest.raises(UsageError, match="native=True, but the package has no C loop"):
+        master.run()
 
 
 def test_the_reloaded_library_runs_a_whole_system_as_the_python_loop_does(toy_fmus, tmp_path, monkeypatch):
-    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
     monkeypatch.setattr(native, "_loaded", None)
     system = System(components={"src": str(toy_fmus["Integrator"]), "g": str(toy_fmus["Gain"])},
                     connections=[Connection("src.y", "g.u")], parameters={"g.k": 3.0}, stop_time=(2 * BLOCK + 7) * 0.01, step=0.01)
@@ -159,31 +139,6 @@ def test_the_reloaded_library_runs_a_whole_system_as_the_python_loop_does(toy_fm
         c_rows = master.run().rows
     with Master(system, native=False) as master:
         assert master.run().rows == c_rows and len(c_rows) == 2 * BLOCK + 8
-
-
-@pytest.mark.parametrize("cc, words", [
-    ("", "no C compiler '' found (set CC)"),
-    ("no-such-compiler-here", "no C compiler 'no-such-compiler-here' found (set CC)"),
-    ("false", "the C loop did not compile: exit status 1"),  # a compiler that fails without a word
-])
-def test_without_a_working_compiler_the_reason_is_named(cc, words, tmp_path, monkeypatch):
-    monkeypatch.setenv("CC", cc)
-    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
-    monkeypatch.setattr(native, "_loaded", None)
-    assert native.library() == (None, words)
-
-
-def test_another_compiler_gets_a_build_of_its_own(tmp_path, monkeypatch):
-    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
-    monkeypatch.setattr(native, "_loaded", None)
-    assert native.library()[0] is not None
-    wrapper = tmp_path / "my-cc"
-    wrapper.write_text('#!/bin/sh\nexec cc "$@"\n')
-    wrapper.chmod(0o755)
-    monkeypatch.setenv("CC", str(wrapper))
-    monkeypatch.setattr(native, "_loaded", None)
-    assert native.library()[0] is not None
-    assert len(list((tmp_path / "cache" / "apidsm-cosim" / "native").glob("loop-*.so"))) == 2
 
 
 C_TYPES = {"int": ctypes.c_int, "long": ctypes.c_long, "double": ctypes.c_double, "size_t": ctypes.c_size_t}

@@ -223,8 +223,9 @@ def test_each_fmus_documentation_says_what_it_needs_on_the_target_machine(fmus, 
         for name, path in chosen.items():
             with zipfile.ZipFile(path) as z:
                 page = z.read("documentation/index.html").decode()
-            assert "What it needs on the target machine" in page and "Windows x86_64" in page, (kind, name)
+            assert "What it needs on the target machine" in page and "glibc 2.17 or newer on x86_64 (binaries/linux64/)" in page
             if kind == "default":
+                assert "Windows x86_64: the binary is PythonFMU's" in page, name
                 assert "CPython 3.10 or newer with its shared library" in page and "cosim build --self-contained" in page
             else:
-                assert "nothing: it carries its own CPython" in page
+                assert "nothing: it carries its own CPython" in page and "Windows, macOS: none" in page, name

@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 from fmi_helpers import edited_fmu
 
-from cosim.master import archive, native, unpacked
+from cosim.master import archive, unpacked
 from cosim.master.component import Component
 from cosim.master.errors import ConfigurationError
 
@@ -216,12 +216,13 @@ def test_pruning_removes_old_partial_folders_and_ignores_incomplete_ones(toy_fmu
     assert len([n for n in names if not n.startswith(".") and n != "no-marker"]) == 1
 
 
-@pytest.mark.parametrize("user, folder", [("unpacked", "unpacked"), ("native", "native"), ("fmus", "")])
+@pytest.mark.parametrize("user, folder", [("unpacked", "unpacked"), ("fmus", "")])
 def test_every_cache_is_under_xdg_cache_home_or_the_home_folders_cache(user, folder, tmp_path, monkeypatch):
-    """The extracted FMUs, the C loop and the command line's FMUs: one rule for where they go."""
+    """The extracted FMUs and the command line's FMUs: one rule for where they go (the FMUs'
+    bytecode cache follows it too: tests/test_chroots.py)."""
     from cosim.toolchain import cache
 
-    where = {"unpacked": unpacked.cache_root, "native": lambda: native._cache_folders()[0], "fmus": cache.cache_root}[user]
+    where = {"unpacked": unpacked.cache_root, "fmus": cache.cache_root}[user]
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "x"))
     assert where() == tmp_path / "x" / "apidsm-cosim" / folder
     monkeypatch.delenv("XDG_CACHE_HOME")

@@ -22,7 +22,7 @@ from ..master.errors import UsageError
 from ..master.files import AtomicFile
 from .bundle import isolate
 from .catalog import ALL, PLANT_FMU, SOURCES
-from .shim import Libraries, compile_shim, install
+from .shim import ARCHITECTURES, MACHINE, Libraries, glibc_floor, install, prebuilt
 
 _ROOT = Path(fmu_src.__file__).resolve().parent.parent
 
@@ -33,29 +33,49 @@ def _slave_class(name: str):
     return module, getattr(module, name)
 
 
-def requirements(self_contained: bool, fmi_version: int = 2) -> str:
-    """What the FMU needs on the machine that runs it, as HTML."""
-    from .shim import PLATFORMS
+DEFAULT_ARCH = MACHINE if sys.platform.startswith("linux") and MACHINE in ARCHITECTURES else "x86_64"
 
+
+def targets(fmi_version: int = 2, self_contained: bool = False, arch: str | None = None) -> tuple[Libraries, ...]:
+    """The prebuilt libraries an FMU carries: a self-contained one this machine's architecture
+    (the Python it carries is this machine's); an FMI 3.0 one every architecture, each in its
+    folder; an FMI 2.0 one the one ``arch`` (default this machine's) in binaries/linux64."""
+    if self_contained:
+        if not sys.platform.startswith("linux") or MACHINE not in ARCHITECTURES:
+            raise UsageError(f"cannot build self-contained FMUs here: they carry this machine's Python, and this is "
+                             f"{sys.platform} {MACHINE}, not Linux on {' or '.join(ARCHITECTURES)}")
+        if arch not in (None, MACHINE):
+            raise UsageError(f"architecture {arch!r} violates the rule: a self-contained FMU carries this machine's Python, "
+                             f"so it is built for this machine's architecture ({MACHINE})")
+        return (prebuilt(fmi_version, MACHINE, True),)
+    if fmi_version == 3 and arch is None:
+        return tuple(prebuilt(3, a) for a in ARCHITECTURES)
+    return (prebuilt(fmi_version, arch or DEFAULT_ARCH),)
+
+
+def requirements(libraries: tuple[Libraries, ...]) -> str:
+    """What the FMU needs on the machine that runs it, as HTML."""
     version = f"{sys.version_info.major}.{sys.version_info.minor}"
-    linux = ("nothing: it carries its own CPython " + version + f" (in binaries/{PLATFORMS[fmi_version]}/python/); in a Python "
+    self_contained, fmi_version = libraries[0].self_contained, libraries[0].fmi_version
+    machines = " and ".join(f"{lib.arch} (binaries/{lib.platform}/)" for lib in libraries)
+    linux = ("nothing: it carries its own CPython " + version + f" (in binaries/{libraries[0].platform}/python/); in a Python "
              "host of 3.10 or newer it runs on the host's interpreter instead") if self_contained else (
              "CPython 3.10 or newer with its shared library (libpython3.X.so.1.0) installed, CPython " + version +
              " (the build's) preferred; nothing to set. In a Python host (FMPy, libcosimpy) it runs on the host's "
              "interpreter, of 3.10 or newer. Where no CPython is installed, use a self-contained build "
              "(cosim build --self-contained)")
     windows = ("<li>Windows x86_64: the binary is PythonFMU's, untested here: CPython " + version + " with the folder of its "
-               "python3X.dll on PATH and PYTHONHOME set.</li>") if fmi_version == 2 else (
-               "<li>Windows, macOS: none; this FMI 3.0 FMU has Linux binaries only (its FMI 2.0 twin has PythonFMU's "
-               "Windows one).</li>")
+               "python3X.dll on PATH and PYTHONHOME set.</li>") if fmi_version == 2 and not self_contained else (
+               "<li>Windows, macOS: none; this FMU has Linux binaries only.</li>")
     return ("<h2>What it needs on the target machine</h2><ul>"
-            f"<li>Linux x86_64 (glibc): {html.escape(linux)}.</li>{windows}"
+            f"<li>Linux with glibc 2.17 or newer on {html.escape(machines)}: {html.escape(linux)}.</li>{windows}"
             "<li>Nothing else: the model, its glue and PythonFMU's Python part travel inside the FMU; they import only the "
             "standard library.</li></ul>")
 
 
-def documentation(name: str, self_contained: bool = False, fmi_version: int = 2) -> str:
+def documentation(name: str, libraries: tuple[Libraries, ...]) -> str:
     """The HTML page of one FMU: its purpose, what it needs, its equations and variable table."""
+    fmi_version = libraries[0].fmi_version
     module, cls = _slave_class(name)
     equation_modules = [importlib.import_module(m) for m in SOURCES[name][1]]
     slave = cls(instance_name="documentation")
@@ -77,7 +97,7 @@ def documentation(name: str, self_contained: bool = False, fmi_version: int = 2)
                "fmi3Error). FMI 3.0 adds the independent variable time; Real variables are Float64, Integer ones Int32.</p>") + pre
     return (
         f"<!DOCTYPE html><html><head><meta charset='utf-8'><title>{name}</title></head><body>"
-        f"<h1>{name}</h1><p>{html.escape(cls.description)}</p>{requirements(self_contained, fmi_version)}<h2>Semantics and equations</h2>{pre}"
+        f"<h1>{name}</h1><p>{html.escape(cls.description)}</p>{requirements(libraries)}<h2>Semantics and equations</h2>{pre}"
         "<h2>Variables</h2><table border='1'><tr><th>name</th><th>causality</th><th>unit</th><th>start</th>"
         f"<th>description</th></tr>{''.join(rows)}</table></body></html>\n"
     )
@@ -102,36 +122,57 @@ def as_fmi3(files: dict[str, bytes]) -> dict[str, bytes]:
     return out
 
 
-def _finish(fmu: Path, model_identifier: str, libraries: Libraries | None, fmi_version: int = 2) -> None:
+def honest_description(files: dict[str, bytes], self_contained: bool) -> dict[str, bytes]:
+    """A self-contained FMU needs no tool to run (needsExecutionTool="false", both standards) and
+    carries no binary that needs an installed Python (pythonfmu's win64 DLL goes); a default one
+    needs an installed CPython, and keeps pythonfmu's "true"."""
+    if not self_contained:
+        return files
+    import re
+
+    out = {n: d for n, d in files.items() if not n.startswith("binaries/win64/")}
+    text = out["modelDescription.xml"].decode("utf-8")
+    text, count = re.subn(r'(<CoSimulation\b[^>]*?\bneedsExecutionTool=")true(")', r"\1false\2", text, count=1)
+    if count == 0:
+        text = re.sub(r"<CoSimulation\b", '<CoSimulation needsExecutionTool="false"', text, count=1)
+    out["modelDescription.xml"] = text.encode("utf-8")
+    return out
+
+
+def _finish(fmu: Path, model_identifier: str, libraries: tuple[Libraries, ...]) -> None:
     """Rewrite pythonfmu's archive: the bundled Python under names of its own (bundle.py), for
-    FMI 3.0 the description in its words (as_fmi3), our Linux libraries (when there are) in place
-    of pythonfmu's, and for a self-contained build the Python it carries (selfcontained.py)."""
+    FMI 3.0 the description in its words (as_fmi3), our libraries in place of pythonfmu's, the
+    description honest about what it needs, and for a self-contained build the Python it carries
+    (selfcontained.py)."""
     with zipfile.ZipFile(fmu) as z:
         files = {item.filename: z.read(item) for item in z.infolist()}
     files = isolate(files, model_identifier)
-    if fmi_version == 3:
+    if libraries[0].fmi_version == 3:
         files = as_fmi3(files)
-    if libraries is not None:
-        files = install(files, model_identifier, libraries)
-    if libraries is not None and libraries.self_contained:
+    carried, floor = {}, ""
+    if libraries[0].self_contained:
         from .selfcontained import python_entries
 
-        files.update(python_entries(files, model_identifier, libraries.platform))
+        carried = python_entries(files, model_identifier, libraries[0].platform)
+        floor = glibc_floor(data for name, data in carried.items() if ".so" in name.rsplit("/", 1)[-1])
+    for library in libraries:
+        files = install(files, model_identifier, library, floor)
+    files = honest_description(files, libraries[0].self_contained)
+    files.update(carried)
     with AtomicFile(fmu, binary=True) as partial, zipfile.ZipFile(partial.file, "w", zipfile.ZIP_DEFLATED) as z:
         for name, data in files.items():
             z.writestr(name, data)
 
 
-def build_script(script: Path, out_dir: Path, shim: Libraries | None, documentation_folder=None, fmi_version: int = 2,
+def build_script(script: Path, out_dir: Path, libraries: tuple[Libraries, ...] | None = None, documentation_folder=None,
                  **options) -> Path:
     """Build the slave in ``script`` (its class named after the file) with fmu_src and fmu_glue
-    bundled under names of its own, as an FMU of ``fmi_version`` (2 or 3; 3 needs ``shim`` of
-    that version); with ``shim``, its Linux library brings Python into native hosts and reports
+    bundled under names of its own, as an FMU of ``libraries`` (targets(): FMI 2.0 for this
+    machine's architecture when None): our library brings Python into native hosts and reports
     announced errors as fmi2Error/fmi3Error."""
-    if fmi_version == 3 and (shim is None or shim.fmi_version != 3):
-        raise UsageError("an FMI 3.0 FMU of ours needs our FMI 3.0 library: compiling it needs a C compiler on Linux")
     from pythonfmu.builder import FmuBuilder
 
+    libraries = libraries or targets()
     script = Path(script)
     path = Path(FmuBuilder.build_FMU(
         script,
@@ -141,31 +182,32 @@ def build_script(script: Path, out_dir: Path, shim: Libraries | None, documentat
         **options,
     ))
     try:
-        _finish(path, script.stem, shim, fmi_version)
+        _finish(path, script.stem, libraries)
     except BaseException:
         path.unlink(missing_ok=True)  # pythonfmu's archive is not the FMU asked for
         raise
     return path
 
 
-def build_fmu(name: str, out_dir: Path, shim: Libraries | None = None) -> Path:
-    """Build one of our FMUs, with its documentation folder, in the FMI version of ``shim``."""
+def build_fmu(name: str, out_dir: Path, libraries: tuple[Libraries, ...] | None = None) -> Path:
+    """Build one of our FMUs, with its documentation folder, for ``libraries`` (targets())."""
     package, _ = SOURCES[name]
-    version = shim.fmi_version if shim is not None else 2
+    libraries = libraries or targets()
     with tempfile.TemporaryDirectory(prefix="cosim-doc-") as doc:
-        Path(doc, "index.html").write_text(documentation(name, shim is not None and shim.self_contained, version), encoding="utf-8")
-        return build_script(_ROOT / package / f"{name}.py", out_dir, shim, doc, version, canGetAndSetFMUstate=True,
+        Path(doc, "index.html").write_text(documentation(name, libraries), encoding="utf-8")
+        return build_script(_ROOT / package / f"{name}.py", out_dir, libraries, doc, canGetAndSetFMUstate=True,
                             canSerializeFMUstate=True)
 
 
-def build_all(out_dir: str | Path = "dist", names=ALL, self_contained: bool = False, fmi_version: int = 2) -> list[Path]:
+def build_all(out_dir: str | Path = "dist", names=ALL, self_contained: bool = False, fmi_version: int = 2,
+              arch: str | None = None) -> list[Path]:
     """Build the named FMUs (default: all four) into ``out_dir``, as FMI ``fmi_version`` (2 or
-    3) co-simulation FMUs; ``self_contained``: each carries the Python it runs in (Linux only).
-
-    Without a C compiler (or off Linux) FMI 2.0 FMUs keep pythonfmu's library as it is, which
-    reports refused input as fmi2Fatal, and a warning says so; FMI 3.0 ones cannot be built."""
+    3) co-simulation FMUs on the package's prebuilt libraries; ``self_contained``: each carries
+    the Python it runs in (this machine's architecture); ``arch``: the one Linux architecture of
+    the FMUs (x86_64 or aarch64; default: this machine's for FMI 2.0, every one for FMI 3.0)."""
     if fmi_version not in (2, 3):
         raise UsageError(f"FMI version {fmi_version!r} violates the rule: must be 2 or 3")
+    libraries = targets(fmi_version, self_contained, arch)
     out_dir = Path(out_dir)
     try:
         out_dir.mkdir(parents=True, exist_ok=True)
@@ -173,12 +215,4 @@ def build_all(out_dir: str | Path = "dist", names=ALL, self_contained: bool = Fa
         raise UsageError(f"cannot create the output folder {str(out_dir)!r}: {exc.strerror}") from None
     if str(_ROOT) not in sys.path:
         sys.path.insert(0, str(_ROOT))
-    with tempfile.TemporaryDirectory(prefix="cosim-shim-") as work:
-        shim, why_not = compile_shim(Path(work), self_contained, fmi_version)
-        if shim is None and self_contained:
-            raise UsageError(f"cannot build self-contained FMUs: {why_not}")
-        if shim is None and fmi_version == 3:
-            raise UsageError(f"cannot build FMI 3.0 FMUs: {why_not}")
-        if shim is None:
-            print(f"cosim build: warning: {why_not}; the FMUs will report refused input as fmi2Fatal", file=sys.stderr)
-        return [build_fmu(name, out_dir, shim) for name in names]
+    return [build_fmu(name, out_dir, libraries) for name in names]

@@ -1,10 +1,9 @@
-"""The hot loop in C (loop.c), compiled on first use into the per-user cache.
+"""The hot loop in C (loop.c), prebuilt for each Linux architecture (cosim/toolchain/prebuilt.py)
+and shipped in the package as ``lib/<arch>-linux/loop.so``.
 
-``library()`` gives the loaded library, or None with the reason when there is no C compiler
-(``$CC``, else ``cc``) or it fails; the master then runs its Python loop, which makes the same
-calls with the same results.  The build is keyed by a digest of the source, the compiler
-command and the machine, and written under another name and renamed, so concurrent first runs
-never load half a library.
+``library()`` gives the loaded library, or None with the reason where the package has none for
+this machine (not Linux, another architecture) or it does not load; the master then runs its
+Python loop, which makes the same calls with the same results.  Nothing is compiled at run time.
 """
 from __future__ import annotations
 
@@ -12,10 +11,7 @@ import ctypes
 import os
 from pathlib import Path
 
-from .. import usercache
-
 SOURCE = Path(__file__).with_name("loop.c")
-FLAGS = ("-O2", "-std=c99", "-ffp-contract=off", "-shared", "-fPIC")
 
 # why cosim_run_block returned (loop.c's enum; tests/test_native_loop.py compares them)
 BLOCK_FULL, DONE, STOPPED, TRANSFER_FAILED, NOT_FINITE, STEP_FAILED = range(6)
@@ -63,31 +59,17 @@ _loaded: tuple | None = None
 _csv: list = []  # [the CSV formatter, or None], once looked up
 
 
-def _build(compiler: list[str], target: Path) -> str:
-    """Compile loop.c into ``target``; "" or the compiler's complaint."""
-    import subprocess
-    import tempfile
+def _machine() -> str:
+    """This machine's folder of prebuilt libraries (cosim/toolchain/shim's naming), or ""."""
+    import sys
 
-    target.parent.mkdir(parents=True, exist_ok=True)
-    fd, partial = tempfile.mkstemp(prefix=".partial-", suffix=".so", dir=target.parent)
-    os.close(fd)
-    try:
-        done = subprocess.run([*compiler, *FLAGS, str(SOURCE), "-o", partial], capture_output=True, text=True)
-        if done.returncode != 0:
-            lines = (done.stderr or done.stdout).strip().splitlines()
-            return lines[-1] if lines else f"exit status {done.returncode}"
-        os.replace(partial, target)
+    if not sys.platform.startswith("linux"):
         return ""
-    finally:
-        if os.path.exists(partial):
-            os.unlink(partial)
+    machine = os.uname().machine
+    return f"{ {'amd64': 'x86_64', 'arm64': 'aarch64'}.get(machine, machine)}-linux"
 
 
-def _cache_folders() -> tuple[Path, Path]:
-    """Where the build goes: the per-user cache, else a temporary folder of this user's."""
-    import tempfile
-
-    return usercache.root() / "native", Path(tempfile.gettempdir()) / f"cosim-native-{os.getuid()}"
+LIBRARY_FOLDER = Path(__file__).with_name("lib")
 
 
 def library():
@@ -121,31 +103,21 @@ def csv_rows():
 
 
 def _load():
-    import shlex
-    import shutil
+    platform = _machine()
+    target = LIBRARY_FOLDER / platform / "loop.so"
+    if not platform or not target.is_file():
+        import sys
 
-    compiler = shlex.split(os.environ.get("CC", "cc"))
-    if not compiler or not shutil.which(compiler[0]):
-        return None, f"no C compiler {compiler[0] if compiler else ''!r} found (set CC)"
-    key = usercache.digest(SOURCE.read_bytes() + repr((compiler, FLAGS, os.uname().machine)).encode()).hexdigest()
-    problem = ""
-    for folder in _cache_folders():
-        target = folder / f"loop-{key}.so"
-        try:
-            if not target.is_file():
-                problem = _build(compiler, target)
-                if problem:
-                    return None, f"the C loop did not compile: {problem}"
-            lib = ctypes.CDLL(str(target))
-        except OSError as exc:
-            problem = str(exc)
-            continue
-        run = lib.cosim_run_block
-        run.restype = ctypes.c_long
-        run.argtypes = [ctypes.POINTER(Loop)]
-        run._library_path = str(target)
-        return run, ""
-    return None, f"cannot build or load the C loop: {problem}"
+        return None, f"the package has no C loop for this machine ({sys.platform} {os.uname().machine if hasattr(os, 'uname') else ''})"
+    try:
+        lib = ctypes.CDLL(str(target))
+    except OSError as exc:
+        return None, f"the C loop does not load: {exc}"
+    run = lib.cosim_run_block
+    run.restype = ctypes.c_long
+    run.argtypes = [ctypes.POINTER(Loop)]
+    run._library_path = str(target)
+    return run, ""
 
 
 def address(function, prototype, keep: list) -> int:

@@ -7,6 +7,7 @@
  */
 #define _GNU_SOURCE
 #include <dlfcn.h>
+#include <gnu/libc-version.h>
 #include <link.h>
 #include <pthread.h>
 #include <stdarg.h>
@@ -21,6 +22,11 @@
 
 #define OLDEST_MINOR 10  /* the stable ABI python_slave.c is built for */
 #define NEWEST_MINOR 19  /* the newest version looked for */
+#if defined(__aarch64__)
+#define MULTIARCH_LIB "/usr/lib/aarch64-linux-gnu"
+#else
+#define MULTIARCH_LIB "/usr/lib/x86_64-linux-gnu"
+#endif
 
 static void *inner_lib = NULL;
 static int live_instances = 0;  /* the slave library is unloaded with the last instance */
@@ -67,6 +73,67 @@ static pthread_mutex_t lib_lock = PTHREAD_MUTEX_INITIALIZER;
 FMI2_FUNCTIONS(INNER)
 #undef INNER
 
+/* -- What this FMU knows of its build ------------------------------------------------------- */
+
+/* The library is the same prebuilt file in every FMU; what differs per build is written by the
+ * build into <modelIdentifier>.python.cfg beside it (BUILD_SUFFIX), one "key=value" a line:
+ * self_contained (1: run only the Python the FMU carries), python_minor (the build's CPython,
+ * looked for first) and python_library (the build's libpython; for a self-contained FMU the one
+ * it carries, relative to this folder).  Without the file: a default FMU of no preferred version. */
+static struct {
+    int read;
+    int self_contained;
+    int minor;
+    char library[4096];
+    char glibc_floor[32];  /* a self-contained FMU: the newest glibc its carried Python needs */
+} build;
+
+/* The folder of this library (the FMU's binaries/<platform>), without the trailing slash. */
+static int own_folder(char *folder, size_t size)
+{
+    Dl_info info;
+    if (!dladdr((void *)&own_folder, &info) || !info.dli_fname) return 0;
+    snprintf(folder, size, "%s", info.dli_fname);
+    char *slash = strrchr(folder, '/');
+    if (!slash) return 0;
+    *slash = '\0';
+    return 1;
+}
+
+static void read_build(void)
+{
+    if (build.read) return;
+    build.read = 1;
+    build.minor = -1;
+    Dl_info info;
+    if (!dladdr((void *)&read_build, &info) || !info.dli_fname) return;
+    size_t n = strlen(info.dli_fname);
+    if (n < 3 || strcmp(info.dli_fname + n - 3, ".so") != 0) return;
+    char path[4200];
+    snprintf(path, sizeof path, "%.*s" BUILD_SUFFIX, (int)(n - 3), info.dli_fname);
+    FILE *file = fopen(path, "r");
+    if (!file) return;
+    char line[4200];
+    while (fgets(line, sizeof line, file)) {
+        line[strcspn(line, "\r\n")] = '\0';
+        char *value = strchr(line, '=');
+        if (line[0] == '#' || !value) continue;
+        *value++ = '\0';
+        if (strcmp(line, "self_contained") == 0) build.self_contained = atoi(value) == 1;
+        else if (strcmp(line, "python_minor") == 0) build.minor = atoi(value);
+        else if (strcmp(line, "python_library") == 0) snprintf(build.library, sizeof build.library, "%s", value);
+        else if (strcmp(line, "glibc_floor") == 0) snprintf(build.glibc_floor, sizeof build.glibc_floor, "%s", value);
+    }
+    fclose(file);
+}
+
+/* "2.31" -> 2031; 0 for what is not a version. */
+static long version_number(const char *text)
+{
+    int major = 0, minor = 0;
+    return sscanf(text, "%d.%d", &major, &minor) == 2 ? major * 1000L + minor : 0;
+}
+
 /* -- Python for the process ------------------------------------------------------------------ */
 
 /* The few C-API functions this library calls, bound with dlsym: it links against no libpython,
@@ -79,6 +146,7 @@ static struct {
     int (*GILStateEnsure)(void);
     const char *(*GetVersion)(void);
     void (*SetPythonHome)(const wchar_t *);  /* deprecated since 3.11, present to 3.13 at least */
+    int (*RunString)(const char *, void *);   /* PyRun_SimpleStringFlags */
 } py;
 static void *python_handle = NULL;  /* where py was bound from */
 static int python_ready = 0;
@@ -93,6 +161,7 @@ static int bind_python(void *handle)
     py.GILStateEnsure = (int (*)(void))dlsym(handle, "PyGILState_Ensure");
     py.GetVersion = (const char *(*)(void))dlsym(handle, "Py_GetVersion");
     py.SetPythonHome = (void (*)(const wchar_t *))dlsym(handle, "Py_SetPythonHome");
+    py.RunString = (int (*)(const char *, void *))dlsym(handle, "PyRun_SimpleStringFlags");
     return py.IsInitialized && py.InitializeEx && py.SaveThread && py.GetThisThreadState && py.GILStateEnsure && py.GetVersion;
 }
 
@@ -133,9 +202,34 @@ static int home_of(const char *library, int minor, char *home, size_t size)
     return 0;
 }
 
+/* Bytecode where the user's cache belongs, for a standard library that has none (a distribution's
+ * libpython without its python3 package ships only sources: compiling what a slave imports cost
+ * about 400 ms at every start, measured in Debian 13).  Where the standard library has its .pyc
+ * (a full install, a self-contained FMU) nothing changes; otherwise the interpreter writes and
+ * reads bytecode under $XDG_CACHE_HOME/apidsm-cosim/pycache (~/.cache/...) by the sources'
+ * absolute paths, never beside them (the FMU's folder, the system's).  PYTHONDONTWRITEBYTECODE
+ * set to anything turns it off, as it does for Python itself. */
+static const char BYTECODE_CACHE[] =
+    "def _cosim_pycache():\n"
+    "    import os, sys\n"
+    "    stdlib = os.path.dirname(getattr(os, '__file__', None) or '')\n"
+    "    own = os.path.join(stdlib, '__pycache__', 'os.' + sys.implementation.cache_tag + '.pyc')\n"
+    "    if not stdlib or os.environ.get('PYTHONDONTWRITEBYTECODE') or os.path.exists(own):\n"
+    "        return\n"
+    "    base = os.environ.get('XDG_CACHE_HOME') or os.path.join(os.path.expanduser('~'), '.cache')\n"
+    "    if os.path.isabs(base):\n"
+    "        sys.pycache_prefix = os.path.join(base, 'apidsm-cosim', 'pycache')\n"
+    "        sys.dont_write_bytecode = False\n"
+    "try:\n"
+    "    _cosim_pycache()\n"
+    "except Exception:\n"
+    "    pass\n"
+    "del _cosim_pycache\n";
+
 /* The interpreter we start ourselves reads nothing from the host's environment (a PYTHONHOME or
  * PYTHONPATH set for another Python would break it), no site-packages, and writes no bytecode
- * into the FMU's folder; its home is the one found beside its library. */
+ * into the FMU's folder (only into the user's cache, see above); its home is the one found
+ * beside its library. */
 static void start_python(const char *home)
 {
     static wchar_t home_w[4096];
@@ -146,6 +240,7 @@ static void start_python(const char *home)
     }
     if (mbstowcs(home_w, home, sizeof home_w / sizeof home_w[0]) != (size_t)-1) py.SetPythonHome(home_w);
     py.InitializeEx(0);  /* 0: no signal handlers; the host keeps its own */
+    if (py.RunString) py.RunString(BYTECODE_CACHE, NULL);  /* whatever fails there leaves bytecode off */
     py.SaveThread();     /* release the GIL, keep this thread's state */
 }
 
@@ -156,7 +251,13 @@ static void *candidate(const char *path, int quiet, int describe, char *home, si
 {
     void *lib = dlopen(path, RTLD_NOW | RTLD_LOCAL);
     if (!lib) {
-        if (!quiet) append(refused, size, "%s%s (not found)", refused[0] ? "; " : "", path);
+        struct stat st;
+        const char *why = dlerror();
+        if (stat(path, &st) != 0 || !S_ISREG(st.st_mode)) {  /* a missing file (or /dev/null over one) */
+            if (!quiet) append(refused, size, "%s%s (not found)", refused[0] ? "; " : "", path);
+        } else {
+            append(refused, size, "%s%s (does not load: %s)", refused[0] ? "; " : "", path, why ? why : "?");
+        }
         return NULL;
     }
     const char *why = NULL;
@@ -189,7 +290,6 @@ static void *candidate(const char *path, int quiet, int describe, char *home, si
     return global;
 }
 
-#ifndef SELF_CONTAINED
 /* The prefixes of the python3 programs on PATH (or the default path): <prefix>/bin/python3. */
 static void python_prefixes(char prefixes[][4096], int *n, int max)
 {
@@ -218,18 +318,18 @@ static void python_prefixes(char prefixes[][4096], int *n, int max)
  * lib folder of each python3 on PATH. */
 static void *machine_python(int describe, char *home, size_t home_size, char *refused, size_t size)
 {
-    static const char *const folders[] = {"/usr/local/lib", "/usr/lib/x86_64-linux-gnu", "/usr/lib64", "/usr/lib"};
+    static const char *const folders[] = {"/usr/local/lib", MULTIARCH_LIB, "/usr/lib64", "/usr/lib"};
     char prefixes[8][4096];
     int n_prefixes = 0;
     python_prefixes(prefixes, &n_prefixes, 8);
     int minors[NEWEST_MINOR + 1], n = 0;
-    minors[n++] = PYTHON_MINOR;
-    for (int m = NEWEST_MINOR; m >= 6; --m) if (m != PYTHON_MINOR) minors[n++] = m;
+    if (build.minor >= 0) minors[n++] = build.minor;
+    for (int m = NEWEST_MINOR; m >= 6; --m) if (m != build.minor) minors[n++] = m;
     for (int i = 0; i < n; ++i) {
         char soname[64], path[4200];
         snprintf(soname, sizeof soname, "libpython3.%d.so.1.0", minors[i]);
         void *lib = NULL;
-        if (minors[i] == PYTHON_MINOR && PYTHON_LIBRARY[0]) lib = candidate(PYTHON_LIBRARY, 1, describe, home, home_size, refused, size);
+        if (minors[i] == build.minor && build.library[0]) lib = candidate(build.library, 1, describe, home, home_size, refused, size);
         if (!lib) lib = candidate(soname, 1, describe, home, home_size, refused, size);
         for (size_t f = 0; !lib && f < sizeof folders / sizeof folders[0]; ++f) {
             snprintf(path, sizeof path, "%.4000s/%s", folders[f], soname);
@@ -243,19 +343,6 @@ static void *machine_python(int describe, char *home, size_t home_size, char *re
     }
     return NULL;
 }
-#else
-/* The folder of this library (the FMU's binaries/linux64), without the trailing slash. */
-static int own_folder(char *folder, size_t size)
-{
-    Dl_info info;
-    if (!dladdr((void *)&own_folder, &info) || !info.dli_fname) return 0;
-    snprintf(folder, size, "%s", info.dli_fname);
-    char *slash = strrchr(folder, '/');
-    if (!slash) return 0;
-    *slash = '\0';
-    return 1;
-}
-#endif
 
 /* The libpython this FMU brings into a process that has none: the one it carries (a
  * self-contained build), or the one LIBPYTHON_VARIABLE names, or the machine's.  Returns the
@@ -264,17 +351,27 @@ static void *own_python(int describe, char *home, size_t home_size, char *proble
 {
     char refused[4096] = "";
     void *lib = NULL;
-#ifdef SELF_CONTAINED
-    char folder[4096], path[4200];
-    if (!own_folder(folder, sizeof folder)) {
-        snprintf(problem, size, "cannot locate the FMU's own library");
+    read_build();
+    if (build.self_contained) {
+        char folder[4096], path[8400];
+        if (!own_folder(folder, sizeof folder)) {
+            snprintf(problem, size, "cannot locate the FMU's own library");
+            return NULL;
+        }
+        const char *machine = gnu_get_libc_version();
+        if (version_number(machine) < version_number(build.glibc_floor)) {
+            snprintf(problem, size, "this self-contained FMU carries CPython 3.%d, built for glibc %s or newer, and this machine "
+                     "has glibc %s: use the default build of this FMU (cosim build) with the machine's CPython 3.%d or newer, or "
+                     "build it self-contained on a machine whose glibc is %s or older", build.minor, build.glibc_floor, machine,
+                     OLDEST_MINOR, machine);
+            return NULL;
+        }
+        snprintf(path, sizeof path, "%s/%s", folder, build.library);
+        if ((lib = candidate(path, 0, describe, home, home_size, refused, sizeof refused))) return lib;
+        snprintf(problem, size, "this self-contained FMU runs its model in the Python it carries, and that is missing or "
+                 "damaged: %s; extract the FMU again, whole", refused);
         return NULL;
     }
-    snprintf(path, sizeof path, "%s/" PYTHON_BUNDLED, folder);
-    if ((lib = candidate(path, 0, describe, home, home_size, refused, sizeof refused))) return lib;
-    snprintf(problem, size, "this self-contained FMU runs its model in the Python it carries, and that is missing or "
-             "damaged: %s; extract the FMU again, whole", refused);
-#else
     const char *override = getenv(LIBPYTHON_VARIABLE);
     if (override && override[0]) {
         if ((lib = candidate(override, 0, describe, home, home_size, refused, sizeof refused))) return lib;
@@ -283,15 +380,17 @@ static void *own_python(int describe, char *home, size_t home_size, char *proble
         return NULL;
     }
     if ((lib = machine_python(describe, home, home_size, refused, sizeof refused))) return lib;
+    char first[4200] = "";
+    if (build.minor >= 0)
+        snprintf(first, sizeof first, "libpython3.%d (the build's) and ", build.minor);
     snprintf(problem, size,
              "this FMU runs its model in CPython 3.%d or newer and found none on this machine: it looked for "
-             "libpython3.%d (the build's) and libpython3.%d to 3.%d in the build's location (" PYTHON_LIBRARY "), the dynamic linker's "
-             "path, /usr/local/lib, /usr/lib/x86_64-linux-gnu, /usr/lib64, /usr/lib and beside each python3 on PATH%s%s. "
+             "%slibpython3.%d to 3.%d in the build's location (%s), the dynamic linker's "
+             "path, /usr/local/lib, " MULTIARCH_LIB ", /usr/lib64, /usr/lib and beside each python3 on PATH%s%s. "
              "Install CPython 3.%d or newer with its shared library (libpython3.X.so.1.0), or use a self-contained "
              "build of this FMU (cosim build --self-contained), which carries its own; or set " LIBPYTHON_VARIABLE
-             " to the path of a libpython", OLDEST_MINOR, PYTHON_MINOR, NEWEST_MINOR, OLDEST_MINOR,
-             refused[0] ? "; refused: " : "", refused, OLDEST_MINOR);
-#endif
+             " to the path of a libpython", OLDEST_MINOR, first, NEWEST_MINOR, OLDEST_MINOR,
+             build.library[0] ? build.library : "none recorded", refused[0] ? "; refused: " : "", refused, OLDEST_MINOR);
     return NULL;
 }
 

@@ -3,7 +3,7 @@
  * library does (import the slave module from the FMU's resources, instantiate the Fmi2Slave class
  * named after the model, call its methods, forward its log queue), written for speed.
  *
- * Built with the stable ABI (Py_LIMITED_API 3.10), so one build serves any Python 3.10 or newer;
+ * Built with the stable ABI of 3.10 (python_abi.h), so one build serves any Python 3.10 or newer;
  * its C-API symbols resolve against the interpreter of the process, which status_shim.c (the
  * library the host loads, in front of this one) has made available.  It is shipped in the FMU as
  * <modelIdentifier>.python.so in place of pythonfmu's library.  Why not pythonfmu's: each of its
@@ -27,9 +27,7 @@
 #ifndef _GNU_SOURCE
 #define _GNU_SOURCE
 #endif
-#define Py_LIMITED_API 0x030A0000
-#define PY_SSIZE_T_CLEAN
-#include <Python.h>
+#include "python_abi.h"  /* the stable ABI of 3.10, declared without Python's headers */
 
 #include <dlfcn.h>
 #include <math.h>
@@ -39,10 +37,7 @@
 #include <sys/stat.h>
 
 #include "fmi2Functions.h"
-#include "python_build.h"  /* INNER_SUFFIX, the kinds of value reference (written by the build) */
-#ifndef PyBUF_WRITE
-#define PyBUF_WRITE 0x200  /* PyMemoryView_FromMemory's flag; in the limited API's headers from 3.11 on */
-#endif
+#include "python_build.h"  /* INNER_SUFFIX, the kinds of value reference (written from the Python side's constants) */
 
 
 typedef struct {

@@ -1,0 +1,233 @@
+"""Our FMUs on real other machines: Debian userlands made by debootstrap from Debian's archive
+(tests/chroots.py), each run as a foreign native host would run them, with nothing set.
+
+- bookworm with no Python at all: the self-contained FMUs (FMI 2.0 and 3.0) in a C host and in
+  fmusim give the default FMUs' numbers to the bit;
+- trixie with only Debian's libpython3.13 (no .pyc in its standard library): the default FMUs
+  give the same numbers, and cache their bytecode in the user's cache, never beside the sources;
+- bullseye (glibc 2.31, Python 3.9): our libraries load (glibc 2.17 is their floor), a default
+  FMU names Python 3.9 as too old, a self-contained one runs or says which glibc it needs;
+- arm64 bookworm under qemu: the aarch64 libraries in a C host with Debian's python3, and an
+  FMPy-only venv, against this machine's x86_64 numbers over the paper's 10 s.
+
+The C hosts are tests/native's, compiled by the pinned zig for glibc 2.17 and each architecture.
+"""
+import csv
+import sys
+import zipfile
+
+import chroots
+import numpy as np
+import pytest
+from fmi_helpers import shared_tool
+from fmpy import extract
+from native_hosts import PLANT_OUT, TORQUE, compile_host, fmpy_loop, fmpy_run, native_loop, native_run
+
+pytestmark = [pytest.mark.slow, pytest.mark.skipif(not sys.platform.startswith("linux"), reason="chroots are Linux's")]
+
+FMUSIM = shared_tool("fmusim")
+PLANT_CASE = ({"m2": 1.7, "payload_time": 0.1}, {"tau[1]": 20.0, "tau[2]": -4.0}, ["q[1]", "q[2]", "qdot[1]", "qdot[2]"])
+PAPER_STEPS = 10_000  # the paper's 10 s at 1 ms
+
+
+def in_chroot(name, env=None):
+    """A runner for native_hosts: argv inside machine ``name``, the folders it reads bound in."""
+    def runner(argv, cwd, folders):
+        with chroots.mounted(name, *folders):
+            return chroots.run(name, argv, cwd=str(cwd), env=env)
+    return runner
+
+
+@pytest.fixture(scope="module")
+def hosts(tmp_path_factory):
+    """{(arch, name): path} of tests/native's hosts built by zig for glibc 2.17."""
+    folder = tmp_path_factory.mktemp("chroot-hosts")
+    return {(arch, name): compile_host(folder, name, arch) for arch in ("x86_64", "aarch64") for name in ("loop_host", "fmi_host")}
+
+
+@pytest.fixture(scope="module")
+def reference_loop(fmus):
+    return fmpy_loop(fmus["TwoLinkArm"], fmus["APIDSMController"])
+
+
+def test_bookworm_has_no_python_and_runs_the_self_contained_fmus_with_the_default_fmus_numbers(hosts, self_contained_fmus, reference_loop):
+    root = chroots.require("bookworm-bare")
+    assert not list(root.glob("usr/bin/python3*")) and not list(root.glob("usr/lib/*/libpython3*")) and not list(root.glob("usr/lib/python3*"))
+    rows, done = native_loop(hosts["x86_64", "loop_host"], self_contained_fmus["TwoLinkArm"], self_contained_fmus["APIDSMController"],
+                             loops=2, thread="thread", runner=in_chroot("bookworm-bare"))
+    assert done.returncode == 0, done.stderr[-3000:]
+    assert rows[0] == reference_loop and rows[1] == reference_loop
+
+
+def fmusim_rows(name, fmu, tmp_path, env=None):
+    """fmusim (the Reference FMUs' importer) runs ``fmu`` for 0.5 s inside machine ``name``."""
+    if not FMUSIM.exists():
+        pytest.skip(f"fmusim is not here ({FMUSIM} is absent)")
+    work = tmp_path / "work"
+    work.mkdir(mode=0o777)
+    (work / "in").mkdir()
+    fmu_copy = work / "in" / fmu.name
+    fmu_copy.write_bytes(fmu.read_bytes())
+    argv = [str(FMUSIM), "--interface-type", "cs", "--stop-time", "0.5", "--output-interval", "1e-3", "--output-file", str(work / "out.csv"),
+            str(fmu_copy)]
+    with chroots.mounted(name, FMUSIM.parent):
+        inside = chroots.root(name) / str(work).lstrip("/")
+        inside.parent.mkdir(parents=True, exist_ok=True)
+        import shutil
+
+        shutil.copytree(work, inside, dirs_exist_ok=True)
+        try:
+            done = chroots.run(name, argv, cwd=str(work), env=env)
+            out = inside / "out.csv"
+            rows = list(csv.reader(out.open(newline=""))) if out.exists() else None
+        finally:
+            shutil.rmtree(inside, ignore_errors=True)
+    assert done.returncode == 0, (done.stdout + done.stderr)[-3000:]
+    return rows
+
+
+@pytest.mark.parametrize("version", [2, 3])
+def test_fmusim_in_bookworm_without_python_runs_the_self_contained_plant_with_fmpys_numbers(
+        request, tmp_path, version, fmus, fmus3):
+    chroots.require("bookworm-bare")
+    carried = request.getfixturevalue("self_contained_fmus" if version == 2 else "self_contained_fmus3")["TwoLinkArm"]
+    default = (fmus if version == 2 else fmus3)["TwoLinkArm"]
+    compare_with_fmpy(fmusim_rows("bookworm-bare", carried, tmp_path), default)
+
+
+def compare_with_fmpy(rows, default):
+    from fmpy import simulate_fmu
+
+    header, values = rows[0], np.array(rows[1:], dtype=float)
+    ours = simulate_fmu(str(default), stop_time=0.5, output_interval=1e-3, output=header[1:])
+    assert len(values) == len(ours) == 501
+    for k, column in enumerate(header):
+        np.testing.assert_allclose(values[:, k], ours[column], rtol=1e-14, atol=1e-14, err_msg=column)  # its CSV: 16 digits
+
+
+def test_trixie_with_only_debians_libpython_runs_the_default_fmus_with_our_numbers(hosts, fmus, reference_loop):
+    root = chroots.require("trixie-libpython")
+    assert not list(root.glob("usr/bin/python3*")) and list(root.glob("usr/lib/x86_64-linux-gnu/libpython3.13.so.1.0"))
+    rows, done = native_loop(hosts["x86_64", "loop_host"], fmus["TwoLinkArm"], fmus["APIDSMController"], runner=in_chroot("trixie-libpython"))
+    assert done.returncode == 0, done.stderr[-3000:]
+    assert rows[0] == reference_loop
+
+
+def test_fmusim_in_trixie_runs_the_default_fmi3_plant_with_fmpys_numbers(tmp_path, fmus3):
+    chroots.require("trixie-libpython")
+    compare_with_fmpy(fmusim_rows("trixie-libpython", fmus3["TwoLinkArm"], tmp_path), fmus3["TwoLinkArm"])
+
+
+def test_in_trixie_bytecode_goes_to_the_users_cache_and_nowhere_else_and_pythondontwritebytecode_turns_it_off(hosts, fmus):
+    root = chroots.require("trixie-libpython")
+    stdlib = root / "usr/lib/python3.13"
+    assert not list(stdlib.glob("__pycache__/*.pyc")), "the machine should have no bytecode of its own"
+    for home, env in (("/tmp/home-cached", {}), ("/tmp/home-off", {"PYTHONDONTWRITEBYTECODE": "1"})):
+        inside = root / home.lstrip("/")
+        import shutil
+
+        shutil.rmtree(inside, ignore_errors=True)
+        inside.mkdir(parents=True)
+        done = native_run(hosts["x86_64", "fmi_host"], fmus["TwoLinkArm"], *PLANT_CASE, {},
+                          runner=in_chroot("trixie-libpython", {"HOME": home, **env}))
+        assert done.returncode == 0, done.stderr[-3000:]
+        cached = sorted(p.relative_to(inside).as_posix() for p in inside.rglob("*.pyc"))
+        if env:
+            assert cached == []
+        else:
+            assert cached and all(c.startswith(".cache/apidsm-cosim/pycache/") for c in cached), cached
+            assert any(c.startswith(".cache/apidsm-cosim/pycache/usr/lib/python3.13/") for c in cached), cached
+        shutil.rmtree(inside)
+    assert not list(stdlib.rglob("*.pyc")), "nothing is written into the system's standard library"
+
+
+def test_bullseye_loads_our_library_and_a_default_fmu_names_python_3_9_as_too_old(hosts, fmus):
+    chroots.require("bullseye")
+    done = native_run(hosts["x86_64", "fmi_host"], fmus["TwoLinkArm"], *PLANT_CASE, {}, runner=in_chroot("bullseye"))
+    assert done.returncode == 2, done.stderr  # a refused fmi2Instantiate, no crash, no loader error
+    assert "libpython3.9.so.1.0 (Python 3.9." in done.stderr and "older than 3.10)" in done.stderr, done.stderr
+    assert "GLIBC" not in done.stderr
+
+
+def test_bullseye_runs_a_self_contained_fmu_or_it_says_which_glibc_its_python_needs(hosts, self_contained_fmus, fmus):
+    chroots.require("bullseye")
+    fmu = self_contained_fmus["TwoLinkArm"]
+    config = zipfile.ZipFile(fmu).read("binaries/linux64/TwoLinkArm.python.cfg").decode()
+    floor = tuple(int(x) for x in config.split("glibc_floor=")[1].split()[0].split("."))
+    done = native_run(hosts["x86_64", "fmi_host"], fmu, *PLANT_CASE, {}, runner=in_chroot("bullseye"))
+    if floor <= (2, 31):
+        assert done.returncode == 0, done.stderr
+        assert [[float(x) for x in line.split()] for line in done.stdout.splitlines()] == fmpy_run(fmus["TwoLinkArm"], *PLANT_CASE)
+    else:
+        assert done.returncode == 2, done.stderr
+        said = [line for line in done.stderr.splitlines() if "glibc" in line]
+        assert len(said) == 1 and f"built for glibc {'.'.join(map(str, floor))} or newer, and this machine has glibc 2.31" in said[0]
+        assert "use the default build of this FMU (cosim build)" in said[0]
+
+
+@pytest.fixture(scope="module")
+def aarch64_fmus(tmp_path_factory):
+    """The four FMUs for aarch64: FMI 2.0 (cosim build --arch aarch64)."""
+    from cosim.toolchain.build import build_all
+
+    out = tmp_path_factory.mktemp("aarch64")
+    return {p.stem: p for p in build_all(out, arch="aarch64")}
+
+
+def test_arm64_runs_the_papers_closed_loop_in_a_c_host_within_1e_9_rad_of_x86_64_over_10_s(hosts, aarch64_fmus, fmus):
+    chroots.require("arm64-bookworm")
+    rows, done = native_loop(hosts["aarch64", "loop_host"], aarch64_fmus["TwoLinkArm"], aarch64_fmus["APIDSMController"],
+                             runner=in_chroot("arm64-bookworm"), steps=PAPER_STEPS)
+    assert done.returncode == 0, done.stderr[-3000:]
+    ours = np.array(rows[0])
+    reference = np.array(fmpy_loop(fmus["TwoLinkArm"], fmus["APIDSMController"], steps=PAPER_STEPS))
+    assert ours.shape == reference.shape == (PAPER_STEPS + 1, 1 + len(PLANT_OUT) + len(TORQUE))
+    assert np.array_equal(ours[:, 0], reference[:, 0])
+    assert np.max(np.abs(ours[:, 1:3] - reference[:, 1:3])) <= 1e-9  # q[1], q[2] in rad
+
+
+ARM_FMPY = r"""
+import sys, json
+from fmpy import simulate_fmu
+rows = {}
+for fmu in sys.argv[1:]:
+    r = simulate_fmu(fmu, stop_time=0.5, output_interval=1e-3, output=["q[1]", "q[2]"], start_values={"m2": 1.7})
+    rows[fmu] = [list(map(float, r["q[1]"])), list(map(float, r["q[2]"]))]
+print(json.dumps(rows))
+"""
+
+
+def test_an_fmpy_only_venv_on_arm64_runs_the_fmi2_and_the_fmi3_plant_with_x86_64s_numbers(tmp_path, aarch64_fmus, fmus, fmus3):
+    import json
+
+    from fmpy import simulate_fmu
+
+    chroots.require("arm64-bookworm")
+    arm = {"fmi2": aarch64_fmus["TwoLinkArm"], "fmi3": fmus3["TwoLinkArm"]}
+    folder = tmp_path / "in"
+    folder.mkdir()
+    paths = {}
+    for kind, fmu in arm.items():
+        paths[kind] = folder / f"{kind}-{fmu.name}"
+        paths[kind].write_bytes(fmu.read_bytes())
+    (folder / "run.py").write_text(ARM_FMPY)
+    with chroots.mounted("arm64-bookworm", folder):
+        done = chroots.run("arm64-bookworm", [f"{chroots.FMPY_VENV}/bin/python", str(folder / "run.py"), *map(str, paths.values())])
+    assert done.returncode == 0, done.stderr[-3000:]
+    got = json.loads(done.stdout.splitlines()[-1])  # FMPy 0.3.32 on aarch64 first says its logger proxy (an x86_64 library) does not load
+    for kind, default in (("fmi2", fmus["TwoLinkArm"]), ("fmi3", fmus3["TwoLinkArm"])):
+        ours = simulate_fmu(str(default), stop_time=0.5, output_interval=1e-3, output=["q[1]", "q[2]"], start_values={"m2": 1.7})
+        for k, name in enumerate(("q[1]", "q[2]")):
+            np.testing.assert_allclose(got[str(paths[kind])][k], ours[name], rtol=0, atol=1e-12, err_msg=f"{kind} {name}")
+
+
+def test_the_aarch64_fmus_unpacked_hold_the_aarch64_libraries(aarch64_fmus, fmus3):
+    from pathlib import Path
+
+    from elftools.elf.elffile import ELFFile
+
+    for fmu, folder in ((aarch64_fmus["TwoLinkArm"], "linux64"), (fmus3["TwoLinkArm"], "aarch64-linux")):
+        unzip = Path(extract(str(fmu)))
+        for name in ("TwoLinkArm.so", "TwoLinkArm.python.so"):
+            with open(unzip / "binaries" / folder / name, "rb") as f:
+                assert ELFFile(f).header["e_machine"] == "EM_AARCH64", (fmu, name)

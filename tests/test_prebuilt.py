@@ -1,0 +1,145 @@
+"""The prebuilt libraries (cosim/toolchain/prebuilt.py): the package's files are the build of
+today's sources with the pinned zig, byte for byte; each is an ELF of its folder's architecture
+whose glibc needs are at most 2.17; FMUs carry them as they are; nothing is compiled to build or
+run anything (see also tests/test_no_compiler.py)."""
+import re
+import tomllib
+import zipfile
+from pathlib import Path
+
+import pytest
+from elftools.elf.elffile import ELFFile
+from elftools.elf.gnuversions import GNUVerNeedSection
+
+from cosim.master import native
+from cosim.toolchain import prebuilt, shim
+
+ROOT = Path(__file__).resolve().parent.parent
+MACHINES = {"x86_64": "EM_X86_64", "aarch64": "EM_AARCH64"}
+
+
+def packaged() -> list[Path]:
+    return sorted([*shim.PREBUILT.glob("*/*.so"), *native.LIBRARY_FOLDER.glob("*/*.so")])
+
+
+def glibc_needs(path: Path) -> set[tuple[int, int]]:
+    """The GLIBC_x.y versions ``path`` needs, read from its version-needs section."""
+    with open(path, "rb") as f:
+        elf = ELFFile(f)
+        needs = set()
+        for section in elf.iter_sections():
+            if isinstance(section, GNUVerNeedSection):
+                for _, auxiliaries in section.iter_versions():
+                    for aux in auxiliaries:
+                        m = re.fullmatch(r"GLIBC_(\d+)\.(\d+)(?:\.\d+)?", aux.name)
+                        if m:
+                            needs.add((int(m.group(1)), int(m.group(2))))
+        return needs
+
+
+def test_the_package_holds_every_library_for_every_architecture():
+    expected = {f"{arch}-linux/{name}" for arch in shim.ARCHITECTURES
+                for name in (*shim.FRONT_FILES.values(), shim.SLAVE_FILE)}
+    assert {p.relative_to(shim.PREBUILT).as_posix() for p in shim.PREBUILT.glob("*/*.so")} == expected
+    assert {p.relative_to(native.LIBRARY_FOLDER).as_posix() for p in native.LIBRARY_FOLDER.glob("*/*.so")} == {
+        f"{arch}-linux/loop.so" for arch in shim.ARCHITECTURES}
+
+
+@pytest.mark.parametrize("path", packaged(), ids=lambda p: p.relative_to(ROOT).as_posix())
+def test_each_library_is_an_elf_of_its_architecture_needing_at_most_glibc_2_17(path):
+    arch = path.parent.name.removesuffix("-linux")
+    with open(path, "rb") as f:
+        assert ELFFile(f).header["e_machine"] == MACHINES[arch]
+    needs = glibc_needs(path)
+    assert needs and max(needs) <= (2, 17), sorted(needs)
+
+
+def test_the_slave_library_leaves_the_python_c_api_to_the_process_and_links_no_libpython():
+    for arch in shim.ARCHITECTURES:
+        with open(shim.PREBUILT / f"{arch}-linux" / shim.SLAVE_FILE, "rb") as f:
+            elf = ELFFile(f)
+            dynamic = elf.get_section_by_name(".dynamic")
+            needed = {tag.needed for tag in dynamic.iter_tags() if tag.entry.d_tag == "DT_NEEDED"}
+            undefined = {s.name for s in elf.get_section_by_name(".dynsym").iter_symbols() if s["st_shndx"] == "SHN_UNDEF"}
+        assert not any("python" in n for n in needed), needed
+        assert {"PyObject_CallMethod", "Py_DecRef", "PyGILState_Ensure", "_Py_NoneStruct"} <= undefined
+
+
+def test_the_zig_pin_is_one_version_in_the_build_step_and_the_test_dependencies():
+    extras = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]["optional-dependencies"]["test"]
+    assert f"ziglang=={prebuilt.ZIG_VERSION}" in extras
+
+
+@pytest.mark.slow
+def test_the_package_libraries_are_the_build_of_todays_sources_with_the_pinned_zig_byte_for_byte():
+    assert prebuilt.differences() == []
+
+
+@pytest.mark.slow
+def test_a_changed_source_is_seen_as_a_difference(tmp_path, monkeypatch):
+    """The check can fail: a library built from another source differs from the package's."""
+    changed = tmp_path / "loop.c"
+    changed.write_text(prebuilt.LOOP_SOURCE.read_text().replace("#include <time.h>", "#include <time.h>\nint cosim_changed = 1;"))
+    monkeypatch.setattr(prebuilt, "LIBRARIES", tuple(
+        lib if lib.source != prebuilt.LOOP_SOURCE else prebuilt.Library(lib.path, changed, lib.links, lib.std) for lib in prebuilt.LIBRARIES))
+    monkeypatch.setattr(prebuilt, "LOOP_SOURCE", changed)
+    assert prebuilt.differences(("x86_64",)) == [f"{native.LIBRARY_FOLDER / 'x86_64-linux' / 'loop.so'} differs from the build of today's sources"]
+
+
+def test_an_fmu_carries_the_packaged_libraries_as_they_are_and_the_builds_facts_beside_them(fmus, fmus3, self_contained_fmus):
+    import sys
+
+    for fmu, platforms in ((fmus["TwoLinkArm"], {"linux64": shim.MACHINE}),
+                           (fmus3["TwoLinkArm"], {f"{a}-linux": a for a in shim.ARCHITECTURES})):
+        with zipfile.ZipFile(fmu) as z:
+            for platform, arch in platforms.items():
+                assert z.read(f"binaries/{platform}/TwoLinkArm.so") == (shim.PREBUILT / f"{arch}-linux" / shim.FRONT_FILES[2 if platform == "linux64" else 3]).read_bytes()
+                assert z.read(f"binaries/{platform}/TwoLinkArm.python.so") == (shim.PREBUILT / f"{arch}-linux" / shim.SLAVE_FILE).read_bytes()
+                config = z.read(f"binaries/{platform}/TwoLinkArm.python.cfg").decode()
+                assert f"self_contained=0\npython_minor={sys.version_info.minor}\npython_library={shim.libpython()}\n" in config
+    with zipfile.ZipFile(self_contained_fmus["TwoLinkArm"]) as z:
+        config = z.read("binaries/linux64/TwoLinkArm.python.cfg").decode()
+        carried = z.read(f"binaries/linux64/{shim.bundled_library()}")
+    assert f"self_contained=1\npython_minor={sys.version_info.minor}\npython_library={shim.bundled_library()}\n" in config
+    floor = re.search(r"glibc_floor=(\d+)\.(\d+)", config)
+    assert floor and (int(floor[1]), int(floor[2])) >= max(glibc_needs_of_bytes(carried))
+
+
+def glibc_needs_of_bytes(data: bytes) -> set[tuple[int, int]]:
+    import tempfile
+
+    with tempfile.NamedTemporaryFile(suffix=".so") as f:
+        f.write(data)
+        f.flush()
+        return glibc_needs(Path(f.name))
+
+
+def test_fmi2_fmus_for_aarch64_hold_its_libraries_in_linux64(tmp_path):
+    from cosim.toolchain.build import build_all
+
+    (fmu,) = build_all(tmp_path, names=("TwoLinkArm",), arch="aarch64")
+    with zipfile.ZipFile(fmu) as z:
+        assert z.read("binaries/linux64/TwoLinkArm.so") == (shim.PREBUILT / "aarch64-linux" / "front2.so").read_bytes()
+        assert not [n for n in z.namelist() if n.startswith("binaries/") and not n.startswith(("binaries/linux64/", "binaries/win64/"))]
+
+
+def test_self_contained_fmus_say_they_need_no_execution_tool_and_carry_nothing_that_needs_an_installed_python(
+        fmus, fmus3, self_contained_fmus, self_contained_fmus3):
+    from fmpy import read_model_description
+
+    for chosen, needs in ((fmus, True), (fmus3, True), (self_contained_fmus, False), (self_contained_fmus3, False)):
+        for name, fmu in chosen.items():
+            assert read_model_description(str(fmu)).coSimulation.needsExecutionTool is needs, name
+            names = zipfile.ZipFile(fmu).namelist()
+            assert any(n.startswith("binaries/win64/") for n in names) is (needs and chosen is fmus), name
+
+
+def test_the_architecture_and_the_kind_are_checked_with_the_rule(tmp_path):
+    from cosim.master.errors import UsageError
+    from cosim.toolchain.build import build_all
+
+    with pytest.raises(UsageError, match=r"architecture 'riscv64' violates the rule: must be one of x86_64, aarch64"):
+        build_all(tmp_path, names=("TwoLinkArm",), arch="riscv64")
+    other = "aarch64" if shim.MACHINE == "x86_64" else "x86_64"
+    with pytest.raises(UsageError, match=rf"architecture '{other}' violates the rule: a self-contained FMU carries this machine's Python"):
+        build_all(tmp_path, names=("TwoLinkArm",), arch=other, self_contained=True)
