@@ -3,7 +3,6 @@ today's sources with the pinned zig, byte for byte; each is an ELF of its folder
 whose glibc needs are at most 2.17; FMUs carry them as they are; nothing is compiled to build or
 run anything (see also tests/test_no_compiler.py)."""
 import re
-import tomllib
 import zipfile
 from pathlib import Path
 
@@ -66,8 +65,8 @@ def test_the_slave_library_leaves_the_python_c_api_to_the_process_and_links_no_l
 
 
 def test_the_zig_pin_is_one_version_in_the_build_step_and_the_test_dependencies():
-    extras = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]["optional-dependencies"]["test"]
-    assert f"ziglang=={prebuilt.ZIG_VERSION}" in extras
+    pins = re.findall(r'"ziglang==([^"]+)"', (ROOT / "pyproject.toml").read_text())
+    assert pins == [prebuilt.ZIG_VERSION]
 
 
 @pytest.mark.slow
@@ -93,7 +92,8 @@ def test_an_fmu_carries_the_packaged_libraries_as_they_are_and_the_builds_facts_
                            (fmus3["TwoLinkArm"], {f"{a}-linux": a for a in shim.ARCHITECTURES})):
         with zipfile.ZipFile(fmu) as z:
             for platform, arch in platforms.items():
-                assert z.read(f"binaries/{platform}/TwoLinkArm.so") == (shim.PREBUILT / f"{arch}-linux" / shim.FRONT_FILES[2 if platform == "linux64" else 3]).read_bytes()
+                front = shim.FRONT_FILES[2 if platform == "linux64" else 3]
+                assert z.read(f"binaries/{platform}/TwoLinkArm.so") == (shim.PREBUILT / f"{arch}-linux" / front).read_bytes()
                 assert z.read(f"binaries/{platform}/TwoLinkArm.python.so") == (shim.PREBUILT / f"{arch}-linux" / shim.SLAVE_FILE).read_bytes()
                 config = z.read(f"binaries/{platform}/TwoLinkArm.python.cfg").decode()
                 assert f"self_contained=0\npython_minor={sys.version_info.minor}\npython_library={shim.libpython()}\n" in config

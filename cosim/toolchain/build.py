@@ -22,7 +22,8 @@ from ..master.errors import UsageError
 from ..master.files import AtomicFile
 from .bundle import isolate
 from .catalog import ALL, PLANT_FMU, SOURCES
-from .shim import ARCHITECTURES, MACHINE, Libraries, glibc_floor, install, prebuilt
+from .hostenv import glibc_floor
+from .shim import ARCHITECTURES, MACHINE, Libraries, install, prebuilt
 
 _ROOT = Path(fmu_src.__file__).resolve().parent.parent
 
@@ -154,7 +155,7 @@ def _finish(fmu: Path, model_identifier: str, libraries: tuple[Libraries, ...]) 
         from .selfcontained import python_entries
 
         carried = python_entries(files, model_identifier, libraries[0].platform)
-        floor = glibc_floor(data for name, data in carried.items() if ".so" in name.rsplit("/", 1)[-1])
+        floor = glibc_floor(carried) or ""  # the newest glibc the carried libpython and extension modules need
     for library in libraries:
         files = install(files, model_identifier, library, floor)
     files = honest_description(files, libraries[0].self_contained)

@@ -140,15 +140,6 @@ def build_config(self_contained: bool, glibc_floor: str = "") -> str:
             f"self_contained={int(self_contained)}\npython_minor={sys.version_info.minor}\npython_library={library}\n{floor}")
 
 
-def glibc_floor(libraries) -> str:
-    """The newest glibc version any of ``libraries`` (ELF bytes) asks for ("2.34"), or "": the
-    version names an ELF file needs are strings "GLIBC_2.N" in its dynamic string table."""
-    import re
-
-    found = {tuple(map(int, m.groups())) for data in libraries for m in re.finditer(rb"GLIBC_(\d+)\.(\d+)", data)}
-    return ".".join(map(str, max(found))) if found else ""
-
-
 def install(files: dict[str, bytes], model_identifier: str, libraries: Libraries, glibc: str = "") -> dict[str, bytes]:
     """The archive entries ``files`` with our two libraries and the build's facts as the binaries
     of ``libraries.platform``, in place of pythonfmu's; ``glibc``: the floor of a carried Python."""
