@@ -14,6 +14,7 @@ nav:
   - Table 3, entry by entry: table3.md
   - The FMUs: fmus.md
   - FMI 2.0 or FMI 3.0: fmi3.md
+  - Platforms: platforms.md
   - Using the FMUs in other tools: other-tools.md
   - The command line: cli.md
   - The Python API: python-api.md
