@@ -2,7 +2,8 @@
 (tests/chroots.py), each run as a foreign native host would run them, with nothing set.
 
 - bookworm with no Python at all: the self-contained FMUs (FMI 2.0 and 3.0) in a C host and in
-  fmusim give the default FMUs' numbers to the bit;
+  fmusim give the default FMUs' numbers to the bit, and OMSimulator's command line runs their
+  closed loop;
 - trixie with only Debian's libpython3.13 (no .pyc in its standard library): the default FMUs
   give the same numbers, and cache their bytecode in the user's cache, never beside the sources;
 - bullseye (glibc 2.31, Python 3.9): our libraries load (glibc 2.17 is their floor), a default
@@ -22,6 +23,7 @@ import pytest
 from fmi_helpers import shared_tool
 from fmpy import extract
 from native_hosts import PLANT_OUT, TORQUE, compile_host, fmpy_loop, fmpy_run, native_loop, native_run
+from test_omsimulator import exported, exported_self_contained  # noqa: F401 (fixtures)
 
 pytestmark = [pytest.mark.slow, pytest.mark.skipif(not sys.platform.startswith("linux"), reason="chroots are Linux's")]
 
@@ -231,3 +233,34 @@ def test_the_aarch64_fmus_unpacked_hold_the_aarch64_libraries(aarch64_fmus, fmus
         for name in ("TwoLinkArm.so", "TwoLinkArm.python.so"):
             with open(unzip / "binaries" / folder / name, "rb") as f:
                 assert ELFFile(f).header["e_machine"] == "EM_AARCH64", (fmu, name)
+
+
+def test_omsimulators_command_line_in_bookworm_without_python_runs_the_self_contained_closed_loop(
+        tmp_path, exported, exported_self_contained):  # noqa: F811 (the fixtures imported above)
+    """OMSimulator's command line (built on Debian 12) in a real machine with no Python, nothing
+    set, /proc mounted (without it, it segfaults): the self-contained export gives our run's q."""
+    import tarfile
+
+    from test_omsimulator import STOP, TOOL, assert_equal_to_ours, gauss_seidel, omsimulator_csv
+
+    root = chroots.require("bookworm-bare")
+    if not TOOL.exists():
+        pytest.skip(f"OMSimulator is not here ({TOOL} is absent)")
+    tool = tmp_path / "tool"
+    with tarfile.open(TOOL) as tar:
+        tar.extractall(tool, filter="tar")
+    work = root / "tmp" / f"oms-{tmp_path.name}"
+    work.mkdir(parents=True)
+    try:
+        with chroots.mounted("bookworm-bare", tool, exported_self_contained.parent):
+            done = chroots.run("bookworm-bare", [str(tool / "omsimulator" / "bin" / "OMSimulator"), str(exported_self_contained),
+                                                 f"--stopTime={STOP}", "--resultFile=out.csv"], cwd=f"/tmp/{work.name}")
+        log = done.stdout + done.stderr
+        assert done.returncode == 0, log[-3000:]
+        assert "error" not in log.lower(), log[-3000:]
+        assert sorted(p.name for p in work.iterdir()) == ["out.csv"]
+        assert_equal_to_ours(omsimulator_csv(work / "out.csv", "paper_apidsm.paper_apidsm"), gauss_seidel(exported["apidsm"]))
+    finally:
+        import shutil
+
+        shutil.rmtree(work, ignore_errors=True)
