@@ -76,7 +76,7 @@ def make(name: str) -> None:
     target.parent.mkdir(parents=True, exist_ok=True)
     subprocess.run(["debootstrap", "--variant=minbase", f"--arch={arch}", f"--include={','.join(packages)}", suite, str(target), MIRROR],
                    check=True, stdout=subprocess.DEVNULL)
-    if name == "trixie-libpython":  # the tools in ../shared/tools link bookworm's libicu72
+    if name == "trixie-libpython":  # the independent tools (fmusim, OMSimulator) link bookworm's libicu72
         _install_foreign_deb(target, "libicu72", "bookworm")
     if name == "arm64-bookworm":
         _fmpy_venv(target)
@@ -115,12 +115,17 @@ def mounted(name: str, *folders: Path):
     """Machine ``name`` with /proc mounted (OMSimulator segfaults without it) and each of
     ``folders`` bound read-only at the same path inside; yields its root."""
     target = root(name)
-    mounts = []
+    mounts, made = [], []
     try:
         subprocess.run(["mount", "-t", "proc", "proc", str(target / "proc")], check=True)
         mounts.append(target / "proc")
         for folder in folders:
-            inside = target / str(Path(folder).resolve()).lstrip("/")
+            inside = target / str(Path(folder).absolute()).lstrip("/")  # the path the caller names, symlinks and all
+            missing = inside
+            while not missing.parent.exists():
+                missing = missing.parent
+            if not inside.exists():
+                made.append(missing)
             inside.mkdir(parents=True, exist_ok=True)
             subprocess.run(["mount", "--bind", str(folder), str(inside)], check=True)
             subprocess.run(["mount", "-o", "remount,bind,ro", str(inside)], check=True)
@@ -129,6 +134,13 @@ def mounted(name: str, *folders: Path):
     finally:
         for point in reversed(mounts):
             subprocess.run(["umount", "-l", str(point)], check=False)
+        for folder in reversed(made):  # the mount points made above: the cached machine stays as it was
+            if not _holds_files(folder):  # never through a mount that did not go
+                shutil.rmtree(folder, ignore_errors=True)
+
+
+def _holds_files(folder: Path) -> bool:
+    return any(p.is_file() or p.is_symlink() for p in folder.rglob("*"))
 
 
 def run(name: str, argv: list[str], cwd: str = "/tmp", env: dict[str, str] | None = None, timeout: float = 600) -> subprocess.CompletedProcess:
