@@ -115,8 +115,8 @@ def edited_fmu(fmu, target, edit):
 
 
 def on_pythonfmus_library(fmu, folder):
-    """A copy of our FMI 2.0 ``fmu`` in ``folder`` whose Linux binary is pythonfmu's own library
-    (as its Windows DLL is), without ours: how a plain pythonfmu build of the slave behaves."""
+    """A copy of our FMI 2.0 ``fmu`` in ``folder`` whose Linux binary is pythonfmu's own library,
+    without ours: how a plain pythonfmu build of the slave behaves."""
     import zipfile
     from pathlib import Path
 

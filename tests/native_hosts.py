@@ -18,21 +18,23 @@ NOTHING_SET: dict[str, str] = {}  # the environment of `env -i`
 
 
 def compile_host(folder: Path, name: str, arch: str | None = None) -> Path:
-    """tests/native/``name``.c compiled with the machine's cc, or with ``arch`` ("x86_64",
-    "aarch64") by the pinned zig for glibc 2.17, so that it runs on every chroot of that
-    architecture (tests/chroots.py)."""
+    """tests/native/``name``.c compiled with the machine's cc, or by the pinned zig for ``arch``:
+    "x86_64" or "aarch64" for glibc 2.17, so that it runs on every chroot of that architecture
+    (tests/chroots.py), or "windows" (x86_64, for Wine: tests/wine.py)."""
     source = Path(__file__).parent / "native" / f"{name}.c"
+    links = ["-ldl", "-lpthread"]
     if arch is None:
         compiler = shlex.split(os.environ.get("CC", "cc"))
         assert shutil.which(compiler[0]), "a C compiler is needed (set CC)"
         exe = folder / name
     else:
-        from cosim.toolchain.prebuilt import TARGETS, zig
+        from cosim.toolchain.prebuilt import ZIG_TARGETS, zig
 
-        compiler = [*zig(), "cc", "-target", TARGETS[arch]]
-        exe = folder / f"{name}-{arch}"
-    subprocess.run([*compiler, "-O2", "-Wall", "-Werror", "-I", str(_fmi_headers()), str(source), "-o", str(exe), "-ldl", "-lpthread"],
-                   check=True)
+        target = "x86_64-windows" if arch == "windows" else f"{arch}-linux"
+        compiler = [*zig(), "cc", "-target", ZIG_TARGETS[target]]
+        exe = folder / (f"{name}.exe" if arch == "windows" else f"{name}-{arch}")
+        links = [] if arch == "windows" else links
+    subprocess.run([*compiler, "-O2", "-Wall", "-Werror", "-I", str(_fmi_headers()), str(source), "-o", str(exe), *links], check=True)
     return exe
 
 

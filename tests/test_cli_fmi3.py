@@ -48,6 +48,7 @@ def test_each_fmi3_fmus_documentation_says_it_is_the_fmi3_build(fmus3):
 
     for fmu in fmus3.values():
         page = zipfile.ZipFile(fmu).read("documentation/index.html").decode()
-        assert "This is the FMI 3.0 build of the model" in page and "this FMU has Linux binaries only" in page
+        assert "This is the FMI 3.0 build of the model" in page and "Windows x86_64 (binaries/x86_64-windows/)" in page
         assert "glibc 2.17 or newer on x86_64 (binaries/x86_64-linux/) and aarch64 (binaries/aarch64-linux/)" in page
-        assert {n.split("/")[1] for n in zipfile.ZipFile(fmu).namelist() if n.startswith("binaries/")} == {"x86_64-linux", "aarch64-linux"}
+        assert {n.split("/")[1] for n in zipfile.ZipFile(fmu).namelist() if n.startswith("binaries/")} == {
+            "x86_64-linux", "aarch64-linux", "x86_64-windows"}

@@ -124,7 +124,7 @@ def test_a_percent_sign_in_a_message_reaches_the_host_escaped_as_a_printf_format
 
 
 def test_on_pythonfmus_library_the_error_is_logged_and_the_next_step_is_refused(fmus, tmp_path, new_instance):
-    """On pythonfmu's own library (its Windows DLL is one), the failing call is reported as
+    """On pythonfmu's own library (a plain pythonfmu build), the failing call is reported as
     fmi2OK; the error is still logged and the instance refuses to step."""
     from fmi_helpers import on_pythonfmus_library
     from fmpy.fmi2 import fmi2Discard

@@ -82,8 +82,10 @@ def test_the_install_builds_fmus_whose_libraries_are_the_packages_prebuilt_ones(
     work, _ = installed
     for name in ("TwoLinkArm", "APIDSMController", "ITSMController", "ANFTSMController"):
         with zipfile.ZipFile(work / "fmus" / f"{name}.fmu") as z:
-            assert z.read(f"binaries/linux64/{name}.so") == (shim.PREBUILT / f"{shim.MACHINE}-linux" / "front2.so").read_bytes()
-            assert z.read(f"binaries/linux64/{name}.python.so") == (shim.PREBUILT / f"{shim.MACHINE}-linux" / shim.SLAVE_FILE).read_bytes()
+            for target in (shim.linux(shim.MACHINE), shim.WINDOWS):
+                folder = f"binaries/{target.folder(2)}/{name}"
+                assert z.read(folder + target.suffix) == (shim.PREBUILT / target.name / target.front_file(2)).read_bytes()
+                assert z.read(folder + ".python" + target.suffix) == (shim.PREBUILT / target.name / target.slave_file).read_bytes()
 
 
 def test_the_master_there_runs_its_c_loop(installed):

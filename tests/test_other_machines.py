@@ -225,7 +225,7 @@ def test_each_fmus_documentation_says_what_it_needs_on_the_target_machine(fmus, 
                 page = z.read("documentation/index.html").decode()
             assert "What it needs on the target machine" in page and "glibc 2.17 or newer on x86_64 (binaries/linux64/)" in page
             if kind == "default":
-                assert "Windows x86_64: the binary is PythonFMU's" in page, name
+                assert "Windows x86_64 (binaries/win64/): CPython 3.10 or newer installed" in page, name
                 assert "CPython 3.10 or newer with its shared library" in page and "cosim build --self-contained" in page
             else:
-                assert "nothing: it carries its own CPython" in page and "Windows, macOS: none" in page, name
+                assert "nothing: it carries its own CPython" in page and "nothing: it carries python.org's CPython 3.13" in page, name

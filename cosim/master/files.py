@@ -49,7 +49,8 @@ class AtomicFile:
     def __init__(self, path: str | os.PathLike, binary: bool = False):
         self.path = Path(path)
         fd, self.temporary = tempfile.mkstemp(dir=self.path.parent, prefix=f".{self.path.name}.", suffix=".partial")
-        os.fchmod(fd, 0o666 & ~_umask())  # mkstemp makes it 0600
+        if hasattr(os, "fchmod"):  # POSIX: mkstemp makes it 0600; Windows has no such modes (and no fchmod)
+            os.fchmod(fd, 0o666 & ~_umask())
         self.file = os.fdopen(fd, "wb" if binary else "w", **({} if binary else {"newline": "", "encoding": "utf-8"}))
 
     def commit(self) -> Path:

@@ -23,7 +23,7 @@ from ..master.files import AtomicFile
 from .bundle import isolate
 from .catalog import ALL, PLANT_FMU, SOURCES
 from .hostenv import glibc_floor
-from .shim import ARCHITECTURES, MACHINE, Libraries, install, prebuilt
+from .shim import ARCHITECTURES, BUNDLED_HOME, MACHINE, Libraries, install, prebuilt
 
 _ROOT = Path(fmu_src.__file__).resolve().parent.parent
 
@@ -39,8 +39,9 @@ DEFAULT_ARCH = MACHINE if sys.platform.startswith("linux") and MACHINE in ARCHIT
 
 def targets(fmi_version: int = 2, self_contained: bool = False, arch: str | None = None) -> tuple[Libraries, ...]:
     """The prebuilt libraries an FMU carries: a self-contained one this machine's architecture
-    (the Python it carries is this machine's); an FMI 3.0 one every architecture, each in its
-    folder; an FMI 2.0 one the one ``arch`` (default this machine's) in binaries/linux64."""
+    (the Python it carries is this machine's); an FMI 3.0 one every Linux architecture (or the
+    one ``arch``), each in its folder, and Windows; an FMI 2.0 one the one Linux ``arch``
+    (default this machine's) in binaries/linux64, and Windows in binaries/win64."""
     if self_contained:
         if not sys.platform.startswith("linux") or MACHINE not in ARCHITECTURES:
             raise UsageError(f"cannot build self-contained FMUs here: they carry this machine's Python, and this is "
@@ -48,28 +49,40 @@ def targets(fmi_version: int = 2, self_contained: bool = False, arch: str | None
         if arch not in (None, MACHINE):
             raise UsageError(f"architecture {arch!r} violates the rule: a self-contained FMU carries this machine's Python, "
                              f"so it is built for this machine's architecture ({MACHINE})")
-        return (prebuilt(fmi_version, MACHINE, True),)
-    if fmi_version == 3 and arch is None:
-        return tuple(prebuilt(3, a) for a in ARCHITECTURES)
-    return (prebuilt(fmi_version, arch or DEFAULT_ARCH),)
+        return (prebuilt(fmi_version, MACHINE, True), prebuilt(fmi_version, self_contained=True, system="windows"))
+    archs = ARCHITECTURES if fmi_version == 3 and arch is None else (arch or DEFAULT_ARCH,)
+    return (*(prebuilt(fmi_version, a) for a in archs), prebuilt(fmi_version, system="windows"))
 
 
 def requirements(libraries: tuple[Libraries, ...]) -> str:
     """What the FMU needs on the machine that runs it, as HTML."""
     version = f"{sys.version_info.major}.{sys.version_info.minor}"
-    self_contained, fmi_version = libraries[0].self_contained, libraries[0].fmi_version
-    machines = " and ".join(f"{lib.arch} (binaries/{lib.platform}/)" for lib in libraries)
+    self_contained = libraries[0].self_contained
+    linux_libraries = [lib for lib in libraries if lib.target.system == "linux"]
+    machines = " and ".join(f"{lib.arch} (binaries/{lib.platform}/)" for lib in linux_libraries)
     linux = ("nothing: it carries its own CPython " + version + f" (in binaries/{libraries[0].platform}/python/); in a Python "
              "host of 3.10 or newer it runs on the host's interpreter instead") if self_contained else (
              "CPython 3.10 or newer with its shared library (libpython3.X.so.1.0) installed, CPython " + version +
              " (the build's) preferred; nothing to set. In a Python host (FMPy, libcosimpy) it runs on the host's "
              "interpreter, of 3.10 or newer. Where no CPython is installed, use a self-contained build "
              "(cosim build --self-contained)")
-    windows = ("<li>Windows x86_64: the binary is PythonFMU's, untested here: CPython " + version + " with the folder of its "
-               "python3X.dll on PATH and PYTHONHOME set.</li>") if fmi_version == 2 and not self_contained else (
-               "<li>Windows, macOS: none; this FMU has Linux binaries only.</li>")
+    windows = [lib for lib in libraries if lib.target.system == "windows"]
+    if windows and self_contained:
+        from . import embed
+
+        windows_text = (f"<li>Windows x86_64 (binaries/{windows[0].platform}/): nothing: it carries python.org's CPython 3."
+                        f"{embed.MINOR} (in binaries/{windows[0].platform}/python/); in a Python host of 3.10 or newer it runs on "
+                        "the host's interpreter instead.</li>")
+    elif windows:
+        windows_text = (f"<li>Windows x86_64 (binaries/{windows[0].platform}/): CPython 3.10 or newer installed (python.org's "
+                        "installer, the py launcher's, any registered in the registry or on PATH), CPython " + version +
+                        " preferred; nothing to set. In a Python host it runs on the host's interpreter; in MATLAB and Simulink on "
+                        "MATLAB's Python when MATLAB has loaded one.</li>")
+    else:
+        windows_text = "<li>Windows: none; this FMU has Linux binaries only.</li>"
+    windows_text += "<li>macOS: none.</li>"
     return ("<h2>What it needs on the target machine</h2><ul>"
-            f"<li>Linux with glibc 2.17 or newer on {html.escape(machines)}: {html.escape(linux)}.</li>{windows}"
+            f"<li>Linux with glibc 2.17 or newer on {html.escape(machines)}: {html.escape(linux)}.</li>{windows_text}"
             "<li>Nothing else: the model, its glue and PythonFMU's Python part travel inside the FMU; they import only the "
             "standard library.</li></ul>")
 
@@ -124,14 +137,14 @@ def as_fmi3(files: dict[str, bytes]) -> dict[str, bytes]:
 
 
 def honest_description(files: dict[str, bytes], self_contained: bool) -> dict[str, bytes]:
-    """A self-contained FMU needs no tool to run (needsExecutionTool="false", both standards) and
-    carries no binary that needs an installed Python (pythonfmu's win64 DLL goes); a default one
-    needs an installed CPython, and keeps pythonfmu's "true"."""
+    """A self-contained FMU needs no tool to run (needsExecutionTool="false", both standards): it
+    carries its Python for each of its platforms; a default one needs an installed CPython, and
+    keeps pythonfmu's "true"."""
     if not self_contained:
         return files
     import re
 
-    out = {n: d for n, d in files.items() if not n.startswith("binaries/win64/")}
+    out = dict(files)
     text = out["modelDescription.xml"].decode("utf-8")
     text, count = re.subn(r'(<CoSimulation\b[^>]*?\bneedsExecutionTool=")true(")', r"\1false\2", text, count=1)
     if count == 0:
@@ -150,14 +163,21 @@ def _finish(fmu: Path, model_identifier: str, libraries: tuple[Libraries, ...]) 
     files = isolate(files, model_identifier)
     if libraries[0].fmi_version == 3:
         files = as_fmi3(files)
-    carried, floor = {}, ""
+    carried, floors = {}, {}
     if libraries[0].self_contained:
-        from .selfcontained import python_entries
+        from . import embed
+        from .selfcontained import extension_modules, python_entries, traced_files
 
-        carried = python_entries(files, model_identifier, libraries[0].platform)
-        floor = glibc_floor(carried) or ""  # the newest glibc the carried libpython and extension modules need
+        traced = traced_files(files, model_identifier)
+        for library in libraries:
+            if library.target.system == "windows":
+                entries = embed.python_entries(f"binaries/{library.platform}/{BUNDLED_HOME}", extension_modules(traced))
+            else:
+                entries = python_entries(files, model_identifier, library.platform, traced)
+                floors[library] = glibc_floor(entries) or ""  # the newest glibc the carried libpython and extension modules need
+            carried.update(entries)
     for library in libraries:
-        files = install(files, model_identifier, library, floor)
+        files = install(files, model_identifier, library, floors.get(library, ""))
     files = honest_description(files, libraries[0].self_contained)
     files.update(carried)
     with AtomicFile(fmu, binary=True) as partial, zipfile.ZipFile(partial.file, "w", zipfile.ZIP_DEFLATED) as z:

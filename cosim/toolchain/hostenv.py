@@ -1,12 +1,12 @@
 """What a native tool needs to run our FMUs on this machine (`cosim host-env`).
 
 pythonfmu's binary runs the FMU's Python code in the interpreter of the process that loads it.
-A Python host (FMPy, libcosimpy) has one already.  On Linux our FMUs' own library loads one into
-a native host (status_shim.c): the one a self-contained FMU carries, or the machine's CPython
-3.10 or newer; ``native_python`` asks an FMU's own library which, so the answer is the library's
-own search, not a copy of it.  On Windows the host must have the python3x.dll folder on PATH and
-PYTHONHOME set.  The equivalent environment on Linux (LD_PRELOAD, PYTHONHOME) remains for unusual
-setups.  Our FMUs import nothing beyond the standard library: their model, glue and pythonfmu's
+A Python host (FMPy, libcosimpy) has one already.  Our FMUs' own library loads one into a native
+host (status_shim.c), on Linux and on Windows: the one a self-contained FMU carries, or the
+machine's CPython 3.10 or newer; ``native_python`` asks an FMU's own library which (on Linux, the
+machine this runs on), so the answer is the library's own search, not a copy of it.  The
+environment a preload would need (LD_PRELOAD; PATH and PYTHONHOME on Windows) remains for
+unusual setups.  Our FMUs import nothing beyond the standard library: their model, glue and pythonfmu's
 own Python part travel inside each FMU.
 """
 from __future__ import annotations

@@ -1,5 +1,6 @@
 """The project's build step for its C: every library the FMUs and the master load, for every Linux
-architecture, compiled with one pinned zig (``ziglang`` on PyPI) for glibc 2.17.
+architecture (for glibc 2.17) and for Windows x86_64, compiled with one pinned zig (``ziglang`` on
+PyPI).
 
 ``python -m cosim.toolchain.prebuilt`` writes them into the package (``cosim/toolchain/shim/lib/``
 and ``cosim/master/native/lib/``), where they are kept in the repository and travel in the
@@ -27,28 +28,32 @@ from . import shim
 
 ZIG_VERSION = "0.15.2"  # pinned: the bytes of the libraries depend on it (pyproject's ziglang pin is this one)
 GLIBC = "2.17"
-TARGETS = {arch: f"{arch}-linux-gnu.{GLIBC}" for arch in shim.ARCHITECTURES}
+ZIG_TARGETS = {**{f"{arch}-linux": f"{arch}-linux-gnu.{GLIBC}" for arch in shim.ARCHITECTURES}, "x86_64-windows": "x86_64-windows-gnu"}
+TARGETS = {arch: ZIG_TARGETS[f"{arch}-linux"] for arch in shim.ARCHITECTURES}  # the Linux ones, by architecture
 ROOT = Path(__file__).resolve().parent.parent  # the cosim package
 LOOP_SOURCE = ROOT / "master" / "native" / "loop.c"
-COMMON_FLAGS = ("-shared", "-fPIC", "-O2", "-g0", "-s", "-Wall", "-Werror", "-ffp-contract=off")
+COMMON_FLAGS = ("-shared", "-O2", "-g0", "-s", "-Wall", "-Werror", "-ffp-contract=off")
+SYSTEM_FLAGS = {"linux": ("-fPIC",), "windows": ()}
+PYTHON3_IMPORTS = "libpython3.a"  # the Windows slave library links python3.dll's exports through this
 
 
 @dataclass(frozen=True)
 class Library:
-    """One library: its path under the cosim package (``{platform}`` for the folder), its
-    source, and what it links."""
+    """One library: its path under the cosim package (``{platform}`` for the target's folder,
+    ``{suffix}`` for its library suffix), its source, and what it links on each system."""
 
     path: str
     source: Path
-    links: tuple[str, ...] = ()
+    links: dict
     std: str = "-std=gnu11"
 
 
+FRONT_LINKS = {"linux": ("-ldl", "-lpthread"), "windows": ("-lpsapi", "-ladvapi32")}
 LIBRARIES = (
-    Library(f"toolchain/shim/lib/{{platform}}/{shim.FRONT_FILES[2]}", shim.FRONT_SOURCES[2], ("-ldl", "-lpthread")),
-    Library(f"toolchain/shim/lib/{{platform}}/{shim.FRONT_FILES[3]}", shim.FRONT_SOURCES[3], ("-ldl", "-lpthread")),
-    Library(f"toolchain/shim/lib/{{platform}}/{shim.SLAVE_FILE}", shim.SLAVE_SOURCE, ("-ldl",)),
-    Library("master/native/lib/{platform}/loop.so", LOOP_SOURCE, (), "-std=c99"),
+    Library("toolchain/shim/lib/{platform}/front2{suffix}", shim.FRONT_SOURCES[2], FRONT_LINKS),
+    Library("toolchain/shim/lib/{platform}/front3{suffix}", shim.FRONT_SOURCES[3], FRONT_LINKS),
+    Library("toolchain/shim/lib/{platform}/python_slave{suffix}", shim.SLAVE_SOURCE, {"linux": ("-ldl",), "windows": (PYTHON3_IMPORTS,)}),
+    Library("master/native/lib/{platform}/loop{suffix}", LOOP_SOURCE, {"linux": (), "windows": ()}, "-std=c99"),
 )
 
 
@@ -66,44 +71,70 @@ def zig() -> list[str]:
     return command
 
 
+def python3_definitions() -> str:
+    """python3.dll's exports that python_slave.c uses, as a module-definition file: every
+    function and datum python_abi.h declares (the data marked DATA)."""
+    import re
+
+    functions, data = [], []
+    for line in (shim.INCLUDE / "python_abi.h").read_text().splitlines():
+        text = line.strip()
+        if not text or text.startswith(("#", "*", "/*", "typedef")):
+            continue
+        if "extern" in text:
+            data += re.findall(r"\b(_Py\w+Struct|PyExc_\w+)\b", text)
+        else:
+            functions += re.findall(r"\b(Py\w+)\s*\(", text)
+    return "LIBRARY python3.dll\nEXPORTS\n" + "".join(f"    {n}\n" for n in functions) + "".join(f"    {n} DATA\n" for n in data)
+
+
 def _sources(work: Path) -> None:
     """The sources and headers, copied into ``work`` so that every path the compiler sees is
     relative and the same wherever the build runs; python_build.h written from the Python side."""
-    for source in (shim.FRONT_SOURCES[2], shim.FRONT_SOURCES[3], shim.SHARED_SOURCE, shim.SLAVE_SOURCE, LOOP_SOURCE):
+    for source in (shim.FRONT_SOURCES[2], shim.FRONT_SOURCES[3], *shim.SHARED_SOURCES, shim.SLAVE_SOURCE, LOOP_SOURCE):
         shutil.copy(source, work / source.name)
     for header in shim.INCLUDE.glob("*.h"):
         shutil.copy(header, work / header.name)
     (work / "python_build.h").write_text(shim.python_build_header(), encoding="utf-8")
+    (work / "python3.def").write_text(python3_definitions(), encoding="utf-8")
 
 
-def build(out: Path, archs=shim.ARCHITECTURES) -> list[Path]:
-    """Compile every library for every one of ``archs`` under ``out`` (laid out as the cosim
-    package); returns the files written."""
+def build(out: Path, targets=tuple(shim.TARGETS)) -> list[Path]:
+    """Compile every library for every one of ``targets`` ("x86_64-linux", ...) under ``out``
+    (laid out as the cosim package); returns the files written."""
     command = zig()
     written = []
     with tempfile.TemporaryDirectory(prefix="cosim-prebuilt-") as work:
         work = Path(work)
         _sources(work)
         env = {**os.environ, "ZIG_LOCAL_CACHE_DIR": str(work / ".zig-cache")}
-        for arch in archs:
+        if any(shim.TARGETS[t].system == "windows" for t in targets):
+            done = subprocess.run([*command, "dlltool", "-d", "python3.def", "-l", PYTHON3_IMPORTS, "-m", "i386:x86-64"], cwd=work,
+                                  capture_output=True, text=True, env=env)
+            if done.returncode != 0:
+                raise RuntimeError(f"making python3.dll's import library failed:\n{done.stderr.strip()}")
+        for name in targets:
+            target = shim.TARGETS[name]
             for library in LIBRARIES:
-                target = Path(out) / library.path.format(platform=f"{arch}-linux")
-                target.parent.mkdir(parents=True, exist_ok=True)
-                argv = [*command, "cc", "-target", TARGETS[arch], *COMMON_FLAGS, library.std, "-I.", library.source.name,
-                        "-o", "out.so", *library.links]
+                out_file = Path(out) / library.path.format(platform=target.name, suffix=target.suffix)
+                out_file.parent.mkdir(parents=True, exist_ok=True)
+                argv = [*command, "cc", "-target", ZIG_TARGETS[name], *COMMON_FLAGS, *SYSTEM_FLAGS[target.system], library.std, "-I.",
+                        library.source.name, "-o", "out" + target.suffix, *library.links[target.system]]
                 done = subprocess.run(argv, cwd=work, capture_output=True, text=True, env=env)
                 if done.returncode != 0:
-                    raise RuntimeError(f"compiling {library.source.name} for {TARGETS[arch]} failed:\n{done.stderr.strip()}")
-                shutil.move(work / "out.so", target)
-                written.append(target)
+                    raise RuntimeError(f"compiling {library.source.name} for {ZIG_TARGETS[name]} failed:\n{done.stderr.strip()}")
+                shutil.move(work / ("out" + target.suffix), out_file)
+                written.append(out_file)
+            for leftover in work.glob("out.*"):  # the Windows linker's import library and the like
+                leftover.unlink()
     return written
 
 
-def differences(archs=shim.ARCHITECTURES) -> list[str]:
+def differences(targets=tuple(shim.TARGETS)) -> list[str]:
     """The package's libraries that are not the build of today's sources, byte for byte."""
     with tempfile.TemporaryDirectory(prefix="cosim-prebuilt-check-") as out:
         found = []
-        for fresh in build(Path(out), archs):
+        for fresh in build(Path(out), targets):
             kept = ROOT / fresh.relative_to(out)
             if not kept.is_file():
                 found.append(f"{kept} is missing")

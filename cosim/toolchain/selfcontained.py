@@ -95,16 +95,21 @@ def _stripped(library: Path) -> bytes:
         return out.read_bytes()
 
 
-def python_entries(files: dict[str, bytes], model: str, platform: str = PLATFORM) -> dict[str, bytes]:
+def extension_modules(traced: list[Path]) -> set[str]:
+    """The names of the extension modules among ``traced`` files (``_json.cpython-311-....so``: _json)."""
+    return {p.name.split(".")[0] for p in traced if p.suffix in (".so", ".pyd")}
+
+
+def python_entries(files: dict[str, bytes], model: str, platform: str = PLATFORM, traced: list[Path] | None = None) -> dict[str, bytes]:
     """The archive entries of the Python the self-contained FMU ``model`` with entries ``files``
-    carries, under binaries/``platform``/."""
+    carries, under binaries/``platform``/; ``traced``: traced_files() of it, when known."""
     lib = libpython()
     if lib is None:
         raise RuntimeError("this Python has no shared libpython to carry")
     stdlib = stdlib_folder().resolve()
     version = f"python{sys.version_info.major}.{sys.version_info.minor}"
     home = f"binaries/{platform}/{BUNDLED_HOME}"
-    chosen = set(traced_files(files, model))
+    chosen = set(traced if traced is not None else traced_files(files, model))
     chosen |= {p.resolve() for p in (stdlib / "encodings").glob("*.py")}
     chosen |= {stdlib / "os.py", stdlib / "LICENSE.txt"}  # the landmark of a Python home; the PSF license travels along
     entries = {f"{home}/lib/{version}/{p.relative_to(stdlib).as_posix()}": p.read_bytes() for p in sorted(chosen) if p.exists()}

@@ -8,7 +8,7 @@
  * (%.17g, one line per communication point, the time first).  Exit code 0 on success; on a bad
  * status the function name and the status are printed to stderr and the exit code is 2.
  */
-#include <dlfcn.h>
+#include "host_os.h"
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -40,8 +40,8 @@ int main(int argc, char **argv)
     long steps = atol(argv[4]);
     double h = atof(argv[5]);
     char path[4096], resources[4096];
-    snprintf(path, sizeof path, "%s/binaries/linux64/%s.so", dir, model);
-    snprintf(resources, sizeof resources, "file://%s/resources", dir);
+    snprintf(path, sizeof path, "%s/binaries/" FMU_BINARIES "/%s" FMU_SUFFIX, dir, model);
+    resource_uri(resources, sizeof resources, dir);
     void *lib = dlopen(path, RTLD_NOW | RTLD_LOCAL);
     if (!lib) { fprintf(stderr, "dlopen: %s\n", dlerror()); return 1; }
     LOAD(fmi2Instantiate) LOAD(fmi2SetupExperiment) LOAD(fmi2EnterInitializationMode)

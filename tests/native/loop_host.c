@@ -17,8 +17,7 @@
  * "LOOP TIME values...".  The loop's wall time goes to stderr as "loop seconds: S".
  * Exit code 0 on success; on a bad status the function and the status go to stderr, exit code 2.
  */
-#include <dlfcn.h>
-#include <pthread.h>
+#include "host_os.h"
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -72,7 +71,7 @@ static void logger(fmi2ComponentEnvironment env, fmi2String instance, fmi2Status
 static int load(const char *dir, const char *model, Api *api)
 {
     char path[4096];
-    snprintf(path, sizeof path, "%s/binaries/linux64/%s.so", dir, model);
+    snprintf(path, sizeof path, "%s/binaries/" FMU_BINARIES "/%s" FMU_SUFFIX, dir, model);
     void *lib = dlopen(path, RTLD_NOW | RTLD_LOCAL);
     if (!lib) { fprintf(stderr, "dlopen: %s\n", dlerror()); return 0; }
 #define BIND(field, name) if (!(api->field = (name##TYPE *)dlsym(lib, #name))) { fprintf(stderr, "missing %s\n", #name); return 0; }
@@ -88,7 +87,7 @@ static fmi2CallbackFunctions callbacks = {logger, calloc, free, NULL, NULL};
 static fmi2Component start(Api *api, const char *name, const char *dir, const char *guid)
 {
     char resources[4096];
-    snprintf(resources, sizeof resources, "file://%s/resources", dir);
+    resource_uri(resources, sizeof resources, dir);
     fmi2Component c = api->instantiate(name, fmi2CoSimulation, guid, resources, &callbacks, fmi2False, fmi2False);
     if (!c) { fprintf(stderr, "fmi2Instantiate(%s) returned NULL\n", name); return NULL; }
     if (api->setup(c, fmi2False, 0.0, 0.0, fmi2True, steps * h) > fmi2Warning || api->enter(c) > fmi2Warning ||

@@ -1,14 +1,14 @@
-"""The hot loop in C (loop.c), prebuilt for each Linux architecture (cosim/toolchain/prebuilt.py)
-and shipped in the package as ``lib/<arch>-linux/loop.so``.
+"""The hot loop in C (loop.c), prebuilt for each Linux architecture and for Windows
+(cosim/toolchain/prebuilt.py) and shipped in the package as ``lib/<arch>-linux/loop.so`` and
+``lib/x86_64-windows/loop.dll``.
 
 ``library()`` gives the loaded library, or None with the reason where the package has none for
-this machine (not Linux, another architecture) or it does not load; the master then runs its
+this machine (macOS, another architecture) or it does not load; the master then runs its
 Python loop, which makes the same calls with the same results.  Nothing is compiled at run time.
 """
 from __future__ import annotations
 
 import ctypes
-import os
 from pathlib import Path
 
 SOURCE = Path(__file__).with_name("loop.c")
@@ -61,12 +61,13 @@ _csv: list = []  # [the CSV formatter, or None], once looked up
 
 def _machine() -> str:
     """This machine's folder of prebuilt libraries (cosim/toolchain/shim's naming), or ""."""
+    import platform
     import sys
 
-    if not sys.platform.startswith("linux"):
-        return ""
-    machine = os.uname().machine
-    return f"{ {'amd64': 'x86_64', 'arm64': 'aarch64'}.get(machine, machine)}-linux"
+    machine = {"amd64": "x86_64", "arm64": "aarch64"}.get(platform.machine().lower(), platform.machine().lower())
+    if sys.platform.startswith("linux"):
+        return f"{machine}-linux"
+    return f"{machine}-windows" if sys.platform == "win32" else ""
 
 
 LIBRARY_FOLDER = Path(__file__).with_name("lib")
@@ -104,11 +105,12 @@ def csv_rows():
 
 def _load():
     platform = _machine()
-    target = LIBRARY_FOLDER / platform / "loop.so"
+    target = LIBRARY_FOLDER / platform / ("loop.dll" if platform.endswith("-windows") else "loop.so")
     if not platform or not target.is_file():
+        import platform as system
         import sys
 
-        return None, f"the package has no C loop for this machine ({sys.platform} {os.uname().machine if hasattr(os, 'uname') else ''})"
+        return None, f"the package has no C loop for this machine ({sys.platform} {system.machine()})"
     try:
         lib = ctypes.CDLL(str(target))
     except OSError as exc:

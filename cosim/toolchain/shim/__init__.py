@@ -25,56 +25,98 @@ from ...master.errors import UsageError
 
 HERE = Path(__file__).parent
 FRONT_SOURCES = {2: HERE / "status_shim.c", 3: HERE / "fmi3_shim.c"}
-SHARED_SOURCE = HERE / "python_host.c"  # included by both front libraries
+SHARED_SOURCES = (HERE / "python_host.c", HERE / "platform.h", HERE / "python_find_posix.c", HERE / "python_find_windows.c")
 SLAVE_SOURCE = HERE / "python_slave.c"
 INCLUDE = HERE / "include"  # the FMI headers and python_abi.h
-PREBUILT = HERE / "lib"  # lib/<arch>-linux/{front2,front3,python_slave}.so (prebuilt.py)
+PREBUILT = HERE / "lib"  # lib/<target>/{front2,front3,python_slave}.so or .dll (prebuilt.py)
 ARCHITECTURES = ("x86_64", "aarch64")  # the Linux machines the libraries are built for
-MACHINE = {"amd64": "x86_64", "arm64": "aarch64"}.get(os.uname().machine.lower(), os.uname().machine) if hasattr(os, "uname") else ""
-FRONT_FILES = {2: "front2.so", 3: "front3.so"}
-SLAVE_FILE = "python_slave.so"
-INNER_SUFFIX = ".python.so"  # the slave library's name: <modelIdentifier> + this
+MACHINE = {"amd64": "x86_64", "arm64": "aarch64"}.get(os.uname().machine.lower(), os.uname().machine) if hasattr(os, "uname") else "x86_64"
+INNER_STEM = ".python"  # the slave library's name: <modelIdentifier> + this + the library suffix
 BUILD_SUFFIX = ".python.cfg"  # what the library knows of the build: <modelIdentifier> + this
 BUNDLED_HOME = "python"  # a self-contained FMU's Python home, in binaries/<platform>/
 
 
+@dataclass(frozen=True)
+class Target:
+    """A system the libraries are built for: its architecture and its system (linux, windows),
+    named as FMI 3.0 names its binaries' folder (``x86_64-linux``)."""
+
+    arch: str
+    system: str = "linux"
+
+    @property
+    def name(self) -> str:
+        return f"{self.arch}-{self.system}"
+
+    @property
+    def suffix(self) -> str:
+        return ".dll" if self.system == "windows" else ".so"
+
+    def folder(self, fmi_version: int) -> str:
+        """The folder under binaries/ in an FMU of ``fmi_version``.  FMI 3.0 names one per target;
+        FMI 2.0 names linux64 and win64 only, and FMPy and fmusim read linux64 on aarch64 too, so
+        an FMI 2.0 FMU holds one Linux architecture."""
+        if fmi_version == 3:
+            return self.name
+        return "win64" if self.system == "windows" else "linux64"
+
+    def front_file(self, fmi_version: int) -> str:
+        return f"front{fmi_version}{self.suffix}"
+
+    @property
+    def slave_file(self) -> str:
+        return f"python_slave{self.suffix}"
+
+
+TARGETS = {t.name: t for t in (*(Target(a) for a in ARCHITECTURES), Target("x86_64", "windows"))}
+WINDOWS = TARGETS["x86_64-windows"]
+
+
+def linux(arch: str) -> Target:
+    if arch not in ARCHITECTURES:
+        raise UsageError(f"architecture {arch!r} violates the rule: must be one of {', '.join(ARCHITECTURES)}")
+    return TARGETS[f"{arch}-linux"]
+
+
 def platform_folder(fmi_version: int, arch: str) -> str:
-    """The folder under binaries/ of a Linux ``arch`` (x86_64, aarch64) in an FMU of ``fmi_version``.
-    FMI 3.0 names one per architecture; FMI 2.0 names only linux64, which FMPy, fmusim and
-    OMSimulator read on aarch64 too, so an FMI 2.0 FMU holds one architecture."""
-    return "linux64" if fmi_version == 2 else f"{arch}-linux"
+    """The folder under binaries/ of a Linux ``arch`` (x86_64, aarch64) in an FMU of ``fmi_version``."""
+    return linux(arch).folder(fmi_version)
 
 
-PLATFORMS = {2: platform_folder(2, MACHINE), 3: platform_folder(3, MACHINE)}  # this machine's folders
+PLATFORMS = {2: platform_folder(2, MACHINE if MACHINE in ARCHITECTURES else "x86_64"),
+             3: platform_folder(3, MACHINE if MACHINE in ARCHITECTURES else "x86_64")}  # this machine's Linux folders
 PLATFORM = PLATFORMS[2]
 
 
 @dataclass(frozen=True)
 class Libraries:
-    """The two libraries of one architecture: the one the host loads, and the slave library
-    behind it; ``self_contained``: the FMU runs only the Python it carries."""
+    """The two libraries of one target: the one the host loads, and the slave library behind
+    it; ``self_contained``: the FMU runs only the Python it carries."""
 
     front: Path
     slave: Path
     self_contained: bool = False
     fmi_version: int = 2
-    arch: str = "x86_64"
+    target: Target = TARGETS["x86_64-linux"]
+
+    @property
+    def arch(self) -> str:
+        return self.target.arch
 
     @property
     def platform(self) -> str:
         """The folder under binaries/ the libraries go to."""
-        return platform_folder(self.fmi_version, self.arch)
+        return self.target.folder(self.fmi_version)
 
 
-def prebuilt(fmi_version: int = 2, arch: str = MACHINE, self_contained: bool = False) -> Libraries:
-    """The package's libraries for ``arch``; a UsageError naming the file where one is missing
-    (there is no lesser FMU to build instead)."""
-    if fmi_version not in FRONT_FILES:
+def prebuilt(fmi_version: int = 2, arch: str = MACHINE, self_contained: bool = False, system: str = "linux") -> Libraries:
+    """The package's libraries for ``arch`` on ``system``; a UsageError naming the file where one
+    is missing (there is no lesser FMU to build instead)."""
+    if fmi_version not in (2, 3):
         raise UsageError(f"FMI version {fmi_version!r} violates the rule: must be 2 or 3")
-    if arch not in ARCHITECTURES:
-        raise UsageError(f"architecture {arch!r} violates the rule: must be one of {', '.join(ARCHITECTURES)}")
-    folder = PREBUILT / f"{arch}-linux"
-    libraries = Libraries(folder / FRONT_FILES[fmi_version], folder / SLAVE_FILE, self_contained, fmi_version, arch)
+    target = linux(arch) if system == "linux" else WINDOWS
+    folder = PREBUILT / target.name
+    libraries = Libraries(folder / target.front_file(fmi_version), folder / target.slave_file, self_contained, fmi_version, target)
     for path in (libraries.front, libraries.slave):
         if not path.is_file():
             raise UsageError(f"this installation lacks its prebuilt library {path}: reinstall apidsm-cosim, or rebuild the "
@@ -116,10 +158,15 @@ def python_build_header() -> str:
 
     from ..fmi3 import TIME_VALUE_REFERENCE
 
-    kinds = ", ".join(f"{name} = {getattr(slave, name)}" for name in ("SLOW", "INPUT", "INPUT_NO_FEEDTHROUGH", "OUTPUT"))
-    return (f"#define PYTHON_BUNDLED_STDLIB {_c_string(BUNDLED_HOME + '/lib/python3.')}  /* + the minor version */\n"
+    kinds = ", ".join(f"KIND_{name} = {getattr(slave, name)}" for name in ("SLOW", "INPUT", "INPUT_NO_FEEDTHROUGH", "OUTPUT"))
+    return (f"#define BUNDLED_HOME {_c_string(BUNDLED_HOME)}\n"
+            "#if defined(_WIN32)  /* the folders of a self-contained FMU's Python home: selfcontained.py's layout */\n"
+            'static const char *const BUNDLED_STDLIB[] = {"python3%ld.zip", "DLLs", "Lib"};\n'
+            "#else\n"
+            'static const char *const BUNDLED_STDLIB[] = {"lib/python3.%ld", "lib/python3.%ld/lib-dynload"};\n'
+            "#endif\n"
             f"#define LIBPYTHON_VARIABLE {_c_string(LIBPYTHON_VARIABLE)}\n"
-            f"#define INNER_SUFFIX {_c_string(INNER_SUFFIX)}\n"
+            f"#define INNER_SUFFIX {_c_string(INNER_STEM)} PLAT_LIBRARY_SUFFIX\n"
             f"#define BUILD_SUFFIX {_c_string(BUILD_SUFFIX)}\n"
             f"#define TIME_VALUE_REFERENCE {TIME_VALUE_REFERENCE}u  /* FMI 3.0's independent variable */\n"
             f"enum {{ {kinds} }};  /* what a value reference is to the fast path */\n")
@@ -129,15 +176,23 @@ def _c_string(text: str) -> str:
     return '"' + text.replace("\\", "\\\\").replace('"', '\\"') + '"'
 
 
-def build_config(self_contained: bool, glibc_floor: str = "") -> str:
+def build_config(self_contained: bool, glibc_floor: str = "", target: Target = TARGETS["x86_64-linux"]) -> str:
     """What the library reads of the build (python_host.c's read_build): the build's CPython
-    version and libpython, or for a self-contained FMU the libpython it carries and the newest
-    glibc that Python needs (``glibc_floor``), which the library checks before loading it."""
+    version and its library where the build ran on the target's system, or for a self-contained
+    FMU the library it carries and the newest glibc that Python needs (``glibc_floor``), which the
+    library checks before loading it."""
     lib = libpython()
-    library = bundled_library() if self_contained else (str(lib) if lib else "")
+    here = (target.system == "windows") == (sys.platform == "win32")
+    minor = sys.version_info.minor
+    if self_contained and target.system == "windows":  # python.org's embeddable CPython (embed.py)
+        from .. import embed
+
+        library, minor = embed.library(), embed.MINOR
+    else:
+        library = bundled_library() if self_contained else (str(lib) if lib and here else "")
     floor = f"glibc_floor={glibc_floor}\n" if self_contained and glibc_floor else ""
     return ("# what this FMU's library knows of its build (cosim build); read when it starts Python\n"
-            f"self_contained={int(self_contained)}\npython_minor={sys.version_info.minor}\npython_library={library}\n{floor}")
+            f"self_contained={int(self_contained)}\npython_minor={minor}\npython_library={library}\n{floor}")
 
 
 def install(files: dict[str, bytes], model_identifier: str, libraries: Libraries, glibc: str = "") -> dict[str, bytes]:
@@ -145,7 +200,7 @@ def install(files: dict[str, bytes], model_identifier: str, libraries: Libraries
     of ``libraries.platform``, in place of pythonfmu's; ``glibc``: the floor of a carried Python."""
     out = dict(files)
     folder = f"binaries/{libraries.platform}/{model_identifier}"
-    out[folder + ".so"] = libraries.front.read_bytes()
-    out[folder + INNER_SUFFIX] = libraries.slave.read_bytes()
-    out[folder + BUILD_SUFFIX] = build_config(libraries.self_contained, glibc).encode()
+    out[folder + libraries.target.suffix] = libraries.front.read_bytes()
+    out[folder + INNER_STEM + libraries.target.suffix] = libraries.slave.read_bytes()
+    out[folder + BUILD_SUFFIX] = build_config(libraries.self_contained, glibc, libraries.target).encode()
     return out

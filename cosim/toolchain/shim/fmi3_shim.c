@@ -78,8 +78,8 @@ static fmi3Status refuse(fmi3Instance instance, const char *format, ...)
     return fmi3Error;
 }
 
-#define IN ((Instance3 *)instance)
-#define BEGIN Instance3 *in = IN; in->logged = fmi2OK; adopt_thread();
+#define SELF ((Instance3 *)instance)
+#define BEGIN Instance3 *in = SELF; in->logged = fmi2OK; adopt_thread();
 #define FORWARD(call) return settle(in, call)
 
 const char *fmi3GetVersion(void) { return fmi3Version; }
@@ -87,19 +87,23 @@ const char *fmi3GetVersion(void) { return fmi3Version; }
 fmi3Status fmi3SetDebugLogging(fmi3Instance instance, fmi3Boolean loggingOn, size_t nCategories, const fmi3String categories[])
 {
     (void)nCategories; (void)categories;
-    IN->logging_on = loggingOn;
+    SELF->logging_on = loggingOn;
     return fmi3OK;
 }
 
-/* A file URI of a native path, as fmi2Instantiate takes it ('%' and spaces escaped). */
+/* A file URI of a native path, as fmi2Instantiate takes it ('%' and spaces escaped; a Windows
+ * path C:\x\ as file:///C:/x/). */
 static char *file_uri(const char *path)
 {
     size_t n = strlen(path);
-    char *uri = malloc(3 * n + 8), *out = uri;
+    char *uri = malloc(3 * n + 9), *out = uri;
     if (!uri) return NULL;
-    out += sprintf(out, "file://");
+    out += sprintf(out, path[0] == '/' ? "file://" : "file:///");
     for (const char *p = path; *p; ++p) {
         if (*p == '%' || *p == ' ') out += sprintf(out, "%%%02X", (unsigned char)*p);
+#if defined(_WIN32)
+        else if (*p == '\\') *out++ = '/';
+#endif
         else *out++ = *p;
     }
     *out = '\0';
@@ -180,9 +184,9 @@ void fmi3FreeInstance(fmi3Instance instance)
 {
     if (!instance) return;
     adopt_thread();
-    inner_fmi2FreeInstance(IN->inner);
-    free(IN->name);
-    free(IN);
+    inner_fmi2FreeInstance(SELF->inner);
+    free(SELF->name);
+    free(SELF);
     release_inner();
 }
 
@@ -355,25 +359,25 @@ struct State3 {
 };
 
 static State3 *states = NULL;
-static pthread_mutex_t states_lock = PTHREAD_MUTEX_INITIALIZER;
+static plat_mutex states_lock = PLAT_MUTEX_INIT;
 
 static State3 *ours(Instance3 *in, const void *state)
 {
     (void)in;
-    pthread_mutex_lock(&states_lock);
+    plat_lock(&states_lock);
     State3 *found = NULL;
     for (State3 *s = states; s && state && !found; s = s->next) if (s == state) found = s;
-    pthread_mutex_unlock(&states_lock);
+    plat_unlock(&states_lock);
     return found;
 }
 
 static void drop(Instance3 *in, State3 *state)  /* unlinks and frees, the slave library's state with it */
 {
-    pthread_mutex_lock(&states_lock);
+    plat_lock(&states_lock);
     for (State3 **link = &states; *link; link = &(*link)->next) {
         if (*link == state) { *link = state->next; break; }
     }
-    pthread_mutex_unlock(&states_lock);
+    plat_unlock(&states_lock);
     if (state->inner) inner_fmi2FreeFMUstate(in->inner, &state->inner);
     free(state);
 }
@@ -394,17 +398,17 @@ static State3 *state_for(Instance3 *in, fmi3FMUState *FMUState, const char *func
     }
     State3 *state = calloc(1, sizeof *state);
     if (!state) { *status = refuse(in, "%s: out of memory", function); return NULL; }
-    pthread_mutex_lock(&states_lock);
+    plat_lock(&states_lock);
     state->next = states;
     states = state;
-    pthread_mutex_unlock(&states_lock);
+    plat_unlock(&states_lock);
     return state;
 }
 
 fmi3Status fmi3GetFMUState(fmi3Instance instance, fmi3FMUState *FMUState)
 {
     fmi3Status status = fmi3Error;
-    State3 *state = state_for(IN, FMUState, "fmi3GetFMUState", &status);
+    State3 *state = state_for(SELF, FMUState, "fmi3GetFMUState", &status);
     if (!state) return status;
     BEGIN
     int fresh = !*FMUState;
@@ -420,8 +424,8 @@ fmi3Status fmi3GetFMUState(fmi3Instance instance, fmi3FMUState *FMUState)
 
 fmi3Status fmi3SetFMUState(fmi3Instance instance, fmi3FMUState FMUState)
 {
-    State3 *state = ours(IN, FMUState);
-    if (!state) return not_ours(IN, "fmi3SetFMUState");
+    State3 *state = ours(SELF, FMUState);
+    if (!state) return not_ours(SELF, "fmi3SetFMUState");
     BEGIN
     fmi3Status status = settle(in, inner_fmi2SetFMUstate(in->inner, state->inner));
     if (status <= fmi3Warning) in->time = state->time;
@@ -451,8 +455,8 @@ fmi3Status fmi3FreeFMUState(fmi3Instance instance, fmi3FMUState *FMUState)
 
 fmi3Status fmi3SerializedFMUStateSize(fmi3Instance instance, fmi3FMUState FMUState, size_t *size)
 {
-    State3 *state = ours(IN, FMUState);
-    if (!state) return not_ours(IN, "fmi3SerializedFMUStateSize");
+    State3 *state = ours(SELF, FMUState);
+    if (!state) return not_ours(SELF, "fmi3SerializedFMUStateSize");
     BEGIN
     fmi3Status status = settle(in, inner_fmi2SerializedFMUstateSize(in->inner, state->inner, size));
     if (status <= fmi3Warning) *size += sizeof(double);
@@ -461,8 +465,8 @@ fmi3Status fmi3SerializedFMUStateSize(fmi3Instance instance, fmi3FMUState FMUSta
 
 fmi3Status fmi3SerializeFMUState(fmi3Instance instance, fmi3FMUState FMUState, fmi3Byte serializedState[], size_t size)
 {
-    State3 *state = ours(IN, FMUState);
-    if (!state) return not_ours(IN, "fmi3SerializeFMUState");
+    State3 *state = ours(SELF, FMUState);
+    if (!state) return not_ours(SELF, "fmi3SerializeFMUState");
     BEGIN
     size_t inner_size = 0;
     fmi3Status status = settle(in, inner_fmi2SerializedFMUstateSize(in->inner, state->inner, &inner_size));
@@ -481,7 +485,7 @@ fmi3Status fmi3DeserializeFMUState(fmi3Instance instance, const fmi3Byte seriali
     if (size < sizeof(double))
         return refuse(instance, "fmi3DeserializeFMUState: %zu bytes are not a serialized state of this FMU", size);
     fmi3Status status = fmi3Error;
-    State3 *state = state_for(IN, FMUState, "fmi3DeserializeFMUState", &status);
+    State3 *state = state_for(SELF, FMUState, "fmi3DeserializeFMUState", &status);
     if (!state) return status;
     BEGIN
     int fresh = !*FMUState;

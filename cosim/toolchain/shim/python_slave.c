@@ -27,14 +27,13 @@
 #ifndef _GNU_SOURCE
 #define _GNU_SOURCE
 #endif
+#include "platform.h"
 #include "python_abi.h"  /* the stable ABI of 3.10, declared without Python's headers */
 
-#include <dlfcn.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#include <sys/stat.h>
 
 #include "fmi2Functions.h"
 #include "python_build.h"  /* INNER_SUFFIX, the kinds of value reference (written from the Python side's constants) */
@@ -131,10 +130,10 @@ static fmi2Status finish(Instance *in, PyObject *result, const char *function)
 
 static char *own_model_identifier(void)
 {
-    Dl_info info;
-    if (!dladdr((void *)&own_model_identifier, &info) || !info.dli_fname) return NULL;
-    const char *base = strrchr(info.dli_fname, '/');
-    base = base ? base + 1 : info.dli_fname;
+    char own[4096];
+    if (!plat_path_of((const void *)&own_model_identifier, own, sizeof own)) return NULL;
+    const char *base = plat_last_separator(own);
+    base = base ? base + 1 : own;
     size_t n = strlen(base), suffix = strlen(INNER_SUFFIX);
     if (n <= suffix || strcmp(base + n - suffix, INNER_SUFFIX) != 0) return NULL;
     char *model = malloc(n - suffix + 1);
@@ -152,6 +151,9 @@ static char *resource_path(const char *uri)
     if (strncmp(p, "file://localhost/", 17) == 0) p += 16;
     else if (strncmp(p, "file:///", 8) == 0) p += 7;
     else if (strncmp(p, "file:/", 6) == 0) p += 5;
+#if defined(_WIN32)
+    if (p[0] == '/' && p[1] && p[2] == ':') ++p;  /* file:///C:/... is C:/... */
+#endif
     char *path = malloc(strlen(p) + 1), *out = path;
     if (!path) return NULL;
     for (; *p; ++p) {
@@ -191,21 +193,20 @@ static void detach(Instance *in)
  * interpreter has are its own, the ones it lacks come from this FMU.  1, or -1 on an error. */
 static int append_own_stdlib(PyObject *sys_path)
 {
-    Dl_info info;
-    if (!dladdr((void *)&append_own_stdlib, &info) || !info.dli_fname) return 1;
+    char own[4096];
+    if (!plat_path_of((const void *)&append_own_stdlib, own, sizeof own)) return 1;
     PyObject *version = PySys_GetObject("version_info");  /* borrowed */
     PyObject *minor = version ? PySequence_GetItem(version, 1) : NULL;
     long m = minor ? PyLong_AsLong(minor) : -1;
     Py_XDECREF(minor);
     if (m < 0) return -1;
-    const char *slash = strrchr(info.dli_fname, '/');
-    int n = slash ? (int)(slash - info.dli_fname) : 0;
-    static const char *const parts[] = {"", "/lib-dynload"};
-    for (size_t i = 0; i < sizeof parts / sizeof parts[0]; ++i) {
-        char path[4200];
-        struct stat st;
-        snprintf(path, sizeof path, "%.*s/" PYTHON_BUNDLED_STDLIB "%ld%s", n, info.dli_fname, m, parts[i]);
-        if (stat(path, &st) != 0) continue;
+    const char *separator = plat_last_separator(own);
+    int n = separator ? (int)(separator - own) : 0;
+    for (size_t i = 0; i < sizeof BUNDLED_STDLIB / sizeof BUNDLED_STDLIB[0]; ++i) {
+        char path[4200], part[128];
+        snprintf(part, sizeof part, BUNDLED_STDLIB[i], m);
+        snprintf(path, sizeof path, "%.*s/" BUNDLED_HOME "/%s", n, own, part);
+        if (!plat_exists(path)) continue;
         PyObject *entry = PyUnicode_FromString(path);
         int present = entry ? PySequence_Contains(sys_path, entry) : -1;
         if (present == 0) present = PyList_Append(sys_path, entry) == 0 ? 1 : -1;
@@ -414,7 +415,7 @@ static int all_fast(const Instance *in, const fmi2ValueReference vr[], size_t nv
     for (size_t i = 0; i < nvr; ++i) {
         if (vr[i] >= in->count) return 0;
         unsigned char k = in->kinds[vr[i]];
-        if (output ? k != OUTPUT && k != INPUT && k != INPUT_NO_FEEDTHROUGH : k != INPUT && k != INPUT_NO_FEEDTHROUGH) return 0;
+        if (output ? k != KIND_OUTPUT && k != KIND_INPUT && k != KIND_INPUT_NO_FEEDTHROUGH : k != KIND_INPUT && k != KIND_INPUT_NO_FEEDTHROUGH) return 0;
     }
     return 1;
 }
@@ -452,7 +453,7 @@ fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
         if (i == nvr) {  /* finite inputs: taken as they are; anything else the slave itself refuses */
             for (i = 0; i < nvr; ++i) {
                 in->reals[vr[i]] = value[i];
-                if (in->kinds[vr[i]] == INPUT) in->stale = 1;
+                if (in->kinds[vr[i]] == KIND_INPUT) in->stale = 1;
             }
             return fmi2OK;
         }
