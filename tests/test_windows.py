@@ -174,14 +174,30 @@ def test_on_windows_without_any_cpython_a_c_host_runs_the_self_contained_closed_
     assert_close(rows[0], reference_loop)
 
 
+CASES = {"TwoLinkArm": PLANT_CASE, **{law: ({}, {"q[1]": 0.4, "qdot[2]": -0.1}, ["tau[1]", "tau[2]"])
+                                      for law in ("APIDSMController", "ITSMController", "ANFTSMController")}}
+
+
+@pytest.mark.parametrize("name", list(CASES))
 @pytest.mark.parametrize("machine, kind", [("py313", "default"), ("none", "self-contained")])
-def test_an_fmi3_c_host_on_windows_runs_the_fmi3_plant_with_the_linux_numbers(fmi3_host, fmus, fmus3, self_contained_fmus3, machine, kind):
+def test_an_fmi3_c_host_on_windows_runs_each_fmi3_fmu_with_the_linux_numbers(fmi3_host, fmus, fmus3, self_contained_fmus3, machine, kind,
+                                                                            name):
     wine.require(machine)
-    fmu = (fmus3 if kind == "default" else self_contained_fmus3)["TwoLinkArm"]
-    done = native_run(fmi3_host, fmu, *PLANT_CASE, {}, runner=in_wine(machine))
+    fmu = (fmus3 if kind == "default" else self_contained_fmus3)[name]
+    done = native_run(fmi3_host, fmu, *CASES[name], {}, runner=in_wine(machine))
     assert done.returncode == 0, done.stderr[-3000:]
-    rows = [[float(x) for x in line.split()] for line in done.stdout.splitlines()]
-    assert_close(rows, fmpy_run(fmus["TwoLinkArm"], *PLANT_CASE))
+    rows = np.array([[float(x) for x in line.split()] for line in done.stdout.splitlines()])
+    reference = np.array(fmpy_run(fmus[name], *CASES[name]))
+    assert rows.shape == reference.shape and np.array_equal(rows[:, 0], reference[:, 0])
+    np.testing.assert_allclose(rows[:, 1:], reference[:, 1:], rtol=1e-12, atol=1e-12)
+
+
+@pytest.mark.parametrize("law", ["ITSMController", "ANFTSMController"])
+def test_every_other_controller_runs_beside_the_plant_in_a_windows_process(windows_hosts, fmus, law):
+    wine.require("py313")
+    rows, done = native_loop(windows_hosts["loop_host"], fmus["TwoLinkArm"], fmus[law], runner=in_wine("py313"))
+    assert done.returncode == 0, done.stderr[-3000:]
+    assert_close(rows[0], fmpy_loop(fmus["TwoLinkArm"], fmus[law]))
 
 
 def test_the_carried_windows_python_is_python_orgs_signed_build_with_its_license(self_contained_fmus, tmp_path):

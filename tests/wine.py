@@ -70,15 +70,22 @@ def windows_path(path: str | Path) -> str:
     return "Z:" + str(Path(path).absolute()).replace("/", "\\")
 
 
-def run(name: str, argv: list[str], cwd: str | Path = "/tmp", extra: dict[str, str] | None = None, timeout: float = 900):
+def run(name: str, argv: list[str], cwd: str | Path = "/tmp", extra: dict[str, str] | None = None, timeout: float = 900,
+        wait: bool = True):
     """``argv`` (a Windows program, then its arguments; absolute paths of this machine are given
-    to it as Windows paths) in machine ``name``; Wine's own server is stopped afterwards."""
+    to it as Windows paths) in machine ``name``; ``wait``: until Wine's own server has ended too."""
     args = [windows_path(a) if isinstance(a, (str, Path)) and str(a).startswith("/") and Path(a).exists() else str(a) for a in argv[1:]]
     env = environment(name, extra)
     try:
         return subprocess.run([wine(), str(argv[0]), *args], cwd=cwd, env=env, capture_output=True, text=True, timeout=timeout)
     finally:
-        subprocess.run(["wineserver", "-w"], env=env, check=False)
+        if wait:
+            subprocess.run(["wineserver", "-w"], env=env, check=False)
+
+
+def server(name: str, keep: bool) -> None:
+    """Keep machine ``name``'s Wine server running between programs (a benchmark's runs), or end it."""
+    subprocess.run(["wineserver", "-p" if keep else "-k"], env=environment(name), check=False)
 
 
 def python_folder(name: str, minor: str) -> Path:

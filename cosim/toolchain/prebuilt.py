@@ -93,7 +93,7 @@ def _sources(work: Path) -> None:
     relative and the same wherever the build runs; python_build.h written from the Python side."""
     for source in (shim.FRONT_SOURCES[2], shim.FRONT_SOURCES[3], *shim.SHARED_SOURCES, shim.SLAVE_SOURCE, LOOP_SOURCE):
         shutil.copy(source, work / source.name)
-    for header in shim.INCLUDE.glob("*.h"):
+    for header in (*shim.INCLUDE.glob("*.h"), *shim.FMI_HEADERS.glob("*.h")):
         shutil.copy(header, work / header.name)
     (work / "python_build.h").write_text(shim.python_build_header(), encoding="utf-8")
     (work / "python3.def").write_text(python3_definitions(), encoding="utf-8")

@@ -27,7 +27,8 @@ HERE = Path(__file__).parent
 FRONT_SOURCES = {2: HERE / "status_shim.c", 3: HERE / "fmi3_shim.c"}
 SHARED_SOURCES = (HERE / "python_host.c", HERE / "platform.h", HERE / "python_find_posix.c", HERE / "python_find_windows.c")
 SLAVE_SOURCE = HERE / "python_slave.c"
-INCLUDE = HERE / "include"  # the FMI headers and python_abi.h
+INCLUDE = HERE / "include"  # python_abi.h, ours
+FMI_HEADERS = HERE / "third_party" / "fmi"  # the FMI 2.0 and 3.0 headers, the Modelica Association's
 PREBUILT = HERE / "lib"  # lib/<target>/{front2,front3,python_slave}.so or .dll (prebuilt.py)
 ARCHITECTURES = ("x86_64", "aarch64")  # the Linux machines the libraries are built for
 MACHINE = {"amd64": "x86_64", "arm64": "aarch64"}.get(os.uname().machine.lower(), os.uname().machine) if hasattr(os, "uname") else "x86_64"
@@ -126,7 +127,7 @@ def prebuilt(fmi_version: int = 2, arch: str = MACHINE, self_contained: bool = F
 
 def _fmi_headers() -> Path:
     """The FMI 2.0 and 3.0 headers the libraries (and the tests' C hosts) are compiled with."""
-    return INCLUDE
+    return FMI_HEADERS
 
 
 LIBPYTHON_VARIABLE = "APIDSM_COSIM_LIBPYTHON"  # the user's choice of libpython for the default FMUs
