@@ -20,6 +20,7 @@ import argparse
 import json
 import shutil
 import statistics
+import subprocess
 import sys
 import tempfile
 import time
@@ -39,8 +40,11 @@ from cosim.toolchain.build import build_all  # noqa: E402
 
 
 def timed(machine: str, argv: list) -> float:
+    """One whole process, its output to /dev/null: Wine's services, which stay up with the kept
+    server, inherit a pipe and would hold it open."""
+    command = [wine.wine(), str(argv[0]), *(wine.windows_path(a) if str(a).startswith("/") else str(a) for a in argv[1:])]
     start = time.perf_counter()
-    wine.run(machine, argv, wait=False)
+    subprocess.run(command, env=wine.environment(machine), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, check=False)
     return time.perf_counter() - start
 
 
