@@ -22,9 +22,9 @@ from cosim.master import Master
 from cosim.master.component import Component
 from cosim.paper.sweeps import PaperFigures
 from cosim.paper.system import paper_system
-from cosim.sweep import distribute
-from cosim.sweep.points import grid, parse_vary
-from cosim.sweep.study import Study
+from cosim.studies import distribute
+from cosim.studies.points import grid, parse_vary
+from cosim.studies.study import Study
 
 VARY = ["plant.m2=1.5,1.8", "controller.k3[1]=15,20", "plant.payload_mass=2,3"]
 

@@ -1,5 +1,5 @@
 """The study of Table 3, entry by entry: how each of the twelve entries moves with each reading
-the paper leaves open, measured with the sweep engine (cosim.sweep) on our FMUs.
+the paper leaves open, measured with the study engine (cosim.studies) on our FMUs.
 
     python benchmarks/table3_study.py [--workers N] [--json FILE] [--markdown FILE]
 
@@ -32,7 +32,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from cosim.paper.sweeps import PaperFigures
 from cosim.paper.system import paper_system
 from cosim.paper.table3 import TABLE3
-from cosim.sweep.study import Study
+from cosim.studies.study import Study
 
 LAWS = {"APIDSM": "apidsm", "ITSM": "itsm", "ANFTSM": "anftsm"}
 ENTRIES = [(law, joint, figure) for law in LAWS for joint in (1, 2) for figure in ("IAE", "ITAE")]

@@ -1,5 +1,5 @@
 """Co-simulation of FMI 2.0 and 3.0 co-simulation FMUs with fixed communication steps (cosim.master),
-parameter studies on it (cosim.sweep), the paper's application (cosim.paper), the toolchain that
+parameter studies on it (cosim.studies; ``cosim.sweep`` is the function that runs one), the paper's application (cosim.paper), the toolchain that
 builds our FMUs (cosim.toolchain) and the `cosim` command line (cosim.cli).
 
     import cosim
@@ -21,13 +21,14 @@ if TYPE_CHECKING:
     from .master.system import Connection, System  # noqa: F401
     from .paper.sweeps import sweep  # noqa: F401
     from .paper.system import paper_system  # noqa: F401
+    from .studies.metrics import per_output  # noqa: F401
 
 _EXPORTS = {
     "simulate": "cosim.master.api", "Master": "cosim.master.execution", "Observer": "cosim.master.execution",
     "System": "cosim.master.system", "Connection": "cosim.master.system", "open_system": "cosim.master.ssp",
     "write_ssp": "cosim.master.ssp", "paper_system": "cosim.paper.system", "SimulationResult": "cosim.master.api",
-    "EndedEarly": "cosim.master.api", "sweep": "cosim.paper.sweeps",
-}
+    "EndedEarly": "cosim.master.api", "sweep": "cosim.paper.sweeps", "per_output": "cosim.studies.metrics",
+}  # one name, one thing: none of these is also a submodule's name (tests/test_api.py)
 __all__ = sorted(_EXPORTS)
 
 

@@ -123,6 +123,30 @@ def test_the_apis_names_are_visible_to_dir_and_tab_completion_before_any_is_used
     assert not {"importlib", "annotations", "TYPE_CHECKING"} & (set(top) | set(master))
 
 
+def test_no_name_of_the_api_is_also_a_submodule_so_each_is_one_thing():
+    import importlib.util
+
+    assert [name for name in cosim.__all__ if importlib.util.find_spec(f"cosim.{name}") is not None] == []
+
+
+SWEEP_TWICE = """
+import sys, cosim, cosim.studies.points
+print(cosim.sweep)
+system = cosim.System(components={"i": sys.argv[1]}, connections=[], stop_time=0.01, step=0.001)
+for _ in range(2):
+    result = cosim.sweep(system, vary={"i.x0": [1.0, 2.0]}, metrics=[cosim.per_output(max)], workers=1)
+    print(len(result), result.dtype.names)
+"""
+
+
+def test_cosim_sweep_is_the_function_however_often_it_is_called_and_whatever_was_imported_before(toy_fmus):
+    """It was shadowed by its engine's subpackage once that was imported (its first call did so)."""
+    done = subprocess.run([sys.executable, "-c", SWEEP_TWICE, str(toy_fmus["Integrator"])], capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr[-3000:]
+    first, *runs = done.stdout.splitlines()
+    assert first.startswith("<function sweep at ") and len(runs) == 2 and runs[0] == runs[1] and runs[0].startswith("2 (")
+
+
 def test_a_result_too_large_for_memory_is_refused_by_its_size(system):
     with pytest.raises(UsageError, match=r"^the result of 1,000,000,000,001 rows of 16 columns would take 128,000 GB: record fewer"):
         cosim.simulate(system, stop_time=1e9, step=1e-3)

@@ -204,7 +204,7 @@ def test_an_fmi3_fmu_that_returns_early_unasked_is_named_as_breaking_the_standar
 
 
 def test_a_sweep_of_an_fmi3_fmu_reports_each_array_element(foreign3):
-    from cosim.sweep.study import Study
+    from cosim.studies.study import Study
 
     system = System(components={"a": str(foreign3["Types3"])}, connections=[], stop_time=0.3, step=0.1)
     study = Study(system, [{"a.Float64_in": 1.0, "a.vector_in": [1.0, 2.0, 3.0]}, {"a.Float64_in": 2.0, "a.vector_in": [0.5, 0.0, -1.0]}],

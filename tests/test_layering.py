@@ -61,7 +61,7 @@ LAYERS = (  # lowest first: a module may import its own layer and those below, n
     ("fmu_glue",),                       # the FMI glue of the slaves
     ("plant_fmu", "controller_fmu"),     # the slave scripts
     ("cosim.master",),                   # the co-simulation library: FMI and SSP only (and apart from the three above: see above)
-    ("cosim.sweep",),                    # studies of any system on the master: points, distribution, metrics, tables
+    ("cosim.studies",),                    # studies of any system on the master: points, distribution, metrics, tables
     ("cosim.toolchain",),                # what builds our FMUs, and their catalog
     ("cosim.paper",),                    # the paper's application: its system, analysis, figures, studies
     ("cosim.supervise", "cosim.commands"),  # the command line's subcommands and their supervision

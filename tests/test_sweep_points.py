@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from cosim.master.errors import UsageError
-from cosim.sweep.points import Vary, grid, latin_hypercube, parse_vary
+from cosim.studies.points import Vary, grid, latin_hypercube, parse_vary
 
 
 @pytest.mark.parametrize("text, expected", [

@@ -71,12 +71,12 @@ def cmd_sweep(system: str | None, vary: list[str], samples: int | None, seed: in
     from ..master.progress import Progress
     from ..master.ssp import open_system
     from ..paper.sweeps import make_points, metrics_named
+    from ..studies.distribute import Stop
+    from ..studies.points import parse_vary
+    from ..studies.study import Study
+    from ..studies.table import Table
+    from ..studies.table import resume as kept_rows
     from ..supervise import Interrupted
-    from ..sweep.distribute import Stop
-    from ..sweep.points import parse_vary
-    from ..sweep.study import Study
-    from ..sweep.table import Table
-    from ..sweep.table import resume as kept_rows
 
     if system is not None and (controller is not None or fmi_version != 2):
         raise UsageError("--controller and --fmi-version choose the built-in paper system; a SYSTEM file brings its own")

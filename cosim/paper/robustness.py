@@ -11,7 +11,7 @@ applied torque within the limit, and the tracking error settles: over the last s
 by less than 0.01 rad (peak to peak) per joint.  The steady error itself is reported, not
 judged: see docs/reliability.md for what it shows.
 
-Samples run where cosim.sweep.distribute runs a study's tasks (the one implementation of it):
+Samples run where cosim.studies.distribute runs a study's tasks (the one implementation of it):
 in parallel processes across the machine's cores, or on a dask.distributed cluster given its
 scheduler's address, where the FMUs travel to the workers once, as bytes.
 """
@@ -20,7 +20,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..master.errors import CosimError, UsageError
-from ..sweep.distribute import Stop, distribute, materialize
+from ..studies.distribute import Stop, distribute, materialize
 
 __all__ = ["Stop", "draws", "run_sample", "study", "table", "worst"]
 

@@ -28,7 +28,7 @@ def _file_name(column: str) -> str:
 
 
 def write_plots(table, out_dir: str | Path, fmt: str = "png", dpi: int = 110) -> list[Path]:
-    """The plots of ``table`` (a cosim.sweep.table.Table) into ``out_dir``; their paths."""
+    """The plots of ``table`` (a cosim.studies.table.Table) into ``out_dir``; their paths."""
     import matplotlib
 
     matplotlib.use("Agg")

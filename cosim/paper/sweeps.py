@@ -14,9 +14,9 @@ import numpy as np
 from ..master.archive import read_fmu_description
 from ..master.errors import UsageError
 from ..master.system import System
-from ..sweep.metrics import DEFAULT, METRICS, Metric
-from ..sweep.points import Vary, grid, latin_hypercube
-from ..sweep.study import ERROR, Study
+from ..studies.metrics import DEFAULT, METRICS, Metric
+from ..studies.points import Vary, grid, latin_hypercube
+from ..studies.study import ERROR, Study
 from ..toolchain.catalog import CONTROLLER_FMUS, PLANT_FMU
 from .report import ERROR_COLUMNS, TORQUE_COLUMNS, horizon_for
 from .running import RunningFigures
@@ -115,7 +115,7 @@ def sweep(system: System | str | None = None, vary: dict | None = None, *, sampl
         every combination (a grid, the first name varying slowest), or ``samples`` points of a
         Latin hypercube of ``seed`` drawn from the ranges.
     metrics : list of Metric, optional
-        What each point reports (``cosim.sweep.metrics``: ``per_output(function)`` makes one);
+        What each point reports (``cosim.studies.metrics``: ``per_output(function)`` makes one);
         default: the paper's figures for the paper's system, else ``final`` and ``max_abs`` of
         each recorded output (``record`` patterns, default every numeric output).
     workers, scheduler
