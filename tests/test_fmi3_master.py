@@ -192,6 +192,24 @@ def test_an_fmi3_discard_asking_to_terminate_ends_the_run_at_its_last_successful
 
 
 @pytest.mark.usefixtures("each_loop")
+@pytest.mark.parametrize("step, stop, rows", [
+    (0.1, 1.0, [0.0, 0.1, 0.2, 0.3, 0.4, 0.5]),  # it stops at a communication point: FMPy's rows
+    (0.2, 1.0, [0.0, 0.2, 0.4, 0.5]),  # within a step: one more row, at its last successful time
+    (1.0, 2.0, [0.0, 0.5]),  # not a row at 1, which it never reached
+])
+def test_an_fmi3_fmu_asking_to_terminate_with_fmi3ok_ends_the_run_where_it_stopped(foreign3, step, stop, rows):
+    """The Reference FMUs' Stair asks it at t = 9 with fmi3OK; the run stepped on (and failed, or
+    wrote a row the FMU never reached) before."""
+    system = float64_chain(foreign3)
+    system.parameters["a.terminate_at"] = 0.5
+    system.stop_time, system.step = stop, step
+    with Master(system) as master:
+        result = master.run()
+    assert result.terminated and "'a' asked to terminate at t = 0.5 s (its last successful time)" in result.stopped
+    assert [round(r[0], 12) for r in result.rows] == rows
+
+
+@pytest.mark.usefixtures("each_loop")
 def test_an_fmi3_fmu_that_returns_early_unasked_is_named_as_breaking_the_standard(foreign3):
     system = float64_chain(foreign3)
     system.parameters["b.early_at"] = 0.2

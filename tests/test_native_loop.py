@@ -184,4 +184,6 @@ def test_loop_c_and_its_ctypes_mirror_agree_field_by_field_and_on_the_enum():
     assert values == {k: getattr(native, k) for k in values} and len(values) == 6
     (early,) = re.findall(r"#define RETURNED_EARLY \((-?\d+)\)", source)
     assert int(early) == native.RETURNED_EARLY
+    (asked,) = re.findall(r"#define TERMINATE_ASKED \((-?\d+)\)", source)
+    assert int(asked) == native.TERMINATE_ASKED
     assert re.search(r"long cosim_run_block\(const Loop \*loop\)", source)

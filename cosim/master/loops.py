@@ -197,7 +197,7 @@ def python_loop(master, t0: float, h: float, n: int, result: Result) -> None:
     steps; with ``watch_steps``, ``running`` names the step under way."""
     program = program_of(master)
     steppers = [(comp, comp.raw_function(comp.function_name("doStep")), comp.pointer(), comp.step_arguments(),
-                 comp.step_outputs[2] if comp.fmi_version == 3 else None) for comp in master.components.values()]
+                 comp.step_outputs[1:3] if comp.fmi_version == 3 else None) for comp in master.components.values()]
     now, step = ctypes.c_double(), ctypes.c_double(h)
     slots = [0.0] * master._slot_count
     record = master._record_slots
@@ -220,14 +220,15 @@ def python_loop(master, t0: float, h: float, n: int, result: Result) -> None:
             return
         if k < n:
             now.value = t
-            for comp, do_step, c, outputs, early in steppers:
+            for comp, do_step, c, outputs, asked in steppers:
                 if watch:
                     master.running = (comp.instance, t, monotonic())
                 status = do_step(c, now, step, 1, *outputs)
                 if watch:
                     master.running = None
-                if status > Status.WARNING or (early is not None and early.value):
-                    step_failed(master, comp, native.RETURNED_EARLY if status <= Status.WARNING else status, t, h, result)
+                if status > Status.WARNING or (asked is not None and (asked[0].value or asked[1].value)):
+                    step_failed(master, comp, status if status > Status.WARNING else native.RETURNED_EARLY if asked[1].value
+                                else native.TERMINATE_ASKED, t, h, result)
                     return
 
 def failed(comp: Component, function: str, status: int, t: float):
@@ -246,6 +247,9 @@ def step_failed(master, comp: Component, status: int, t: float, h: float, result
     rollback cannot continue, so the run stops with an error."""
     comp.time = t
     function = comp.function_name("doStep")
+    if status == native.TERMINATE_ASKED:  # fmi3OK with terminateSimulation: the run ends where the FMU stopped
+        end_as_asked(master, comp, t, h, result, comp.step_outputs[3].value)
+        return
     if status == native.RETURNED_EARLY:
         last = comp.step_outputs[3].value
         raise FMUError(comp.instance, function, t, Status.OK.label_in(comp.fmi_version),
@@ -259,6 +263,13 @@ def step_failed(master, comp: Component, status: int, t: float, h: float, result
     if not terminate or comp.errors_logged:
         raise FMUError(comp.instance, function, t, Status.DISCARD.label_in(comp.fmi_version),
                        (exc.detail or "the step was not completed") + where + "; a fixed-step master cannot repeat the step")
+    end_as_asked(master, comp, t, h, result, last)
+
+
+def end_as_asked(master, comp: Component, t: float, h: float, result: Result, last: float | None) -> None:
+    """``comp``, stepping from ``t``, asked to end the simulation: the run ends normally, with one
+    more row at its last successful time when that lies within the step (read as every output is
+    then; the components after it in this step did not step), as FMPy ends a run there."""
     result.terminated = True
     end = t
     if last is not None and t < last <= t + h * (1 + 1e-9):

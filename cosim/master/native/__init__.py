@@ -16,6 +16,7 @@ SOURCE = Path(__file__).with_name("loop.c")
 # why cosim_run_block returned (loop.c's enum; tests/test_native_loop.py compares them)
 BLOCK_FULL, DONE, STOPPED, TRANSFER_FAILED, NOT_FINITE, STEP_FAILED = range(6)
 RETURNED_EARLY = -1  # STEP_FAILED's status when fmi3DoStep returned early (loop.c's define)
+TERMINATE_ASKED = -2  # STEP_FAILED's status when fmi3DoStep succeeded and asked to end the simulation (loop.c's define)
 
 TRANSFER = ctypes.CFUNCTYPE(ctypes.c_int, ctypes.c_void_p, ctypes.POINTER(ctypes.c_uint), ctypes.c_size_t,
                             ctypes.POINTER(ctypes.c_double))

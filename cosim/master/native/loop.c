@@ -59,6 +59,7 @@ typedef struct {            /* shared with Python while the loop runs */
 
 enum { BLOCK_FULL = 0, DONE = 1, STOPPED = 2, TRANSFER_FAILED = 3, NOT_FINITE = 4, STEP_FAILED = 5 };
 #define RETURNED_EARLY (-1)  /* STEP_FAILED's status when fmi3DoStep returned early, which the master never allows */
+#define TERMINATE_ASKED (-2)  /* STEP_FAILED's status when fmi3DoStep succeeded and asked to end the simulation */
 
 typedef struct {            /* one run: what cosim_run_block works on */
     const Op *ops;
@@ -142,6 +143,7 @@ long cosim_run_block(const Loop *loop)
                 if (watch) ctl->running = -1;
                 if (status > 1) { ctl->what = STEP_FAILED; ctl->index = j; ctl->status = status; return k; }
                 if (st->fmi3 && *st->early) { ctl->what = STEP_FAILED; ctl->index = j; ctl->status = RETURNED_EARLY; return k; }
+                if (st->fmi3 && *st->terminate) { ctl->what = STEP_FAILED; ctl->index = j; ctl->status = TERMINATE_ASKED; return k; }
             }
         }
     }
