@@ -160,6 +160,7 @@ def test_a_fmu_dir_that_does_not_exist_is_refused_not_created(cosim, tmp_path):
 
 
 @pytest.mark.parametrize("args, words", [
+    (["--stop-time", "1e40"], "stop time 1e+40 is 1e+43 steps of 0.001 from 0.0: a run takes at most 2147483647 steps"),
     (["--set", "plant.m2=-1"], "parameter m2 = -1.0 violates the rule: must be > 0"),
     (["--stop-time", "0.0015"], "stop time 0.0015 is not a whole number of steps of 0.001 from 0.0"),
     (["--set", "controller.q[1]=5"], "cannot set 'controller.q[1]': it is an input connected to 'plant.q[1]'"),

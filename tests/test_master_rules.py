@@ -21,6 +21,7 @@ pytestmark = pytest.mark.usefixtures("each_loop")  # every test with the C loop 
     (0.0, 0.001, 0.001, 1),  # one step is a run
     (0.0, 10000.00000001, 1.0, 10000),  # within 1e-9 of the stop time, relative to it
     (-2.0, -1.0, 0.25, 4),
+    (0.0, 2147483647.0, 1.0, 2147483647),  # the most a run takes
 ])
 def test_step_count_is_the_whole_number_of_steps(start, stop, step, n):
     assert step_count(start, stop, step) == n
@@ -37,6 +38,10 @@ def test_step_count_is_the_whole_number_of_steps(start, stop, step, n):
     (0.0, 0.0015, 0.001, "stop time 0.0015 is not a whole number of steps of 0.001 from 0.0"),
     (0.0, 0.5 + 1.5e-9, 0.5, "is not a whole number of steps of 0.5"),  # 1.5e-9 off: beyond 1e-9 (of max(1, |stop|))
     (0.0, 0.0004, 0.001, "stop time 0.0004 is not a whole number of steps of 0.001 from 0.0"),  # rounds to no step
+    (0.0, 1e40, 0.001, "stop time 1e+40 is 1e+43 steps of 0.001 from 0.0: a run takes at most 2147483647 steps"),
+    (0.0, 1e19, 1.0, "stop time 1e+19 is 1e+19 steps of 1.0 from 0.0: a run takes at most 2147483647 steps"),
+    (0.0, 1e300, 1e-300, "stop time 1e+300 is inf steps of 1e-300 from 0.0: a run takes at most 2147483647 steps"),
+    (0.0, 2147483648.0, 1.0, "is 2.15e+09 steps of 1.0 from 0.0: a run takes at most 2147483647 steps"),
 ])
 def test_step_count_refuses_with_the_rule(start, stop, step, words):
     with pytest.raises(UsageError) as info:

@@ -28,13 +28,21 @@ from .kinds import element_names, kind_of, rule
 from .system import Connection, System
 
 
+MAX_STEPS = 2**31 - 1  # what both loops count in (the C loop's long, 32 bits on Windows); beyond, t0 + k*h is still exact
+
+
 def step_count(start: float, stop: float, step: float) -> int:
-    """The number of communication steps from ``start`` to ``stop``: a whole number, at least 1."""
+    """The number of communication steps from ``start`` to ``stop``: a whole number, at least 1,
+    at most MAX_STEPS."""
     if not (math.isfinite(step) and step > 0.0):
         raise UsageError(f"communication step {step!r} must be a finite number > 0")
     if not (math.isfinite(stop) and stop > start):
         raise UsageError(f"stop time {stop!r} must be a finite number after the start time {start!r}")
-    n = round((stop - start) / step)
+    ratio = (stop - start) / step
+    if not ratio < MAX_STEPS + 0.5:  # an infinite ratio too (1e300 / 1e-300)
+        raise UsageError(f"stop time {stop!r} is {ratio:.3g} steps of {step!r} from {start!r}: a run takes at most {MAX_STEPS} "
+                         "steps (a longer step, or a shorter run)")
+    n = round(ratio)
     if n < 1 or abs(start + n * step - stop) > 1e-9 * max(1.0, abs(stop)):
         raise UsageError(f"stop time {stop!r} is not a whole number of steps of {step!r} from {start!r}")
     return n
