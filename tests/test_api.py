@@ -148,5 +148,5 @@ def test_cosim_sweep_is_the_function_however_often_it_is_called_and_whatever_was
 
 
 def test_a_result_too_large_for_memory_is_refused_by_its_size(system):
-    with pytest.raises(UsageError, match=r"^the result of 1,000,000,000,001 rows of 16 columns would take 128,000 GB: record fewer"):
-        cosim.simulate(system, stop_time=1e9, step=1e-3)
+    with pytest.raises(UsageError, match=r"^the result of 2,000,000,001 rows of 16 columns would take 256 GB: record fewer"):
+        cosim.simulate(system, stop_time=2e6, step=1e-3)  # within the most steps a run takes

@@ -27,7 +27,6 @@ from .errors import ConfigurationError, UsageError
 from .kinds import element_names, kind_of, rule
 from .system import Connection, System
 
-
 MAX_STEPS = 2**31 - 1  # what both loops count in (the C loop's long, 32 bits on Windows); beyond, t0 + k*h is still exact
 
 
