@@ -194,3 +194,19 @@ def test_the_command_line_runs_our_export_on_a_machine_with_only_another_cpython
     assert "error" not in log.lower(), log[-3000:]
     assert sorted(p.name for p in work.iterdir()) == ["out.csv"]
     assert_equal_to_ours(omsimulator_csv(work / "out.csv", "paper_apidsm.paper_apidsm"), gauss_seidel(exports["apidsm"]))
+
+
+def test_the_command_line_reports_no_error_on_an_export_of_reference_fmus_with_string_variables(omsimulator, tmp_path):
+    """Feedthrough has String inputs and outputs; unconnected, the SSD declares none of them (the
+    command line reported two errors for each it met)."""
+    from fmi_helpers import REFERENCE_FMUS
+
+    from cosim.master.ssp import write_ssp
+    from cosim.master.system import Connection, System
+
+    feedthrough = REFERENCE_FMUS / "Feedthrough.fmu"
+    if not feedthrough.is_file():
+        pytest.skip(f"the Reference FMUs are not at {REFERENCE_FMUS}")
+    system = System(components={"a": str(feedthrough), "b": str(feedthrough)},
+                    connections=[Connection("a.Float64_continuous_output", "b.Float64_continuous_input")], stop_time=STOP, step=0.1)
+    run_with_nothing_set(omsimulator[0], write_ssp(system, tmp_path / "feedthrough.ssp"), tmp_path / "work")

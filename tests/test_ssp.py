@@ -2,11 +2,13 @@
 import zipfile
 
 import pytest
+from fmi_helpers import REFERENCE_FMUS
 from fmpy import read_model_description
 
 from cosim.master import Master
 from cosim.master.errors import UsageError
 from cosim.master.ssp import SSD, open_system, ssd_text, write_ssp
+from cosim.master.system import Connection, System
 from cosim.paper.system import paper_system
 
 
@@ -148,3 +150,27 @@ def test_the_ssd_has_what_ssp_1_0_asks_for_and_what_the_other_masters_read(paper
     assert float(osp.get("baseStepSize")) == paper.step
     oms = system.find("ssd:Annotations/ssc:Annotation[@type='org.openmodelica']/oms:Annotations/oms:SimulationInformation/oms:FixedStepMaster", NS)
     assert float(oms.get("stepSize")) == paper.step
+
+
+FEEDTHROUGH = REFERENCE_FMUS / "Feedthrough.fmu"
+
+
+@pytest.mark.skipif(not FEEDTHROUGH.is_file(), reason=f"the Reference FMUs are not at {REFERENCE_FMUS}")
+def test_string_connectors_are_declared_only_where_connected_for_omsimulator_reports_each_as_an_error():
+    system = System(components={"a": str(FEEDTHROUGH), "b": str(FEEDTHROUGH)},
+                    connections=[Connection("a.Float64_continuous_output", "b.Float64_continuous_input")], stop_time=0.2, step=0.1)
+    text = ssd_text(system, {"a": "resources/a.fmu", "b": "resources/b.fmu"})
+    assert "String_input" not in text and "String_output" not in text and 'name="Int32_output"' in text
+    system.connections.append(Connection("a.String_output", "b.String_input"))
+    text = ssd_text(system, {"a": "resources/a.fmu", "b": "resources/b.fmu"})
+    assert text.count('name="String_output"') == 1 and text.count('name="String_input"') == 1  # a's output, b's input
+
+
+@pytest.mark.skipif(not FEEDTHROUGH.is_file(), reason=f"the Reference FMUs are not at {REFERENCE_FMUS}")
+def test_a_connection_an_ssd_cannot_declare_is_refused_by_name_and_nothing_is_written(tmp_path):
+    system = System(components={"a": str(FEEDTHROUGH), "b": str(FEEDTHROUGH)},
+                    connections=[Connection("a.Enumeration_output", "b.Enumeration_input")], stop_time=0.2, step=0.1)
+    with pytest.raises(UsageError, match=r"^cannot write the connection a.Enumeration_output -> b.Enumeration_input into an SSP: "
+                                         r"a.Enumeration_output is of type Enumeration, which SSP 1.0 connectors do not carry"):
+        write_ssp(system, tmp_path / "e.ssp")
+    assert list(tmp_path.iterdir()) == []

@@ -4,7 +4,8 @@ holding it with the FMUs under ``resources/``.
 Written so that libcosim and OMSimulator read it as it is: the prefixes ssd/ssc/ssv/osp exactly
 (libcosim's parser matches them literally), model and system names that are identifiers
 (OMSimulator's importer refuses others), a Connector for every input and output of each
-component, parameter values bound inline, and the communication step twice: as the OSP
+component (a String one only where it is connected: OMSimulator reports an error for each it
+meets), parameter values bound inline, connections only between connectors the SSD declares, and the communication step twice: as the OSP
 FixedStepAlgorithm annotation of the DefaultExperiment (libcosim's, and where this module reads
 it from) and as OpenModelica's FixedStepMaster annotation of the System (OMSimulator's; without
 it its command line fails with "[NewSystem] internal error").  The stop time is the
@@ -55,6 +56,19 @@ def _q(tag: str) -> str:
 
 
 # -- writing ---------------------------------------------------------------------------------
+def _check_connections(system: System) -> None:
+    """Every connection's ends are variables an SSD can declare as connectors; else a UsageError
+    naming the connection (a file that connects what it never declares is refused by OMSimulator)."""
+    for c in system.connections:
+        for end in (c.src, c.dst):
+            instance, variable = Connection.split(end)
+            v = next((v for v in read_fmu_description(system.components[instance]).modelVariables if v.name == variable), None)
+            if v is not None and not _ssp_type(v):
+                what = "an array" if getattr(v, "shape", None) else f"of type {v.type}"
+                raise UsageError(f"cannot write the connection {c.src} -> {c.dst} into an SSP: {end} is {what}, which SSP 1.0 "
+                                 "connectors do not carry (Real, Integer, Boolean and String scalars do); run the system from "
+                                 "the command line or the Python API instead")
+
 def _value_text(value) -> str:
     if isinstance(value, bool):
         return "true" if value else "false"
@@ -66,6 +80,8 @@ def ssd_text(system: System, sources: dict[str, str], name: str = "system") -> s
     written in the file.  Every parameter is bound: its start value, or the system's override."""
     if not IDENTIFIER.fullmatch(name):
         raise UsageError(f"system name {name!r} must be an identifier (a letter, then letters, digits or _)")
+    _check_connections(system)
+    connected = {end for c in system.connections for end in (c.src, c.dst)}
     root = ET.Element(_q("ssd:SystemStructureDescription"), version="1.0", name=name)
     sysnode = ET.SubElement(root, _q("ssd:System"), name=name)
     elements = ET.SubElement(sysnode, _q("ssd:Elements"))
@@ -74,7 +90,7 @@ def ssd_text(system: System, sources: dict[str, str], name: str = "system") -> s
         comp = ET.SubElement(elements, _q("ssd:Component"), name=instance, type=FMU_TYPE, source=sources[instance])
         connectors = ET.SubElement(comp, _q("ssd:Connectors"))
         for v in md.modelVariables:
-            if v.causality in ("input", "output") and _ssp_type(v):
+            if v.causality in ("input", "output") and _ssp_type(v) and (_ssp_type(v) != "String" or f"{instance}.{v.name}" in connected):
                 connector = ET.SubElement(connectors, _q("ssd:Connector"), name=v.name, kind=v.causality)
                 ET.SubElement(connector, _q(f"ssc:{_ssp_type(v)}"))
         parameters = []  # every override (parameters and start values of inputs), every other parameter's start
