@@ -33,6 +33,10 @@ plugins:
             docstring_style: numpy
             show_source: false
             heading_level: 3
+            show_root_heading: true  # every entry under its own name and signature
+            show_root_full_path: false
+            separate_signature: true
+            show_signature_annotations: true
 markdown_extensions:
   - admonition
   - tables

@@ -131,7 +131,24 @@ def ssd_text(system: System, sources: dict[str, str], name: str = "system") -> s
 
 def write_ssp(system: System, out: str | Path, name: str = "system") -> Path:
     """Write ``system`` as a .ssp archive with its FMUs inside (resources/<file>.fmu); the file
-    appears whole or not at all."""
+    appears whole or not at all.
+
+    Parameters
+    ----------
+    system : System
+        The system: its FMUs, connections (each end a variable an SSD declares: a Real, Integer,
+        Boolean or String scalar), parameter values and experiment.
+    out : str or Path
+        The archive to write; its name ends in ``.ssp``.
+    name : str
+        The system's name in the archive, an identifier (a letter, then letters, digits or _), as
+        OMSimulator asks (default "system").
+
+    Returns
+    -------
+    Path
+        ``out``.
+    """
     out = Path(out)
     if out.suffix.lower() != ".ssp":
         raise UsageError(f"--out {str(out)!r}: an SSP archive must end in .ssp")
@@ -236,7 +253,18 @@ def open_system(path: str | Path):
     """Yield the System in ``path``: a .ssp archive, a .ssd file, a folder holding
     SystemStructure.ssd, or one FMU (cosim.master.single: a system of that FMU alone).  An
     archive is extracted, checked entry by entry, into a temporary folder that is removed
-    afterwards, also on error."""
+    afterwards, also on error.
+
+    Parameters
+    ----------
+    path : str or Path
+        The system's file or folder; it must exist.
+
+    Yields
+    ------
+    System
+        Valid inside the ``with`` block (the FMUs of an archive lie in its temporary folder).
+    """
     path = Path(path)
     if not path.exists():
         raise UsageError(f"system {str(path)!r} does not exist")

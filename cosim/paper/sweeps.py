@@ -114,13 +114,35 @@ def sweep(system: System | str | None = None, vary: dict | None = None, *, sampl
         ``{"instance.variable": [v1, v2, ...]}`` or ``{"instance.variable": (start, stop, count)}``;
         every combination (a grid, the first name varying slowest), or ``samples`` points of a
         Latin hypercube of ``seed`` drawn from the ranges.
+    samples : int or None
+        The number of points of a Latin hypercube over ``vary``'s ranges (each ``(start, stop,
+        count)``, count unused); None (the default): the grid of every combination.
+    seed : int
+        The Latin hypercube's seed (default 0): the same seed, the same points.
+    controller : {"apidsm", "itsm", "anftsm"}
+        The law of the paper's system when ``system`` is None (default "apidsm").
     metrics : list of Metric, optional
         What each point reports (``cosim.studies.metrics``: ``per_output(function)`` makes one);
         default: the paper's figures for the paper's system, else ``final`` and ``max_abs`` of
         each recorded output (``record`` patterns, default every numeric output).
-    workers, scheduler
-        Worker processes (default one per core; 1: this process), or a dask.distributed
-        scheduler's address.
+    record : list of str or None
+        Patterns of the outputs the default metrics read (``"plant.q*"``); None: every numeric
+        output.
+    stop_time : float or None
+        The end of each run in s, a whole number of steps; None: the system's.
+    step : float or None
+        The communication step in s, > 0; None: the system's.
+    parameters : dict or None
+        ``{"instance.variable": value}`` set at every point before the varied values.
+    horizon : float or None
+        The paper's figures' window [0, horizon] in s; None: the paper's 2 s.
+    algorithm : {"gauss-seidel", "jacobi"}
+        The master's algorithm at every point (default "gauss-seidel").
+    workers : int or None
+        Worker processes, >= 1 (1: this process); None (the default): one per core.
+    scheduler : str or None
+        A dask.distributed scheduler's address (``"tcp://host:8786"``) to run the points on its
+        workers instead; None (the default): this machine's processes.
 
     Returns
     -------

@@ -52,7 +52,17 @@ class PerOutput(Metric):
 
 
 def per_output(function: Callable[[np.ndarray], object], name: str | None = None) -> PerOutput:
-    """The metric ``name`` (default: the function's name) of each recorded output."""
+    """The metric ``name`` (default: the function's name) of each recorded output.
+
+    Parameters
+    ----------
+    function : callable
+        Takes one output's values at every communication point (a NumPy array) and returns the
+        point's figure for it.
+    name : str or None
+        The figure's name in the table's columns, ``name(instance.variable)``; None: the
+        function's ``__name__``.
+    """
     return PerOutput(function, name)
 
 
