@@ -79,6 +79,39 @@ def test_the_csv_holds_each_fmi3_type_as_text_that_reads_back(foreign3, tmp_path
     assert last["a.Boolean_out"] == "1" and last["a.String_out"] == "a, b" and last["a.Binary_out"] == ""
 
 
+@pytest.mark.parametrize("sets, column, expected", [
+    (["a.Binary_in=0aff00"], "a.Binary_out", "0aff00"),  # hex, as the CSV writes it
+    (["a.vector_in=1 2 3"], "a.vector_out[3]", "6.0"),  # space-separated, as FMPy's start values
+    (["a.vector_in=[1, 2, 4]"], "a.vector_out[3]", "8.0"),
+    (["a.vector_in=1,2,5"], "a.vector_out[3]", "10.0"),
+    (["a.vector_in[2]=7", "a.vector_in[3]=1.5"], "a.vector_out[2]", "14.0"),  # one element each, the others their start
+])
+def test_values_typed_at_the_command_line_are_read_by_the_variables_type(foreign3, tmp_path, cosim, sets, column, expected):
+    from fmi_helpers import ssd_folder
+
+    ssd = ssd_folder(System(components={"a": str(foreign3["Types3"])}, connections=[], stop_time=0.2, step=0.1), tmp_path / "sys")
+    done = cosim("run", str(ssd), "--output", "out.csv", *(w for item in sets for w in ("--set", item)), cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    with open(tmp_path / "out.csv", newline="") as f:
+        rows = list(csv.reader(f))
+    assert dict(zip(rows[0], rows[-1]))[column] == expected
+    if sets[0].startswith("a.vector_in[2]"):
+        assert dict(zip(rows[0], rows[-1]))["a.vector_out[1]"] == "0.0" and dict(zip(rows[0], rows[-1]))["a.vector_out[3]"] == "3.0"
+
+
+@pytest.mark.parametrize("item, words", [
+    ("a.Binary_in=0xyz", "cannot set 'a.Binary_in' to '0xyz': Binary 'a.Binary_in' takes bytes (or their hex, as the CSV writes them)"),
+    ("a.vector_in=1 2", "is an array of shape [3]: it takes a sequence of 3 values"),
+    ("a.vector_in[4]=1", "cannot set a.vector_in[4]: vector_in has shape [3], its elements are vector_in[1] to vector_in[3]"),
+])
+def test_a_typed_value_that_does_not_read_is_refused_by_its_rule(foreign3, tmp_path, cosim, item, words):
+    from fmi_helpers import ssd_folder
+
+    ssd = ssd_folder(System(components={"a": str(foreign3["Types3"])}, connections=[], stop_time=0.2, step=0.1), tmp_path / "sys")
+    done = cosim("run", str(ssd), "--set", item, cwd=tmp_path)
+    assert done.returncode == 1 and words in done.stderr, done.stderr
+
+
 def test_a_lone_fmi3_fmu_runs_as_fmpy_simulates_it(foreign3):
     """FMPy's simulate_fmu of the same FMU, the same start values, is the reference."""
     start = {"Float64_in": 1.25, "Int16_in": -7, "UInt32_in": 7, "Boolean_in": True, "vector_in": VECTOR}
@@ -232,3 +265,15 @@ def test_a_sweep_of_an_fmi3_fmu_reports_each_array_element(foreign3):
     rows = study.run(workers=1)
     assert [r["error"] for r in rows] == ["", ""]
     assert rows[0]["results"] == [2.0, 4.0, 6.0, 0, 2.0, 4.0, 6.0, 0.0] and rows[1]["results"][:3] == [1.0, 0.0, -2.0]
+
+
+def test_a_sweep_varies_a_string_as_set_takes_one(foreign3, tmp_path, cosim):
+    from fmi_helpers import ssd_folder
+
+    ssd = ssd_folder(System(components={"a": str(foreign3["Types3"])}, connections=[], stop_time=0.2, step=0.1), tmp_path / "sys")
+    done = cosim("sweep", str(ssd), "--vary", 'a.String_in=low,"2"', "--record", "a.Float64_out", "--workers", "1", "--quiet",
+                 "--output", "out.csv", cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    with open(tmp_path / "out.csv", newline="") as f:
+        rows = list(csv.reader(f))
+    assert [r[0] for r in rows] == ["a.String_in", "low", "2"] and all(r[-1] == "" for r in rows[1:])

@@ -200,7 +200,7 @@ def test_an_fmi3_paper_system_sweeps_to_the_fmi2_numbers(fmu_dir, fmus3):
 
 
 def test_latin_hypercube_points_follow_their_seed(fmu_dir, tmp_path):
-    common = [sys.executable, "-m", "cosim", "sweep", "--vary", "plant.m2=1.2:1.9:2", "--vary", "controller.k3[1]=10:20:2",
+    common = [sys.executable, "-m", "cosim", "sweep", "--vary", "plant.m2=1.2:1.9", "--vary", "controller.k3[1]=10:20",
               "--samples", "4", "--stop-time", "1", "--fmu-dir", fmu_dir, "--quiet"]
     texts = []
     for seed in ("7", "7", "8"):
@@ -230,7 +230,8 @@ def test_plots_draw_each_result_against_the_varied_values(fmu_dir, tmp_path, var
     (["--vary", "plant.m2=1,2", "--resume"], "--resume completes the file --output names: give --output"),
     (["--vary", "plant.m2"], "--vary 'plant.m2' must look like instance.variable=V1,V2,..."),
     (["--vary", "plant.mass=1,2"], "instance 'plant' has no variable 'mass'"),
-    (["--vary", "plant.m2=1,2", "--samples", "3"], "--samples draws from ranges: give --vary plant.m2=START:STOP:N"),
+    (["--vary", "plant.m2=1,2", "--samples", "3"], "--samples draws from ranges: give --vary plant.m2=START:STOP, not a list"),
+    (["--vary", "plant.m2=1:2:3", "--samples", "3"], "--samples draws its points from a range, START:STOP; a count N belongs to a grid"),
     (["--vary", "plant.m2=1,2", "--metric", "rms"], "--metric 'rms' is not one of paper, final, max_abs"),
     (["--vary", "plant.m2=1,2", "--workers", "2", "--scheduler", "tcp://127.0.0.1:9"], "give one"),
     (["--vary", "plant.m2=1,2", "--scheduler", "tcp://127.0.0.1:9"], "cannot connect"),

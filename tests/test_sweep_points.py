@@ -13,6 +13,9 @@ from cosim.studies.points import Vary, grid, latin_hypercube, parse_vary
     ("plant.substeps=1,2,4", Vary("plant.substeps", values=(1, 2, 4))),
     ("plant.disturbance=true,false", Vary("plant.disturbance", values=(True, False))),
     ("a.x=5:5:1", Vary("a.x", span=(5.0, 5.0, 1))),
+    ("a.x=0:10", Vary("a.x", span=(0.0, 10.0, None))),  # a Latin hypercube's range
+    ("a.s=low,high", Vary("a.s", values=("low", "high"))),  # Strings, as --set takes them
+    ('a.s="1","a:b"', Vary("a.s", values=("1", "a:b"))),
 ])
 def test_vary_reads_a_list_or_a_range(text, expected):
     assert parse_vary(text) == expected
@@ -28,12 +31,12 @@ def test_a_range_includes_both_ends_evenly():
     ("plant.m2", "must look like instance.variable=V1,V2,... or instance.variable=START:STOP:N"),
     ("m2=1,2", "must look like instance.variable"),
     ("plant.m2=", "must look like instance.variable"),
-    ("plant.m2=1,x", "'x' is not a number"),
     ("plant.m2=1,nan", "'nan' must be finite"),
-    ("plant.m2=1:2", "a range is START:STOP:N, three parts"),
+    ("plant.m2=1:2:3:4", "a range is START:STOP:N (a grid's) or START:STOP (a Latin hypercube's)"),
     ("plant.m2=1:2:0", "N must be a whole number >= 1, got '0'"),
     ("plant.m2=1:2:2.5", "N must be a whole number >= 1, got '2.5'"),
     ("plant.m2=true:2:3", "a range needs numbers at both ends"),
+    ("plant.m2=x:2", "a range needs numbers at both ends, got 'x'"),
     ("plant.m2=1.5,1.5", "a value is given twice"),
 ])
 def test_a_bad_vary_is_refused_with_its_rule(text, words):
@@ -54,7 +57,7 @@ def test_a_name_varied_twice_is_refused():
 
 
 def test_the_latin_hypercube_hits_each_stratum_once_per_variable_and_follows_its_seed():
-    varies = [parse_vary("a.x=0:10:2"), parse_vary("b.y=-1:1:2")]
+    varies = [parse_vary("a.x=0:10"), parse_vary("b.y=-1:1")]
     points = latin_hypercube(varies, 20, seed=4)
     assert points == latin_hypercube(varies, 20, seed=4) and points != latin_hypercube(varies, 20, seed=5)
     x = np.array([p["a.x"] for p in points])
@@ -63,6 +66,10 @@ def test_the_latin_hypercube_hits_each_stratum_once_per_variable_and_follows_its
     assert sorted(np.floor((y + 1) / 2 * 20).astype(int)) == list(range(20))
 
 
-def test_the_latin_hypercube_needs_ranges():
-    with pytest.raises(UsageError, match=r"--samples draws from ranges: give --vary a.x=START:STOP:N"):
+def test_the_latin_hypercube_needs_ranges_without_a_count_and_a_grid_needs_the_count():
+    with pytest.raises(UsageError, match=r"--samples draws from ranges: give --vary a.x=START:STOP, not a list"):
         latin_hypercube([parse_vary("a.x=1,2,3")], 5, seed=0)
+    with pytest.raises(UsageError, match=r"--vary a.x=0.0:10.0:3: --samples draws its points from a range, START:STOP; a count N belongs to a grid"):
+        latin_hypercube([parse_vary("a.x=0:10:3")], 5, seed=0)
+    with pytest.raises(UsageError, match=r"--vary a.x=0.0:10.0 is a range for --samples; a grid takes START:STOP:N"):
+        grid([parse_vary("a.x=0:10")])

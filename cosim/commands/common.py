@@ -8,6 +8,7 @@ import sys
 from pathlib import Path
 
 from ..master.errors import CosimError, UsageError
+from ..master.typed import value_of
 from ..supervise import SIGNALS
 from ..toolchain.catalog import CONTROLLER_FMUS, LABELS
 
@@ -45,23 +46,8 @@ def parse_set(items: list[str]) -> dict:
         ref, sep, text = item.partition("=")
         if not sep or "." not in ref:
             raise UsageError(f"--set {item!r} must look like instance.variable=value")
-        overrides[ref.strip()] = _set_value(item, text)
+        overrides[ref.strip()] = value_of(text, f"--set {item!r}")
     return overrides
-
-
-def _set_value(item: str, text: str):
-    stripped = text.strip()
-    if len(stripped) >= 2 and stripped[0] == stripped[-1] == '"':
-        return stripped[1:-1]
-    if stripped.lower() in ("true", "false"):
-        return stripped.lower() == "true"
-    try:
-        value = int(stripped) if stripped.lstrip("+-").isdigit() else float(stripped)
-    except ValueError:
-        return text
-    if isinstance(value, float) and not math.isfinite(value):
-        raise UsageError(f"--set {item!r}: value must be finite")
-    return value
 
 
 def fmus_in(fmu_dir: str | None, self_contained: bool = False, fmi_version: int = 2) -> list[Path]:

@@ -31,10 +31,11 @@ def register(sub) -> None:
     p = sub.add_parser("sweep", help="a parameter study: every combination of the values given (or a Latin hypercube), "
                                      "each point co-simulated, in parallel")
     p.add_argument("system", nargs="?", metavar="SYSTEM", help="an .ssp, an .ssd, a folder with one, or an .fmu (default: the paper's system)")
-    p.add_argument("--vary", action="append", default=[], metavar="NAME=V1,V2,...|NAME=START:STOP:N", required=True,
-                   help="a varied variable: its values, or N values from START to STOP (repeatable; every combination is run)")
+    p.add_argument("--vary", action="append", default=[], metavar="NAME=V1,V2,...|NAME=START:STOP:N|NAME=START:STOP", required=True,
+                   help="a varied variable: its values (read as --set reads one), or N values from START to STOP (repeatable; every "
+                        "combination is run), or with --samples the range START:STOP")
     p.add_argument("--samples", type=whole_count("--samples"), metavar="N",
-                   help="N points of a Latin hypercube over the --vary ranges instead of every combination")
+                   help="N points of a Latin hypercube over the --vary ranges (each START:STOP) instead of every combination")
     p.add_argument("--seed", type=checked_type("--seed", int, "a whole number", "a whole number >= 0", lambda v: v >= 0), default=0,
                    help="seed of --samples (default 0): the same seed, the same points")
     p.add_argument("--controller", choices=CONTROLLERS, help="law of the built-in paper system (default apidsm)")

@@ -26,6 +26,7 @@ from .component import Component
 from .errors import ConfigurationError, UsageError
 from .kinds import element_names, kind_of, rule
 from .system import Connection, System
+from .typed import typed_text
 
 MAX_STEPS = 2**31 - 1  # what both loops count in (the C loop's long, 32 bits on Windows); beyond, t0 + k*h is still exact
 
@@ -183,7 +184,7 @@ class Master:
             if c.dst in fed:
                 raise ConfigurationError(f"input {c.dst!r} is fed twice: from {fed[c.dst]!r} and {c.src!r}")
             fed[c.dst] = c.src
-        self._overrides = {ref: plain(value) for ref, value in self.system.parameters.items()}
+        self._overrides = self._typed_overrides()
         for ref, value in self._overrides.items():
             _comp, var = self._endpoint(ref)
             if var.causality not in ("parameter", "input") or var.variability == "constant":
@@ -194,6 +195,40 @@ class Master:
             rule = _array_rule(var, value) if var.shape else _type_rule(var.kind, value)
             if rule:
                 raise UsageError(f"cannot set {ref!r} to {value!r}: {var.type} {ref!r} {rule}")
+
+    def _typed_overrides(self) -> dict:
+        """The system's overrides, with what a user types read by the variable's type: a Binary's
+        hex (as the CSV writes it), an array's elements in text ("1 2 3", as FMPy's start values;
+        "[1, 2, 3]", "1,2,3"), and one element of an array (``a.m[1,2]``), the others kept at
+        their start values."""
+        overrides, elements = {}, {}
+        for ref, value in self.system.parameters.items():
+            value = plain(value)
+            instance, variable = Connection.split(ref)
+            base, bracket, _ = variable.partition("[")
+            comp = self.components.get(instance)
+            if comp is not None and variable not in comp.variables and bracket and base in comp.variables and comp.variables[base].shape:
+                elements.setdefault(f"{instance}.{base}", {})[variable] = value
+                continue
+            overrides[ref] = value
+        for ref, value in list(overrides.items()):
+            _comp, var = self._endpoint(ref)
+            if isinstance(value, str):
+                overrides[ref] = typed_text(var, value)
+        for ref, chosen in elements.items():
+            _comp, var = self._endpoint(ref)
+            names = element_names(var.name, var.shape)
+            unknown = [n for n in chosen if n not in names]
+            if unknown:
+                raise UsageError(f"cannot set {ref.split('.')[0]}.{unknown[0]}: {var.name} has shape {_shape(var.shape)}, its elements are "
+                                 f"{names[0]} to {names[-1]}")
+            start = var.start if isinstance(var.start, str) else " ".join(map(str, var.start or []))
+            flat = _flat(overrides.get(ref, typed_text(var, start)))
+            if flat is None or len(flat) != var.size:
+                flat = [0] * var.size
+            overrides[ref] = [typed_text(var, v, scalar=True) if isinstance(v, str) else v
+                              for v in (chosen.get(n, flat[k]) for k, n in enumerate(names))]
+        return overrides
 
     def _recorded(self, record):
         """Every output, or those ``record`` names: each entry an "instance.variable" (any

@@ -85,7 +85,7 @@ def rule(kind: Kind | None, value) -> str:
             return f"takes a finite number in [{kind.bounds[0]!r}, {kind.bounds[1]!r}]"
         return ""
     if kind.python is bytes:
-        return "" if isinstance(value, (bytes, bytearray)) else "takes bytes"
+        return "" if isinstance(value, (bytes, bytearray)) else "takes bytes (or their hex, as the CSV writes them)"
     return "" if isinstance(value, str) else "takes a string"
 
 

@@ -83,7 +83,7 @@ def make_points(vary: dict | list, samples: int | None = None, seed: int = 0) ->
     parsed --vary items; a grid, or a Latin hypercube of ``samples`` points."""
     varies = [_vary(name, spec) for name, spec in vary.items()] if isinstance(vary, dict) else list(vary)
     if not varies:
-        raise UsageError("a sweep varies at least one variable (--vary NAME=V1,V2,... or NAME=START:STOP:N)")
+        raise UsageError("a sweep varies at least one variable (--vary NAME=V1,V2,..., NAME=START:STOP:N or, with --samples, NAME=START:STOP)")
     points = latin_hypercube(varies, samples, seed) if samples is not None else grid(varies)
     return varies, points
 
@@ -91,6 +91,8 @@ def make_points(vary: dict | list, samples: int | None = None, seed: int = 0) ->
 def _vary(name: str, spec) -> Vary:
     if isinstance(spec, tuple) and len(spec) == 3 and isinstance(spec[2], int) and not isinstance(spec[2], bool):
         return Vary(name, span=(float(spec[0]), float(spec[1]), spec[2]))
+    if isinstance(spec, tuple) and len(spec) == 2 and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in spec):
+        return Vary(name, span=(float(spec[0]), float(spec[1]), None))  # a Latin hypercube's range
     if hasattr(spec, "__iter__") and not isinstance(spec, str):
         values = tuple(v.item() if hasattr(v, "item") else v for v in spec)
         if not values:
@@ -111,12 +113,13 @@ def sweep(system: System | str | None = None, vary: dict | None = None, *, sampl
         A ``System``, an ``.ssp``/``.ssd`` (or a folder with one), one ``.fmu``; default: the
         paper's system with ``controller``.
     vary : dict
-        ``{"instance.variable": [v1, v2, ...]}`` or ``{"instance.variable": (start, stop, count)}``;
-        every combination (a grid, the first name varying slowest), or ``samples`` points of a
-        Latin hypercube of ``seed`` drawn from the ranges.
+        ``{"instance.variable": [v1, v2, ...]}`` or ``{"instance.variable": (start, stop, count)}``:
+        every combination (a grid, the first name varying slowest); or, with ``samples``,
+        ``{"instance.variable": (start, stop)}``: points of a Latin hypercube of ``seed`` drawn
+        from the ranges.
     samples : int or None
-        The number of points of a Latin hypercube over ``vary``'s ranges (each ``(start, stop,
-        count)``, count unused); None (the default): the grid of every combination.
+        The number of points of a Latin hypercube over ``vary``'s ranges (each ``(start, stop)``);
+        None (the default): the grid of every combination.
     seed : int
         The Latin hypercube's seed (default 0): the same seed, the same points.
     controller : {"apidsm", "itsm", "anftsm"}

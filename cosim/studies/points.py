@@ -1,53 +1,49 @@
 """The points of a parameter study: what ``--vary`` says, as a full grid or a Latin hypercube.
 
-    plant.m2=1.2,1.5,1.8           the values given, in that order
-    controller.k3[1]=10:20:3       3 values evenly from 10 to 20, both ends included
+    plant.m2=1.2,1.5,1.8           the values given, in that order (each read as --set reads one:
+                                   a number, true or false, "quoted" or other text)
+    controller.k3[1]=10:20:3       3 values evenly from 10 to 20, both ends included (a grid)
+    controller.k3[1]=10:20         the range from 10 to 20 (a Latin hypercube's)
 
 A grid is every combination, the first --vary varying slowest (as nested loops written in the
 order given).  A Latin hypercube (``samples``) draws its points from each varied range
-(scipy.stats.qmc, reproducible by seed); it needs ranges, not lists.
+(scipy.stats.qmc, reproducible by seed); it needs ranges START:STOP, not lists.
 """
 from __future__ import annotations
 
 import itertools
-import math
 from dataclasses import dataclass
 
 from ..master.errors import UsageError
+from ..master.typed import value_of
 
 
 @dataclass(frozen=True)
 class Vary:
     """One varied variable, ``instance.variable``: its ``values`` (a list), or a ``span`` (start,
-    stop, count) of evenly spaced values."""
+    stop, count) of evenly spaced values (count None: a Latin hypercube's range)."""
 
     name: str
     values: tuple | None = None
-    span: tuple[float, float, int] | None = None
+    span: tuple[float, float, int | None] | None = None
 
     def grid_values(self) -> tuple:
         if self.values is not None:
             return self.values
         start, stop, count = self.span
+        if count is None:
+            raise UsageError(f"--vary {self.name}={start!r}:{stop!r} is a range for --samples; a grid takes START:STOP:N "
+                             "(N values, both ends included)")
         if count == 1:
             return (start,)
         return tuple(start + (stop - start) * i / (count - 1) for i in range(count))
 
 
 def _number(text: str, where: str):
-    """A value as --set reads one (int, float, true/false); the rule in the message."""
-    text = text.strip()
-    if text in ("true", "false"):
-        return text == "true"
-    try:
-        value = int(text)
-    except ValueError:
-        try:
-            value = float(text)
-        except ValueError:
-            raise UsageError(f"{where}: {text!r} is not a number (nor true or false)") from None
-    if isinstance(value, float) and not math.isfinite(value):
-        raise UsageError(f"{where}: {text!r} must be finite")
+    """A range's end: a finite number."""
+    value = value_of(text, where)
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise UsageError(f"{where}: a range needs numbers at both ends, got {text.strip()!r}")
     return value
 
 
@@ -58,18 +54,18 @@ def parse_vary(text: str) -> Vary:
     name = name.strip()
     if not sep or "." not in name or not spec.strip():
         raise UsageError(f"{where} must look like instance.variable=V1,V2,... or instance.variable=START:STOP:N")
-    if ":" in spec:
+    if ":" in spec and not spec.strip().startswith('"'):
         parts = spec.split(":")
-        if len(parts) != 3:
-            raise UsageError(f"{where}: a range is START:STOP:N, three parts")
+        if len(parts) not in (2, 3):
+            raise UsageError(f"{where}: a range is START:STOP:N (a grid's) or START:STOP (a Latin hypercube's)")
         start, stop = (_number(p, where) for p in parts[:2])
-        if isinstance(start, bool) or isinstance(stop, bool):
-            raise UsageError(f"{where}: a range needs numbers at both ends")
-        count = _number(parts[2], where)
+        if len(parts) == 2:
+            return Vary(name, span=(float(start), float(stop), None))
+        count = value_of(parts[2], where)
         if isinstance(count, bool) or not isinstance(count, int) or count < 1:
             raise UsageError(f"{where}: N must be a whole number >= 1, got {parts[2].strip()!r}")
         return Vary(name, span=(float(start), float(stop), count))
-    values = tuple(_number(v, where) for v in spec.split(","))
+    values = tuple(value_of(v, where) for v in spec.split(","))
     if len(set(map(repr, values))) != len(values):
         raise UsageError(f"{where}: a value is given twice")
     return Vary(name, values=values)
@@ -95,7 +91,12 @@ def latin_hypercube(varies: list[Vary], samples: int, seed: int) -> list[dict]:
     check_names(varies)
     listed = [v.name for v in varies if v.span is None]
     if listed:
-        raise UsageError(f"--samples draws from ranges: give --vary {listed[0]}=START:STOP:N (N is then ignored), not a list")
+        raise UsageError(f"--samples draws from ranges: give --vary {listed[0]}=START:STOP, not a list")
+    counted = [v for v in varies if v.span[2] is not None]
+    if counted:
+        v = counted[0]
+        raise UsageError(f"--vary {v.name}={v.span[0]!r}:{v.span[1]!r}:{v.span[2]}: --samples draws its points from a range, "
+                         f"START:STOP; a count N belongs to a grid")
     if samples < 1:
         raise UsageError(f"--samples {samples} must be at least 1")
     unit = qmc.LatinHypercube(d=len(varies), seed=seed).random(samples)
