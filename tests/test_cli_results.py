@@ -153,6 +153,13 @@ def test_without_fmu_dir_the_fmus_are_built_once_into_the_per_user_cache(tmp_pat
     assert sorted(p.name for p in folder.glob("*.fmu")) == ["ANFTSMController.fmu", "APIDSMController.fmu", "ITSMController.fmu", "TwoLinkArm.fmu"]
 
 
+@pytest.mark.skipif(os.geteuid() != 0 or not os.path.isdir("/proc/self"), reason="a folder that passes the check and refuses the file: /proc, as root")
+def test_an_output_that_cannot_be_created_is_said_once_as_the_error_and_nothing_else(cosim, fmu_dir, tmp_path):
+    done = cosim("run", "--stop-time", "0.01", "--output", "/proc/x.csv", "--fmu-dir", fmu_dir, cwd=tmp_path)
+    assert done.returncode == 1 and done.stdout == ""
+    assert done.stderr.strip().splitlines() == ["cosim: error: cannot write '/proc/x.csv': No such file or directory"]
+
+
 def test_a_fmu_dir_that_does_not_exist_is_refused_not_created(cosim, tmp_path):
     done = cosim("run", "--stop-time", "0.01", "--fmu-dir", "no/such/dir", cwd=tmp_path)
     assert done.returncode == 1 and f"--fmu-dir '{tmp_path}/no/such/dir' is not a folder" in done.stderr

@@ -2,6 +2,7 @@
 we recommend (warnings), on our FMUs, on the Reference FMUs and on FMUs broken on purpose."""
 import pytest
 from fmi_helpers import REFERENCE_FMUS, edited_fmu
+from fmpy import read_model_description
 
 from cosim.master.validate import dynamic_errors, problems, static_errors, warnings
 
@@ -125,3 +126,15 @@ def test_dynamic_errors_name_how_the_child_process_ended(toy_fmus, monkeypatch, 
     monkeypatch.setenv("CRASHING_MODE", mode)
     found = dynamic_errors(toy_fmus["Crashing"], timeout=2.0)
     assert found == ([] if expected is None else [expected])
+
+
+@pytest.mark.skipif(not (REFERENCE_FMUS / "Dahlquist.fmu").is_file(), reason=f"the Reference FMUs are not at {REFERENCE_FMUS}")
+def test_an_fmu_without_inputs_is_not_warned_about_its_outputs_dependencies(tmp_path):
+    """Dahlquist has no input: an output without a dependencies attribute has nothing to depend on."""
+    import re
+
+    edited = edited_fmu(REFERENCE_FMUS / "Dahlquist.fmu", tmp_path / "no-dependencies.fmu",
+                        lambda xml: re.sub(rb'(<Outputs>\s*<Unknown index="\d+")\s+dependencies="[^"]*"', rb"\1", xml))
+    assert [u.dependencies for u in read_model_description(str(edited)).outputs] == [None]
+    errors, found = problems(edited)
+    assert errors == [] and not [w for w in found if "declares no dependencies" in w], found

@@ -131,6 +131,7 @@ class CsvWriter(Observer):
             try:
                 self._file = AtomicFile(self.path)
             except OSError as exc:
+                self.failed = True  # its error says what became of the file: nothing more is said of it
                 raise OutputError(f"cannot write {str(self.path)!r}: {exc.strerror or exc}") from None
             self._out = self._file.file
         header = io.StringIO()

@@ -61,8 +61,9 @@ def warnings(path: str | Path) -> list[str]:
 
     md = read_model_description(str(path))
     found = []
+    has_inputs = any(v.causality == "input" for v in md.modelVariables)
     for u in md.outputs:
-        if u.dependencies is None:
+        if u.dependencies is None and has_inputs:  # without inputs there is nothing to assume
             found.append(f"output {u.variable.name!r} declares no dependencies: importers will assume it depends on every input")
     for v in md.modelVariables:
         if not v.description:
