@@ -277,3 +277,14 @@ def test_a_sweep_varies_a_string_as_set_takes_one(foreign3, tmp_path, cosim):
     with open(tmp_path / "out.csv", newline="") as f:
         rows = list(csv.reader(f))
     assert [r[0] for r in rows] == ["a.String_in", "low", "2"] and all(r[-1] == "" for r in rows[1:])
+
+
+def test_a_string_column_is_written_quoted_so_a_number_like_string_is_no_number(foreign3, tmp_path, cosim):
+    from fmi_helpers import ssd_folder
+
+    ssd = ssd_folder(System(components={"a": str(foreign3["Types3"])}, connections=[], stop_time=0.2, step=0.1), tmp_path / "sys")
+    done = cosim("run", str(ssd), "--output", "out.csv", "--set", 'a.String_in="3"', "--record", "a.String_out", "--record",
+                 "a.Int8_out", cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    lines = (tmp_path / "out.csv").read_text().splitlines()
+    assert lines[0] == "time,a.String_out,a.Int8_out" and lines[-1] == '0.2,"3",0' and lines[1] == '0,"",0'

@@ -70,9 +70,10 @@ def _bool_text(value) -> str:
 
 
 def _string_text(value) -> str:
-    """A text field as the csv module quotes it (fmpy.util.read_csv reads numbers only)."""
+    """A text field, always in double quotes (the csv module's QUOTE_ALL), so that a String that
+    looks like a number ("3") is not read as one (fmpy.util.read_csv reads numbers only)."""
     out = io.StringIO()
-    csv.writer(out, lineterminator="").writerow([value])
+    csv.writer(out, lineterminator="", quoting=csv.QUOTE_ALL).writerow([value])
     return out.getvalue()
 
 
@@ -83,7 +84,7 @@ def _hex_text(value) -> str:
 def _formatter(value):
     """How a column whose values are like ``value`` is written: a float as Python reads it back
     exactly, a Boolean as 1 or 0 (fmpy.util.read_csv reads every column as a number), an
-    integer as it is, a text quoted as CSV needs, an FMI 3.0 Binary as its bytes in hexadecimal."""
+    integer as it is, a text always quoted, an FMI 3.0 Binary as its bytes in hexadecimal."""
     if isinstance(value, (bytes, bytearray)):
         return _hex_text
     if isinstance(value, float):
