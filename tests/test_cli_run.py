@@ -196,7 +196,7 @@ def test_set_gives_a_string_variable_text_and_quoted_numbers_as_text(cosim, tmp_
                  "--record", "Feedthrough.String_output", "--output", "f.csv", cwd=tmp_path)
     assert done.returncode == 0, done.stderr
     rows = (tmp_path / "f.csv").read_text().splitlines()
-    assert rows[0] == "time,Feedthrough.String_output" and rows[1:] == [f"{t},{kept}" for t in ("0", "0.004", "0.008")]
+    assert rows[0] == "time,Feedthrough.String_output" and rows[1:] == [f"{t},\"{kept}\"" for t in ("0", "0.004", "0.008")]
 
 
 def test_an_unquoted_number_for_a_string_variable_is_refused_with_the_rule(cosim, tmp_path):
@@ -204,3 +204,17 @@ def test_an_unquoted_number_for_a_string_variable_is_refused_with_the_rule(cosim
     done = cosim("run", str(feedthrough), "--set", "Feedthrough.String_input=3", cwd=tmp_path)
     assert done.returncode != 0
     assert done.stderr.strip() == "cosim: error: cannot set 'Feedthrough.String_input' to 3: String 'Feedthrough.String_input' takes a string"
+
+
+def test_a_lone_fmu_run_without_output_shows_its_final_values_and_how_to_keep_every_row(cosim, tmp_path):
+    """It said "1 output recorded" and showed nothing; the values are FMPy's at the same step."""
+    from fmpy import simulate_fmu
+
+    dahlquist = reference_fmu("Dahlquist")
+    done = cosim("run", str(dahlquist), cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    lines = done.stdout.splitlines()
+    theirs = simulate_fmu(str(dahlquist), step_size=0.1, output_interval=0.1)
+    assert lines[1:] == ["at t = 10 s:", f"  Dahlquist.x  {float(theirs['x'][-1])!r}",
+                         "every row: --output FILE.csv (or --output - for standard output)"]
+    assert list(tmp_path.iterdir()) == []

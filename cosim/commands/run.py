@@ -77,4 +77,20 @@ def cmd_run(system: str | None, controller: str, stop_time: float | None, step: 
     else:
         print(f"ran {counted(result.count - 1, 'step')} to t = {result.last_time:g} s; {counted(len(result.columns) - 1, 'output')} recorded",
               file=say)
+        if result.last_row is not None:
+            _final_values(result, say, kept=output is not None)
     return 0
+
+
+def _final_values(result, say, kept: bool, most: int = 20) -> None:
+    """The recorded outputs' values at the end of the run (at most ``most``), and where the rest is."""
+    pairs = list(zip(result.columns[1:], result.last_row[1:]))
+    width = max((len(name) for name, _ in pairs[:most]), default=0)
+    print(f"at t = {result.last_time:g} s:", file=say)
+    for name, value in pairs[:most]:
+        text = repr(value) if isinstance(value, float) else bytes(value).hex() if isinstance(value, (bytes, bytearray)) else str(value)
+        print(f"  {name:<{width}}  {text}", file=say)
+    if len(pairs) > most:
+        print(f"  ... and {counted(len(pairs) - most, 'output')} more", file=say)
+    if not kept:
+        print("every row: --output FILE.csv (or --output - for standard output)", file=say)

@@ -57,6 +57,7 @@ class Result:
     rows: list[tuple] = field(default_factory=list)
     count: int = 0
     last_time: float | None = None  # the time of the last recorded row
+    last_row: tuple | None = None  # the last recorded row itself (kept whether or not the rows are)
     stopped: str | None = None  # why the run ended early, if it did (a stopped run's last row is at the time it names)
     terminated: bool = False  # it ended early because an FMU asked to terminate (not an error)
     stop_requested: bool = False  # it ended early because stop() was called
@@ -310,7 +311,7 @@ class Master:
             block, self._pending = self._pending, []
         if block:
             self.result.count += len(block)
-            self.result.last_time = block[-1][0]
+            self.result.last_time, self.result.last_row = block[-1][0], block[-1]
             for observer in self._observers:
                 observer.rows(block)
 
