@@ -150,3 +150,20 @@ def test_cosim_sweep_is_the_function_however_often_it_is_called_and_whatever_was
 def test_a_result_too_large_for_memory_is_refused_by_its_size(system):
     with pytest.raises(UsageError, match=r"^the result of 2,000,000,001 rows of 16 columns would take 256 GB: record fewer"):
         cosim.simulate(system, stop_time=2e6, step=1e-3)  # within the most steps a run takes
+
+
+def test_simulate_keeps_a_row_every_output_interval_and_the_last_as_fmpy_does(tmp_path):
+    from fmi_helpers import REFERENCE_FMUS
+    from fmpy import simulate_fmu
+
+    dahlquist = REFERENCE_FMUS / "Dahlquist.fmu"
+    if not dahlquist.is_file():
+        pytest.skip(f"the Reference FMUs are not at {REFERENCE_FMUS}")
+    ours = cosim.simulate(str(dahlquist), output_interval=0.5)
+    theirs = simulate_fmu(str(dahlquist), step_size=0.1, output_interval=0.5)
+    assert len(ours) == len(theirs) == 21
+    assert np.allclose(ours["time"], theirs["time"], rtol=0, atol=1e-12) and np.array_equal(ours["Dahlquist.x"], theirs["x"])
+    uneven = cosim.simulate(str(dahlquist), stop_time=1.0, output_interval=0.3)  # the last row in any case
+    assert [round(t, 9) for t in uneven["time"]] == [0.0, 0.3, 0.6, 0.9, 1.0]
+    with pytest.raises(UsageError, match=r"^output_interval 0.15 must be a whole multiple of the step 0.1$"):
+        cosim.simulate(str(dahlquist), output_interval=0.15)

@@ -8,6 +8,7 @@ import sys
 from pathlib import Path
 
 from ..master.errors import CosimError, UsageError
+from ..master.execution import interval_steps  # noqa: F401 (the commands' name of it)
 from ..master.typed import value_of
 from ..supervise import SIGNALS
 from ..toolchain.catalog import CONTROLLER_FMUS, LABELS
@@ -64,15 +65,6 @@ def paper_system_in(controller: str, fmu_dir: str, self_contained: bool = False,
 
 def configure(system, stop_time, step, set_):
     return system.override(stop_time=stop_time, step=step, parameters=parse_set(set_))
-
-
-def interval_steps(output_interval: float | None, step: float) -> int:
-    if output_interval is None:
-        return 1
-    interval = round(output_interval / step)
-    if interval < 1 or abs(interval * step - output_interval) > 1e-9 * output_interval:
-        raise UsageError(f"--output-interval {output_interval:g} must be a whole multiple of --step {step:g}")
-    return interval
 
 
 def law_of(identifiers: dict) -> str | None:

@@ -8,7 +8,7 @@ import warnings
 import numpy as np
 
 from .errors import UsageError
-from .execution import Master, Observer
+from .execution import Master, Observer, interval_steps
 from .system import System
 
 DTYPES = {"Float64": np.float64, "Float32": np.float32, "Int8": np.int8, "UInt8": np.uint8, "Int16": np.int16,
@@ -45,27 +45,38 @@ class _Columns(Observer):
     """Writes the rows into a structured array as they come, so that a run holds one copy of its
     result and a block of rows, never a list of every row."""
 
-    def __init__(self, dtype: np.dtype):
+    def __init__(self, dtype: np.dtype, every: int = 1):
         self.dtype = dtype
+        self.every = every  # every every-th row from the first, and the last in any case
         self.array: np.ndarray | None = None
         self.count = 0
+        self.seen = 0
+        self.last = None
 
     def started(self, columns, steps, start_time, step) -> None:
         try:  # every point, and a terminating FMU's last one; pages are only touched as rows come
-            self.array = np.zeros(steps + 2, dtype=self.dtype)
+            self.array = np.zeros(steps // self.every + 2, dtype=self.dtype)
         except MemoryError:
-            need = (steps + 2) * self.dtype.itemsize / 1e9
+            need = (steps // self.every + 2) * self.dtype.itemsize / 1e9
             raise UsageError(f"the result of {steps + 1:,} rows of {len(columns)} columns would take {need:,.0f} GB: record fewer "
                              "variables, a shorter run, or pass an observer (a CsvWriter) and no result") from None
 
     def rows(self, block) -> None:
+        if self.every > 1:  # the rows whose index from the first is a multiple of every
+            first, self.seen, self.last = (-self.seen) % self.every, self.seen + len(block), block[-1]
+            block = block[first::self.every]
         self.array[self.count:self.count + len(block)] = block
         self.count += len(block)
+
+    def finished(self, result) -> None:
+        if self.every > 1 and self.last is not None and (self.count == 0 or self.array[self.count - 1][0] != self.last[0]):
+            self.array[self.count] = self.last
+            self.count += 1
 
 
 def simulate(system: str | os.PathLike | System, stop_time: float | None = None, step: float | None = None,
              parameters: dict | None = None, record: list[str] | None = None, algorithm: str = "gauss-seidel",
-             start_time: float | None = None, observers=()) -> SimulationResult:
+             start_time: float | None = None, observers=(), output_interval: float | None = None) -> SimulationResult:
     """Co-simulate ``system`` with a fixed communication step; return what was recorded.
 
     Parameters
@@ -94,6 +105,10 @@ def simulate(system: str | os.PathLike | System, stop_time: float | None = None,
         Start of the run, s.  Default: the system's.
     observers : sequence of Observer, optional
         Also told of the run (a CsvWriter, a progress bar, ...).
+    output_interval : float, optional
+        Keep a row every ``output_interval`` s from the start, and the last row in any case; a
+        whole multiple of the step.  Default: every communication point (``--output-interval``
+        of the command line).
 
     Returns
     -------
@@ -122,18 +137,19 @@ def simulate(system: str | os.PathLike | System, stop_time: float | None = None,
     if isinstance(system, System):
         return _run(dataclasses.replace(system, components=dict(system.components), connections=list(system.connections),
                                         parameters=dict(system.parameters)),
-                    stop_time, step, parameters, record, algorithm, start_time, observers)
+                    stop_time, step, parameters, record, algorithm, start_time, observers, output_interval)
     from .ssp import open_system
 
     with open_system(system) as opened:
-        return _run(opened, stop_time, step, parameters, record, algorithm, start_time, observers)
+        return _run(opened, stop_time, step, parameters, record, algorithm, start_time, observers, output_interval)
 
 
-def _run(system: System, stop_time, step, parameters, record, algorithm, start_time, observers) -> SimulationResult:
+def _run(system: System, stop_time, step, parameters, record, algorithm, start_time, observers, output_interval) -> SimulationResult:
     system.override(start_time=start_time, stop_time=stop_time, step=step, parameters=parameters)
+    every = interval_steps(output_interval, system.step, ("output_interval", "the step"))
     with Master(system, algorithm=algorithm, record=record) as master:
         dtypes = [np.float64] + [_dtype(kind) for kind in master.column_kinds]
-        columns = _Columns(np.dtype(list(zip(master.columns, dtypes))))
+        columns = _Columns(np.dtype(list(zip(master.columns, dtypes))), every)
         result = master.run([*observers, columns], keep_rows=False)
     array = columns.array[:columns.count].view(SimulationResult)
     array.stopped, array.terminated = result.stopped, result.terminated

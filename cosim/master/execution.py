@@ -48,6 +48,17 @@ def step_count(start: float, stop: float, step: float) -> int:
     return n
 
 
+def interval_steps(output_interval: float | None, step: float, names: tuple[str, str] = ("--output-interval", "--step")) -> int:
+    """How many communication steps one output interval is (1 when None): a whole number, >= 1;
+    ``names``: the two arguments' names as the caller's user wrote them."""
+    if output_interval is None:
+        return 1
+    interval = round(output_interval / step) if math.isfinite(output_interval) and output_interval > 0 else 0
+    if interval < 1 or abs(interval * step - output_interval) > 1e-9 * output_interval:
+        raise UsageError(f"{names[0]} {output_interval:g} must be a whole multiple of {names[1]} {step:g}")
+    return interval
+
+
 @dataclass
 class Result:
     """What a run recorded: ``columns`` ("time", then "instance.variable"), ``rows`` (one tuple
