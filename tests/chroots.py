@@ -143,12 +143,21 @@ def _holds_files(folder: Path) -> bool:
     return any(p.is_file() or p.is_symlink() for p in folder.rglob("*"))
 
 
-def run(name: str, argv: list[str], cwd: str = "/tmp", env: dict[str, str] | None = None, timeout: float = 600) -> subprocess.CompletedProcess:
+def run(name: str, argv: list[str], cwd: str = "/tmp", env: dict[str, str] | None = None, timeout: float = 600,
+        hide: tuple[str, ...] = ()) -> subprocess.CompletedProcess:
     """``argv`` inside machine ``name`` (mounted by the caller), started with nothing set but a
-    plain PATH, HOME and ``env`` (as ``env -i``)."""
+    plain PATH, HOME and ``env`` (as ``env -i``); ``hide``: paths inside it made empty for this
+    run alone (a private mount namespace: a folder under a tmpfs, a file under /dev/null), as
+    a machine without them."""
     plain = {"PATH": "/usr/local/bin:/usr/bin:/bin", "HOME": "/tmp", "LANG": "C.UTF-8", **(env or {})}
     command = ["chroot", str(root(name)), "/usr/bin/env", "-i", *(f"{k}={v}" for k, v in plain.items()),
                "/bin/sh", "-c", 'cd "$0" && exec "$@"', cwd, *argv]
+    if hide:
+        lines = []
+        for path in hide:
+            inside = root(name) / path.lstrip("/")
+            lines.append(f"mount -t tmpfs none '{inside}'" if inside.is_dir() else f"mount --bind /dev/null '{inside}'")
+        command = ["unshare", "-m", "--propagation", "private", "sh", "-c", "set -e\n" + "\n".join(lines) + '\nexec "$@"', "hide", *command]
     return subprocess.run(command, capture_output=True, text=True, timeout=timeout)
 
 

@@ -264,3 +264,45 @@ def test_omsimulators_command_line_in_bookworm_without_python_runs_the_self_cont
         import shutil
 
         shutil.rmtree(work, ignore_errors=True)
+
+
+@pytest.fixture(scope="module")
+def aarch64_self_contained(tmp_path_factory):
+    """The four FMUs self-contained for aarch64, carrying the arm64 machine's own CPython
+    (cosim build --self-contained --arch aarch64 --target-python its libpython)."""
+    from cosim.toolchain.build import build_all
+
+    root = chroots.require("arm64-bookworm")
+    out = tmp_path_factory.mktemp("aarch64-self-contained")
+    library = root / "usr/lib/aarch64-linux-gnu/libpython3.11.so.1.0"
+    return {p.stem: p for p in build_all(out, self_contained=True, arch="aarch64", target_python=str(library))}
+
+
+ARM_PYTHON = ("/usr/lib/python3.11", "/usr/lib/aarch64-linux-gnu/libpython3.11.so.1.0", "/usr/lib/aarch64-linux-gnu/libpython3.11.so.1",
+              "/usr/bin/python3.11")
+
+
+def test_arm64_without_any_python_runs_the_self_contained_closed_loop_within_1e_9_rad_of_x86_64(hosts, aarch64_self_contained, fmus):
+    chroots.require("arm64-bookworm")
+
+    def runner(argv, cwd, folders):
+        with chroots.mounted("arm64-bookworm", *folders):
+            return chroots.run("arm64-bookworm", argv, cwd=str(cwd), hide=ARM_PYTHON)
+
+    rows, done = native_loop(hosts["aarch64", "loop_host"], aarch64_self_contained["TwoLinkArm"], aarch64_self_contained["APIDSMController"],
+                             runner=runner, steps=PAPER_STEPS)
+    assert done.returncode == 0, done.stderr[-3000:]
+    ours = np.array(rows[0])
+    reference = np.array(fmpy_loop(fmus["TwoLinkArm"], fmus["APIDSMController"], steps=PAPER_STEPS))
+    assert ours.shape == reference.shape and np.max(np.abs(ours[:, 1:3] - reference[:, 1:3])) <= 1e-9
+
+
+def test_arm64_without_any_python_a_default_fmu_says_it_found_none(hosts, aarch64_fmus):
+    chroots.require("arm64-bookworm")
+
+    def runner(argv, cwd, folders):
+        with chroots.mounted("arm64-bookworm", *folders):
+            return chroots.run("arm64-bookworm", argv, cwd=str(cwd), hide=ARM_PYTHON)
+
+    done = native_run(hosts["aarch64", "fmi_host"], aarch64_fmus["TwoLinkArm"], *PLANT_CASE, {}, runner=runner)
+    assert done.returncode == 2 and "found none on this machine" in done.stderr and "/usr/lib/aarch64-linux-gnu" in done.stderr, done.stderr[-2000:]

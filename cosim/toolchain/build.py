@@ -37,11 +37,24 @@ def _slave_class(name: str):
 DEFAULT_ARCH = MACHINE if sys.platform.startswith("linux") and MACHINE in ARCHITECTURES else "x86_64"
 
 
-def targets(fmi_version: int = 2, self_contained: bool = False, arch: str | None = None) -> tuple[Libraries, ...]:
+def targets(fmi_version: int = 2, self_contained: bool = False, arch: str | None = None,
+            target_python: str | None = None) -> tuple[Libraries, ...]:
     """The prebuilt libraries an FMU carries: a self-contained one this machine's architecture
-    (the Python it carries is this machine's); an FMI 3.0 one every Linux architecture (or the
-    one ``arch``), each in its folder, and Windows; an FMI 2.0 one the one Linux ``arch``
-    (default this machine's) in binaries/linux64, and Windows in binaries/win64."""
+    (the Python it carries is this machine's), or ``arch`` with the CPython of that machine that
+    ``target_python`` names (its libpython), and Windows; an FMI 3.0 one every Linux
+    architecture (or the one ``arch``), each in its folder, and Windows; an FMI 2.0 one the one
+    Linux ``arch`` (default this machine's) in binaries/linux64, and Windows in binaries/win64."""
+    import dataclasses
+
+    if target_python is not None:
+        from .selfcontained import target_python as carried_python
+
+        if not self_contained or arch is None:
+            raise UsageError("--target-python names the CPython a self-contained FMU carries for another machine: it goes with "
+                             "--self-contained and --arch")
+        carried = carried_python(target_python)
+        return (dataclasses.replace(prebuilt(fmi_version, arch, True), carried=carried),
+                prebuilt(fmi_version, self_contained=True, system="windows"))
     if self_contained:
         if not sys.platform.startswith("linux") or MACHINE not in ARCHITECTURES:
             raise UsageError(f"cannot build self-contained FMUs here: they carry this machine's Python, and this is "
@@ -173,7 +186,7 @@ def _finish(fmu: Path, model_identifier: str, libraries: tuple[Libraries, ...]) 
             if library.target.system == "windows":
                 entries = embed.python_entries(f"binaries/{library.platform}/{BUNDLED_HOME}", extension_modules(traced))
             else:
-                entries = python_entries(files, model_identifier, library.platform, traced)
+                entries = python_entries(files, model_identifier, library.platform, traced, library.carried)
                 floors[library] = glibc_floor(entries) or ""  # the newest glibc the carried libpython and extension modules need
             carried.update(entries)
     for library in libraries:
@@ -221,14 +234,15 @@ def build_fmu(name: str, out_dir: Path, libraries: tuple[Libraries, ...] | None 
 
 
 def build_all(out_dir: str | Path = "dist", names=ALL, self_contained: bool = False, fmi_version: int = 2,
-              arch: str | None = None) -> list[Path]:
+              arch: str | None = None, target_python: str | None = None) -> list[Path]:
     """Build the named FMUs (default: all four) into ``out_dir``, as FMI ``fmi_version`` (2 or
     3) co-simulation FMUs on the package's prebuilt libraries; ``self_contained``: each carries
-    the Python it runs in (this machine's architecture); ``arch``: the one Linux architecture of
-    the FMUs (x86_64 or aarch64; default: this machine's for FMI 2.0, every one for FMI 3.0)."""
+    the Python it runs in (this machine's architecture, or with ``target_python`` the CPython of
+    another machine, its libpython3.X.so named); ``arch``: the one Linux architecture of the FMUs
+    (x86_64 or aarch64; default: this machine's for FMI 2.0, every one for FMI 3.0)."""
     if fmi_version not in (2, 3):
         raise UsageError(f"FMI version {fmi_version!r} violates the rule: must be 2 or 3")
-    libraries = targets(fmi_version, self_contained, arch)
+    libraries = targets(fmi_version, self_contained, arch, target_python)
     out_dir = Path(out_dir)
     try:
         out_dir.mkdir(parents=True, exist_ok=True)

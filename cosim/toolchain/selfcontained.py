@@ -17,6 +17,7 @@ import subprocess
 import sys
 import sysconfig
 import tempfile
+from dataclasses import dataclass
 from pathlib import Path
 
 from .bundle import SLAVE_MODULE, bytecode
@@ -100,19 +101,73 @@ def extension_modules(traced: list[Path]) -> set[str]:
     return {p.name.split(".")[0] for p in traced if p.suffix in (".so", ".pyd")}
 
 
-def python_entries(files: dict[str, bytes], model: str, platform: str = PLATFORM, traced: list[Path] | None = None) -> dict[str, bytes]:
-    """The archive entries of the Python the self-contained FMU ``model`` with entries ``files``
-    carries, under binaries/``platform``/; ``traced``: traced_files() of it, when known."""
+@dataclass(frozen=True)
+class CarriedPython:
+    """The CPython a self-contained FMU carries: its shared library, its standard library
+    (``lib/python3.M``) and its minor version."""
+
+    library: Path
+    stdlib: Path
+    minor: int
+
+
+def this_python() -> CarriedPython:
     lib = libpython()
     if lib is None:
         raise RuntimeError("this Python has no shared libpython to carry")
-    stdlib = stdlib_folder().resolve()
-    version = f"python{sys.version_info.major}.{sys.version_info.minor}"
+    return CarriedPython(lib, stdlib_folder().resolve(), sys.version_info.minor)
+
+
+def target_python(library: str | Path) -> CarriedPython:
+    """The CPython of another machine (another architecture's, say) from its ``libpython3.M.so``:
+    its standard library is the nearest ``lib/python3.M`` above it (the rule the FMU's library
+    itself follows), as a Debian or a ``make install`` layout has it."""
+    import re
+
+    from ..master.errors import UsageError
+
+    path = Path(library).expanduser().absolute()
+    found = re.fullmatch(r"libpython3\.(\d+)\.so(\.[\d.]+)?", path.name)
+    if not path.is_file() or not found:
+        raise UsageError(f"--target-python {str(path)!r} must name a CPython's shared library, libpython3.X.so.1.0")
+    minor = int(found.group(1))
+    for folder in list(path.parents)[:4]:
+        stdlib = folder / "lib" / f"python3.{minor}"
+        if (stdlib / "os.py").is_file():
+            return CarriedPython(path, stdlib.resolve(), minor)
+    raise UsageError(f"--target-python {str(path)!r}: no lib/python3.{minor}/os.py above it, so its standard library is not to be found")
+
+
+def _target_file(traced: Path, here: Path, carried: CarriedPython) -> Path | None:
+    """The carried Python's file for a traced file of this one's standard library: the same path
+    for a module's source, the same module's library in lib-dynload for an extension module
+    (None where the carried Python has it built in)."""
+    relative = traced.relative_to(here)
+    if traced.suffix == ".so":
+        name = traced.name.split(".")[0]
+        return next(iter(sorted((carried.stdlib / relative.parent).glob(f"{name}.*so"))), None)
+    return carried.stdlib / relative
+
+
+def python_entries(files: dict[str, bytes], model: str, platform: str = PLATFORM, traced: list[Path] | None = None,
+                   carried: CarriedPython | None = None) -> dict[str, bytes]:
+    """The archive entries of the Python the self-contained FMU ``model`` with entries ``files``
+    carries, under binaries/``platform``/; ``traced``: traced_files() of it, when known;
+    ``carried``: that Python (default this one), whose files stand for the traced ones of this
+    one (bytecode goes along only where it is this one's version)."""
+    carried = carried or this_python()
+    here = stdlib_folder().resolve()
+    version = f"python3.{carried.minor}"
     home = f"binaries/{platform}/{BUNDLED_HOME}"
     chosen = set(traced if traced is not None else traced_files(files, model))
-    chosen |= {p.resolve() for p in (stdlib / "encodings").glob("*.py")}
-    chosen |= {stdlib / "os.py", stdlib / "LICENSE.txt"}  # the landmark of a Python home; the PSF license travels along
-    entries = {f"{home}/lib/{version}/{p.relative_to(stdlib).as_posix()}": p.read_bytes() for p in sorted(chosen) if p.exists()}
-    entries.update(bytecode({n: d for n, d in entries.items() if n.endswith(".py")}))
-    entries[f"{home}/lib/{lib.name}"] = _stripped(lib)
+    chosen |= {p.resolve() for p in (here / "encodings").glob("*.py")}
+    chosen |= {here / "os.py", here / "LICENSE.txt"}  # the landmark of a Python home; the PSF license travels along
+    entries = {}
+    for path in sorted(chosen):
+        source = path if carried.stdlib == here else _target_file(path, here, carried)
+        if source is not None and source.exists():
+            entries[f"{home}/lib/{version}/{source.relative_to(carried.stdlib).as_posix()}"] = source.read_bytes()
+    if carried.minor == sys.version_info.minor:
+        entries.update(bytecode({n: d for n, d in entries.items() if n.endswith(".py")}))
+    entries[f"{home}/lib/{carried.library.name}"] = _stripped(carried.library)
     return entries

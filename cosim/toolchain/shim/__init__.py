@@ -99,6 +99,7 @@ class Libraries:
     self_contained: bool = False
     fmi_version: int = 2
     target: Target = TARGETS["x86_64-linux"]
+    carried: object = None  # a self-contained Linux FMU's CPython (selfcontained.CarriedPython) when not this machine's
 
     @property
     def arch(self) -> str:
@@ -177,7 +178,7 @@ def _c_string(text: str) -> str:
     return '"' + text.replace("\\", "\\\\").replace('"', '\\"') + '"'
 
 
-def build_config(self_contained: bool, glibc_floor: str = "", target: Target = TARGETS["x86_64-linux"]) -> str:
+def build_config(self_contained: bool, glibc_floor: str = "", target: Target = TARGETS["x86_64-linux"], carried=None) -> str:
     """What the library reads of the build (python_host.c's read_build): the build's CPython
     version and its library where the build ran on the target's system, or for a self-contained
     FMU the library it carries and the newest glibc that Python needs (``glibc_floor``), which the
@@ -189,6 +190,8 @@ def build_config(self_contained: bool, glibc_floor: str = "", target: Target = T
         from .. import embed
 
         library, minor = embed.library(), embed.MINOR
+    elif self_contained and carried is not None:  # another machine's CPython (cosim build --target-python)
+        library, minor = f"{BUNDLED_HOME}/lib/{carried.library.name}", carried.minor
     else:
         library = bundled_library() if self_contained else (str(lib) if lib and here else "")
     floor = f"glibc_floor={glibc_floor}\n" if self_contained and glibc_floor else ""
@@ -203,5 +206,5 @@ def install(files: dict[str, bytes], model_identifier: str, libraries: Libraries
     folder = f"binaries/{libraries.platform}/{model_identifier}"
     out[folder + libraries.target.suffix] = libraries.front.read_bytes()
     out[folder + INNER_STEM + libraries.target.suffix] = libraries.slave.read_bytes()
-    out[folder + BUILD_SUFFIX] = build_config(libraries.self_contained, glibc, libraries.target).encode()
+    out[folder + BUILD_SUFFIX] = build_config(libraries.self_contained, glibc, libraries.target, libraries.carried).encode()
     return out
