@@ -8,7 +8,6 @@ import sys
 from pathlib import Path
 
 from ..master.errors import CosimError, UsageError
-from ..master.execution import interval_steps  # noqa: F401 (the commands' name of it)
 from ..master.typed import value_of
 from ..supervise import SIGNALS
 from ..toolchain.catalog import CONTROLLER_FMUS, LABELS
@@ -65,6 +64,14 @@ def paper_system_in(controller: str, fmu_dir: str, self_contained: bool = False,
 
 def configure(system, stop_time, step, set_):
     return system.override(stop_time=stop_time, step=step, parameters=parse_set(set_))
+
+
+def interval_steps(output_interval: float | None, step: float) -> int:
+    """The master's rule (master.execution.interval_steps), imported when a run needs it: the
+    parser loads neither FMPy nor NumPy."""
+    from ..master.execution import interval_steps as rule
+
+    return rule(output_interval, step)
 
 
 def law_of(identifiers: dict) -> str | None:

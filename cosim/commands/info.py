@@ -3,7 +3,6 @@ interface, the platforms its binaries are for, its default experiment, and every
 its causality, type, unit, start value and description."""
 from __future__ import annotations
 
-import zipfile
 from pathlib import Path
 
 from .common import UsageError
@@ -17,6 +16,8 @@ def register(sub) -> None:
 
 def platforms(path: Path, model_identifier: str) -> list[str]:
     """The folders under binaries/ that hold the FMU's own library (``<modelIdentifier>.so|.dll|.dylib``)."""
+    import zipfile
+
     with zipfile.ZipFile(path) as z:
         names = z.namelist()
     found = {n.split("/")[1] for n in names if n.startswith("binaries/") and n.count("/") == 2
@@ -66,6 +67,8 @@ def describe(path: Path) -> list[str]:
 
 
 def cmd_info(fmu: str) -> int:
+    import zipfile
+
     path = Path(fmu).expanduser().absolute()
     if not path.is_file():
         raise UsageError(f"no such FMU file: {str(path)!r}")
