@@ -218,3 +218,17 @@ def test_a_lone_fmu_run_without_output_shows_its_final_values_and_how_to_keep_ev
     assert lines[1:] == ["at t = 10 s:", f"  Dahlquist.x  {float(theirs['x'][-1])!r}",
                          "every row: --output FILE.csv (or --output - for standard output)"]
     assert list(tmp_path.iterdir()) == []
+
+
+def test_plot_draws_a_panel_per_recorded_variable_and_refuses_a_format_it_cannot_write(cosim, fmu_dir, tmp_path):
+    done = cosim("run", "--stop-time", "0.2", "--record", "plant.q*", "--record", "controller.tau*", "--plot", "run.svg", "--quiet",
+                 "--fmu-dir", fmu_dir, cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    svg = (tmp_path / "run.svg").read_text()
+    assert svg.count('<g id="axes_') == 3  # plant.q, plant.qdot, controller.tau: matplotlib's own groups, one per panel
+    assert all(name in svg for name in ("plant.q[1]", "plant.qdot[2]", "controller.tau[1]"))  # each element in its panel's legend
+    assert f"plotted 6 outputs to {tmp_path / 'run.svg'}" in done.stdout
+    png = cosim("run", str(reference_fmu("Dahlquist")), "--plot", "x.png", cwd=tmp_path)
+    assert png.returncode == 0 and (tmp_path / "x.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", png.stderr
+    bad = cosim("run", "--stop-time", "0.01", "--plot", "x.jpg", "--fmu-dir", fmu_dir, cwd=tmp_path)
+    assert bad.returncode == 1 and "--plot 'x.jpg' must end in .png, .svg, .pdf" in bad.stderr and not (tmp_path / "x.jpg").exists()

@@ -39,6 +39,7 @@ def register(sub) -> None:
                    help="record every H s, a whole multiple of --step (default: every step; the last row always)")
     p.add_argument("--record", action="append", default=[], metavar="PATTERN",
                    help="record only outputs matching instance.variable patterns, e.g. 'plant.*' (repeatable)")
+    p.add_argument("--plot", metavar="FILE.png|svg|pdf", help="plot the recorded outputs over time, a panel per variable")
     p.add_argument("--horizon", type=positive_float("--horizon"), help=HORIZON_HELP)
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     add_step_timeout(p)
@@ -49,7 +50,7 @@ def register(sub) -> None:
 
 def cmd_run(system: str | None, controller: str, stop_time: float | None, step: float | None, set_: list[str],
             algorithm: str, output: str | None, output_interval: float | None, record: list[str], fmu_dir: str,
-            horizon: float | None, quiet: bool, step_timeout: float | None, fmi_version: int = 2) -> int:
+            horizon: float | None, quiet: bool, step_timeout: float | None, fmi_version: int = 2, plot: str | None = None) -> int:
     from ..master.ssp import open_system
     from ..paper.report import comparison_table, horizon_for
     from ..supervise import Interrupted
@@ -58,7 +59,10 @@ def cmd_run(system: str | None, controller: str, stop_time: float | None, step: 
         raise UsageError("--controller chooses the law of the built-in paper system; a SYSTEM file brings its own")
     if system is not None and fmi_version != 2:
         raise UsageError("--fmi-version chooses the FMUs of the built-in paper system; a SYSTEM file brings its own")
+    from .plot import check_target, plot_run
+
     output_path = output_target(output)
+    plot_path = check_target(plot)
     say = sys.stderr if output == "-" else sys.stdout  # the rows alone on stdout
     with contextlib.ExitStack() as stack:
         sysdef = stack.enter_context(open_system(system)) if system else paper_system_in(controller or "apidsm", fmu_dir, fmi_version=fmi_version)
@@ -66,12 +70,16 @@ def cmd_run(system: str | None, controller: str, stop_time: float | None, step: 
         interval = interval_steps(output_interval, sysdef.step)
         window = horizon_for(horizon, sysdef.start_time, sysdef.stop_time)
         try:
-            result, figures, identifiers = supervised_run(sysdef, algorithm, record or None, quiet, output_path, interval, step_timeout, window)
+            result, figures, identifiers = supervised_run(sysdef, algorithm, record or None, quiet, output_path, interval, step_timeout, window,
+                                                          keep_rows=plot_path is not None)
         except Interrupted as exc:  # what the run computed before it is shown
             if exc.figures is not None:
                 computed, covered, law = exc.figures
                 print(comparison_table({law: computed}, covered, window=window), file=say)
             raise
+    if plot_path is not None:  # the rows --output-interval keeps, the last in any case
+        shown = result.rows[::interval] + (result.rows[-1:] if (len(result.rows) - 1) % interval else [])
+        print(f"plotted {len(result.columns) - 1} outputs to {plot_run(result.columns, shown, plot_path)}", file=say)
     if figures is not None:
         print(comparison_table({law_of(identifiers) or "controller": figures}, window), file=say)
     else:
