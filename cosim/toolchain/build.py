@@ -23,7 +23,7 @@ from ..master.files import AtomicFile
 from .bundle import isolate
 from .catalog import ALL, PLANT_FMU, SOURCES
 from .hostenv import glibc_floor
-from .shim import ARCHITECTURES, BUNDLED_HOME, MACHINE, Libraries, install, prebuilt
+from .shim import ARCHITECTURES, BUNDLED_HOME, DEFAULT_ARCH, MACHINE, Libraries, install, prebuilt
 
 _ROOT = Path(fmu_src.__file__).resolve().parent.parent
 
@@ -32,9 +32,6 @@ def _slave_class(name: str):
     package, _ = SOURCES[name]
     module = importlib.import_module(f"{package}.{name}")
     return module, getattr(module, name)
-
-
-DEFAULT_ARCH = MACHINE if sys.platform.startswith("linux") and MACHINE in ARCHITECTURES else "x86_64"
 
 
 def targets(fmi_version: int = 2, self_contained: bool = False, arch: str | None = None,
@@ -46,23 +43,23 @@ def targets(fmi_version: int = 2, self_contained: bool = False, arch: str | None
     Linux ``arch`` (default this machine's) in binaries/linux64, and Windows in binaries/win64."""
     import dataclasses
 
-    if target_python is not None:
-        from .selfcontained import target_python as carried_python
-
-        if not self_contained or arch is None:
-            raise UsageError("--target-python names the CPython a self-contained FMU carries for another machine: it goes with "
-                             "--self-contained and --arch")
-        carried = carried_python(target_python)
-        return (dataclasses.replace(prebuilt(fmi_version, arch, True), carried=carried),
-                prebuilt(fmi_version, self_contained=True, system="windows"))
+    if target_python is not None and (not self_contained or arch is None):
+        raise UsageError("--target-python names the CPython a self-contained FMU carries for another machine: it goes with "
+                         "--self-contained and --arch")
     if self_contained:
-        if not sys.platform.startswith("linux") or MACHINE not in ARCHITECTURES:
+        carried = None
+        if target_python is not None:
+            from .selfcontained import target_python as carried_python
+
+            carried = carried_python(target_python)
+        elif not sys.platform.startswith("linux") or MACHINE not in ARCHITECTURES:
             raise UsageError(f"cannot build self-contained FMUs here: they carry this machine's Python, and this is "
                              f"{sys.platform} {MACHINE}, not Linux on {' or '.join(ARCHITECTURES)}")
-        if arch not in (None, MACHINE):
+        elif arch not in (None, MACHINE):
             raise UsageError(f"architecture {arch!r} violates the rule: a self-contained FMU carries this machine's Python, "
                              f"so it is built for this machine's architecture ({MACHINE})")
-        return (prebuilt(fmi_version, MACHINE, True), prebuilt(fmi_version, self_contained=True, system="windows"))
+        return (dataclasses.replace(prebuilt(fmi_version, arch or MACHINE, True), carried=carried),
+                prebuilt(fmi_version, self_contained=True, system="windows"))
     archs = ARCHITECTURES if fmi_version == 3 and arch is None else (arch or DEFAULT_ARCH,)
     return (*(prebuilt(fmi_version, a) for a in archs), prebuilt(fmi_version, system="windows"))
 

@@ -29,7 +29,6 @@ from . import shim
 ZIG_VERSION = "0.15.2"  # pinned: the bytes of the libraries depend on it (pyproject's ziglang pin is this one)
 GLIBC = "2.17"
 ZIG_TARGETS = {**{f"{arch}-linux": f"{arch}-linux-gnu.{GLIBC}" for arch in shim.ARCHITECTURES}, "x86_64-windows": "x86_64-windows-gnu"}
-TARGETS = {arch: ZIG_TARGETS[f"{arch}-linux"] for arch in shim.ARCHITECTURES}  # the Linux ones, by architecture
 ROOT = Path(__file__).resolve().parent.parent  # the cosim package
 LOOP_SOURCE = ROOT / "master" / "native" / "loop.c"
 COMMON_FLAGS = ("-shared", "-O2", "-g0", "-s", "-Wall", "-Werror", "-ffp-contract=off")

@@ -96,9 +96,14 @@ def _stripped(library: Path) -> bytes:
         return out.read_bytes()
 
 
+def _module_name(path: Path) -> str:
+    """An extension module's name from its file (``_json.cpython-311-x86_64-linux-gnu.so``: _json)."""
+    return path.name.split(".")[0]
+
+
 def extension_modules(traced: list[Path]) -> set[str]:
-    """The names of the extension modules among ``traced`` files (``_json.cpython-311-....so``: _json)."""
-    return {p.name.split(".")[0] for p in traced if p.suffix in (".so", ".pyd")}
+    """The names of the extension modules among ``traced`` files."""
+    return {_module_name(p) for p in traced if p.suffix in (".so", ".pyd")}
 
 
 @dataclass(frozen=True)
@@ -144,8 +149,7 @@ def _target_file(traced: Path, here: Path, carried: CarriedPython) -> Path | Non
     (None where the carried Python has it built in)."""
     relative = traced.relative_to(here)
     if traced.suffix == ".so":
-        name = traced.name.split(".")[0]
-        return next(iter(sorted((carried.stdlib / relative.parent).glob(f"{name}.*so"))), None)
+        return next(iter(sorted((carried.stdlib / relative.parent).glob(f"{_module_name(traced)}.*so"))), None)
     return carried.stdlib / relative
 
 

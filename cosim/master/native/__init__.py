@@ -60,15 +60,22 @@ _loaded: tuple | None = None
 _csv: list = []  # [the CSV formatter, or None], once looked up
 
 
+def architecture() -> str:
+    """This machine's processor as the libraries' folders name it: x86_64, aarch64 (Windows and
+    macOS say AMD64 and arm64), or what the system says."""
+    import platform
+
+    machine = platform.machine().lower()
+    return {"amd64": "x86_64", "arm64": "aarch64"}.get(machine, machine)
+
+
 def _machine() -> str:
     """This machine's folder of prebuilt libraries (cosim/toolchain/shim's naming), or ""."""
-    import platform
     import sys
 
-    machine = {"amd64": "x86_64", "arm64": "aarch64"}.get(platform.machine().lower(), platform.machine().lower())
     if sys.platform.startswith("linux"):
-        return f"{machine}-linux"
-    return f"{machine}-windows" if sys.platform == "win32" else ""
+        return f"{architecture()}-linux"
+    return f"{architecture()}-windows" if sys.platform == "win32" else ""
 
 
 LIBRARY_FOLDER = Path(__file__).with_name("lib")

@@ -1,4 +1,4 @@
-"""The FMUs' Linux libraries, prebuilt, in place of pythonfmu's.
+"""The FMUs' libraries for Linux and Windows, prebuilt, in place of pythonfmu's.
 
 ``status_shim.c`` (FMI 2.0) or ``fmi3_shim.c`` (FMI 3.0, the same Python behind the other
 standard's API) is the library the host loads; both include ``python_host.c``, which brings a
@@ -15,13 +15,13 @@ goes into the FMU as ``<modelIdentifier>.python.cfg`` beside the library (``buil
 """
 from __future__ import annotations
 
-import os
 import sys
 import sysconfig
 from dataclasses import dataclass
 from pathlib import Path
 
 from ...master.errors import UsageError
+from ...master.native import architecture
 
 HERE = Path(__file__).parent
 FRONT_SOURCES = {2: HERE / "status_shim.c", 3: HERE / "fmi3_shim.c"}
@@ -31,7 +31,8 @@ INCLUDE = HERE / "include"  # python_abi.h, ours
 FMI_HEADERS = HERE / "third_party" / "fmi"  # the FMI 2.0 and 3.0 headers, the Modelica Association's
 PREBUILT = HERE / "lib"  # lib/<target>/{front2,front3,python_slave}.so or .dll (prebuilt.py)
 ARCHITECTURES = ("x86_64", "aarch64")  # the Linux machines the libraries are built for
-MACHINE = {"amd64": "x86_64", "arm64": "aarch64"}.get(os.uname().machine.lower(), os.uname().machine) if hasattr(os, "uname") else "x86_64"
+MACHINE = architecture()  # this machine's
+DEFAULT_ARCH = MACHINE if sys.platform.startswith("linux") and MACHINE in ARCHITECTURES else "x86_64"  # of an FMI 2.0 FMU's linux64
 INNER_STEM = ".python"  # the slave library's name: <modelIdentifier> + this + the library suffix
 BUILD_SUFFIX = ".python.cfg"  # what the library knows of the build: <modelIdentifier> + this
 BUNDLED_HOME = "python"  # a self-contained FMU's Python home, in binaries/<platform>/
@@ -79,13 +80,7 @@ def linux(arch: str) -> Target:
     return TARGETS[f"{arch}-linux"]
 
 
-def platform_folder(fmi_version: int, arch: str) -> str:
-    """The folder under binaries/ of a Linux ``arch`` (x86_64, aarch64) in an FMU of ``fmi_version``."""
-    return linux(arch).folder(fmi_version)
-
-
-PLATFORMS = {2: platform_folder(2, MACHINE if MACHINE in ARCHITECTURES else "x86_64"),
-             3: platform_folder(3, MACHINE if MACHINE in ARCHITECTURES else "x86_64")}  # this machine's Linux folders
+PLATFORMS = {version: linux(DEFAULT_ARCH).folder(version) for version in (2, 3)}  # this machine's Linux folders
 PLATFORM = PLATFORMS[2]
 
 

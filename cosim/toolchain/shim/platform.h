@@ -18,7 +18,6 @@
 #include <windows.h>
 
 #define PLAT_LIBRARY_SUFFIX ".dll"
-#define PLAT_PATH_SEPARATOR ';'
 #define PLAT_EXPORT __declspec(dllexport)
 #define PLAT_THREAD_LOCAL __thread
 
@@ -94,7 +93,6 @@ static inline const char *plat_libc_version(void) { return NULL; }
 #include <wchar.h>
 
 #define PLAT_LIBRARY_SUFFIX ".so"
-#define PLAT_PATH_SEPARATOR ':'
 #define PLAT_EXPORT __attribute__((visibility("default")))
 #define PLAT_THREAD_LOCAL __thread
 
