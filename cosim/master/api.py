@@ -76,7 +76,8 @@ class _Columns(Observer):
 
 def simulate(system: str | os.PathLike | System, stop_time: float | None = None, step: float | None = None,
              parameters: dict | None = None, record: list[str] | None = None, algorithm: str = "gauss-seidel",
-             start_time: float | None = None, observers=(), output_interval: float | None = None) -> SimulationResult:
+             start_time: float | None = None, observers=(), output_interval: float | None = None,
+             progress: bool = True) -> SimulationResult:
     """Co-simulate ``system`` with a fixed communication step; return what was recorded.
 
     Parameters
@@ -109,6 +110,10 @@ def simulate(system: str | os.PathLike | System, stop_time: float | None = None,
         Keep a row every ``output_interval`` s from the start, and the last row in any case; a
         whole multiple of the step.  Default: every communication point (``--output-interval``
         of the command line).
+    progress : bool
+        True (the default): a progress bar where one can be seen, once the run has lasted half a
+        second: the notebook's own in Jupyter, one line on stderr when it is a terminal, none
+        elsewhere; False: none.
 
     Returns
     -------
@@ -137,20 +142,24 @@ def simulate(system: str | os.PathLike | System, stop_time: float | None = None,
     if isinstance(system, System):
         return _run(dataclasses.replace(system, components=dict(system.components), connections=list(system.connections),
                                         parameters=dict(system.parameters)),
-                    stop_time, step, parameters, record, algorithm, start_time, observers, output_interval)
+                    stop_time, step, parameters, record, algorithm, start_time, observers, output_interval, progress)
     from .ssp import open_system
 
     with open_system(system) as opened:
-        return _run(opened, stop_time, step, parameters, record, algorithm, start_time, observers, output_interval)
+        return _run(opened, stop_time, step, parameters, record, algorithm, start_time, observers, output_interval, progress)
 
 
-def _run(system: System, stop_time, step, parameters, record, algorithm, start_time, observers, output_interval) -> SimulationResult:
+def _run(system: System, stop_time, step, parameters, record, algorithm, start_time, observers, output_interval,
+         progress: bool) -> SimulationResult:
+    from .progress import Progress
+
     system.override(start_time=start_time, stop_time=stop_time, step=step, parameters=parameters)
     every = interval_steps(output_interval, system.step, ("output_interval", "the step"))
     with Master(system, algorithm=algorithm, record=record) as master:
         dtypes = [np.float64] + [_dtype(kind) for kind in master.column_kinds]
         columns = _Columns(np.dtype(list(zip(master.columns, dtypes))), every)
-        result = master.run([*observers, columns], keep_rows=False)
+        with Progress(enabled=progress, note=False) as bar:
+            result = master.run([*observers, columns, bar], keep_rows=False)
     array = columns.array[:columns.count].view(SimulationResult)
     array.stopped, array.terminated = result.stopped, result.terminated
     if result.stopped:

@@ -104,7 +104,7 @@ def _vary(name: str, spec) -> Vary:
 def sweep(system: System | str | None = None, vary: dict | None = None, *, samples: int | None = None, seed: int = 0,
           controller: str = "apidsm", metrics=None, record: list[str] | None = None, stop_time: float | None = None,
           step: float | None = None, parameters: dict | None = None, horizon: float | None = None, algorithm: str = "gauss-seidel",
-          workers: int | None = None, scheduler: str | None = None) -> np.ndarray:
+          workers: int | None = None, scheduler: str | None = None, progress: bool = True) -> np.ndarray:
     """A parameter study: every point a co-simulation, one row per point in the points' order.
 
     Parameters
@@ -146,6 +146,10 @@ def sweep(system: System | str | None = None, vary: dict | None = None, *, sampl
     scheduler : str or None
         A dask.distributed scheduler's address (``"tcp://host:8786"``) to run the points on its
         workers instead; None (the default): this machine's processes.
+    progress : bool
+        True (the default): a bar counting the points where one can be seen, once the study has
+        lasted half a second (the notebook's own in Jupyter, stderr when it is a terminal);
+        False: none.
 
     Returns
     -------
@@ -156,6 +160,7 @@ def sweep(system: System | str | None = None, vary: dict | None = None, *, sampl
     import contextlib
     import dataclasses
 
+    from ..master.progress import Progress
     from ..master.ssp import open_system
     from .system import paper_system
 
@@ -172,7 +177,14 @@ def sweep(system: System | str | None = None, vary: dict | None = None, *, sampl
         base.override(stop_time=stop_time, step=step, parameters=parameters)
         _, points = make_points(vary, samples, seed)
         study = Study(base, points, tuple(metrics) if metrics else default_metrics(base, horizon), record, algorithm)
-        results = study.run(workers=workers, scheduler=scheduler)
+        bar = stack.enter_context(Progress(enabled=progress, label="points", note=False))
+        done = []
+
+        def on_result(result: dict) -> None:
+            done.append(result["index"])
+            bar.update(len(done), len(points))
+
+        results = study.run(workers=workers, scheduler=scheduler, on_result=on_result)
     return as_array(study.columns, [[*(r["values"][n] for n in study.varied), *r["results"], r["error"]] for r in results])
 
 
