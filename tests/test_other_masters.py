@@ -88,6 +88,7 @@ def test_libcosim_runs_our_fmus_connected_through_its_api(system):
     assert largest_gap(theirs, ours(system, "jacobi")) < 1e-9
 
 
+@pytest.mark.slow  # converges: three runs at ever finer steps
 def test_the_gauss_seidel_difference_is_the_one_step_delay_first_order_in_h(system):
     """Halving h halves the gap (ratios measured 2.41, 2.17, 2.06 from h = 1 ms down)."""
     gaps = []

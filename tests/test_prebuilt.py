@@ -119,6 +119,7 @@ def test_a_changed_source_is_seen_as_a_difference(tmp_path, monkeypatch):
     assert prebuilt.differences(("x86_64-linux",)) == [f"{native.LIBRARY_FOLDER / 'x86_64-linux' / 'loop.so'} differs from the build of today's sources"]
 
 
+@pytest.mark.slow  # builds the self-contained FMUs (a CPython copied into each)
 def test_an_fmu_carries_the_packaged_libraries_as_they_are_and_the_builds_facts_beside_them(fmus, fmus3, self_contained_fmus):
     import sys
 
@@ -159,6 +160,7 @@ def test_fmi2_fmus_for_aarch64_hold_its_libraries_in_linux64(tmp_path):
         assert not [n for n in z.namelist() if n.startswith("binaries/") and not n.startswith(("binaries/linux64/", "binaries/win64/"))]
 
 
+@pytest.mark.slow  # builds the self-contained FMUs (a CPython copied into each)
 def test_self_contained_fmus_say_they_need_no_execution_tool_and_carry_nothing_that_needs_an_installed_python(
         fmus, fmus3, self_contained_fmus, self_contained_fmus3):
     from fmpy import read_model_description

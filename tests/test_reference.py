@@ -50,6 +50,7 @@ def test_json_has_the_documented_shape(figures):
         assert all(set(v) == {"IAE", "ITAE", "TV"} for v in joints.values())
 
 
+@pytest.mark.slow  # converges: four runs at ever finer steps
 def test_sampled_loop_converges_as_the_sampling_period_shrinks():
     """The zero-order hold is a first-order approximation of the continuous law."""
     runs = {h: simulate(make_law("apidsm"), PlantParams(substeps=8), stop_time=1.0, step=h) for h in (4e-4, 2e-4, 1e-4, 5e-5)}
