@@ -12,7 +12,7 @@ import re
 import sys
 import threading
 
-from .commands import COMMANDS
+from .commands import commands
 from .master.errors import CosimError
 from .supervise import SIGNALS
 
@@ -39,19 +39,23 @@ class _Version(argparse.Action):
         parser.exit(0)
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(argv: list[str] | None = None) -> argparse.ArgumentParser:
+    """The parser of the command line ``argv`` names: with only its subcommand's options when it
+    names one (the others' modules are not even imported: 6 ms of every start), else with all
+    (--help, a misspelt command)."""
     parser = _Parser(prog="cosim", description="Co-simulate the APIDSM robot controller of Liang et al. (2022) and the laws it is "
                      "compared with, as FMI 2.0 and 3.0 FMUs: the paper's scenario, Table 3, figures, parameter sweeps, robustness; and any FMI 2.0 "
                      "or 3.0 co-simulation FMU or SSP system.")
     parser.add_argument("--version", action=_Version, help="print the version and exit")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
-    for command in COMMANDS:
+    named = next((word for word in (sys.argv[1:] if argv is None else argv) if not word.startswith("-")), None)
+    for command in commands(named):
         command.register(sub)
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = vars(build_parser().parse_args(argv))
+    args = vars(build_parser(argv).parse_args(argv))
     execute = args.pop("execute")
     args.pop("command")
     from .supervise import Interrupted
@@ -85,7 +89,7 @@ def run() -> None:
 
     Once a command has returned, everything it used is closed: its files, its FMUs freed and their
     libraries unloaded (FMPy unloads them in fmi2FreeInstance).  What is left is the interpreter
-    tearing down its modules and collecting their garbage, about 40 ms here, a fifth of a short
+    tearing down its modules and collecting their garbage, about 20 ms here, a tenth of a short
     run.  So the streams are flushed, the atexit handlers run (logging's flush, the finalizers of
     temporary folders), and the process ends.  Only when no other thread is alive: one that is
     would be joined by a normal exit."""

@@ -62,3 +62,18 @@ def test_the_command_lines_parser_loads_neither_fmpy_nor_numpy():
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert done.returncode == 0, done.stderr
     assert done.stdout.strip() == "[]"
+
+
+def test_a_commands_parser_imports_no_other_subcommand_and_help_still_lists_them_all():
+    """`cosim run ...` builds run's options only (the other nine modules: 6 ms of every start)."""
+    import subprocess
+    import sys
+
+    code = ("import sys, cosim.cli; p = cosim.cli.build_parser(sys.argv[1:]); "
+            "print(sorted(m.rsplit('.', 1)[1] for m in sys.modules if m.startswith('cosim.commands.') and m != 'cosim.commands.common'))")
+    for argv, loaded in ((["run", "--stop-time", "1"], "['run']"), (["sweep"], "['sweep']"), (["host-env"], "['host_env']"),
+                         (["--help"], None), (["rnu"], None), ([], None)):
+        done = subprocess.run([sys.executable, "-c", code, *argv], capture_output=True, text=True, timeout=120)
+        assert done.returncode == 0, done.stderr
+        assert done.stdout.strip() == (loaded or "['build', 'compare', 'export', 'host_env', 'info', 'reference', 'robustness', 'run', "
+                                                 "'sweep', 'validate']"), argv

@@ -8,7 +8,6 @@ command line says once instead that a run will take long: how many steps, and ho
 pace of its first second."""
 from __future__ import annotations
 
-import html
 import sys
 import time
 
@@ -139,6 +138,8 @@ class NotebookBar:
         self._show(k, n, f"{done}: {k}/{n} {label or 'steps'} in {elapsed:.1f} s")
 
     def _show(self, k: int, n: int, text: str) -> None:
+        import html  # here: 1.7 ms of every command line's start otherwise
+
         from IPython.display import display
 
         shown = {"text/plain": f"[{'#' * int(30 * (k / n if n else 1.0)):<30}] {text}",

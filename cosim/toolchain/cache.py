@@ -22,21 +22,54 @@ def cache_root() -> Path:
 
 def build_digest() -> str:
     """A digest of everything that goes into a build: our sources, the Python version and
-    pythonfmu's own files (read, not imported: this runs at every start of the command line)."""
+    pythonfmu's own files (read, not imported: this runs at every start of the command line).
+
+    Reading the inputs (0.8 MB, the prebuilt libraries among them) takes 7 ms; their names, sizes
+    and modification times 0.6 ms.  So the digest of their content is kept under a key of those
+    (``digests/`` in the cache) and read again while no file has changed; any change of a size or a
+    time, to the nanosecond, reads them all again."""
+    files = _build_inputs()
+    key = usercache.digest(sys.version.encode())
+    for file in files:
+        stat = file.stat()
+        key.update(f"{file}\0{stat.st_size}\0{stat.st_mtime_ns}\0".encode())
+    memo = cache_root() / "digests" / key.hexdigest()
+    try:
+        known = memo.read_text()
+        if len(known) == 16:
+            return known
+    except OSError:
+        pass
     h = usercache.digest(sys.version.encode())
+    for file in files:
+        h.update((str(file.relative_to(ROOT)) if file.is_relative_to(ROOT) else file.name).encode())
+        h.update(file.read_bytes())
+    found = h.hexdigest()[:16]
+    try:  # a cache that cannot be written costs the 7 ms again next time, nothing else
+        memo.parent.mkdir(parents=True, exist_ok=True)
+        partial = memo.with_name(f"{memo.name}.{os.getpid()}.tmp")
+        partial.write_text(found)
+        os.replace(partial, memo)
+    except OSError:
+        pass
+    return found
+
+
+def _build_inputs() -> list[Path]:
+    """pythonfmu's own files, then each file of INPUTS, in a fixed order."""
+    files = []
     pythonfmu = importlib.util.find_spec("pythonfmu")
     if pythonfmu is not None and pythonfmu.origin:
-        for name in ("_version.py", "fmi2slave.py", "builder.py"):
-            part = Path(pythonfmu.origin).with_name(name)
-            if part.exists():
-                h.update(part.read_bytes())
+        files += [p for p in (Path(pythonfmu.origin).with_name(n) for n in ("_version.py", "fmi2slave.py", "builder.py")) if p.exists()]
     for name in INPUTS:
         path = ROOT / name
-        files = sorted(p for p in path.rglob("*") if p.is_file() and "__pycache__" not in p.parts) if path.is_dir() else [path]
-        for file in files:
-            h.update(str(file.relative_to(ROOT)).encode())
-            h.update(file.read_bytes())
-    return h.hexdigest()[:16]
+        if not path.is_dir():
+            files.append(path)
+            continue
+        for folder, subfolders, names in os.walk(path):
+            subfolders[:] = sorted(d for d in subfolders if d != "__pycache__")
+            files += [Path(folder) / n for n in sorted(names)]
+    return files
 
 
 def fmu_cache(self_contained: bool = False, fmi_version: int = 2) -> Path:
