@@ -1,5 +1,5 @@
 """The mutation score (mutmut 3): how many small changes to the code the in-process tests catch,
-per module, and which survive.  Two targets:
+per module, and which survive.  Three targets (the C sources have benchmarks/mutation_c.py):
 
   fmu_src  the mathematics (plant, laws, metrics), configured in pyproject.toml's [tool.mutmut];
            run in the project folder (mutants/ holds it);
@@ -8,10 +8,13 @@ per module, and which survive.  Two targets:
            under build/mutation-master/, with the FMUs built once beforehand from the unmutated
            sources (each mutant runs its tests in a new process: building there would take most of
            the run).
+  studies  the study engine (cosim/studies/ and the sweep function, cosim/paper/sweeps.py),
+           configured in [tool.mutation-studies], run as the master is in build/mutation-studies/.
 
     pip install -e ".[test,mutation]"
     python benchmarks/mutation_score.py                    # fmu_src: about 30 min on 2 cores
     python benchmarks/mutation_score.py --target master    # the master: about 40 min
+    python benchmarks/mutation_score.py --target studies   # the study engine
     python benchmarks/mutation_score.py --target master --only 'cosim/master/native/*'   # a part of it
     python benchmarks/mutation_score.py --report [--target master] [--diffs]   # the last run
 
@@ -36,27 +39,31 @@ from pathlib import Path
 import tomllib
 
 ROOT = Path(__file__).resolve().parents[1]
-MASTER_COPY = ROOT / "build" / "mutation-master"
 
 
-def prepare_master_copy(only: list[str] | None = None) -> dict:
-    """The tracked files copied to MASTER_COPY with [tool.mutation-master] as its mutmut
+def copy_of(target: str) -> Path:
+    return ROOT / "build" / f"mutation-{target}"
+
+
+def prepare_copy(target: str, only: list[str] | None = None) -> dict:
+    """The tracked files copied to copy_of(target) with [tool.mutation-<target>] as its mutmut
     configuration (``only``, when given, in place of its only_mutate), and the FMUs built there
     once; the environment the tests need."""
-    if MASTER_COPY.exists():
-        shutil.rmtree(MASTER_COPY)
+    copy = copy_of(target)
+    if copy.exists():
+        shutil.rmtree(copy)
     tracked = subprocess.run(["git", "ls-files"], cwd=ROOT, capture_output=True, text=True, check=True).stdout.split()
     for name in tracked:
-        (MASTER_COPY / name).parent.mkdir(parents=True, exist_ok=True)
-        shutil.copy2(ROOT / name, MASTER_COPY / name)
+        (copy / name).parent.mkdir(parents=True, exist_ok=True)
+        shutil.copy2(ROOT / name, copy / name)
     pyproject = (ROOT / "pyproject.toml").read_text()
-    config = tomllib.loads(pyproject)["tool"]["mutation-master"]
+    config = tomllib.loads(pyproject)["tool"][f"mutation-{target}"]
     if only:
         config["only_mutate"] = only
     lines = [f"{key} = [{', '.join(repr(v).replace(chr(39), chr(34)) for v in values)}]" for key, values in config.items()]
     section = re.compile(r"^\[tool\.mutmut\].*?(?=^\[)", re.S | re.M)
-    (MASTER_COPY / "pyproject.toml").write_text(section.sub("[tool.mutmut]\n" + "\n".join(lines) + "\n\n", pyproject, count=1))
-    prebuilt = MASTER_COPY / "prebuilt"
+    (copy / "pyproject.toml").write_text(section.sub("[tool.mutmut]\n" + "\n".join(lines) + "\n\n", pyproject, count=1))
+    prebuilt = copy / "prebuilt"
     subprocess.run([sys.executable, "-c", PREBUILD, str(prebuilt)], cwd=ROOT, check=True)
     return {**os.environ, "COSIM_TEST_PREBUILT_FMUS": str(prebuilt)}
 
@@ -97,14 +104,14 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--report", action="store_true", help="only report the last run")
     parser.add_argument("--diffs", action="store_true", help="print the diff of every survivor")
-    parser.add_argument("--target", choices=("fmu_src", "master"), default="fmu_src", help="what to mutate (default fmu_src)")
+    parser.add_argument("--target", choices=("fmu_src", "master", "studies"), default="fmu_src", help="what to mutate (default fmu_src)")
     parser.add_argument("--only", action="append", metavar="PATTERN",
-                        help="with --target master: mutate only the files matching PATTERN (repeatable), "
+                        help="with --target master or studies: mutate only the files matching PATTERN (repeatable), "
                              "e.g. 'cosim/master/native/*'")
     args = parser.parse_args()
-    cwd = MASTER_COPY if args.target == "master" else ROOT
+    cwd = ROOT if args.target == "fmu_src" else copy_of(args.target)
     if not args.report:
-        env = prepare_master_copy(args.only) if args.target == "master" else None
+        env = None if args.target == "fmu_src" else prepare_copy(args.target, args.only)
         subprocess.run([sys.executable, "-m", "mutmut", "run"], cwd=cwd, env=env, check=False)
     statuses = results(cwd)
     by_module: dict[str, collections.Counter] = collections.defaultdict(collections.Counter)

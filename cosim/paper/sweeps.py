@@ -189,22 +189,30 @@ def sweep(system: System | str | None = None, vary: dict | None = None, *, sampl
 
 
 def as_array(columns: list[str], rows: list[list]) -> np.ndarray:
-    """Rows as a structured array: a column of floats (a missing result: NaN), of whole numbers,
-    of Booleans, else of objects; ``error`` of strings."""
-    dtypes = []
-    for j, name in enumerate(columns):
-        values = [row[j] for row in rows]
-        present = [v for v in values if v is not None]
-        if name == ERROR or any(isinstance(v, (str, bytes)) for v in present):
-            dtypes.append((name, object))
-        elif present and all(isinstance(v, bool) for v in present):
-            dtypes.append((name, np.bool_))
-        elif present and all(isinstance(v, int) and not isinstance(v, bool) for v in present) and len(present) == len(values) \
-                and all(-(2**63) <= v < 2**63 for v in present):
-            dtypes.append((name, np.int64))
-        else:
-            dtypes.append((name, np.float64 if all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in present) else object))
+    """Rows as a structured array, each column as exact as its values allow: Booleans as bool;
+    whole numbers as int64 (uint64 past int64's range, objects past that); floats, and whole
+    numbers with a result missing, as float64 (a missing result: NaN) while every value is exact
+    there, else objects; ``error`` and any text as objects."""
+    dtypes = [(name, _dtype(name, [row[j] for row in rows])) for j, name in enumerate(columns)]
     array = np.empty(len(rows), dtype=dtypes)
     for j, (name, kind) in enumerate(dtypes):
         array[name] = [(np.nan if v is None and kind is np.float64 else v) for v in (row[j] for row in rows)]
     return array
+
+
+def _dtype(name: str, values: list):
+    present = [v for v in values if v is not None]
+    if name == ERROR or not all(isinstance(v, (int, float)) for v in present):
+        return object
+    if present and all(isinstance(v, bool) for v in present) and len(present) == len(values):
+        return np.bool_
+    if any(isinstance(v, bool) for v in present):
+        return object
+    whole = [v for v in present if isinstance(v, int)]
+    if present and len(whole) == len(present) == len(values):
+        if all(-(2**63) <= v < 2**63 for v in whole):
+            return np.int64
+        if all(0 <= v < 2**64 for v in whole):
+            return np.uint64
+        return object
+    return np.float64 if all(abs(v) <= 2**53 for v in whole) else object

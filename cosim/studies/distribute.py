@@ -125,7 +125,7 @@ def _on_dask(function, tasks: list[dict], bundle: dict, scheduler: str, stop: St
         raise UsageError(f"--scheduler {scheduler!r}: cannot connect: {exc}") from None
     results = []
     with client:
-        shipped = client.scatter({name: Path(path).read_bytes() for name, path in bundle.items()}, broadcast=True)
+        shipped = client.scatter({name: Path(path).read_bytes() for name, path in bundle.items()}, broadcast=True) if bundle else {}
         futures = client.map(function, tasks, bundle=shipped, pure=False)
         for future in as_completed(futures):
             results.append(future.result())

@@ -26,7 +26,7 @@ def cell(value) -> str:
         return "true" if value else "false"
     if isinstance(value, (bytes, bytearray)):
         return bytes(value).hex()
-    return repr(value) if isinstance(value, float) else str(value)
+    return repr(float(value)) if isinstance(value, float) else str(value)  # a NumPy float as the float it is
 
 
 def row_cells(varied: list[str], result: dict) -> list[str]:
