@@ -6,6 +6,7 @@ types.  The command line's sweeps (processes of their own) are in tests/test_swe
 import json
 import os
 import signal
+import sys
 import threading
 
 import numpy as np
@@ -216,13 +217,21 @@ def test_a_stop_in_workers_lets_the_tasks_under_way_finish_and_returns_them_in_o
     assert indices == sorted(indices) and 1 <= len(indices) < 40
 
 
-def test_a_worker_is_forked_only_where_no_other_thread_runs():
-    assert start_method() == "fork"
+def test_a_worker_is_forked_only_on_linux_where_no_other_thread_runs(monkeypatch):
+    threads = [1]
+    monkeypatch.setattr(distribution.threading, "active_count", lambda: threads[0])
+    assert start_method() == ("fork" if sys.platform.startswith("linux") else "spawn")
+    threads[0] = 2
+    assert start_method() == "spawn"
+    threads[0] = 1
+    monkeypatch.setattr(distribution.sys, "platform", "win32")
+    assert start_method() == "spawn"
+    monkeypatch.undo()
     release = threading.Event()
     other = threading.Thread(target=release.wait)
     other.start()
     try:
-        assert start_method() == "spawn"
+        assert start_method() == "spawn"  # the real count
     finally:
         release.set()
         other.join()
