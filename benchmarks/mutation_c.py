@@ -22,7 +22,7 @@ the copy's libraries, so they run the mutant exactly as a user's host would.
 
 With --sample N, N mutants drawn at random (of --seed) per source file: the score is then an
 estimate, printed with its 95 % interval (Wilson).  Results go to build/mutation-c/results.json.
-Outside CI: about 20 s per mutant on one core.
+Outside CI: a killed mutant takes about 10 s, a survivor a few minutes (both stages).
 """
 from __future__ import annotations
 
@@ -44,12 +44,15 @@ ROOT = Path(__file__).resolve().parents[1]
 WORK = ROOT / "build" / "mutation-c"
 SOURCES = ("cosim/toolchain/shim/status_shim.c", "cosim/toolchain/shim/fmi3_shim.c", "cosim/toolchain/shim/python_host.c",
            "cosim/toolchain/shim/python_find_posix.c", "cosim/toolchain/shim/python_slave.c", "cosim/master/native/loop.c")
-# the tests that load the libraries in this process or in a native host, the fastest first
+# the tests that load the libraries in this process or in a native host, in two stages: a mutant
+# that the first (about 40 s) lets through meets the second (other machines and other tools)
 TESTS = {
-    "shim": ["tests/test_fmus.py", "tests/test_fmu_errors.py", "tests/test_fmi3.py", "tests/test_unpacked.py",
-             "tests/test_fmu_model_truth.py", "tests/test_native_host.py", "tests/test_fmusim.py", "tests/test_fmpy_only.py"],
-    "loop": ["tests/test_native_loop.py", "tests/test_master.py", "tests/test_master_faults.py", "tests/test_fmi3_master.py",
-             "tests/test_recording.py", "tests/test_interruptions.py"],
+    "shim": [["tests/test_fmus.py", "tests/test_fmu_errors.py", "tests/test_fmi3.py", "tests/test_unpacked.py",
+              "tests/test_fmu_model_truth.py", "tests/test_native_host.py"],
+             ["tests/test_other_machines.py", "tests/test_fmusim.py", "tests/test_fmpy_only.py"]],
+    "loop": [["tests/test_native_loop.py", "tests/test_master.py", "tests/test_master_faults.py", "tests/test_fmi3_master.py",
+              "tests/test_recording.py"],
+             ["tests/test_interruptions.py", "tests/test_cli_run.py"]],
 }
 
 STATUS_NEXT = {f"fmi{v}{a}": f"fmi{v}{b}" for v in (2, 3) for a, b in
@@ -197,8 +200,11 @@ def try_mutant(mutant: Mutant, copy: Path, timeout: float) -> Mutant:
         if complaint is not None:
             mutant.status, mutant.detail = "invalid", complaint
             return mutant
-        outcome, detail = run_tests(copy, tests_for(mutant), timeout)
-        mutant.status, mutant.detail = {"passed": "survived", "failed": "killed", "timeout": "timeout"}[outcome], detail
+        for stage in tests_for(mutant):
+            outcome, detail = run_tests(copy, stage, timeout)
+            mutant.status, mutant.detail = {"passed": "survived", "failed": "killed", "timeout": "timeout"}[outcome], detail
+            if outcome != "passed":
+                break
         return mutant
     finally:
         path.write_text(original)
@@ -274,9 +280,10 @@ def main(argv=None) -> int:
         if complaint is not None:
             raise SystemExit(f"the unmutated sources do not build: {complaint}")
     for kind in sorted({("loop" if m.source.endswith("loop.c") else "shim") for m in chosen}):
-        outcome, detail = run_tests(copies[0], TESTS[kind], args.timeout)
-        if outcome != "passed":
-            raise SystemExit(f"the unmutated tests do not pass ({kind}): {detail}")
+        for stage in TESTS[kind]:
+            outcome, detail = run_tests(copies[0], stage, args.timeout)
+            if outcome != "passed":
+                raise SystemExit(f"the unmutated tests do not pass ({kind}): {detail}")
     began = time.perf_counter()
     free = list(copies)
     done = []

@@ -22,7 +22,7 @@ from cosim.studies import metrics as metric_module
 from cosim.studies import table as tables
 from cosim.studies.distribute import Stop, distribute, materialize, start_method
 from cosim.studies.metrics import DEFAULT, METRICS, Metric, PerOutput, final, max_abs, per_output
-from cosim.studies.study import ERROR, Study, run_point
+from cosim.studies.study import ERROR, Study, _with, run_point
 
 STEP, STOP = 0.001, 0.01
 
@@ -206,15 +206,15 @@ def test_a_stop_starts_no_other_task_and_returns_the_finished_ones():
 def _slow(task: dict, bundle: dict) -> dict:
     import time
 
-    time.sleep(0.05 * task["index"])
+    time.sleep(0.02 * task["index"])
     return {"index": task["index"]}
 
 
 def test_a_stop_in_workers_lets_the_tasks_under_way_finish_and_returns_them_in_order():
     stop = Stop()
-    rows = distribute(_slow, [{"index": i} for i in range(40)], {}, workers=2, stop=stop, on_result=lambda r: stop.stop())
+    rows = distribute(_slow, [{"index": i} for i in range(12)], {}, workers=2, stop=stop, on_result=lambda r: stop.stop())
     indices = [r["index"] for r in rows]
-    assert indices == sorted(indices) and 1 <= len(indices) < 40
+    assert indices == sorted(indices) and 1 <= len(indices) < 12
 
 
 def test_a_worker_is_forked_only_on_linux_where_no_other_thread_runs(monkeypatch):
@@ -266,9 +266,9 @@ def test_on_a_dask_cluster_the_fmus_travel_as_bytes_and_the_results_come_back_in
         assert [r["index"] for r in rows] == [0, 1, 2, 3] and len(seen) == 4
         assert all(r["kinds"] == ["bytes"] and r["sizes"] == [1234] for r in rows)
         stop = Stop()
-        some = distribute(_slow, [{"index": i} for i in range(30)], {"a": str(fmu)}, scheduler=cluster.scheduler_address, stop=stop,
+        some = distribute(_slow, [{"index": i} for i in range(12)], {"a": str(fmu)}, scheduler=cluster.scheduler_address, stop=stop,
                           on_result=lambda r: stop.stop())
-        assert 1 <= len(some) < 30 and [r["index"] for r in some] == sorted(r["index"] for r in some)
+        assert 1 <= len(some) < 12 and [r["index"] for r in some] == sorted(r["index"] for r in some)
 
 
 @pytest.mark.slow  # waits out the client's 3 s timeout
@@ -529,3 +529,146 @@ def test_the_result_array_holds_each_column_as_exactly_as_its_values_allow(rows,
         else:
             assert got["v"] == row[0] and type(got["v"].item() if hasattr(got["v"], "item") else got["v"]) in (type(row[0]), int, float)
         assert got[ERROR] == row[1]
+
+
+# ---- what the first run of the mutation score let through
+
+def test_a_study_of_every_fmi3_type_reads_the_numeric_outputs_an_arrays_elements_each_and_keeps_their_types(foreign3):
+    system = System(components={"a": str(foreign3["Types3"])}, connections=[], stop_time=0.2, step=0.1,
+                    parameters={"a.Int32_in": 7, "a.UInt64_in": 2**64 - 1, "a.Boolean_in": True, "a.String_in": "s"})
+    study = Study(system, [{"a.Int8_in": -3}, {"a.Int8_in": 4}], metrics=(final,))
+    numeric = ("Float32", "Float64", "Int8", "UInt8", "Int16", "UInt16", "Int32", "UInt32", "Int64", "UInt64", "Boolean")
+    assert study.signals == [f"a.{kind}_out" for kind in numeric] + ["a.vector_out[1]", "a.vector_out[2]", "a.vector_out[3]"]
+    assert "a.vector_out" in study.needed and "a.String_out" not in study.needed
+    first, second = study.run(workers=1)
+    got = dict(zip(study.signals, first["results"]))
+    assert got["a.Int32_out"] == 7 and type(got["a.Int32_out"]) is int
+    assert got["a.UInt64_out"] == 2**64 - 1 and type(got["a.UInt64_out"]) is int
+    assert got["a.Boolean_out"] is True and got["a.Int8_out"] == -3 and dict(zip(study.signals, second["results"]))["a.Int8_out"] == 4
+    assert type(got["a.Float64_out"]) is float and first["error"] == ""
+    table = sweeps.as_array(study.columns, [[r["values"]["a.Int8_in"], *r["results"], r["error"]] for r in (first, second)])
+    assert table["final(a.UInt64_out)"].dtype == np.uint64 and table["final(a.Boolean_out)"].dtype == np.bool_
+    assert table["final(a.Int32_out)"].dtype == np.int64 and table["a.Int8_in"].dtype == np.int64
+
+
+def test_a_point_runs_the_fmus_its_bundle_names(chain, tmp_path):
+    """A worker of a cluster gets the FMUs as bytes: the point runs those, wherever the study's
+    own paths lead."""
+    study = Study(chain, [{"i.x0": 2.0}], metrics=(final,), record=["i.y"])
+    task = study.tasks()[0]
+    task["system"] = System(components={"i": str(tmp_path / "gone.fmu"), "g": str(tmp_path / "gone2.fmu")},
+                            connections=chain.connections, stop_time=STOP, step=STEP)
+    shipped = {name: open(path, "rb").read() for name, path in chain.components.items()}
+    result = run_point(task, shipped)
+    assert result["error"] == "" and result["results"] == [integrated(2.0)[-1]]
+    copied = _with(chain, {"g.k": 2.0}, {"i": "/a.fmu", "g": "/b.fmu"})
+    assert copied.components == {"i": "/a.fmu", "g": "/b.fmu"} and copied.parameters == {"g.k": 2.0} and chain.components != copied.components
+    assert copied.connections == chain.connections and copied.connections is not chain.connections
+    assert _with(chain, {}).components == chain.components and _with(chain, {}).components is not chain.components
+
+
+def test_a_study_checks_its_algorithm_and_hands_its_distribution_on(chain, monkeypatch):
+    with pytest.raises(UsageError, match="bogus"):
+        Study(chain, [{"i.x0": 1.0}], algorithm="bogus")
+    import cosim.studies.study as study_module
+
+    seen = {}
+
+    def spy(function, tasks, bundle, workers, scheduler, stop, on_result):
+        seen.update(function=function, tasks=tasks, bundle=bundle, workers=workers, scheduler=scheduler, stop=stop, on_result=on_result)
+        return []
+
+    monkeypatch.setattr(study_module, "distribute", spy)
+    stop, note = Stop(), print
+    Study(chain, [{"i.x0": 1.0}, {"i.x0": 2.0}]).run(workers=3, scheduler="tcp://h:1", stop=stop, on_result=note, skip={0})
+    assert seen["function"] is run_point and [t["index"] for t in seen["tasks"]] == [1] and seen["bundle"] == chain.components
+    assert (seen["workers"], seen["scheduler"], seen["stop"], seen["on_result"]) == (3, "tcp://h:1", stop, note)
+
+
+def _pid(values) -> int:
+    return os.getpid()
+
+
+def feedback(toy_fmus) -> System:
+    """i -> g -> i: x' = k x; the order of the transfers matters (Jacobi lags g's output a step)."""
+    return System(components={"i": str(toy_fmus["Integrator"]), "g": str(toy_fmus["Gain"])},
+                  connections=[Connection("i.y", "g.u"), Connection("g.y", "i.u")], stop_time=STOP, step=STEP)
+
+
+def test_sweep_takes_each_of_its_arguments(toy_fmus, chain):
+    loop = feedback(toy_fmus)
+    rows = {algorithm: cosim.sweep(loop, vary={"g.k": [2.0]}, parameters={"i.x0": 1.0}, metrics=[final], record=["i.y"],
+                                   algorithm=algorithm, workers=1, progress=False) for algorithm in ("gauss-seidel", "jacobi")}
+    x = 1.0
+    for _ in range(10):  # Gauss-Seidel: g reads i's output of this instant, i reads g's
+        x += STEP * 2.0 * x
+    assert rows["gauss-seidel"]["final(i.y)"][0] == x and rows["jacobi"]["final(i.y)"][0] != x
+    counted = cosim.sweep(chain, vary={"i.x0": [1.0]}, stop_time=0.004, step=0.0005, metrics=[per_output(len, "rows")], record=["i.y"],
+                          workers=1, progress=False)
+    assert counted["rows(i.y)"][0] == 9  # 0.004 s at 0.5 ms: 8 steps, 9 rows
+    here = cosim.sweep(chain, vary={"i.x0": [1.0, 2.0]}, metrics=[per_output(_pid, "pid")], record=["i.y"], workers=1, progress=False)
+    assert set(here["pid(i.y)"]) == {os.getpid()}
+    there = cosim.sweep(chain, vary={"i.x0": [1.0, 2.0]}, metrics=[per_output(_pid, "pid")], record=["i.y"], workers=2, progress=False)
+    assert os.getpid() not in set(there["pid(i.y)"])
+
+
+def test_sweep_without_a_system_studies_the_papers_loop_of_the_controller_named(fmu_dir, monkeypatch):
+    import cosim.paper.system as paper_module
+
+    asked = []
+
+    def paper(controller="apidsm", fmu_dir_=None, fmi_version=2):
+        asked.append(controller)
+        return paper_system(controller, fmu_dir)
+
+    monkeypatch.setattr(paper_module, "paper_system", paper)
+    result = cosim.sweep(vary={"plant.m2": [2.0]}, stop_time=0.6, workers=1, progress=False)
+    assert asked == ["apidsm"] and result.dtype.names[:3] == ("plant.m2", "IAE[1]", "IAE[2]")
+    cosim.sweep(vary={"plant.m2": [2.0]}, controller="itsm", stop_time=0.6, workers=1, progress=False)
+    assert asked == ["apidsm", "itsm"]
+    assert sweeps.metrics_named([], paper_system("apidsm", fmu_dir), 1.5)[0].horizon == 1.5
+
+
+class _Terminal:
+    def __init__(self):
+        self.text = []
+
+    def isatty(self):
+        return True
+
+    def write(self, text):
+        self.text.append(text)
+
+    def flush(self):
+        pass
+
+
+def test_sweep_shows_a_bar_counting_its_points_unless_told_not_to(chain, monkeypatch):
+    import cosim.master.progress as progress
+
+    clock = [0.0]
+
+    def tick():
+        clock[0] += 1.0  # every look at the clock a second later: past the bar's half second at once
+        return clock[0]
+
+    monkeypatch.setattr(progress.time, "perf_counter", tick)
+    for shown in (True, False):
+        terminal = _Terminal()
+        monkeypatch.setattr(progress.sys, "stderr", terminal)
+        cosim.sweep(chain, vary={"i.x0": [1.0, 2.0, 3.0]}, metrics=[final], workers=1, **({} if shown else {"progress": False}))
+        drawn = "".join(terminal.text)
+        if shown:
+            assert "3/3 points" in drawn and "1/3 points" in drawn and drawn.endswith("\r" + " " * 79 + "\r")
+        else:
+            assert drawn == ""
+
+
+def test_a_bundles_folder_is_named_for_the_study_and_removed_at_exit(monkeypatch):
+    registered = []
+    monkeypatch.setattr(distribution.atexit, "register", lambda *args: registered.append(args))
+    path = materialize({"m": b"PK a bundle of its own " + os.urandom(8)})["m"]
+    folder = os.path.dirname(path)
+    assert os.path.basename(folder).startswith("cosim-study-")
+    assert registered == [(distribution.shutil.rmtree, folder, True)]
+    distribution.shutil.rmtree(folder, True)
