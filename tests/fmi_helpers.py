@@ -100,7 +100,7 @@ def _reference_fmus():
 
 
 REFERENCE_FMUS = _reference_fmus()
-TOY_FMUS = ("Gain", "Integrator", "Faulty", "Forgetful", "Crashing")  # tests/slaves/<name>.py, built by conftest's toy_fmus
+TOY_FMUS = ("Gain", "Integrator", "Faulty", "Forgetful", "Crashing", "Chatty")  # tests/slaves/<name>.py, built by conftest's toy_fmus
 
 
 def edited_fmu(fmu, target, edit):
