@@ -1,0 +1,154 @@
+"""The FMI 3.0 front's FMU states (fmi3_shim.c), through FMPy and raw calls on a toy FMU
+(tests/slaves/Integrator.py: x' = u, y = x): a state holds the independent variable with the
+slave's own state, in memory and serialized (the slave's bytes, then the time's eight); getting
+into a state already handed out overwrites it; a buffer too small, bytes too few or foreign, a
+pointer the FMU never handed out are each refused with fmi3Error and a message naming the call;
+freeing takes the address of the variable (and, as fmusim 0.0.39 gives it, the state itself)."""
+import ctypes
+import struct
+
+import pytest
+from fmpy import extract, read_model_description
+from fmpy.fmi1 import FMICallException
+from fmpy.fmi3 import FMU3Slave, fmi3FMUState
+
+from cosim.toolchain.fmi3 import TIME_VALUE_REFERENCE
+
+OK, ERROR = 0, 3
+
+
+class Toy:
+    def __init__(self, fmu, name="toy", logging_on=True):
+        md = read_model_description(str(fmu))
+        self.vr = {v.name: v.valueReference for v in md.modelVariables}
+        self.log = []
+        self.fmu = FMU3Slave(guid=md.guid, unzipDirectory=extract(str(fmu)), modelIdentifier=md.coSimulation.modelIdentifier, instanceName=name)
+        self.fmu.instantiate(loggingOn=logging_on, logMessage=lambda env, status, category, message: self.log.append((status, message.decode())))
+        self.fmu.enterInitializationMode(startTime=0.0)
+        self.fmu.setFloat64([self.vr["x0"]], [1.0])
+        self.fmu.exitInitializationMode()
+
+    def run(self, t, steps, u=2.0):
+        for k in range(steps):
+            self.fmu.setFloat64([self.vr["u"]], [u])
+            self.fmu.doStep(t + k * 0.25, 0.25)
+        return t + steps * 0.25
+
+    def now(self):
+        return self.fmu.getFloat64([TIME_VALUE_REFERENCE])[0], self.fmu.getFloat64([self.vr["y"]])[0]
+
+    def raw(self, call, *args):
+        """A call without FMPy's prototype or its checks: the status as returned, and the errors said."""
+        before = len(self.log)
+        status = self.fmu.dll._FuncPtr((call, self.fmu.dll))(ctypes.c_void_p(self.fmu.component), *args)
+        return status, [m for s, m in self.log[before:] if s == ERROR]
+
+
+@pytest.fixture
+def toy(toy_fmus3):
+    made = []
+
+    def make(name="toy", logging_on=True):
+        made.append(Toy(toy_fmus3["Integrator"], name, logging_on))
+        return made[-1]
+
+    yield make
+    for t in made:
+        t.fmu.freeInstance()
+
+
+def test_a_state_brings_back_the_time_with_the_slaves_state(toy):
+    a = toy()
+    t = a.run(0.0, 2)
+    assert a.now() == (0.5, 2.0)
+    state = a.fmu.getFMUState()
+    a.run(t, 3)
+    assert a.now() == (1.25, 3.5)
+    a.fmu.setFMUState(state)
+    assert a.now() == (0.5, 2.0)
+    a.run(0.5, 1)
+    assert a.now() == (0.75, 2.5)
+    before = state.value  # the same variable again: the state it names is overwritten, not a new one made
+    assert a.raw("fmi3GetFMUState", ctypes.byref(state)) == (OK, []) and state.value == before
+    a.run(0.75, 1)
+    a.fmu.setFMUState(state)
+    assert a.now() == (0.75, 2.5)
+    a.fmu.freeFMUState(state)
+    assert state.value is None
+
+
+def test_a_serialized_state_is_the_slaves_bytes_then_the_time_and_restores_in_another_instance(toy):
+    a, b = toy("a"), toy("b")
+    a.run(0.0, 3)
+    state = a.fmu.getFMUState()
+    size = ctypes.c_size_t()
+    assert a.raw("fmi3SerializedFMUStateSize", state, ctypes.byref(size)) == (OK, [])
+    data = a.fmu.serializeFMUState(state)
+    assert len(data) == size.value and struct.unpack("<d", data[-8:]) == (0.75,) and data.startswith(b'{"format":"apidsm-cosim FMU state"')
+    exact = (ctypes.c_char * size.value)()
+    assert a.raw("fmi3SerializeFMUState", state, exact, ctypes.c_size_t(size.value)) == (OK, [])
+    assert bytes(exact) == data
+    short = (ctypes.c_char * (size.value - 1))()
+    status, said = a.raw("fmi3SerializeFMUState", state, short, ctypes.c_size_t(size.value - 1))
+    assert status == ERROR and said == [f"fmi3SerializeFMUState: a buffer of {size.value - 1} bytes is smaller than the {size.value} "
+                                        "fmi3SerializedFMUStateSize said"]
+    restored = b.fmu.deserializeFMUState(data)
+    b.fmu.setFMUState(restored)
+    assert b.now() == (0.75, 2.5) and a.now() == (0.75, 2.5)
+    moved = data[:-8] + struct.pack("<d", 0.5)  # the time is the last eight bytes
+    again = b.fmu.deserializeFMUState(moved, restored)  # into the state already held: overwritten
+    assert again.value == restored.value
+    b.fmu.setFMUState(again)
+    assert b.now() == (0.5, 2.5)
+    b.fmu.freeFMUState(restored)
+    a.fmu.freeFMUState(state)
+
+
+def test_bytes_that_are_no_state_and_pointers_never_handed_out_are_refused_by_name(toy):
+    a = toy()
+    a.run(0.0, 1)
+    status, said = a.raw("fmi3DeserializeFMUState", ctypes.create_string_buffer(7), ctypes.c_size_t(7), ctypes.byref(fmi3FMUState()))
+    assert status == ERROR and said == ["fmi3DeserializeFMUState: 7 bytes are not a serialized state of this FMU"]
+    fresh = fmi3FMUState()
+    status, said = a.raw("fmi3DeserializeFMUState", ctypes.create_string_buffer(b"{}" + bytes(8)), ctypes.c_size_t(10), ctypes.byref(fresh))
+    assert status == ERROR and said and fresh.value is None  # the slave refused them: no state made
+    stranger = ctypes.create_string_buffer(64)
+    foreign = ctypes.c_void_p(ctypes.addressof(stranger))
+    for call, args in (("fmi3SetFMUState", (foreign,)), ("fmi3SerializedFMUStateSize", (foreign, ctypes.byref(ctypes.c_size_t()))),
+                       ("fmi3SerializeFMUState", (foreign, stranger, ctypes.c_size_t(64))),
+                       ("fmi3FreeFMUState", (ctypes.byref(foreign),)), ("fmi3GetFMUState", (ctypes.byref(foreign),)),
+                       ("fmi3DeserializeFMUState", (stranger, ctypes.c_size_t(64), ctypes.byref(foreign)))):
+        status, said = a.raw(call, *args)
+        assert status == ERROR and said == [f"{call}: the FMU state given is not one this FMU handed out (or it was freed)"], call
+    for call, args in (("fmi3GetFMUState", (None,)), ("fmi3DeserializeFMUState", (stranger, ctypes.c_size_t(64), None))):
+        status, said = a.raw(call, *args)
+        assert status == ERROR and said == [f"{call}: no place for the state given"], call
+
+
+def test_freeing_takes_the_variables_address_or_the_state_itself_and_a_freed_state_is_gone(toy):
+    a = toy()
+    a.run(0.0, 1)
+    assert a.raw("fmi3FreeFMUState", None) == (OK, [])
+    empty = fmi3FMUState()
+    assert a.raw("fmi3FreeFMUState", ctypes.byref(empty)) == (OK, [])
+    state = a.fmu.getFMUState()
+    kept = ctypes.c_void_p(state.value)
+    before = len(a.log)
+    assert a.raw("fmi3FreeFMUState", kept) == (OK, [])  # the state itself, as fmusim 0.0.39 gives it
+    assert [m for _, m in a.log[before:]] == ["fmi3FreeFMUState was given the FMU state itself, not the address of the variable holding "
+                                               "it; the state is freed, the variable still points to it"]
+    status, said = a.raw("fmi3SetFMUState", kept)
+    assert status == ERROR and said == ["fmi3SetFMUState: the FMU state given is not one this FMU handed out (or it was freed)"]
+    quiet = toy("quiet", logging_on=False)
+    other = quiet.fmu.getFMUState()
+    before = len(quiet.log)
+    assert quiet.raw("fmi3FreeFMUState", ctypes.c_void_p(other.value)) == (OK, []) and quiet.log[before:] == []
+
+
+def test_a_state_fmpy_cannot_restore_raises_and_the_instance_goes_on(toy):
+    a = toy()
+    a.run(0.0, 2)
+    with pytest.raises(FMICallException):
+        a.fmu.deserializeFMUState(b"not json" + bytes(8))
+    a.run(0.5, 1)
+    assert a.now() == (0.75, 2.5)
