@@ -47,7 +47,8 @@ SOURCES = ("cosim/toolchain/shim/status_shim.c", "cosim/toolchain/shim/fmi3_shim
 # the tests that load the libraries in this process or in a native host, in two stages: a mutant
 # that the first (about 40 s) lets through meets the second (other machines and other tools)
 TESTS = {
-    "shim": [["tests/test_fmus.py", "tests/test_fmu_errors.py", "tests/test_fmi3.py", "tests/test_unpacked.py",
+    "shim": [["tests/test_front_logging.py", "tests/test_fmi3_states.py", "tests/test_fmus.py", "tests/test_fmu_errors.py", "tests/test_fmi3.py",
+              "tests/test_unpacked.py",
               "tests/test_fmu_model_truth.py", "tests/test_native_host.py"],
              ["tests/test_other_machines.py", "tests/test_fmusim.py", "tests/test_fmpy_only.py"]],
     "loop": [["tests/test_native_loop.py", "tests/test_master.py", "tests/test_master_faults.py", "tests/test_fmi3_master.py",
