@@ -119,3 +119,26 @@ def test_fmi3_debug_logging_turns_the_ok_messages_on_and_off_and_each_call_start
     assert warns.fmu.getFloat64([warns.vr["y"]]) == [1.0]
     assert warns.step(1e-3) == fmi2Warning and len([m for _, m in warns.log if "said" in m]) == 2
     warns.fmu.freeInstance()
+
+
+def test_a_host_without_a_logger_gets_its_statuses_and_no_messages(toy_fmus):
+    """The standard lets a host give no logger function: the front then says nothing and lives."""
+    from fmpy.fmi1 import calloc, free
+    from fmpy.fmi2 import FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE, fmi2CallbackFunctions
+
+    md = read_model_description(str(toy_fmus["Chatty"]))
+    callbacks = fmi2CallbackFunctions()  # logger NULL
+    callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+    callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+    fmu = FMU2Slave(guid=md.guid, unzipDirectory=extract(str(toy_fmus["Chatty"])), modelIdentifier="Chatty", instanceName="mute")
+    fmu.instantiate(callbacks=callbacks, loggingOn=True)
+    fmu.setupExperiment(startTime=0.0)
+    fmu.enterInitializationMode()
+    fmu.setInteger([next(v.valueReference for v in md.modelVariables if v.name == "level")], [3])
+    fmu.exitInitializationMode()
+    import ctypes
+
+    do_step = ctypes.CFUNCTYPE(ctypes.c_int, ctypes.c_void_p, ctypes.c_double, ctypes.c_double, ctypes.c_int)(("fmi2DoStep", fmu.dll))
+    assert do_step(fmu.component, 0.0, 1e-3, 1) == fmi2Error  # said an error, to no one
+    assert do_step(fmu.component, 1e-3, 1e-3, 1) == fmi2Error
+    fmu.freeInstance()
