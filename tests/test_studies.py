@@ -672,3 +672,105 @@ def test_a_bundles_folder_is_named_for_the_study_and_removed_at_exit(monkeypatch
     assert os.path.basename(folder).startswith("cosim-study-")
     assert registered == [(distribution.shutil.rmtree, folder, True)]
     distribution.shutil.rmtree(folder, True)
+
+
+# ---- what the second run let through
+
+def _thread(values) -> str:
+    return threading.current_thread().name
+
+
+def test_sweep_runs_on_the_scheduler_given_and_leaves_the_systems_parameters_alone(chain):
+    distributed = pytest.importorskip("distributed", reason="the test extras' dask.distributed")
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False, dashboard_address=None) as cluster:
+        result = cosim.sweep(chain, vary={"i.x0": [1.0, 2.0]}, parameters={"g.k": 4.0}, metrics=[per_output(_thread, "thread")],
+                             record=["i.y"], scheduler=cluster.scheduler_address, progress=False)
+    assert all(name != "MainThread" for name in result["thread(i.y)"]) and list(result["error"]) == ["", ""]
+    assert chain.parameters == {}
+
+
+def test_only_our_plant_with_one_of_our_controllers_is_the_papers_system(fmu_dir, toy_fmus):
+    paper = paper_system("apidsm", fmu_dir)
+    assert not sweeps.is_paper_system(System(components={"plant": paper.components["plant"], "controller": str(toy_fmus["Gain"])},
+                                             connections=[]))
+    assert not sweeps.is_paper_system(System(components={"plant": str(toy_fmus["Gain"]), "controller": paper.components["controller"]},
+                                             connections=[]))
+
+
+@pytest.mark.parametrize("values, kind", [
+    ([-(2**63), 2**63 - 1], np.int64), ([0, 2**63], np.uint64), ([2**64 - 1, 1], np.uint64), ([-1, 2**63], object),
+    ([0, 2**64], object), ([2**53, None], np.float64), ([-(2**53), None], np.float64), ([2**53 + 1, None], object),
+])
+def test_whole_numbers_take_the_narrowest_exact_type(values, kind):
+    array = sweeps.as_array(["v", ERROR], [[v, ""] for v in values])
+    assert array.dtype["v"] == np.dtype(kind)
+    assert [None if v is None or (isinstance(v, float) and np.isnan(v)) else int(v) for v in array["v"].tolist()] == values
+
+
+def test_a_variable_with_dots_in_its_name_is_found_by_its_instance(toy_fmus, tmp_path):
+    from fmi_helpers import edited_fmu
+
+    dotted = edited_fmu(toy_fmus["Integrator"], tmp_path / "Integrator.fmu", lambda xml: xml.replace(b'name="y"', b'name="body.y"'))
+
+    class Last(PerOutput):
+        record = ("i.body.y",)
+
+        def columns(self, recorded):
+            return ["last body.y"]
+
+        def compute(self, time, signals):
+            return [float(signals["i.body.y"][-1])]
+
+    system = System(components={"i": str(dotted)}, connections=[], stop_time=STOP, step=STEP)
+    [row] = Study(system, [{"i.x0": 1.0}], metrics=(Last(max),)).run(workers=1)
+    assert row["results"] == [integrated(1.0)[-1]] and row["error"] == ""
+
+
+def test_the_largest_absolute_value_of_booleans_and_of_whole_numbers_past_int64():
+    assert max_abs.compute(None, {"b": np.array([False, True]), "u": np.array([2**64 - 1, 3], dtype=object)}) == [1.0, float(2**64 - 1)]
+
+
+def test_the_table_writes_its_first_row_at_once_and_its_json_indented_by_one(tmp_path, monkeypatch):
+    monkeypatch.setattr(tables.time, "monotonic", lambda: 0.5)  # a clock that started half a second ago
+    table = tables.Table(tmp_path / "t.csv", ["a.x", ERROR], ["a.x"], [{"a.x": 1}])
+    table.add({"index": 0, "values": {"a.x": 1}, "results": [], "error": ""})
+    assert (tmp_path / "t.csv").read_text() == "a.x,error\n1,\n"
+    table.write_json(tmp_path / "t.json", True)
+    assert (tmp_path / "t.json").read_text() == ('{\n "columns": [\n  "a.x",\n  "error"\n ],\n "rows": [\n  {\n   "a.x": "1",\n   "error": ""\n'
+                                                 '  }\n ],\n "points": 1,\n "complete": true\n}\n')
+
+
+def test_resume_names_a_file_of_four_other_columns_whole_and_an_unreadable_one_by_its_reason(tmp_path):
+    path = tmp_path / "four.csv"
+    path.write_text("a,b,c,d\n")
+    with pytest.raises(UsageError) as info:
+        tables.resume(path, ["x", ERROR], ["x"], [{"x": 1}])
+    assert str(info.value) == f"--resume: {str(path)!r} has the columns a, b, c, d, not this sweep's (x, error): give the file of the same sweep"
+    with pytest.raises(UsageError) as info:
+        tables.resume(tmp_path, ["x", ERROR], ["x"], [{"x": 1}])
+    assert str(info.value) == f"--resume: cannot read {str(tmp_path)!r}: Is a directory"
+
+
+@pytest.mark.parametrize("text, message", [
+    ("a.x=nan:2", "--vary 'a.x=nan:2': 'nan' must be finite"),
+    ("a.x=1:2:inf", "--vary 'a.x=1:2:inf': 'inf' must be finite"),
+])
+def test_a_bad_end_or_count_of_a_range_is_named_with_the_vary(text, message):
+    from cosim.studies.points import parse_vary
+
+    with pytest.raises(UsageError) as info:
+        parse_vary(text)
+    assert str(info.value) == message
+
+
+def test_a_value_may_hold_an_equals_sign_and_a_grid_needs_a_count():
+    from cosim.studies.points import latin_hypercube, parse_vary
+
+    assert parse_vary("a.s=x=y,z") == sweeps.Vary("a.s", values=("x=y", "z"))
+    with pytest.raises(UsageError) as info:
+        parse_vary("a.x=0:1").grid_values()
+    assert str(info.value) == "--vary a.x=0.0:1.0 is a range for --samples; a grid takes START:STOP:N (N values, both ends included)"
+    assert len(latin_hypercube([parse_vary("a.x=0:1")], 1, 0)) == 1
+    with pytest.raises(UsageError) as info:
+        latin_hypercube([parse_vary("a.x=0:1")], 0, 0)
+    assert str(info.value) == "--samples 0 must be at least 1"

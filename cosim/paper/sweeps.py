@@ -16,7 +16,7 @@ from ..master.errors import UsageError
 from ..master.system import System
 from ..studies.metrics import DEFAULT, METRICS, Metric
 from ..studies.points import Vary, grid, latin_hypercube
-from ..studies.study import ERROR, Study
+from ..studies.study import Study
 from ..toolchain.catalog import CONTROLLER_FMUS, PLANT_FMU
 from .report import ERROR_COLUMNS, TORQUE_COLUMNS, horizon_for
 from .running import RunningFigures
@@ -177,12 +177,13 @@ def sweep(system: System | str | None = None, vary: dict | None = None, *, sampl
         base.override(stop_time=stop_time, step=step, parameters=parameters)
         _, points = make_points(vary, samples, seed)
         study = Study(base, points, tuple(metrics) if metrics else default_metrics(base, horizon), record, algorithm)
-        bar = stack.enter_context(Progress(enabled=progress, label="points", note=False))
-        done = []
+        bar = stack.enter_context(Progress(enabled=progress, label="points"))
+        done = 0
 
         def on_result(result: dict) -> None:
-            done.append(result["index"])
-            bar.update(len(done), len(points))
+            nonlocal done
+            done += 1
+            bar.update(done, len(points))
 
         results = study.run(workers=workers, scheduler=scheduler, on_result=on_result)
     return as_array(study.columns, [[*(r["values"][n] for n in study.varied), *r["results"], r["error"]] for r in results])
@@ -193,16 +194,16 @@ def as_array(columns: list[str], rows: list[list]) -> np.ndarray:
     whole numbers as int64 (uint64 past int64's range, objects past that); floats, and whole
     numbers with a result missing, as float64 (a missing result: NaN) while every value is exact
     there, else objects; ``error`` and any text as objects."""
-    dtypes = [(name, _dtype(name, [row[j] for row in rows])) for j, name in enumerate(columns)]
+    dtypes = [(name, _dtype([row[j] for row in rows])) for j, name in enumerate(columns)]
     array = np.empty(len(rows), dtype=dtypes)
-    for j, (name, kind) in enumerate(dtypes):
-        array[name] = [(np.nan if v is None and kind is np.float64 else v) for v in (row[j] for row in rows)]
+    for j, (name, _) in enumerate(dtypes):
+        array[name] = [row[j] for row in rows]  # None is NaN in a float64 column
     return array
 
 
-def _dtype(name: str, values: list):
+def _dtype(values: list):
     present = [v for v in values if v is not None]
-    if name == ERROR or not all(isinstance(v, (int, float)) for v in present):
+    if not all(isinstance(v, (int, float)) for v in present):  # text (the error column among them), bytes, ...
         return object
     if present and all(isinstance(v, bool) for v in present) and len(present) == len(values):
         return np.bool_

@@ -74,7 +74,7 @@ def final_value(values: np.ndarray):
 
 def largest_absolute_value(values: np.ndarray) -> float:
     """The largest absolute value over the run."""
-    return float(np.max(np.abs(np.asarray(values, dtype=float))))
+    return float(np.max(np.abs(values)))
 
 
 final = PerOutput(final_value, "final")

@@ -12,6 +12,7 @@ from __future__ import annotations
 import csv
 import io
 import json
+import math
 import time
 from pathlib import Path
 
@@ -26,7 +27,7 @@ def cell(value) -> str:
         return "true" if value else "false"
     if isinstance(value, (bytes, bytearray)):
         return bytes(value).hex()
-    return repr(float(value)) if isinstance(value, float) else str(value)  # a NumPy float as the float it is
+    return str(value)  # a float as repr writes it (a NumPy float too: not its repr)
 
 
 def row_cells(varied: list[str], result: dict) -> list[str]:
@@ -53,7 +54,7 @@ class Table:
     def __init__(self, path: Path | None, columns: list[str], varied: list[str], points: list[dict], kept: dict | None = None):
         self.path, self.columns, self.varied, self.points = path, columns, varied, points
         self.rows: dict[int, list[str]] = dict(kept or {})
-        self._written = 0.0
+        self._written = -math.inf  # the first row is written at once
 
     def add(self, result: dict) -> None:
         self.rows[result["index"]] = row_cells(self.varied, result)
