@@ -44,8 +44,10 @@ ROOT = Path(__file__).resolve().parents[1]
 WORK = ROOT / "build" / "mutation-c"
 SOURCES = ("cosim/toolchain/shim/status_shim.c", "cosim/toolchain/shim/fmi3_shim.c", "cosim/toolchain/shim/python_host.c",
            "cosim/toolchain/shim/python_find_posix.c", "cosim/toolchain/shim/python_slave.c", "cosim/master/native/loop.c")
-# the tests that load the libraries in this process or in a native host, in two stages: a mutant
-# that the first (about 40 s) lets through meets the second (other machines and other tools)
+# the tests that load the libraries in this process or in a native host, in stages: a mutant that
+# the first (about 40 s) lets through meets the next; the second stage (other machines, other
+# tools, other Pythons: about 70 s) is for the code that finds and starts a Python (STAGED)
+STAGED = ("cosim/toolchain/shim/python_host.c", "cosim/toolchain/shim/python_find_posix.c")
 TESTS = {
     "shim": [["tests/test_front_logging.py", "tests/test_fmi3_states.py", "tests/test_fmus.py", "tests/test_fmu_errors.py", "tests/test_fmi3.py",
               "tests/test_unpacked.py",
@@ -185,8 +187,9 @@ def run_tests(copy: Path, tests: list[str], timeout: float) -> tuple[str, str]:
     return ("passed", "") if done.returncode == 0 else ("failed", failed[0] if failed else done.stdout.strip().splitlines()[-1:][0])
 
 
-def tests_for(mutant: Mutant) -> list[str]:
-    return TESTS["loop"] if mutant.source.endswith("loop.c") else TESTS["shim"]
+def tests_for(mutant: Mutant) -> list[list[str]]:
+    stages = TESTS["loop"] if mutant.source.endswith("loop.c") else TESTS["shim"]
+    return stages if mutant.source in STAGED else stages[:1]
 
 
 def try_mutant(mutant: Mutant, copy: Path, timeout: float) -> Mutant:
@@ -255,6 +258,7 @@ def main(argv=None) -> int:
     parser.add_argument("--list", action="store_true", help="print the mutants and stop")
     parser.add_argument("--report", action="store_true", help="the last run's figures")
     parser.add_argument("--diffs", action="store_true", help="with the survivors' changes")
+    parser.add_argument("--resume", action="store_true", help="keep the last run's results and run only the mutants it did not")
     args = parser.parse_args(argv)
     results = WORK / "results.json"
     if args.report:
@@ -274,20 +278,23 @@ def main(argv=None) -> int:
         print(f"{len(chosen)} of {sum(total.values())} mutants")
         return 0
     WORK.mkdir(parents=True, exist_ok=True)
+    done = []
+    if args.resume and results.is_file():
+        done = [Mutant(**m) for m in json.loads(results.read_text())["mutants"]]
+        finished = {m.name for m in done}
+        chosen = [m for m in chosen if m.name not in finished]
     copies = [WORK / f"copy{j}" for j in range(max(1, args.jobs))]
     for copy in copies:
         copy_tree(copy)
         complaint = build_libraries(copy)
         if complaint is not None:
             raise SystemExit(f"the unmutated sources do not build: {complaint}")
-    for kind in sorted({("loop" if m.source.endswith("loop.c") else "shim") for m in chosen}):
-        for stage in TESTS[kind]:
-            outcome, detail = run_tests(copies[0], stage, args.timeout)
-            if outcome != "passed":
-                raise SystemExit(f"the unmutated tests do not pass ({kind}): {detail}")
+    for stage in sorted({tuple(stage) for m in chosen for stage in tests_for(m)}):
+        outcome, detail = run_tests(copies[0], list(stage), args.timeout)
+        if outcome != "passed":
+            raise SystemExit(f"the unmutated tests do not pass ({', '.join(stage)}): {detail}")
     began = time.perf_counter()
     free = list(copies)
-    done = []
     with concurrent.futures.ThreadPoolExecutor(max_workers=len(copies)) as pool:
         pending = {}
         queue = list(chosen)
@@ -300,7 +307,7 @@ def main(argv=None) -> int:
                 free.append(pending.pop(future))
                 mutant = future.result()
                 done.append(mutant)
-                print(f"[{len(done)}/{len(chosen)} {time.perf_counter() - began:.0f} s] {mutant.status:<8} {mutant.name}", flush=True)
+                print(f"[{len(done)} {time.perf_counter() - began:.0f} s] {mutant.status:<8} {mutant.name}", flush=True)
                 results.write_text(json.dumps({"total": total, "mutants": [asdict(m) for m in done]}, indent=1))
     done.sort(key=lambda m: (SOURCES.index(m.source), m.line, m.column))
     results.write_text(json.dumps({"total": total, "mutants": [asdict(m) for m in done]}, indent=1))
