@@ -44,10 +44,9 @@ ROOT = Path(__file__).resolve().parents[1]
 WORK = ROOT / "build" / "mutation-c"
 SOURCES = ("cosim/toolchain/shim/status_shim.c", "cosim/toolchain/shim/fmi3_shim.c", "cosim/toolchain/shim/python_host.c",
            "cosim/toolchain/shim/python_find_posix.c", "cosim/toolchain/shim/python_slave.c", "cosim/master/native/loop.c")
-# the tests that load the libraries in this process or in a native host, in stages: a mutant that
-# the first (about 40 s) lets through meets the next; the second stage (other machines, other
-# tools, other Pythons: about 70 s) is for the code that finds and starts a Python (STAGED)
-STAGED = ("cosim/toolchain/shim/python_host.c", "cosim/toolchain/shim/python_find_posix.c")
+# the tests that load the libraries in this process or in a native host, in two stages: a mutant
+# that the first (about 40 s) lets through meets the second (other machines, other tools, other
+# Pythons: about 70 s for the libraries, 30 s for the loop)
 TESTS = {
     "shim": [["tests/test_front_logging.py", "tests/test_fmi3_states.py", "tests/test_fmus.py", "tests/test_fmu_errors.py", "tests/test_fmi3.py",
               "tests/test_unpacked.py",
@@ -183,13 +182,15 @@ def run_tests(copy: Path, tests: list[str], timeout: float) -> tuple[str, str]:
         done = subprocess.run(argv, cwd=copy, env=env, capture_output=True, text=True, timeout=timeout)
     except subprocess.TimeoutExpired:
         return "timeout", f"the tests ran past {timeout:.0f} s"
+    if done.returncode == 0:
+        return "passed", ""
     failed = [line for line in done.stdout.splitlines() if line.startswith(("FAILED", "ERROR"))]
-    return ("passed", "") if done.returncode == 0 else ("failed", failed[0] if failed else done.stdout.strip().splitlines()[-1:][0])
+    last = (done.stdout.strip().splitlines() or [f"the tests' process ended with {done.returncode} and said nothing"])[-1]
+    return "failed", failed[0] if failed else last
 
 
 def tests_for(mutant: Mutant) -> list[list[str]]:
-    stages = TESTS["loop"] if mutant.source.endswith("loop.c") else TESTS["shim"]
-    return stages if mutant.source in STAGED else stages[:1]
+    return TESTS["loop"] if mutant.source.endswith("loop.c") else TESTS["shim"]
 
 
 def try_mutant(mutant: Mutant, copy: Path, timeout: float) -> Mutant:

@@ -29,8 +29,9 @@ def test_fmi2_an_ok_message_only_when_asked_for_and_a_warning_or_error_always(to
     except FMICallException as exc:
         status = exc.status
     assert status == LEVELS[level]
-    said = [(s, m) for s, m in inst.log if "said" in m]
-    assert said == ([(LEVELS[level], "step 0 at t = 0 s: 100%% said")] if level or logging_on else [])
+    said = [(s, m) for s, m in inst.log if "step 0" in m]
+    assert said == ([(LEVELS[level], "step 0 at t = 0 s: 100%% said")] if level or logging_on else []) + \
+        ([(fmi2OK, "step 0 done")] if logging_on else [])  # the call's status is the worst said, not the last
     inst.free()
 
 
@@ -39,7 +40,7 @@ def test_fmi2_debug_logging_turns_the_ok_messages_on_and_off_and_each_call_start
     inst.log.clear()
     assert step2(inst, 0.0) == fmi2OK and inst.log == []
     assert inst.fmu.fmi2SetDebugLogging(inst.fmu.component, 1, 0, None) == fmi2OK
-    assert step2(inst, 1e-3) == fmi2OK and [m for _, m in inst.log] == ["step 1 at t = 0.001 s: 100%% said"]
+    assert step2(inst, 1e-3) == fmi2OK and [m for _, m in inst.log] == ["step 1 at t = 0.001 s: 100%% said", "step 1 done"]
     assert inst.fmu.fmi2SetDebugLogging(inst.fmu.component, 0, 0, None) == fmi2OK
     inst.log.clear()
     assert step2(inst, 2e-3) == fmi2OK and inst.log == []
@@ -99,8 +100,9 @@ def test_fmi3_an_ok_message_only_when_asked_for_and_a_warning_or_error_always(to
     except FMICallException as exc:
         status = exc.status
     assert status == LEVELS[level]  # fmi3OK, fmi3Warning, fmi3Error are fmi2's numbers
-    said = [(s, m) for s, m in inst.log if "said" in m]
-    assert said == ([(LEVELS[level], "step 0 at t = 0 s: 100% said")] if level or logging_on else [])  # FMI 3.0: no format
+    said = [(s, m) for s, m in inst.log if "step 0" in m]
+    assert said == ([(LEVELS[level], "step 0 at t = 0 s: 100% said")] if level or logging_on else []) + \
+        ([(fmi2OK, "step 0 done")] if logging_on else [])  # FMI 3.0: no format; the status the worst said
     inst.fmu.freeInstance()
 
 
@@ -109,7 +111,7 @@ def test_fmi3_debug_logging_turns_the_ok_messages_on_and_off_and_each_call_start
     inst.log.clear()
     assert inst.step(0.0) == fmi2OK and inst.log == []
     assert inst.fmu.fmi3SetDebugLogging(inst.fmu.component, True, 0, None) == fmi2OK
-    assert inst.step(1e-3) == fmi2OK and [m for _, m in inst.log] == ["step 1 at t = 0.001 s: 100% said"]
+    assert inst.step(1e-3) == fmi2OK and [m for _, m in inst.log] == ["step 1 at t = 0.001 s: 100% said", "step 1 done"]
     inst.fmu.fmi3SetDebugLogging(inst.fmu.component, False, 0, None)
     inst.log.clear()
     assert inst.step(2e-3) == fmi2OK and inst.log == []

@@ -1,5 +1,5 @@
 """Test slave that says something at every step, at the status its parameter names (0 OK,
-1 Warning, 3 Error), with a '%' in the text; y = the steps taken.  For the front libraries' log
+1 Warning, 3 Error), with a '%' in the text, then "done" at OK; y = the steps taken.  For the front libraries' log
 filtering: what reaches the host with logging on and off, and the status each call returns."""
 from pythonfmu.enums import Fmi2Status
 
@@ -19,6 +19,7 @@ class Chatty(Slave):
 
     def _step(self, current_time, step_size):
         self.log(f"step {self._steps} at t = {current_time:g} s: 100% said", STATUSES[self.values["level"]])
+        self.log(f"step {self._steps} done", Fmi2Status.ok)  # after it, a lesser status: the call's stays the worst
         self._steps += 1
         self.stale[0] = 1
 

@@ -59,11 +59,12 @@ static void on_inner_log(fmi2ComponentEnvironment env, fmi2String instance, fmi2
     host_log(in, (fmi3Status)status, category, message);
 }
 
-/* fmi2Status and fmi3Status agree from OK to Fatal; the slave library never returns fmi2Pending. */
-static fmi3Status settle(Instance3 *in, fmi2Status status)
+/* The worse of ``status`` and the worst logged since the call began (BEGIN clears it), so a call
+ * made of several of the slave library's returns the worst of them all.  fmi2Status and fmi3Status
+ * agree from OK to Fatal; the slave library never returns fmi2Pending. */
+static fmi3Status settle(const Instance3 *in, fmi2Status status)
 {
     if (in->logged > status) status = in->logged;
-    in->logged = fmi2OK;
     return status == fmi2Pending ? fmi3Error : (fmi3Status)status;
 }
 

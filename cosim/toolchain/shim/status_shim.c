@@ -73,11 +73,9 @@ static void on_inner_log(fmi2ComponentEnvironment env, fmi2String instance, fmi2
     forward_log(&shim->host, instance, status, category, message);
 }
 
-static fmi2Status settle(Shim *shim, fmi2Status status)
+static fmi2Status settle(const Shim *shim, fmi2Status status)  /* BEGIN clears shim->logged at each call's start */
 {
-    if (shim->logged > status) status = shim->logged;
-    shim->logged = fmi2OK;
-    return status;
+    return shim->logged > status ? shim->logged : status;
 }
 
 #define SHIM ((Shim *)c)
