@@ -72,7 +72,7 @@ args = vars(cosim.cli.build_parser(["run"]).parse_args(["run", "--stop-time", "0
 from cosim.master.ssp import open_system; from cosim.paper.report import comparison_table
 from cosim.commands.common import configure, paper_system_in, supervised_run; marks.append(("the run's imports", time.perf_counter()))
 system = paper_system_in("apidsm", None); marks.append(("the paper's system (the cache's FMUs)", time.perf_counter()))
-configure(system, 0.001, None, [])
+system = configure(system, 0.001, None, [])
 with contextlib.redirect_stdout(io.StringIO()):
     supervised_run(system, "gauss-seidel", None, True, None, 1, None, 0.001, keep_rows=False)
 marks.append(("loading, instantiating, one step, freeing", time.perf_counter()))

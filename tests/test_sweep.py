@@ -36,7 +36,7 @@ def rows_of(path):
 def figures_of_run(fmu_dir, parameters, stop=2.5):
     """What `cosim run --set ...` computes: the paper's figures streamed from its rows."""
     system = paper_system("apidsm", fmu_dir)
-    system.override(stop_time=stop, parameters=parameters)
+    system = system.override(stop_time=stop, parameters=parameters)
     figures = ClosedLoopFigures(2.0)
     with Master(system, record=["controller.e[1]", "controller.e[2]", "controller.tau[1]", "controller.tau[2]"]) as master:
         master.run([figures])

@@ -66,7 +66,7 @@ def cmd_run(system: str | None, controller: str, stop_time: float | None, step: 
     say = sys.stderr if output == "-" else sys.stdout  # the rows alone on stdout
     with contextlib.ExitStack() as stack:
         sysdef = stack.enter_context(open_system(system)) if system else paper_system_in(controller or "apidsm", fmu_dir, fmi_version=fmi_version)
-        configure(sysdef, stop_time, step, set_)
+        sysdef = configure(sysdef, stop_time, step, set_)
         interval = interval_steps(output_interval, sysdef.step)
         window = horizon_for(horizon, sysdef.start_time, sysdef.stop_time)
         try:

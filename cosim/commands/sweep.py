@@ -92,7 +92,7 @@ def cmd_sweep(system: str | None, vary: list[str], samples: int | None, seed: in
     with contextlib.ExitStack() as stack:
         sysdef = stack.enter_context(open_system(system)) if system else paper_system_in(controller or "apidsm", fmu_dir,
                                                                                         fmi_version=fmi_version)
-        configure(sysdef, stop_time, step, set_)
+        sysdef = configure(sysdef, stop_time, step, set_)
         _, points = make_points(varies, samples, seed)
         study = Study(sysdef, points, metrics_named(metric, sysdef, horizon), record, algorithm)
         kept = kept_rows(output_path, study.columns, study.varied, points) if resume else {}

@@ -1,7 +1,6 @@
 """The master as a notebook user reaches for it: one call, FMPy's conventions."""
 from __future__ import annotations
 
-import dataclasses
 import os
 import warnings
 
@@ -140,9 +139,7 @@ def simulate(system: str | os.PathLike | System, stop_time: float | None = None,
     >>> result["time"][-1], result["plant.q[1]"][-1]
     """
     if isinstance(system, System):
-        return _run(dataclasses.replace(system, components=dict(system.components), connections=list(system.connections),
-                                        parameters=dict(system.parameters)),
-                    stop_time, step, parameters, record, algorithm, start_time, observers, output_interval, progress)
+        return _run(system, stop_time, step, parameters, record, algorithm, start_time, observers, output_interval, progress)
     from .ssp import open_system
 
     with open_system(system) as opened:
@@ -153,7 +150,7 @@ def _run(system: System, stop_time, step, parameters, record, algorithm, start_t
          progress: bool) -> SimulationResult:
     from .progress import Progress
 
-    system.override(start_time=start_time, stop_time=stop_time, step=step, parameters=parameters)
+    system = system.override(start_time=start_time, stop_time=stop_time, step=step, parameters=parameters)
     every = interval_steps(output_interval, system.step, ("output_interval", "the step"))
     with Master(system, algorithm=algorithm, record=record) as master:
         dtypes = [np.float64] + [_dtype(kind) for kind in master.column_kinds]

@@ -1,6 +1,7 @@
 """A co-simulation system as data: components, connections, overrides and the time grid."""
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 
 from .errors import UsageError
@@ -28,15 +29,15 @@ class System:
     stop_time: float = 10.0
     step: float = 1e-3
 
+    def copy(self, **changes) -> System:
+        """A new System with ``changes`` (any of the fields), holding dicts and a list of its own,
+        so that nothing done to the copy reaches this one."""
+        own = {"components": dict(self.components), "connections": list(self.connections), "parameters": dict(self.parameters)}
+        return dataclasses.replace(self, **{**own, **changes})
+
     def override(self, start_time: float | None = None, stop_time: float | None = None, step: float | None = None,
                  parameters: dict | None = None) -> System:
-        """Apply what is given (None keeps the system's own): the time grid, and ``parameters``
-        added to the system's overrides; returns the system itself."""
-        if start_time is not None:
-            self.start_time = start_time
-        if stop_time is not None:
-            self.stop_time = stop_time
-        if step is not None:
-            self.step = step
-        self.parameters.update(parameters or {})
-        return self
+        """A copy with what is given (None keeps the system's own): the time grid, and
+        ``parameters`` added to the system's overrides; this system is left as it is."""
+        grid = {name: value for name, value in (("start_time", start_time), ("stop_time", stop_time), ("step", step)) if value is not None}
+        return self.copy(**grid, parameters={**self.parameters, **(parameters or {})})

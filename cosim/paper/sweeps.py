@@ -158,7 +158,6 @@ def sweep(system: System | str | None = None, vary: dict | None = None, *, sampl
         (empty, or why the point has no results: a point that fails does not stop the others).
     """
     import contextlib
-    import dataclasses
 
     from ..master.progress import Progress
     from ..master.ssp import open_system
@@ -170,11 +169,10 @@ def sweep(system: System | str | None = None, vary: dict | None = None, *, sampl
         if system is None:
             base = paper_system(controller)
         elif isinstance(system, System):
-            base = dataclasses.replace(system, components=dict(system.components), connections=list(system.connections),
-                                       parameters=dict(system.parameters))
+            base = system
         else:
             base = stack.enter_context(open_system(system))
-        base.override(stop_time=stop_time, step=step, parameters=parameters)
+        base = base.override(stop_time=stop_time, step=step, parameters=parameters)
         _, points = make_points(vary, samples, seed)
         study = Study(base, points, tuple(metrics) if metrics else default_metrics(base, horizon), record, algorithm)
         bar = stack.enter_context(Progress(enabled=progress, label="points"))

@@ -9,7 +9,6 @@ same rows with 1 worker, N workers or a cluster.
 """
 from __future__ import annotations
 
-import dataclasses
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
@@ -89,8 +88,7 @@ class Study:
 
 def _with(system: System, values: dict, components: dict | None = None) -> System:
     """``system`` with ``values`` set (and its FMUs at ``components``), as a copy."""
-    return dataclasses.replace(system, components=dict(components or system.components), connections=list(system.connections),
-                               parameters={**system.parameters, **values})
+    return system.copy(components=dict(components or system.components), parameters={**system.parameters, **values})
 
 
 def _has(master: Master, name: str) -> bool:
