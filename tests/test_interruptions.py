@@ -40,11 +40,22 @@ def test_a_step_that_never_returns_stops_at_the_step_timeout(start, toy_fmus, tm
     assert list(tmp.iterdir()) == []
 
 
+def well_into_the_run(folder, name: str, size: int = 64_000, within: float = 120.0) -> None:
+    """Until the file being written as ``name`` in ``folder`` holds ``size`` bytes (a loaded
+    machine may take seconds to start a run: a fixed wait could land before its loop)."""
+    deadline = time.monotonic() + within
+    while time.monotonic() < deadline:
+        if any(p.stat().st_size >= size for p in folder.glob(f".{name}.*.partial")):
+            return
+        time.sleep(0.05)
+    raise AssertionError(f"no {size} bytes of {name} within {within:g} s")
+
+
 def test_ctrl_c_stops_cleanly_with_the_rows_so_far(start, fmus, tmp_path, fmu_dir):
     tmp = tmp_path / "tmp"
     tmp.mkdir()
     proc = start(["run", "--stop-time", "1000", "--output", "out.csv", "--quiet", "--fmu-dir", fmu_dir], tmp_path, tmp)
-    time.sleep(3.0)  # well into the loop: start-up takes about 0.3 s here
+    well_into_the_run(tmp_path, "out.csv")  # some hundred rows
     proc.send_signal(signal.SIGINT)
     _out, err = proc.communicate(timeout=60)
     assert proc.returncode == 130, err
