@@ -11,9 +11,9 @@ every entry point pythonfmu calls is guarded: a problem (a SlaveError for bad in
 exception, reported as an internal error) is logged with status fmi2Error naming the variable,
 the value and the rule; the call returns normally; and the instance stays in error: every later
 ``fmi2DoStep`` is refused (fmi2Discard, with the first error repeated) until ``fmi2Reset`` or a
-restore of a state saved before the error.  The status shim that `cosim build` wraps around
-pythonfmu's library (cosim/toolchain/shim/status_shim.c) turns the logged error into the fmi2Error return
-status of the very call that failed.  A bad parameter is found in ``fmi2ExitInitializationMode``,
+restore of a state saved before the error.  The front library that `cosim build` puts before the
+slave library (cosim/toolchain/shim/status_shim.c for FMI 2.0, fmi3_shim.c for FMI 3.0) turns the
+logged error into the error status of the very call that failed.  A bad parameter is found in ``fmi2ExitInitializationMode``,
 a non-finite input in the set call itself (so no output is ever computed from it).
 
 Where the values live.  Parameters are in ``values`` (by name).  Every other variable's value is

@@ -1,4 +1,4 @@
-"""A fixed-step co-simulation master for FMI 2.0 co-simulation FMUs, with SSP 1.0 systems.
+"""A fixed-step co-simulation master for FMI 2.0 and FMI 3.0 co-simulation FMUs, mixed as they come, with SSP 1.0 systems.
 
 It knows only FMI and SSP: nothing here imports the paper's models, their FMUs or the command
 line (tests/test_layering.py checks it).  The names below load on first use, so that importing a

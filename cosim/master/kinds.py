@@ -22,10 +22,6 @@ class Kind(NamedTuple):
     python: type  # what a user sets: float, int, bool, str, bytes
     bounds: tuple[float, float] | None = None  # a number's range
 
-    @property
-    def is_float(self) -> bool:
-        return self.python is float
-
 
 def _whole(bits: int, signed: bool) -> tuple[int, int]:
     return (-(2 ** (bits - 1)), 2 ** (bits - 1) - 1) if signed else (0, 2**bits - 1)
