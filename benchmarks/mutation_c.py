@@ -174,8 +174,8 @@ def build_libraries(copy: Path) -> str | None:
     return None if done.returncode == 0 else (done.stderr.strip().splitlines() or ["failed"])[-1]
 
 
-def run_tests(copy: Path, tests: list[str], timeout: float) -> tuple[str, str]:
-    """("passed" | "failed" | "timeout", the first failure's line)."""
+def run_tests(copy: Path, tests: list[str], timeout: float, whole: bool = False) -> tuple[str, str]:
+    """("passed" | "failed" | "timeout", the first failure's line, or with ``whole`` the report's end)."""
     argv = [sys.executable, "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider", "-W", "ignore", *tests]
     env = {**environment(copy), "COSIM_TOOLS": os.environ.get("COSIM_TOOLS", str(ROOT.parent / "shared" / "tools"))}
     try:
@@ -184,6 +184,8 @@ def run_tests(copy: Path, tests: list[str], timeout: float) -> tuple[str, str]:
         return "timeout", f"the tests ran past {timeout:.0f} s"
     if done.returncode == 0:
         return "passed", ""
+    if whole:
+        return "failed", "\n".join(done.stdout.strip().splitlines()[-60:])
     failed = [line for line in done.stdout.splitlines() if line.startswith(("FAILED", "ERROR"))]
     last = (done.stdout.strip().splitlines() or [f"the tests' process ended with {done.returncode} and said nothing"])[-1]
     return "failed", failed[0] if failed else last
@@ -291,7 +293,7 @@ def main(argv=None) -> int:
         if complaint is not None:
             raise SystemExit(f"the unmutated sources do not build: {complaint}")
     for stage in sorted({tuple(stage) for m in chosen for stage in tests_for(m)}):
-        outcome, detail = run_tests(copies[0], list(stage), args.timeout)
+        outcome, detail = run_tests(copies[0], list(stage), args.timeout, whole=True)
         if outcome != "passed":
             raise SystemExit(f"the unmutated tests do not pass ({', '.join(stage)}): {detail}")
     began = time.perf_counter()
