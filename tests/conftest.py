@@ -153,11 +153,16 @@ def cosim():
 @pytest.fixture
 def start():
     """``start(args, cwd, tmp)``: the command line started and left running (for signals), its
-    temporary files in ``tmp``, its output piped; any still running at teardown is killed."""
+    temporary files in ``tmp``, its output piped; any still running at teardown is killed.  It
+    starts with SIGINT as a terminal's foreground job has it, even when the tests run where SIGINT
+    is ignored (a background job, nohup): the command line rightly keeps an inherited SIG_IGN."""
+    import signal
+
     started = []
 
     def begin(args, cwd, tmp, **popen):
         env = {**os.environ, "TMPDIR": str(tmp)}
+        popen.setdefault("preexec_fn", lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
         started.append(subprocess.Popen([sys.executable, "-m", "cosim", *args], cwd=cwd, env=env, stdout=subprocess.PIPE,
                                         stderr=subprocess.PIPE, text=True, **popen))
         return started[-1]

@@ -144,7 +144,7 @@ def test_sigint_keeps_the_finished_rows_and_resume_completes_the_file_to_the_sam
     whole = subprocess.run([*args, "--output", "whole.csv"], cwd=tmp_path, capture_output=True, text=True, timeout=600)
     assert whole.returncode == 0, whole.stderr
     proc = subprocess.Popen([*args, "--output", "part.csv"], cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            start_new_session=True)
+                            start_new_session=True, preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))  # as in a terminal
     deadline = time.monotonic() + 60
     while not (tmp_path / "part.csv").exists() and time.monotonic() < deadline:  # the first rows are written
         time.sleep(0.05)
