@@ -146,7 +146,8 @@ def test_without_fmu_dir_the_fmus_are_built_once_into_the_per_user_cache(tmp_pat
     first, again = (subprocess.run([sys.executable, "-m", "cosim", "run", "--stop-time", "0.01", "--quiet"], cwd=work, env=env,
                                    capture_output=True, text=True) for _ in range(2))
     assert first.returncode == again.returncode == 0, first.stderr
-    folder, unpacked = sorted((cache / "apidsm-cosim").iterdir())  # the master's C loop is the package's: nothing compiled
+    digests, folder, unpacked = sorted((cache / "apidsm-cosim").iterdir())  # the master's C loop is the package's: nothing compiled
+    assert digests.name == "digests" and [p.read_text() for p in digests.iterdir()] == [folder.name.removeprefix("fmus-")]
     assert folder.name.startswith("fmus-") and f"building the FMUs into {folder}/" in first.stderr
     assert unpacked.name == "unpacked" and len(list(unpacked.iterdir())) == 2  # plant and controller, extracted once
     assert "building" not in again.stderr and list(work.iterdir()) == []

@@ -132,3 +132,27 @@ def test_the_c_row_formatter_writes_the_python_lines_byte_for_byte(tmp_path, mon
         texts[kind] = (tmp_path / f"{kind}.csv").read_bytes()
     assert texts["c"] == texts["python"]
     assert texts["c"].count(b"\n") == n + 2
+
+
+def test_the_writer_is_chosen_by_the_outputs_suffix_and_says_what_its_file_holds(tmp_path):
+    import io
+
+    from cosim.master.recording import WRITERS, writer_for
+
+    assert WRITERS == {".csv": CsvWriter}
+    for target in (tmp_path / "a.csv", tmp_path / "a.CSV", tmp_path / "a.txt", io.StringIO()):
+        assert type(writer_for(target, 3)) is CsvWriter and writer_for(target, 3).interval == 3
+    writer = writer_for(tmp_path / "s.csv")
+    assert writer.summary() == f"wrote nothing to {tmp_path / 's.csv'}: no row was recorded"
+    writer.started(["time", "a.y"], 2, 0.0, 0.5)
+    writer.rows([(0.0, 1.0), (0.5, 2.0)])
+    writer.rows([(1.0, 3.0)])
+    writer.close()
+    assert writer.summary() == f"wrote 3 rows up to t = 1 s to {tmp_path / 's.csv'}"
+    one = writer_for(io.StringIO())
+    one.started(["time"], 0, 0.0, 1.0)
+    one.rows([(0.0,)])
+    one.close()
+    assert one.summary() == "wrote 1 row up to t = 0 s to standard output"
+    one.failed = True
+    assert one.summary() is None

@@ -84,14 +84,9 @@ def law_of(identifiers: dict) -> str | None:
 def say_written(writer, partial: bool) -> None:
     """Say what the result file holds: on stdout after a whole run, on stderr after a partial one
     or when the rows themselves went to stdout."""
-    if writer is None or writer.failed:  # its error said what became of the file
-        return
-    where = "standard output" if writer.streaming else str(writer.path)
-    if writer.written:
-        what = f"wrote {counted(writer.written, 'row')} up to t = {writer.last_time} s to {where}"
-    else:
-        what = f"wrote nothing to {where}: no row was recorded"
-    print(what, file=sys.stderr if partial or writer.streaming else sys.stdout)
+    said = writer.summary() if writer is not None else None
+    if said is not None:  # None: a failed write, whose error said what became of the file
+        print(said, file=sys.stderr if partial or writer.streaming else sys.stdout)
 
 
 def output_target(output: str | None, what: str = "--output"):
@@ -118,13 +113,13 @@ def supervised_run(system, algorithm: str, record, quiet: bool, output: Path | N
     before it, and says how many."""
     from ..master.execution import Master
     from ..master.progress import Progress
-    from ..master.recording import CsvWriter
+    from ..master.recording import writer_for
     from ..paper.report import ClosedLoopFigures
     from ..supervise import Interrupted, Watchdog
 
     with SIGNALS.deferred():  # not in the middle of loading the FMUs
         master = Master(system, algorithm=algorithm, record=record, watch_steps=step_timeout is not None)
-    writer = CsvWriter(output, interval) if output is not None else None
+    writer = writer_for(output, interval) if output is not None else None
     identifiers = {name: comp.md.coSimulation.modelIdentifier for name, comp in master.components.items()}
     # the paper's figures for the paper's system: our controller FMU as "controller" (known by its
     # model identifier, not by the names of the columns), its error and torque recorded

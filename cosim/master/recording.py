@@ -14,6 +14,7 @@ import io
 import os
 from array import array
 from itertools import chain
+from pathlib import Path
 
 from .errors import CosimError
 from .execution import Observer
@@ -222,6 +223,15 @@ class CsvWriter(Observer):
     def finished(self, result) -> None:
         self.close()
 
+    def summary(self) -> str | None:
+        """What the file holds, in one sentence; None after a failed write (its error said it)."""
+        if self.failed:
+            return None
+        where = "standard output" if self.streaming else str(self.path)
+        if not self.written:
+            return f"wrote nothing to {where}: no row was recorded"
+        return f"wrote {self.written} row{'' if self.written == 1 else 's'} up to t = {self.last_time} s to {where}"
+
     def close(self) -> None:
         """Write the last row if it is not in yet and put the file in place (once; a run with
         no row leaves no file)."""
@@ -250,3 +260,14 @@ class CsvWriter(Observer):
         except OSError as exc:
             self._fail(exc)
         self._out, self._file = None, None
+
+
+WRITERS = {".csv": CsvWriter}  # a result file's writer by its suffix; any other suffix, and a stream, get CSV
+
+
+def writer_for(target, interval: int = 1) -> Observer:
+    """The observer that writes the rows to ``target`` (a path, chosen by its suffix, or a text
+    stream): every ``interval``-th row and the last.  Each has ``close()``, ``streaming`` and
+    ``summary()``."""
+    suffix = "" if hasattr(target, "write") else Path(target).suffix.lower()
+    return WRITERS.get(suffix, CsvWriter)(target, interval)
