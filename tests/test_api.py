@@ -167,3 +167,15 @@ def test_simulate_keeps_a_row_every_output_interval_and_the_last_as_fmpy_does(tm
     assert [round(t, 9) for t in uneven["time"]] == [0.0, 0.3, 0.6, 0.9, 1.0]
     with pytest.raises(UsageError, match=r"^output_interval 0.15 must be a whole multiple of the step 0.1$"):
         cosim.simulate(str(dahlquist), output_interval=0.15)
+
+
+@pytest.mark.parametrize("every", [1, 2, 3, 7, 2500, 4000])
+def test_a_row_every_output_interval_counted_from_the_start_across_blocks(toy_fmus, every):
+    """2500 steps arrive in blocks of 1024 rows: the kept rows are every every-th from the first,
+    wherever a block starts, and the last in any case."""
+    system = cosim.System(components={"i": str(toy_fmus["Integrator"])}, connections=[], stop_time=2.5, step=0.001,
+                          parameters={"i.x0": 2.0})
+    result = cosim.simulate(system, output_interval=every * 0.001 if every > 1 else None, progress=False)
+    kept = list(range(0, 2501, every)) + ([2500] if 2500 % every else [])
+    assert [round(t * 1000) for t in result["time"]] == kept
+    assert np.allclose(result["i.y"], [2.0 + k / 1000 for k in kept], rtol=0, atol=1e-9)
