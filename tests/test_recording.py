@@ -156,3 +156,26 @@ def test_the_writer_is_chosen_by_the_outputs_suffix_and_says_what_its_file_holds
     assert one.summary() == "wrote 1 row up to t = 0 s to standard output"
     one.failed = True
     assert one.summary() is None
+
+
+@pytest.mark.parametrize("number, decimal", [
+    (0.009, (9, 3)), (0.5, (5, 1)), (2.0, (2, 0)), (0.0, (0, 0)), (12.25, (1225, 2)), (1e-05, (1, 5)), (2.5e-05, (25, 6)),
+    (1e-300, (1, 300)), (1.5e20, (150000000000000000000, 0)), (1e16, (10000000000000000, 0)), (-0.25, (-25, 2)), (123456.0, (123456, 0)),
+])
+def test_a_number_is_the_shortest_decimal_that_reads_back_as_it(number, decimal):
+    from cosim.master.recording import _decimal
+
+    assert _decimal(number) == decimal
+    digits, places = decimal
+    assert float(f"{digits}e-{places}") == number
+
+
+@pytest.mark.parametrize("start, step, k, text", [
+    (0.0, 0.001, 9, "0.009"), (0.0, 0.1, 3, "0.3"), (0.5, 0.25, 2, "1"), (0.0, 1.0, 7, "7"), (-0.5, 0.25, 1, "-0.25"),
+    (-1.0, 0.5, 1, "-0.5"), (1e-05, 1e-05, 2, "0.00003"), (2.0, 1e-05, 100000, "3"), (0.0, 2.5e-05, 3, "0.000075"),
+    (10.0, 0.1, 5, "10.5"), (0.0, 1e20, 2, "200000000000000000000"),
+])
+def test_grid_times_are_exact_decimals(start, step, k, text):
+    from cosim.master.recording import grid_time
+
+    assert grid_time(start, step, k) == text
