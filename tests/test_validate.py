@@ -138,3 +138,25 @@ def test_an_fmu_without_inputs_is_not_warned_about_its_outputs_dependencies(tmp_
     assert [u.dependencies for u in read_model_description(str(edited)).outputs] == [None]
     errors, found = problems(edited)
     assert errors == [] and not [w for w in found if "declares no dependencies" in w], found
+
+
+def test_the_dynamic_checks_of_fmi3_fmus_in_process(toy_fmus3, fmus3, monkeypatch):
+    """FMI 3.0's own calls (getFloat64 with its count, deserializeFMUState): a good FMU has
+    nothing, a broken restore is named, a serialized state that does not restore is named too."""
+    from cosim.master import component, validate
+
+    assert validate._dynamic(fmus3["TwoLinkArm"]) == [] and validate._dynamic(toy_fmus3["Integrator"]) == []
+    assert validate._dynamic(toy_fmus3["Forgetful"]) == ["canGetAndSetFMUstate: stepping again from a restored state gave different outputs"]
+    original = component.Component.call
+
+    def shifted(self, name, *args):  # a deserialized state that lands one step later, as a buggy FMU's would
+        result = original(self, name, *args)
+        if name == "deserializeFMUState":
+            original(self, "setFMUState", result)
+            original(self, "doStep", 0.005, 0.001, True)
+            result = original(self, "getFMUState")
+        return result
+
+    monkeypatch.setattr(component.Component, "call", shifted)
+    assert validate._dynamic(fmus3["TwoLinkArm"]) == [
+        "canSerializeFMUstate: stepping again from a serialized and restored state gave different outputs"]
