@@ -182,3 +182,30 @@ def test_a_jupyter_kernel_gets_the_notebooks_bar_and_a_terminal_ipython_does_not
     assert not in_notebook()
     monkeypatch.setitem(sys.modules, "IPython", types.SimpleNamespace())  # half imported
     assert not in_notebook()
+
+
+def test_through_progress_the_notebooks_bar_counts_what_it_is_told_and_ends_with_the_count(clock, monkeypatch):
+    displays = []
+
+    def display(shown, raw=False, display_id=False):
+        displays.append(FakeHandle(shown))
+        return displays[-1]
+
+    import IPython.display
+
+    monkeypatch.setattr(IPython.display, "display", display)
+    monkeypatch.setattr(progress, "in_notebook", lambda: True)
+    with Progress(label="points") as bar:
+        assert isinstance(bar.bar, NotebookBar)
+        clock.now += 1.0
+        bar.update(1, 4)
+        clock.now += 1.0
+        bar.update(4, 4)
+        clock.now += 0.5
+    shown = [s["text/plain"].split("] ", 1)[1] for s in displays[0].shown]
+    assert shown == ["25.0%  1/4 points  1.0 s elapsed, 3.0 s left", "100.0%  4/4 points  2.0 s elapsed, 0.0 s left",
+                     "done: 4/4 points in 2.5 s"]
+    terminal = Terminal()
+    steps = Progress(stream=terminal, delay=0.0, label="points")
+    steps.update(2, 8)
+    assert "  2/8 points  " in terminal.parts[-1]
