@@ -179,3 +179,22 @@ def test_a_row_every_output_interval_counted_from_the_start_across_blocks(toy_fm
     kept = list(range(0, 2501, every)) + ([2500] if 2500 % every else [])
     assert [round(t * 1000) for t in result["time"]] == kept
     assert np.allclose(result["i.y"], [2.0 + k / 1000 for k in kept], rtol=0, atol=1e-9)
+
+
+@pytest.mark.parametrize("every", [1, 2, 3, 5, 40])
+@pytest.mark.parametrize("sizes", [[10], [3, 4, 3], [1] * 10, [7, 0, 3], [9, 1]])
+def test_every_nth_keeps_the_rows_of_its_interval_and_holds_the_last_whatever_the_blocks(every, sizes):
+    """One rule for the API's result, the CSV file and the plot: rows 0, every, 2 every, ... and
+    the last row in any case (computed here from the whole list)."""
+    from cosim.master.execution import EveryNth
+
+    rows = list(range(sum(sizes)))
+    kept, got, at = EveryNth(every), [], 0
+    for size in sizes:
+        start, block = kept.take(rows[at:at + size])
+        assert all(row == start + i * every for i, row in enumerate(block))
+        got += block
+        at += size
+    expected = [r for r in rows if r % every == 0]
+    assert got == expected
+    assert kept.held == (None if rows[-1] % every == 0 else (rows[-1], rows[-1]))

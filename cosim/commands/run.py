@@ -78,7 +78,10 @@ def cmd_run(system: str | None, controller: str, stop_time: float | None, step: 
                 print(comparison_table({law: computed}, covered, window=window), file=say)
             raise
     if plot_path is not None:  # the rows --output-interval keeps, the last in any case
-        shown = result.rows[::interval] + (result.rows[-1:] if (len(result.rows) - 1) % interval else [])
+        from ..master.execution import EveryNth
+
+        kept = EveryNth(interval)
+        shown = kept.take(result.rows)[1] + ([kept.held[1]] if kept.held else [])
         print(f"plotted {len(result.columns) - 1} outputs to {plot_run(result.columns, shown, plot_path)}", file=say)
     if figures is not None:
         print(comparison_table({law_of(identifiers) or "controller": figures}, window), file=say)

@@ -7,7 +7,7 @@ import warnings
 import numpy as np
 
 from .errors import UsageError
-from .execution import Master, Observer, interval_steps
+from .execution import EveryNth, Master, Observer, interval_steps
 from .system import System
 
 DTYPES = {"Float64": np.float64, "Float32": np.float32, "Int8": np.int8, "UInt8": np.uint8, "Int16": np.int16,
@@ -46,30 +46,27 @@ class _Columns(Observer):
 
     def __init__(self, dtype: np.dtype, every: int = 1):
         self.dtype = dtype
-        self.every = every  # every every-th row from the first, and the last in any case
+        self.kept = EveryNth(every)  # every every-th row from the first, and the last in any case
         self.array: np.ndarray | None = None
         self.count = 0
-        self.seen = 0
-        self.last = None
 
     def started(self, columns, steps, start_time, step) -> None:
-        try:  # every point, and a terminating FMU's last one; pages are only touched as rows come
-            self.array = np.zeros(steps // self.every + 2, dtype=self.dtype)
+        rows = steps // self.kept.every + 2  # every point kept, the last, and a terminating FMU's last one
+        try:  # pages are only touched as rows come
+            self.array = np.zeros(rows, dtype=self.dtype)
         except MemoryError:
-            need = (steps // self.every + 2) * self.dtype.itemsize / 1e9
+            need = rows * self.dtype.itemsize / 1e9
             raise UsageError(f"the result of {steps + 1:,} rows of {len(columns)} columns would take {need:,.0f} GB: record fewer "
                              "variables, a shorter run, or pass an observer (a CsvWriter) and no result") from None
 
     def rows(self, block) -> None:
-        if self.every > 1:  # the rows whose index from the first is a multiple of every
-            first, self.seen, self.last = (-self.seen) % self.every, self.seen + len(block), block[-1]
-            block = block[first::self.every]
+        _, block = self.kept.take(block)
         self.array[self.count:self.count + len(block)] = block
         self.count += len(block)
 
     def finished(self, result) -> None:
-        if self.every > 1 and self.last is not None and (self.count == 0 or self.array[self.count - 1][0] != self.last[0]):
-            self.array[self.count] = self.last
+        if self.kept.held is not None:
+            self.array[self.count] = self.kept.held[1]
             self.count += 1
 
 

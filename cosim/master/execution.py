@@ -59,6 +59,23 @@ def interval_steps(output_interval: float | None, step: float, names: tuple[str,
     return interval
 
 
+class EveryNth:
+    """The rows an output interval keeps, block by block, as FMPy's output interval does: those
+    whose index from the run's first row is a multiple of ``every``, and the run's last row in any
+    case (``held``: (index, row) of the last row seen while it is not one of those kept)."""
+
+    def __init__(self, every: int = 1):
+        self.every, self.seen, self.held = every, 0, None
+
+    def take(self, block) -> tuple[int, list]:
+        """(the index of the first row kept, the rows kept) of the next block."""
+        first = (-self.seen) % self.every
+        start, self.seen = self.seen + first, self.seen + len(block)
+        if block:
+            self.held = None if (self.seen - 1) % self.every == 0 else (self.seen - 1, block[-1])
+        return start, block[first::self.every]
+
+
 @dataclass
 class Result:
     """What a run recorded: ``columns`` ("time", then "instance.variable"), ``rows`` (one tuple

@@ -17,7 +17,7 @@ from itertools import chain
 from pathlib import Path
 
 from .errors import CosimError
-from .execution import Observer
+from .execution import EveryNth, Observer
 from .files import AtomicFile
 
 
@@ -111,8 +111,7 @@ class CsvWriter(Observer):
         self.last_time: str | None = None
         self._file: AtomicFile | None = None
         self._out = None
-        self._k = 0
-        self._last = None  # the last row seen, while it is not in the file
+        self._kept = EveryNth(interval)  # which rows go in; its held row, the last seen, while it is not in the file
         self._formats = None
         self._floats = False  # every column a float (set with the formats, from the first block)
         self._fast = None  # loop.c's row formatter, when every column is a float and every row is written
@@ -152,21 +151,12 @@ class CsvWriter(Observer):
                 self._fast = native.csv_rows()
         if self._fast is not None and block and self._fast_rows(block):
             return
-        interval, k = self.interval, self._k
-        lines, last = [], None
-        for row in block:
-            if k % interval == 0:
-                line, last = self._line(k, row)
-                lines.append(line)
-                self._last = None
-            else:
-                self._last = (k, row)
-            k += 1
-        self._k = k
-        if lines:
-            self._emit("".join(lines))
+        start, kept = self._kept.take(block)
+        if kept:
+            lines = [self._line(start + i * self.interval, row) for i, row in enumerate(kept)]
+            self._emit("".join(line for line, _ in lines))
             self.written += len(lines)
-            self.last_time = last
+            self.last_time = lines[-1][1]
 
     def _fast_rows(self, block) -> bool:
         """The block written by loop.c's formatter (the same bytes, four times faster): False
@@ -178,14 +168,14 @@ class CsvWriter(Observer):
             self._buffer = ctypes.create_string_buffer(capacity)
         grid = self._grid
         address = values.buffer_info()[0]
-        n = self._fast(address, len(block), width, self._k, self._grid_start, self._grid_step, grid.start, grid.step, grid.places,
-                       self._buffer, capacity)
+        n = self._fast(address, len(block), width, self._kept.seen, self._grid_start, self._grid_step, grid.start, grid.step,
+                       grid.places, self._buffer, capacity)
         if n < 0:
             return False
         self._emit(self._buffer.raw[:n].decode("ascii"))
-        self._k += len(block)
+        self._kept.take(block)  # every row (the fast path runs only then)
         self.written += len(block)  # once they are in the file
-        self.last_time = grid.text(self._k - 1)
+        self.last_time = grid.text(self._kept.seen - 1)
         return True
 
     def _line(self, k: int, row) -> tuple[str, str]:
@@ -237,12 +227,12 @@ class CsvWriter(Observer):
         no row leaves no file)."""
         if self._out is None:
             return
-        if self._last is not None:
-            line, last = self._line(*self._last)
+        if self._kept.held is not None:
+            line, last = self._line(*self._kept.held)
+            self._kept.held = None
             self._emit(line)
             self.written += 1
             self.last_time = last
-            self._last = None
         if self.streaming:
             self._out = None
             try:
