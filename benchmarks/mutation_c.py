@@ -33,12 +33,13 @@ import math
 import os
 import random
 import re
-import shutil
 import subprocess
 import sys
 import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
+
+from mutation_score import copy_tracked  # this folder's: the same copy of the tracked files
 
 ROOT = Path(__file__).resolve().parents[1]
 WORK = ROOT / "build" / "mutation-c"
@@ -149,15 +150,6 @@ def mutants_of(source: str) -> list[Mutant]:
             indent = line[:len(line) - len(line.lstrip())]
             found.append(Mutant(source, number, len(indent) + 1, "statements", line, indent + ";"))
     return found
-
-
-def copy_tree(target: Path) -> None:
-    if target.exists():
-        shutil.rmtree(target)
-    tracked = subprocess.run(["git", "ls-files"], cwd=ROOT, capture_output=True, text=True, check=True).stdout.split()
-    for name in tracked:
-        (target / name).parent.mkdir(parents=True, exist_ok=True)
-        shutil.copy2(ROOT / name, target / name)
 
 
 def environment(copy: Path) -> dict:
@@ -288,7 +280,7 @@ def main(argv=None) -> int:
         chosen = [m for m in chosen if m.name not in finished]
     copies = [WORK / f"copy{j}" for j in range(max(1, args.jobs))]
     for copy in copies:
-        copy_tree(copy)
+        copy_tracked(copy)
         complaint = build_libraries(copy)
         if complaint is not None:
             raise SystemExit(f"the unmutated sources do not build: {complaint}")

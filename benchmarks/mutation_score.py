@@ -41,6 +41,16 @@ import tomllib
 ROOT = Path(__file__).resolve().parents[1]
 
 
+def copy_tracked(folder: Path) -> None:
+    """The project's tracked files, as they are in the work tree, copied into ``folder`` (made anew)."""
+    if folder.exists():
+        shutil.rmtree(folder)
+    tracked = subprocess.run(["git", "ls-files"], cwd=ROOT, capture_output=True, text=True, check=True).stdout.split()
+    for name in tracked:
+        (folder / name).parent.mkdir(parents=True, exist_ok=True)
+        shutil.copy2(ROOT / name, folder / name)
+
+
 def copy_of(target: str) -> Path:
     return ROOT / "build" / f"mutation-{target}"
 
@@ -50,12 +60,7 @@ def prepare_copy(target: str, only: list[str] | None = None) -> dict:
     configuration (``only``, when given, in place of its only_mutate), and the FMUs built there
     once; the environment the tests need."""
     copy = copy_of(target)
-    if copy.exists():
-        shutil.rmtree(copy)
-    tracked = subprocess.run(["git", "ls-files"], cwd=ROOT, capture_output=True, text=True, check=True).stdout.split()
-    for name in tracked:
-        (copy / name).parent.mkdir(parents=True, exist_ok=True)
-        shutil.copy2(ROOT / name, copy / name)
+    copy_tracked(copy)
     pyproject = (ROOT / "pyproject.toml").read_text()
     config = tomllib.loads(pyproject)["tool"][f"mutation-{target}"]
     if only:
