@@ -2,7 +2,7 @@
 and the master's C loop (cosim/master/native/loop.c).  mutmut mutates Python only and mull needs an
 LLVM toolchain of its own, so this is a small mutation runner of ours over the C text.
 
-    python benchmarks/mutation_c.py [--sample N] [--seed S] [--only FILE] [--jobs J]
+    python benchmarks/mutation_c.py [--sample N] [--seed S] [--only FILE] [--match TEXT] [--jobs J]
     python benchmarks/mutation_c.py --list [--only FILE]     # the mutants, without running them
     python benchmarks/mutation_c.py --report [--diffs]       # the last run's figures again
 
@@ -20,8 +20,9 @@ tests that load those libraries run against it, the fastest first, stopping at t
 (a mutant that makes them hang past --timeout counts as killed).  The tests build their FMUs from
 the copy's libraries, so they run the mutant exactly as a user's host would.
 
-With --sample N, N mutants drawn at random (of --seed) per source file: the score is then an
-estimate, printed with its 95 % interval (Wilson).  Results go to build/mutation-c/results.json.
+With --sample N, N mutants drawn at random (of --seed) from all those chosen, so each source in
+proportion to its mutants: the score is then an estimate, printed with its 95 % interval (Wilson).
+--match keeps the mutants whose name (source:line:column:kind) holds the text.  Results go to build/mutation-c/results.json.
 Outside CI: a killed mutant takes about 10 s, a survivor a few minutes (both stages).
 """
 from __future__ import annotations
@@ -49,7 +50,7 @@ SOURCES = ("cosim/toolchain/shim/status_shim.c", "cosim/toolchain/shim/fmi3_shim
 # that the first (about 40 s) lets through meets the second (other machines, other tools, other
 # Pythons: about 70 s for the libraries, 30 s for the loop)
 TESTS = {
-    "shim": [["tests/test_front_logging.py", "tests/test_fmi3_states.py", "tests/test_fmus.py", "tests/test_fmu_errors.py", "tests/test_fmi3.py",
+    "shim": [["tests/test_front_logging.py", "tests/test_leaks.py", "tests/test_fmi3_states.py", "tests/test_fmus.py", "tests/test_fmu_errors.py", "tests/test_fmi3.py",
               "tests/test_unpacked.py",
               "tests/test_fmu_model_truth.py", "tests/test_native_host.py"],
              ["tests/test_other_machines.py", "tests/test_fmusim.py", "tests/test_fmpy_only.py"]],
@@ -168,7 +169,8 @@ def build_libraries(copy: Path) -> str | None:
 
 def run_tests(copy: Path, tests: list[str], timeout: float, whole: bool = False) -> tuple[str, str]:
     """("passed" | "failed" | "timeout", the first failure's line, or with ``whole`` the report's end)."""
-    argv = [sys.executable, "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider", "-W", "ignore", *tests]
+    argv = [sys.executable, "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider", "-W", "ignore",
+            "--basetemp", str(copy / ".pytest-tmp"), *tests]  # its own: two runs' cleanups would remove each other's
     env = {**environment(copy), "COSIM_TOOLS": os.environ.get("COSIM_TOOLS", str(ROOT.parent / "shared" / "tools"))}
     try:
         done = subprocess.run(argv, cwd=copy, env=env, capture_output=True, text=True, timeout=timeout)
@@ -245,7 +247,8 @@ def report(mutants: list[Mutant], diffs: bool, total: dict[str, int]) -> None:
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--sample", type=int, help="this many mutants per source, drawn at random")
+    parser.add_argument("--sample", type=int, help="this many mutants of all, drawn at random (each source in proportion)")
+    parser.add_argument("--match", action="append", help="only the mutants whose name holds this text (repeatable), e.g. fmi3_shim.c:198:")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--only", action="append", help="a source (repeatable), as in SOURCES")
     parser.add_argument("--jobs", type=int, default=os.cpu_count() or 1)
@@ -263,10 +266,10 @@ def main(argv=None) -> int:
     sources = [s for s in SOURCES if not args.only or s in args.only]
     every = {s: mutants_of(s) for s in sources}
     total = {s: len(m) for s, m in every.items()}
-    chosen = []
-    rng = random.Random(args.seed)
-    for found in every.values():
-        chosen += sorted(rng.sample(found, min(args.sample, len(found))), key=lambda m: (m.line, m.column)) if args.sample else found
+    chosen = [m for found in every.values() for m in found if not args.match or any(text in m.name for text in args.match)]
+    if args.sample:
+        chosen = random.Random(args.seed).sample(chosen, min(args.sample, len(chosen)))
+        chosen.sort(key=lambda m: (SOURCES.index(m.source), m.line, m.column))
     if args.list:
         for m in chosen:
             print(f"{m.name}\n    - {m.before.strip()}\n    + {m.after.strip()}")
