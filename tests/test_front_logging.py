@@ -144,3 +144,61 @@ def test_a_host_without_a_logger_gets_its_statuses_and_no_messages(toy_fmus):
     assert do_step(fmu.component, 0.0, 1e-3, 1) == fmi2Error  # said an error, to no one
     assert do_step(fmu.component, 1e-3, 1e-3, 1) == fmi2Error
     fmu.freeInstance()
+
+
+def test_fmi2_a_warning_at_setup_or_with_a_state_is_the_calls_status(toy_fmus):
+    """The front passes the slave library's status on: a warning said while setting up, saving or
+    restoring a state, or computing the outputs comes back as the call's fmi2Warning, and the call
+    has done its work."""
+    inst = Instance(toy_fmus["Chatty"], "warns", logging_on=True)
+    fmu = inst.fmu
+    fmu.setInteger([inst.vr["level"]], [1])
+    assert fmu.fmi2SetupExperiment(fmu.component, 0, 0.0, 0.0, 0, 0.0) == fmi2Warning
+    assert fmu.fmi2EnterInitializationMode(fmu.component) == fmi2OK
+    fmu.exitInitializationMode()
+    assert step2(inst, 0.0) == fmi2Warning
+    from ctypes import byref
+
+    from fmpy.fmi2 import fmi2FMUstate
+
+    state = fmi2FMUstate()
+    assert fmu.fmi2GetFMUstate(fmu.component, byref(state)) == fmi2Warning and state
+    assert step2(inst, 1e-3) == fmi2Warning
+    assert fmu.fmi2SetFMUstate(fmu.component, state) == fmi2Warning
+    fmu.setInteger([inst.vr["reading"]], [1])
+    values = _reals(1)
+    assert fmu.fmi2GetReal(fmu.component, _vr(inst, "y"), 1, values) == fmi2Warning and values[0] == 1.0
+    assert [s for s, m in inst.log if m.startswith(("set up", "state saved", "state restored", "outputs"))] == [fmi2Warning] * 4
+    inst.free()
+
+
+def test_fmi3_a_warning_in_one_part_of_a_call_neither_ends_it_nor_is_lost(toy_fmus3):
+    """An FMI 3.0 call the front makes of several slave-library calls (entering initialization is
+    set-up then entering; reading time beside an output reads them one by one) goes on past a
+    warning and returns it; a state saved or restored with a warning is saved or restored, its
+    time with it."""
+    from ctypes import byref
+
+    from fmpy.fmi3 import fmi3FMUState
+
+    inst = Instance3(toy_fmus3["Chatty"], "warns", logging_on=True)
+    fmu, time = inst.fmu, inst.vr["time"]
+    fmu.setInt32([inst.vr["level"]], [1])
+    assert fmu.fmi3EnterInitializationMode(fmu.component, False, 0.0, 0.0, False, 0.0) == fmi2Warning
+    assert [(s, m) for s, m in inst.log if m.startswith(("set up", "entered"))] == \
+        [(fmi2Warning, "set up at t = 0 s"), (fmi2OK, "entered initialization")]
+    fmu.exitInitializationMode()
+    assert inst.step(0.0) == fmi2Warning
+    state = fmi3FMUState()
+    assert fmu.fmi3GetFMUState(fmu.component, byref(state)) == fmi2Warning and state
+    assert inst.step(1e-3) == fmi2Warning and fmu.getFloat64([time]) == [2e-3]
+    assert fmu.fmi3SetFMUState(fmu.component, state) == fmi2Warning
+    assert fmu.getFloat64([time]) == [1e-3]  # the state's time came back with it
+    fmu.setInt32([inst.vr["reading"]], [1])
+    from fmpy.fmi3 import fmi3Float64, fmi3ValueReference
+
+    vrs, values = (fmi3ValueReference * 2)(inst.vr["y"], time), (fmi3Float64 * 2)()
+    assert fmu.fmi3GetFloat64(fmu.component, vrs, 2, values, 2) == fmi2Warning
+    assert list(values) == [1.0, 1e-3]  # the output that warned, then time: both read
+    fmu.fmi3FreeFMUState(fmu.component, byref(state))
+    fmu.freeInstance()

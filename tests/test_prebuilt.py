@@ -95,7 +95,7 @@ def test_the_slave_library_leaves_the_python_c_api_to_the_process_and_links_no_l
             needed = {tag.needed for tag in dynamic.iter_tags() if tag.entry.d_tag == "DT_NEEDED"}
             undefined = {s.name for s in elf.get_section_by_name(".dynsym").iter_symbols() if s["st_shndx"] == "SHN_UNDEF"}
         assert not any("python" in n for n in needed), needed
-        assert {"PyObject_CallMethod", "Py_DecRef", "PyGILState_Ensure", "_Py_NoneStruct"} <= undefined
+        assert {"PyObject_CallMethodObjArgs", "Py_DecRef", "PyGILState_Ensure", "_Py_NoneStruct"} <= undefined
 
 
 def test_the_zig_pin_is_one_version_in_the_build_step_and_the_test_dependencies():

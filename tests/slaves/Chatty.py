@@ -1,6 +1,9 @@
-"""Test slave that says something at every step, at the status its parameter names (0 OK,
-1 Warning, 3 Error), with a '%' in the text, then "done" at OK; y = the steps taken.  For the front libraries' log
-filtering: what reaches the host with logging on and off, and the status each call returns."""
+"""Test slave that says something at every step, at the status its parameter ``level`` names (0 OK,
+1 Warning, 3 Error), with a '%' in the text, then "done" at OK; y = the steps taken.  It says so too,
+at the same status, when it is set up and when its state is saved or restored, and, at the status
+``reading`` names, whenever its outputs are computed.  For the front libraries' log filtering: what
+reaches the host with logging on and off, and the status each call returns, also of the FMI 3.0
+calls made of several calls of the slave library."""
 from pythonfmu.enums import Fmi2Status
 
 from fmu_glue.slave import Slave
@@ -14,17 +17,33 @@ class Chatty(Slave):
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         self.parameter("level", 0, "the status of what each step says: 0 OK, 1 Warning, 3 Error")
-        self.output("y", lambda: float(self._steps), "the steps taken")
+        self.parameter("reading", 0, "the status of what computing the outputs says: 0 OK, 1 Warning, 3 Error")
+        self.output("y", self._read_steps, "the steps taken")
         self._steps = 0
 
+    def _say(self, text: str) -> None:
+        self.log(text, STATUSES[self.values["level"]])
+
+    def _read_steps(self) -> float:
+        self.log(f"outputs computed after step {self._steps}", STATUSES[self.values["reading"]])
+        return float(self._steps)
+
+    def _setup(self, start_time):
+        self._say(f"set up at t = {start_time:g} s")
+
+    def enter_initialization_mode(self):
+        self.log("entered initialization", Fmi2Status.ok)
+
     def _step(self, current_time, step_size):
-        self.log(f"step {self._steps} at t = {current_time:g} s: 100% said", STATUSES[self.values["level"]])
+        self._say(f"step {self._steps} at t = {current_time:g} s: 100% said")
         self.log(f"step {self._steps} done", Fmi2Status.ok)  # after it, a lesser status: the call's stays the worst
         self._steps += 1
         self.stale[0] = 1
 
     def _internal_state(self):
+        self._say(f"state saved at step {self._steps}")
         return {"steps": self._steps}
 
     def _restore_internal(self, state):
         self._steps = state["steps"]
+        self._say(f"state restored at step {self._steps}")

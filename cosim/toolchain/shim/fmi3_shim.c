@@ -21,9 +21,9 @@
  *   fmi3Reset and fmi3Terminate: one to one.
  * - Everything else (model exchange, scheduled execution, derivatives, clocks, configuration
  *   mode, event mode): fmi3Error with a message; the modelDescription offers none of it.
- * Statuses are honest as in the 2.0 front: the worse of the slave library's status and the worst
- * status it logged during the call; warnings and errors always reach the host's logMessage, OK
- * messages only with logging on.  FMI 3.0 messages are plain text, so nothing is escaped.
+ * Statuses are honest as in the 2.0 front: the slave library returns the worst status it logged
+ * during each of its calls, and a call made of several returns the worst of them; warnings and
+ * errors always reach the host's logMessage, OK messages only with logging on.  FMI 3.0 messages are plain text, so nothing is escaped.
  */
 #include "python_host.c"
 #include "fmi3Functions.h"
@@ -37,7 +37,6 @@ typedef struct {
     fmi3LogMessageCallback log;
     char *name;
     int logging_on;
-    fmi2Status logged;               /* the worst status logged during the current call */
     double time;                     /* the independent variable: the start time, then each step's end */
 } Instance3;
 
@@ -54,19 +53,18 @@ static void on_inner_log(fmi2ComponentEnvironment env, fmi2String instance, fmi2
     (void)instance;
     Instance3 *in = (Instance3 *)env;
     if (status == fmi2Pending) status = fmi2OK;
-    if (status > in->logged) in->logged = status;
     if (status == fmi2OK && !in->logging_on) return;
     host_log(in, (fmi3Status)status, category, message);
 }
 
-/* The worse of ``status`` and the worst logged since the call began (BEGIN clears it), so a call
- * made of several of the slave library's returns the worst of them all.  fmi2Status and fmi3Status
- * agree from OK to Fatal; the slave library never returns fmi2Pending. */
-static fmi3Status settle(const Instance3 *in, fmi2Status status)
+/* The slave library's status as FMI 3.0's: the two agree from OK to Fatal, and the slave library
+ * never returns fmi2Pending. */
+static fmi3Status settle(fmi2Status status)
 {
-    if (in->logged > status) status = in->logged;
     return status == fmi2Pending ? fmi3Error : (fmi3Status)status;
 }
+
+static fmi3Status worse(fmi3Status a, fmi3Status b) { return a > b ? a : b; }
 
 static fmi3Status refuse(fmi3Instance instance, const char *format, ...)
 {
@@ -80,8 +78,8 @@ static fmi3Status refuse(fmi3Instance instance, const char *format, ...)
 }
 
 #define SELF ((Instance3 *)instance)
-#define BEGIN Instance3 *in = SELF; in->logged = fmi2OK; adopt_thread();
-#define FORWARD(call) return settle(in, call)
+#define BEGIN Instance3 *in = SELF; adopt_thread();
+#define FORWARD(call) return settle(call)
 
 const char *fmi3GetVersion(void) { return fmi3Version; }
 
@@ -196,10 +194,9 @@ fmi3Status fmi3EnterInitializationMode(fmi3Instance instance, fmi3Boolean tolera
 {
     BEGIN
     in->time = startTime;
-    fmi3Status status = settle(in, inner_fmi2SetupExperiment(in->inner, toleranceDefined, tolerance, startTime, stopTimeDefined, stopTime));
+    fmi3Status status = settle(inner_fmi2SetupExperiment(in->inner, toleranceDefined, tolerance, startTime, stopTimeDefined, stopTime));
     if (status > fmi3Warning) return status;
-    fmi3Status entered = settle(in, inner_fmi2EnterInitializationMode(in->inner));
-    return entered > status ? entered : status;
+    return worse(status, settle(inner_fmi2EnterInitializationMode(in->inner)));
 }
 
 fmi3Status fmi3ExitInitializationMode(fmi3Instance instance) { BEGIN FORWARD(inner_fmi2ExitInitializationMode(in->inner)); }
@@ -229,8 +226,7 @@ fmi3Status fmi3GetFloat64(fmi3Instance instance, const fmi3ValueReference valueR
     fmi3Status worst = fmi3OK;  /* time among them: one value at a time */
     for (size_t i = 0; i < nValueReferences && worst <= fmi3Warning; ++i) {
         if (valueReferences[i] == TIME_VALUE_REFERENCE) { values[i] = in->time; continue; }
-        fmi3Status status = settle(in, inner_fmi2GetReal(in->inner, &valueReferences[i], 1, &values[i]));
-        if (status > worst) worst = status;
+        worst = worse(worst, settle(inner_fmi2GetReal(in->inner, &valueReferences[i], 1, &values[i])));
     }
     return worst;
 }
@@ -267,7 +263,7 @@ fmi3Status fmi3GetBoolean(fmi3Instance instance, const fmi3ValueReference valueR
     fmi2Boolean *got = calloc(nValues ? nValues : 1, sizeof *got);
     if (!got) return refuse(instance, "fmi3GetBoolean: out of memory");
     BEGIN
-    fmi3Status status = settle(in, inner_fmi2GetBoolean(in->inner, valueReferences, nValueReferences, got));
+    fmi3Status status = settle(inner_fmi2GetBoolean(in->inner, valueReferences, nValueReferences, got));
     for (size_t i = 0; i < nValues; ++i) values[i] = got[i] != fmi2False;
     free(got);
     return status;
@@ -281,7 +277,7 @@ fmi3Status fmi3SetBoolean(fmi3Instance instance, const fmi3ValueReference valueR
     if (!given) return refuse(instance, "fmi3SetBoolean: out of memory");
     for (size_t i = 0; i < nValues; ++i) given[i] = values[i] ? fmi2True : fmi2False;
     BEGIN
-    fmi3Status status = settle(in, inner_fmi2SetBoolean(in->inner, valueReferences, nValueReferences, given));
+    fmi3Status status = settle(inner_fmi2SetBoolean(in->inner, valueReferences, nValueReferences, given));
     free(given);
     return status;
 }
@@ -330,7 +326,7 @@ fmi3Status fmi3DoStep(fmi3Instance instance, fmi3Float64 currentCommunicationPoi
                       fmi3Boolean *terminateSimulation, fmi3Boolean *earlyReturn, fmi3Float64 *lastSuccessfulTime)
 {
     BEGIN
-    fmi3Status status = settle(in, inner_fmi2DoStep(in->inner, currentCommunicationPoint, communicationStepSize,
+    fmi3Status status = settle(inner_fmi2DoStep(in->inner, currentCommunicationPoint, communicationStepSize,
                                                     noSetFMUStatePriorToCurrentPoint));
     fmi2Boolean terminated = fmi2False;
     fmi2Real last = currentCommunicationPoint + communicationStepSize;
@@ -413,7 +409,7 @@ fmi3Status fmi3GetFMUState(fmi3Instance instance, fmi3FMUState *FMUState)
     if (!state) return status;
     BEGIN
     int fresh = !*FMUState;
-    status = settle(in, inner_fmi2GetFMUstate(in->inner, &state->inner));
+    status = settle(inner_fmi2GetFMUstate(in->inner, &state->inner));
     if (status > fmi3Warning) {
         if (fresh) drop(in, state);
         return status;
@@ -428,7 +424,7 @@ fmi3Status fmi3SetFMUState(fmi3Instance instance, fmi3FMUState FMUState)
     State3 *state = ours(SELF, FMUState);
     if (!state) return not_ours(SELF, "fmi3SetFMUState");
     BEGIN
-    fmi3Status status = settle(in, inner_fmi2SetFMUstate(in->inner, state->inner));
+    fmi3Status status = settle(inner_fmi2SetFMUstate(in->inner, state->inner));
     if (status <= fmi3Warning) in->time = state->time;
     return status;
 }
@@ -451,7 +447,7 @@ fmi3Status fmi3FreeFMUState(fmi3Instance instance, fmi3FMUState *FMUState)
     if (!state) return not_ours(in, "fmi3FreeFMUState");
     drop(in, state);
     *FMUState = NULL;
-    return settle(in, fmi2OK);
+    return fmi3OK;
 }
 
 fmi3Status fmi3SerializedFMUStateSize(fmi3Instance instance, fmi3FMUState FMUState, size_t *size)
@@ -459,7 +455,7 @@ fmi3Status fmi3SerializedFMUStateSize(fmi3Instance instance, fmi3FMUState FMUSta
     State3 *state = ours(SELF, FMUState);
     if (!state) return not_ours(SELF, "fmi3SerializedFMUStateSize");
     BEGIN
-    fmi3Status status = settle(in, inner_fmi2SerializedFMUstateSize(in->inner, state->inner, size));
+    fmi3Status status = settle(inner_fmi2SerializedFMUstateSize(in->inner, state->inner, size));
     if (status <= fmi3Warning) *size += sizeof(double);
     return status;
 }
@@ -470,12 +466,12 @@ fmi3Status fmi3SerializeFMUState(fmi3Instance instance, fmi3FMUState FMUState, f
     if (!state) return not_ours(SELF, "fmi3SerializeFMUState");
     BEGIN
     size_t inner_size = 0;
-    fmi3Status status = settle(in, inner_fmi2SerializedFMUstateSize(in->inner, state->inner, &inner_size));
+    fmi3Status status = settle(inner_fmi2SerializedFMUstateSize(in->inner, state->inner, &inner_size));
     if (status > fmi3Warning) return status;
     if (inner_size + sizeof(double) > size)
         return refuse(instance, "fmi3SerializeFMUState: a buffer of %zu bytes is smaller than the %zu fmi3SerializedFMUStateSize said",
                       size, inner_size + sizeof(double));
-    status = settle(in, inner_fmi2SerializeFMUstate(in->inner, state->inner, (fmi2Byte *)serializedState, inner_size));
+    status = worse(status, settle(inner_fmi2SerializeFMUstate(in->inner, state->inner, (fmi2Byte *)serializedState, inner_size)));
     if (status > fmi3Warning) return status;
     memcpy(serializedState + inner_size, &state->time, sizeof(double));
     return status;
@@ -490,7 +486,7 @@ fmi3Status fmi3DeserializeFMUState(fmi3Instance instance, const fmi3Byte seriali
     if (!state) return status;
     BEGIN
     int fresh = !*FMUState;
-    status = settle(in, inner_fmi2DeSerializeFMUstate(in->inner, (const fmi2Byte *)serializedState, size - sizeof(double),
+    status = settle(inner_fmi2DeSerializeFMUstate(in->inner, (const fmi2Byte *)serializedState, size - sizeof(double),
                                                       &state->inner));
     if (status > fmi3Warning) {
         if (fresh) drop(in, state);

@@ -23,6 +23,10 @@
  *
  * A Python exception that escapes the slave is logged with its text and answered with fmi2Fatal
  * (as pythonfmu does), but the slave stays allocated, so freeing the instance is safe.
+ *
+ * The promise the fronts rely on: every call returns at least the worst status it logged (the
+ * slave's queued messages are drained into the return value, and a message of this library's
+ * own goes with the status it returns), so a front passes the status on as it is.
  */
 #ifndef _GNU_SOURCE
 #define _GNU_SOURCE
@@ -52,6 +56,38 @@ typedef struct {
     size_t count;         /* value references with a kind */
 } Instance;
 
+/* -- names ------------------------------------------------------------------------------------- */
+
+/* The attribute names this library looks up, each an interned string made once and kept (the
+ * interpreter is never finalized).  A name made anew at every call, as PyObject_CallMethod and
+ * PyObject_GetAttrString make it, is then remembered by CPython's attribute caches against each
+ * new instance: memory in use that grows with the instances an FMU makes (16 KB over 400
+ * instantiations measured, tests/test_leaks.py) where an interned name is the same object every
+ * time.  Touched only with the GIL held. */
+static PyObject *interned(const char *text)
+{
+    static struct { const char *text; PyObject *name; } names[48];
+    size_t i = 0;
+    for (; i < sizeof names / sizeof names[0] && names[i].text; ++i)
+        if (names[i].text == text || strcmp(names[i].text, text) == 0) return names[i].name;
+    PyObject *name = PyUnicode_InternFromString(text);
+    if (name && i < sizeof names / sizeof names[0]) { names[i].text = text; names[i].name = name; }
+    return name;  /* past the table (never, with the names below): a reference no one drops */
+}
+
+static PyObject *attribute(PyObject *object, const char *text)
+{
+    PyObject *name = interned(text);
+    return name ? PyObject_GetAttr(object, name) : NULL;
+}
+
+/* object.method(a, b, c), the arguments up to the first NULL. */
+static PyObject *call(PyObject *object, const char *method, PyObject *a, PyObject *b, PyObject *c)
+{
+    PyObject *name = interned(method);
+    return name ? PyObject_CallMethodObjArgs(object, name, a, b, c, NULL) : NULL;
+}
+
 /* -- logging ----------------------------------------------------------------------------------- */
 
 /* The text goes as the message itself, unformatted: the library in front (status_shim.c), the
@@ -69,9 +105,9 @@ static fmi2Status drain_log(Instance *in)
     if (n <= 0) return worst;
     for (Py_ssize_t i = 0; i < n; ++i) {
         PyObject *msg = PyList_GetItem(in->log_queue, i);
-        PyObject *status = PyObject_GetAttrString(msg, "status");
-        PyObject *category = PyObject_GetAttrString(msg, "category");
-        PyObject *text = PyObject_GetAttrString(msg, "msg");
+        PyObject *status = attribute(msg, "status");
+        PyObject *category = attribute(msg, "category");
+        PyObject *text = attribute(msg, "msg");
         PyObject *text_str = text ? PyObject_Str(text) : NULL;
         PyObject *category_str = category && category != Py_None ? PyObject_Str(category) : NULL;
         long s = status ? PyLong_AsLong(status) : (long)fmi2Error;
@@ -95,7 +131,7 @@ static void take_exception(char *name, size_t name_size, char *text, size_t text
     PyObject *type, *value, *traceback;
     PyErr_Fetch(&type, &value, &traceback);
     PyObject *said = value ? PyObject_Str(value) : NULL;
-    PyObject *type_name = type ? PyObject_GetAttrString(type, "__name__") : NULL;
+    PyObject *type_name = type ? attribute(type, "__name__") : NULL;
     const char *t = said ? PyUnicode_AsUTF8AndSize(said, NULL) : NULL;
     const char *n = type_name ? PyUnicode_AsUTF8AndSize(type_name, NULL) : NULL;
     PyErr_Clear();
@@ -182,7 +218,7 @@ static char *first_line(const char *path)
 static void detach(Instance *in)
 {
     if (!in->reals || !in->slave) return;
-    PyObject *r = PyObject_CallMethod(in->slave, "_fmi_detach", NULL);
+    PyObject *r = call(in->slave, "_fmi_detach", NULL, NULL, NULL);
     if (!r) PyErr_Clear();
     Py_XDECREF(r);
 }
@@ -216,6 +252,21 @@ static int append_own_stdlib(PyObject *sys_path)
     return 1;
 }
 
+/* The slave class's keyword arguments, pythonfmu's: instance_name, resources, visible (the names
+ * interned, see interned()). */
+static PyObject *keywords(const char *name, const char *resources, fmi2Boolean visible)
+{
+    PyObject *kwargs = PyDict_New();
+    PyObject *values[] = {PyUnicode_FromString(name), PyUnicode_FromString(resources), PyBool_FromLong(visible)};
+    const char *keys[] = {"instance_name", "resources", "visible"};
+    for (size_t i = 0; i < 3; ++i) {
+        PyObject *key = interned(keys[i]);
+        if (kwargs && (!key || !values[i] || PyDict_SetItem(kwargs, key, values[i]) != 0)) { Py_DECREF(kwargs); kwargs = NULL; }
+    }
+    for (size_t i = 0; i < 3; ++i) Py_XDECREF(values[i]);
+    return kwargs;
+}
+
 /* Make the slave object from in->cls and in->kwargs and bind the fast path if it offers one. */
 static int make_slave(Instance *in)
 {
@@ -223,8 +274,8 @@ static int make_slave(Instance *in)
     PyObject *slave = args ? PyObject_Call(in->cls, args, in->kwargs) : NULL;
     Py_XDECREF(args);
     if (!slave) return 0;
-    PyObject *queue = PyObject_CallMethod(slave, "_get_log_queue", NULL);
-    PyObject *do_step = queue ? PyObject_GetAttrString(slave, "do_step") : NULL;
+    PyObject *queue = call(slave, "_get_log_queue", NULL, NULL, NULL);
+    PyObject *do_step = queue ? attribute(slave, "do_step") : NULL;
     if (!do_step) { Py_XDECREF(queue); Py_DECREF(slave); return 0; }
     detach(in);  /* fmi2Reset: the old slave keeps copies, our memory goes */
     Py_XDECREF(in->slave); Py_XDECREF(in->log_queue); Py_XDECREF(in->do_step); Py_XDECREF(in->refresh);
@@ -234,8 +285,10 @@ static int make_slave(Instance *in)
     in->refresh = NULL;
     free(in->reals); free(in->kinds);
     in->reals = NULL; in->kinds = NULL; in->count = 0; in->stale = 1; in->terminated = 0;
-    if (!PyObject_HasAttrString(slave, "_fmi_layout")) return 1;  /* a foreign slave: the slow path only */
-    PyObject *layout = PyObject_CallMethod(slave, "_fmi_layout", NULL);  /* bytes: a kind per value reference */
+    PyObject *offers = interned("_fmi_layout");
+    if (!offers) return 0;
+    if (!PyObject_HasAttr(slave, offers)) return 1;  /* a foreign slave: the slow path only */
+    PyObject *layout = call(slave, "_fmi_layout", NULL, NULL, NULL);  /* bytes: a kind per value reference */
     if (!layout) return 0;
     char *kinds; Py_ssize_t n;
     if (PyBytes_AsStringAndSize(layout, &kinds, &n) != 0) { Py_DECREF(layout); return 0; }
@@ -247,11 +300,11 @@ static int make_slave(Instance *in)
     Py_DECREF(layout);
     PyObject *reals = PyMemoryView_FromMemory((char *)in->reals, n * (Py_ssize_t)sizeof(double), PyBUF_WRITE);
     PyObject *stale = PyMemoryView_FromMemory((char *)&in->stale, 1, PyBUF_WRITE);
-    PyObject *bound = reals && stale ? PyObject_CallMethod(slave, "_fmi_attach", "OO", reals, stale) : NULL;
+    PyObject *bound = reals && stale ? call(slave, "_fmi_attach", reals, stale, NULL) : NULL;
     Py_XDECREF(reals); Py_XDECREF(stale);
     if (!bound) return 0;
     Py_DECREF(bound);
-    return (in->refresh = PyObject_GetAttrString(slave, "_fmi_refresh")) != NULL;
+    return (in->refresh = attribute(slave, "_fmi_refresh")) != NULL;
 }
 
 fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2String fmuGUID,
@@ -289,8 +342,7 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
         PyObject *mod = present == 1 ? PyImport_ImportModule(module) : NULL;
         in->cls = mod ? PyObject_GetAttrString(mod, model) : NULL;
         Py_XDECREF(mod);
-        in->kwargs = in->cls ? Py_BuildValue("{s:s,s:s,s:O}", "instance_name", in->name, "resources", resources,
-                                             "visible", visible ? Py_True : Py_False) : NULL;
+        in->kwargs = in->cls ? keywords(in->name, resources, visible) : NULL;
         in->strings = in->kwargs ? PyList_New(0) : NULL;
         ok = in->strings && make_slave(in);
     }
@@ -339,14 +391,15 @@ fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefined, fm
     PyObject *stop = stopTimeDefined ? PyFloat_FromDouble(stopTime) : (Py_INCREF(Py_None), Py_None);
     PyObject *tol = toleranceDefined ? PyFloat_FromDouble(tolerance) : (Py_INCREF(Py_None), Py_None);
     in->last_successful_time = startTime;
-    PyObject *r = PyObject_CallMethod(in->slave, "setup_experiment", "dOO", startTime, stop, tol);
-    Py_XDECREF(stop); Py_XDECREF(tol);
+    PyObject *start = PyFloat_FromDouble(startTime);
+    PyObject *r = start && stop && tol ? call(in->slave, "setup_experiment", start, stop, tol) : NULL;
+    Py_XDECREF(start); Py_XDECREF(stop); Py_XDECREF(tol);
     in->stale = 1;
     LEAVE(finish(in, r, "fmi2SetupExperiment"));
 }
 
 #define SIMPLE(fmi, method) \
-    fmi2Status fmi(fmi2Component c) { ENTER PyObject *r = PyObject_CallMethod(in->slave, method, NULL); in->stale = 1; LEAVE(finish(in, r, #fmi)); }
+    fmi2Status fmi(fmi2Component c) { ENTER PyObject *r = call(in->slave, method, NULL, NULL, NULL); in->stale = 1; LEAVE(finish(in, r, #fmi)); }
 SIMPLE(fmi2EnterInitializationMode, "enter_initialization_mode")
 SIMPLE(fmi2ExitInitializationMode, "exit_initialization_mode")
 SIMPLE(fmi2Terminate, "terminate")
@@ -390,7 +443,7 @@ static PyObject *vr_list(const fmi2ValueReference vr[], size_t nvr)
 static PyObject *call_get(Instance *in, const char *method, const fmi2ValueReference vr[], size_t nvr)
 {
     PyObject *vrs = vr_list(vr, nvr);
-    PyObject *values = vrs ? PyObject_CallMethod(in->slave, method, "O", vrs) : NULL;
+    PyObject *values = vrs ? call(in->slave, method, vrs, NULL, NULL) : NULL;
     Py_XDECREF(vrs);
     if (values && PyList_Size(values) != (Py_ssize_t)nvr) {
         PyErr_Format(PyExc_TypeError, "%s returned %zd values for %zu value references", method, PyList_Size(values), nvr);
@@ -403,7 +456,7 @@ static PyObject *call_get(Instance *in, const char *method, const fmi2ValueRefer
 static fmi2Status call_set(Instance *in, const char *method, const fmi2ValueReference vr[], size_t nvr, PyObject *values)
 {
     PyObject *vrs = vr_list(vr, nvr);
-    PyObject *r = vrs && values ? PyObject_CallMethod(in->slave, method, "OO", vrs, values) : NULL;
+    PyObject *r = vrs && values ? call(in->slave, method, vrs, values, NULL) : NULL;
     Py_XDECREF(vrs); Py_XDECREF(values);
     in->stale = 1;
     return finish(in, r, method);
@@ -549,11 +602,19 @@ static int remember_state(Instance *in, PyObject *state)
     return 1;
 }
 
-static void forget_state(Instance *in, Py_ssize_t i)  /* drops the state's reference */
+/* Drops the state's reference; the list itself goes with its last state, because the front
+ * unloads this library when its last instance is freed, and a list left allocated then would be
+ * lost at every unload (48 bytes a time: tests/test_leaks.py). */
+static void forget_state(Instance *in, Py_ssize_t i)
 {
     (void)in;
     Py_DECREF(states[i]);
     states[i] = states[--n_states];
+    if (n_states == 0) {
+        free(states);
+        states = NULL;
+        states_capacity = 0;
+    }
 }
 
 static fmi2Status not_a_state(Instance *in, const char *function)
@@ -586,7 +647,7 @@ fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *state)
 {
     ENTER
     if (!state) { log_text(in, fmi2Error, "logStatusError", "fmi2GetFMUstate: no place for the state given"); LEAVE(fmi2Error); }
-    PyObject *saved = PyObject_CallMethod(in->slave, "_get_fmu_state", NULL);
+    PyObject *saved = call(in->slave, "_get_fmu_state", NULL, NULL, NULL);
     if (!saved) LEAVE(exception(in, "fmi2GetFMUstate"));
     fmi2Status status = hand_out(in, state, saved, "fmi2GetFMUstate");
     fmi2Status logged = drain_log(in);
@@ -597,7 +658,7 @@ fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate state)
 {
     ENTER
     if (state_index(in, state) < 0) LEAVE(not_a_state(in, "fmi2SetFMUstate"));
-    PyObject *r = PyObject_CallMethod(in->slave, "_set_fmu_state", "O", (PyObject *)state);
+    PyObject *r = call(in->slave, "_set_fmu_state", (PyObject *)state, NULL, NULL);
     in->stale = 1;
     LEAVE(finish(in, r, "fmi2SetFMUstate"));
 }
@@ -624,7 +685,7 @@ fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *state)
 
 static PyObject *state_bytes(Instance *in, fmi2FMUstate state)
 {
-    return PyObject_CallMethod(in->cls, "_fmu_state_to_bytes", "O", (PyObject *)state);
+    return call(in->cls, "_fmu_state_to_bytes", (PyObject *)state, NULL, NULL);
 }
 
 fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate state, size_t *size)
@@ -670,7 +731,7 @@ fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedSta
 {
     ENTER
     PyObject *bytes = PyBytes_FromStringAndSize(serializedState, (Py_ssize_t)size);
-    PyObject *saved = bytes ? PyObject_CallMethod(in->cls, "_fmu_state_from_bytes", "O", bytes) : NULL;
+    PyObject *saved = bytes ? call(in->cls, "_fmu_state_from_bytes", bytes, NULL, NULL) : NULL;
     Py_XDECREF(bytes);
     if (!saved) LEAVE(refused_bytes(in));
     fmi2Status status = hand_out(in, state, saved, "fmi2DeSerializeFMUstate");

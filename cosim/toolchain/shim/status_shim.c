@@ -23,10 +23,11 @@
  *    (any native host's thread) gives it one that stays, so that each later call only takes the
  *    GIL (creating and destroying a thread state around every call was half the cost of a step).
  * 4. Honest statuses.  The slaves report a problem by logging it with status fmi2Error and
- *    returning normally; this library returns the worse of the slave library's status and the
- *    worst status logged during the call, and forwards warnings and errors to the host even when
- *    debug logging is off (the standard asks for a message whenever a function does not return
- *    fmi2OK); fmi2OK messages only when the host enabled logging.
+ *    returning normally; the slave library returns the worst status logged during each call (its
+ *    promise, python_slave.c), which this library passes on, and this library forwards warnings
+ *    and errors to the host even when debug logging is off (the standard asks for a message
+ *    whenever a function does not return fmi2OK); fmi2OK messages only when the host enabled
+ *    logging.
  * The build writes python_build.h: PYTHON_MINOR (11), PYTHON_LIBRARY, PYTHON_BUNDLED (the
  * carried libpython, relative to this library's folder), LIBPYTHON_VARIABLE and INNER_SUFFIX;
  * a self-contained build defines SELF_CONTAINED.
@@ -38,7 +39,6 @@ typedef struct {
     fmi2CallbackFunctions host;      /* the host's callbacks */
     fmi2CallbackFunctions to_inner;  /* ours, handed to the slave library (it keeps the pointer) */
     fmi2Boolean logging_on;
-    fmi2Status logged;               /* the worst status logged during the current call */
 } Shim;
 
 /* The message is a printf format (the standard's rule).  The slave library passes the plain text
@@ -68,19 +68,13 @@ static void on_inner_log(fmi2ComponentEnvironment env, fmi2String instance, fmi2
                          fmi2String category, fmi2String message, ...)
 {
     Shim *shim = (Shim *)env;
-    if (status > shim->logged && status != fmi2Pending) shim->logged = status;
     if (status == fmi2OK && !shim->logging_on) return;
     forward_log(&shim->host, instance, status, category, message);
 }
 
-static fmi2Status settle(const Shim *shim, fmi2Status status)  /* BEGIN clears shim->logged at each call's start */
-{
-    return shim->logged > status ? shim->logged : status;
-}
-
 #define SHIM ((Shim *)c)
-#define BEGIN Shim *shim = SHIM; shim->logged = fmi2OK; adopt_thread();
-#define FORWARD(call) return settle(shim, call)
+#define BEGIN Shim *shim = SHIM; adopt_thread();
+#define FORWARD(call) return call
 
 const char *fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }
 const char *fmi2GetVersion(void) { return fmi2Version; }

@@ -45,12 +45,13 @@ PyObject *PySys_GetObject(const char *);
 PyObject *Py_BuildValue(const char *, ...);
 
 PyObject *PyObject_GetAttrString(PyObject *, const char *);
-int PyObject_HasAttrString(PyObject *, const char *);
+PyObject *PyObject_GetAttr(PyObject *, PyObject *);
+int PyObject_HasAttr(PyObject *, PyObject *);
 PyObject *PyObject_Str(PyObject *);
 int PyObject_IsTrue(PyObject *);
 PyObject *PyObject_Call(PyObject *, PyObject *, PyObject *);
 PyObject *PyObject_CallObject(PyObject *, PyObject *);
-PyObject *PyObject_CallMethod(PyObject *, const char *, const char *, ...);
+PyObject *PyObject_CallMethodObjArgs(PyObject *, PyObject *, ...);
 PyObject *PyObject_CallFunctionObjArgs(PyObject *, ...);
 
 PyObject *PyFloat_FromDouble(double);
@@ -61,6 +62,7 @@ long PyLong_AsLong(PyObject *);
 PyObject *PyBool_FromLong(long);
 
 PyObject *PyUnicode_FromString(const char *);
+PyObject *PyUnicode_InternFromString(const char *);
 const char *PyUnicode_AsUTF8AndSize(PyObject *, Py_ssize_t *);
 PyObject *PyUnicode_AsUTF8String(PyObject *);
 PyObject *PyBytes_FromStringAndSize(const char *, Py_ssize_t);
@@ -70,6 +72,8 @@ Py_ssize_t PyBytes_Size(PyObject *);
 PyObject *PyMemoryView_FromMemory(char *, Py_ssize_t, int);
 
 PyObject *PyTuple_New(Py_ssize_t);
+PyObject *PyDict_New(void);
+int PyDict_SetItem(PyObject *, PyObject *, PyObject *);
 PyObject *PyList_New(Py_ssize_t);
 Py_ssize_t PyList_Size(PyObject *);
 PyObject *PyList_GetItem(PyObject *, Py_ssize_t);

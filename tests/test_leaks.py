@@ -1,0 +1,117 @@
+"""Instantiating and freeing our FMUs again and again, as Simulink and Dymola do at every run and a
+sweep at every point, leaks nothing: neither the C libraries' memory (each instance's front and
+slave records, its name, the escaped copy of a message with a '%', an FMU state and its
+serialization) nor the Python slave behind it.  Measured in a process of its own that imports FMPy
+and nothing of this project, with every FMU of both standards alive in it: glibc's count of the
+bytes in use (mallinfo2) and Python's of its allocated blocks, after a warm-up, over many more
+cycles.  A leak of one small allocation per cycle is 32 bytes or more per cycle; of the slave,
+dozens of Python blocks.  The toy slaves (no NumPy) run the very libraries the paper's FMUs run;
+NumPy's own caches make those FMUs' memory in use wander by some 10-25 KB whatever the number of
+cycles, which would hide a leak of a few bytes per cycle."""
+import json
+import platform
+import subprocess
+import sys
+
+import pytest
+
+CYCLES = 300  # measured after as many again of warm-up
+
+PROBE = r"""
+import ctypes, gc, json, sys
+from fmpy import extract, read_model_description
+from fmpy.fmi1 import calloc, free
+from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE, fmi2CallbackFunctions,
+                       fmi2CallbackLoggerTYPE, fmi2FMUstate)
+from fmpy.fmi3 import FMU3Slave, fmi3FMUState
+
+class MallInfo2(ctypes.Structure):
+    _fields_ = [(n, ctypes.c_size_t) for n in
+                ("arena", "ordblks", "smblks", "hblks", "hblkhd", "usmblks", "fsmblks", "uordblks", "fordblks", "keepcost")]
+
+libc = ctypes.CDLL(None)
+libc.mallinfo2.restype = MallInfo2
+
+def in_use():
+    gc.collect()
+    info = libc.mallinfo2()
+    return info.uordblks + info.hblkhd, sys.getallocatedblocks()
+
+def opened(path, i):
+    md = read_model_description(path)
+    three = md.fmiVersion.startswith("3")
+    fmu = (FMU3Slave if three else FMU2Slave)(guid=md.guid, unzipDirectory=extract(path),
+                                              modelIdentifier=md.coSimulation.modelIdentifier, instanceName=f"instance{i}")
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    return fmu, three, vr
+
+warnings = [0]  # counted, not kept: a growing list would be memory in use
+def log2(env, name, status, category, message):
+    warnings[0] += status == 1
+def log3(env, status, category, message):
+    warnings[0] += status == 1
+callbacks = fmi2CallbackFunctions()
+callbacks.logger = fmi2CallbackLoggerTYPE(log2)
+callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+
+def cycle(fmu, three, vr):
+    from ctypes import byref
+    if three:
+        fmu.instantiate(loggingOn=True, logMessage=log3)
+        if "level" in vr:
+            fmu.setInt32([vr["level"]], [1])  # warnings with a '%' at every step, and at set-up and the states
+        fmu.enterInitializationMode(startTime=0.0)
+        fmu.exitInitializationMode()
+        fmu.doStep(0.0, 1e-3)
+        state = fmi3FMUState()
+        fmu.fmi3GetFMUState(fmu.component, byref(state))
+        data = fmu.serializeFMUState(state)
+        copy = fmu.deserializeFMUState(data)
+        fmu.fmi3SetFMUState(fmu.component, copy)
+        fmu.fmi3FreeFMUState(fmu.component, byref(copy))
+        fmu.fmi3FreeFMUState(fmu.component, byref(state))
+        fmu.terminate()
+        fmu.fmi3FreeInstance(fmu.component)  # not freeInstance(): that also unloads the library
+    else:
+        fmu.instantiate(loggingOn=True, callbacks=callbacks)
+        if "level" in vr:
+            fmu.setInteger([vr["level"]], [1])
+        fmu.setupExperiment(startTime=0.0)
+        fmu.enterInitializationMode()
+        fmu.exitInitializationMode()
+        fmu.doStep(0.0, 1e-3)
+        state = fmi2FMUstate()
+        fmu.fmi2GetFMUstate(fmu.component, byref(state))
+        data = fmu.serializeFMUstate(state)
+        copy = fmu.deSerializeFMUstate(data)
+        fmu.fmi2SetFMUstate(fmu.component, copy)
+        fmu.fmi2FreeFMUstate(fmu.component, byref(copy))
+        fmu.fmi2FreeFMUstate(fmu.component, byref(state))
+        fmu.terminate()
+        fmu.fmi2FreeInstance(fmu.component)
+
+fmus = [opened(path, i) for i, path in enumerate(sys.argv[2:])]
+cycles = int(sys.argv[1])
+for _ in range(cycles):
+    for f in fmus:
+        cycle(*f)
+before = in_use()
+for _ in range(cycles):
+    for f in fmus:
+        cycle(*f)
+after = in_use()
+print(json.dumps({"bytes": after[0] - before[0], "blocks": after[1] - before[1], "warnings": warnings[0]}))
+"""
+
+
+@pytest.mark.skipif(platform.system() != "Linux", reason="glibc's mallinfo2 counts the bytes in use")
+def test_instantiating_and_freeing_again_and_again_leaks_nothing(toy_fmus, toy_fmus3, tmp_path):
+    paths = [fmus[name] for fmus in (toy_fmus, toy_fmus3) for name in ("Chatty", "Gain", "Integrator")]
+    done = subprocess.run([sys.executable, "-I", "-c", PROBE, str(CYCLES), *map(str, paths)], cwd=tmp_path,
+                          capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stderr[-3000:]
+    grown = json.loads(done.stdout.strip().splitlines()[-1])
+    assert grown["warnings"] >= 2 * CYCLES * 2 * 3  # Chatty's '%' warnings went through the fronts, both standards
+    assert grown["bytes"] < 16 * CYCLES, f"{grown['bytes']} bytes more in use after {CYCLES} more cycles of {len(paths)} FMUs"
+    assert grown["blocks"] < CYCLES, f"{grown['blocks']} more Python blocks after {CYCLES} more cycles of {len(paths)} FMUs"
