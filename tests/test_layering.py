@@ -15,12 +15,13 @@ FORBIDDEN = ("fmu_src", "fmu_glue", "plant_fmu", "controller_fmu", "pythonfmu", 
              "cosim.supervise")
 
 
-def imports(path: Path) -> set[str]:
-    """Every module ``path`` imports, relative imports resolved, wherever the import stands (and
-    ``package.name`` for each name imported from a package, which may be a module of it)."""
+def imports(path: Path, tree: ast.AST | None = None) -> set[str]:
+    """Every module ``path`` imports (or its ``tree``), relative imports resolved, wherever the
+    import stands (and ``package.name`` for each name imported from a package, which may be a
+    module of it)."""
     package = _module_of(path) if path.stem == "__init__" else _module_of(path).rpartition(".")[0]
     found = set()
-    for node in ast.walk(ast.parse(path.read_text())):
+    for node in ast.walk(tree or ast.parse(path.read_text())):
         if isinstance(node, ast.Import):
             found.update(alias.name for alias in node.names)
         elif isinstance(node, ast.ImportFrom):
@@ -88,3 +89,39 @@ def test_every_module_imports_only_its_own_layer_and_those_below(path):
     assert own is not None, f"{path} belongs to no layer"
     above = sorted(m for m in imports(path) if (_layer(m) or 0) > own)
     assert above == [], f"{_module_of(path)} (layer {LAYERS[own]}) imports from above: {above}"
+
+
+def _runtime_imports(path: Path) -> set[str]:
+    """The modules of cosim ``path`` imports when it runs (not those under ``if TYPE_CHECKING:``)."""
+    tree = ast.parse(path.read_text())
+    for node in ast.walk(tree):
+        if isinstance(node, ast.If) and getattr(node.test, "id", None) == "TYPE_CHECKING":
+            node.body = [ast.Pass()]
+    return {m for m in imports(path, tree) if m.startswith("cosim")}
+
+
+def test_no_circle_among_the_modules_of_the_house():
+    """No module of cosim reaches itself again through the imports made at run time (modules, not
+    packages: a package's __init__ that gathers its modules' names is imported by each of them)."""
+    modules = {_module_of(p): p for p in (ROOT / "cosim").rglob("*.py") if p.stem != "__init__"}
+    graph = {m: {i for i in _runtime_imports(p) if i in modules and i != m} for m, p in modules.items()}
+    for start in graph:
+        seen, todo = set(), list(graph[start])
+        while todo:
+            m = todo.pop()
+            assert m != start, f"{start} imports itself again through {sorted(seen)}"
+            if m not in seen:
+                seen.add(m)
+                todo.extend(graph[m])
+
+
+def test_the_loops_touch_nothing_private_of_the_master():
+    """The loops work on a Run (cosim/master/run.py) and touch no private attribute of anything:
+    the master hands them its state, they never reach into it (nor call back into execution.py)."""
+    for name in ("loops.py", "run.py"):
+        tree = ast.parse((MASTER / name).read_text())
+        private = sorted({node.attr for node in ast.walk(tree) if isinstance(node, ast.Attribute)
+                          and node.attr.startswith("_") and not node.attr.startswith("__")})
+        assert private == [], f"{name} touches {private}"
+    assert "cosim.master.execution" not in _runtime_imports(MASTER / "loops.py")
+    assert not {m for m in _runtime_imports(MASTER / "run.py")} - {"cosim.master.run"}

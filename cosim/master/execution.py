@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import fnmatch
 import math
-import threading
 from dataclasses import dataclass, field
 
 from . import loops, plan
@@ -25,6 +24,7 @@ from .algorithms import ALGORITHMS
 from .component import Component
 from .errors import ConfigurationError, UsageError
 from .kinds import element_names, kind_of, rule
+from .run import Run
 from .system import Connection, System
 from .typed import typed_text
 
@@ -132,15 +132,11 @@ class Master:
         self.algorithm = algorithm  # an object of cosim.master.algorithms (its name: .name)
         self.watch_steps = watch_steps
         self.native = native
-        self._running: tuple | None = None
-        self._control = None  # the C loop's shared state while it runs
-        self._block = None  # (its row buffer, row width, rows of the block already taken)
-        self._lock = threading.RLock()  # the C loop's rows, taken by the loop or by a watchdog's deliver()
+        self._run: Run | None = None  # the run's state, from run() on
         self.result: Result | None = None
         self._steps: int | None = None  # set by initialize(): the instances exist from then on
         self._ran = False
         self._stop: list[str] = []
-        self._pending: list[tuple] = []
         self._observers: list[Observer] = []
         self.components: dict[str, Component] = {}
         try:
@@ -170,22 +166,13 @@ class Master:
         """End the run under way after the step in progress (its row is recorded); safe to call
         from a signal handler or another thread.  ``run`` then returns with ``stopped`` set."""
         self._stop.append(reason)
-        control = self._control
-        if control is not None:
-            control.stop = 1
+        if self._run is not None:
+            self._run.stop()
 
     @property
     def running(self) -> tuple | None:
         """With ``watch_steps``: (instance, t, monotonic start) of the fmi2DoStep under way, else None."""
-        control = self._control
-        if control is not None:
-            j = control.running
-            return (self._stepping[j], control.running_t, control.running_since) if j >= 0 else None
-        return self._running
-
-    @running.setter
-    def running(self, value) -> None:
-        self._running = value
+        return self._run.running if self._run is not None else None
 
     def _endpoint(self, ref: str):
         instance, variable = Connection.split(ref)
@@ -311,6 +298,8 @@ class Master:
         self._stop.clear()
         self.result = result = Result(columns=self.columns)
         self._observers = list(observers) + ([_Keep(result)] if keep_rows else [])
+        self._run = Run(list(self.components.values()), self._ops, self._record_slots, self._slot_count, self._stop,
+                        self._hand_on, self.watch_steps, self.native)
         try:
             n = self.initialize() if self._steps is None else self._steps
             plan.bind(self._ops)
@@ -324,7 +313,7 @@ class Master:
         finally:
             try:
                 self.deliver()
-                self.running = None
+                self._run.python_running = None
                 for observer in self._observers:
                     observer.finished(result)
             finally:
@@ -334,17 +323,17 @@ class Master:
     def deliver(self) -> None:
         """Hand the rows recorded since the last block to the observers (the loop does it every
         BLOCK rows and at the end; a watchdog may do it while a step hangs)."""
-        with self._lock:
-            loops.take_block(self)
-            block, self._pending = self._pending, []
-        if block:
-            self.result.count += len(block)
-            self.result.last_time, self.result.last_row = block[-1][0], block[-1]
-            for observer in self._observers:
-                observer.rows(block)
+        if self._run is not None:
+            self._run.deliver()
+
+    def _hand_on(self, block: list[tuple]) -> None:
+        self.result.count += len(block)
+        self.result.last_time, self.result.last_row = block[-1][0], block[-1]
+        for observer in self._observers:
+            observer.rows(block)
 
     def _loop(self, t0: float, h: float, n: int, result: Result) -> None:
-        loops.run_loop(self, t0, h, n, result)
+        loops.run_loop(self._run, t0, h, n, result)
 
     def close(self) -> None:
         for comp in self.components.values():

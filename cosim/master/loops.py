@@ -1,7 +1,8 @@
 """The master's two loops, one communication point after another: in C (cosim/master/native)
 for a plan whose transfers are all fmi2Real or fmi3Float64, else in Python; the same FMI calls in the same order,
-the same rows, the same faults named the same way.  Each works on its Master: the plan, the
-pending rows and their lock, the stop requests, the step under way."""
+the same rows, the same faults named the same way.  Each works on a Run (run.py): the plan, the
+pending rows and their lock, the stop requests, the step under way; it touches nothing of the
+Master's."""
 from __future__ import annotations
 
 import contextlib
@@ -16,50 +17,39 @@ from .errors import FMUError, UsageError
 
 if TYPE_CHECKING:
     from .execution import Result
+    from .run import Run
 
 BLOCK = 1024  # rows handed to the observers at a time
 
 
-def run_loop(master, t0: float, h: float, n: int, result: Result) -> None:
-    run = native_entry(master)
-    if run is None:
-        python_loop(master, t0, h, n, result)
+def run_loop(run: Run, t0: float, h: float, n: int, result: Result) -> None:
+    entry = native_entry(run)
+    if entry is None:
+        python_loop(run, t0, h, n, result)
     else:
-        c_loop(master, run, t0, h, n, result)
+        c_loop(run, entry, t0, h, n, result)
 
 def _kind(op):
     return op.comp.variable(op.names[0]).kind
 
 
-def native_entry(master):
+def native_entry(run: Run):
     """The C loop's entry point when this run uses it, else None."""
-    if master.native is False or any(_kind(op).family != "Float64" for op in master._ops):
-        if master.native:
+    if run.native is False or any(_kind(op).family != "Float64" for op in run.ops):
+        if run.native:
             raise UsageError("the C loop serves only systems whose connections and recorded variables are all Real "
                              "(FMI 2.0) or Float64 (FMI 3.0)")
         return None
-    run, why = native.library()
-    if run is None and master.native:
+    entry, why = native.library()
+    if entry is None and run.native:
         raise UsageError(f"native=True, but {why}")
-    return run
+    return entry
 
-def take_block(master) -> None:
-    """Move the rows the C loop completed since the last take into ``_pending``."""
-    control, block = master._control, master._block
-    if control is None or block is None:
-        return
-    rows, width, taken = block
-    done = control.rows_done
-    if done > taken:
-        flat = rows[taken * width:done * width]
-        master._pending.extend(zip(*[iter(flat)] * width))
-        master._block = (rows, width, done)
-
-def c_loop(master, run, t0: float, h: float, n: int, result: Result) -> None:
+def c_loop(run: Run, entry, t0: float, h: float, n: int, result: Result) -> None:
     """The same loop as python_loop, in C (cosim/master/native/loop.c), BLOCK rows a call."""
     keep: list = []
-    ops = (native.Op * max(1, len(master._ops)))()
-    for i, op in enumerate(master._ops):
+    ops = (native.Op * max(1, len(run.ops)))()
+    for i, op in enumerate(run.ops):
         call = op.call
         get, fmi3 = isinstance(op, plan.Get), op.comp.fmi_version == 3
         slots = (ctypes.c_long * max(1, len(call.values)))(*([op.slot] if get else op.slots))
@@ -67,7 +57,7 @@ def c_loop(master, run, t0: float, h: float, n: int, result: Result) -> None:
         prototype = native.TRANSFER3 if fmi3 else native.TRANSFER
         ops[i] = native.Op(int(get), native.address(call.function, prototype, keep), call.component.value, ctypes.addressof(call.vrs),
                            call.count.value, ctypes.addressof(call.values), ctypes.addressof(slots), int(fmi3), len(call.values))
-    comps = list(master.components.values())
+    comps = list(run.components)
     steppers = (native.Stepper * max(1, len(comps)))()
     for j, comp in enumerate(comps):
         step = comp.raw_function(comp.function_name("doStep"))
@@ -76,29 +66,29 @@ def c_loop(master, run, t0: float, h: float, n: int, result: Result) -> None:
             steppers[j] = native.Stepper(native.address(step, native.STEP3, keep), comp.pointer().value, 1, *outputs)
         else:
             steppers[j] = native.Stepper(native.address(step, native.STEP, keep), comp.pointer().value)
-    master._stepping = [comp.instance for comp in comps]
-    record = (ctypes.c_long * max(1, len(master._record_slots)))(*master._record_slots)
-    width = 1 + len(master._record_slots)
+    run.stepping = [comp.instance for comp in comps]
+    record = (ctypes.c_long * max(1, len(run.record_slots)))(*run.record_slots)
+    width = 1 + len(run.record_slots)
     rows = (ctypes.c_double * (BLOCK * width))()
-    slots = (ctypes.c_double * max(1, master._slot_count))()
+    slots = (ctypes.c_double * max(1, run.slot_count))()
     control = native.Control(running=-1)
-    loop = native.Loop(ctypes.addressof(ops), len(master._ops), ctypes.addressof(steppers), len(comps), ctypes.addressof(slots),
-                       ctypes.addressof(record), len(master._record_slots), ctypes.addressof(rows), BLOCK, 0, n, t0, h,
-                       int(master.watch_steps), 0, ctypes.addressof(control))
-    master._control = control
-    if master._stop:
+    loop = native.Loop(ctypes.addressof(ops), len(run.ops), ctypes.addressof(steppers), len(comps), ctypes.addressof(slots),
+                       ctypes.addressof(record), len(run.record_slots), ctypes.addressof(rows), BLOCK, 0, n, t0, h,
+                       int(run.watch_steps), 0, ctypes.addressof(control))
+    run.control = control
+    if run.stops:
         control.stop = 1
     k = 0
     try:
         while True:
-            with master._lock:
-                master._block = (rows, width, 0)
-            k = run(ctypes.byref(loop))
-            with master._lock:
-                take_block(master)
-                master._block = None
-            if len(master._pending) >= BLOCK:
-                master.deliver()
+            with run.lock:
+                run.block = (rows, width, 0)
+            k = entry(ctypes.byref(loop))
+            with run.lock:
+                run.take_block()
+                run.block = None
+            if len(run.pending) >= BLOCK:
+                run.deliver()
             what = control.what
             loop.k0 = k
             if what == native.BLOCK_FULL:
@@ -108,25 +98,25 @@ def c_loop(master, run, t0: float, h: float, n: int, result: Result) -> None:
                 return
             t = t0 + control.k * h
             if what == native.STOPPED:
-                result.stopped = f"{master._stop[0] if master._stop else 'stopped'} at t = {t:.9g} s"
+                result.stopped = f"{run.stops[0] if run.stops else 'stopped'} at t = {t:.9g} s"
                 result.stop_requested = True
                 return
             if what == native.STEP_FAILED:
-                step_failed(master, comps[control.index], control.status, t, h, result)
+                step_failed(run, comps[control.index], control.status, t, h, result)
                 return
-            op = master._ops[control.index]
+            op = run.ops[control.index]
             if what == native.NOT_FINITE:
                 not_finite(op, op.call.values[:], t)
             failed(op.comp, op.call.name, control.status, t)
     finally:
-        with master._lock:
-            take_block(master)
-            master._control = master._block = None
+        with run.lock:
+            run.take_block()
+            run.control = run.block = None
 
-def program_of(master) -> list[tuple]:
+def program_of(run: Run) -> list[tuple]:
     """The plan's calls as the Python loop makes them."""
     return [(isinstance(op, plan.Get), op.call.function, op.call.component, op.call.vrs, op.call.count, op.call.values,
-             op.call.tail, op.slot if isinstance(op, plan.Get) else op.slots, _kind(op), op) for op in master._ops]
+             op.call.tail, op.slot if isinstance(op, plan.Get) else op.slots, _kind(op), op) for op in run.ops]
 
 
 def element_names(op) -> list[str]:
@@ -158,7 +148,7 @@ def _set_binary(op, data: list, t: float) -> None:
         failed(op.comp, call.name, status, t)
 
 
-def exchange(master, program: list[tuple], slots: list, t: float) -> None:
+def exchange(run: Run, program: list[tuple], slots: list, t: float) -> None:
     """One communication point's transfers at time ``t``: every Get into ``slots``, every Set
     from them, in the plan's order."""
     finite = plan.finite
@@ -188,32 +178,32 @@ def exchange(master, program: list[tuple], slots: list, t: float) -> None:
             if status > Status.WARNING:
                 failed(op.comp, op.call.name, status, t)
 
-def row_of(master, slots: list, t: float) -> tuple:
-    return (t, *[slots[i] for i in master._record_slots])
+def row_of(run: Run, slots: list, t: float) -> tuple:
+    return (t, *[slots[i] for i in run.record_slots])
 
-def python_loop(master, t0: float, h: float, n: int, result: Result) -> None:
+def python_loop(run: Run, t0: float, h: float, n: int, result: Result) -> None:
     """The hot loop: the plan's batched calls, then the steps.  A status other than fmi2OK or
     fmi2Warning leaves it for failed, which names the fault; stop() ends it between two
     steps; with ``watch_steps``, ``running`` names the step under way."""
-    program = program_of(master)
+    program = program_of(run)
     steppers = [(comp, comp.raw_function(comp.function_name("doStep")), comp.pointer(), comp.step_arguments(),
-                 comp.step_outputs[1:3] if comp.fmi_version == 3 else None) for comp in master.components.values()]
+                 comp.step_outputs[1:3] if comp.fmi_version == 3 else None) for comp in run.components]
     now, step = ctypes.c_double(), ctypes.c_double(h)
-    slots = [0.0] * master._slot_count
-    record = master._record_slots
-    whole_row = record == list(range(master._slot_count))
-    stop = master._stop
-    watch = master.watch_steps
-    lock = master._lock if watch else contextlib.nullcontext()  # a watchdog's deliver() may take the list meanwhile
+    slots = [0.0] * run.slot_count
+    record = run.record_slots
+    whole_row = record == list(range(run.slot_count))
+    stop = run.stops
+    watch = run.watch_steps
+    lock = run.lock if watch else contextlib.nullcontext()  # a watchdog's deliver() may take the list meanwhile
     monotonic = time.monotonic
     for k in range(n + 1):
         t = t0 + k * h
-        exchange(master, program, slots, t)
+        exchange(run, program, slots, t)
         row = (t, *slots) if whole_row else (t, *[slots[i] for i in record])  # tuples of floats: untracked by the GC
         with lock:
-            master._pending.append(row)  # read anew at every row: deliver() hands over the list and starts another
-        if len(master._pending) >= BLOCK:
-            master.deliver()
+            run.pending.append(row)  # read anew at every row: deliver() hands over the list and starts another
+        if len(run.pending) >= BLOCK:
+            run.deliver()
         if stop:
             result.stopped = f"{stop[0]} at t = {t:.9g} s"
             result.stop_requested = True
@@ -222,12 +212,12 @@ def python_loop(master, t0: float, h: float, n: int, result: Result) -> None:
             now.value = t
             for comp, do_step, c, outputs, asked in steppers:
                 if watch:
-                    master.running = (comp.instance, t, monotonic())
+                    run.python_running = (comp.instance, t, monotonic())
                 status = do_step(c, now, step, 1, *outputs)
                 if watch:
-                    master.running = None
+                    run.python_running = None
                 if status > Status.WARNING or (asked is not None and (asked[0].value or asked[1].value)):
-                    step_failed(master, comp, status if status > Status.WARNING else native.RETURNED_EARLY if asked[1].value
+                    step_failed(run, comp, status if status > Status.WARNING else native.RETURNED_EARLY if asked[1].value
                                 else native.TERMINATE_ASKED, t, h, result)
                     return
 
@@ -235,7 +225,7 @@ def failed(comp: Component, function: str, status: int, t: float):
     comp.time = t
     raise comp.status_error(function, status)
 
-def step_failed(master, comp: Component, status: int, t: float, h: float, result: Result) -> None:
+def step_failed(run: Run, comp: Component, status: int, t: float, h: float, result: Result) -> None:
     """fmi2DoStep from ``t`` returned ``status`` > fmi2Warning: raises, unless the FMU asked to
     terminate, when the run ends normally (as FMPy ends it).
 
@@ -248,7 +238,7 @@ def step_failed(master, comp: Component, status: int, t: float, h: float, result
     comp.time = t
     function = comp.function_name("doStep")
     if status == native.TERMINATE_ASKED:  # fmi3OK with terminateSimulation: the run ends where the FMU stopped
-        end_as_asked(master, comp, t, h, result, comp.step_outputs[3].value)
+        end_as_asked(run, comp, t, h, result, comp.step_outputs[3].value)
         return
     if status == native.RETURNED_EARLY:
         last = comp.step_outputs[3].value
@@ -263,10 +253,10 @@ def step_failed(master, comp: Component, status: int, t: float, h: float, result
     if not terminate or comp.errors_logged:
         raise FMUError(comp.instance, function, t, Status.DISCARD.label_in(comp.fmi_version),
                        (exc.detail or "the step was not completed") + where + "; a fixed-step master cannot repeat the step")
-    end_as_asked(master, comp, t, h, result, last)
+    end_as_asked(run, comp, t, h, result, last)
 
 
-def end_as_asked(master, comp: Component, t: float, h: float, result: Result, last: float | None) -> None:
+def end_as_asked(run: Run, comp: Component, t: float, h: float, result: Result, last: float | None) -> None:
     """``comp``, stepping from ``t``, asked to end the simulation: the run ends normally, with one
     more row at its last successful time when that lies within the step (read as every output is
     then; the components after it in this step did not step), as FMPy ends a run there."""
@@ -274,10 +264,10 @@ def end_as_asked(master, comp: Component, t: float, h: float, result: Result, la
     end = t
     if last is not None and t < last <= t + h * (1 + 1e-9):
         end = last
-        slots = [0.0] * master._slot_count
-        exchange(master, program_of(master), slots, last)
-        with master._lock:
-            take_block(master)
-            master._pending.append(row_of(master, slots, last))
+        slots = [0.0] * run.slot_count
+        exchange(run, program_of(run), slots, last)
+        with run.lock:
+            run.take_block()
+            run.pending.append(row_of(run, slots, last))
     result.stopped = f"instance {comp.instance!r} asked to terminate at t = {end:.9g} s (its last successful time)" \
         if end == last else f"instance {comp.instance!r} asked to terminate at t = {t:.9g} s, refusing the step from there"
