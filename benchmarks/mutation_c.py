@@ -50,7 +50,8 @@ SOURCES = ("cosim/toolchain/shim/status_shim.c", "cosim/toolchain/shim/fmi3_shim
 # that the first (about 40 s) lets through meets the second (other machines, other tools, other
 # Pythons: about 70 s for the libraries, 30 s for the loop)
 TESTS = {
-    "shim": [["tests/test_front_logging.py", "tests/test_leaks.py", "tests/test_fmi3_states.py", "tests/test_fmus.py", "tests/test_fmu_errors.py", "tests/test_fmi3.py",
+    "shim": [["tests/test_front_logging.py", "tests/test_leaks.py", "tests/test_fmi3_states.py", "tests/test_fmus.py",
+              "tests/test_fmu_errors.py", "tests/test_fmi3.py",
               "tests/test_unpacked.py",
               "tests/test_fmu_model_truth.py", "tests/test_native_host.py"],
              ["tests/test_other_machines.py", "tests/test_fmusim.py", "tests/test_fmpy_only.py"]],

@@ -71,7 +71,7 @@ class _Columns(Observer):
 
 
 def simulate(system: str | os.PathLike | System, stop_time: float | None = None, step: float | None = None,
-             parameters: dict | None = None, record: list[str] | None = None, algorithm: str = "gauss-seidel",
+             parameters: dict | None = None, record: list[str] | None = None, algorithm="gauss-seidel",
              start_time: float | None = None, observers=(), output_interval: float | None = None,
              progress: bool = True) -> SimulationResult:
     """Co-simulate ``system`` with a fixed communication step; return what was recorded.
@@ -95,9 +95,10 @@ def simulate(system: str | os.PathLike | System, stop_time: float | None = None,
     record : list of str, optional
         What to record: "instance.variable" names (any causality) or shell patterns over the
         outputs ("plant.*").  Default: every output.
-    algorithm : {"gauss-seidel", "jacobi"}
+    algorithm : {"gauss-seidel", "jacobi"} or an algorithm object
         Gauss-Seidel transfers the connections in the order of the direct feedthrough; Jacobi
-        reads every connected output before setting any input.
+        reads every connected output before setting any input; an object of your own (a
+        ``cosim.master.algorithms.FixedStep``, see Extending) runs as it says.
     start_time : float, optional
         Start of the run, s.  Default: the system's.
     observers : sequence of Observer, optional

@@ -299,7 +299,7 @@ class Master:
         self.result = result = Result(columns=self.columns)
         self._observers = list(observers) + ([_Keep(result)] if keep_rows else [])
         self._run = Run(list(self.components.values()), self._ops, self._record_slots, self._slot_count, self._stop,
-                        self._hand_on, self.watch_steps, self.native)
+                        self._hand_on, self.watch_steps, self.native, self.algorithm)
         try:
             n = self.initialize() if self._steps is None else self._steps
             plan.bind(self._ops)

@@ -11,7 +11,7 @@ import math
 import time
 from typing import TYPE_CHECKING
 
-from . import kinds, native, plan
+from . import algorithms, kinds, native, plan
 from .component import Component, Status
 from .errors import FMUError, UsageError
 
@@ -23,6 +23,12 @@ BLOCK = 1024  # rows handed to the observers at a time
 
 
 def run_loop(run: Run, t0: float, h: float, n: int, result: Result) -> None:
+    if not algorithms.native(run.algorithm):
+        if run.native:
+            raise UsageError(f"the C loop runs only algorithms that leave the exchange and the step to the plan; "
+                             f"{getattr(run.algorithm, 'name', run.algorithm)!r} makes its own (native=False or None)")
+        algorithm_loop(run, t0, h, n, result)
+        return
     entry = native_entry(run)
     if entry is None:
         python_loop(run, t0, h, n, result)
@@ -271,3 +277,91 @@ def end_as_asked(run: Run, comp: Component, t: float, h: float, result: Result, 
             run.pending.append(row_of(run, slots, last))
     result.stopped = f"instance {comp.instance!r} asked to terminate at t = {end:.9g} s (its last successful time)" \
         if end == last else f"instance {comp.instance!r} asked to terminate at t = {t:.9g} s, refusing the step from there"
+
+
+class RunEnded(Exception):
+    """A component asked to end the run, which ends normally (raised by Point.step, caught by the loop)."""
+
+
+class Point:
+    """One communication point as an algorithm's ``exchange`` and ``step`` see it
+    (cosim/master/algorithms.py): ``k`` (0 at the run's first point), ``t``, ``h``; ``ops``, the
+    plan's transfers in the algorithm's order (cosim.master.plan: a Get reads ``names`` of
+    ``comp`` into ``slots[slot:]``, a Set writes ``slots[i] for i in slots`` of the op to its
+    ``names``, an array's elements each a slot); ``slots``, the values last moved; ``components``,
+    in stepping order.  What is recorded is read from ``slots`` after ``exchange``."""
+
+    def __init__(self, run: Run, h: float, result: Result):
+        self.run, self.h, self.result = run, h, result
+        self.k, self.t = 0, 0.0
+        self.ops, self.components = run.ops, run.components
+        self.slots = [0.0] * run.slot_count
+        self.program = program_of(run)
+        self.entries = {id(op): entry for op, entry in zip(run.ops, self.program)}
+        self.steppers = {id(comp): (comp.raw_function(comp.function_name("doStep")), comp.pointer(), comp.step_arguments(),
+                                    comp.step_outputs[1:3] if comp.fmi_version == 3 else None) for comp in run.components}
+        self.now, self.step_size = ctypes.c_double(), ctypes.c_double(h)
+
+    def read(self, op: plan.Get) -> list:
+        """Make the Get ``op``: its values, also left in ``slots``."""
+        exchange(self.run, [self.entries[id(op)]], self.slots, self.t)
+        return self.slots[op.slot:op.slot + sum(op.comp.variable(name).size for name in op.names)]
+
+    def write(self, op: plan.Set, values: list | None = None) -> None:
+        """Make the Set ``op``: from ``values`` (one per slot of the op) when given, else from ``slots``."""
+        slots = self.slots
+        if values is not None:
+            if len(values) != len(op.slots):
+                raise UsageError(f"{len(values)} values for the {len(op.slots)} of {op.comp.instance}.{', '.join(op.names)}")
+            slots = list(slots)
+            for i, value in zip(op.slots, values):
+                slots[i] = value
+        exchange(self.run, [self.entries[id(op)]], slots, self.t)
+
+    def transfer_all(self) -> None:
+        """Every op of the plan, in order."""
+        exchange(self.run, self.program, self.slots, self.t)
+
+    def step(self, comp: Component) -> None:
+        """``comp``'s step from ``t`` to ``t + h``; a failure raises as in the other loops, and a
+        component that asks to end the run ends it (RunEnded)."""
+        do_step, c, outputs, asked = self.steppers[id(comp)]
+        self.now.value = self.t
+        run, t, h = self.run, self.t, self.h
+        if run.watch_steps:
+            run.python_running = (comp.instance, t, time.monotonic())
+        status = do_step(c, self.now, self.step_size, 1, *outputs)
+        if run.watch_steps:
+            run.python_running = None
+        if status > Status.WARNING or (asked is not None and (asked[0].value or asked[1].value)):
+            step_failed(run, comp, status if status > Status.WARNING else native.RETURNED_EARLY if asked[1].value
+                        else native.TERMINATE_ASKED, t, h, self.result)
+            raise RunEnded
+
+    def step_all(self) -> None:
+        """Every component's step, in order."""
+        for comp in self.components:
+            self.step(comp)
+
+
+def algorithm_loop(run: Run, t0: float, h: float, n: int, result: Result) -> None:
+    """The Python loop for an algorithm that makes its own exchange or step: the same rows,
+    stops and faults as python_loop, each communication point on a Point."""
+    algorithm, point = run.algorithm, Point(run, h, result)
+    record = run.record_slots
+    for k in range(n + 1):
+        point.k, point.t = k, t0 + k * h
+        algorithm.exchange(point)
+        with run.lock:
+            run.pending.append((point.t, *[point.slots[i] for i in record]))
+        if len(run.pending) >= BLOCK:
+            run.deliver()
+        if run.stops:
+            result.stopped = f"{run.stops[0]} at t = {point.t:.9g} s"
+            result.stop_requested = True
+            return
+        if k < n:
+            try:
+                algorithm.step(point)
+            except RunEnded:
+                return

@@ -14,11 +14,13 @@ class Run:
     ``components``: the instances in stepping order.  ``stops``: the reasons stop() was given,
     shared with the Master.  ``hand_on``: called with each block of rows, under no lock of ours
     but in row order.  ``watch_steps``: keep ``running`` up to date for a watchdog.  ``native``:
-    the Master's choice of loop (None, True, False)."""
+    the Master's choice of loop (None, True, False).  ``algorithm``: the one whose plan this is
+    (cosim.master.algorithms), which owns each communication point."""
 
     def __init__(self, components: list, ops: list, record_slots: list[int], slot_count: int, stops: list[str],
-                 hand_on: Callable[[list], None], watch_steps: bool = False, native: bool | None = None):
+                 hand_on: Callable[[list], None], watch_steps: bool = False, native: bool | None = None, algorithm=None):
         self.components = components
+        self.algorithm = algorithm
         self.ops, self.record_slots, self.slot_count = ops, record_slots, slot_count
         self.stops = stops
         self.hand_on = hand_on

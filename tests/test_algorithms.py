@@ -1,0 +1,123 @@
+"""The master's algorithms own each communication point (cosim/master/algorithms.py): Gauss-Seidel
+and Jacobi leave the exchange and the step to the plan and may run in the C loop; an algorithm
+written in a file of its own (tests/algorithms/extrapolating_jacobi.py), which makes its own
+exchange, runs in the Python loop with nothing else touched.  Judged against the exact solution of
+x' = g x (an integrator fed back through a gain), and by its convergence as the step shrinks."""
+import itertools
+import math
+import sys
+from pathlib import Path
+
+import pytest
+
+from cosim.master import Master
+from cosim.master.algorithms import ALGORITHMS, FixedStep, GaussSeidel, Jacobi, native
+from cosim.master.errors import UsageError
+from cosim.master.system import Connection, System
+
+sys.path.insert(0, str(Path(__file__).parent / "algorithms"))
+from extrapolating_jacobi import ExtrapolatingJacobi
+
+G = -1.0  # x' = G x, x(0) = 1
+
+
+def feedback(toy_fmus, step: float, stop: float = 1.0) -> System:
+    return System(components={"integrator": str(toy_fmus["Integrator"]), "gain": str(toy_fmus["Gain"])},
+                  connections=[Connection("integrator.y", "gain.u"), Connection("gain.y", "integrator.u")],
+                  parameters={"gain.k": G, "integrator.x0": 1.0}, stop_time=stop, step=step)
+
+
+def error_at_the_end(toy_fmus, algorithm, step: float, native_loop=None) -> float:
+    result = Master(feedback(toy_fmus, step), algorithm=algorithm, native=native_loop).run()
+    t, x = result.rows[-1][0], result.column("integrator.y")[-1]
+    assert t == pytest.approx(1.0)
+    return abs(x - math.exp(G * t))
+
+
+def test_the_algorithms_that_keep_the_plans_exchange_and_step_declare_the_c_loop():
+    assert native(GaussSeidel()) and native(Jacobi()) and native(FixedStep())
+    assert not native(ExtrapolatingJacobi())
+    assert all(native(algorithm) for algorithm in ALGORITHMS.values())
+
+    class Ordering:  # an object of its own that only orders: the plan's calls
+        name = "mine"
+
+        def order(self, components, connections):
+            return list(connections)
+
+        def groups(self, links):
+            return [list(links)]
+
+    assert native(Ordering())
+
+    class Declared(Jacobi):
+        native = True  # says so itself: believed
+
+        def step(self, point):
+            point.step_all()
+
+    assert native(Declared())
+
+
+def test_an_algorithm_in_a_file_of_its_own_runs_in_the_python_loop_and_converges_an_order_faster(toy_fmus):
+    """Plain Jacobi holds each input at a value a step old over the step: first order.  Held at
+    the extrapolated middle of the step instead, the error is a twentieth or less and falls with
+    the square of the step."""
+    steps = (0.02, 0.01, 0.005)
+    plain = [error_at_the_end(toy_fmus, "jacobi", h) for h in steps]
+    extrapolated = [error_at_the_end(toy_fmus, ExtrapolatingJacobi(), h) for h in steps]
+    for mine, theirs in zip(extrapolated, plain):
+        assert mine < theirs / 20, (extrapolated, plain)
+    for errors, order in ((plain, 1), (extrapolated, 2)):  # half the step: the error over 2, over 4
+        for coarse, fine in itertools.pairwise(errors):
+            assert 0.9 * 2**order < coarse / fine < 1.1 * 2**order, errors
+
+
+def test_a_run_of_an_algorithm_of_its_own_is_the_same_in_its_loop_and_repeats(toy_fmus):
+    """Jacobi's own exchange and step, spelt out in a subclass, give the plan's rows to the bit:
+    the Point's reads, writes and steps are the loops' own calls."""
+
+    class SpeltOut(Jacobi):
+        def exchange(self, point):
+            for op in point.ops:
+                point.read(op) if not hasattr(op, "sources") else point.write(op)
+
+        def step(self, point):
+            for comp in point.components:
+                point.step(comp)
+
+    assert not native(SpeltOut())
+    system = feedback(toy_fmus, 0.01)
+    ours = Master(system, algorithm=SpeltOut()).run()
+    theirs = Master(system, algorithm="jacobi", native=False).run()
+    assert ours.rows == theirs.rows and ours.columns == theirs.columns
+    again = Master(system, algorithm=ExtrapolatingJacobi()).run()
+    assert again.rows == Master(system, algorithm=ExtrapolatingJacobi()).run().rows  # its state starts anew each run
+
+
+def test_the_c_loop_asked_for_an_algorithm_that_makes_its_own_exchange_is_refused(toy_fmus):
+    with pytest.raises(UsageError, match=r"jacobi-extrapolating.*makes its own"):
+        Master(feedback(toy_fmus, 0.01), algorithm=ExtrapolatingJacobi(), native=True).run()
+
+
+def test_stop_and_a_failing_step_end_an_algorithms_run_as_they_end_the_others(toy_fmus):
+    from cosim.master import Observer
+    from cosim.master.errors import FMUError
+
+    master = Master(feedback(toy_fmus, 0.01), algorithm=ExtrapolatingJacobi())
+
+    class StopAtOnce(Observer):
+        def started(self, *args):
+            master.stop("asked")
+
+    result = master.run([StopAtOnce()])
+    assert result.stop_requested and result.stopped == "asked at t = 0 s" and len(result.rows) == 1
+    faulty = System(components={"faulty": str(toy_fmus["Faulty"]), "gain": str(toy_fmus["Gain"])},
+                    connections=[Connection("gain.y", "faulty.u")], parameters={"faulty.mode": 5, "faulty.fault_time": 0.05},
+                    stop_time=0.1, step=0.01)
+    said = []
+    for algorithm in ("jacobi", ExtrapolatingJacobi()):
+        with pytest.raises(FMUError) as caught:
+            Master(faulty, algorithm=algorithm, native=False).run()
+        said.append(str(caught.value))
+    assert said[0] == said[1] and "t = 0.05" in said[0]
