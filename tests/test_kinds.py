@@ -1,11 +1,10 @@
 """The types of both standards as the master moves them (cosim/master/kinds.py): the rules a
 value must keep, the names of an array's elements, and the standard's name of each function."""
-from types import SimpleNamespace
 
 import pytest
 
-from cosim.master.component import Component
 from cosim.master.kinds import FLOAT32_MAX, FMI2, FMI3, element_names, kind_of, rule
+from cosim.master.standards import STANDARDS
 
 
 @pytest.mark.parametrize("kind, value, broken", [
@@ -47,4 +46,4 @@ def test_an_arrays_elements_are_named_from_1_in_row_major_order():
     (3, "enterInitializationMode", "fmi3EnterInitializationMode"),
 ])
 def test_a_function_is_named_as_its_standard_spells_it(version, function, name):
-    assert Component.function_name(SimpleNamespace(fmi_version=version), function) == name
+    assert STANDARDS[version].function_name(function) == name

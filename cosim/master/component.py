@@ -1,7 +1,7 @@
 """One FMU instance as the master sees it: variables learned from modelDescription.xml, and
 every FMI call passing through one choke point that turns a bad status into an FMUError.
-FMI 2.0 and FMI 3.0 co-simulation FMUs alike: the differences (the functions' names and
-arguments, the types, how a refused step says why) stay in here and in kinds.py."""
+FMI 2.0 and FMI 3.0 co-simulation FMUs alike: what differs (the functions' names and arguments,
+how a refused step says why) is the component's ``standard`` (standards.py), the types kinds.py."""
 from __future__ import annotations
 
 import ctypes
@@ -12,20 +12,12 @@ from pathlib import Path
 import fmpy
 from fmpy import read_model_description
 from fmpy.fmi1 import FMICallException, calloc, free
-from fmpy.fmi2 import (
-    FMU2Slave,
-    fmi2CallbackAllocateMemoryTYPE,
-    fmi2CallbackFreeMemoryTYPE,
-    fmi2CallbackFunctions,
-    fmi2CallbackLoggerTYPE,
-    fmi2LastSuccessfulTime,
-    fmi2Terminated,
-)
-from fmpy.fmi3 import FMU3Slave
+from fmpy.fmi2 import fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE
 
 from .archive import extract_archive, parse_xml, remove_temporary, temporary_folder
 from .errors import ConfigurationError, FMUError, UsageError
 from .kinds import Kind, kind_of
+from .standards import STANDARDS
 from .unpacked import model_description, unpack
 
 
@@ -131,6 +123,7 @@ class Component:
         if version.split(".")[0] not in ("2", "3"):
             raise ConfigurationError(f"instance {instance!r}: {self.path!r} is an FMI {version} FMU; this master runs FMI 2.0 and 3.0")
         self.fmi_version = int(version.split(".")[0])
+        self.standard = STANDARDS[self.fmi_version]
         self.variables = {}
         for v in self.md.modelVariables:
             shape = tuple(int(n) for n in (getattr(v, "shape", None) or ()))
@@ -140,14 +133,12 @@ class Component:
             deps = None if u.dependencies is None else tuple(d.name for d in u.dependencies)
             self.variables[u.variable.name] = replace(self.variables[u.variable.name], dependencies=deps)
         self.time = 0.0
-        slave = FMU2Slave if self.fmi_version == 2 else FMU3Slave
-        self.fmu = slave(guid=self.md.guid, unzipDirectory=self.unzip_dir,
+        self.fmu = self.standard.slave(guid=self.md.guid, unzipDirectory=self.unzip_dir,
                          modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName=instance)
         self.failed: Status | None = None  # None, ERROR or FATAL: what the standard still allows depends on it
         self.messages: list[tuple[int, str]] = []
         self.errors_logged = 0
-        # FMI 3.0's fmi3DoStep says why it stopped short through these (the loops pass them)
-        self.step_outputs = (ctypes.c_bool(), ctypes.c_bool(), ctypes.c_bool(), ctypes.c_double())
+        self.step_outputs = self.standard.step_outputs()  # what DoStep writes beside its status (the loops pass them)
         self._callbacks = fmi2CallbackFunctions()  # FMI 2.0's; FMPy makes FMI 3.0's logMessage itself and keeps it
         self._callbacks.logger = fmi2CallbackLoggerTYPE(self._on_log)
         self._callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
@@ -164,10 +155,7 @@ class Component:
     def function_name(self, function: str) -> str:
         """The standard's name of FMPy's wrapper ``function``: "doStep" -> "fmi3DoStep",
         "getFMUState" -> "fmi2GetFMUstate" (FMI 2.0 spells it so)."""
-        name = f"fmi{self.fmi_version}{function[0].upper()}{function[1:]}"
-        if self.fmi_version == 2:
-            name = name.replace("FMUState", "FMUstate").replace("fmi2Deserialize", "fmi2DeSerialize")
-        return name
+        return self.standard.function_name(function)
 
     def transfer_function(self, get: bool, kind: Kind) -> str:
         """The C function that reads (``get``) or writes values of ``kind``: "fmi2GetReal", "fmi3SetInt64"."""
@@ -222,41 +210,22 @@ class Component:
         """After fmi2DoStep returned fmi2Discard: (does the FMU ask to terminate, its last
         successful time), each from fmi2Get*Status where the FMU supports it; after fmi3DoStep,
         from its own terminateSimulation and lastSuccessfulTime."""
-        if self.fmi_version == 3:
-            _, terminate, _, last = self.step_outputs
-            return bool(terminate.value), last.value
-        results = []
-        for getter, kind in (("getBooleanStatus", fmi2Terminated), ("getRealStatus", fmi2LastSuccessfulTime)):
-            try:
-                results.append(getattr(self.fmu, getter)(kind))
-            except FMICallException:
-                results.append(None)
-        return bool(results[0]), results[1]
+        return self.standard.discard_details(self.fmu, self.step_outputs)
 
     def instantiate(self, start_time: float, stop_time: float) -> None:
         self.time = start_time
         try:
-            if self.fmi_version == 2:
-                self.fmu.instantiate(callbacks=self._callbacks, loggingOn=True)
-            else:
-                self.fmu.instantiate(loggingOn=True, logMessage=self._on_log3)
+            self.standard.instantiate(self.fmu, self._callbacks, self._on_log3)
         except Exception as exc:
-            function = "fmi2Instantiate" if self.fmi_version == 2 else "fmi3InstantiateCoSimulation"
-            raise FMUError(self.instance, function, start_time, "NULL", str(exc)) from None
+            raise FMUError(self.instance, self.standard.instantiate_function, start_time, "NULL", str(exc)) from None
         self._instantiated = True
-        if self.fmi_version == 2:
-            self.call("setupExperiment", None, start_time, stop_time)
-            self.call("enterInitializationMode")
-        else:
-            self.call("enterInitializationMode", None, start_time, stop_time)
+        self.standard.initialize(self.call, start_time, stop_time)
 
     def step_arguments(self) -> tuple:
         """What the raw DoStep takes after (component, t, h, noSetFMUStatePriorToCurrentPoint):
         nothing in FMI 2.0; in FMI 3.0 where it says whether it needs event handling, wants to
         terminate, returned early and when it last stepped successfully."""
-        if self.fmi_version == 2:
-            return ()
-        return tuple(ctypes.byref(v) for v in self.step_outputs)
+        return self.standard.step_arguments(self.step_outputs)
 
     def raw_function(self, function: str):
         """The FMU's C function ``function`` without FMPy's prototype, for the hot loop: called

@@ -57,21 +57,18 @@ def c_loop(run: Run, entry, t0: float, h: float, n: int, result: Result) -> None
     ops = (native.Op * max(1, len(run.ops)))()
     for i, op in enumerate(run.ops):
         call = op.call
-        get, fmi3 = isinstance(op, plan.Get), op.comp.fmi_version == 3
+        get, standard = isinstance(op, plan.Get), op.comp.standard
         slots = (ctypes.c_long * max(1, len(call.values)))(*([op.slot] if get else op.slots))
         keep.append(slots)
-        prototype = native.TRANSFER3 if fmi3 else native.TRANSFER
-        ops[i] = native.Op(int(get), native.address(call.function, prototype, keep), call.component.value, ctypes.addressof(call.vrs),
-                           call.count.value, ctypes.addressof(call.values), ctypes.addressof(slots), int(fmi3), len(call.values))
+        ops[i] = native.Op(int(get), native.address(call.function, standard.transfer_prototype, keep), call.component.value,
+                           ctypes.addressof(call.vrs), call.count.value, ctypes.addressof(call.values), ctypes.addressof(slots),
+                           standard.loop_flag, len(call.values))
     comps = list(run.components)
     steppers = (native.Stepper * max(1, len(comps)))()
     for j, comp in enumerate(comps):
         step = comp.raw_function(comp.function_name("doStep"))
-        if comp.fmi_version == 3:
-            outputs = [ctypes.addressof(v) for v in comp.step_outputs]
-            steppers[j] = native.Stepper(native.address(step, native.STEP3, keep), comp.pointer().value, 1, *outputs)
-        else:
-            steppers[j] = native.Stepper(native.address(step, native.STEP, keep), comp.pointer().value)
+        steppers[j] = comp.standard.stepper(native.address(step, comp.standard.step_prototype, keep), comp.pointer().value,
+                                            comp.step_outputs)
     run.stepping = [comp.instance for comp in comps]
     record = (ctypes.c_long * max(1, len(run.record_slots)))(*run.record_slots)
     width = 1 + len(run.record_slots)
@@ -193,7 +190,7 @@ def python_loop(run: Run, t0: float, h: float, n: int, result: Result) -> None:
     steps; with ``watch_steps``, ``running`` names the step under way."""
     program = program_of(run)
     steppers = [(comp, comp.raw_function(comp.function_name("doStep")), comp.pointer(), comp.step_arguments(),
-                 comp.step_outputs[1:3] if comp.fmi_version == 3 else None) for comp in run.components]
+                 comp.standard.asked(comp.step_outputs)) for comp in run.components]
     now, step = ctypes.c_double(), ctypes.c_double(h)
     slots = [0.0] * run.slot_count
     record = run.record_slots
@@ -299,7 +296,7 @@ class Point:
         self.program = program_of(run)
         self.entries = {id(op): entry for op, entry in zip(run.ops, self.program)}
         self.steppers = {id(comp): (comp.raw_function(comp.function_name("doStep")), comp.pointer(), comp.step_arguments(),
-                                    comp.step_outputs[1:3] if comp.fmi_version == 3 else None) for comp in run.components}
+                                    comp.standard.asked(comp.step_outputs)) for comp in run.components}
         self.now, self.step_size = ctypes.c_double(), ctypes.c_double(h)
 
     def read(self, op: plan.Get) -> list:

@@ -63,7 +63,7 @@ def _raw(comp, get: bool, kind: Kind, names: list[str]) -> RawCall:
     n = len(variables)
     values = sum(v.size for v in variables)
     function = comp.transfer_function(get, kind)
-    tail = (ctypes.c_size_t(values),) if comp.fmi_version == 3 else ()
+    tail = comp.standard.transfer_tail(values)
     sizes = (ctypes.c_size_t * values)() if kind.name == "Binary" else None
     return RawCall(comp.raw_function(function), comp.pointer(), (ctypes.c_uint * n)(*[v.value_reference for v in variables]),
                    ctypes.c_size_t(n), (kind.ctype * values)(), tail, function, sizes)

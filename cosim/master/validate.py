@@ -128,7 +128,7 @@ def _dynamic(path: str | Path, steps: int = 10) -> list[str]:
                 problems.append("canGetAndSetFMUstate: stepping again from a restored state gave different outputs")
             if md.coSimulation.canSerializeFMUstate:
                 data = comp.call("serializeFMUState", state)
-                restored = comp.call("deSerializeFMUstate" if comp.fmi_version == 2 else "deserializeFMUState", data)
+                restored = comp.call(comp.standard.deserialize, data)
                 comp.call("setFMUState", restored)
                 if _run(comp, outputs, steps // 2, steps, step) != first:
                     problems.append("canSerializeFMUstate: stepping again from a serialized and restored state gave different outputs")
@@ -149,7 +149,7 @@ def _run(comp, outputs, start: int, stop: int, step: float) -> list[float]:
         comp.time = k * step
         comp.call("doStep", k * step, step, True)
         if outputs:
-            values.extend(comp.call("getReal", vrs) if comp.fmi_version == 2 else comp.call("getFloat64", vrs, count))
+            values.extend(comp.standard.floats(comp.call, vrs, count))
     return values
 
 

@@ -1,0 +1,120 @@
+"""What differs between FMI 2.0 and FMI 3.0 co-simulation, one class per standard, so that the
+rest of the master asks its component's standard instead of branching on the version: the
+functions' names and FMPy's wrappers of them, instantiation, what fmi3DoStep says beside its
+status (and how an FMI 2.0 FMU says it instead), the count of values FMI 3.0's transfers take,
+and the C prototypes the C loop calls through.  The types of each standard are in kinds.py."""
+from __future__ import annotations
+
+import ctypes
+
+from fmpy.fmi1 import FMICallException
+from fmpy.fmi2 import FMU2Slave, fmi2LastSuccessfulTime, fmi2Terminated
+from fmpy.fmi3 import FMU3Slave
+
+from . import native
+
+
+class Fmi2:
+    version = 2
+    slave = FMU2Slave  # FMPy's class of an instance
+    transfer_prototype, step_prototype = native.TRANSFER, native.STEP
+    loop_flag = 0  # loop.c's fmi3 field of an Op
+    instantiate_function = "fmi2Instantiate"
+    deserialize = "deSerializeFMUstate"  # FMPy's wrapper of fmi2DeSerializeFMUstate
+
+    def function_name(self, function: str) -> str:
+        """The standard's name of FMPy's wrapper ``function``: "doStep" -> "fmi2DoStep",
+        "getFMUState" -> "fmi2GetFMUstate" (FMI 2.0 spells it so)."""
+        name = f"fmi2{function[0].upper()}{function[1:]}"
+        return name.replace("FMUState", "FMUstate").replace("fmi2Deserialize", "fmi2DeSerialize")
+
+    def step_outputs(self) -> tuple:
+        """The variables DoStep writes beside its status: none."""
+        return ()
+
+    def step_arguments(self, outputs: tuple) -> tuple:
+        """What the raw DoStep takes after (component, t, h, noSetFMUStatePriorToCurrentPoint)."""
+        return ()
+
+    def asked(self, outputs: tuple) -> tuple | None:
+        """(terminateSimulation, earlyReturn) of the last DoStep, or None where the standard has neither."""
+        return None
+
+    def transfer_tail(self, values: int) -> tuple:
+        """What a raw Get or Set takes after its values: nothing."""
+        return ()
+
+    def instantiate(self, fmu, callbacks, log_message) -> None:
+        """Instantiate ``fmu`` (FMPy's) with logging on: FMI 2.0 ``callbacks``, or FMI 3.0's ``log_message``."""
+        fmu.instantiate(callbacks=callbacks, loggingOn=True)
+
+    def initialize(self, call, start_time: float, stop_time: float) -> None:
+        """Enter initialization mode, the experiment set up; ``call`` makes a checked call."""
+        call("setupExperiment", None, start_time, stop_time)
+        call("enterInitializationMode")
+
+    def discard_details(self, fmu, outputs: tuple) -> tuple[bool, float | None]:
+        """After DoStep returned Discard: (does the FMU ask to terminate, its last successful
+        time), each from fmi2Get*Status where the FMU supports it."""
+        results = []
+        for getter, kind in (("getBooleanStatus", fmi2Terminated), ("getRealStatus", fmi2LastSuccessfulTime)):
+            try:
+                results.append(getattr(fmu, getter)(kind))
+            except FMICallException:
+                results.append(None)
+        return bool(results[0]), results[1]
+
+    def floats(self, call, vrs: list[int], count: int) -> list[float]:
+        """The values of the Real variables ``vrs`` (``count`` values in all)."""
+        return call("getReal", vrs)
+
+    def stepper(self, address: int, pointer: int, outputs: tuple) -> native.Stepper:
+        """The C loop's record of a component's DoStep."""
+        return native.Stepper(address, pointer)
+
+
+class Fmi3(Fmi2):
+    version = 3
+    slave = FMU3Slave
+    transfer_prototype, step_prototype = native.TRANSFER3, native.STEP3
+    loop_flag = 1
+    instantiate_function = "fmi3InstantiateCoSimulation"
+    deserialize = "deserializeFMUState"
+
+    def function_name(self, function: str) -> str:
+        """The standard's name of FMPy's wrapper ``function``: "doStep" -> "fmi3DoStep"."""
+        return f"fmi3{function[0].upper()}{function[1:]}"
+
+    def step_outputs(self) -> tuple:
+        """eventHandlingNeeded, terminateSimulation, earlyReturn, lastSuccessfulTime."""
+        return (ctypes.c_bool(), ctypes.c_bool(), ctypes.c_bool(), ctypes.c_double())
+
+    def step_arguments(self, outputs: tuple) -> tuple:
+        return tuple(ctypes.byref(v) for v in outputs)
+
+    def asked(self, outputs: tuple) -> tuple | None:
+        return outputs[1:3]
+
+    def transfer_tail(self, values: int) -> tuple:
+        """The count of values (an array's elements each), which FMI 3.0 takes beside the count of value references."""
+        return (ctypes.c_size_t(values),)
+
+    def instantiate(self, fmu, callbacks, log_message) -> None:
+        fmu.instantiate(loggingOn=True, logMessage=log_message)
+
+    def initialize(self, call, start_time: float, stop_time: float) -> None:
+        call("enterInitializationMode", None, start_time, stop_time)
+
+    def discard_details(self, fmu, outputs: tuple) -> tuple[bool, float | None]:
+        """From fmi3DoStep's own terminateSimulation and lastSuccessfulTime."""
+        _, terminate, _, last = outputs
+        return bool(terminate.value), last.value
+
+    def floats(self, call, vrs: list[int], count: int) -> list[float]:
+        return call("getFloat64", vrs, count)
+
+    def stepper(self, address: int, pointer: int, outputs: tuple) -> native.Stepper:
+        return native.Stepper(address, pointer, 1, *(ctypes.addressof(v) for v in outputs))
+
+
+STANDARDS = {2: Fmi2(), 3: Fmi3()}
