@@ -202,3 +202,20 @@ def test_fmi3_a_warning_in_one_part_of_a_call_neither_ends_it_nor_is_lost(toy_fm
     assert list(values) == [1.0, 1e-3]  # the output that warned, then time: both read
     fmu.fmi3FreeFMUState(fmu.component, byref(state))
     fmu.freeInstance()
+
+
+@pytest.mark.parametrize("logging_on", [True, False])
+def test_a_message_said_as_pending_is_no_status_of_the_call(toy_fmus, toy_fmus3, logging_on):
+    """fmi2Pending is a status of asynchronous calls, which our FMUs never make: a slave that says
+    something at it gets an fmi2OK call, its message passed on as said (FMI 2.0), or as fmi3OK,
+    FMI 3.0 having no Pending, and so only while logging is on."""
+    inst = Instance(toy_fmus["Chatty"], "pending", logging_on).initialize({"level": 5})
+    inst.log.clear()
+    assert step2(inst, 0.0) == fmi2OK
+    assert [s for s, m in inst.log if "said" in m] == [5]
+    inst.free()
+    inst3 = Instance3(toy_fmus3["Chatty"], "pending", logging_on).initialize(5)
+    inst3.log.clear()
+    assert inst3.step(0.0) == fmi2OK
+    assert [s for s, m in inst3.log if "said" in m] == ([fmi2OK] if logging_on else [])
+    inst3.fmu.freeInstance()

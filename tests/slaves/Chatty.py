@@ -4,11 +4,14 @@ at the same status, when it is set up and when its state is saved or restored, a
 ``reading`` names, whenever its outputs are computed.  For the front libraries' log filtering: what
 reaches the host with logging on and off, and the status each call returns, also of the FMI 3.0
 calls made of several calls of the slave library."""
+from enum import IntEnum
+
 from pythonfmu.enums import Fmi2Status
 
 from fmu_glue.slave import Slave
 
-STATUSES = {0: Fmi2Status.ok, 1: Fmi2Status.warning, 3: Fmi2Status.error}
+PENDING = IntEnum("Pending", {"pending": 5}).pending  # fmi2Pending, which pythonfmu's Fmi2Status does not name
+STATUSES = {0: Fmi2Status.ok, 1: Fmi2Status.warning, 3: Fmi2Status.error, 5: PENDING}
 
 
 class Chatty(Slave):
@@ -16,7 +19,7 @@ class Chatty(Slave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        self.parameter("level", 0, "the status of what each step says: 0 OK, 1 Warning, 3 Error")
+        self.parameter("level", 0, "the status of what each step says: 0 OK, 1 Warning, 3 Error, 5 Pending")
         self.parameter("reading", 0, "the status of what computing the outputs says: 0 OK, 1 Warning, 3 Error")
         self.output("y", self._read_steps, "the steps taken")
         self._steps = 0
