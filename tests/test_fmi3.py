@@ -232,6 +232,25 @@ def test_event_mode_is_refused_at_instantiation_with_a_message(fmus3):
     assert said and said[0][0] == 4 and "no event mode" in said[0][1]
 
 
+@pytest.mark.parametrize("folder", ["with space", "per%cent", "a%20b", "%41 and %"])
+def test_an_fmu_unzipped_where_the_path_holds_spaces_and_percents_finds_its_resources(fmus3, tmp_path, folder):
+    """fmi3InstantiateCoSimulation takes a native path; the front makes the file URI the slave
+    library reads, escaping '%' and spaces, so that a folder named "a%20b" is not read as "a b"."""
+    import zipfile
+
+    where = tmp_path / folder / "TwoLinkArm"
+    with zipfile.ZipFile(fmus3["TwoLinkArm"]) as archive:
+        archive.extractall(where)
+    md = read_model_description(str(fmus3["TwoLinkArm"]))
+    fmu = FMU3Slave(guid=md.guid, unzipDirectory=str(where), modelIdentifier="TwoLinkArm", instanceName="x")
+    fmu.instantiate()
+    fmu.enterInitializationMode(startTime=0.0)
+    fmu.exitInitializationMode()
+    fmu.doStep(0.0, 1e-3)
+    assert all(math.isfinite(v) for v in fmu.getFloat64([v.valueReference for v in md.modelVariables if v.causality == "output"]))
+    fmu.freeInstance()
+
+
 def faulty_system(toy_fmus3, mode):
     return System(components={"clock": str(toy_fmus3["Integrator"]), "bad": str(toy_fmus3["Faulty"])},
                   connections=[Connection("clock.y", "bad.u")], parameters={"bad.mode": mode, "bad.fault_time": 0.3},
