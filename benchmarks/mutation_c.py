@@ -44,8 +44,9 @@ from mutation_score import copy_tracked  # this folder's: the same copy of the t
 
 ROOT = Path(__file__).resolve().parents[1]
 WORK = ROOT / "build" / "mutation-c"
-SOURCES = ("cosim/toolchain/shim/status_shim.c", "cosim/toolchain/shim/fmi3_shim.c", "cosim/toolchain/shim/python_host.c",
-           "cosim/toolchain/shim/python_find_posix.c", "cosim/toolchain/shim/python_slave.c", "cosim/master/native/loop.c")
+SOURCES = ("cosim/toolchain/shim/fmi2_front.c", "cosim/toolchain/shim/fmi3_front.c", "cosim/toolchain/shim/python_host.inc",
+           "cosim/toolchain/shim/python_find_posix.inc", "cosim/toolchain/shim/python_slave.c",
+           "cosim/toolchain/shim/python_slave_states.inc", "cosim/master/native/loop.c", "cosim/master/native/csv_rows.c")
 # the tests that load the libraries in this process or in a native host, in two stages: a mutant
 # that the first (about 40 s) lets through meets the second (other machines, other tools, other
 # Pythons: about 70 s for the libraries, 30 s for the loop)
@@ -187,7 +188,7 @@ def run_tests(copy: Path, tests: list[str], timeout: float, whole: bool = False)
 
 
 def tests_for(mutant: Mutant) -> list[list[str]]:
-    return TESTS["loop"] if mutant.source.endswith("loop.c") else TESTS["shim"]
+    return TESTS["loop"] if mutant.source.startswith("cosim/master/") else TESTS["shim"]
 
 
 def try_mutant(mutant: Mutant, copy: Path, timeout: float) -> Mutant:
@@ -224,7 +225,7 @@ def wilson(killed: int, tested: int) -> tuple[float, float]:
 def report(mutants: list[Mutant], diffs: bool, total: dict[str, int]) -> None:
     print(f"{'source':<44} {'mutants':>7} {'run':>5} {'killed':>6} {'surv.':>5} {'inval.':>6} {'score':>7}  95 % interval")
     all_killed = all_tested = 0
-    for source in SOURCES:
+    for source in dict.fromkeys([*SOURCES, *(m.source for m in mutants)]):  # a run's sources, also those since renamed
         mine = [m for m in mutants if m.source == source]
         if not mine:
             continue
@@ -249,7 +250,7 @@ def report(mutants: list[Mutant], diffs: bool, total: dict[str, int]) -> None:
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--sample", type=int, help="this many mutants of all, drawn at random (each source in proportion)")
-    parser.add_argument("--match", action="append", help="only the mutants whose name holds this text (repeatable), e.g. fmi3_shim.c:198:")
+    parser.add_argument("--match", action="append", help="only the mutants whose name holds this text (repeatable), e.g. fmi3_front.c:198:")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--only", action="append", help="a source (repeatable), as in SOURCES")
     parser.add_argument("--jobs", type=int, default=os.cpu_count() or 1)

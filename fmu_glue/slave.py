@@ -12,7 +12,7 @@ exception, reported as an internal error) is logged with status fmi2Error naming
 the value and the rule; the call returns normally; and the instance stays in error: every later
 ``fmi2DoStep`` is refused (fmi2Discard, with the first error repeated) until ``fmi2Reset`` or a
 restore of a state saved before the error.  The front library that `cosim build` puts before the
-slave library (cosim/toolchain/shim/status_shim.c for FMI 2.0, fmi3_shim.c for FMI 3.0) turns the
+slave library (cosim/toolchain/shim/fmi2_front.c for FMI 2.0, fmi3_front.c for FMI 3.0) turns the
 logged error into the error status of the very call that failed.  A bad parameter is found in ``fmi2ExitInitializationMode``,
 a non-finite input in the set call itself (so no output is ever computed from it).
 

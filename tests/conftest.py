@@ -31,7 +31,7 @@ def fmu_dir(fmus) -> str:
 def toy_fmus(tmp_path_factory):
     """Small FMUs that are not ours (a gain, an integrator, one that misbehaves on purpose, one
     whose state restore is broken, one that takes its process down), built
-    on the same glue and with the same status shim; {name: path}."""
+    on the same glue and with the same FMI 2.0 front; {name: path}."""
     from fmi_helpers import TOY_FMUS as names
 
     from cosim.toolchain.build import build_script

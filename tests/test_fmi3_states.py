@@ -1,4 +1,4 @@
-"""The FMI 3.0 front's FMU states (fmi3_shim.c), through FMPy and raw calls on a toy FMU
+"""The FMI 3.0 front's FMU states (fmi3_front.c), through FMPy and raw calls on a toy FMU
 (tests/slaves/Integrator.py: x' = u, y = x): a state holds the independent variable with the
 slave's own state, in memory and serialized (the slave's bytes, then the time's eight); getting
 into a state already handed out overwrites it; a buffer too small, bytes too few or foreign, a

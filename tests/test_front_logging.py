@@ -1,4 +1,4 @@
-"""The front libraries' log filtering and honest statuses (status_shim.c for FMI 2.0, fmi3_shim.c
+"""The front libraries' log filtering and honest statuses (fmi2_front.c for FMI 2.0, fmi3_front.c
 for FMI 3.0), through FMPy alone with a slave that says something at every step (tests/slaves/
 Chatty.py): an OK message reaches the host only while it asked for logging (at instantiation, or
 by fmi2SetDebugLogging/fmi3SetDebugLogging later), a warning or an error always; the call

@@ -1,7 +1,7 @@
 """Native hosts: C programs (tests/native/*.c, compiled here with the system compiler) load our
 FMUs with dlopen and drive them through the C API, as Simulink, Dymola or OMSimulator do, started
 as a user starts a tool: under ``env -i``, nothing set.  The FMUs bring their own Python
-(status_shim.c) and give FMPy's numbers to the bit: one FMU alone, and a plant with a controller
+(fmi2_front.c) and give FMPy's numbers to the bit: one FMU alone, and a plant with a controller
 in one process, freed in either order, terminated or not, two instances of each at once, stepped
 from the thread that instantiated them or another.  Where no fitting libpython is to be found the
 failure is a clear fmi2Instantiate error; a libpython of another version (3.10 or newer) serves

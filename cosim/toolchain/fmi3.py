@@ -25,7 +25,7 @@ from fmu_glue.units import unit_definitions
 
 TIME_VALUE_REFERENCE = 1_000_000
 """The independent variable ``time`` (FMI 3.0 asks for one): a value reference beyond the slave's,
-served by the FMI 3.0 library itself (fmi3_shim.c: it knows the time it stepped to)."""
+served by the FMI 3.0 library itself (fmi3_front.c: it knows the time it stepped to)."""
 TYPES = {"Real": "Float64", "Integer": "Int32", "Boolean": "Boolean", "String": "String", "Enumeration": "Enumeration"}
 ROOT_ATTRIBUTES = ("modelName", "description", "author", "version", "copyright", "license", "generationDateAndTime",
                    "variableNamingConvention")

@@ -2,7 +2,7 @@
 
 pythonfmu's binary runs the FMU's Python code in the interpreter of the process that loads it.
 A Python host (FMPy, libcosimpy) has one already.  Our FMUs' own library loads one into a native
-host (status_shim.c), on Linux and on Windows: the one a self-contained FMU carries, or the
+host (fmi2_front.c), on Linux and on Windows: the one a self-contained FMU carries, or the
 machine's CPython 3.10 or newer; ``native_python`` asks an FMU's own library which (on Linux, the
 machine this runs on), so the answer is the library's own search, not a copy of it.  The
 environment a preload would need (LD_PRELOAD; PATH and PYTHONHOME on Windows) remains for

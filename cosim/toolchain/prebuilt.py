@@ -30,7 +30,7 @@ ZIG_VERSION = "0.15.2"  # pinned: the bytes of the libraries depend on it (pypro
 GLIBC = "2.17"
 ZIG_TARGETS = {**{f"{arch}-linux": f"{arch}-linux-gnu.{GLIBC}" for arch in shim.ARCHITECTURES}, "x86_64-windows": "x86_64-windows-gnu"}
 ROOT = Path(__file__).resolve().parent.parent  # the cosim package
-LOOP_SOURCE = ROOT / "master" / "native" / "loop.c"
+LOOP_SOURCES = (ROOT / "master" / "native" / "loop.c", ROOT / "master" / "native" / "csv_rows.c")
 COMMON_FLAGS = ("-shared", "-O2", "-g0", "-s", "-Wall", "-Werror", "-ffp-contract=off")
 SYSTEM_FLAGS = {"linux": ("-fPIC",), "windows": ()}
 PYTHON3_IMPORTS = "libpython3.a"  # the Windows slave library links python3.dll's exports through this
@@ -39,20 +39,22 @@ PYTHON3_IMPORTS = "libpython3.a"  # the Windows slave library links python3.dll'
 @dataclass(frozen=True)
 class Library:
     """One library: its path under the cosim package (``{platform}`` for the target's folder,
-    ``{suffix}`` for its library suffix), its source, and what it links on each system."""
+    ``{suffix}`` for its library suffix), its sources (compilation units), and what it links on
+    each system."""
 
     path: str
-    source: Path
+    sources: tuple[Path, ...]
     links: dict
     std: str = "-std=gnu11"
 
 
 FRONT_LINKS = {"linux": ("-ldl", "-lpthread"), "windows": ("-lpsapi", "-ladvapi32")}
 LIBRARIES = (
-    Library("toolchain/shim/lib/{platform}/front2{suffix}", shim.FRONT_SOURCES[2], FRONT_LINKS),
-    Library("toolchain/shim/lib/{platform}/front3{suffix}", shim.FRONT_SOURCES[3], FRONT_LINKS),
-    Library("toolchain/shim/lib/{platform}/python_slave{suffix}", shim.SLAVE_SOURCE, {"linux": ("-ldl",), "windows": (PYTHON3_IMPORTS,)}),
-    Library("master/native/lib/{platform}/loop{suffix}", LOOP_SOURCE, {"linux": (), "windows": ()}, "-std=c99"),
+    Library("toolchain/shim/lib/{platform}/front2{suffix}", (shim.FRONT_SOURCES[2],), FRONT_LINKS),
+    Library("toolchain/shim/lib/{platform}/front3{suffix}", (shim.FRONT_SOURCES[3],), FRONT_LINKS),
+    Library("toolchain/shim/lib/{platform}/python_slave{suffix}", (shim.SLAVE_SOURCE,),
+            {"linux": ("-ldl",), "windows": (PYTHON3_IMPORTS,)}),
+    Library("master/native/lib/{platform}/loop{suffix}", LOOP_SOURCES, {"linux": (), "windows": ()}, "-std=c11"),
 )
 
 
@@ -90,7 +92,7 @@ def python3_definitions() -> str:
 def _sources(work: Path) -> None:
     """The sources and headers, copied into ``work`` so that every path the compiler sees is
     relative and the same wherever the build runs; python_build.h written from the Python side."""
-    for source in (shim.FRONT_SOURCES[2], shim.FRONT_SOURCES[3], *shim.SHARED_SOURCES, shim.SLAVE_SOURCE, LOOP_SOURCE):
+    for source in (shim.FRONT_SOURCES[2], shim.FRONT_SOURCES[3], *shim.SHARED_SOURCES, shim.SLAVE_SOURCE, *LOOP_SOURCES):
         shutil.copy(source, work / source.name)
     for header in (*shim.INCLUDE.glob("*.h"), *shim.FMI_HEADERS.glob("*.h")):
         shutil.copy(header, work / header.name)
@@ -118,10 +120,11 @@ def build(out: Path, targets=tuple(shim.TARGETS)) -> list[Path]:
                 out_file = Path(out) / library.path.format(platform=target.name, suffix=target.suffix)
                 out_file.parent.mkdir(parents=True, exist_ok=True)
                 argv = [*command, "cc", "-target", ZIG_TARGETS[name], *COMMON_FLAGS, *SYSTEM_FLAGS[target.system], library.std, "-I.",
-                        library.source.name, "-o", "out" + target.suffix, *library.links[target.system]]
+                        *(source.name for source in library.sources), "-o", "out" + target.suffix, *library.links[target.system]]
                 done = subprocess.run(argv, cwd=work, capture_output=True, text=True, env=env)
                 if done.returncode != 0:
-                    raise RuntimeError(f"compiling {library.source.name} for {ZIG_TARGETS[name]} failed:\n{done.stderr.strip()}")
+                    raise RuntimeError(f"compiling {', '.join(s.name for s in library.sources)} for {ZIG_TARGETS[name]} failed:\n"
+                                       f"{done.stderr.strip()}")
                 shutil.move(work / ("out" + target.suffix), out_file)
                 written.append(out_file)
             for leftover in work.glob("out.*"):  # the Windows linker's import library and the like

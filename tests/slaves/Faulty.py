@@ -2,7 +2,7 @@
 
 mode: 0 behaves; 1 raises in do_step without logging (an unannounced exception); 2 outputs NaN;
 3 refuses the step (do_step returns False: fmi2Discard); 4 never returns from do_step (sleeps);
-5 reports an error the way our slaves do (logged, fmi2Error through the status shim); 6 logs a
+5 reports an error the way our slaves do (logged, fmi2Error through the FMI 2.0 front); 6 logs a
 warning while computing y (fmi2Warning from fmi2GetReal, the value still delivered).
 It overrides pythonfmu's do_step itself, past the guard of fmu_glue.slave, to misbehave as a
 foreign FMU would.

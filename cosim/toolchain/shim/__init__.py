@@ -1,7 +1,7 @@
 """The FMUs' libraries for Linux and Windows, prebuilt, in place of pythonfmu's.
 
-``status_shim.c`` (FMI 2.0) or ``fmi3_shim.c`` (FMI 3.0, the same Python behind the other
-standard's API) is the library the host loads; both include ``python_host.c``, which brings a
+``fmi2_front.c`` (FMI 2.0) or ``fmi3_front.c`` (FMI 3.0, the same Python behind the other
+standard's API) is the library the host loads; both include ``python_host.inc``, which brings a
 CPython 3.10 or newer into a native host that has none (the one a self-contained FMU carries, or
 the machine's, the build's version first), keeps one interpreter and one thread state per host
 thread for the whole process, and reports refused input as fmi2Error, not fmi2Fatal.
@@ -24,8 +24,9 @@ from ...master.errors import UsageError
 from ...master.native import architecture
 
 HERE = Path(__file__).parent
-FRONT_SOURCES = {2: HERE / "status_shim.c", 3: HERE / "fmi3_shim.c"}
-SHARED_SOURCES = (HERE / "python_host.c", HERE / "platform.h", HERE / "python_find_posix.c", HERE / "python_find_windows.c")
+FRONT_SOURCES = {2: HERE / "fmi2_front.c", 3: HERE / "fmi3_front.c"}
+SHARED_SOURCES = (HERE / "python_host.inc", HERE / "platform.h", HERE / "python_find_posix.inc", HERE / "python_find_windows.inc",
+                  HERE / "python_slave_states.inc")
 SLAVE_SOURCE = HERE / "python_slave.c"
 INCLUDE = HERE / "include"  # python_abi.h, ours
 FMI_HEADERS = HERE / "third_party" / "fmi"  # the FMI 2.0 and 3.0 headers, the Modelica Association's
@@ -174,7 +175,7 @@ def _c_string(text: str) -> str:
 
 
 def build_config(self_contained: bool, glibc_floor: str = "", target: Target = TARGETS["x86_64-linux"], carried=None) -> str:
-    """What the library reads of the build (python_host.c's read_build): the build's CPython
+    """What the library reads of the build (python_host.inc's read_build): the build's CPython
     version and its library where the build ran on the target's system, or for a self-contained
     FMU the library it carries and the newest glibc that Python needs (``glibc_floor``), which the
     library checks before loading it."""

@@ -3,8 +3,8 @@
  * finding its symbols, the file a loaded object came from, files and paths, a lock, a thread's
  * own variable.  Linux (glibc) and Windows (the Win32 loader, built with zig's MinGW target);
  * everything else in the shim is written once against these.  Where a Python is looked for
- * differs too, and is policy rather than a system call: python_find_posix.c and
- * python_find_windows.c.
+ * differs too, and is policy rather than a system call: python_find_posix.inc and
+ * python_find_windows.inc.
  */
 #ifndef PLATFORM_H
 #define PLATFORM_H

@@ -5,7 +5,7 @@
  * (PEP 384, "Doc/data/stable_abi.dat" of CPython), with the signature it has there; objects are
  * opaque and reference counts change through the functions Py_IncRef and Py_DecRef, never by
  * touching the object, so nothing here depends on a struct layout of any version.  The symbols
- * resolve against the libpython of the process (python_host.c makes one available).
+ * resolve against the libpython of the process (python_host.inc makes one available).
  */
 #ifndef PYTHON_ABI_H
 #define PYTHON_ABI_H

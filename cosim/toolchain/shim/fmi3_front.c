@@ -1,6 +1,6 @@
 /*
  * The Linux library of each of our FMI 3.0 FMUs, the one the host loads.  It brings Python into
- * the process exactly as the FMI 2.0 front (status_shim.c) does (python_host.c, shared), and
+ * the process exactly as the FMI 2.0 front (fmi2_front.c) does (python_host.inc, shared), and
  * serves the FMI 3.0 co-simulation API on top of the slave library (python_slave.c), the very
  * library and Python slave the FMI 2.0 FMUs run: one model code, two standards.
  *
@@ -25,7 +25,7 @@
  * during each of its calls, and a call made of several returns the worst of them; warnings and
  * errors always reach the host's logMessage, OK messages only with logging on.  FMI 3.0 messages are plain text, so nothing is escaped.
  */
-#include "python_host.c"
+#include "python_host.inc"
 #include "fmi3Functions.h"
 
 typedef struct State3 State3;

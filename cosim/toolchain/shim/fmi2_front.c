@@ -32,7 +32,7 @@
  * carried libpython, relative to this library's folder), LIBPYTHON_VARIABLE and INNER_SUFFIX;
  * a self-contained build defines SELF_CONTAINED.
  */
-#include "python_host.c"
+#include "python_host.inc"
 
 typedef struct {
     fmi2Component inner;

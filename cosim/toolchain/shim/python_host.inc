@@ -1,11 +1,11 @@
 /*
- * What both front libraries share (status_shim.c for FMI 2.0, fmi3_shim.c for FMI 3.0; each
+ * What both front libraries share (fmi2_front.c for FMI 2.0, fmi3_front.c for FMI 3.0; each
  * includes this file): bringing the Python the model runs in into the process, one interpreter
  * per process and one thread state per host thread, and loading the slave library
  * (python_slave.c, shipped as <modelIdentifier>.python.so, or .python.dll, beside the front
- * library), whose FMI 2.0 functions both fronts call.  See status_shim.c for the rules.  The
- * system calls are platform.h's; where a machine keeps its Python is python_find_posix.c's or
- * python_find_windows.c's.
+ * library), whose FMI 2.0 functions both fronts call.  See fmi2_front.c for the rules.  The
+ * system calls are platform.h's; where a machine keeps its Python is python_find_posix.inc's or
+ * python_find_windows.inc's.
  */
 #define _GNU_SOURCE
 #include "platform.h"
@@ -234,9 +234,9 @@ static void *candidate(const char *path, int quiet, int describe, char *home, si
 /* Where a machine keeps its Python: home_of, stable_abi_ready, machine_python, process_python and
  * the words for them. */
 #if defined(_WIN32)
-#include "python_find_windows.c"
+#include "python_find_windows.inc"
 #else
-#include "python_find_posix.c"
+#include "python_find_posix.inc"
 #endif
 
 /* A libpython to run in: loaded, of version 3.10 or newer, with its standard library found.

@@ -1,5 +1,5 @@
 /*
- * Where a Linux machine keeps its Python (included by python_host.c): the libpython of the
+ * Where a Linux machine keeps its Python (included by python_host.inc): the libpython of the
  * process, the machine's libpython3.X.so.1.0 in the order the documentation gives, and the
  * Python home above a libpython.
  */

@@ -1,5 +1,5 @@
 /*
- * Where a Windows machine keeps its Python (included by python_host.c): the python3X.dll the
+ * Where a Windows machine keeps its Python (included by python_host.inc): the python3X.dll the
  * process holds (a Python host's, MATLAB's), the machine's CPython in the order the
  * documentation gives (the registry's PEP 514 entries, the python.org and py launcher install
  * folders, PATH), and its home, the DLL's own folder.  The slave library is linked against
