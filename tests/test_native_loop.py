@@ -141,21 +141,21 @@ def test_the_reloaded_library_runs_a_whole_system_as_the_python_loop_does(toy_fm
         assert master.run().rows == c_rows and len(c_rows) == 2 * BLOCK + 8
 
 
-C_TYPES = {"int": ctypes.c_int, "long": ctypes.c_long, "double": ctypes.c_double, "size_t": ctypes.c_size_t}
+C_TYPES = {"int": ctypes.c_int, "long": ctypes.c_long, "double": ctypes.c_double, "size_t": ctypes.c_size_t, "unsigned": ctypes.c_uint}
 TYPE_WORDS = {"unsigned", "int", "long", "double", "size_t", "void", "bool", "transfer_fn", "step_fn", "Op", "Stepper", "Control",
               "Loop"}
 
 
 def _c_structs(source: str) -> dict[str, list[tuple[str, object]]]:
     """{struct name: [(field, ctypes type)]} of loop.c's typedef structs; a pointer of any kind
-    is c_void_p (the mirror passes addresses), volatile and const are dropped."""
+    is c_void_p (the mirror passes addresses), _Atomic, volatile and const are dropped."""
     import re
 
     structs = {}
     for body, name in re.findall(r"typedef struct \{(.*?)\} (\w+);", source, re.S):
         fields = []
         for declaration in re.sub(r"/\*.*?\*/", "", body, flags=re.S).split(";"):
-            words = declaration.replace("volatile", "").replace("const", "").replace("*", " * ").split()
+            words = declaration.replace("_Atomic", "").replace("volatile", "").replace("const", "").replace("*", " * ").split()
             if not words:
                 continue
             kind = []

@@ -111,11 +111,13 @@ def test_the_package_libraries_are_the_build_of_todays_sources_with_the_pinned_z
 @pytest.mark.slow
 def test_a_changed_source_is_seen_as_a_difference(tmp_path, monkeypatch):
     """The check can fail: a library built from another source differs from the package's."""
+    loop, csv = prebuilt.LOOP_SOURCES
     changed = tmp_path / "loop.c"
-    changed.write_text(prebuilt.LOOP_SOURCE.read_text().replace("#include <time.h>", "#include <time.h>\nint cosim_changed = 1;"))
+    changed.write_text(loop.read_text().replace("#include <time.h>", "#include <time.h>\nint cosim_changed = 1;"))
     monkeypatch.setattr(prebuilt, "LIBRARIES", tuple(
-        lib if lib.source != prebuilt.LOOP_SOURCE else prebuilt.Library(lib.path, changed, lib.links, lib.std) for lib in prebuilt.LIBRARIES))
-    monkeypatch.setattr(prebuilt, "LOOP_SOURCE", changed)
+        lib if lib.sources != prebuilt.LOOP_SOURCES else prebuilt.Library(lib.path, (changed, csv), lib.links, lib.std)
+        for lib in prebuilt.LIBRARIES))
+    monkeypatch.setattr(prebuilt, "LOOP_SOURCES", (changed, csv))
     assert prebuilt.differences(("x86_64-linux",)) == [f"{native.LIBRARY_FOLDER / 'x86_64-linux' / 'loop.so'} differs from the build of today's sources"]
 
 

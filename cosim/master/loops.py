@@ -80,7 +80,7 @@ def c_loop(run: Run, entry, t0: float, h: float, n: int, result: Result) -> None
                        int(run.watch_steps), 0, ctypes.addressof(control))
     run.control = control
     if run.stops:
-        control.stop = 1
+        native.request_stop(control)
     k = 0
     try:
         while True:

@@ -8,6 +8,8 @@ from __future__ import annotations
 import threading
 from collections.abc import Callable
 
+from . import native
+
 
 class Run:
     """``ops``, ``record_slots``, ``slot_count``: the plan (cosim.master.plan.build).
@@ -37,25 +39,25 @@ class Run:
         ``stops`` itself)."""
         control = self.control
         if control is not None:
-            control.stop = 1
+            native.request_stop(control)
 
     @property
     def running(self) -> tuple | None:
         """With ``watch_steps``: (instance, t, monotonic start) of the doStep under way, else None."""
         control = self.control
         if control is not None:
-            j = control.running
-            return (self.stepping[j], control.running_t, control.running_since) if j >= 0 else None
+            j, t, since = native.running(control)
+            return (self.stepping[j], t, since) if j >= 0 else None
         return self.python_running
 
     def take_block(self) -> None:
         """Move the rows the C loop completed since the last take into ``pending`` (under ``lock``).
-        The C loop writes a row whole before it counts it in ``rows_done``."""
+        The C loop writes a row whole before it counts it in ``rows_done``, read with acquire."""
         control, block = self.control, self.block
         if control is None or block is None:
             return
         rows, width, taken = block
-        done = control.rows_done
+        done = native.rows_done(control)
         if done > taken:
             flat = rows[taken * width:done * width]
             self.pending.extend(zip(*[iter(flat)] * width))

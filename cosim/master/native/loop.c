@@ -11,15 +11,22 @@
  * exactly as its own loop does.  Its structs and its enum have ctypes mirrors in __init__.py,
  * field by field (tests/test_native_loop.py reads both and compares them).  Times are t0 + k*h from the integer k, as in Python (compiled with
  * -ffp-contract=off, so no fused multiply-add changes a bit).
+ *
+ * Another thread (a watchdog's deliver(), Master.stop from a signal handler or a thread) meets
+ * the loop only in Control's atomic fields, through the functions at the end: a row is complete
+ * in the buffer before rows_done counts it (store-release, read with load-acquire); the step
+ * under way is published under a sequence counter, so its index, time and start are read as
+ * one; a stop request is a store-release the loop loads with acquire between two points.
+ * (csv_rows.c, the CSV writer's formatter, is the other file of this library.)
  */
 #define _POSIX_C_SOURCE 200809L
-#include <limits.h>
 #include <math.h>
+#include <stdatomic.h>
 #include <stdbool.h>
 #include <stddef.h>
-#include <stdio.h>
-#include <string.h>
 #include <time.h>
+
+enum fmi_status { FMI_OK = 0, FMI_WARNING = 1 };  /* fmi2Status and fmi3Status agree: above FMI_WARNING the loop stops */
 
 typedef int (*transfer_fn)(void *c, const unsigned int *vr, size_t nvr, double *value);
 typedef int (*transfer3_fn)(void *c, const unsigned int *vr, size_t nvr, double *value, size_t nvalues);
@@ -46,11 +53,12 @@ typedef struct {
     double *last;
 } Stepper;
 
-typedef struct {            /* shared with Python while the loop runs */
-    volatile int stop;      /* set by Master.stop(): end after the row of the current point */
-    volatile int running;   /* index of the component in fmi2DoStep, or -1 (with watch) */
-    volatile double running_t, running_since;
-    volatile long rows_done; /* rows of the current block complete in the buffer */
+typedef struct {            /* shared with Python while the loop runs; the atomic fields with another thread too */
+    _Atomic int stop;       /* set by Master.stop() (cosim_stop): end after the row of the current point */
+    _Atomic unsigned seq;   /* odd while running, running_t and running_since are being written */
+    _Atomic int running;    /* index of the component in fmi2DoStep, or -1 (with watch) */
+    _Atomic double running_t, running_since;
+    _Atomic long rows_done; /* rows of the current block complete in the buffer (cosim_rows_done) */
     int what;               /* why it returned: see the enum */
     int index;              /* the op, the stepper, or the value within the op */
     int status;
@@ -86,6 +94,18 @@ static double monotonic(void)
     return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
 }
 
+/* The step under way (j, or -1 for none) published for the watchdog: a seqlock's write. */
+static void publish(Control *ctl, int j, double t, double since)
+{
+    unsigned seq = atomic_load_explicit(&ctl->seq, memory_order_relaxed);
+    atomic_store_explicit(&ctl->seq, seq + 1, memory_order_relaxed);
+    atomic_thread_fence(memory_order_release);
+    atomic_store_explicit(&ctl->running_t, t, memory_order_relaxed);
+    atomic_store_explicit(&ctl->running_since, since, memory_order_relaxed);
+    atomic_store_explicit(&ctl->running, j, memory_order_relaxed);
+    atomic_store_explicit(&ctl->seq, seq + 2, memory_order_release);
+}
+
 /* Points k0, k0 + 1, ... up to n or until `capacity` rows are in `rows` (each: t, then the
  * recorded slots).  A full block returns right after its last row, before the stop check and the
  * steps of that point (as the Python loop hands a full block to its observers there); the next
@@ -103,7 +123,7 @@ long cosim_run_block(const Loop *loop)
     Control *ctl = loop->ctl;
     int resume = loop->resume;
     long row = 0;
-    ctl->rows_done = 0;
+    atomic_store_explicit(&ctl->rows_done, 0, memory_order_release);
     for (long k = loop->k0; k <= n; ++k) {
         double t = t0 + (double)k * h;
         ctl->k = k;
@@ -113,7 +133,7 @@ long cosim_run_block(const Loop *loop)
             if (op->is_get) {
                 int status = op->fmi3 ? ((transfer3_fn)op->f)(op->c, op->vr, op->n, op->values, op->nvalues)
                                       : op->f(op->c, op->vr, op->n, op->values);
-                if (status > 1) { ctl->what = TRANSFER_FAILED; ctl->index = i; ctl->status = status; return k; }
+                if (status > FMI_WARNING) { ctl->what = TRANSFER_FAILED; ctl->index = i; ctl->status = status; return k; }
                 double *to = slots + op->slots[0];
                 for (size_t j = 0; j < op->nvalues; ++j) {
                     double v = op->values[j];
@@ -124,24 +144,25 @@ long cosim_run_block(const Loop *loop)
                 for (size_t j = 0; j < op->nvalues; ++j) op->values[j] = slots[op->slots[j]];
                 int status = op->fmi3 ? ((transfer3_fn)op->f)(op->c, op->vr, op->n, op->values, op->nvalues)
                                       : op->f(op->c, op->vr, op->n, op->values);
-                if (status > 1) { ctl->what = TRANSFER_FAILED; ctl->index = i; ctl->status = status; return k; }
+                if (status > FMI_WARNING) { ctl->what = TRANSFER_FAILED; ctl->index = i; ctl->status = status; return k; }
             }
         }
         double *out = rows + row * (nrecord + 1);
         out[0] = t;
         for (int j = 0; j < nrecord; ++j) out[j + 1] = slots[record[j]];
-        ctl->rows_done = ++row;
+        /* the row invariant: the row is whole before rows_done counts it */
+        atomic_store_explicit(&ctl->rows_done, ++row, memory_order_release);
         if (row == capacity) { ctl->what = BLOCK_FULL; return k; }
     after_row:
-        if (ctl->stop) { ctl->what = STOPPED; return k; }
+        if (atomic_load_explicit(&ctl->stop, memory_order_acquire)) { ctl->what = STOPPED; return k; }
         if (k < n) {
             for (int j = 0; j < nsteppers; ++j) {
-                if (watch) { ctl->running_t = t; ctl->running_since = monotonic(); ctl->running = j; }
+                if (watch) publish(ctl, j, t, monotonic());
                 const Stepper *st = &steppers[j];
                 int status = st->fmi3 ? ((step3_fn)st->f)(st->c, t, h, true, st->event, st->terminate, st->early, st->last)
                                       : st->f(st->c, t, h, 1);
-                if (watch) ctl->running = -1;
-                if (status > 1) { ctl->what = STEP_FAILED; ctl->index = j; ctl->status = status; return k; }
+                if (watch) publish(ctl, -1, t, 0.0);
+                if (status > FMI_WARNING) { ctl->what = STEP_FAILED; ctl->index = j; ctl->status = status; return k; }
                 if (st->fmi3 && *st->early) { ctl->what = STEP_FAILED; ctl->index = j; ctl->status = RETURNED_EARLY; return k; }
                 if (st->fmi3 && *st->terminate) { ctl->what = STEP_FAILED; ctl->index = j; ctl->status = TERMINATE_ASKED; return k; }
             }
@@ -151,58 +172,34 @@ long cosim_run_block(const Loop *loop)
     return n + 1;
 }
 
-/* -- the CSV writer's rows ------------------------------------------------------------------- */
+/* -- for another thread ------------------------------------------------------------------------ */
 
-typedef char *(*repr_fn)(double value, char format, int precision, int flags, int *type);
-typedef void (*release_fn)(void *text);
-#define ADD_DOT_0 0x02  /* Py_DTSF_ADD_DOT_0: float.__repr__'s "1.0", not "1" */
-
-/* `nrows` rows of `width` doubles as CSV lines into `out` (at most `capacity` bytes): the time
- * column as the grid's decimal, (start + k * step) / 10^places for k = k0, k0 + 1, ... from
- * integers, every other value as float.__repr__ writes it (CPython's own PyOS_double_to_string,
- * `repr`, freed with `release`: called with the GIL held).  Returns the bytes written, -1 when
- * they do not fit, -2 when a row's time is not its grid point t0 + k*h (or the grid's integers
- * would overflow): the caller writes those rows itself. */
-long cosim_csv_rows(const double *rows, long nrows, int width, long k0, double t0, double h, long long start, long long step,
-                    int places, char *out, long capacity, repr_fn repr, release_fn release)
+/* The rows of the current block complete in the buffer: each of them whole. */
+long cosim_rows_done(const Control *ctl)
 {
-    long long scale = 1;
-    for (int i = 0; i < places; ++i) scale *= 10;
-    long used = 0;
-    for (long r = 0; r < nrows; ++r) {
-        const double *row = rows + r * width;
-        long k = k0 + r;
-        if (row[0] != t0 + (double)k * h) return -2;
-        long long limit = LLONG_MAX / 2;  /* |k * step| and |start| below it: their sum cannot overflow */
-        if (step != 0 && (long long)k > limit / (step < 0 ? -step : step)) return -2;
-        if (start > limit || start < -limit) return -2;
-        long long grid = start + (long long)k * step;
-        char text[64];
-        int n;
-        if (places == 0) {
-            n = snprintf(text, sizeof text, "%lld", grid);
-        } else {
-            unsigned long long magnitude = grid < 0 ? (unsigned long long)(-(grid + 1)) + 1 : (unsigned long long)grid;
-            unsigned long long whole = magnitude / (unsigned long long)scale, fraction = magnitude % (unsigned long long)scale;
-            int digits = places;
-            while (digits > 0 && fraction % 10 == 0) { fraction /= 10; --digits; }
-            n = digits ? snprintf(text, sizeof text, "%s%llu.%0*llu", grid < 0 ? "-" : "", whole, digits, fraction)
-                       : snprintf(text, sizeof text, "%s%llu", grid < 0 ? "-" : "", whole);
+    return atomic_load_explicit(&ctl->rows_done, memory_order_acquire);
+}
+
+/* The step under way: the index of its component (or -1), its time and its start, read as one
+ * (a seqlock's read: again until no write came between). */
+int cosim_running(const Control *ctl, double *t, double *since)
+{
+    for (;;) {
+        unsigned before = atomic_load_explicit(&ctl->seq, memory_order_acquire);
+        int j = atomic_load_explicit(&ctl->running, memory_order_relaxed);
+        double at = atomic_load_explicit(&ctl->running_t, memory_order_relaxed);
+        double from = atomic_load_explicit(&ctl->running_since, memory_order_relaxed);
+        atomic_thread_fence(memory_order_acquire);
+        if (!(before & 1u) && atomic_load_explicit(&ctl->seq, memory_order_relaxed) == before) {
+            *t = at;
+            *since = from;
+            return j;
         }
-        if (used + n + 1 > capacity) return -1;
-        memcpy(out + used, text, (size_t)n);
-        used += n;
-        for (int j = 1; j < width; ++j) {
-            char *value = repr(row[j], 'r', 0, ADD_DOT_0, NULL);
-            if (!value) return -1;
-            size_t length = strlen(value);
-            if (used + (long)length + 2 > capacity) { release(value); return -1; }
-            out[used++] = ',';
-            memcpy(out + used, value, length);
-            used += (long)length;
-            release(value);
-        }
-        out[used++] = '\n';
     }
-    return used;
+}
+
+/* Ask the loop to end after the row of the current point. */
+void cosim_stop(Control *ctl)
+{
+    atomic_store_explicit(&ctl->stop, 1, memory_order_release);
 }
