@@ -4,26 +4,27 @@ What pythonfmu 0.7 leaves out and this adds: units with UnitDefinitions, a descr
 every variable, ModelStructure with the true output dependencies and the InitialUnknowns,
 a DefaultExperiment, and an FMU state that includes the internal (unregistered) state.
 
-Errors never cross into pythonfmu's binary.  pythonfmu 0.7 answers a Python exception with
-fmi2Fatal after releasing the Python slave, and a host that then frees the instance (as most
-do) corrupts its own interpreter (measured: a segfault at the next garbage collection).  So
-every entry point pythonfmu calls is guarded: a problem (a SlaveError for bad input, or any other
-exception, reported as an internal error) is logged with status fmi2Error naming the variable,
-the value and the rule; the call returns normally; and the instance stays in error: every later
-``fmi2DoStep`` is refused (fmi2Discard, with the first error repeated) until ``fmi2Reset`` or a
-restore of a state saved before the error.  The front library that `cosim build` puts before the
-slave library (cosim/toolchain/shim/fmi2_front.c for FMI 2.0, fmi3_front.c for FMI 3.0) turns the
-logged error into the error status of the very call that failed.  A bad parameter is found in ``fmi2ExitInitializationMode``,
+Errors never become fmi2Fatal.  pythonfmu 0.7's library answers a Python exception with
+fmi2Fatal after releasing the Python slave, and a host that then frees the instance (as most do)
+corrupts its own interpreter (measured: a segfault at the next garbage collection).  So every
+entry point is guarded: a problem (a SlaveError for bad input, or any other exception, reported
+as an internal error) is logged with status fmi2Error naming the variable, the value and the
+rule; the call returns normally; and the instance stays in error: every later ``fmi2DoStep`` is
+refused (fmi2Discard, with the first error repeated) until ``fmi2Reset`` or a restore of a state
+saved before the error.  The slave library `cosim build` puts in the FMU
+(cosim/toolchain/shim/python_slave.c, behind the fronts fmi2_front.c and fmi3_front.c) returns
+the worst status logged during a call, so the logged error is the error status of the very call
+that failed.  A bad parameter is found in ``fmi2ExitInitializationMode``,
 a non-finite input in the set call itself (so no output is ever computed from it).
 
 Where the values live.  Parameters are in ``values`` (by name).  Every other variable's value is
 in ``reals`` (by value reference; only Real inputs and outputs are used), and the byte
 ``stale[0]`` says the outputs there must be recomputed (``_refresh``) before they are read:
 setting an input, a parameter or restoring sets it, and ``_step`` sets it when the outputs
-change with the step (or writes them itself: ``_publish``-style).  Our Linux library
+change with the step (or writes them itself: ``_publish``-style).  Our slave library
 (cosim/toolchain/shim/python_slave.c) swaps in memory of its own for both (``_fmi_attach``), so that it
 sets finite inputs and reads fresh outputs without entering Python; the methods below keep the
-same rules for every other host (pythonfmu's win64 library).
+same rules where another library runs the slave (pythonfmu's own, as `pythonfmu build` makes it).
 """
 from __future__ import annotations
 

@@ -110,7 +110,7 @@ def c_loop(run: Run, entry, t0: float, h: float, n: int, result: Result) -> None
             op = run.ops[control.index]
             if what == native.NOT_FINITE:
                 not_finite(op, op.call.values[:], t)
-            failed(op.comp, op.call.name, control.status, t)
+            raise_failure(op.comp, op.call.name, control.status, t)
     finally:
         with run.lock:
             run.take_block()
@@ -136,7 +136,7 @@ def _get_binary(op, t: float) -> list:
     call = op.call
     status = call.function(call.component, call.vrs, call.count, call.sizes, call.values, *call.tail)
     if status > Status.WARNING:
-        failed(op.comp, call.name, status, t)
+        raise_failure(op.comp, call.name, status, t)
     return [ctypes.string_at(pointer, size) if pointer else b"" for pointer, size in zip(call.values, call.sizes)]
 
 
@@ -148,7 +148,7 @@ def _set_binary(op, data: list, t: float) -> None:
         call.sizes[i] = len(d)
     status = call.function(call.component, call.vrs, call.count, call.sizes, call.values, *call.tail)
     if status > Status.WARNING:
-        failed(op.comp, call.name, status, t)
+        raise_failure(op.comp, call.name, status, t)
 
 
 def exchange(run: Run, program: list[tuple], slots: list, t: float) -> None:
@@ -163,7 +163,7 @@ def exchange(run: Run, program: list[tuple], slots: list, t: float) -> None:
             else:
                 status = f(c, vrs, m, values, *tail)
                 if status > Status.WARNING:
-                    failed(op.comp, op.call.name, status, t)
+                    raise_failure(op.comp, op.call.name, status, t)
                 got = values[:]
                 if python is float:
                     if not finite(got):
@@ -179,7 +179,7 @@ def exchange(run: Run, program: list[tuple], slots: list, t: float) -> None:
             values[:] = [slots[i] for i in where] if python is not str else [slots[i].encode("utf-8") for i in where]
             status = f(c, vrs, m, values, *tail)
             if status > Status.WARNING:
-                failed(op.comp, op.call.name, status, t)
+                raise_failure(op.comp, op.call.name, status, t)
 
 def row_of(run: Run, slots: list, t: float) -> tuple:
     return (t, *[slots[i] for i in run.record_slots])
@@ -224,7 +224,8 @@ def python_loop(run: Run, t0: float, h: float, n: int, result: Result) -> None:
                                 else native.TERMINATE_ASKED, t, h, result)
                     return
 
-def failed(comp: Component, function: str, status: int, t: float):
+def raise_failure(comp: Component, function: str, status: int, t: float):
+    """Raise the FMUError of ``function`` of ``comp`` returning ``status`` at ``t`` (it always raises; step_failed may end the run normally instead)."""
     comp.time = t
     raise comp.status_error(function, status)
 

@@ -1,12 +1,13 @@
 /*
- * Our FMUs' Python slave behind the FMI 2.0 co-simulation API, on Linux: what pythonfmu's export
+ * Our FMUs' Python slave behind the FMI 2.0 co-simulation API, on Linux and Windows: what pythonfmu's export
  * library does (import the slave module from the FMU's resources, instantiate the Fmi2Slave class
  * named after the model, call its methods, forward its log queue), written for speed.
  *
  * Built with the stable ABI of 3.10 (python_abi.h), so one build serves any Python 3.10 or newer;
- * its C-API symbols resolve against the interpreter of the process, which fmi2_front.c (the
- * library the host loads, in front of this one) has made available.  It is shipped in the FMU as
- * <modelIdentifier>.python.so in place of pythonfmu's library.  Why not pythonfmu's: each of its
+ * its C-API symbols resolve against the interpreter of the process, which the front
+ * (fmi2_front.c or fmi3_front.c, the library the host loads, in front of this one) has made
+ * available.  It is shipped in the FMU as <modelIdentifier> followed by INNER_SUFFIX
+ * (<modelIdentifier>.python.so on Linux) in place of pythonfmu's library.  Why not pythonfmu's: each of its
  * calls builds Python lists, parses a format string, and decodes four attribute names to drain
  * the log queue (22 us per step of the paper's loop on FMUs that do nothing), and it answers a
  * Python exception with fmi2Fatal after releasing the slave, which makes a later fmi2FreeInstance
@@ -90,8 +91,8 @@ static PyObject *call(PyObject *object, const char *method, PyObject *a, PyObjec
 
 /* -- logging ----------------------------------------------------------------------------------- */
 
-/* The text goes as the message itself, unformatted: the library in front (fmi2_front.c), the
- * only caller of this one, escapes it for the host. */
+/* The text goes as the message itself, unformatted: the front, the only caller of this library,
+ * escapes it for an FMI 2.0 host (fmi2_front.c); FMI 3.0's messages are plain text. */
 static void log_text(Instance *in, fmi2Status status, const char *category, const char *text)
 {
     if (in->host.logger) in->host.logger(in->host.componentEnvironment, in->name, status, category, text);
