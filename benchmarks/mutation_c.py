@@ -17,7 +17,9 @@ lines:
 It is built into this platform's libraries (x86_64 Linux, the pinned zig, -Werror: a mutant that
 does not compile is counted apart, not as killed) in a copy of the tracked files, and the copy's
 tests that load those libraries run against it, the fastest first, stopping at the first failure
-(a mutant that makes them hang past --timeout counts as killed).  The tests build their FMUs from
+(a mutant that makes them hang past --timeout counts as killed).  A mutant whose build is
+byte for byte the unmutated one (trivial compiler equivalence: a va_end on x86_64, code for
+Windows only) is counted apart as equivalent, untested: no test on this machine can see it.  The tests build their FMUs from
 the copy's libraries, so they run the mutant exactly as a user's host would.
 
 With --sample N, N mutants drawn at random (of --seed) from all those chosen, so each source in
@@ -86,7 +88,7 @@ class Mutant:
     operator: str
     before: str
     after: str
-    status: str = ""  # killed, survived, timeout, invalid
+    status: str = ""  # killed, survived, timeout, invalid, equivalent
     detail: str = ""
 
     @property
@@ -169,6 +171,16 @@ def build_libraries(copy: Path) -> str | None:
     return None if done.returncode == 0 else (done.stderr.strip().splitlines() or ["failed"])[-1]
 
 
+def built(copy: Path) -> str:
+    """A digest of the copy's x86_64 Linux libraries, the ones its tests load."""
+    import hashlib
+
+    digest = hashlib.sha256()
+    for library in sorted((copy / "cosim").rglob("lib/x86_64-linux/*.so")):
+        digest.update(library.name.encode() + b"\0" + library.read_bytes())
+    return digest.hexdigest()
+
+
 def run_tests(copy: Path, tests: list[str], timeout: float, whole: bool = False) -> tuple[str, str]:
     """("passed" | "failed" | "timeout", the first failure's line, or with ``whole`` the report's end)."""
     argv = [sys.executable, "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider", "-W", "ignore",
@@ -191,7 +203,7 @@ def tests_for(mutant: Mutant) -> list[list[str]]:
     return TESTS["loop"] if mutant.source.startswith("cosim/master/") else TESTS["shim"]
 
 
-def try_mutant(mutant: Mutant, copy: Path, timeout: float) -> Mutant:
+def try_mutant(mutant: Mutant, copy: Path, timeout: float, baseline: str) -> Mutant:
     path = copy / mutant.source
     original = path.read_text()
     lines = original.splitlines(keepends=True)
@@ -202,6 +214,9 @@ def try_mutant(mutant: Mutant, copy: Path, timeout: float) -> Mutant:
         complaint = build_libraries(copy)
         if complaint is not None:
             mutant.status, mutant.detail = "invalid", complaint
+            return mutant
+        if built(copy) == baseline:  # trivial compiler equivalence: no test here can tell it from the original
+            mutant.status, mutant.detail = "equivalent", "its x86_64 Linux libraries are the unmutated ones, byte for byte"
             return mutant
         for stage in tests_for(mutant):
             outcome, detail = run_tests(copy, stage, timeout)
@@ -223,7 +238,7 @@ def wilson(killed: int, tested: int) -> tuple[float, float]:
 
 
 def report(mutants: list[Mutant], diffs: bool, total: dict[str, int]) -> None:
-    print(f"{'source':<44} {'mutants':>7} {'run':>5} {'killed':>6} {'surv.':>5} {'inval.':>6} {'score':>7}  95 % interval")
+    print(f"{'source':<44} {'mutants':>7} {'run':>5} {'killed':>6} {'surv.':>5} {'inval.':>6} {'equiv.':>6} {'score':>7}  95 % interval")
     all_killed = all_tested = 0
     for source in dict.fromkeys([*SOURCES, *(m.source for m in mutants)]):  # a run's sources, also those since renamed
         mine = [m for m in mutants if m.source == source]
@@ -232,13 +247,15 @@ def report(mutants: list[Mutant], diffs: bool, total: dict[str, int]) -> None:
         killed = sum(m.status in ("killed", "timeout") for m in mine)
         survived = sum(m.status == "survived" for m in mine)
         invalid = sum(m.status == "invalid" for m in mine)
+        equivalent = sum(m.status == "equivalent" for m in mine)
         all_killed, all_tested = all_killed + killed, all_tested + killed + survived
         low, high = wilson(killed, killed + survived)
-        print(f"{source:<44} {total.get(source, len(mine)):>7} {len(mine):>5} {killed:>6} {survived:>5} {invalid:>6} "
+        print(f"{source:<44} {total.get(source, len(mine)):>7} {len(mine):>5} {killed:>6} {survived:>5} {invalid:>6} {equivalent:>6} "
               f"{100 * killed / max(1, killed + survived):>6.1f}%  {100 * low:.0f}-{100 * high:.0f} %")
     low, high = wilson(all_killed, all_tested)
     print(f"{'all':<44} {sum(total.values()) or len(mutants):>7} {len(mutants):>5} {all_killed:>6} {all_tested - all_killed:>5} "
-          f"{sum(m.status == 'invalid' for m in mutants):>6} {100 * all_killed / max(1, all_tested):>6.1f}%  {100 * low:.0f}-{100 * high:.0f} %")
+          f"{sum(m.status == 'invalid' for m in mutants):>6} {sum(m.status == 'equivalent' for m in mutants):>6} "
+          f"{100 * all_killed / max(1, all_tested):>6.1f}%  {100 * low:.0f}-{100 * high:.0f} %")
     survivors = [m for m in mutants if m.status == "survived"]
     print(f"\n{len(survivors)} survivors:")
     for m in survivors:
@@ -289,6 +306,7 @@ def main(argv=None) -> int:
         complaint = build_libraries(copy)
         if complaint is not None:
             raise SystemExit(f"the unmutated sources do not build: {complaint}")
+    baseline = built(copies[0])
     for stage in sorted({tuple(stage) for m in chosen for stage in tests_for(m)}):
         outcome, detail = run_tests(copies[0], list(stage), args.timeout, whole=True)
         if outcome != "passed":
@@ -301,7 +319,7 @@ def main(argv=None) -> int:
         while queue or pending:
             while queue and free:
                 copy = free.pop()
-                pending[pool.submit(try_mutant, queue.pop(0), copy, args.timeout)] = copy
+                pending[pool.submit(try_mutant, queue.pop(0), copy, args.timeout, baseline)] = copy
             finished, _ = concurrent.futures.wait(pending, return_when=concurrent.futures.FIRST_COMPLETED)
             for future in finished:
                 free.append(pending.pop(future))

@@ -219,3 +219,31 @@ def test_a_message_said_as_pending_is_no_status_of_the_call(toy_fmus, toy_fmus3,
     assert inst3.step(0.0) == fmi2OK
     assert [s for s, m in inst3.log if "said" in m] == ([fmi2OK] if logging_on else [])
     inst3.fmu.freeInstance()
+
+
+def test_fmi3_every_message_comes_with_the_instance_environment_the_host_gave(toy_fmus3):
+    """A host tells its instances apart by the instanceEnvironment it passed at instantiation:
+    each logMessage call carries it back."""
+    import ctypes
+    import os
+
+    from fmpy.fmi3 import fmi3InstanceEnvironment, fmi3IntermediateUpdateCallback, fmi3LogMessageCallback, fmi3ValueReference
+
+    path = toy_fmus3["Chatty"]
+    md = read_model_description(str(path))
+    unzipped = extract(str(path))
+    fmu = FMU3Slave(guid=md.guid, unzipDirectory=unzipped, modelIdentifier="Chatty", instanceName="mine")
+    environments = []
+    log = fmi3LogMessageCallback(lambda env, status, category, message: environments.append(env))
+    ours = ctypes.c_int(7)  # any address the host likes
+    fmu.component = fmu.fmi3InstantiateCoSimulation(b"mine", md.guid.encode(), (os.path.join(unzipped, "resources") + os.sep).encode(),
+                                                    False, True, False, False, (fmi3ValueReference * 0)(), 0,
+                                                    fmi3InstanceEnvironment(ctypes.addressof(ours)), log, fmi3IntermediateUpdateCallback())
+    assert fmu.component
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    fmu.setInt32([vr["level"]], [1])
+    fmu.enterInitializationMode(startTime=0.0)
+    fmu.exitInitializationMode()
+    Instance3.step(type("Host", (), {"fmu": fmu})(), 0.0)
+    fmu.fmi3FreeInstance(fmu.component)
+    assert len(environments) >= 3 and set(environments) == {ctypes.addressof(ours)}

@@ -115,3 +115,34 @@ def test_instantiating_and_freeing_again_and_again_leaks_nothing(toy_fmus, toy_f
     assert grown["warnings"] >= 2 * CYCLES * 2 * 3  # Chatty's '%' warnings went through the fronts, both standards
     assert grown["bytes"] < 16 * CYCLES, f"{grown['bytes']} bytes more in use after {CYCLES} more cycles of {len(paths)} FMUs"
     assert grown["blocks"] < CYCLES, f"{grown['blocks']} more Python blocks after {CYCLES} more cycles of {len(paths)} FMUs"
+
+
+@pytest.mark.skipif(platform.system() != "Linux", reason="reads /proc/self/maps")
+@pytest.mark.parametrize("version", [2, 3])
+def test_the_slave_library_goes_with_the_last_instance_and_comes_back_with_the_next(fmus, fmus3, version):
+    """The front loads the slave library for its first instance and unloads it when its last
+    is freed (so that nothing of the FMU stays mapped, and a host on Windows can remove the
+    folder it unzipped), while the front itself stays loaded: this process's own maps say so."""
+    from fmpy import extract, read_model_description
+    from fmpy.fmi2 import FMU2Slave
+    from fmpy.fmi3 import FMU3Slave
+
+    path = str((fmus if version == 2 else fmus3)["APIDSMController"])
+    md, folder = read_model_description(path), str(extract(path))
+
+    def mapped() -> set[str]:
+        with open("/proc/self/maps") as maps:
+            return {line.split()[-1].rsplit("/", 1)[-1] for line in maps if folder in line}
+
+    fmu_class = FMU2Slave if version == 2 else FMU3Slave
+    fmus_ = [fmu_class(guid=md.guid, unzipDirectory=folder, modelIdentifier="APIDSMController", instanceName=f"i{i}") for i in (1, 2)]
+    both = {"APIDSMController.so", "APIDSMController.python.so"}
+    for round_ in range(2):
+        for fmu in fmus_:
+            fmu.instantiate()
+        assert mapped() == both
+        free = [getattr(fmu, f"fmi{version}FreeInstance") for fmu in fmus_]
+        free[0](fmus_[0].component)
+        assert mapped() == both, "the second instance still runs in the slave library"
+        free[1](fmus_[1].component)
+        assert mapped() == {"APIDSMController.so"}, round_

@@ -110,8 +110,7 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
 
 void fmi2FreeInstance(fmi2Component c)
 {
-    if (!c) return;
-    adopt_thread();
+    if (!c) return;  /* no thread state adopted for the last call: the slave library takes the GIL as any thread may */
     inner_fmi2FreeInstance(SHIM->inner);
     free(SHIM);
     release_inner();

@@ -144,9 +144,7 @@ fmi3Instance fmi3InstantiateCoSimulation(fmi3String instanceName, fmi3String ins
     *in = probe;
     in->name = strdup(instanceName ? instanceName : "");
     in->logging_on = loggingOn;
-    in->to_inner.logger = on_inner_log;
-    in->to_inner.allocateMemory = calloc;
-    in->to_inner.freeMemory = free;
+    in->to_inner.logger = on_inner_log;  /* the slave library calls the logger alone: no memory functions */
     in->to_inner.componentEnvironment = in;
     /* logging on for the slave library: this library filters instead, so errors always arrive. */
     in->inner = inner_fmi2Instantiate(in->name, fmi2CoSimulation, instantiationToken, uri, &in->to_inner, visible, fmi2True);
@@ -181,8 +179,7 @@ fmi3Instance fmi3InstantiateScheduledExecution(fmi3String instanceName, fmi3Stri
 
 void fmi3FreeInstance(fmi3Instance instance)
 {
-    if (!instance) return;
-    adopt_thread();
+    if (!instance) return;  /* no thread state adopted for the last call: the slave library takes the GIL as any thread may */
     inner_fmi2FreeInstance(SELF->inner);
     free(SELF->name);
     free(SELF);
