@@ -29,7 +29,7 @@ CHANGES = [
     ("the FMU state restore no longer restores the variable values", "fmu_glue/slave.py", "            self.reals[:] = reals\n", "",
      ["tests/test_fmus.py::test_the_saved_state_holds_every_variable_value"]),
     ("the master's unit-mismatch check disabled", "cosim/master/execution.py", "if src.unit and dst.unit and src.unit != dst.unit:", "if False:",
-     ["tests/test_master.py::test_the_paper_system_with_a_wrong_connection_or_override_is_refused_with_the_rule"]),
+     ["tests/test_execution.py::test_the_paper_system_with_a_wrong_connection_or_override_is_refused_with_the_rule"]),
     ("cosim run ignoring --algorithm (always Gauss-Seidel)", "cosim/commands/run.py", "_simulate(sysdef, algorithm,", '_simulate(sysdef, "gauss-seidel",',
      ["tests/test_cli_run.py::test_run_honours_the_algorithm"]),
     ("cosim validate's restore-mismatch check disabled", "cosim/master/validate.py", "if first != again:", "if False:",

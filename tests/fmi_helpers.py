@@ -5,6 +5,8 @@ from fmpy import extract, read_model_description
 from fmpy.fmi1 import calloc, free
 from fmpy.fmi2 import FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE
 
+from cosim.master.system import Connection, System
+
 _unzipped: dict = {}
 
 
@@ -131,3 +133,14 @@ def on_pythonfmus_library(fmu, folder):
                 dst.writestr(item, src.read(item))
         dst.writestr(f"binaries/linux64/{model}.so", library.read_bytes())
     return target
+
+
+def chain(toy_fmus):
+    """An integrator feeding two gains in a row: src.y -> g1.u, g1.y -> g2.u (k 2 and 3)."""
+    return System(
+        components={"src": str(toy_fmus["Integrator"]), "g1": str(toy_fmus["Gain"]), "g2": str(toy_fmus["Gain"])},
+        connections=[Connection("g1.y", "g2.u"), Connection("src.y", "g1.u")],  # listed out of order on purpose
+        parameters={"g1.k": 2.0, "g2.k": 3.0, "src.x0": 1.0},
+        stop_time=0.5,
+        step=0.1,
+    )

@@ -8,7 +8,9 @@ import math
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
+from fmi_helpers import chain
 
 from cosim.master import Master
 from cosim.master.algorithms import ALGORITHMS, FixedStep, GaussSeidel, Jacobi, native
@@ -121,3 +123,24 @@ def test_stop_and_a_failing_step_end_an_algorithms_run_as_they_end_the_others(to
             Master(faulty, algorithm=algorithm, native=False).run()
         said.append(str(caught.value))
     assert said[0] == said[1] and "t = 0.05" in said[0]
+
+
+@pytest.mark.usefixtures("each_loop")
+def test_gauss_seidel_follows_the_feedthrough_chain(toy_fmus):
+    r = Master(chain(toy_fmus)).run()
+    x = [1.0 + 0.1 * k for k in range(6)]  # integrator of u = 1 (its start value)
+    np.testing.assert_allclose(r.column("src.y"), x, rtol=1e-15)
+    np.testing.assert_allclose(r.column("g1.y"), [2 * v for v in x], rtol=1e-15)
+    np.testing.assert_allclose(r.column("g2.y"), [6 * v for v in x], rtol=1e-15)
+
+
+@pytest.mark.usefixtures("each_loop")
+def test_jacobi_delays_each_feedthrough_by_one_step(toy_fmus):
+    r = Master(chain(toy_fmus), algorithm="jacobi").run()
+    x = [1.0 + 0.1 * k for k in range(6)]
+    # inputs start at 0: g1.y(t_k) = 2 x_k (set at t_k, read after); g2 reads g1.y before g1's input is set
+    g1_before = [0.0] + [2 * v for v in x[:-1]]
+    np.testing.assert_allclose(r.column("g1.y"), [2 * v for v in x], rtol=1e-15)
+    np.testing.assert_allclose(r.column("g2.y"), [3 * v for v in g1_before], rtol=1e-15)
+
+

@@ -1,6 +1,6 @@
 """The master's C loop (cosim/master/native) against its Python loop: the same FMI calls in the
 same order with the same arguments, the same rows to the bit, and a clear word when it cannot
-serve.  (Every test of test_master*.py and test_reference_fmus.py also runs with each loop.)"""
+serve.  (Every test of test_execution.py, test_master*.py and test_reference_fmus.py also runs with each loop.)"""
 import ctypes
 from pathlib import Path
 

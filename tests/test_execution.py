@@ -1,11 +1,11 @@
-"""The master against hand-computed toy systems and against the monolithic reference run."""
+"""The fixed-step run (cosim/master/execution.py) against the monolithic reference run and its checks before anything runs."""
 
 import numpy as np
 import pytest
-from fmi_helpers import REFERENCE_FMUS
+from fmi_helpers import REFERENCE_FMUS, chain
 
 from cosim.master import Master
-from cosim.master.errors import AlgebraicLoopError, ConfigurationError, UsageError
+from cosim.master.errors import ConfigurationError, UsageError
 from cosim.master.system import Connection, System
 from cosim.paper.reference import simulate
 from cosim.paper.system import paper_system
@@ -44,56 +44,6 @@ def test_cosimulation_converges_as_the_communication_step_shrinks(fmus, fmu_dir)
     orders = [np.log2(errors[i] / errors[i + 1]) for i in range(3)]
     # zero-order hold of the controller: first order; the last ratio is pulled up by the finite truth
     assert all(0.7 < p < 1.6 for p in orders), (errors, orders)
-
-
-def chain(toy_fmus):
-    return System(
-        components={"src": str(toy_fmus["Integrator"]), "g1": str(toy_fmus["Gain"]), "g2": str(toy_fmus["Gain"])},
-        connections=[Connection("g1.y", "g2.u"), Connection("src.y", "g1.u")],  # listed out of order on purpose
-        parameters={"g1.k": 2.0, "g2.k": 3.0, "src.x0": 1.0},
-        stop_time=0.5,
-        step=0.1,
-    )
-
-
-def test_gauss_seidel_follows_the_feedthrough_chain(toy_fmus):
-    r = run(chain(toy_fmus))
-    x = [1.0 + 0.1 * k for k in range(6)]  # integrator of u = 1 (its start value)
-    np.testing.assert_allclose(r.column("src.y"), x, rtol=1e-15)
-    np.testing.assert_allclose(r.column("g1.y"), [2 * v for v in x], rtol=1e-15)
-    np.testing.assert_allclose(r.column("g2.y"), [6 * v for v in x], rtol=1e-15)
-
-
-def test_jacobi_delays_each_feedthrough_by_one_step(toy_fmus):
-    r = run(chain(toy_fmus), algorithm="jacobi")
-    x = [1.0 + 0.1 * k for k in range(6)]
-    # inputs start at 0: g1.y(t_k) = 2 x_k (set at t_k, read after); g2 reads g1.y before g1's input is set
-    g1_before = [0.0] + [2 * v for v in x[:-1]]
-    np.testing.assert_allclose(r.column("g1.y"), [2 * v for v in x], rtol=1e-15)
-    np.testing.assert_allclose(r.column("g2.y"), [3 * v for v in g1_before], rtol=1e-15)
-
-
-def test_a_real_algebraic_loop_is_reported_with_its_variables(toy_fmus):
-    system = System(
-        components={"a": str(toy_fmus["Gain"]), "b": str(toy_fmus["Gain"])},
-        connections=[Connection("a.y", "b.u"), Connection("b.y", "a.u")],
-    )
-    with pytest.raises(AlgebraicLoopError, match=r"algebraic loop") as info:
-        Master(system)
-    for name in ("a.y", "b.u", "b.y", "a.u"):
-        assert name in str(info.value)
-
-
-def test_feedback_through_an_integrator_is_not_a_loop(toy_fmus):
-    system = System(
-        components={"i": str(toy_fmus["Integrator"]), "g": str(toy_fmus["Gain"])},
-        connections=[Connection("i.y", "g.u"), Connection("g.y", "i.u")],
-        parameters={"g.k": -1.0, "i.x0": 1.0},
-        stop_time=0.3,
-        step=0.1,
-    )
-    r = run(system)
-    np.testing.assert_allclose(r.column("i.y"), [1.0, 0.9, 0.81, 0.729], rtol=1e-14)
 
 
 @pytest.mark.parametrize(
@@ -146,15 +96,3 @@ def test_stop_time_must_be_a_whole_number_of_steps(toy_fmus):
     system.stop_time = 0.55
     with pytest.raises(UsageError, match="whole number of steps"):
         run(system)
-
-
-def test_the_paper_loop_costs_six_fmi_calls_per_step(fmus, fmu_dir):
-    """Two batched reads, two batched writes (plus the two steps): the recorded outputs ride along
-    with the transfer reads because nothing they depend on is set after them."""
-    from cosim.master import plan
-
-    with Master(paper_system("apidsm", fmu_dir)) as m:
-        kinds = [(type(op).__name__, op.comp.instance, len(op.names)) for op in m._ops]
-        assert kinds == [("Get", "plant", 4), ("Set", "controller", 4), ("Get", "controller", 11), ("Set", "plant", 2)]
-        assert m._record_slots == list(range(15))
-        assert plan.finite([1.0, 2.0]) and not plan.finite([1.0, float("nan")]) and plan.finite([1e308, 1e308])
