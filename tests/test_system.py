@@ -49,3 +49,16 @@ def test_a_connections_end_is_instance_dot_variable():
         with pytest.raises(UsageError) as info:
             Connection.split(bad)
         assert str(info.value) == f"{bad!r} is not of the form instance.variable"
+
+
+def test_the_papers_system_is_our_plant_and_one_of_our_controllers_by_their_model_identifiers():
+    """The one test of "is this the paper's system?" (cosim.paper.system.paper_law), which cosim
+    run and cosim sweep both ask before computing the paper's figures."""
+    from cosim.paper.system import paper_law
+
+    assert paper_law({"plant": "TwoLinkArm", "controller": "APIDSMController"}) == "apidsm"
+    assert paper_law({"plant": "TwoLinkArm", "controller": "ANFTSMController", "extra": "Gain"}) == "anftsm"
+    for other in ({"plant": "TwoLinkArm", "controller": "Gain"}, {"plant": "Gain", "controller": "ITSMController"},
+                  {"plant": "ITSMController", "controller": "TwoLinkArm"}, {"controller": "APIDSMController"},
+                  {"arm": "TwoLinkArm", "law": "APIDSMController"}, {}):
+        assert paper_law(other) is None, other

@@ -75,10 +75,12 @@ def interval_steps(output_interval: float | None, step: float) -> int:
 
 
 def law_of(identifiers: dict) -> str | None:
-    """The paper's name of the law the system's controller FMU implements ("APIDSM"), from its
-    model identifier, or None when it is not one of ours."""
-    identifier = identifiers.get("controller")
-    return next((LABELS[law] for law, name in CONTROLLER_FMUS.items() if name == identifier), None)
+    """The paper's name of the law ("APIDSM") of the paper's system with these instances'
+    model identifiers (cosim.paper.system.paper_law), or None for any other system."""
+    from ..paper.system import paper_law
+
+    law = paper_law(identifiers)
+    return LABELS[law] if law is not None else None
 
 
 def say_written(writer, partial: bool) -> None:
@@ -121,8 +123,8 @@ def supervised_run(system, algorithm: str, record, quiet: bool, output: Path | N
         master = Master(system, algorithm=algorithm, record=record, watch_steps=step_timeout is not None)
     writer = writer_for(output, interval) if output is not None else None
     identifiers = {name: comp.md.coSimulation.modelIdentifier for name, comp in master.components.items()}
-    # the paper's figures for the paper's system: our controller FMU as "controller" (known by its
-    # model identifier, not by the names of the columns), its error and torque recorded
+    # the paper's figures for the paper's system (paper_law: our plant and one of our controllers,
+    # known by their model identifiers, not by the names of the columns), its error and torque recorded
     law = law_of(identifiers)
     figures = ClosedLoopFigures(horizon) if horizon is not None and law is not None and ClosedLoopFigures.applies(master.columns) else None
 

@@ -11,15 +11,14 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..master.archive import read_fmu_description
 from ..master.errors import UsageError
 from ..master.system import System
 from ..studies.metrics import DEFAULT, METRICS, Metric
 from ..studies.points import Vary, grid, latin_hypercube
 from ..studies.study import Study
-from ..toolchain.catalog import CONTROLLER_FMUS, PLANT_FMU
 from .report import ERROR_COLUMNS, TORQUE_COLUMNS, horizon_for
 from .running import RunningFigures
+from .system import identifiers_of, paper_law
 
 
 class PaperFigures(Metric):
@@ -44,13 +43,8 @@ class PaperFigures(Metric):
 
 
 def is_paper_system(system: System) -> bool:
-    """A plant "plant" of our TwoLinkArm and a controller "controller" of one of our laws."""
-    try:
-        plant = read_fmu_description(system.components["plant"]).coSimulation.modelIdentifier
-        controller = read_fmu_description(system.components["controller"]).coSimulation.modelIdentifier
-    except (KeyError, AttributeError, UsageError):
-        return False
-    return plant == PLANT_FMU and controller in CONTROLLER_FMUS.values()
+    """A plant "plant" of our TwoLinkArm and a controller "controller" of one of our laws (system.paper_law)."""
+    return paper_law(identifiers_of(system)) is not None
 
 
 def default_metrics(system: System, horizon: float | None) -> tuple[Metric, ...]:

@@ -49,3 +49,26 @@ def paper_system(controller: str = "apidsm", fmu_dir: str | Path | None = None, 
         components={"plant": str(fmu_dir / f"{PLANT_FMU}.fmu"), "controller": str(fmu_dir / f"{CONTROLLER_FMUS[controller]}.fmu")},
         connections=paper_connections(),
     )
+
+
+def paper_law(identifiers: dict[str, str]) -> str | None:
+    """The law ("apidsm", ...) of the paper's system whose instances have these model identifiers
+    ({instance: modelIdentifier}): our TwoLinkArm as "plant" and one of our controller FMUs as
+    "controller"; None for any other system.  The one test of "is this the paper's system?",
+    which decides where the paper's figures are computed (cosim run, cosim sweep)."""
+    if identifiers.get("plant") != PLANT_FMU:
+        return None
+    return next((law for law, name in CONTROLLER_FMUS.items() if name == identifiers.get("controller")), None)
+
+
+def identifiers_of(system: System) -> dict[str, str]:
+    """{instance: modelIdentifier} of the system's FMUs that can be read (the others left out)."""
+    from ..master.archive import read_fmu_description
+
+    found = {}
+    for instance, path in system.components.items():
+        try:
+            found[instance] = read_fmu_description(path).coSimulation.modelIdentifier
+        except (AttributeError, UsageError):
+            continue
+    return found
