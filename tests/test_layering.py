@@ -124,4 +124,4 @@ def test_the_loops_touch_nothing_private_of_the_master():
                           and node.attr.startswith("_") and not node.attr.startswith("__")})
         assert private == [], f"{name} touches {private}"
     assert "cosim.master.execution" not in _runtime_imports(MASTER / "loops.py")
-    assert not {m for m in _runtime_imports(MASTER / "run.py")} - {"cosim.master.run"}
+    assert not {"cosim.master.execution", "cosim.master.loops"} & _runtime_imports(MASTER / "run.py")

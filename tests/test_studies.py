@@ -22,7 +22,9 @@ from cosim.studies import metrics as metric_module
 from cosim.studies import table as tables
 from cosim.studies.distribute import Stop, distribute, materialize, start_method
 from cosim.studies.metrics import DEFAULT, METRICS, Metric, PerOutput, final, max_abs, per_output
+from cosim.studies.points import Vary, make_points
 from cosim.studies.study import ERROR, Study, _with, run_point
+from cosim.studies.sweep import as_array
 
 STEP, STOP = 0.001, 0.01
 
@@ -431,8 +433,8 @@ def test_sweep_opens_a_file_and_refuses_without_vary(chain, tmp_path):
     (range(2), {"values": (0, 1)}),
 ])
 def test_vary_of_the_api_is_a_list_or_a_range(spec, expected):
-    varies, _ = sweeps.make_points({"a.x": spec}, samples=None if expected.get("span", (0, 0, 1))[2] is not None else 2)
-    assert varies == [sweeps.Vary("a.x", **expected)]
+    varies, _ = make_points({"a.x": spec}, samples=None if expected.get("span", (0, 0, 1))[2] is not None else 2)
+    assert varies == [Vary("a.x", **expected)]
     assert all(type(v) in (int, float, bool, str) for v in varies[0].values or ())
 
 
@@ -444,14 +446,14 @@ def test_vary_of_the_api_is_a_list_or_a_range(spec, expected):
 ])
 def test_a_bad_vary_of_the_api_is_named(vary, message):
     with pytest.raises(UsageError) as info:
-        sweeps.make_points(vary)
+        make_points(vary)
     assert str(info.value) == message
 
 
 def test_make_points_takes_parsed_varies_too():
     from cosim.studies.points import parse_vary
 
-    varies, points = sweeps.make_points([parse_vary("a.x=1,2"), parse_vary("b.y=0:1:2")])
+    varies, points = make_points([parse_vary("a.x=1,2"), parse_vary("b.y=0:1:2")])
     assert [v.name for v in varies] == ["a.x", "b.y"] and points == [{"a.x": 1, "b.y": 0.0}, {"a.x": 1, "b.y": 1.0},
                                                                        {"a.x": 2, "b.y": 0.0}, {"a.x": 2, "b.y": 1.0}]
 
@@ -521,7 +523,7 @@ def test_the_papers_figures_of_a_point_are_the_trapezoid_sums_of_its_run(fmu_dir
     ([[True, ""], [1, ""]], [object]),
 ])
 def test_the_result_array_holds_each_column_as_exactly_as_its_values_allow(rows, kinds):
-    array = sweeps.as_array(["v", ERROR], rows)
+    array = as_array(["v", ERROR], rows)
     assert array.dtype["v"] == np.dtype(kinds[0]) and array.dtype[ERROR] == np.dtype(object)
     for got, row in zip(array, rows):
         if row[0] is None and kinds[0] is np.float64:
@@ -546,7 +548,7 @@ def test_a_study_of_every_fmi3_type_reads_the_numeric_outputs_an_arrays_elements
     assert got["a.UInt64_out"] == 2**64 - 1 and type(got["a.UInt64_out"]) is int
     assert got["a.Boolean_out"] is True and got["a.Int8_out"] == -3 and dict(zip(study.signals, second["results"]))["a.Int8_out"] == 4
     assert type(got["a.Float64_out"]) is float and first["error"] == ""
-    table = sweeps.as_array(study.columns, [[r["values"]["a.Int8_in"], *r["results"], r["error"]] for r in (first, second)])
+    table = as_array(study.columns, [[r["values"]["a.Int8_in"], *r["results"], r["error"]] for r in (first, second)])
     assert table["final(a.UInt64_out)"].dtype == np.uint64 and table["final(a.Boolean_out)"].dtype == np.bool_
     assert table["final(a.Int32_out)"].dtype == np.int64 and table["a.Int8_in"].dtype == np.int64
 
@@ -702,7 +704,7 @@ def test_only_our_plant_with_one_of_our_controllers_is_the_papers_system(fmu_dir
     ([0, 2**64], object), ([2**53, None], np.float64), ([-(2**53), None], np.float64), ([2**53 + 1, None], object),
 ])
 def test_whole_numbers_take_the_narrowest_exact_type(values, kind):
-    array = sweeps.as_array(["v", ERROR], [[v, ""] for v in values])
+    array = as_array(["v", ERROR], [[v, ""] for v in values])
     assert array.dtype["v"] == np.dtype(kind)
     assert [None if v is None or (isinstance(v, float) and np.isnan(v)) else int(v) for v in array["v"].tolist()] == values
 
@@ -766,7 +768,7 @@ def test_a_bad_end_or_count_of_a_range_is_named_with_the_vary(text, message):
 def test_a_value_may_hold_an_equals_sign_and_a_grid_needs_a_count():
     from cosim.studies.points import latin_hypercube, parse_vary
 
-    assert parse_vary("a.s=x=y,z") == sweeps.Vary("a.s", values=("x=y", "z"))
+    assert parse_vary("a.s=x=y,z") == Vary("a.s", values=("x=y", "z"))
     with pytest.raises(UsageError) as info:
         parse_vary("a.x=0:1").grid_values()
     assert str(info.value) == "--vary a.x=0.0:1.0 is a range for --samples; a grid takes START:STOP:N (N values, both ends included)"

@@ -71,9 +71,9 @@ def cmd_sweep(system: str | None, vary: list[str], samples: int | None, seed: in
 
     from ..master.progress import Progress
     from ..master.ssp import open_system
-    from ..paper.sweeps import make_points, metrics_named
+    from ..paper.sweeps import metrics_named
     from ..studies.distribute import Stop
-    from ..studies.points import parse_vary
+    from ..studies.points import make_points, parse_vary
     from ..studies.study import Study
     from ..studies.table import Table
     from ..studies.table import resume as kept_rows

@@ -1,5 +1,7 @@
 """Parameter studies of the paper's system (and of any other): the paper's figures as a study's
-metric, and ``sweep``, the Python API of `cosim sweep`.
+metric, and ``sweep``, the Python API of `cosim sweep`, which gives any system its defaults (the
+paper's system when none is given, the paper's figures for it) and runs it on the study engine
+(cosim.studies.sweep).
 
 For the paper's system (a plant TwoLinkArm and one of our controllers) each point reports the
 figures `cosim run` prints: IAE and ITAE of both joints over [0, horizon] (the paper's 2 s by
@@ -14,8 +16,6 @@ import numpy as np
 from ..master.errors import UsageError
 from ..master.system import System
 from ..studies.metrics import DEFAULT, METRICS, Metric
-from ..studies.points import Vary, grid, latin_hypercube
-from ..studies.study import Study
 from .report import ERROR_COLUMNS, TORQUE_COLUMNS, horizon_for
 from .running import RunningFigures
 from .system import identifiers_of, paper_law
@@ -70,29 +70,6 @@ def metrics_named(names: list[str], system: System, horizon: float | None) -> tu
         else:
             raise UsageError(f"--metric {name!r} is not one of paper, {', '.join(METRICS)}")
     return tuple(chosen)
-
-
-def make_points(vary: dict | list, samples: int | None = None, seed: int = 0) -> tuple[list[Vary], list[dict]]:
-    """The study's points from ``vary``: {name: [values] or (start, stop, count)} (the API) or
-    parsed --vary items; a grid, or a Latin hypercube of ``samples`` points."""
-    varies = [_vary(name, spec) for name, spec in vary.items()] if isinstance(vary, dict) else list(vary)
-    if not varies:
-        raise UsageError("a sweep varies at least one variable (--vary NAME=V1,V2,..., NAME=START:STOP:N or, with --samples, NAME=START:STOP)")
-    points = latin_hypercube(varies, samples, seed) if samples is not None else grid(varies)
-    return varies, points
-
-
-def _vary(name: str, spec) -> Vary:
-    if isinstance(spec, tuple) and len(spec) == 3 and isinstance(spec[2], int) and not isinstance(spec[2], bool):
-        return Vary(name, span=(float(spec[0]), float(spec[1]), spec[2]))
-    if isinstance(spec, tuple) and len(spec) == 2 and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in spec):
-        return Vary(name, span=(float(spec[0]), float(spec[1]), None))  # a Latin hypercube's range
-    if hasattr(spec, "__iter__") and not isinstance(spec, str):
-        values = tuple(v.item() if hasattr(v, "item") else v for v in spec)
-        if not values:
-            raise UsageError(f"vary {name!r}: no values given")
-        return Vary(name, values=values)
-    raise UsageError(f"vary {name!r}: give a list of values or a (start, stop, count) range, not {spec!r}")
 
 
 def sweep(system: System | str | None = None, vary: dict | None = None, *, samples: int | None = None, seed: int = 0,
@@ -153,8 +130,8 @@ def sweep(system: System | str | None = None, vary: dict | None = None, *, sampl
     """
     import contextlib
 
-    from ..master.progress import Progress
     from ..master.ssp import open_system
+    from ..studies.sweep import run_sweep
     from .system import paper_system
 
     if not vary:
@@ -167,45 +144,6 @@ def sweep(system: System | str | None = None, vary: dict | None = None, *, sampl
         else:
             base = stack.enter_context(open_system(system))
         base = base.override(stop_time=stop_time, step=step, parameters=parameters)
-        _, points = make_points(vary, samples, seed)
-        study = Study(base, points, tuple(metrics) if metrics else default_metrics(base, horizon), record, algorithm)
-        bar = stack.enter_context(Progress(enabled=progress, label="points"))
-        done = 0
-
-        def on_result(result: dict) -> None:
-            nonlocal done
-            done += 1
-            bar.update(done, len(points))
-
-        results = study.run(workers=workers, scheduler=scheduler, on_result=on_result)
-    return as_array(study.columns, [[*(r["values"][n] for n in study.varied), *r["results"], r["error"]] for r in results])
-
-
-def as_array(columns: list[str], rows: list[list]) -> np.ndarray:
-    """Rows as a structured array, each column as exact as its values allow: Booleans as bool;
-    whole numbers as int64 (uint64 past int64's range, objects past that); floats, and whole
-    numbers with a result missing, as float64 (a missing result: NaN) while every value is exact
-    there, else objects; ``error`` and any text as objects."""
-    dtypes = [(name, _dtype([row[j] for row in rows])) for j, name in enumerate(columns)]
-    array = np.empty(len(rows), dtype=dtypes)
-    for j, (name, _) in enumerate(dtypes):
-        array[name] = [row[j] for row in rows]  # None is NaN in a float64 column
-    return array
-
-
-def _dtype(values: list):
-    present = [v for v in values if v is not None]
-    if not all(isinstance(v, (int, float)) for v in present):  # text (the error column among them), bytes, ...
-        return object
-    if present and all(isinstance(v, bool) for v in present) and len(present) == len(values):
-        return np.bool_
-    if any(isinstance(v, bool) for v in present):
-        return object
-    whole = [v for v in present if isinstance(v, int)]
-    if present and len(whole) == len(present) == len(values):
-        if all(-(2**63) <= v < 2**63 for v in whole):
-            return np.int64
-        if all(0 <= v < 2**64 for v in whole):
-            return np.uint64
-        return object
-    return np.float64 if all(abs(v) <= 2**53 for v in whole) else object
+        chosen = tuple(metrics) if metrics else default_metrics(base, horizon)
+        return run_sweep(base, vary, samples=samples, seed=seed, metrics=chosen, record=record, algorithm=algorithm,
+                         workers=workers, scheduler=scheduler, progress=progress)

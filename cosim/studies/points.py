@@ -101,3 +101,26 @@ def latin_hypercube(varies: list[Vary], samples: int, seed: int) -> list[dict]:
         raise UsageError(f"--samples {samples} must be at least 1")
     unit = qmc.LatinHypercube(d=len(varies), seed=seed).random(samples)
     return [{v.name: float(v.span[0] + (v.span[1] - v.span[0]) * row[j]) for j, v in enumerate(varies)} for row in unit]
+
+
+def make_points(vary: dict | list, samples: int | None = None, seed: int = 0) -> tuple[list[Vary], list[dict]]:
+    """The study's points from ``vary``: {name: [values] or (start, stop, count)} (the API) or
+    parsed --vary items; a grid, or a Latin hypercube of ``samples`` points."""
+    varies = [_vary(name, spec) for name, spec in vary.items()] if isinstance(vary, dict) else list(vary)
+    if not varies:
+        raise UsageError("a sweep varies at least one variable (--vary NAME=V1,V2,..., NAME=START:STOP:N or, with --samples, NAME=START:STOP)")
+    points = latin_hypercube(varies, samples, seed) if samples is not None else grid(varies)
+    return varies, points
+
+
+def _vary(name: str, spec) -> Vary:
+    if isinstance(spec, tuple) and len(spec) == 3 and isinstance(spec[2], int) and not isinstance(spec[2], bool):
+        return Vary(name, span=(float(spec[0]), float(spec[1]), spec[2]))
+    if isinstance(spec, tuple) and len(spec) == 2 and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in spec):
+        return Vary(name, span=(float(spec[0]), float(spec[1]), None))  # a Latin hypercube's range
+    if hasattr(spec, "__iter__") and not isinstance(spec, str):
+        values = tuple(v.item() if hasattr(v, "item") else v for v in spec)
+        if not values:
+            raise UsageError(f"vary {name!r}: no values given")
+        return Vary(name, values=values)
+    raise UsageError(f"vary {name!r}: give a list of values or a (start, stop, count) range, not {spec!r}")
