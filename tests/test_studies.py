@@ -117,7 +117,7 @@ def test_each_point_runs_with_its_values_in_the_points_order(chain):
 def test_skipped_points_are_not_run(chain):
     study = Study(chain, [{"i.x0": float(v)} for v in range(4)])
     assert [r["index"] for r in study.run(workers=1, skip={0, 2})] == [1, 3]
-    assert [t["index"] for t in study.tasks({1})] == [0, 2, 3]
+    assert [t.index for t in study.tasks({1})] == [0, 2, 3]
 
 
 def test_a_failing_point_is_a_row_with_its_error_in_one_line_and_the_others_run(toy_fmus):
@@ -554,12 +554,12 @@ def test_a_study_of_every_fmi3_type_reads_the_numeric_outputs_an_arrays_elements
 
 
 def test_a_point_runs_the_fmus_its_bundle_names(chain, tmp_path):
-    """A worker of a cluster gets the FMUs as bytes: the point runs those, wherever the study's
-    own paths lead."""
-    study = Study(chain, [{"i.x0": 2.0}], metrics=(final,), record=["i.y"])
-    task = study.tasks()[0]
-    task["system"] = System(components={"i": str(tmp_path / "gone.fmu"), "g": str(tmp_path / "gone2.fmu")},
-                            connections=chain.connections, stop_time=STOP, step=STEP)
+    """The tasks carry no FMU (they travel once, in the bundle, and a worker of a cluster gets them
+    as bytes): the point runs the bundle's, and every task shares one frame of the system."""
+    study = Study(chain, [{"i.x0": 2.0}, {"i.x0": 3.0}], metrics=(final,), record=["i.y"])
+    task, other = study.tasks()
+    assert task.shared is other.shared and task.shared.frame.components == {} and chain.components
+    assert task.shared.frame.connections == chain.connections and task.shared.frame.stop_time == chain.stop_time
     shipped = {name: open(path, "rb").read() for name, path in chain.components.items()}
     result = run_point(task, shipped)
     assert result["error"] == "" and result["results"] == [integrated(2.0)[-1]]
@@ -583,7 +583,7 @@ def test_a_study_checks_its_algorithm_and_hands_its_distribution_on(chain, monke
     monkeypatch.setattr(study_module, "distribute", spy)
     stop, note = Stop(), print
     Study(chain, [{"i.x0": 1.0}, {"i.x0": 2.0}]).run(workers=3, scheduler="tcp://h:1", stop=stop, on_result=note, skip={0})
-    assert seen["function"] is run_point and [t["index"] for t in seen["tasks"]] == [1] and seen["bundle"] == chain.components
+    assert seen["function"] is run_point and [t.index for t in seen["tasks"]] == [1] and seen["bundle"] == chain.components
     assert (seen["workers"], seen["scheduler"], seen["stop"], seen["on_result"]) == (3, "tcp://h:1", stop, note)
 
 

@@ -2,9 +2,10 @@
 machine's cores, or on a dask.distributed cluster.  Written once, for every study (cosim sweep,
 cosim robustness).
 
-``distribute(function, tasks, bundle, ...)`` calls ``function(task, bundle)`` for each task, each
-task a dict with an ``"index"``, and hands each result to ``on_result`` as it arrives (in the
-order they finish); it returns the results in index order.  ``function`` must never raise: a
+``distribute(function, tasks, bundle, ...)`` calls ``function(task, bundle)`` for each task (any
+object that pickles: a study's PointTask, robustness's), and hands each result, a dict with an
+``"index"``, to ``on_result`` as it arrives (in the order they finish); it returns the results in
+index order.  ``function`` must never raise: a
 task that fails returns a result saying so.  ``bundle`` maps names to FMU paths; on a cluster the
 FMUs travel to the workers once, as bytes, and are written there once per worker process
 (``materialize``).
@@ -77,7 +78,7 @@ def start_method() -> str:
     return "fork" if sys.platform.startswith("linux") and threading.active_count() == 1 else "spawn"
 
 
-def distribute(function: Callable[[dict, dict], dict], tasks: list[dict], bundle: dict, workers: int | None = None,
+def distribute(function: Callable[[object, dict], dict], tasks: list, bundle: dict, workers: int | None = None,
                scheduler: str | None = None, stop: Stop | None = None, on_result: Callable[[dict], None] | None = None) -> list[dict]:
     """Every task's result, in index order; after ``stop.stop()``, those finished by then.
     ``workers``: processes (default one per core; 1: this process); ``scheduler``: the address
@@ -114,7 +115,7 @@ def distribute(function: Callable[[dict, dict], dict], tasks: list[dict], bundle
     return sorted(results, key=lambda r: r["index"])
 
 
-def _on_dask(function, tasks: list[dict], bundle: dict, scheduler: str, stop: Stop, note) -> list[dict]:
+def _on_dask(function, tasks: list, bundle: dict, scheduler: str, stop: Stop, note) -> list[dict]:
     try:
         from distributed import Client, as_completed
     except ImportError:

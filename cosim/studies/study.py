@@ -71,12 +71,14 @@ class Study:
     def columns(self) -> list[str]:
         return [*self.varied, *self.result_columns, ERROR]
 
-    def tasks(self, skip: set[int] = frozenset()) -> list[dict]:
-        template = {"system": self.system, "algorithm": self.algorithm, "needed": self.needed, "signals": self.signals,
-                    "metrics": self.metrics, "width": len(self.result_columns)}
-        return [{"index": i, "values": point, **template} for i, point in enumerate(self.points) if i not in skip]
+    def tasks(self, skip: set[int] = frozenset()) -> list[PointTask]:
+        """One task per point (those in ``skip`` left out), all sharing one Shared."""
+        shared = Shared(self.system.copy(components={}), self.algorithm, tuple(self.needed), tuple(self.signals), self.metrics,
+                        len(self.result_columns))
+        return [PointTask(i, point, shared) for i, point in enumerate(self.points) if i not in skip]
 
     def bundle(self) -> dict:
+        """The FMUs, {instance: path}: they travel to the workers once, apart from the tasks."""
         return dict(self.system.components)
 
     def run(self, workers: int | None = None, scheduler: str | None = None, stop: Stop | None = None,
@@ -84,6 +86,29 @@ class Study:
         """Each point's result {"index", "values", "results", "error"}, in point order (those
         in ``skip`` left out); after ``stop.stop()``, the points finished by then."""
         return distribute(run_point, self.tasks(skip), self.bundle(), workers, scheduler, stop, on_result)
+
+
+@dataclass(frozen=True)
+class Shared:
+    """What every point of a study shares: the system without its FMUs (``frame``: they travel
+    once, in the bundle), the algorithm, what the runs record (``needed``), the columns the
+    per-output metrics read (``signals``), the metrics and the count of result columns."""
+
+    frame: System
+    algorithm: str
+    needed: tuple[str, ...]
+    signals: tuple[str, ...]
+    metrics: tuple[Metric, ...]
+    width: int
+
+
+@dataclass(frozen=True)
+class PointTask:
+    """One point of a study, as distribute() hands it to run_point: its index, its values."""
+
+    index: int
+    values: dict
+    shared: Shared
 
 
 def _with(system: System, values: dict, components: dict | None = None) -> System:
@@ -96,12 +121,13 @@ def _has(master: Master, name: str) -> bool:
     return instance in master.components and variable in master.components[instance].variables
 
 
-def run_point(task: dict, bundle: dict) -> dict:
-    """Co-simulate one point; never raises: a fault is a row with its error."""
-    system = _with(task["system"], task["values"], materialize(bundle))
-    out = {"index": task["index"], "values": task["values"]}
+def run_point(task: PointTask, bundle: dict) -> dict:
+    """Co-simulate one point with the FMUs of ``bundle``; never raises: a fault is a row with its error."""
+    shared = task.shared
+    system = _with(shared.frame, task.values, materialize(bundle))
+    out = {"index": task.index, "values": task.values}
     try:
-        with Master(system, algorithm=task["algorithm"], record=task["needed"]) as master:
+        with Master(system, algorithm=shared.algorithm, record=list(shared.needed)) as master:
             result = master.run()
         if result.stopped:
             raise CosimError(f"the run ended early: {result.stopped}")
@@ -110,11 +136,11 @@ def run_point(task: dict, bundle: dict) -> dict:
         time = rows[:, 0].astype(float)
         signals = {name: _column(rows[:, columns.index(name)]) for name in columns[1:]}
         results = []
-        for metric in task["metrics"]:
-            chosen = {n: signals[n] for n in (task["signals"] if metric.record is None else metric.record)}
+        for metric in shared.metrics:
+            chosen = {n: signals[n] for n in (shared.signals if metric.record is None else metric.record)}
             results.extend(metric.compute(time, chosen))
     except (CosimError, ValueError, ArithmeticError) as exc:
-        return {**out, "results": [None] * task["width"], "error": " ".join(str(exc).split()) or type(exc).__name__}
+        return {**out, "results": [None] * shared.width, "error": " ".join(str(exc).split()) or type(exc).__name__}
     return {**out, "results": [_plain(v) for v in results], "error": ""}
 
 
