@@ -251,6 +251,26 @@ def test_an_fmu_unzipped_where_the_path_holds_spaces_and_percents_finds_its_reso
     fmu.freeInstance()
 
 
+@pytest.mark.parametrize("interface", ["ModelExchange", "ScheduledExecution"])
+def test_model_exchange_and_scheduled_execution_are_refused_as_fatal_with_a_message(fmus3, interface):
+    """Our FMUs are co-simulation only: instantiating them for another interface gives NULL and a
+    fmi3Fatal message saying so (a host that tries is told why)."""
+    import ctypes
+
+    from fmpy.fmi3 import fmi3LogMessageCallback
+
+    md = read_model_description(str(fmus3["TwoLinkArm"]))
+    fmu = FMU3Slave(guid=md.guid, unzipDirectory=extract(str(fmus3["TwoLinkArm"])), modelIdentifier="TwoLinkArm", instanceName="x")
+    said = []
+    log = fmi3LogMessageCallback(lambda env, status, category, message: said.append((status, message.decode())))
+    function = fmu.dll._FuncPtr((f"fmi3Instantiate{interface}", fmu.dll))  # without FMPy's prototype
+    function.restype = ctypes.c_void_p
+    tail = (None, None, None) if interface == "ScheduledExecution" else ()
+    assert function(b"x", md.guid.encode(), b"/", False, True, None, log, *tail) is None
+    assert said == [(4, "this FMU supports co-simulation only")]
+    fmu.freeLibrary()
+
+
 def faulty_system(toy_fmus3, mode):
     return System(components={"clock": str(toy_fmus3["Integrator"]), "bad": str(toy_fmus3["Faulty"])},
                   connections=[Connection("clock.y", "bad.u")], parameters={"bad.mode": mode, "bad.fault_time": 0.3},
