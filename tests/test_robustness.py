@@ -47,11 +47,18 @@ def test_the_ci_sample_passes_the_same_in_one_process_and_in_two(fmus):
 
 
 def test_a_sample_whose_run_fails_is_a_failed_sample_with_the_reason(fmus):
-    from cosim.paper.robustness import run_sample
+    """Robustness is a Study: a draw whose run fails is a failed sample, its reason the run's error."""
+    from cosim.paper.robustness import Verdict, robustness_study, sample_of
+    from cosim.studies.study import Study
+    from fmu_src.trajectory import paper_reference
 
-    task = {"index": 0, "draws": {"plant.m1": -1.0}, "q0_offset": (0.0, 0.0), "stop_time": 0.01, "step": 1e-3}
-    r = run_sample(task, {"plant": str(fmus["TwoLinkArm"]), "controller": str(fmus["APIDSMController"])})
+    chosen = robustness_study(1, 0, str(fmus["TwoLinkArm"]), str(fmus["APIDSMController"]))
+    assert [type(m) for m in chosen.metrics] == [Verdict] and chosen.varied == list(chosen.points[0])
+    failing = Study(chosen.system.override(stop_time=0.01), [{**chosen.points[0], "plant.m1": -1.0}], chosen.metrics)
+    [row] = failing.run(workers=1)
+    r = sample_of(row, paper_reference(0.0).q)
     assert r["passed"] is False and "parameter m1 = -1.0 violates the rule: must be > 0" in r["reason"]
+    assert r["draws"]["plant.m1"] == -1.0 and "steady_error" not in r
 
 
 def test_a_dask_cluster_gives_the_same_results(fmus):

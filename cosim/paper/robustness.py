@@ -11,18 +11,23 @@ applied torque within the limit, and the tracking error settles: over the last s
 by less than 0.01 rad (peak to peak) per joint.  The steady error itself is reported, not
 judged: see docs/reliability.md for what it shows.
 
-Samples run where cosim.studies.distribute runs a study's tasks (the one implementation of it):
-in parallel processes across the machine's cores, or on a dask.distributed cluster given its
-scheduler's address, where the FMUs travel to the workers once, as bytes.
+It is a Study (cosim.studies) like any sweep: the draws are its points, the verdict its metric
+(Verdict, reading the recorded signals by name), and it runs where a study runs: in parallel
+processes across the machine's cores, or on a dask.distributed cluster given its scheduler's
+address, where the FMUs travel to the workers once, as bytes.
 """
 from __future__ import annotations
 
 import numpy as np
 
-from ..master.errors import CosimError, UsageError
-from ..studies.distribute import Stop, distribute, materialize
+from ..master.errors import UsageError
+from ..master.system import System
+from ..studies.distribute import Stop
+from ..studies.metrics import Metric
+from ..studies.study import Study
+from .system import paper_connections
 
-__all__ = ["Stop", "draws", "run_sample", "study", "table", "worst"]
+__all__ = ["Stop", "Verdict", "draws", "robustness_study", "sample_of", "study", "table", "worst"]
 
 Q_BOUND, QDOT_BOUND, SETTLE_P2P, SETTLE_WINDOW = 10.0, 100.0, 0.01, 1.0
 
@@ -42,49 +47,63 @@ def draws(seed: int, index: int, masses: tuple[float, float], q_ref0: tuple[floa
     }
 
 
-def run_sample(task: dict, bundle: dict) -> dict:
-    """Co-simulate one sample; never raises: a fault is a failed sample with its reason."""
-    from ..master.execution import Master
-    from ..master.system import System
-    from .system import paper_connections
-
-    paths = materialize(bundle)
-    system = System(components={"plant": paths["plant"], "controller": paths["controller"]}, connections=paper_connections(),
-                    parameters=dict(task["draws"]), stop_time=task["stop_time"], step=task["step"])
-    out = {"index": task["index"], "draws": task["draws"], "q0_offset": task["q0_offset"]}
-    record = ["plant.q[1]", "plant.q[2]", "plant.qdot[1]", "plant.qdot[2]", "controller.tau[1]", "controller.tau[2]",
-              "controller.e[1]", "controller.e[2]"]
-    try:
-        with Master(system, record=record) as master:
-            tau_max = float(master.components["controller"].variable("tau_max").start)
-            rows = np.array(master.run().rows)
-    except CosimError as exc:
-        return {**out, "passed": False, "reason": str(exc)}
-    t, q, qdot, tau, e = rows[:, 0], rows[:, 1:3], rows[:, 3:5], rows[:, 5:7], rows[:, 7:9]
-    tail = t >= t[-1] - SETTLE_WINDOW - 1e-9
-    out.update({
-        "max_abs_q": float(np.abs(q).max()),
-        "max_abs_qdot": float(np.abs(qdot).max()),
-        "max_abs_tau": float(np.abs(tau).max()),
-        "tau_max": tau_max,
-        "steady_error": [float(np.abs(e[tail, j]).max()) for j in (0, 1)],
-        "settle_p2p": [float(np.ptp(e[tail, j])) for j in (0, 1)],
-    })
-    reasons = []
-    if not np.isfinite(rows).all():
-        reasons.append("non-finite values")
-    if out["max_abs_q"] > Q_BOUND or out["max_abs_qdot"] > QDOT_BOUND:
-        reasons.append(f"unbounded: max |q| {out['max_abs_q']:.3g} rad, max |qdot| {out['max_abs_qdot']:.3g} rad/s")
-    if out["max_abs_tau"] > tau_max:
-        reasons.append(f"torque {out['max_abs_tau']:.6g} N m above the limit {tau_max:g}")
-    if max(out["settle_p2p"]) >= SETTLE_P2P:
-        reasons.append(f"not settled: the error moves {max(out['settle_p2p']):.3g} rad over the last {SETTLE_WINDOW:g} s")
-    return {**out, "passed": not reasons, "reason": "; ".join(reasons)}
+RECORD = ("plant.q[1]", "plant.q[2]", "plant.qdot[1]", "plant.qdot[2]", "controller.tau[1]", "controller.tau[2]",
+          "controller.e[1]", "controller.e[2]")
+FIGURES = ("max_abs_q", "max_abs_qdot", "max_abs_tau", "tau_max", "steady_error[1]", "steady_error[2]", "settle_p2p[1]",
+           "settle_p2p[2]", "passed", "reason")
 
 
-def study(samples: int, seed: int, plant_fmu: str, controller_fmu: str, stop_time: float = 10.0, step: float = 1e-3,
-          workers: int | None = None, scheduler: str | None = None, stop: Stop | None = None) -> list[dict]:
-    """Every sample's result, in index order; after ``stop.stop()``, the samples finished by then."""
+class Verdict(Metric):
+    """A sample's figures and whether it passes (the rule above), by name from what it records;
+    ``tau_max``: the controller's torque limit."""
+
+    name = "verdict"
+    record = RECORD
+
+    def __init__(self, tau_max: float):
+        self.tau_max = tau_max
+
+    def columns(self, recorded: list[str]) -> list[str]:
+        return list(FIGURES)
+
+    def compute(self, time, signals) -> list:
+        q, qdot = (np.column_stack([signals[f"plant.{name}[{j}]"] for j in (1, 2)]) for name in ("q", "qdot"))
+        tau = np.column_stack([signals[f"controller.tau[{j}]"] for j in (1, 2)])
+        e = np.column_stack([signals[f"controller.e[{j}]"] for j in (1, 2)])
+        tail = time >= time[-1] - SETTLE_WINDOW - 1e-9
+        figures = {"max_abs_q": float(np.abs(q).max()), "max_abs_qdot": float(np.abs(qdot).max()),
+                   "max_abs_tau": float(np.abs(tau).max()), "tau_max": self.tau_max}
+        steady = [float(np.abs(e[tail, j]).max()) for j in (0, 1)]
+        settle = [float(np.ptp(e[tail, j])) for j in (0, 1)]
+        reasons = []
+        if not all(np.isfinite(x).all() for x in (time, q, qdot, tau, e)):
+            reasons.append("non-finite values")
+        if figures["max_abs_q"] > Q_BOUND or figures["max_abs_qdot"] > QDOT_BOUND:
+            reasons.append(f"unbounded: max |q| {figures['max_abs_q']:.3g} rad, max |qdot| {figures['max_abs_qdot']:.3g} rad/s")
+        if figures["max_abs_tau"] > self.tau_max:
+            reasons.append(f"torque {figures['max_abs_tau']:.6g} N m above the limit {self.tau_max:g}")
+        if max(settle) >= SETTLE_P2P:
+            reasons.append(f"not settled: the error moves {max(settle):.3g} rad over the last {SETTLE_WINDOW:g} s")
+        return [*figures.values(), *steady, *settle, not reasons, "; ".join(reasons)]
+
+
+def sample_of(result: dict, q_ref0: tuple[float, float]) -> dict:
+    """A study's row as a sample: its draws, its start-angle offsets, its figures by name, or the
+    reason its run failed."""
+    d = result["values"]
+    out = {"index": result["index"], "draws": d, "q0_offset": [d["plant.q0[1]"] - q_ref0[0], d["plant.q0[2]"] - q_ref0[1]]}
+    if result["error"]:
+        return {**out, "passed": False, "reason": result["error"]}
+    figures = dict(zip(FIGURES, result["results"]))
+    out.update({name: figures[name] for name in ("max_abs_q", "max_abs_qdot", "max_abs_tau", "tau_max")})
+    out.update({"steady_error": [figures["steady_error[1]"], figures["steady_error[2]"]],
+                "settle_p2p": [figures["settle_p2p[1]"], figures["settle_p2p[2]"]]})
+    return {**out, "passed": figures["passed"], "reason": figures["reason"]}
+
+
+def robustness_study(samples: int, seed: int, plant_fmu: str, controller_fmu: str, stop_time: float = 10.0,
+                     step: float = 1e-3) -> Study:
+    """The study: the paper's loop from the given FMUs, one point per sample (its draws)."""
     from fmpy import read_model_description
 
     from fmu_src.trajectory import paper_reference
@@ -93,15 +112,23 @@ def study(samples: int, seed: int, plant_fmu: str, controller_fmu: str, stop_tim
         raise UsageError(f"--samples {samples} must be at least 1")
     if stop_time < 8.0 + SETTLE_WINDOW + 1.0:
         raise UsageError(f"--stop-time {stop_time:g} must leave {SETTLE_WINDOW + 1.0:g} s after the latest payload time (8 s)")
-    md = {v.name: v.start for v in read_model_description(plant_fmu).modelVariables}
-    masses = (float(md["m1"]), float(md["m2"]))
+    plant = {v.name: v.start for v in read_model_description(plant_fmu).modelVariables}
+    tau_max = float(next(v.start for v in read_model_description(controller_fmu).modelVariables if v.name == "tau_max"))
+    masses = (float(plant["m1"]), float(plant["m2"]))
     q_ref0 = paper_reference(0.0).q
-    tasks = []
-    for i in range(samples):
-        d = draws(seed, i, masses, q_ref0)
-        offset = [d["plant.q0[1]"] - q_ref0[0], d["plant.q0[2]"] - q_ref0[1]]
-        tasks.append({"index": i, "draws": d, "q0_offset": offset, "stop_time": stop_time, "step": step})
-    return distribute(run_sample, tasks, {"plant": plant_fmu, "controller": controller_fmu}, workers, scheduler, stop)
+    system = System(components={"plant": plant_fmu, "controller": controller_fmu}, connections=paper_connections(),
+                    stop_time=stop_time, step=step)
+    return Study(system, [draws(seed, i, masses, q_ref0) for i in range(samples)], (Verdict(tau_max),))
+
+
+def study(samples: int, seed: int, plant_fmu: str, controller_fmu: str, stop_time: float = 10.0, step: float = 1e-3,
+          workers: int | None = None, scheduler: str | None = None, stop: Stop | None = None) -> list[dict]:
+    """Every sample's result, in index order; after ``stop.stop()``, the samples finished by then."""
+    from fmu_src.trajectory import paper_reference
+
+    chosen = robustness_study(samples, seed, plant_fmu, controller_fmu, stop_time, step)
+    q_ref0 = paper_reference(0.0).q
+    return [sample_of(r, q_ref0) for r in chosen.run(workers=workers, scheduler=scheduler, stop=stop)]
 
 
 def worst(results: list[dict]) -> dict:
