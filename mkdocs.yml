@@ -16,6 +16,7 @@ nav:
   - FMI 2.0 or FMI 3.0: fmi3.md
   - Platforms: platforms.md
   - Using the FMUs in other tools: other-tools.md
+  - Your own model as an FMU: own-model.md
   - The command line: cli.md
   - The Python API: python-api.md
   - The master's design: design.md

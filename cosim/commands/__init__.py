@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import importlib
 
-MODULES = {"reference": "reference", "build": "build", "run": "run", "info": "info", "validate": "validate", "host-env": "host_env",
+MODULES = {"reference": "reference", "build": "build", "build-fmu": "build_fmu", "run": "run", "info": "info", "validate": "validate", "host-env": "host_env",
            "compare": "compare", "sweep": "sweep", "robustness": "robustness", "export": "export"}  # in the order --help lists them
 
 

@@ -38,7 +38,9 @@ from .fmi2slave import Fmi2Slave
 from .variables import Boolean, Integer, Real, String
 from .default_experiment import DefaultExperiment
 '''
-_FROM = re.compile(rb"^(\s*)from\s+(" + b"|".join(p.encode() for p in BUNDLED) + rb")\b", re.M)
+
+def _from(bundled: tuple[str, ...]) -> re.Pattern:
+    return re.compile(rb"^(\s*)from\s+(" + b"|".join(re.escape(p.encode()) for p in bundled) + rb")\b", re.M)
 
 
 def names(model_identifier: str, files: dict[str, bytes]) -> tuple[str, str]:
@@ -50,8 +52,8 @@ def names(model_identifier: str, files: dict[str, bytes]) -> tuple[str, str]:
     return module, f"{module}_lib"
 
 
-def carried(files: dict[str, bytes], script: str) -> set[str]:
-    """The entries of TRACED packages that the slave script ``resources/<script>.py`` reaches by
+def carried(files: dict[str, bytes], script: str, traced: tuple[str, ...] = TRACED) -> set[str]:
+    """The entries of ``traced`` packages that the slave script ``resources/<script>.py`` reaches by
     its imports, transitively: each module imported, each package on the way, and a name
     imported from a package when it is a module of it."""
     todo, seen = [f"resources/{script}.py"], set()
@@ -71,19 +73,19 @@ def carried(files: dict[str, bytes], script: str) -> set[str]:
             else:
                 continue
             for name in names:
-                if name and name[0] in TRACED:
+                if name and name[0] in traced:
                     todo += ["/".join(["resources", *name[:i], "__init__.py"]) for i in range(1, len(name) + 1)]
                     todo.append("/".join(["resources", *name]) + ".py")
-    return {entry for entry in seen if entry.split("/")[1] in TRACED}
+    return {entry for entry in seen if entry.split("/")[1] in traced}
 
 
-def _rewrite(source: bytes, package: str, where: str) -> bytes:
-    text = _FROM.sub(lambda m: m.group(1) + b"from " + package.encode() + b"." + m.group(2), source)
+def _rewrite(source: bytes, package: str, where: str, bundled: tuple[str, ...] = BUNDLED) -> bytes:
+    text = _from(bundled).sub(lambda m: m.group(1) + b"from " + package.encode() + b"." + m.group(2), source)
     for node in ast.walk(ast.parse(text, where)):
         modules = [a.name for a in node.names] if isinstance(node, ast.Import) else \
             [node.module or ""] if isinstance(node, ast.ImportFrom) and node.level == 0 else []
         for module in modules:
-            if module.split(".")[0] in BUNDLED:
+            if module.split(".")[0] in bundled:
                 raise ValueError(f"{where}: 'import {module}' cannot be renamed; write 'from {module} import ...'")
     return text
 
@@ -105,12 +107,15 @@ def bytecode(entries: dict[str, bytes]) -> dict[str, bytes]:
     return pycs
 
 
-def isolate(files: dict[str, bytes], model_identifier: str) -> dict[str, bytes]:
-    """The archive entries ``files`` with the bundled Python moved under names of its own,
-    pythonfmu's build tools left out, and the bytecode of every module added."""
+def isolate(files: dict[str, bytes], model_identifier: str, bundled: tuple[str, ...] = BUNDLED,
+            traced: tuple[str, ...] = TRACED) -> dict[str, bytes]:
+    """The archive entries ``files`` with the bundled Python (the top-level modules and packages
+    ``bundled`` of the resources folder) moved under names of its own, of ``traced`` only what
+    the slave script reaches, pythonfmu's build tools left out, and the bytecode of every module
+    added."""
     script = files[SLAVE_MODULE].decode().strip()
-    keep = carried(files, script)
-    files = {n: d for n, d in files.items() if not (n.split("/")[0] == "resources" and n.split("/")[1] in TRACED) or n in keep}
+    keep = carried(files, script, traced)
+    files = {n: d for n, d in files.items() if not (n.split("/")[0] == "resources" and n.split("/")[1] in traced) or n in keep}
     module, package = names(model_identifier, files)
     out = {}
     for name, data in files.items():
@@ -123,10 +128,11 @@ def isolate(files: dict[str, bytes], model_identifier: str) -> dict[str, bytes]:
         if name == SLAVE_MODULE:
             data, name = module.encode(), name
         elif name == f"resources/{script}.py":
-            data, name = _rewrite(data, package, name), f"resources/{module}.py"
-        elif parts[0] == "resources" and len(parts) > 2 and parts[1] in BUNDLED:
+            data, name = _rewrite(data, package, name, bundled), f"resources/{module}.py"
+        elif parts[0] == "resources" and len(parts) > 1 and (parts[1] if len(parts) > 2 else parts[1].removesuffix(".py")) in bundled \
+                and (len(parts) > 2 or name.endswith(".py")):
             if name.endswith(".py"):
-                data = _rewrite(data, package, name)
+                data = _rewrite(data, package, name, bundled)
             name = "/".join(["resources", package, *parts[1:]])
         out[name] = data
     out[f"resources/{package}/__init__.py"] = b'"""The Python this FMU bundles, under a name of its own."""\n'

@@ -1,0 +1,23 @@
+"""`cosim build-fmu`: anyone's pythonfmu model as an FMU on our libraries."""
+from __future__ import annotations
+
+from .common import add_fmi_version, add_self_contained
+
+
+def register(sub) -> None:
+    p = sub.add_parser("build-fmu", help="build your own pythonfmu Fmi2Slave script as an FMU, with our libraries")
+    p.add_argument("script", help="the Python script holding the Fmi2Slave subclass (the FMU is named after the class)")
+    p.add_argument("files", nargs="*", metavar="FILES",
+                   help="what the model needs beside it, carried in the FMU's resources folder: helper modules (.py), packages "
+                        "(folders with an __init__.py), data files it reads")
+    p.add_argument("--out", default=".", help="output folder (default: the current one)")
+    add_self_contained(p)
+    add_fmi_version(p, "the FMU built")
+    p.set_defaults(execute=cmd_build_fmu)
+
+
+def cmd_build_fmu(script: str, files: list[str], out: str, self_contained: bool, fmi_version: int) -> int:
+    from ..toolchain.user import build_user_fmu
+
+    print(build_user_fmu(script, files, out, fmi_version=fmi_version, self_contained=self_contained).resolve())
+    return 0

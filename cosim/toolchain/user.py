@@ -1,0 +1,152 @@
+"""Anyone's Python model as an FMU (`cosim build-fmu`): a script holding a pythonfmu ``Fmi2Slave``
+subclass (pythonfmu's own base, unchanged), and the files it needs beside it (its helper modules
+and packages, the data it reads from its resources folder), built by pythonfmu's builder and then
+given what our FMUs have: our libraries in place of pythonfmu's (a Python brought into a native
+host with nothing set, any CPython 3.10+ or the one a self-contained FMU carries, one
+interpreter for every FMU of the process, FMI 2.0 or 3.0 from the one slave), and the model's own
+modules under names of its own, so that two users' FMUs with a module ``model.py`` each run
+their own in one process."""
+from __future__ import annotations
+
+import ast
+import re
+import zipfile
+from pathlib import Path
+
+from ..master.errors import UsageError
+from .build import _finish, targets
+
+
+def module_names(files: list[Path]) -> tuple[str, ...]:
+    """The top-level modules and packages among ``files``: a .py file's stem, a folder holding an
+    __init__.py; anything else is data, carried in the resources folder as it is."""
+    names = []
+    for file in files:
+        if file.is_file() and file.suffix == ".py":
+            names.append(file.stem)
+        elif file.is_dir() and (file / "__init__.py").is_file():
+            names.append(file.name)
+    return tuple(names)
+
+
+def _checked(script: Path, files: list[Path]) -> None:
+    if not script.is_file():
+        raise UsageError(f"model script {str(script)!r} does not exist")
+    if script.suffix != ".py":
+        raise UsageError(f"model script {str(script)!r} must be a Python file (.py)")
+    for file in files:
+        if not file.exists():
+            raise UsageError(f"file {str(file)!r} does not exist (the files after the script go into the FMU's resources)")
+        if file.resolve() == script.resolve():
+            raise UsageError(f"file {str(file)!r} is the model script itself: name only the files it needs")
+    for name in module_names(files):
+        if name in ("pythonfmu", script.stem):
+            raise UsageError(f"module {name!r} of the files given has the name of {'pythonfmu' if name == 'pythonfmu' else 'the script'}: "
+                             "rename it")
+
+
+BUILDER = r"""
+import json, sys, traceback
+from pythonfmu.builder import FmuBuilder
+given = json.loads(sys.argv[1])
+try:
+    print(FmuBuilder.build_FMU(given["script"], dest=given["dest"], project_files=given["files"], **given["options"]))
+except Exception as exc:
+    print(f"{type(exc).__name__}: {exc}", file=sys.stderr)
+    sys.exit(1)
+"""
+
+
+def _pythonfmu_build(script: Path, out_dir: Path, files: list[Path], options: dict) -> Path:
+    """pythonfmu's archive of the model, made by its builder in a process of its own: the builder
+    imports the script and its modules to read the model, and two models with a module of one
+    name, built one after the other in one process, would otherwise meet in sys.modules (and
+    leave their folders on this process's sys.path)."""
+    import json
+    import subprocess
+    import sys
+
+    given = {"script": str(script.resolve()), "dest": str(out_dir.resolve()), "files": [str(f.resolve()) for f in files],
+             "options": options}
+    done = subprocess.run([sys.executable, "-c", BUILDER, json.dumps(given)], capture_output=True, text=True, cwd=script.parent)
+    if done.returncode != 0:
+        said = (done.stderr.strip().splitlines() or [f"its builder ended with {done.returncode}"])[-1]
+        raise UsageError(f"pythonfmu cannot build {str(script)!r}: {said}")
+    return Path(done.stdout.strip().splitlines()[-1])
+
+
+def with_initial_unknowns(description: bytes) -> bytes:
+    """pythonfmu's modelDescription.xml with the ModelStructure's InitialUnknowns it leaves out:
+    every output whose initial is approx or calculated (calculated when unsaid, as the standard
+    has it for an output) and every calculatedParameter, in index order, each depending on every
+    known (no dependencies given: nothing is claimed that the model does not say).  A description
+    that has InitialUnknowns is left as it is."""
+    import xml.etree.ElementTree as ET
+
+    root = ET.fromstring(description)
+    structure = root.find("ModelStructure")
+    if structure is None or structure.find("InitialUnknowns") is not None:
+        return description
+    unknowns = []
+    for index, variable in enumerate(root.iter("ScalarVariable"), start=1):
+        causality, initial = variable.get("causality"), variable.get("initial")
+        if (causality == "output" and (initial or "calculated") in ("approx", "calculated")) or causality == "calculatedParameter":
+            unknowns.append(index)
+    if not unknowns:
+        return description
+    element = ET.Element("InitialUnknowns")
+    element.text, element.tail = "\n\t\t\t", "\n\t"
+    for k, index in enumerate(unknowns):
+        ET.SubElement(element, "Unknown", index=str(index)).tail = "\n\t\t" if k == len(unknowns) - 1 else "\n\t\t\t"
+    place = max((i for i, child in enumerate(structure) if child.tag in ("Outputs", "Derivatives")), default=-1) + 1
+    if place > 0:
+        structure[place - 1].tail = "\n\t\t"
+    structure.insert(place, element)
+    return ET.tostring(root, encoding="UTF-8", xml_declaration=True)
+
+
+def _completed(path: Path) -> None:
+    """Rewrite pythonfmu's archive at ``path`` with its description completed (with_initial_unknowns)."""
+    from ..master.files import AtomicFile
+
+    with zipfile.ZipFile(path) as archive:
+        files = {item.filename: archive.read(item) for item in archive.infolist()}
+    files["modelDescription.xml"] = with_initial_unknowns(files["modelDescription.xml"])
+    with AtomicFile(path, binary=True) as partial, zipfile.ZipFile(partial.file, "w", zipfile.ZIP_DEFLATED) as archive:
+        for name, data in files.items():
+            archive.writestr(name, data)
+
+
+def build_user_fmu(script: str | Path, files: list[str | Path] = (), out_dir: str | Path = ".", fmi_version: int = 2,
+                   self_contained: bool = False, **options) -> Path:
+    """Build the pythonfmu ``Fmi2Slave`` subclass of ``script``, with ``files`` in its resources
+    folder, into ``out_dir`` as an FMI ``fmi_version`` co-simulation FMU on our libraries (its
+    file named after the model); ``self_contained``: it carries the Python it runs in;
+    ``options``: pythonfmu's FMI 2.0 model options (``canGetAndSetFMUstate=True``, ...)."""
+    script, files = Path(script), [Path(f) for f in files]
+    _checked(script, files)
+    if fmi_version not in (2, 3):
+        raise UsageError(f"FMI version {fmi_version!r} violates the rule: must be 2 or 3")
+    libraries = targets(fmi_version, self_contained)
+    out_dir = Path(out_dir)
+    try:
+        out_dir.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise UsageError(f"cannot create the output folder {str(out_dir)!r}: {exc.strerror}") from None
+    path = _pythonfmu_build(script, out_dir, files, options)
+    try:
+        with zipfile.ZipFile(path) as archive:
+            identifier = re.search(rb'modelIdentifier="([^"]+)"', archive.read("modelDescription.xml")).group(1).decode()
+        classes = {node.name for node in ast.parse(script.read_text()).body if isinstance(node, ast.ClassDef)}
+        if identifier not in classes:
+            raise UsageError(f"{str(script)!r}: the model is named {identifier!r} (its modelName), and no class of the script is: "
+                             "the FMU instantiates the class named after its model, so leave modelName as the class's name")
+        _completed(path)
+        try:
+            _finish(path, identifier, libraries, bundled=("pythonfmu", *module_names(files)), traced=())
+        except ValueError as exc:  # bundle.py: an import it cannot rename
+            raise UsageError(str(exc)) from None
+    except BaseException:
+        path.unlink(missing_ok=True)  # pythonfmu's archive is not the FMU asked for
+        raise
+    return path

@@ -1,0 +1,141 @@
+"""`cosim build-fmu`: anyone's pythonfmu model (tests/users/: a script whose class is pythonfmu's
+own Fmi2Slave, nothing of this project, with a helper module and a data file) built on our
+libraries.  Judged by numbers computed here by hand, through FMPy alone, in one process with
+another user's FMU that has a module of the same name, by fmusim under ``env -i`` (a native host,
+nothing set), as FMI 3.0, and by its refusals."""
+import csv
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+from fmi_helpers import shared_tool
+from fmpy import extract, read_model_description, simulate_fmu
+from fmpy.fmi2 import FMU2Slave
+from fmpy.validation import validate_fmu
+
+from cosim.master.errors import UsageError
+from cosim.toolchain.user import build_user_fmu
+
+USERS = Path(__file__).parent / "users"
+ALICE, BOB = USERS / "alice", USERS / "bob"
+
+
+@pytest.fixture(scope="module")
+def built(tmp_path_factory):
+    out = tmp_path_factory.mktemp("users")
+    return {"Scaler": build_user_fmu(ALICE / "Scaler.py", [ALICE / "model.py", ALICE / "offset.txt"], out),
+            "Ramp": build_user_fmu(BOB / "Ramp.py", [BOB / "model.py"], out)}
+
+
+def test_a_users_model_builds_valid_and_gives_its_numbers_in_fmpy(built):
+    for path in built.values():
+        assert validate_fmu(str(path)) == []
+    scaler = simulate_fmu(str(built["Scaler"]), stop_time=0.02, output_interval=0.01, start_values={"u": 2.0})
+    assert [tuple(row) for row in scaler][1:] == [(0.01, 6.5), (0.02, 6.5)]  # 3 u + 0.5, after the first step
+    ramp = simulate_fmu(str(built["Ramp"]), stop_time=0.02, output_interval=0.01)
+    assert [tuple(row) for row in ramp][1:] == [(0.01, -0.02), (0.02, -0.04)]
+
+
+def test_two_users_modules_of_one_name_stay_each_their_own_in_one_process(built):
+    """Both FMUs bundle a module model.py; alive at once in one process, each runs its own."""
+    instances = []
+    for name, path in built.items():
+        md = read_model_description(str(path))
+        fmu = FMU2Slave(guid=md.guid, unzipDirectory=extract(str(path)), modelIdentifier=name, instanceName=name)
+        fmu.instantiate()
+        fmu.setupExperiment(startTime=0.0)
+        fmu.enterInitializationMode()
+        fmu.exitInitializationMode()
+        instances.append((fmu, {v.name: v.valueReference for v in md.modelVariables}))
+    for k in range(3):
+        for fmu, _ in instances:
+            fmu.doStep(k * 0.1, 0.1)
+    (scaler, svr), (ramp, rvr) = instances
+    assert scaler.getReal([svr["y"]]) == [3.5] and ramp.getReal([rvr["y"]]) == [pytest.approx(-0.6, abs=1e-15)]
+    for fmu, _ in instances:
+        fmu.terminate()
+        fmu.freeInstance()
+
+
+def test_the_command_line_builds_it_and_runs_it(tmp_path):
+    """Paths as a user types them, relative to the folder the command runs in."""
+    import shutil
+
+    shutil.copytree(ALICE, tmp_path / "alice")
+    done = subprocess.run([sys.executable, "-m", "cosim", "build-fmu", "alice/Scaler.py", "alice/model.py", "alice/offset.txt",
+                           "--out", "out"], capture_output=True, text=True, cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.strip() == str((tmp_path / "out" / "Scaler.fmu").resolve())
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["alice", "out"] and sorted(p.name for p in (tmp_path / "alice").iterdir()) == \
+        ["Scaler.py", "model.py", "offset.txt"]
+    ran = subprocess.run([sys.executable, "-m", "cosim", "run", "out/Scaler.fmu", "--stop-time", "0.02", "--step", "0.01",
+                          "--set", "Scaler.u=2"], capture_output=True, text=True, cwd=tmp_path)
+    assert ran.returncode == 0, ran.stderr
+    assert "Scaler.y  6.5" in ran.stdout
+
+
+@pytest.mark.slow  # a native host in a process of its own
+def test_fmusim_with_nothing_set_runs_a_users_fmu(built, tmp_path):
+    fmusim = shared_tool("fmusim")
+    if not fmusim.exists() or not sys.platform.startswith("linux"):
+        pytest.skip(f"fmusim is not here ({fmusim} is absent, or this is not Linux)")
+    done = subprocess.run(["env", "-i", str(fmusim), "--interface-type", "cs", "--stop-time", "0.02", "--output-interval", "0.01",
+                           "--start-value", "u", "2", "--output-file", "out.csv", str(built["Scaler"])],
+                          cwd=tmp_path, capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stdout + done.stderr
+    rows = list(csv.reader((tmp_path / "out.csv").open()))
+    assert [[float(x) for x in row] for row in rows[2:]] == [[0.01, 6.5], [0.02, 6.5]]
+
+
+@pytest.mark.slow  # builds a self-contained FMU, runs a native host on an imitated machine
+def test_a_self_contained_users_fmu_runs_in_fmusim_on_a_machine_without_python(tmp_path):
+    import machines
+
+    fmusim = shared_tool("fmusim")
+    if not fmusim.exists() or not sys.platform.startswith("linux"):
+        pytest.skip(f"fmusim is not here ({fmusim} is absent, or this is not Linux)")
+    if machines.why_not():
+        pytest.skip(machines.why_not())
+    path = build_user_fmu(ALICE / "Scaler.py", [ALICE / "model.py", ALICE / "offset.txt"], tmp_path, self_contained=True)
+    done = machines.run([str(fmusim), "--interface-type", "cs", "--stop-time", "0.02", "--output-interval", "0.01", "--start-value", "u",
+                         "2", "--output-file", "out.csv", str(path)], keep=None, cwd=tmp_path)
+    assert done.returncode == 0, done.stdout + done.stderr
+    rows = list(csv.reader((tmp_path / "out.csv").open()))
+    assert [[float(x) for x in row] for row in rows[2:]] == [[0.01, 6.5], [0.02, 6.5]]
+
+
+def test_the_same_script_builds_as_fmi3(tmp_path):
+    path = build_user_fmu(ALICE / "Scaler.py", [ALICE / "model.py", ALICE / "offset.txt"], tmp_path, fmi_version=3)
+    md = read_model_description(str(path))
+    assert md.fmiVersion == "3.0" and validate_fmu(str(path)) == []
+    result = simulate_fmu(str(path), stop_time=0.02, output_interval=0.01, start_values={"u": 2.0})
+    assert [tuple(row) for row in result][1:] == [(0.01, 6.5), (0.02, 6.5)]
+
+
+@pytest.mark.parametrize("script, files, words", [
+    ("nope.py", [], "model script 'nope.py' does not exist"),
+    (str(ALICE / "offset.txt"), [], "must be a Python file"),
+    (str(ALICE / "Scaler.py"), [str(ALICE / "Scaler.py")], "is the model script itself"),
+    (str(ALICE / "Scaler.py"), [str(ALICE / "gone.py")], "does not exist"),
+    (str(ALICE / "model.py"), [], "No child class of Fmi2Slave"),
+])
+def test_what_cannot_be_built_is_refused_with_the_reason(tmp_path, script, files, words):
+    with pytest.raises(UsageError, match=words):
+        build_user_fmu(script, files, tmp_path)
+    assert list(tmp_path.glob("*.fmu")) == []
+
+
+def test_a_plain_import_of_a_helper_module_and_a_renamed_model_are_refused(tmp_path):
+    (tmp_path / "src").mkdir()
+    (tmp_path / "src" / "model.py").write_text("def gain(u):\n    return u\n")
+    plain = (ALICE / "Scaler.py").read_text().replace("from model import gain", "import model").replace("gain(self.u)", "model.gain(self.u)")
+    (tmp_path / "src" / "Scaler.py").write_text(plain)
+    with pytest.raises(UsageError, match=re.escape("'import model' cannot be renamed; write 'from model import ...'")):
+        build_user_fmu(tmp_path / "src" / "Scaler.py", [tmp_path / "src" / "model.py", ALICE / "offset.txt"], tmp_path / "out")
+    renamed = (ALICE / "Scaler.py").read_text().replace("super().__init__(**kwargs)", "super().__init__(**kwargs)\n        self.modelName = 'Other'")
+    (tmp_path / "src" / "Scaler.py").write_text(renamed)
+    with pytest.raises(UsageError, match="the model is named 'Other'"):
+        build_user_fmu(tmp_path / "src" / "Scaler.py", [tmp_path / "src" / "model.py", ALICE / "offset.txt"], tmp_path / "out")
+    assert list((tmp_path / "out").glob("*.fmu")) == []
