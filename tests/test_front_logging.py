@@ -200,6 +200,16 @@ def test_fmi3_a_warning_in_one_part_of_a_call_neither_ends_it_nor_is_lost(toy_fm
     vrs, values = (fmi3ValueReference * 2)(inst.vr["y"], time), (fmi3Float64 * 2)()
     assert fmu.fmi3GetFloat64(fmu.component, vrs, 2, values, 2) == fmi2Warning
     assert list(values) == [1.0, 1e-3]  # the output that warned, then time: both read
+    fmu.setInt32([inst.vr["reading"]], [0])
+    data = fmu.serializeFMUState(state)
+    read = fmi3FMUState()
+    import ctypes
+
+    buffer = (ctypes.c_ubyte * len(data)).from_buffer_copy(data)
+    assert fmu.fmi3DeserializeFMUState(fmu.component, buffer, len(data), byref(read)) == fmi2Warning and read  # kept despite it
+    assert inst.step(1e-3) == fmi2Warning and fmu.fmi3SetFMUState(fmu.component, read) == fmi2Warning
+    assert fmu.getFloat64([time]) == [1e-3] and fmu.getFloat64([inst.vr["y"]]) == [1.0]
+    fmu.fmi3FreeFMUState(fmu.component, byref(read))
     fmu.fmi3FreeFMUState(fmu.component, byref(state))
     fmu.freeInstance()
 
