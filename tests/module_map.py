@@ -1,5 +1,5 @@
 """Which test files test which module: a test file tests a module it imports (from anywhere in
-it), one it is named after (tests/test_<module>.py), and the command whose name it runs
+it), one it is named after (test_ and the module's name), and the command whose name it runs
 (``"cosim", "run"`` in a subprocess's command line, ``cosim("run", ...)`` with conftest's fixture,
 or a file test_cli_run.py: cosim/commands/run.py, with cosim/cli.py).  Printed as the table of docs/testing.md's
 "Module to tests" (``python tests/module_map.py --write`` rewrites it there; tests/test_module_map.py
