@@ -1,7 +1,7 @@
 """Instantiating and freeing our FMUs again and again, as Simulink and Dymola do at every run and a
 sweep at every point, leaks nothing: neither the C libraries' memory (each instance's front and
 slave records, its name, the escaped copy of a message with a '%', an FMU state and its
-serialization) nor the Python slave behind it.  Measured in a process of its own that imports FMPy
+serialization) nor the Python slave behind it, nor a file left open.  Measured in a process of its own that imports FMPy
 and nothing of this project, with every FMU of both standards alive in it: glibc's count of the
 bytes in use (mallinfo2) and Python's of its allocated blocks, after a warm-up, over many more
 cycles.  A leak of one small allocation per cycle is 32 bytes or more per cycle; of the slave,
@@ -33,9 +33,10 @@ libc = ctypes.CDLL(None)
 libc.mallinfo2.restype = MallInfo2
 
 def in_use():
+    import os
     gc.collect()
     info = libc.mallinfo2()
-    return info.uordblks + info.hblkhd, sys.getallocatedblocks()
+    return info.uordblks + info.hblkhd, sys.getallocatedblocks(), len(os.listdir("/proc/self/fd"))
 
 def opened(path, i):
     md = read_model_description(path)
@@ -101,7 +102,8 @@ for _ in range(cycles):
     for f in fmus:
         cycle(*f)
 after = in_use()
-print(json.dumps({"bytes": after[0] - before[0], "blocks": after[1] - before[1], "warnings": warnings[0]}))
+print(json.dumps({"bytes": after[0] - before[0], "blocks": after[1] - before[1], "files": after[2] - before[2],
+                  "warnings": warnings[0]}))
 """
 
 
@@ -115,6 +117,7 @@ def test_instantiating_and_freeing_again_and_again_leaks_nothing(toy_fmus, toy_f
     assert grown["warnings"] >= 2 * CYCLES * 2 * 3  # Chatty's '%' warnings went through the fronts, both standards
     assert grown["bytes"] < 16 * CYCLES, f"{grown['bytes']} bytes more in use after {CYCLES} more cycles of {len(paths)} FMUs"
     assert grown["blocks"] < CYCLES, f"{grown['blocks']} more Python blocks after {CYCLES} more cycles of {len(paths)} FMUs"
+    assert grown["files"] == 0, f"{grown['files']} more open files after {CYCLES} more cycles of {len(paths)} FMUs"
 
 
 @pytest.mark.skipif(platform.system() != "Linux", reason="reads /proc/self/maps")
