@@ -175,13 +175,14 @@ def errors_of(inst):
 
 
 def test_a_bad_parameter_is_refused_with_fmi3error_and_its_rule(fmus3, instance3):
-    inst = instance3(fmus3["TwoLinkArm"])
+    inst = instance3(fmus3["TwoLinkArm"], name="arm_7")
     inst.fmu.enterInitializationMode(startTime=0.0)
     inst.fmu.setFloat64([inst.vr["m1"]], [-1.0])
     with pytest.raises(FMICallException) as info:
         inst.fmu.exitInitializationMode()
     assert info.value.status == 3
     assert any("m1" in m and "-1.0" in m and "> 0" in m for m in errors_of(inst)), inst.log
+    assert all(m.startswith("arm_7: ") for m in errors_of(inst)), inst.log  # the slave knows the instance's name
 
 
 def test_hostile_calls_are_refused_with_fmi3error_and_a_message(fmus3, instance3):
