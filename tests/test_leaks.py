@@ -44,7 +44,8 @@ def opened(path, i):
     fmu = (FMU3Slave if three else FMU2Slave)(guid=md.guid, unzipDirectory=extract(path),
                                               modelIdentifier=md.coSimulation.modelIdentifier, instanceName=f"instance{i}")
     vr = {v.name: v.valueReference for v in md.modelVariables}
-    return fmu, three, vr
+    reals = [v.valueReference for v in md.modelVariables if v.type in ("Real", "Float64")]  # parameters among them: the slow path
+    return fmu, three, vr, reals
 
 warnings = [0]  # counted, not kept: a growing list would be memory in use
 def log2(env, name, status, category, message):
@@ -56,7 +57,7 @@ callbacks.logger = fmi2CallbackLoggerTYPE(log2)
 callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
 callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
 
-def cycle(fmu, three, vr):
+def cycle(fmu, three, vr, reals):
     from ctypes import byref
     if three:
         fmu.instantiate(loggingOn=True, logMessage=log3)
@@ -65,6 +66,7 @@ def cycle(fmu, three, vr):
         fmu.enterInitializationMode(startTime=0.0)
         fmu.exitInitializationMode()
         fmu.doStep(0.0, 1e-3)
+        fmu.getFloat64(reals)
         state = fmi3FMUState()
         fmu.fmi3GetFMUState(fmu.component, byref(state))
         data = fmu.serializeFMUState(state)
@@ -82,6 +84,9 @@ def cycle(fmu, three, vr):
         fmu.enterInitializationMode()
         fmu.exitInitializationMode()
         fmu.doStep(0.0, 1e-3)
+        fmu.getReal(reals)
+        if "level" in vr:
+            fmu.getInteger([vr["level"]])
         state = fmi2FMUstate()
         fmu.fmi2GetFMUstate(fmu.component, byref(state))
         data = fmu.serializeFMUstate(state)
