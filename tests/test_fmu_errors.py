@@ -152,3 +152,20 @@ def test_an_installation_without_its_prebuilt_library_builds_no_fmu_and_names_th
         build_all(tmp_path / "out", names=("TwoLinkArm",), arch="x86_64")
     assert not list((tmp_path / "out").glob("*.fmu"))
 
+
+
+def test_what_our_fmus_do_not_offer_is_fmi2error_with_its_name(fmus, new_instance):
+    """Directional derivatives and input derivatives are not offered (the description says so):
+    a host that calls them anyway gets fmi2Error and a message naming the function."""
+    import ctypes
+
+    inst = new_instance(fmus["TwoLinkArm"], "asks").initialize()
+    try:
+        inst.log.clear()
+        vr, order, value = (ctypes.c_uint * 1)(0), (ctypes.c_int * 1)(1), (ctypes.c_double * 1)()
+        assert inst.fmu.dll.fmi2SetRealInputDerivatives(inst.fmu.component, vr, 1, order, value) == 3
+        assert inst.fmu.dll.fmi2GetRealOutputDerivatives(inst.fmu.component, vr, 1, order, value) == 3
+        said = [m for s, m in inst.log if s == 3]
+        assert said == ["fmi2SetRealInputDerivatives is not supported by this FMU", "fmi2GetRealOutputDerivatives is not supported by this FMU"]
+    finally:
+        inst.free()

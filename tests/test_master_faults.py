@@ -139,3 +139,12 @@ def test_a_discard_from_an_fmu_that_cannot_say_its_last_time_is_named_without_it
     exc, _partial = run_until_fault(faulty_system(toy_fmus, 3))
     assert str(exc) == ("instance 'bad': fmi2DoStep returned fmi2Discard at t = 0.3 s: the step was not completed; "
                         "a fixed-step master cannot repeat the step")
+
+
+def test_a_warning_from_a_read_does_not_stop_the_run(toy_fmus):
+    """fmi2Warning from fmi2GetReal (Faulty mode 6 warns whenever it computes y) is a valid value:
+    both loops go on to the stop time with every row, y the time."""
+    with Master(faulty_system(toy_fmus, 6, fault_time=0.0)) as master:
+        result = master.run()
+    assert result.stopped is None and len(result.rows) == 11
+    assert result.column("bad.y") == pytest.approx([0.1 * k for k in range(11)], abs=1e-12)
