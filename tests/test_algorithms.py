@@ -52,6 +52,18 @@ def test_the_algorithms_that_keep_the_plans_exchange_and_step_declare_the_c_loop
 
     assert native(Ordering())
 
+    class Exchanging(Ordering):  # its own exchange, or its own step, and no word on native: the Python loop
+        def exchange(self, point):
+            point.transfer_all()
+
+    class Stepping(Ordering):
+        def step(self, point):
+            point.step_all()
+
+    assert not native(Exchanging()) and not native(Stepping())
+    assert not native(type("Own", (GaussSeidel,), {"step": lambda self, point: point.step_all()})())
+    assert native(type("Said", (Jacobi,), {"native": True, "exchange": lambda self, point: point.transfer_all()})())
+
     class Declared(Jacobi):
         native = True  # says so itself: believed
 
