@@ -5,7 +5,8 @@
 REF is any commit (a hash, a tag, HEAD~3).  Its tree is checked out in a temporary folder (git
 worktree) and each variant's run() of the paper's loop (APIDSM, 1 ms) is timed in a process of
 its own, with the C loop and with the Python loop, the two trees alternating so that they see the
-same machine; prints the medians and the ratio this / REF (below 1: this tree is faster).  The
+same machine; prints the medians and the ratio this / REF (below 1: this tree is faster), and the
+fastest runs' (a noisy machine slows some runs by half: the fastest are what each tree can do).  The
 FMUs are each tree's own build, from its own sources.
 """
 from __future__ import annotations
@@ -67,9 +68,11 @@ def main() -> int:
                     ends[(name, loop)] = run["last"]
         for loop in ("c", "python"):
             this, ref = (statistics.median(times[(name, loop)]) for name in trees)
+            fastest = [min(times[(name, loop)]) for name in trees]
             same = ends[("this", loop)] == ends[(args.ref, loop)]
             print(f"{loop:>6} loop: this {this:.3f} s, {args.ref} {ref:.3f} s, ratio {this / ref:.3f} "
-                  f"(medians of {args.repeat}, interleaved; last rows {'equal' if same else 'DIFFER'})")
+                  f"(medians of {args.repeat}, interleaved; the fastest runs {fastest[0]:.3f} and {fastest[1]:.3f} s, "
+                  f"ratio {fastest[0] / fastest[1]:.3f}; last rows {'equal' if same else 'DIFFER'})")
     finally:
         subprocess.run(["git", "worktree", "remove", "--force", str(other)], cwd=ROOT, capture_output=True)
         shutil.rmtree(work, ignore_errors=True)
