@@ -71,9 +71,12 @@ def test_a_commands_parser_imports_no_other_subcommand_and_help_still_lists_them
 
     code = ("import sys, cosim.cli; p = cosim.cli.build_parser(sys.argv[1:]); "
             "print(sorted(m.rsplit('.', 1)[1] for m in sys.modules if m.startswith('cosim.commands.') and m != 'cosim.commands.common'))")
+    from cosim.commands import MODULES
+
+    every = str(sorted(MODULES.values()))  # --help, a misspelt command, none: all of them
+    assert len(MODULES) == 11 and "build_fmu" in every
     for argv, loaded in ((["run", "--stop-time", "1"], "['run']"), (["sweep"], "['sweep']"), (["host-env"], "['host_env']"),
-                         (["--help"], None), (["rnu"], None), ([], None)):
+                         (["build-fmu", "x.py"], "['build_fmu']"), (["--help"], None), (["rnu"], None), ([], None)):
         done = subprocess.run([sys.executable, "-c", code, *argv], capture_output=True, text=True, timeout=120)
         assert done.returncode == 0, done.stderr
-        assert done.stdout.strip() == (loaded or "['build', 'compare', 'export', 'host_env', 'info', 'reference', 'robustness', 'run', "
-                                                 "'sweep', 'validate']"), argv
+        assert done.stdout.strip() == (loaded or every), argv
