@@ -184,13 +184,27 @@ def exchange(run: Run, program: list[tuple], slots: list, t: float) -> None:
 def row_of(run: Run, slots: list, t: float) -> tuple:
     return (t, *[slots[i] for i in run.record_slots])
 
+def stepper_of(comp: Component) -> tuple:
+    """How the Python loops step ``comp``: its raw DoStep, its pointer, what DoStep takes after
+    the time and the step (FMI 3.0's outputs), and FMI 3.0's (terminateSimulation, earlyReturn)
+    or None."""
+    return (comp.raw_function(comp.function_name("doStep")), comp.pointer(), comp.step_arguments(),
+            comp.standard.asked(comp.step_outputs))
+
+
+def step_ended(run: Run, comp: Component, status: int, asked, t: float, h: float, result: Result) -> None:
+    """The step of ``comp`` from ``t`` returned ``status`` above fmi2Warning, or asked to end or
+    returned early (``asked``): step_failed with what it says."""
+    step_failed(run, comp, status if status > Status.WARNING else native.RETURNED_EARLY if asked[1].value
+                else native.TERMINATE_ASKED, t, h, result)
+
+
 def python_loop(run: Run, t0: float, h: float, n: int, result: Result) -> None:
     """The hot loop: the plan's batched calls, then the steps.  A status other than fmi2OK or
-    fmi2Warning leaves it for failed, which names the fault; stop() ends it between two
-    steps; with ``watch_steps``, ``running`` names the step under way."""
+    fmi2Warning leaves it for raise_failure or step_failed, which name the fault; stop() ends it
+    between two steps; with ``watch_steps``, ``running`` names the step under way."""
     program = program_of(run)
-    steppers = [(comp, comp.raw_function(comp.function_name("doStep")), comp.pointer(), comp.step_arguments(),
-                 comp.standard.asked(comp.step_outputs)) for comp in run.components]
+    steppers = [(comp, *stepper_of(comp)) for comp in run.components]
     now, step = ctypes.c_double(), ctypes.c_double(h)
     slots = [0.0] * run.slot_count
     record = run.record_slots
@@ -220,8 +234,7 @@ def python_loop(run: Run, t0: float, h: float, n: int, result: Result) -> None:
                 if watch:
                     run.python_running = None
                 if status > Status.WARNING or (asked is not None and (asked[0].value or asked[1].value)):
-                    step_failed(run, comp, status if status > Status.WARNING else native.RETURNED_EARLY if asked[1].value
-                                else native.TERMINATE_ASKED, t, h, result)
+                    step_ended(run, comp, status, asked, t, h, result)
                     return
 
 def raise_failure(comp: Component, function: str, status: int, t: float):
@@ -296,8 +309,7 @@ class Point:
         self.slots = [0.0] * run.slot_count
         self.program = program_of(run)
         self.entries = {id(op): entry for op, entry in zip(run.ops, self.program)}
-        self.steppers = {id(comp): (comp.raw_function(comp.function_name("doStep")), comp.pointer(), comp.step_arguments(),
-                                    comp.standard.asked(comp.step_outputs)) for comp in run.components}
+        self.steppers = {id(comp): stepper_of(comp) for comp in run.components}
         self.now, self.step_size = ctypes.c_double(), ctypes.c_double(h)
 
     def read(self, op: plan.Get) -> list:
@@ -332,8 +344,7 @@ class Point:
         if run.watch_steps:
             run.python_running = None
         if status > Status.WARNING or (asked is not None and (asked[0].value or asked[1].value)):
-            step_failed(run, comp, status if status > Status.WARNING else native.RETURNED_EARLY if asked[1].value
-                        else native.TERMINATE_ASKED, t, h, self.result)
+            step_ended(run, comp, status, asked, t, h, self.result)
             raise RunEnded
 
     def step_all(self) -> None:
