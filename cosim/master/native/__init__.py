@@ -12,7 +12,6 @@ import ctypes
 from pathlib import Path
 
 SOURCE = Path(__file__).with_name("loop.c")
-CSV_SOURCE = Path(__file__).with_name("csv_rows.c")
 
 # why cosim_run_block returned (loop.c's enum; tests/test_native_loop.py compares them)
 BLOCK_FULL, DONE, STOPPED, TRANSFER_FAILED, NOT_FINITE, STEP_FAILED = range(6)
@@ -132,30 +131,30 @@ def _load():
     lib.cosim_running.restype = ctypes.c_int
     lib.cosim_running.argtypes = [ctypes.POINTER(Control), ctypes.POINTER(ctypes.c_double), ctypes.POINTER(ctypes.c_double)]
     lib.cosim_stop.restype, lib.cosim_stop.argtypes = None, [ctypes.POINTER(Control)]
-    _threads.extend((lib.cosim_rows_done, lib.cosim_running, lib.cosim_stop))
+    _threads.update(rows_done=lib.cosim_rows_done, running=lib.cosim_running, stop=lib.cosim_stop)
     return run, ""
 
 
 # What another thread reads or asks of a running loop, through loop.c's atomics (its functions,
 # once the library is loaded: a Control exists only then).
-_threads: list = []
+_threads: dict = {}
 
 
 def rows_done(control: Control) -> int:
     """The rows of the current block complete in the buffer (load-acquire: each row whole)."""
-    return _threads[0](ctypes.byref(control))
+    return _threads["rows_done"](ctypes.byref(control))
 
 
 def running(control: Control) -> tuple[int, float, float]:
     """(index of the component stepping or -1, its time, its monotonic start), read as one."""
     t, since = ctypes.c_double(), ctypes.c_double()
-    j = _threads[1](ctypes.byref(control), ctypes.byref(t), ctypes.byref(since))
+    j = _threads["running"](ctypes.byref(control), ctypes.byref(t), ctypes.byref(since))
     return j, t.value, since.value
 
 
 def request_stop(control: Control) -> None:
     """Ask the loop to end after the row of the current point (store-release)."""
-    _threads[2](ctypes.byref(control))
+    _threads["stop"](ctypes.byref(control))
 
 
 def address(function, prototype, keep: list) -> int:
