@@ -61,14 +61,17 @@ def paper_law(identifiers: dict[str, str]) -> str | None:
     return next((law for law, name in CONTROLLER_FMUS.items() if name == identifiers.get("controller")), None)
 
 
-def identifiers_of(system: System) -> dict[str, str]:
-    """{instance: modelIdentifier} of the system's FMUs that can be read (the others left out)."""
+def identifiers_of(system: System, instances=("plant", "controller")) -> dict[str, str]:
+    """{instance: modelIdentifier} of those of ``instances`` the system has and whose FMU can be
+    read (by default the two that paper_law asks about: nothing else is opened)."""
     from ..master.archive import read_fmu_description
 
     found = {}
-    for instance, path in system.components.items():
+    for instance in instances:
+        if instance not in system.components:
+            continue
         try:
-            found[instance] = read_fmu_description(path).coSimulation.modelIdentifier
+            found[instance] = read_fmu_description(system.components[instance]).coSimulation.modelIdentifier
         except (AttributeError, UsageError):
             continue
     return found
