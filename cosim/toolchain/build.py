@@ -163,14 +163,16 @@ def honest_description(files: dict[str, bytes], self_contained: bool) -> dict[st
     return out
 
 
-def _finish(fmu: Path, model_identifier: str, libraries: tuple[Libraries, ...], **bundling) -> None:
-    """Rewrite pythonfmu's archive: the bundled Python under names of its own (bundle.py; its
-    ``bundled`` and ``traced`` names in ``bundling``, ours by default), for FMI 3.0 the
-    description in its words (as_fmi3), our libraries in place of pythonfmu's, the description
-    honest about what it needs, and for a self-contained build the Python it carries
-    (selfcontained.py)."""
+def _finish(fmu: Path, model_identifier: str, libraries: tuple[Libraries, ...], describe=None, **bundling) -> None:
+    """Rewrite pythonfmu's archive: its description first through ``describe`` when given, the
+    bundled Python under names of its own (bundle.py; its ``bundled`` and ``traced`` names in
+    ``bundling``, ours by default), for FMI 3.0 the description in its words (as_fmi3), our
+    libraries in place of pythonfmu's, the description honest about what it needs, and for a
+    self-contained build the Python it carries (selfcontained.py)."""
     with zipfile.ZipFile(fmu) as z:
         files = {item.filename: z.read(item) for item in z.infolist()}
+    if describe is not None:
+        files["modelDescription.xml"] = describe(files["modelDescription.xml"])
     files = isolate(files, model_identifier, **bundling)
     if libraries[0].fmi_version == 3:
         files = as_fmi3(files)

@@ -105,18 +105,6 @@ def with_initial_unknowns(description: bytes) -> bytes:
     return ET.tostring(root, encoding="UTF-8", xml_declaration=True)
 
 
-def _completed(path: Path) -> None:
-    """Rewrite pythonfmu's archive at ``path`` with its description completed (with_initial_unknowns)."""
-    from ..master.files import AtomicFile
-
-    with zipfile.ZipFile(path) as archive:
-        files = {item.filename: archive.read(item) for item in archive.infolist()}
-    files["modelDescription.xml"] = with_initial_unknowns(files["modelDescription.xml"])
-    with AtomicFile(path, binary=True) as partial, zipfile.ZipFile(partial.file, "w", zipfile.ZIP_DEFLATED) as archive:
-        for name, data in files.items():
-            archive.writestr(name, data)
-
-
 def build_user_fmu(script: str | Path, files: list[str | Path] = (), out_dir: str | Path = ".", fmi_version: int = 2,
                    self_contained: bool = False, **options) -> Path:
     """Build the pythonfmu ``Fmi2Slave`` subclass of ``script``, with ``files`` in its resources
@@ -141,9 +129,8 @@ def build_user_fmu(script: str | Path, files: list[str | Path] = (), out_dir: st
         if identifier not in classes:
             raise UsageError(f"{str(script)!r}: the model is named {identifier!r} (its modelName), and no class of the script is: "
                              "the FMU instantiates the class named after its model, so leave modelName as the class's name")
-        _completed(path)
         try:
-            _finish(path, identifier, libraries, bundled=("pythonfmu", *module_names(files)), traced=())
+            _finish(path, identifier, libraries, describe=with_initial_unknowns, bundled=("pythonfmu", *module_names(files)), traced=())
         except ValueError as exc:  # bundle.py: an import it cannot rename
             raise UsageError(str(exc)) from None
     except BaseException:
