@@ -253,21 +253,6 @@ static int append_own_stdlib(PyObject *sys_path)
     return 1;
 }
 
-/* The slave class's keyword arguments, pythonfmu's: instance_name, resources, visible (the names
- * interned, see interned()). */
-static PyObject *keywords(const char *name, const char *resources, fmi2Boolean visible)
-{
-    PyObject *kwargs = PyDict_New();
-    PyObject *values[] = {PyUnicode_FromString(name), PyUnicode_FromString(resources), PyBool_FromLong(visible)};
-    const char *keys[] = {"instance_name", "resources", "visible"};
-    for (size_t i = 0; i < 3; ++i) {
-        PyObject *key = interned(keys[i]);
-        if (kwargs && (!key || !values[i] || PyDict_SetItem(kwargs, key, values[i]) != 0)) { Py_DECREF(kwargs); kwargs = NULL; }
-    }
-    for (size_t i = 0; i < 3; ++i) Py_XDECREF(values[i]);
-    return kwargs;
-}
-
 /* Make the slave object from in->cls and in->kwargs and bind the fast path if it offers one. */
 static int make_slave(Instance *in)
 {
@@ -343,7 +328,8 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
         PyObject *mod = present == 1 ? PyImport_ImportModule(module) : NULL;
         in->cls = mod ? PyObject_GetAttrString(mod, model) : NULL;
         Py_XDECREF(mod);
-        in->kwargs = in->cls ? keywords(in->name, resources, visible) : NULL;
+        in->kwargs = in->cls ? Py_BuildValue("{s:s,s:s,s:O}", "instance_name", in->name, "resources", resources,
+                                             "visible", visible ? Py_True : Py_False) : NULL;
         in->strings = in->kwargs ? PyList_New(0) : NULL;
         ok = in->strings && make_slave(in);
     }

@@ -72,8 +72,6 @@ Py_ssize_t PyBytes_Size(PyObject *);
 PyObject *PyMemoryView_FromMemory(char *, Py_ssize_t, int);
 
 PyObject *PyTuple_New(Py_ssize_t);
-PyObject *PyDict_New(void);
-int PyDict_SetItem(PyObject *, PyObject *, PyObject *);
 PyObject *PyList_New(Py_ssize_t);
 Py_ssize_t PyList_Size(PyObject *);
 PyObject *PyList_GetItem(PyObject *, Py_ssize_t);
