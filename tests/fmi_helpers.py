@@ -10,6 +10,16 @@ from cosim.master.system import Connection, System
 _unzipped: dict = {}
 
 
+def callbacks_saying(said: list) -> fmi2CallbackFunctions:
+    """FMI 2.0 callbacks whose logger appends each message (decoded) to ``said``; keep the
+    returned object alive as long as the instance."""
+    callbacks = fmi2CallbackFunctions()
+    callbacks.logger = fmi2CallbackLoggerTYPE(lambda env, name, status, category, message: said.append(message.decode()))
+    callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+    callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+    return callbacks
+
+
 class Instance:
     """One FMU instance: the fmpy object, its value references by name and its log."""
 

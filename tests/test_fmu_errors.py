@@ -111,6 +111,30 @@ def test_an_announced_error_in_do_step_is_fmi2Error(toy_fmus, new_instance):
     inst.free()
 
 
+@pytest.mark.parametrize("start, fault_time, steps", [(2.5, 2.5, 0), (2.5, 2.6, 1), (0.0, 0.3, 3)])
+def test_after_a_discarded_step_the_last_successful_time_is_the_end_of_the_last_accepted_one(toy_fmus, new_instance, start,
+                                                                                               fault_time, steps):
+    """fmi2GetRealStatus(fmi2LastSuccessfulTime) and fmi2GetBooleanStatus(fmi2Terminated) after a
+    step the slave refused: the end of the last step it accepted, or the start time when it
+    accepted none; the other status kinds are fmi2Discard, as the standard allows."""
+    from fmpy.fmi2 import fmi2Discard, fmi2LastSuccessfulTime, fmi2Terminated
+
+    inst = new_instance(toy_fmus["Faulty"], "toy")
+    inst.fmu.setupExperiment(startTime=start)
+    inst.fmu.enterInitializationMode()
+    inst.set({"mode": 3, "fault_time": fault_time})
+    inst.fmu.exitInitializationMode()
+    for k in range(steps):
+        inst.fmu.doStep(start + k * 0.1, 0.1)
+    assert not inst.fmu.getBooleanStatus(fmi2Terminated)
+    with pytest.raises(FMICallException) as info:
+        inst.fmu.doStep(start + steps * 0.1, 0.1)
+    assert info.value.status == fmi2Discard
+    assert inst.fmu.getRealStatus(fmi2LastSuccessfulTime) == pytest.approx(start + steps * 0.1, abs=1e-12)
+    assert inst.fmu.getBooleanStatus(fmi2Terminated)
+    inst.free()
+
+
 def test_a_percent_sign_in_a_message_reaches_the_host_escaped_as_a_printf_format(fmus, new_instance):
     """The standard's logger message is a printf format; the shim escapes '%' so a formatting
     host prints it as written (FMPy shows the format as it is, hence '%%' here)."""
@@ -169,3 +193,42 @@ def test_what_our_fmus_do_not_offer_is_fmi2error_with_its_name(fmus, new_instanc
         assert said == ["fmi2SetRealInputDerivatives is not supported by this FMU", "fmi2GetRealOutputDerivatives is not supported by this FMU"]
     finally:
         inst.free()
+
+
+@pytest.mark.parametrize("damage", ["not a library", "without the functions"])
+def test_a_damaged_slave_library_is_a_null_instance_and_a_message_naming_the_file(toy_fmus, tmp_path, damage):
+    """The front loads the slave library beside it at the first instantiation: a file that is no
+    library, or one without a function the front binds, gives NULL and a log message that names
+    the file or the function; the host goes on (a second attempt says the same)."""
+    import ctypes
+    import platform
+    import subprocess
+    from pathlib import Path
+
+    from fmi_helpers import callbacks_saying
+    from fmpy import extract, read_model_description
+    from fmpy.fmi2 import FMU2Slave
+
+    if platform.system() != "Linux":
+        pytest.skip("the damaged library is made for Linux")
+    folder = Path(extract(str(toy_fmus["Gain"]), str(tmp_path / "Gain")))
+    inner = next(folder.glob("binaries/linux64/Gain.python.so"))
+    if damage == "not a library":
+        inner.write_bytes(b"\x7fELF but not really")
+        expected = f"cannot load {inner}: "
+    else:
+        source = tmp_path / "empty.c"
+        source.write_text("int fmi2GetReal(void) { return 0; }\n")
+        from cosim.toolchain.prebuilt import zig  # the pinned compiler the libraries are built with
+
+        subprocess.run([*zig(), "cc", "-target", "x86_64-linux-gnu", "-shared", "-o", str(inner), str(source)], check=True,
+                       capture_output=True)
+        expected = "the slave library lacks fmi2GetTypesPlatform"  # the first the front binds
+    md = read_model_description(str(toy_fmus["Gain"]))
+    for attempt in range(2):
+        said = []
+        fmu = FMU2Slave(guid=md.guid, unzipDirectory=str(folder), modelIdentifier="Gain", instanceName="g")
+        fmu.component = fmu.fmi2Instantiate(b"g", 1, md.guid.encode(), (folder / "resources").as_uri().encode(),
+                                            ctypes.byref(callbacks_saying(said)), False, True)
+        assert fmu.component is None
+        assert any(expected in m for m in said), said

@@ -1,6 +1,7 @@
 """The FMUs through fmpy only: the standard's rules, honest metadata, equality with fmu_src."""
 import html
 import math
+import re
 import resource
 import zipfile
 
@@ -382,3 +383,35 @@ def test_each_fmu_carries_only_the_code_its_slave_imports(fmus, name, tmp_path):
     assert done.returncode == 0, done.stderr
     imported = {n for n in eval(done.stdout) if n.startswith(("fmu_src", "fmu_glue"))}
     assert imported == set(carried)
+
+
+@pytest.mark.parametrize("form", ["file:///", "file:/", "file://localhost/"])
+@pytest.mark.parametrize("case", [str.upper, str.lower])
+def test_the_resource_uri_is_read_in_each_form_and_every_escape_a_host_writes(toy_fmus, tmp_path, form, case):
+    """fmuResourceLocation as hosts write it: file:///, file:/ or file://localhost/, and a path
+    whose characters are %-escaped (pathlib's as_uri, in upper case; some hosts write lower case):
+    each of the sixteen hex digits in an escape, in a folder whose name holds them."""
+    from ctypes import byref
+
+    from fmi_helpers import callbacks_saying
+    from fmpy import extract
+    from fmpy.fmi2 import FMU2Slave, fmi2CoSimulation
+
+    folder = tmp_path / "a ()?^;:<>{}|\"'`\u00e9~[]+,=@&$!*#"  # ( %28, ) %29, ? %3F, ^ %5E, ; %3B ... é %C3%A9, [ %5B, { %7B
+    extract(str(toy_fmus["Gain"]), str(folder))
+    md = read_model_description(str(toy_fmus["Gain"]))
+    uri = (folder / "resources").as_uri()
+    assert set("0123456789ABCDEF") <= set("".join(uri[i + 1:i + 3] for i, c in enumerate(uri) if c == "%"))
+    escaped = form + re.sub("%[0-9A-F]{2}", lambda m: case(m.group()), uri)[len("file:///"):]
+    said = []
+    callbacks = callbacks_saying(said)
+    fmu = FMU2Slave(guid=md.guid, unzipDirectory=str(folder), modelIdentifier="Gain", instanceName="g")
+    fmu.component = fmu.fmi2Instantiate(b"g", fmi2CoSimulation, md.guid.encode(), escaped.encode(), byref(callbacks), False, True)
+    assert fmu.component is not None, (escaped, said)
+    fmu.setupExperiment(startTime=0.0)
+    fmu.enterInitializationMode()
+    fmu.exitInitializationMode()
+    fmu.doStep(0.0, 0.1)
+    fmu.terminate()
+    fmu.freeInstance()
+    fmu.freeLibrary()

@@ -45,7 +45,8 @@ def opened(path, i):
                                               modelIdentifier=md.coSimulation.modelIdentifier, instanceName=f"instance{i}")
     vr = {v.name: v.valueReference for v in md.modelVariables}
     reals = [v.valueReference for v in md.modelVariables if v.type in ("Real", "Float64")]  # parameters among them: the slow path
-    return fmu, three, vr, reals
+    parameters = [v.valueReference for v in md.modelVariables if v.type in ("Real", "Float64") and v.causality == "parameter"]
+    return fmu, three, vr, reals, parameters
 
 warnings = [0]  # counted, not kept: a growing list would be memory in use
 def log2(env, name, status, category, message):
@@ -57,13 +58,14 @@ callbacks.logger = fmi2CallbackLoggerTYPE(log2)
 callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
 callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
 
-def cycle(fmu, three, vr, reals):
+def cycle(fmu, three, vr, reals, parameters):
     from ctypes import byref
     if three:
         fmu.instantiate(loggingOn=True, logMessage=log3)
         if "level" in vr:
             fmu.setInt32([vr["level"]], [1])  # warnings with a '%' at every step, and at set-up and the states
         fmu.enterInitializationMode(startTime=0.0)
+        fmu.setFloat64(parameters, fmu.getFloat64(parameters))  # the slow path's writes
         fmu.exitInitializationMode()
         fmu.doStep(0.0, 1e-3)
         fmu.getFloat64(reals)
@@ -82,6 +84,7 @@ def cycle(fmu, three, vr, reals):
             fmu.setInteger([vr["level"]], [1])
         fmu.setupExperiment(startTime=0.0)
         fmu.enterInitializationMode()
+        fmu.setReal(parameters, fmu.getReal(parameters))
         fmu.exitInitializationMode()
         fmu.doStep(0.0, 1e-3)
         fmu.getReal(reals)
@@ -130,7 +133,8 @@ def test_instantiating_and_freeing_again_and_again_leaks_nothing(toy_fmus, toy_f
 def test_the_slave_library_goes_with_the_last_instance_and_comes_back_with_the_next(fmus, fmus3, version):
     """The front loads the slave library for its first instance and unloads it when its last
     is freed (so that nothing of the FMU stays mapped, and a host on Windows can remove the
-    folder it unzipped), while the front itself stays loaded: this process's own maps say so."""
+    folder it unzipped), while the front itself stays loaded: this process's own maps say so;
+    and no file of the folder is held open meanwhile."""
     from fmpy import extract, read_model_description
     from fmpy.fmi2 import FMU2Slave
     from fmpy.fmi3 import FMU3Slave
@@ -142,6 +146,11 @@ def test_the_slave_library_goes_with_the_last_instance_and_comes_back_with_the_n
         with open("/proc/self/maps") as maps:
             return {line.split()[-1].rsplit("/", 1)[-1] for line in maps if folder in line}
 
+    def held_open() -> list[str]:  # a file of the folder still open would keep Windows from removing it
+        import os
+
+        return [target for fd in os.listdir("/proc/self/fd") if folder in (target := os.path.realpath(f"/proc/self/fd/{fd}"))]
+
     fmu_class = FMU2Slave if version == 2 else FMU3Slave
     fmus_ = [fmu_class(guid=md.guid, unzipDirectory=folder, modelIdentifier="APIDSMController", instanceName=f"i{i}") for i in (1, 2)]
     both = {"APIDSMController.so", "APIDSMController.python.so"}
@@ -149,8 +158,10 @@ def test_the_slave_library_goes_with_the_last_instance_and_comes_back_with_the_n
         for fmu in fmus_:
             fmu.instantiate()
         assert mapped() == both
+        assert held_open() == [], "the FMU's files it read (its build record, its slave's sources) are closed"
         free = [getattr(fmu, f"fmi{version}FreeInstance") for fmu in fmus_]
         free[0](fmus_[0].component)
         assert mapped() == both, "the second instance still runs in the slave library"
         free[1](fmus_[1].component)
         assert mapped() == {"APIDSMController.so"}, round_
+        assert held_open() == []

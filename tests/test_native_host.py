@@ -35,6 +35,7 @@ def test_a_c_program_with_nothing_set_runs_the_fmu_and_gets_fmpys_numbers(host, 
     native = [[float(x) for x in line.split()] for line in done.stdout.splitlines()]
     assert len(native) == STEPS + 1
     assert native == fmpy_run(fmus[name], parameters, inputs, outputs)
+    assert "files of the FMU left open: 0\n" in done.stderr, done.stderr  # what it read of its folder, closed
 
 
 def test_with_the_host_env_variables_a_c_program_gets_fmpys_numbers_too(host, fmus):
@@ -97,8 +98,11 @@ def test_a_plant_and_a_controller_in_one_native_process_give_fmpys_numbers_freed
     assert rows[0] == apidsm_loop
 
 
-@pytest.mark.parametrize("thread", ["main", "thread"])
+@pytest.mark.parametrize("thread", ["main", "thread", "threads"])
 def test_two_instances_of_each_fmu_in_one_native_process_each_give_fmpys_numbers(loop_host, fmus, apidsm_loop, thread):
+    """Two closed loops in one native process: on its main thread, on another, or (threads) each
+    on a thread of its own at once, instantiated, stepped and freed there while the other runs,
+    its plant's FMU state saved, restored and freed at every step."""
     rows, done = native_loop(loop_host, fmus["TwoLinkArm"], fmus["APIDSMController"], loops=2, thread=thread, free="controller-first")
     assert done.returncode == 0, done.stderr[-2000:]
     assert rows[0] == apidsm_loop and rows[1] == apidsm_loop

@@ -179,3 +179,47 @@ def test_grid_times_are_exact_decimals(start, step, k, text):
     from cosim.master.recording import grid_time
 
     assert grid_time(start, step, k) == text
+
+
+def _formatted(rows, *, k0=0, t0=0.0, h=0.5, start=0, step=5, places=1, capacity=None, nrows=None):
+    """cosim_csv_rows called directly: (its result, the bytes it wrote)."""
+    import ctypes
+    from array import array
+
+    from cosim.master import native
+
+    function = native.csv_rows()
+    assert function is not None, native.library()[1]
+    values = array("d", [v for row in rows for v in row])
+    capacity = 4096 if capacity is None else capacity
+    out = ctypes.create_string_buffer(capacity + 16)
+    n = function(values.buffer_info()[0], len(rows) if nrows is None else nrows, len(rows[0]), k0, t0, h, start, step, places,
+                 out, capacity)
+    return n, out.raw[:max(n, 0)]
+
+
+def test_the_c_formatter_writes_exactly_the_rows_it_is_given_and_fills_its_capacity_to_the_byte():
+    """The formatter's contract, read from outside: n rows of the buffer and no more, the bytes it
+    wrote returned; a block that needs exactly `capacity` bytes fits, one more byte does not (-1:
+    the Python lines write it), whether the time or a value is what overflows."""
+    rows = [(0.0, 1.0), (0.5, -2.5), (1.0, 3.0)]
+    n, text = _formatted(rows, nrows=2)
+    assert (n, text) == (len(b"0,1.0\n0.5,-2.5\n"), b"0,1.0\n0.5,-2.5\n")
+    whole = b"0,1.0\n0.5,-2.5\n1,3.0\n"
+    assert _formatted(rows, capacity=len(whole)) == (len(whole), whole)
+    for capacity in range(len(whole)):
+        assert _formatted(rows, capacity=capacity)[0] == -1, capacity
+    assert _formatted([(0.0,)], capacity=2) == (2, b"0\n")  # a time-only row: the time and its newline
+    assert _formatted([(0.0,)], capacity=1)[0] == -1
+
+
+def test_the_c_formatter_refuses_a_row_off_the_grid_and_grid_integers_that_could_overflow():
+    """-2 (the Python lines write the block) for a time that is not t0 + k*h, for |start| or
+    |k * step| past half of the long long range; both signs of start refused alike."""
+    assert _formatted([(0.0, 1.0), (0.6, 2.0)])[0] == -2
+    half = (2**63 - 1) // 2
+    assert _formatted([(0.0, 1.0)], start=half, step=0, places=0)[0] > 0
+    for start in (half + 1, -half - 1, 2**62 + 2**61):
+        assert _formatted([(0.0, 1.0)], start=start, step=0, places=0)[0] == -2, start
+    assert _formatted([(0.5, 1.0)], k0=1, start=0, step=half, places=0)[0] > 0
+    assert _formatted([(0.5, 1.0)], k0=1, start=0, step=half + 1, places=0)[0] == -2

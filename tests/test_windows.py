@@ -52,10 +52,13 @@ def assert_close(rows, reference):
     np.testing.assert_allclose(ours[:, 3:], theirs[:, 3:], rtol=1e-9, atol=1e-9)
 
 
-@pytest.mark.parametrize("machine", ["py313", "py311"])
-def test_a_windows_c_host_with_nothing_set_runs_plant_and_controller_on_the_machines_only_cpython(windows_hosts, fmus, reference_loop, machine):
+@pytest.mark.parametrize("machine, thread", [("py313", "thread"), ("py311", "thread"), ("py313", "threads")])
+def test_a_windows_c_host_with_nothing_set_runs_plant_and_controller_on_the_machines_only_cpython(windows_hosts, fmus, reference_loop, machine,
+                                                                                                   thread):
+    """Two loops, on a thread other than the one that loaded them, or each on its own thread at
+    once from instantiation to freeing (with the plant's state saved, restored, freed each step)."""
     wine.require(machine)
-    rows, done = native_loop(windows_hosts["loop_host"], fmus["TwoLinkArm"], fmus["APIDSMController"], loops=2, thread="thread",
+    rows, done = native_loop(windows_hosts["loop_host"], fmus["TwoLinkArm"], fmus["APIDSMController"], loops=2, thread=thread,
                              free="controller-first", runner=in_wine(machine))
     assert done.returncode == 0, done.stderr[-3000:]
     assert_close(rows[0], reference_loop)

@@ -15,6 +15,11 @@
 #include <string.h>
 
 #include "fmi2Functions.h"
+#if defined(__linux__)
+#include <dirent.h>
+#include <limits.h>
+#include <unistd.h>
+#endif
 
 static void logger(fmi2ComponentEnvironment env, fmi2String instance, fmi2Status status,
                    fmi2String category, fmi2String message, ...)
@@ -32,6 +37,31 @@ static void logger(fmi2ComponentEnvironment env, fmi2String instance, fmi2Status
     if (!name) { fprintf(stderr, "missing %s\n", #name); return 1; }
 #define CHECK(call) do { fmi2Status s_ = (call); if (s_ > fmi2Warning) { \
     fprintf(stderr, "%s returned status %d\n", #call, (int)s_); return 2; } } while (0)
+
+/* How many of this process's open files lie in `dir` (Linux: /proc/self/fd; -1 elsewhere): a
+ * file the FMU left open keeps a host on Windows from removing the folder it unzipped. */
+static int files_open_under(const char *dir)
+{
+#if defined(__linux__)
+    char real_dir[4096], link[300], target[4096];
+    if (!realpath(dir, real_dir)) return -1;
+    DIR *fds = opendir("/proc/self/fd");
+    if (!fds) return -1;
+    int n = 0;
+    for (struct dirent *e; (e = readdir(fds));) {
+        snprintf(link, sizeof link, "/proc/self/fd/%s", e->d_name);
+        ssize_t len = readlink(link, target, sizeof target - 1);
+        if (len <= 0) continue;
+        target[len] = '\0';
+        n += strncmp(target, real_dir, strlen(real_dir)) == 0;
+    }
+    closedir(fds);
+    return n;
+#else
+    (void)dir;
+    return -1;
+#endif
+}
 
 int main(int argc, char **argv)
 {
@@ -76,5 +106,6 @@ int main(int argc, char **argv)
     }
     CHECK(fmi2Terminate(c));
     fmi2FreeInstance(c);
+    fprintf(stderr, "files of the FMU left open: %d\n", files_open_under(dir));
     return 0;
 }

@@ -42,9 +42,11 @@ static DWORD WINAPI host_thread(LPVOID start)
 static inline int pthread_create(pthread_t *thread, void *attributes, void *(*run)(void *), void *arg)
 {
     (void)attributes;
-    static host_thread_start start;
-    start.run = run, start.arg = arg;
-    *thread = CreateThread(NULL, 0, host_thread, &start, 0, NULL);
+    static host_thread_start starts[8];  /* one per thread: several may start at once */
+    static int n = 0;
+    host_thread_start *start = &starts[n++ % 8];
+    start->run = run, start->arg = arg;
+    *thread = CreateThread(NULL, 0, host_thread, start, 0, NULL);
     return *thread ? 0 : -1;
 }
 static inline int pthread_join(pthread_t thread, void **result)
