@@ -16,7 +16,9 @@
  * The fast path.  A slave that offers ``_fmi_layout()`` (fmu_glue.Slave does) keeps the values of
  * its Real inputs and outputs in memory this library owns (``reals``, indexed by value
  * reference, handed to the slave as a memoryview) with a flag byte ``stale`` that says its
- * outputs must be recomputed.  Then fmi2SetReal of finite input values and fmi2GetReal of fresh
+ * outputs must be recomputed: this library sets it for the inputs it writes itself, the slave
+ * for every other change (its setters, its set-up and initialization, a restored state), each
+ * once, by whoever makes the change.  Then fmi2SetReal of finite input values and fmi2GetReal of fresh
  * outputs never enter Python at all; reading a stale output calls the slave's ``_refresh()``
  * once; fmi2DoStep is one method call.  Anything else - a parameter, a non-finite input, another
  * type, an unknown value reference, a slave without the layout - takes the slow path through the
@@ -381,12 +383,11 @@ fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefined, fm
     PyObject *start = PyFloat_FromDouble(startTime);
     PyObject *r = start && stop && tol ? call(in->slave, "setup_experiment", start, stop, tol) : NULL;
     Py_XDECREF(start); Py_XDECREF(stop); Py_XDECREF(tol);
-    in->stale = 1;
     LEAVE(finish(in, r, "fmi2SetupExperiment"));
 }
 
 #define SIMPLE(fmi, method) \
-    fmi2Status fmi(fmi2Component c) { ENTER PyObject *r = call(in->slave, method, NULL, NULL, NULL); in->stale = 1; LEAVE(finish(in, r, #fmi)); }
+    fmi2Status fmi(fmi2Component c) { ENTER PyObject *r = call(in->slave, method, NULL, NULL, NULL); LEAVE(finish(in, r, #fmi)); }
 SIMPLE(fmi2EnterInitializationMode, "enter_initialization_mode")
 SIMPLE(fmi2ExitInitializationMode, "exit_initialization_mode")
 SIMPLE(fmi2Terminate, "terminate")
@@ -445,7 +446,6 @@ static fmi2Status call_set(Instance *in, const char *method, const fmi2ValueRefe
     PyObject *vrs = vr_list(vr, nvr);
     PyObject *r = vrs && values ? call(in->slave, method, vrs, values, NULL) : NULL;
     Py_XDECREF(vrs); Py_XDECREF(values);
-    in->stale = 1;
     return finish(in, r, method);
 }
 

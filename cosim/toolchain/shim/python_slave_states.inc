@@ -93,7 +93,6 @@ fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate state)
     ENTER
     if (state_index(in, state) < 0) LEAVE(not_a_state(in, "fmi2SetFMUstate"));
     PyObject *r = call(in->slave, "_set_fmu_state", (PyObject *)state, NULL, NULL);
-    in->stale = 1;
     LEAVE(finish(in, r, "fmi2SetFMUstate"));
 }
 
