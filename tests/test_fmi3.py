@@ -280,7 +280,7 @@ def faulty_system(toy_fmus3, mode):
 
 @pytest.mark.usefixtures("each_loop")
 @pytest.mark.parametrize("mode, function, status, words", [
-    (1, "fmi3DoStep", "fmi3Fatal", "the slave raised RuntimeError: unannounced"),
+    (1, "fmi3DoStep", "fmi3Error", "the slave raised RuntimeError: unannounced"),
     (2, "fmi3GetFloat64", "fmi3OK", "y = nan is not finite"),
     (5, "fmi3DoStep", "fmi3Error", "announced error"),
 ])

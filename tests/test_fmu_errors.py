@@ -1,11 +1,12 @@
 """Bad input inside the FMUs: fmi2Error from the very call, a log message naming the variable,
 the value and the rule, an instance that refuses to step until it is reset or restored, and a
 host that survives (no exception ever reaches pythonfmu's binary; see fmu_glue/slave.py)."""
+import ctypes
 import math
 
 import pytest
 from fmpy.fmi1 import FMICallException
-from fmpy.fmi2 import fmi2Error, fmi2Fatal
+from fmpy.fmi2 import fmi2Error
 
 CASES = [
     ("TwoLinkArm", {"m1": -1.0}, "m1", "-1.0", "> 0"),
@@ -74,19 +75,45 @@ def test_non_finite_input_is_refused_by_the_set_call_and_a_saved_state_recovers(
     inst.free()
 
 
-def test_an_exception_that_escapes_the_slave_is_fmi2Fatal_naming_the_function_and_the_exception(toy_fmus, new_instance):
-    """A slave that raises past our guard (as a foreign FMU might) gets fmi2Fatal, as pythonfmu's
-    library gave; our library names the call and the exception.  After fmi2Fatal the standard
-    forbids further calls, free included, so this instance is left alone."""
-    inst = new_instance(toy_fmus["Faulty"], "bug").initialize({"mode": 1})
+def test_an_exception_that_escapes_the_slave_is_fmi2Error_with_its_traceback_and_the_instance_stays_in_error(toy_fmus, new_instance):
+    """A slave that raises past our guard (as anyone's pythonfmu slave may) gets fmi2Error, not
+    pythonfmu's fmi2Fatal: the log names the call and the exception and holds its traceback as
+    Python prints it.  The instance is then in error (the standard's state machine): a call that
+    would go on simulating is refused, naming the first error, while the values can be read;
+    restoring a state saved before the error, or fmi2Reset, takes it out of error."""
+    from fmpy.fmi2 import fmi2FMUstate
+
+    inst = new_instance(toy_fmus["Faulty"], "bug").initialize({"mode": 1, "fault_time": 0.2})
+    inst.fmu.doStep(0.0, 0.1)
+    inst.fmu.doStep(0.1, 0.1)
+    before = fmi2FMUstate()
+    assert inst.fmu.fmi2GetFMUstate(inst.fmu.component, ctypes.byref(before)) == 0
     with pytest.raises(FMICallException) as info:
-        inst.fmu.doStep(0.0, 1e-3)
-    assert info.value.status == fmi2Fatal
-    assert (fmi2Fatal, "fmi2DoStep: the slave raised RuntimeError: unannounced") in inst.log, inst.log
-    _leaked_on_purpose.append(inst)
-
-
-_leaked_on_purpose = []
+        inst.fmu.doStep(0.2, 0.1)
+    assert info.value.status == fmi2Error
+    errors = [m for s, m in inst.log if s == fmi2Error]
+    first = "fmi2DoStep: the slave raised RuntimeError: unannounced"
+    assert len(errors) == 1 and errors[0].startswith(first + "\nTraceback (most recent call last):\n"), errors
+    assert 'in do_step\n    raise RuntimeError("unannounced")\nRuntimeError: unannounced' in errors[0], errors[0]
+    refusal = (f"refused: the instance is in error since {first} (call fmi2Reset, or fmi2SetFMUstate with a state saved "
+               "before the error)")
+    for call, name in [(lambda: inst.fmu.doStep(0.2, 0.1), "fmi2DoStep"), (lambda: inst.set({"u": 1.0}), "fmi2SetReal"),
+                       (lambda: inst.set({"mode": 0}), "fmi2SetInteger"), (inst.fmu.terminate, "fmi2Terminate"),
+                       (lambda: inst.fmu.getFMUstate(), "fmi2GetFMUstate")]:
+        with pytest.raises(FMICallException) as info:
+            call()
+        assert info.value.status == fmi2Error and inst.log[-1] == (fmi2Error, f"{name} {refusal}"), inst.log[-1]
+    assert inst.get(["y"]) == [pytest.approx(0.2)]  # the values can still be read
+    assert inst.fmu.fmi2SetFMUstate(inst.fmu.component, before) == 0  # back before the error: out of it
+    with pytest.raises(FMICallException):
+        inst.fmu.doStep(0.2, 0.1)  # the same fault again, raised anew, not refused
+    assert inst.log[-1][1].startswith(first)
+    inst.fmu.fmi2FreeFMUstate(inst.fmu.component, ctypes.byref(before))
+    inst.fmu.reset()
+    inst.initialize({"mode": 0})
+    inst.fmu.doStep(0.0, 0.5)
+    assert inst.get(["y"]) == [pytest.approx(0.5)]
+    inst.fmu.terminate()
 
 
 @pytest.mark.parametrize("call", ["unknown value reference", "Real getter on an Integer"])

@@ -257,3 +257,38 @@ def test_fmi3_every_message_comes_with_the_instance_environment_the_host_gave(to
     Instance3.step(type("Host", (), {"fmu": fmu})(), 0.0)
     fmu.fmi3FreeInstance(fmu.component)
     assert len(environments) >= 3 and set(environments) == {ctypes.addressof(ours)}
+
+
+@pytest.mark.parametrize("version", [2, 3])
+def test_the_categories_a_host_chooses_are_the_debug_messages_it_gets_and_an_error_comes_whatever_its_category(
+        toy_fmus, toy_fmus3, version):
+    """fmi2SetDebugLogging / fmi3SetDebugLogging with categories: below the error status only
+    messages of those categories reach the host (Chatty's step warning is pythonfmu's
+    logStatusWarning, its "done" logAll); an error comes in any category; no category chosen,
+    or logging switched off, ends the choice."""
+    def run(level, on, categories):
+        if version == 2:
+            inst = Instance(toy_fmus["Chatty"], "chatty", logging_on=False).initialize({"level": level})
+            inst.fmu.setDebugLogging(on, categories)
+            step = step2
+        else:
+            inst = Instance3(toy_fmus3["Chatty"], "chatty", logging_on=False).initialize(level)
+            inst.fmu.setDebugLogging(on, categories)
+            step = Instance3.step
+        inst.log.clear()
+        try:
+            step(inst, 0.0)
+        except FMICallException:
+            pass
+        said = sorted(m.replace("%%", "%").split(" at t")[0].split(" done")[0] + (" done" if "done" in m else "")
+                      for _, m in inst.log)
+        (inst.free if version == 2 else inst.fmu.freeInstance)()
+        return said
+
+    assert run(1, True, ["logStatusWarning"]) == ["step 0"]
+    assert run(1, True, ["logAll"]) == ["step 0 done"]
+    assert run(1, True, ["logAll", "logStatusWarning"]) == ["step 0", "step 0 done"]
+    assert run(1, True, ["logStatusError"]) == []
+    assert run(1, True, []) == ["step 0", "step 0 done"]
+    assert run(1, False, ["logAll"]) == ["step 0"]  # off: no choice, the warning as always
+    assert run(3, True, ["logAll"]) == ["step 0", "step 0 done"]  # the error, though not of logAll

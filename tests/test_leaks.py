@@ -62,6 +62,7 @@ def cycle(fmu, three, vr, reals, parameters):
     from ctypes import byref
     if three:
         fmu.instantiate(loggingOn=True, logMessage=log3)
+        fmu.setDebugLogging(True, ["logAll", "logStatusWarning"])  # the categories chosen: copies the front keeps
         if "level" in vr:
             fmu.setInt32([vr["level"]], [1])  # warnings with a '%' at every step, and at set-up and the states
         fmu.enterInitializationMode(startTime=0.0)
@@ -80,6 +81,7 @@ def cycle(fmu, three, vr, reals, parameters):
         fmu.fmi3FreeInstance(fmu.component)  # not freeInstance(): that also unloads the library
     else:
         fmu.instantiate(loggingOn=True, callbacks=callbacks)
+        fmu.setDebugLogging(True, ["logAll", "logStatusWarning"])
         if "level" in vr:
             fmu.setInteger([vr["level"]], [1])
         fmu.setupExperiment(startTime=0.0)

@@ -33,7 +33,7 @@ def run_until_fault(system):
 @pytest.mark.parametrize(
     "mode, function, status, words",
     [
-        (1, "fmi2DoStep", "fmi2Fatal", "the slave raised RuntimeError: unannounced"),
+        (1, "fmi2DoStep", "fmi2Error", "the slave raised RuntimeError: unannounced"),
         (2, "fmi2GetReal", "fmi2OK", "y = nan is not finite"),
         (5, "fmi2DoStep", "fmi2Error", "announced error"),
     ],
@@ -52,14 +52,16 @@ def test_a_fault_is_named_and_the_recorded_rows_are_kept(toy_fmus, mode, functio
     assert partial.stopped == str(exc) and partial.count == len(rows) and partial.last_time == rows[-1][0]
 
 
-def test_after_fmi2Fatal_the_master_calls_nothing_more_and_the_process_lives_on(toy_fmus):
-    """pythonfmu releases the slave on fmi2Fatal; freeing it would corrupt the interpreter.
-    Several fatal runs in a row, with garbage collection between, must leave this process sound."""
+def test_after_a_slaves_exception_the_master_frees_the_instance_and_the_process_lives_on(toy_fmus):
+    """A slave that raises is fmi2Error (pythonfmu's library would say fmi2Fatal and release the
+    slave, so that freeing it corrupts the interpreter): the master frees the instance.  Several
+    such runs in a row, with garbage collection between, leave this process sound."""
     import gc
 
     for _ in range(5):
         exc, _ = run_until_fault(faulty_system(toy_fmus, 1, fault_time=0.0))
-        assert (exc.function, exc.status) == ("fmi2DoStep", "fmi2Fatal")
+        assert (exc.function, exc.status) == ("fmi2DoStep", "fmi2Error")
+        assert "Traceback (most recent call last)" in str(exc)
         gc.collect()
     [dict(a=list(range(10))) for _ in range(10_000)]
     gc.collect()
@@ -102,15 +104,16 @@ def test_a_refused_step_with_an_error_logged_is_not_a_normal_end(fmus, tmp_path)
 
 
 def test_after_fmi2Fatal_the_master_calls_nothing_more_on_that_instance(toy_fmus, monkeypatch):
-    """The standard: after fmi2Fatal no function may be called, fmi2FreeInstance included."""
+    """The standard: after fmi2Fatal no function may be called, fmi2FreeInstance included (a
+    slave that logs a fatal error makes its call fmi2Fatal)."""
     from fmpy.fmi2 import FMU2Slave
 
     calls = []
     for name in ("terminate", "freeInstance"):
         original = getattr(FMU2Slave, name)
         monkeypatch.setattr(FMU2Slave, name, lambda self, *a, _f=original, _n=name: (calls.append((self.instanceName, _n)), _f(self, *a))[1])
-    exc, _ = run_until_fault(faulty_system(toy_fmus, 1))
-    assert exc.status == "fmi2Fatal"
+    exc, _ = run_until_fault(faulty_system(toy_fmus, 7))
+    assert exc.status == "fmi2Fatal" and "beyond repair" in str(exc)
     assert ("clock", "freeInstance") in calls and not [c for c in calls if c[0] == "bad"], calls
 
 

@@ -3,7 +3,8 @@
 mode: 0 behaves; 1 raises in do_step without logging (an unannounced exception); 2 outputs NaN;
 3 refuses the step (do_step returns False: fmi2Discard); 4 never returns from do_step (sleeps);
 5 reports an error the way our slaves do (logged, fmi2Error through the FMI 2.0 front); 6 logs a
-warning while computing y (fmi2Warning from fmi2GetReal, the value still delivered).
+warning while computing y (fmi2Warning from fmi2GetReal, the value still delivered); 7 logs a
+fatal error in do_step (the call returns fmi2Fatal: the worst status logged).
 It overrides pythonfmu's do_step itself, past the guard of fmu_glue.slave, to misbehave as a
 foreign FMU would.
 """
@@ -19,7 +20,7 @@ class Faulty(Slave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        self.parameter("mode", 0, "0 ok, 1 raise, 2 NaN output, 3 discard, 4 hang, 5 announced error, 6 warning from y")
+        self.parameter("mode", 0, "0 ok, 1 raise, 2 NaN output, 3 discard, 4 hang, 5 announced error, 6 warning from y, 7 fatal")
         self.parameter("fault_time", 0.0, "time from which the fault happens", "s")
         self.input("u", 0.0, "unused input")
         self.output("y", self._y, "the time, or NaN in mode 2", "s")
@@ -47,6 +48,9 @@ class Faulty(Slave):
                 time.sleep(3600)
             if mode == 5:
                 self._record_error(f"at t = {current_time:.9g} s: announced error")
+                return False
+            if mode == 7:
+                self.log(f"at t = {current_time:.9g} s: beyond repair", Fmi2Status.fatal)
                 return False
         self._t = current_time + step_size
         self.stale[0] = 1  # y follows the time

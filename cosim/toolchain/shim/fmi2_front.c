@@ -27,7 +27,7 @@
  *    promise, python_slave.c), which this library passes on, and this library forwards warnings
  *    and errors to the host even when debug logging is off (the standard asks for a message
  *    whenever a function does not return fmi2OK); fmi2OK messages only when the host enabled
- *    logging.
+ *    logging; and when it chose categories, of what is below fmi2Error only those categories.
  * The build writes python_build.h: PYTHON_MINOR (11), PYTHON_LIBRARY, PYTHON_BUNDLED (the
  * carried libpython, relative to this library's folder), LIBPYTHON_VARIABLE and INNER_SUFFIX;
  * a self-contained build defines SELF_CONTAINED.
@@ -39,6 +39,7 @@ typedef struct {
     fmi2CallbackFunctions host;      /* the host's callbacks */
     fmi2CallbackFunctions to_inner;  /* ours, handed to the slave library (it keeps the pointer) */
     fmi2Boolean logging_on;
+    Categories chosen;               /* the categories the host chose, or none */
 } Shim;
 
 /* The message is a printf format (the standard's rule).  The slave library passes the plain text
@@ -69,6 +70,7 @@ static void on_inner_log(fmi2ComponentEnvironment env, fmi2String instance, fmi2
 {
     Shim *shim = (Shim *)env;
     if (status == fmi2OK && !shim->logging_on) return;
+    if (!categories_pass(&shim->chosen, status >= fmi2Error, category)) return;
     forward_log(&shim->host, instance, status, category, message);
 }
 
@@ -112,15 +114,17 @@ void fmi2FreeInstance(fmi2Component c)
 {
     if (!c) return;  /* no thread state adopted for the last call: the slave library takes the GIL as any thread may */
     inner_fmi2FreeInstance(SHIM->inner);
+    categories_clear(&SHIM->chosen);
     free(SHIM);
     release_inner();
 }
 
 fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean loggingOn, size_t nCategories, const fmi2String categories[])
 {
-    (void)nCategories; (void)categories;
     SHIM->logging_on = loggingOn;
-    return fmi2OK;
+    if (categories_choose(&SHIM->chosen, loggingOn ? nCategories : 0, categories)) return fmi2OK;
+    forward_log(&SHIM->host, "", fmi2Error, "logStatusError", "fmi2SetDebugLogging: out of memory for the categories");
+    return fmi2Error;
 }
 
 fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefined, fmi2Real tolerance,

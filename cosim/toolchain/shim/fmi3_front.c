@@ -23,7 +23,8 @@
  *   mode, event mode): fmi3Error with a message; the modelDescription offers none of it.
  * Statuses are honest as in the 2.0 front: the slave library returns the worst status it logged
  * during each of its calls, and a call made of several returns the worst of them; warnings and
- * errors always reach the host's logMessage, OK messages only with logging on.  FMI 3.0 messages are plain text, so nothing is escaped.
+ * errors always reach the host's logMessage, OK messages only with logging on, and of what is
+ * below fmi3Error only the categories the host chose, if it chose any.  FMI 3.0 messages are plain text, so nothing is escaped.
  */
 #include "python_host.inc"
 #include "fmi3Functions.h"
@@ -37,6 +38,7 @@ typedef struct {
     fmi3LogMessageCallback log;
     char *name;
     int logging_on;
+    Categories chosen;               /* the categories the host chose, or none */
     double time;                     /* the independent variable: the start time, then each step's end */
 } Instance3;
 
@@ -54,6 +56,7 @@ static void on_inner_log(fmi2ComponentEnvironment env, fmi2String instance, fmi2
     Instance3 *in = (Instance3 *)env;
     if (status == fmi2Pending) status = fmi2OK;
     if (status == fmi2OK && !in->logging_on) return;
+    if (!categories_pass(&in->chosen, status >= fmi2Error, category)) return;
     host_log(in, (fmi3Status)status, category, message);
 }
 
@@ -85,9 +88,10 @@ const char *fmi3GetVersion(void) { return fmi3Version; }
 
 fmi3Status fmi3SetDebugLogging(fmi3Instance instance, fmi3Boolean loggingOn, size_t nCategories, const fmi3String categories[])
 {
-    (void)nCategories; (void)categories;
     SELF->logging_on = loggingOn;
-    return fmi3OK;
+    if (categories_choose(&SELF->chosen, loggingOn ? nCategories : 0, categories)) return fmi3OK;
+    host_log(SELF, fmi3Error, "logStatusError", "fmi3SetDebugLogging: out of memory for the categories");
+    return fmi3Error;
 }
 
 /* A file URI of a native path, as fmi2Instantiate takes it ('%' and spaces escaped; a Windows
@@ -181,6 +185,7 @@ void fmi3FreeInstance(fmi3Instance instance)
 {
     if (!instance) return;  /* no thread state adopted for the last call: the slave library takes the GIL as any thread may */
     inner_fmi2FreeInstance(SELF->inner);
+    categories_clear(&SELF->chosen);
     free(SELF->name);
     free(SELF);
     release_inner();

@@ -456,3 +456,40 @@ static void release_inner(void)
     }
     plat_unlock(&lib_lock);
 }
+
+/* -- The log categories a host chose ------------------------------------------------------------
+ * fmi2SetDebugLogging / fmi3SetDebugLogging with logging on and nCategories > 0 choose the
+ * categories whose debug messages (every status below Error) reach the host; none chosen, or
+ * logging switched off, none are chosen again (every category, as before any choice).  An error
+ * reaches the host whatever its category: it explains a failed call. */
+typedef struct { char **names; size_t n; } Categories;
+
+static void categories_clear(Categories *chosen)
+{
+    for (size_t i = 0; i < chosen->n; ++i) free(chosen->names[i]);
+    free(chosen->names);
+    chosen->names = NULL;
+    chosen->n = 0;
+}
+
+/* 1, or 0 when out of memory (then none is chosen). */
+static int categories_choose(Categories *chosen, size_t n, const char *const names[])
+{
+    categories_clear(chosen);
+    if (!n || !names) return 1;
+    if (!(chosen->names = calloc(n, sizeof *chosen->names))) return 0;
+    for (; chosen->n < n; ++chosen->n) {
+        if (!(chosen->names[chosen->n] = strdup(names[chosen->n] ? names[chosen->n] : ""))) {
+            categories_clear(chosen);
+            return 0;
+        }
+    }
+    return 1;
+}
+
+static int categories_pass(const Categories *chosen, int is_error, const char *category)
+{
+    if (is_error || !chosen->n) return 1;
+    for (size_t i = 0; i < chosen->n; ++i) if (category && strcmp(chosen->names[i], category) == 0) return 1;
+    return 0;
+}

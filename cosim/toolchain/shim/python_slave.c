@@ -24,8 +24,12 @@
  * type, an unknown value reference, a slave without the layout - takes the slow path through the
  * slave's own ``get_real``/``set_real``/... methods, with the same results.
  *
- * A Python exception that escapes the slave is logged with its text and answered with fmi2Fatal
- * (as pythonfmu does), but the slave stays allocated, so freeing the instance is safe.
+ * A Python exception that escapes the slave is fmi2Error (pythonfmu's library answers fmi2Fatal and
+ * releases the slave): its type, text and traceback go to the log, and the instance is in error
+ * from then on, as the standard's state machine says: a call that would go on simulating
+ * (fmi2DoStep, a set, the set-up and initialization, fmi2Terminate) is refused with fmi2Error and
+ * the first error named, while the values can still be read, a state saved before restored
+ * (fmi2SetFMUstate), the instance reset (fmi2Reset) or freed.
  *
  * The promise the fronts rely on: every call returns at least the worst status it logged (the
  * slave's queued messages are drained into the return value, and a message of this library's
@@ -57,6 +61,7 @@ typedef struct {
     int terminated;       /* the slave refused a step: it asks to end the simulation (as pythonfmu said) */
     double last_successful_time;
     size_t count;         /* value references with a kind */
+    char *error_since;    /* the exception that put the instance in error (its first line), or NULL */
 } Instance;
 
 /* -- names ------------------------------------------------------------------------------------- */
@@ -126,13 +131,13 @@ static fmi2Status drain_log(Instance *in)
     return worst;
 }
 
-/* Log the pending Python exception as fmi2Fatal, naming the FMI function. */
-/* The pending Python exception's type name and text, copied out (either may be empty), and the
- * exception cleared. */
-static void take_exception(char *name, size_t name_size, char *text, size_t text_size)
+/* The pending Python exception, cleared: its type name and text (either may be empty) into
+ * `name` and `text`, and its traceback as Python prints it, a new string (NULL without one). */
+static char *take_exception(char *name, size_t name_size, char *text, size_t text_size)
 {
     PyObject *type, *value, *traceback;
     PyErr_Fetch(&type, &value, &traceback);
+    PyErr_NormalizeException(&type, &value, &traceback);
     PyObject *said = value ? PyObject_Str(value) : NULL;
     PyObject *type_name = type ? attribute(type, "__name__") : NULL;
     const char *t = said ? PyUnicode_AsUTF8AndSize(said, NULL) : NULL;
@@ -140,18 +145,50 @@ static void take_exception(char *name, size_t name_size, char *text, size_t text
     PyErr_Clear();
     snprintf(name, name_size, "%s", n ? n : "");
     snprintf(text, text_size, "%s", t ? t : "");
+    char *printed = NULL;
+    PyObject *module = type && value ? PyImport_ImportModule("traceback") : NULL;
+    PyObject *lines = module ? call(module, "format_exception", type, value, traceback ? traceback : Py_None) : NULL;
+    PyObject *nothing = lines ? PyUnicode_FromString("") : NULL;
+    PyObject *whole = nothing ? call(nothing, "join", lines, NULL, NULL) : NULL;
+    const char *w = whole ? PyUnicode_AsUTF8AndSize(whole, NULL) : NULL;
+    if (w) {
+        size_t length = strlen(w);
+        while (length && w[length - 1] == '\n') --length;
+        if ((printed = malloc(length + 1))) { memcpy(printed, w, length); printed[length] = '\0'; }
+    }
+    PyErr_Clear();  /* no traceback module (or no memory for it): the type and the text still go */
+    Py_XDECREF(module); Py_XDECREF(lines); Py_XDECREF(nothing); Py_XDECREF(whole);
     Py_XDECREF(said); Py_XDECREF(type_name); Py_XDECREF(type); Py_XDECREF(value); Py_XDECREF(traceback);
+    return printed;
 }
 
+/* The pending Python exception as fmi2Error, naming the FMI function, with its traceback; the
+ * instance is in error from then on (the first error is the one named). */
 static fmi2Status exception(Instance *in, const char *function)
 {
-    char name[256], text[1600], message[2048];
-    take_exception(name, sizeof name, text, sizeof text);
-    snprintf(message, sizeof message, "%s: the slave raised %s: %s", function, name[0] ? name : "an exception", text);
+    char name[256], text[1600], first[2048];
+    char *printed = take_exception(name, sizeof name, text, sizeof text);
+    snprintf(first, sizeof first, "%s: the slave raised %s: %s", function, name[0] ? name : "an exception", text);
     drain_log(in);
-    log_text(in, fmi2Fatal, "logStatusFatal", message);
-    return fmi2Fatal;
+    size_t size = strlen(first) + (printed ? strlen(printed) : 0) + 2;
+    char *message = malloc(size);
+    if (message) snprintf(message, size, printed ? "%s\n%s" : "%s", first, printed);
+    log_text(in, fmi2Error, "logStatusError", message ? message : first);
+    free(message); free(printed);
+    if (!in->error_since) in->error_since = strdup(first);
+    return fmi2Error;
 }
+
+/* A call that would go on simulating, made while the instance is in error: refused. */
+static fmi2Status refused(Instance *in, const char *function)
+{
+    char message[2400];
+    snprintf(message, sizeof message, "%s refused: the instance is in error since %s (call fmi2Reset, or fmi2SetFMUstate with a "
+             "state saved before the error)", function, in->error_since);
+    log_text(in, fmi2Error, "logStatusError", message);
+    return fmi2Error;
+}
+#define GOING_ON(function) if (in->error_since) LEAVE(refused(in, function));
 
 /* The end of every call that entered Python: the result's fate and the log. */
 static fmi2Status finish(Instance *in, PyObject *result, const char *function)
@@ -338,6 +375,7 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     Py_XDECREF(folder);
     if (!ok) {
         exception(in, "fmi2Instantiate");
+        free(in->error_since);
         Py_XDECREF(in->do_step); Py_XDECREF(in->refresh);
         Py_XDECREF(in->slave); Py_XDECREF(in->cls); Py_XDECREF(in->kwargs); Py_XDECREF(in->log_queue); Py_XDECREF(in->strings);
         PyGILState_Release(gil);
@@ -359,7 +397,7 @@ void fmi2FreeInstance(fmi2Component c)
     Py_XDECREF(in->slave); Py_XDECREF(in->cls); Py_XDECREF(in->kwargs); Py_XDECREF(in->log_queue); Py_XDECREF(in->strings);
     Py_XDECREF(in->do_step); Py_XDECREF(in->refresh);
     PyGILState_Release(gil);
-    free(in->reals); free(in->kinds); free(in->name); free(in);
+    free(in->reals); free(in->kinds); free(in->name); free(in->error_since); free(in);
 }
 
 /* -- the simple calls --------------------------------------------------------------------------- */
@@ -377,6 +415,7 @@ fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefined, fm
                                fmi2Real startTime, fmi2Boolean stopTimeDefined, fmi2Real stopTime)
 {
     ENTER
+    GOING_ON("fmi2SetupExperiment")
     PyObject *stop = stopTimeDefined ? PyFloat_FromDouble(stopTime) : (Py_INCREF(Py_None), Py_None);
     PyObject *tol = toleranceDefined ? PyFloat_FromDouble(tolerance) : (Py_INCREF(Py_None), Py_None);
     in->last_successful_time = startTime;
@@ -387,7 +426,7 @@ fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefined, fm
 }
 
 #define SIMPLE(fmi, method) \
-    fmi2Status fmi(fmi2Component c) { ENTER PyObject *r = call(in->slave, method, NULL, NULL, NULL); LEAVE(finish(in, r, #fmi)); }
+    fmi2Status fmi(fmi2Component c) { ENTER GOING_ON(#fmi) PyObject *r = call(in->slave, method, NULL, NULL, NULL); LEAVE(finish(in, r, #fmi)); }
 SIMPLE(fmi2EnterInitializationMode, "enter_initialization_mode")
 SIMPLE(fmi2ExitInitializationMode, "exit_initialization_mode")
 SIMPLE(fmi2Terminate, "terminate")
@@ -396,13 +435,17 @@ SIMPLE(fmi2Terminate, "terminate")
 fmi2Status fmi2Reset(fmi2Component c)
 {
     ENTER
-    LEAVE(make_slave(in) ? drain_log(in) : exception(in, "fmi2Reset"));
+    if (!make_slave(in)) LEAVE(exception(in, "fmi2Reset"));
+    free(in->error_since);
+    in->error_since = NULL;  /* a new slave: out of error */
+    LEAVE(drain_log(in));
 }
 
 fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2Real communicationStepSize, fmi2Boolean noSetFMUStatePriorToCurrentPoint)
 {
     (void)noSetFMUStatePriorToCurrentPoint;
     ENTER
+    GOING_ON("fmi2DoStep")
     PyObject *t = PyFloat_FromDouble(currentCommunicationPoint), *h = PyFloat_FromDouble(communicationStepSize);
     PyObject *r = t && h ? PyObject_CallFunctionObjArgs(in->do_step, t, h, NULL) : NULL;
     Py_XDECREF(t); Py_XDECREF(h);
@@ -487,6 +530,7 @@ fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
 fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Real value[])
 {
     Instance *in = (Instance *)c;
+    if (in->error_since) return refused(in, "fmi2SetReal");
     if (all_fast(in, vr, nvr, 0)) {
         size_t i = 0;
         while (i < nvr && isfinite(value[i])) ++i;
@@ -548,6 +592,7 @@ fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t 
     fmi2Status fmi(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const type value[]) \
     { \
         ENTER \
+        GOING_ON(#fmi) \
         PyObject *values = PyList_New((Py_ssize_t)nvr); \
         for (size_t i = 0; values && i < nvr; ++i) PyList_SetItem(values, (Py_ssize_t)i, convert(value[i])); \
         LEAVE(call_set(in, method, vr, nvr, values)); \

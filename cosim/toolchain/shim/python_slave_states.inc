@@ -80,6 +80,7 @@ static fmi2Status hand_out(Instance *in, fmi2FMUstate *state, PyObject *saved, c
 fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *state)
 {
     ENTER
+    GOING_ON("fmi2GetFMUstate")  /* a state saved in error would restore as one saved before it */
     if (!state) { log_text(in, fmi2Error, "logStatusError", "fmi2GetFMUstate: no place for the state given"); LEAVE(fmi2Error); }
     PyObject *saved = call(in->slave, "_get_fmu_state", NULL, NULL, NULL);
     if (!saved) LEAVE(exception(in, "fmi2GetFMUstate"));
@@ -93,7 +94,12 @@ fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate state)
     ENTER
     if (state_index(in, state) < 0) LEAVE(not_a_state(in, "fmi2SetFMUstate"));
     PyObject *r = call(in->slave, "_set_fmu_state", (PyObject *)state, NULL, NULL);
-    LEAVE(finish(in, r, "fmi2SetFMUstate"));
+    fmi2Status status = finish(in, r, "fmi2SetFMUstate");
+    if (status <= fmi2Warning && in->error_since) {  /* back at a state saved before the error */
+        free(in->error_since);
+        in->error_since = NULL;
+    }
+    LEAVE(status);
 }
 
 fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *state)
