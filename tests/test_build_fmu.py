@@ -139,3 +139,125 @@ def test_a_plain_import_of_a_helper_module_and_a_renamed_model_are_refused(tmp_p
     with pytest.raises(UsageError, match="the model is named 'Other'"):
         build_user_fmu(tmp_path / "src" / "Scaler.py", [tmp_path / "src" / "model.py", ALICE / "offset.txt"], tmp_path / "out")
     assert list((tmp_path / "out").glob("*.fmu")) == []
+
+
+CAROL = USERS / "carol"
+
+
+@pytest.fixture(scope="module")
+def talkers(tmp_path_factory):
+    out = tmp_path_factory.mktemp("carol")
+    return {version: build_user_fmu(CAROL / "Talker.py", [CAROL / "checks.py"], out / str(version), fmi_version=version)
+            for version in (2, 3)}
+
+
+def talk(path, version, logging_on, categories, inputs):
+    """Talker stepped once per input in ``inputs``, through FMPy: [(the step's status, [(status,
+    category, message) said during it])]."""
+    import ctypes
+
+    from fmpy.fmi1 import FMICallException
+
+    md = read_model_description(str(path))
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    said = []
+    if version == 2:
+        from fmpy.fmi2 import fmi2CallbackFunctions, fmi2CallbackLoggerTYPE
+        from fmi_helpers import callbacks_saying
+
+        callbacks = callbacks_saying([])
+        callbacks.logger = fmi2CallbackLoggerTYPE(lambda env, name, status, category, message:
+                                                  said.append((status, category.decode(), message.decode().replace("%%", "%"))))
+        fmu = FMU2Slave(guid=md.guid, unzipDirectory=extract(str(path)), modelIdentifier="Talker", instanceName="carol")
+        fmu.instantiate(callbacks=callbacks, loggingOn=logging_on)
+        fmu.setupExperiment(startTime=0.0)
+        fmu.enterInitializationMode()
+        fmu.exitInitializationMode()
+        set_u, step = (lambda u: fmu.setReal([vr["u"]], [u])), (lambda t: fmu.fmi2DoStep(fmu.component, t, 0.1, True))
+    else:
+        from fmpy.fmi3 import FMU3Slave
+
+        def logged(env, status, category, message):
+            said.append((status, category.decode(), message.decode()))
+
+        fmu = FMU3Slave(guid=md.guid, unzipDirectory=extract(str(path)), modelIdentifier="Talker", instanceName="carol")
+        fmu.instantiate(loggingOn=logging_on, logMessage=logged)
+        fmu.enterInitializationMode(startTime=0.0)
+        fmu.exitInitializationMode()
+        set_u = lambda u: fmu.setFloat64([vr["u"]], [u])  # noqa: E731
+        flags = [ctypes.c_bool() for _ in range(3)]  # eventHandlingNeeded, terminateSimulation, earlyReturn
+        step = lambda t: fmu.fmi3DoStep(fmu.component, t, 0.1, True, *map(ctypes.byref, flags), ctypes.byref(ctypes.c_double()))  # noqa: E731
+    if categories is not None:
+        fmu.setDebugLogging(True, categories)
+    steps = []
+    for k, u in enumerate(inputs):
+        said.clear()
+        try:
+            set_u(u)
+            status = step(0.1 * k)
+        except FMICallException as exc:
+            status = exc.status
+        steps.append((status, list(said)))
+    fmu.freeInstance()
+    return steps
+
+
+@pytest.mark.parametrize("version", [2, 3])
+def test_a_users_python_logging_reaches_the_fmi_logger_with_its_level_as_category(talkers, version):
+    """The model's own loggers (its script's and its helper module's, by __name__) reach the
+    host's logger during the call that emitted them: the level as the category, fmi2OK below
+    WARNING and fmi2Warning from it (the step's status too; an ERROR record fails nothing); with
+    logging off, WARNING and above only; with categories chosen, those only; the modelDescription
+    names the five categories."""
+    md = read_model_description(str(talkers[version]))
+    assert {"DEBUG", "INFO", "WARNING", "ERROR", "CRITICAL"} <= {c.name for c in md.logCategories}
+    assert validate_fmu(str(talkers[version])) == []
+    steps = talk(talkers[version], version, True, None, [0.5, 1.5, 2.5])
+    assert steps[0] == (0, [(0, "DEBUG", "step at t = 0 s"), (0, "INFO", "u = 0.5")])
+    assert steps[1] == (1, [(0, "DEBUG", "step at t = 0.1 s"), (0, "INFO", "u = 1.5"), (1, "WARNING", "u = 1.5 is above 1")])
+    assert steps[2][0] == 1 and steps[2][1][-1] == (1, "ERROR", "u = 2.5 is above 2")
+    quiet = talk(talkers[version], version, False, None, [0.5, 2.5])
+    assert quiet == [(0, []), (1, [(1, "WARNING", "u = 2.5 is above 1"), (1, "ERROR", "u = 2.5 is above 2")])]
+    chosen = talk(talkers[version], version, False, ["INFO", "ERROR"], [2.5])
+    assert chosen == [(1, [(0, "INFO", "u = 2.5"), (1, "ERROR", "u = 2.5 is above 2")])]
+
+
+@pytest.mark.parametrize("version", [2, 3])
+def test_a_users_exception_is_an_error_with_its_traceback_and_the_process_logging_is_untouched(talkers, version):
+    """The model's exception (from its helper module) is fmi2Error / fmi3Error with the traceback
+    as Python prints it, and what would go on simulating is refused (the next input); loading the FMU adds no handler to the
+    process's root logger, and a record of the process's own outside any call reaches no FMU."""
+    import logging
+
+    root = logging.getLogger()
+    handlers = list(root.handlers)
+    steps = talk(talkers[version], version, False, None, [-1.0, 0.5])
+    (status, said), (then, refused) = steps
+    assert status == 3 and then == 3
+    error = said[-1][2]
+    assert said[-1][:2] == (3, "logStatusError")
+    assert error.startswith(f"fmi{2}DoStep: the slave raised ValueError: u = -1.0 is negative\nTraceback (most recent call last):\n")
+    assert 'raise ValueError(f"u = {u} is negative")' in error and error.endswith("ValueError: u = -1.0 is negative")
+    assert "refused: the instance is in error since" in refused[-1][2]
+    assert root.handlers == handlers
+
+
+@pytest.mark.slow  # a native host in a process of its own
+def test_in_fmusim_with_nothing_set_a_users_warning_and_traceback_are_printed(talkers, tmp_path):
+    """fmusim (a native host, env -i) prints what the model's logging said and its exception's
+    traceback; it stops at a step's fmi2Warning, as it does for any FMU (its own rule)."""
+    fmusim = shared_tool("fmusim")
+    if not fmusim.exists() or not sys.platform.startswith("linux"):
+        pytest.skip(f"fmusim is not here ({fmusim} is absent, or this is not Linux)")
+
+    def run(u):
+        return subprocess.run(["env", "-i", str(fmusim), "--interface-type", "cs", "--stop-time", "0.02", "--output-interval", "0.01",
+                               "--start-value", "u", str(u), "--output-file", "out.csv", str(talkers[2])],
+                              cwd=tmp_path, capture_output=True, text=True, timeout=300)
+
+    warned = run(1.5)
+    assert "[Warning] u = 1.5 is above 1" in warned.stdout + warned.stderr
+    failed = run(-1)
+    said = failed.stdout + failed.stderr
+    assert failed.returncode != 0 and "[Error] fmi2DoStep: the slave raised ValueError: u = -1.0 is negative\nTraceback" in said
+    assert re.search(r'_lib/checks\.py", line 9, in check\n    raise ValueError', said), said

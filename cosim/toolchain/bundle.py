@@ -31,13 +31,16 @@ BUNDLED = ("fmu_src", "fmu_glue", "pythonfmu")
 TRACED = ("fmu_src", "fmu_glue")  # carried only as far as the slave's imports reach
 SLAVE_MODULE = "resources/slavemodule.txt"
 BUILD_TOOLS = ("builder.py", "csvbuilder.py", "deploy.py", "__main__.py")  # of pythonfmu; not run by a slave
-PYTHONFMU_RUNTIME = b'''"""pythonfmu\'s runtime part, as a slave uses it (the build tools stay out of the FMU)."""
+PYTHONFMU_RUNTIME = b'''"""pythonfmu\'s runtime part, as a slave uses it (the build tools stay out of the FMU); and
+Python's logging of the FMU's own modules to the host's FMI logger (_fmi_logging)."""
 from ._version import __version__
 from .enums import Fmi2Causality, Fmi2Initial, Fmi2Variability
 from .fmi2slave import Fmi2Slave
 from .variables import Boolean, Integer, Real, String
 from .default_experiment import DefaultExperiment
+from .._fmi_logging import install as _install_logging
 '''
+FMI_LOGGING = (Path(__file__).parent / "fmi_logging.py").read_bytes()  # run by the FMUs, not by the project
 
 def _from(bundled: tuple[str, ...]) -> re.Pattern:
     return re.compile(rb"^(\s*)from\s+(" + b"|".join(re.escape(p.encode()) for p in bundled) + rb")\b", re.M)
@@ -124,7 +127,8 @@ def isolate(files: dict[str, bytes], model_identifier: str, bundled: tuple[str, 
             if parts[2] in BUILD_TOOLS:
                 continue
             if parts[2] == "__init__.py":
-                data = PYTHONFMU_RUNTIME
+                data = PYTHONFMU_RUNTIME + f"_install_logging({module!r}, {package!r})\n".encode()
+                out[f"resources/{package}/_fmi_logging.py"] = FMI_LOGGING
         if name == SLAVE_MODULE:
             data, name = module.encode(), name
         elif name == f"resources/{script}.py":

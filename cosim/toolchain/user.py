@@ -105,6 +105,34 @@ def with_initial_unknowns(description: bytes) -> bytes:
     return ET.tostring(root, encoding="UTF-8", xml_declaration=True)
 
 
+def with_log_categories(description: bytes) -> bytes:
+    """The modelDescription.xml with the categories Python's logging records come in (the level
+    names, fmi_logging.CATEGORIES) among its LogCategories, after pythonfmu's own."""
+    import xml.etree.ElementTree as ET
+
+    from .fmi_logging import CATEGORIES
+
+    root = ET.fromstring(description)
+    categories = root.find("LogCategories")
+    if categories is None:
+        categories = ET.Element("LogCategories")
+        categories.text, categories.tail = "\n\t\t", "\n\t"
+        place = next((i for i, child in enumerate(root) if child.tag not in ("CoSimulation", "ModelExchange", "UnitDefinitions",
+                                                                              "TypeDefinitions")), len(root))
+        root.insert(place, categories)
+    have = {c.get("name") for c in categories}
+    for name, text in CATEGORIES.items():
+        if name not in have:
+            ET.SubElement(categories, "Category", name=name, description=text).tail = "\n\t\t"
+    return ET.tostring(root, encoding="UTF-8", xml_declaration=True)
+
+
+def described(description: bytes) -> bytes:
+    """pythonfmu's modelDescription.xml as a user's FMU has it: InitialUnknowns completed, and the
+    logging categories."""
+    return with_log_categories(with_initial_unknowns(description))
+
+
 def build_user_fmu(script: str | Path, files: list[str | Path] = (), out_dir: str | Path = ".", fmi_version: int = 2,
                    self_contained: bool = False, **options) -> Path:
     """Build the pythonfmu ``Fmi2Slave`` subclass of ``script``, with ``files`` in its resources
@@ -130,7 +158,7 @@ def build_user_fmu(script: str | Path, files: list[str | Path] = (), out_dir: st
             raise UsageError(f"{str(script)!r}: the model is named {identifier!r} (its modelName), and no class of the script is: "
                              "the FMU instantiates the class named after its model, so leave modelName as the class's name")
         try:
-            _finish(path, identifier, libraries, describe=with_initial_unknowns, bundled=("pythonfmu", *module_names(files)), traced=())
+            _finish(path, identifier, libraries, describe=described, bundled=("pythonfmu", *module_names(files)), traced=())
         except ValueError as exc:  # bundle.py: an import it cannot rename
             raise UsageError(str(exc)) from None
     except BaseException:
