@@ -162,8 +162,8 @@ def talk(path, version, logging_on, categories, inputs):
     vr = {v.name: v.valueReference for v in md.modelVariables}
     said = []
     if version == 2:
-        from fmpy.fmi2 import fmi2CallbackFunctions, fmi2CallbackLoggerTYPE
         from fmi_helpers import callbacks_saying
+        from fmpy.fmi2 import fmi2CallbackLoggerTYPE
 
         callbacks = callbacks_saying([])
         callbacks.logger = fmi2CallbackLoggerTYPE(lambda env, name, status, category, message:

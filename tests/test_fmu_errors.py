@@ -252,7 +252,7 @@ def test_a_damaged_slave_library_is_a_null_instance_and_a_message_naming_the_fil
                        capture_output=True)
         expected = "the slave library lacks fmi2GetTypesPlatform"  # the first the front binds
     md = read_model_description(str(toy_fmus["Gain"]))
-    for attempt in range(2):
+    for _attempt in range(2):
         said = []
         fmu = FMU2Slave(guid=md.guid, unzipDirectory=str(folder), modelIdentifier="Gain", instanceName="g")
         fmu.component = fmu.fmi2Instantiate(b"g", 1, md.guid.encode(), (folder / "resources").as_uri().encode(),

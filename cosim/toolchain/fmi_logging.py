@@ -36,7 +36,7 @@ OK, WARNING = 0, 1  # fmi2OK, fmi2Warning
 class Message:
     """A queued log message as the slave library reads it (pythonfmu's LogMsg has the same)."""
 
-    __slots__ = ("status", "category", "msg")
+    __slots__ = ("category", "msg", "status")
 
     def __init__(self, status: int, category: str, msg: str):
         self.status, self.category, self.msg = status, category, msg
