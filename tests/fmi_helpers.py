@@ -11,10 +11,10 @@ _unzipped: dict = {}
 
 
 def callbacks_saying(said: list) -> fmi2CallbackFunctions:
-    """FMI 2.0 callbacks whose logger appends each message (decoded) to ``said``; keep the
+    """FMI 2.0 callbacks whose logger appends (status, message decoded) to ``said``; keep the
     returned object alive as long as the instance."""
     callbacks = fmi2CallbackFunctions()
-    callbacks.logger = fmi2CallbackLoggerTYPE(lambda env, name, status, category, message: said.append(message.decode()))
+    callbacks.logger = fmi2CallbackLoggerTYPE(lambda env, name, status, category, message: said.append((status, message.decode())))
     callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
     callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
     return callbacks

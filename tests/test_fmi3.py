@@ -300,3 +300,35 @@ def test_an_fmi3_step_refused_asking_to_terminate_ends_the_run_normally(toy_fmus
         result = master.run()
     assert result.terminated and "'bad' asked to terminate at t = 0.3" in result.stopped
     assert [round(r[0], 12) for r in result.rows] == [0.0, 0.1, 0.2, 0.3]
+
+
+@pytest.mark.parametrize("start, fault_time, steps", [(2.5, 2.5, 0), (2.5, 2.6, 1)])
+def test_a_refused_fmi3_step_says_the_last_successful_time_and_asks_to_terminate(toy_fmus3, start, fault_time, steps):
+    """fmi3DoStep refused by the slave: fmi3Discard, terminateSimulation, and lastSuccessfulTime
+    the end of the last step accepted, or the start time (fmi3EnterInitializationMode's) when
+    none was; the independent variable reads the same."""
+    from ctypes import byref
+
+    from fmpy.fmi3 import fmi3Boolean, fmi3Float64
+
+    md = read_model_description(str(toy_fmus3["Faulty"]))
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    fmu = FMU3Slave(guid=md.guid, unzipDirectory=extract(str(toy_fmus3["Faulty"])), modelIdentifier="Faulty", instanceName="f")
+    fmu.instantiate()
+    fmu.enterInitializationMode(startTime=start)
+    fmu.setInt32([vr["mode"]], [3])
+    fmu.setFloat64([vr["fault_time"]], [fault_time])
+    fmu.exitInitializationMode()
+    time = [v.valueReference for v in md.modelVariables if v.causality == "independent"]
+    assert fmu.getFloat64(time) == [start]  # the independent variable: the start time until a step ends
+    flags, last = [fmi3Boolean(False) for _ in range(3)], fmi3Float64(-1.0)
+    from fmpy.fmi1 import FMICallException
+
+    for k in range(steps):
+        fmu.fmi3DoStep(fmu.component, start + 0.1 * k, 0.1, fmi3Boolean(True), *(byref(f) for f in flags), byref(last))
+    with pytest.raises(FMICallException) as info:  # FMPy raises after the call: its outputs are written
+        fmu.fmi3DoStep(fmu.component, start + 0.1 * steps, 0.1, fmi3Boolean(True), *(byref(f) for f in flags), byref(last))
+    assert info.value.status == 2 and flags[1].value  # fmi3Discard, terminateSimulation
+    assert last.value == pytest.approx(start + 0.1 * steps, abs=1e-12)
+    assert fmu.getFloat64(time) == [last.value]
+    fmu.freeInstance()

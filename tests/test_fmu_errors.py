@@ -222,11 +222,13 @@ def test_what_our_fmus_do_not_offer_is_fmi2error_with_its_name(fmus, new_instanc
         inst.free()
 
 
+@pytest.mark.parametrize("version", [2, 3])
 @pytest.mark.parametrize("damage", ["not a library", "without the functions"])
-def test_a_damaged_slave_library_is_a_null_instance_and_a_message_naming_the_file(toy_fmus, tmp_path, damage):
+def test_a_damaged_slave_library_is_a_null_instance_and_a_fatal_message_naming_the_file(toy_fmus, toy_fmus3, tmp_path, damage,
+                                                                                         version):
     """The front loads the slave library beside it at the first instantiation: a file that is no
-    library, or one without a function the front binds, gives NULL and a log message that names
-    the file or the function; the host goes on (a second attempt says the same)."""
+    library, or one without a function the front binds, gives NULL and a fmi2Fatal / fmi3Fatal
+    message that names the file or the function; the host goes on (a second attempt says the same)."""
     import ctypes
     import platform
     import subprocess
@@ -235,11 +237,13 @@ def test_a_damaged_slave_library_is_a_null_instance_and_a_message_naming_the_fil
     from fmi_helpers import callbacks_saying
     from fmpy import extract, read_model_description
     from fmpy.fmi2 import FMU2Slave
+    from fmpy.fmi3 import FMU3Slave
 
     if platform.system() != "Linux":
         pytest.skip("the damaged library is made for Linux")
-    folder = Path(extract(str(toy_fmus["Gain"]), str(tmp_path / "Gain")))
-    inner = next(folder.glob("binaries/linux64/Gain.python.so"))
+    fmu_path = (toy_fmus if version == 2 else toy_fmus3)["Gain"]
+    folder = Path(extract(str(fmu_path), str(tmp_path / "Gain")))
+    inner = next(folder.glob(f"binaries/{'linux64' if version == 2 else 'x86_64-linux'}/Gain.python.so"))
     if damage == "not a library":
         inner.write_bytes(b"\x7fELF but not really")
         expected = f"cannot load {inner}: "
@@ -251,11 +255,16 @@ def test_a_damaged_slave_library_is_a_null_instance_and_a_message_naming_the_fil
         subprocess.run([*zig(), "cc", "-target", "x86_64-linux-gnu", "-shared", "-o", str(inner), str(source)], check=True,
                        capture_output=True)
         expected = "the slave library lacks fmi2GetTypesPlatform"  # the first the front binds
-    md = read_model_description(str(toy_fmus["Gain"]))
+    md = read_model_description(str(fmu_path))
     for _attempt in range(2):
         said = []
-        fmu = FMU2Slave(guid=md.guid, unzipDirectory=str(folder), modelIdentifier="Gain", instanceName="g")
-        fmu.component = fmu.fmi2Instantiate(b"g", 1, md.guid.encode(), (folder / "resources").as_uri().encode(),
-                                            ctypes.byref(callbacks_saying(said)), False, True)
-        assert fmu.component is None
-        assert any(expected in m for m in said), said
+        if version == 2:
+            fmu = FMU2Slave(guid=md.guid, unzipDirectory=str(folder), modelIdentifier="Gain", instanceName="g")
+            fmu.component = fmu.fmi2Instantiate(b"g", 1, md.guid.encode(), (folder / "resources").as_uri().encode(),
+                                                ctypes.byref(callbacks_saying(said)), False, True)
+            assert fmu.component is None
+        else:
+            fmu = FMU3Slave(guid=md.guid, unzipDirectory=str(folder), modelIdentifier="Gain", instanceName="g")
+            with pytest.raises(Exception, match="Failed to instantiate"):
+                fmu.instantiate(logMessage=lambda env, status, category, message: said.append((status, message.decode())))
+        assert [s for s, m in said if expected in m] == [4], said  # fmi2Fatal, fmi3Fatal

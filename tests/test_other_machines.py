@@ -58,7 +58,7 @@ def test_on_a_machine_without_any_cpython_a_default_fmu_says_what_it_looked_for_
     machines.require()
     done = native_run(host, fmus["TwoLinkArm"], *PLANT_CASE, {}, machine={"keep": None})
     assert done.returncode == 2, done.stderr  # fmi_host's exit for a refused call: no crash
-    message = next(line for line in done.stderr.splitlines() if "logStatusFatal" in line)
+    message = next(line for line in done.stderr.splitlines() if "status=4 logStatusFatal" in line)  # fmi2Fatal
     assert "this FMU runs its model in CPython 3.10 or newer and found none on this machine" in message
     assert "/usr/local/lib" in message and "the dynamic linker's path" in message and "beside each python3 on PATH" in message
     assert "Install CPython 3.10 or newer" in message and "cosim build --self-contained" in message
@@ -97,7 +97,7 @@ def test_a_self_contained_fmu_whose_own_python_was_removed_says_so(host, self_co
     damaged = without(self_contained_fmus["TwoLinkArm"], tmp_path / "TwoLinkArm.fmu", lambda name: "/python/" in name and part in name)
     done = native_run(host, damaged, *PLANT_CASE, {})  # this machine's CPythons are all there: it must not take one
     assert done.returncode == 2, done.stderr
-    message = next(line for line in done.stderr.splitlines() if "logStatusFatal" in line)
+    message = next(line for line in done.stderr.splitlines() if "status=4 logStatusFatal" in line)  # fmi2Fatal
     assert "this self-contained FMU runs its model in the Python it carries, and that is missing or damaged" in message
     assert why in message and "extract the FMU again" in message
 
