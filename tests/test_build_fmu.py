@@ -236,9 +236,13 @@ def test_a_users_exception_is_an_error_with_its_traceback_and_the_process_loggin
     assert status == 3 and then == 3
     error = said[-1][2]
     assert said[-1][:2] == (3, "logStatusError")
-    assert error.startswith(f"fmi{2}DoStep: the slave raised ValueError: u = -1.0 is negative\nTraceback (most recent call last):\n")
+    first = f"fmi{version}DoStep: the slave raised ValueError: u = -1.0 is negative"  # FMI 3.0's call named in an FMI 3.0 FMU
+    assert error.startswith(first + "\nTraceback (most recent call last):\n")
     assert 'raise ValueError(f"u = {u} is negative")' in error and error.endswith("ValueError: u = -1.0 is negative")
-    assert "refused: the instance is in error since" in refused[-1][2]
+    reset, restore, set_u = (("fmi2Reset", "fmi2SetFMUstate", "fmi2SetReal") if version == 2 else
+                             ("fmi3Reset", "fmi3SetFMUState", "fmi3SetFloat64"))
+    assert refused[-1][2] == (f"{set_u} refused: the instance is in error since {first} (call {reset}, or {restore} with a state "
+                              "saved before the error)")
     assert root.handlers == handlers
 
 

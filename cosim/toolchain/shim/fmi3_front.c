@@ -21,12 +21,14 @@
  *   fmi3Reset and fmi3Terminate: one to one.
  * - Everything else (model exchange, scheduled execution, derivatives, clocks, configuration
  *   mode, event mode): fmi3Error with a message; the modelDescription offers none of it.
+ * The slave's messages name the FMI 3.0 call (fmi3DoStep, not the fmi2DoStep it was made of).
  * Statuses are honest as in the 2.0 front: the slave library returns the worst status it logged
  * during each of its calls, and a call made of several returns the worst of them; warnings and
  * errors always reach the host's logMessage, OK messages only with logging on, and of what is
  * below fmi3Error only the categories the host chose, if it chose any.  FMI 3.0 messages are plain text, so nothing is escaped.
  */
 #include "python_host.inc"
+#include <ctype.h>
 #include "fmi3Functions.h"
 
 typedef struct State3 State3;
@@ -49,6 +51,43 @@ static void host_log(Instance3 *in, fmi3Status status, const char *category, con
     if (in->log) in->log(in->environment, status, category, message ? message : "");
 }
 
+/* The FMI 2.0 functions the slave library and the slaves name in their messages, as an FMI 3.0
+ * host knows them (the call that made each one, above). */
+static const char *const NAMES_IN_FMI3[][2] = {
+    {"fmi2Instantiate", "fmi3InstantiateCoSimulation"}, {"fmi2SetupExperiment", "fmi3EnterInitializationMode"},
+    {"fmi2EnterInitializationMode", "fmi3EnterInitializationMode"}, {"fmi2ExitInitializationMode", "fmi3ExitInitializationMode"},
+    {"fmi2DoStep", "fmi3DoStep"}, {"fmi2Terminate", "fmi3Terminate"}, {"fmi2Reset", "fmi3Reset"},
+    {"fmi2GetReal", "fmi3GetFloat64"}, {"fmi2SetReal", "fmi3SetFloat64"}, {"fmi2GetInteger", "fmi3GetInt32"},
+    {"fmi2SetInteger", "fmi3SetInt32"}, {"fmi2GetBoolean", "fmi3GetBoolean"}, {"fmi2SetBoolean", "fmi3SetBoolean"},
+    {"fmi2GetString", "fmi3GetString"}, {"fmi2SetString", "fmi3SetString"}, {"fmi2GetFMUstate", "fmi3GetFMUState"},
+    {"fmi2SetFMUstate", "fmi3SetFMUState"}, {"fmi2FreeFMUstate", "fmi3FreeFMUState"},
+    {"fmi2SerializedFMUstateSize", "fmi3SerializedFMUStateSize"}, {"fmi2SerializeFMUstate", "fmi3SerializeFMUState"},
+    {"fmi2DeSerializeFMUstate", "fmi3DeserializeFMUState"},
+};
+
+/* `message` with each FMI 2.0 function name of NAMES_IN_FMI3 as FMI 3.0's, a new string; NULL
+ * when it names none (or out of memory: then it goes as it is). */
+static char *in_fmi3_words(const char *message)
+{
+    if (!strstr(message, "fmi2")) return NULL;
+    size_t size = 2 * strlen(message) + 64, used = 0;  /* no name grows by more than its double */
+    char *out = malloc(size);
+    if (!out) return NULL;
+    for (const char *p = message; *p;) {
+        size_t word = 0;
+        while (isalnum((unsigned char)p[word]) || p[word] == '_') ++word;
+        const char *instead = NULL;
+        for (size_t i = 0; word && i < sizeof NAMES_IN_FMI3 / sizeof NAMES_IN_FMI3[0]; ++i)
+            if (strlen(NAMES_IN_FMI3[i][0]) == word && strncmp(p, NAMES_IN_FMI3[i][0], word) == 0) instead = NAMES_IN_FMI3[i][1];
+        size_t n = word ? (instead ? strlen(instead) : word) : 1;
+        memcpy(out + used, instead ? instead : p, n);
+        used += n;
+        p += word ? word : 1;
+    }
+    out[used] = '\0';
+    return out;
+}
+
 static void on_inner_log(fmi2ComponentEnvironment env, fmi2String instance, fmi2Status status,
                          fmi2String category, fmi2String message, ...)
 {
@@ -57,7 +96,9 @@ static void on_inner_log(fmi2ComponentEnvironment env, fmi2String instance, fmi2
     if (status == fmi2Pending) status = fmi2OK;
     if (status == fmi2OK && !in->logging_on) return;
     if (!categories_pass(&in->chosen, status >= fmi2Error, category)) return;
-    host_log(in, (fmi3Status)status, category, message);
+    char *translated = message ? in_fmi3_words(message) : NULL;
+    host_log(in, (fmi3Status)status, category, translated ? translated : message);
+    free(translated);
 }
 
 /* The slave library's status as FMI 3.0's: the two agree from OK to Fatal, and the slave library
