@@ -265,3 +265,122 @@ def test_in_fmusim_with_nothing_set_a_users_warning_and_traceback_are_printed(ta
     said = failed.stdout + failed.stderr
     assert failed.returncode != 0 and "[Error] fmi2DoStep: the slave raised ValueError: u = -1.0 is negative\nTraceback" in said
     assert re.search(r'_lib/checks\.py", line 9, in check\n    raise ValueError', said), said
+
+
+DAVE = USERS / "dave"
+
+
+def wheel(folder: Path, name: str, files: dict[str, bytes]) -> Path:
+    """A wheel of ``name`` 1.0 holding ``files`` (py3-none-any), made here: pip installs it offline."""
+    import base64
+    import hashlib
+    import zipfile
+
+    info = f"{name}-1.0.dist-info"
+    entries = {**files, f"{info}/METADATA": f"Metadata-Version: 2.1\nName: {name}\nVersion: 1.0\n".encode(),
+               f"{info}/WHEEL": b"Wheel-Version: 1.0\nGenerator: tests\nRoot-Is-Purelib: true\nTag: py3-none-any\n"}
+    record = "".join(f"{n},sha256={base64.urlsafe_b64encode(hashlib.sha256(d).digest()).rstrip(b'=').decode()},{len(d)}\n"
+                     for n, d in entries.items()) + f"{info}/RECORD,,\n"
+    path = folder / f"{name}-1.0-py3-none-any.whl"
+    with zipfile.ZipFile(path, "w") as archive:
+        for n, d in {**entries, f"{info}/RECORD": record.encode()}.items():
+            archive.writestr(n, d)
+    return path
+
+
+@pytest.fixture(scope="module")
+def requirements(tmp_path_factory):
+    """requirements.txt naming tinyunits, a pure-Python package made here."""
+    folder = tmp_path_factory.mktemp("requirements")
+    made = wheel(folder, "tinyunits", {"tinyunits/__init__.py": b'"""Units."""\nMILLI = 1e-3\n'})
+    (folder / "requirements.txt").write_text(f"{made.name}\n")
+    return folder / "requirements.txt"
+
+
+@pytest.fixture(scope="module")
+def daves(requirements, tmp_path_factory):
+    out = tmp_path_factory.mktemp("dave")
+    return {"Scale": build_user_fmu(DAVE / "Scale.py", [], out, requirements=requirements),
+            "Norm": build_user_fmu(DAVE / "Norm.py", [], out, requirements=requirements, site_packages=True)}
+
+
+def test_a_pure_python_requirement_is_carried_and_a_compiled_one_refused_with_the_way_out(daves, requirements, tmp_path):
+    import zipfile
+
+    with zipfile.ZipFile(daves["Scale"]) as archive:
+        names = archive.namelist()
+        assert "resources/site-packages/tinyunits/__init__.py" in names
+        assert archive.read("resources/sys_path.txt").decode().splitlines()[1:] == ["site-packages"]
+    with zipfile.ZipFile(daves["Norm"]) as archive:
+        listed = archive.read("resources/sys_path.txt").decode().splitlines()[1:]
+    assert listed[0] == "site-packages" and listed[1] == f"3.{sys.version_info.minor} {__import__('numpy').__file__.rsplit('/numpy/', 1)[0]}"
+    compiled = wheel(tmp_path, "tinyfast", {"tinyfast/__init__.py": b"", "tinyfast/_speed.cpython-311-x86_64-linux-gnu.so": b"\x7fELF"})
+    (tmp_path / "requirements.txt").write_text(f"{compiled.name}\n")
+    with pytest.raises(UsageError, match=r"hold compiled code \(tinyfast/_speed\.cpython-311-x86_64-linux-gnu\.so\), which runs only "
+                                         r"in the CPython it was built for.*build with --site-packages"):
+        build_user_fmu(DAVE / "Scale.py", [], tmp_path / "out", requirements=tmp_path / "requirements.txt")
+    with pytest.raises(UsageError, match="requirements file .* does not exist"):
+        build_user_fmu(DAVE / "Scale.py", [], tmp_path / "out", requirements=tmp_path / "absent.txt")
+    with pytest.raises(UsageError, match="--site-packages takes this machine's installed packages .* choose one"):
+        build_user_fmu(DAVE / "Norm.py", [], tmp_path / "out", site_packages=True, self_contained=True)
+    assert not (tmp_path / "out").exists() or list((tmp_path / "out").iterdir()) == []
+
+
+@pytest.mark.slow  # native hosts in processes of their own
+def test_in_native_hosts_with_nothing_set_the_carried_package_and_numpy_from_the_site_packages_load(daves, tmp_path):
+    """fmusim under env -i: Scale imports tinyunits from its FMU; Norm imports NumPy from the
+    building machine's site-packages, in the interpreter our front starts, which loads libpython
+    for the whole process (RTLD_GLOBAL): NumPy's extension modules, which link no libpython,
+    resolve against it (PythonFMU #152's 'undefined symbol: PyObject_SelfIter' is their failure to,
+    where libpython was loaded privately)."""
+    fmusim = shared_tool("fmusim")
+    if not fmusim.exists() or not sys.platform.startswith("linux"):
+        pytest.skip(f"fmusim is not here ({fmusim} is absent, or this is not Linux)")
+    for name, y in (("Scale", 2000.0), ("Norm", 6000.0)):
+        out = tmp_path / f"{name}.csv"
+        done = subprocess.run(["env", "-i", str(fmusim), "--interface-type", "cs", "--stop-time", "0.02", "--output-interval", "0.01",
+                               "--start-value", "u", "2", "--output-file", str(out), str(daves[name])],
+                              cwd=tmp_path, capture_output=True, text=True, timeout=300)
+        assert done.returncode == 0, done.stdout + done.stderr
+        rows = list(csv.reader(out.open()))
+        assert [[float(x) for x in row] for row in rows[2:]] == [[0.01, y], [0.02, y]], name
+
+
+@pytest.mark.slow  # compiles a native host, runs it in a process of its own
+def test_numpy_in_a_users_fmu_runs_in_a_host_that_loaded_its_libpython_privately(daves, tmp_path):
+    """PythonFMU #152 where it happens: a host holding a libpython it loaded with RTLD_LOCAL (as
+    MATLAB does), so that NumPy's extension modules, which link no libpython, cannot resolve
+    'PyObject_SelfIter' against it.  Our front finds that libpython among the loaded ones and
+    makes its symbols global before the model runs: NumPy imports, the numbers are right, and the
+    host's own Python goes on and finalizes."""
+    import sysconfig
+
+    from native_hosts import compile_host, native_run
+
+    if not sys.platform.startswith("linux"):
+        pytest.skip("the private host is a Linux program")
+    library = Path(sysconfig.get_config_var("LIBDIR")) / (sysconfig.get_config_var("INSTSONAME") or "")
+    if not library.is_file() or ".so" not in library.name:
+        pytest.skip(f"this CPython has no shared libpython ({library})")
+    host = compile_host(tmp_path, "private_python_host")
+    done = native_run([host, library], daves["Norm"], {}, {"u": 2.0}, ["y"], {})
+    assert done.returncode == 0, done.stdout[-2000:] + done.stderr[-3000:]
+    rows = [[float(x) for x in line.split()] for line in done.stdout.splitlines() if line[:1].isdigit()]
+    assert rows[1:3] == [[0.001, 6000.0], [0.002, 6000.0]]
+    assert done.stdout.splitlines()[-1] == "finalized 0"
+
+
+@pytest.mark.slow  # another CPython, in a process of its own
+@pytest.mark.parametrize("minor", ["3.10", "3.13"])
+def test_a_carried_pure_python_requirement_serves_another_cpython(daves, minor):
+    """The FMU's own tinyunits in a CPython other than the building one (the standard library's
+    ctypes as the host, -I -S: nothing installed, nothing of ours)."""
+    import machines
+    from native_hosts import native_run
+
+    python = machines.require(minor)[minor] / "bin" / f"python{minor}"
+    host = [str(python), "-I", "-S", str(Path(__file__).parent / "native" / "stdlib_host.py")]
+    done = native_run(host, daves["Scale"], {}, {"u": 2.0}, ["y"], {})
+    assert done.returncode == 0, done.stderr[-2000:]
+    rows = [[float(x) for x in line.split()] for line in done.stdout.splitlines()]
+    assert rows[1:3] == [[0.001, 2000.0], [0.002, 2000.0]]

@@ -11,13 +11,21 @@ def register(sub) -> None:
                    help="what the model needs beside it, carried in the FMU's resources folder: helper modules (.py), packages "
                         "(folders with an __init__.py), data files it reads")
     p.add_argument("--out", default=".", help="output folder (default: the current one)")
+    p.add_argument("--requirements", metavar="FILE",
+                   help="a pip requirements file: its pure-Python packages (and their dependencies) carried in the FMU, for any "
+                        "CPython; a package with compiled code is refused")
+    p.add_argument("--site-packages", action="store_true",
+                   help="the FMU takes this machine's site-packages (of this CPython's version, where it runs on this machine): "
+                        "for compiled packages such as numpy; the model then imports what is installed there when it runs")
     add_self_contained(p)
     add_fmi_version(p, "the FMU built")
     p.set_defaults(execute=cmd_build_fmu)
 
 
-def cmd_build_fmu(script: str, files: list[str], out: str, self_contained: bool, fmi_version: int) -> int:
+def cmd_build_fmu(script: str, files: list[str], out: str, self_contained: bool, fmi_version: int, requirements: str | None,
+                  site_packages: bool) -> int:
     from ..toolchain.user import build_user_fmu
 
-    print(build_user_fmu(script, files, out, fmi_version=fmi_version, self_contained=self_contained).resolve())
+    print(build_user_fmu(script, files, out, fmi_version=fmi_version, self_contained=self_contained, requirements=requirements,
+                         site_packages=site_packages).resolve())
     return 0

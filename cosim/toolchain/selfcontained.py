@@ -28,6 +28,7 @@ TRACE = r'''
 import json, sys
 resources, module, model = sys.argv[1:4]
 sys.path.insert(0, resources)
+sys.path.append(resources + "/site-packages")  # the model's pure-Python requirements (requirements.py)
 import importlib
 cls = getattr(importlib.import_module(module), model)
 slave = cls(instance_name="trace", resources=resources, visible=False)

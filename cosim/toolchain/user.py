@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import ast
 import re
+import tempfile
 import zipfile
 from pathlib import Path
 
@@ -49,6 +50,7 @@ BUILDER = r"""
 import json, sys, traceback
 from pythonfmu.builder import FmuBuilder
 given = json.loads(sys.argv[1])
+sys.path.extend(given["paths"])  # the model's requirements, installed for the build
 try:
     print(FmuBuilder.build_FMU(given["script"], dest=given["dest"], project_files=given["files"], **given["options"]))
 except Exception as exc:
@@ -57,7 +59,7 @@ except Exception as exc:
 """
 
 
-def _pythonfmu_build(script: Path, out_dir: Path, files: list[Path], options: dict) -> Path:
+def _pythonfmu_build(script: Path, out_dir: Path, files: list[Path], options: dict, paths: tuple[Path, ...] = ()) -> Path:
     """pythonfmu's archive of the model, made by its builder in a process of its own: the builder
     imports the script and its modules to read the model, and two models with a module of one
     name, built one after the other in one process, would otherwise meet in sys.modules (and
@@ -67,7 +69,7 @@ def _pythonfmu_build(script: Path, out_dir: Path, files: list[Path], options: di
     import sys
 
     given = {"script": str(script.resolve()), "dest": str(out_dir.resolve()), "files": [str(f.resolve()) for f in files],
-             "options": options}
+             "options": options, "paths": [str(p) for p in paths]}
     done = subprocess.run([sys.executable, "-c", BUILDER, json.dumps(given)], capture_output=True, text=True, cwd=script.parent)
     if done.returncode != 0:
         said = (done.stderr.strip().splitlines() or [f"its builder ended with {done.returncode}"])[-1]
@@ -134,23 +136,46 @@ def described(description: bytes) -> bytes:
 
 
 def build_user_fmu(script: str | Path, files: list[str | Path] = (), out_dir: str | Path = ".", fmi_version: int = 2,
-                   self_contained: bool = False, **options) -> Path:
+                   self_contained: bool = False, requirements: str | Path | None = None, site_packages: bool = False,
+                   **options) -> Path:
     """Build the pythonfmu ``Fmi2Slave`` subclass of ``script``, with ``files`` in its resources
     folder, into ``out_dir`` as an FMI ``fmi_version`` co-simulation FMU on our libraries (its
     file named after the model); ``self_contained``: it carries the Python it runs in;
+    ``requirements``: a pip requirements file whose pure-Python packages it carries;
+    ``site_packages``: it takes this machine's site-packages where it runs here (requirements.py);
     ``options``: pythonfmu's FMI 2.0 model options (``canGetAndSetFMUstate=True``, ...)."""
+    from .requirements import PATHS, sys_path_list, vendored
+
     script, files = Path(script), [Path(f) for f in files]
     _checked(script, files)
     if fmi_version not in (2, 3):
         raise UsageError(f"FMI version {fmi_version!r} violates the rule: must be 2 or 3")
+    if site_packages and self_contained:
+        raise UsageError("--site-packages takes this machine's installed packages where the FMU runs, and a self-contained FMU "
+                         "carries all it runs: choose one")
     libraries = targets(fmi_version, self_contained)
-    out_dir = Path(out_dir)
+    with tempfile.TemporaryDirectory(prefix="cosim-requirements-") as site:
+        carried = vendored(Path(requirements), Path(site)) if requirements is not None else {}
+        listed = sys_path_list(bool(carried), site_packages)
+        if listed is not None:
+            carried[PATHS] = listed
+        return _built(script, files, Path(out_dir), libraries, carried, options, (Path(site),))
+
+
+def _built(script: Path, files: list[Path], out_dir: Path, libraries, carried: dict[str, bytes], options: dict,
+           paths: tuple[Path, ...]) -> Path:
+    """build_user_fmu's FMU, once its requirements are installed (in ``paths``, for pythonfmu's
+    builder, which imports the script) and read (``carried``: the entries they add)."""
     try:
         out_dir.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise UsageError(f"cannot create the output folder {str(out_dir)!r}: {exc.strerror}") from None
-    path = _pythonfmu_build(script, out_dir, files, options)
+    path = _pythonfmu_build(script, out_dir, files, options, paths)
     try:
+        if carried:
+            with zipfile.ZipFile(path, "a", zipfile.ZIP_DEFLATED) as archive:
+                for name, data in carried.items():
+                    archive.writestr(name, data)
         with zipfile.ZipFile(path) as archive:
             identifier = re.search(rb'modelIdentifier="([^"]+)"', archive.read("modelDescription.xml")).group(1).decode()
         classes = {node.name for node in ast.parse(script.read_text()).body if isinstance(node, ast.ClassDef)}

@@ -267,14 +267,31 @@ static void detach(Instance *in)
  * interpreter it runs in is of that version but was started by another FMU (of ours, carrying
  * other modules, or a default one), its own folders go at the end of sys.path: the modules the
  * interpreter has are its own, the ones it lacks come from this FMU.  1, or -1 on an error. */
-static int append_own_stdlib(PyObject *sys_path)
+/* The running interpreter's minor version (3.12 -> 12), or -1 with a Python error. */
+static long running_minor(void)
 {
-    char own[4096];
-    if (!plat_path_of((const void *)&append_own_stdlib, own, sizeof own)) return 1;
     PyObject *version = PySys_GetObject("version_info");  /* borrowed */
     PyObject *minor = version ? PySequence_GetItem(version, 1) : NULL;
     long m = minor ? PyLong_AsLong(minor) : -1;
     Py_XDECREF(minor);
+    return m;
+}
+
+/* `path` at the end of sys.path unless it is there already: 1, or -1 on an error. */
+static int append_path(PyObject *sys_path, const char *path)
+{
+    PyObject *entry = PyUnicode_FromString(path);
+    int present = entry ? PySequence_Contains(sys_path, entry) : -1;
+    if (present == 0) present = PyList_Append(sys_path, entry) == 0 ? 1 : -1;
+    Py_XDECREF(entry);
+    return present < 0 ? -1 : 1;
+}
+
+static int append_own_stdlib(PyObject *sys_path)
+{
+    char own[4096];
+    if (!plat_path_of((const void *)&append_own_stdlib, own, sizeof own)) return 1;
+    long m = running_minor();
     if (m < 0) return -1;
     const char *separator = plat_last_separator(own);
     int n = separator ? (int)(separator - own) : 0;
@@ -282,14 +299,39 @@ static int append_own_stdlib(PyObject *sys_path)
         char path[4200], part[128];
         snprintf(part, sizeof part, BUNDLED_STDLIB[i], m);
         snprintf(path, sizeof path, "%.*s/" BUNDLED_HOME "/%s", n, own, part);
-        if (!plat_exists(path)) continue;
-        PyObject *entry = PyUnicode_FromString(path);
-        int present = entry ? PySequence_Contains(sys_path, entry) : -1;
-        if (present == 0) present = PyList_Append(sys_path, entry) == 0 ? 1 : -1;
-        Py_XDECREF(entry);
-        if (present < 0) return -1;
+        if (plat_exists(path) && append_path(sys_path, path) < 0) return -1;
     }
     return 1;
+}
+
+/* The folders the FMU's resources/sys_path.txt lists, appended to sys.path (what the process has
+ * comes first, what it lacks from them), those that are there: a line "site-packages" names a
+ * folder of the resources (the model's pure-Python requirements, for any CPython); a line
+ * "3.11 /a/path" a folder of the building machine's CPython 3.11 (cosim build-fmu
+ * --site-packages), for a CPython 3.11 only.  1, or -1 on an error. */
+static int append_listed_paths(PyObject *sys_path, const char *resources)
+{
+    char list[4200], line[4200], path[8400];
+    snprintf(list, sizeof list, "%s/sys_path.txt", resources);
+    FILE *f = fopen(list, "r");
+    if (!f) return 1;
+    long m = running_minor();
+    int result = m < 0 ? -1 : 1;
+    while (result > 0 && fgets(line, sizeof line, f)) {
+        line[strcspn(line, "\r\n")] = '\0';
+        int major = 0, minor = 0, used = 0;
+        if (sscanf(line, "%d.%d %n", &major, &minor, &used) == 2 && used > 0) {
+            if (major != 3 || minor != m) continue;
+            snprintf(path, sizeof path, "%s", line + used);
+        } else if (line[0] && line[0] != '#') {
+            snprintf(path, sizeof path, "%s/%s", resources, line);
+        } else {
+            continue;
+        }
+        if (plat_exists(path)) result = append_path(sys_path, path);
+    }
+    fclose(f);
+    return result;
 }
 
 /* Make the slave object from in->cls and in->kwargs and bind the fast path if it offers one. */
@@ -364,6 +406,7 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
         int present = PySequence_Contains(sys_path, folder);
         if (present == 0) present = PyList_Insert(sys_path, 0, folder) == 0 ? 1 : -1;
         if (present == 1) present = append_own_stdlib(sys_path);
+        if (present == 1) present = append_listed_paths(sys_path, resources);
         PyObject *mod = present == 1 ? PyImport_ImportModule(module) : NULL;
         in->cls = mod ? PyObject_GetAttrString(mod, model) : NULL;
         Py_XDECREF(mod);
