@@ -319,9 +319,9 @@ def test_a_pure_python_requirement_is_carried_and_a_compiled_one_refused_with_th
     with pytest.raises(UsageError, match=r"hold compiled code \(tinyfast/_speed\.cpython-311-x86_64-linux-gnu\.so\), which runs only "
                                          r"in the CPython it was built for.*build with --site-packages"):
         build_user_fmu(DAVE / "Scale.py", [], tmp_path / "out", requirements=tmp_path / "requirements.txt")
-    with pytest.raises(UsageError, match="requirements file .* does not exist"):
+    with pytest.raises(UsageError, match=r"requirements file .* does not exist"):
         build_user_fmu(DAVE / "Scale.py", [], tmp_path / "out", requirements=tmp_path / "absent.txt")
-    with pytest.raises(UsageError, match="--site-packages takes this machine's installed packages .* choose one"):
+    with pytest.raises(UsageError, match=r"--site-packages takes this machine's installed packages .* choose one"):
         build_user_fmu(DAVE / "Norm.py", [], tmp_path / "out", site_packages=True, self_contained=True)
     assert not (tmp_path / "out").exists() or list((tmp_path / "out").iterdir()) == []
 
