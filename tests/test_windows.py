@@ -285,3 +285,30 @@ def test_the_master_on_windows_loads_its_c_loop(windows_master):
     python = wine.python_folder("master", "3.11") / "python.exe"
     done = wine.run("master", [python, "-c", "from cosim.master import native; run, why = native.library(); print(run is not None, why)"])
     assert done.returncode == 0 and done.stdout.split() == ["True"], done.stdout + done.stderr[-2000:]
+
+
+@pytest.fixture(scope="module")
+def users_fmus(tmp_path_factory):
+    """alice's Scaler (a helper module, a data file) and carol's Talker (logging, an exception),
+    built by `cosim build-fmu`: anyone's pythonfmu models, with our Windows libraries."""
+    from cosim.toolchain.user import build_user_fmu
+
+    users = Path(__file__).parent / "users"
+    out = tmp_path_factory.mktemp("users-windows")
+    return {"Scaler": build_user_fmu(users / "alice" / "Scaler.py", [users / "alice" / "model.py", users / "alice" / "offset.txt"], out),
+            "Talker": build_user_fmu(users / "carol" / "Talker.py", [users / "carol" / "checks.py"], out)}
+
+
+def test_a_users_fmu_runs_on_windows_with_its_module_its_data_its_warnings_and_its_traceback(windows_hosts, users_fmus):
+    wine.require("py313")
+    done = native_run(windows_hosts["fmi_host"], users_fmus["Scaler"], {}, {"u": 2.0}, ["y"], {}, runner=in_wine("py313"))
+    assert done.returncode == 0, done.stderr[-3000:]
+    rows = [[float(x) for x in line.split()] for line in done.stdout.splitlines()]
+    assert rows[1:3] == [[STEP, 6.5], [2 * STEP, 6.5]] and rows == fmpy_run(users_fmus["Scaler"], {}, {"u": 2.0}, ["y"])
+    warned = native_run(windows_hosts["fmi_host"], users_fmus["Talker"], {}, {"u": 1.5}, ["y"], {}, runner=in_wine("py313"))
+    assert warned.returncode == 0 and "status=1 WARNING] u = 1.5 is above 1" in warned.stderr, warned.stderr[-3000:]
+    failed = native_run(windows_hosts["fmi_host"], users_fmus["Talker"], {}, {"u": -1.0}, ["y"], {}, runner=in_wine("py313"))
+    assert failed.returncode == 2, failed.stderr[-3000:]
+    said = failed.stderr
+    assert "status=3 logStatusError] fmi2DoStep: the slave raised ValueError: u = -1.0 is negative\nTraceback" in said, said[-3000:]
+    assert 'checks.py", line 9, in check' in said
