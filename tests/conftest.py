@@ -172,3 +172,13 @@ def start():
         if proc.poll() is None:
             proc.kill()
             proc.communicate()
+
+
+@pytest.fixture(scope="session")
+def fmpy_venv(tmp_path_factory):
+    """A virtual environment with FMPy and nothing of this project, of this Python (fmpy_venv.py)."""
+    import sys
+
+    from fmpy_venv import make_fmpy_venv
+
+    return make_fmpy_venv(tmp_path_factory.mktemp("fmpy-only") / "venv", getattr(sys, "_base_executable", sys.executable))

@@ -4,6 +4,7 @@ libraries.  Judged by numbers computed here by hand, through FMPy alone, in one 
 another user's FMU that has a module of the same name, by fmusim under ``env -i`` (a native host,
 nothing set), as FMI 3.0, and by its refusals."""
 import csv
+import json
 import re
 import subprocess
 import sys
@@ -384,3 +385,50 @@ def test_a_carried_pure_python_requirement_serves_another_cpython(daves, minor):
     assert done.returncode == 0, done.stderr[-2000:]
     rows = [[float(x) for x in line.split()] for line in done.stdout.splitlines()]
     assert rows[1:3] == [[0.001, 2000.0], [0.002, 2000.0]]
+
+
+USERS_TOGETHER = r"""
+import json, sys
+from fmpy import extract, read_model_description
+from fmpy.fmi2 import FMU2Slave
+jobs = json.loads(sys.argv[1])  # [(path, {input: value}, [outputs])]
+slaves = []
+for i, (path, inputs, outputs) in enumerate(jobs):
+    md = read_model_description(path)
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    fmu = FMU2Slave(guid=md.guid, unzipDirectory=extract(path), modelIdentifier=md.coSimulation.modelIdentifier, instanceName=f"i{i}")
+    fmu.instantiate()
+    fmu.setupExperiment(startTime=0.0)
+    fmu.enterInitializationMode()
+    fmu.exitInitializationMode()
+    slaves.append((fmu, [vr[n] for n in inputs], list(inputs.values()), [vr[n] for n in outputs], []))
+for k in range(5):
+    for fmu, ivr, ivals, ovr, rows in slaves:
+        if ivr:
+            fmu.setReal(ivr, ivals)
+        fmu.doStep(k * 0.01, 0.01)
+        rows.append(fmu.getReal(ovr))
+for fmu, *_ in slaves:
+    fmu.terminate()
+    fmu.freeInstance()
+print(json.dumps([rows for *_, rows in slaves]))
+"""
+
+
+@pytest.mark.slow  # a virtual environment of its own
+def test_users_fmus_alive_at_once_in_an_fmpy_only_environment_give_their_numbers(fmpy_venv, built, talkers, daves, tmp_path):
+    """A notebook user's FMPy, nothing of this project nor pythonfmu: alice's and bob's FMUs (a
+    module model.py each), carol's Talker and dave's Scale (its package from the FMU), two
+    instances of each, stepped interleaved: each gives the numbers computed here by hand."""
+    from fmpy_venv import clean_environment
+
+    jobs = [(str(built["Scaler"]), {"u": 2.0}, ["y"]), (str(built["Ramp"]), {}, ["y"]), (str(talkers[2]), {"u": 0.5}, ["y"]),
+            (str(daves["Scale"]), {"u": 2.0}, ["y"])] * 2
+    done = subprocess.run([str(fmpy_venv), "-c", USERS_TOGETHER, json.dumps(jobs)], capture_output=True, text=True, cwd=tmp_path,
+                          env=clean_environment(), timeout=300)
+    assert done.returncode == 0, done.stderr[-3000:]
+    results = json.loads(done.stdout.strip().splitlines()[-1])
+    expected = [[6.5] * 5, [-0.02 * (k + 1) for k in range(5)], [0.005 * (k + 1) for k in range(5)], [2000.0] * 5] * 2
+    assert len(results) == len(expected)
+    for got, want in zip(results, expected):
+        assert [y for (y,) in got] == pytest.approx(want, abs=1e-15)

@@ -6,16 +6,15 @@ of its own, the second FMU of a pair ran the first one's copy of the shared pack
 with "No module named 'fmu_glue.controller'" once the first one's folder was gone.)
 """
 import json
-import os
 import shutil
 import subprocess
 import sys
-from importlib.metadata import version
 from itertools import permutations
 from pathlib import Path
 
 import machines
 import pytest
+from fmpy_venv import clean_environment, make_fmpy_venv
 
 pytestmark = pytest.mark.slow  # starts processes of its own
 
@@ -87,32 +86,6 @@ if job["mode"] == "sequence":
 else:
     print(json.dumps(together(job["paths"], table)))
 """
-
-
-def clean_environment() -> dict[str, str]:
-    """This environment without what would point a venv's Python at this project's code."""
-    return {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "PYTHONHOME", "PYTHONSTARTUP", "VIRTUAL_ENV")}
-
-
-def make_fmpy_venv(folder: Path, base_python: str) -> Path:
-    """A virtual environment of ``base_python`` with FMPy (this machine's version) and nothing
-    of this project; its Python."""
-    env = clean_environment()
-    subprocess.run([base_python, "-m", "venv", str(folder)], check=True, env=env)
-    python = folder / "bin" / "python"
-    done = subprocess.run([str(python), "-m", "pip", "install", "--quiet", f"fmpy=={version('fmpy')}"], capture_output=True, text=True, env=env)
-    assert done.returncode == 0, done.stderr[-3000:]
-    code = "import importlib.util as u; print([m for m in ('cosim', 'fmu_src', 'fmu_glue', 'pythonfmu') if u.find_spec(m)])"
-    check = subprocess.run([str(python), "-c", code],
-                           capture_output=True, text=True, cwd=folder, env=env)
-    assert check.stdout.strip() == "[]", check  # nothing of ours, nor pythonfmu
-    return python
-
-
-@pytest.fixture(scope="session")
-def fmpy_venv(tmp_path_factory):
-    """A virtual environment with FMPy and nothing of this project, of this Python."""
-    return make_fmpy_venv(tmp_path_factory.mktemp("fmpy-only") / "venv", getattr(sys, "_base_executable", sys.executable))
 
 
 def run(python, mode: str, paths, cwd) -> list:
