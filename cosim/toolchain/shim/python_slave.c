@@ -263,10 +263,6 @@ static void detach(Instance *in)
     Py_XDECREF(r);
 }
 
-/* A self-contained FMU carries the standard-library modules its slave imports.  When the
- * interpreter it runs in is of that version but was started by another FMU (of ours, carrying
- * other modules, or a default one), its own folders go at the end of sys.path: the modules the
- * interpreter has are its own, the ones it lacks come from this FMU.  1, or -1 on an error. */
 /* The running interpreter's minor version (3.12 -> 12), or -1 with a Python error. */
 static long running_minor(void)
 {
@@ -287,6 +283,10 @@ static int append_path(PyObject *sys_path, const char *path)
     return present < 0 ? -1 : 1;
 }
 
+/* A self-contained FMU carries the standard-library modules its slave imports.  When the
+ * interpreter it runs in is of that version but was started by another FMU (of ours, carrying
+ * other modules, or a default one), its own folders go at the end of sys.path: the modules the
+ * interpreter has are its own, the ones it lacks come from this FMU.  1, or -1 on an error. */
 static int append_own_stdlib(PyObject *sys_path)
 {
     char own[4096];
