@@ -1,7 +1,8 @@
 """Instantiating and freeing our FMUs again and again, as Simulink and Dymola do at every run and a
 sweep at every point, leaks nothing: neither the C libraries' memory (each instance's front and
 slave records, its name, the escaped copy of a message with a '%', an FMU state and its
-serialization) nor the Python slave behind it, nor a file left open.  Measured in a process of its own that imports FMPy
+serialization) nor the Python slave behind it, nor a file left open; nor what an instantiation the slave
+library refuses leaves.  Measured in a process of its own that imports FMPy
 and nothing of this project, with every FMU of both standards alive in it: glibc's count of the
 bytes in use (mallinfo2) and Python's of its allocated blocks, after a warm-up, over many more
 cycles.  A leak of one small allocation per cycle is 32 bytes or more per cycle; of the slave,
@@ -58,8 +59,23 @@ callbacks.logger = fmi2CallbackLoggerTYPE(log2)
 callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
 callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
 
+from fmpy.fmi3 import fmi3IntermediateUpdateCallback, fmi3LogMessageCallback
+LOG3, NO_UPDATE = fmi3LogMessageCallback(log3), fmi3IntermediateUpdateCallback()
+
+def refused(fmu, three):
+    # an instantiation the slave library refuses (a resource folder without the model): all the
+    # front allocated for it goes again
+    from ctypes import byref
+    if three:
+        assert fmu.fmi3InstantiateCoSimulation(b"refused", fmu.guid.encode(), b"/nonexistent-cosim-probe/", False, False, False,
+                                               False, None, 0, None, LOG3, NO_UPDATE) is None
+    else:
+        assert fmu.fmi2Instantiate(b"refused", 1, fmu.guid.encode(), b"file:///nonexistent-cosim-probe", byref(callbacks),
+                                   False, False) is None
+
 def cycle(fmu, three, vr, reals, parameters):
     from ctypes import byref
+    refused(fmu, three)
     if three:
         fmu.instantiate(loggingOn=True, logMessage=log3)
         fmu.setDebugLogging(True, ["logAll", "logStatusWarning"])  # the categories chosen: copies the front keeps
@@ -70,6 +86,8 @@ def cycle(fmu, three, vr, reals, parameters):
         fmu.exitInitializationMode()
         fmu.doStep(0.0, 1e-3)
         fmu.getFloat64(reals)
+        fmu.setBoolean([], [])  # the conversions' buffers, even for no value
+        fmu.getBoolean([])
         state = fmi3FMUState()
         fmu.fmi3GetFMUState(fmu.component, byref(state))
         data = fmu.serializeFMUState(state)
