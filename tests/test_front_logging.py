@@ -201,9 +201,13 @@ def test_fmi3_a_warning_in_one_part_of_a_call_neither_ends_it_nor_is_lost(toy_fm
     assert fmu.fmi3GetFloat64(fmu.component, vrs, 2, values, 2) == fmi2Warning
     assert list(values) == [1.0, 1e-3]  # the output that warned, then time: both read
     fmu.setInt32([inst.vr["reading"]], [0])
-    data = fmu.serializeFMUState(state)
-    read = fmi3FMUState()
     import ctypes
+
+    size = ctypes.c_size_t()
+    assert fmu.fmi3SerializedFMUStateSize(fmu.component, state, byref(size)) == fmi2Warning  # the slave said so, serializing
+    data = fmu.serializeFMUState(state)
+    assert size.value == len(data) and ctypes.c_double.from_buffer_copy(bytes(data[-8:])).value == 1e-3  # its time after the state
+    read = fmi3FMUState()
 
     buffer = (ctypes.c_ubyte * len(data)).from_buffer_copy(data)
     assert fmu.fmi3DeserializeFMUState(fmu.component, buffer, len(data), byref(read)) == fmi2Warning and read  # kept despite it

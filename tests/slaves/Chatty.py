@@ -1,7 +1,7 @@
 """Test slave that says something at every step, at the status its parameter ``level`` names (0 OK,
 1 Warning, 3 Error), with a '%' in the text, then "done" at OK; y = the steps taken.  It says so too,
 at the same status, when it is set up, when its state is saved or restored and when a state is
-read from bytes (through the instance made last: the class reads them), and, at the status
+written to or read from bytes (through the instance made last: the class does both), and, at the status
 ``reading`` names, whenever its outputs are computed.  For the front libraries' log filtering: what
 reaches the host with logging on and off, and the status each call returns, also of the FMI 3.0
 calls made of several calls of the slave library."""
@@ -25,6 +25,11 @@ class Chatty(Slave):
         self.output("y", self._read_steps, "the steps taken")
         self._steps = 0
         Chatty.current = self
+
+    @classmethod
+    def _fmu_state_to_bytes(cls, state: dict) -> bytes:
+        cls.current._say("state serialized")
+        return super()._fmu_state_to_bytes(state)
 
     @classmethod
     def _fmu_state_from_bytes(cls, data: bytes) -> dict:
