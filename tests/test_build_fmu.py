@@ -432,3 +432,92 @@ def test_users_fmus_alive_at_once_in_an_fmpy_only_environment_give_their_numbers
     assert len(results) == len(expected)
     for got, want in zip(results, expected):
         assert [y for (y,) in got] == pytest.approx(want, abs=1e-15)
+
+
+@pytest.mark.parametrize("listed_minor, loads", [(sys.version_info.minor, True), (sys.version_info.minor + 1, False)])
+def test_a_folder_listed_for_a_cpython_version_serves_that_version_only(daves, tmp_path, listed_minor, loads):
+    """resources/sys_path.txt's "3.M /folder" (--site-packages) is taken by a CPython 3.M only:
+    Scale without its carried site-packages, its tinyunits in a folder listed for this Python's
+    version, loads; listed for another version, it fails to instantiate for want of tinyunits."""
+    import zipfile
+
+    folder = tmp_path / "elsewhere" / "tinyunits"
+    folder.mkdir(parents=True)
+    (folder / "__init__.py").write_text("MILLI = 1e-3\n")
+    edited = tmp_path / "Scale.fmu"
+    with zipfile.ZipFile(daves["Scale"]) as src, zipfile.ZipFile(edited, "w") as dst:
+        for item in src.infolist():
+            if not item.filename.startswith("resources/site-packages/"):
+                data = src.read(item)
+                if item.filename == "resources/sys_path.txt":
+                    data = f"3.{listed_minor} {folder.parent}\n".encode()
+                dst.writestr(item, data)
+    code = ("import sys; from fmpy import simulate_fmu; "
+            "print(simulate_fmu(sys.argv[1], stop_time=0.01, output_interval=0.01, start_values={'u': 2.0})['y'][-1])")
+    done = subprocess.run([sys.executable, "-c", code, str(edited)], capture_output=True, text=True, cwd=tmp_path)
+    if loads:
+        assert done.returncode == 0 and float(done.stdout.split()[-1]) == 2000.0, done.stderr[-2000:]
+    else:
+        assert done.returncode != 0 and "No module named 'tinyunits'" in done.stdout + done.stderr
+
+
+def test_a_model_that_cannot_be_made_is_a_null_instance_with_its_traceback_and_the_host_goes_on(built, tmp_path):
+    """alice's Scaler with its data file taken out of the FMU: its __init__ raises, so
+    fmi2Instantiate returns NULL with the exception and its traceback in the log (the status
+    fmi2Error); the process then runs her complete FMU as if nothing had happened, on this thread
+    and another."""
+    import threading
+    import zipfile
+
+    from fmi_helpers import callbacks_saying
+
+    broken = tmp_path / "Scaler.fmu"
+    with zipfile.ZipFile(built["Scaler"]) as src, zipfile.ZipFile(broken, "w") as dst:
+        for item in src.infolist():
+            if item.filename != "resources/offset.txt":
+                dst.writestr(item, src.read(item))
+    md = read_model_description(str(broken))
+    said = []
+    callbacks = callbacks_saying(said)
+    fmu = FMU2Slave(guid=md.guid, unzipDirectory=extract(str(broken)), modelIdentifier="Scaler", instanceName="broken")
+    with pytest.raises(Exception, match="Failed to instantiate"):
+        fmu.instantiate(callbacks=callbacks)
+    status, message = said[-1]
+    assert status == 3 and message.startswith("fmi2Instantiate: the slave raised FileNotFoundError: ")
+    assert "offset.txt" in message and "Traceback (most recent call last)" in message and "in __init__" in message
+    results = []
+
+    def run():
+        results.append(simulate_fmu(str(built["Scaler"]), stop_time=0.02, output_interval=0.01, start_values={"u": 2.0})["y"][-1])
+
+    run()
+    other = threading.Thread(target=run)
+    other.start()
+    other.join(60)
+    assert results == [6.5, 6.5]
+
+
+@pytest.mark.parametrize("version", [2, 3])
+def test_a_users_string_parameter_is_read_and_set(talkers, version):
+    """carol's greeting, a String through the slave's own get_string/set_string: read as built,
+    set in initialization mode, read back; several at once keep each its own."""
+    from fmpy.fmi3 import FMU3Slave
+
+    md = read_model_description(str(talkers[version]))
+    vr = {v.name: v.valueReference for v in md.modelVariables}["greeting"]
+    cls = FMU2Slave if version == 2 else FMU3Slave
+    fmu = cls(guid=md.guid, unzipDirectory=extract(str(talkers[version])), modelIdentifier="Talker", instanceName="s")
+    fmu.instantiate()
+    if version == 2:
+        fmu.setupExperiment(startTime=0.0)
+        fmu.enterInitializationMode()
+    else:
+        fmu.enterInitializationMode(startTime=0.0)
+    def read(*vrs):  # FMPy gives FMI 2.0's as bytes, FMI 3.0's as str
+        return [v.decode() if isinstance(v, bytes) else v for v in fmu.getString(list(vrs))]
+
+    assert read(vr) == ["hello"]
+    fmu.setString([vr], ["grüß dich"])
+    fmu.exitInitializationMode()
+    assert read(vr, vr) == ["grüß dich", "grüß dich"]
+    fmu.freeInstance()

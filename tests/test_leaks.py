@@ -113,6 +113,8 @@ def cycle(fmu, three, vr, reals, parameters):
         state = fmi2FMUstate()
         fmu.fmi2GetFMUstate(fmu.component, byref(state))
         data = fmu.serializeFMUstate(state)
+        small = (ctypes.c_char * 1)()  # a buffer too small: refused, nothing kept
+        assert fmu.dll.fmi2SerializeFMUstate(fmu.component, state, small, ctypes.c_size_t(1)) == 3
         copy = fmu.deSerializeFMUstate(data)
         fmu.fmi2SetFMUstate(fmu.component, copy)
         fmu.fmi2FreeFMUstate(fmu.component, byref(copy))

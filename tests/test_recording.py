@@ -223,3 +223,13 @@ def test_the_c_formatter_refuses_a_row_off_the_grid_and_grid_integers_that_could
         assert _formatted([(0.0, 1.0)], start=start, step=0, places=0)[0] == -2, start
     assert _formatted([(0.5, 1.0)], k0=1, start=0, step=half, places=0)[0] > 0
     assert _formatted([(0.5, 1.0)], k0=1, start=0, step=half + 1, places=0)[0] == -2
+
+
+def test_the_c_formatter_writes_negative_grid_times_as_python_does():
+    """Times before zero: the grid's integers negative, their magnitude and sign written as the
+    Python lines write them (-1, -0.5, 0, 0.5), also where a block starts past its first row."""
+    rows = [(-1.0, 1.0), (-0.5, 2.0), (0.0, 3.0), (0.5, 4.0)]
+    assert _formatted(rows, t0=-1.0, start=-10, step=5) == (len(b"-1,1.0\n-0.5,2.0\n0,3.0\n0.5,4.0\n"),
+                                                             b"-1,1.0\n-0.5,2.0\n0,3.0\n0.5,4.0\n")
+    assert _formatted([(-0.25, 1.0)], k0=3, t0=-1.0, h=0.25, start=-100, step=25, places=2) == (len(b"-0.25,1.0\n"), b"-0.25,1.0\n")
+    assert _formatted([(-7.0, 1.0)], t0=-7.0, h=1.0, start=-7, step=1, places=0) == (len(b"-7,1.0\n"), b"-7,1.0\n")

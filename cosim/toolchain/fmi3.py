@@ -6,7 +6,8 @@ the same names, value references, units, descriptions, start values, min/max, De
 and dependencies.
 
 - ScalarVariable + Real/Integer/Boolean/String become Float64/Int32/Boolean/String, the type
-  element's attributes moving onto the variable.
+  element's attributes moving onto the variable (a String's start as its <Start> element, as
+  FMI 3.0 has it).
 - Every variable stays a scalar under its 2.0 name (``q[1]``, ``tau[2]``): SSP connections,
   OMSimulator, Simulink's FMU block and fmusim's start values address scalars, and a user moving
   from 2.0 finds every name again.  (An FMI 3.0 array ``q`` of two would have given hosts one
@@ -80,7 +81,11 @@ def description(md2: Element, tool: str) -> Element:
             if scalar.get(key) is not None:
                 variable.set(key, scalar.get(key))
         for key in ("declaredType", "quantity", "unit", "displayUnit", "min", "max", "nominal", "start"):
-            if kind.get(key) is not None:
+            if kind.get(key) is None:
+                continue
+            if key == "start" and kind.tag == "String":  # FMI 3.0: a String's start is an element, <Start value="..."/>
+                SubElement(variable, "Start", value=kind.get(key))
+            else:
                 variable.set(key, kind.get(key))
     structure = SubElement(root, "ModelStructure")
     structure2 = md2.find("ModelStructure")
