@@ -182,3 +182,18 @@ def fmpy_venv(tmp_path_factory):
     from fmpy_venv import make_fmpy_venv
 
     return make_fmpy_venv(tmp_path_factory.mktemp("fmpy-only") / "venv", getattr(sys, "_base_executable", sys.executable))
+
+
+@pytest.fixture(scope="session")
+def self_contained_norm(tmp_path_factory):
+    """dave's Norm built self-contained with its requirements, NumPy among them: NumPy carried for
+    the Linux CPython and the Windows one the FMU carries (wheels.NUMPY; pip fetches them)."""
+    from pathlib import Path
+
+    from wheels import NUMPY, requirements_file
+
+    from cosim.toolchain.user import build_user_fmu
+
+    folder = tmp_path_factory.mktemp("norm-self-contained")
+    return build_user_fmu(Path(__file__).parent / "users" / "dave" / "Norm.py", [], folder / "out", self_contained=True,
+                          requirements=requirements_file(folder, NUMPY))

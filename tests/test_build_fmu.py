@@ -8,6 +8,7 @@ import json
 import re
 import subprocess
 import sys
+import sysconfig
 from pathlib import Path
 
 import pytest
@@ -15,6 +16,7 @@ from fmi_helpers import shared_tool
 from fmpy import extract, read_model_description, simulate_fmu
 from fmpy.fmi2 import FMU2Slave
 from fmpy.validation import validate_fmu
+from wheels import requirements_file, wheel
 
 from cosim.master.errors import UsageError
 from cosim.toolchain.user import build_user_fmu
@@ -271,31 +273,10 @@ def test_in_fmusim_with_nothing_set_a_users_warning_and_traceback_are_printed(ta
 DAVE = USERS / "dave"
 
 
-def wheel(folder: Path, name: str, files: dict[str, bytes]) -> Path:
-    """A wheel of ``name`` 1.0 holding ``files`` (py3-none-any), made here: pip installs it offline."""
-    import base64
-    import hashlib
-    import zipfile
-
-    info = f"{name}-1.0.dist-info"
-    entries = {**files, f"{info}/METADATA": f"Metadata-Version: 2.1\nName: {name}\nVersion: 1.0\n".encode(),
-               f"{info}/WHEEL": b"Wheel-Version: 1.0\nGenerator: tests\nRoot-Is-Purelib: true\nTag: py3-none-any\n"}
-    record = "".join(f"{n},sha256={base64.urlsafe_b64encode(hashlib.sha256(d).digest()).rstrip(b'=').decode()},{len(d)}\n"
-                     for n, d in entries.items()) + f"{info}/RECORD,,\n"
-    path = folder / f"{name}-1.0-py3-none-any.whl"
-    with zipfile.ZipFile(path, "w") as archive:
-        for n, d in {**entries, f"{info}/RECORD": record.encode()}.items():
-            archive.writestr(n, d)
-    return path
-
-
 @pytest.fixture(scope="module")
 def requirements(tmp_path_factory):
     """requirements.txt naming tinyunits, a pure-Python package made here."""
-    folder = tmp_path_factory.mktemp("requirements")
-    made = wheel(folder, "tinyunits", {"tinyunits/__init__.py": b'"""Units."""\nMILLI = 1e-3\n'})
-    (folder / "requirements.txt").write_text(f"{made.name}\n")
-    return folder / "requirements.txt"
+    return requirements_file(tmp_path_factory.mktemp("requirements"))
 
 
 @pytest.fixture(scope="module")
@@ -318,7 +299,8 @@ def test_a_pure_python_requirement_is_carried_and_a_compiled_one_refused_with_th
     compiled = wheel(tmp_path, "tinyfast", {"tinyfast/__init__.py": b"", "tinyfast/_speed.cpython-311-x86_64-linux-gnu.so": b"\x7fELF"})
     (tmp_path / "requirements.txt").write_text(f"{compiled.name}\n")
     with pytest.raises(UsageError, match=r"hold compiled code \(tinyfast/_speed\.cpython-311-x86_64-linux-gnu\.so\), which runs only "
-                                         r"in the CPython it was built for.*build with --site-packages"):
+                                         r"in the CPython it was built for.*build with --self-contained to carry them for the Pythons it "
+                                         r"carries, or .* build with --site-packages"):
         build_user_fmu(DAVE / "Scale.py", [], tmp_path / "out", requirements=tmp_path / "requirements.txt")
     with pytest.raises(UsageError, match=r"requirements file .* does not exist"):
         build_user_fmu(DAVE / "Scale.py", [], tmp_path / "out", requirements=tmp_path / "absent.txt")
@@ -459,6 +441,71 @@ def test_a_folder_listed_for_a_cpython_version_serves_that_version_only(daves, t
         assert done.returncode == 0 and float(done.stdout.split()[-1]) == 2000.0, done.stderr[-2000:]
     else:
         assert done.returncode != 0 and "No module named 'tinyunits'" in done.stdout + done.stderr
+
+
+@pytest.mark.parametrize("folder, loads", [(f"cp3{sys.version_info.minor}-{sysconfig.get_platform()}", True),
+                                           (f"cp3{sys.version_info.minor + 1}-{sysconfig.get_platform()}", False),
+                                           (f"cp3{sys.version_info.minor}-win-amd64", False)])
+def test_a_folder_listed_with_python_is_the_running_cpythons_and_platforms_own(daves, tmp_path, folder, loads):
+    """"site-packages/{python}" in resources/sys_path.txt (a self-contained FMU's compiled
+    requirements) is site-packages/cp3M-<platform> of the CPython and platform the slave runs in:
+    Scale with its tinyunits moved into this Python's folder loads; in another version's or
+    another platform's, it fails to instantiate for want of tinyunits."""
+    import zipfile
+
+    edited = tmp_path / "Scale.fmu"
+    with zipfile.ZipFile(daves["Scale"]) as src, zipfile.ZipFile(edited, "w") as dst:
+        for item in src.infolist():
+            data, name = src.read(item), item.filename
+            if name == "resources/sys_path.txt":
+                data = b"site-packages/{python}\n"
+            name = name.replace("resources/site-packages/", f"resources/site-packages/{folder}/")
+            dst.writestr(name, data)
+    code = ("import sys; from fmpy import simulate_fmu; "
+            "print(simulate_fmu(sys.argv[1], stop_time=0.01, output_interval=0.01, start_values={'u': 2.0})['y'][-1])")
+    done = subprocess.run([sys.executable, "-c", code, str(edited)], capture_output=True, text=True, cwd=tmp_path)
+    if loads:
+        assert done.returncode == 0 and float(done.stdout.split()[-1]) == 2000.0, done.stderr[-2000:]
+    else:
+        assert done.returncode != 0 and "No module named 'tinyunits'" in done.stdout + done.stderr
+
+
+@pytest.mark.slow  # pip fetches NumPy for two Pythons; fmusim runs on an imitated machine
+def test_a_self_contained_fmu_carries_numpy_for_each_of_its_pythons_and_runs_where_no_python_is(self_contained_norm, tmp_path):
+    """Compiled requirements in a self-contained FMU: NumPy as pip installs it for the Linux
+    CPython and for the Windows one the FMU carries, each in its folder, the glibc its
+    extension modules need within the floor the FMU states; fmusim on a machine with no Python
+    runs the model on the carried NumPy."""
+    import zipfile
+
+    import machines
+
+    from cosim.toolchain.hostenv import glibc_floor
+    from cosim.toolchain.shim import MACHINE
+
+    here = f"resources/site-packages/cp3{sys.version_info.minor}-linux-{MACHINE}"
+    with zipfile.ZipFile(self_contained_norm) as z:
+        names = z.namelist()
+        listed = z.read("resources/sys_path.txt").decode().splitlines()[1:]
+        config = z.read("binaries/linux64/Norm.python.cfg").decode()
+        extensions = {n: z.read(n) for n in names if n.startswith(here) and ".so" in n}
+    assert listed == ["site-packages/{python}"]
+    assert {f"{here}/numpy/__init__.py", f"{here}/tinyunits/__init__.py", "resources/site-packages/cp313-win-amd64/tinyunits/__init__.py"} <= set(names)
+    assert any(n.startswith("resources/site-packages/cp313-win-amd64/numpy/") and n.endswith(".pyd") for n in names)
+    assert not [n for n in names if n.startswith(("resources/site-packages/numpy/", "resources/site-packages/tinyunits/"))]
+    needed = tuple(int(x) for x in glibc_floor(extensions).split("."))
+    stated = tuple(int(x) for x in re.search(r"glibc_floor=([\d.]+)", config).group(1).split("."))
+    assert extensions and needed <= stated
+    fmusim = shared_tool("fmusim")
+    if not fmusim.exists() or not sys.platform.startswith("linux"):
+        pytest.skip(f"fmusim is not here ({fmusim} is absent, or this is not Linux)")
+    if machines.why_not():
+        pytest.skip(machines.why_not())
+    done = machines.run([str(fmusim), "--interface-type", "cs", "--stop-time", "0.02", "--output-interval", "0.01", "--start-value", "u",
+                         "2", "--output-file", "out.csv", str(self_contained_norm)], keep=None, cwd=tmp_path)
+    assert done.returncode == 0, done.stdout + done.stderr
+    rows = list(csv.reader((tmp_path / "out.csv").open()))
+    assert [[float(x) for x in row] for row in rows[2:]] == [[0.01, 6000.0], [0.02, 6000.0]]
 
 
 def test_a_model_that_cannot_be_made_is_a_null_instance_with_its_traceback_and_the_host_goes_on(built, tmp_path):

@@ -312,3 +312,14 @@ def test_a_users_fmu_runs_on_windows_with_its_module_its_data_its_warnings_and_i
     said = failed.stderr
     assert "status=3 logStatusError] fmi2DoStep: the slave raised ValueError: u = -1.0 is negative\nTraceback" in said, said[-3000:]
     assert 'checks.py", line 9, in check' in said
+
+
+@pytest.mark.slow  # pip fetches NumPy for two Pythons
+def test_a_self_contained_users_fmu_runs_on_its_carried_numpy_on_a_windows_machine_without_python(windows_hosts, self_contained_norm):
+    """dave's Norm on NumPy, self-contained: in a Wine prefix with no Python, the FMU's python.org
+    CPython 3.13 imports the NumPy carried for it (resources/site-packages/cp313-win-amd64)."""
+    wine.require("none")
+    done = native_run(windows_hosts["fmi_host"], self_contained_norm, {}, {"u": 2.0}, ["y"], {}, runner=in_wine("none"))
+    assert done.returncode == 0, done.stderr[-3000:]
+    rows = [[float(x) for x in line.split()] for line in done.stdout.splitlines()]
+    assert rows[1:3] == [[STEP, 6000.0], [2 * STEP, 6000.0]]

@@ -12,8 +12,8 @@ def register(sub) -> None:
                         "(folders with an __init__.py), data files it reads")
     p.add_argument("--out", default=".", help="output folder (default: the current one)")
     p.add_argument("--requirements", metavar="FILE",
-                   help="a pip requirements file: its pure-Python packages (and their dependencies) carried in the FMU, for any "
-                        "CPython; a package with compiled code is refused")
+                   help="a pip requirements file: its packages (and their dependencies) carried in the FMU: pure-Python ones "
+                        "for any CPython; compiled ones only with --self-contained, for each Python it carries (else refused)")
     p.add_argument("--site-packages", action="store_true",
                    help="the FMU takes this machine's site-packages (of this CPython's version, where it runs on this machine): "
                         "for compiled packages such as numpy; the model then imports what is installed there when it runs")

@@ -23,6 +23,7 @@ from ..master.files import AtomicFile
 from .bundle import isolate
 from .catalog import ALL, PLANT_FMU, SOURCES
 from .hostenv import glibc_floor
+from .requirements import compiled_requirements
 from .shim import ARCHITECTURES, BUNDLED_HOME, DEFAULT_ARCH, MACHINE, Libraries, install, prebuilt
 
 _ROOT = Path(fmu_src.__file__).resolve().parent.parent
@@ -187,7 +188,8 @@ def _finish(fmu: Path, model_identifier: str, libraries: tuple[Libraries, ...], 
                 entries = embed.python_entries(f"binaries/{library.platform}/{BUNDLED_HOME}", extension_modules(traced))
             else:
                 entries = python_entries(files, model_identifier, library.platform, traced, library.carried)
-                floors[library] = glibc_floor(entries) or ""  # the newest glibc the carried libpython and extension modules need
+                own = compiled_requirements(files, library.carried.minor if library.carried else sys.version_info.minor, library.arch)
+                floors[library] = glibc_floor({**entries, **own}) or ""  # the newest glibc the carried libpython and extension modules need
             carried.update(entries)
     for library in libraries:
         files = install(files, model_identifier, library, floors.get(library, ""))

@@ -30,6 +30,7 @@ from pathlib import Path
 BUNDLED = ("fmu_src", "fmu_glue", "pythonfmu")
 TRACED = ("fmu_src", "fmu_glue")  # carried only as far as the slave's imports reach
 SLAVE_MODULE = "resources/slavemodule.txt"
+PER_PYTHON = "resources/site-packages/cp3"  # requirements.py's compiled requirements: each folder for one CPython, not compiled here
 BUILD_TOOLS = ("builder.py", "csvbuilder.py", "deploy.py", "__main__.py")  # of pythonfmu; not run by a slave
 PYTHONFMU_RUNTIME = b'''"""pythonfmu\'s runtime part, as a slave uses it (the build tools stay out of the FMU); and
 Python's logging of the FMU's own modules to the host's FMI logger (_fmi_logging)."""
@@ -140,5 +141,5 @@ def isolate(files: dict[str, bytes], model_identifier: str, bundled: tuple[str, 
             name = "/".join(["resources", package, *parts[1:]])
         out[name] = data
     out[f"resources/{package}/__init__.py"] = b'"""The Python this FMU bundles, under a name of its own."""\n'
-    out.update(bytecode({n: d for n, d in out.items() if n.startswith("resources/")}))
+    out.update(bytecode({n: d for n, d in out.items() if n.startswith("resources/") and not n.startswith(PER_PYTHON)}))
     return out

@@ -6,17 +6,23 @@
   appends to ``sys.path`` in any CPython: what the process already has comes first, what it
   lacks from the FMU.
 - A package with compiled code (an extension module: NumPy, SciPy) runs only in the CPython it
-  was built for, on the platform it was built for, and a default FMU runs in whichever CPython
-  3.10+ the host has: it is refused at build time, naming the package and the file.  With
-  ``--site-packages`` the FMU instead takes the building machine's site-packages folders (their
-  absolute paths, resources/sys_path.txt) when it runs in a CPython of the building one's minor
-  version on a machine that has them: the model then imports what is installed there, as it was
-  installed when it runs, not when it was built.
+  was built for, on the platform it was built for.  A self-contained FMU carries its Pythons (this
+  machine's on Linux, python.org's 3.13 on Windows), so it carries such requirements for each of
+  them, as pip installs them for that CPython and platform (binary wheels only, but for the
+  building Python itself), in ``resources/site-packages/cp3M-<platform>``: the slave library
+  appends the folder of the CPython it runs in (python_slave.c's ``{python}``), and in a Python
+  host of another version the host's own packages serve.  A default FMU runs in whichever CPython
+  3.10+ the host has: compiled requirements are refused at build time, naming the package and the
+  file.  With ``--site-packages`` the FMU instead takes the building machine's site-packages
+  folders (their absolute paths, resources/sys_path.txt) when it runs in a CPython of the building
+  one's minor version on a machine that has them: the model then imports what is installed there,
+  as it was installed when it runs, not when it was built.
 """
 from __future__ import annotations
 
 import subprocess
 import sys
+import sysconfig
 from pathlib import Path
 
 from ..master.errors import UsageError
@@ -26,26 +32,74 @@ PATHS = "resources/sys_path.txt"
 COMPILED = (".so", ".pyd", ".dll", ".dylib")
 
 
-def vendored(requirements: Path, target: Path) -> dict[str, bytes]:
+def vendored(requirements: Path, target: Path, pythons: tuple[tuple[int, str], ...] = ()) -> dict[str, bytes]:
     """What pip installs for ``requirements`` (a requirements file) into ``target``, as the
-    archive entries under resources/site-packages; a UsageError naming any compiled file among
-    them."""
+    archive entries under resources/site-packages: pure-Python ones for any CPython; when they
+    hold compiled code, one folder for each of ``pythons`` ((minor, platform) of the CPythons a
+    self-contained FMU carries), and with none given a UsageError naming the compiled files."""
     if not requirements.is_file():
         raise UsageError(f"requirements file {str(requirements)!r} does not exist")
+    here = (sys.version_info.minor, sysconfig.get_platform())
+    files = _installed(requirements, target / tag(*here), ())
+    compiled = [f.relative_to(target / tag(*here)).as_posix() for f in files if f.name.endswith(COMPILED) or ".so." in f.name]
+    if not compiled:
+        return _entries(target / tag(*here), files, SITE)
+    if not pythons:
+        raise UsageError(f"the requirements of {str(requirements)!r} hold compiled code ({', '.join(compiled[:3])}"
+                         f"{', ...' if len(compiled) > 3 else ''}), which runs only in the CPython it was built for, and the "
+                         "FMU runs in whichever CPython 3.10+ its host has: build with --self-contained to carry them for the "
+                         "Pythons it carries, or leave such packages out of the requirements and build with --site-packages to "
+                         "take them from this machine's CPython where it runs")
+    entries = {}
+    for minor, platform in pythons:
+        folder = target / tag(minor, platform)
+        made = files if (minor, platform) == here else _installed(requirements, folder, _binary_for(minor, platform),
+                                                                  f" for CPython 3.{minor} on {platform} (binary wheels only)")
+        entries.update(_entries(folder, made, f"{SITE}/{tag(minor, platform)}"))
+    return entries
+
+
+def tag(minor: int, platform: str) -> str:
+    """The folder of resources/site-packages for CPython 3.``minor`` on ``platform`` (sysconfig's
+    name, ``linux-x86_64``): the slave library's ``{python}``."""
+    return f"cp3{minor}-{platform}"
+
+
+def compiled_requirements(files: dict[str, bytes], minor: int, arch: str) -> dict[str, bytes]:
+    """The entries among an FMU's ``files`` of the compiled requirements carried for CPython
+    3.``minor`` on Linux ``arch``."""
+    prefix = f"{SITE}/{tag(minor, f'linux-{arch}')}/"
+    return {name: data for name, data in files.items() if name.startswith(prefix)}
+
+
+def _binary_for(minor: int, platform: str) -> tuple[str, ...]:
+    """pip's options for the binary wheels of CPython 3.``minor`` on ``platform``: Windows', or
+    the manylinux ones of glibc 2.17 to 2.28 (the FMU's description then states the newest
+    glibc its files need)."""
+    system, _, machine = platform.partition("-")
+    if system == "win":
+        platforms = ["win_amd64"]
+    else:
+        legacy = ["manylinux2014", "manylinux2010", "manylinux1"] if machine == "x86_64" else ["manylinux2014"]
+        platforms = [f"manylinux_2_{g}_{machine}" for g in range(28, 16, -1)] + [f"{name}_{machine}" for name in legacy]
+    return ("--only-binary=:all:", "--implementation", "cp", "--python-version", f"3.{minor}", "--abi", f"cp3{minor}",
+            *(option for name in platforms for option in ("--platform", name)))
+
+
+def _installed(requirements: Path, target: Path, options: tuple[str, ...], wanted: str = "") -> list[Path]:
+    """The files pip installs for ``requirements`` into ``target`` with ``options`` (``wanted``:
+    for which Python, in words); a UsageError with pip's last word when it cannot."""
     done = subprocess.run([sys.executable, "-m", "pip", "install", "--quiet", "--disable-pip-version-check", "--no-compile",
-                           "--no-warn-script-location", "--target", str(target), "--requirement", str(requirements.resolve())],
+                           "--no-warn-script-location", *options, "--target", str(target), "--requirement", str(requirements.resolve())],
                           capture_output=True, text=True, cwd=requirements.resolve().parent)
     if done.returncode != 0:
         said = [line for line in done.stderr.strip().splitlines() if line.strip()] or [f"pip ended with {done.returncode}"]
-        raise UsageError(f"the requirements of {str(requirements)!r} cannot be installed: {said[-1].strip()}")
-    files = sorted(f for f in target.rglob("*") if f.is_file() and "__pycache__" not in f.parts and f.parts[len(target.parts)] != "bin")
-    compiled = [f.relative_to(target).as_posix() for f in files if f.name.endswith(COMPILED) or ".so." in f.name]
-    if compiled:
-        raise UsageError(f"the requirements of {str(requirements)!r} hold compiled code ({', '.join(compiled[:3])}"
-                         f"{', ...' if len(compiled) > 3 else ''}), which runs only in the CPython it was built for, and the "
-                         "FMU runs in whichever CPython 3.10+ its host has: leave such packages out of the requirements and "
-                         "build with --site-packages to take them from this machine's CPython where it runs")
-    return {f"{SITE}/{f.relative_to(target).as_posix()}": f.read_bytes() for f in files}
+        raise UsageError(f"the requirements of {str(requirements)!r} cannot be installed{wanted}: {said[-1].strip()}")
+    return sorted(f for f in target.rglob("*") if f.is_file() and "__pycache__" not in f.parts and f.parts[len(target.parts)] != "bin")
+
+
+def _entries(folder: Path, files: list[Path], prefix: str) -> dict[str, bytes]:
+    return {f"{prefix}/{f.relative_to(folder).as_posix()}": f.read_bytes() for f in files}
 
 
 def site_folders() -> list[str]:
@@ -57,10 +111,12 @@ def site_folders() -> list[str]:
     return [f for f in dict.fromkeys(folders) if Path(f).is_dir()]
 
 
-def sys_path_list(vendored_site: bool, site_packages: bool) -> bytes | None:
+def sys_path_list(carried: dict[str, bytes], site_packages: bool) -> bytes | None:
     """resources/sys_path.txt: the folders the slave library appends to sys.path (see
-    python_slave.c's append_listed_paths), or None when there are none."""
-    lines = ["site-packages"] if vendored_site else []
+    python_slave.c's append_listed_paths) for the ``carried`` entries of vendored(), or None
+    when there are none."""
+    compiled = any(name.startswith(f"{SITE}/cp3") for name in carried)
+    lines = ["site-packages/{python}" if compiled else "site-packages"] if carried else []
     if site_packages:
         minor = f"{sys.version_info.major}.{sys.version_info.minor}"
         lines += [f"{minor} {folder}" for folder in site_folders()]

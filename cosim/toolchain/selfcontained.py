@@ -22,13 +22,15 @@ from pathlib import Path
 
 from .bundle import SLAVE_MODULE, bytecode
 from .hostenv import base_python
+from .requirements import tag
 from .shim import BUNDLED_HOME, PLATFORM, libpython
 
 TRACE = r'''
 import json, sys
-resources, module, model = sys.argv[1:4]
+resources, module, model, compiled = sys.argv[1:5]
 sys.path.insert(0, resources)
 sys.path.append(resources + "/site-packages")  # the model's pure-Python requirements (requirements.py)
+sys.path.append(resources + "/site-packages/" + compiled)  # or its compiled ones, for this Python
 import importlib
 cls = getattr(importlib.import_module(module), model)
 slave = cls(instance_name="trace", resources=resources, visible=False)
@@ -75,7 +77,8 @@ def traced_files(files: dict[str, bytes], model: str) -> list[Path]:
                 target.parent.mkdir(parents=True, exist_ok=True)
                 target.write_bytes(data)
         module = files[SLAVE_MODULE].decode().strip()
-        done = subprocess.run([base_python(), "-I", "-S", "-c", TRACE, str(Path(work, "resources")), module, model],
+        compiled = tag(sys.version_info.minor, sysconfig.get_platform())
+        done = subprocess.run([base_python(), "-I", "-S", "-c", TRACE, str(Path(work, "resources")), module, model, compiled],
                               capture_output=True, text=True)
     if done.returncode != 0:
         lines = done.stderr.strip().splitlines() or [f"exit code {done.returncode}"]

@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import ast
 import re
+import sys
+import sysconfig
 import tempfile
 import zipfile
 from pathlib import Path
@@ -141,10 +143,11 @@ def build_user_fmu(script: str | Path, files: list[str | Path] = (), out_dir: st
     """Build the pythonfmu ``Fmi2Slave`` subclass of ``script``, with ``files`` in its resources
     folder, into ``out_dir`` as an FMI ``fmi_version`` co-simulation FMU on our libraries (its
     file named after the model); ``self_contained``: it carries the Python it runs in;
-    ``requirements``: a pip requirements file whose pure-Python packages it carries;
+    ``requirements``: a pip requirements file whose packages it carries (compiled ones only when
+    self-contained, for the Pythons it carries);
     ``site_packages``: it takes this machine's site-packages where it runs here (requirements.py);
     ``options``: pythonfmu's FMI 2.0 model options (``canGetAndSetFMUstate=True``, ...)."""
-    from .requirements import PATHS, sys_path_list, vendored
+    from .requirements import PATHS, sys_path_list, tag, vendored
 
     script, files = Path(script), [Path(f) for f in files]
     _checked(script, files)
@@ -155,11 +158,24 @@ def build_user_fmu(script: str | Path, files: list[str | Path] = (), out_dir: st
                          "carries all it runs: choose one")
     libraries = targets(fmi_version, self_contained)
     with tempfile.TemporaryDirectory(prefix="cosim-requirements-") as site:
-        carried = vendored(Path(requirements), Path(site)) if requirements is not None else {}
-        listed = sys_path_list(bool(carried), site_packages)
+        carried = vendored(Path(requirements), Path(site), carried_pythons(libraries)) if requirements is not None else {}
+        listed = sys_path_list(carried, site_packages)
         if listed is not None:
             carried[PATHS] = listed
-        return _built(script, files, Path(out_dir), libraries, carried, options, (Path(site),))
+        here = Path(site, tag(sys.version_info.minor, sysconfig.get_platform()))
+        return _built(script, files, Path(out_dir), libraries, carried, options, (here,))
+
+
+def carried_pythons(libraries) -> tuple[tuple[int, str], ...]:
+    """(minor, sysconfig platform) of each CPython a self-contained FMU of ``libraries`` carries
+    (none for a default FMU): this machine's, or the one --target-python named, on Linux, and
+    python.org's on Windows."""
+    from . import embed
+
+    if not libraries[0].self_contained:
+        return ()
+    return tuple((embed.MINOR, "win-amd64") if lib.target.system == "windows"
+                 else (lib.carried.minor if lib.carried else sys.version_info.minor, f"linux-{lib.arch}") for lib in libraries)
 
 
 def _built(script: Path, files: list[Path], out_dir: Path, libraries, carried: dict[str, bytes], options: dict,

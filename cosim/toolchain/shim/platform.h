@@ -18,6 +18,7 @@
 #include <windows.h>
 
 #define PLAT_LIBRARY_SUFFIX ".dll"
+#define PLAT_PYTHON_PLATFORM "win-amd64"  /* sysconfig.get_platform() of the CPython this library runs in */
 #define PLAT_EXPORT __declspec(dllexport)
 #define PLAT_THREAD_LOCAL __thread
 
@@ -93,6 +94,11 @@ static inline const char *plat_libc_version(void) { return NULL; }
 #include <wchar.h>
 
 #define PLAT_LIBRARY_SUFFIX ".so"
+#if defined(__aarch64__)
+#define PLAT_PYTHON_PLATFORM "linux-aarch64"
+#else
+#define PLAT_PYTHON_PLATFORM "linux-x86_64"
+#endif
 #define PLAT_EXPORT __attribute__((visibility("default")))
 #define PLAT_THREAD_LOCAL __thread
 

@@ -308,7 +308,9 @@ static int append_own_stdlib(PyObject *sys_path)
  * comes first, what it lacks from them), those that are there: a line "site-packages" names a
  * folder of the resources (the model's pure-Python requirements, for any CPython); a line
  * "3.11 /a/path" a folder of the building machine's CPython 3.11 (cosim build-fmu
- * --site-packages), for a CPython 3.11 only.  1, or -1 on an error. */
+ * --site-packages), for a CPython 3.11 only; in a folder of the resources, "{python}" stands for
+ * the running CPython and platform, "cp311-linux-x86_64" (a self-contained FMU's compiled
+ * requirements, one folder for each Python it carries).  1, or -1 on an error. */
 static int append_listed_paths(PyObject *sys_path, const char *resources)
 {
     char list[4200], line[4200], path[8400];
@@ -324,7 +326,13 @@ static int append_listed_paths(PyObject *sys_path, const char *resources)
             if (major != 3 || minor != m) continue;
             snprintf(path, sizeof path, "%s", line + used);
         } else if (line[0] && line[0] != '#') {
-            snprintf(path, sizeof path, "%s/%s", resources, line);
+            char *python = strstr(line, "{python}");
+            if (python) {
+                *python = '\0';
+                snprintf(path, sizeof path, "%s/%scp3%ld-" PLAT_PYTHON_PLATFORM "%s", resources, line, m, python + strlen("{python}"));
+            } else {
+                snprintf(path, sizeof path, "%s/%s", resources, line);
+            }
         } else {
             continue;
         }
