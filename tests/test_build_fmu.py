@@ -109,6 +109,20 @@ def test_a_self_contained_users_fmu_runs_in_fmusim_on_a_machine_without_python(t
     assert [[float(x) for x in row] for row in rows[2:]] == [[0.01, 6.5], [0.02, 6.5]]
 
 
+def test_arch_builds_an_fmi2_fmu_for_an_arm_board_and_target_python_goes_only_with_self_contained_and_arch(tmp_path):
+    import zipfile
+
+    path = build_user_fmu(ALICE / "Scaler.py", [ALICE / "model.py", ALICE / "offset.txt"], tmp_path, arch="aarch64")
+    with zipfile.ZipFile(path) as z:
+        library = z.read("binaries/linux64/Scaler.so")
+    assert library[:4] == b"\x7fELF" and int.from_bytes(library[18:20], "little") == 183  # EM_AARCH64
+    for options in ({"target_python": "/x/libpython3.11.so.1.0"}, {"target_python": "/x/libpython3.11.so.1.0", "self_contained": True}):
+        with pytest.raises(UsageError, match="--target-python names the CPython a self-contained FMU carries for another machine: it "
+                                              "goes with --self-contained and --arch"):
+            build_user_fmu(ALICE / "Scaler.py", [ALICE / "model.py", ALICE / "offset.txt"], tmp_path / "refused", **options)
+    assert not (tmp_path / "refused").exists() or list((tmp_path / "refused").iterdir()) == []
+
+
 def test_the_same_script_builds_as_fmi3(tmp_path):
     path = build_user_fmu(ALICE / "Scaler.py", [ALICE / "model.py", ALICE / "offset.txt"], tmp_path, fmi_version=3)
     md = read_model_description(str(path))

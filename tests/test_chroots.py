@@ -306,3 +306,43 @@ def test_arm64_without_any_python_a_default_fmu_says_it_found_none(hosts, aarch6
 
     done = native_run(hosts["aarch64", "fmi_host"], aarch64_fmus["TwoLinkArm"], *PLANT_CASE, {}, runner=runner)
     assert done.returncode == 2 and "found none on this machine" in done.stderr and "/usr/lib/aarch64-linux-gnu" in done.stderr, done.stderr[-2000:]
+
+
+@pytest.fixture(scope="module")
+def aarch64_norm(tmp_path_factory):
+    """dave's Norm on NumPy, self-contained for aarch64 with the arm64 machine's CPython and NumPy
+    carried for it (`cosim build-fmu --self-contained --arch aarch64 --target-python` its
+    libpython --requirements)."""
+    import subprocess
+    from pathlib import Path
+
+    from wheels import NUMPY, requirements_file
+
+    root = chroots.require("arm64-bookworm")
+    folder = tmp_path_factory.mktemp("aarch64-norm")
+    script = Path(__file__).parent / "users" / "dave" / "Norm.py"
+    done = subprocess.run([sys.executable, "-m", "cosim", "build-fmu", str(script), "--self-contained", "--arch", "aarch64", "--target-python",
+                           str(root / "usr/lib/aarch64-linux-gnu/libpython3.11.so.1.0"), "--requirements",
+                           str(requirements_file(folder, NUMPY)), "--out", str(folder / "out")], capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr[-3000:]
+    return Path(done.stdout.split()[-1])
+
+
+def test_arm64_without_any_python_runs_a_users_model_on_the_numpy_its_fmu_carries_for_the_boards_cpython(hosts, aarch64_norm):
+    """A board's CPython 3.11 carried, NumPy's aarch64 wheel for it: the model's NumPy extension
+    modules are aarch64 ones, and the C host on arm64 with Debian's Python hidden gives the
+    model's numbers."""
+    chroots.require("arm64-bookworm")
+    with zipfile.ZipFile(aarch64_norm) as z:
+        extensions = [z.read(n) for n in z.namelist() if n.startswith("resources/site-packages/cp311-linux-aarch64/numpy/") and n.endswith(".so")]
+        assert "binaries/linux64/python/lib/libpython3.11.so.1.0" in z.namelist()
+    assert extensions and {int.from_bytes(e[18:20], "little") for e in extensions} == {183}  # EM_AARCH64
+
+    def runner(argv, cwd, folders):
+        with chroots.mounted("arm64-bookworm", *folders):
+            return chroots.run("arm64-bookworm", argv, cwd=str(cwd), hide=ARM_PYTHON)
+
+    done = native_run(hosts["aarch64", "fmi_host"], aarch64_norm, {}, {"u": 2.0}, ["y"], {}, runner=runner)
+    assert done.returncode == 0, done.stderr[-3000:]
+    rows = [[float(x) for x in line.split()] for line in done.stdout.splitlines()]
+    assert rows[1][1] == rows[2][1] == 6000.0

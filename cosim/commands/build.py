@@ -1,8 +1,7 @@
 """`cosim build`: our four FMUs into a folder."""
 from __future__ import annotations
 
-from ..toolchain.shim import ARCHITECTURES
-from .common import add_fmi_version, add_self_contained
+from .common import add_fmi_version, add_self_contained, add_target
 
 
 def register(sub) -> None:
@@ -10,12 +9,7 @@ def register(sub) -> None:
     p.add_argument("--out", default="dist", help="output folder (default dist/)")
     add_self_contained(p)
     add_fmi_version(p, "the FMUs built")
-    p.add_argument("--arch", choices=ARCHITECTURES, default=None,
-                   help="the Linux architecture the FMUs run on (default: this machine's for FMI 2.0, whose binaries/linux64 "
-                        "holds one; every one for FMI 3.0, each in its folder)")
-    p.add_argument("--target-python", metavar="LIBPYTHON",
-                   help="with --self-contained and --arch: the CPython of the target machine the FMUs carry, as its shared library "
-                        "(libpython3.X.so.1.0; its standard library is the lib/python3.X above it), e.g. from a board's root file system")
+    add_target(p, "the FMUs run on")
     p.set_defaults(execute=cmd_build)
 
 

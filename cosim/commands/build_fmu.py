@@ -1,7 +1,7 @@
 """`cosim build-fmu`: anyone's pythonfmu model as an FMU on our libraries."""
 from __future__ import annotations
 
-from .common import add_fmi_version, add_self_contained
+from .common import add_fmi_version, add_self_contained, add_target
 
 
 def register(sub) -> None:
@@ -19,13 +19,14 @@ def register(sub) -> None:
                         "for compiled packages such as numpy; the model then imports what is installed there when it runs")
     add_self_contained(p)
     add_fmi_version(p, "the FMU built")
+    add_target(p, "the FMU runs on")
     p.set_defaults(execute=cmd_build_fmu)
 
 
 def cmd_build_fmu(script: str, files: list[str], out: str, self_contained: bool, fmi_version: int, requirements: str | None,
-                  site_packages: bool) -> int:
+                  site_packages: bool, arch: str | None = None, target_python: str | None = None) -> int:
     from ..toolchain.user import build_user_fmu
 
     print(build_user_fmu(script, files, out, fmi_version=fmi_version, self_contained=self_contained, requirements=requirements,
-                         site_packages=site_packages).resolve())
+                         site_packages=site_packages, arch=arch, target_python=target_python).resolve())
     return 0

@@ -201,13 +201,26 @@ def add_fmu_dir(p) -> None:
 
 def add_fmi_version(p, what: str = "our FMUs") -> None:
     p.add_argument("--fmi-version", type=int, choices=(2, 3), default=2,
-                   help=f"the FMI standard of {what}: 2 (FMI 2.0, the default) or 3 (FMI 3.0; Linux x86_64 only)")
+                   help=f"the FMI standard of {what}: 2 (FMI 2.0, the default) or 3 (FMI 3.0)")
 
 
 def add_self_contained(p) -> None:
     p.add_argument("--self-contained", action="store_true",
                    help="FMUs that carry their own Python (the build's libpython and the standard-library modules they "
-                        "import), for machines with no CPython 3.10+; Linux x86_64")
+                        "import, or with --target-python another machine's; python.org's on Windows), for machines with no "
+                        "CPython 3.10+")
+
+
+def add_target(p, what: str) -> None:
+    """--arch and --target-python: the Linux machine ``what`` (the FMUs run on)."""
+    from ..toolchain.shim import ARCHITECTURES
+
+    p.add_argument("--arch", choices=ARCHITECTURES, default=None,
+                   help=f"the Linux architecture {what} (default: this machine's for FMI 2.0, whose binaries/linux64 "
+                        "holds one; every one for FMI 3.0, each in its folder)")
+    p.add_argument("--target-python", metavar="LIBPYTHON",
+                   help="with --self-contained and --arch: the CPython of the target machine carried, as its shared library "
+                        "(libpython3.X.so.1.0; its standard library is the lib/python3.X above it), e.g. from a board's root file system")
 
 
 def counted(n: int, noun: str) -> str:

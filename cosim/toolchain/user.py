@@ -139,13 +139,15 @@ def described(description: bytes) -> bytes:
 
 def build_user_fmu(script: str | Path, files: list[str | Path] = (), out_dir: str | Path = ".", fmi_version: int = 2,
                    self_contained: bool = False, requirements: str | Path | None = None, site_packages: bool = False,
-                   **options) -> Path:
+                   arch: str | None = None, target_python: str | None = None, **options) -> Path:
     """Build the pythonfmu ``Fmi2Slave`` subclass of ``script``, with ``files`` in its resources
     folder, into ``out_dir`` as an FMI ``fmi_version`` co-simulation FMU on our libraries (its
     file named after the model); ``self_contained``: it carries the Python it runs in;
     ``requirements``: a pip requirements file whose packages it carries (compiled ones only when
     self-contained, for the Pythons it carries);
     ``site_packages``: it takes this machine's site-packages where it runs here (requirements.py);
+    ``arch``, ``target_python``: the Linux machine it runs on and, self-contained, the CPython of
+    that machine it carries (build.targets);
     ``options``: pythonfmu's FMI 2.0 model options (``canGetAndSetFMUstate=True``, ...)."""
     from .requirements import PATHS, sys_path_list, tag, vendored
 
@@ -156,7 +158,7 @@ def build_user_fmu(script: str | Path, files: list[str | Path] = (), out_dir: st
     if site_packages and self_contained:
         raise UsageError("--site-packages takes this machine's installed packages where the FMU runs, and a self-contained FMU "
                          "carries all it runs: choose one")
-    libraries = targets(fmi_version, self_contained)
+    libraries = targets(fmi_version, self_contained, arch, target_python)
     with tempfile.TemporaryDirectory(prefix="cosim-requirements-") as site:
         carried = vendored(Path(requirements), Path(site), carried_pythons(libraries)) if requirements is not None else {}
         listed = sys_path_list(carried, site_packages)
