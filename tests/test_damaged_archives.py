@@ -5,6 +5,7 @@ import zipfile
 import zlib
 
 import pytest
+from archives import damaged_copy
 
 from cosim.master import ConfigurationError, simulate
 from cosim.master.archive import extract_archive
@@ -12,34 +13,6 @@ from cosim.master.archive import extract_archive
 pytestmark = pytest.mark.slow  # starts processes of its own
 
 ENTRIES = ("modelDescription.xml", "binaries/linux64/TwoLinkArm.so")
-
-
-def damaged_copy(fmu, target, entry, how):
-    """A copy of ``fmu`` with ``entry`` damaged: its deflated bytes flipped ("deflate"), or its
-    CRC-32 changed in both headers ("crc"), the archive's directory otherwise intact."""
-    data = bytearray(fmu.read_bytes())
-    with zipfile.ZipFile(fmu) as z:
-        info = z.getinfo(entry)
-    local = info.header_offset
-    start = local + 30 + int.from_bytes(data[local + 26:local + 28], "little") + int.from_bytes(data[local + 28:local + 30], "little")
-    if how == "deflate":
-        for i in range(start + 10, start + 40):
-            data[i] ^= 0x55
-    else:
-        wrong = ((info.CRC ^ 0xFFFF) & 0xFFFFFFFF).to_bytes(4, "little")
-        data[local + 14:local + 18] = wrong
-        central = next(i for i in _central_records(data) if data[i + 46:i + 46 + len(entry)] == entry.encode())
-        data[central + 16:central + 20] = wrong
-    target.write_bytes(bytes(data))
-    return target
-
-
-def _central_records(data):
-    i = data.find(b"PK\x01\x02")
-    while i >= 0:
-        yield i
-        i = data.find(b"PK\x01\x02", i + 4)
-
 
 
 @pytest.fixture(params=[(e, h) for e in ENTRIES for h in ("deflate", "crc")], ids=lambda p: f"{p[1]}-{p[0].split('/')[-1]}")

@@ -228,3 +228,88 @@ def test_every_cache_is_under_xdg_cache_home_or_the_home_folders_cache(user, fol
     monkeypatch.delenv("XDG_CACHE_HOME")
     monkeypatch.setenv("HOME", str(tmp_path / "home"))
     assert where() == tmp_path / "home" / ".cache" / "apidsm-cosim" / folder
+
+
+def test_the_folder_is_named_by_the_rule_version_the_extraction_rule_and_the_archives_bytes(tmp_path):
+    """The key of a cached extraction: BLAKE2b-128 of the rule's version, the extraction rule and
+    the archive's bytes, each field ended by a NUL (so that no rule and bytes run into another)."""
+    import hashlib
+
+    path = tmp_path / "x.fmu"
+    path.write_bytes(b"PK archive bytes")
+    expected = hashlib.blake2b(b"1\0linux64\0PK archive bytes", digest_size=16).hexdigest()
+    assert unpacked._digest(path, "linux64") == expected
+    assert unpacked._digest(path, "linux6") != expected
+
+
+def test_the_kept_reading_is_written_beside_it_under_a_partial_name_then_renamed(toy_fmus, cache, monkeypatch):
+    """Written in the folder itself (a rename there is atomic) under a name the cache's own
+    pruning knows as partial, so that a reader never meets half of one."""
+    comp = loaded(toy_fmus["Gain"])
+    comp.free()
+    folder = Path(comp.unzip_dir)
+    for kept in folder.glob(".modelDescription.*"):
+        kept.unlink()
+    renamed = []
+    real = os.replace
+    monkeypatch.setattr(os, "replace", lambda src, dst: renamed.append((Path(src), Path(dst))) or real(src, dst))
+    unpacked.model_description(folder)
+    [(src, dst)] = renamed
+    assert src.parent == dst.parent == folder and src.name.startswith(".partial-") and dst.name.startswith(".modelDescription.fmpy-")
+
+
+def test_a_folder_this_process_cannot_write_still_gives_the_reading(toy_fmus, cache, monkeypatch):
+    import tempfile
+
+    comp = loaded(toy_fmus["Gain"])
+    comp.free()
+    folder = Path(comp.unzip_dir)
+    for kept in folder.glob(".modelDescription.*"):
+        kept.unlink()
+
+    def refusing(*args, **kwargs):
+        raise PermissionError(13, "Permission denied")
+
+    monkeypatch.setattr(tempfile, "mkstemp", refusing)
+    assert unpacked.model_description(folder).guid == comp.md.guid
+    assert not list(folder.glob(".modelDescription.*"))
+
+
+def test_a_partial_folder_over_an_hour_old_is_removed_and_one_younger_kept(toy_fmus, cache):
+    import time
+
+    cache.mkdir(parents=True)
+    older, younger = cache / ".partial-older", cache / ".partial-younger"
+    for folder, age in ((older, 3600.5), (younger, 3599.0)):
+        folder.mkdir()
+        os.utime(folder, (time.time() - age, time.time() - age))
+    loaded(toy_fmus["Gain"]).free()
+    names = {p.name for p in cache.iterdir()}
+    assert ".partial-older" not in names and ".partial-younger" in names
+
+
+def test_pruning_goes_on_past_what_will_not_be_removed(toy_fmus, cache, monkeypatch):
+    """A partial folder and an extraction beyond KEEP that cannot be removed (a file in use, say)
+    stay where they are; the load that pruned goes on."""
+    import time
+
+    monkeypatch.setattr(unpacked, "KEEP", 1)
+    cache.mkdir(parents=True)
+    stale, extra = cache / ".partial-stale", cache / ("0" * 32)
+    for folder in (stale, extra):
+        folder.mkdir()
+        (folder / "stuck").write_bytes(b"x")
+    (extra / unpacked.MARKER).write_bytes(b"")
+    os.utime(stale, (time.time() - 7200, time.time() - 7200))
+    os.utime(extra / unpacked.MARKER, (time.time() - 7200, time.time() - 7200))
+    real = os.unlink
+
+    def refusing(name, *args, **kwargs):
+        if os.fspath(name).endswith("stuck"):
+            raise PermissionError(13, "Permission denied", name)
+        return real(name, *args, **kwargs)
+
+    monkeypatch.setattr(os, "unlink", refusing)
+    comp = loaded(toy_fmus["Gain"])
+    comp.free()
+    assert (stale / "stuck").exists() and (extra / "stuck").exists() and Path(comp.unzip_dir).parent == cache

@@ -14,6 +14,7 @@ folder as before, and removed after use.
 """
 from __future__ import annotations
 
+import contextlib
 import os
 import shutil
 import tempfile
@@ -90,14 +91,16 @@ def model_description(folder: str | Path):
     except Exception:  # absent, or written by something else: read it
         pass
     md = read_model_description(str(folder))
-    partial = None
     try:
-        fd, partial = tempfile.mkstemp(prefix=".partial-", dir=folder)
+        fd, partial = tempfile.mkstemp(prefix=".partial-", dir=folder)  # beside it: the rename below is atomic
+    except OSError:  # a folder this process cannot write: not kept, read again next time
+        return md
+    try:
         with os.fdopen(fd, "wb") as f:
-            pickle.dump(md, f, protocol=pickle.HIGHEST_PROTOCOL)
+            pickle.dump(md, f)
         os.replace(partial, kept)
     except Exception:  # not kept, then: the next load reads it again
-        if partial and os.path.exists(partial):
+        with contextlib.suppress(OSError):
             os.unlink(partial)
     return md
 
@@ -110,7 +113,7 @@ def _prune(root: Path) -> None:
         try:
             if child.name.startswith(".partial-"):
                 if child.stat().st_mtime < time.time() - 3600:
-                    shutil.rmtree(child, ignore_errors=True)
+                    shutil.rmtree(child)  # what will not go away stays (the OSError below)
                 continue
             entries.append(((child / MARKER).stat().st_mtime, child))
         except OSError:
