@@ -164,12 +164,14 @@ def honest_description(files: dict[str, bytes], self_contained: bool) -> dict[st
     return out
 
 
-def _finish(fmu: Path, model_identifier: str, libraries: tuple[Libraries, ...], describe=None, **bundling) -> None:
+def _finish(fmu: Path, model_identifier: str, libraries: tuple[Libraries, ...], describe=None, importable: tuple[Path, ...] = (),
+            **bundling) -> None:
     """Rewrite pythonfmu's archive: its description first through ``describe`` when given, the
     bundled Python under names of its own (bundle.py; its ``bundled`` and ``traced`` names in
     ``bundling``, ours by default), for FMI 3.0 the description in its words (as_fmi3), our
     libraries in place of pythonfmu's, the description honest about what it needs, and for a
-    self-contained build the Python it carries (selfcontained.py)."""
+    self-contained build the Python it carries (selfcontained.py; ``importable``: the folders
+    of the model's requirements as installed for this Python, for tracing its imports)."""
     with zipfile.ZipFile(fmu) as z:
         files = {item.filename: z.read(item) for item in z.infolist()}
     if describe is not None:
@@ -182,7 +184,7 @@ def _finish(fmu: Path, model_identifier: str, libraries: tuple[Libraries, ...], 
         from . import embed
         from .selfcontained import extension_modules, python_entries, traced_files
 
-        traced = traced_files(files, model_identifier)
+        traced = traced_files(files, model_identifier, importable)
         for library in libraries:
             if library.target.system == "windows":
                 entries = embed.python_entries(f"binaries/{library.platform}/{BUNDLED_HOME}", extension_modules(traced))

@@ -22,15 +22,14 @@ from pathlib import Path
 
 from .bundle import SLAVE_MODULE, bytecode
 from .hostenv import base_python
-from .requirements import tag
 from .shim import BUNDLED_HOME, PLATFORM, libpython
 
 TRACE = r'''
 import json, sys
-resources, module, model, compiled = sys.argv[1:5]
+resources, module, model, *importable = sys.argv[1:]
 sys.path.insert(0, resources)
 sys.path.append(resources + "/site-packages")  # the model's pure-Python requirements (requirements.py)
-sys.path.append(resources + "/site-packages/" + compiled)  # or its compiled ones, for this Python
+sys.path.extend(importable)  # or all of them, as installed for this Python
 import importlib
 cls = getattr(importlib.import_module(module), model)
 slave = cls(instance_name="trace", resources=resources, visible=False)
@@ -68,8 +67,10 @@ def stdlib_folder() -> Path:
     return Path(sysconfig.get_paths()["stdlib"])
 
 
-def traced_files(files: dict[str, bytes], model: str) -> list[Path]:
-    """The standard library's files the slave of FMU ``model`` with entries ``files`` imports."""
+def traced_files(files: dict[str, bytes], model: str, importable: tuple[Path, ...] = ()) -> list[Path]:
+    """The standard library's files the slave of FMU ``model`` with entries ``files`` imports
+    (``importable``: folders of what else it imports, the model's requirements as installed for
+    this Python)."""
     with tempfile.TemporaryDirectory(prefix="cosim-trace-") as work:
         for name, data in files.items():
             if name.startswith("resources/") and "__pycache__" not in name:
@@ -77,8 +78,7 @@ def traced_files(files: dict[str, bytes], model: str) -> list[Path]:
                 target.parent.mkdir(parents=True, exist_ok=True)
                 target.write_bytes(data)
         module = files[SLAVE_MODULE].decode().strip()
-        compiled = tag(sys.version_info.minor, sysconfig.get_platform())
-        done = subprocess.run([base_python(), "-I", "-S", "-c", TRACE, str(Path(work, "resources")), module, model, compiled],
+        done = subprocess.run([base_python(), "-I", "-S", "-c", TRACE, str(Path(work, "resources")), module, model, *map(str, importable)],
                               capture_output=True, text=True)
     if done.returncode != 0:
         lines = done.stderr.strip().splitlines() or [f"exit code {done.returncode}"]
