@@ -313,3 +313,43 @@ def test_pruning_goes_on_past_what_will_not_be_removed(toy_fmus, cache, monkeypa
     comp = loaded(toy_fmus["Gain"])
     comp.free()
     assert (stale / "stuck").exists() and (extra / "stuck").exists() and Path(comp.unzip_dir).parent == cache
+
+
+def test_the_extraction_is_made_in_the_cache_under_a_partial_name(toy_fmus, cache, monkeypatch):
+    """In the cache's own folder (the rename into place is atomic) under the name pruning knows as
+    partial (a process that dies half-way leaves one that goes an hour later)."""
+    targets = []
+    real = unpacked.extract_archive
+    monkeypatch.setattr(unpacked, "extract_archive", lambda path, target, **kw: targets.append(Path(target)) or real(path, target, **kw))
+    loaded(toy_fmus["Gain"]).free()
+    [target] = targets
+    assert target.parent == cache and target.name.startswith(".partial-") and not target.exists()
+
+
+def test_unpack_refuses_an_archive_without_the_required_entry_itself(toy_fmus, cache, tmp_path):
+    bare = tmp_path / "bare.fmu"
+    with zipfile.ZipFile(toy_fmus["Gain"]) as src, zipfile.ZipFile(bare, "w") as dst:
+        for item in src.infolist():
+            if item.filename != "modelDescription.xml":
+                dst.writestr(item, src.read(item))
+    with pytest.raises(archive.UsageError, match=r"refused: it holds no modelDescription\.xml"):
+        unpacked.unpack(bare, "all", None, "modelDescription.xml")
+    assert [p.name for p in cache.iterdir()] == []
+
+
+def test_a_damaged_fmu_whose_partial_extraction_will_not_go_away_is_still_named_as_damaged(toy_fmus, cache, tmp_path, monkeypatch):
+    from archives import damaged_copy
+
+    with zipfile.ZipFile(toy_fmus["Gain"]) as z:
+        last = max(z.infolist(), key=lambda i: i.header_offset).filename
+    path = damaged_copy(toy_fmus["Gain"], tmp_path / "damaged.fmu", last, "crc")
+    real = os.unlink
+
+    def refusing(name, *args, **kwargs):
+        raise PermissionError(13, "Permission denied", name)
+
+    monkeypatch.setattr(os, "unlink", refusing)
+    with pytest.raises(ConfigurationError, match=f"entry '{last}' is damaged"):
+        unpacked.unpack(path, "all", None, "modelDescription.xml")
+    monkeypatch.setattr(os, "unlink", real)
+    assert [p.name[:9] for p in cache.iterdir()] == [".partial-"]  # left for pruning

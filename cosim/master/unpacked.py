@@ -60,12 +60,12 @@ def unpack(path: str | Path, rule: str, keep, required: str) -> Path | None:
     try:
         extract_archive(path, work, required=required, keep=keep)
         parse_xml(work / required, shown=f"{str(path)!r}: {required}")  # once: a cached folder is trusted
-        (work / MARKER).write_bytes(b"")
+        (work / MARKER).touch()
         try:
             os.rename(work, folder)
         except OSError:  # another process got there first (or a stale incomplete folder is in the way)
             if not (folder / MARKER).is_file():
-                shutil.rmtree(folder, ignore_errors=True)
+                shutil.rmtree(folder)  # what will not go away: the OSError below
                 os.rename(work, folder)
     except OSError:
         return None
