@@ -1,8 +1,10 @@
 """Other people's slaves, not ours: PythonFMU's own test suite (the one pythonfmu installs,
 pythonfmu/tests) run with our builder in place of its own (tests/pythonfmu_suite/ours.py changes
 only how the FMUs are built), and PythonFMU's examples (tests/pythonfmu_suite/examples, copied
-unchanged) built by `cosim build-fmu` and run in FMPy, in fmusim under ``env -i`` and in
-OMSimulator's command line, with pythonfmu's numbers where pythonfmu's own build runs at all."""
+unchanged) built by `cosim build-fmu` and run in FMPy, in an FMPy-only venv, in CPython 3.10 and
+3.13, in fmusim under ``env -i`` and (self-contained) on a machine without Python, and in
+OMSimulator's command line, with pythonfmu's numbers where pythonfmu's own build runs at all
+(under Wine: tests/test_windows.py)."""
 import csv
 import subprocess
 import sys
@@ -115,6 +117,57 @@ def test_pythonfmus_resistor_gives_pythonfmus_numbers_in_fmpy_and_runs_in_fmusim
     assert rows_of(tmp_path / "ours.csv") == [list(row) for row in ours[["time", "positive_pin_i", "negative_pin_i"]].tolist()]
     # pythonfmu's library links a libpython that a host with nothing set does not find (PythonFMU #192)
     assert runs["theirs"].returncode != 0 and "Failed to load shared library" in runs["theirs"].stdout + runs["theirs"].stderr
+
+
+RESISTOR_CASE = ({"R": 5000.0}, {"positive_pin_v": 12.0, "negative_pin_v": 2.0}, ["positive_pin_i", "negative_pin_i"])
+
+NOTEBOOK = r"""
+import json, sys
+from fmpy import simulate_fmu
+result = simulate_fmu(sys.argv[1], stop_time=0.01, output_interval=0.005, start_values=json.loads(sys.argv[2]))
+print(json.dumps(result[["time", "positive_pin_i", "negative_pin_i"]].tolist()))
+"""
+
+
+def test_pythonfmus_resistor_gives_pythonfmus_numbers_in_an_fmpy_only_venv_and_in_other_cpythons(resistors, fmpy_venv, tmp_path):
+    """Ours in a notebook user's FMPy (nothing of this project, nor pythonfmu), and in CPython
+    3.10 and 3.13 through the standard library's ctypes (-I -S): pythonfmu's build's numbers,
+    stepped here by FMPy."""
+    import json
+
+    import machines
+    from fmpy_venv import clean_environment
+    from native_hosts import fmpy_run, native_run
+
+    theirs = simulate_fmu(str(resistors["theirs"]), stop_time=0.01, output_interval=0.005, start_values=START)
+    done = subprocess.run([str(fmpy_venv), "-c", NOTEBOOK, str(resistors["ours"]), json.dumps(START)],
+                          capture_output=True, text=True, cwd=tmp_path, env=clean_environment(), timeout=300)
+    assert done.returncode == 0, done.stderr[-3000:]
+    assert json.loads(done.stdout.splitlines()[-1]) == [list(row) for row in theirs[["time", "positive_pin_i", "negative_pin_i"]].tolist()]
+    reference = fmpy_run(resistors["theirs"], *RESISTOR_CASE)
+    pythons = machines.require("3.10", "3.13")
+    for minor, folder in pythons.items():
+        host = [str(folder / "bin" / f"python{minor}"), "-I", "-S", str(Path(__file__).parent / "native" / "stdlib_host.py")]
+        done = native_run(host, resistors["ours"], *RESISTOR_CASE, {})
+        assert done.returncode == 0, done.stderr[-2000:]
+        assert [[float(x) for x in line.split()] for line in done.stdout.splitlines()] == reference, minor
+
+
+def test_pythonfmus_resistor_self_contained_runs_in_fmusim_on_a_machine_without_python(resistors, tmp_path):
+    import machines
+
+    fmusim = shared_tool("fmusim")
+    if not fmusim.exists() or not sys.platform.startswith("linux"):
+        pytest.skip(f"fmusim is not here ({fmusim} is absent, or this is not Linux)")
+    if machines.why_not():
+        pytest.skip(machines.why_not())
+    path = build_user_fmu(HERE / "examples" / "demoslave.py", [], tmp_path / "self-contained", self_contained=True)
+    start = [a for name, value in START.items() for a in ("--start-value", name, repr(value))]
+    done = machines.run([str(fmusim), "--interface-type", "cs", "--stop-time", "0.01", "--output-interval", "0.005", *start,
+                         "--output-file", "out.csv", str(path)], keep=None, cwd=tmp_path)
+    assert done.returncode == 0, done.stdout + done.stderr
+    theirs = simulate_fmu(str(resistors["theirs"]), stop_time=0.01, output_interval=0.005, start_values=START)
+    assert rows_of(tmp_path / "out.csv") == [list(row) for row in theirs[["time", "positive_pin_i", "negative_pin_i"]].tolist()]
 
 
 def test_two_of_pythonfmus_resistors_as_an_ssp_in_omsimulators_command_line_give_our_masters_numbers(resistors, tmp_path):

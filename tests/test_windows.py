@@ -17,6 +17,7 @@ import numpy as np
 import pytest
 import wine
 from native_hosts import PLANT_OUT, STEP, compile_host, fmpy_loop, fmpy_run, native_loop, native_run
+from test_pythonfmus_suite import RESISTOR_CASE, resistors  # noqa: F401 (a fixture)
 
 pytestmark = [pytest.mark.slow, pytest.mark.skipif(not sys.platform.startswith("linux"), reason="Wine runs on Linux here")]
 
@@ -323,3 +324,18 @@ def test_a_self_contained_users_fmu_runs_on_its_carried_numpy_on_a_windows_machi
     assert done.returncode == 0, done.stderr[-3000:]
     rows = [[float(x) for x in line.split()] for line in done.stdout.splitlines()]
     assert rows[1:3] == [[STEP, 6000.0], [2 * STEP, 6000.0]]
+
+
+@pytest.mark.parametrize("machine, kind", [("py313", "default"), ("none", "self-contained")])
+def test_pythonfmus_resistor_built_by_us_runs_on_windows_with_pythonfmus_numbers(windows_hosts, resistors, tmp_path, machine, kind):  # noqa: F811
+    """PythonFMU's example, built by `cosim build-fmu` (self-contained where the machine has no
+    Python), in a C host under Wine: the numbers of pythonfmu's own build, stepped here by FMPy."""
+    from cosim.toolchain.user import build_user_fmu
+
+    wine.require(machine)
+    fmu = resistors["ours"] if kind == "default" else build_user_fmu(
+        Path(__file__).parent / "pythonfmu_suite" / "examples" / "demoslave.py", [], tmp_path, self_contained=True)
+    done = native_run(windows_hosts["fmi_host"], fmu, *RESISTOR_CASE, {}, runner=in_wine(machine))
+    assert done.returncode == 0, done.stderr[-3000:]
+    rows = [[float(x) for x in line.split()] for line in done.stdout.splitlines()]
+    assert rows == fmpy_run(resistors["theirs"], *RESISTOR_CASE)
