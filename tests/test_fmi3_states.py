@@ -152,3 +152,37 @@ def test_a_state_fmpy_cannot_restore_raises_and_the_instance_goes_on(toy):
         a.fmu.deserializeFMUState(b"not json" + bytes(8))
     a.run(0.5, 1)
     assert a.now() == (0.75, 2.5)
+
+
+def test_a_step_that_goes_on_after_a_refused_one_is_restored_does_not_ask_to_end(toy_fmus3):
+    """terminateSimulation tells of the step just made: Faulty refuses its step at t = 0.2
+    (fmi3Discard, the end asked for); restored to t = 0.1, the step before the fault is fmi3OK
+    and asks for no end."""
+    path = toy_fmus3["Faulty"]
+    md = read_model_description(str(path))
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    fmu = FMU3Slave(guid=md.guid, unzipDirectory=extract(str(path)), modelIdentifier="Faulty", instanceName="f")
+    fmu.instantiate()
+    fmu.enterInitializationMode(startTime=0.0)
+    fmu.setInt32([vr["mode"]], [3])
+    fmu.setFloat64([vr["fault_time"]], [0.2])
+    fmu.exitInitializationMode()
+    flags = [ctypes.c_bool() for _ in range(3)]
+    last = ctypes.c_double()
+
+    def step(t, h):
+        status = fmu.fmi3DoStep(fmu.component, t, h, True, *map(ctypes.byref, flags), ctypes.byref(last))
+        return status, flags[1].value, last.value
+
+    assert step(0.0, 0.1) == (OK, False, 0.1)
+    state = fmu.getFMUState()
+    assert step(0.1, 0.1) == (OK, False, pytest.approx(0.2))
+    try:
+        refused = step(0.2, 0.1)
+    except FMICallException as exc:
+        refused = (exc.status, flags[1].value, last.value)
+    assert refused == (2, True, pytest.approx(0.2))
+    fmu.setFMUState(state)
+    assert step(0.1, 0.05) == (OK, False, pytest.approx(0.15))
+    fmu.freeFMUState(state)
+    fmu.freeInstance()

@@ -5,8 +5,10 @@ from .common import add_fmi_version, add_self_contained, add_target
 
 
 def register(sub) -> None:
-    p = sub.add_parser("build-fmu", help="build your own pythonfmu Fmi2Slave script as an FMU, with our libraries")
-    p.add_argument("script", help="the Python script holding the Fmi2Slave subclass (the FMU is named after the class)")
+    p = sub.add_parser("build-fmu", help="build your own pythonfmu Fmi2Slave (or PythonFMU3 Fmi3Slave) script as an FMU, with our "
+                                          "libraries")
+    p.add_argument("script", help="the Python script holding the Fmi2Slave subclass, or PythonFMU3's Fmi3Slave one (built with "
+                                  "--fmi-version 3); the FMU is named after the class")
     p.add_argument("files", nargs="*", metavar="FILES",
                    help="what the model needs beside it, carried in the FMU's resources folder: helper modules (.py), packages "
                         "(folders with an __init__.py), data files it reads")

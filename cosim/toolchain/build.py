@@ -131,14 +131,18 @@ def documentation(name: str, libraries: tuple[Libraries, ...]) -> str:
 def as_fmi3(files: dict[str, bytes]) -> dict[str, bytes]:
     """The entries of an FMI 2.0 FMU of ours as the FMI 3.0 FMU of the same model: its
     modelDescription.xml translated (fmi3.py), pythonfmu's FMI 2.0 binaries gone (our FMI 3.0
-    library is installed afterwards), everything else as it is."""
+    library is installed afterwards), everything else as it is.  A PythonFMU3 FMU's description
+    is FMI 3.0's already: it stays, and PythonFMU3's binaries and their sources go."""
     from xml.etree.ElementTree import ElementTree, fromstring, indent
 
     import pythonfmu
 
     from . import fmi3
 
-    root = fmi3.description(fromstring(files["modelDescription.xml"]), f"apidsm-cosim (PythonFMU {pythonfmu.__version__})")
+    md = fromstring(files["modelDescription.xml"])
+    if md.get("fmiVersion", "").startswith("3."):
+        return {n: d for n, d in files.items() if not n.startswith(("binaries/", "sources/"))}
+    root = fmi3.description(md, f"apidsm-cosim (PythonFMU {pythonfmu.__version__})")
     indent(root, "\t")
     out = {n: d for n, d in files.items() if not n.startswith("binaries/")}
     buffer = io.BytesIO()

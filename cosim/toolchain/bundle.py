@@ -41,7 +41,22 @@ from .variables import Boolean, Integer, Real, String
 from .default_experiment import DefaultExperiment
 from .._fmi_logging import install as _install_logging
 '''
+PYTHONFMU3_RUNTIME = b'''"""PythonFMU3\'s runtime part, as a slave uses it (the build tools stay out of the FMU); and
+Python's logging of the FMU's own modules to the host's FMI logger (_fmi_logging)."""
+from ._version import __version__
+from .cosimulation import CoSimulation
+from .modelexchange import ModelExchange, Fmi3UpdateDiscreteStatesResult
+from .enums import Fmi3Causality, Fmi3Initial, Fmi3Status, Fmi3Variability
+from .fmi3slave import Fmi3Slave, Fmi3SlaveBase, Fmi3StepResult
+from .variables import Boolean, Enumeration, Int32, Int64, UInt64, Float64, String, Dimension
+from .default_experiment import DefaultExperiment
+from .variable_types import Float64Type, EnumerationType
+from .unit import BaseUnit, Unit
+from .._fmi_logging import install as _install_logging
+'''
+RUNTIMES = {"pythonfmu": PYTHONFMU_RUNTIME, "pythonfmu3": PYTHONFMU3_RUNTIME}
 FMI_LOGGING = (Path(__file__).parent / "fmi_logging.py").read_bytes()  # run by the FMUs, not by the project
+FMI2_FACE = (Path(__file__).parent / "fmi2_face.py").read_bytes()  # a PythonFMU3 model's, run by its FMU
 
 def _from(bundled: tuple[str, ...]) -> re.Pattern:
     return re.compile(rb"^(\s*)from\s+(" + b"|".join(re.escape(p.encode()) for p in bundled) + rb")\b", re.M)
@@ -124,16 +139,20 @@ def isolate(files: dict[str, bytes], model_identifier: str, bundled: tuple[str, 
     out = {}
     for name, data in files.items():
         parts = name.split("/")
-        if parts[:2] == ["resources", "pythonfmu"] and len(parts) == 3:
+        if parts[0] == "resources" and parts[1] in RUNTIMES and len(parts) == 3:
             if parts[2] in BUILD_TOOLS:
                 continue
             if parts[2] == "__init__.py":
-                data = PYTHONFMU_RUNTIME + f"_install_logging({module!r}, {package!r})\n".encode()
+                data = RUNTIMES[parts[1]] + f"_install_logging({module!r}, {package!r})\n".encode()
                 out[f"resources/{package}/_fmi_logging.py"] = FMI_LOGGING
         if name == SLAVE_MODULE:
             data, name = module.encode(), name
         elif name == f"resources/{script}.py":
             data, name = _rewrite(data, package, name, bundled), f"resources/{module}.py"
+            if "pythonfmu3" in bundled:  # the slave library drives the model through its face (fmi2_face.py)
+                data += (f"\n\nfrom {package}._fmi2_face import face as _fmi2_face  # noqa: E402 (cosim build-fmu)\n"
+                         f"{model_identifier} = _fmi2_face({model_identifier})\n").encode()
+                out[f"resources/{package}/_fmi2_face.py"] = FMI2_FACE
         elif parts[0] == "resources" and len(parts) > 1 and (parts[1] if len(parts) > 2 else parts[1].removesuffix(".py")) in bundled \
                 and (len(parts) > 2 or name.endswith(".py")):
             if name.endswith(".py"):

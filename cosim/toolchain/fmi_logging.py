@@ -1,6 +1,6 @@
 """Python's ``logging`` inside an FMU, to the host's FMI logger.  Every FMU the toolchain builds
-carries this file (as ``<package>/_fmi_logging.py``, beside its own copy of pythonfmu, whose
-``__init__`` calls ``install``) and runs it there; the toolchain itself reads only CATEGORIES.
+carries this file (as ``<package>/_fmi_logging.py``, beside its own copy of pythonfmu or PythonFMU3,
+whose ``__init__`` calls ``install``) and runs it there; the toolchain itself reads only CATEGORIES.
 
 A record of the FMU's own loggers (``logging.getLogger(__name__)`` in the slave script or in any
 module it carries) goes, when the slave emits it during a call of one of its instances, to that
@@ -26,9 +26,9 @@ import sys
 CATEGORIES = {
     "DEBUG": "Python logging's DEBUG records of the model (with logging on)",
     "INFO": "Python logging's INFO records of the model (with logging on)",
-    "WARNING": "Python logging's WARNING records of the model (status fmi2Warning)",
-    "ERROR": "Python logging's ERROR records of the model (status fmi2Warning: the call goes on)",
-    "CRITICAL": "Python logging's CRITICAL records of the model (status fmi2Warning: the call goes on)",
+    "WARNING": "Python logging's WARNING records of the model (status Warning)",
+    "ERROR": "Python logging's ERROR records of the model (status Warning: the call goes on)",
+    "CRITICAL": "Python logging's CRITICAL records of the model (status Warning: the call goes on)",
 }
 OK, WARNING = 0, 1  # fmi2OK, fmi2Warning
 
@@ -43,10 +43,11 @@ class Message:
 
 
 def is_slave(candidate) -> bool:
-    """A pythonfmu slave: an instance of a class named Fmi2Slave (each FMU has its own copy of
-    pythonfmu, so the class is known by its name) with a log queue."""
+    """A pythonfmu or PythonFMU3 slave: an instance of a class named Fmi2Slave or Fmi3Slave
+    (each FMU has its own copy of its package, so the class is known by its name) with a log
+    queue."""
     return isinstance(getattr(candidate, "log_queue", None), list) and \
-        any(cls.__name__ == "Fmi2Slave" for cls in type(candidate).__mro__)
+        any(cls.__name__ in ("Fmi2Slave", "Fmi3Slave") for cls in type(candidate).__mro__)
 
 
 def calling_slave(frame):

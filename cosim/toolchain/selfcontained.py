@@ -37,7 +37,7 @@ slave._get_log_queue()
 reals = memoryview(bytearray(8 * max(1, len(slave._fmi_layout())))) if hasattr(slave, "_fmi_layout") else None
 if reals is not None:
     slave._fmi_attach(reals, memoryview(bytearray(1)))
-kinds = {"Real": "real", "Integer": "integer", "Boolean": "boolean", "String": "string"}
+kinds = {"Real": "real", "Integer": "integer", "Boolean": "boolean", "String": "string", "Float64": "real", "Int32": "integer"}
 by_type = {}
 for v in slave.vars.values():
     by_type.setdefault(kinds[type(v).__name__], []).append(v.value_reference)

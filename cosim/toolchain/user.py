@@ -43,15 +43,42 @@ def _checked(script: Path, files: list[Path]) -> None:
         if file.resolve() == script.resolve():
             raise UsageError(f"file {str(file)!r} is the model script itself: name only the files it needs")
     for name in module_names(files):
-        if name in ("pythonfmu", script.stem):
-            raise UsageError(f"module {name!r} of the files given has the name of {'pythonfmu' if name == 'pythonfmu' else 'the script'}: "
+        if name in ("pythonfmu", "pythonfmu3", script.stem):
+            raise UsageError(f"module {name!r} of the files given has the name of {'the script' if name == script.stem else name}: "
                              "rename it")
 
 
+def base_package(script: Path) -> str:
+    """The package the model's base class comes from: ``pythonfmu3`` for a script that imports
+    PythonFMU3 (its ``Fmi3Slave``), else ``pythonfmu`` (its ``Fmi2Slave``)."""
+    for node in ast.walk(ast.parse(script.read_text(), str(script))):
+        names = [node.module] if isinstance(node, ast.ImportFrom) and not node.level else \
+            [alias.name for alias in node.names] if isinstance(node, ast.Import) else []
+        if any((name or "").split(".")[0] == "pythonfmu3" for name in names):
+            return "pythonfmu3"
+    return "pythonfmu"
+
+
+FMI3_TYPES = ("Float64", "Int32", "Boolean", "String")  # what the FMI 3.0 front serves (fmi3_front.c)
+
+
+def served_fmi3_variables(description: bytes, script: Path) -> None:
+    """A UsageError naming the first variable of a PythonFMU3 model's description that the FMI 3.0
+    library cannot serve: another type than FMI3_TYPES, or an array."""
+    import xml.etree.ElementTree as ET
+
+    for variable in ET.fromstring(description).find("ModelVariables"):
+        arrayed = variable.find("Dimension") is not None
+        if variable.tag not in FMI3_TYPES or arrayed:
+            what = "an array" if arrayed else f"of type {variable.tag}"
+            raise UsageError(f"{str(script)!r}: variable {variable.get('name')!r} is {what}: our FMI 3.0 library serves scalar "
+                             f"{', '.join(FMI3_TYPES[:-1])} and {FMI3_TYPES[-1]} variables only")
+
+
 BUILDER = r"""
-import json, sys, traceback
-from pythonfmu.builder import FmuBuilder
+import importlib, json, sys, traceback
 given = json.loads(sys.argv[1])
+FmuBuilder = importlib.import_module(given["package"] + ".builder").FmuBuilder
 sys.path.extend(given["paths"])  # the model's requirements, installed for the build
 try:
     print(FmuBuilder.build_FMU(given["script"], dest=given["dest"], project_files=given["files"], **given["options"]))
@@ -61,8 +88,9 @@ except Exception as exc:
 """
 
 
-def _pythonfmu_build(script: Path, out_dir: Path, files: list[Path], options: dict, paths: tuple[Path, ...] = ()) -> Path:
-    """pythonfmu's archive of the model, made by its builder in a process of its own: the builder
+def _pythonfmu_build(script: Path, out_dir: Path, files: list[Path], options: dict, paths: tuple[Path, ...] = (),
+                     package: str = "pythonfmu") -> Path:
+    """pythonfmu's (or ``package``'s) archive of the model, made by its builder in a process of its own: the builder
     imports the script and its modules to read the model, and two models with a module of one
     name, built one after the other in one process, would otherwise meet in sys.modules (and
     leave their folders on this process's sys.path)."""
@@ -71,11 +99,11 @@ def _pythonfmu_build(script: Path, out_dir: Path, files: list[Path], options: di
     import sys
 
     given = {"script": str(script.resolve()), "dest": str(out_dir.resolve()), "files": [str(f.resolve()) for f in files],
-             "options": options, "paths": [str(p) for p in paths]}
+             "options": options, "paths": [str(p) for p in paths], "package": package}
     done = subprocess.run([sys.executable, "-c", BUILDER, json.dumps(given)], capture_output=True, text=True, cwd=script.parent)
     if done.returncode != 0:
         said = (done.stderr.strip().splitlines() or [f"its builder ended with {done.returncode}"])[-1]
-        raise UsageError(f"pythonfmu cannot build {str(script)!r}: {said}")
+        raise UsageError(f"{package} cannot build {str(script)!r}: {said}")
     return Path(done.stdout.strip().splitlines()[-1])
 
 
@@ -158,6 +186,8 @@ def build_user_fmu(script: str | Path, files: list[str | Path] = (), out_dir: st
     if site_packages and self_contained:
         raise UsageError("--site-packages takes this machine's installed packages where the FMU runs, and a self-contained FMU "
                          "carries all it runs: choose one")
+    if base_package(script) == "pythonfmu3" and fmi_version != 3:
+        raise UsageError(f"{str(script)!r} is a PythonFMU3 model (its Fmi3Slave): it builds as FMI 3.0 only (--fmi-version 3)")
     libraries = targets(fmi_version, self_contained, arch, target_python)
     with tempfile.TemporaryDirectory(prefix="cosim-requirements-") as site:
         carried = vendored(Path(requirements), Path(site), carried_pythons(libraries)) if requirements is not None else {}
@@ -188,8 +218,12 @@ def _built(script: Path, files: list[Path], out_dir: Path, libraries, carried: d
         out_dir.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise UsageError(f"cannot create the output folder {str(out_dir)!r}: {exc.strerror}") from None
-    path = _pythonfmu_build(script, out_dir, files, options, paths)
+    package = base_package(script)
+    path = _pythonfmu_build(script, out_dir, files, options, paths, package)
     try:
+        if package == "pythonfmu3":
+            with zipfile.ZipFile(path) as archive:
+                served_fmi3_variables(archive.read("modelDescription.xml"), script)
         if carried:
             with zipfile.ZipFile(path, "a", zipfile.ZIP_DEFLATED) as archive:
                 for name, data in carried.items():
@@ -201,11 +235,11 @@ def _built(script: Path, files: list[Path], out_dir: Path, libraries, carried: d
             raise UsageError(f"{str(script)!r}: the model is named {identifier!r} (its modelName), and no class of the script is: "
                              "the FMU instantiates the class named after its model, so leave modelName as the class's name")
         try:
-            _finish(path, identifier, libraries, describe=described, importable=paths, bundled=("pythonfmu", *module_names(files)),
+            _finish(path, identifier, libraries, describe=described, importable=paths, bundled=(package, *module_names(files)),
                     traced=())
         except ValueError as exc:  # bundle.py: an import it cannot rename
             raise UsageError(str(exc)) from None
     except BaseException:
-        path.unlink(missing_ok=True)  # pythonfmu's archive is not the FMU asked for
+        path.unlink(missing_ok=True)  # pythonfmu's (PythonFMU3's) archive is not the FMU asked for
         raise
     return path

@@ -16,7 +16,8 @@
  * - The independent variable time (TIME_VALUE_REFERENCE, beyond the slave's value references)
  *   is this library's: the start time, then the end of each step; it cannot be set.
  * - fmi3DoStep -> fmi2DoStep; terminateSimulation and lastSuccessfulTime are the slave
- *   library's fmi2Terminated and fmi2LastSuccessfulTime; no event, no early return.
+ *   library's fmi2Terminated (a refused step, or a PythonFMU3 model's terminateSimulation with the
+ *   step taken) and fmi2LastSuccessfulTime; no event, no early return.
  * - FMU state and its serialization: the slave library's, with this library's time beside it;
  *   fmi3Reset and fmi3Terminate: one to one.
  * - Everything else (model exchange, scheduled execution, derivatives, clocks, configuration
@@ -371,10 +372,10 @@ fmi3Status fmi3DoStep(fmi3Instance instance, fmi3Float64 currentCommunicationPoi
     BEGIN
     fmi3Status status = settle(inner_fmi2DoStep(in->inner, currentCommunicationPoint, communicationStepSize,
                                                     noSetFMUStatePriorToCurrentPoint));
-    fmi2Boolean terminated = fmi2False;
+    fmi2Boolean terminated = fmi2False;  /* the slave library knows both without Python */
     fmi2Real last = currentCommunicationPoint + communicationStepSize;
-    if (status != fmi3OK && status != fmi3Warning) {  /* the slave library knows both without Python */
-        if (inner_fmi2GetBooleanStatus(in->inner, fmi2Terminated, &terminated) != fmi2OK) terminated = fmi2False;
+    if (inner_fmi2GetBooleanStatus(in->inner, fmi2Terminated, &terminated) != fmi2OK) terminated = fmi2False;
+    if (status != fmi3OK && status != fmi3Warning) {
         if (inner_fmi2GetRealStatus(in->inner, fmi2LastSuccessfulTime, &last) != fmi2OK) last = currentCommunicationPoint;
     }
     if (eventHandlingNeeded) *eventHandlingNeeded = fmi3False;

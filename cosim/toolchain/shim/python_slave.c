@@ -58,7 +58,7 @@ typedef struct {
     double *reals;        /* the fast path's values, by value reference */
     unsigned char *kinds; /* what each value reference is (the enum above) */
     unsigned char stale;  /* outputs must be recomputed before they are read */
-    int terminated;       /* the slave refused a step: it asks to end the simulation (as pythonfmu said) */
+    int terminated;       /* the last step asks to end the simulation: refused (as pythonfmu says), or said so */
     double last_successful_time;
     size_t count;         /* value references with a kind */
     char *error_since;    /* the exception that put the instance in error (its first line), or NULL */
@@ -492,6 +492,18 @@ fmi2Status fmi2Reset(fmi2Component c)
     LEAVE(drain_log(in));
 }
 
+/* A step result other than True that is true (a PythonFMU3 model's Fmi3StepResult, through its
+ * face, fmi2_face.py): whether it asks, the step taken, to end the simulation (its
+ * terminateSimulation; a result that does not say, does not). */
+static int ends_simulation(PyObject *result)
+{
+    PyObject *flag = attribute(result, "terminateSimulation");
+    int ends = flag ? PyObject_IsTrue(flag) : 0;
+    Py_XDECREF(flag);
+    PyErr_Clear();
+    return ends > 0;
+}
+
 fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2Real communicationStepSize, fmi2Boolean noSetFMUStatePriorToCurrentPoint)
 {
     (void)noSetFMUStatePriorToCurrentPoint;
@@ -502,11 +514,12 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2R
     Py_XDECREF(t); Py_XDECREF(h);
     if (!r) LEAVE(exception(in, "fmi2DoStep"));
     int accepted = PyObject_IsTrue(r);
+    int ends = accepted > 0 && r != Py_True && ends_simulation(r);
     Py_DECREF(r);
     fmi2Status logged = drain_log(in);
     if (accepted < 0) LEAVE(exception(in, "fmi2DoStep"));
     if (accepted) in->last_successful_time = currentCommunicationPoint + communicationStepSize;
-    else in->terminated = 1;
+    in->terminated = !accepted || ends;
     LEAVE(!accepted && logged < fmi2Discard ? fmi2Discard : logged);
 }
 
