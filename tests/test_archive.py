@@ -120,10 +120,9 @@ def test_a_damaged_entry_is_named_with_the_archive_and_what_zip_said(tmp_path, h
     target.mkdir()
     with pytest.raises(ConfigurationError) as info:
         archive.extract_archive(path, target)
-    said = str(info.value)
-    assert said.startswith(f"{str(path)!r}: entry 'resources/r.txt' is damaged (") and said.endswith(
-        "); the file is corrupt: download or copy it again")
-    assert said[len(f"{str(path)!r}: entry 'resources/r.txt' is damaged ("):-len("); the file is corrupt: download or copy it again")]
+    with zipfile.ZipFile(path) as z, pytest.raises(archive.damage_kinds()) as read:  # what zipfile itself says of the entry
+        z.read("resources/r.txt")
+    assert str(info.value) == f"{str(path)!r}: entry 'resources/r.txt' is damaged ({read.value}); the file is corrupt: download or copy it again"
 
 
 def test_fmpys_reading_of_a_damaged_or_foreign_archive_is_one_line_naming_it(tmp_path):

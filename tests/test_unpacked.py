@@ -353,3 +353,25 @@ def test_a_damaged_fmu_whose_partial_extraction_will_not_go_away_is_still_named_
         unpacked.unpack(path, "all", None, "modelDescription.xml")
     monkeypatch.setattr(os, "unlink", real)
     assert [p.name[:9] for p in cache.iterdir()] == [".partial-"]  # left for pruning
+
+
+def test_a_kept_reading_whose_partial_file_will_not_go_away_still_gives_the_reading(toy_fmus, cache, monkeypatch):
+    import pickle
+
+    comp = loaded(toy_fmus["Gain"])
+    comp.free()
+    folder = Path(comp.unzip_dir)
+    for kept in folder.glob(".modelDescription.*"):
+        kept.unlink()
+
+    def failing(*args, **kwargs):
+        raise pickle.PicklingError("no")
+
+    def refusing(name, *args, **kwargs):
+        raise PermissionError(13, "Permission denied", name)
+
+    monkeypatch.setattr(pickle, "dump", failing)
+    monkeypatch.setattr(os, "unlink", refusing)
+    assert unpacked.model_description(folder).guid == comp.md.guid
+    monkeypatch.undo()
+    assert len(list(folder.glob(".partial-*"))) == 1 and not list(folder.glob(".modelDescription.*"))
