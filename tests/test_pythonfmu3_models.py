@@ -154,13 +154,13 @@ def test_an_fmi3_step_result_of_each_status_is_taken_as_pythonfmu3s_library_take
             accepted(slave, Fmi3StepResult(status=status))
 
 
-def test_our_master_runs_it_to_the_end_it_asks_for(thermostats, tmp_path):
-    out = tmp_path / "out.csv"
-    done = subprocess.run([sys.executable, "-m", "cosim", "run", str(thermostats["ours"]), "--stop-time", "0.05", "--step", "0.01",
-                           "--set", "Thermostat3.stop_after=0.03", "--output", str(out)], capture_output=True, text=True)
-    assert done.returncode == 0, done.stderr[-2000:]
-    rows = list(csv.reader(out.open()))
-    assert [float(row[0]) for row in rows[1:]] == [0.0, 0.01, 0.02, 0.03]
+def test_our_master_runs_it_to_the_end_it_asks_for(thermostats):
+    from cosim.master import EndedEarly, simulate
+
+    with pytest.warns(EndedEarly, match=r"instance 'Thermostat3' asked to terminate at t = 0\.03 s"):
+        result = simulate(thermostats["ours"], stop_time=0.05, step=0.01, parameters={"Thermostat3.stop_after": 0.03}, progress=False)
+    assert result.terminated and [round(t, 9) for t in result["time"]] == [0.0, 0.01, 0.02, 0.03]
+    assert result["Thermostat3.steps"].tolist() == [0, 1, 2, 3]
 
 
 @pytest.mark.parametrize("edit, words", [
