@@ -318,6 +318,14 @@ def test_a_pure_python_requirement_is_carried_and_a_compiled_one_refused_with_th
         build_user_fmu(DAVE / "Scale.py", [], tmp_path / "out", requirements=tmp_path / "requirements.txt")
     with pytest.raises(UsageError, match=r"requirements file .* does not exist"):
         build_user_fmu(DAVE / "Scale.py", [], tmp_path / "out", requirements=tmp_path / "absent.txt")
+    if sys.platform.startswith("linux") and sysconfig.get_platform() == "linux-x86_64":  # a wheel for this CPython only
+        here = f"cp3{sys.version_info.minor}"
+        only = wheel(tmp_path, "tinyonly", {"tinyonly/__init__.py": b"", f"tinyonly/_x.{here}-x86_64-linux-gnu.so": b"\x7fELF"},
+                     tag=f"{here}-{here}-linux_x86_64")
+        (tmp_path / "only.txt").write_text(f"{only.name}\n")
+        with pytest.raises(UsageError, match=r"the requirements of .*only\.txt' cannot be installed for CPython 3\.13 on win-amd64 "
+                                             r"\(binary wheels only\): .*is not a supported wheel on this platform"):
+            build_user_fmu(DAVE / "Scale.py", [], tmp_path / "out", requirements=tmp_path / "only.txt", self_contained=True)
     with pytest.raises(UsageError, match=r"--site-packages takes this machine's installed packages .* choose one"):
         build_user_fmu(DAVE / "Norm.py", [], tmp_path / "out", site_packages=True, self_contained=True)
     assert not (tmp_path / "out").exists() or list((tmp_path / "out").iterdir()) == []

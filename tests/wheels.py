@@ -10,18 +10,19 @@ NUMPY = "numpy==2.1.3"
 TINYUNITS = {"tinyunits/__init__.py": b'"""Units."""\nMILLI = 1e-3\n'}
 
 
-def wheel(folder: Path, name: str, files: dict[str, bytes]) -> Path:
-    """A wheel of ``name`` 1.0 holding ``files`` (py3-none-any), made here: pip installs it offline."""
+def wheel(folder: Path, name: str, files: dict[str, bytes], tag: str = "py3-none-any") -> Path:
+    """A wheel of ``name`` 1.0 holding ``files`` (for ``tag``), made here: pip installs it offline."""
     import base64
     import hashlib
     import zipfile
 
     info = f"{name}-1.0.dist-info"
+    described = f"Wheel-Version: 1.0\nGenerator: tests\nRoot-Is-Purelib: {'true' if tag == 'py3-none-any' else 'false'}\nTag: {tag}\n"
     entries = {**files, f"{info}/METADATA": f"Metadata-Version: 2.1\nName: {name}\nVersion: 1.0\n".encode(),
-               f"{info}/WHEEL": b"Wheel-Version: 1.0\nGenerator: tests\nRoot-Is-Purelib: true\nTag: py3-none-any\n"}
+               f"{info}/WHEEL": described.encode()}
     record = "".join(f"{n},sha256={base64.urlsafe_b64encode(hashlib.sha256(d).digest()).rstrip(b'=').decode()},{len(d)}\n"
                      for n, d in entries.items()) + f"{info}/RECORD,,\n"
-    path = folder / f"{name}-1.0-py3-none-any.whl"
+    path = folder / f"{name}-1.0-{tag}.whl"
     with zipfile.ZipFile(path, "w") as archive:
         for n, d in {**entries, f"{info}/RECORD": record.encode()}.items():
             archive.writestr(n, d)
