@@ -339,3 +339,18 @@ def test_pythonfmus_resistor_built_by_us_runs_on_windows_with_pythonfmus_numbers
     assert done.returncode == 0, done.stderr[-3000:]
     rows = [[float(x) for x in line.split()] for line in done.stdout.splitlines()]
     assert rows == fmpy_run(resistors["theirs"], *RESISTOR_CASE)
+
+
+@pytest.mark.parametrize("machine, kind", [("py313", "default"), ("none", "self-contained")])
+def test_a_pythonfmu3_model_built_by_us_runs_in_an_fmi3_c_host_on_windows(fmi3_host, tmp_path, machine, kind):
+    """erin's thermostat (tests/users/erin, PythonFMU3's Fmi3Slave) as FMI 3.0 on our libraries, in
+    a C host under Wine (self-contained where the machine has no Python): heat = 2 (21 - 15)."""
+    from cosim.toolchain.user import build_user_fmu
+
+    wine.require(machine)
+    erin = Path(__file__).parent / "users" / "erin"
+    fmu = build_user_fmu(erin / "Thermostat3.py", [erin / "control.py"], tmp_path, fmi_version=3, self_contained=kind == "self-contained")
+    done = native_run(fmi3_host, fmu, {}, {"temperature": 15.0}, ["heat"], {}, runner=in_wine(machine))
+    assert done.returncode == 0, done.stderr[-3000:]
+    rows = [[float(x) for x in line.split()] for line in done.stdout.splitlines()]
+    assert rows[0] == [0.0, 0.0] and rows[1:3] == [[STEP, 12.0], [2 * STEP, 12.0]]

@@ -6,7 +6,8 @@ Pinned and checked: the sdist's SHA-256, and the SHA-256 of ``python313.dll`` an
 ``python3.dll``, whose Authenticode signature (the Python Software Foundation's, with a digest
 that matches the file) tests/test_windows.py verifies with osslsigncode.  The FMU takes the
 interpreter's DLLs, its standard library as python.org zips it (``python313.zip``, bytecode
-only), the extension modules the slave imports (``DLLs/*.pyd``) and Python's license.
+only), the extension modules the slave imports (``DLLs/*.pyd``) with the DLLs they import
+(libffi's for ``_ctypes``, OpenSSL's for ``_ssl`` and ``_hashlib``), and Python's license.
 """
 from __future__ import annotations
 
@@ -83,10 +84,15 @@ def python_entries(home: str, extension_modules: set[str]) -> dict[str, bytes]:
     into python313.dll."""
     source = folder()
     entries = {f"{home}/{name}": (source / name).read_bytes() for name in CARRIED}
+    loaded = [dll for dll in sorted(source.glob("*.dll")) if dll.name not in CARRIED]  # libffi-8.dll, libssl-3.dll, ...
     for module in sorted(extension_modules):
         pyd = source / f"{module}.pyd"
         if pyd.is_file():
-            entries[f"{home}/DLLs/{pyd.name}"] = pyd.read_bytes()
+            data = pyd.read_bytes()
+            entries[f"{home}/DLLs/{pyd.name}"] = data
+            for dll in loaded:  # the DLLs it imports, beside it, where Python's loader of extension modules looks
+                if dll.name.lower().encode() in data.lower():
+                    entries[f"{home}/DLLs/{dll.name}"] = dll.read_bytes()
     return entries
 
 
