@@ -1,5 +1,36 @@
-"""Damaged archives made by the tests: a zip whose directory is intact but whose bytes are not."""
+"""Archives made by the tests (any entries, folders and symbolic links; a zip whose directory is
+intact but whose bytes are not), and a file system that will not let some files go."""
+import os
+import stat
 import zipfile
+from pathlib import Path
+
+
+def zipped(path: Path, entries: dict, folders=(), symlinks=()) -> Path:
+    """A zip at ``path`` of ``entries`` ({name: bytes}), empty ``folders`` and ``symlinks``
+    ((name, target) pairs); ``path``."""
+    with zipfile.ZipFile(path, "w", zipfile.ZIP_DEFLATED) as z:
+        for name in folders:
+            z.writestr(zipfile.ZipInfo(name), b"")
+        for name, data in entries.items():
+            z.writestr(name, data)
+        for name, target in symlinks:
+            info = zipfile.ZipInfo(name)
+            info.external_attr = (stat.S_IFLNK | 0o777) << 16
+            z.writestr(info, target)
+    return path
+
+
+def refusing_unlink(monkeypatch, ending: str = "") -> None:
+    """os.unlink refuses (PermissionError, as for a file in use) every path ending with ``ending``."""
+    real = os.unlink
+
+    def refusing(name, *args, **kwargs):
+        if os.fspath(name).endswith(ending):
+            raise PermissionError(13, "Permission denied", name)
+        return real(name, *args, **kwargs)
+
+    monkeypatch.setattr(os, "unlink", refusing)
 
 
 def damaged_copy(fmu, target, entry, how):

@@ -1,32 +1,17 @@
 """cosim/master/archive.py on its own, in this process: every refusal names the file and the
 entry in its own words, the limits hold to the byte, what extraction writes is what the archive
 holds, and a folder that will not go away does not stop a run."""
-import os
 import shutil
-import stat
 import zipfile
 from pathlib import Path
 
 import pytest
-from archives import damaged_copy
+from archives import damaged_copy, refusing_unlink, zipped
 
 from cosim.master import archive
 from cosim.master.errors import ConfigurationError, UsageError
 
 DESCRIPTION = b'<?xml version="1.0"?>\n<fmiModelDescription fmiVersion="2.0"/>\n'
-
-
-def zipped(path: Path, entries: dict, folders=(), symlinks=()) -> Path:
-    with zipfile.ZipFile(path, "w", zipfile.ZIP_DEFLATED) as z:
-        for name in folders:
-            z.writestr(zipfile.ZipInfo(name), b"")
-        for name, data in entries.items():
-            z.writestr(name, data)
-        for name, target in symlinks:
-            info = zipfile.ZipInfo(name)
-            info.external_attr = (stat.S_IFLNK | 0o777) << 16
-            z.writestr(info, target)
-    return path
 
 
 @pytest.mark.parametrize("entry, reason", [
@@ -157,14 +142,7 @@ def test_xml_errors_name_the_file_as_the_user_knows_it(tmp_path):
 def test_a_temporary_folder_that_will_not_go_away_is_left_and_forgotten_without_an_error(tmp_path, monkeypatch):
     path = archive.temporary_folder("cosim-test-")
     (Path(path) / "stuck").write_bytes(b"x")
-    real = os.unlink
-
-    def refusing(name, *args, **kwargs):
-        if os.fspath(name).endswith("stuck"):
-            raise PermissionError(13, "Permission denied", name)
-        return real(name, *args, **kwargs)
-
-    monkeypatch.setattr(os, "unlink", refusing)
+    refusing_unlink(monkeypatch, "stuck")
     archive.remove_temporary(path)  # no error: a run's end is not the place to fail
     assert path not in archive._LIVE and (Path(path) / "stuck").exists()
     monkeypatch.undo()

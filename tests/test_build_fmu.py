@@ -438,6 +438,18 @@ def test_users_fmus_alive_at_once_in_an_fmpy_only_environment_give_their_numbers
         assert [y for (y,) in got] == pytest.approx(want, abs=1e-15)
 
 
+def assert_scale_loads(edited: Path, loads: bool) -> None:
+    """Scale as edited gives y = 2000 for u = 2 in FMPy, in a process of its own (a slave's module
+    and sys.path stay with the process), or fails to instantiate for want of tinyunits."""
+    code = ("import sys; from fmpy import simulate_fmu; "
+            "print(simulate_fmu(sys.argv[1], stop_time=0.01, output_interval=0.01, start_values={'u': 2.0})['y'][-1])")
+    done = subprocess.run([sys.executable, "-c", code, str(edited)], capture_output=True, text=True, cwd=edited.parent)
+    if loads:
+        assert done.returncode == 0 and float(done.stdout.split()[-1]) == 2000.0, done.stderr[-2000:]
+    else:
+        assert done.returncode != 0 and "No module named 'tinyunits'" in done.stdout + done.stderr
+
+
 @pytest.mark.parametrize("listed_minor, loads", [(sys.version_info.minor, True), (sys.version_info.minor + 1, False)])
 def test_a_folder_listed_for_a_cpython_version_serves_that_version_only(daves, tmp_path, listed_minor, loads):
     """resources/sys_path.txt's "3.M /folder" (--site-packages) is taken by a CPython 3.M only:
@@ -456,13 +468,7 @@ def test_a_folder_listed_for_a_cpython_version_serves_that_version_only(daves, t
                 if item.filename == "resources/sys_path.txt":
                     data = f"3.{listed_minor} {folder.parent}\n".encode()
                 dst.writestr(item, data)
-    code = ("import sys; from fmpy import simulate_fmu; "
-            "print(simulate_fmu(sys.argv[1], stop_time=0.01, output_interval=0.01, start_values={'u': 2.0})['y'][-1])")
-    done = subprocess.run([sys.executable, "-c", code, str(edited)], capture_output=True, text=True, cwd=tmp_path)
-    if loads:
-        assert done.returncode == 0 and float(done.stdout.split()[-1]) == 2000.0, done.stderr[-2000:]
-    else:
-        assert done.returncode != 0 and "No module named 'tinyunits'" in done.stdout + done.stderr
+    assert_scale_loads(edited, loads)
 
 
 @pytest.mark.parametrize("folder, loads", [(f"cp3{sys.version_info.minor}-{sysconfig.get_platform()}", True),
@@ -483,13 +489,7 @@ def test_a_folder_listed_with_python_is_the_running_cpythons_and_platforms_own(d
                 data = b"site-packages/{python}\n"
             name = name.replace("resources/site-packages/", f"resources/site-packages/{folder}/")
             dst.writestr(name, data)
-    code = ("import sys; from fmpy import simulate_fmu; "
-            "print(simulate_fmu(sys.argv[1], stop_time=0.01, output_interval=0.01, start_values={'u': 2.0})['y'][-1])")
-    done = subprocess.run([sys.executable, "-c", code, str(edited)], capture_output=True, text=True, cwd=tmp_path)
-    if loads:
-        assert done.returncode == 0 and float(done.stdout.split()[-1]) == 2000.0, done.stderr[-2000:]
-    else:
-        assert done.returncode != 0 and "No module named 'tinyunits'" in done.stdout + done.stderr
+    assert_scale_loads(edited, loads)
 
 
 @pytest.mark.slow  # pip fetches NumPy for two Pythons; fmusim runs on an imitated machine

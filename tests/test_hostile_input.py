@@ -1,11 +1,11 @@
 """Untrusted archives and XML: refused with a clear message before anything runs; nothing is
 written outside the extraction folder, and the temporary folders are gone afterwards."""
-import stat
 import tempfile
 import zipfile
 from pathlib import Path
 
 import pytest
+from archives import zipped as archive
 
 from cosim.master import Master
 from cosim.master.errors import UsageError
@@ -27,17 +27,6 @@ def sandbox(tmp_path, monkeypatch):
     yield tmp_path
     assert list(tmp.iterdir()) == [], "a temporary folder was left behind"
     assert sorted(p.name for p in tmp_path.iterdir() if p.name != "tmp" and not p.name.endswith((".fmu", ".ssp", ".ssd"))) == []
-
-
-def archive(path, entries: dict, symlinks=()):
-    with zipfile.ZipFile(path, "w") as z:
-        for name, data in entries.items():
-            z.writestr(name, data)
-        for name, target in symlinks:
-            info = zipfile.ZipInfo(name)
-            info.external_attr = (stat.S_IFLNK | 0o777) << 16
-            z.writestr(info, target)
-    return path
 
 
 def good_fmu_entries(fmus):

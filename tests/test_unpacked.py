@@ -6,6 +6,7 @@ import zipfile
 from pathlib import Path
 
 import pytest
+from archives import damaged_copy, refusing_unlink
 from fmi_helpers import edited_fmu
 
 from cosim.master import archive, unpacked
@@ -40,6 +41,17 @@ def loaded(path, instance="g"):
     comp.call("exitInitializationMode")
     comp.call("doStep", 0.0, 0.1, True)
     return comp
+
+
+@pytest.fixture
+def unread(toy_fmus, cache):
+    """(component, folder) of Gain's cached extraction, without the kept reading of its description."""
+    comp = loaded(toy_fmus["Gain"])
+    comp.free()
+    folder = Path(comp.unzip_dir)
+    for kept in folder.glob(".modelDescription.*"):
+        kept.unlink()
+    return comp, folder
 
 
 def test_an_unchanged_fmu_is_extracted_once_and_found_again(toy_fmus, cache, extractions):
@@ -175,6 +187,8 @@ def test_an_fmu_without_a_model_description_or_with_a_dtd_is_refused_by_name(toy
                 dst.writestr(item, src.read(item))
     with pytest.raises(ConfigurationError, match=r"refused: it holds no modelDescription\.xml"):
         Component("x", bare)
+    with pytest.raises(archive.UsageError, match=r"refused: it holds no modelDescription\.xml"):  # unpack's own refusal
+        unpacked.unpack(bare, "all", None, "modelDescription.xml")
     dtd = edited_fmu(toy_fmus["Gain"], tmp_path / "dtd.fmu",
                      lambda xml: xml.replace(b"<fmiModelDescription", b'<!DOCTYPE x [<!ENTITY e "e">]>\n<fmiModelDescription', 1))
     with pytest.raises(ConfigurationError) as info:
@@ -183,14 +197,10 @@ def test_an_fmu_without_a_model_description_or_with_a_dtd_is_refused_by_name(toy
     assert [p.name for p in cache.iterdir()] == []  # neither is kept
 
 
-def test_a_kept_reading_that_cannot_be_written_leaves_no_partial_file(toy_fmus, cache, monkeypatch):
+def test_a_kept_reading_that_cannot_be_written_leaves_no_partial_file(unread, monkeypatch):
     import pickle
 
-    comp = loaded(toy_fmus["Gain"])
-    comp.free()
-    folder = Path(comp.unzip_dir)
-    for kept in folder.glob(".modelDescription.*"):
-        kept.unlink()
+    comp, folder = unread
 
     def failing(*args, **kwargs):
         raise pickle.PicklingError("no")
@@ -242,14 +252,10 @@ def test_the_folder_is_named_by_the_rule_version_the_extraction_rule_and_the_arc
     assert unpacked._digest(path, "linux6") != expected
 
 
-def test_the_kept_reading_is_written_beside_it_under_a_partial_name_then_renamed(toy_fmus, cache, monkeypatch):
+def test_the_kept_reading_is_written_beside_it_under_a_partial_name_then_renamed(unread, monkeypatch):
     """Written in the folder itself (a rename there is atomic) under a name the cache's own
     pruning knows as partial, so that a reader never meets half of one."""
-    comp = loaded(toy_fmus["Gain"])
-    comp.free()
-    folder = Path(comp.unzip_dir)
-    for kept in folder.glob(".modelDescription.*"):
-        kept.unlink()
+    _, folder = unread
     renamed = []
     real = os.replace
     monkeypatch.setattr(os, "replace", lambda src, dst: renamed.append((Path(src), Path(dst))) or real(src, dst))
@@ -258,14 +264,10 @@ def test_the_kept_reading_is_written_beside_it_under_a_partial_name_then_renamed
     assert src.parent == dst.parent == folder and src.name.startswith(".partial-") and dst.name.startswith(".modelDescription.fmpy-")
 
 
-def test_a_folder_this_process_cannot_write_still_gives_the_reading(toy_fmus, cache, monkeypatch):
+def test_a_folder_this_process_cannot_write_still_gives_the_reading(unread, monkeypatch):
     import tempfile
 
-    comp = loaded(toy_fmus["Gain"])
-    comp.free()
-    folder = Path(comp.unzip_dir)
-    for kept in folder.glob(".modelDescription.*"):
-        kept.unlink()
+    comp, folder = unread
 
     def refusing(*args, **kwargs):
         raise PermissionError(13, "Permission denied")
@@ -302,14 +304,7 @@ def test_pruning_goes_on_past_what_will_not_be_removed(toy_fmus, cache, monkeypa
     (extra / unpacked.MARKER).write_bytes(b"")
     os.utime(stale, (time.time() - 7200, time.time() - 7200))
     os.utime(extra / unpacked.MARKER, (time.time() - 7200, time.time() - 7200))
-    real = os.unlink
-
-    def refusing(name, *args, **kwargs):
-        if os.fspath(name).endswith("stuck"):
-            raise PermissionError(13, "Permission denied", name)
-        return real(name, *args, **kwargs)
-
-    monkeypatch.setattr(os, "unlink", refusing)
+    refusing_unlink(monkeypatch, "stuck")
     comp = loaded(toy_fmus["Gain"])
     comp.free()
     assert (stale / "stuck").exists() and (extra / "stuck").exists() and Path(comp.unzip_dir).parent == cache
@@ -326,52 +321,27 @@ def test_the_extraction_is_made_in_the_cache_under_a_partial_name(toy_fmus, cach
     assert target.parent == cache and target.name.startswith(".partial-") and not target.exists()
 
 
-def test_unpack_refuses_an_archive_without_the_required_entry_itself(toy_fmus, cache, tmp_path):
-    bare = tmp_path / "bare.fmu"
-    with zipfile.ZipFile(toy_fmus["Gain"]) as src, zipfile.ZipFile(bare, "w") as dst:
-        for item in src.infolist():
-            if item.filename != "modelDescription.xml":
-                dst.writestr(item, src.read(item))
-    with pytest.raises(archive.UsageError, match=r"refused: it holds no modelDescription\.xml"):
-        unpacked.unpack(bare, "all", None, "modelDescription.xml")
-    assert [p.name for p in cache.iterdir()] == []
-
-
 def test_a_damaged_fmu_whose_partial_extraction_will_not_go_away_is_still_named_as_damaged(toy_fmus, cache, tmp_path, monkeypatch):
-    from archives import damaged_copy
-
     with zipfile.ZipFile(toy_fmus["Gain"]) as z:
         last = max(z.infolist(), key=lambda i: i.header_offset).filename
     path = damaged_copy(toy_fmus["Gain"], tmp_path / "damaged.fmu", last, "crc")
-    real = os.unlink
-
-    def refusing(name, *args, **kwargs):
-        raise PermissionError(13, "Permission denied", name)
-
-    monkeypatch.setattr(os, "unlink", refusing)
+    refusing_unlink(monkeypatch)
     with pytest.raises(ConfigurationError, match=f"entry '{last}' is damaged"):
         unpacked.unpack(path, "all", None, "modelDescription.xml")
-    monkeypatch.setattr(os, "unlink", real)
+    monkeypatch.undo()
     assert [p.name[:9] for p in cache.iterdir()] == [".partial-"]  # left for pruning
 
 
-def test_a_kept_reading_whose_partial_file_will_not_go_away_still_gives_the_reading(toy_fmus, cache, monkeypatch):
+def test_a_kept_reading_whose_partial_file_will_not_go_away_still_gives_the_reading(unread, monkeypatch):
     import pickle
 
-    comp = loaded(toy_fmus["Gain"])
-    comp.free()
-    folder = Path(comp.unzip_dir)
-    for kept in folder.glob(".modelDescription.*"):
-        kept.unlink()
+    comp, folder = unread
 
     def failing(*args, **kwargs):
         raise pickle.PicklingError("no")
 
-    def refusing(name, *args, **kwargs):
-        raise PermissionError(13, "Permission denied", name)
-
     monkeypatch.setattr(pickle, "dump", failing)
-    monkeypatch.setattr(os, "unlink", refusing)
+    refusing_unlink(monkeypatch)
     assert unpacked.model_description(folder).guid == comp.md.guid
     monkeypatch.undo()
     assert len(list(folder.glob(".partial-*"))) == 1 and not list(folder.glob(".modelDescription.*"))
