@@ -13,6 +13,7 @@ import json
 import platform
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 
@@ -176,6 +177,10 @@ def test_the_slave_library_goes_with_the_last_instance_and_comes_back_with_the_n
     fmu_class = FMU2Slave if version == 2 else FMU3Slave
     fmus_ = [fmu_class(guid=md.guid, unzipDirectory=folder, modelIdentifier="APIDSMController", instanceName=f"i{i}") for i in (1, 2)]
     both = {"APIDSMController.so", "APIDSMController.python.so"}
+    if version == 2:  # an instantiation refused for want of callbacks leaves nothing loaded either
+        resources = Path(folder, "resources").as_uri().encode()
+        assert fmus_[0].fmi2Instantiate(b"none", 1, md.guid.encode(), resources, None, False, False) is None
+        assert mapped() == {"APIDSMController.so"}
     for round_ in range(2):
         for fmu in fmus_:
             fmu.instantiate()
