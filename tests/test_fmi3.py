@@ -272,6 +272,23 @@ def test_model_exchange_and_scheduled_execution_are_refused_as_fatal_with_a_mess
     fmu.freeLibrary()
 
 
+def test_an_instantiation_without_a_resource_path_is_refused_as_fatal_with_a_message(fmus3):
+    import ctypes
+
+    from fmpy.fmi3 import fmi3LogMessageCallback
+
+    md = read_model_description(str(fmus3["TwoLinkArm"]))
+    fmu = FMU3Slave(guid=md.guid, unzipDirectory=extract(str(fmus3["TwoLinkArm"])), modelIdentifier="TwoLinkArm", instanceName="x")
+    said = []
+    log = fmi3LogMessageCallback(lambda env, status, category, message: said.append((status, category.decode(), message.decode())))
+    function = fmu.dll._FuncPtr(("fmi3InstantiateCoSimulation", fmu.dll))  # without FMPy's prototype
+    function.restype = ctypes.c_void_p
+    assert function(b"x", md.guid.encode(), None, False, True, False, False, None, 0, None, log, None) is None
+    assert said == [(4, "logStatusFatal", "fmi3InstantiateCoSimulation: no resourcePath given; this FMU runs the Python model in "
+                                          "its resources folder")]
+    fmu.freeLibrary()
+
+
 def faulty_system(toy_fmus3, mode):
     return System(components={"clock": str(toy_fmus3["Integrator"]), "bad": str(toy_fmus3["Faulty"])},
                   connections=[Connection("clock.y", "bad.u")], parameters={"bad.mode": mode, "bad.fault_time": 0.3},

@@ -186,3 +186,52 @@ def test_a_step_that_goes_on_after_a_refused_one_is_restored_does_not_ask_to_end
     assert step(0.1, 0.05) == (OK, False, pytest.approx(0.15))
     fmu.freeFMUState(state)
     fmu.freeInstance()
+
+
+@pytest.mark.parametrize("version", [2, 3])
+def test_a_step_refused_after_a_restore_says_the_restored_time_as_the_last_successful_one(toy_fmus, toy_fmus3, version):
+    """A master that retries: Faulty (mode 8) takes steps of 0.05 s and refuses longer ones. Saved
+    at 0.05, stepped on to 0.1, restored to 0.05, a step of 0.1 is refused: the last successful time
+    is 0.05, where the restored state stands (fmi2LastSuccessfulTime; FMI 3.0's lastSuccessfulTime
+    and its time), not the 0.1 of the step taken before the restore."""
+    from fmpy.fmi2 import FMU2Slave, fmi2LastSuccessfulTime
+
+    path = (toy_fmus if version == 2 else toy_fmus3)["Faulty"]
+    md = read_model_description(str(path))
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    fmu = (FMU2Slave if version == 2 else FMU3Slave)(guid=md.guid, unzipDirectory=extract(str(path)), modelIdentifier="Faulty",
+                                                      instanceName="f")
+    fmu.instantiate()
+    if version == 2:
+        fmu.setupExperiment(startTime=0.0)
+        fmu.enterInitializationMode()
+        fmu.setInteger([vr["mode"]], [8])
+    else:
+        fmu.enterInitializationMode(startTime=0.0)
+        fmu.setInt32([vr["mode"]], [8])
+    fmu.setReal([vr["fault_time"]], [0.05]) if version == 2 else fmu.setFloat64([vr["fault_time"]], [0.05])
+    fmu.exitInitializationMode()
+    flags, last = [ctypes.c_bool() for _ in range(3)], ctypes.c_double()
+
+    def step(t, h):
+        if version == 2:
+            return fmu.fmi2DoStep(fmu.component, t, h, True)
+        return fmu.fmi3DoStep(fmu.component, t, h, True, *map(ctypes.byref, flags), ctypes.byref(last))
+
+    assert step(0.0, 0.05) == OK
+    state = fmu.getFMUstate() if version == 2 else fmu.getFMUState()
+    assert step(0.05, 0.05) == OK
+    fmu.setFMUstate(state) if version == 2 else fmu.setFMUState(state)
+    try:
+        refused = step(0.05, 0.1)
+    except FMICallException as exc:
+        refused = exc.status
+    assert refused == 2
+    if version == 2:
+        assert fmu.getRealStatus(fmi2LastSuccessfulTime) == pytest.approx(0.05)
+        fmu.freeFMUstate(state)
+    else:
+        assert flags[1].value and last.value == pytest.approx(0.05)
+        assert fmu.getFloat64([TIME_VALUE_REFERENCE])[0] == pytest.approx(0.05)
+        fmu.freeFMUState(state)
+    fmu.freeInstance()

@@ -4,7 +4,9 @@ mode: 0 behaves; 1 raises in do_step without logging (an unannounced exception);
 3 refuses the step (do_step returns False: fmi2Discard); 4 never returns from do_step (sleeps);
 5 reports an error the way our slaves do (logged, fmi2Error through the FMI 2.0 front); 6 logs a
 warning while computing y (fmi2Warning from fmi2GetReal, the value still delivered); 7 logs a
-fatal error in do_step (the call returns fmi2Fatal: the worst status logged).
+fatal error in do_step (the call returns fmi2Fatal: the worst status logged); 8 refuses any step
+longer than fault_time, whenever it comes (a step size it cannot take, as a master that retries
+smaller meets).
 It overrides pythonfmu's do_step itself, past the guard of fmu_glue.slave, to misbehave as a
 foreign FMU would.
 """
@@ -20,7 +22,8 @@ class Faulty(Slave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        self.parameter("mode", 0, "0 ok, 1 raise, 2 NaN output, 3 discard, 4 hang, 5 announced error, 6 warning from y, 7 fatal")
+        self.parameter("mode", 0, "0 ok, 1 raise, 2 NaN output, 3 discard, 4 hang, 5 announced error, 6 warning from y, 7 fatal, "
+                       "8 discard steps longer than fault_time")
         self.parameter("fault_time", 0.0, "time from which the fault happens", "s")
         self.input("u", 0.0, "unused input")
         self.output("y", self._y, "the time, or NaN in mode 2", "s")
@@ -39,7 +42,9 @@ class Faulty(Slave):
 
     def do_step(self, current_time, step_size):
         mode = self.values["mode"]
-        if self._faulty(current_time):
+        if mode == 8 and step_size > self.values["fault_time"] + 1e-12:
+            return False
+        if self._faulty(current_time) and mode != 8:
             if mode == 1:
                 raise RuntimeError("unannounced")
             if mode == 3:

@@ -103,11 +103,9 @@ static void on_inner_log(fmi2ComponentEnvironment env, fmi2String instance, fmi2
 }
 
 /* The slave library's status as FMI 3.0's: the two agree from OK to Fatal, and the slave library
- * never returns fmi2Pending. */
-static fmi3Status settle(fmi2Status status)
-{
-    return status == fmi2Pending ? fmi3Error : (fmi3Status)status;
-}
+ * never returns fmi2Pending (its steps are never asynchronous, and a message said with it does
+ * not count: python_slave.c's drain_log). */
+static fmi3Status settle(fmi2Status status) { return (fmi3Status)status; }
 
 static fmi3Status worse(fmi3Status a, fmi3Status b) { return a > b ? a : b; }
 

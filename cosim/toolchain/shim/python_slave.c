@@ -518,7 +518,9 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2R
     Py_DECREF(r);
     fmi2Status logged = drain_log(in);
     if (accepted < 0) LEAVE(exception(in, "fmi2DoStep"));
-    if (accepted) in->last_successful_time = currentCommunicationPoint + communicationStepSize;
+    /* a step is taken whole or refused whole: refused, the slave is where the step began (which a
+     * state restored since may have moved from the end of the last step taken) */
+    in->last_successful_time = currentCommunicationPoint + (accepted ? communicationStepSize : 0.0);
     in->terminated = !accepted || ends;
     LEAVE(!accepted && logged < fmi2Discard ? fmi2Discard : logged);
 }
