@@ -135,8 +135,8 @@ def test_freeing_takes_the_variables_address_or_the_state_itself_and_a_freed_sta
     kept = ctypes.c_void_p(state.value)
     before = len(a.log)
     assert a.raw("fmi3FreeFMUState", kept) == (OK, [])  # the state itself, as fmusim 0.0.39 gives it
-    assert [m for _, m in a.log[before:]] == ["fmi3FreeFMUState was given the FMU state itself, not the address of the variable holding "
-                                               "it; the state is freed, the variable still points to it"]
+    assert a.log[before:] == [(OK, "fmi3FreeFMUState was given the FMU state itself, not the address of the variable holding it; the "
+                                   "state is freed, the variable still points to it")]  # a note: fmusim stops at a warning
     status, said = a.raw("fmi3SetFMUState", kept)
     assert status == ERROR and said == ["fmi3SetFMUState: the FMU state given is not one this FMU handed out (or it was freed)"]
     quiet = toy("quiet", logging_on=False)

@@ -268,3 +268,21 @@ def test_a_damaged_slave_library_is_a_null_instance_and_a_fatal_message_naming_t
             with pytest.raises(Exception, match="Failed to instantiate"):
                 fmu.instantiate(logMessage=lambda env, status, category, message: said.append((status, message.decode())))
         assert [s for s, m in said if expected in m] == [4], said  # fmi2Fatal, fmi3Fatal
+
+
+def test_a_state_given_to_fmi2freefmustate_itself_is_freed_with_a_note_and_then_refused(toy_fmus, new_instance):
+    """fmusim 0.0.39 gives fmi2FreeFMUstate the state, not the variable's address: it is freed with
+    an fmi2OK note (fmusim stops at a warning), and a restore of it is then refused by name."""
+    from fmpy.fmi2 import fmi2FMUstate
+
+    inst = new_instance(toy_fmus["Integrator"], "i").initialize()
+    state = fmi2FMUstate()
+    assert inst.fmu.fmi2GetFMUstate(inst.fmu.component, ctypes.byref(state)) == 0
+    before = len(inst.log)
+    free = inst.fmu.dll._FuncPtr(("fmi2FreeFMUstate", inst.fmu.dll))  # without FMPy's prototype
+    assert free(ctypes.c_void_p(inst.fmu.component), ctypes.c_void_p(state.value)) == 0
+    assert inst.log[before:] == [(0, "fmi2FreeFMUstate was given the FMU state itself, not the address of the variable holding it; "
+                                     "the state is freed, the variable still points to it")]
+    restore = inst.fmu.dll._FuncPtr(("fmi2SetFMUstate", inst.fmu.dll))
+    assert restore(ctypes.c_void_p(inst.fmu.component), ctypes.c_void_p(state.value)) == fmi2Error
+    assert inst.log[-1] == (fmi2Error, "fmi2SetFMUstate: the FMU state given is not one this FMU handed out (or it was freed)")
