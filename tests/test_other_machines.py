@@ -7,6 +7,7 @@ Expectations come from FMPy driving the default FMUs in this process (CPython of
 same calls give the same numbers to the bit, whichever interpreter the FMU ended up in, and a
 self-contained FMU gives the default FMU's numbers.
 """
+import re
 import sys
 import zipfile
 from pathlib import Path
@@ -14,6 +15,8 @@ from pathlib import Path
 import machines
 import pytest
 from native_hosts import fmpy_loop, fmpy_run, native_loop, native_run
+
+NEWEST = int(re.search(r"#define NEWEST_MINOR (\d+)", (Path(__file__).parents[1] / "cosim/toolchain/shim/python_host.inc").read_text())[1])
 
 pytestmark = [pytest.mark.slow, pytest.mark.skipif(not sys.platform.startswith("linux"), reason="the FMUs' own libraries are Linux's")]
 
@@ -63,6 +66,23 @@ def test_on_a_machine_without_any_cpython_a_default_fmu_says_what_it_looked_for_
     assert "/usr/local/lib" in message and "the dynamic linker's path" in message and "beside each python3 on PATH" in message
     assert "Install CPython 3.10 or newer" in message and "cosim build --self-contained" in message
     assert "refused" not in message  # nothing was there to refuse
+    assert f"it looked for libpython3.{sys.version_info.minor} (the build's) and libpython3.{NEWEST} to 3.10" in message
+
+
+def test_a_default_fmu_without_its_build_record_looks_for_no_version_first(host, fmus, tmp_path):
+    """The build record (binaries/linux64/<id>.python.cfg) removed: the FMU still runs where a
+    CPython is, and where none is it names no build's version (no "libpython3.0") among what it
+    looked for."""
+    machines.require()
+    bare = tmp_path / "TwoLinkArm.fmu"
+    with zipfile.ZipFile(fmus["TwoLinkArm"]) as src, zipfile.ZipFile(bare, "w") as dst:
+        for item in src.infolist():
+            if not item.filename.endswith(".python.cfg"):
+                dst.writestr(item, src.read(item))
+    assert native_run(host, bare, *PLANT_CASE, {}).returncode == 0
+    done = native_run(host, bare, *PLANT_CASE, {}, machine={"keep": None})
+    message = next(line for line in done.stderr.splitlines() if "status=4 logStatusFatal" in line)
+    assert f"it looked for libpython3.{NEWEST} to 3.10 in the build's location (none recorded)" in message, message
 
 
 def test_on_a_machine_whose_only_cpython_is_3_9_the_fmu_names_it_as_too_old(host, fmus):

@@ -164,10 +164,10 @@ static int bind_python(void *handle)
     return py.IsInitialized && py.InitializeEx && py.SaveThread && py.GetThisThreadState && py.GILStateEnsure && py.GetVersion;
 }
 
+/* `format` at the end of the text in `buffer`, cut to its `size` (a full buffer stays as it is). */
 static void append(char *buffer, size_t size, const char *format, ...)
 {
-    size_t used = strlen(buffer);
-    if (used + 1 >= size) return;
+    size_t used = strlen(buffer);  /* < size: the text ends within the buffer */
     va_list args;
     va_start(args, format);
     vsnprintf(buffer + used, size - used, format, args);
