@@ -590,3 +590,47 @@ def test_a_users_string_parameter_is_read_and_set(talkers, version):
     fmu.exitInitializationMode()
     assert read(vr, vr) == ["grüß dich", "grüß dich"]
     fmu.freeInstance()
+
+
+ODD_MESSAGES = '''
+import types
+
+from pythonfmu import Fmi2Causality, Fmi2Slave, Real
+
+
+class Odd(Fmi2Slave):
+    """Queues messages of its own making: one without a status, one whose status is no number."""
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.y = 0.0
+        self.register_variable(Real("y", causality=Fmi2Causality.output))
+
+    def do_step(self, current_time, step_size):
+        self.log_queue.append(types.SimpleNamespace(msg="without a status", category="odd"))
+        self.log_queue.append(types.SimpleNamespace(msg="with a word for a status", category="odd", status="bad"))
+        return True
+'''
+
+
+def test_a_message_the_slave_queued_without_a_usable_status_reaches_the_host_as_an_error(tmp_path):
+    """The slave library reads whatever the slave queues (a foreign slave may queue objects of its
+    own): a message with no status, or one that is no number, is an fmi2Error message, and the call
+    says fmi2Error."""
+    from fmi_helpers import callbacks_saying
+    from fmpy.fmi1 import FMICallException
+
+    (tmp_path / "Odd.py").write_text(ODD_MESSAGES)
+    path = build_user_fmu(tmp_path / "Odd.py", [], tmp_path / "out")
+    md = read_model_description(str(path))
+    said = []
+    callbacks = callbacks_saying(said)
+    fmu = FMU2Slave(guid=md.guid, unzipDirectory=extract(str(path)), modelIdentifier="Odd", instanceName="odd")
+    fmu.instantiate(callbacks=callbacks)
+    fmu.setupExperiment(startTime=0.0)
+    fmu.enterInitializationMode()
+    fmu.exitInitializationMode()
+    with pytest.raises(FMICallException) as info:
+        fmu.doStep(0.0, 0.1)
+    assert info.value.status == 3 and said[-2:] == [(3, "without a status"), (3, "with a word for a status")]
+    fmu.freeInstance()
