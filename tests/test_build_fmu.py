@@ -634,3 +634,52 @@ def test_a_message_the_slave_queued_without_a_usable_status_reaches_the_host_as_
         fmu.doStep(0.0, 0.1)
     assert info.value.status == 3 and said[-2:] == [(3, "without a status"), (3, "with a word for a status")]
     fmu.freeInstance()
+
+
+NO_LAYOUT = ODD_MESSAGES.replace("class Odd(Fmi2Slave):", "class Odd(Fmi2Slave):\n    def _fmi_layout(self):\n        raise RuntimeError(\"no layout\")\n")
+
+
+def test_a_slave_whose_fast_path_cannot_describe_itself_is_not_made_and_says_why(tmp_path):
+    """A slave offering the slave library's fast path (_fmi_layout) that raises: the instantiation
+    fails with the traceback, and the host goes on."""
+    from fmi_helpers import callbacks_saying
+
+    (tmp_path / "Odd.py").write_text(NO_LAYOUT)
+    path = build_user_fmu(tmp_path / "Odd.py", [], tmp_path / "out")
+    md = read_model_description(str(path))
+    said = []
+    callbacks = callbacks_saying(said)
+    fmu = FMU2Slave(guid=md.guid, unzipDirectory=extract(str(path)), modelIdentifier="Odd", instanceName="odd")
+    with pytest.raises(Exception, match="Failed to instantiate"):
+        fmu.instantiate(callbacks=callbacks)
+    assert said and said[-1][0] == 3 and said[-1][1].startswith("fmi2Instantiate: the slave raised RuntimeError: no layout\nTraceback")
+    fmu.freeLibrary()
+
+
+SYS_PATH_GROWTH = r"""
+import sys
+from fmpy import extract, read_model_description
+from fmpy.fmi2 import FMU2Slave
+before = list(sys.path)
+md = read_model_description(sys.argv[1])
+fmu = FMU2Slave(guid=md.guid, unzipDirectory=extract(sys.argv[1]), modelIdentifier=md.coSimulation.modelIdentifier, instanceName="s")
+fmu.instantiate()
+print([p.rsplit("/resources", 1)[-1] for p in sys.path if p not in before])
+fmu.freeInstance()
+"""
+
+
+def test_blank_lines_and_comments_of_sys_path_txt_add_nothing_to_sys_path(daves, tmp_path):
+    """Scale's resources/sys_path.txt with a blank line, a comment and its folder: the resources
+    folder and the listed one are all that sys.path gains (a blank line is no folder, not even the
+    resources folder again)."""
+    import zipfile
+
+    edited = tmp_path / "Scale.fmu"
+    with zipfile.ZipFile(daves["Scale"]) as src, zipfile.ZipFile(edited, "w") as dst:
+        for item in src.infolist():
+            data = b"\n# a comment\n\nsite-packages\n" if item.filename == "resources/sys_path.txt" else src.read(item)
+            dst.writestr(item, data)
+    done = subprocess.run([sys.executable, "-c", SYS_PATH_GROWTH, str(edited)], capture_output=True, text=True, cwd=tmp_path)
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert done.stdout.strip().splitlines()[-1] == "['', '/site-packages']"

@@ -322,7 +322,7 @@ static int append_listed_paths(PyObject *sys_path, const char *resources)
     while (result > 0 && fgets(line, sizeof line, f)) {
         line[strcspn(line, "\r\n")] = '\0';
         int major = 0, minor = 0, used = 0;
-        if (sscanf(line, "%d.%d %n", &major, &minor, &used) == 2 && used > 0) {
+        if (sscanf(line, "%d.%d %n", &major, &minor, &used) == 2) {  /* then `used` is where the path begins */
             if (major != 3 || minor != m) continue;
             snprintf(path, sizeof path, "%s", line + used);
         } else if (line[0] && line[0] != '#') {
