@@ -683,3 +683,25 @@ def test_blank_lines_and_comments_of_sys_path_txt_add_nothing_to_sys_path(daves,
     done = subprocess.run([sys.executable, "-c", SYS_PATH_GROWTH, str(edited)], capture_output=True, text=True, cwd=tmp_path)
     assert done.returncode == 0, done.stderr[-2000:]
     assert done.stdout.strip().splitlines()[-1] == "['', '/site-packages']"
+
+
+MISCOUNTED = ODD_MESSAGES.replace("class Odd(Fmi2Slave):", "class Odd(Fmi2Slave):\n    def get_real(self, vrs):\n        return [0.0] * (len(vrs) + 1)\n")
+
+
+def test_a_slave_that_answers_a_read_with_the_wrong_number_of_values_is_an_error_that_says_so(tmp_path):
+    from fmi_helpers import callbacks_saying
+    from fmpy.fmi1 import FMICallException
+
+    (tmp_path / "Odd.py").write_text(MISCOUNTED)
+    path = build_user_fmu(tmp_path / "Odd.py", [], tmp_path / "out")
+    md = read_model_description(str(path))
+    said = []
+    callbacks = callbacks_saying(said)
+    fmu = FMU2Slave(guid=md.guid, unzipDirectory=extract(str(path)), modelIdentifier="Odd", instanceName="odd")
+    fmu.instantiate(callbacks=callbacks)
+    with pytest.raises(FMICallException) as info:
+        fmu.getReal([0])
+    assert info.value.status == 3
+    assert said[-1][0] == 3 and said[-1][1].startswith("fmi2GetReal: the slave raised TypeError: get_real returned 2 values for 1 value "
+                                                        "references\n")
+    fmu.freeInstance()

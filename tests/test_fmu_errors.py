@@ -283,6 +283,7 @@ def test_a_state_given_to_fmi2freefmustate_itself_is_freed_with_a_note_and_then_
     assert free(ctypes.c_void_p(inst.fmu.component), ctypes.c_void_p(state.value)) == 0
     assert inst.log[before:] == [(0, "fmi2FreeFMUstate was given the FMU state itself, not the address of the variable holding it; "
                                      "the state is freed, the variable still points to it")]
+    assert free(ctypes.c_void_p(inst.fmu.component), None) == 0  # no variable at all: nothing to free, fmi2OK
     restore = inst.fmu.dll._FuncPtr(("fmi2SetFMUstate", inst.fmu.dll))
     assert restore(ctypes.c_void_p(inst.fmu.component), ctypes.c_void_p(state.value)) == fmi2Error
     assert inst.log[-1] == (fmi2Error, "fmi2SetFMUstate: the FMU state given is not one this FMU handed out (or it was freed)")
