@@ -187,3 +187,21 @@ def test_loop_c_and_its_ctypes_mirror_agree_field_by_field_and_on_the_enum():
     (asked,) = re.findall(r"#define TERMINATE_ASKED \((-?\d+)\)", source)
     assert int(asked) == native.TERMINATE_ASKED
     assert re.search(r"long cosim_run_block\(const Loop \*loop\)", source)
+
+
+def test_the_c_loop_runs_a_whole_block_of_rows_a_call(toy_fmus, monkeypatch):
+    """2.5 blocks of rows in three calls of the C loop: two full blocks, then the rest to the end
+    (a loop that came back for every row would give the same rows, a call each)."""
+    from cosim.master import loops
+
+    entry, why = native.library()
+    if entry is None:
+        pytest.skip(f"no C loop here: {why}")
+    calls = []
+    monkeypatch.setattr(loops, "native_entry", lambda run: lambda loop: calls.append(1) or entry(loop))
+    n = 2 * BLOCK + BLOCK // 2
+    system = System(components={"src": str(toy_fmus["Integrator"]), "g": str(toy_fmus["Gain"])},
+                    connections=[Connection("src.y", "g.u")], stop_time=n * 0.001, step=0.001)
+    with Master(system, native=True) as master:
+        result = master.run(keep_rows=False)
+    assert result.count == n + 1 and len(calls) == 3
