@@ -12,7 +12,7 @@ fmi2GetReal of the outputs (three calls).
   nothing    a pythonfmu Fmi2Slave with one Real input and one output whose do_step returns True:
              the libraries' own cost
   APIDSM     the paper's controller (4 inputs, 8 outputs), our FMU on our libraries against the
-             same FMU on pythonfmu's library (tests/fmi_helpers.on_pythonfmus_library)
+             same FMU on pythonfmu's library (on_pythonfmus_library in tests/fmi_helpers.py)
 """
 from __future__ import annotations
 

@@ -134,6 +134,34 @@ def test_the_c_row_formatter_writes_the_python_lines_byte_for_byte(tmp_path, mon
     assert texts["c"].count(b"\n") == n + 2
 
 
+def test_the_c_row_formatter_gives_back_every_number_text_it_has_python_make(tmp_path):
+    """cosim_csv_rows has CPython format each number (PyOS_double_to_string, PyMem_Malloc'd) and
+    frees each text: a thousand blocks of rows leave Python's traced memory where it was."""
+    import tracemalloc
+
+    from cosim.master import native
+
+    assert native.csv_rows() is not None, native.library()[1]
+    def block(b):  # 1024 rows on the writer's time grid, so that the C formatter writes them all
+        return [((1024 * b + k) * 1e-3, 1.0 / (k + 1), -123.456 * k, 1e-9 * k) for k in range(1024)]
+
+    writer = CsvWriter(tmp_path / "c.csv")
+    writer.started(["time", "a", "b", "c"], 51 * 1024, 0.0, 1e-3)
+    writer.rows(block(0))  # the first block chooses the formatter and warms what stays (the file's buffer, caches)
+    written, fast = [], writer._fast
+    writer._fast = lambda *args: written.append(fast(*args)) or written[-1]
+    tracemalloc.start()
+    try:
+        base = tracemalloc.get_traced_memory()[0]
+        for b in range(1, 51):
+            writer.rows(block(b))
+        grown = tracemalloc.get_traced_memory()[0] - base
+    finally:
+        tracemalloc.stop()
+    writer.close()
+    assert len(written) == 50 and min(written) > 0 and grown < 100_000, f"{grown} bytes more after 50 blocks of 1024 rows"
+
+
 def test_the_writer_is_chosen_by_the_outputs_suffix_and_says_what_its_file_holds(tmp_path):
     import io
 
