@@ -204,3 +204,12 @@ def test_in_fmusim_with_nothing_set_and_self_contained_on_a_machine_without_pyth
     done = machines.run([str(fmusim), *argv, str(alone)], keep=None, cwd=tmp_path)
     assert done.returncode == 0, done.stdout + done.stderr
     assert written(tmp_path / "out.csv") == expected
+
+
+def test_a_pythonfmu3_model_where_pythonfmu3_is_not_installed_is_refused_with_the_way_out(tmp_path, monkeypatch):
+    import importlib.util
+
+    real = importlib.util.find_spec
+    monkeypatch.setattr(importlib.util, "find_spec", lambda name, *a: None if name == "pythonfmu3" else real(name, *a))
+    with pytest.raises(UsageError, match=r"is a pythonfmu3 model, and pythonfmu3 is not installed here, .*: pip install pythonfmu3"):
+        build_user_fmu(ERIN / "Thermostat3.py", [ERIN / "control.py"], tmp_path / "out", fmi_version=3)

@@ -94,10 +94,14 @@ def _pythonfmu_build(script: Path, out_dir: Path, files: list[Path], options: di
     imports the script and its modules to read the model, and two models with a module of one
     name, built one after the other in one process, would otherwise meet in sys.modules (and
     leave their folders on this process's sys.path)."""
+    import importlib.util
     import json
     import subprocess
     import sys
 
+    if importlib.util.find_spec(package) is None:
+        raise UsageError(f"{str(script)!r} is a {package} model, and {package} is not installed here, which builds its description: "
+                         f"pip install {package}")
     given = {"script": str(script.resolve()), "dest": str(out_dir.resolve()), "files": [str(f.resolve()) for f in files],
              "options": options, "paths": [str(p) for p in paths], "package": package}
     done = subprocess.run([sys.executable, "-c", BUILDER, json.dumps(given)], capture_output=True, text=True, cwd=script.parent)
