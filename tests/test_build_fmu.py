@@ -613,19 +613,26 @@ class Odd(Fmi2Slave):
 '''
 
 
+def odd_fmu(tmp_path: Path, source: str):
+    """(FMPy's FMU2Slave, the list its logger appends (status, message) to, the callbacks to keep
+    alive) of the FMU built from the script ``source`` of a model named Odd, not yet instantiated."""
+    from fmi_helpers import callbacks_saying
+
+    (tmp_path / "Odd.py").write_text(source)
+    path = build_user_fmu(tmp_path / "Odd.py", [], tmp_path / "out")
+    md = read_model_description(str(path))
+    said = []
+    fmu = FMU2Slave(guid=md.guid, unzipDirectory=extract(str(path)), modelIdentifier="Odd", instanceName="odd")
+    return fmu, said, callbacks_saying(said)
+
+
 def test_a_message_the_slave_queued_without_a_usable_status_reaches_the_host_as_an_error(tmp_path):
     """The slave library reads whatever the slave queues (a foreign slave may queue objects of its
     own): a message with no status, or one that is no number, is an fmi2Error message, and the call
     says fmi2Error."""
-    from fmi_helpers import callbacks_saying
     from fmpy.fmi1 import FMICallException
 
-    (tmp_path / "Odd.py").write_text(ODD_MESSAGES)
-    path = build_user_fmu(tmp_path / "Odd.py", [], tmp_path / "out")
-    md = read_model_description(str(path))
-    said = []
-    callbacks = callbacks_saying(said)
-    fmu = FMU2Slave(guid=md.guid, unzipDirectory=extract(str(path)), modelIdentifier="Odd", instanceName="odd")
+    fmu, said, callbacks = odd_fmu(tmp_path, ODD_MESSAGES)
     fmu.instantiate(callbacks=callbacks)
     fmu.setupExperiment(startTime=0.0)
     fmu.enterInitializationMode()
@@ -642,14 +649,7 @@ NO_LAYOUT = ODD_MESSAGES.replace("class Odd(Fmi2Slave):", "class Odd(Fmi2Slave):
 def test_a_slave_whose_fast_path_cannot_describe_itself_is_not_made_and_says_why(tmp_path):
     """A slave offering the slave library's fast path (_fmi_layout) that raises: the instantiation
     fails with the traceback, and the host goes on."""
-    from fmi_helpers import callbacks_saying
-
-    (tmp_path / "Odd.py").write_text(NO_LAYOUT)
-    path = build_user_fmu(tmp_path / "Odd.py", [], tmp_path / "out")
-    md = read_model_description(str(path))
-    said = []
-    callbacks = callbacks_saying(said)
-    fmu = FMU2Slave(guid=md.guid, unzipDirectory=extract(str(path)), modelIdentifier="Odd", instanceName="odd")
+    fmu, said, callbacks = odd_fmu(tmp_path, NO_LAYOUT)
     with pytest.raises(Exception, match="Failed to instantiate"):
         fmu.instantiate(callbacks=callbacks)
     assert said and said[-1][0] == 3 and said[-1][1].startswith("fmi2Instantiate: the slave raised RuntimeError: no layout\nTraceback")
@@ -689,15 +689,9 @@ MISCOUNTED = ODD_MESSAGES.replace("class Odd(Fmi2Slave):", "class Odd(Fmi2Slave)
 
 
 def test_a_slave_that_answers_a_read_with_the_wrong_number_of_values_is_an_error_that_says_so(tmp_path):
-    from fmi_helpers import callbacks_saying
     from fmpy.fmi1 import FMICallException
 
-    (tmp_path / "Odd.py").write_text(MISCOUNTED)
-    path = build_user_fmu(tmp_path / "Odd.py", [], tmp_path / "out")
-    md = read_model_description(str(path))
-    said = []
-    callbacks = callbacks_saying(said)
-    fmu = FMU2Slave(guid=md.guid, unzipDirectory=extract(str(path)), modelIdentifier="Odd", instanceName="odd")
+    fmu, said, callbacks = odd_fmu(tmp_path, MISCOUNTED)
     fmu.instantiate(callbacks=callbacks)
     with pytest.raises(FMICallException) as info:
         fmu.getReal([0])
