@@ -194,7 +194,7 @@ def _finish(fmu: Path, model_identifier: str, libraries: tuple[Libraries, ...], 
                 entries = embed.python_entries(f"binaries/{library.platform}/{BUNDLED_HOME}", extension_modules(traced))
             else:
                 entries = python_entries(files, model_identifier, library.platform, traced, library.carried)
-                own = compiled_requirements(files, library.carried.minor if library.carried else sys.version_info.minor, library.arch)
+                own = compiled_requirements(files, *library.carried_python)
                 floors[library] = glibc_floor({**entries, **own}) or ""  # the newest glibc the carried libpython and extension modules need
             carried.update(entries)
     for library in libraries:

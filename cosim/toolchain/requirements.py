@@ -30,6 +30,7 @@ from ..master.errors import UsageError
 SITE = "resources/site-packages"
 PATHS = "resources/sys_path.txt"
 COMPILED = (".so", ".pyd", ".dll", ".dylib")
+HERE = (sys.version_info.minor, sysconfig.get_platform())  # the building CPython, as tag() takes it
 
 
 def vendored(requirements: Path, target: Path, pythons: tuple[tuple[int, str], ...] = ()) -> dict[str, bytes]:
@@ -39,11 +40,10 @@ def vendored(requirements: Path, target: Path, pythons: tuple[tuple[int, str], .
     self-contained FMU carries), and with none given a UsageError naming the compiled files."""
     if not requirements.is_file():
         raise UsageError(f"requirements file {str(requirements)!r} does not exist")
-    here = (sys.version_info.minor, sysconfig.get_platform())
-    files = _installed(requirements, target / tag(*here), ())
-    compiled = [f.relative_to(target / tag(*here)).as_posix() for f in files if f.name.endswith(COMPILED) or ".so." in f.name]
+    files = _installed(requirements, target / tag(*HERE), ())
+    compiled = [f.relative_to(target / tag(*HERE)).as_posix() for f in files if f.name.endswith(COMPILED) or ".so." in f.name]
     if not compiled:
-        return _entries(target / tag(*here), files, SITE)
+        return _entries(target / tag(*HERE), files, SITE)
     if not pythons:
         raise UsageError(f"the requirements of {str(requirements)!r} hold compiled code ({', '.join(compiled[:3])}"
                          f"{', ...' if len(compiled) > 3 else ''}), which runs only in the CPython it was built for, and the "
@@ -53,7 +53,7 @@ def vendored(requirements: Path, target: Path, pythons: tuple[tuple[int, str], .
     entries = {}
     for minor, platform in pythons:
         folder = target / tag(minor, platform)
-        made = files if (minor, platform) == here else _installed(requirements, folder, _binary_for(minor, platform),
+        made = files if (minor, platform) == HERE else _installed(requirements, folder, _binary_for(minor, platform),
                                                                   f" for CPython 3.{minor} on {platform} (binary wheels only)")
         entries.update(_entries(folder, made, f"{SITE}/{tag(minor, platform)}"))
     return entries
@@ -65,10 +65,10 @@ def tag(minor: int, platform: str) -> str:
     return f"cp3{minor}-{platform}"
 
 
-def compiled_requirements(files: dict[str, bytes], minor: int, arch: str) -> dict[str, bytes]:
+def compiled_requirements(files: dict[str, bytes], minor: int, platform: str) -> dict[str, bytes]:
     """The entries among an FMU's ``files`` of the compiled requirements carried for CPython
-    3.``minor`` on Linux ``arch``."""
-    prefix = f"{SITE}/{tag(minor, f'linux-{arch}')}/"
+    3.``minor`` on ``platform``."""
+    prefix = f"{SITE}/{tag(minor, platform)}/"
     return {name: data for name, data in files.items() if name.startswith(prefix)}
 
 

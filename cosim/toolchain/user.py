@@ -10,8 +10,6 @@ from __future__ import annotations
 
 import ast
 import re
-import sys
-import sysconfig
 import tempfile
 import zipfile
 from pathlib import Path
@@ -181,7 +179,7 @@ def build_user_fmu(script: str | Path, files: list[str | Path] = (), out_dir: st
     ``arch``, ``target_python``: the Linux machine it runs on and, self-contained, the CPython of
     that machine it carries (build.targets);
     ``options``: pythonfmu's FMI 2.0 model options (``canGetAndSetFMUstate=True``, ...)."""
-    from .requirements import PATHS, sys_path_list, tag, vendored
+    from .requirements import HERE, PATHS, sys_path_list, tag, vendored
 
     script, files = Path(script), [Path(f) for f in files]
     _checked(script, files)
@@ -190,7 +188,8 @@ def build_user_fmu(script: str | Path, files: list[str | Path] = (), out_dir: st
     if site_packages and self_contained:
         raise UsageError("--site-packages takes this machine's installed packages where the FMU runs, and a self-contained FMU "
                          "carries all it runs: choose one")
-    if base_package(script) == "pythonfmu3" and fmi_version != 3:
+    package = base_package(script)
+    if package == "pythonfmu3" and fmi_version != 3:
         raise UsageError(f"{str(script)!r} is a PythonFMU3 model (its Fmi3Slave): it builds as FMI 3.0 only (--fmi-version 3)")
     libraries = targets(fmi_version, self_contained, arch, target_python)
     with tempfile.TemporaryDirectory(prefix="cosim-requirements-") as site:
@@ -198,31 +197,24 @@ def build_user_fmu(script: str | Path, files: list[str | Path] = (), out_dir: st
         listed = sys_path_list(carried, site_packages)
         if listed is not None:
             carried[PATHS] = listed
-        here = Path(site, tag(sys.version_info.minor, sysconfig.get_platform()))
-        return _built(script, files, Path(out_dir), libraries, carried, options, (here,))
+        return _built(script, files, Path(out_dir), libraries, carried, options, (Path(site, tag(*HERE)),), package)
 
 
 def carried_pythons(libraries) -> tuple[tuple[int, str], ...]:
     """(minor, sysconfig platform) of each CPython a self-contained FMU of ``libraries`` carries
-    (none for a default FMU): this machine's, or the one --target-python named, on Linux, and
-    python.org's on Windows."""
-    from . import embed
-
-    if not libraries[0].self_contained:
-        return ()
-    return tuple((embed.MINOR, "win-amd64") if lib.target.system == "windows"
-                 else (lib.carried.minor if lib.carried else sys.version_info.minor, f"linux-{lib.arch}") for lib in libraries)
+    (none for a default FMU)."""
+    return tuple(lib.carried_python for lib in libraries) if libraries[0].self_contained else ()
 
 
 def _built(script: Path, files: list[Path], out_dir: Path, libraries, carried: dict[str, bytes], options: dict,
-           paths: tuple[Path, ...]) -> Path:
-    """build_user_fmu's FMU, once its requirements are installed (in ``paths``, for pythonfmu's
-    builder, which imports the script) and read (``carried``: the entries they add)."""
+           paths: tuple[Path, ...], package: str) -> Path:
+    """build_user_fmu's FMU, once its requirements are installed (in ``paths``, for the builder of
+    ``package``, pythonfmu's or PythonFMU3's, which imports the script) and read (``carried``: the
+    entries they add)."""
     try:
         out_dir.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise UsageError(f"cannot create the output folder {str(out_dir)!r}: {exc.strerror}") from None
-    package = base_package(script)
     path = _pythonfmu_build(script, out_dir, files, options, paths, package)
     try:
         if package == "pythonfmu3":

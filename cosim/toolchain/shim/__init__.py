@@ -106,6 +106,17 @@ class Libraries:
         """The folder under binaries/ the libraries go to."""
         return self.target.folder(self.fmi_version)
 
+    @property
+    def carried_python(self) -> tuple[int, str]:
+        """(minor version, sysconfig platform) of the CPython a self-contained FMU of these
+        libraries carries: python.org's on Windows (embed.py), the one --target-python named, else
+        this machine's."""
+        if self.target.system == "windows":
+            from .. import embed
+
+            return embed.MINOR, "win-amd64"
+        return (self.carried.minor if self.carried is not None else sys.version_info.minor), f"linux-{self.arch}"
+
 
 def prebuilt(fmi_version: int = 2, arch: str = MACHINE, self_contained: bool = False, system: str = "linux") -> Libraries:
     """The package's libraries for ``arch`` on ``system``; a UsageError naming the file where one
