@@ -55,7 +55,10 @@ static void forward_log(const fmi2CallbackFunctions *host, fmi2String instance, 
     }
     size_t n = strlen(message);
     char *escaped = malloc(2 * n + 1), *out = escaped;
-    if (!escaped) return;
+    if (!escaped) {
+        host->logger(host->componentEnvironment, instance, status, category, "(no memory left for the text of this message)");
+        return;
+    }
     for (const char *in = message; *in; ++in) {
         if (*in == '%') *out++ = '%';
         *out++ = *in;
@@ -92,6 +95,7 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     }
     Shim *shim = functions ? calloc(1, sizeof *shim) : NULL;
     if (!shim) {
+        if (functions) forward_log(functions, instanceName, fmi2Fatal, "logStatusFatal", "fmi2Instantiate: out of memory");
         release_inner();
         return NULL;
     }

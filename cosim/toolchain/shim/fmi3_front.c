@@ -179,14 +179,15 @@ fmi3Instance fmi3InstantiateCoSimulation(fmi3String instanceName, fmi3String ins
         return NULL;
     }
     Instance3 *in = calloc(1, sizeof *in);
-    char *uri = file_uri(resourcePath);
-    if (!in || !uri) {
-        free(in); free(uri);
+    char *uri = file_uri(resourcePath), *name = strdup(instanceName ? instanceName : "");
+    if (!in || !uri || !name) {
+        host_log(&probe, fmi3Fatal, "logStatusFatal", "fmi3InstantiateCoSimulation: out of memory");
+        free(in); free(uri); free(name);
         release_inner();
         return NULL;
     }
     *in = probe;
-    in->name = strdup(instanceName ? instanceName : "");
+    in->name = name;
     in->logging_on = loggingOn;
     in->to_inner.logger = on_inner_log;  /* the slave library calls the logger alone: no memory functions */
     in->to_inner.componentEnvironment = in;

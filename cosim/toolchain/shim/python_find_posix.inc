@@ -15,11 +15,12 @@
 #define MACHINE_PLACES "the dynamic linker's path, /usr/local/lib, " MULTIARCH_LIB ", /usr/lib64, /usr/lib and beside each python3 on PATH"
 #define MISSING_STDLIB "Python 3.%d, but no lib/python3.%d/os.py above it"
 
-/* The Python home of a libpython: the nearest folder above it holding lib/python3.M/os.py. */
+/* The Python home of a libpython: the nearest folder above it holding lib/python3.M/os.py; 1
+ * found, 0 none, -1 when the library's own path does not resolve. */
 static int home_of(const char *library, int minor, char *home, size_t size)
 {
     char real[4096];
-    if (!plat_real_path(library, real, sizeof real)) return 0;
+    if (!plat_real_path(library, real, sizeof real)) return -1;
     for (int up = 0; up < 4; ++up) {
         char *slash = strrchr(real, '/');
         if (!slash || slash == real) return 0;

@@ -15,11 +15,12 @@
 #define MISSING_STDLIB "Python 3.%d, but no Lib\\os.py or python3%d.zip beside it"
 
 /* The Python home of a python3X.dll: its folder, when the standard library is there (Lib\os.py,
- * its bytecode alone, or python3X.zip as the embeddable distribution has it). */
+ * its bytecode alone, or python3X.zip as the embeddable distribution has it); 1 found, 0 none,
+ * -1 when the library's own path does not resolve. */
 static int home_of(const char *library, int minor, char *home, size_t size)
 {
     char folder[4096], landmark[4200];
-    if (!plat_real_path(library, folder, sizeof folder)) return 0;
+    if (!plat_real_path(library, folder, sizeof folder)) return -1;
     char *separator = plat_last_separator(folder);
     if (!separator) return 0;
     *separator = '\0';

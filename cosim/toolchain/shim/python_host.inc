@@ -231,6 +231,9 @@ static void start_python(const char *home)
 
 static void *candidate(const char *path, int quiet, int describe, char *home, size_t home_size, char *refused, size_t size);
 
+/* A libpython whose own path does not resolve (realpath failed): its folder cannot be known. */
+#define UNRESOLVED "Python 3.%d, but its own path does not resolve, so its standard library (3.%d) cannot be looked for"
+
 /* Where a machine keeps its Python: home_of, stable_abi_ready, machine_python, process_python and
  * the words for them. */
 #if defined(_WIN32)
@@ -254,7 +257,7 @@ static void *candidate(const char *path, int quiet, int describe, char *home, si
     }
     const char *why = NULL;
     char found[128] = "", file[4096];
-    int minor = -1;
+    int minor = -1, at_home = 0;
     const char *where = path;  /* the file itself, also when found by its name alone */
     if (!bind_python(lib)) {
         why = "not a libpython";
@@ -265,8 +268,8 @@ static void *candidate(const char *path, int quiet, int describe, char *home, si
             why = found;
         } else if (!py.SetPythonHome) {
             why = "its Python has no Py_SetPythonHome to set its home with";
-        } else if (!home_of(where, minor, home, home_size)) {
-            snprintf(found, sizeof found, MISSING_STDLIB, minor, minor);
+        } else if ((at_home = home_of(where, minor, home, home_size)) <= 0) {
+            snprintf(found, sizeof found, at_home < 0 ? UNRESOLVED : MISSING_STDLIB, minor, minor);
             why = found;
         }
     }
@@ -335,9 +338,10 @@ static const char *start_held(char *problem, size_t size)
 {
     char home[4096], path[4096];
     const char *file = bound_file(path, sizeof path, "a libpython");
-    if (!py.SetPythonHome || !home_of(file, bound_minor(), home, sizeof home)) {
+    int at_home = py.SetPythonHome ? home_of(file, bound_minor(), home, sizeof home) : 0;
+    if (at_home <= 0) {
         char missing[160];
-        snprintf(missing, sizeof missing, MISSING_STDLIB, bound_minor(), bound_minor());
+        snprintf(missing, sizeof missing, at_home < 0 ? UNRESOLVED : MISSING_STDLIB, bound_minor(), bound_minor());
         snprintf(problem, size, "the process holds %s, which nobody started: %s", file, missing);
         return problem;
     }

@@ -204,24 +204,30 @@ static fmi2Status finish(Instance *in, PyObject *result, const char *function)
 
 /* -- instantiation ----------------------------------------------------------------------------- */
 
-static char *own_model_identifier(void)
+/* The model identifier, of this library's file name; NULL with the reason in *problem. */
+static char *own_model_identifier(const char **problem)
 {
     char own[4096];
+    *problem = "cannot tell the model identifier from this library's file name";
     if (!plat_path_of((const void *)&own_model_identifier, own, sizeof own)) return NULL;
     const char *base = plat_last_separator(own);
     base = base ? base + 1 : own;
     size_t n = strlen(base), suffix = strlen(INNER_SUFFIX);
     if (n <= suffix || strcmp(base + n - suffix, INNER_SUFFIX) != 0) return NULL;
     char *model = malloc(n - suffix + 1);
-    if (model) { memcpy(model, base, n - suffix); model[n - suffix] = '\0'; }
+    if (!model) { *problem = "out of memory"; return NULL; }
+    memcpy(model, base, n - suffix);
+    model[n - suffix] = '\0';
     return model;
 }
 
 static int hex(char ch) { return ch >= '0' && ch <= '9' ? ch - '0' : ch >= 'a' && ch <= 'f' ? ch - 'a' + 10 : ch >= 'A' && ch <= 'F' ? ch - 'A' + 10 : -1; }
 
-/* fmuResourceLocation (file:///path, file:/path, file://localhost/path, %-escapes) -> a path. */
-static char *resource_path(const char *uri)
+/* fmuResourceLocation (file:///path, file:/path, file://localhost/path, %-escapes) -> a path;
+ * NULL with the reason in *problem. */
+static char *resource_path(const char *uri, const char **problem)
 {
+    *problem = "no fmuResourceLocation given";
     if (!uri) return NULL;
     const char *p = uri;
     if (strncmp(p, "file://localhost/", 17) == 0) p += 16;
@@ -231,7 +237,7 @@ static char *resource_path(const char *uri)
     if (p[0] == '/' && p[1] && p[2] == ':') ++p;  /* file:///C:/... is C:/... */
 #endif
     char *path = malloc(strlen(p) + 1), *out = path;
-    if (!path) return NULL;
+    if (!path) { *problem = "out of memory"; return NULL; }
     for (; *p; ++p) {
         if (*p == '%' && hex(p[1]) >= 0 && hex(p[2]) >= 0) { *out++ = (char)(hex(p[1]) * 16 + hex(p[2])); p += 2; }
         else *out++ = *p;
@@ -388,14 +394,21 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
 {
     (void)fmuGUID; (void)loggingOn;
     Instance *in = calloc(1, sizeof *in);
-    if (!in || !functions) { free(in); return NULL; }
+    char *name = strdup(instanceName ? instanceName : "");
+    if (!in || !name || !functions) {
+        if (functions && functions->logger)
+            functions->logger(functions->componentEnvironment, instanceName, fmi2Fatal, "logStatusFatal", "fmi2Instantiate: out of memory");
+        free(in); free(name);
+        return NULL;
+    }
     in->host = *functions;
-    in->name = strdup(instanceName ? instanceName : "");
+    in->name = name;
     char problem[4200] = "";
-    char *model = own_model_identifier(), *resources = resource_path(fmuResourceLocation), *module = NULL;
+    const char *no_model = "", *no_resources = "";
+    char *model = own_model_identifier(&no_model), *resources = resource_path(fmuResourceLocation, &no_resources), *module = NULL;
     if (fmuType != fmi2CoSimulation) snprintf(problem, sizeof problem, "this FMU supports co-simulation only");
-    else if (!model) snprintf(problem, sizeof problem, "cannot tell the model identifier from this library's file name");
-    else if (!resources) snprintf(problem, sizeof problem, "no fmuResourceLocation given");
+    else if (!model) snprintf(problem, sizeof problem, "%s", no_model);
+    else if (!resources) snprintf(problem, sizeof problem, "%s", no_resources);
     if (!problem[0]) {
         char path[4096];
         snprintf(path, sizeof path, "%s/slavemodule.txt", resources);

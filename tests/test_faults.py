@@ -1,0 +1,167 @@
+"""A machine out of memory, and system calls that fail where a healthy machine never has them fail:
+what our FMUs do then, in the hosts users have.  tests/native/faults.c, preloaded into the host,
+makes the K-th allocation of an FMU's own libraries fail (for every K until the run needs no
+more), or dladdr, realpath or one dlopen fail.  Each must end in an FMI error whose message says
+why, or in the run going on with its numbers unchanged: never in a crash of the host, never in
+another status, never in a misleading reason."""
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import machines
+import pytest
+from native_hosts import compile_host, native_run
+
+pytestmark = [pytest.mark.slow, pytest.mark.skipif(not sys.platform.startswith("linux"), reason="preloading is Linux's (LD_PRELOAD)")]
+
+MOST = 200  # allocations of one run's worth: far more than our libraries make (a dozen)
+GAIN = ({"k": 2.0}, {"u": 1.5}, ["y"])
+HIT = "cosim-fault: allocation"
+
+
+@pytest.fixture(scope="module")
+def faults(tmp_path_factory) -> Path:
+    out = tmp_path_factory.mktemp("faults") / "faults.so"
+    source = Path(__file__).parent / "native" / "faults.c"
+    subprocess.run(["cc", "-O2", "-Wall", "-Werror", "-shared", "-fPIC", str(source), "-o", str(out), "-ldl"], check=True)
+    return out
+
+
+def preloaded(faults: Path, fault: str) -> dict[str, str]:
+    """The environment of `env -i` with the fault library and its fault, nothing else."""
+    return {"LD_PRELOAD": str(faults), "COSIM_FAULT": fault}
+
+
+def fmu_messages(stderr: str) -> list[str]:
+    """What the FMU logged at fmi2Error or fmi2Fatal through the native host's logger."""
+    return [line for line in stderr.splitlines() if " status=3 " in line or " status=4 " in line]
+
+
+@pytest.mark.parametrize("version", [2, 3])
+def test_out_of_memory_at_any_allocation_in_a_native_host_is_an_error_that_says_so(faults, toy_fmus, toy_fmus3, tmp_path, version):
+    host = compile_host(tmp_path, "fmi_host" if version == 2 else "fmi3_host")
+    fmu = (toy_fmus if version == 2 else toy_fmus3)["Gain"]
+    whole = native_run(host, fmu, *GAIN, {})
+    assert whole.returncode == 0, whole.stderr
+    for k in range(1, MOST):
+        done = native_run(host, fmu, *GAIN, preloaded(faults, f"alloc:{k}"))
+        if HIT not in done.stderr:
+            assert done.returncode == 0 and done.stdout == whole.stdout, done.stderr
+            break
+        assert done.returncode in (0, 2), f"allocation {k}: the host ended with {done.returncode}:\n{done.stderr[-3000:]}"
+        if done.returncode == 0:  # a message's text that found no memory: the run goes on, its numbers the same
+            assert done.stdout == whole.stdout, k
+        else:
+            said = fmu_messages(done.stderr)
+            assert said and any("out of memory" in line or "MemoryError" in line for line in said), (k, done.stderr[-3000:])
+    else:
+        pytest.fail(f"the FMU's libraries still allocate after {MOST} allocations")
+    assert k > 4, "the instantiation alone allocates more than this: the faults did not reach the libraries"
+
+
+STATES = r"""
+import ctypes, json, sys
+from ctypes import byref
+from pathlib import Path
+from fmpy import extract, read_model_description
+from fmpy.fmi1 import calloc, free
+from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE, fmi2CallbackFunctions,
+                       fmi2CallbackLoggerTYPE, fmi2FMUstate)
+from fmpy.fmi3 import FMU3Slave, fmi3FMUState, fmi3LogMessageCallback, fmi3IntermediateUpdateCallback
+
+path = sys.argv[1]
+md = read_model_description(path)
+three = md.fmiVersion.startswith("3")
+said, statuses = [], []
+log2 = fmi2CallbackLoggerTYPE(lambda env, name, status, category, message: said.append((status, message.decode())))
+log3 = fmi3LogMessageCallback(lambda env, status, category, message: said.append((status, message.decode())))
+unzip = extract(path)
+fmu = (FMU3Slave if three else FMU2Slave)(guid=md.guid, unzipDirectory=unzip, modelIdentifier=md.coSimulation.modelIdentifier,
+                                          instanceName="faulty")
+resources = Path(unzip, "resources")
+api = "fmi3" if three else "fmi2"
+State, word = (fmi3FMUState, "FMUState") if three else (fmi2FMUstate, "FMUstate")
+def raw(name, *args):
+    statuses.append(getattr(fmu.dll, api + name)(fmu.component, *args))
+    return statuses[-1]
+if three:
+    fmu.component = fmu.fmi3InstantiateCoSimulation(b"faulty", md.guid.encode(), (str(resources) + "/").encode(), False, True, False, False,
+                                                    None, 0, None, log3, fmi3IntermediateUpdateCallback())
+else:
+    callbacks = fmi2CallbackFunctions(logger=log2, allocateMemory=fmi2CallbackAllocateMemoryTYPE(calloc),
+                                      freeMemory=fmi2CallbackFreeMemoryTYPE(free))
+    fmu.component = fmu.fmi2Instantiate(b"faulty", 1, md.guid.encode(), resources.as_uri().encode(), byref(callbacks), False, True)
+if fmu.component:
+    if three:
+        raw("EnterInitializationMode", False, 0.0, 0.0, False, 0.0)
+    else:
+        raw("SetupExperiment", False, 0.0, 0.0, False, 0.0)
+        raw("EnterInitializationMode")
+    raw("ExitInitializationMode")
+    states = [State() for _ in range(6)]  # the slave library's list of states grows at the first and the fifth
+    for s in states:
+        raw("Get" + word, byref(s))
+    size = ctypes.c_size_t()
+    if raw(("SerializedFMUStateSize" if three else "SerializedFMUstateSize"), states[0], byref(size)) == 0:
+        data = ((ctypes.c_uint8 if three else ctypes.c_char) * size.value)()
+        if raw("Serialize" + word, states[0], data, size) == 0:
+            copy = State()
+            if raw(("Deserialize" if three else "DeSerialize") + word, data, size, byref(copy)) == 0:
+                raw("Set" + word, copy)
+                raw("Free" + word, byref(copy))
+    for s in states:
+        if s:
+            raw("Free" + word, byref(s))
+    getattr(fmu.dll, api + "FreeInstance")(fmu.component)
+print(json.dumps({"instantiated": bool(fmu.component), "statuses": statuses, "said": said}))
+"""
+
+
+@pytest.mark.parametrize("version", [2, 3])
+def test_out_of_memory_for_fmu_states_in_a_python_host_is_an_fmi_error_that_says_so(faults, toy_fmus, toy_fmus3, tmp_path, version):
+    """States saved, serialized, restored and freed in a process with only FMPy: every call answers
+    OK or, where memory ran out, fmi2Error (fmi3Error) with the reason logged."""
+    fmu = (toy_fmus if version == 2 else toy_fmus3)["Gain"]
+    for k in range(1, MOST):
+        done = subprocess.run([sys.executable, "-I", "-c", STATES, str(fmu)], env=preloaded(faults, f"alloc:{k}"), cwd=tmp_path,
+                              capture_output=True, text=True, timeout=120)
+        assert done.returncode == 0, f"allocation {k}: the host ended with {done.returncode}:\n{done.stderr[-3000:]}"
+        run = json.loads(done.stdout.splitlines()[-1])
+        hit = HIT in done.stderr
+        errors = [message for status, message in run["said"] if status >= 3]
+        assert set(run["statuses"]) <= {0, 3}, (k, run)
+        if not hit:
+            assert run["instantiated"] and set(run["statuses"]) == {0} and not errors, run
+            break
+        if not run["instantiated"] or 3 in run["statuses"]:
+            assert any("out of memory" in m or "MemoryError" in m for m in errors), (k, run)
+    else:
+        pytest.fail(f"the FMU's libraries still allocate after {MOST} allocations")
+    assert k > 4
+
+
+def test_a_libpython_whose_path_does_not_resolve_is_refused_for_that_reason(faults, host, toy_fmus):
+    """realpath failing on every libpython: each candidate is refused with that reason, not with a
+    standard library said to be missing (nor started without its home)."""
+    done = native_run(host, toy_fmus["Gain"], *GAIN, preloaded(faults, "realpath:libpython3"))
+    assert done.returncode == 2, done.stderr
+    [fatal] = [line for line in fmu_messages(done.stderr) if "status=4" in line]
+    assert "but its own path does not resolve, so its standard library" in fatal, fatal
+    assert "but no lib/python3" not in fatal, fatal
+
+
+@pytest.fixture(scope="module")
+def private_host(tmp_path_factory):
+    return compile_host(tmp_path_factory.mktemp("native"), "private_python_host")
+
+
+def test_a_private_python_that_cannot_be_made_visible_is_refused_and_left_unharmed(faults, private_host, toy_fmus):
+    """As MATLAB holds its Python (RTLD_LOCAL): if making it visible to the slave library fails,
+    the FMU says so, and does not start a second interpreter beside the host's."""
+    minor = "3.12"
+    library = machines.require(minor)[minor] / "lib" / f"libpython{minor}.so.1.0"
+    done = native_run([private_host, library], toy_fmus["Gain"], *GAIN, preloaded(faults, "dlopen-global"))
+    assert done.returncode == 2, done.stdout[-1000:] + done.stderr[-2000:]
+    assert "cannot make the process's" in done.stderr and f"libpython{minor}.so.1.0 visible to this FMU" in done.stderr, done.stderr
+    assert done.stdout.splitlines()[-1] == "finalized 0"  # the host's Python goes on and ends as it should
