@@ -132,6 +132,28 @@ def build(out: Path, targets=tuple(shim.TARGETS)) -> list[Path]:
     return written
 
 
+def build_here(out: Path, compiler: str, flags: tuple[str, ...]) -> list[Path]:
+    """Every library for this Linux machine, compiled by ``compiler`` (the machine's gcc, say)
+    with ``flags`` in place of the optimisation and stripping of the shipped build, laid out under
+    ``out`` as build() lays them out: the sanitizer builds of tests/test_sanitizers.py.  Never
+    shipped: it links the machine's own glibc and whatever runtime the flags pull in."""
+    target = shim.TARGETS[f"{shim.MACHINE}-linux"]
+    written = []
+    with tempfile.TemporaryDirectory(prefix="cosim-here-") as work:
+        work = Path(work)
+        _sources(work)
+        for library in LIBRARIES:
+            out_file = Path(out) / library.path.format(platform=target.name, suffix=target.suffix)
+            out_file.parent.mkdir(parents=True, exist_ok=True)
+            argv = [compiler, "-shared", "-fPIC", "-Wall", "-Werror", *flags, library.std, "-I.",
+                    *(source.name for source in library.sources), "-o", str(out_file), *library.links["linux"]]
+            done = subprocess.run(argv, cwd=work, capture_output=True, text=True)
+            if done.returncode != 0:
+                raise RuntimeError(f"compiling {', '.join(s.name for s in library.sources)} with {compiler} failed:\n{done.stderr.strip()}")
+            written.append(out_file)
+    return written
+
+
 def differences(targets=tuple(shim.TARGETS)) -> list[str]:
     """The package's libraries that are not the build of today's sources, byte for byte."""
     with tempfile.TemporaryDirectory(prefix="cosim-prebuilt-check-") as out:
