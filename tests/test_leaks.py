@@ -192,3 +192,28 @@ def test_the_slave_library_goes_with_the_last_instance_and_comes_back_with_the_n
         free[1](fmus_[1].component)
         assert mapped() == {"APIDSMController.so"}, round_
         assert held_open() == []
+
+
+def test_what_a_slaves_methods_return_goes_when_the_call_ends(tmp_path):
+    """A slave's method that the FMI call needs nothing from may still return an object (a user's
+    ``return self.result``); the slave library drops it at once, on every Python (None and True
+    stay alive whatever is done to them since 3.12: a counted object of the slave's own shows it)."""
+    import gc
+
+    from fmi_helpers import Instance
+
+    from cosim.toolchain.build import build_script
+
+    fmu = build_script(Path(__file__).parent / "slaves" / "Returning.py", tmp_path)
+    inst = Instance(fmu, "returning")
+    try:
+        returned = next(o for o in gc.get_objects() if isinstance(o, type) and o.__name__ == "Returned")  # the slave's, in this process
+        for cycle in range(1, 21):
+            inst.fmu.reset()
+            inst.initialize({"k": 2.0})  # setup_experiment, enter_initialization_mode, set_real, exit_initialization_mode
+            inst.fmu.doStep(0.0, 1e-3)
+            inst.fmu.terminate()
+            gc.collect()
+            assert (returned.made, returned.alive) == (5 * cycle, 0)
+    finally:
+        inst.free()
