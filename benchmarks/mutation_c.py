@@ -57,10 +57,11 @@ TESTS = {
               "tests/test_fmu_errors.py", "tests/test_fmi3.py",
               "tests/test_unpacked.py",
               "tests/test_fmu_model_truth.py", "tests/test_native_host.py"],
-             ["tests/test_other_machines.py", "tests/test_fmusim.py", "tests/test_fmpy_only.py", "tests/test_build_fmu.py"]],
+             ["tests/test_other_machines.py", "tests/test_fmusim.py", "tests/test_fmpy_only.py", "tests/test_build_fmu.py",
+              "tests/test_faults.py", "tests/test_sanitizers.py"]],
     "loop": [["tests/test_native_loop.py", "tests/test_execution.py", "tests/test_master_faults.py", "tests/test_fmi3_master.py",
               "tests/test_recording.py"],
-             ["tests/test_interruptions.py", "tests/test_cli_run.py"]],
+             ["tests/test_interruptions.py", "tests/test_cli_run.py", "tests/test_sanitizers.py"]],
 }
 
 STATUS_NEXT = {f"fmi{v}{a}": f"fmi{v}{b}" for v in (2, 3) for a, b in
