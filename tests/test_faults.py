@@ -1,7 +1,7 @@
 """A machine out of memory, and system calls that fail where a healthy machine never has them fail:
 what our FMUs do then, in the hosts users have.  tests/native/faults.c, preloaded into the host,
-makes the K-th allocation of an FMU's own libraries fail (for every K until the run needs no
-more), or dladdr, realpath or one dlopen fail.  Each must end in an FMI error whose message says
+makes the K-th allocation or dladdr of an FMU's own libraries fail (for every K until the run
+needs no more), or realpath or one dlopen fail.  Each must end in an FMI error whose message says
 why, or in the run going on with its numbers unchanged: never in a crash of the host, never in
 another status, never in a misleading reason."""
 import json
@@ -139,6 +139,34 @@ def test_out_of_memory_for_fmu_states_in_a_python_host_is_an_fmi_error_that_says
     else:
         pytest.fail(f"the FMU's libraries still allocate after {MOST} allocations")
     assert k > 4
+
+
+LOCATING = ("cannot locate the FMU's own library", "cannot tell the model identifier from this library's file name")
+
+
+def test_a_self_contained_fmu_that_cannot_locate_its_own_library_says_so(faults, host, tmp_path):
+    """Each dladdr our libraries make failing in turn (the one way they learn where the FMU lies):
+    the run goes on where the answer only served a message or a default, else it ends in an
+    fmi2Fatal saying the FMU's own library cannot be located; never with a Python looked for in
+    a folder that was never found."""
+    from cosim.toolchain.build import build_script, targets
+
+    fmu = build_script(Path(__file__).parent / "slaves" / "Gain.py", tmp_path, targets(2, self_contained=True))
+    whole = native_run(host, fmu, *GAIN, {})
+    assert whole.returncode == 0, whole.stderr
+    for k in range(1, MOST):
+        done = native_run(host, fmu, *GAIN, preloaded(faults, f"dladdr:{k}"))
+        if "cosim-fault: dladdr" not in done.stderr:
+            break
+        assert done.returncode in (0, 2), f"dladdr {k}: the host ended with {done.returncode}:\n{done.stderr[-3000:]}"
+        if done.returncode == 0:
+            assert done.stdout == whole.stdout, k
+        else:
+            [fatal] = [line for line in fmu_messages(done.stderr) if "status=4" in line]
+            assert any(reason in fatal for reason in LOCATING), (k, fatal)
+    else:
+        pytest.fail(f"our libraries still call dladdr after {MOST} calls")
+    assert k > 3
 
 
 def test_a_libpython_whose_path_does_not_resolve_is_refused_for_that_reason(faults, host, toy_fmus):

@@ -6,6 +6,7 @@
  *   alloc:K        the K-th malloc, calloc or realloc called by an FMU's own libraries (a library
  *                  under a binaries/ folder) returns NULL; "cosim-fault: allocation K" goes to stderr
  *   dladdr         dladdr finds nothing
+ *   dladdr:K       the K-th dladdr called by an FMU's own libraries finds nothing ("cosim-fault: dladdr K")
  *   realpath:TEXT  realpath of a path holding TEXT fails (ENOENT)
  *   dlopen-global  dlopen asked to make a loaded library global (RTLD_NOLOAD | RTLD_GLOBAL) fails
  */
@@ -25,8 +26,8 @@ static int (*real_dladdr)(const void *, Dl_info *);
 static void *(*real_dlopen)(const char *, int);
 static char *(*real_realpath)(const char *, char *);
 static char mode[64], text[4096];
-static long fail_at;
-static long allocations;
+static long fail_at, dladdr_at;
+static long allocations, dladdrs;
 
 __attribute__((constructor)) static void start(void)
 {
@@ -40,42 +41,58 @@ __attribute__((constructor)) static void start(void)
     snprintf(mode, sizeof mode, "%.*s", (int)n, fault);
     if (colon) snprintf(text, sizeof text, "%s", colon + 1);
     if (strcmp(mode, "alloc") == 0) fail_at = atol(text);
+    if (strcmp(mode, "dladdr") == 0 && colon) dladdr_at = atol(text);
 }
 
-/* Whether the allocation asked for at `caller` is an FMU's: its library lies under binaries/. */
-static int fails(const void *caller, size_t size)
+/* Whether `caller` lies in an FMU's own library: one under a binaries/ folder. */
+static int in_fmu(const void *caller)
 {
     Dl_info info;
-    if (fail_at <= 0 || !real_dladdr || !real_dladdr(caller, &info) || !info.dli_fname || !strstr(info.dli_fname, "/binaries/"))
-        return 0;
-    if (__atomic_add_fetch(&allocations, 1, __ATOMIC_SEQ_CST) != fail_at) return 0;
-    char note[128];
-    int length = snprintf(note, sizeof note, "cosim-fault: allocation %ld (%zu bytes) failed\n", fail_at, size);
-    if (write(2, note, (size_t)length) < 0) return 1;
+    return real_dladdr && real_dladdr(caller, &info) && info.dli_fname && strstr(info.dli_fname, "/binaries/");
+}
+
+static void note(const char *what, long k)
+{
+    char text[128];
+    int length = snprintf(text, sizeof text, "cosim-fault: %s %ld failed\n", what, k);
+    if (write(2, text, (size_t)length) < 0) return;
+}
+
+/* Whether the allocation asked for at `caller` is the one to fail: the K-th of an FMU's. */
+static int fails(const void *caller)
+{
+    if (fail_at <= 0 || !in_fmu(caller) || __atomic_add_fetch(&allocations, 1, __ATOMIC_SEQ_CST) != fail_at) return 0;
+    note("allocation", fail_at);
     return 1;
 }
 
 void *malloc(size_t size)
 {
-    if (fails(__builtin_return_address(0), size)) { errno = ENOMEM; return NULL; }
+    if (fails(__builtin_return_address(0))) { errno = ENOMEM; return NULL; }
     return __libc_malloc(size);
 }
 
 void *calloc(size_t n, size_t size)
 {
-    if (fails(__builtin_return_address(0), n * size)) { errno = ENOMEM; return NULL; }
+    if (fails(__builtin_return_address(0))) { errno = ENOMEM; return NULL; }
     return __libc_calloc(n, size);
 }
 
 void *realloc(void *p, size_t size)
 {
-    if (fails(__builtin_return_address(0), size)) { errno = ENOMEM; return NULL; }
+    if (fails(__builtin_return_address(0))) { errno = ENOMEM; return NULL; }
     return __libc_realloc(p, size);
 }
 
 int dladdr(const void *address, Dl_info *info)
 {
-    if (strcmp(mode, "dladdr") == 0) return 0;
+    if (strcmp(mode, "dladdr") == 0) {
+        if (!dladdr_at) return 0;
+        if (in_fmu(__builtin_return_address(0)) && __atomic_add_fetch(&dladdrs, 1, __ATOMIC_SEQ_CST) == dladdr_at) {
+            note("dladdr", dladdr_at);
+            return 0;
+        }
+    }
     return real_dladdr(address, info);
 }
 
