@@ -5,8 +5,10 @@ as users drive them: every FMI call of both standards in a Python host (the cycl
 tests/test_leaks.py), the closed loop in a native host started with nothing set but the
 sanitizer's own option, and the master's C loop writing its CSV.  A write past an allocation, a
 read of freed memory, an overflow of a signed number or a misaligned access ends the process with
-the sanitizer's report; the numbers must be the shipped libraries' too.  What no test of the
-shipped build can see (a heap block two bytes short that glibc's rounding hides) ends here."""
+the sanitizer's report; a stack variable read before anything wrote it holds a pattern no run
+survives; and the numbers must be the shipped libraries'.  What no test of the shipped build can
+see (a heap block two bytes short that glibc's rounding hides, a leftover on the stack that
+happens to be plausible) ends here."""
 import os
 import shutil
 import subprocess
@@ -23,7 +25,11 @@ from cosim.toolchain.shim import MACHINE, TARGETS
 
 pytestmark = [pytest.mark.slow, pytest.mark.skipif(not sys.platform.startswith("linux"), reason="the sanitizer builds are Linux's")]
 
-SANITIZE = ("-O1", "-g", "-fno-omit-frame-pointer", "-fsanitize=address,undefined", "-fno-sanitize-recover=all")
+# and every stack variable that no code writes filled with a pattern (0xFE bytes): a read of one
+# then shows (a time of -7e16 s, a string that runs off its array) where the shipped build's stack
+# would hand over a plausible leftover
+SANITIZE = ("-O1", "-g", "-fno-omit-frame-pointer", "-fsanitize=address,undefined", "-fno-sanitize-recover=all",
+            "-ftrivial-auto-var-init=pattern")
 # leaks are not asked for: an embedded interpreter keeps what it allocated until the process ends
 ASAN_OPTIONS = "detect_leaks=0:abort_on_error=0:exitcode=86"
 UBSAN_OPTIONS = "print_stacktrace=1:halt_on_error=1:exitcode=86"
@@ -120,12 +126,12 @@ runpy.run_module("cosim", run_name="__main__")
 
 
 def test_the_masters_c_loop_and_its_csv_writer(sanitized, fmus, tmp_path):
-    """The paper's run (C loop, a step watchdog, the CSV formatter) on the sanitized loop library
-    and FMUs writes the shipped build's file byte for byte."""
+    """The paper's run (C loop, a step watchdog reading when each step began, the CSV formatter)
+    on the sanitized loop library and FMUs writes the shipped build's file byte for byte."""
     fmu_dir = tmp_path / "fmus"
     for path in fmus.values():
         with_libraries(path, sanitized, fmu_dir)
-    args = ["run", "--stop-time", "0.3", "--step-timeout", "60", "--quiet", "--fmu-dir"]
+    args = ["run", "--stop-time", "1", "--step-timeout", "60", "--quiet", "--fmu-dir"]  # the watchdog reads the steps' starts
     env = {"PATH": os.environ["PATH"], **sanitizer_environment(_runtime())}
     done = subprocess.run([sys.executable, "-c", MASTER, str(sanitized / "master" / "native" / "lib"), *args, str(fmu_dir),
                            "--output", str(tmp_path / "sanitized.csv")], cwd=tmp_path, env=env, capture_output=True, text=True,
