@@ -12,6 +12,17 @@ from cosim.toolchain.build import build_all
 PREBUILT = os.environ.get("COSIM_TEST_PREBUILT_FMUS")
 
 
+@pytest.fixture(autouse=True)
+def c_loop_loaded_anew(monkeypatch):
+    """Each test meets the C loop's library as cosim.master.native loads and declares it, not as an
+    earlier test of the process left it (it is loaded once per process and kept)."""
+    from cosim.master import native
+
+    monkeypatch.setattr(native, "_loaded", None)
+    monkeypatch.setattr(native, "_csv", [])
+    monkeypatch.setattr(native, "_threads", {})
+
+
 @pytest.fixture(scope="session")
 def fmus(tmp_path_factory):
     """All four FMUs, built once per test session from the sources; {model name: path}."""

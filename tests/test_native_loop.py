@@ -113,7 +113,7 @@ def test_the_packaged_library_is_loaded_with_no_compiler_at_all(tmp_path, monkey
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
     monkeypatch.setattr(native, "_loaded", None)
     run, why = native.library()
-    assert run is not None, why
+    assert run is not None and why == "", why
     assert isinstance(run, ctypes._CFuncPtr)
     assert Path(run._library_path) == native.LIBRARY_FOLDER / native._machine() / "loop.so"
     assert not (tmp_path / "cache").exists()
@@ -139,6 +139,66 @@ def test_the_reloaded_library_runs_a_whole_system_as_the_python_loop_does(toy_fm
         c_rows = master.run().rows
     with Master(system, native=False) as master:
         assert master.run().rows == c_rows and len(c_rows) == 2 * BLOCK + 8
+
+
+def test_the_windows_library_is_the_one_a_windows_machine_loads(monkeypatch):
+    """On Windows the loop is lib/x86_64-windows/loop.dll (here, on Linux, it then does not load,
+    and the reason names that file)."""
+    monkeypatch.setattr(native, "_machine", lambda: "x86_64-windows")
+    assert (native.LIBRARY_FOLDER / "x86_64-windows" / "loop.dll").is_file()
+    run, why = native._load()
+    assert run is None and why.startswith("the C loop does not load: ") and "loop.dll" in why, why
+
+
+def _c_functions(*sources: Path) -> dict[str, tuple[str, list[str]]]:
+    """{name: (return type, [parameter types])} of the cosim_* functions the sources define."""
+    import re
+
+    found = {}
+    for source in sources:
+        for kind, name, parameters in re.findall(r"^(long|int|void) (cosim_\w+)\(([^)]*)\)\s*\{", source.read_text(), re.M):
+            found[name] = (kind, [" ".join(p.replace("*", " * ").split()[:-1]) for p in parameters.split(",")])
+    return found
+
+
+def _ctypes_of(c_type: str):
+    """The ctypes type a C parameter is declared with: a pointer to a mirrored struct as a pointer
+    to its mirror, a double written through (an out-parameter) as a pointer to c_double, any other
+    pointer or function as an address."""
+    words = c_type.replace("const", "").split()
+    if words[-1] == "*":
+        if words[0] in ("Loop", "Control"):
+            return ctypes.POINTER(getattr(native, words[0]))
+        return ctypes.POINTER(ctypes.c_double) if words[0] == "double" and "const" not in c_type else ctypes.c_void_p
+    if words[0].endswith("_fn"):
+        return ctypes.c_void_p
+    return {"int": ctypes.c_int, "long": ctypes.c_long, "long long": ctypes.c_longlong, "double": ctypes.c_double}[" ".join(words)]
+
+
+def test_each_function_of_the_c_loop_is_declared_as_the_c_sources_define_it():
+    """The return and parameter types ctypes is given for every exported function, as loaded
+    anew, against loop.c's and csv_rows.c's definitions (a wrong one is a wrong value, or a crash)."""
+    defined = _c_functions(native.SOURCE, native.SOURCE.with_name("csv_rows.c"))
+    assert set(defined) == {"cosim_run_block", "cosim_rows_done", "cosim_running", "cosim_stop", "cosim_csv_rows"}
+    run, why = native._load()
+    assert run is not None, why
+    loaded = {"cosim_run_block": run, "cosim_rows_done": native._threads["rows_done"], "cosim_running": native._threads["running"],
+              "cosim_stop": native._threads["stop"], "cosim_csv_rows": native.declared_csv_rows(run._library_path)}
+    for name, (kind, parameters) in defined.items():
+        function = loaded[name]
+        assert function.restype == {"long": ctypes.c_long, "int": ctypes.c_int, "void": None}[kind], name
+        assert list(function.argtypes) == [_ctypes_of(p) for p in parameters], name
+
+
+def test_the_step_under_way_and_a_stop_go_through_the_functions_loaded_anew():
+    control = native.Control()
+    assert native.library()[0] is not None
+    control.running, control.running_t, control.running_since = 2, 0.25, 7.5
+    assert native.running(control) == (2, 0.25, 7.5)
+    control.rows_done = 5
+    assert native.rows_done(control) == 5
+    native.request_stop(control)
+    assert control.stop == 1
 
 
 C_TYPES = {"int": ctypes.c_int, "long": ctypes.c_long, "double": ctypes.c_double, "size_t": ctypes.c_size_t, "unsigned": ctypes.c_uint}

@@ -99,16 +99,22 @@ def csv_rows():
         if run is None:
             _csv.append(None)
         else:
-            lib = ctypes.PyDLL(run._library_path)
-            function = lib.cosim_csv_rows
-            function.restype = ctypes.c_long
-            function.argtypes = [ctypes.c_void_p, ctypes.c_long, ctypes.c_int, ctypes.c_long, ctypes.c_double, ctypes.c_double,
-                                 ctypes.c_longlong, ctypes.c_longlong, ctypes.c_int, ctypes.c_void_p, ctypes.c_long,
-                                 ctypes.c_void_p, ctypes.c_void_p]
+            function = declared_csv_rows(run._library_path)
             repr_, release = (ctypes.cast(getattr(ctypes.pythonapi, name), ctypes.c_void_p).value
                               for name in ("PyOS_double_to_string", "PyMem_Free"))
             _csv.append(lambda *args: function(*args, repr_, release))
     return _csv[0]
+
+
+def declared_csv_rows(path: str):
+    """cosim_csv_rows of the C loop's library at ``path``, declared; called with the GIL held
+    (PyDLL: it calls CPython's float formatting)."""
+    function = ctypes.PyDLL(path).cosim_csv_rows
+    function.restype = ctypes.c_long
+    function.argtypes = [ctypes.c_void_p, ctypes.c_long, ctypes.c_int, ctypes.c_long, ctypes.c_double, ctypes.c_double,
+                         ctypes.c_longlong, ctypes.c_longlong, ctypes.c_int, ctypes.c_void_p, ctypes.c_long,
+                         ctypes.c_void_p, ctypes.c_void_p]
+    return function
 
 
 def _load():
