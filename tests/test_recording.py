@@ -162,22 +162,17 @@ def test_the_c_row_formatter_gives_back_every_number_text_it_has_python_make(tmp
     assert len(written) == 50 and min(written) > 0 and grown < 100_000, f"{grown} bytes more after 50 blocks of 1024 rows"
 
 
-def test_the_writer_is_chosen_by_the_outputs_suffix_and_says_what_its_file_holds(tmp_path):
+def test_the_writer_says_what_its_file_holds(tmp_path):
     import io
 
-    from cosim.master.recording import WRITERS, writer_for
-
-    assert WRITERS == {".csv": CsvWriter}
-    for target in (tmp_path / "a.csv", tmp_path / "a.CSV", tmp_path / "a.txt", io.StringIO()):
-        assert type(writer_for(target, 3)) is CsvWriter and writer_for(target, 3).interval == 3
-    writer = writer_for(tmp_path / "s.csv")
+    writer = CsvWriter(tmp_path / "s.csv")
     assert writer.summary() == f"wrote nothing to {tmp_path / 's.csv'}: no row was recorded"
     writer.started(["time", "a.y"], 2, 0.0, 0.5)
     writer.rows([(0.0, 1.0), (0.5, 2.0)])
     writer.rows([(1.0, 3.0)])
     writer.close()
     assert writer.summary() == f"wrote 3 rows up to t = 1 s to {tmp_path / 's.csv'}"
-    one = writer_for(io.StringIO())
+    one = CsvWriter(io.StringIO())
     one.started(["time"], 0, 0.0, 1.0)
     one.rows([(0.0,)])
     one.close()
@@ -201,7 +196,7 @@ def test_a_number_is_the_shortest_decimal_that_reads_back_as_it(number, decimal)
 @pytest.mark.parametrize("start, step, k, text", [
     (0.0, 0.001, 9, "0.009"), (0.0, 0.1, 3, "0.3"), (0.5, 0.25, 2, "1"), (0.0, 1.0, 7, "7"), (-0.5, 0.25, 1, "-0.25"),
     (-1.0, 0.5, 1, "-0.5"), (1e-05, 1e-05, 2, "0.00003"), (2.0, 1e-05, 100000, "3"), (0.0, 2.5e-05, 3, "0.000075"),
-    (10.0, 0.1, 5, "10.5"), (0.0, 1e20, 2, "200000000000000000000"),
+    (10.0, 0.1, 5, "10.5"), (0.0, 1e20, 2, "200000000000000000000"), (0.25, 0.5, 3, "1.75"), (0.125, 0.5, 1, "0.625"),
 ])
 def test_grid_times_are_exact_decimals(start, step, k, text):
     from cosim.master.recording import grid_time
@@ -261,3 +256,92 @@ def test_the_c_formatter_writes_negative_grid_times_as_python_does():
                                                              b"-1,1.0\n-0.5,2.0\n0,3.0\n0.5,4.0\n")
     assert _formatted([(-0.25, 1.0)], k0=3, t0=-1.0, h=0.25, start=-100, step=25, places=2) == (len(b"-0.25,1.0\n"), b"-0.25,1.0\n")
     assert _formatted([(-7.0, 1.0)], t0=-7.0, h=1.0, start=-7, step=1, places=0) == (len(b"-7,1.0\n"), b"-7,1.0\n")
+
+
+def test_a_string_column_is_quoted_so_that_a_text_like_a_number_stays_text(tmp_path):
+    """docs/cli.md's rule: a String always in double quotes ("3" is text, 3 a number), a quote in
+    it doubled; Booleans as 1 and 0, integers as they are, Binaries in hexadecimal."""
+    writer = CsvWriter(tmp_path / "s.csv")
+    writer.started(["time", "m.text", "m.flag", "m.count", "m.data"], 1, 0.0, 1.0)
+    writer.rows([(0.0, "3", True, 7, b"\x01\xff"), (1.0, 'say "hi", then', False, -2, b"")])
+    writer.close()
+    assert (tmp_path / "s.csv").read_text() == 'time,m.text,m.flag,m.count,m.data\n0,"3",1,7,01ff\n1,"say ""hi"", then",0,-2,\n'
+
+
+def test_a_row_off_the_grid_is_written_at_its_own_time():
+    """The last successful time of an FMU that asked to end the run (0.25 on a grid of 0.1) is
+    written as it is, the grid's times as their decimals."""
+    import io
+
+    out = io.StringIO()
+    writer = CsvWriter(out)
+    writer.started(["time", "a"], 3, 0.0, 0.1)
+    writer.rows([(0.0, 1.0), (0.1, 2.0), (0.2, 3.0), (0.25, 4.0)])
+    writer.close()
+    assert [line.split(",")[0] for line in out.getvalue().splitlines()[1:]] == ["0", "0.1", "0.2", "0.25"]
+    assert writer.summary() == "wrote 4 rows up to t = 0.25 s to standard output"
+
+
+def test_the_c_formatter_takes_every_block_of_the_longest_numbers(tmp_path):
+    """Its buffer holds the longest text a number can have (-1.7976931348623157e+308, 24
+    characters) in every column of every row: the fast path writes each block, not the Python lines."""
+    widest = -1.7976931348623157e308
+    for width in (1, 2, 3, 8):
+        writer = CsvWriter(tmp_path / f"w{width}.csv")
+        writer.started(["time", *(f"v{i}" for i in range(width))], 2047, 123456.789, 1e-9)
+        results = []
+        writer.rows([(123456.789 + k * 1e-9, *[widest] * width) for k in range(1)])
+        fast = writer._fast
+        assert fast is not None
+        writer._fast = lambda *args: results.append(fast(*args)) or results[-1]
+        for b in range(2):
+            writer.rows([(123456.789 + k * 1e-9, *[widest] * width) for k in range(1 + 1024 * b, 1 + 1024 * (b + 1))])
+        writer.close()
+        assert len(results) == 2 and min(results) > 0, (width, results)
+
+
+def test_a_file_that_cannot_be_made_is_an_output_error_that_names_it_and_nothing_more_is_said(tmp_path):
+    from cosim.master.recording import OutputError
+
+    target = tmp_path / "missing" / "x.csv"
+    writer = CsvWriter(target)
+    with pytest.raises(OutputError) as info:
+        writer.started(["time"], 1, 0.0, 1.0)
+    assert str(info.value) == f"cannot write {str(target)!r}: No such file or directory"
+    assert writer.failed is True and writer.summary() is None
+
+
+def test_a_stream_that_cannot_be_flushed_is_an_output_error_saying_how_far_it_got():
+    import io
+
+    from cosim.master.recording import OutputError
+
+    class Full(io.StringIO):
+        def flush(self):
+            raise OSError(28, "No space left on device")
+
+    writer = CsvWriter(Full())
+    writer.started(["time", "a"], 1, 0.0, 1.0)
+    writer.rows([(0.0, 1.0), (1.0, 2.0)])
+    with pytest.raises(OutputError) as info:
+        writer.close()
+    assert str(info.value) == "cannot write standard output: No space left on device (after 2 rows)"
+    assert writer.summary() is None
+
+
+def test_a_file_that_cannot_be_put_in_place_is_an_output_error_and_what_was_there_stays(tmp_path):
+    """The target turned into a folder while the run wrote: the file cannot replace it; the error
+    says so and the folder is as it was."""
+    from cosim.master.recording import OutputError
+
+    target = tmp_path / "out.csv"
+    writer = CsvWriter(target)
+    writer.started(["time", "a"], 1, 0.0, 1.0)
+    writer.rows([(0.0, 1.0)])
+    target.mkdir()
+    (target / "kept").write_text("mine")
+    with pytest.raises(OutputError) as info:
+        writer.close()
+    assert str(info.value).startswith(f"cannot write {str(target)!r}: ") and str(info.value).endswith(
+        f"(after 1 rows); nothing was kept: {str(target)!r} was not created")
+    assert [p.name for p in tmp_path.iterdir()] == ["out.csv"] and (target / "kept").read_text() == "mine"

@@ -115,13 +115,13 @@ def supervised_run(system, algorithm: str, record, quiet: bool, output: Path | N
     before it, and says how many."""
     from ..master.execution import Master
     from ..master.progress import Progress
-    from ..master.recording import writer_for
+    from ..master.recording import CsvWriter
     from ..paper.report import ClosedLoopFigures
     from ..supervise import Interrupted, Watchdog
 
     with SIGNALS.deferred():  # not in the middle of loading the FMUs
         master = Master(system, algorithm=algorithm, record=record, watch_steps=step_timeout is not None)
-    writer = writer_for(output, interval) if output is not None else None
+    writer = CsvWriter(output, interval) if output is not None else None
     identifiers = {name: comp.md.coSimulation.modelIdentifier for name, comp in master.components.items()}
     # the paper's figures for the paper's system (paper_law: our plant and one of our controllers,
     # known by their model identifiers, not by the names of the columns), its error and torque recorded

@@ -14,7 +14,6 @@ import io
 import os
 from array import array
 from itertools import chain
-from pathlib import Path
 
 from .errors import CosimError
 from .execution import EveryNth, Observer
@@ -27,16 +26,13 @@ class OutputError(CosimError):
 
 def _decimal(number: float) -> tuple[int, int]:
     """``number`` as (digits, places): the shortest decimal that reads back as it, 0.009 -> (9, 3)."""
-    text = repr(float(number))
-    if "e" in text or "E" in text:
-        mantissa, _, exponent = text.lower().partition("e")
-        whole, _, fraction = mantissa.partition(".")
-        places = len(fraction.rstrip("0")) - int(exponent)
-        digits = int((whole + fraction.rstrip("0")) or "0")
-        return (digits * 10 ** -places, 0) if places < 0 else (digits, places)
-    whole, _, fraction = text.partition(".")
-    fraction = fraction.rstrip("0")
-    return int(whole + fraction), len(fraction)
+    text = repr(float(number))  # the shortest: no trailing zero, but for the ".0" of a whole number
+    mantissa, _, exponent = text.partition("e")
+    whole, fraction = mantissa.split(".") if "." in mantissa else (mantissa, "")
+    if fraction == "0":
+        fraction = ""
+    places = len(fraction) - int(exponent or 0)
+    return int(whole + fraction) * 10 ** max(-places, 0), max(places, 0)
 
 
 class GridTimes:
@@ -112,8 +108,7 @@ class CsvWriter(Observer):
         self._file: AtomicFile | None = None
         self._out = None
         self._kept = EveryNth(interval)  # which rows go in; its held row, the last seen, while it is not in the file
-        self._formats = None
-        self._floats = False  # every column a float (set with the formats, from the first block)
+        self._formats = None  # each column's formatter, and _floats (every column a float), from the first block
         self._fast = None  # loop.c's row formatter, when every column is a float and every row is written
         self._buffer = None
         self.failed = False  # a write failed (OutputError): the file holds nothing of this run
@@ -250,14 +245,3 @@ class CsvWriter(Observer):
         except OSError as exc:
             self._fail(exc)
         self._out, self._file = None, None
-
-
-WRITERS = {".csv": CsvWriter}  # a result file's writer by its suffix; any other suffix, and a stream, get CSV
-
-
-def writer_for(target, interval: int = 1) -> Observer:
-    """The observer that writes the rows to ``target`` (a path, chosen by its suffix, or a text
-    stream): every ``interval``-th row and the last.  Each has ``close()``, ``streaming`` and
-    ``summary()``."""
-    suffix = "" if hasattr(target, "write") else Path(target).suffix.lower()
-    return WRITERS.get(suffix, CsvWriter)(target, interval)
