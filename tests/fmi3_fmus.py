@@ -17,7 +17,7 @@ from cosim.toolchain.shim import _fmi_headers
 HERE = Path(__file__).parent
 TYPES = ("Float32", "Float64", "Int8", "UInt8", "Int16", "UInt16", "Int32", "UInt32", "Int64", "UInt64", "Boolean", "String",
          "Binary")
-VECTOR_IN, VECTOR_OUT, DISCARD_AT, ERROR_AT, EARLY_AT, TERMINATE_AT = 100, 101, 103, 104, 105, 106
+VECTOR_IN, VECTOR_OUT, DISCARD_AT, ERROR_AT, EARLY_AT, TERMINATE_AT, BINARY_ERROR_AT = 100, 101, 103, 104, 105, 106, 107
 _TYPEDEF = re.compile(r"typedef\s+([\w\s\*]+?)\s*\b(fmi3\w+)TYPE\s*\(([^;]*?)\)\s*;", re.S)
 
 
@@ -81,7 +81,8 @@ def types3_description(token: str) -> str:
     for name, vr, text in (("discard_at", DISCARD_AT, "from this time on (if >= 0) fmi3DoStep discards and asks to terminate"),
                            ("error_at", ERROR_AT, "from this time on (if >= 0) fmi3DoStep returns fmi3Error"),
                            ("early_at", EARLY_AT, "from this time on (if >= 0) fmi3DoStep returns early, never allowed"),
-                           ("terminate_at", TERMINATE_AT, "at this time (if >= 0) fmi3DoStep stops and asks to terminate, fmi3OK")):
+                           ("terminate_at", TERMINATE_AT, "at this time (if >= 0) fmi3DoStep stops and asks to terminate, fmi3OK"),
+                           ("binary_error_at", BINARY_ERROR_AT, "from this time on (if >= 0) fmi3GetBinary and fmi3SetBinary return fmi3Error")):
         variables.append(f'<Float64 name="{name}" valueReference="{vr}" causality="parameter" variability="fixed" start="-1" '
                          f'description="{text}"/>')
     outputs.append(VECTOR_OUT)

@@ -288,3 +288,17 @@ def test_a_string_column_is_written_quoted_so_a_number_like_string_is_no_number(
     assert done.returncode == 0, done.stderr
     lines = (tmp_path / "out.csv").read_text().splitlines()
     assert lines[0] == "time,a.String_out,a.Int8_out" and lines[-1] == '0.2,"3",0' and lines[1] == '0,"",0'
+
+
+@pytest.mark.usefixtures("each_loop")
+@pytest.mark.parametrize("who, function", [("a", "fmi3GetBinary"), ("b", "fmi3SetBinary")])
+def test_a_binary_transfer_that_fails_is_an_error_naming_its_instance_call_and_time(foreign3, who, function):
+    """a's Binary output read, or b's Binary input set, returning fmi3Error from t = 0.2 on: the
+    run ends there with an error naming the instance, the call, its status and the time."""
+    parameters = {f"{who}.binary_error_at": 0.2}
+    with Master(chain(foreign3, **parameters)) as master, pytest.raises(FMUError) as info:
+        master.run()
+    exc = info.value
+    assert (exc.instance, exc.function, exc.status) == (who, function, "fmi3Error")
+    assert exc.time == pytest.approx(0.2, abs=1e-12) and f"{function} returned fmi3Error at t = 0.2 s" in str(exc)
+    assert [round(r[0], 12) for r in master.result.rows] == [0.0, 0.1]

@@ -8,11 +8,12 @@
  * misbehave on purpose: from discard_at on (when >= 0) fmi3DoStep
  * returns fmi3Discard asking to terminate, from error_at on it returns fmi3Error with a message,
  * from early_at on it returns early (halfway), though no host allowed it; at terminate_at it
- * stops and asks to end the simulation with fmi3OK (as the Reference FMUs' Stair does at t = 9).
+ * stops and asks to end the simulation with fmi3OK (as the Reference FMUs' Stair does at t = 9);
+ * from binary_error_at on its fmi3GetBinary and fmi3SetBinary return fmi3Error with a message.
  * A non-finite Float64 input is refused with fmi3Error.
  *
  * Value references: time 0; <Type>_in 1 + 2i and <Type>_out 2 + 2i in the order above; vector_in
- * 100, vector_out 101, discard_at 103, error_at 104, early_at 105, terminate_at 106 (tests/fmi3_fmus.py writes
+ * 100, vector_out 101, discard_at 103, error_at 104, early_at 105, terminate_at 106, binary_error_at 107 (tests/fmi3_fmus.py writes
  * the modelDescription.xml to match).  The functions it does not need are generated stubs
  * (tests/native_hosts.py) that return fmi3Error.
  */
@@ -25,7 +26,7 @@
 #include "fmi3Functions.h"
 
 enum { F32, F64, I8, U8, I16, U16, I32, U32, I64, U64, BOOL, STR, BIN };
-enum { VECTOR_IN = 100, VECTOR_OUT = 101, DISCARD_AT = 103, ERROR_AT = 104, EARLY_AT = 105, TERMINATE_AT = 106 };
+enum { VECTOR_IN = 100, VECTOR_OUT = 101, DISCARD_AT = 103, ERROR_AT = 104, EARLY_AT = 105, TERMINATE_AT = 106, BINARY_ERROR_AT = 107 };
 
 typedef struct {
     fmi3Float32 f32[2]; fmi3Float64 f64[2]; fmi3Int8 i8[2]; fmi3UInt8 u8[2]; fmi3Int16 i16[2]; fmi3UInt16 u16[2];
@@ -34,7 +35,7 @@ typedef struct {
     fmi3Byte *bin[2];
     size_t bin_size[2];
     double vector[2][3];
-    double discard_at, error_at, early_at, terminate_at, time;
+    double discard_at, error_at, early_at, terminate_at, binary_error_at, time;
     fmi3InstanceEnvironment env;
     fmi3LogMessageCallback log;
 } Instance;
@@ -76,7 +77,7 @@ fmi3Instance fmi3InstantiateCoSimulation(fmi3String instanceName, fmi3String ins
     if (!in) return NULL;
     in->env = instanceEnvironment;
     in->log = logMessage;
-    in->discard_at = in->error_at = in->early_at = in->terminate_at = -1.0;
+    in->discard_at = in->error_at = in->early_at = in->terminate_at = in->binary_error_at = -1.0;
     for (int k = 0; k < 2; ++k) in->str[k] = strdup("");
     return in;
 }
@@ -151,6 +152,7 @@ fmi3Status fmi3GetFloat64(fmi3Instance instance, const fmi3ValueReference vr[], 
         else if (vr[i] == ERROR_AT) values[n] = in->error_at;
         else if (vr[i] == EARLY_AT) values[n] = in->early_at;
         else if (vr[i] == TERMINATE_AT) values[n] = in->terminate_at;
+        else if (vr[i] == BINARY_ERROR_AT) values[n] = in->binary_error_at;
         else return fail(in, fmi3Error, "fmi3GetFloat64: value reference %u is not a Float64", vr[i]);
         n += count;
     }
@@ -172,6 +174,7 @@ fmi3Status fmi3SetFloat64(fmi3Instance instance, const fmi3ValueReference vr[], 
         else if (vr[i] == ERROR_AT) in->error_at = values[n];
         else if (vr[i] == EARLY_AT) in->early_at = values[n];
         else if (vr[i] == TERMINATE_AT) in->terminate_at = values[n];
+        else if (vr[i] == BINARY_ERROR_AT) in->binary_error_at = values[n];
         else return fail(in, fmi3Error, "fmi3SetFloat64: value reference %u cannot be set", vr[i]);
         n += count;
     }
@@ -206,7 +209,9 @@ fmi3Status fmi3GetBinary(fmi3Instance instance, const fmi3ValueReference vr[], s
                          size_t nValues)
 {
     Instance *in = instance;
-    (void)nValues;
+    if (nValues != nvr) return fail(in, fmi3Error, "fmi3GetBinary: %zu values for %zu scalars", nValues, nvr);
+    if (in->binary_error_at >= 0 && in->time >= in->binary_error_at)
+        return fail(in, fmi3Error, "at t = %g s: fmi3GetBinary fails on purpose (binary_error_at)", in->time);
     for (size_t i = 0; i < nvr; ++i) {
         int k = slot(vr[i], BIN);
         if (k < 0) return fail(in, fmi3Error, "fmi3GetBinary: value reference %u is not a Binary", vr[i]);
@@ -220,7 +225,9 @@ fmi3Status fmi3SetBinary(fmi3Instance instance, const fmi3ValueReference vr[], s
                          const fmi3Binary values[], size_t nValues)
 {
     Instance *in = instance;
-    (void)nValues;
+    if (nValues != nvr) return fail(in, fmi3Error, "fmi3SetBinary: %zu values for %zu scalars", nValues, nvr);
+    if (in->binary_error_at >= 0 && in->time >= in->binary_error_at)
+        return fail(in, fmi3Error, "at t = %g s: fmi3SetBinary fails on purpose (binary_error_at)", in->time);
     for (size_t i = 0; i < nvr; ++i) {
         if (slot(vr[i], BIN) != 0) return fail(in, fmi3Error, "fmi3SetBinary: value reference %u is not a Binary input", vr[i]);
         free(in->bin[0]);
