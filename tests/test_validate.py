@@ -160,3 +160,67 @@ def test_the_dynamic_checks_of_fmi3_fmus_in_process(toy_fmus3, fmus3, monkeypatc
     monkeypatch.setattr(component.Component, "call", shifted)
     assert validate._dynamic(fmus3["TwoLinkArm"]) == [
         "canSerializeFMUstate: stepping again from a serialized and restored state gave different outputs"]
+
+
+@pytest.mark.parametrize("standard", [2, 3])
+def test_the_dynamic_check_keeps_the_standards_promises_in_every_call(fmus, fmus3, monkeypatch, standard):
+    """validate._dynamic's calls, recorded: the FMU instantiated for the 10 steps of its default
+    experiment from t = 0, each step from where the last one ended (or from the state set), and
+    noSetFMUStatePriorToCurrentPoint true exactly where no state saved before the step's start
+    is set afterwards (FMI 2.0 and 3.0: the FMU may then forget what it needs to go back)."""
+    from fmpy import read_model_description
+
+    from cosim.master import validate
+    from cosim.master.component import Component
+
+    fmu = (fmus if standard == 2 else fmus3)["TwoLinkArm"]
+    md = read_model_description(str(fmu))
+    h = float(md.defaultExperiment.stepSize)
+    assert md.coSimulation.canGetAndSetFMUstate and md.coSimulation.canSerializeFMUstate
+    calls = []
+    call, instantiate = Component.call, Component.instantiate
+    monkeypatch.setattr(Component, "call", lambda self, name, *args: calls.append((self.instance, name, *args)) or call(self, name, *args))
+    monkeypatch.setattr(Component, "instantiate",
+                        lambda self, start, stop: calls.append((self.instance, "instantiate", start, stop)) or instantiate(self, start, stop))
+    assert validate._dynamic(fmu) == []
+    assert calls[0] == ("validate", "instantiate", 0.0, 10 * h) and {c[0] for c in calls} == {"validate"}
+    now, saved, steps, sets = 0.0, None, [], []
+    for i, (_, name, *args) in enumerate(calls):
+        if name == "doStep":
+            t, step, promise = args
+            assert t == pytest.approx(now, abs=1e-12) and step == h, (i, t, now)
+            now = t + step
+            steps.append((i, t, promise))
+        elif name == "getFMUState":
+            saved = now
+        elif name == "setFMUState":
+            now = saved
+            sets.append(i)
+    assert [round(t / h) for _, t, _ in steps] == [*range(10), *range(5, 10), *range(5, 10)] and len(sets) == 2
+    assert [promise for _, _, promise in steps] == [not any(i > j for i in sets) or t <= saved + 1e-12 for j, t, _ in steps]
+
+
+def test_a_step_that_fails_in_the_dynamic_check_is_named_with_its_instance_and_time(tmp_path):
+    from cosim.master import validate
+    from cosim.toolchain.build import build_script
+
+    script = tmp_path / "Breaks.py"
+    script.write_text('''"""Test slave: fails its fourth step."""
+from fmu_glue.slave import Stateless
+
+
+class Breaks(Stateless):
+    description = "fails at t = 3 ms"
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.output("y", lambda: 0.0, "nothing")
+
+    def _step(self, current_time, step_size):
+        if current_time >= 0.003 - 1e-12:
+            raise RuntimeError("broken on purpose")
+''')
+    fmu = build_script(script, tmp_path, canGetAndSetFMUstate=True)
+    [problem] = validate._dynamic(fmu)
+    assert problem.startswith("instance 'validate': fmi2DoStep returned fmi2Error at t = 0.003 s"), problem
+    assert "broken on purpose" in problem

@@ -121,16 +121,17 @@ def _dynamic(path: str | Path, steps: int = 10) -> list[str]:
             comp.call("doStep", k * step, step, True)
         if md.coSimulation.canGetAndSetFMUstate:
             state = comp.call("getFMUState")
-            first = _run(comp, outputs, steps // 2, steps, step)
+            serialize = bool(md.coSimulation.canSerializeFMUstate)
+            first = _run(comp, outputs, steps // 2, steps, step, restored_after=True)
             comp.call("setFMUState", state)
-            again = _run(comp, outputs, steps // 2, steps, step)
+            again = _run(comp, outputs, steps // 2, steps, step, restored_after=serialize)
             if first != again:
                 problems.append("canGetAndSetFMUstate: stepping again from a restored state gave different outputs")
-            if md.coSimulation.canSerializeFMUstate:
+            if serialize:
                 data = comp.call("serializeFMUState", state)
                 restored = comp.call(comp.standard.deserialize, data)
                 comp.call("setFMUState", restored)
-                if _run(comp, outputs, steps // 2, steps, step) != first:
+                if _run(comp, outputs, steps // 2, steps, step, restored_after=False) != first:
                     problems.append("canSerializeFMUstate: stepping again from a serialized and restored state gave different outputs")
                 comp.call("freeFMUState", restored)
             comp.call("freeFMUState", state)
@@ -141,13 +142,16 @@ def _dynamic(path: str | Path, steps: int = 10) -> list[str]:
     return problems
 
 
-def _run(comp, outputs, start: int, stop: int, step: float) -> list[float]:
+def _run(comp, outputs, start: int, stop: int, step: float, restored_after: bool) -> list[float]:
+    """Steps ``start`` to ``stop``, the Float64 outputs after each; ``restored_after``: the state
+    of ``start`` is set again after them, so no step past it may be told that no earlier state
+    will be set (noSetFMUStatePriorToCurrentPoint, the standard's promise to the FMU)."""
     values = []
     vrs = [v.value_reference for v in outputs]
     count = sum(v.size for v in outputs)
     for k in range(start, stop):
         comp.time = k * step
-        comp.call("doStep", k * step, step, True)
+        comp.call("doStep", k * step, step, not restored_after or k == start)
         if outputs:
             values.extend(comp.standard.floats(comp.call, vrs, count))
     return values
