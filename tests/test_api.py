@@ -198,3 +198,61 @@ def test_every_nth_keeps_the_rows_of_its_interval_and_holds_the_last_whatever_th
     expected = [r for r in rows if r % every == 0]
     assert got == expected
     assert kept.held == (None if rows[-1] % every == 0 else (rows[-1], rows[-1]))
+
+
+def test_an_enumerations_column_is_as_wide_as_its_standard_moves_it():
+    """FMI 2.0 moves an Enumeration as an fmi2Integer (int32), FMI 3.0 as an Int64; the column's
+    type follows the range the kind can hold, to the value."""
+    from cosim.master.api import _dtype
+    from cosim.master.kinds import FMI2, FMI3
+
+    assert _dtype(FMI2["Enumeration"]) is np.int32 and _dtype(FMI3["Enumeration"]) is np.int64
+    fits, wider = (FMI3["Enumeration"]._replace(bounds=(0, high)) for high in (2**31 - 1, 2**31))
+    assert _dtype(fits) is np.int32 and _dtype(wider) is np.int64
+    assert _dtype(FMI3["Int32"]) is np.int32 and _dtype(FMI2["Real"]) is np.float64
+
+
+class _Terminal:
+    def __init__(self, tty):
+        self.tty, self.parts = tty, []
+
+    def isatty(self):
+        return self.tty
+
+    def write(self, text):
+        self.parts.append(text)
+
+    def flush(self):
+        pass
+
+
+@pytest.mark.parametrize("tty, progress, shown", [(True, None, True), (True, True, True), (True, False, False), (False, None, False)])
+def test_simulate_shows_its_bar_on_a_terminal_unless_told_not_to_and_is_silent_elsewhere(toy_fmus, monkeypatch, tty, progress, shown):
+    """The bar by default (progress=True) on a terminal, none with progress=False; and where no
+    bar can be shown, no note either (the command line's "this will take a while" is not the
+    API's to say), however long the run takes."""
+    import itertools
+
+    import cosim.master.progress as bar
+
+    ticks = itertools.count(0.0, 0.5)  # half a second a look at the clock: a long run
+    monkeypatch.setattr(bar.time, "perf_counter", lambda: next(ticks))
+    monkeypatch.setattr(bar, "in_notebook", lambda: False)
+    terminal = _Terminal(tty)
+    monkeypatch.setattr(sys, "stderr", terminal)
+    system = cosim.System(components={"i": str(toy_fmus["Integrator"])}, connections=[], stop_time=2.0, step=0.001)
+    result = cosim.simulate(system) if progress is None else cosim.simulate(system, progress=progress)
+    assert len(result) == 2001
+    assert bool(terminal.parts) is shown, terminal.parts
+
+
+def test_a_run_that_ends_early_warns_at_the_line_that_called_simulate(foreign3):
+    """EndedEarly points at the user's own line, as a warning of a library should."""
+    system = cosim.System(components={"a": str(foreign3["Types3"])}, connections=[], parameters={"a.terminate_at": 0.2},
+                          stop_time=0.5, step=0.1)
+    with pytest.warns(cosim.EndedEarly) as warned:
+        line = sys._getframe().f_lineno + 1
+        result = cosim.simulate(system, progress=False)
+    assert [round(t, 12) for t in result["time"]] == [0.0, 0.1, 0.2]
+    [warning] = [w for w in warned if issubclass(w.category, cosim.EndedEarly)]
+    assert (warning.filename, warning.lineno) == (__file__, line)
