@@ -225,3 +225,54 @@ def test_a_file_that_cannot_be_written_leaves_nothing_and_says_what_it_is_now(tm
     assert sorted(p.name for p in tmp_path.iterdir()) == (["x.csv"] if existing else [])
     if existing:
         assert path.read_text() == "old content\n"
+
+
+def test_where_the_system_denies_writing_the_checks_name_the_path_and_the_rule(tmp_path, monkeypatch):
+    """What a user whom permissions stop meets (the suite runs as root, whom they do not stop:
+    the system's answer, os.access, is given here): the folder, then an existing file, each named
+    in full; and the access each check asks for is writing (and entering, for a folder)."""
+    import cosim.master.files as files
+
+    denied, asked = set(), []
+
+    def access(path, mode):
+        asked.append((str(path), mode))
+        return str(path) not in denied
+
+    monkeypatch.setattr(files.os, "access", access)
+    target = tmp_path / "out.csv"
+    denied.add(str(tmp_path))
+    with pytest.raises(UsageError) as info:
+        check_writable(target, "--output")
+    assert str(info.value) == f"--output {str(target)!r}: the folder {str(tmp_path)!r} is not writable"
+    assert asked == [(str(tmp_path), os.W_OK | os.X_OK)]
+    denied.clear()
+    target.write_text("old")
+    denied.add(str(target))
+    asked.clear()
+    with pytest.raises(UsageError) as info:
+        check_writable(target, "--output")
+    assert str(info.value) == f"--output {str(target)!r} exists and is not writable"
+    assert asked == [(str(tmp_path), os.W_OK | os.X_OK), (str(target), os.W_OK)]
+    denied.clear()
+    assert check_writable(target, "--output") == target  # a file that may be written over
+    denied.add(str(tmp_path))
+    asked.clear()
+    with pytest.raises(UsageError) as info:
+        check_folder(tmp_path / "plots", "--plots")
+    assert str(info.value) == f"--plots {str(tmp_path / 'plots')!r}: {str(tmp_path)!r} is not a writable folder"
+    assert asked == [(str(tmp_path), os.W_OK | os.X_OK)]
+    denied.clear()
+    assert check_folder(tmp_path / "plots", "--plots") == tmp_path / "plots"
+
+
+def test_discarding_twice_or_after_the_temporary_file_went_is_harmless(tmp_path):
+    target = tmp_path / "x.csv"
+    first = AtomicFile(target)
+    first.file.write("a")
+    os.unlink(first.temporary)  # gone already (a cleaner, another process)
+    first.discard()
+    second = AtomicFile(target)
+    second.discard()
+    second.discard()
+    assert list(tmp_path.iterdir()) == []
