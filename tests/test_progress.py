@@ -87,7 +87,7 @@ def test_between_two_checks_of_the_clock_a_thousandth_of_the_run_passes(clock):
     bar = Progress(stream=Terminal(), delay=0.0)
     bar.started(["time"], 100_000, 0.0, 0.001)
     before = clock.reads
-    for k in range(1, 100):  # 99 rows: under a thousandth of 100 000 after the first look
+    for k in range(1, 101):  # 100 rows: up to a thousandth of 100 000 after the first look
         bar.update(k, 100_000)
     assert clock.reads - before == 1
     bar.update(101, 100_000)
@@ -162,7 +162,11 @@ def test_the_notebooks_bar_is_one_display_updated_in_place_and_left_saying_how_i
     assert displays[1].shown == [{"text/plain": "[#########                     ] stopped: 3/10 steps in 1.0 s",
                                   "text/html": '<progress value="3" max="10" style="width: 30em"></progress> stopped: 3/10 steps in 1.0 s'}]
     NotebookBar().draw(0, 0, 0.0, "<b>")  # nothing to do, and a label that is not HTML
-    assert displays[2].shown[0]["text/html"] == '<progress value="0" max="1" style="width: 30em"></progress> 100.0%  0/0 &lt;b&gt;  0.0 s elapsed, 0.0 s left'
+    assert displays[2].shown[0] == {
+        "text/plain": "[##############################] 100.0%  0/0 <b>  0.0 s elapsed, 0.0 s left",
+        "text/html": '<progress value="0" max="1" style="width: 30em"></progress> 100.0%  0/0 &lt;b&gt;  0.0 s elapsed, 0.0 s left'}
+    NotebookBar().draw(0, 10, 4.0, None)  # nothing done yet: no time left can be told
+    assert displays[3].shown[0]["text/plain"] == "[                              ] 0.0%  0/10 steps  4.0 s elapsed, 0.0 s left"
 
 
 def test_a_jupyter_kernel_gets_the_notebooks_bar_and_a_terminal_ipython_does_not(monkeypatch):
@@ -209,3 +213,28 @@ def test_through_progress_the_notebooks_bar_counts_what_it_is_told_and_ends_with
     steps = Progress(stream=terminal, delay=0.0, label="points")
     steps.update(2, 8)
     assert "  2/8 points  " in terminal.parts[-1]
+
+
+def test_the_note_of_a_long_run_says_its_steps_and_the_time_it_needs_as_soon_as_it_can_tell(clock):
+    """A second in and a step done, the pace is known: a run that needs more than a minute more
+    is said once, with its steps, its end and the time left at that pace; one that needs a
+    minute or less is not."""
+    stream = Terminal(tty=False)
+    bar = Progress(stream=stream)
+    bar.started(["time"], 1000, 0.0, 0.001)
+    bar.rows([(0.0,)])  # the first row: no step done yet
+    clock.now += 2.0
+    bar.rows([(0.0,)])
+    assert "".join(stream.parts) == ("note: this run has 1,000 steps to t = 1 s; at the pace of its first 2 s it needs about "
+                                     "33 minutes more (no progress bar: --quiet or no terminal; Ctrl-C stops it and keeps what it "
+                                     "recorded)\n")
+    bar.rows([(0.0,)] * 10)
+    assert len(stream.parts) == 1  # once
+    for steps, said in ((31, False), (32, True)):  # 60 s left is not more than a minute; 62 s is
+        stream = Terminal(tty=False)
+        bar = Progress(stream=stream)
+        bar.started(["time"], steps, 0.0, 1.0)
+        bar.rows([(0.0,)])
+        clock.now += 2.0
+        bar.rows([(1.0,)])
+        assert bool(stream.parts) is said, steps
