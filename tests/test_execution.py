@@ -96,3 +96,24 @@ def test_stop_time_must_be_a_whole_number_of_steps(toy_fmus):
     system.stop_time = 0.55
     with pytest.raises(UsageError, match="whole number of steps"):
         run(system)
+
+
+@pytest.mark.parametrize("output_interval, step, every", [
+    (None, 0.1, 1), (0.1, 0.1, 1), (0.3, 0.1, 3), (0.30000000000000004, 0.1, 3), (100.00000001, 1.0, 100), (2.5, 0.5, 5),
+])
+def test_an_output_interval_is_a_whole_number_of_steps_to_a_billionth(output_interval, step, every):
+    """The interval as a count of steps: the step itself is one, a float's round-off (a relative
+    billionth of the interval) is forgiven."""
+    from cosim.master.execution import interval_steps
+
+    assert interval_steps(output_interval, step) == every
+
+
+@pytest.mark.parametrize("output_interval", [0.0, -0.2, float("nan"), float("inf"), float("-inf"), 0.05, 0.15, 100.000001])
+def test_an_output_interval_that_is_no_whole_number_of_steps_is_refused_naming_both(output_interval):
+    from cosim.master.execution import interval_steps
+
+    step = 0.1 if output_interval != 100.000001 else 1.0
+    with pytest.raises(UsageError) as info:
+        interval_steps(output_interval, step, ("output_interval", "step"))
+    assert str(info.value) == f"output_interval {output_interval:g} must be a whole multiple of step {step:g}"
