@@ -5,6 +5,7 @@ needs no more), or realpath or one dlopen fail.  Each must end in an FMI error w
 why, or in the run going on with its numbers unchanged: never in a crash of the host, never in
 another status, never in a misleading reason."""
 import json
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -22,6 +23,8 @@ HIT = "cosim-fault: allocation"
 
 @pytest.fixture(scope="module")
 def faults(tmp_path_factory) -> Path:
+    if not shutil.which("cc"):
+        pytest.skip("the fault library is C, and no C compiler (cc) is here")
     out = tmp_path_factory.mktemp("faults") / "faults.so"
     source = Path(__file__).parent / "native" / "faults.c"
     subprocess.run(["cc", "-O2", "-Wall", "-Werror", "-shared", "-fPIC", str(source), "-o", str(out), "-ldl"], check=True)
