@@ -248,6 +248,8 @@ def test_simulate_shows_its_bar_on_a_terminal_unless_told_not_to_and_is_silent_e
 
 def test_a_run_that_ends_early_warns_at_the_line_that_called_simulate(foreign3):
     """EndedEarly points at the user's own line, as a warning of a library should."""
+    if "mutmut" in sys.modules:
+        pytest.skip("mutmut's trampoline puts frames of its own between the caller and the library")
     system = cosim.System(components={"a": str(foreign3["Types3"])}, connections=[], parameters={"a.terminate_at": 0.2},
                           stop_time=0.5, step=0.1)
     with pytest.warns(cosim.EndedEarly) as warned:
