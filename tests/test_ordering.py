@@ -31,3 +31,11 @@ def test_feedback_through_an_integrator_is_not_a_loop(toy_fmus):
     )
     r = Master(system).run()
     np.testing.assert_allclose(r.column("i.y"), [1.0, 0.9, 0.81, 0.729], rtol=1e-14)
+
+
+def test_the_cycle_named_runs_among_the_components_left_in_the_loop_only():
+    """A component that feeds the loop from outside ("a", before its members by name) is no part
+    of the cycle named."""
+    from cosim.master.ordering import _cycle
+
+    assert _cycle({"a": ["b"], "b": ["c"], "c": ["b", "d"]}, {"b", "c"}) == ["b", "c", "b"]

@@ -24,6 +24,7 @@ def test_an_exported_archive_reads_back_as_the_same_system(paper, tmp_path):
     out = write_ssp(paper, tmp_path / "paper.ssp")
     with zipfile.ZipFile(out) as z:
         assert set(z.namelist()) == {SSD, "resources/TwoLinkArm.fmu", "resources/ITSMController.fmu"}
+        assert '<ssd:System name="system"' in z.read(SSD).decode()  # the default name
     with open_system(out) as back:
         assert back.connections == paper.connections
         assert (back.start_time, back.stop_time, back.step) == (0.0, 0.3, 5e-4)
