@@ -117,3 +117,15 @@ def test_an_output_interval_that_is_no_whole_number_of_steps_is_refused_naming_b
     with pytest.raises(UsageError) as info:
         interval_steps(output_interval, step, ("output_interval", "step"))
     assert str(info.value) == f"output_interval {output_interval:g} must be a whole multiple of step {step:g}"
+
+
+def test_an_array_value_is_taken_flat_in_row_major_order_however_it_is_nested():
+    """What a user gives an FMI 3.0 array: a sequence, nested or flat, NumPy's included; a text or
+    a number is not one.  A shape is written as the messages write it."""
+    from cosim.master.execution import _flat, _shape
+
+    assert _flat([[1, 2], (3, np.float64(4.5))]) == [1, 2, 3, 4.5] and type(_flat([np.float64(1.0)])[0]) is float
+    assert _flat(np.arange(6.0).reshape(2, 3)) == [0.0, 1.0, 2.0, 3.0, 4.0, 5.0]
+    assert _flat([b"\x01", "ab"]) == [b"\x01", "ab"]
+    assert _flat("abc") is None and _flat(b"ab") is None and _flat(2.0) is None
+    assert _shape(()) == "scalar" and _shape((3,)) == "[3]" and _shape((2, 3)) == "[2,3]"
