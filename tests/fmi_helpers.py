@@ -154,3 +154,21 @@ def chain(toy_fmus):
         stop_time=0.5,
         step=0.1,
     )
+
+
+class Spy:
+    """Stands in for one raw FMI function of an instance: calls it, records master.running at the
+    call, and answers ``status`` instead of its own from call number ``at`` on."""
+
+    def __init__(self, master, instance, function, status=None, at=0):
+        comp = master.components[instance]
+        own = comp.raw_function
+        self.function, self.real = function, own(function)
+        self.master, self.status, self.at, self.calls, self.running = master, status, at, 0, []
+        comp.raw_function = lambda name: self if name == function else own(name)
+
+    def __call__(self, *args):
+        self.running.append(self.master.running)
+        own = self.real(*args)
+        self.calls += 1
+        return self.status if self.status is not None and self.calls > self.at else own

@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from fmi_helpers import chain
+from fmi_helpers import Spy, chain
 
 from cosim.master import Master
 from cosim.master.algorithms import ALGORITHMS, FixedStep, GaussSeidel, Jacobi, native
@@ -87,19 +87,22 @@ def test_an_algorithm_in_a_file_of_its_own_runs_in_the_python_loop_and_converges
             assert 0.9 * 2**order < coarse / fine < 1.1 * 2**order, errors
 
 
+class SpeltOut(Jacobi):
+    """Jacobi's own exchange and step, spelt out through the Point: the Python loop of an algorithm
+    of its own."""
+
+    def exchange(self, point):
+        for op in point.ops:
+            point.read(op) if not hasattr(op, "sources") else point.write(op)
+
+    def step(self, point):
+        for comp in point.components:
+            point.step(comp)
+
+
 def test_a_run_of_an_algorithm_of_its_own_is_the_same_in_its_loop_and_repeats(toy_fmus):
     """Jacobi's own exchange and step, spelt out in a subclass, give the plan's rows to the bit:
     the Point's reads, writes and steps are the loops' own calls."""
-
-    class SpeltOut(Jacobi):
-        def exchange(self, point):
-            for op in point.ops:
-                point.read(op) if not hasattr(op, "sources") else point.write(op)
-
-        def step(self, point):
-            for comp in point.components:
-                point.step(comp)
-
     assert not native(SpeltOut())
     system = feedback(toy_fmus, 0.01)
     ours = Master(system, algorithm=SpeltOut()).run()
@@ -156,3 +159,42 @@ def test_jacobi_delays_each_feedthrough_by_one_step(toy_fmus):
     np.testing.assert_allclose(r.column("g2.y"), [3 * v for v in g1_before], rtol=1e-15)
 
 
+
+
+def _outcome(system, algorithm, spied=None):
+    """What a run ends with: its rows, why it stopped, its error (type, text, time), and the step
+    under way each spied call saw (watch_steps)."""
+    from cosim.master.errors import FMUError
+
+    with Master(system, algorithm=algorithm, native=False, watch_steps=True) as master:
+        spy = Spy(master, *spied) if spied else None
+        try:
+            result, error = master.run(), None
+        except FMUError as exc:
+            result, error = master.result, (type(exc).__name__, str(exc), exc.instance, exc.function, exc.status, exc.time)
+    running = [r[:2] if r else r for r in spy.running] if spy else None  # (instance, t): its start is a clock's
+    return [r for r in result.rows], result.stopped, error, running, spy.calls if spy else None
+
+
+@pytest.mark.parametrize("instance, function, status", [("src", "fmi2GetReal", 3), ("g1", "fmi2SetReal", 3), ("g1", "fmi2DoStep", 3),
+                                                       ("src", "fmi2DoStep", 2), ("g2", "fmi2DoStep", 4), ("g2", "fmi2DoStep", 1)])
+def test_an_algorithm_of_its_own_meets_a_failing_call_as_the_plans_loop_does(toy_fmus, instance, function, status):
+    """The same call answering Error, Discard, Fatal or Warning from its 4th time on: the Point's
+    reads, writes and steps end the run (or go on) as the plan's Jacobi does, with the same rows,
+    the same error named at the same time, and the step under way watched alike."""
+    spelt, plans = (_outcome(chain(toy_fmus), algorithm, (instance, function, status, 3)) for algorithm in (SpeltOut(), "jacobi"))
+    assert spelt == plans
+    _, _, error, running, calls = spelt
+    assert calls >= 4 and (error is None) == (status == 1)
+    if function == "fmi2DoStep":
+        assert all(r is not None and r[0] == instance for r in running)
+
+
+@pytest.mark.parametrize("misbehaviour", [{"a.terminate_at": 0.2}, {"a.discard_at": 0.2}, {"a.early_at": 0.2}, {"a.error_at": 0.2}])
+def test_an_algorithm_of_its_own_ends_where_an_fmi3_fmu_asks_or_fails_as_the_plans_loop_does(foreign3, misbehaviour):
+    """Types3 asking to terminate, discarding, returning early unasked, failing at t = 0.2."""
+    system = System(components={"a": str(foreign3["Types3"])}, connections=[], parameters=misbehaviour, stop_time=0.5, step=0.1)
+    spelt, plans = (_outcome(system, algorithm) for algorithm in (SpeltOut(), "jacobi"))
+    assert spelt == plans
+    rows, stopped, error, _, _ = spelt
+    assert rows[-1][0] <= 0.2 + 1e-12 and (stopped is not None or error is not None)

@@ -6,6 +6,7 @@ import math
 from typing import ClassVar
 
 import pytest
+from fmi_helpers import Spy
 
 from cosim.master.errors import FMUError, UsageError
 from cosim.master.execution import Master, Observer, _type_rule, step_count
@@ -160,24 +161,6 @@ def test_stop_ends_the_run_after_the_step_under_way(toy_fmus):
         result = master.run([StopAt(master)])
     assert result.stop_requested and not result.terminated and result.count == BLOCK  # asked while its row was handed over
     assert result.stopped == f"enough at t = {result.rows[-1][0]:.9g} s"
-
-
-class Spy:
-    """Stands in for one raw FMI function of an instance: calls it, records master.running at the
-    call, and answers ``status`` instead of its own from call number ``at`` on."""
-
-    def __init__(self, master, instance, function, status=None, at=0):
-        comp = master.components[instance]
-        own = comp.raw_function
-        self.function, self.real = function, own(function)
-        self.master, self.status, self.at, self.calls, self.running = master, status, at, 0, []
-        comp.raw_function = lambda name: self if name == function else own(name)
-
-    def __call__(self, *args):
-        self.running.append(self.master.running)
-        own = self.real(*args)
-        self.calls += 1
-        return self.status if self.status is not None and self.calls > self.at else own
 
 
 @pytest.mark.parametrize("instance, function", [("src", "fmi2GetReal"), ("g", "fmi2SetReal"), ("g", "fmi2DoStep"), ("src", "fmi2DoStep")])
