@@ -71,6 +71,9 @@ def test_log_messages_are_kept_decoded_and_errors_counted(toy_fmus):
         assert comp._last_problem() == "only a warning"
         comp.messages = [(0, "ok")]
         assert comp._last_problem() == ""
+        comp._on_log3(None, 4, b"logStatusFatal", None)  # FMI 3.0's logger, a NULL message
+        comp._on_log3(None, 0, None, b"fine")
+        assert comp.messages[1:] == [(4, ""), (0, "fine")] and comp.errors_logged == 3
     finally:
         comp.free()
 

@@ -145,12 +145,16 @@ class Component:
         self._callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
 
     def _on_log(self, env, instance, status, category, message) -> None:
-        self.messages.append((status, message.decode("utf-8", "replace")))
-        if status >= Status.ERROR:
-            self.errors_logged += 1
+        self._logged(status, message)
 
     def _on_log3(self, env, status, category, message) -> None:
-        self._on_log(env, None, status, category, message or b"")
+        self._logged(status, message)
+
+    def _logged(self, status: int, message: bytes | None) -> None:
+        """What the FMU logged (an empty text for a NULL message), and whether it was an error."""
+        self.messages.append((status, (message or b"").decode("utf-8", "replace")))
+        if status >= Status.ERROR:
+            self.errors_logged += 1
 
     def function_name(self, function: str) -> str:
         """The standard's name of FMPy's wrapper ``function``: "doStep" -> "fmi3DoStep",
