@@ -302,3 +302,39 @@ def test_a_binary_transfer_that_fails_is_an_error_naming_its_instance_call_and_t
     assert (exc.instance, exc.function, exc.status) == (who, function, "fmi3Error")
     assert exc.time == pytest.approx(0.2, abs=1e-12) and f"{function} returned fmi3Error at t = 0.2 s" in str(exc)
     assert [round(r[0], 12) for r in master.result.rows] == [0.0, 0.1]
+
+
+@pytest.mark.parametrize("sets, column, expected", [
+    ({"a.Binary_in": "0aff00"}, "a.Binary_out", b"\x0a\xff\x00"),
+    ({"a.vector_in": "1 2 3"}, "a.vector_out[3]", 6.0),
+    ({"a.vector_in": "[1, 2, 4]"}, "a.vector_out[3]", 8.0),
+    ({"a.vector_in": "1,2,5"}, "a.vector_out[3]", 10.0),
+    ({"a.vector_in[2]": 7, "a.vector_in[3]": 1.5}, "a.vector_out", [0.0, 14.0, 3.0]),  # one element each, the others their start
+    ({"a.vector_in": [1.0, 2.0, 3.0], "a.vector_in[2]": 7.0}, "a.vector_out", [2.0, 14.0, 6.0]),  # an element over the whole
+    ({"a.vector_in": "1 2 3", "a.vector_in[1]": -1.0}, "a.vector_out", [-2.0, 4.0, 6.0]),
+])
+def test_values_given_as_text_or_by_element_are_read_by_the_variables_type_in_process(foreign3, sets, column, expected):
+    """The command line's --set, in process (the API takes the same text): a Binary's hex, an
+    array's elements in text, one element of an array over its start values or over the whole
+    array given beside it."""
+    system = System(components={"a": str(foreign3["Types3"])}, connections=[], parameters=sets, stop_time=0.2, step=0.1)
+    with Master(system) as master:
+        result = master.run()
+    if column == "a.vector_out":
+        assert [result.column(f"a.vector_out[{i}]")[-1] for i in (1, 2, 3)] == expected
+    else:
+        assert result.column(column)[-1] == expected
+
+
+@pytest.mark.parametrize("sets, words", [
+    ({"a.Binary_in": "0xyz"}, "cannot set 'a.Binary_in' to '0xyz': Binary 'a.Binary_in' takes bytes (or their hex, as the CSV writes them)"),
+    ({"a.vector_in": "1 2"}, "is an array of shape [3]: it takes a sequence of 3 values"),
+    ({"a.vector_in[4]": 1.0}, "cannot set a.vector_in[4]: vector_in has shape [3], its elements are vector_in[1] to vector_in[3]"),
+    ({"a.vector_in[0]": 1.0}, "cannot set a.vector_in[0]: vector_in has shape [3], its elements are vector_in[1] to vector_in[3]"),
+    ({"a.vector_in[2]": "7"}, "is an array whose elements each takes a finite number ('7' does not)"),  # the API takes numbers as numbers
+])
+def test_a_value_given_as_text_or_by_element_that_does_not_read_is_refused_in_process(foreign3, sets, words):
+    system = System(components={"a": str(foreign3["Types3"])}, connections=[], parameters=sets, stop_time=0.2, step=0.1)
+    with pytest.raises(UsageError) as info, Master(system) as master:
+        master.run()
+    assert words in str(info.value)
