@@ -13,7 +13,7 @@ per module, and which survive.  Three targets (the C sources have benchmarks/mut
 
     pip install -e ".[test,mutation]"
     python benchmarks/mutation_score.py                    # fmu_src: about 30 min on 2 cores
-    python benchmarks/mutation_score.py --target master    # the master: about 40 min
+    python benchmarks/mutation_score.py --target master    # the master: about 50 min
     python benchmarks/mutation_score.py --target studies   # the study engine
     python benchmarks/mutation_score.py --target master --only 'cosim/master/native/*'   # a part of it
     python benchmarks/mutation_score.py --report [--target master] [--diffs]   # the last run
