@@ -56,8 +56,9 @@ def test_out_of_memory_at_any_allocation_in_a_native_host_is_an_error_that_says_
         if done.returncode == 0:  # a message's text that found no memory: the run goes on, its numbers the same
             assert done.stdout == whole.stdout, k
         else:
-            said = fmu_messages(done.stderr)
-            assert said and any("out of memory" in line or "MemoryError" in line for line in said), (k, done.stderr[-3000:])
+            said = fmu_messages(done.stderr)  # our libraries' own refusal is fatal; the slave's Python raising, an error
+            assert any(("out of memory" in line and " status=4 logStatusFatal]" in line) or "MemoryError" in line for line in said), \
+                (k, done.stderr[-3000:])
     else:
         pytest.fail(f"the FMU's libraries still allocate after {MOST} allocations")
     assert k > 4, "the instantiation alone allocates more than this: the faults did not reach the libraries"
