@@ -97,6 +97,8 @@ else:
                                       freeMemory=fmi2CallbackFreeMemoryTYPE(free))
     fmu.component = fmu.fmi2Instantiate(b"faulty", 1, md.guid.encode(), resources.as_uri().encode(), byref(callbacks), False, True)
 if fmu.component:
+    categories = (ctypes.c_char_p * 2)(b"logAll", b"logStatusError")  # the front keeps copies: an allocation
+    raw("SetDebugLogging", True, 2, categories)
     if three:
         raw("EnterInitializationMode", False, 0.0, 0.0, False, 0.0)
     else:
@@ -124,8 +126,9 @@ print(json.dumps({"instantiated": bool(fmu.component), "statuses": statuses, "sa
 
 @pytest.mark.parametrize("version", [2, 3])
 def test_out_of_memory_for_fmu_states_in_a_python_host_is_an_fmi_error_that_says_so(faults, toy_fmus, toy_fmus3, tmp_path, version):
-    """States saved, serialized, restored and freed in a process with only FMPy: every call answers
-    OK or, where memory ran out, fmi2Error (fmi3Error) with the reason logged."""
+    """Logging categories chosen, states saved, serialized, restored and freed in a process with
+    only FMPy: every call answers OK or, where memory ran out, fmi2Error (fmi3Error) with the
+    reason logged."""
     fmu = (toy_fmus if version == 2 else toy_fmus3)["Gain"]
     for k in range(1, MOST):
         done = subprocess.run([sys.executable, "-I", "-c", STATES, str(fmu)], env=preloaded(faults, f"alloc:{k}"), cwd=tmp_path,
