@@ -415,3 +415,32 @@ def test_the_resource_uri_is_read_in_each_form_and_every_escape_a_host_writes(to
     fmu.terminate()
     fmu.freeInstance()
     fmu.freeLibrary()
+
+
+def test_the_status_queries_answer_as_the_standard_says_and_healthy_calls_answer_ok(toy_fmus):
+    """fmi2GetStatus, fmi2GetIntegerStatus and fmi2GetStringStatus know nothing (no step is ever
+    pending): fmi2Discard, the standard's answer then; the last successful time and whether the
+    slave wants to terminate are known; and the fast path's reads and writes answer fmi2OK, not
+    a warning (a host that checks the status exactly would tell)."""
+    import ctypes
+
+    from fmi_helpers import Instance
+    from fmpy.fmi2 import fmi2Boolean, fmi2Integer, fmi2Real, fmi2String
+
+    inst = Instance(toy_fmus["Gain"], "status").initialize({"k": 2.0})
+    fmu, c = inst.fmu, inst.fmu.component
+    try:
+        assert fmu.dll.fmi2GetStatus(c, 0, ctypes.byref(ctypes.c_int())) == 2
+        assert fmu.dll.fmi2GetIntegerStatus(c, 0, ctypes.byref(fmi2Integer())) == 2
+        assert fmu.dll.fmi2GetStringStatus(c, 0, ctypes.byref(fmi2String())) == 2
+        assert fmu.dll.fmi2GetRealStatus(c, 0, ctypes.byref(fmi2Real())) == 2  # fmi2DoStepStatus: nothing to tell
+        assert fmu.dll.fmi2DoStep(c, 0.0, 0.25, 1) == 0
+        last, terminated = fmi2Real(), fmi2Boolean(1)
+        assert fmu.dll.fmi2GetRealStatus(c, 2, ctypes.byref(last)) == 0 and last.value == 0.25  # fmi2LastSuccessfulTime
+        assert fmu.dll.fmi2GetBooleanStatus(c, 3, ctypes.byref(terminated)) == 0 and not terminated.value  # fmi2Terminated
+        u, y = (ctypes.c_uint * 1)(inst.vr["u"]), (ctypes.c_uint * 1)(inst.vr["y"])
+        assert fmu.dll.fmi2SetReal(c, u, 1, (fmi2Real * 1)(1.5)) == 0
+        out = (fmi2Real * 1)()
+        assert fmu.dll.fmi2GetReal(c, y, 1, out) == 0 and out[0] == 3.0
+    finally:
+        inst.free()
