@@ -1,19 +1,12 @@
 """cosim/master/native/__init__.py in process: which prebuilt C loop this machine takes (named as
 the package's folders are), the reason when it has none or it does not load, the loaded
-function's prototype, and the adapter that lets a Python stand-in take a C function's place."""
+function's prototype, and the adapter that lets a Python stand-in take a C function's place.  Each
+test starts with nothing loaded (tests/conftest.py's c_loop_loaded_anew)."""
 import ctypes
 
 import pytest
 
 from cosim.master import native
-
-
-@pytest.fixture
-def fresh(monkeypatch):
-    """The loader as at a process's start (nothing loaded yet); restored afterwards."""
-    monkeypatch.setattr(native, "_loaded", None)
-    monkeypatch.setattr(native, "_csv", [])
-    return native
 
 
 @pytest.mark.parametrize("machine, named", [("x86_64", "x86_64"), ("AMD64", "x86_64"), ("amd64", "x86_64"), ("aarch64", "aarch64"),
@@ -36,36 +29,36 @@ def test_each_system_has_its_folder_or_none(monkeypatch, system, machine, folder
     assert native._machine() == folder
 
 
-def test_without_a_library_for_this_machine_the_reason_names_the_machine(fresh, monkeypatch):
+def test_without_a_library_for_this_machine_the_reason_names_the_machine(monkeypatch):
     import platform
     import sys
 
     monkeypatch.setattr(sys, "platform", "darwin")
     monkeypatch.setattr(platform, "machine", lambda: "arm64")
-    assert fresh.library() == (None, "the package has no C loop for this machine (darwin arm64)")
-    assert fresh.csv_rows() is None
-    assert fresh.library() is fresh._loaded  # once per process
+    assert native.library() == (None, "the package has no C loop for this machine (darwin arm64)")
+    assert native.csv_rows() is None
+    assert native.library() is native._loaded  # once per process
 
 
-def test_a_library_that_does_not_load_is_said_so(fresh, tmp_path, monkeypatch):
+def test_a_library_that_does_not_load_is_said_so(tmp_path, monkeypatch):
     (tmp_path / "x86_64-linux").mkdir()
     (tmp_path / "x86_64-linux" / "loop.so").write_bytes(b"not an ELF file")
-    monkeypatch.setattr(fresh, "LIBRARY_FOLDER", tmp_path)
-    monkeypatch.setattr(fresh, "_machine", lambda: "x86_64-linux")
-    run, why = fresh.library()
+    monkeypatch.setattr(native, "LIBRARY_FOLDER", tmp_path)
+    monkeypatch.setattr(native, "_machine", lambda: "x86_64-linux")
+    run, why = native.library()
     assert run is None and why.startswith("the C loop does not load: ") and "loop.so" in why
-    monkeypatch.setattr(fresh, "_machine", lambda: "aarch64-windows")  # a folder the package does not hold
-    monkeypatch.setattr(fresh, "_loaded", None)
-    assert fresh.library()[0] is None and fresh.library()[1].startswith("the package has no C loop for this machine")
+    monkeypatch.setattr(native, "_machine", lambda: "aarch64-windows")  # a folder the package does not hold
+    monkeypatch.setattr(native, "_loaded", None)
+    assert native.library()[0] is None and native.library()[1].startswith("the package has no C loop for this machine")
 
 
-def test_the_loaded_loop_takes_one_run_and_returns_a_count(fresh):
-    run, why = fresh.library()
+def test_the_loaded_loop_takes_one_run_and_returns_a_count():
+    run, why = native.library()
     if run is None:
         pytest.skip(why)
     assert run.restype is ctypes.c_long and run.argtypes == [ctypes.POINTER(native.Loop)]
     assert run._library_path == str(native.LIBRARY_FOLDER / native._machine() / "loop.so")
-    assert fresh.csv_rows() is fresh.csv_rows() is not None
+    assert native.csv_rows() is native.csv_rows() is not None
 
 
 def test_a_python_stand_in_gets_the_raw_functions_arguments_as_ctypes_objects():

@@ -111,7 +111,6 @@ def test_the_packaged_library_is_loaded_with_no_compiler_at_all(tmp_path, monkey
     monkeypatch.setenv("CC", "no-such-compiler-here")
     monkeypatch.setenv("PATH", str(tmp_path))  # no cc on PATH either
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
-    monkeypatch.setattr(native, "_loaded", None)
     run, why = native.library()
     assert run is not None and why == "", why
     assert isinstance(run, ctypes._CFuncPtr)
@@ -121,7 +120,6 @@ def test_the_packaged_library_is_loaded_with_no_compiler_at_all(tmp_path, monkey
 
 def test_a_machine_the_package_has_no_loop_for_runs_the_python_loop_and_says_why(toy_fmus, tmp_path, monkeypatch):
     monkeypatch.setattr(native, "LIBRARY_FOLDER", tmp_path)
-    monkeypatch.setattr(native, "_loaded", None)
     run, why = native.library()
     assert run is None and why.startswith("the package has no C loop for this machine (linux ")
     system = System(components={"src": str(toy_fmus["Integrator"])}, connections=[], stop_time=0.01, step=0.001)
@@ -131,8 +129,7 @@ def test_a_machine_the_package_has_no_loop_for_runs_the_python_loop_and_says_why
         master.run()
 
 
-def test_the_reloaded_library_runs_a_whole_system_as_the_python_loop_does(toy_fmus, tmp_path, monkeypatch):
-    monkeypatch.setattr(native, "_loaded", None)
+def test_the_reloaded_library_runs_a_whole_system_as_the_python_loop_does(toy_fmus):
     system = System(components={"src": str(toy_fmus["Integrator"]), "g": str(toy_fmus["Gain"])},
                     connections=[Connection("src.y", "g.u")], parameters={"g.k": 3.0}, stop_time=(2 * BLOCK + 7) * 0.01, step=0.01)
     with Master(system, native=True) as master:
