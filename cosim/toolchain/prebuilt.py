@@ -117,14 +117,9 @@ def build(out: Path, targets=tuple(shim.TARGETS)) -> list[Path]:
         for name in targets:
             target = shim.TARGETS[name]
             for library in LIBRARIES:
-                out_file = Path(out) / library.path.format(platform=target.name, suffix=target.suffix)
-                out_file.parent.mkdir(parents=True, exist_ok=True)
-                argv = [*command, "cc", "-target", ZIG_TARGETS[name], *COMMON_FLAGS, *SYSTEM_FLAGS[target.system], library.std, "-I.",
-                        *(source.name for source in library.sources), "-o", "out" + target.suffix, *library.links[target.system]]
-                done = subprocess.run(argv, cwd=work, capture_output=True, text=True, env=env)
-                if done.returncode != 0:
-                    raise RuntimeError(f"compiling {', '.join(s.name for s in library.sources)} for {ZIG_TARGETS[name]} failed:\n"
-                                       f"{done.stderr.strip()}")
+                out_file = _output(out, library, target)
+                _compile([*command, "cc", "-target", ZIG_TARGETS[name], *COMMON_FLAGS, *SYSTEM_FLAGS[target.system]], library, target,
+                         "out" + target.suffix, work, f"for {ZIG_TARGETS[name]}", env)
                 shutil.move(work / ("out" + target.suffix), out_file)
                 written.append(out_file)
             for leftover in work.glob("out.*"):  # the Windows linker's import library and the like
@@ -143,15 +138,27 @@ def build_here(out: Path, compiler: str, flags: tuple[str, ...]) -> list[Path]:
         work = Path(work)
         _sources(work)
         for library in LIBRARIES:
-            out_file = Path(out) / library.path.format(platform=target.name, suffix=target.suffix)
-            out_file.parent.mkdir(parents=True, exist_ok=True)
-            argv = [compiler, "-shared", "-fPIC", "-Wall", "-Werror", *flags, library.std, "-I.",
-                    *(source.name for source in library.sources), "-o", str(out_file), *library.links["linux"]]
-            done = subprocess.run(argv, cwd=work, capture_output=True, text=True)
-            if done.returncode != 0:
-                raise RuntimeError(f"compiling {', '.join(s.name for s in library.sources)} with {compiler} failed:\n{done.stderr.strip()}")
+            out_file = _output(out, library, target)
+            _compile([compiler, "-shared", "-fPIC", "-Wall", "-Werror", *flags], library, target, str(out_file), work, f"with {compiler}")
             written.append(out_file)
     return written
+
+
+def _output(out: Path, library: Library, target) -> Path:
+    """Where ``library`` for ``target`` goes under ``out`` (its folder made)."""
+    path = Path(out) / library.path.format(platform=target.name, suffix=target.suffix)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    return path
+
+
+def _compile(compiler: list[str], library: Library, target, output: str, work: Path, how: str, env=None) -> None:
+    """``library``'s sources in ``work`` compiled by ``compiler`` (its command and flags) into
+    ``output`` and linked as ``target``'s system needs; a RuntimeError with the compiler's words,
+    saying ``how`` it compiled ("for x86_64-linux-gnu.2.17", "with gcc"), when it fails."""
+    argv = [*compiler, library.std, "-I.", *(source.name for source in library.sources), "-o", output, *library.links[target.system]]
+    done = subprocess.run(argv, cwd=work, capture_output=True, text=True, env=env)
+    if done.returncode != 0:
+        raise RuntimeError(f"compiling {', '.join(s.name for s in library.sources)} {how} failed:\n{done.stderr.strip()}")
 
 
 def differences(targets=tuple(shim.TARGETS)) -> list[str]:
