@@ -115,34 +115,48 @@ REFERENCE_FMUS = _reference_fmus()
 TOY_FMUS = ("Gain", "Integrator", "Faulty", "Forgetful", "Crashing", "Chatty")  # tests/slaves/<name>.py, built by conftest's toy_fmus
 
 
-def edited_fmu(fmu, target, edit):
-    """A copy of ``fmu`` at ``target`` whose modelDescription.xml went through ``edit`` (bytes to bytes)."""
+def copied_fmu(fmu, target, changes: dict, dropped: str = ""):
+    """A copy of ``fmu`` at ``target`` with each entry ``changes`` names made new: its bytes, or
+    what a function of its old bytes makes of them (an entry it does not hold is added), and none
+    of its other entries under ``dropped``; nothing else of it changed."""
     import zipfile
 
     with zipfile.ZipFile(fmu) as src, zipfile.ZipFile(target, "w") as dst:
         for item in src.infolist():
-            data = src.read(item)
-            dst.writestr(item, edit(data) if item.filename == "modelDescription.xml" else data)
+            if item.filename in changes:
+                change = changes[item.filename]
+                dst.writestr(item, change(src.read(item)) if callable(change) else change)
+            elif not (dropped and item.filename.startswith(dropped)):
+                dst.writestr(item, src.read(item))
+        for name in set(changes) - set(src.namelist()):
+            dst.writestr(name, changes[name])
     return target
+
+
+def edited_fmu(fmu, target, edit):
+    """A copy of ``fmu`` at ``target`` whose modelDescription.xml went through ``edit`` (bytes to bytes)."""
+    return copied_fmu(fmu, target, {"modelDescription.xml": edit})
 
 
 def on_pythonfmus_library(fmu, folder):
     """A copy of our FMI 2.0 ``fmu`` in ``folder`` whose Linux binary is pythonfmu's own library,
     without ours: how a plain pythonfmu build of the slave behaves."""
-    import zipfile
     from pathlib import Path
 
     import pythonfmu
 
     library = Path(pythonfmu.__file__).parent / "resources" / "binaries" / "linux64" / "libpythonfmu-export.so"
-    target = Path(folder) / Path(fmu).name
-    with zipfile.ZipFile(fmu) as src, zipfile.ZipFile(target, "w") as dst:
-        model = read_model_description(str(fmu)).coSimulation.modelIdentifier
-        for item in src.infolist():
-            if not item.filename.startswith("binaries/linux64/"):
-                dst.writestr(item, src.read(item))
-        dst.writestr(f"binaries/linux64/{model}.so", library.read_bytes())
-    return target
+    model = read_model_description(str(fmu)).coSimulation.modelIdentifier
+    return with_binaries(fmu, folder, {f"binaries/linux64/{model}.so": library.read_bytes()}, dropped="binaries/linux64/")
+
+
+def with_binaries(fmu, folder, binaries: dict, dropped: str = ""):
+    """A copy of ``fmu`` in ``folder`` (made if missing), of the same name, with ``binaries``
+    ({entry: bytes}) in place of its own, and none of its other entries under ``dropped``."""
+    from pathlib import Path
+
+    Path(folder).mkdir(parents=True, exist_ok=True)
+    return copied_fmu(fmu, Path(folder) / Path(fmu).name, binaries, dropped)
 
 
 def chain(toy_fmus):

@@ -13,10 +13,11 @@ import os
 import shutil
 import subprocess
 import sys
-import zipfile
 from pathlib import Path
 
 import pytest
+from fmi_helpers import with_binaries
+from fmpy import read_model_description
 from native_hosts import compile_host, fmpy_loop, native_loop
 from test_leaks import PROBE
 
@@ -60,21 +61,11 @@ def with_libraries(fmu: Path, libraries: Path, out: Path) -> Path:
     under ``libraries``; nothing else of it changed."""
     target = TARGETS[f"{MACHINE}-linux"]
     lib = libraries / "toolchain" / "shim" / "lib" / target.name
-    with zipfile.ZipFile(fmu) as z:
-        entries = {name: z.read(name) for name in z.namelist()}
-    version = 3 if b'fmiVersion="3.0"' in entries["modelDescription.xml"] else 2
-    folder = f"binaries/{target.folder(version)}/"
-    fronts = [n for n in entries if n.startswith(folder) and n.endswith(target.suffix) and not n.endswith(".python" + target.suffix)]
-    assert len(fronts) == 1, fronts
-    stem = fronts[0][len(folder):-len(target.suffix)]
-    entries[fronts[0]] = (lib / target.front_file(version)).read_bytes()
-    entries[f"{folder}{stem}.python{target.suffix}"] = (lib / target.slave_file).read_bytes()
-    out.mkdir(parents=True, exist_ok=True)
-    copy = out / fmu.name
-    with zipfile.ZipFile(copy, "w", zipfile.ZIP_DEFLATED) as z:
-        for name, data in entries.items():
-            z.writestr(name, data)
-    return copy
+    md = read_model_description(str(fmu))
+    version = 3 if md.fmiVersion.startswith("3") else 2
+    stem = f"binaries/{target.folder(version)}/{md.coSimulation.modelIdentifier}"
+    return with_binaries(fmu, out, {stem + target.suffix: (lib / target.front_file(version)).read_bytes(),
+                                    f"{stem}.python{target.suffix}": (lib / target.slave_file).read_bytes()})
 
 
 def sanitizer_environment(preload: str | None) -> dict[str, str]:
