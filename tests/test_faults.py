@@ -18,7 +18,6 @@ pytestmark = [pytest.mark.slow, pytest.mark.skipif(not sys.platform.startswith("
 
 MOST = 200  # allocations of one run's worth: far more than our libraries make (a dozen)
 GAIN = ({"k": 2.0}, {"u": 1.5}, ["y"])
-HIT = "cosim-fault: allocation"
 
 
 @pytest.fixture(scope="module")
@@ -36,6 +35,19 @@ def preloaded(faults: Path, fault: str) -> dict[str, str]:
     return {"LD_PRELOAD": str(faults), "COSIM_FAULT": fault}
 
 
+def swept(faults: Path, fault: str, run) -> tuple[list, object]:
+    """``run(environment)`` with the K-th ``fault`` ("alloc", "dladdr") of an FMU's own libraries
+    failing, for K = 1, 2, ... until a run no longer reaches it: (each run it reached, that last
+    run); a failure if our libraries make more calls than any run should."""
+    reached = []
+    for k in range(1, MOST):
+        done = run(preloaded(faults, f"{fault}:{k}"))
+        if f"cosim-fault: {fault} {k} failed" not in done.stderr:
+            return reached, done
+        reached.append(done)
+    pytest.fail(f"the FMU's libraries still make a {fault} call after {MOST}")
+
+
 def fmu_messages(stderr: str) -> list[str]:
     """What the FMU logged at fmi2Error or fmi2Fatal through the native host's logger."""
     return [line for line in stderr.splitlines() if " status=3 " in line or " status=4 " in line]
@@ -47,11 +59,9 @@ def test_out_of_memory_at_any_allocation_in_a_native_host_is_an_error_that_says_
     fmu = (toy_fmus if version == 2 else toy_fmus3)["Gain"]
     whole = native_run(host, fmu, *GAIN, {})
     assert whole.returncode == 0, whole.stderr
-    for k in range(1, MOST):
-        done = native_run(host, fmu, *GAIN, preloaded(faults, f"alloc:{k}"))
-        if HIT not in done.stderr:
-            assert done.returncode == 0 and done.stdout == whole.stdout, done.stderr
-            break
+    reached, last = swept(faults, "alloc", lambda env: native_run(host, fmu, *GAIN, env))
+    assert last.returncode == 0 and last.stdout == whole.stdout, last.stderr
+    for k, done in enumerate(reached, start=1):
         assert done.returncode in (0, 2), f"allocation {k}: the host ended with {done.returncode}:\n{done.stderr[-3000:]}"
         if done.returncode == 0:  # a message's text that found no memory: the run goes on, its numbers the same
             assert done.stdout == whole.stdout, k
@@ -59,9 +69,7 @@ def test_out_of_memory_at_any_allocation_in_a_native_host_is_an_error_that_says_
             said = fmu_messages(done.stderr)  # our libraries' own refusal is fatal; the slave's Python raising, an error
             assert any(("out of memory" in line and " status=4 logStatusFatal]" in line) or "MemoryError" in line for line in said), \
                 (k, done.stderr[-3000:])
-    else:
-        pytest.fail(f"the FMU's libraries still allocate after {MOST} allocations")
-    assert k > 4, "the instantiation alone allocates more than this: the faults did not reach the libraries"
+    assert len(reached) > 3, "the instantiation alone allocates more than this: the faults did not reach the libraries"
 
 
 STATES = r"""
@@ -130,22 +138,18 @@ def test_out_of_memory_for_fmu_states_in_a_python_host_is_an_fmi_error_that_says
     only FMPy: every call answers OK or, where memory ran out, fmi2Error (fmi3Error) with the
     reason logged."""
     fmu = (toy_fmus if version == 2 else toy_fmus3)["Gain"]
-    for k in range(1, MOST):
-        done = subprocess.run([sys.executable, "-I", "-c", STATES, str(fmu)], env=preloaded(faults, f"alloc:{k}"), cwd=tmp_path,
-                              capture_output=True, text=True, timeout=120)
+    reached, last = swept(faults, "alloc", lambda env: subprocess.run([sys.executable, "-I", "-c", STATES, str(fmu)], env=env, cwd=tmp_path,
+                                                                       capture_output=True, text=True, timeout=120))
+    for k, done in enumerate([*reached, last], start=1):
         assert done.returncode == 0, f"allocation {k}: the host ended with {done.returncode}:\n{done.stderr[-3000:]}"
         run = json.loads(done.stdout.splitlines()[-1])
-        hit = HIT in done.stderr
         errors = [message for status, message in run["said"] if status >= 3]
         assert set(run["statuses"]) <= {0, 3}, (k, run)
-        if not hit:
+        if done is last:  # no fault: every call OK
             assert run["instantiated"] and set(run["statuses"]) == {0} and not errors, run
-            break
-        if not run["instantiated"] or 3 in run["statuses"]:
+        elif not run["instantiated"] or 3 in run["statuses"]:
             assert any("out of memory" in m or "MemoryError" in m for m in errors), (k, run)
-    else:
-        pytest.fail(f"the FMU's libraries still allocate after {MOST} allocations")
-    assert k > 4
+    assert len(reached) > 3
 
 
 LOCATING = ("cannot locate the FMU's own library", "cannot tell the model identifier from this library's file name")
@@ -161,19 +165,15 @@ def test_a_self_contained_fmu_that_cannot_locate_its_own_library_says_so(faults,
     fmu = build_script(Path(__file__).parent / "slaves" / "Gain.py", tmp_path, targets(2, self_contained=True))
     whole = native_run(host, fmu, *GAIN, {})
     assert whole.returncode == 0, whole.stderr
-    for k in range(1, MOST):
-        done = native_run(host, fmu, *GAIN, preloaded(faults, f"dladdr:{k}"))
-        if "cosim-fault: dladdr" not in done.stderr:
-            break
+    reached, _ = swept(faults, "dladdr", lambda env: native_run(host, fmu, *GAIN, env))
+    for k, done in enumerate(reached, start=1):
         assert done.returncode in (0, 2), f"dladdr {k}: the host ended with {done.returncode}:\n{done.stderr[-3000:]}"
         if done.returncode == 0:
             assert done.stdout == whole.stdout, k
         else:
             [fatal] = [line for line in fmu_messages(done.stderr) if "status=4" in line]
             assert any(reason in fatal for reason in LOCATING), (k, fatal)
-    else:
-        pytest.fail(f"our libraries still call dladdr after {MOST} calls")
-    assert k > 3
+    assert len(reached) > 2
 
 
 def test_a_libpython_whose_path_does_not_resolve_is_refused_for_that_reason(faults, host, toy_fmus):

@@ -4,9 +4,9 @@
  * FMUs.  COSIM_FAULT says which (nothing else of the process changes):
  *
  *   alloc:K        the K-th malloc, calloc or realloc called by an FMU's own libraries (a library
- *                  under a binaries/ folder) returns NULL; "cosim-fault: allocation K" goes to stderr
+ *                  under a binaries/ folder) returns NULL; "cosim-fault: alloc K failed" goes to stderr
  *   dladdr         dladdr finds nothing
- *   dladdr:K       the K-th dladdr called by an FMU's own libraries finds nothing ("cosim-fault: dladdr K")
+ *   dladdr:K       the K-th dladdr called by an FMU's own libraries finds nothing ("cosim-fault: dladdr K failed")
  *   realpath:TEXT  realpath of a path holding TEXT fails (ENOENT)
  *   dlopen-global  dlopen asked to make a loaded library global (RTLD_NOLOAD | RTLD_GLOBAL) fails
  */
@@ -62,7 +62,7 @@ static void note(const char *what, long k)
 static int fails(const void *caller)
 {
     if (fail_at <= 0 || !in_fmu(caller) || __atomic_add_fetch(&allocations, 1, __ATOMIC_SEQ_CST) != fail_at) return 0;
-    note("allocation", fail_at);
+    note("alloc", fail_at);
     return 1;
 }
 
