@@ -212,20 +212,6 @@ def test_an_enumerations_column_is_as_wide_as_its_standard_moves_it():
     assert _dtype(FMI3["Int32"]) is np.int32 and _dtype(FMI2["Real"]) is np.float64
 
 
-class _Terminal:
-    def __init__(self, tty):
-        self.tty, self.parts = tty, []
-
-    def isatty(self):
-        return self.tty
-
-    def write(self, text):
-        self.parts.append(text)
-
-    def flush(self):
-        pass
-
-
 @pytest.mark.parametrize("tty, progress, shown", [(True, None, True), (True, True, True), (True, False, False), (False, None, False)])
 def test_simulate_shows_its_bar_on_a_terminal_unless_told_not_to_and_is_silent_elsewhere(toy_fmus, monkeypatch, tty, progress, shown):
     """The bar by default (progress=True) on a terminal, none with progress=False; and where no
@@ -233,12 +219,14 @@ def test_simulate_shows_its_bar_on_a_terminal_unless_told_not_to_and_is_silent_e
     API's to say), however long the run takes."""
     import itertools
 
+    from test_progress import Terminal
+
     import cosim.master.progress as bar
 
     ticks = itertools.count(0.0, 0.5)  # half a second a look at the clock: a long run
     monkeypatch.setattr(bar.time, "perf_counter", lambda: next(ticks))
     monkeypatch.setattr(bar, "in_notebook", lambda: False)
-    terminal = _Terminal(tty)
+    terminal = Terminal(tty)
     monkeypatch.setattr(sys, "stderr", terminal)
     system = cosim.System(components={"i": str(toy_fmus["Integrator"])}, connections=[], stop_time=2.0, step=0.001)
     result = cosim.simulate(system) if progress is None else cosim.simulate(system, progress=progress)
