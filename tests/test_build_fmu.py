@@ -144,13 +144,65 @@ def test_what_cannot_be_built_is_refused_with_the_reason(tmp_path, script, files
     assert list(tmp_path.glob("*.fmu")) == []
 
 
-def test_a_plain_import_of_a_helper_module_and_a_renamed_model_are_refused(tmp_path):
+IMPORT_FORMS = {  # how a script reaches its helper: (the import, the call of gain, the files beside it)
+    "import model": ("import model", "model.gain(self.u)", {"model.py": "def gain(u):\n    return 3.0 * u\n"}),
+    "import pkg.sub as s": ("import tools.sub as s", "s.gain(self.u)", {
+        "tools/__init__.py": "from . import sub  # noqa: F401 (a relative import inside the package)\n",
+        "tools/sub.py": "from .scale import FACTOR\n\n\ndef gain(u):\n    return FACTOR * u\n",
+        "tools/scale.py": "FACTOR = 3.0\n"}),
+    "import pkg.sub": ("import tools.sub", "tools.sub.gain(self.u)", {
+        "tools/__init__.py": "", "tools/sub.py": "import tools.scale\n\n\ndef gain(u):\n    return tools.scale.FACTOR * u\n",
+        "tools/scale.py": "FACTOR = 3.0\n"}),
+    "importlib.import_module": ("import importlib", 'importlib.import_module("model").gain(self.u)',
+                                {"model.py": "def gain(u):\n    return 3.0 * u\n"}),
+}
+
+
+@pytest.mark.parametrize("form", IMPORT_FORMS)
+def test_every_import_form_of_a_helper_reaches_the_fmus_own_copy_beside_another_users_module_of_that_name(tmp_path, form,
+                                                                                                        monkeypatch):
+    """alice's Scaler with its helper imported as Python allows, and bob's Ramp with a module
+    model.py of his own reached by a plain ``import model``: built, then alive at once in this
+    process (which has a module ``model`` of its own too), each computes with its own."""
+    import types
+
+    statement, call, files = IMPORT_FORMS[form]
+    src = tmp_path / "alice"
+    for name, text in files.items():
+        (src / name).parent.mkdir(parents=True, exist_ok=True)
+        (src / name).write_text(text)
+    script = (ALICE / "Scaler.py").read_text().replace("from model import gain", statement).replace("gain(self.u)", call)
+    (src / "Scaler.py").write_text(script)
+    (tmp_path / "bob").mkdir()
+    (tmp_path / "bob" / "model.py").write_text((BOB / "model.py").read_text())
+    (tmp_path / "bob" / "Ramp.py").write_text((BOB / "Ramp.py").read_text().replace("from model import slope", "import model")
+                                              .replace("slope()", "model.slope()"))
+    tops = sorted({src / name.split("/")[0] for name in files})
+    paths = {"Scaler": build_user_fmu(src / "Scaler.py", [*tops, ALICE / "offset.txt"], tmp_path / "out"),
+             "Ramp": build_user_fmu(tmp_path / "bob" / "Ramp.py", [tmp_path / "bob" / "model.py"], tmp_path / "out")}
+    monkeypatch.setitem(sys.modules, "model", types.ModuleType("model"))  # the host's own module of that name stays the host's
+    instances = []
+    for name, path in paths.items():
+        md = read_model_description(str(path))
+        fmu = FMU2Slave(guid=md.guid, unzipDirectory=extract(str(path)), modelIdentifier=name, instanceName=name)
+        fmu.instantiate()
+        fmu.setupExperiment(startTime=0.0)
+        fmu.enterInitializationMode()
+        fmu.exitInitializationMode()
+        instances.append((fmu, {v.name: v.valueReference for v in md.modelVariables}))
+    (scaler, svr), (ramp, rvr) = instances
+    scaler.setReal([svr["u"]], [2.0])
+    for fmu, _ in instances:
+        fmu.doStep(0.0, 0.1)
+    assert scaler.getReal([svr["y"]]) == [6.5] and ramp.getReal([rvr["y"]]) == [pytest.approx(-0.2, abs=1e-15)]
+    for fmu, _ in instances:
+        fmu.terminate()
+        fmu.freeInstance()
+
+
+def test_a_renamed_model_is_refused(tmp_path):
     (tmp_path / "src").mkdir()
     (tmp_path / "src" / "model.py").write_text("def gain(u):\n    return u\n")
-    plain = (ALICE / "Scaler.py").read_text().replace("from model import gain", "import model").replace("gain(self.u)", "model.gain(self.u)")
-    (tmp_path / "src" / "Scaler.py").write_text(plain)
-    with pytest.raises(UsageError, match=re.escape("'import model' cannot be renamed; write 'from model import ...'")):
-        build_user_fmu(tmp_path / "src" / "Scaler.py", [tmp_path / "src" / "model.py", ALICE / "offset.txt"], tmp_path / "out")
     renamed = (ALICE / "Scaler.py").read_text().replace("super().__init__(**kwargs)", "super().__init__(**kwargs)\n        self.modelName = 'Other'")
     (tmp_path / "src" / "Scaler.py").write_text(renamed)
     with pytest.raises(UsageError, match="the model is named 'Other'"):

@@ -58,10 +58,6 @@ RUNTIMES = {"pythonfmu": PYTHONFMU_RUNTIME, "pythonfmu3": PYTHONFMU3_RUNTIME}
 FMI_LOGGING = (Path(__file__).parent / "fmi_logging.py").read_bytes()  # run by the FMUs, not by the project
 FMI2_FACE = (Path(__file__).parent / "fmi2_face.py").read_bytes()  # a PythonFMU3 model's, run by its FMU
 
-def _from(bundled: tuple[str, ...]) -> re.Pattern:
-    return re.compile(rb"^(\s*)from\s+(" + b"|".join(re.escape(p.encode()) for p in bundled) + rb")\b", re.M)
-
-
 def names(model_identifier: str, files: dict[str, bytes]) -> tuple[str, str]:
     """(slave module, package of the bundled code) for an FMU whose archive holds ``files``."""
     digest = hashlib.sha256()
@@ -98,15 +94,58 @@ def carried(files: dict[str, bytes], script: str, traced: tuple[str, ...] = TRAC
     return {entry for entry in seen if entry.split("/")[1] in traced}
 
 
+IMPORTERS = ("import_module",)  # importlib.import_module("model"): a literal name is renamed too
+
+
+def _line_starts(source: bytes) -> list[int]:
+    starts, at = [0], 0
+    for line in source.splitlines(keepends=True):
+        at += len(line)
+        starts.append(at)
+    return starts
+
+
+def _renamed(name: str, package: str, bundled: tuple[str, ...]) -> str | None:
+    return f"{package}.{name}" if name.split(".")[0] in bundled else None
+
+
 def _rewrite(source: bytes, package: str, where: str, bundled: tuple[str, ...] = BUNDLED) -> bytes:
-    text = _from(bundled).sub(lambda m: m.group(1) + b"from " + package.encode() + b"." + m.group(2), source)
-    for node in ast.walk(ast.parse(text, where)):
-        modules = [a.name for a in node.names] if isinstance(node, ast.Import) else \
-            [node.module or ""] if isinstance(node, ast.ImportFrom) and node.level == 0 else []
-        for module in modules:
-            if module.split(".")[0] in bundled:
-                raise ValueError(f"{where}: 'import {module}' cannot be renamed; write 'from {module} import ...'")
-    return text
+    """``source`` with every import of a ``bundled`` module moved under ``package``, in place (each
+    line keeps its number, for the tracebacks): ``from model import x`` as ``from <package>.model
+    import x``; ``import model`` as ``import <package>.model as model`` (``import model.sub``
+    binds ``model`` as before, ``import pkg.sub as s`` binds ``s``); ``importlib.import_module``
+    of a literal name as of the renamed one.  Relative imports need nothing."""
+    tree = ast.parse(source, where)
+    starts = _line_starts(source)
+    edits = []  # (start, end, text): byte offsets in source
+
+    def span(node) -> tuple[int, int]:
+        return starts[node.lineno - 1] + node.col_offset, starts[node.end_lineno - 1] + node.end_col_offset
+
+    for node in ast.walk(tree):
+        if isinstance(node, ast.ImportFrom) and node.level == 0 and _renamed(node.module, package, bundled):
+            begin, _ = span(node)
+            found = re.compile(rb"from(?:\s|\\\r?\n)+(" + re.escape(node.module.encode()) + rb")\b").match(source, begin)
+            edits.append((found.start(1), found.end(1), _renamed(node.module, package, bundled)))
+        elif isinstance(node, ast.Import):
+            for alias in node.names:
+                new = _renamed(alias.name, package, bundled)
+                if new is None:
+                    continue
+                top = alias.name.split(".")[0]
+                text = f"{new} as {alias.asname}" if alias.asname else \
+                    f"{new} as {top}" if "." not in alias.name else f"{new}, {package}.{top} as {top}"
+                edits.append((*span(alias), text))
+        elif isinstance(node, ast.Call) and node.args and isinstance(node.args[0], ast.Constant) and \
+                isinstance(node.args[0].value, str) and \
+                (node.func.attr if isinstance(node.func, ast.Attribute) else getattr(node.func, "id", None)) in IMPORTERS:
+            new = _renamed(node.args[0].value, package, bundled)
+            if new is not None:
+                edits.append((*span(node.args[0]), repr(new)))
+    out = source
+    for begin, finish, text in sorted(edits, reverse=True):
+        out = out[:begin] + text.encode() + out[finish:]
+    return out
 
 
 def bytecode(entries: dict[str, bytes]) -> dict[str, bytes]:

@@ -230,11 +230,8 @@ def _built(script: Path, files: list[Path], out_dir: Path, libraries, carried: d
         if identifier not in classes:
             raise UsageError(f"{str(script)!r}: the model is named {identifier!r} (its modelName), and no class of the script is: "
                              "the FMU instantiates the class named after its model, so leave modelName as the class's name")
-        try:
-            _finish(path, identifier, libraries, describe=described, importable=paths, bundled=(package, *module_names(files)),
-                    traced=())
-        except ValueError as exc:  # bundle.py: an import it cannot rename
-            raise UsageError(str(exc)) from None
+        _finish(path, identifier, libraries, describe=described, importable=paths, bundled=(package, *module_names(files)),
+                traced=())
     except BaseException:
         path.unlink(missing_ok=True)  # pythonfmu's (PythonFMU3's) archive is not the FMU asked for
         raise
