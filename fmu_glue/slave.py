@@ -9,13 +9,15 @@ fmi2Fatal after releasing the Python slave, and a host that then frees the insta
 corrupts its own interpreter (measured: a segfault at the next garbage collection).  So every
 entry point is guarded: a problem (a SlaveError for bad input, or any other exception, reported
 as an internal error) is logged with status fmi2Error naming the variable, the value and the
-rule; the call returns normally; and the instance stays in error: every later ``fmi2DoStep`` is
-refused (fmi2Discard, with the first error repeated) until ``fmi2Reset`` or a restore of a state
-saved before the error.  The slave library `cosim build` puts in the FMU
-(cosim/toolchain/shim/python_slave.c, behind the fronts fmi2_front.c and fmi3_front.c) returns
-the worst status logged during a call, so the logged error is the error status of the very call
-that failed.  A bad parameter is found in ``fmi2ExitInitializationMode``,
-a non-finite input in the set call itself (so no output is ever computed from it).
+rule; the call answers ``Fmi2Status.error``, which the slave library `cosim build` puts in the
+FMU (cosim/toolchain/shim/python_slave.c, behind the fronts fmi2_front.c and fmi3_front.c)
+returns as the call's status (pythonfmu's rule: a call's status is what the method answers, not
+what it logged); and the instance stays in error: every later ``fmi2DoStep`` is refused
+(fmi2Error, with the first error repeated; a false answer, fmi2Discard, to pythonfmu's own
+library) until ``fmi2Reset`` or a restore of a state saved before the error.  A read cannot answer a status beside its values, so a failed read raises
+(fmi2Error with the message; the slave library then holds the instance in error).  A bad
+parameter is found in ``fmi2ExitInitializationMode``, a non-finite input in the set call itself
+(so no output is ever computed from it).
 
 Where the values live.  Parameters are in ``values`` (by name).  Every other variable's value is
 in ``reals`` (by value reference; only Real inputs and outputs are used), and the byte
@@ -44,7 +46,19 @@ KINDS = {float: Real, int: Integer, bool: Boolean}
 SLOW, INPUT, INPUT_NO_FEEDTHROUGH, OUTPUT = 0, 1, 2, 3  # what a value reference is to python_slave.c
 
 
-FAILED = object()  # what a guarded call returns when it failed
+class Refused:
+    """A step refused with an error: false, so pythonfmu's own library refuses the step
+    (fmi2Discard), and its ``status`` fmi2Error, which ours returns (python_slave.c reads a
+    result's ``status``)."""
+
+    __slots__ = ()
+    status = Fmi2Status.error
+
+    def __bool__(self) -> bool:
+        return False
+
+
+REFUSED = Refused()
 
 
 class SlaveError(Exception):
@@ -171,7 +185,7 @@ class Slave(Fmi2Slave):
         """The library's memory is about to go: keep copies."""
         self.reals, self.stale = array("d", self.reals), bytearray(self.stale)
 
-    def _fmi_refresh(self) -> None:
+    def _fmi_refresh(self):
         try:  # _guarded, written out: this is the hot path
             self._refresh()
         except Exception as exc:
@@ -179,6 +193,8 @@ class Slave(Fmi2Slave):
             for vr, _ in self._outputs:
                 self.reals[vr] = math.nan
             self.stale[0] = 0
+            return Fmi2Status.error
+        return None
 
     # -- the entry points pythonfmu calls, guarded -------------------------------------------
     def _record_error(self, message: str) -> None:
@@ -187,24 +203,35 @@ class Slave(Fmi2Slave):
             self._error = message
 
     def _guarded(self, function: str, call, *args):
+        """``call(*args)``; a failure reported, and answered as fmi2Error."""
         try:
-            return call(*args)
+            call(*args)
         except Exception as exc:
             self._report(function, exc)
-        return FAILED
+            return Fmi2Status.error
+        return None
+
+    def _values(self, function: str, call, vrs):
+        """The values ``call(vrs)`` reads; a failure raised as a SlaveError saying what it was."""
+        try:
+            return call(vrs)
+        except Exception as exc:
+            raise SlaveError(self._described(function, exc)) from None
+
+    @staticmethod
+    def _described(function: str, exc: Exception) -> str:
+        """A SlaveError is bad input, and so is an arithmetic overflow (finite values far beyond
+        any physical range, 1e300 m links and the like); anything else is a bug of ours."""
+        if isinstance(exc, SlaveError):
+            return str(exc)
+        if isinstance(exc, OverflowError):
+            return (f"{function}: the model's arithmetic overflowed ({exc}): a parameter or input lies far outside "
+                    "any physical range")
+        return f"internal error in {function}: {type(exc).__name__}: {exc}"
 
     def _report(self, function: str, exc: Exception) -> None:
-        """A SlaveError is bad input, and so is an arithmetic overflow (finite values far beyond
-        any physical range, 1e300 m links and the like); anything else is a bug of ours.  Each is
-        reported, never handed to the library that called us."""
-        if isinstance(exc, SlaveError):
-            message = str(exc)
-        elif isinstance(exc, OverflowError):
-            message = (f"{function}: the model's arithmetic overflowed ({exc}): a parameter or input lies far outside "
-                       "any physical range")
-        else:
-            message = f"internal error in {function}: {type(exc).__name__}: {exc}"
-        self._record_error(message)
+        """The failure logged, never handed to the library that called us."""
+        self._record_error(self._described(function, exc))
 
     def _setup(self, start_time: float) -> None:
         """Called by fmi2SetupExperiment."""
@@ -217,53 +244,51 @@ class Slave(Fmi2Slave):
         raise NotImplementedError
 
     def setup_experiment(self, start_time, stop_time=None, tolerance=None):
-        self._guarded("fmi2SetupExperiment", self._setup, start_time)
+        status = self._guarded("fmi2SetupExperiment", self._setup, start_time)
         self.stale[0] = 1
+        return status
 
     def exit_initialization_mode(self):
-        self._guarded("fmi2ExitInitializationMode", self._initialize)
+        status = self._guarded("fmi2ExitInitializationMode", self._initialize)
         self.initializing = False
         self.stale[0] = 1
+        return status
 
-    def do_step(self, current_time: float, step_size: float) -> bool:
+    def do_step(self, current_time: float, step_size: float):
         if self._error is not None:
             self.log(f"{self.instance_name}: at t = {current_time:.9g} s: step refused, the instance is in error "
                      f"since: {self._error} (call fmi2Reset, or restore a state saved before the error)", Fmi2Status.error)
-            return False
+            return REFUSED
         try:  # _guarded, written out: this is the hot path
             self._step(current_time, step_size)
             return True
         except Exception as exc:
             self._report("fmi2DoStep", exc)
-            return False
+            return REFUSED
 
     def get_real(self, vrs):
-        values = self._guarded("fmi2GetReal", super().get_real, vrs)
-        return [math.nan] * len(vrs) if values is FAILED else values
+        return self._values("fmi2GetReal", super().get_real, vrs)
 
     def get_integer(self, vrs):
-        values = self._guarded("fmi2GetInteger", super().get_integer, vrs)
-        return [0] * len(vrs) if values is FAILED else values
+        return self._values("fmi2GetInteger", super().get_integer, vrs)
 
     def get_boolean(self, vrs):
-        values = self._guarded("fmi2GetBoolean", super().get_boolean, vrs)
-        return [False] * len(vrs) if values is FAILED else values
+        return self._values("fmi2GetBoolean", super().get_boolean, vrs)
 
     def get_string(self, vrs):
-        values = self._guarded("fmi2GetString", super().get_string, vrs)
-        return [""] * len(vrs) if values is FAILED else values
+        return self._values("fmi2GetString", super().get_string, vrs)
 
     def set_real(self, vrs, values):
-        self._guarded("fmi2SetReal", super().set_real, vrs, values)
+        return self._guarded("fmi2SetReal", super().set_real, vrs, values)
 
     def set_integer(self, vrs, values):
-        self._guarded("fmi2SetInteger", super().set_integer, vrs, values)
+        return self._guarded("fmi2SetInteger", super().set_integer, vrs, values)
 
     def set_boolean(self, vrs, values):
-        self._guarded("fmi2SetBoolean", super().set_boolean, vrs, values)
+        return self._guarded("fmi2SetBoolean", super().set_boolean, vrs, values)
 
     def set_string(self, vrs, values):
-        self._guarded("fmi2SetString", super().set_string, vrs, values)
+        return self._guarded("fmi2SetString", super().set_string, vrs, values)
 
     # -- model description ----------------------------------------------------------------
     def to_xml(self, model_options=None) -> Element:
@@ -354,7 +379,7 @@ class Slave(Fmi2Slave):
             self._error = error
             self.stale[0] = 1
 
-        self._guarded("fmi2SetFMUstate", restore)
+        return self._guarded("fmi2SetFMUstate", restore)
 
 
 class Stateless(Slave):

@@ -274,21 +274,22 @@ def talk(path, version, logging_on, categories, inputs):
 @pytest.mark.parametrize("version", [2, 3])
 def test_a_users_python_logging_reaches_the_fmi_logger_with_its_level_as_category(talkers, version):
     """The model's own loggers (its script's and its helper module's, by __name__) reach the
-    host's logger during the call that emitted them: the level as the category, fmi2OK below
-    WARNING and fmi2Warning from it (the step's status too; an ERROR record fails nothing); with
-    logging off, WARNING and above only; with categories chosen, those only; the modelDescription
-    names the five categories."""
+    host's logger during the call that emitted them: the level as the category, the message's
+    status fmi2OK below WARNING and fmi2Warning from it, a tag that is no status of the step
+    (pythonfmu's rule: the step answered True is fmi2OK, and an ERROR record fails nothing); with
+    logging off, nothing from a step that succeeds; with categories chosen, those only; the
+    modelDescription names the five categories."""
     md = read_model_description(str(talkers[version]))
     assert {"DEBUG", "INFO", "WARNING", "ERROR", "CRITICAL"} <= {c.name for c in md.logCategories}
     assert validate_fmu(str(talkers[version])) == []
     steps = talk(talkers[version], version, True, None, [0.5, 1.5, 2.5])
     assert steps[0] == (0, [(0, "DEBUG", "step at t = 0 s"), (0, "INFO", "u = 0.5")])
-    assert steps[1] == (1, [(0, "DEBUG", "step at t = 0.1 s"), (0, "INFO", "u = 1.5"), (1, "WARNING", "u = 1.5 is above 1")])
-    assert steps[2][0] == 1 and steps[2][1][-1] == (1, "ERROR", "u = 2.5 is above 2")
+    assert steps[1] == (0, [(0, "DEBUG", "step at t = 0.1 s"), (0, "INFO", "u = 1.5"), (1, "WARNING", "u = 1.5 is above 1")])
+    assert steps[2][0] == 0 and steps[2][1][-1] == (1, "ERROR", "u = 2.5 is above 2")
     quiet = talk(talkers[version], version, False, None, [0.5, 2.5])
-    assert quiet == [(0, []), (1, [(1, "WARNING", "u = 2.5 is above 1"), (1, "ERROR", "u = 2.5 is above 2")])]
+    assert quiet == [(0, []), (0, [])]
     chosen = talk(talkers[version], version, False, ["INFO", "ERROR"], [2.5])
-    assert chosen == [(1, [(0, "INFO", "u = 2.5"), (1, "ERROR", "u = 2.5 is above 2")])]
+    assert chosen == [(0, [(0, "INFO", "u = 2.5"), (1, "ERROR", "u = 2.5 is above 2")])]
 
 
 @pytest.mark.parametrize("version", [2, 3])
@@ -317,19 +318,23 @@ def test_a_users_exception_is_an_error_with_its_traceback_and_the_process_loggin
 
 @pytest.mark.slow  # a native host in a process of its own
 def test_in_fmusim_with_nothing_set_a_users_warning_and_traceback_are_printed(talkers, tmp_path):
-    """fmusim (a native host, env -i) prints what the model's logging said and its exception's
-    traceback; it stops at a step's fmi2Warning, as it does for any FMU (its own rule)."""
+    """fmusim (a native host, env -i) prints what the model's logging said when it turns logging
+    on, and runs on past the warning (the step answered True is fmi2OK, pythonfmu's rule); with
+    logging off it prints nothing of a step that succeeds, and the exception's traceback always."""
     fmusim = shared_tool("fmusim")
     if not fmusim.exists() or not sys.platform.startswith("linux"):
         pytest.skip(f"fmusim is not here ({fmusim} is absent, or this is not Linux)")
 
-    def run(u):
+    def run(u, *options):
         return subprocess.run(["env", "-i", str(fmusim), "--interface-type", "cs", "--stop-time", "0.02", "--output-interval", "0.01",
-                               "--start-value", "u", str(u), "--output-file", "out.csv", str(talkers[2])],
+                               "--start-value", "u", str(u), *options, "--output-file", "out.csv", str(talkers[2])],
                               cwd=tmp_path, capture_output=True, text=True, timeout=300)
 
-    warned = run(1.5)
-    assert "[Warning] u = 1.5 is above 1" in warned.stdout + warned.stderr
+    warned = run(1.5, "--logging-on")
+    assert warned.returncode == 0 and "[Warning] u = 1.5 is above 1" in warned.stdout + warned.stderr, warned
+    assert (tmp_path / "out.csv").read_text().count("\n") == 4  # the header and t = 0, 0.01, 0.02
+    quiet = run(1.5)
+    assert quiet.returncode == 0 and "above 1" not in quiet.stdout + quiet.stderr, quiet
     failed = run(-1)
     said = failed.stdout + failed.stderr
     assert failed.returncode != 0 and "[Error] fmi2DoStep: the slave raised ValueError: u = -1.0 is negative\nTraceback" in said
@@ -680,18 +685,14 @@ def odd_fmu(tmp_path: Path, source: str):
 
 def test_a_message_the_slave_queued_without_a_usable_status_reaches_the_host_as_an_error(tmp_path):
     """The slave library reads whatever the slave queues (a foreign slave may queue objects of its
-    own): a message with no status, or one that is no number, is an fmi2Error message, and the call
-    says fmi2Error."""
-    from fmpy.fmi1 import FMICallException
-
+    own): a message with no status, or one that is no number, is an fmi2Error message; the call
+    says what the step answered (pythonfmu's rule)."""
     fmu, said, callbacks = odd_fmu(tmp_path, ODD_MESSAGES)
-    fmu.instantiate(callbacks=callbacks)
+    fmu.instantiate(callbacks=callbacks, loggingOn=True)
     fmu.setupExperiment(startTime=0.0)
     fmu.enterInitializationMode()
     fmu.exitInitializationMode()
-    with pytest.raises(FMICallException) as info:
-        fmu.doStep(0.0, 0.1)
-    assert info.value.status == 3 and said[-2:] == [(3, "without a status"), (3, "with a word for a status")]
+    assert fmu.fmi2DoStep(fmu.component, 0.0, 0.1, True) == 0 and said[-2:] == [(3, "without a status"), (3, "with a word for a status")]
     fmu.freeInstance()
 
 

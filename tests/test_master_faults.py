@@ -117,8 +117,8 @@ def test_after_fmi2Fatal_the_master_calls_nothing_more_on_that_instance(toy_fmus
     assert ("clock", "freeInstance") in calls and not [c for c in calls if c[0] == "bad"], calls
 
 
-def test_a_warning_logged_while_an_output_is_computed_makes_fmi2GetReal_return_fmi2Warning(toy_fmus, new_instance):
-    """FMI 2.0: the status of a call is the worst the FMU reported during it; the value is valid."""
+def test_a_warning_answered_while_an_output_is_computed_makes_fmi2GetReal_return_fmi2Warning(toy_fmus, new_instance):
+    """FMI 2.0: the status of a call is the one the slave answered for it; the value is valid."""
     import ctypes
 
     inst = new_instance(toy_fmus["Faulty"], "warns").initialize({"mode": 6, "fault_time": 0.0})

@@ -92,11 +92,12 @@ def run_thermostat(path, temperatures):
 
 
 def test_a_pythonfmu3_models_logging_and_exception_reach_the_host_as_ours_do(thermostats):
-    """Its logger's warning is fmi3Warning in category WARNING; its exception is fmi3Error with
-    the traceback, and the instance then refuses what would go on simulating."""
+    """Its logger's warning is a message of fmi3Warning in category WARNING, in a step that is fmi3OK
+    (a message's status is its tag); its exception is fmi3Error with the traceback, and the
+    instance then refuses what would go on simulating."""
     (ok, quiet), (warned, warning), (failed, error), (then, refused) = run_thermostat(thermostats["ours"], [20.0, 5.0, float("nan"), 20.0])
     assert (ok, quiet) == (0, [])
-    assert (warned, warning) == (1, [(1, "WARNING", "room: 5.0 degrees is below 10")])
+    assert (warned, warning) == (0, [(1, "WARNING", "room: 5.0 degrees is below 10")])
     assert failed == 3 and error[-1][:2] == (3, "logStatusError")
     assert error[-1][2].startswith("fmi3DoStep: the slave raised ValueError: the temperature is not a number\nTraceback")
     assert re.search(r'_fmi2_face\.py", line \d+, in do_step\n(?:    .*\n)*  File ".*/Thermostat3_[0-9a-f]{16}\.py", line \d+, in do_step\n',

@@ -23,17 +23,11 @@ SUITE = ("test_integration.py", "test_multiple_fmus.py", "test_logger.py", "test
 
 pytestmark = pytest.mark.slow  # each builds many FMUs in processes of their own
 
-# Where the suite's outcome with our builder differs from its outcome with pythonfmu's, and why.
-# Both are our libraries' rules (docs/own-model.md), not the builder's: a message logged with a
-# status makes the call's status at least that one (the suite's slave logs every status, fmi2Fatal
-# included, from a do_step that returns True), and a warning or error reaches the host with
-# logging off too (the suite expects no message at all then).
-OURS_DIFFER = {
-    "test_logger.py::test_logger[True]": "fmi2DoStep failed with status 4 (fatal)",
-    "test_logger.py::test_logger[False]": "fmi2DoStep failed with status 4 (fatal)",
-    **{f"test_log_categories[{c}-{d}]": "fmi2DoStep failed with status 4 (fatal)"
-       for c in ("categories0", "categories1") for d in ("True", "False")},
-}
+# Where the suite's outcome with our builder differs from its outcome with pythonfmu's, and why:
+# nowhere.  Our libraries keep pythonfmu's rules for a model's messages and statuses (a logged
+# status tags its message, the call's status is what the method answered; with logging off a
+# successful call says nothing), so every entry here would be a defect of ours.
+OURS_DIFFER: dict[str, str] = {}
 
 
 def outcomes(tmp_path: Path, ours: bool) -> dict[str, tuple[str, str]]:
@@ -58,11 +52,14 @@ def outcomes(tmp_path: Path, ours: bool) -> dict[str, tuple[str, str]]:
 
 
 def test_pythonfmus_own_tests_give_with_our_builder_what_they_give_with_theirs(tmp_path):
-    """Every test of the suite has the outcome it has with pythonfmu's own builder, except the
-    logging tests OURS_DIFFER names, which fail with ours for the reason it gives."""
+    """Every test of the suite has the outcome it has with pythonfmu's own builder (OURS_DIFFER
+    names none that differs), the logging tests (a message of every status, fmi2Fatal included,
+    logged from a do_step that returns True) included."""
     theirs, ours = outcomes(tmp_path, ours=False), outcomes(tmp_path, ours=True)
     assert set(ours) == set(theirs) and len(ours) >= 19, (sorted(ours), sorted(theirs))
     assert sum(kind == "passed" for kind, _ in theirs.values()) >= 18  # the suite runs here (one fails on today's FMPy: below)
+    assert {t for t in ours if "test_logger" in t or "test_log_categories" in t} and \
+        all(ours[t][0] == "passed" for t in ours if "test_logger" in t or "test_log_categories" in t)
     differing = {}
     for test, (kind, message) in ours.items():
         key = test if test in OURS_DIFFER else test.split("::")[-1]

@@ -7,14 +7,16 @@ module it carries) goes, when the slave emits it during a call of one of its ins
 instance's log queue, which the slave library hands to the host with the call's status:
 
 - the category is the level's name (DEBUG, INFO, WARNING, ERROR, CRITICAL);
-- the status is fmi2OK below WARNING and fmi2Warning from it: a record never fails the call (an
-  exception does);
+- the message's status is fmi2OK below WARNING and fmi2Warning from it, a tag of the message
+  only: the call's status is what the method answered (pythonfmu's rule), so a record never
+  changes it (an exception does);
 - the text is the record's message, as the handler formats it (``%(message)s``).
 
 The instance is the slave whose method runs, innermost, on the thread that emitted the record. A
 record emitted outside any call (a thread of the model's own, an import) reaches only the
-handlers the process has.  The front library decides what the host gets: DEBUG and INFO only with
-logging on, and only the categories the host chose, if it chose any.  The FMU's loggers pass every
+handlers the process has.  The libraries decide what the host gets: every record with logging on
+(only the categories the host chose, if it chose any), and with logging off only the warnings of
+a call that does not return fmi2OK.  The FMU's loggers pass every
 level (so that a host that turns logging on gets DEBUG); the process's other loggers keep theirs.
 """
 from __future__ import annotations
@@ -26,9 +28,9 @@ import sys
 CATEGORIES = {
     "DEBUG": "Python logging's DEBUG records of the model (with logging on)",
     "INFO": "Python logging's INFO records of the model (with logging on)",
-    "WARNING": "Python logging's WARNING records of the model (status Warning)",
-    "ERROR": "Python logging's ERROR records of the model (status Warning: the call goes on)",
-    "CRITICAL": "Python logging's CRITICAL records of the model (status Warning: the call goes on)",
+    "WARNING": "Python logging's WARNING records of the model (messages of status Warning)",
+    "ERROR": "Python logging's ERROR records of the model (messages of status Warning: the call goes on)",
+    "CRITICAL": "Python logging's CRITICAL records of the model (messages of status Warning: the call goes on)",
 }
 OK, WARNING = 0, 1  # fmi2OK, fmi2Warning
 

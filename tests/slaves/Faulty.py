@@ -2,9 +2,9 @@
 
 mode: 0 behaves; 1 raises in do_step without logging (an unannounced exception); 2 outputs NaN;
 3 refuses the step (do_step returns False: fmi2Discard); 4 never returns from do_step (sleeps);
-5 reports an error the way our slaves do (logged, fmi2Error through the FMI 2.0 front); 6 logs a
-warning while computing y (fmi2Warning from fmi2GetReal, the value still delivered); 7 logs a
-fatal error in do_step (the call returns fmi2Fatal: the worst status logged); 8 refuses any step
+5 reports an error the way our slaves do (logged, and answered: fmi2Error); 6 logs a warning while
+computing y and answers it (fmi2Warning from fmi2GetReal, the value still delivered); 7 logs a
+fatal error in do_step and answers it (fmi2Fatal); 8 refuses any step
 longer than fault_time, whenever it comes (a step size it cannot take, as a master that retries
 smaller meets).
 It overrides pythonfmu's do_step itself, past the guard of fmu_glue.slave, to misbehave as a
@@ -37,6 +37,10 @@ class Faulty(Slave):
             self.log(f"y at t = {self._t:.9g} s is only approximate", Fmi2Status.warning)
         return float("nan") if self.values["mode"] == 2 and self._faulty(self._t) else self._t
 
+    def _fmi_refresh(self):
+        status = super()._fmi_refresh()
+        return Fmi2Status.warning if status is None and self.values["mode"] == 6 and self._faulty(self._t) else status
+
     def _setup(self, start_time):
         self._t = start_time
 
@@ -53,10 +57,10 @@ class Faulty(Slave):
                 time.sleep(3600)
             if mode == 5:
                 self._record_error(f"at t = {current_time:.9g} s: announced error")
-                return False
+                return Fmi2Status.error
             if mode == 7:
                 self.log(f"at t = {current_time:.9g} s: beyond repair", Fmi2Status.fatal)
-                return False
+                return Fmi2Status.fatal
         self._t = current_time + step_size
         self.stale[0] = 1  # y follows the time
         return True

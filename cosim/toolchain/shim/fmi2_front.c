@@ -22,12 +22,12 @@
  * 3. One Python thread state per host thread, kept.  The first call from a thread that has none
  *    (any native host's thread) gives it one that stays, so that each later call only takes the
  *    GIL (creating and destroying a thread state around every call was half the cost of a step).
- * 4. Honest statuses.  The slaves report a problem by logging it with status fmi2Error and
- *    returning normally; the slave library returns the worst status logged during each call (its
- *    promise, python_slave.c), which this library passes on, and this library forwards warnings
- *    and errors to the host even when debug logging is off (the standard asks for a message
- *    whenever a function does not return fmi2OK); fmi2OK messages only when the host enabled
- *    logging; and when it chose categories, of what is below fmi2Error only those categories.
+ * 4. Statuses and messages.  The slave library's status is pythonfmu's: what the slave's method
+ *    answered, never what it logged (python_slave.c), and this library passes it on.  With debug
+ *    logging off the slave library hands on only the messages of a call that does not return
+ *    fmi2OK (the standard asks for a message then), and of those this library forwards the
+ *    warnings and errors; with logging on, every message, and when the host chose categories, of
+ *    what is below fmi2Error only those categories.
  * The build writes python_build.h: PYTHON_MINOR (11), PYTHON_LIBRARY, PYTHON_BUNDLED (the
  * carried libpython, relative to this library's folder), LIBPYTHON_VARIABLE and INNER_SUFFIX;
  * a self-contained build defines SELF_CONTAINED.
@@ -104,8 +104,7 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     shim->to_inner.logger = on_inner_log;
     shim->to_inner.componentEnvironment = shim;
     shim->logging_on = loggingOn;
-    /* logging on for the slave library: the shim filters instead, so errors always arrive. */
-    shim->inner = inner_fmi2Instantiate(instanceName, fmuType, fmuGUID, fmuResourceLocation, &shim->to_inner, visible, fmi2True);
+    shim->inner = inner_fmi2Instantiate(instanceName, fmuType, fmuGUID, fmuResourceLocation, &shim->to_inner, visible, loggingOn);
     if (!shim->inner) {
         free(shim);
         release_inner();
@@ -126,6 +125,7 @@ void fmi2FreeInstance(fmi2Component c)
 fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean loggingOn, size_t nCategories, const fmi2String categories[])
 {
     SHIM->logging_on = loggingOn;
+    inner_fmi2SetDebugLogging(SHIM->inner, loggingOn, 0, NULL);  /* whether a successful call's messages go at all */
     if (categories_choose(&SHIM->chosen, loggingOn ? nCategories : 0, categories)) return fmi2OK;
     forward_log(&SHIM->host, "", fmi2Error, "logStatusError", "fmi2SetDebugLogging: out of memory for the categories");
     return fmi2Error;

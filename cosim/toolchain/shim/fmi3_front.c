@@ -23,10 +23,11 @@
  * - Everything else (model exchange, scheduled execution, derivatives, clocks, configuration
  *   mode, event mode): fmi3Error with a message; the modelDescription offers none of it.
  * The slave's messages name the FMI 3.0 call (fmi3DoStep, not the fmi2DoStep it was made of).
- * Statuses are honest as in the 2.0 front: the slave library returns the worst status it logged
- * during each of its calls, and a call made of several returns the worst of them; warnings and
- * errors always reach the host's logMessage, OK messages only with logging on, and of what is
- * below fmi3Error only the categories the host chose, if it chose any.  FMI 3.0 messages are plain text, so nothing is escaped.
+ * Statuses and messages as in the 2.0 front: the slave library's status is what the slave's
+ * method answered (pythonfmu's rule, python_slave.c), and a call made of several returns the worst
+ * of them; with logging off only the warnings and errors of a call that does not return fmi3OK
+ * reach the host's logMessage, with logging on every message, and of what is below fmi3Error
+ * only the categories the host chose, if it chose any.  FMI 3.0 messages are plain text, so nothing is escaped.
  */
 #include "python_host.inc"
 #include <ctype.h>
@@ -103,8 +104,7 @@ static void on_inner_log(fmi2ComponentEnvironment env, fmi2String instance, fmi2
 }
 
 /* The slave library's status as FMI 3.0's: the two agree from OK to Fatal, and the slave library
- * never returns fmi2Pending (its steps are never asynchronous, and a message said with it does
- * not count: python_slave.c's drain_log). */
+ * never returns fmi2Pending (its steps are never asynchronous). */
 static fmi3Status settle(fmi2Status status) { return (fmi3Status)status; }
 
 static fmi3Status worse(fmi3Status a, fmi3Status b) { return a > b ? a : b; }
@@ -129,6 +129,7 @@ const char *fmi3GetVersion(void) { return fmi3Version; }
 fmi3Status fmi3SetDebugLogging(fmi3Instance instance, fmi3Boolean loggingOn, size_t nCategories, const fmi3String categories[])
 {
     SELF->logging_on = loggingOn;
+    inner_fmi2SetDebugLogging(SELF->inner, loggingOn, 0, NULL);  /* whether a successful call's messages go at all */
     if (categories_choose(&SELF->chosen, loggingOn ? nCategories : 0, categories)) return fmi3OK;
     host_log(SELF, fmi3Error, "logStatusError", "fmi3SetDebugLogging: out of memory for the categories");
     return fmi3Error;
@@ -191,8 +192,7 @@ fmi3Instance fmi3InstantiateCoSimulation(fmi3String instanceName, fmi3String ins
     in->logging_on = loggingOn;
     in->to_inner.logger = on_inner_log;  /* the slave library calls the logger alone: no memory functions */
     in->to_inner.componentEnvironment = in;
-    /* logging on for the slave library: this library filters instead, so errors always arrive. */
-    in->inner = inner_fmi2Instantiate(in->name, fmi2CoSimulation, instantiationToken, uri, &in->to_inner, visible, fmi2True);
+    in->inner = inner_fmi2Instantiate(in->name, fmi2CoSimulation, instantiationToken, uri, &in->to_inner, visible, loggingOn);
     free(uri);
     if (!in->inner) {
         free(in->name); free(in);

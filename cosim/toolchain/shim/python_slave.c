@@ -31,9 +31,16 @@
  * the first error named, while the values can still be read, a state saved before restored
  * (fmi2SetFMUstate), the instance reset (fmi2Reset) or freed.
  *
- * The promise the fronts rely on: every call returns at least the worst status it logged (the
- * slave's queued messages are drained into the return value, and a message of this library's
- * own goes with the status it returns), so a front passes the status on as it is.
+ * A call's status is pythonfmu's rule: what the slave's method answered, never what it logged.
+ * A method that returns normally is fmi2OK; fmi2DoStep is fmi2OK for a true answer and
+ * fmi2Discard for a false one; an exception is fmi2Error (above).  A method may also answer a
+ * status itself: an Fmi2Status (pythonfmu's) or Fmi3Status (PythonFMU3's) value, or a result with
+ * one as its ``status`` (PythonFMU3's Fmi3StepResult), is the call's status (our own slaves answer
+ * their refusals so, fmu_glue/slave.py).  A message the slave queued carries its status as a tag
+ * of its own: it reaches the host with logging on (the front filters its categories), and with
+ * logging off only when the call it came with does not return fmi2OK (then it explains the
+ * call; a call that succeeds says nothing with logging off, as pythonfmu's library and FMI 3.0
+ * have it).  A message of this library's own goes with the status it returns.
  */
 #ifndef _GNU_SOURCE
 #define _GNU_SOURCE
@@ -62,6 +69,7 @@ typedef struct {
     double last_successful_time;
     size_t count;         /* value references with a kind */
     char *error_since;    /* the exception that put the instance in error (its first line), or NULL */
+    int logging_on;       /* the host's debug logging (fmi2Instantiate, fmi2SetDebugLogging) */
 } Instance;
 
 /* -- names ------------------------------------------------------------------------------------- */
@@ -105,30 +113,57 @@ static void log_text(Instance *in, fmi2Status status, const char *category, cons
     if (in->host.logger) in->host.logger(in->host.componentEnvironment, in->name, status, category, text);
 }
 
-/* Hand the slave's queued messages to the host and empty the queue; returns the worst status. */
-static fmi2Status drain_log(Instance *in)
+/* The end of a call that returns `status`: the slave's queued messages handed to the host (all of
+ * them with logging on, or when the call does not return fmi2OK; else none) and the queue emptied.
+ * Returns `status`: a message's own status is its tag, not the call's. */
+static fmi2Status drain_log(Instance *in, fmi2Status status)
 {
-    fmi2Status worst = fmi2OK;
     Py_ssize_t n = in->log_queue ? PyList_Size(in->log_queue) : 0;
-    if (n <= 0) return worst;
-    for (Py_ssize_t i = 0; i < n; ++i) {
+    if (n <= 0) return status;
+    for (Py_ssize_t i = 0; (in->logging_on || status != fmi2OK) && i < n; ++i) {
         PyObject *msg = PyList_GetItem(in->log_queue, i);
-        PyObject *status = attribute(msg, "status");
+        PyObject *said = attribute(msg, "status");
         PyObject *category = attribute(msg, "category");
         PyObject *text = attribute(msg, "msg");
         PyObject *text_str = text ? PyObject_Str(text) : NULL;
         PyObject *category_str = category && category != Py_None ? PyObject_Str(category) : NULL;
-        long s = status ? PyLong_AsLong(status) : (long)fmi2Error;
+        long s = said ? PyLong_AsLong(said) : (long)fmi2Error;
         if (s < fmi2OK || s > fmi2Pending) s = fmi2Error;
         const char *t = text_str ? PyUnicode_AsUTF8AndSize(text_str, NULL) : NULL;
         const char *c = category_str ? PyUnicode_AsUTF8AndSize(category_str, NULL) : NULL;
         PyErr_Clear();
         log_text(in, (fmi2Status)s, c ? c : "logAll", t ? t : "(a message that is not text)");
-        if ((fmi2Status)s > worst && s != fmi2Pending) worst = (fmi2Status)s;
-        Py_XDECREF(status); Py_XDECREF(category); Py_XDECREF(text); Py_XDECREF(text_str); Py_XDECREF(category_str);
+        Py_XDECREF(said); Py_XDECREF(category); Py_XDECREF(text); Py_XDECREF(text_str); Py_XDECREF(category_str);
     }
     PyList_SetSlice(in->log_queue, 0, n, NULL);
-    return worst;
+    return status;
+}
+
+/* A status value of pythonfmu's Fmi2Status or PythonFMU3's Fmi3Status (each FMU has its own copy
+ * of its package, so the enumeration is known by its name; the two agree from OK to Fatal), or -1. */
+static int status_value(PyObject *object)
+{
+    PyObject *type = PyObject_Type(object);
+    PyObject *name = type ? attribute(type, "__name__") : NULL;
+    const char *n = name ? PyUnicode_AsUTF8AndSize(name, NULL) : NULL;
+    long value = n && (strcmp(n, "Fmi2Status") == 0 || strcmp(n, "Fmi3Status") == 0) ? PyLong_AsLong(object) : -1;
+    Py_XDECREF(type); Py_XDECREF(name);
+    PyErr_Clear();
+    return value >= fmi2OK && value <= fmi2Fatal ? (int)value : -1;
+}
+
+/* The status a method's result answers: a status value itself, or a result whose `status` is one
+ * (PythonFMU3's Fmi3StepResult); -1 for any other result (None, a truth value, the values read). */
+static int answered(PyObject *result)
+{
+    if (result == Py_None || result == Py_True || result == Py_False) return -1;  /* the usual answers, at once */
+    int status = status_value(result);
+    if (status >= 0) return status;
+    PyObject *inner = PyObject_HasAttr(result, interned("status")) ? attribute(result, "status") : NULL;
+    status = inner ? status_value(inner) : -1;
+    Py_XDECREF(inner);
+    PyErr_Clear();
+    return status;
 }
 
 /* The pending Python exception, cleared: its type name and text (either may be empty) into
@@ -169,7 +204,7 @@ static fmi2Status exception(Instance *in, const char *function)
     char name[256], text[1600], first[2048];
     char *printed = take_exception(name, sizeof name, text, sizeof text);
     snprintf(first, sizeof first, "%s: the slave raised %s: %s", function, name[0] ? name : "an exception", text);
-    drain_log(in);
+    drain_log(in, fmi2Error);
     size_t size = strlen(first) + (printed ? strlen(printed) : 0) + 2;
     char *message = malloc(size);
     if (message) snprintf(message, size, printed ? "%s\n%s" : "%s", first, printed);
@@ -190,12 +225,14 @@ static fmi2Status refused(Instance *in, const char *function)
 }
 #define GOING_ON(function) if (in->error_since) LEAVE(refused(in, function));
 
-/* The end of every call that entered Python: the result's fate and the log. */
+/* The end of every call that entered Python: the result's fate (an exception, the status it
+ * answers, else fmi2OK) and the log. */
 static fmi2Status finish(Instance *in, PyObject *result, const char *function)
 {
     if (!result) return exception(in, function);
+    int status = answered(result);
     Py_DECREF(result);
-    return drain_log(in);
+    return drain_log(in, status < 0 ? fmi2OK : (fmi2Status)status);
 }
 
 #define GIL PyGILState_STATE gil_ = PyGILState_Ensure(); fmi2Status status_;
@@ -392,7 +429,7 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
                               fmi2String fmuResourceLocation, const fmi2CallbackFunctions *functions,
                               fmi2Boolean visible, fmi2Boolean loggingOn)
 {
-    (void)fmuGUID; (void)loggingOn;
+    (void)fmuGUID;
     Instance *in = calloc(1, sizeof *in);
     char *name = strdup(instanceName ? instanceName : "");
     if (!in || !name || !functions) {
@@ -403,6 +440,7 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     }
     in->host = *functions;
     in->name = name;
+    in->logging_on = loggingOn;
     char problem[4200] = "";
     const char *no_model = "", *no_resources = "";
     char *model = own_model_identifier(&no_model), *resources = resource_path(fmuResourceLocation, &no_resources), *module = NULL;
@@ -446,7 +484,7 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
         free(model); free(resources); free(module); free(in->reals); free(in->kinds); free(in->name); free(in);
         return NULL;
     }
-    drain_log(in);
+    drain_log(in, fmi2OK);
     PyGILState_Release(gil);
     free(model); free(resources); free(module);
     return in;
@@ -471,8 +509,9 @@ const char *fmi2GetVersion(void) { return fmi2Version; }
 
 fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean loggingOn, size_t nCategories, const fmi2String categories[])
 {
-    (void)c; (void)loggingOn; (void)nCategories; (void)categories;
-    return fmi2OK;  /* the library in front filters what reaches the host */
+    (void)nCategories; (void)categories;  /* the library in front filters the categories */
+    ((Instance *)c)->logging_on = loggingOn;
+    return fmi2OK;
 }
 
 fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefined, fmi2Real tolerance,
@@ -502,7 +541,7 @@ fmi2Status fmi2Reset(fmi2Component c)
     if (!make_slave(in)) LEAVE(exception(in, "fmi2Reset"));
     free(in->error_since);
     in->error_since = NULL;  /* a new slave: out of error */
-    LEAVE(drain_log(in));
+    LEAVE(drain_log(in, fmi2OK));
 }
 
 /* A step result other than True that is true (a PythonFMU3 model's Fmi3StepResult, through its
@@ -526,16 +565,24 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2R
     PyObject *r = t && h ? PyObject_CallFunctionObjArgs(in->do_step, t, h, NULL) : NULL;
     Py_XDECREF(t); Py_XDECREF(h);
     if (!r) LEAVE(exception(in, "fmi2DoStep"));
-    int accepted = PyObject_IsTrue(r);
+    int status = answered(r), accepted = status >= 0 ? status <= fmi2Warning : PyObject_IsTrue(r);
     int ends = accepted > 0 && r != Py_True && ends_simulation(r);
+    int none = r == Py_None;
     Py_DECREF(r);
-    fmi2Status logged = drain_log(in);
     if (accepted < 0) LEAVE(exception(in, "fmi2DoStep"));
+    if (status < 0) status = accepted ? fmi2OK : fmi2Discard;
     /* a step is taken whole or refused whole: refused, the slave is where the step began (which a
      * state restored since may have moved from the end of the last step taken) */
     in->last_successful_time = currentCommunicationPoint + (accepted ? communicationStepSize : 0.0);
     in->terminated = !accepted || ends;
-    LEAVE(!accepted && logged < fmi2Discard ? fmi2Discard : logged);
+    drain_log(in, (fmi2Status)status);
+    if (none) {  /* pythonfmu's rule (a false answer is a refused step), and the reason said: the usual slip */
+        char message[200];
+        snprintf(message, sizeof message, "fmi2DoStep at t = %.9g s: do_step returned None, which refuses the step "
+                 "(fmi2Discard): a do_step returns True for a step taken", currentCommunicationPoint);
+        log_text(in, fmi2Discard, "logStatusDiscard", message);
+    }
+    LEAVE((fmi2Status)status);
 }
 
 fmi2Status fmi2CancelStep(fmi2Component c) { (void)c; return fmi2Error; }  /* fmi2DoStep never returns fmi2Pending */
@@ -603,7 +650,7 @@ fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
     for (size_t i = 0; i < nvr; ++i) value[i] = PyFloat_AsDouble(PyList_GetItem(values, (Py_ssize_t)i));
     Py_DECREF(values);
     if (PyErr_Occurred()) LEAVE(exception(in, "fmi2GetReal"));
-    LEAVE(drain_log(in));
+    LEAVE(drain_log(in, fmi2OK));
 }
 
 fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Real value[])
@@ -635,7 +682,7 @@ fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t
     for (size_t i = 0; i < nvr; ++i) value[i] = (fmi2Integer)PyLong_AsLong(PyList_GetItem(values, (Py_ssize_t)i));
     Py_DECREF(values);
     if (PyErr_Occurred()) LEAVE(exception(in, "fmi2GetInteger"));
-    LEAVE(drain_log(in));
+    LEAVE(drain_log(in, fmi2OK));
 }
 
 fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Boolean value[])
@@ -646,7 +693,7 @@ fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t
     for (size_t i = 0; i < nvr; ++i) value[i] = PyObject_IsTrue(PyList_GetItem(values, (Py_ssize_t)i)) == 1;
     Py_DECREF(values);
     if (PyErr_Occurred()) LEAVE(exception(in, "fmi2GetBoolean"));
-    LEAVE(drain_log(in));
+    LEAVE(drain_log(in, fmi2OK));
 }
 
 fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2String value[])
@@ -664,7 +711,7 @@ fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t 
     }
     Py_DECREF(values);
     if (PyErr_Occurred()) LEAVE(exception(in, "fmi2GetString"));
-    LEAVE(drain_log(in));
+    LEAVE(drain_log(in, fmi2OK));
 }
 
 #define SETTER(fmi, type, method, convert) \

@@ -85,8 +85,7 @@ fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *state)
     PyObject *saved = call(in->slave, "_get_fmu_state", NULL, NULL, NULL);
     if (!saved) LEAVE(exception(in, "fmi2GetFMUstate"));
     fmi2Status status = hand_out(in, state, saved, "fmi2GetFMUstate");
-    fmi2Status logged = drain_log(in);
-    LEAVE(status > logged ? status : logged);
+    LEAVE(drain_log(in, status));
 }
 
 fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate state)
@@ -135,7 +134,7 @@ fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate state, size_
     if (!bytes) LEAVE(exception(in, "fmi2SerializedFMUstateSize"));
     *size = (size_t)PyBytes_Size(bytes);
     Py_DECREF(bytes);
-    LEAVE(drain_log(in));
+    LEAVE(drain_log(in, fmi2OK));
 }
 
 fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate state, fmi2Byte serializedState[], size_t size)
@@ -151,7 +150,7 @@ fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate state, fmi2Byte s
     }
     memcpy(serializedState, PyBytes_AsString(bytes), (size_t)PyBytes_Size(bytes));
     Py_DECREF(bytes);
-    LEAVE(drain_log(in));
+    LEAVE(drain_log(in, fmi2OK));
 }
 
 /* Bytes that are not a state of this FMU: the slave said why (a ValueError); nothing of the
@@ -174,7 +173,6 @@ fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedSta
     Py_XDECREF(bytes);
     if (!saved) LEAVE(refused_bytes(in));
     fmi2Status status = hand_out(in, state, saved, "fmi2DeSerializeFMUstate");
-    fmi2Status logged = drain_log(in);
-    LEAVE(status > logged ? status : logged);
+    LEAVE(drain_log(in, status));
 }
 

@@ -48,6 +48,7 @@ PyObject *Py_BuildValue(const char *, ...);
 PyObject *PyObject_GetAttrString(PyObject *, const char *);
 PyObject *PyObject_GetAttr(PyObject *, PyObject *);
 int PyObject_HasAttr(PyObject *, PyObject *);
+PyObject *PyObject_Type(PyObject *);
 PyObject *PyObject_Str(PyObject *);
 int PyObject_IsTrue(PyObject *);
 PyObject *PyObject_Call(PyObject *, PyObject *, PyObject *);
