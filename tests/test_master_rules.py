@@ -253,7 +253,8 @@ def test_jacobi_runs_a_feedthrough_cycle_that_gauss_seidel_refuses(toy_fmus):
                     stop_time=0.3, step=0.1)
     with pytest.raises(AlgebraicLoopError) as info:
         Master(system)
-    assert str(info.value) == "algebraic loop (a cycle of direct feedthrough) through a.u -> a.y -> b.u -> b.y -> a.u"
+    assert str(info.value) == ("algebraic loop (a cycle of direct feedthrough) through a.u -> a.y -> b.u -> b.y -> a.u. "
+                               "Ways out: the Jacobi algorithm (--algorithm jacobi), which takes every connection one step late")
     with Master(system, algorithm="jacobi") as master:
         r = master.run()
     assert r.column("a.y") == [0.0] * 4 and r.column("b.y") == [0.0] * 4  # zero start inputs: the loop stays at rest
@@ -371,7 +372,7 @@ def test_an_algebraic_loop_is_named_without_what_hangs_off_it(toy_fmus):
                     connections=[Connection("b.y", "c.u"), Connection("a.y", "b.u"), Connection("b.y", "a.u")])
     with pytest.raises(AlgebraicLoopError) as info:
         Master(system)
-    assert str(info.value) == "algebraic loop (a cycle of direct feedthrough) through a.u -> a.y -> b.u -> b.y -> a.u"
+    assert str(info.value).startswith("algebraic loop (a cycle of direct feedthrough) through a.u -> a.y -> b.u -> b.y -> a.u. ")
 
 
 def test_an_algorithm_is_an_object_a_new_one_can_be_given(toy_fmus):

@@ -65,11 +65,14 @@ def largest_gap(a, b):
     return max(abs(x - y) for t in common for x, y in zip(a[t], b[t]))
 
 
-def test_libcosim_runs_our_exported_ssp_like_our_jacobi_master(system, tmp_path):
-    archive = write_ssp(system, tmp_path / "paper.ssp")
+@pytest.mark.parametrize("named", (False, True))
+def test_libcosim_runs_our_exported_ssp_like_our_jacobi_master(system, tmp_path, named):
+    """Also an archive that names its algorithm (`cosim export --algorithm jacobi`: an annotation
+    of ours, which libcosim skips), which our master then runs as Jacobi unasked."""
+    archive = write_ssp(system.copy(algorithm="jacobi" if named else None), tmp_path / "paper.ssp")
     theirs = observe(CosimExecution.from_ssp_file(str(archive)))
     with open_system(archive) as back:
-        jacobi = ours(back, "jacobi")
+        jacobi = ours(back, None if named else "jacobi")
     assert largest_gap(theirs, jacobi) < 1e-9
 
 

@@ -183,9 +183,10 @@ def add_overrides(p) -> None:
 def add_algorithm(p) -> None:
     from ..master.algorithms import ALGORITHMS
 
-    p.add_argument("--algorithm", choices=tuple(ALGORITHMS), default="gauss-seidel",
-                   help="gauss-seidel (default): each input is set from its source's output at the same point, in dependency "
-                        "order; jacobi: every output is read before any input is set (as libcosim does)")
+    p.add_argument("--algorithm", choices=tuple(ALGORITHMS),
+                   help="gauss-seidel (the default, unless the system's SSP names another): each input is set from its source's "
+                        "output at the same point, in dependency order; jacobi: every output is read before any input is set "
+                        "(as libcosim does)")
 
 
 def add_step_timeout(p) -> None:

@@ -8,6 +8,7 @@ from ..master.files import check_writable
 from .common import (
     CONTROLLERS,
     UsageError,
+    add_algorithm,
     add_fmi_version,
     add_fmu_dir,
     add_overrides,
@@ -29,6 +30,7 @@ def register(sub) -> None:
     p.add_argument("--name", help="the system's name in the archive, an identifier (default: paper_LAW, or system)")
     p.add_argument("--out", required=True, metavar="FILE.ssp", help="the archive to write (.ssp)")
     add_time_grid(p)
+    add_algorithm(p)
     add_overrides(p)
     add_fmu_dir(p)
     add_self_contained(p)
@@ -62,7 +64,8 @@ def _own_system(fmus: list[str], connect: list[str]):
 
 
 def cmd_export(controller: str | None, fmu: list[str], connect: list[str], name: str | None, out: str, stop_time: float | None,
-               step: float | None, set_: list[str], fmu_dir: str, self_contained: bool, fmi_version: int = 2) -> int:
+               step: float | None, set_: list[str], fmu_dir: str, self_contained: bool, fmi_version: int = 2,
+               algorithm: str | None = None) -> int:
     from ..master.execution import Master
     from ..master.ssp import write_ssp
 
@@ -76,6 +79,8 @@ def cmd_export(controller: str | None, fmu: list[str], connect: list[str], name:
         system = configure(_own_system(fmu, connect), stop_time, step, set_)
     else:
         system = configure(paper_system_in(controller or "apidsm", fmu_dir, self_contained, fmi_version), stop_time, step, set_)
+    if algorithm is not None:
+        system = system.copy(algorithm=algorithm)  # the archive names it, and cosim run of it runs it
     with Master(system) as master:  # what a run checks before its first step, the FMUs' own checks included
         master.initialize()
     print(write_ssp(system, out_path, name=name or ("system" if fmu else f"paper_{controller or 'apidsm'}")))

@@ -49,7 +49,7 @@ def register(sub) -> None:
 
 
 def cmd_run(system: str | None, controller: str, stop_time: float | None, step: float | None, set_: list[str],
-            algorithm: str, output: str | None, output_interval: float | None, record: list[str], fmu_dir: str,
+            algorithm: str | None, output: str | None, output_interval: float | None, record: list[str], fmu_dir: str,
             horizon: float | None, quiet: bool, step_timeout: float | None, fmi_version: int = 2, plot: str | None = None) -> int:
     from ..master.ssp import open_system
     from ..paper.report import comparison_table, horizon_for
@@ -86,8 +86,9 @@ def cmd_run(system: str | None, controller: str, stop_time: float | None, step: 
     if figures is not None:
         print(comparison_table({law_of(identifiers) or "controller": figures}, window), file=say)
     else:
-        print(f"ran {counted(result.count - 1, 'step')} to t = {result.last_time:g} s; {counted(len(result.columns) - 1, 'output')} recorded",
-              file=say)
+        told = f" with {sysdef.algorithm} (the system's algorithm)" if algorithm is None and sysdef.algorithm is not None else ""
+        print(f"ran {counted(result.count - 1, 'step')} to t = {result.last_time:g} s{told}; "
+              f"{counted(len(result.columns) - 1, 'output')} recorded", file=say)
         if result.last_row is not None:
             _final_values(result, say, kept=output is not None)
     return 0

@@ -71,7 +71,7 @@ class _Columns(Observer):
 
 
 def simulate(system: str | os.PathLike | System, stop_time: float | None = None, step: float | None = None,
-             parameters: dict | None = None, record: list[str] | None = None, algorithm="gauss-seidel",
+             parameters: dict | None = None, record: list[str] | None = None, algorithm=None,
              start_time: float | None = None, observers=(), output_interval: float | None = None,
              progress: bool = True) -> SimulationResult:
     """Co-simulate ``system`` with a fixed communication step; return what was recorded.
@@ -95,7 +95,8 @@ def simulate(system: str | os.PathLike | System, stop_time: float | None = None,
     record : list of str, optional
         What to record: "instance.variable" names (any causality) or shell patterns over the
         outputs ("plant.*").  Default: every output.
-    algorithm : {"gauss-seidel", "jacobi"} or an algorithm object
+    algorithm : {"gauss-seidel", "jacobi"} or an algorithm object, optional
+        Default: the system's own (an SSP written with one names it), else Gauss-Seidel.
         Gauss-Seidel transfers the connections in the order of the direct feedthrough; Jacobi
         reads every connected output before setting any input; an object of your own (a
         ``cosim.master.algorithms.FixedStep``, see Extending) runs as it says.

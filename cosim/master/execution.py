@@ -114,7 +114,8 @@ class Master:
     """The master of ``system``: its FMUs loaded and its connections checked on construction
     (nothing is instantiated until ``run``).
 
-    ``algorithm``: "gauss-seidel", "jacobi" (cosim.master.algorithms) or an object like them.  ``record``: what to record (default every output;
+    ``algorithm``: "gauss-seidel", "jacobi" (cosim.master.algorithms) or an object like them;
+    None: the system's own (``system.algorithm``, an SSP's), else Gauss-Seidel.  ``record``: what to record (default every output;
     see ``_recorded``).  ``watch_steps``: keep ``running`` up to date, (instance, t, monotonic
     start) of the fmi2DoStep under way or None, for a watchdog in another thread.  ``native``:
     run the loop in C (cosim.master.native) when every transfer is fmi2Real: None (the default)
@@ -122,8 +123,10 @@ class Master:
     the results are the same either way.
     """
 
-    def __init__(self, system: System, algorithm="gauss-seidel", record: list[str] | None = None,
+    def __init__(self, system: System, algorithm=None, record: list[str] | None = None,
                  watch_steps: bool = False, native: bool | None = None):
+        if algorithm is None:
+            algorithm = system.algorithm or "gauss-seidel"
         if isinstance(algorithm, str):
             if algorithm not in ALGORITHMS:
                 raise UsageError(f"algorithm {algorithm!r} is not one of {', '.join(ALGORITHMS)}")

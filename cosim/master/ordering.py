@@ -39,8 +39,21 @@ def order_connections(components: dict, connections: list) -> list:
             if indegree[nxt] == 0:
                 ready.append(nxt)
     if len(rank) < len(indegree):
-        raise AlgebraicLoopError("algebraic loop (a cycle of direct feedthrough) through " + " -> ".join(_cycle(successors, set(indegree) - set(rank))))
+        raise AlgebraicLoopError(_loop_text(components, _cycle(successors, set(indegree) - set(rank))))
     return sorted(connections, key=lambda c: rank[c.src])
+
+
+def _loop_text(components: dict, loop: list[str]) -> str:
+    """The algebraic loop ``loop`` and the ways out of it: the outputs on it whose FMUs declare no
+    dependencies (read as every input, which is often not so), and the Jacobi algorithm."""
+    undeclared = [node for node in loop[:-1] if any(f"{name}.{out.name}" == node and out.dependencies is None
+                                                    for name, comp in components.items() for out in comp.outputs)]
+    text = "algebraic loop (a cycle of direct feedthrough) through " + " -> ".join(loop) + ". Ways out: "
+    if undeclared:
+        text += (f"{', '.join(undeclared)} declare{'s' if len(undeclared) == 1 else ''} no dependencies, which FMI reads as "
+                 "depending on every input; where an output does not follow an input at the same instant (a state), its "
+                 "FMU can say so (a pythonfmu model built with cosim build-fmu: its output_dependencies); or ")
+    return text + "the Jacobi algorithm (--algorithm jacobi), which takes every connection one step late"
 
 
 def _cycle(successors: dict, remaining: set) -> list[str]:

@@ -9,7 +9,10 @@ meets), parameter values bound inline, connections only between connectors the S
 FixedStepAlgorithm annotation of the DefaultExperiment (libcosim's, and where this module reads
 it from) and as OpenModelica's FixedStepMaster annotation of the System (OMSimulator's; without
 it its command line fails with "[NewSystem] internal error").  The stop time is the
-DefaultExperiment's; OMSimulator's command line takes it only as --stopTime.
+DefaultExperiment's; OMSimulator's command line takes it only as --stopTime.  A system made for
+one master algorithm (System.algorithm: Jacobi for a loop of direct feedthrough) names it in an
+annotation of ours beside OSP's, which other tools skip (as SSP asks of unknown annotations;
+libcosim steps as Jacobi does, and OMSimulator in dependency order, whatever it says).
 """
 from __future__ import annotations
 
@@ -30,6 +33,7 @@ NS = {
     "ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues",
     "osp": "http://opensimulationplatform.com/SSP/OSPAnnotations",
     "oms": "https://raw.githubusercontent.com/OpenModelica/OMSimulator/master/schema/oms.xsd",
+    "cosim": "urn:apidsm-cosim:ssp",
 }
 for _prefix, _uri in NS.items():
     ET.register_namespace(_prefix, _uri)
@@ -37,6 +41,7 @@ SSD = "SystemStructure.ssd"
 FMU_TYPE = "application/x-fmu-sharedlibrary"
 OSP_ANNOTATION = "com.opensimulationplatform"
 OMS_ANNOTATION = "org.openmodelica"
+COSIM_ANNOTATION = "org.apidsm-cosim"  # the master algorithm a system was exported for: ours to read, others' to ignore
 IDENTIFIER = re.compile(r"[a-zA-Z][a-zA-Z0-9_]*")  # OMSimulator's rule for model and system names
 _KINDS = {"Real": float, "Integer": int, "Boolean": bool, "String": str}
 SSP_TYPES = {"Real": "Real", "Integer": "Integer", "Boolean": "Boolean", "String": "String",  # FMI 2.0
@@ -125,6 +130,9 @@ def ssd_text(system: System, sources: dict[str, str], name: str = "system") -> s
     annotation = ET.SubElement(annotations, _q("ssc:Annotation"), type=OSP_ANNOTATION)
     algorithm = ET.SubElement(annotation, _q("osp:Algorithm"))
     ET.SubElement(algorithm, _q("osp:FixedStepAlgorithm"), baseStepSize=repr(system.step))
+    if system.algorithm is not None:
+        ours = ET.SubElement(annotations, _q("ssc:Annotation"), type=COSIM_ANNOTATION)
+        ET.SubElement(ours, _q("cosim:Algorithm"), name=system.algorithm)
     ET.indent(root)
     return '<?xml version="1.0" encoding="UTF-8"?>\n' + ET.tostring(root, encoding="unicode") + "\n"
 
@@ -189,6 +197,16 @@ def _attribute(node, name: str, where: str) -> str:
     return value
 
 
+def _algorithm(annotation, where: str) -> str:
+    from .algorithms import ALGORITHMS
+
+    node = annotation.find("cosim:Algorithm", NS)
+    name = None if node is None else node.get("name")
+    if name not in ALGORITHMS:
+        raise UsageError(f"{where}: the {COSIM_ANNOTATION} annotation's Algorithm name {name!r} is not one of {', '.join(ALGORITHMS)}")
+    return name
+
+
 def read_ssd(ssd: Path) -> System:
     """The system described by ``ssd``; FMU sources are resolved against the .ssd's folder (the
     root of an .ssp archive) and must stay inside it."""
@@ -245,6 +263,8 @@ def read_ssd(ssd: Path) -> System:
                 fixed = annotation.find("osp:Algorithm/osp:FixedStepAlgorithm", NS)
                 if fixed is not None:
                     system.step = _parse_value("Real", fixed.get("baseStepSize"), f"{ssd.name}: FixedStepAlgorithm baseStepSize")
+            elif annotation.get("type") == COSIM_ANNOTATION:
+                system.algorithm = _algorithm(annotation, ssd.name)
     return system
 
 

@@ -34,7 +34,7 @@ class Study:
     points: list[dict]
     metrics: tuple[Metric, ...] = DEFAULT
     record: list[str] | None = None
-    algorithm: str = "gauss-seidel"
+    algorithm: str | None = None  # None: the system's own, else Gauss-Seidel (Master)
     varied: list[str] = field(init=False)
     signals: list[str] = field(init=False)  # the columns the per-output metrics read
     needed: list[str] = field(init=False)  # everything recorded
@@ -95,7 +95,7 @@ class Shared:
     per-output metrics read (``signals``), the metrics and the count of result columns."""
 
     frame: System
-    algorithm: str
+    algorithm: str | None
     needed: tuple[str, ...]
     signals: tuple[str, ...]
     metrics: tuple[Metric, ...]
