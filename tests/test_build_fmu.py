@@ -123,6 +123,17 @@ def test_arch_builds_an_fmi2_fmu_for_an_arm_board_and_target_python_goes_only_wi
     assert not (tmp_path / "refused").exists() or list((tmp_path / "refused").iterdir()) == []
 
 
+def test_both_standards_name_this_project_and_the_builder_of_the_description_as_their_generation_tool(built, tmp_path, fmus):
+    from importlib.metadata import version
+
+    import pythonfmu
+
+    ours = f"apidsm-cosim {version('apidsm-cosim')} (description by PythonFMU {pythonfmu.__version__})"
+    three = build_user_fmu(ALICE / "Scaler.py", [ALICE / "model.py", ALICE / "offset.txt"], tmp_path, fmi_version=3)
+    for path in (built["Scaler"], three, fmus["TwoLinkArm"]):
+        assert read_model_description(str(path)).generationTool == ours, path
+
+
 def test_the_same_script_builds_as_fmi3(tmp_path):
     path = build_user_fmu(ALICE / "Scaler.py", [ALICE / "model.py", ALICE / "offset.txt"], tmp_path, fmi_version=3)
     md = read_model_description(str(path))

@@ -210,3 +210,30 @@ def test_the_command_line_reports_no_error_on_an_export_of_reference_fmus_with_s
     system = System(components={"a": str(feedthrough), "b": str(feedthrough)},
                     connections=[Connection("a.Float64_continuous_output", "b.Float64_continuous_input")], stop_time=STOP, step=0.1)
     run_with_nothing_set(omsimulator[0], write_ssp(system, tmp_path / "feedthrough.ssp"), tmp_path / "work")
+
+
+@pytest.mark.parametrize("algorithm", (None, "jacobi"))
+def test_the_command_line_runs_a_users_declared_feedback_loop_with_our_gauss_seidel_numbers(omsimulator, algorithm, tmp_path):
+    """frank's DC motor and PI controller (tests/users/frank), built with `cosim build-fmu`: their
+    declared dependencies leave OMSimulator no algebraic loop, and it steps in dependency order
+    as our Gauss-Seidel does, also for an archive that names Jacobi (an annotation of ours, which
+    it skips)."""
+    from cosim.toolchain.user import build_user_fmu
+
+    frank = Path(__file__).parent / "users" / "frank"
+    fmus = [f"{instance}={build_user_fmu(frank / f'{model}.py', [], tmp_path / 'fmus')}" for instance, model in
+            (("motor", "DCMotor"), ("pi", "SpeedPI"))]
+    archive = tmp_path / "loop.ssp"
+    chosen = ["--algorithm", algorithm] if algorithm else []
+    assert cosim(["export", "--fmu", fmus[0], "--fmu", fmus[1], "--connect", "motor.omega=pi.omega", "--connect", "pi.V=motor.V",
+                  "--stop-time", str(STOP), *chosen, "--out", str(archive)]) == 0
+    work = tmp_path / "work"
+    log = run_with_nothing_set(omsimulator[0], archive, work)
+    assert "Alg. loop" not in log, log[-3000:]
+    with open(work / "out.csv", newline="") as f:
+        rows = list(csv.reader(f, skipinitialspace=True))
+    column = rows[0].index("system.system.motor.omega")
+    theirs = {round(float(row[0]), 9): [float(row[column])] for row in rows[1:]}
+    with open_system(archive) as system, Master(system, algorithm="gauss-seidel") as m:
+        r = m.run()
+    assert_equal_to_ours(theirs, {round(t, 9): [w] for t, w in zip(r.column("time"), r.column("motor.omega"))})

@@ -69,6 +69,20 @@ def test_on_a_machine_without_any_cpython_a_default_fmu_says_what_it_looked_for_
     assert f"it looked for libpython3.{sys.version_info.minor} (the build's) and libpython3.{NEWEST} to 3.10" in message
 
 
+def test_on_a_machine_without_any_cpython_a_users_default_fmu_names_the_build_that_carries_one(host, tmp_path):
+    """A model built with `cosim build-fmu` names that command's --self-contained as its way out,
+    not the project's `cosim build`."""
+    from cosim.toolchain.user import build_user_fmu
+
+    machines.require()
+    alice = Path(__file__).parent / "users" / "alice"
+    scaler = build_user_fmu(alice / "Scaler.py", [alice / "model.py", alice / "offset.txt"], tmp_path)
+    done = native_run(host, scaler, {}, {"u": 2.0}, ["y"], {}, machine={"keep": None})
+    assert done.returncode == 2, done.stderr
+    message = next(line for line in done.stderr.splitlines() if "status=4 logStatusFatal" in line)
+    assert "found none on this machine" in message and "use a self-contained build of this FMU (cosim build-fmu --self-contained)" in message
+
+
 def test_a_default_fmu_without_its_build_record_looks_for_no_version_first(host, fmus, tmp_path):
     """The build record (binaries/linux64/<id>.python.cfg) removed: the FMU still runs where a
     CPython is, and where none is it names no build's version (no "libpython3.0") among what it

@@ -183,5 +183,6 @@ def test_the_architecture_and_the_kind_are_checked_with_the_rule(tmp_path):
     with pytest.raises(UsageError, match=r"architecture 'riscv64' violates the rule: must be one of x86_64, aarch64"):
         build_all(tmp_path, names=("TwoLinkArm",), arch="riscv64")
     other = "aarch64" if shim.MACHINE == "x86_64" else "x86_64"
-    with pytest.raises(UsageError, match=rf"architecture '{other}' violates the rule: a self-contained FMU carries this machine's Python"):
+    with pytest.raises(UsageError, match=rf"architecture '{other}' violates the rule: a self-contained FMU carries this machine's Python"
+                                         rf".*, unless --target-python names the CPython of the {other} machine it carries"):
         build_all(tmp_path, names=("TwoLinkArm",), arch=other, self_contained=True)

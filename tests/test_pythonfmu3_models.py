@@ -46,7 +46,7 @@ def test_a_pythonfmu3_model_is_an_fmi3_fmu_on_our_libraries_that_fmpy_validates(
                                                                           ("x86_64-windows", ".dll")) for s in (x, f".python{x}", ".python.cfg"))
     assert not [n for n in names if n.startswith("sources/") or "/builder.py" in n or "/deploy.py" in n]
     md = read_model_description(str(thermostats["ours"]))
-    assert md.fmiVersion == "3.0" and md.generationTool.startswith("PythonFMU3")
+    assert md.fmiVersion == "3.0" and md.generationTool.startswith("apidsm-cosim 0.1.0 (description by PythonFMU3 ")
     assert {"WARNING", "ERROR"} <= {c.name for c in md.logCategories}
     assert validate_fmu(str(thermostats["ours"])) == []
 

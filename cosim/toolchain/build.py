@@ -58,7 +58,8 @@ def targets(fmi_version: int = 2, self_contained: bool = False, arch: str | None
                              f"{sys.platform} {MACHINE}, not Linux on {' or '.join(ARCHITECTURES)}")
         elif arch not in (None, MACHINE):
             raise UsageError(f"architecture {arch!r} violates the rule: a self-contained FMU carries this machine's Python, "
-                             f"so it is built for this machine's architecture ({MACHINE})")
+                             f"so it is built for this machine's architecture ({MACHINE}), unless --target-python names the "
+                             f"CPython of the {arch} machine it carries (its libpython3.X.so.1.0)")
         return (dataclasses.replace(prebuilt(fmi_version, arch or MACHINE, True), carried=carried),
                 prebuilt(fmi_version, self_contained=True, system="windows"))
     archs = ARCHITECTURES if fmi_version == 3 and arch is None else (arch or DEFAULT_ARCH,)
@@ -135,20 +136,39 @@ def as_fmi3(files: dict[str, bytes]) -> dict[str, bytes]:
     is FMI 3.0's already: it stays, and PythonFMU3's binaries and their sources go."""
     from xml.etree.ElementTree import ElementTree, fromstring, indent
 
-    import pythonfmu
-
     from . import fmi3
 
     md = fromstring(files["modelDescription.xml"])
     if md.get("fmiVersion", "").startswith("3."):
         return {n: d for n, d in files.items() if not n.startswith(("binaries/", "sources/"))}
-    root = fmi3.description(md, f"apidsm-cosim (PythonFMU {pythonfmu.__version__})")
+    root = fmi3.description(md, md.get("generationTool"))
     indent(root, "\t")
     out = {n: d for n, d in files.items() if not n.startswith("binaries/")}
     buffer = io.BytesIO()
     ElementTree(root).write(buffer, encoding="UTF-8", xml_declaration=True)
     out["modelDescription.xml"] = buffer.getvalue()
     return out
+
+
+def with_generation_tool(description: bytes) -> bytes:
+    """The description saying that this project made the FMU, and which builder wrote the
+    description it started from (pythonfmu's "PythonFMU 0.7.0", PythonFMU3's): "apidsm-cosim
+    0.1.0 (description by PythonFMU 0.7.0)", in either standard."""
+    import re
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        ours = f"apidsm-cosim {version('apidsm-cosim')}"
+    except PackageNotFoundError:  # run from a checkout that is not installed
+        ours = "apidsm-cosim"
+
+    def said(match: re.Match) -> bytes:
+        builder = match.group(2).decode()
+        return match.group(1) + html.escape(f"{ours} (description by {builder})" if builder else ours).encode() + match.group(3)
+
+    text, count = re.subn(rb'(<fmiModelDescription\b[^>]*?\bgenerationTool=")([^"]*)(")', said, description, count=1)
+    return text if count else re.sub(rb"<fmiModelDescription\b", b'<fmiModelDescription generationTool="' + ours.encode() + b'"',
+                                      description, count=1)
 
 
 def honest_description(files: dict[str, bytes], self_contained: bool) -> dict[str, bytes]:
@@ -169,17 +189,19 @@ def honest_description(files: dict[str, bytes], self_contained: bool) -> dict[st
 
 
 def _finish(fmu: Path, model_identifier: str, libraries: tuple[Libraries, ...], describe=None, importable: tuple[Path, ...] = (),
-            **bundling) -> None:
+            builder: str = "cosim build", **bundling) -> None:
     """Rewrite pythonfmu's archive: its description first through ``describe`` when given, the
     bundled Python under names of its own (bundle.py; its ``bundled`` and ``traced`` names in
     ``bundling``, ours by default), for FMI 3.0 the description in its words (as_fmi3), our
     libraries in place of pythonfmu's, the description honest about what it needs, and for a
     self-contained build the Python it carries (selfcontained.py; ``importable``: the folders
-    of the model's requirements as installed for this Python, for tracing its imports)."""
+    of the model's requirements as installed for this Python, for tracing its imports; ``builder``:
+    the command that builds it, which its messages name)."""
     with zipfile.ZipFile(fmu) as z:
         files = {item.filename: z.read(item) for item in z.infolist()}
     if describe is not None:
         files["modelDescription.xml"] = describe(files["modelDescription.xml"])
+    files["modelDescription.xml"] = with_generation_tool(files["modelDescription.xml"])
     files = isolate(files, model_identifier, **bundling)
     if libraries[0].fmi_version == 3:
         files = as_fmi3(files)
@@ -198,7 +220,7 @@ def _finish(fmu: Path, model_identifier: str, libraries: tuple[Libraries, ...], 
                 floors[library] = glibc_floor({**entries, **own}) or ""  # the newest glibc the carried libpython and extension modules need
             carried.update(entries)
     for library in libraries:
-        files = install(files, model_identifier, library, floors.get(library, ""))
+        files = install(files, model_identifier, library, floors.get(library, ""), builder)
     files = honest_description(files, libraries[0].self_contained)
     files.update(carried)
     with AtomicFile(fmu, binary=True) as partial, zipfile.ZipFile(partial.file, "w", zipfile.ZIP_DEFLATED) as z:

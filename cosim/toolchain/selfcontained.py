@@ -20,6 +20,7 @@ import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
+from ..master.errors import UsageError
 from .bundle import SLAVE_MODULE, bytecode
 from .hostenv import base_python
 from .shim import BUNDLED_HOME, PLATFORM, libpython
@@ -82,7 +83,8 @@ def traced_files(files: dict[str, bytes], model: str, importable: tuple[Path, ..
                               capture_output=True, text=True)
     if done.returncode != 0:
         lines = done.stderr.strip().splitlines() or [f"exit code {done.returncode}"]
-        raise RuntimeError(f"tracing the imports of {model}'s slave failed: {lines[-1]}")
+        raise UsageError(f"{model}'s slave, run as the self-contained FMU will run it (with only what it carries), fails: "
+                         f"{lines[-1]}; name each module it imports after the script, and each package in a --requirements file")
     stdlib = stdlib_folder().resolve()
     return [Path(f).resolve() for f in json.loads(done.stdout) if Path(f).resolve().is_relative_to(stdlib)]
 

@@ -9,6 +9,7 @@ their own in one process."""
 from __future__ import annotations
 
 import ast
+import functools
 import re
 import tempfile
 import zipfile
@@ -74,69 +75,62 @@ def served_fmi3_variables(description: bytes, script: Path) -> None:
 
 
 BUILDER = r"""
-import importlib, json, sys, traceback
+import importlib, json, sys
 given = json.loads(sys.argv[1])
 FmuBuilder = importlib.import_module(given["package"] + ".builder").FmuBuilder
+base = getattr(importlib.import_module(given["package"]), given["base"])
+declared = {}
+described = base.to_xml
+
+
+def to_xml(self, *args, **kwargs):  # the model as the builder instantiated it: its class's attribute, or its own
+    declared["value"] = getattr(self, "output_dependencies", None)
+    return described(self, *args, **kwargs)
+
+
+base.to_xml = to_xml
+sys.path[:0] = given["folders"]  # where the modules it is given lie, for pythonfmu's first import of the script (#169)
 sys.path.extend(given["paths"])  # the model's requirements, installed for the build
 try:
-    print(FmuBuilder.build_FMU(given["script"], dest=given["dest"], project_files=given["files"], **given["options"]))
+    path = str(FmuBuilder.build_FMU(given["script"], dest=given["dest"], project_files=given["files"], **given["options"]))
 except Exception as exc:
     print(f"{type(exc).__name__}: {exc}", file=sys.stderr)
     sys.exit(1)
+try:
+    value = json.dumps(declared.get("value"), default=lambda o: sorted(o) if isinstance(o, (set, frozenset)) else repr(o))
+except (TypeError, ValueError):  # keys JSON cannot carry
+    value = json.dumps(repr(declared.get("value")))
+print(json.dumps({"path": path, "declared": json.loads(value)}))
 """
+BASES = {"pythonfmu": "Fmi2Slave", "pythonfmu3": "Fmi3Slave"}
 
 
 def _pythonfmu_build(script: Path, out_dir: Path, files: list[Path], options: dict, paths: tuple[Path, ...] = (),
-                     package: str = "pythonfmu") -> Path:
-    """pythonfmu's (or ``package``'s) archive of the model, made by its builder in a process of its own: the builder
-    imports the script and its modules to read the model, and two models with a module of one
-    name, built one after the other in one process, would otherwise meet in sys.modules (and
-    leave their folders on this process's sys.path)."""
+                     package: str = "pythonfmu") -> tuple[Path, object]:
+    """pythonfmu's (or ``package``'s) archive of the model, made by its builder in a process of
+    its own, and the model's output_dependencies as the builder's instance of it has them (None
+    when it has none; structure.py checks them): the builder imports the script and its modules
+    to read the model, and two models with a module of one name, built one after the other in one
+    process, would otherwise meet in sys.modules (and leave their folders on this process's
+    sys.path)."""
     import importlib.util
     import json
     import subprocess
     import sys
 
+    modules = module_names(files)
     if importlib.util.find_spec(package) is None:
         raise UsageError(f"{str(script)!r} is a {package} model, and {package} is not installed here, which builds its description: "
                          f"pip install {package}")
     given = {"script": str(script.resolve()), "dest": str(out_dir.resolve()), "files": [str(f.resolve()) for f in files],
-             "options": options, "paths": [str(p) for p in paths], "package": package}
+             "options": options, "paths": [str(p) for p in paths], "package": package, "base": BASES[package],
+             "folders": list(dict.fromkeys(str(f.resolve().parent) for f in files if f.name in {f"{m}.py" for m in modules} | set(modules)))}
     done = subprocess.run([sys.executable, "-c", BUILDER, json.dumps(given)], capture_output=True, text=True, cwd=script.parent)
     if done.returncode != 0:
         said = (done.stderr.strip().splitlines() or [f"its builder ended with {done.returncode}"])[-1]
         raise UsageError(f"{package} cannot build {str(script)!r}: {said}")
-    return Path(done.stdout.strip().splitlines()[-1])
-
-
-def with_initial_unknowns(description: bytes) -> bytes:
-    """pythonfmu's modelDescription.xml with the ModelStructure's InitialUnknowns it leaves out:
-    every output whose initial is approx or calculated (calculated when unsaid, as the standard
-    has it for an output) and every calculatedParameter, in index order, each depending on every
-    known (no dependencies given: nothing is claimed that the model does not say).  A description
-    that has InitialUnknowns is left as it is."""
-    import xml.etree.ElementTree as ET
-
-    root = ET.fromstring(description)
-    structure = root.find("ModelStructure")
-    if structure is None or structure.find("InitialUnknowns") is not None:
-        return description
-    unknowns = []
-    for index, variable in enumerate(root.iter("ScalarVariable"), start=1):
-        causality, initial = variable.get("causality"), variable.get("initial")
-        if (causality == "output" and (initial or "calculated") in ("approx", "calculated")) or causality == "calculatedParameter":
-            unknowns.append(index)
-    if not unknowns:
-        return description
-    element = ET.Element("InitialUnknowns")
-    element.text, element.tail = "\n\t\t\t", "\n\t"
-    for k, index in enumerate(unknowns):
-        ET.SubElement(element, "Unknown", index=str(index)).tail = "\n\t\t" if k == len(unknowns) - 1 else "\n\t\t\t"
-    place = max((i for i, child in enumerate(structure) if child.tag in ("Outputs", "Derivatives")), default=-1) + 1
-    if place > 0:
-        structure[place - 1].tail = "\n\t\t"
-    structure.insert(place, element)
-    return ET.tostring(root, encoding="UTF-8", xml_declaration=True)
+    built = json.loads(done.stdout.strip().splitlines()[-1])
+    return Path(built["path"]), built["declared"]
 
 
 def with_log_categories(description: bytes) -> bytes:
@@ -161,10 +155,12 @@ def with_log_categories(description: bytes) -> bytes:
     return ET.tostring(root, encoding="UTF-8", xml_declaration=True)
 
 
-def described(description: bytes) -> bytes:
-    """pythonfmu's modelDescription.xml as a user's FMU has it: InitialUnknowns completed, and the
-    logging categories."""
-    return with_log_categories(with_initial_unknowns(description))
+def described(description: bytes, declared=None, where: str = "the model") -> bytes:
+    """pythonfmu's modelDescription.xml as a user's FMU has it: InitialUnknowns completed, the
+    dependencies the model ``declared`` (structure.py), and the logging categories."""
+    from .structure import with_dependencies, with_initial_unknowns
+
+    return with_log_categories(with_dependencies(with_initial_unknowns(description), declared, where))
 
 
 def build_user_fmu(script: str | Path, files: list[str | Path] = (), out_dir: str | Path = ".", fmi_version: int = 2,
@@ -179,10 +175,13 @@ def build_user_fmu(script: str | Path, files: list[str | Path] = (), out_dir: st
     ``arch``, ``target_python``: the Linux machine it runs on and, self-contained, the CPython of
     that machine it carries (build.targets);
     ``options``: pythonfmu's FMI 2.0 model options (``canGetAndSetFMUstate=True``, ...)."""
-    from .requirements import HERE, PATHS, sys_path_list, tag, vendored
+    from .model_checks import check_do_step, check_imports, parsed, provided_modules, sources
+    from .requirements import HERE, PATHS, SITE, sys_path_list, tag, vendored
 
     script, files = Path(script), [Path(f) for f in files]
     _checked(script, files)
+    trees = {path: parsed(path) for path in sources(script, files)}
+    check_do_step(trees[script], script)
     if fmi_version not in (2, 3):
         raise UsageError(f"FMI version {fmi_version!r} violates the rule: must be 2 or 3")
     if site_packages and self_contained:
@@ -194,6 +193,7 @@ def build_user_fmu(script: str | Path, files: list[str | Path] = (), out_dir: st
     libraries = targets(fmi_version, self_contained, arch, target_python)
     with tempfile.TemporaryDirectory(prefix="cosim-requirements-") as site:
         carried = vendored(Path(requirements), Path(site), carried_pythons(libraries)) if requirements is not None else {}
+        check_imports(trees, script, module_names(files), provided_modules(carried, SITE), self_contained, site_packages)
         listed = sys_path_list(carried, site_packages)
         if listed is not None:
             carried[PATHS] = listed
@@ -215,7 +215,7 @@ def _built(script: Path, files: list[Path], out_dir: Path, libraries, carried: d
         out_dir.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise UsageError(f"cannot create the output folder {str(out_dir)!r}: {exc.strerror}") from None
-    path = _pythonfmu_build(script, out_dir, files, options, paths, package)
+    path, declared = _pythonfmu_build(script, out_dir, files, options, paths, package)
     try:
         if package == "pythonfmu3":
             with zipfile.ZipFile(path) as archive:
@@ -230,8 +230,8 @@ def _built(script: Path, files: list[Path], out_dir: Path, libraries, carried: d
         if identifier not in classes:
             raise UsageError(f"{str(script)!r}: the model is named {identifier!r} (its modelName), and no class of the script is: "
                              "the FMU instantiates the class named after its model, so leave modelName as the class's name")
-        _finish(path, identifier, libraries, describe=described, importable=paths, bundled=(package, *module_names(files)),
-                traced=())
+        _finish(path, identifier, libraries, describe=functools.partial(described, declared=declared, where=repr(str(script))),
+                importable=paths, builder="cosim build-fmu", bundled=(package, *module_names(files)), traced=())
     except BaseException:
         path.unlink(missing_ok=True)  # pythonfmu's (PythonFMU3's) archive is not the FMU asked for
         raise

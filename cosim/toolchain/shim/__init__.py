@@ -185,11 +185,13 @@ def _c_string(text: str) -> str:
     return '"' + text.replace("\\", "\\\\").replace('"', '\\"') + '"'
 
 
-def build_config(self_contained: bool, glibc_floor: str = "", target: Target = TARGETS["x86_64-linux"], carried=None) -> str:
+def build_config(self_contained: bool, glibc_floor: str = "", target: Target = TARGETS["x86_64-linux"], carried=None,
+                 builder: str = "cosim build") -> str:
     """What the library reads of the build (python_host.inc's read_build): the build's CPython
     version and its library where the build ran on the target's system, or for a self-contained
     FMU the library it carries and the newest glibc that Python needs (``glibc_floor``), which the
-    library checks before loading it."""
+    library checks before loading it; the command that builds the FMU (``builder``), which its
+    messages name when they advise another build."""
     lib = libpython()
     here = (target.system == "windows") == (sys.platform == "win32")
     minor = sys.version_info.minor
@@ -202,16 +204,18 @@ def build_config(self_contained: bool, glibc_floor: str = "", target: Target = T
     else:
         library = bundled_library() if self_contained else (str(lib) if lib and here else "")
     floor = f"glibc_floor={glibc_floor}\n" if self_contained and glibc_floor else ""
-    return ("# what this FMU's library knows of its build (cosim build); read when it starts Python\n"
-            f"self_contained={int(self_contained)}\npython_minor={minor}\npython_library={library}\n{floor}")
+    return (f"# what this FMU's library knows of its build ({builder}); read when it starts Python\n"
+            f"self_contained={int(self_contained)}\npython_minor={minor}\npython_library={library}\n{floor}builder={builder}\n")
 
 
-def install(files: dict[str, bytes], model_identifier: str, libraries: Libraries, glibc: str = "") -> dict[str, bytes]:
+def install(files: dict[str, bytes], model_identifier: str, libraries: Libraries, glibc: str = "",
+            builder: str = "cosim build") -> dict[str, bytes]:
     """The archive entries ``files`` with our two libraries and the build's facts as the binaries
-    of ``libraries.platform``, in place of pythonfmu's; ``glibc``: the floor of a carried Python."""
+    of ``libraries.platform``, in place of pythonfmu's; ``glibc``: the floor of a carried Python;
+    ``builder``: the command that builds the FMU."""
     out = dict(files)
     folder = f"binaries/{libraries.platform}/{model_identifier}"
     out[folder + libraries.target.suffix] = libraries.front.read_bytes()
     out[folder + INNER_STEM + libraries.target.suffix] = libraries.slave.read_bytes()
-    out[folder + BUILD_SUFFIX] = build_config(libraries.self_contained, glibc, libraries.target, libraries.carried).encode()
+    out[folder + BUILD_SUFFIX] = build_config(libraries.self_contained, glibc, libraries.target, libraries.carried, builder).encode()
     return out

@@ -73,13 +73,16 @@ FMI2_FUNCTIONS(INNER)
  * self_contained (1: run only the Python the FMU carries), python_minor (the build's CPython,
  * looked for first), python_library (the build's libpython; for a self-contained FMU the one it
  * carries, relative to this folder) and glibc_floor (a self-contained FMU: the newest glibc its
- * carried Python needs).  Without the file: a default FMU of no preferred version. */
+ * carried Python needs) and builder (the command that builds it, for the advice of the messages:
+ * "cosim build", or "cosim build-fmu" for a user's model).  Without the file: a default FMU of no
+ * preferred version. */
 static struct {
     int read;
     int self_contained;
     int minor;
     char library[4096];
     char glibc_floor[32];
+    char builder[64];
 } build;
 
 /* This library's own file, and its folder (the FMU's binaries/<platform>), without the separator. */
@@ -108,6 +111,7 @@ static void read_build(void)
     if (build.read) return;
     build.read = 1;
     build.minor = -1;
+    snprintf(build.builder, sizeof build.builder, "cosim build");
     char path[4200];
     if (!beside_own_file(BUILD_SUFFIX, path, sizeof path)) return;
     FILE *file = fopen(path, "r");
@@ -122,6 +126,7 @@ static void read_build(void)
         else if (strcmp(line, "python_minor") == 0) build.minor = atoi(value);
         else if (strcmp(line, "python_library") == 0) snprintf(build.library, sizeof build.library, "%s", value);
         else if (strcmp(line, "glibc_floor") == 0) snprintf(build.glibc_floor, sizeof build.glibc_floor, "%s", value);
+        else if (strcmp(line, "builder") == 0) snprintf(build.builder, sizeof build.builder, "%s", value);
     }
     fclose(file);
 }
@@ -301,9 +306,9 @@ static void *own_python(int describe, char *home, size_t home_size, char *proble
         const char *machine = plat_libc_version();
         if (machine && version_number(machine) < version_number(build.glibc_floor)) {
             snprintf(problem, size, "this self-contained FMU carries CPython 3.%d, built for glibc %s or newer, and this machine "
-                     "has glibc %s: use the default build of this FMU (cosim build) with the machine's CPython 3.%d or newer, or "
+                     "has glibc %s: use the default build of this FMU (%s) with the machine's CPython 3.%d or newer, or "
                      "build it self-contained on a machine whose glibc is %s or older", build.minor, build.glibc_floor, machine,
-                     OLDEST_MINOR, machine);
+                     build.builder, OLDEST_MINOR, machine);
             return NULL;
         }
         snprintf(path, sizeof path, "%s/%s", folder, build.library);
@@ -326,9 +331,10 @@ static void *own_python(int describe, char *home, size_t home_size, char *proble
              "this FMU runs its model in CPython 3.%d or newer and found none on this machine: it looked for "
              "%s" PYTHON_LIBRARY_NAME " to 3.%d in the build's location (%s), " MACHINE_PLACES "%s%s. "
              "Install CPython 3.%d or newer with its shared library (" PYTHON_LIBRARY_WORDS "), or use a self-contained "
-             "build of this FMU (cosim build --self-contained), which carries its own; or set " LIBPYTHON_VARIABLE
+             "build of this FMU (%s --self-contained), which carries its own; or set " LIBPYTHON_VARIABLE
              " to the path of a " PYTHON_LIBRARY_WORDS, OLDEST_MINOR, first, NEWEST_MINOR, OLDEST_MINOR,
-             build.library[0] ? build.library : "none recorded", refused[0] ? "; refused: " : "", refused, OLDEST_MINOR);
+             build.library[0] ? build.library : "none recorded", refused[0] ? "; refused: " : "", refused, OLDEST_MINOR,
+             build.builder);
     return NULL;
 }
 
