@@ -220,7 +220,8 @@ def test_host_env_says_which_python_each_fmu_starts_in_a_native_host_here(fmus, 
     default, carried = [line for line in done.stdout.splitlines() if "a native host here starts" in line]
     assert f"CPython {version}, {libpython()}" in default
     assert f"the FMU's own CPython {version} (python/lib/{libpython().name})" in carried
-    assert "need glibc 2." in default and "need glibc 2." in carried
+    assert "its libraries are built for glibc 2.17 or newer" in default and "carries need glibc 2." not in default
+    assert "its libraries are built for glibc 2.17 or newer" in carried and "the CPython and packages it carries need glibc 2." in carried
     assert done.stdout.count(": ok") == 2
     other = machines.require("3.12")["3.12"] / "lib" / "libpython3.12.so.1.0"
     done = host_env(fmus["TwoLinkArm"], env={LIBPYTHON_VARIABLE: str(other)})

@@ -33,21 +33,83 @@ def _chosen(fmus: list[str], fmu_dir: str | None) -> list[Path]:
     return found
 
 
-def _needs(fmu: Path) -> str:
-    """What the FMU's Linux binaries need of the C library, from their ELF symbol versions."""
-    import zipfile
-
+def _needs(folder: Path, model: str, built: dict[str, str]) -> str:
+    """What the FMU's Linux binaries need of the C library: the glibc our libraries are built
+    for (the README's figure), beside the newest symbol version their ELF asks for, and what the
+    Python and packages it carries need, when that is more."""
     from ..toolchain.hostenv import glibc_floor
-    from ..toolchain.shim import PLATFORMS
+    from ..toolchain.prebuilt import GLIBC
+    from ..toolchain.shim import INNER_STEM
 
-    folders = tuple(f"binaries/{p}/" for p in PLATFORMS.values())
-    with zipfile.ZipFile(fmu) as z:
-        floor = glibc_floor({n: z.read(n) for n in z.namelist() if n.startswith(folders)})
-    return f"; its Linux binaries need glibc {floor} or newer" if floor else ""
+    linux = [name for name, arch in built.items() if arch.endswith("Linux")]
+    if not linux:
+        return ""
+    ours = glibc_floor({str(f): f.read_bytes() for name in linux for f in (folder / name / f"{model}.so", folder / name / f"{model}{INNER_STEM}.so")
+                        if f.is_file()})
+    every = glibc_floor({str(f): f.read_bytes() for name in linux for f in (folder / name).rglob("*") if f.is_file()})
+    text = f"; its libraries are built for glibc {GLIBC} or newer (the newest symbol version they ask for: GLIBC_{ours})"
+    if every and ours and tuple(map(int, every.split("."))) > tuple(map(int, ours.split("."))):
+        text += f", and the CPython and packages it carries need glibc {every} or newer"
+    return text
+
+
+def _carries(folder: Path) -> list[str]:
+    """What the FMU extracted in ``folder`` takes beside the standard library, in words."""
+    from ..toolchain.requirements import carried_packages, listed_sites
+
+    resources = folder / "resources"
+    lines = []
+    for where, packages in carried_packages(resources).items():
+        minor, _, platform = where[len("cp3"):].partition("-")
+        pythons = f"for CPython 3.{minor} on {platform}" if where else "for any CPython"
+        lines.append(f"carries its requirements {pythons} (resources/site-packages{'/' + where if where else ''}): {', '.join(packages)}")
+    for minor, site in listed_sites(resources):
+        lines.append(f"takes this machine's site-packages in CPython 3.{minor}: {site} ({'here' if Path(site).is_dir() else 'missing here'})")
+    return lines or ["imports only the standard library beyond what travels inside it (its model and modules, PythonFMU's "
+                     "Python part)"]
+
+
+def _report(fmu: Path) -> bool:
+    """Print what ``fmu`` is and what a native host here would start; whether it would start."""
+    from ..toolchain.hostenv import base_python, built_for, described, import_check, native_python, unpacked
+
+    with unpacked(fmu) as (folder, model):
+        built = built_for(folder, model)
+        python = native_python(folder, model)
+        if not python.ours:
+            print(f"# {fmu.name}: {python.problem}")
+            return True
+        builder = _builder(folder, model)
+        print(f"# {fmu.name}: built by this project ({builder}) for {described(built)}")
+        for line in _carries(folder):
+            print(f"# {fmu.name}: {line}")
+        if python.problem:
+            print(f"# {fmu.name}: a native host here gets: {python.problem}")
+            return False
+        if python.carried:
+            print(f"# {fmu.name}: a native host here starts the FMU's own CPython {python.version} ({python.library}){_needs(folder, model, built)}")
+        else:
+            print(f"# {fmu.name}: a native host here starts CPython {python.version}, {python.library} (home {python.home})"
+                  f"{_needs(folder, model, built)}")
+        problem = import_check(folder, model)
+        print(f"# check: {fmu.name} imports and instantiates in {base_python()} -I -S, with the folders its library adds to "
+              f"sys.path: {problem or 'ok'}")
+        return problem is None
+
+
+def _builder(folder: Path, model: str) -> str:
+    """The command that built the FMU, from its build record (python_host.inc's read_build)."""
+    from ..toolchain.shim import BUILD_SUFFIX
+
+    for record in sorted(folder.glob(f"binaries/*/{model}{BUILD_SUFFIX}")):
+        for line in record.read_text(encoding="utf-8", errors="replace").splitlines():
+            if line.startswith("builder="):
+                return line[len("builder="):]
+    return "cosim build"
 
 
 def cmd_host_env(fmus: list[str], fmu_dir: str, check: bool) -> int:
-    from ..toolchain.hostenv import base_python, import_check, native_environment, native_python, shell_lines
+    from ..toolchain.hostenv import native_environment, shell_lines
 
     if sys.platform.startswith("linux"):
         print("# On Linux a native FMI host (OMSimulator's command line, Dymola, Simulink, a C program) needs nothing set.")
@@ -63,23 +125,7 @@ def cmd_host_env(fmus: list[str], fmu_dir: str, check: bool) -> int:
             print("# Checker): set these in the environment the tool starts from.")
         for line in shell_lines(env):
             print(line)
-    print("# The FMUs import only the Python standard library; their model, glue and pythonfmu travel inside.")
     if not check:
         return 0
-    failures = 0
-    for fmu in _chosen(fmus, fmu_dir):
-        python = native_python(fmu)
-        if not python.ours:
-            print(f"# {fmu.name}: {python.problem}")
-            continue
-        if python.problem:
-            failures += 1
-            print(f"# {fmu.name}: a native host here gets: {python.problem}")
-        elif python.carried:
-            print(f"# {fmu.name}: a native host here starts the FMU's own CPython {python.version} ({python.library}){_needs(fmu)}")
-        else:
-            print(f"# {fmu.name}: a native host here starts CPython {python.version}, {python.library} (home {python.home}){_needs(fmu)}")
-        problem = import_check(fmu)
-        failures += problem is not None
-        print(f"# check: {fmu.name} imports and instantiates in {base_python()} -I -S: {problem or 'ok'}")
-    return 1 if failures else 0
+    starting = [_report(fmu) for fmu in _chosen(fmus, fmu_dir)]
+    return 0 if all(starting) else 1

@@ -6,17 +6,20 @@ host (fmi2_front.c), on Linux and on Windows: the one a self-contained FMU carri
 machine's CPython 3.10 or newer; ``native_python`` asks an FMU's own library which (on Linux, the
 machine this runs on), so the answer is the library's own search, not a copy of it.  The
 environment a preload would need (LD_PRELOAD; PATH and PYTHONHOME on Windows) remains for
-unusual setups.  Our FMUs import nothing beyond the standard library: their model, glue and pythonfmu's
-own Python part travel inside each FMU.
+unusual setups.  An FMU imports the standard library and what it carries (its model and glue,
+pythonfmu's Python part, a user's requirements), and with --site-packages this machine's
+packages (requirements.py); ``import_check`` imports it so, in the bare base interpreter.
 """
 from __future__ import annotations
 
+import contextlib
 import ctypes
 import os
 import re
 import struct
 import subprocess
 import sys
+import sysconfig
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
@@ -24,7 +27,7 @@ from pathlib import Path
 from fmpy import read_model_description
 
 from ..master.archive import extract_archive
-from .shim import BUNDLED_HOME, PLATFORMS, libpython
+from .shim import BUNDLED_HOME, libpython
 
 
 def native_environment() -> dict[str, str]:
@@ -51,30 +54,49 @@ def base_python() -> str:
     return getattr(sys, "_base_executable", None) or sys.executable
 
 
-def import_check(fmu: str | Path) -> str | None:
-    """Load the FMU's slave the way pythonfmu does, in the base interpreter in isolated mode (no
-    site-packages, no user paths): None if it imports and instantiates, else the error."""
+@contextlib.contextmanager
+def unpacked(fmu: str | Path):
+    """Yield (folder, model identifier) of ``fmu`` extracted into a temporary folder, removed afterwards."""
     with tempfile.TemporaryDirectory(prefix="cosim-hostenv-") as work:
         extract_archive(fmu, work, required="modelDescription.xml")
-        resources = Path(work) / "resources"
-        module = (resources / "slavemodule.txt").read_text().strip()
-        model = read_model_description(str(Path(work) / "modelDescription.xml")).coSimulation.modelIdentifier
-        code = (
-            "import sys; sys.path.insert(0, sys.argv[1]); import importlib; "
-            f"m = importlib.import_module({module!r}); getattr(m, {model!r})(instance_name='check')"
-        )
-        done = subprocess.run([base_python(), "-I", "-S", "-c", code, str(resources)], capture_output=True, text=True)
+        md = read_model_description(str(Path(work) / "modelDescription.xml"))
+        yield Path(work), (md.coSimulation or md.modelExchange).modelIdentifier
+
+
+def import_check(folder: Path, model: str) -> str | None:
+    """Load the FMU's slave the way its library does, in the base interpreter in isolated mode (no
+    site-packages, no user paths), with the FMU's resources first on sys.path and the folders its
+    resources/sys_path.txt lists appended as its library appends them for that interpreter (its
+    carried requirements, this machine's site-packages of a --site-packages build): None if it
+    imports and instantiates, else the error."""
+    from .requirements import listed_paths
+
+    resources = folder / "resources"
+    module = (resources / "slavemodule.txt").read_text().strip()
+    code = (
+        "import sys; sys.path.insert(0, sys.argv[1]); sys.path += sys.argv[2:]; import importlib; "
+        f"m = importlib.import_module({module!r}); getattr(m, {model!r})(instance_name='check', resources=sys.argv[1], visible=False)"
+    )
+    done = subprocess.run([base_python(), "-I", "-S", "-c", code, str(resources), *listed_paths(resources, *base_python_tag())],
+                          capture_output=True, text=True)
     if done.returncode == 0:
         return None
     lines = done.stderr.strip().splitlines()
     return lines[-1] if lines else f"exit code {done.returncode}"
 
 
+def base_python_tag() -> tuple[int, str]:
+    """(minor, sysconfig platform) of base_python(): this interpreter's, of which a virtual
+    environment is a copy."""
+    return sys.version_info.minor, sysconfig.get_platform()
+
+
 @dataclass(frozen=True)
 class NativePython:
     """What an FMU's Linux library starts in a native host on this machine: ``library`` and
     ``home`` of the CPython ``version``, ``carried`` when it is the FMU's own, or the ``problem``
-    that host would be told; not ``ours`` when the FMU's library is not this project's."""
+    that host would be told (or that keeps it from loading the FMU at all); not ``ours`` when
+    the FMU's library is not this project's."""
 
     library: str = ""
     home: str = ""
@@ -84,27 +106,76 @@ class NativePython:
     ours: bool = True
 
 
-def native_python(fmu: str | Path) -> NativePython:
-    """Ask ``fmu``'s own library which interpreter it would start in a native host here."""
+ELF_MACHINES = {62: "x86_64", 183: "aarch64"}  # e_machine
+PE_MACHINES = {0x8664: "x86_64", 0xAA64: "aarch64"}
+
+
+def architecture_of(library: bytes) -> str:
+    """"x86_64 Linux", "aarch64 Linux", "x86_64 Windows", ... of a shared library's bytes."""
+    if library[:4] == b"\x7fELF":
+        return f"{ELF_MACHINES.get(int.from_bytes(library[18:20], 'little'), 'unknown')} Linux"
+    if library[:2] == b"MZ":
+        at = int.from_bytes(library[0x3C:0x40], "little")
+        return f"{PE_MACHINES.get(int.from_bytes(library[at + 4:at + 6], 'little'), 'unknown')} Windows"
+    return "unknown"
+
+
+def built_for(folder: Path, model: str) -> dict[str, str]:
+    """{binaries/<platform>: architecture} of an extracted FMU's ``folder``, for the platform
+    folders that hold the model's library."""
+    out = {}
+    binaries = folder / "binaries"
+    for platform in sorted(binaries.iterdir()) if binaries.is_dir() else ():
+        library = next((platform / f"{model}{suffix}" for suffix in (".so", ".dll", ".dylib") if (platform / f"{model}{suffix}").is_file()), None)
+        if library is not None:
+            with open(library, "rb") as f:
+                out[f"binaries/{platform.name}"] = architecture_of(f.read(4096))
+    return out
+
+
+def is_ours(folder: Path, model: str) -> bool:
+    """Whether an extracted FMU's library is this project's: the build record beside it, or the
+    entry point only ours has."""
+    from .shim import BUILD_SUFFIX
+
+    for platform in (folder / "binaries").glob("*"):
+        if (platform / f"{model}{BUILD_SUFFIX}").is_file():
+            return True
+        library = platform / f"{model}.so"
+        if library.is_file() and b"cosim_native_python" in library.read_bytes():
+            return True
+    return False
+
+
+def native_python(folder: Path, model: str) -> NativePython:
+    """Ask the library for this machine (Linux) of the FMU extracted in ``folder`` which
+    interpreter it would start in a native host here."""
+    from .shim import MACHINE
+
     if not sys.platform.startswith("linux"):
         return NativePython(problem=f"the FMUs' own libraries are Linux's (this is {sys.platform})")
-    with tempfile.TemporaryDirectory(prefix="cosim-hostenv-") as work:
-        extract_archive(fmu, work, required="modelDescription.xml")
-        model = read_model_description(str(Path(work) / "modelDescription.xml")).coSimulation.modelIdentifier
-        binaries = next((b for b in (Path(work) / "binaries" / p for p in PLATFORMS.values()) if (b / f"{model}.so").exists()),
-                        Path(work) / "binaries" / PLATFORMS[2])
-        try:
-            answer = ctypes.CDLL(str(binaries / f"{model}.so")).cosim_native_python
-        except (OSError, AttributeError):
-            return NativePython(problem="not built by this project: its library does not say which Python it loads", ours=False)
-        answer.restype = ctypes.c_char_p
-        library, home, *rest = answer().decode("utf-8", "replace").split("\n", 2)
-        if not library:
-            return NativePython(problem="\n".join([home, *rest]))
-        carried = Path(library).resolve().is_relative_to((binaries / BUNDLED_HOME).resolve())
-        if carried:
-            library, home = str(Path(library).relative_to(binaries)), BUNDLED_HOME
-        return NativePython(library, home, rest[0] if rest else "", carried)
+    ours = is_ours(folder, model)
+    platforms = built_for(folder, model)
+    here = next((folder / name for name, arch in platforms.items() if arch == f"{MACHINE} Linux"), None)
+    if here is None:
+        return NativePython(problem=f"it has no library for this machine ({MACHINE} Linux): it runs on {described(platforms)}", ours=ours)
+    try:
+        answer = ctypes.CDLL(str(here / f"{model}.so")).cosim_native_python
+    except (OSError, AttributeError):
+        return NativePython(problem="not built by this project: its library does not say which Python it loads", ours=False)
+    answer.restype = ctypes.c_char_p
+    library, home, *rest = answer().decode("utf-8", "replace").split("\n", 2)
+    if not library:
+        return NativePython(problem="\n".join([home, *rest]))
+    carried = Path(library).resolve().is_relative_to((here / BUNDLED_HOME).resolve())
+    if carried:
+        library, home = str(Path(library).relative_to(here)), BUNDLED_HOME
+    return NativePython(library, home, rest[0] if rest else "", carried)
+
+
+def described(platforms: dict[str, str]) -> str:
+    """"x86_64 Linux (binaries/linux64) and x86_64 Windows (binaries/win64)"."""
+    return " and ".join(f"{arch} ({name})" for name, arch in platforms.items()) or "no platform (it has no binaries)"
 
 
 def glibc_floor(files: dict[str, bytes]) -> str | None:

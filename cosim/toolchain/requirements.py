@@ -121,3 +121,44 @@ def sys_path_list(carried: dict[str, bytes], site_packages: bool) -> bytes | Non
         minor = f"{sys.version_info.major}.{sys.version_info.minor}"
         lines += [f"{minor} {folder}" for folder in site_folders()]
     return ("\n".join(["# appended to sys.path by the slave library, in this order", *lines]) + "\n").encode() if lines else None
+
+
+def _listed(resources: Path) -> list[tuple[int | None, str]]:
+    """The lines of an extracted FMU's resources/sys_path.txt, as sys_path_list wrote them and
+    python_slave.c's append_listed_paths reads them: (M, folder) of a "3.M /folder" line (this
+    building machine's site-packages, for CPython 3.M), (None, path) of a path in the resources."""
+    listing = resources / "sys_path.txt"
+    out = []
+    for line in listing.read_text(encoding="utf-8").splitlines() if listing.is_file() else ():
+        version, _, folder = line.partition(" ")
+        if version.startswith("3.") and version[2:].isdigit() and folder:
+            out.append((int(version[2:]), folder))
+        elif line and not line.startswith("#"):
+            out.append((None, line))
+    return out
+
+
+def listed_paths(resources: Path, minor: int, platform: str) -> list[str]:
+    """The folders the slave library appends to sys.path in CPython 3.``minor`` on ``platform``
+    for an extracted FMU's ``resources``, those that exist."""
+    paths = [str(resources / text.replace("{python}", tag(minor, platform))) if m is None else text
+             for m, text in _listed(resources) if m in (None, minor)]
+    return [path for path in paths if Path(path).exists()]
+
+
+def carried_packages(resources: Path) -> dict[str, list[str]]:
+    """{folder of resources/site-packages ("" for any CPython, else a tag()): ["name version", ...]}
+    of the requirements an extracted FMU carries, from their .dist-info folders."""
+    out: dict[str, list[str]] = {}
+    site = resources / "site-packages"
+    for info in sorted(site.glob("*.dist-info")) + sorted(site.glob("cp3*/*.dist-info")):
+        folder = "" if info.parent == site else info.parent.name
+        name, _, version = info.name[:-len(".dist-info")].partition("-")
+        out.setdefault(folder, []).append(f"{name} {version}".strip())
+    return out
+
+
+def listed_sites(resources: Path) -> list[tuple[int, str]]:
+    """(M, folder) of the building machine's site-packages an extracted FMU of a --site-packages
+    build takes in CPython 3.M."""
+    return [(m, text) for m, text in _listed(resources) if m is not None]
