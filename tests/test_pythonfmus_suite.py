@@ -20,6 +20,7 @@ from cosim.toolchain.user import build_user_fmu
 
 HERE = Path(__file__).parent / "pythonfmu_suite"
 SUITE = ("test_integration.py", "test_multiple_fmus.py", "test_logger.py", "test_csvslave.py", "test_default_experiment.py")
+SUITE3 = ("test_integration.py", "test_multiple_fmus.py", "test_logger.py")  # PythonFMU3's that build FMUs
 
 pytestmark = pytest.mark.slow  # each builds many FMUs in processes of their own
 
@@ -30,17 +31,18 @@ pytestmark = pytest.mark.slow  # each builds many FMUs in processes of their own
 OURS_DIFFER: dict[str, str] = {}
 
 
-def outcomes(tmp_path: Path, ours: bool) -> dict[str, tuple[str, str]]:
-    """{test: (passed | failed | skipped, the failure's message)} of the suite, built by our
-    builder or by pythonfmu's own."""
-    import pythonfmu
+def outcomes(tmp_path: Path, ours: bool, package: str = "pythonfmu") -> dict[str, tuple[str, str]]:
+    """{test: (passed | failed | skipped, the failure's message)} of ``package``'s suite
+    (pythonfmu's, or PythonFMU3's), built by our builder or by the package's own."""
+    import importlib
 
-    tests = Path(pythonfmu.__file__).parent / "tests"
-    report = tmp_path / f"{'ours' if ours else 'theirs'}.xml"
-    plugin = ["-p", "ours"] if ours else []
+    tests = Path(importlib.import_module(package).__file__).parent / "tests"
+    who = f"{package}-{'ours' if ours else 'theirs'}"
+    report = tmp_path / f"{who}.xml"
+    plugin = ["-p", "ours" if package == "pythonfmu" else "ours3"] if ours else []
     env = {"PYTHONPATH": f"{HERE}:{Path(__file__).parents[1]}", "PATH": "/usr/bin:/bin", "COSIM_SUITE_BUILT": str(tmp_path / "built.txt")}
     subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", *plugin, f"--junitxml={report}",
-                    "--basetemp", str(tmp_path / ("ours" if ours else "theirs")), *(str(tests / t) for t in SUITE)],
+                    "--basetemp", str(tmp_path / who), *(str(tests / t) for t in (SUITE if package == "pythonfmu" else SUITE3))],
                    cwd=tmp_path, env=env, capture_output=True, text=True, timeout=900)
     found = {}
     for case in ET.parse(report).iter("testcase"):
@@ -78,6 +80,30 @@ def test_pythonfmus_own_tests_give_with_our_builder_what_they_give_with_theirs(t
             assert any(n.endswith(".python.so") for n in archive.namelist()), fmu
     # on either builder: FMPy 0.3.2x reads the DefaultExperiment's values as strings, which the suite compares as floats
     assert theirs["test_default_experiment.py::test_default_experiment"][0] == "failed"
+
+
+# Where PythonFMU3's suite differs with our builder, and why: what our FMI 3.0 library does not
+# serve, refused when the FMU is built (or, for a model of both interfaces, left out of it), where
+# PythonFMU3's own library serves it.  Limits of ours, not defects of theirs.
+OURS_DIFFER3 = {
+    "test_integration_demo_MX": "the model is a Model Exchange one only",
+    "test_integration_solve_MX": "the model is a Model Exchange one only",
+    "test_integration_demo_CS_MX": 'FMI type "ModelExchange" is not supported by the FMU',  # built for co-simulation only
+    "test_integration_get_array": "imports 'numpy', which the FMU would not carry",  # and an array, which it would refuse next
+}
+
+
+def test_pythonfmu3s_own_tests_give_with_our_builder_what_they_give_with_theirs_but_for_model_exchange_and_arrays(tmp_path):
+    theirs, ours = outcomes(tmp_path, False, "pythonfmu3"), outcomes(tmp_path, True, "pythonfmu3")
+    assert set(ours) == set(theirs) and len(ours) >= 17, (sorted(ours), sorted(theirs))
+    assert sum(kind == "passed" for kind, _ in theirs.values()) >= 15
+    for test, (kind, message) in ours.items():
+        name = test.split("::")[-1]
+        if name in OURS_DIFFER3:
+            assert kind == "failed" and OURS_DIFFER3[name] in message and theirs[test][0] == "passed", (test, kind, message)
+        else:
+            assert kind == theirs[test][0], (test, ours[test], theirs[test])
+    assert sum(kind == "passed" for kind, _ in ours.values()) >= 11
 
 
 @pytest.fixture(scope="module")

@@ -200,3 +200,16 @@ def test_the_declaring_script_is_still_a_model_pythonfmus_own_build_takes(tmp_pa
                           capture_output=True, text=True, cwd=tmp_path)
     assert done.returncode == 0, done.stderr
     assert [u.dependencies for u in read_model_description(str(tmp_path / "SpeedPI.fmu")).outputs] == [None]
+
+
+def test_a_pythonfmu3_model_declares_the_same_way(tmp_path):
+    """erin's thermostat (PythonFMU3's Fmi3Slave): its heat follows the temperature at once, its
+    step count does not."""
+    erin = Path(__file__).parent / "users" / "erin"
+    script = tmp_path / "Thermostat3.py"
+    script.write_text((erin / "Thermostat3.py").read_text().replace(
+        '    description = "a proportional thermostat"\n',
+        '    description = "a proportional thermostat"\n    output_dependencies = {"heat": ("temperature",), "steps": ()}\n'))
+    md = read_model_description(str(build_user_fmu(script, [erin / "control.py"], tmp_path / "out", fmi_version=3)))
+    assert {u.variable.name: None if u.dependencies is None else [d.name for d in u.dependencies] for u in md.outputs} == \
+        {"heat": ["temperature"], "heating": None, "steps": []}

@@ -62,11 +62,17 @@ FMI3_TYPES = ("Float64", "Int32", "Boolean", "String")  # what the FMI 3.0 front
 
 
 def served_fmi3_variables(description: bytes, script: Path) -> None:
-    """A UsageError naming the first variable of a PythonFMU3 model's description that the FMI 3.0
-    library cannot serve: another type than FMI3_TYPES, or an array."""
+    """A UsageError naming what of a PythonFMU3 model's description the FMI 3.0 library cannot
+    serve: Model Exchange alone (it serves co-simulation: a model of both is built as a
+    co-simulation one, ``co_simulation_only``), or the first variable of another type than
+    FMI3_TYPES, or an array."""
     import xml.etree.ElementTree as ET
 
-    for variable in ET.fromstring(description).find("ModelVariables"):
+    root = ET.fromstring(description)
+    if root.find("CoSimulation") is None:
+        raise UsageError(f"{str(script)!r}: the model is a Model Exchange one only (PythonFMU3's ModelExchange), and our FMI 3.0 "
+                         "library serves co-simulation: derive it from CoSimulation too")
+    for variable in root.find("ModelVariables"):
         arrayed = variable.find("Dimension") is not None
         if variable.tag not in FMI3_TYPES or arrayed:
             what = "an array" if arrayed else f"of type {variable.tag}"
@@ -102,7 +108,7 @@ except (TypeError, ValueError):  # keys JSON cannot carry
     value = json.dumps(repr(declared.get("value")))
 print(json.dumps({"path": path, "declared": json.loads(value)}))
 """
-BASES = {"pythonfmu": "Fmi2Slave", "pythonfmu3": "Fmi3Slave"}
+BASES = {"pythonfmu": "Fmi2Slave", "pythonfmu3": "Fmi3SlaveBase"}  # where each package's to_xml is defined
 
 
 def _pythonfmu_build(script: Path, out_dir: Path, files: list[Path], options: dict, paths: tuple[Path, ...] = (),
@@ -155,12 +161,26 @@ def with_log_categories(description: bytes) -> bytes:
     return ET.tostring(root, encoding="UTF-8", xml_declaration=True)
 
 
+def co_simulation_only(description: bytes) -> bytes:
+    """The description without a ModelExchange element, which our libraries do not serve (a
+    PythonFMU3 model of both interfaces)."""
+    import xml.etree.ElementTree as ET
+
+    root = ET.fromstring(description)
+    exchange = root.find("ModelExchange")
+    if exchange is None:
+        return description
+    root.remove(exchange)
+    return ET.tostring(root, encoding="UTF-8", xml_declaration=True)
+
+
 def described(description: bytes, declared=None, where: str = "the model") -> bytes:
-    """pythonfmu's modelDescription.xml as a user's FMU has it: InitialUnknowns completed, the
-    dependencies the model ``declared`` (structure.py), and the logging categories."""
+    """pythonfmu's modelDescription.xml as a user's FMU has it: co-simulation only,
+    InitialUnknowns completed, the dependencies the model ``declared`` (structure.py), and the
+    logging categories."""
     from .structure import with_dependencies, with_initial_unknowns
 
-    return with_log_categories(with_dependencies(with_initial_unknowns(description), declared, where))
+    return with_log_categories(with_dependencies(with_initial_unknowns(co_simulation_only(description)), declared, where))
 
 
 def build_user_fmu(script: str | Path, files: list[str | Path] = (), out_dir: str | Path = ".", fmi_version: int = 2,
