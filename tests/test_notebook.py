@@ -72,3 +72,43 @@ def test_simulate_and_sweep_show_the_notebooks_own_bar_and_leave_it_done(fmu_dir
     assert '<progress value="4" max="4"' in shown[0]["text/html"]
     assert "4 ['', '', '', '']" in "".join(o.get("text", "") for o in outputs[3])
     assert stderr(outputs[3]) == ""
+
+
+def test_a_sweep_on_workers_takes_metrics_defined_in_the_notebooks_cells(fmu_dir, tmp_path):
+    """A kernel runs threads of its own, so its workers are spawned, and a spawned worker cannot
+    import the kernel's ``__main__``: the metrics reach it by value.  A function, a lambda and a
+    Metric subclass of the notebook's, on two workers and on the default number."""
+    setup = f"""
+        import numpy as np
+        import cosim
+        from cosim import per_output
+        from cosim.studies.metrics import Metric
+
+        def rms(values):
+            return float(np.sqrt(np.mean(values ** 2)))
+
+        class Span(Metric):          # a whole-run metric of the notebook's own
+            name = "span"
+            record = ("plant.q[1]",)
+            def columns(self, recorded):
+                return ["span(q1)"]
+            def compute(self, time, signals):
+                return [float(np.ptp(signals["plant.q[1]"]))]
+
+        system = cosim.paper_system("apidsm", fmu_dir={str(fmu_dir)!r})
+        metrics = [per_output(rms), per_output(lambda v: float(v[-1]), name="last"), Span()]
+    """
+    sweeps = """
+        two = cosim.sweep(system, vary={"plant.m2": [1.8, 2.2]}, stop_time=0.5, metrics=metrics, workers=2, progress=False)
+        default = cosim.sweep(system, vary={"plant.m2": [1.8, 2.2]}, stop_time=0.5, metrics=metrics, progress=False)
+        one = cosim.sweep(system, vary={"plant.m2": [1.8, 2.2]}, stop_time=0.5, metrics=metrics, workers=1, progress=False)
+        print(list(two["error"]), list(default["error"]))
+        for name in ("rms(plant.q[1])", "last(plant.q[1])", "span(q1)"):
+            print(name, bool(np.array_equal(two[name], one[name])), bool(np.array_equal(default[name], one[name])),
+                  bool(np.all(np.isfinite(one[name]))))
+    """
+    outputs = execute([setup, sweeps], tmp_path)
+    assert all(o["output_type"] != "error" for cell in outputs for o in cell), json.dumps(outputs, indent=1)[:4000]
+    printed = "".join(o.get("text", "") for o in outputs[1] if o["output_type"] == "stream" and o["name"] == "stdout")
+    assert printed.splitlines() == ["['', ''] ['', '']", "rms(plant.q[1]) True True True",
+                                    "last(plant.q[1]) True True True", "span(q1) True True True"], printed

@@ -10,6 +10,10 @@ task that fails returns a result saying so.  ``bundle`` maps names to FMU paths;
 FMUs travel to the workers once, as bytes, and are written there once per worker process
 (``materialize``).
 
+The function and each task travel to a worker pickled by value (cloudpickle), not by the name of
+their module: a metric, a lambda or a class defined in a notebook's cell, whose module is the
+kernel's ``__main__``, reaches a spawned worker (or a Dask one) as it reaches a forked one.
+
 Worker processes are forked from this one when that is safe (Linux, no other thread running):
 they start in milliseconds with everything imported and every FMU extracted, where a spawned
 worker first imports FMPy and NumPy and loads the FMUs (about 0.2 s; measured in
@@ -66,6 +70,20 @@ def materialize(bundle: dict) -> dict[str, str]:
     return paths
 
 
+def _packed(function: Callable, task) -> bytes:
+    import cloudpickle
+
+    return cloudpickle.dumps((function, task))
+
+
+def _run_packed(packed: bytes, bundle: dict) -> dict:
+    """In a worker: the task ``packed`` holds, run by the function it holds."""
+    import pickle
+
+    function, task = pickle.loads(packed)  # cloudpickle's output is read by pickle itself
+    return function(task, bundle)
+
+
 def _worker_signals() -> None:
     """In a worker: Ctrl-C reaches the whole process group; the parent alone decides.  SIGTERM
     is the default again (a forked worker would otherwise run the parent's handler)."""
@@ -98,7 +116,7 @@ def distribute(function: Callable[[object, dict], dict], tasks: list, bundle: di
         return results
     context = get_context(start_method())
     with ProcessPoolExecutor(max_workers=workers, mp_context=context, initializer=_worker_signals) as pool:
-        pending = {pool.submit(function, task, bundle) for task in tasks}
+        pending = {pool.submit(_run_packed, _packed(function, task), bundle) for task in tasks}
         while pending:
             done, pending = wait(pending, timeout=0.2, return_when=FIRST_COMPLETED)
             for future in done:
@@ -127,7 +145,7 @@ def _on_dask(function, tasks: list, bundle: dict, scheduler: str, stop: Stop, no
     results = []
     with client:
         shipped = client.scatter({name: Path(path).read_bytes() for name, path in bundle.items()}, broadcast=True) if bundle else {}
-        futures = client.map(function, tasks, bundle=shipped, pure=False)
+        futures = client.map(_run_packed, [_packed(function, task) for task in tasks], bundle=shipped, pure=False)
         for future in as_completed(futures):
             results.append(future.result())
             note(results[-1])

@@ -10,7 +10,8 @@ A new metric of one recorded signal is one function, made a metric by ``per_outp
 and it is reported for every (numeric) output the study records, as ``rms(instance.variable)``.
 A metric of the whole run, reading several signals at once (the paper's IAE and ITAE of both
 joints), is a ``Metric`` subclass naming the variables it needs and its results.  Metrics travel
-to the worker processes by pickling, so their functions are module-level ones.
+to the worker processes by value (``studies.distribute``): a function, a lambda or a class defined
+in a notebook's cell or a script's ``__main__`` works on any number of workers.
 """
 from __future__ import annotations
 
