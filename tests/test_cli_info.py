@@ -33,8 +33,10 @@ def test_info_lists_every_variable_the_experiment_and_the_platforms(which, fmus,
     assert lines[0].startswith(f"{fmu.name}: FMI {root.get('fmiVersion')}, co-simulation")
     identifier = next(e for e in root if e.tag == "CoSimulation").get("modelIdentifier")
     folders = sorted({n.split("/")[1] for n in zipfile.ZipFile(fmu).namelist()
-                      if n.startswith("binaries/") and n.rsplit("/", 1)[-1] in (identifier + ".so", identifier + ".dll")})
-    assert f"  binaries for:       {', '.join(folders)}" in lines
+                      if n.startswith("binaries/") and n.rsplit("/", 1)[-1] in (identifier + ".so", identifier + ".dll", identifier + ".dylib")})
+    (said,) = [line for line in lines if line.startswith("  binaries for:       ")]
+    assert [part.split(" (")[0] for part in said.split(":       ")[1].split("), ")] == folders, said  # each with its machine
+    assert any(line.startswith("  runs here:          yes (") for line in lines), lines  # every one of these runs here: the tests run them
     experiment = root.find("DefaultExperiment")
     if experiment is not None and experiment.get("stopTime"):
         (said,) = [line for line in lines if line.startswith("  default experiment:")]

@@ -65,15 +65,14 @@ def test_log_messages_are_kept_decoded_and_errors_counted(toy_fmus):
     try:
         for status, text in ((1, b"careful"), (3, b"first \xff error"), (0, b"fine"), (3, b"second\n  error"), (1, b"later warning")):
             comp._on_log(None, b"g", status, b"logStatusError", text)
-        assert comp.errors_logged == 2 and comp.messages[1] == (3, "first \ufffd error")
-        assert comp._last_problem() == "second error"  # the last error, on one line, before any later warning
-        comp.messages = [(1, "only a warning"), (0, "ok")]
-        assert comp._last_problem() == "only a warning"
-        comp.messages = [(0, "ok")]
-        assert comp._last_problem() == ""
+        assert comp.log.errors == 2
+        assert [(m.status, m.text) for m in comp.log.messages(0)][:3] == [(1, "careful"), (3, "first \ufffd error"), (0, "fine")]
+        assert comp.log.last_problem() == "second\n  error"  # the last error, before any later warning
         comp._on_log3(None, 4, b"logStatusFatal", None)  # FMI 3.0's logger, a NULL message
         comp._on_log3(None, 0, None, b"fine")
-        assert comp.messages[1:] == [(4, ""), (0, "fine")] and comp.errors_logged == 3
+        assert [(m.status, m.text, m.count) for m in comp.log.messages(0)] == [
+            (1, "careful", 1), (3, "first \ufffd error", 1), (0, "fine", 2), (3, "second\n  error", 1), (1, "later warning", 1), (4, "", 1)]
+        assert comp.log.errors == 3
     finally:
         comp.free()
 

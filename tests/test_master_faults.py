@@ -61,7 +61,8 @@ def test_after_a_slaves_exception_the_master_frees_the_instance_and_the_process_
     for _ in range(5):
         exc, _ = run_until_fault(faulty_system(toy_fmus, 1, fault_time=0.0))
         assert (exc.function, exc.status) == ("fmi2DoStep", "fmi2Error")
-        assert "Traceback (most recent call last)" in str(exc)
+        assert "the slave raised" in str(exc) and "\n" not in str(exc) and "Traceback" not in str(exc)  # one line ...
+        assert "Traceback (most recent call last)" in exc.logged and exc.logged in exc.__notes__[0]  # ... the traceback beside it
         gc.collect()
     [dict(a=list(range(10))) for _ in range(10_000)]
     gc.collect()

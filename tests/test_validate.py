@@ -183,7 +183,7 @@ def test_the_dynamic_check_keeps_the_standards_promises_in_every_call(fmus, fmus
     monkeypatch.setattr(Component, "instantiate",
                         lambda self, start, stop: calls.append((self.instance, "instantiate", start, stop)) or instantiate(self, start, stop))
     assert validate._dynamic(fmu) == []
-    assert calls[0] == ("validate", "instantiate", 0.0, 10 * h) and {c[0] for c in calls} == {"validate"}
+    assert calls[0] == ("TwoLinkArm", "instantiate", 0.0, 10 * h) and {c[0] for c in calls} == {"TwoLinkArm"}
     now, saved, steps, sets = 0.0, None, [], []
     for i, (_, name, *args) in enumerate(calls):
         if name == "doStep":
@@ -222,5 +222,5 @@ class Breaks(Stateless):
 ''')
     fmu = build_script(script, tmp_path, canGetAndSetFMUstate=True)
     [problem] = validate._dynamic(fmu)
-    assert problem.startswith("instance 'validate': fmi2DoStep returned fmi2Error at t = 0.003 s"), problem
-    assert "broken on purpose" in problem
+    assert problem.startswith("instance 'Breaks': fmi2DoStep returned fmi2Error at t = 0.003 s"), problem
+    assert "broken on purpose" in problem and "\n" not in problem  # what it logged is this line: nothing beneath

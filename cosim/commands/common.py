@@ -105,22 +105,27 @@ def output_target(output: str | None, what: str = "--output"):
 
 
 def supervised_run(system, algorithm: str, record, quiet: bool, output: Path | None, interval: int,
-              step_timeout: float | None = None, horizon: float | None = None, keep_rows: bool = False):
+              step_timeout: float | None = None, horizon: float | None = None, keep_rows: bool = False,
+              log_level: str | None = None):
     """Run ``system`` under the command line's supervision: the rows stream to ``output`` (every
     ``interval``-th), the paper's figures over ``horizon`` are computed on the way when the
     controller's error and torque are recorded.  Returns (result, figures or None, {instance:
     model identifier}).
 
     A fault, Ctrl-C, SIGTERM or a step timeout still leaves ``output`` with every row recorded
-    before it, and says how many."""
+    before it, and says how many.  What the FMUs logged is shown on stderr as ``log_level``
+    (LOG_LEVELS) says, however the run ended."""
     from ..master.execution import Master
     from ..master.progress import Progress
     from ..master.recording import CsvWriter
     from ..paper.report import ClosedLoopFigures
     from ..supervise import Interrupted, Watchdog
 
+    level = log_level or ("none" if quiet else "warning")
+    streaming = level == "all"
     with SIGNALS.deferred():  # not in the middle of loading the FMUs
-        master = Master(system, algorithm=algorithm, record=record, watch_steps=step_timeout is not None)
+        master = Master(system, algorithm=algorithm, record=record, watch_steps=step_timeout is not None,
+                        on_message=_print_message if streaming else None)
     writer = CsvWriter(output, interval) if output is not None else None
     identifiers = {name: comp.md.coSimulation.modelIdentifier for name, comp in master.components.items()}
     # the paper's figures for the paper's system (paper_law: our plant and one of our controllers,
@@ -136,15 +141,19 @@ def supervised_run(system, algorithm: str, record, quiet: bool, output: Path | N
             writer.close()
             say_written(writer, partial=True)
 
-    with master, Progress(enabled=not quiet) as progress, Watchdog(master, step_timeout, on_timeout):
-        SIGNALS.watch(master)
-        try:
-            result = master.run([o for o in (writer, figures, progress) if o is not None], keep_rows=keep_rows)
-        except CosimError:
-            say_written(writer, partial=True)
-            raise
-        finally:
-            SIGNALS.watch(None)
+    try:  # a bar and the messages of --log-level all would share stderr's line: the messages win
+        with master, Progress(enabled=not (quiet or streaming)) as progress, Watchdog(master, step_timeout, on_timeout):
+            SIGNALS.watch(master)
+            try:
+                result = master.run([o for o in (writer, figures, progress) if o is not None], keep_rows=keep_rows)
+            except CosimError:
+                say_written(writer, partial=True)
+                raise
+            finally:
+                SIGNALS.watch(None)
+    finally:
+        if not streaming and LOG_LEVELS[level] is not None:
+            say_messages(master.messages(LOG_LEVELS[level]))
     if result.stop_requested:
         say_written(writer, partial=True)
         raise Interrupted(result.stopped, SIGNALS.exit_code, _partial_figures(figures, horizon, result, law))
@@ -152,6 +161,26 @@ def supervised_run(system, algorithm: str, record, quiet: bool, output: Path | N
         print(f"note: the run ended early: {result.stopped}", file=sys.stderr)
     say_written(writer, partial=False)
     return result, (figures.figures() if figures is not None else None), identifiers
+
+
+LOG_LEVELS = {"none": None, "error": 3, "warning": 1, "all": 0}
+"""--log-level: the least fmi2Status of the FMUs' messages shown (none: not one); "all" shows
+every message as it comes, the others each distinct message once, with its count, after the run."""
+
+
+def _print_message(instance: str, status: int, text: str) -> None:
+    from ..master.modellog import line
+
+    print(line(instance, status, text), file=sys.stderr, flush=True)
+
+
+def say_messages(messages: list, most: int = 20) -> None:
+    """The FMUs' distinct messages on stderr, at most ``most`` of them, and how many more there were."""
+    for message in messages[:most]:
+        print(message, file=sys.stderr)
+    rest = sum(m.count for m in messages[most:])
+    if rest:
+        print(f"... and {counted(rest, 'more message')} (--log-level all shows every message as it comes)", file=sys.stderr)
 
 
 def _partial_figures(figures, horizon: float | None, result, law: str | None):
@@ -187,6 +216,12 @@ def add_algorithm(p) -> None:
                    help="gauss-seidel (the default, unless the system's SSP names another): each input is set from its source's "
                         "output at the same point, in dependency order; jacobi: every output is read before any input is set "
                         "(as libcosim does)")
+
+
+def add_log_level(p) -> None:
+    p.add_argument("--log-level", choices=tuple(LOG_LEVELS), default=None,
+                   help="the FMUs' messages shown on stderr: warning (the default; --quiet: none) and error show each distinct "
+                        "message once with its count after the run; all shows every message as it comes, as FMPy's logger does")
 
 
 def add_step_timeout(p) -> None:

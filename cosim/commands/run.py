@@ -11,6 +11,7 @@ from .common import (
     add_algorithm,
     add_fmi_version,
     add_fmu_dir,
+    add_log_level,
     add_overrides,
     add_step_timeout,
     add_time_grid,
@@ -41,7 +42,8 @@ def register(sub) -> None:
                    help="record only outputs matching instance.variable patterns, e.g. 'plant.*' (repeatable)")
     p.add_argument("--plot", metavar="FILE.png|svg|pdf", help="plot the recorded outputs over time, a panel per variable")
     p.add_argument("--horizon", type=positive_float("--horizon"), help=HORIZON_HELP)
-    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--quiet", action="store_true", help="no progress bar, none of the FMUs' messages")
+    add_log_level(p)
     add_step_timeout(p)
     add_fmu_dir(p)
     add_fmi_version(p, "the paper system's FMUs")
@@ -50,7 +52,8 @@ def register(sub) -> None:
 
 def cmd_run(system: str | None, controller: str, stop_time: float | None, step: float | None, set_: list[str],
             algorithm: str | None, output: str | None, output_interval: float | None, record: list[str], fmu_dir: str,
-            horizon: float | None, quiet: bool, step_timeout: float | None, fmi_version: int = 2, plot: str | None = None) -> int:
+            horizon: float | None, quiet: bool, step_timeout: float | None, fmi_version: int = 2, plot: str | None = None,
+            log_level: str | None = None) -> int:
     from ..master.ssp import open_system
     from ..paper.report import comparison_table, horizon_for
     from ..supervise import Interrupted
@@ -71,7 +74,7 @@ def cmd_run(system: str | None, controller: str, stop_time: float | None, step: 
         window = horizon_for(horizon, sysdef.start_time, sysdef.stop_time)
         try:
             result, figures, identifiers = supervised_run(sysdef, algorithm, record or None, quiet, output_path, interval, step_timeout, window,
-                                                          keep_rows=plot_path is not None)
+                                                          keep_rows=plot_path is not None, log_level=log_level)
         except Interrupted as exc:  # what the run computed before it is shown
             if exc.figures is not None:
                 computed, covered, law = exc.figures

@@ -1,6 +1,7 @@
 """The master as a notebook user reaches for it: one call, FMPy's conventions."""
 from __future__ import annotations
 
+import logging
 import os
 import warnings
 
@@ -30,14 +31,29 @@ class EndedEarly(RuntimeWarning):
 
 class SimulationResult(np.ndarray):
     """The structured array ``simulate`` returns, which also says how the run ended: ``stopped``
-    (why it ended before the stop time, or None) and ``terminated`` (an FMU asked to end it)."""
+    (why it ended before the stop time, or None), ``terminated`` (an FMU asked to end it) and
+    ``messages`` (what the FMUs logged at fmi2Warning or worse: ``cosim.master.modellog.Message``
+    each, distinct ones once with their ``count``, in the order they first came)."""
 
     stopped: str | None = None
     terminated: bool = False
+    messages: tuple = ()
 
     def __array_finalize__(self, obj) -> None:
         self.stopped = getattr(obj, "stopped", None)
         self.terminated = getattr(obj, "terminated", False)
+        self.messages = getattr(obj, "messages", ())
+
+
+LOGGER = logging.getLogger("cosim.fmu")
+"""Where simulate() tells what the FMUs logged: each distinct message once after the run, at
+WARNING (fmi2Warning, fmi2Discard) or ERROR (fmi2Error, fmi2Fatal).  Python shows WARNING and
+worse on stderr with no configuration; ``LOGGER.setLevel(logging.CRITICAL)`` silences them."""
+
+
+def _tell(messages: list) -> None:
+    for message in messages:
+        LOGGER.log(logging.ERROR if message.status >= 3 else logging.WARNING, "%s", message)
 
 
 class _Columns(Observer):
@@ -121,7 +137,10 @@ def simulate(system: str | os.PathLike | System, stop_time: float | None = None,
         bool, object for String), as ``fmpy.simulate_fmu`` returns its results.  When the run
         ended early without an error (an FMU asked to terminate: the last row is at its last
         successful time, as FMPy records it), ``stopped`` says why, ``terminated`` is True, and
-        an ``EndedEarly`` warning says so too.
+        an ``EndedEarly`` warning says so too.  ``messages``: what the FMUs logged at
+        fmi2Warning or worse, each distinct message once with its count, also told (after the
+        run, however it ended) to the ``cosim.fmu`` logger, which Python shows on stderr unless
+        configured otherwise.
 
     Raises
     ------
@@ -154,10 +173,13 @@ def _run(system: System, stop_time, step, parameters, record, algorithm, start_t
     with Master(system, algorithm=algorithm, record=record) as master:
         dtypes = [np.float64] + [_dtype(kind) for kind in master.column_kinds]
         columns = _Columns(np.dtype(list(zip(master.columns, dtypes))), every)
-        with Progress(enabled=progress, note=False) as bar:
-            result = master.run([*observers, columns, bar], keep_rows=False)
+        try:
+            with Progress(enabled=progress, note=False) as bar:
+                result = master.run([*observers, columns, bar], keep_rows=False)
+        finally:  # a failed run's messages too: they say what led to it
+            _tell(master.messages())
     array = columns.array[:columns.count].view(SimulationResult)
-    array.stopped, array.terminated = result.stopped, result.terminated
+    array.stopped, array.terminated, array.messages = result.stopped, result.terminated, tuple(master.messages())
     if result.stopped:
         warnings.warn(f"the run ended early: {result.stopped}", EndedEarly, stacklevel=3)
     return array

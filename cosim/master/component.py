@@ -15,8 +15,10 @@ from fmpy.fmi1 import FMICallException, calloc, free
 from fmpy.fmi2 import fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE
 
 from .archive import extract_archive, parse_xml, remove_temporary, temporary_folder
+from .binaries import unrunnable
 from .errors import ConfigurationError, FMUError, UsageError
 from .kinds import Kind, kind_of
+from .modellog import ModelLog, one_line
 from .standards import STANDARDS
 from .unpacked import model_description, unpack
 
@@ -133,11 +135,18 @@ class Component:
             deps = None if u.dependencies is None else tuple(d.name for d in u.dependencies)
             self.variables[u.variable.name] = replace(self.variables[u.variable.name], dependencies=deps)
         self.time = 0.0
-        self.fmu = self.standard.slave(guid=self.md.guid, unzipDirectory=self.unzip_dir,
-                         modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName=instance)
+        model = self.md.coSimulation.modelIdentifier
+        library = self.standard.library(model)
+        problem = unrunnable(self.path, self.unzip_dir, library, model)
+        if problem:
+            raise ConfigurationError(f"instance {instance!r}: {self.path!r} cannot run here: {problem}")
+        try:
+            self.fmu = self.standard.slave(guid=self.md.guid, unzipDirectory=self.unzip_dir, modelIdentifier=model, instanceName=instance)
+        except Exception as exc:  # FMPy's loader: a library this machine's loader refuses (a missing dependency, say)
+            raise ConfigurationError(f"instance {instance!r}: {self.path!r} cannot run here: its {library} does not load: "
+                                     f"{str(exc).split(': ', 1)[-1] if ': ' in str(exc) else exc}") from None
         self.failed: Status | None = None  # None, ERROR or FATAL: what the standard still allows depends on it
-        self.messages: list[tuple[int, str]] = []
-        self.errors_logged = 0
+        self.log = ModelLog(instance)
         self.step_outputs = self.standard.step_outputs()  # what DoStep writes beside its status (the loops pass them)
         self._callbacks = fmi2CallbackFunctions()  # FMI 2.0's; FMPy makes FMI 3.0's logMessage itself and keeps it
         self._callbacks.logger = fmi2CallbackLoggerTYPE(self._on_log)
@@ -145,16 +154,16 @@ class Component:
         self._callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
 
     def _on_log(self, env, instance, status, category, message) -> None:
-        self._logged(status, message)
+        # FMI 2.0's message is a printf format; its varargs do not reach a ctypes callback, so
+        # the text is the format as printf renders one without conversions: '%%' is '%'
+        self._logged(status, message.replace(b"%%", b"%") if message else message)
 
     def _on_log3(self, env, status, category, message) -> None:
         self._logged(status, message)
 
     def _logged(self, status: int, message: bytes | None) -> None:
-        """What the FMU logged (an empty text for a NULL message), and whether it was an error."""
-        self.messages.append((status, (message or b"").decode("utf-8", "replace")))
-        if status >= Status.ERROR:
-            self.errors_logged += 1
+        """What the FMU logged (an empty text for a NULL message)."""
+        self.log.add(status, (message or b"").decode("utf-8", "replace"))
 
     def function_name(self, function: str) -> str:
         """The standard's name of FMPy's wrapper ``function``: "doStep" -> "fmi3DoStep",
@@ -164,12 +173,6 @@ class Component:
     def transfer_function(self, get: bool, kind: Kind) -> str:
         """The C function that reads (``get``) or writes values of ``kind``: "fmi2GetReal", "fmi3SetInt64"."""
         return f"fmi{self.fmi_version}{'Get' if get else 'Set'}{kind.function}"
-
-    def _last_problem(self) -> str:
-        """The FMU's own explanation: its last error-level message, else its last warning or worse,
-        on one line (pythonfmu's fatal messages only say that a Python call failed)."""
-        errors = [m for s, m in self.messages if s == Status.ERROR] or [m for s, m in self.messages if s >= Status.WARNING]
-        return " ".join(errors[-1].split()) if errors else ""
 
     def variable(self, name: str) -> Variable:
         try:
@@ -194,7 +197,8 @@ class Component:
         status = Status(status)
         if status >= Status.ERROR:
             self.failed = max(self.failed or status, status)  # FATAL outranks ERROR
-        return FMUError(self.instance, function, self.time, status.label_in(self.fmi_version), self._last_problem())
+        logged = self.log.last_problem()
+        return FMUError(self.instance, function, self.time, status.label_in(self.fmi_version), one_line(logged), logged)
 
     def call(self, function: str, *args):
         """Call fmpy's wrapper of ``function``; a bad status becomes an FMUError.  Only between
@@ -220,8 +224,10 @@ class Component:
         self.time = start_time
         try:
             self.standard.instantiate(self.fmu, self._callbacks, self._on_log3)
-        except Exception as exc:
-            raise FMUError(self.instance, self.standard.instantiate_function, start_time, "NULL", str(exc)) from None
+        except Exception as exc:  # FMPy's "Failed to instantiate model" says less than what the FMU logged
+            logged = self.log.last_problem()
+            raise FMUError(self.instance, self.standard.instantiate_function, start_time, "NULL",
+                           one_line(logged) or str(exc), logged) from None
         self._instantiated = True
         self.standard.initialize(self.call, start_time, stop_time)
 

@@ -24,6 +24,7 @@ from .algorithms import ALGORITHMS
 from .component import Component
 from .errors import ConfigurationError, UsageError
 from .kinds import element_names, kind_of, rule
+from .modellog import WARNING, Message, merged
 from .run import Run
 from .system import Connection, System
 from .typed import typed_text
@@ -120,11 +121,12 @@ class Master:
     start) of the fmi2DoStep under way or None, for a watchdog in another thread.  ``native``:
     run the loop in C (cosim.master.native) when every transfer is fmi2Real: None (the default)
     when a C compiler is at hand, True always (an error without one), False never; the calls and
-    the results are the same either way.
+    the results are the same either way.  ``on_message(instance, status, text)``: every message an
+    FMU logs, as it comes (``messages()`` has them counted after the run in any case).
     """
 
     def __init__(self, system: System, algorithm=None, record: list[str] | None = None,
-                 watch_steps: bool = False, native: bool | None = None):
+                 watch_steps: bool = False, native: bool | None = None, on_message=None):
         if algorithm is None:
             algorithm = system.algorithm or "gauss-seidel"
         if isinstance(algorithm, str):
@@ -145,6 +147,7 @@ class Master:
         try:
             for name, path in system.components.items():
                 self.components[name] = Component(name, path)
+                self.components[name].log.stream = on_message
             self._check_connections()
             order = algorithm.order(self.components, system.connections)
             self._links = [(*self._endpoint(c.src), *self._endpoint(c.dst)) for c in order]
@@ -171,6 +174,12 @@ class Master:
         self._stop.append(reason)
         if self._run is not None:
             self._run.stop()
+
+    def messages(self, least: int = WARNING) -> list[Message]:
+        """What the FMUs logged at ``least`` (an fmi2Status number; default fmi2Warning) or worse,
+        each distinct message once with its count, in the order they first came; during the run
+        or after it."""
+        return merged((comp.log for comp in self.components.values()), least)
 
     @property
     def running(self) -> tuple | None:

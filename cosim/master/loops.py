@@ -267,7 +267,7 @@ def step_failed(run: Run, comp: Component, status: int, t: float, h: float, resu
         raise exc
     terminate, last = comp.discard_details()
     where = f"; its last successful time is {last:.9g} s" if last is not None else ""
-    if not terminate or comp.errors_logged:
+    if not terminate or comp.log.errors:
         raise FMUError(comp.instance, function, t, Status.DISCARD.label_in(comp.fmi_version),
                        (exc.detail or "the step was not completed") + where + "; a fixed-step master cannot repeat the step")
     end_as_asked(run, comp, t, h, result, last)

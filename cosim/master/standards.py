@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import ctypes
 
+import fmpy
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import FMU2Slave, fmi2LastSuccessfulTime, fmi2Terminated
 from fmpy.fmi3 import FMU3Slave
@@ -21,6 +22,11 @@ class Fmi2:
     loop_flag = 0  # loop.c's fmi3 field of an Op
     instantiate_function = "fmi2Instantiate"
     deserialize = "deSerializeFMUstate"  # FMPy's wrapper of fmi2DeSerializeFMUstate
+    platform = fmpy.platform  # the binaries/ folder of this machine: linux64, win64, darwin64
+
+    def library(self, model: str) -> str:
+        """Where FMPy loads the model's library from, relative to the extracted FMU."""
+        return f"binaries/{self.platform}/{model}{fmpy.sharedLibraryExtension}"
 
     def function_name(self, function: str) -> str:
         """The standard's name of FMPy's wrapper ``function``: "doStep" -> "fmi2DoStep",
@@ -79,6 +85,7 @@ class Fmi3(Fmi2):
     transfer_prototype, step_prototype = native.TRANSFER3, native.STEP3
     loop_flag = 1
     instantiate_function = "fmi3InstantiateCoSimulation"
+    platform = fmpy.platform_tuple  # x86_64-linux, aarch64-linux, x86_64-windows, ...
     deserialize = "deserializeFMUState"
 
     def function_name(self, function: str) -> str:

@@ -110,7 +110,10 @@ def _dynamic(path: str | Path, steps: int = 10) -> list[str]:
 
     md = read_model_description(str(path))
     step = float(md.defaultExperiment.stepSize) if md.defaultExperiment and md.defaultExperiment.stepSize else 1e-3
-    comp = Component("validate", path)
+    try:
+        comp = Component(md.coSimulation.modelIdentifier, path)  # named as `cosim run` names a lone FMU's instance
+    except CosimError as exc:  # a binary for another machine, say: the static checks ran, these cannot
+        return [f"its dynamic checks cannot run: {exc}"]
     outputs = [v for v in comp.outputs if v.kind is not None and v.kind.family == "Float64"]
     problems = []
     try:
@@ -135,8 +138,9 @@ def _dynamic(path: str | Path, steps: int = 10) -> list[str]:
                     problems.append("canSerializeFMUstate: stepping again from a serialized and restored state gave different outputs")
                 comp.call("freeFMUState", restored)
             comp.call("freeFMUState", state)
-    except CosimError as exc:
-        problems.append(str(exc))
+    except CosimError as exc:  # with what the FMU logged of it beneath, a traceback included
+        logged = getattr(exc, "logged", "")
+        problems.append(str(exc) + ("".join(f"\n    {line}" for line in logged.splitlines()) if logged != getattr(exc, "detail", "") else ""))
     finally:
         comp.free()
     return problems

@@ -27,6 +27,7 @@ from pathlib import Path
 from fmpy import read_model_description
 
 from ..master.archive import extract_archive
+from ..master.binaries import HEADER, architecture_of
 from .shim import BUNDLED_HOME, libpython
 
 
@@ -106,20 +107,6 @@ class NativePython:
     ours: bool = True
 
 
-ELF_MACHINES = {62: "x86_64", 183: "aarch64"}  # e_machine
-PE_MACHINES = {0x8664: "x86_64", 0xAA64: "aarch64"}
-
-
-def architecture_of(library: bytes) -> str:
-    """"x86_64 Linux", "aarch64 Linux", "x86_64 Windows", ... of a shared library's bytes."""
-    if library[:4] == b"\x7fELF":
-        return f"{ELF_MACHINES.get(int.from_bytes(library[18:20], 'little'), 'unknown')} Linux"
-    if library[:2] == b"MZ":
-        at = int.from_bytes(library[0x3C:0x40], "little")
-        return f"{PE_MACHINES.get(int.from_bytes(library[at + 4:at + 6], 'little'), 'unknown')} Windows"
-    return "unknown"
-
-
 def built_for(folder: Path, model: str) -> dict[str, str]:
     """{binaries/<platform>: architecture} of an extracted FMU's ``folder``, for the platform
     folders that hold the model's library."""
@@ -129,7 +116,7 @@ def built_for(folder: Path, model: str) -> dict[str, str]:
         library = next((platform / f"{model}{suffix}" for suffix in (".so", ".dll", ".dylib") if (platform / f"{model}{suffix}").is_file()), None)
         if library is not None:
             with open(library, "rb") as f:
-                out[f"binaries/{platform.name}"] = architecture_of(f.read(4096))
+                out[f"binaries/{platform.name}"] = architecture_of(f.read(HEADER))
     return out
 
 
