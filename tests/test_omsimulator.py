@@ -212,6 +212,34 @@ def test_the_command_line_reports_no_error_on_an_export_of_reference_fmus_with_s
     run_with_nothing_set(omsimulator[0], write_ssp(system, tmp_path / "feedthrough.ssp"), tmp_path / "work")
 
 
+def test_the_command_line_runs_an_export_with_an_enumeration_connection_and_binding(omsimulator, tmp_path):
+    """Feedthrough's Enumeration connected a -> b, a's input bound to the item "Option 2": its
+    ssc:Enumeration connectors, the SSD's Enumerations and the binding (by the item's number)
+    read without an error, and b's output is 2 from the start, as in our run of the same archive."""
+    from fmi_helpers import REFERENCE_FMUS
+
+    from cosim.master.ssp import write_ssp
+    from cosim.master.system import Connection, System
+
+    feedthrough = REFERENCE_FMUS / "Feedthrough.fmu"
+    if not feedthrough.is_file():
+        pytest.skip(f"the Reference FMUs are not at {REFERENCE_FMUS}")
+    system = System(components={"a": str(feedthrough), "b": str(feedthrough)},
+                    connections=[Connection("a.Enumeration_output", "b.Enumeration_input")],
+                    parameters={"a.Enumeration_input": "Option 2"}, stop_time=STOP, step=0.1)
+    archive = write_ssp(system, tmp_path / "enumeration.ssp")
+    work = tmp_path / "work"
+    run_with_nothing_set(omsimulator[0], archive, work)
+    with open(work / "out.csv", newline="") as f:
+        rows = list(csv.reader(f, skipinitialspace=True))
+    column = rows[0].index("system.system.b.Enumeration_output")
+    theirs = {round(float(row[0]), 9): int(row[column]) for row in rows[1:]}
+    with open_system(archive) as read, Master(read) as m:
+        r = m.run()
+    ours = {round(t, 9): e for t, e in zip(r.column("time"), r.column("b.Enumeration_output"))}
+    assert set(theirs) == set(ours) and theirs == ours and set(ours.values()) == {2}, (theirs, ours)
+
+
 @pytest.mark.parametrize("algorithm", (None, "jacobi"))
 def test_the_command_line_runs_a_users_declared_feedback_loop_with_our_gauss_seidel_numbers(omsimulator, algorithm, tmp_path):
     """frank's DC motor and PI controller (tests/users/frank), built with `cosim build-fmu`: their

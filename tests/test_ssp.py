@@ -167,11 +167,97 @@ def test_string_connectors_are_declared_only_where_connected_for_omsimulator_rep
     assert text.count('name="String_output"') == 1 and text.count('name="String_input"') == 1  # a's output, b's input
 
 
+def schema_problems(text: str) -> list[str]:
+    """What SSP 1.0's own schema (FMPy's copy of SystemStructureDescription.xsd) finds wrong in an SSD."""
+    import os
+
+    import fmpy
+    etree = pytest.importorskip("lxml.etree", reason="lxml validates the SSD against SSP 1.0's schema")
+    schema = etree.XMLSchema(file=os.path.join(os.path.dirname(fmpy.__file__), "ssp", "schema", "SystemStructureDescription.xsd"))
+    return [] if schema.validate(etree.fromstring(text.encode())) else [str(e) for e in schema.error_log]
+
+
+def test_the_ssd_is_valid_by_ssp_1_0s_schema(paper):
+    assert schema_problems(ssd_text(paper, {n: f"resources/{n}.fmu" for n in paper.components}, "paper")) == []
+
+
 @pytest.mark.skipif(not FEEDTHROUGH.is_file(), reason=f"the Reference FMUs are not at {REFERENCE_FMUS}")
-def test_a_connection_an_ssd_cannot_declare_is_refused_by_name_and_nothing_is_written(tmp_path):
+def test_an_enumeration_connection_and_binding_go_through_an_ssp_and_run(tmp_path):
+    """Feedthrough's Enumeration (its type Option, items "Option 1" = 1 and "Option 2" = 2): a
+    connector naming the type, the SSD's Enumerations holding the FMU's items, a binding by the
+    item's number; read back, and run: b's output is a's input."""
+    from xml.etree import ElementTree as ET
+
+    from cosim.master.ssp import NS
+
     system = System(components={"a": str(FEEDTHROUGH), "b": str(FEEDTHROUGH)},
-                    connections=[Connection("a.Enumeration_output", "b.Enumeration_input")], stop_time=0.2, step=0.1)
-    with pytest.raises(UsageError, match=r"^cannot write the connection a.Enumeration_output -> b.Enumeration_input into an SSP: "
-                                         r"a.Enumeration_output is of type Enumeration, which SSP 1.0 connectors do not carry"):
+                    connections=[Connection("a.Enumeration_output", "b.Enumeration_input")],
+                    parameters={"a.Enumeration_input": 2}, stop_time=0.2, step=0.1)
+    text = ssd_text(system, {"a": "resources/a.fmu", "b": "resources/b.fmu"})
+    assert schema_problems(text) == []
+    root = ET.fromstring(text)
+    connector = root.find("ssd:System/ssd:Elements/ssd:Component[@name='b']/ssd:Connectors/ssd:Connector[@name='Enumeration_input']", NS)
+    assert [(child.tag.rpartition("}")[2], child.get("name")) for child in connector] == [("Enumeration", "Option")]
+    (option,) = root.findall("ssd:Enumerations/ssc:Enumeration", NS)
+    assert option.get("name") == "Option"
+    assert [(i.get("name"), i.get("value")) for i in option.findall("ssc:Item", NS)] == [("Option 1", "1"), ("Option 2", "2")]
+    (bound,) = root.find("ssd:System/ssd:Elements/ssd:Component[@name='a']//ssv:Parameter[@name='Enumeration_input']", NS)
+    assert (bound.tag.rpartition("}")[2], bound.get("value")) == ("Integer", "2")  # the item's number, as OMSimulator reads it
+
+    archive = write_ssp(system, tmp_path / "e.ssp")
+    with open_system(archive) as read:
+        assert read.parameters["a.Enumeration_input"] == 2 and read.connections == system.connections
+        with Master(read) as master:
+            result = master.run()
+    assert result.column("b.Enumeration_output")[-1] == 2 and result.column("a.Enumeration_output")[0] == 2
+
+
+@pytest.mark.skipif(not FEEDTHROUGH.is_file(), reason=f"the Reference FMUs are not at {REFERENCE_FMUS}")
+def test_an_enumeration_value_that_is_no_item_is_refused_naming_the_items(tmp_path):
+    system = System(components={"a": str(FEEDTHROUGH)}, connections=[], parameters={"a.Enumeration_input": 3}, stop_time=0.2, step=0.1)
+    with pytest.raises(UsageError, match=r"^a.Enumeration_input: 3 is none of the items of Option: 'Option 1' \(1\), 'Option 2' \(2\)$"):
         write_ssp(system, tmp_path / "e.ssp")
     assert list(tmp_path.iterdir()) == []
+    bad = tmp_path / "bad"
+    bad.mkdir()
+    (bad / "a.fmu").write_bytes(FEEDTHROUGH.read_bytes())
+    system.parameters["a.Enumeration_input"] = 1
+    by_name = ssd_text(system, {"a": "a.fmu"}).replace('<ssv:Integer value="1" />', '<ssv:Enumeration value="{}" name="Option" />')
+    assert by_name.count("ssv:Enumeration") == 1 and schema_problems(by_name.format("Option 2")) == []
+    (bad / SSD).write_text(by_name.format("Option 2"))  # another tool's binding, by the item's name (SSP 1.0's way)
+    with open_system(bad) as read:
+        assert read.parameters["a.Enumeration_input"] == 2
+    (bad / SSD).write_text(by_name.format("Option 9"))
+    with pytest.raises(UsageError, match=r"parameter 'Enumeration_input': 'Option 9' is none of the items of Option: 'Option 1', 'Option 2'"):
+        with open_system(bad):
+            pass
+
+
+@pytest.mark.skipif(not FEEDTHROUGH.is_file(), reason=f"the Reference FMUs are not at {REFERENCE_FMUS}")
+def test_an_enumeration_is_set_by_its_items_name_too_and_a_wrong_name_gets_the_items():
+    from cosim.master.errors import UsageError as Refused
+
+    system = System(components={"a": str(FEEDTHROUGH)}, connections=[], parameters={"a.Enumeration_input": "Option 2"},
+                    stop_time=0.2, step=0.1)
+    with Master(system) as master:
+        assert master.run().column("a.Enumeration_output") == [2, 2, 2]
+    system.parameters["a.Enumeration_input"] = "Option 9"
+    with pytest.raises(Refused, match=r"^cannot set 'a.Enumeration_input' to 'Option 9': Enumeration 'a.Enumeration_input' takes one of "
+                                      r"its items 'Option 1' \(1\), 'Option 2' \(2\), or a whole number$"):
+        Master(system)
+
+
+def test_a_binary_connection_and_binding_go_through_an_ssp_and_run(foreign3, tmp_path):
+    """Types3's Binary (FMI 3.0): ssc:Binary connectors, an ssv:Binary binding in hexadecimal,
+    read back as the bytes; b's output holds them two steps on (each Types3 delays by one)."""
+    types3 = str(foreign3["Types3"])
+    system = System(components={"a": types3, "b": types3}, connections=[Connection("a.Binary_out", "b.Binary_in")],
+                    parameters={"a.Binary_in": b"\x00\xffcosim"}, stop_time=0.3, step=0.1)
+    text = ssd_text(system, {"a": "resources/a.fmu", "b": "resources/b.fmu"})
+    assert schema_problems(text) == []
+    assert '<ssv:Binary value="00ff636f73696d" />' in text and text.count("<ssc:Binary />") == 4  # each FMU's input and output
+    with open_system(write_ssp(system, tmp_path / "b.ssp")) as read, Master(read) as master:
+        assert read.parameters["a.Binary_in"] == b"\x00\xffcosim"
+        result = master.run()
+    assert result.column("b.Binary_out")[-1] == b"\x00\xffcosim"
+

@@ -63,9 +63,9 @@ def test_each_mistake_of_a_system_file_is_named(folder):
         (elements(component(bindings='<ssd:ParameterBindings><ssd:ParameterBinding source="p.ssv"/></ssd:ParameterBindings>')),
          "SystemStructure.ssd: component 'a': parameter files (ParameterBinding source=) are not supported; bind values inline"),
         (elements(component(bindings=parameter("x0", ""))),
-         "SystemStructure.ssd: component 'a': parameter 'x0' needs exactly one ssv:Real, ssv:Integer, ssv:Boolean or ssv:String"),
+         "SystemStructure.ssd: component 'a': parameter 'x0' needs exactly one of ssv:Real, ssv:Integer, ssv:Boolean, ssv:String, ssv:Enumeration, ssv:Binary"),
         (elements(component(bindings=parameter("x0", '<ssv:Real value="1"/><ssv:Real value="2"/>'))),
-         "SystemStructure.ssd: component 'a': parameter 'x0' needs exactly one ssv:Real, ssv:Integer, ssv:Boolean or ssv:String"),
+         "SystemStructure.ssd: component 'a': parameter 'x0' needs exactly one of ssv:Real, ssv:Integer, ssv:Boolean, ssv:String, ssv:Enumeration, ssv:Binary"),
         (elements(component(bindings=parameter("x0", "<ssv:Real/>"))), "SystemStructure.ssd: component 'a': parameter 'x0': the value attribute is missing"),
         (elements(component(bindings=parameter("x0", '<ssv:Real value="one"/>'))),
          "SystemStructure.ssd: component 'a': parameter 'x0': 'one' is not a valid Real"),
@@ -186,10 +186,6 @@ def test_export_refuses_what_an_ssp_cannot_hold(folder, tmp_path, toy_fmus, fore
     with pytest.raises(UsageError) as info:
         write_ssp(arrays, tmp_path / "v.ssp")
     assert str(info.value) == ("cannot write the connection x.vector_out -> y.vector_in into an SSP: x.vector_out is an array, which SSP 1.0 "
-                               "connectors do not carry (Real, Integer, Boolean and String scalars do); run the system from the command "
-                               "line or the Python API instead")
-    binary = System(components={"x": str(foreign3["Types3"]), "y": str(foreign3["Types3"])},
-                    connections=[Connection("x.Binary_out", "y.Binary_in")])
-    with pytest.raises(UsageError) as info:
-        write_ssp(binary, tmp_path / "b.ssp")
-    assert "x.Binary_out is of type Binary, which SSP 1.0 connectors do not carry" in str(info.value)
+                               "connectors do not carry (Real, Integer, Boolean, String, Enumeration and Binary scalars do); run the "
+                               "system from the command line or the Python API instead")
+    assert not (tmp_path / "v.ssp").exists()

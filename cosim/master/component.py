@@ -55,6 +55,7 @@ class Variable:
     dependencies: tuple[str, ...] | None  # None: depends on every input (attribute absent)
     shape: tuple[int, ...] = ()  # an FMI 3.0 array's extents; () for a scalar
     kind: Kind | None = None  # how the master transfers it (None: it does not, an FMI 3.0 Clock)
+    items: tuple[tuple[str, int], ...] = ()  # an Enumeration's (name, value) items, from its declared type
 
     @property
     def size(self) -> int:
@@ -129,8 +130,10 @@ class Component:
         self.variables = {}
         for v in self.md.modelVariables:
             shape = tuple(int(n) for n in (getattr(v, "shape", None) or ()))
+            declared = getattr(v, "declaredType", None) if v.type == "Enumeration" else None
+            items = tuple((item.name, int(item.value)) for item in declared.items) if declared is not None else ()
             self.variables[v.name] = Variable(v.name, v.valueReference, v.type, v.causality, v.variability, v.unit, v.start, None,
-                                              shape, kind_of(self.fmi_version, v.type))
+                                              shape, kind_of(self.fmi_version, v.type), items)
         for u in self.md.outputs:
             deps = None if u.dependencies is None else tuple(d.name for d in u.dependencies)
             self.variables[u.variable.name] = replace(self.variables[u.variable.name], dependencies=deps)

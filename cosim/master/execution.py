@@ -221,6 +221,8 @@ class Master:
             if ref in fed:
                 raise ConfigurationError(f"cannot set {ref!r}: it is an input connected to {fed[ref]!r}, which sets it at every step")
             rule = _array_rule(var, value) if var.shape else _type_rule(var.kind, value)
+            if rule and var.items and isinstance(value, str):
+                rule = f"takes one of its items {', '.join(f'{n!r} ({k})' for n, k in var.items)}, or a whole number"
             if rule:
                 raise UsageError(f"cannot set {ref!r} to {value!r}: {var.type} {ref!r} {rule}")
 

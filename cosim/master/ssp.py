@@ -44,11 +44,15 @@ OMS_ANNOTATION = "org.openmodelica"
 COSIM_ANNOTATION = "org.apidsm-cosim"  # the master algorithm a system was exported for: ours to read, others' to ignore
 IDENTIFIER = re.compile(r"[a-zA-Z][a-zA-Z0-9_]*")  # OMSimulator's rule for model and system names
 _KINDS = {"Real": float, "Integer": int, "Boolean": bool, "String": str}
-SSP_TYPES = {"Real": "Real", "Integer": "Integer", "Boolean": "Boolean", "String": "String",  # FMI 2.0
+SSP_TYPES = {"Real": "Real", "Integer": "Integer", "Boolean": "Boolean", "String": "String", "Enumeration": "Enumeration",  # FMI 2.0
              "Float64": "Real", "Float32": "Real", "Int8": "Integer", "UInt8": "Integer", "Int16": "Integer",  # FMI 3.0
-             "UInt16": "Integer", "Int32": "Integer", "UInt32": "Integer", "Int64": "Integer", "UInt64": "Integer"}
-"""The SSP 1.0 type of a scalar variable of each FMI type an SSD carries (SSP 1.0 has no arrays,
-no Binary, and an Enumeration needs a type name: those are left out)."""
+             "UInt16": "Integer", "Int32": "Integer", "UInt32": "Integer", "Int64": "Integer", "UInt64": "Integer",
+             "Binary": "Binary"}
+"""The SSP 1.0 type of a scalar variable of each FMI type an SSD carries (SSP 1.0 has no arrays
+and no clocks: those are left out).  An Enumeration connector names its type, which the SSD's
+Enumerations define with the FMU's items; a parameter of one is bound by its item's number as an
+ssv:Integer (what FMI transfers, and what OMSimulator reads: it skips an ssv:Enumeration with an
+error), and read from an ssv:Enumeration's item name too."""
 
 
 def _ssp_type(v) -> str | None:
@@ -71,8 +75,81 @@ def _check_connections(system: System) -> None:
             if v is not None and not _ssp_type(v):
                 what = "an array" if getattr(v, "shape", None) else f"of type {v.type}"
                 raise UsageError(f"cannot write the connection {c.src} -> {c.dst} into an SSP: {end} is {what}, which SSP 1.0 "
-                                 "connectors do not carry (Real, Integer, Boolean and String scalars do); run the system from "
+                                 "connectors do not carry (Real, Integer, Boolean, String, Enumeration and Binary scalars do); run the system from "
                                  "the command line or the Python API instead")
+
+class _Enumerations:
+    """The SSD's Enumerations: each FMU's enumeration type under its own name, or under
+    "instance.name" where another FMU has a type of that name with other items."""
+
+    def __init__(self):
+        self.items: dict[str, list[tuple[str, int]]] = {}
+        self._named: dict[tuple[str, str], str] = {}
+
+    def name(self, instance: str, v) -> str:
+        declared = v.declaredType
+        items = [(item.name, int(item.value)) for item in declared.items]
+        key = (instance, declared.name)
+        if key not in self._named:
+            name = declared.name if self.items.get(declared.name, items) == items else f"{instance}.{declared.name}"
+            self.items[name] = items
+            self._named[key] = name
+        return self._named[key]
+
+    def write(self, root) -> None:
+        if self.items:
+            node = ET.SubElement(root, _q("ssd:Enumerations"))
+            for name, items in self.items.items():
+                enumeration = ET.SubElement(node, _q("ssc:Enumeration"), name=name)
+                for item, value in items:
+                    ET.SubElement(enumeration, _q("ssc:Item"), name=item, value=str(value))
+
+
+def _item_name(v, value, where: str) -> str:
+    """The name of the item of the enumeration variable ``v`` that ``value`` (its number, as
+    text or not, or its name) is."""
+    for item in v.declaredType.items:
+        if value == item.name or (not isinstance(value, bool) and str(value).strip() == str(item.value)):
+            return item.name
+    names = ", ".join(f"{item.name!r} ({item.value})" for item in v.declaredType.items)
+    raise UsageError(f"{where}: {value!r} is none of the items of {v.declaredType.name}: {names}")
+
+
+def _hex(value, where: str) -> str:
+    """A Binary value as ssv:Binary writes it: bytes, or text of hexadecimal digits."""
+    if isinstance(value, (bytes, bytearray)):
+        return bytes(value).hex()
+    try:
+        return bytes.fromhex(str(value)).hex()
+    except ValueError:
+        raise UsageError(f"{where}: {value!r} is not a Binary's hexadecimal digits") from None
+
+
+def _connector_type(connector, instance: str, v, enumerations: _Enumerations) -> None:
+    kind = _ssp_type(v)
+    if kind == "Enumeration":
+        ET.SubElement(connector, _q("ssc:Enumeration"), name=enumerations.name(instance, v))
+    elif kind == "Binary" and getattr(v, "mimeType", None):
+        ET.SubElement(connector, _q("ssc:Binary"), {"mime-type": v.mimeType})
+    else:
+        ET.SubElement(connector, _q(f"ssc:{kind}"))
+
+
+def _bound_value(parent, instance: str, v, value) -> None:
+    """The ssv: element of the parameter ``v`` bound to ``value`` (an override, or its start
+    value as fmpy read it from modelDescription.xml)."""
+    kind, where = _ssp_type(v), f"{instance}.{v.name}"
+    if kind == "Enumeration":  # by its item's number: OMSimulator binds only ssv:Real, ssv:Integer and ssv:Boolean
+        name = _item_name(v, value, where)
+        number = next(item.value for item in v.declaredType.items if item.name == name)
+        ET.SubElement(parent, _q("ssv:Integer"), value=str(int(number)))
+    elif kind == "Binary":
+        ET.SubElement(parent, _q("ssv:Binary"), value=_hex(value, where))
+    else:
+        if isinstance(value, str) and kind != "String":
+            value = _parse_value(kind, value, f"{where} start")
+        ET.SubElement(parent, _q(f"ssv:{kind}"), value=_value_text(_KINDS[kind](value)))
+
 
 def _value_text(value) -> str:
     if isinstance(value, bool):
@@ -87,6 +164,7 @@ def ssd_text(system: System, sources: dict[str, str], name: str = "system") -> s
         raise UsageError(f"system name {name!r} must be an identifier (a letter, then letters, digits or _)")
     _check_connections(system)
     connected = {end for c in system.connections for end in (c.src, c.dst)}
+    enumerations = _Enumerations()
     root = ET.Element(_q("ssd:SystemStructureDescription"), version="1.0", name=name)
     sysnode = ET.SubElement(root, _q("ssd:System"), name=name)
     elements = ET.SubElement(sysnode, _q("ssd:Elements"))
@@ -97,7 +175,7 @@ def ssd_text(system: System, sources: dict[str, str], name: str = "system") -> s
         for v in md.modelVariables:
             if v.causality in ("input", "output") and _ssp_type(v) and (_ssp_type(v) != "String" or f"{instance}.{v.name}" in connected):
                 connector = ET.SubElement(connectors, _q("ssd:Connector"), name=v.name, kind=v.causality)
-                ET.SubElement(connector, _q(f"ssc:{_ssp_type(v)}"))
+                _connector_type(connector, instance, v, enumerations)
         parameters = []  # every override (parameters and start values of inputs), every other parameter's start
         for v in md.modelVariables:
             ref = f"{instance}.{v.name}"
@@ -112,12 +190,8 @@ def ssd_text(system: System, sources: dict[str, str], name: str = "system") -> s
             pset = ET.SubElement(values, _q("ssv:ParameterSet"), version="1.0", name=f"{instance}-parameters")
             plist = ET.SubElement(pset, _q("ssv:Parameters"))
             for v, value in parameters:
-                kind = _ssp_type(v)
-                p = ET.SubElement(plist, _q("ssv:Parameter"), name=v.name)
-                if isinstance(value, str) and kind != "String":  # a start value as fmpy read it from modelDescription.xml
-                    value = _parse_value(kind, value, f"{instance}.{v.name} start")
-                ET.SubElement(p, _q(f"ssv:{kind}"), value=_value_text(_KINDS[kind](value)))
-    connections = ET.SubElement(sysnode, _q("ssd:Connections"))
+                _bound_value(ET.SubElement(plist, _q("ssv:Parameter"), name=v.name), instance, v, value)
+    connections = ET.SubElement(sysnode, _q("ssd:Connections")) if system.connections else None  # the schema: none is no element
     for c in system.connections:
         (se, sc), (ee, ec) = Connection.split(c.src), Connection.split(c.dst)
         ET.SubElement(connections, _q("ssd:Connection"), startElement=se, startConnector=sc, endElement=ee, endConnector=ec)
@@ -125,6 +199,7 @@ def ssd_text(system: System, sources: dict[str, str], name: str = "system") -> s
     information = ET.SubElement(ET.SubElement(oms, _q("oms:Annotations")), _q("oms:SimulationInformation"))
     ET.SubElement(information, _q("oms:FixedStepMaster"), description="oms-ma", stepSize=repr(system.step),
                   absoluteTolerance="0.0001", relativeTolerance="0.0001")
+    enumerations.write(root)  # after the System, before the DefaultExperiment, as the schema orders them
     experiment = ET.SubElement(root, _q("ssd:DefaultExperiment"), startTime=repr(system.start_time), stopTime=repr(system.stop_time))
     annotations = ET.SubElement(experiment, _q("ssd:Annotations"))
     annotation = ET.SubElement(annotations, _q("ssc:Annotation"), type=OSP_ANNOTATION)
@@ -145,7 +220,7 @@ def write_ssp(system: System, out: str | Path, name: str = "system") -> Path:
     ----------
     system : System
         The system: its FMUs, connections (each end a variable an SSD declares: a Real, Integer,
-        Boolean or String scalar), parameter values and experiment.
+        Boolean, String, Enumeration or Binary scalar), parameter values and experiment.
     out : str or Path
         The archive to write; its name ends in ``.ssp``.
     name : str
@@ -207,6 +282,22 @@ def _algorithm(annotation, where: str) -> str:
     return name
 
 
+READ_KINDS = (*_KINDS, "Enumeration", "Binary")
+
+
+def _item_value(fmu: str, variable: str, item: str, where: str) -> int:
+    """The number of the enumeration variable's item ``item`` (an ssv:Enumeration's value, the
+    item's name), from the FMU's own type."""
+    v = next((v for v in read_fmu_description(fmu).modelVariables if v.name == variable), None)
+    if v is None or v.type != "Enumeration" or v.declaredType is None:
+        raise UsageError(f"{where}: ssv:Enumeration binds {variable!r}, which is no Enumeration variable of the FMU")
+    for candidate in v.declaredType.items:
+        if candidate.name == item:
+            return int(candidate.value)
+    names = ", ".join(repr(candidate.name) for candidate in v.declaredType.items)
+    raise UsageError(f"{where}: {item!r} is none of the items of {v.declaredType.name}: {names}")
+
+
 def read_ssd(ssd: Path) -> System:
     """The system described by ``ssd``; FMU sources are resolved against the .ssd's folder (the
     root of an .ssp archive) and must stay inside it."""
@@ -238,11 +329,17 @@ def read_ssd(ssd: Path) -> System:
                 raise UsageError(f"{where}: parameter files (ParameterBinding source=) are not supported; bind values inline")
             for p in binding.findall("ssd:ParameterValues/ssv:ParameterSet/ssv:Parameters/ssv:Parameter", NS):
                 pname = _attribute(p, "name", f"{where}: a Parameter")
-                value = [child for child in p if child.tag in {_q(f"ssv:{k}") for k in _KINDS}]
+                value = [child for child in p if child.tag in {_q(f"ssv:{k}") for k in READ_KINDS}]
                 if len(value) != 1:
-                    raise UsageError(f"{where}: parameter {pname!r} needs exactly one ssv:Real, ssv:Integer, ssv:Boolean or ssv:String")
+                    raise UsageError(f"{where}: parameter {pname!r} needs exactly one of {', '.join('ssv:' + k for k in READ_KINDS)}")
                 kind = value[0].tag.rpartition("}")[2]
-                parameters[f"{name}.{pname}"] = _parse_value(kind, value[0].get("value"), f"{where}: parameter {pname!r}")
+                text, said = value[0].get("value"), f"{where}: parameter {pname!r}"
+                if kind == "Enumeration":
+                    parameters[f"{name}.{pname}"] = _item_value(str(path), pname, _attribute(value[0], "value", said), said)
+                elif kind == "Binary":
+                    parameters[f"{name}.{pname}"] = bytes.fromhex(_hex(_attribute(value[0], "value", said), said))
+                else:
+                    parameters[f"{name}.{pname}"] = _parse_value(kind, text, said)
     if not components:
         raise UsageError(f"{ssd.name}: the system has no components")
     connections = []

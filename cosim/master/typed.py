@@ -1,6 +1,7 @@
 """What a user types, read: a value of --set or --vary as text (true or false, a number, text in
 double quotes, other text), and text read by the type of the variable it sets (a Binary's hex as
-the CSV writes it, an array's elements as FMPy's start values take them)."""
+the CSV writes it, an array's elements as FMPy's start values take them, an Enumeration's item by
+its name)."""
 from __future__ import annotations
 
 import math
@@ -57,4 +58,5 @@ def typed_text(var, text: str, scalar: bool = False):
         return [_element(var.kind, t) for t in inner.replace(",", " ").split()]
     if var.kind is not None and var.kind.python is bytes:
         return _element(var.kind, text)
-    return text
+    named = dict(getattr(var, "items", ()))  # an Enumeration's item by its name
+    return named.get(text.strip(), text)
