@@ -139,15 +139,27 @@ def new_instance():
 @pytest.fixture(params=["C loop", "Python loop"])
 def each_loop(request, monkeypatch):
     """Runs a test once with the master's C loop and once with its Python loop (as on a machine
-    without a C compiler): the two must make the same calls and give the same results."""
-    from cosim.master import native
+    without a C compiler): the two must make the same calls and give the same results.  The C
+    loop's run must have run in it: a system the C loop does not serve (a recorded output that is
+    not Float64) would take the Python loop unseen, so its absence fails the test."""
+    from cosim.master import loops, native
 
     if request.param == "C loop":
         run, why = native.library()
         assert run is not None, why
+        entered = []
+
+        def noted(name: str):
+            body = getattr(loops, name)
+            return lambda *args: entered.append(name) or body(*args)
+
+        for name in ("c_loop", "python_loop", "algorithm_loop"):
+            monkeypatch.setattr(loops, name, noted(name))
+        yield request.param
+        assert not entered or "c_loop" in entered, f"this test's runs took {set(entered)}, never the C loop"
     else:
         monkeypatch.setattr(native, "library", lambda: (None, "no C loop (the test's choice)"))
-    return request.param
+        yield request.param
 
 
 @pytest.fixture

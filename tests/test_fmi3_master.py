@@ -37,9 +37,8 @@ def chain(foreign3, **changes):
                   parameters=parameters, stop_time=0.3, step=0.1)
 
 
-@pytest.mark.usefixtures("each_loop")
 @pytest.mark.parametrize("algorithm", ["gauss-seidel", "jacobi"])
-def test_every_fmi3_type_and_an_array_travel_through_a_connection(foreign3, algorithm):
+def test_every_fmi3_type_and_an_array_travel_through_a_connection(foreign3, algorithm):  # the Python loop: the C loop is Float64's
     """a's output is its input one step late, b's a step later again: b's outputs are the values
     set from t = 0.2 on, zero before (the start values); the vector doubles at each FMU."""
     with Master(chain(foreign3), algorithm=algorithm) as master:
@@ -184,6 +183,9 @@ def test_an_fmi3_float64_is_an_fmi2_real_across_a_connection(foreign3, toy_fmus)
     assert [round(v, 12) for v in result.column("i.y")] == [1.0, 1.0, 1.1, 1.2]
 
 
+CHAIN_RECORD = ["a.Float64_out", "a.vector_out", "b.Float64_out", "b.vector_out"]  # Float64 alone: the C loop serves it
+
+
 def float64_chain(foreign3):
     parameters = {"a.Float64_in": 1.5, "a.vector_in": VECTOR}
     return System(components={"a": str(foreign3["Types3"]), "b": str(foreign3["Types3"])},
@@ -206,7 +208,7 @@ def test_the_c_loop_runs_fmi3_float64_arrays_as_the_python_loop_does(foreign3):
 def test_an_fmi3_error_in_a_step_is_named_with_the_fmus_message(foreign3):
     system = float64_chain(foreign3)
     system.parameters["b.error_at"] = 0.2
-    with Master(system) as master:
+    with Master(system, record=CHAIN_RECORD) as master:
         with pytest.raises(FMUError) as info:
             master.run()
     exc = info.value
@@ -218,7 +220,7 @@ def test_an_fmi3_error_in_a_step_is_named_with_the_fmus_message(foreign3):
 def test_an_fmi3_discard_asking_to_terminate_ends_the_run_at_its_last_successful_time(foreign3):
     system = float64_chain(foreign3)
     system.parameters["a.discard_at"] = 0.25
-    with Master(system) as master:
+    with Master(system, record=CHAIN_RECORD) as master:
         result = master.run()
     assert result.terminated and "'a' asked to terminate at t = 0.3 s (its last successful time)" in result.stopped
     assert [round(r[0], 12) for r in result.rows] == [0.0, 0.1, 0.2, 0.3]
@@ -236,7 +238,7 @@ def test_an_fmi3_fmu_asking_to_terminate_with_fmi3ok_ends_the_run_where_it_stopp
     system = float64_chain(foreign3)
     system.parameters["a.terminate_at"] = 0.5
     system.stop_time, system.step = stop, step
-    with Master(system) as master:
+    with Master(system, record=CHAIN_RECORD) as master:
         result = master.run()
     assert result.terminated and "'a' asked to terminate at t = 0.5 s (its last successful time)" in result.stopped
     assert [round(r[0], 12) for r in result.rows] == rows
@@ -246,7 +248,7 @@ def test_an_fmi3_fmu_asking_to_terminate_with_fmi3ok_ends_the_run_where_it_stopp
 def test_an_fmi3_fmu_that_returns_early_unasked_is_named_as_breaking_the_standard(foreign3):
     system = float64_chain(foreign3)
     system.parameters["b.early_at"] = 0.2
-    with Master(system) as master:
+    with Master(system, record=CHAIN_RECORD) as master:
         with pytest.raises(FMUError) as info:
             master.run()
     exc = info.value
@@ -290,8 +292,7 @@ def test_a_string_column_is_written_quoted_so_a_number_like_string_is_no_number(
     assert lines[0] == "time,a.String_out,a.Int8_out" and lines[-1] == '0.2,"3",0' and lines[1] == '0,"",0'
 
 
-@pytest.mark.usefixtures("each_loop")
-@pytest.mark.parametrize("who, function", [("a", "fmi3GetBinary"), ("b", "fmi3SetBinary")])
+@pytest.mark.parametrize("who, function", [("a", "fmi3GetBinary"), ("b", "fmi3SetBinary")])  # Binary: the Python loop
 def test_a_binary_transfer_that_fails_is_an_error_naming_its_instance_call_and_time(foreign3, who, function):
     """a's Binary output read, or b's Binary input set, returning fmi3Error from t = 0.2 on: the
     run ends there with an error naming the instance, the call, its status and the time."""

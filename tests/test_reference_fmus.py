@@ -14,8 +14,15 @@ from cosim.master import Connection, EndedEarly, System, simulate
 from cosim.master.single import fmu_system
 
 HERE = REFERENCE_FMUS
-pytestmark = [pytest.mark.skipif(not HERE.is_dir(), reason=f"the Reference FMUs are not at {HERE}"),
-              pytest.mark.usefixtures("each_loop")]  # with the C loop and with the Python loop
+pytestmark = pytest.mark.skipif(not HERE.is_dir(), reason=f"the Reference FMUs are not at {HERE}")
+# An FMU whose outputs are all Real runs with the C loop and with the Python loop (each_loop); any
+# other type takes the Python loop, so its tests run once.
+
+
+def in_each_loop(loop: str, name: str) -> None:
+    """Skip the C loop's run of an FMU with outputs other than Real: the C loop does not serve it."""
+    if loop == "C loop" and any(v.type != "Real" for v in read_model_description(fmu(name)).modelVariables if v.causality == "output"):
+        pytest.skip(f"{name} has outputs other than Real, which the C loop does not serve: it runs in the Python loop")
 
 
 def fmu(name):
@@ -33,10 +40,11 @@ def co_simulation_fmus() -> list[str]:
 
 
 @pytest.mark.parametrize("name", co_simulation_fmus())
-def test_one_fmu_alone_runs_as_fmpy_runs_it_row_for_row(name):
+def test_one_fmu_alone_runs_as_fmpy_runs_it_row_for_row(name, each_loop):
     """simulate("X.fmu"): its DefaultExperiment, its outputs, the rows of
     fmpy.simulate_fmu(step_size=h, output_interval=h) in number, times and values (Stair asks to
     terminate at 9 s: both keep the row at its last successful time)."""
+    in_each_loop(each_loop, name)
     h = fmu_system(fmu(name)).step
     with warnings.catch_warnings(record=True) as warned:
         warnings.simplefilter("always")
@@ -63,7 +71,8 @@ def fmpy_run(name, stop, step, start_values=None):
 
 
 @pytest.mark.parametrize("name, stop, step", [("Dahlquist", 1.0, 0.1), ("Stair", 3.0, 0.2)])
-def test_alone_each_gives_fmpys_result(name, stop, step):
+def test_alone_each_gives_fmpys_result(name, stop, step, each_loop):
+    in_each_loop(each_loop, name)
     ours = simulate(System({"m": fmu(name)}, [], stop_time=stop, step=step))
     theirs = fmpy_run(name, stop, step)
     assert ours.dtype.names == ("time",) + tuple(f"m.{n}" for n in theirs.dtype.names[1:])
