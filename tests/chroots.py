@@ -7,6 +7,9 @@ Each machine is one name and what it holds:
 - ``trixie-libpython``: Debian 13 (glibc 2.41) with only Debian's ``libpython3.13`` (no python3
   program, no .pyc in its standard library), for default FMUs;
 - ``bullseye``: Debian 11 (glibc 2.31) with Debian's ``libpython3.9``, too old a Python for ours;
+- ``jammy-bare``: Ubuntu 22.04 (glibc 2.35, the glibc a self-contained FMU of CI's CPython asks
+  for exactly) with no Python, from Ubuntu's archive, checked with Ubuntu's keyring (its package's
+  SHA-256 pinned here, as jammy's index lists it);
 - ``arm64-bookworm``: Debian 12 for aarch64 with Debian's python3 and libpython3.11, and an
   FMPy-only venv at ``/opt/fmpy`` (FMPY, its aarch64 wheels fetched on this machine and installed
   inside without a network), run through qemu-user-static (binfmt).
@@ -27,6 +30,9 @@ from pathlib import Path
 
 CACHE = Path(os.environ.get("COSIM_CHROOTS", "/var/cache/apidsm-cosim/chroots"))
 MIRROR = "http://deb.debian.org/debian"  # Debian's archive, which apt reaches here and in CI
+UBUNTU = "http://archive.ubuntu.com/ubuntu"
+UBUNTU_KEYRING = ("pool/main/u/ubuntu-keyring/ubuntu-keyring_2021.03.26_all.deb",
+                  "0d0e7ed6b112f5d03eabf3c7eb01ebdacf9c57714b279e90495cfc58c8c4520f")  # Debian 12 packages no Ubuntu keyring
 
 # name: (suite, architecture, the packages it holds beyond minbase)
 MACHINES = {
@@ -34,6 +40,7 @@ MACHINES = {
     "trixie-libpython": ("trixie", "amd64", ["libpython3.13", "libxml2", "zlib1g"]),
     "bullseye": ("bullseye", "amd64", ["libpython3.9", "zlib1g"]),
     "arm64-bookworm": ("bookworm", "arm64", ["python3", "libpython3.11", "python3-venv", "ca-certificates"]),
+    "jammy-bare": ("jammy", "amd64", ["zlib1g"]),
 }
 ARCHITECTURE = {"amd64": "x86_64", "arm64": "aarch64"}
 FMPY = "fmpy==0.3.32"  # the arm64 machine's FMPy-only venv
@@ -74,7 +81,8 @@ def make(name: str) -> None:
         raise SystemExit("debootstrap is not installed (apt-get install debootstrap)")
     shutil.rmtree(target, ignore_errors=True)
     target.parent.mkdir(parents=True, exist_ok=True)
-    subprocess.run(["debootstrap", "--variant=minbase", f"--arch={arch}", f"--include={','.join(packages)}", suite, str(target), MIRROR],
+    source = ["--keyring", str(_ubuntu_keyring()), suite, str(target), UBUNTU] if suite == "jammy" else [suite, str(target), MIRROR]
+    subprocess.run(["debootstrap", "--variant=minbase", f"--arch={arch}", f"--include={','.join(packages)}", *source],
                    check=True, stdout=subprocess.DEVNULL)
     if name == "trixie-libpython":  # the independent tools (fmusim, OMSimulator) link bookworm's libicu72
         _install_foreign_deb(target, "libicu72", "bookworm")
@@ -82,6 +90,27 @@ def make(name: str) -> None:
         _fmpy_venv(target)
     subprocess.run(["chroot", str(target), "apt-get", "clean"], check=True)
     (target / ".complete").write_text(f"{suite} {arch} {' '.join(packages)}\n")
+
+
+def _ubuntu_keyring() -> Path:
+    """Ubuntu's archive keyring, from its package in Ubuntu's archive, the package's SHA-256 checked."""
+    import hashlib
+    import urllib.request
+
+    keyring = CACHE / ".ubuntu-keyring" / "ubuntu-archive-keyring.gpg"
+    if keyring.is_file():
+        return keyring
+    path, sha256 = UBUNTU_KEYRING
+    with urllib.request.urlopen(f"{UBUNTU}/{path}", timeout=120) as response:
+        package = response.read()
+    if hashlib.sha256(package).hexdigest() != sha256:
+        raise SystemExit(f"{UBUNTU}/{path} is not the package whose SHA-256 tests/chroots.py pins")
+    work = keyring.parent
+    work.mkdir(parents=True, exist_ok=True)
+    (work / "ubuntu-keyring.deb").write_bytes(package)
+    subprocess.run(["dpkg-deb", "-x", str(work / "ubuntu-keyring.deb"), str(work / "unpacked")], check=True)
+    shutil.copy(work / "unpacked" / "usr" / "share" / "keyrings" / "ubuntu-archive-keyring.gpg", keyring)
+    return keyring
 
 
 def _install_foreign_deb(target: Path, package: str, suite: str) -> None:

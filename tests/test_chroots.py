@@ -8,6 +8,7 @@
   give the same numbers, and cache their bytecode in the user's cache, never beside the sources;
 - bullseye (glibc 2.31, Python 3.9): our libraries load (glibc 2.17 is their floor), a default
   FMU names Python 3.9 as too old, a self-contained one runs or says which glibc it needs;
+- Ubuntu 22.04 with no Python (glibc 2.35, the self-contained FMU's floor exactly): it runs;
 - arm64 bookworm under qemu: the aarch64 libraries in a C host with Debian's python3, and an
   FMPy-only venv, against this machine's x86_64 numbers over the paper's 10 s.
 
@@ -165,6 +166,20 @@ def test_bullseye_runs_a_self_contained_fmu_or_it_says_which_glibc_its_python_ne
         said = [line for line in done.stderr.splitlines() if "glibc" in line]
         assert len(said) == 1 and f"built for glibc {'.'.join(map(str, floor))} or newer, and this machine has glibc 2.31" in said[0]
         assert "use the default build of this FMU (cosim build)" in said[0]
+
+
+def test_a_machine_whose_glibc_is_the_self_contained_fmus_floor_exactly_runs_it(hosts, self_contained_fmus, fmus):
+    """Ubuntu 22.04's glibc 2.35 is what CI's CPython (and so its self-contained FMU) asks for:
+    the check lets an equal glibc through, and the numbers are the Linux ones."""
+    chroots.require("jammy-bare")
+    fmu = self_contained_fmus["TwoLinkArm"]
+    config = zipfile.ZipFile(fmu).read("binaries/linux64/TwoLinkArm.python.cfg").decode()
+    floor = config.split("glibc_floor=")[1].split()[0]
+    if floor != "2.35":
+        pytest.skip(f"this build's self-contained FMU asks for glibc {floor}, not jammy's 2.35 (CI's CPython asks for 2.35)")
+    done = native_run(hosts["x86_64", "fmi_host"], fmu, *PLANT_CASE, {}, runner=in_chroot("jammy-bare"))
+    assert done.returncode == 0, done.stderr
+    assert [[float(x) for x in line.split()] for line in done.stdout.splitlines()] == fmpy_run(fmus["TwoLinkArm"], *PLANT_CASE)
 
 
 @pytest.fixture(scope="module")

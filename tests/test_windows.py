@@ -315,6 +315,39 @@ def test_a_users_fmu_runs_on_windows_with_its_module_its_data_its_warnings_and_i
     assert 'checks.py", line 9, in check' in said
 
 
+WHICH = '''"""Which CPython runs it: y = its minor version."""
+import sys
+
+from pythonfmu import Fmi2Causality, Fmi2Slave, Real
+
+
+class Which(Fmi2Slave):
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.y = float(sys.version_info.minor)
+        self.register_variable(Real("y", causality=Fmi2Causality.output))
+
+    def do_step(self, current_time, step_size):
+        return True
+'''
+
+
+def test_on_a_machine_with_two_pythons_neither_the_builds_the_newest_is_taken(windows_hosts, tmp_path):
+    """The documented order (the build's version, then 3.19 down to 3.10, each in every place):
+    CPython 3.12 registered and 3.13 only in the user's folder, the build 3.11's: 3.13 runs the
+    model, though 3.12's place is searched first."""
+    from cosim.toolchain.user import build_user_fmu
+
+    wine.require("py312_313")
+    if sys.version_info[:2] in ((3, 12), (3, 13)):
+        pytest.skip("the machine holds 3.12 and 3.13 for a build on another version (CI builds on 3.11)")
+    (tmp_path / "Which.py").write_text(WHICH)
+    fmu = build_user_fmu(tmp_path / "Which.py", [], tmp_path / "out")
+    done = native_run(windows_hosts["fmi_host"], fmu, {}, {}, ["y"], {}, runner=in_wine("py312_313"))
+    assert done.returncode == 0, done.stderr[-3000:]
+    assert {float(line.split()[1]) for line in done.stdout.splitlines()} == {13.0}, done.stdout[:500]
+
+
 @pytest.mark.slow  # pip fetches NumPy for two Pythons
 def test_a_self_contained_users_fmu_runs_on_its_carried_numpy_on_a_windows_machine_without_python(windows_hosts, self_contained_norm):
     """dave's Norm on NumPy, self-contained: in a Wine prefix with no Python, the FMU's python.org
