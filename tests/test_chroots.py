@@ -125,21 +125,25 @@ def test_in_trixie_bytecode_goes_to_the_users_cache_and_nowhere_else_and_pythond
     root = chroots.require("trixie-libpython")
     stdlib = root / "usr/lib/python3.13"
     assert not list(stdlib.glob("__pycache__/*.pyc")), "the machine should have no bytecode of its own"
-    for home, env in (("/tmp/home-cached", {}), ("/tmp/home-off", {"PYTHONDONTWRITEBYTECODE": "1"})):
-        inside = root / home.lstrip("/")
-        import shutil
+    import shutil
 
+    # the cache's folder: $XDG_CACHE_HOME/apidsm-cosim/pycache where it is set (here under HOME, so
+    # that a cache written to ~/.cache regardless is seen), else ~/.cache/apidsm-cosim/pycache
+    for home, env, cache in (("/tmp/home-cached", {}, ".cache/apidsm-cosim/pycache/"),
+                             ("/tmp/home-xdg", {"XDG_CACHE_HOME": "/tmp/home-xdg/xdg"}, "xdg/apidsm-cosim/pycache/"),
+                             ("/tmp/home-off", {"PYTHONDONTWRITEBYTECODE": "1"}, None)):
+        inside = root / home.lstrip("/")
         shutil.rmtree(inside, ignore_errors=True)
         inside.mkdir(parents=True)
         done = native_run(hosts["x86_64", "fmi_host"], fmus["TwoLinkArm"], *PLANT_CASE, {},
                           runner=in_chroot("trixie-libpython", {"HOME": home, **env}))
         assert done.returncode == 0, done.stderr[-3000:]
         cached = sorted(p.relative_to(inside).as_posix() for p in inside.rglob("*.pyc"))
-        if env:
+        if cache is None:
             assert cached == []
         else:
-            assert cached and all(c.startswith(".cache/apidsm-cosim/pycache/") for c in cached), cached
-            assert any(c.startswith(".cache/apidsm-cosim/pycache/usr/lib/python3.13/") for c in cached), cached
+            assert cached and all(c.startswith(cache) for c in cached), cached
+            assert any(c.startswith(f"{cache}usr/lib/python3.13/") for c in cached), cached
         shutil.rmtree(inside)
     assert not list(stdlib.rglob("*.pyc")), "nothing is written into the system's standard library"
 
