@@ -104,6 +104,26 @@ def test_a_serialized_state_is_the_slaves_bytes_then_the_time_and_restores_in_an
     a.fmu.freeFMUState(state)
 
 
+def test_a_state_serialized_after_the_instance_moved_on_carries_the_time_it_was_saved_at(toy):
+    """Saved at 0.75 s, serialized at 1.5 s: the bytes hold 0.75 and the slave's state of then,
+    and restore both, in the instance itself and in another."""
+    a, b = toy("a"), toy("b")
+    t = a.run(0.0, 3)
+    state = a.fmu.getFMUState()
+    a.run(t, 3)
+    assert a.now() == (1.5, 4.0)
+    data = a.fmu.serializeFMUState(state)
+    assert struct.unpack("<d", data[-8:]) == (0.75,)
+    for into in (a, b):
+        restored = into.fmu.deserializeFMUState(data)
+        into.fmu.setFMUState(restored)
+        assert into.now() == (0.75, 2.5)
+        into.run(0.75, 1)
+        assert into.now() == (1.0, 3.0)
+        into.fmu.freeFMUState(restored)
+    a.fmu.freeFMUState(state)
+
+
 def test_bytes_that_are_no_state_and_pointers_never_handed_out_are_refused_by_name(toy):
     a = toy()
     a.run(0.0, 1)

@@ -66,6 +66,26 @@ def test_the_latin_hypercube_hits_each_stratum_once_per_variable_and_follows_its
     assert sorted(np.floor((y + 1) / 2 * 20).astype(int)) == list(range(20))
 
 
+def test_the_latin_hypercubes_columns_are_drawn_independently():
+    """Each parameter from its own column: over many points and three parameters, every pair's
+    rank correlation is near 0 (a sample on the diagonal, every parameter in step, would have 1),
+    and each column still uses every stratum once.  The bound: for n independent uniform ranks,
+    Spearman's rho has a standard deviation of 1/sqrt(n - 1), 0.022 at n = 2000; 0.1 is over four
+    of them, for each of three pairs and any seed."""
+    from scipy.stats import spearmanr
+
+    n = 2000
+    varies = [parse_vary("a.x=0:1"), parse_vary("b.y=10:20"), parse_vary("c.z=-5:5")]
+    for seed in (0, 1, 2):
+        points = latin_hypercube(varies, n, seed=seed)
+        columns = np.array([[p[v.name] for v in varies] for p in points])
+        for j, v in enumerate(varies):
+            low, high = v.span[:2]
+            assert sorted(np.floor((columns[:, j] - low) / (high - low) * n).astype(int)) == list(range(n)), v.name
+        rho = spearmanr(columns).statistic
+        assert np.all(np.abs(rho[np.triu_indices(3, 1)]) < 0.1), rho
+
+
 def test_the_latin_hypercube_needs_ranges_without_a_count_and_a_grid_needs_the_count():
     with pytest.raises(UsageError, match=r"--samples draws from ranges: give --vary a.x=START:STOP, not a list"):
         latin_hypercube([parse_vary("a.x=1,2,3")], 5, seed=0)
