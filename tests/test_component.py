@@ -60,6 +60,24 @@ def test_a_misspelled_variable_gets_the_nearest_names(toy_fmus):
         comp.free()
 
 
+@pytest.mark.parametrize("model, name, hint", [
+    ("TwoLinkArm", "M2", "; did you mean 'm2'?"),  # case alone
+    ("APIDSMController", "ALPHA", "; did you mean 'alpha'?"),
+    ("APIDSMController", "k3", "; did you mean its elements 'k3[1]', 'k3[2]' (each a variable of its own)?"),  # an FMI 2.0 array's base name
+    ("APIDSMController", "K1", "; did you mean its elements 'k1[1]', 'k1[2]' (each a variable of its own)?"),  # both
+    ("TwoLinkArm", "m22", "; did you mean 'm2'?"),
+    ("TwoLinkArm", "nothing_like_it", ""),
+])
+def test_a_name_off_by_case_or_an_arrays_base_name_gets_the_right_names(fmus, model, name, hint):
+    comp = Component("c", fmus[model])
+    try:
+        with pytest.raises(ConfigurationError) as info:
+            comp.variable(name)
+        assert str(info.value) == f"instance 'c' has no variable {name!r}{hint}"
+    finally:
+        comp.free()
+
+
 def test_log_messages_are_kept_decoded_and_errors_counted(toy_fmus):
     comp = Component("g", toy_fmus["Gain"])
     try:

@@ -181,11 +181,22 @@ class Component:
         try:
             return self.variables[name]
         except KeyError:
-            import difflib
+            raise ConfigurationError(f"instance {self.instance!r} has no variable {name!r}{self._nearest(name)}") from None
 
-            near = difflib.get_close_matches(name, self.variables, n=3)
-            hint = f"; did you mean {' or '.join(repr(n) for n in near)}?" if near else ""
-            raise ConfigurationError(f"instance {self.instance!r} has no variable {name!r}{hint}") from None
+    def _nearest(self, name: str) -> str:
+        """"; did you mean ...?" for a name that differs in case alone, names the elements of an
+        array given by its base name (FMI 2.0's k3[1], k3[2]), or is a letter or two away."""
+        import difflib
+
+        elements = [n for n in self.variables if n.startswith(name + "[")] or \
+            [n for n in self.variables if n.lower().startswith(name.lower() + "[")]
+        if elements:
+            shown = [repr(n) for n in elements] if len(elements) <= 3 else [repr(elements[0]), "...", repr(elements[-1])]
+            return f"; did you mean its elements {', '.join(shown)} (each a variable of its own)?"
+        near = [n for n in self.variables if n.lower() == name.lower()] or difflib.get_close_matches(name, self.variables, n=3)
+        near += [n for n in difflib.get_close_matches(name.lower(), [v.lower() for v in self.variables], n=3) if n in self.variables
+                 and n not in near]
+        return f"; did you mean {' or '.join(repr(n) for n in near)}?" if near else ""
 
     @property
     def inputs(self):
