@@ -227,6 +227,7 @@ def test_plot_draws_a_panel_per_recorded_variable_and_refuses_a_format_it_cannot
     svg = (tmp_path / "run.svg").read_text()
     assert svg.count('<g id="axes_') == 3  # plant.q, plant.qdot, controller.tau: matplotlib's own groups, one per panel
     assert all(name in svg for name in ("plant.q[1]", "plant.qdot[2]", "controller.tau[1]"))  # each element in its panel's legend
+    assert all(f"<!-- [{unit}] -->" in svg for unit in ("rad", "rad/s", "N.m"))  # each panel's unit, as the FMUs declare it
     assert f"plotted 6 outputs to {tmp_path / 'run.svg'}" in done.stdout
     png = cosim("run", str(reference_fmu("Dahlquist")), "--plot", "x.png", cwd=tmp_path)
     assert png.returncode == 0 and (tmp_path / "x.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", png.stderr

@@ -85,7 +85,7 @@ def cmd_run(system: str | None, controller: str, stop_time: float | None, step: 
 
         kept = EveryNth(interval)
         shown = kept.take(result.rows)[1] + ([kept.held[1]] if kept.held else [])
-        print(f"plotted {len(result.columns) - 1} outputs to {plot_run(result.columns, shown, plot_path)}", file=say)
+        print(f"plotted {len(result.columns) - 1} outputs to {plot_run(result.columns, shown, plot_path, result.units)}", file=say)
     if figures is not None:
         print(comparison_table({law_of(identifiers) or "controller": figures}, window), file=say)
     else:

@@ -84,6 +84,7 @@ class Result:
 
     columns: list[str]
     rows: list[tuple] = field(default_factory=list)
+    units: list[str | None] = field(default_factory=list)  # of each column, "s" for the time
     count: int = 0
     last_time: float | None = None  # the time of the last recorded row
     last_row: tuple | None = None  # the last recorded row itself (kept whether or not the rows are)
@@ -167,6 +168,11 @@ class Master:
     def column_kinds(self) -> list:
         """The Kind of each column after "time"."""
         return [var.kind for _, _, var in self.recorded for _ in range(var.size)]
+
+    @property
+    def units(self) -> list[str | None]:
+        """The unit of each column, "s" for the time (None where the FMU declares none)."""
+        return ["s"] + [var.unit for _, _, var in self.recorded for _ in range(var.size)]
 
     def stop(self, reason: str = "stopped") -> None:
         """End the run under way after the step in progress (its row is recorded); safe to call
@@ -310,7 +316,7 @@ class Master:
         s = self.system
         self._ran = True
         self._stop.clear()
-        self.result = result = Result(columns=self.columns)
+        self.result = result = Result(columns=self.columns, units=self.units)
         self._observers = list(observers) + ([_Keep(result)] if keep_rows else [])
         self._run = Run(list(self.components.values()), self._ops, self._record_slots, self._slot_count, self._stop,
                         self._hand_on, self.watch_steps, self.native, self.algorithm)
