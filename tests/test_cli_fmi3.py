@@ -13,6 +13,8 @@ def test_the_paper_scenario_on_fmi3_fmus_writes_the_fmi2_file_to_the_byte(cosim,
     assert two.returncode == three.returncode == 0, three.stderr
     assert (tmp_path / "two.csv").read_bytes() == (tmp_path / "three.csv").read_bytes()
     assert two.stdout.replace("two.csv", "X") == three.stdout.replace("three.csv", "X")  # the same table
+    said = cosim(*common, "--fmu-dir", folder3, "--output", "said.csv", cwd=tmp_path)  # the FMUs say their version
+    assert said.returncode == 0 and (tmp_path / "said.csv").read_bytes() == (tmp_path / "three.csv").read_bytes(), said.stderr
 
 
 def test_an_exported_fmi3_ssp_runs_as_the_built_in_system(cosim, fmus3, tmp_path):

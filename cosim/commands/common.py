@@ -50,13 +50,13 @@ def parse_set(items: list[str]) -> dict:
     return overrides
 
 
-def fmus_in(fmu_dir: str | None, self_contained: bool = False, fmi_version: int = 2) -> list[Path]:
+def fmus_in(fmu_dir: str | None, self_contained: bool = False, fmi_version: int | None = None) -> list[Path]:
     from ..toolchain.cache import ensure_fmus
 
     return ensure_fmus(fmu_dir, self_contained, fmi_version)
 
 
-def paper_system_in(controller: str, fmu_dir: str, self_contained: bool = False, fmi_version: int = 2):
+def paper_system_in(controller: str, fmu_dir: str, self_contained: bool = False, fmi_version: int | None = None):
     from ..paper.system import paper_system
 
     return paper_system(controller, fmus_in(fmu_dir, self_contained, fmi_version)[0].parent)
@@ -235,9 +235,14 @@ def add_fmu_dir(p) -> None:
                    "or ~/.cache/apidsm-cosim/)")
 
 
-def add_fmi_version(p, what: str = "our FMUs") -> None:
-    p.add_argument("--fmi-version", type=int, choices=(2, 3), default=2,
-                   help=f"the FMI standard of {what}: 2 (FMI 2.0, the default) or 3 (FMI 3.0)")
+def add_fmi_version(p, what: str = "our FMUs", with_fmu_dir: bool = False) -> None:
+    """--fmi-version; ``with_fmu_dir``: beside --fmu-dir, whose FMUs say their own when it is not given (None)."""
+    if with_fmu_dir:
+        p.add_argument("--fmi-version", type=int, choices=(2, 3), default=None,
+                       help=f"the FMI standard of {what}: 2 (FMI 2.0) or 3 (FMI 3.0); default: that of the FMUs in --fmu-dir, else 2")
+    else:
+        p.add_argument("--fmi-version", type=int, choices=(2, 3), default=2,
+                       help=f"the FMI standard of {what}: 2 (FMI 2.0, the default) or 3 (FMI 3.0)")
 
 
 def add_self_contained(p) -> None:

@@ -41,11 +41,11 @@ def register(sub) -> None:
     p.add_argument("--quiet", action="store_true", help="no progress output")
     add_step_timeout(p)
     add_fmu_dir(p)
-    add_fmi_version(p, "the paper system's FMUs")
+    add_fmi_version(p, "the paper system's FMUs", with_fmu_dir=True)
     p.set_defaults(execute=cmd_compare)
 
 
-def _overrides_per_law(overrides: dict, fmu_dir: str, fmi_version: int = 2) -> dict[str, dict]:
+def _overrides_per_law(overrides: dict, fmu_dir: str, fmi_version: int | None = None) -> dict[str, dict]:
     """{law: its overrides}: a controller override goes to the laws whose FMU has that variable
     (a note names the others); one that no law has is refused before anything runs."""
     from fmpy import read_model_description
@@ -70,7 +70,7 @@ def _overrides_per_law(overrides: dict, fmu_dir: str, fmi_version: int = 2) -> d
 
 def cmd_compare(stop_time: float | None, step: float | None, set_: list[str], horizon: float | None, json_file: str | None,
                 plots: str | None, figure_format: str, dpi: int, algorithm: str, fmu_dir: str, quiet: bool,
-                step_timeout: float | None, fmi_version: int = 2) -> int:
+                step_timeout: float | None, fmi_version: int | None = None) -> int:
     from ..paper.report import chattering_summary, comparison_table, horizon_for, write_json
     from ..supervise import Interrupted
 

@@ -34,7 +34,7 @@ def register(sub) -> None:
     add_overrides(p)
     add_fmu_dir(p)
     add_self_contained(p)
-    add_fmi_version(p, "the paper system's FMUs")
+    add_fmi_version(p, "the paper system's FMUs", with_fmu_dir=True)
     p.set_defaults(execute=cmd_export)
 
 
@@ -64,12 +64,12 @@ def _own_system(fmus: list[str], connect: list[str]):
 
 
 def cmd_export(controller: str | None, fmu: list[str], connect: list[str], name: str | None, out: str, stop_time: float | None,
-               step: float | None, set_: list[str], fmu_dir: str, self_contained: bool, fmi_version: int = 2,
+               step: float | None, set_: list[str], fmu_dir: str, self_contained: bool, fmi_version: int | None = None,
                algorithm: str | None = None) -> int:
     from ..master.execution import Master
     from ..master.ssp import write_ssp
 
-    if fmu and (controller or fmu_dir or self_contained or fmi_version != 2):
+    if fmu and (controller or fmu_dir or self_contained or fmi_version is not None):
         raise UsageError("--fmu makes a system of your own FMUs; --controller, --fmu-dir, --self-contained and --fmi-version "
                          "are the paper's")
     if connect and not fmu:

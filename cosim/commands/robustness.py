@@ -18,12 +18,12 @@ def register(sub) -> None:
     p.add_argument("--stop-time", type=positive_float("--stop-time"), default=10.0, help="s (default 10, at least 10)")
     p.add_argument("--json", dest="json_file", metavar="FILE", help="write every sample's draws and figures as JSON")
     add_fmu_dir(p)
-    add_fmi_version(p, "the paper system's FMUs")
+    add_fmi_version(p, "the paper system's FMUs", with_fmu_dir=True)
     p.set_defaults(execute=cmd_robustness)
 
 
 def cmd_robustness(samples: int, seed: int, workers: int | None, scheduler: str | None, stop_time: float,
-                   json_file: str | None, fmu_dir: str, fmi_version: int = 2) -> int:
+                   json_file: str | None, fmu_dir: str, fmi_version: int | None = None) -> int:
     import time
 
     from ..paper.report import write_json

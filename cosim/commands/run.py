@@ -46,13 +46,13 @@ def register(sub) -> None:
     add_log_level(p)
     add_step_timeout(p)
     add_fmu_dir(p)
-    add_fmi_version(p, "the paper system's FMUs")
+    add_fmi_version(p, "the paper system's FMUs", with_fmu_dir=True)
     p.set_defaults(execute=cmd_run)
 
 
 def cmd_run(system: str | None, controller: str, stop_time: float | None, step: float | None, set_: list[str],
             algorithm: str | None, output: str | None, output_interval: float | None, record: list[str], fmu_dir: str,
-            horizon: float | None, quiet: bool, step_timeout: float | None, fmi_version: int = 2, plot: str | None = None,
+            horizon: float | None, quiet: bool, step_timeout: float | None, fmi_version: int | None = None, plot: str | None = None,
             log_level: str | None = None) -> int:
     from ..master.ssp import open_system
     from ..paper.report import comparison_table, horizon_for
@@ -60,7 +60,7 @@ def cmd_run(system: str | None, controller: str, stop_time: float | None, step: 
 
     if system is not None and controller is not None:
         raise UsageError("--controller chooses the law of the built-in paper system; a SYSTEM file brings its own")
-    if system is not None and fmi_version != 2:
+    if system is not None and fmi_version is not None:
         raise UsageError("--fmi-version chooses the FMUs of the built-in paper system; a SYSTEM file brings its own")
     from .plot import check_target, plot_run
 

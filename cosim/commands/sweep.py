@@ -59,14 +59,14 @@ def register(sub) -> None:
     p.add_argument("--dpi", type=whole_count("--dpi"), default=110, help="resolution of PNG plots (default 110)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     add_fmu_dir(p)
-    add_fmi_version(p, "the paper system's FMUs")
+    add_fmi_version(p, "the paper system's FMUs", with_fmu_dir=True)
     p.set_defaults(execute=cmd_sweep)
 
 
 def cmd_sweep(system: str | None, vary: list[str], samples: int | None, seed: int, controller: str | None, stop_time: float | None,
               step: float | None, set_: list[str], algorithm: str, metric: list[str], record: list[str] | None, horizon: float | None,
               workers: int | None, scheduler: str | None, output: str | None, json_file: str | None, resume: bool, plots: str | None,
-              figure_format: str, dpi: int, quiet: bool, fmu_dir: str | None, fmi_version: int) -> int:
+              figure_format: str, dpi: int, quiet: bool, fmu_dir: str | None, fmi_version: int | None) -> int:
     import contextlib
 
     from ..master.progress import Progress
@@ -79,7 +79,7 @@ def cmd_sweep(system: str | None, vary: list[str], samples: int | None, seed: in
     from ..studies.table import resume as kept_rows
     from ..supervise import Interrupted
 
-    if system is not None and (controller is not None or fmi_version != 2):
+    if system is not None and (controller is not None or fmi_version is not None):
         raise UsageError("--controller and --fmi-version choose the built-in paper system; a SYSTEM file brings its own")
     if workers and scheduler:
         raise UsageError("--workers runs on this machine, --scheduler on a cluster: give one")

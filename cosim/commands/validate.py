@@ -16,7 +16,7 @@ def register(sub) -> None:
     p.add_argument("--timeout", type=positive_float("--timeout"), default=DYNAMIC_TIMEOUT, metavar="SECONDS",
                    help=f"time limit of each FMU's dynamic checks (default {DYNAMIC_TIMEOUT:g} s)")
     add_fmu_dir(p)
-    add_fmi_version(p, "our FMUs validated when no FMU is given")
+    add_fmi_version(p, "our FMUs validated when no FMU is given", with_fmu_dir=True)
     p.set_defaults(execute=cmd_validate)
 
 
@@ -27,7 +27,7 @@ def _unreadable(path: str) -> list[str]:
     return [] if Path(path).is_file() else ["no such file"]
 
 
-def cmd_validate(fmus: list[str], fmu_dir: str, strict: bool, static: bool, timeout: float, fmi_version: int = 2) -> int:
+def cmd_validate(fmus: list[str], fmu_dir: str, strict: bool, static: bool, timeout: float, fmi_version: int | None = None) -> int:
     from ..master.validate import problems
 
     if not fmus:

@@ -92,21 +92,26 @@ def fmi_version_of(fmu: Path) -> int | None:
     return int(found.group(1)) if found else None
 
 
-def ensure_fmus(fmu_dir: str | os.PathLike | None = None, self_contained: bool = False, fmi_version: int = 2) -> list[Path]:
+def ensure_fmus(fmu_dir: str | os.PathLike | None = None, self_contained: bool = False, fmi_version: int | None = None) -> list[Path]:
     """Our four FMUs: in ``fmu_dir`` (an existing folder; built there if any is missing), or by
     default in the per-user cache (built there once for the sources as they are).  Building is
     said on stderr; ``self_contained`` and ``fmi_version`` are the kind built (FMUs already in
-    ``fmu_dir`` are used whatever their kind, but not of another FMI version: that is refused)."""
+    ``fmu_dir`` are used whatever their kind, but not of another FMI version: that is refused);
+    ``fmi_version`` None: that of the FMUs in ``fmu_dir``, else 2."""
     from ..master.errors import UsageError
     from .catalog import ALL
 
     if fmu_dir is None:
+        fmi_version = fmi_version or 2
         folder = fmu_cache(self_contained, fmi_version)
     else:
         folder = Path(fmu_dir).expanduser().absolute()
         if not folder.is_dir():
             raise UsageError(f"--fmu-dir {str(folder)!r} is not a folder (give an existing one, or leave --fmu-dir out to use the cache)")
     paths = [folder / f"{name}.fmu" for name in ALL]
+    if fmi_version is None:  # the folder's FMUs say it (when they disagree, the check below names the odd one)
+        found = [fmi_version_of(path) for path in paths if path.exists()]
+        fmi_version = found[0] if found else 2
     for path in paths if fmu_dir is not None else ():  # the cache keeps each version in a folder of its own
         found = fmi_version_of(path) if path.exists() else None
         if found is not None and found != fmi_version:
