@@ -153,7 +153,7 @@ def each_loop(request, monkeypatch):
             body = getattr(loops, name)
             return lambda *args: entered.append(name) or body(*args)
 
-        for name in ("c_loop", "python_loop", "algorithm_loop"):
+        for name in ("c_loop", "plan_loop", "algorithm_loop"):
             monkeypatch.setattr(loops, name, noted(name))
         yield request.param
         assert not entered or "c_loop" in entered, f"this test's runs took {set(entered)}, never the C loop"

@@ -1,16 +1,17 @@
-"""A run's state (cosim/master/run.py), which the loops work on and the master reads: rows handed
-on once each and in order, the C loop's completed rows taken from its buffer by count, a stop
-request and the step under way through the C loop's atomics."""
+"""A run (cosim/master/run.py), which owns its state and drives a loop's body: rows handed on once
+each and in order (a block when full), the C loop's completed rows taken from its buffer by
+count, a stop request and the step under way through the C loop's atomics, and each outcome a
+body returns turned into the Result's words (a fault's too)."""
 import ctypes
 
 import pytest
 
 from cosim.master import native
-from cosim.master.run import Run
+from cosim.master.run import BLOCK, Outcome, Result, Run
 
 
 def a_run(handed: list) -> Run:
-    return Run(["plant", "controller"], [], [0, 1], 2, [], handed.append)
+    return Run(["plant", "controller"], [], [0, 1], 2, Result(["time", "a", "b"]), handed.append, t0=0.0, h=0.1, n=10)
 
 
 def test_deliver_hands_the_pending_rows_on_once_in_order_and_nothing_when_there_are_none():
@@ -56,7 +57,8 @@ def test_the_rows_the_c_loop_counts_are_taken_from_its_buffer_once_each():
 @pytest.mark.usefixtures("loop_library")
 def test_a_stop_and_the_step_under_way_go_through_the_c_loops_control():
     run = a_run([])
-    run.stop()  # no C loop running: nothing to tell
+    run.stop("first")  # no C loop running: the Python loops read the reason
+    assert run.stops == ["first"]
     run.python_running = ("plant", 0.5, 12.0)
     assert run.running == ("plant", 0.5, 12.0)
     run.control = native.Control(running=-1)
@@ -64,5 +66,44 @@ def test_a_stop_and_the_step_under_way_go_through_the_c_loops_control():
     assert run.running is None
     run.control.running, run.control.running_t, run.control.running_since = 1, 0.25, 99.0
     assert run.running == ("controller", 0.25, 99.0)
-    run.stop()
-    assert run.control.stop == 1
+    run.stop("again")
+    assert run.control.stop == 1 and run.stops == ["first", "again"]
+
+
+def test_rows_added_are_handed_on_a_block_at_a_time():
+    handed = []
+    run = a_run(handed)
+    for k in range(BLOCK + 3):
+        run.add((k * 0.1, 1.0, 2.0))
+    assert [len(block) for block in handed] == [BLOCK] and len(run.pending) == 3
+    run.deliver()
+    assert [len(block) for block in handed] == [BLOCK, 3] and [row[0] for block in handed for row in block] == [k * 0.1 for k in range(BLOCK + 3)]
+
+
+@pytest.mark.parametrize("outcome, stopped, terminated, requested, extra", [
+    (Outcome("done", 1.0), None, False, False, None),
+    (Outcome("stopped", 0.3), "Ctrl-C at t = 0.3 s", False, True, None),
+    (Outcome("ended", 0.3, "plant", 0.35, (0.35, 1.0, 2.0)), "instance 'plant' asked to terminate at t = 0.35 s (its last successful time)",
+     True, False, (0.35, 1.0, 2.0)),
+    (Outcome("ended", 0.3, "plant", 0.3), "instance 'plant' asked to terminate at t = 0.3 s (its last successful time)", True, False, None),
+    (Outcome("ended", 0.3, "plant"), "instance 'plant' asked to terminate at t = 0.3 s, refusing the step from there", True, False, None),
+])
+def test_a_bodys_outcome_becomes_the_results_words(outcome, stopped, terminated, requested, extra):
+    run = a_run([])
+    run.stops.append("Ctrl-C")
+    run.drive(lambda r: outcome)
+    result = run.result
+    assert (result.stopped, result.terminated, result.stop_requested) == (stopped, terminated, requested)
+    assert run.pending == ([extra] if extra else [])
+
+
+def test_a_fault_in_the_body_is_the_results_words_and_is_raised_on():
+    run = a_run([])
+
+    def body(r):
+        r.python_running = ("plant", 0.2, 1.0)
+        raise RuntimeError("it broke")
+
+    with pytest.raises(RuntimeError, match="it broke"):
+        run.drive(body)
+    assert run.result.stopped == "it broke" and run.running is None  # no step is left under way for a watchdog

@@ -206,13 +206,15 @@ class Component:
     def outputs(self):
         return [v for v in self.variables.values() if v.causality == "output"]
 
-    def status_error(self, function: str, status: int) -> FMUError:
-        """The FMUError for ``function`` returning ``status``; remembers an fmi2Error/fmi2Fatal."""
+    def status_error(self, function: str, status: int, time: float | None = None) -> FMUError:
+        """The FMUError for ``function`` returning ``status`` at ``time`` (default: the time kept
+        for calls outside a run's loop); remembers an fmi2Error/fmi2Fatal."""
         status = Status(status)
         if status >= Status.ERROR:
             self.failed = max(self.failed or status, status)  # FATAL outranks ERROR
         logged = self.log.last_problem()
-        return FMUError(self.instance, function, self.time, status.label_in(self.fmi_version), one_line(logged), logged)
+        return FMUError(self.instance, function, self.time if time is None else time, status.label_in(self.fmi_version),
+                        one_line(logged), logged)
 
     def call(self, function: str, *args):
         """Call fmpy's wrapper of ``function``; a bad status becomes an FMUError.  Only between

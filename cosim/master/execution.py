@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import fnmatch
 import math
-from dataclasses import dataclass, field
 
 from . import loops, plan
 from .algorithms import ALGORITHMS
@@ -25,7 +24,7 @@ from .component import Component
 from .errors import ConfigurationError, UsageError
 from .kinds import element_names, kind_of, rule
 from .modellog import WARNING, Message, merged
-from .run import Run
+from .run import Result, Run  # noqa: F401 (Result: the master's result, cosim.master.Result)
 from .system import Connection, System
 from .typed import typed_text
 
@@ -77,26 +76,6 @@ class EveryNth:
         return start, block[first::self.every]
 
 
-@dataclass
-class Result:
-    """What a run recorded: ``columns`` ("time", then "instance.variable"), ``rows`` (one tuple
-    per communication point, when the run keeps them), ``count`` rows recorded in all."""
-
-    columns: list[str]
-    rows: list[tuple] = field(default_factory=list)
-    units: list[str | None] = field(default_factory=list)  # of each column, "s" for the time
-    count: int = 0
-    last_time: float | None = None  # the time of the last recorded row
-    last_row: tuple | None = None  # the last recorded row itself (kept whether or not the rows are)
-    stopped: str | None = None  # why the run ended early, if it did (a stopped run's last row is at the time it names)
-    terminated: bool = False  # it ended early because an FMU asked to terminate (not an error)
-    stop_requested: bool = False  # it ended early because stop() was called
-
-    def column(self, name: str) -> list:
-        j = self.columns.index(name)
-        return [row[j] for row in self.rows]
-
-
 class Observer:
     """Watches a run; override what you need.  ``rows`` receives each block of recorded rows
     (tuples: time, then the columns' values), in time order, every row exactly once; ``finished``
@@ -142,7 +121,6 @@ class Master:
         self.result: Result | None = None
         self._steps: int | None = None  # set by initialize(): the instances exist from then on
         self._ran = False
-        self._stop: list[str] = []
         self._observers: list[Observer] = []
         self.components: dict[str, Component] = {}
         try:
@@ -177,9 +155,8 @@ class Master:
     def stop(self, reason: str = "stopped") -> None:
         """End the run under way after the step in progress (its row is recorded); safe to call
         from a signal handler or another thread.  ``run`` then returns with ``stopped`` set."""
-        self._stop.append(reason)
         if self._run is not None:
-            self._run.stop()
+            self._run.stop(reason)
 
     def messages(self, least: int = WARNING) -> list[Message]:
         """What the FMUs logged at ``least`` (an fmi2Status number; default fmi2Warning) or worse,
@@ -315,25 +292,24 @@ class Master:
             raise UsageError("this Master has run already: a new run needs a new Master")
         s = self.system
         self._ran = True
-        self._stop.clear()
         self.result = result = Result(columns=self.columns, units=self.units)
         self._observers = list(observers) + ([_Keep(result)] if keep_rows else [])
-        self._run = Run(list(self.components.values()), self._ops, self._record_slots, self._slot_count, self._stop,
-                        self._hand_on, self.watch_steps, self.native, self.algorithm)
+        n = self._steps if self._steps is not None else step_count(s.start_time, s.stop_time, s.step)
+        self._run = run = Run(list(self.components.values()), self._ops, self._record_slots, self._slot_count, result,
+                              self._hand_on, self.watch_steps, self.native, self.algorithm, s.start_time, s.step, n)
         try:
-            n = self.initialize() if self._steps is None else self._steps
+            if self._steps is None:
+                self.initialize()
             plan.bind(self._ops)
             for observer in self._observers:
                 observer.started(result.columns, n, s.start_time, s.step)
-            self._loop(s.start_time, s.step, n, result)
+            run.drive(loops.body_for(run))
         except BaseException as exc:
-            if result.stopped is None:
-                result.stopped = str(exc) or type(exc).__name__
+            run.failed(exc)
             raise
         finally:
             try:
                 self.deliver()
-                self._run.python_running = None
                 for observer in self._observers:
                     observer.finished(result)
             finally:
@@ -347,13 +323,8 @@ class Master:
             self._run.deliver()
 
     def _hand_on(self, block: list[tuple]) -> None:
-        self.result.count += len(block)
-        self.result.last_time, self.result.last_row = block[-1][0], block[-1]
         for observer in self._observers:
             observer.rows(block)
-
-    def _loop(self, t0: float, h: float, n: int, result: Result) -> None:
-        loops.run_loop(self._run, t0, h, n, result)
 
     def close(self) -> None:
         for comp in self.components.values():

@@ -1,39 +1,33 @@
-"""The master's two loops, one communication point after another: in C (cosim/master/native)
-for a plan whose transfers are all fmi2Real or fmi3Float64, else in Python; the same FMI calls in the same order,
-the same rows, the same faults named the same way.  Each works on a Run (run.py): the plan, the
-pending rows and their lock, the stop requests, the step under way; it touches nothing of the
-Master's."""
+"""The bodies a run drives (run.py), one communication point after another: the C block loop
+(cosim/master/native) for a plan whose transfers are all fmi2Real or fmi3Float64, the plan loop in
+Python for any other, and the algorithm loop for an algorithm that makes its own exchange or step.
+The same FMI calls in the same order, the same rows, the same faults named the same way.  Each
+takes the Run, hands its rows to ``run.add``, and returns an Outcome (or raises the FMUError of a
+fault); what a component's step says is read once, in ``step_outcome``."""
 from __future__ import annotations
 
-import contextlib
 import ctypes
 import math
-import time
-from typing import TYPE_CHECKING
 
 from . import algorithms, kinds, native, plan
 from .component import Component, Status
 from .errors import FMUError, UsageError
-
-if TYPE_CHECKING:
-    from .execution import Result
-    from .run import Run
-
-BLOCK = 1024  # rows handed to the observers at a time
+from .run import BLOCK, Outcome, Run
 
 
-def run_loop(run: Run, t0: float, h: float, n: int, result: Result) -> None:
+def body_for(run: Run):
+    """The loop that runs ``run``: the algorithm loop for an algorithm of its own making, else the
+    C block loop where it serves the plan (and the Master allows it), else the plan loop."""
     if not algorithms.native(run.algorithm):
         if run.native:
             raise UsageError(f"the C loop runs only algorithms that leave the exchange and the step to the plan; "
                              f"{getattr(run.algorithm, 'name', run.algorithm)!r} makes its own (native=False or None)")
-        algorithm_loop(run, t0, h, n, result)
-        return
+        return algorithm_loop
     entry = native_entry(run)
     if entry is None:
-        python_loop(run, t0, h, n, result)
-    else:
-        c_loop(run, entry, t0, h, n, result)
+        return plan_loop
+    return lambda run: c_loop(run, entry)
+
 
 def _kind(op):
     return op.comp.variable(op.names[0]).kind
@@ -51,8 +45,9 @@ def native_entry(run: Run):
         raise UsageError(f"native=True, but {why}")
     return entry
 
-def c_loop(run: Run, entry, t0: float, h: float, n: int, result: Result) -> None:
-    """The same loop as python_loop, in C (cosim/master/native/loop.c), BLOCK rows a call."""
+
+def c_loop(run: Run, entry) -> Outcome:
+    """The plan loop's calls, in C (cosim/master/native/loop.c), BLOCK rows a call."""
     keep: list = []
     ops = (native.Op * max(1, len(run.ops)))()
     for i, op in enumerate(run.ops):
@@ -75,49 +70,38 @@ def c_loop(run: Run, entry, t0: float, h: float, n: int, result: Result) -> None
     rows = (ctypes.c_double * (BLOCK * width))()
     slots = (ctypes.c_double * max(1, run.slot_count))()
     control = native.Control(running=-1)
+    t0, h, n = run.t0, run.h, run.n
     loop = native.Loop(ctypes.addressof(ops), len(run.ops), ctypes.addressof(steppers), len(comps), ctypes.addressof(slots),
                        ctypes.addressof(record), len(run.record_slots), ctypes.addressof(rows), BLOCK, 0, n, t0, h,
                        int(run.watch_steps), 0, ctypes.addressof(control))
-    run.control = control
-    if run.stops:
-        native.request_stop(control)
-    k = 0
     try:
         while True:
-            with run.lock:
-                run.block = (rows, width, 0)
-            k = entry(ctypes.byref(loop))
-            with run.lock:
-                run.take_block()
-                run.block = None
+            run.attach(control, (rows, width, 0))
+            loop.k0 = entry(ctypes.byref(loop))
+            run.detach()  # the block's rows into the run's pending ones
             if len(run.pending) >= BLOCK:
                 run.deliver()
             what = control.what
-            loop.k0 = k
             if what == native.BLOCK_FULL:
                 loop.resume = 1
                 continue
             if what == native.DONE:
-                return
+                return Outcome("done", t0 + n * h)
             t = t0 + control.k * h
             if what == native.STOPPED:
-                result.stopped = f"{run.stops[0] if run.stops else 'stopped'} at t = {t:.9g} s"
-                result.stop_requested = True
-                return
+                return Outcome("stopped", t)
             if what == native.STEP_FAILED:
-                step_failed(run, comps[control.index], control.status, t, h, result)
-                return
+                return step_outcome(run, comps[control.index], control.status, t)
             op = run.ops[control.index]
             if what == native.NOT_FINITE:
                 not_finite(op, op.call.values[:], t)
             raise_failure(op.comp, op.call.name, control.status, t)
     finally:
-        with run.lock:
-            run.take_block()
-            run.control = run.block = None
+        run.detach()
+
 
 def program_of(run: Run) -> list[tuple]:
-    """The plan's calls as the Python loop makes them."""
+    """The plan's calls as the Python loops make them."""
     return [(isinstance(op, plan.Get), op.call.function, op.call.component, op.call.vrs, op.call.count, op.call.values,
              op.call.tail, op.slot if isinstance(op, plan.Get) else op.slots, _kind(op), op) for op in run.ops]
 
@@ -151,7 +135,7 @@ def _set_binary(op, data: list, t: float) -> None:
         raise_failure(op.comp, call.name, status, t)
 
 
-def exchange(run: Run, program: list[tuple], slots: list, t: float) -> None:
+def exchange(program: list[tuple], slots: list, t: float) -> None:
     """One communication point's transfers at time ``t``: every Get into ``slots``, every Set
     from them, in the plan's order."""
     finite = plan.finite
@@ -181,70 +165,66 @@ def exchange(run: Run, program: list[tuple], slots: list, t: float) -> None:
             if status > Status.WARNING:
                 raise_failure(op.comp, op.call.name, status, t)
 
-def row_of(run: Run, slots: list, t: float) -> tuple:
-    return (t, *[slots[i] for i in run.record_slots])
 
-def stepper_of(comp: Component) -> tuple:
-    """How the Python loops step ``comp``: its raw DoStep, its pointer, what DoStep takes after
-    the time and the step (FMI 3.0's outputs), and FMI 3.0's (terminateSimulation, earlyReturn)
-    or None."""
-    return (comp.raw_function(comp.function_name("doStep")), comp.pointer(), comp.step_arguments(),
-            comp.standard.asked(comp.step_outputs))
+class Stepper:
+    """How the Python loops step one component: its raw DoStep, its pointer, what DoStep takes
+    after the time and the step (FMI 3.0's outputs), and FMI 3.0's (terminateSimulation,
+    earlyReturn) or None; ``step(t)`` returns None, or the Outcome of a step that ends the run
+    (a fault raises)."""
+
+    def __init__(self, run: Run, comp: Component):
+        self.run, self.comp = run, comp
+        self.do_step, self.pointer = comp.raw_function(comp.function_name("doStep")), comp.pointer()
+        self.outputs, self.asked = comp.step_arguments(), comp.standard.asked(comp.step_outputs)
+        self.now, self.size = ctypes.c_double(), ctypes.c_double(run.h)
+
+    def step(self, t: float) -> Outcome | None:
+        run, asked = self.run, self.asked
+        self.now.value = t
+        if run.watch_steps:
+            run.watch(self.comp.instance, t)
+        status = self.do_step(self.pointer, self.now, self.size, 1, *self.outputs)
+        if run.watch_steps:
+            run.watch(None)
+        if status > Status.WARNING or (asked is not None and (asked[0].value or asked[1].value)):
+            return step_outcome(run, self.comp, status if status > Status.WARNING else native.RETURNED_EARLY if asked[1].value
+                                else native.TERMINATE_ASKED, t)
+        return None
 
 
-def step_ended(run: Run, comp: Component, status: int, asked, t: float, h: float, result: Result) -> None:
-    """The step of ``comp`` from ``t`` returned ``status`` above fmi2Warning, or asked to end or
-    returned early (``asked``): step_failed with what it says."""
-    step_failed(run, comp, status if status > Status.WARNING else native.RETURNED_EARLY if asked[1].value
-                else native.TERMINATE_ASKED, t, h, result)
-
-
-def python_loop(run: Run, t0: float, h: float, n: int, result: Result) -> None:
-    """The hot loop: the plan's batched calls, then the steps.  A status other than fmi2OK or
-    fmi2Warning leaves it for raise_failure or step_failed, which name the fault; stop() ends it
-    between two steps; with ``watch_steps``, ``running`` names the step under way."""
+def plan_loop(run: Run) -> Outcome:
+    """The plan's batched calls, then the steps, at every point; stop() ends it between two
+    points (after the row of the first)."""
     program = program_of(run)
-    steppers = [(comp, *stepper_of(comp)) for comp in run.components]
-    now, step = ctypes.c_double(), ctypes.c_double(h)
+    steppers = [Stepper(run, comp) for comp in run.components]
     slots = [0.0] * run.slot_count
     record = run.record_slots
     whole_row = record == list(range(run.slot_count))
-    stop = run.stops
-    watch = run.watch_steps
-    lock = run.lock if watch else contextlib.nullcontext()  # a watchdog's deliver() may take the list meanwhile
-    monotonic = time.monotonic
+    stops, add = run.stops, run.add
+    t0, h, n = run.t0, run.h, run.n
     for k in range(n + 1):
         t = t0 + k * h
-        exchange(run, program, slots, t)
-        row = (t, *slots) if whole_row else (t, *[slots[i] for i in record])  # tuples of floats: untracked by the GC
-        with lock:
-            run.pending.append(row)  # read anew at every row: deliver() hands over the list and starts another
-        if len(run.pending) >= BLOCK:
-            run.deliver()
-        if stop:
-            result.stopped = f"{stop[0]} at t = {t:.9g} s"
-            result.stop_requested = True
-            return
+        exchange(program, slots, t)
+        add((t, *slots) if whole_row else (t, *[slots[i] for i in record]))  # tuples of floats: untracked by the GC
+        if stops:
+            return Outcome("stopped", t)
         if k < n:
-            now.value = t
-            for comp, do_step, c, outputs, asked in steppers:
-                if watch:
-                    run.python_running = (comp.instance, t, monotonic())
-                status = do_step(c, now, step, 1, *outputs)
-                if watch:
-                    run.python_running = None
-                if status > Status.WARNING or (asked is not None and (asked[0].value or asked[1].value)):
-                    step_ended(run, comp, status, asked, t, h, result)
-                    return
+            for stepper in steppers:
+                ended = stepper.step(t)
+                if ended is not None:
+                    return ended
+    return Outcome("done", t0 + n * h)
+
 
 def raise_failure(comp: Component, function: str, status: int, t: float):
-    """Raise the FMUError of ``function`` of ``comp`` returning ``status`` at ``t`` (it always raises; step_failed may end the run normally instead)."""
-    comp.time = t
-    raise comp.status_error(function, status)
+    """Raise the FMUError of ``function`` of ``comp`` returning ``status`` at ``t``."""
+    raise comp.status_error(function, status, t)
 
-def step_failed(run: Run, comp: Component, status: int, t: float, h: float, result: Result) -> None:
-    """fmi2DoStep from ``t`` returned ``status`` > fmi2Warning: raises, unless the FMU asked to
-    terminate, when the run ends normally (as FMPy ends it).
+
+def step_outcome(run: Run, comp: Component, status: int, t: float) -> Outcome:
+    """DoStep of ``comp`` from ``t`` returned ``status`` > fmi2Warning, or (FMI 3.0) asked to end
+    or returned early (native.TERMINATE_ASKED, RETURNED_EARLY): the Outcome of an FMU that asked
+    to terminate (the run ends normally, as FMPy ends it), else the FMUError raised.
 
     fmi2Discard, per the standard: the FMU completed only part of the step.  If it reports
     fmi2Terminated (pythonfmu's FMUs always do after a refused step) and has logged no error,
@@ -252,17 +232,15 @@ def step_failed(run: Run, comp: Component, status: int, t: float, h: float, resu
     last successful time when that lies within the step (read as every output is then; the
     components after it in this step did not step); otherwise a fixed-step master without
     rollback cannot continue, so the run stops with an error."""
-    comp.time = t
     function = comp.function_name("doStep")
     if status == native.TERMINATE_ASKED:  # fmi3OK with terminateSimulation: the run ends where the FMU stopped
-        end_as_asked(run, comp, t, h, result, comp.step_outputs[3].value)
-        return
+        return ended(run, comp, t, comp.step_outputs[3].value)
     if status == native.RETURNED_EARLY:
         last = comp.step_outputs[3].value
         raise FMUError(comp.instance, function, t, Status.OK.label_in(comp.fmi_version),
                        f"but it returned early (at t = {last:.9g} s), which this master does not allow (earlyReturnAllowed = false): "
                        "the FMU breaks the standard")
-    exc = comp.status_error(function, status)
+    exc = comp.status_error(function, status, t)
     if status != Status.DISCARD:
         raise exc
     terminate, last = comp.discard_details()
@@ -270,28 +248,25 @@ def step_failed(run: Run, comp: Component, status: int, t: float, h: float, resu
     if not terminate or comp.log.errors:
         raise FMUError(comp.instance, function, t, Status.DISCARD.label_in(comp.fmi_version),
                        (exc.detail or "the step was not completed") + where + "; a fixed-step master cannot repeat the step")
-    end_as_asked(run, comp, t, h, result, last)
+    return ended(run, comp, t, last)
 
 
-def end_as_asked(run: Run, comp: Component, t: float, h: float, result: Result, last: float | None) -> None:
-    """``comp``, stepping from ``t``, asked to end the simulation: the run ends normally, with one
-    more row at its last successful time when that lies within the step (read as every output is
-    then; the components after it in this step did not step), as FMPy ends a run there."""
-    result.terminated = True
-    end = t
-    if last is not None and t < last <= t + h * (1 + 1e-9):
-        end = last
+def ended(run: Run, comp: Component, t: float, last: float | None) -> Outcome:
+    """``comp``, stepping from ``t``, asked to end the run: the row at its last successful time
+    when that lies within the step (read as every output is then), as FMPy ends a run there."""
+    if last is not None and t < last <= t + run.h * (1 + 1e-9):
         slots = [0.0] * run.slot_count
-        exchange(run, program_of(run), slots, last)
-        with run.lock:
-            run.take_block()
-            run.pending.append(row_of(run, slots, last))
-    result.stopped = f"instance {comp.instance!r} asked to terminate at t = {end:.9g} s (its last successful time)" \
-        if end == last else f"instance {comp.instance!r} asked to terminate at t = {t:.9g} s, refusing the step from there"
+        exchange(program_of(run), slots, last)
+        return Outcome("ended", t, comp.instance, last, (last, *[slots[i] for i in run.record_slots]))
+    return Outcome("ended", t, comp.instance, last)
 
 
 class RunEnded(Exception):
-    """A component asked to end the run, which ends normally (raised by Point.step, caught by the loop)."""
+    """A component asked to end the run (raised by Point.step, caught by algorithm_loop)."""
+
+    def __init__(self, outcome: Outcome):
+        super().__init__(outcome.instance)
+        self.outcome = outcome
 
 
 class Point:
@@ -302,19 +277,18 @@ class Point:
     ``names``, an array's elements each a slot); ``slots``, the values last moved; ``components``,
     in stepping order.  What is recorded is read from ``slots`` after ``exchange``."""
 
-    def __init__(self, run: Run, h: float, result: Result):
-        self.run, self.h, self.result = run, h, result
-        self.k, self.t = 0, 0.0
+    def __init__(self, run: Run):
+        self.run, self.h = run, run.h
+        self.k, self.t = 0, run.t0
         self.ops, self.components = run.ops, run.components
         self.slots = [0.0] * run.slot_count
         self.program = program_of(run)
         self.entries = {id(op): entry for op, entry in zip(run.ops, self.program)}
-        self.steppers = {id(comp): stepper_of(comp) for comp in run.components}
-        self.now, self.step_size = ctypes.c_double(), ctypes.c_double(h)
+        self.steppers = {id(comp): Stepper(run, comp) for comp in run.components}
 
     def read(self, op: plan.Get) -> list:
         """Make the Get ``op``: its values, also left in ``slots``."""
-        exchange(self.run, [self.entries[id(op)]], self.slots, self.t)
+        exchange([self.entries[id(op)]], self.slots, self.t)
         return self.slots[op.slot:op.slot + sum(op.comp.variable(name).size for name in op.names)]
 
     def write(self, op: plan.Set, values: list | None = None) -> None:
@@ -326,26 +300,18 @@ class Point:
             slots = list(slots)
             for i, value in zip(op.slots, values):
                 slots[i] = value
-        exchange(self.run, [self.entries[id(op)]], slots, self.t)
+        exchange([self.entries[id(op)]], slots, self.t)
 
     def transfer_all(self) -> None:
         """Every op of the plan, in order."""
-        exchange(self.run, self.program, self.slots, self.t)
+        exchange(self.program, self.slots, self.t)
 
     def step(self, comp: Component) -> None:
         """``comp``'s step from ``t`` to ``t + h``; a failure raises as in the other loops, and a
         component that asks to end the run ends it (RunEnded)."""
-        do_step, c, outputs, asked = self.steppers[id(comp)]
-        self.now.value = self.t
-        run, t, h = self.run, self.t, self.h
-        if run.watch_steps:
-            run.python_running = (comp.instance, t, time.monotonic())
-        status = do_step(c, self.now, self.step_size, 1, *outputs)
-        if run.watch_steps:
-            run.python_running = None
-        if status > Status.WARNING or (asked is not None and (asked[0].value or asked[1].value)):
-            step_ended(run, comp, status, asked, t, h, self.result)
-            raise RunEnded
+        outcome = self.steppers[id(comp)].step(self.t)
+        if outcome is not None:
+            raise RunEnded(outcome)
 
     def step_all(self) -> None:
         """Every component's step, in order."""
@@ -353,24 +319,20 @@ class Point:
             self.step(comp)
 
 
-def algorithm_loop(run: Run, t0: float, h: float, n: int, result: Result) -> None:
+def algorithm_loop(run: Run) -> Outcome:
     """The Python loop for an algorithm that makes its own exchange or step: the same rows,
-    stops and faults as python_loop, each communication point on a Point."""
-    algorithm, point = run.algorithm, Point(run, h, result)
+    stops and faults as the plan loop, each communication point on a Point."""
+    algorithm, point = run.algorithm, Point(run)
     record = run.record_slots
-    for k in range(n + 1):
-        point.k, point.t = k, t0 + k * h
+    for k in range(run.n + 1):
+        point.k, point.t = k, run.t0 + k * run.h
         algorithm.exchange(point)
-        with run.lock:
-            run.pending.append((point.t, *[point.slots[i] for i in record]))
-        if len(run.pending) >= BLOCK:
-            run.deliver()
+        run.add((point.t, *[point.slots[i] for i in record]))
         if run.stops:
-            result.stopped = f"{run.stops[0]} at t = {point.t:.9g} s"
-            result.stop_requested = True
-            return
-        if k < n:
+            return Outcome("stopped", point.t)
+        if k < run.n:
             try:
                 algorithm.step(point)
-            except RunEnded:
-                return
+            except RunEnded as ended_run:
+                return ended_run.outcome
+    return Outcome("done", run.t0 + run.n * run.h)

@@ -1,6 +1,6 @@
 /*
  * The master's hot loop in C, for a plan whose transfers are all fmi2Real or fmi3Float64: the same calls in the
- * same order as the Python loop (loops.python_loop: the plan's batched
+ * same order as the Python loop (loops.plan_loop: the plan's batched
  * fmi2GetReal/fmi2SetReal, the row, then
  * fmi2DoStep of every component), made through the FMUs' own function pointers, a block of rows
  * at a time.  One call from Python per block instead of six per step.
