@@ -30,7 +30,7 @@ CHANGES = [
      ["tests/test_fmus.py::test_the_saved_state_holds_every_variable_value"]),
     ("the master's unit-mismatch check disabled", "cosim/master/execution.py", "if src.unit and dst.unit and src.unit != dst.unit:", "if False:",
      ["tests/test_execution.py::test_the_paper_system_with_a_wrong_connection_or_override_is_refused_with_the_rule"]),
-    ("cosim run ignoring --algorithm (always Gauss-Seidel)", "cosim/commands/run.py", "_simulate(sysdef, algorithm,", '_simulate(sysdef, "gauss-seidel",',
+    ("cosim run ignoring --algorithm (always ordered Jacobi)", "cosim/commands/run.py", "_simulate(sysdef, algorithm,", '_simulate(sysdef, "ordered-jacobi",',
      ["tests/test_cli_run.py::test_run_honours_the_algorithm"]),
     ("cosim validate's restore-mismatch check disabled", "cosim/master/validate.py", "if first != again:", "if False:",
      ["tests/test_cli_compare.py::test_validate_finds_an_fmu_whose_state_restore_is_broken"]),

@@ -1,8 +1,11 @@
-"""The master's algorithms own each communication point (cosim/master/algorithms.py): Gauss-Seidel
-and Jacobi leave the exchange and the step to the plan and may run in the C loop; an algorithm
-written in a file of its own (tests/algorithms/extrapolating_jacobi.py), which makes its own
-exchange, runs in the Python loop with nothing else touched.  Judged against the exact solution of
-x' = g x (an integrator fed back through a gain), and by its convergence as the step shrinks."""
+"""The master's algorithms own each communication point (cosim/master/algorithms/): ordered Jacobi
+and Jacobi leave the exchange and the step to the plan and may run in the C loop; the sequential
+Gauss-Seidel, one file of the registry, steps the components one after another in the Python loop,
+judged against a loop written by hand on fmpy and by the invariant its scheme (symplectic Euler on
+an oscillator) keeps; an algorithm written in a file of its own
+(tests/algorithms/extrapolating_jacobi.py), which makes its own exchange, runs in the Python loop
+with nothing else touched.  Judged against the exact solution of x' = g x (an integrator fed back
+through a gain), and by its convergence as the step shrinks."""
 import itertools
 import math
 import sys
@@ -10,14 +13,18 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from fmi_helpers import Spy, chain
+from fmi_helpers import Instance, Spy, chain
 
-from cosim.master import Master
-from cosim.master.algorithms import ALGORITHMS, FixedStep, GaussSeidel, Jacobi, native
+from cosim.master import Master, simulate
+from cosim.master.algorithms import FixedStep, make, native, registry
+from cosim.master.algorithms.gauss_seidel import GaussSeidel
+from cosim.master.algorithms.jacobi import Jacobi
+from cosim.master.algorithms.ordered_jacobi import OrderedJacobi
 from cosim.master.errors import UsageError
 from cosim.master.system import Connection, System
 
 sys.path.insert(0, str(Path(__file__).parent / "algorithms"))
+import algorithm_list
 from extrapolating_jacobi import ExtrapolatingJacobi
 
 G = -1.0  # x' = G x, x(0) = 1
@@ -37,9 +44,9 @@ def error_at_the_end(toy_fmus, algorithm, step: float, native_loop=None) -> floa
 
 
 def test_the_algorithms_that_keep_the_plans_exchange_and_step_declare_the_c_loop():
-    assert native(GaussSeidel()) and native(Jacobi()) and native(FixedStep())
-    assert not native(ExtrapolatingJacobi())
-    assert all(native(algorithm) for algorithm in ALGORITHMS.values())
+    assert native(OrderedJacobi()) and native(Jacobi()) and native(FixedStep())
+    assert not native(ExtrapolatingJacobi()) and not native(GaussSeidel())
+    assert {name: native(factory()) for name, factory in registry().items()} == {"ordered-jacobi": True, "gauss-seidel": False, "jacobi": True}
 
     class Ordering:  # an object of its own that only orders: the plan's calls
         name = "mine"
@@ -61,7 +68,7 @@ def test_the_algorithms_that_keep_the_plans_exchange_and_step_declare_the_c_loop
             point.step_all()
 
     assert not native(Exchanging()) and not native(Stepping())
-    assert not native(type("Own", (GaussSeidel,), {"step": lambda self, point: point.step_all()})())
+    assert not native(type("Own", (OrderedJacobi,), {"step": lambda self, point: point.step_all()})())
     assert native(type("Said", (Jacobi,), {"native": True, "exchange": lambda self, point: point.transfer_all()})())
 
     class Declared(Jacobi):
@@ -140,8 +147,115 @@ def test_stop_and_a_failing_step_end_an_algorithms_run_as_they_end_the_others(to
     assert said[0] == said[1] and "t = 0.05" in said[0]
 
 
+def test_the_command_lines_page_lists_the_registrys_algorithms():
+    assert algorithm_list.page_section() == algorithm_list.markdown(), "python tests/algorithm_list.py --write"
+
+
+def oscillator(toy_fmus, step: float = 0.1, stop: float = 3.0) -> System:
+    """x1' = -x2, x2' = x1: two integrators and a gain of -1, x1(0) = 1, x2(0) = 0."""
+    return System(components={"i1": str(toy_fmus["Integrator"]), "i2": str(toy_fmus["Integrator"]), "g": str(toy_fmus["Gain"])},
+                  connections=[Connection("i1.y", "i2.u"), Connection("i2.y", "g.u"), Connection("g.y", "i1.u")],
+                  parameters={"g.k": -1.0, "i1.x0": 1.0, "i2.x0": 0.0}, stop_time=stop, step=step)
+
+
+def gauss_seidel_by_hand(toy_fmus, order: list[str], h: float = 0.1, n: int = 30) -> list[tuple]:
+    """The literature's sequential Gauss-Seidel on the oscillator, on fmpy with nothing of the
+    master's: at each point every input set in dependency order and the outputs read; then, in
+    ``order``, each component's input set from its source's output as it is now, and its step."""
+    source = {"i2": "i1", "g": "i2", "i1": "g"}
+    fmus = {name: Instance(toy_fmus["Gain" if name == "g" else "Integrator"], name) for name in source}
+    fmus["i1"].initialize({"x0": 1.0})
+    fmus["i2"].initialize({"x0": 0.0})
+    fmus["g"].initialize({"k": -1.0})
+
+    def feed(name):
+        fmus[name].set_reals(["u"], fmus[source[name]].get(["y"]))
+
+    rows = []
+    for k in range(n + 1):
+        for name in ("i2", "g", "i1"):  # i1.y and i2.y feed through nothing; g.y after g.u
+            feed(name)
+        rows.append((k * h, *(fmus[name].get(["y"])[0] for name in ("i1", "i2", "g"))))
+        if k < n:
+            for name in order:
+                feed(name)
+                fmus[name].fmu.doStep(k * h, h)
+    for instance in fmus.values():
+        instance.free()
+    return rows
+
+
+@pytest.mark.parametrize("order", [["i1", "i2", "g"], ["g", "i2", "i1"], ["i2", "g", "i1"]])
+def test_gauss_seidel_steps_in_the_order_given_as_the_loop_by_hand_does(toy_fmus, order):
+    result = Master(oscillator(toy_fmus), algorithm=f"gauss-seidel:order={','.join(order)}").run()
+    assert result.columns == ["time", "i1.y", "i2.y", "g.y"]
+    assert [row[1:] for row in result.rows] == [row[1:] for row in gauss_seidel_by_hand(toy_fmus, order)]
+    assert [row[0] for row in result.rows] == pytest.approx([k * 0.1 for k in range(31)], abs=1e-12)
+
+
+def test_gauss_seidel_in_the_oscillators_order_is_symplectic_euler_and_keeps_its_invariant(toy_fmus):
+    """x1 then x2: x1' = x1 - h x2, x2' = x2 + h x1', the symplectic Euler method, which keeps
+    x1^2 + x2^2 - h x1 x2 = 1 to rounding; Jacobi's explicit Euler multiplies x1^2 + x2^2 by
+    1 + h^2 each step.  Not naming g, the order is i1, i2 then the system's rest."""
+    h = 0.1
+    ours = simulate(oscillator(toy_fmus, h, stop=20.0), algorithm=GaussSeidel(order=["i1", "i2"]), progress=False)
+    x1, x2 = ours["i1.y"], ours["i2.y"]
+    np.testing.assert_allclose(x1 * x1 + x2 * x2 - h * x1 * x2, 1.0, rtol=0, atol=1e-13)
+    a, b = 1.0, 0.0
+    for _ in range(200):  # the recurrence itself, to the bit
+        a = a - h * b
+        b = b + h * a
+    assert (x1[-1], x2[-1]) == (a, b)
+    jacobi = simulate(oscillator(toy_fmus, h, stop=20.0), algorithm="ordered-jacobi", progress=False)
+    np.testing.assert_allclose(jacobi["i1.y"] ** 2 + jacobi["i2.y"] ** 2, (1 + h * h) ** np.arange(201), rtol=1e-12)
+
+
+def test_gauss_seidel_by_default_steps_in_the_systems_order_and_a_new_object_each_run(toy_fmus):
+    system = oscillator(toy_fmus)
+    by_default = Master(system, algorithm="gauss-seidel").run().rows
+    assert by_default == Master(system, algorithm="gauss-seidel:order=i1,i2,g").run().rows  # the components' order: i1, i2, g
+    assert make("gauss-seidel") is not make("gauss-seidel")
+    reversed_order = Master(system.copy(components=dict(reversed(system.components.items()))), algorithm="gauss-seidel").run().rows
+    assert reversed_order != by_default
+
+
+@pytest.mark.parametrize("spec, said", [
+    ("gauss-seidel:order=i1,i1", "gauss-seidel's order 'i1,i1' must name each instance once"),
+    ("gauss-seidel:order=i1,,g", "gauss-seidel's order 'i1,,g' must name each instance once"),
+    ("gauss-seidel:order=i1,x", "gauss-seidel's order names 'x', which the system does not have (its instances: i1, i2, g)"),
+    ("gauss-seidel:sweeps=2", "algorithm 'gauss-seidel:sweeps=2': 'sweeps=2' is not OPTION=VALUE of an option of gauss-seidel "
+                              "(its options: order)"),
+    ("gauss-seidel:order", "algorithm 'gauss-seidel:order': 'order' is not OPTION=VALUE of an option of gauss-seidel (its options: order)"),
+    ("jacobi:order=i1", "algorithm 'jacobi:order=i1': jacobi takes no options"),
+    ("seidel", "algorithm 'seidel' is not one of ordered-jacobi, gauss-seidel, jacobi"),
+])
+def test_a_bad_algorithm_or_option_is_refused_naming_it(toy_fmus, spec, said):
+    from cosim.master.errors import CosimError
+
+    with pytest.raises(CosimError) as caught:
+        Master(oscillator(toy_fmus), algorithm=spec)
+    assert str(caught.value) == said
+
+
+def test_gauss_seidel_from_the_command_line_equals_the_api(toy_fmus, tmp_path, cosim):
+    from fmpy.util import read_csv
+
+    from cosim.master.ssp import write_ssp
+
+    write_ssp(oscillator(toy_fmus), tmp_path / "osc.ssp")
+    done = cosim("run", "osc.ssp", "--algorithm", "gauss-seidel:order=i1,i2", "--output", "gs.csv", "--quiet", cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    table = read_csv(str(tmp_path / "gs.csv"))
+    api = simulate(oscillator(toy_fmus), algorithm="gauss-seidel:order=i1,i2", progress=False)
+    for name in ("i1.y", "i2.y", "g.y"):
+        assert table[name].tobytes() == api[name].tobytes()
+    done = cosim("run", "osc.ssp", "--algorithm", "gauss-seidel:order=i9", cwd=tmp_path)
+    assert done.returncode == 1 and done.stderr.strip() == (
+        "cosim: error: gauss-seidel's order names 'i9', which the system does not have (its instances: i1, i2, g)")
+
+
 @pytest.mark.usefixtures("each_loop")
-def test_gauss_seidel_follows_the_feedthrough_chain(toy_fmus):
+def test_ordered_jacobi_follows_the_feedthrough_chain(toy_fmus):
     r = Master(chain(toy_fmus)).run()
     x = [1.0 + 0.1 * k for k in range(6)]  # integrator of u = 1 (its start value)
     np.testing.assert_allclose(r.column("src.y"), x, rtol=1e-15)

@@ -64,7 +64,7 @@ def test_simulate_reads_an_archive_and_a_bare_ssd_alike(system, tmp_path):
 
 
 def test_simulate_refuses_bad_arguments_by_name(system):
-    with pytest.raises(UsageError, match="algorithm 'euler' is not one of gauss-seidel, jacobi"):
+    with pytest.raises(UsageError, match="algorithm 'euler' is not one of ordered-jacobi, gauss-seidel, jacobi"):
         cosim.simulate(system, algorithm="euler")
     with pytest.raises(UsageError, match=r"stop time 0.0015 is not a whole number of steps of 0.001"):
         cosim.simulate(system, stop_time=0.0015)

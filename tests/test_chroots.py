@@ -260,7 +260,7 @@ def test_omsimulators_command_line_in_bookworm_without_python_runs_the_self_cont
     set, /proc mounted (without it, it segfaults): the self-contained export gives our run's q."""
     import tarfile
 
-    from test_omsimulator import STOP, TOOL, assert_equal_to_ours, gauss_seidel, omsimulator_csv
+    from test_omsimulator import STOP, TOOL, assert_equal_to_ours, omsimulator_csv, ordered_jacobi
 
     root = chroots.require("bookworm-bare")
     if not TOOL.exists():
@@ -278,7 +278,7 @@ def test_omsimulators_command_line_in_bookworm_without_python_runs_the_self_cont
         assert done.returncode == 0, log[-3000:]
         assert "error" not in log.lower(), log[-3000:]
         assert sorted(p.name for p in work.iterdir()) == ["out.csv"]
-        assert_equal_to_ours(omsimulator_csv(work / "out.csv", "paper_apidsm.paper_apidsm"), gauss_seidel(exported["apidsm"]))
+        assert_equal_to_ours(omsimulator_csv(work / "out.csv", "paper_apidsm.paper_apidsm"), ordered_jacobi(exported["apidsm"]))
     finally:
         import shutil
 

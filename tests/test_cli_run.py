@@ -80,20 +80,20 @@ def test_more_user_errors_are_one_line(cosim, fmus, tmp_path, args, words, fmu_d
 
 def test_run_honours_the_algorithm(cosim, fmus, tmp_path, fmu_dir):
     """--algorithm jacobi gives the master's Jacobi run to the digit written, and differs from the
-    default Gauss-Seidel (the controller then sees q one step old)."""
+    default ordered Jacobi (the controller then sees q one step old)."""
     from cosim.master import Master
     from cosim.paper.system import paper_system
-    for algorithm in ("jacobi", "gauss-seidel"):
+    for algorithm in ("jacobi", "ordered-jacobi"):
         proc = cosim("run", "--stop-time", "0.2", "--algorithm", algorithm, "--output", f"{algorithm}.csv", "--fmu-dir", str(fmu_dir),
                      "--quiet", cwd=tmp_path)
         assert proc.returncode == 0, proc.stderr
-    jacobi, gauss_seidel = (read_csv(str(tmp_path / f"{a}.csv")) for a in ("jacobi", "gauss-seidel"))
+    jacobi, ordered = (read_csv(str(tmp_path / f"{a}.csv")) for a in ("jacobi", "ordered-jacobi"))
     system = paper_system("apidsm", fmu_dir)
     system.stop_time = 0.2
     with Master(system, algorithm="jacobi") as m:
         expected = m.run()
     assert np.allclose(jacobi["plant.q[1]"], expected.column("plant.q[1]"), rtol=1e-12, atol=0)
-    assert np.abs(jacobi["plant.q[1]"] - gauss_seidel["plant.q[1]"]).max() > 1e-6
+    assert np.abs(jacobi["plant.q[1]"] - ordered["plant.q[1]"]).max() > 1e-6
 
 
 @pytest.mark.parametrize("assignment, rule", [

@@ -15,7 +15,7 @@ from fmu_src.plant import PlantParams
 pytestmark = pytest.mark.usefixtures("each_loop")  # every test with the C loop and with the Python loop
 
 
-def run(system, algorithm="gauss-seidel"):
+def run(system, algorithm="ordered-jacobi"):
     with Master(system, algorithm=algorithm) as m:
         return m.run()
 

@@ -109,7 +109,7 @@ def test_fmpy_simulates_each_fmi3_fmu_alone_as_its_fmi2_twin_to_the_bit(fmus, fm
         assert np.array_equal(two[column], three[column]), column
 
 
-def closed_loop(fmus_of, law, algorithm="gauss-seidel"):
+def closed_loop(fmus_of, law, algorithm="ordered-jacobi"):
     """Rows of the paper's loop whose plant and controller come from ``fmus_of`` = (plant's, controller's)."""
     plant, controller = fmus_of
     system = System(components={"plant": str(plant["TwoLinkArm"]), "controller": str(controller[LAWS[law]])},
@@ -120,7 +120,7 @@ def closed_loop(fmus_of, law, algorithm="gauss-seidel"):
 
 
 @pytest.mark.usefixtures("each_loop")
-@pytest.mark.parametrize("algorithm", ["gauss-seidel", "jacobi"])
+@pytest.mark.parametrize("algorithm", ["ordered-jacobi", "jacobi"])
 @pytest.mark.parametrize("law", LAWS)
 def test_the_closed_loop_of_fmi3_fmus_and_of_mixed_ones_equals_the_fmi2_loop_to_the_bit(fmus, fmus3, law, algorithm):
     columns, two = closed_loop((fmus, fmus), law, algorithm)

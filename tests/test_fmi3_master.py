@@ -37,7 +37,7 @@ def chain(foreign3, **changes):
                   parameters=parameters, stop_time=0.3, step=0.1)
 
 
-@pytest.mark.parametrize("algorithm", ["gauss-seidel", "jacobi"])
+@pytest.mark.parametrize("algorithm", ["ordered-jacobi", "jacobi"])
 def test_every_fmi3_type_and_an_array_travel_through_a_connection(foreign3, algorithm):  # the Python loop: the C loop is Float64's
     """a's output is its input one step late, b's a step later again: b's outputs are the values
     set from t = 0.2 on, zero before (the start values); the vector doubles at each FMU."""

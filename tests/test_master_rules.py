@@ -238,12 +238,12 @@ def test_jacobi_reads_every_output_before_any_input_is_set_whatever_the_connecti
 def test_the_algorithm_is_named_or_refused_with_the_choices(toy_fmus):
     with pytest.raises(UsageError) as info:
         Master(chain(toy_fmus), algorithm="euler")
-    assert str(info.value) == "algorithm 'euler' is not one of gauss-seidel, jacobi"
+    assert str(info.value) == "algorithm 'euler' is not one of ordered-jacobi, gauss-seidel, jacobi"
     with Master(chain(toy_fmus), algorithm="jacobi") as master:
         assert master.algorithm.name == "jacobi"
 
 
-def test_jacobi_runs_a_feedthrough_cycle_that_gauss_seidel_refuses(toy_fmus):
+def test_jacobi_runs_a_feedthrough_cycle_that_ordered_jacobi_refuses(toy_fmus):
     """Jacobi reads every output of the previous point first, so a cycle of direct feedthrough is
     no algebraic loop for it: each gain sees the other's output one step late."""
     from cosim.master.errors import AlgebraicLoopError
@@ -376,11 +376,12 @@ def test_an_algebraic_loop_is_named_without_what_hangs_off_it(toy_fmus):
 
 
 def test_an_algorithm_is_an_object_a_new_one_can_be_given(toy_fmus):
-    from cosim.master.algorithms import ALGORITHMS, GaussSeidel, Jacobi
+    from cosim.master import Jacobi, OrderedJacobi
+    from cosim.master.algorithms import registry
 
-    assert set(ALGORITHMS) == {"gauss-seidel", "jacobi"}
+    assert set(registry()) == {"ordered-jacobi", "gauss-seidel", "jacobi"}
 
-    class Traced(GaussSeidel):
+    class Traced(OrderedJacobi):
         name = "traced"
         seen: ClassVar[list] = []
 
@@ -389,10 +390,10 @@ def test_an_algorithm_is_an_object_a_new_one_can_be_given(toy_fmus):
             return super().groups(links)
 
     results = {}
-    for algorithm in ("gauss-seidel", Traced(), "jacobi", Jacobi()):
+    for algorithm in ("ordered-jacobi", Traced(), "jacobi", Jacobi()):
         with Master(chain(toy_fmus), algorithm=algorithm) as master:
             results[master.algorithm.name if isinstance(algorithm, str) else f"{master.algorithm.name} object"] = master.run().rows
-    assert results["traced object"] == results["gauss-seidel"] and results["jacobi object"] == results["jacobi"]
+    assert results["traced object"] == results["ordered-jacobi"] and results["jacobi object"] == results["jacobi"]
     assert Traced.seen == [1]  # one connection, one group
 
 

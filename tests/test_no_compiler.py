@@ -107,10 +107,10 @@ def test_fmusim_with_nothing_set_runs_each_fmu_built_there(installed, tmp_path):
 
 @pytest.mark.skipif(not OMSIMULATOR.exists(), reason=f"OMSimulator is not here ({OMSIMULATOR} is absent)")
 def test_omsimulators_command_line_with_nothing_set_runs_the_closed_loop_built_there(installed, tmp_path):
-    from test_omsimulator import assert_equal_to_ours, gauss_seidel, omsimulator_csv, run_with_nothing_set
+    from test_omsimulator import assert_equal_to_ours, omsimulator_csv, ordered_jacobi, run_with_nothing_set
 
     work, _ = installed
     with tarfile.open(OMSIMULATOR) as tar:
         tar.extractall(tmp_path / "tool", filter="tar")
     run_with_nothing_set(tmp_path / "tool" / "omsimulator" / "bin" / "OMSimulator", work / "paper.ssp", tmp_path / "run")
-    assert_equal_to_ours(omsimulator_csv(tmp_path / "run" / "out.csv", "paper_apidsm.paper_apidsm"), gauss_seidel(work / "paper.ssp"))
+    assert_equal_to_ours(omsimulator_csv(tmp_path / "run" / "out.csv", "paper_apidsm.paper_apidsm"), ordered_jacobi(work / "paper.ssp"))

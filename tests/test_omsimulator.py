@@ -4,8 +4,8 @@ is one of the independent tools (docs/testing.md says where they are looked for)
 
 What is checked for each law: exit code 0, no algebraic loop reported (the FMUs declare their
 true initial dependencies), nothing left in the working folder but the result file, and the
-plant's q equal to our Gauss-Seidel run to 1e-9 rad (OMSimulator's fixed-step master steps every
-FMU, then updates the inputs in dependency order, as our Gauss-Seidel does; its CSV writes 12
+plant's q equal to our ordered Jacobi run to 1e-9 rad (OMSimulator's fixed-step master steps every
+FMU, then updates the inputs in dependency order, as our ordered Jacobi does; its CSV writes 12
 significant digits and two rows per communication point, the last one of each time being the
 consistent one).
 """
@@ -54,8 +54,8 @@ def exported(fmus, tmp_path_factory, fmu_dir):
     return archives
 
 
-def gauss_seidel(archive) -> dict[float, list[float]]:
-    with open_system(archive) as system, Master(system, algorithm="gauss-seidel") as m:
+def ordered_jacobi(archive) -> dict[float, list[float]]:
+    with open_system(archive) as system, Master(system, algorithm="ordered-jacobi") as m:
         r = m.run()
     return {round(t, 9): [r.column(f"plant.{n}")[k] for n in Q] for k, t in enumerate(r.column("time"))}
 
@@ -94,7 +94,7 @@ def test_the_command_line_with_nothing_set_runs_our_export(omsimulator, exported
     work = tmp_path / "work"
     log = run_with_nothing_set(omsimulator[0], exported[law], work)
     assert "Alg. loop" not in log, log[-3000:]
-    assert_equal_to_ours(omsimulator_csv(work / "out.csv", f"paper_{law}.paper_{law}"), gauss_seidel(exported[law]))  # model.system
+    assert_equal_to_ours(omsimulator_csv(work / "out.csv", f"paper_{law}.paper_{law}"), ordered_jacobi(exported[law]))  # model.system
 
 
 @pytest.fixture(scope="module")
@@ -127,7 +127,7 @@ def test_the_command_line_with_nothing_set_runs_an_fmi3_export(omsimulator, expo
     work = tmp_path / "work"
     run_with_nothing_set(omsimulator[0], exported3[name], work)
     model = name if name == "mixed" else f"paper_{name}"
-    assert_equal_to_ours(omsimulator_csv(work / "out.csv", f"{model}.{model}"), gauss_seidel(exported3[name]))
+    assert_equal_to_ours(omsimulator_csv(work / "out.csv", f"{model}.{model}"), ordered_jacobi(exported3[name]))
 
 
 API_RUN = """
@@ -151,7 +151,7 @@ def test_the_python_api_runs_our_export(omsimulator, exported, law, tmp_path):
     assert done.returncode == 0, log[-3000:]
     assert "Alg. loop" not in log, log[-3000:]
     assert sorted(p.name for p in work.iterdir()) == ["out.csv"]
-    assert_equal_to_ours(omsimulator_csv(work / "out.csv", f"paper_{law}"), gauss_seidel(exported[law]))  # the system alone
+    assert_equal_to_ours(omsimulator_csv(work / "out.csv", f"paper_{law}"), ordered_jacobi(exported[law]))  # the system alone
 
 
 def export_self_contained(out, says: str, *options) -> Path:
@@ -193,7 +193,7 @@ def test_the_command_line_runs_our_export_on_a_machine_with_only_another_cpython
     assert done.returncode == 0, log[-3000:]
     assert "error" not in log.lower(), log[-3000:]
     assert sorted(p.name for p in work.iterdir()) == ["out.csv"]
-    assert_equal_to_ours(omsimulator_csv(work / "out.csv", "paper_apidsm.paper_apidsm"), gauss_seidel(exports["apidsm"]))
+    assert_equal_to_ours(omsimulator_csv(work / "out.csv", "paper_apidsm.paper_apidsm"), ordered_jacobi(exports["apidsm"]))
 
 
 def test_the_command_line_reports_no_error_on_an_export_of_reference_fmus_with_string_variables(omsimulator, tmp_path):
@@ -241,10 +241,10 @@ def test_the_command_line_runs_an_export_with_an_enumeration_connection_and_bind
 
 
 @pytest.mark.parametrize("algorithm", (None, "jacobi"))
-def test_the_command_line_runs_a_users_declared_feedback_loop_with_our_gauss_seidel_numbers(omsimulator, algorithm, tmp_path):
+def test_the_command_line_runs_a_users_declared_feedback_loop_with_our_ordered_jacobi_numbers(omsimulator, algorithm, tmp_path):
     """frank's DC motor and PI controller (tests/users/frank), built with `cosim build-fmu`: their
     declared dependencies leave OMSimulator no algebraic loop, and it steps in dependency order
-    as our Gauss-Seidel does, also for an archive that names Jacobi (an annotation of ours, which
+    as our ordered Jacobi does, also for an archive that names Jacobi (an annotation of ours, which
     it skips)."""
     from cosim.toolchain.user import build_user_fmu
 
@@ -262,6 +262,6 @@ def test_the_command_line_runs_a_users_declared_feedback_loop_with_our_gauss_sei
         rows = list(csv.reader(f, skipinitialspace=True))
     column = rows[0].index("system.system.motor.omega")
     theirs = {round(float(row[0]), 9): [float(row[column])] for row in rows[1:]}
-    with open_system(archive) as system, Master(system, algorithm="gauss-seidel") as m:
+    with open_system(archive) as system, Master(system, algorithm="ordered-jacobi") as m:
         r = m.run()
     assert_equal_to_ours(theirs, {round(t, 9): [w] for t, w in zip(r.column("time"), r.column("motor.omega"))})

@@ -1,4 +1,4 @@
-"""The Gauss-Seidel order (cosim/master/ordering.py): the connections in the topological order of
+"""The dependency order of the exchange (cosim/master/ordering.py): the connections in the topological order of
 the direct feedthrough, a real algebraic loop refused with its variables named, and feedback
 through a component without feedthrough not taken for one."""
 import numpy as np

@@ -3,7 +3,7 @@ our exported .ssp and our FMUs connected through its API, and gets our numbers.
 
 libcosim steps every slave and then transfers all outputs to the connected inputs, so each
 input is one step old when it is used: that is our master's Jacobi mode, and the two agree to
-rounding (time reaches the FMUs as integer nanoseconds there).  Our default Gauss-Seidel hands the
+rounding (time reaches the FMUs as integer nanoseconds there).  Our default ordered Jacobi hands the
 controller the plant's fresh q before reading its direct-feedthrough torque; the difference
 from Jacobi is that one-step delay, so it is first order in the step, which the last test checks
 instead of loosening the tolerance.
@@ -92,13 +92,13 @@ def test_libcosim_runs_our_fmus_connected_through_its_api(system):
 
 
 @pytest.mark.slow  # converges: three runs at ever finer steps
-def test_the_gauss_seidel_difference_is_the_one_step_delay_first_order_in_h(system):
+def test_the_ordered_jacobi_difference_is_the_one_step_delay_first_order_in_h(system):
     """Halving h halves the gap (ratios measured 2.41, 2.17, 2.06 from h = 1 ms down)."""
     gaps = []
     for h in (5e-4, 2.5e-4, 1.25e-4):
         system.step, system.stop_time = h, 0.5
         system.parameters["plant.substeps"] = max(1, round(1e-3 / h))  # the same plant sub-step
-        gs, jacobi = ours(system, "gauss-seidel"), ours(system, "jacobi")
+        gs, jacobi = ours(system, "ordered-jacobi"), ours(system, "jacobi")
         gaps.append(max(abs(x - y) for t in gs for x, y in zip(gs[t][:2], jacobi[t][:2])))
     ratios = np.array(gaps[:-1]) / np.array(gaps[1:])
     assert np.all((1.8 < ratios) & (ratios < 2.3)) and ratios[1] < ratios[0], (gaps, ratios)

@@ -8,7 +8,9 @@ from decimal import Decimal
 
 import pytest
 
-from cosim.master.recording import CsvWriter, grid_time
+from cosim.master.formats import grid_time
+from cosim.master.formats.csvfile import Csv
+from cosim.master.recording import CsvWriter, ResultFile
 
 
 @pytest.mark.parametrize("start, step, k, text", [
@@ -127,7 +129,7 @@ def test_the_c_row_formatter_writes_the_python_lines_byte_for_byte(tmp_path, mon
         writer.started(["time", *"abcdef"], n, start, step)
         for i in range(0, len(rows), 1024):
             writer.rows(rows[i:i + 1024])
-        assert (writer._fast is not None) == (kind == "c")
+        assert (writer._out._fast is not None) == (kind == "c")  # the CSV format chose its writer of lines
         writer.close()
         texts[kind] = (tmp_path / f"{kind}.csv").read_bytes()
     assert texts["c"] == texts["python"]
@@ -148,8 +150,9 @@ def test_the_c_row_formatter_gives_back_every_number_text_it_has_python_make(tmp
     writer = CsvWriter(tmp_path / "c.csv")
     writer.started(["time", "a", "b", "c"], 51 * 1024, 0.0, 1e-3)
     writer.rows(block(0))  # the first block chooses the formatter and warms what stays (the file's buffer, caches)
-    written, fast = [], writer._fast
-    writer._fast = lambda *args: written.append(fast(*args)) or written[-1]
+    csv, written = writer._out, []  # the CSV format writing the file
+    fast = csv._fast
+    csv._fast = lambda *args: written.append(fast(*args)) or written[-1]
     tracemalloc.start()
     try:
         base = tracemalloc.get_traced_memory()[0]
@@ -186,7 +189,7 @@ def test_the_writer_says_what_its_file_holds(tmp_path):
     (1e-300, (1, 300)), (1.5e20, (150000000000000000000, 0)), (1e16, (10000000000000000, 0)), (-0.25, (-25, 2)), (123456.0, (123456, 0)),
 ])
 def test_a_number_is_the_shortest_decimal_that_reads_back_as_it(number, decimal):
-    from cosim.master.recording import _decimal
+    from cosim.master.formats import _decimal
 
     assert _decimal(number) == decimal
     digits, places = decimal
@@ -199,7 +202,7 @@ def test_a_number_is_the_shortest_decimal_that_reads_back_as_it(number, decimal)
     (10.0, 0.1, 5, "10.5"), (0.0, 1e20, 2, "200000000000000000000"), (0.25, 0.5, 3, "1.75"), (0.125, 0.5, 1, "0.625"),
 ])
 def test_grid_times_are_exact_decimals(start, step, k, text):
-    from cosim.master.recording import grid_time
+    from cosim.master.formats import grid_time
 
     assert grid_time(start, step, k) == text
 
@@ -291,9 +294,10 @@ def test_the_c_formatter_takes_every_block_of_the_longest_numbers(tmp_path):
         writer.started(["time", *(f"v{i}" for i in range(width))], 2047, 123456.789, 1e-9)
         results = []
         writer.rows([(123456.789 + k * 1e-9, *[widest] * width) for k in range(1)])
-        fast = writer._fast
+        csv = writer._out  # the CSV format writing the file
+        fast = csv._fast
         assert fast is not None
-        writer._fast = lambda *args: results.append(fast(*args)) or results[-1]
+        csv._fast = lambda *args: results.append(fast(*args)) or results[-1]
         for b in range(2):
             writer.rows([(123456.789 + k * 1e-9, *[widest] * width) for k in range(1 + 1024 * b, 1 + 1024 * (b + 1))])
         writer.close()
@@ -345,3 +349,12 @@ def test_a_file_that_cannot_be_put_in_place_is_an_output_error_and_what_was_ther
     assert str(info.value).startswith(f"cannot write {str(target)!r}: ") and str(info.value).endswith(
         f"(after 1 rows); nothing was kept: {str(target)!r} was not created")
     assert [p.name for p in tmp_path.iterdir()] == ["out.csv"] and (target / "kept").read_text() == "mine"
+
+
+def test_a_format_given_writes_whatever_the_files_name(tmp_path):
+    for writer in (CsvWriter(tmp_path / "a.log"), ResultFile(tmp_path / "b.log", format=Csv), ResultFile(tmp_path / "c.csv")):
+        writer.started(["time", "a", "b", "c"], 6, 0.0, 0.001)
+        writer.rows(rows(7))
+        writer.close()
+    assert (tmp_path / "a.log").read_bytes() == (tmp_path / "b.log").read_bytes() == (tmp_path / "c.csv").read_bytes()
+    assert read(tmp_path / "c.csv")[1] == ["0", "0.0", "1", "0"]

@@ -96,7 +96,7 @@ def test_feedthrough_takes_and_gives_every_type():
 
 
 def test_connected_integer_real_boolean_and_string_flow_through():
-    """Stair's counter (Integer) and Dahlquist's x (Real) into Feedthrough: with Gauss-Seidel the
+    """Stair's counter (Integer) and Dahlquist's x (Real) into Feedthrough: with ordered Jacobi the
     outputs are the sources' values at the same point, which FMPy gives for each source alone."""
     system = System({"stair": fmu("Stair"), "dq": fmu("Dahlquist"), "ft": fmu("Feedthrough"), "ft2": fmu("Feedthrough")},
                     [Connection("stair.counter", "ft.Int32_input"), Connection("dq.x", "ft.Float64_continuous_input"),

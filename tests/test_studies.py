@@ -600,11 +600,11 @@ def feedback(toy_fmus) -> System:
 def test_sweep_takes_each_of_its_arguments(toy_fmus, chain):
     loop = feedback(toy_fmus)
     rows = {algorithm: cosim.sweep(loop, vary={"g.k": [2.0]}, parameters={"i.x0": 1.0}, metrics=[final], record=["i.y"],
-                                   algorithm=algorithm, workers=1, progress=False) for algorithm in ("gauss-seidel", "jacobi")}
+                                   algorithm=algorithm, workers=1, progress=False) for algorithm in ("ordered-jacobi", "jacobi")}
     x = 1.0
-    for _ in range(10):  # Gauss-Seidel: g reads i's output of this instant, i reads g's
+    for _ in range(10):  # ordered Jacobi: g reads i's output of this instant, i reads g's
         x += STEP * 2.0 * x
-    assert rows["gauss-seidel"]["final(i.y)"][0] == x and rows["jacobi"]["final(i.y)"][0] != x
+    assert rows["ordered-jacobi"]["final(i.y)"][0] == x and rows["jacobi"]["final(i.y)"][0] != x
     counted = cosim.sweep(chain, vary={"i.x0": [1.0]}, stop_time=0.004, step=0.0005, metrics=[per_output(len, "rows")], record=["i.y"],
                           workers=1, progress=False)
     assert counted["rows(i.y)"][0] == 9  # 0.004 s at 0.5 ms: 8 steps, 9 rows

@@ -2,7 +2,7 @@
 instance attribute pythonfmu's own build ignores), `cosim build-fmu` writes it into the
 ModelStructure of both standards, and frank's feedback loop of two users' FMUs (a DC motor, whose
 outputs are states, and a PI speed controller with direct feedthrough) then exports and runs with
-Gauss-Seidel, equal to the loop written by hand with his classes.  Without the declaration the
+ordered Jacobi, equal to the loop written by hand with his classes.  Without the declaration the
 loop is an algebraic loop whose error names the ways out, and it exports and runs with Jacobi,
 which the archive carries."""
 import importlib.util
@@ -67,7 +67,7 @@ def franks_classes():
 
 def by_hand(jacobi: bool) -> tuple[list[float], list[float]]:
     """omega and V at every communication point, frank's classes driven by a loop of a few lines:
-    Gauss-Seidel hands omega to the controller and then its V to the motor, Jacobi reads both
+    ordered Jacobi hands omega to the controller and then its V to the motor, Jacobi reads both
     before setting either."""
     classes = franks_classes()
     motor, pi = classes["DCMotor"](instance_name="motor"), classes["SpeedPI"](instance_name="pi")
@@ -101,7 +101,7 @@ def test_declared_dependencies_are_the_model_structure_of_both_standards(frank):
     assert [u.dependencies for u in plain.outputs] == [None]  # unsaid: every input, as pythonfmu's build has it
 
 
-def test_the_declared_loop_runs_with_gauss_seidel_as_the_loop_by_hand_in_both_standards(frank):
+def test_the_declared_loop_runs_with_ordered_jacobi_as_the_loop_by_hand_in_both_standards(frank):
     omega, volts = by_hand(jacobi=False)
     for version in (2, 3):
         r = simulate(loop(frank, version=version), progress=False)
@@ -139,8 +139,8 @@ def test_an_undeclared_loop_is_refused_naming_the_ways_out_and_exports_and_runs_
     said = capsys.readouterr().out
     assert f"ran {STEPS} steps to t = {STEPS * H:g} s with jacobi (the system's algorithm)" in said
     assert f"motor.omega  {omega[-1]!r}" in said
-    with pytest.raises(AlgebraicLoopError):  # asked for, Gauss-Seidel is Gauss-Seidel still
-        simulate(archive, algorithm="gauss-seidel", progress=False)
+    with pytest.raises(AlgebraicLoopError):  # asked for, ordered Jacobi refuses the loop still
+        simulate(archive, algorithm="ordered-jacobi", progress=False)
 
 
 def test_an_archives_algorithm_survives_its_round_trip_and_a_wrong_one_is_refused(frank, tmp_path):
@@ -156,7 +156,7 @@ def test_an_archives_algorithm_survives_its_round_trip_and_a_wrong_one_is_refuse
     with zipfile.ZipFile(archive) as z:
         z.extractall(tmp_path, [n for n in z.namelist() if n.startswith("resources/")])
     with pytest.raises(UsageError, match=r"SystemStructure.ssd: the org.apidsm-cosim annotation's Algorithm name 'euler' is not "
-                                         r"one of gauss-seidel, jacobi"):
+                                         r"one of ordered-jacobi, gauss-seidel, jacobi"):
         with open_system(tmp_path / "SystemStructure.ssd"):
             pass
 

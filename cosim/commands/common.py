@@ -92,7 +92,9 @@ def say_written(writer, partial: bool) -> None:
 
 
 def output_target(output: str | None, what: str = "--output"):
-    """The --output argument as CsvWriter takes it: None, sys.stdout for "-", or a checked path."""
+    """The --output argument as ResultFile takes it: None, sys.stdout for "-" (CSV), or a checked
+    path whose suffix names a result format (.csv, .mat)."""
+    from ..master import formats
     from ..master.files import check_writable
 
     if output is None:
@@ -101,7 +103,9 @@ def output_target(output: str | None, what: str = "--output"):
         return sys.stdout
     if not output.strip():
         raise UsageError(f"{what} {output!r} names no file: give a path, or - for standard output")
-    return check_writable(output, what)
+    path = check_writable(output, what)
+    formats.for_path(output, what)
+    return path
 
 
 def supervised_run(system, algorithm: str, record, quiet: bool, output: Path | None, interval: int,
@@ -117,7 +121,7 @@ def supervised_run(system, algorithm: str, record, quiet: bool, output: Path | N
     (LOG_LEVELS) says, however the run ended."""
     from ..master.execution import Master
     from ..master.progress import Progress
-    from ..master.recording import CsvWriter
+    from ..master.recording import ResultFile
     from ..paper.report import ClosedLoopFigures
     from ..supervise import Interrupted, Watchdog
 
@@ -126,7 +130,7 @@ def supervised_run(system, algorithm: str, record, quiet: bool, output: Path | N
     with SIGNALS.deferred():  # not in the middle of loading the FMUs
         master = Master(system, algorithm=algorithm, record=record, watch_steps=step_timeout is not None,
                         on_message=_print_message if streaming else None)
-    writer = CsvWriter(output, interval) if output is not None else None
+    writer = ResultFile(output, interval) if output is not None else None
     identifiers = {name: comp.md.coSimulation.modelIdentifier for name, comp in master.components.items()}
     # the paper's figures for the paper's system (paper_law: our plant and one of our controllers,
     # known by their model identifiers, not by the names of the columns), its error and torque recorded
@@ -209,13 +213,24 @@ def add_overrides(p) -> None:
                         "text that looks like a number goes in double quotes, m.s='\"3\"'")
 
 
-def add_algorithm(p) -> None:
-    from ..master.algorithms import ALGORITHMS
+def algorithm_spec(text: str) -> str:
+    """An argparse type: an algorithm's name with any options, checked (cosim.master.algorithms.make)."""
+    from ..master.algorithms import make
 
-    p.add_argument("--algorithm", choices=tuple(ALGORITHMS),
-                   help="gauss-seidel (the default, unless the system's SSP names another): each input is set from its source's "
-                        "output at the same point, in dependency order; jacobi: every output is read before any input is set "
-                        "(as libcosim does)")
+    try:
+        make(text, "--algorithm")
+    except UsageError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+    return text
+
+
+def add_algorithm(p) -> None:
+    from ..master.algorithms import DEFAULT, options, registry, summary
+
+    said = [f"{name}{' (the default, unless the system names another)' if name == DEFAULT else ''}"
+            f"{''.join(f'[:{option}=...]' for option in options(factory))}: {summary(factory)[0].lower()}{summary(factory)[1:]}"
+            for name, factory in registry().items()]
+    p.add_argument("--algorithm", type=algorithm_spec, metavar="NAME[:OPTION=VALUE...]", help="; ".join(said))
 
 
 def add_log_level(p) -> None:

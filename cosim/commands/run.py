@@ -35,7 +35,8 @@ def register(sub) -> None:
     add_time_grid(p)
     add_overrides(p)
     add_algorithm(p)
-    p.add_argument("--output", metavar="FILE.csv", help="write the recorded outputs at the communication points (- for standard output)")
+    p.add_argument("--output", metavar="FILE", help="write the recorded outputs at the communication points, in the format the "
+                   "suffix names: .csv, or .mat (the Dymola/OpenModelica result file); - for CSV on standard output")
     p.add_argument("--output-interval", type=positive_float("--output-interval"), metavar="H",
                    help="record every H s, a whole multiple of --step (default: every step; the last row always)")
     p.add_argument("--record", action="append", default=[], metavar="PATTERN",
@@ -108,4 +109,4 @@ def _final_values(result, say, kept: bool, most: int = 20) -> None:
     if len(pairs) > most:
         print(f"  ... and {counted(len(pairs) - most, 'output')} more", file=say)
     if not kept:
-        print("every row: --output FILE.csv (or --output - for standard output)", file=say)
+        print("every row: --output FILE.csv or FILE.mat (or --output - for standard output)", file=say)

@@ -6,7 +6,8 @@ part (``cosim.master.errors``) costs only that part.
 
     simulate(system, stop_time=..., step=..., parameters={...}, record=[...], algorithm=...)
     Master(system, algorithm, record)  .initialize()  .run(observers, keep_rows)  .stop(reason)
-    Observer: started(columns, steps, start_time, step), rows(block), finished(result)
+    Observer: described(columns), started(columns, steps, start_time, step), rows(block), finished(result)
+    FixedStep and the algorithms OrderedJacobi (the default), Jacobi, GaussSeidel
     System, Connection, open_system (SSP), write_ssp, Result, Status, the errors
 """
 from __future__ import annotations
@@ -15,21 +16,26 @@ import importlib
 from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:
-    from .algorithms import ALGORITHMS, GaussSeidel, Jacobi  # noqa: F401
+    from .algorithms import FixedStep  # noqa: F401
+    from .algorithms.gauss_seidel import GaussSeidel  # noqa: F401
+    from .algorithms.jacobi import Jacobi  # noqa: F401
+    from .algorithms.ordered_jacobi import OrderedJacobi  # noqa: F401
     from .api import EndedEarly, SimulationResult, simulate  # noqa: F401
     from .component import Status  # noqa: F401
     from .errors import AlgebraicLoopError, ConfigurationError, CosimError, FMUError, UsageError  # noqa: F401
     from .execution import Master, Observer, Result  # noqa: F401
-    from .recording import CsvWriter, OutputError  # noqa: F401
+    from .recording import CsvWriter, OutputError, ResultFile  # noqa: F401
     from .ssp import open_system, write_ssp  # noqa: F401
     from .system import Connection, System  # noqa: F401
 
 _EXPORTS = {
     "simulate": "api", "SimulationResult": "api", "EndedEarly": "api",
     "Master": "execution", "Observer": "execution", "Result": "execution",
-    "ALGORITHMS": "algorithms", "GaussSeidel": "algorithms", "Jacobi": "algorithms",
+    "FixedStep": "algorithms", "OrderedJacobi": "algorithms.ordered_jacobi", "Jacobi": "algorithms.jacobi",
+    "GaussSeidel": "algorithms.gauss_seidel",
     "System": "system", "Connection": "system", "open_system": "ssp", "write_ssp": "ssp", "Status": "component",
-    "CsvWriter": "recording", "OutputError": "recording", "CosimError": "errors", "UsageError": "errors", "ConfigurationError": "errors",
+    "CsvWriter": "recording", "ResultFile": "recording", "OutputError": "recording",
+    "CosimError": "errors", "UsageError": "errors", "ConfigurationError": "errors",
     "AlgebraicLoopError": "errors", "FMUError": "errors",
 }
 __all__ = sorted(_EXPORTS)

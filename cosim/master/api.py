@@ -7,8 +7,10 @@ import warnings
 
 import numpy as np
 
+from . import formats
 from .errors import UsageError
 from .execution import EveryNth, Master, Observer, interval_steps
+from .files import check_writable
 from .system import System
 
 DTYPES = {"Float64": np.float64, "Float32": np.float32, "Int8": np.int8, "UInt8": np.uint8, "Int16": np.int16,
@@ -73,7 +75,7 @@ class _Columns(Observer):
         except MemoryError:
             need = rows * self.dtype.itemsize / 1e9
             raise UsageError(f"the result of {steps + 1:,} rows of {len(columns)} columns would take {need:,.0f} GB: record fewer "
-                             "variables, a shorter run, or pass an observer (a CsvWriter) and no result") from None
+                             "variables, a shorter run, or pass output= (a result file) or an observer and no result") from None
 
     def rows(self, block) -> None:
         _, block = self.kept.take(block)
@@ -89,7 +91,7 @@ class _Columns(Observer):
 def simulate(system: str | os.PathLike | System, stop_time: float | None = None, step: float | None = None,
              parameters: dict | None = None, record: list[str] | None = None, algorithm=None,
              start_time: float | None = None, observers=(), output_interval: float | None = None,
-             progress: bool = True) -> SimulationResult:
+             progress: bool = True, output: str | os.PathLike | None = None) -> SimulationResult:
     """Co-simulate ``system`` with a fixed communication step; return what was recorded.
 
     Parameters
@@ -111,15 +113,16 @@ def simulate(system: str | os.PathLike | System, stop_time: float | None = None,
     record : list of str, optional
         What to record: "instance.variable" names (any causality) or shell patterns over the
         outputs ("plant.*").  Default: every output.
-    algorithm : {"gauss-seidel", "jacobi"} or an algorithm object, optional
-        Default: the system's own (an SSP written with one names it), else Gauss-Seidel.
-        Gauss-Seidel transfers the connections in the order of the direct feedthrough; Jacobi
-        reads every connected output before setting any input; an object of your own (a
+    algorithm : str or an algorithm object, optional
+        A name of ``cosim.master.algorithms.registry()`` with any options, as ``--algorithm``
+        takes it ("jacobi", "gauss-seidel:order=plant,controller"; ``cosim run --help`` lists
+        them).  Default: the system's own (an SSP written with one names it), else
+        "ordered-jacobi" (the exchange in the order of the direct feedthrough); an object of your own (a
         ``cosim.master.algorithms.FixedStep``, see Extending) runs as it says.
     start_time : float, optional
         Start of the run, s.  Default: the system's.
     observers : sequence of Observer, optional
-        Also told of the run (a CsvWriter, a progress bar, ...).
+        Also told of the run (a ResultFile, a progress bar, ...).
     output_interval : float, optional
         Keep a row every ``output_interval`` s from the start, and the last row in any case; a
         whole multiple of the step.  Default: every communication point (``--output-interval``
@@ -128,6 +131,11 @@ def simulate(system: str | os.PathLike | System, stop_time: float | None = None,
         True (the default): a progress bar where one can be seen, once the run has lasted half a
         second: the notebook's own in Jupyter, one line on stderr when it is a terminal, none
         elsewhere; False: none.
+    output : str or os.PathLike, optional
+        Also write the rows returned to this file as they are computed, in the format its suffix
+        names: ``.csv`` (as ``cosim run --output`` writes it) or ``.mat`` (the Dymola/OpenModelica
+        result file: parameters in data_1, the rest in data_2, names, units and descriptions from
+        the FMUs).  The file appears whole when the run ends, with every row before a failure.
 
     Returns
     -------
@@ -156,20 +164,26 @@ def simulate(system: str | os.PathLike | System, stop_time: float | None = None,
     >>> result = simulate("paper.ssp", stop_time=2.0, parameters={"plant.m2": 1.8}, record=["plant.q[1]"])
     >>> result["time"][-1], result["plant.q[1]"][-1]
     """
+    if output is not None:  # before anything is loaded
+        output = check_writable(output, "output")
+        formats.for_path(output, "output")
     if isinstance(system, System):
-        return _run(system, stop_time, step, parameters, record, algorithm, start_time, observers, output_interval, progress)
+        return _run(system, stop_time, step, parameters, record, algorithm, start_time, observers, output_interval, progress, output)
     from .ssp import open_system
 
     with open_system(system) as opened:
-        return _run(opened, stop_time, step, parameters, record, algorithm, start_time, observers, output_interval, progress)
+        return _run(opened, stop_time, step, parameters, record, algorithm, start_time, observers, output_interval, progress, output)
 
 
 def _run(system: System, stop_time, step, parameters, record, algorithm, start_time, observers, output_interval,
-         progress: bool) -> SimulationResult:
+         progress: bool, output) -> SimulationResult:
     from .progress import Progress
+    from .recording import ResultFile
 
     system = system.override(start_time=start_time, stop_time=stop_time, step=step, parameters=parameters)
     every = interval_steps(output_interval, system.step, ("output_interval", "the step"))
+    if output is not None:
+        observers = [*observers, ResultFile(output, every)]
     with Master(system, algorithm=algorithm, record=record) as master:
         dtypes = [np.float64] + [_dtype(kind) for kind in master.column_kinds]
         columns = _Columns(np.dtype(list(zip(master.columns, dtypes))), every)

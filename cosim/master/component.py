@@ -56,6 +56,7 @@ class Variable:
     shape: tuple[int, ...] = ()  # an FMI 3.0 array's extents; () for a scalar
     kind: Kind | None = None  # how the master transfers it (None: it does not, an FMI 3.0 Clock)
     items: tuple[tuple[str, int], ...] = ()  # an Enumeration's (name, value) items, from its declared type
+    description: str = ""
 
     @property
     def size(self) -> int:
@@ -133,7 +134,7 @@ class Component:
             declared = getattr(v, "declaredType", None) if v.type == "Enumeration" else None
             items = tuple((item.name, int(item.value)) for item in declared.items) if declared is not None else ()
             self.variables[v.name] = Variable(v.name, v.valueReference, v.type, v.causality, v.variability, v.unit, v.start, None,
-                                              shape, kind_of(self.fmi_version, v.type), items)
+                                              shape, kind_of(self.fmi_version, v.type), items, v.description or "")
         for u in self.md.outputs:
             deps = None if u.dependencies is None else tuple(d.name for d in u.dependencies)
             self.variables[u.variable.name] = replace(self.variables[u.variable.name], dependencies=deps)

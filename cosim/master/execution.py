@@ -1,11 +1,10 @@
 """The fixed-step co-simulation master.  It knows only FMI: everything about a component comes
 from its modelDescription.xml through fmpy.
 
-At each communication point t_k = t0 + k*h (k an integer, so the stop time is hit exactly):
-  gauss-seidel: connections are transferred in dependency order, so a direct-feedthrough
-                output is read only after the inputs it depends on were set;
-  jacobi:       every connected output is read first, then every input is set;
-then the outputs are recorded and every component steps from t_k to t_k+1.
+At each communication point t_k = t0 + k*h (k an integer, so the stop time is hit exactly) the
+algorithm (cosim/master/algorithms: ordered Jacobi unless the system or the caller names another)
+transfers the connections, the outputs are recorded, and every component steps to t_k+1 as the
+algorithm says.
 
 A run, in order: the components are instantiated (setup), the overrides set and initialization
 ended (initialize); every observer's ``started``; the steps, handing the recorded rows to each
@@ -18,13 +17,12 @@ from __future__ import annotations
 import fnmatch
 import math
 
-from . import loops, plan
-from .algorithms import ALGORITHMS
+from . import algorithms, loops, plan
 from .component import Component
 from .errors import ConfigurationError, UsageError
 from .kinds import element_names, kind_of, rule
 from .modellog import WARNING, Message, merged
-from .run import Result, Run  # noqa: F401 (Result: the master's result, cosim.master.Result)
+from .run import Column, Result, Run
 from .system import Connection, System
 from .typed import typed_text
 
@@ -79,7 +77,12 @@ class EveryNth:
 class Observer:
     """Watches a run; override what you need.  ``rows`` receives each block of recorded rows
     (tuples: time, then the columns' values), in time order, every row exactly once; ``finished``
-    comes once, after the last block, whether the run ended normally, early or with an error."""
+    comes once, after the last block, whether the run ended normally, early or with an error.
+    ``described`` comes first, before the FMUs are initialized, with what each column is (a
+    result file may refuse a column its format cannot hold: a UsageError)."""
+
+    def described(self, columns: list[Column]) -> None:
+        pass
 
     def started(self, columns: list[str], steps: int, start_time: float, step: float) -> None:
         pass
@@ -95,8 +98,9 @@ class Master:
     """The master of ``system``: its FMUs loaded and its connections checked on construction
     (nothing is instantiated until ``run``).
 
-    ``algorithm``: "gauss-seidel", "jacobi" (cosim.master.algorithms) or an object like them;
-    None: the system's own (``system.algorithm``, an SSP's), else Gauss-Seidel.  ``record``: what to record (default every output;
+    ``algorithm``: a name of cosim.master.algorithms.registry() with any options
+    ("gauss-seidel:order=plant,controller"; a new object each time) or an object like them; None:
+    the system's own (``system.algorithm``, an SSP's), else ordered Jacobi.  ``record``: what to record (default every output;
     see ``_recorded``).  ``watch_steps``: keep ``running`` up to date, (instance, t, monotonic
     start) of the fmi2DoStep under way or None, for a watchdog in another thread.  ``native``:
     run the loop in C (cosim.master.native) when every transfer is fmi2Real: None (the default)
@@ -108,11 +112,9 @@ class Master:
     def __init__(self, system: System, algorithm=None, record: list[str] | None = None,
                  watch_steps: bool = False, native: bool | None = None, on_message=None):
         if algorithm is None:
-            algorithm = system.algorithm or "gauss-seidel"
+            algorithm = system.algorithm or algorithms.DEFAULT
         if isinstance(algorithm, str):
-            if algorithm not in ALGORITHMS:
-                raise UsageError(f"algorithm {algorithm!r} is not one of {', '.join(ALGORITHMS)}")
-            algorithm = ALGORITHMS[algorithm]
+            algorithm = algorithms.make(algorithm)
         self.system = system
         self.algorithm = algorithm  # an object of cosim.master.algorithms (its name: .name)
         self.watch_steps = watch_steps
@@ -148,9 +150,19 @@ class Master:
         return [var.kind for _, _, var in self.recorded for _ in range(var.size)]
 
     @property
+    def column_info(self) -> list[Column]:
+        """Each column (the time first) as the FMUs declare it: unit, description, kind, and
+        whether it is constant through a run (a constant, a fixed parameter, or any parameter:
+        this master sets none after initialization)."""
+        time = Column("time", "s", "simulation time", None, False)
+        return [time] + [Column(column, var.unit, var.description, var.kind,
+                                var.variability in ("constant", "fixed") or var.causality in ("parameter", "calculatedParameter"))
+                         for ref, _, var in self.recorded for column in element_names(ref, var.shape)]
+
+    @property
     def units(self) -> list[str | None]:
         """The unit of each column, "s" for the time (None where the FMU declares none)."""
-        return ["s"] + [var.unit for _, _, var in self.recorded for _ in range(var.size)]
+        return [column.unit for column in self.column_info]
 
     def stop(self, reason: str = "stopped") -> None:
         """End the run under way after the step in progress (its row is recorded); safe to call
@@ -298,6 +310,10 @@ class Master:
         self._run = run = Run(list(self.components.values()), self._ops, self._record_slots, self._slot_count, result,
                               self._hand_on, self.watch_steps, self.native, self.algorithm, s.start_time, s.step, n)
         try:
+            columns = self.column_info
+            for observer in self._observers:
+                if hasattr(observer, "described"):  # an observer need not subclass Observer
+                    observer.described(columns)
             if self._steps is None:
                 self.initialize()
             plan.bind(self._ops)

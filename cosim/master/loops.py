@@ -271,7 +271,7 @@ class RunEnded(Exception):
 
 class Point:
     """One communication point as an algorithm's ``exchange`` and ``step`` see it
-    (cosim/master/algorithms.py): ``k`` (0 at the run's first point), ``t``, ``h``; ``ops``, the
+    (cosim/master/algorithms/): ``k`` (0 at the run's first point), ``t``, ``h``; ``ops``, the
     plan's transfers in the algorithm's order (cosim.master.plan: a Get reads ``names`` of
     ``comp`` into ``slots[slot:]``, a Set writes ``slots[i] for i in slots`` of the op to its
     ``names``, an array's elements each a slot); ``slots``, the values last moved; ``components``,

@@ -2,7 +2,7 @@
 
 Nodes are "instance.variable".  Edges: every connection (output -> input) and, inside an FMU,
 every input an output depends on (direct feedthrough; no ``dependencies`` attribute means all
-inputs).  A topological order of the connections makes Gauss-Seidel exact; a cycle is a real
+inputs).  A topological order of the connections makes ordered Jacobi's exchange exact; a cycle is a real
 algebraic loop and is reported with its variables.
 """
 from __future__ import annotations

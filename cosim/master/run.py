@@ -17,6 +17,19 @@ from . import native
 BLOCK = 1024  # rows handed to the observers at a time
 
 
+@dataclass(frozen=True)
+class Column:
+    """One recorded column as the FMUs declare it: ``name`` ("time" or "instance.variable", an
+    array's element each), ``unit``, ``description``, ``kind`` (cosim.master.kinds; None for the
+    time) and ``constant``, whether its value stays that of the first row through the run."""
+
+    name: str
+    unit: str | None
+    description: str
+    kind: object
+    constant: bool
+
+
 @dataclass
 class Result:
     """What a run recorded: ``columns`` ("time", then "instance.variable"), ``rows`` (one tuple

@@ -273,12 +273,13 @@ def _attribute(node, name: str, where: str) -> str:
 
 
 def _algorithm(annotation, where: str) -> str:
-    from .algorithms import ALGORITHMS
+    from .algorithms import make
 
     node = annotation.find("cosim:Algorithm", NS)
     name = None if node is None else node.get("name")
-    if name not in ALGORITHMS:
-        raise UsageError(f"{where}: the {COSIM_ANNOTATION} annotation's Algorithm name {name!r} is not one of {', '.join(ALGORITHMS)}")
+    if name is None:
+        raise UsageError(f"{where}: the {COSIM_ANNOTATION} annotation has no Algorithm name")
+    make(name, f"{where}: the {COSIM_ANNOTATION} annotation's Algorithm name")  # refused here, before anything runs
     return name
 
 

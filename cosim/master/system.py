@@ -28,7 +28,7 @@ class System:
     start_time: float = 0.0
     stop_time: float = 10.0
     step: float = 1e-3
-    algorithm: str | None = None  # the master algorithm it was made for (its SSP says so); None: Gauss-Seidel
+    algorithm: str | None = None  # the master algorithm it was made for (its SSP says so); None: ordered Jacobi
 
     def copy(self, **changes) -> System:
         """A new System with ``changes`` (any of the fields), holding dicts and a list of its own,

@@ -74,7 +74,7 @@ def metrics_named(names: list[str], system: System, horizon: float | None) -> tu
 
 def sweep(system: System | str | None = None, vary: dict | None = None, *, samples: int | None = None, seed: int = 0,
           controller: str = "apidsm", metrics=None, record: list[str] | None = None, stop_time: float | None = None,
-          step: float | None = None, parameters: dict | None = None, horizon: float | None = None, algorithm: str = "gauss-seidel",
+          step: float | None = None, parameters: dict | None = None, horizon: float | None = None, algorithm: str | None = None,
           workers: int | None = None, scheduler: str | None = None, progress: bool = True) -> np.ndarray:
     """A parameter study: every point a co-simulation, one row per point in the points' order.
 
@@ -110,8 +110,9 @@ def sweep(system: System | str | None = None, vary: dict | None = None, *, sampl
         ``{"instance.variable": value}`` set at every point before the varied values.
     horizon : float or None
         The paper's figures' window [0, horizon] in s; None: the paper's 2 s.
-    algorithm : {"gauss-seidel", "jacobi"}
-        The master's algorithm at every point (default "gauss-seidel").
+    algorithm : str, optional
+        The master's algorithm at every point, as ``simulate`` takes it (default: the system's own,
+        else ordered Jacobi).
     workers : int or None
         Worker processes, >= 1 (1: this process); None (the default): one per core.
     scheduler : str or None

@@ -34,7 +34,7 @@ class Study:
     points: list[dict]
     metrics: tuple[Metric, ...] = DEFAULT
     record: list[str] | None = None
-    algorithm: str | None = None  # None: the system's own, else Gauss-Seidel (Master)
+    algorithm: str | None = None  # None: the system's own, else ordered Jacobi (Master)
     varied: list[str] = field(init=False)
     signals: list[str] = field(init=False)  # the columns the per-output metrics read
     needed: list[str] = field(init=False)  # everything recorded

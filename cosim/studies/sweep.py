@@ -11,7 +11,7 @@ from .study import Study
 
 
 def run_sweep(system: System, vary, *, samples: int | None = None, seed: int = 0, metrics: tuple = (), record: list[str] | None = None,
-              algorithm: str = "gauss-seidel", workers: int | None = None, scheduler: str | None = None,
+              algorithm: str | None = None, workers: int | None = None, scheduler: str | None = None,
               progress: bool = True) -> np.ndarray:
     """Every point of ``vary`` (make_points) co-simulated from ``system`` and measured by
     ``metrics``: one row per point, in the points' order (cosim.sweep says what each argument is)."""

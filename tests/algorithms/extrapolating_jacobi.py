@@ -3,7 +3,7 @@
 source's value extrapolated linearly from the last two exchanges to the middle of the step,
 y(t_k) + (y(t_k) - y(t_k-1)) / 2: the held value is then the step's mean to second order.  It
 makes its own exchange, so it runs in the Python loop."""
-from cosim.master.algorithms import Jacobi
+from cosim.master import Jacobi
 from cosim.master.plan import Set
 
 
