@@ -74,7 +74,7 @@ from cosim.commands.common import configure, paper_system_in, supervised_run; ma
 system = paper_system_in("apidsm", None); marks.append(("the paper's system (the cache's FMUs)", time.perf_counter()))
 system = configure(system, 0.001, None, [])
 with contextlib.redirect_stdout(io.StringIO()):
-    supervised_run(system, "ordered-jacobi", None, True, None, 1, None, 0.001, keep_rows=False)
+    supervised_run(system, "ordered-jacobi", None, True, None, 1, None, keep_rows=False)
 marks.append(("loading, instantiating, one step, freeing", time.perf_counter()))
 print(" ".join(f"{(t - t0) * 1e3:.3f}" for t0, t in zip([began] + [t for _, t in marks], [t for _, t in marks])))
 print("|".join(name for name, _ in marks))

@@ -8,7 +8,7 @@ per module, and which survive.  Three targets (the C sources have benchmarks/mut
            under build/mutation-master/, with the FMUs built once beforehand from the unmutated
            sources (each mutant runs its tests in a new process: building there would take most of
            the run).
-  studies  the study engine (cosim/studies/ and the sweep function, cosim/paper/sweeps.py),
+  studies  the study engine (cosim/studies/ and the sweep function, cosim/studies/sweep.py, with the paper's defaults from cosim/paper/sweeps.py),
            configured in [tool.mutation-studies], run as the master is in build/mutation-studies/.
 
     pip install -e ".[test,mutation]"

@@ -19,7 +19,6 @@ if TYPE_CHECKING:
     from .master.execution import Master, Observer  # noqa: F401
     from .master.ssp import open_system, write_ssp  # noqa: F401
     from .master.system import Connection, System  # noqa: F401
-    from .paper.sweeps import sweep  # noqa: F401
     from .paper.system import paper_system  # noqa: F401
     from .studies.metrics import per_output  # noqa: F401
 
@@ -27,9 +26,21 @@ _EXPORTS = {
     "simulate": "cosim.master.api", "Master": "cosim.master.execution", "Observer": "cosim.master.execution",
     "System": "cosim.master.system", "Connection": "cosim.master.system", "open_system": "cosim.master.ssp",
     "write_ssp": "cosim.master.ssp", "paper_system": "cosim.paper.system", "SimulationResult": "cosim.master.api",
-    "EndedEarly": "cosim.master.api", "sweep": "cosim.paper.sweeps", "per_output": "cosim.studies.metrics",
+    "EndedEarly": "cosim.master.api", "per_output": "cosim.studies.metrics",
 }  # one name, one thing: none of these is also a submodule's name (tests/test_api.py)
-__all__ = sorted(_EXPORTS)
+__all__ = sorted([*_EXPORTS, "sweep"])
+
+
+def sweep(system=None, vary=None, *, controller: str = "apidsm", horizon: float | None = None, **options):
+    """A parameter study (``cosim.studies.sweep.sweep``, whose arguments it takes) with the paper's
+    defaults (``cosim.paper.sweeps.PaperDefaults``): with no ``system``, the paper's system with
+    ``controller`` ("apidsm", "itsm" or "anftsm"); with no ``metrics``, the paper's figures over
+    [0, ``horizon``] s (None: the paper's 2 s) for the paper's system, ``final`` and ``max_abs``
+    of each recorded output for any other.  One row per point, as a NumPy structured array."""
+    from .paper.sweeps import PaperDefaults
+    from .studies.sweep import sweep as study
+
+    return study(system, vary, defaults=PaperDefaults(controller, horizon), **options)
 
 
 def __getattr__(name: str):

@@ -83,13 +83,12 @@ SIGNALS = Signals()  # the command line's, for the whole command: SIGINT and SIG
 
 class Interrupted(Exception):
     """A run ended by SIGINT/SIGTERM; the command line prints ``message`` and exits ``code``.
-    ``figures``: what the run computed before it (the paper's figures and the time they cover), if
-    anything, for the command to show."""
+    ``result``: the master's result so far (a run's), for the command to show what it computed."""
 
-    def __init__(self, message: str, code: int, figures=None):
+    def __init__(self, message: str, code: int, result=None):
         super().__init__(message)
         self.code = code
-        self.figures = figures
+        self.result = result
 
 
 class Watchdog:

@@ -216,7 +216,7 @@ def test_a_lone_fmu_run_without_output_shows_its_final_values_and_how_to_keep_ev
     lines = done.stdout.splitlines()
     theirs = simulate_fmu(str(dahlquist), step_size=0.1, output_interval=0.1)
     assert lines[1:] == ["at t = 10 s:", f"  Dahlquist.x  {float(theirs['x'][-1])!r}",
-                         "every row: --output FILE.csv (or --output - for standard output)"]
+                         "every row: --output FILE.csv or FILE.mat (or --output - for standard output)"]
     assert list(tmp_path.iterdir()) == []
 
 
@@ -233,3 +233,15 @@ def test_plot_draws_a_panel_per_recorded_variable_and_refuses_a_format_it_cannot
     assert png.returncode == 0 and (tmp_path / "x.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", png.stderr
     bad = cosim("run", "--stop-time", "0.01", "--plot", "x.jpg", "--fmu-dir", fmu_dir, cwd=tmp_path)
     assert bad.returncode == 1 and "--plot 'x.jpg' must end in .png, .svg, .pdf" in bad.stderr and not (tmp_path / "x.jpg").exists()
+
+
+def test_the_papers_system_shows_the_papers_figures_only_when_the_run_records_what_they_need(cosim, fmu_dir, tmp_path):
+    """The figures come in as an observer the command hands to the run; told by the columns
+    (Observer.described) that the error is not recorded, it says nothing, and the run's summary
+    stands in its place."""
+    partial = cosim("run", "--stop-time", "0.05", "--record", "plant.q[1]", "--record", "controller.tau[1]", "--record", "controller.tau[2]", "--fmu-dir", fmu_dir,
+                    cwd=tmp_path)
+    assert partial.returncode == 0, partial.stderr
+    assert "IAE" not in partial.stdout and "ran 50 steps to t = 0.05 s; 3 outputs recorded" in partial.stdout
+    whole = cosim("run", "--stop-time", "0.05", "--fmu-dir", fmu_dir, cwd=tmp_path)
+    assert whole.returncode == 0 and "APIDSM     1" in whole.stdout and "ran 50 steps" not in whole.stdout

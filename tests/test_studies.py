@@ -1,4 +1,4 @@
-"""The study engine in process (cosim/studies/, and cosim.sweep in cosim/paper/sweeps.py): a
+"""The study engine in process (cosim/studies/, and cosim.sweep: cosim/studies/sweep.py with the paper's defaults): a
 study's columns before it runs, its points run in order on toy FMUs whose results are computed
 here by hand, failures as rows, the distribution (this process, forked workers, a dask cluster in
 threads, a stop), the table's cells and files, resuming, the metrics and the result array's

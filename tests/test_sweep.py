@@ -16,10 +16,11 @@ import pytest
 from fmi_helpers import REFERENCE_FMUS
 from fmpy import simulate_fmu
 
+from cosim import sweep
 from cosim.master import Master
 from cosim.master.ssp import open_system
 from cosim.paper.report import ClosedLoopFigures
-from cosim.paper.sweeps import PaperFigures, sweep
+from cosim.paper.sweeps import PaperFigures
 from cosim.paper.system import paper_system
 
 pytestmark = pytest.mark.slow  # starts processes of its own

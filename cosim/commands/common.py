@@ -10,7 +10,7 @@ from pathlib import Path
 from ..master.errors import CosimError, UsageError
 from ..master.typed import value_of
 from ..supervise import SIGNALS
-from ..toolchain.catalog import CONTROLLER_FMUS, LABELS
+from ..toolchain.catalog import CONTROLLER_FMUS
 
 CONTROLLERS = tuple(CONTROLLER_FMUS)
 
@@ -74,15 +74,6 @@ def interval_steps(output_interval: float | None, step: float) -> int:
     return rule(output_interval, step)
 
 
-def law_of(identifiers: dict) -> str | None:
-    """The paper's name of the law ("APIDSM") of the paper's system with these instances'
-    model identifiers (cosim.paper.system.paper_law), or None for any other system."""
-    from ..paper.system import paper_law
-
-    law = paper_law(identifiers)
-    return LABELS[law] if law is not None else None
-
-
 def say_written(writer, partial: bool) -> None:
     """Say what the result file holds: on stdout after a whole run, on stderr after a partial one
     or when the rows themselves went to stdout."""
@@ -108,21 +99,19 @@ def output_target(output: str | None, what: str = "--output"):
     return path
 
 
-def supervised_run(system, algorithm: str, record, quiet: bool, output: Path | None, interval: int,
-              step_timeout: float | None = None, horizon: float | None = None, keep_rows: bool = False,
-              log_level: str | None = None):
+def supervised_run(system, algorithm: str | None, record, quiet: bool, output: Path | None, interval: int,
+                   step_timeout: float | None = None, keep_rows: bool = False, log_level: str | None = None, observers=()):
     """Run ``system`` under the command line's supervision: the rows stream to ``output`` (every
-    ``interval``-th), the paper's figures over ``horizon`` are computed on the way when the
-    controller's error and torque are recorded.  Returns (result, figures or None, {instance:
-    model identifier}).
+    ``interval``-th) and to ``observers`` (the paper's figures, for one: the caller's to give).
+    Returns the master's Result.
 
     A fault, Ctrl-C, SIGTERM or a step timeout still leaves ``output`` with every row recorded
-    before it, and says how many.  What the FMUs logged is shown on stderr as ``log_level``
-    (LOG_LEVELS) says, however the run ended."""
+    before it, and says how many; an interruption raises Interrupted with the result so far.
+    What the FMUs logged is shown on stderr as ``log_level`` (LOG_LEVELS) says, however the run
+    ended."""
     from ..master.execution import Master
     from ..master.progress import Progress
     from ..master.recording import ResultFile
-    from ..paper.report import ClosedLoopFigures
     from ..supervise import Interrupted, Watchdog
 
     level = log_level or ("none" if quiet else "warning")
@@ -131,11 +120,6 @@ def supervised_run(system, algorithm: str, record, quiet: bool, output: Path | N
         master = Master(system, algorithm=algorithm, record=record, watch_steps=step_timeout is not None,
                         on_message=_print_message if streaming else None)
     writer = ResultFile(output, interval) if output is not None else None
-    identifiers = {name: comp.md.coSimulation.modelIdentifier for name, comp in master.components.items()}
-    # the paper's figures for the paper's system (paper_law: our plant and one of our controllers,
-    # known by their model identifiers, not by the names of the columns), its error and torque recorded
-    law = law_of(identifiers)
-    figures = ClosedLoopFigures(horizon) if horizon is not None and law is not None and ClosedLoopFigures.applies(master.columns) else None
 
     def on_timeout(instance, t):
         print(f"cosim: error: instance {instance!r}: fmi2DoStep from t = {t:.9g} s did not return within "
@@ -145,26 +129,28 @@ def supervised_run(system, algorithm: str, record, quiet: bool, output: Path | N
             writer.close()
             say_written(writer, partial=True)
 
+    quoted = None  # (instance, text) of a message the run's error quotes whole: not said twice
     try:  # a bar and the messages of --log-level all would share stderr's line: the messages win
         with master, Progress(enabled=not (quiet or streaming)) as progress, Watchdog(master, step_timeout, on_timeout):
             SIGNALS.watch(master)
             try:
-                result = master.run([o for o in (writer, figures, progress) if o is not None], keep_rows=keep_rows)
-            except CosimError:
+                result = master.run([o for o in (writer, *observers, progress) if o is not None], keep_rows=keep_rows)
+            except CosimError as exc:
+                quoted = (getattr(exc, "instance", None), getattr(exc, "detail", None))
                 say_written(writer, partial=True)
                 raise
             finally:
                 SIGNALS.watch(None)
     finally:
         if not streaming and LOG_LEVELS[level] is not None:
-            say_messages(master.messages(LOG_LEVELS[level]))
+            say_messages([m for m in master.messages(LOG_LEVELS[level]) if (m.instance, m.text) != quoted])
     if result.stop_requested:
         say_written(writer, partial=True)
-        raise Interrupted(result.stopped, SIGNALS.exit_code, _partial_figures(figures, horizon, result, law))
+        raise Interrupted(result.stopped, SIGNALS.exit_code, result)
     if result.stopped:
         print(f"note: the run ended early: {result.stopped}", file=sys.stderr)
     say_written(writer, partial=False)
-    return result, (figures.figures() if figures is not None else None), identifiers
+    return result
 
 
 LOG_LEVELS = {"none": None, "error": 3, "warning": 1, "all": 0}
@@ -185,18 +171,6 @@ def say_messages(messages: list, most: int = 20) -> None:
     rest = sum(m.count for m in messages[most:])
     if rest:
         print(f"... and {counted(rest, 'more message')} (--log-level all shows every message as it comes)", file=sys.stderr)
-
-
-def _partial_figures(figures, horizon: float | None, result, law: str | None):
-    """(figures, the end of the window they cover, the paper's name of the law) of an
-    interrupted run: over the whole window when the run had passed it, else over the part that
-    ran; None when fewer than two rows did."""
-    if figures is None or result.last_time is None:
-        return None
-    try:
-        return figures.figures(), min(horizon, result.last_time), law
-    except ValueError:
-        return None
 
 
 HORIZON_HELP = "IAE/ITAE over [0, H] s, within the run (default 2, the paper's Table 3; the whole run if shorter)"

@@ -6,11 +6,11 @@ import sys
 from ..master.errors import CosimError
 from ..master.files import check_folder, check_writable
 from ..paper import FIGURE_FORMATS
+from ..toolchain.catalog import LABELS
 from .common import (
     CONTROLLER_FMUS,
     CONTROLLERS,
     HORIZON_HELP,
-    LABELS,
     UsageError,
     add_algorithm,
     add_fmi_version,
@@ -71,7 +71,7 @@ def _overrides_per_law(overrides: dict, fmu_dir: str, fmi_version: int | None = 
 def cmd_compare(stop_time: float | None, step: float | None, set_: list[str], horizon: float | None, json_file: str | None,
                 plots: str | None, figure_format: str, dpi: int, algorithm: str, fmu_dir: str, quiet: bool,
                 step_timeout: float | None, fmi_version: int | None = None) -> int:
-    from ..paper.report import chattering_summary, comparison_table, horizon_for, write_json
+    from ..paper.report import ClosedLoopFigures, chattering_summary, comparison_table, horizon_for, write_json
     from ..supervise import Interrupted
 
     json_path = check_writable(json_file, "--json") if json_file else None
@@ -87,7 +87,9 @@ def cmd_compare(stop_time: float | None, step: float | None, set_: list[str], ho
             window = horizon_for(horizon, system.start_time, system.stop_time)
             if not quiet:
                 print(f"co-simulating {label} ...", file=sys.stderr)
-            runs[label], figures[label], _ = supervised_run(system, algorithm, None, quiet, None, 1, step_timeout, window, keep_rows=True)
+            paper = ClosedLoopFigures(window)
+            runs[label] = supervised_run(system, algorithm, None, quiet, None, 1, step_timeout, keep_rows=True, observers=[paper])
+            figures[label] = paper.figures()
     except (CosimError, Interrupted, KeyboardInterrupt):
         if figures:  # the laws that finished
             print(comparison_table(figures, window))

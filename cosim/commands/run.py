@@ -4,6 +4,7 @@ from __future__ import annotations
 import contextlib
 import sys
 
+from ..toolchain.catalog import LABELS
 from .common import (
     CONTROLLERS,
     HORIZON_HELP,
@@ -18,7 +19,6 @@ from .common import (
     configure,
     counted,
     interval_steps,
-    law_of,
     output_target,
     paper_system_in,
     positive_float,
@@ -56,7 +56,8 @@ def cmd_run(system: str | None, controller: str, stop_time: float | None, step: 
             horizon: float | None, quiet: bool, step_timeout: float | None, fmi_version: int | None = None, plot: str | None = None,
             log_level: str | None = None) -> int:
     from ..master.ssp import open_system
-    from ..paper.report import comparison_table, horizon_for
+    from ..paper.report import ClosedLoopFigures, comparison_table, horizon_for
+    from ..paper.system import law_of
     from ..supervise import Interrupted
 
     if system is not None and controller is not None:
@@ -73,13 +74,16 @@ def cmd_run(system: str | None, controller: str, stop_time: float | None, step: 
         sysdef = configure(sysdef, stop_time, step, set_)
         interval = interval_steps(output_interval, sysdef.step)
         window = horizon_for(horizon, sysdef.start_time, sysdef.stop_time)
+        law = law_of(sysdef)  # the paper's system gets the paper's figures, when its error and torque are recorded
+        paper = ClosedLoopFigures(window) if law is not None else None
         try:
-            result, figures, identifiers = supervised_run(sysdef, algorithm, record or None, quiet, output_path, interval, step_timeout, window,
-                                                          keep_rows=plot_path is not None, log_level=log_level)
+            result = supervised_run(sysdef, algorithm, record or None, quiet, output_path, interval, step_timeout,
+                                    keep_rows=plot_path is not None, log_level=log_level, observers=[paper] if paper else [])
         except Interrupted as exc:  # what the run computed before it is shown
-            if exc.figures is not None:
-                computed, covered, law = exc.figures
-                print(comparison_table({law: computed}, covered, window=window), file=say)
+            partial = paper.partial(exc.result.last_time) if paper is not None and exc.result is not None else None
+            if partial is not None:
+                computed, covered = partial
+                print(comparison_table({LABELS[law]: computed}, covered, window=window), file=say)
             raise
     if plot_path is not None:  # the rows --output-interval keeps, the last in any case
         from ..master.execution import EveryNth
@@ -87,8 +91,9 @@ def cmd_run(system: str | None, controller: str, stop_time: float | None, step: 
         kept = EveryNth(interval)
         shown = kept.take(result.rows)[1] + ([kept.held[1]] if kept.held else [])
         print(f"plotted {len(result.columns) - 1} outputs to {plot_run(result.columns, shown, plot_path, result.units)}", file=say)
+    figures = paper.figures() if paper is not None else None
     if figures is not None:
-        print(comparison_table({law_of(identifiers) or "controller": figures}, window), file=say)
+        print(comparison_table({LABELS[law]: figures}, window), file=say)
     else:
         told = f" with {sysdef.algorithm} (the system's algorithm)" if algorithm is None and sysdef.algorithm is not None else ""
         print(f"ran {counted(result.count - 1, 'step')} to t = {result.last_time:g} s{told}; "

@@ -80,19 +80,36 @@ class ClosedLoopFigures(Observer):
 
     def __init__(self, horizon: float):
         self.running = RunningFigures(horizon)
-        self._columns = None
+        self.horizon = horizon
+        self._columns = None  # the indices of the time, the error and the torque in a row, once started
+        self.applies = True  # the run records what the figures need (said before it starts)
 
-    @staticmethod
-    def applies(columns: list[str]) -> bool:
-        return all(c in columns for c in ERROR_COLUMNS + TORQUE_COLUMNS)
+    def described(self, columns) -> None:
+        names = [c.name for c in columns]
+        self.applies = all(c in names for c in ERROR_COLUMNS + TORQUE_COLUMNS)
 
     def started(self, columns, steps, start_time, step) -> None:
-        index = columns.index
-        self._columns = [index(c) for c in ("time",) + ERROR_COLUMNS + TORQUE_COLUMNS]
+        if self.applies:
+            index = columns.index
+            self._columns = [index(c) for c in ("time",) + ERROR_COLUMNS + TORQUE_COLUMNS]
 
     def rows(self, block) -> None:
+        if self._columns is None:
+            return
         t, e1, e2, u1, u2 = self._columns
         self.running.add([r[t] for r in block], [(r[e1], r[e2]) for r in block], [(r[u1], r[u2]) for r in block])
 
-    def figures(self) -> dict:
-        return self.running.figures()
+    def figures(self) -> dict | None:
+        """The figures over the window; None when the run did not record the error and the torque."""
+        return self.running.figures() if self._columns is not None else None
+
+    def partial(self, last_time: float | None):
+        """(figures, the end of the window they cover) of a run that ended at ``last_time`` before
+        its stop: over the whole window when the run had passed it, else over the part that ran;
+        None when fewer than two rows came or the figures do not apply."""
+        if self._columns is None or last_time is None:
+            return None
+        try:
+            return self.running.figures(), min(self.horizon, last_time)
+        except ValueError:
+            return None

@@ -1,6 +1,6 @@
-"""Parameter studies of the paper's system (and of any other): the paper's figures as a study's
-metric, and ``sweep``, the Python API of `cosim sweep`, which gives any system its defaults (the
-paper's system when none is given, the paper's figures for it) and runs it on the study engine
+"""Parameter studies of the paper's system: the paper's figures as a study's metric, and the
+paper's defaults of a sweep (``PaperDefaults``: the paper's system when none is given, the
+paper's figures for it), which ``cosim.sweep`` hands to the study engine's sweep
 (cosim.studies.sweep).
 
 For the paper's system (a plant TwoLinkArm and one of our controllers) each point reports the
@@ -11,14 +11,13 @@ value and the largest absolute value of each recorded output, or the metrics nam
 """
 from __future__ import annotations
 
-import numpy as np
-
 from ..master.errors import UsageError
 from ..master.system import System
 from ..studies.metrics import DEFAULT, METRICS, Metric
+from ..studies.sweep import Defaults
 from .report import ERROR_COLUMNS, TORQUE_COLUMNS, horizon_for
 from .running import RunningFigures
-from .system import identifiers_of, paper_law
+from .system import law_of
 
 
 class PaperFigures(Metric):
@@ -43,8 +42,8 @@ class PaperFigures(Metric):
 
 
 def is_paper_system(system: System) -> bool:
-    """A plant "plant" of our TwoLinkArm and a controller "controller" of one of our laws (system.paper_law)."""
-    return paper_law(identifiers_of(system)) is not None
+    """A plant "plant" of our TwoLinkArm and a controller "controller" of one of our laws (system.law_of)."""
+    return law_of(system) is not None
 
 
 def default_metrics(system: System, horizon: float | None) -> tuple[Metric, ...]:
@@ -72,79 +71,18 @@ def metrics_named(names: list[str], system: System, horizon: float | None) -> tu
     return tuple(chosen)
 
 
-def sweep(system: System | str | None = None, vary: dict | None = None, *, samples: int | None = None, seed: int = 0,
-          controller: str = "apidsm", metrics=None, record: list[str] | None = None, stop_time: float | None = None,
-          step: float | None = None, parameters: dict | None = None, horizon: float | None = None, algorithm: str | None = None,
-          workers: int | None = None, scheduler: str | None = None, progress: bool = True) -> np.ndarray:
-    """A parameter study: every point a co-simulation, one row per point in the points' order.
+class PaperDefaults(Defaults):
+    """The paper's defaults of a sweep (``cosim.sweep``): the paper's system with ``controller``
+    when no system is given; the paper's figures over [0, ``horizon``] (None: the paper's 2 s)
+    for the paper's system, any other system's defaults for the others."""
 
-    Parameters
-    ----------
-    system : System, str or None
-        A ``System``, an ``.ssp``/``.ssd`` (or a folder with one), one ``.fmu``; default: the
-        paper's system with ``controller``.
-    vary : dict
-        ``{"instance.variable": [v1, v2, ...]}`` or ``{"instance.variable": (start, stop, count)}``:
-        every combination (a grid, the first name varying slowest); or, with ``samples``,
-        ``{"instance.variable": (start, stop)}``: points of a Latin hypercube of ``seed`` drawn
-        from the ranges.
-    samples : int or None
-        The number of points of a Latin hypercube over ``vary``'s ranges (each ``(start, stop)``);
-        None (the default): the grid of every combination.
-    seed : int
-        The Latin hypercube's seed (default 0): the same seed, the same points.
-    controller : {"apidsm", "itsm", "anftsm"}
-        The law of the paper's system when ``system`` is None (default "apidsm").
-    metrics : list of Metric, optional
-        What each point reports (``cosim.studies.metrics``: ``per_output(function)`` makes one);
-        default: the paper's figures for the paper's system, else ``final`` and ``max_abs`` of
-        each recorded output (``record`` patterns, default every numeric output).
-    record : list of str or None
-        Patterns of the outputs the default metrics read (``"plant.q*"``); None: every numeric
-        output.
-    stop_time : float or None
-        The end of each run in s, a whole number of steps; None: the system's.
-    step : float or None
-        The communication step in s, > 0; None: the system's.
-    parameters : dict or None
-        ``{"instance.variable": value}`` set at every point before the varied values.
-    horizon : float or None
-        The paper's figures' window [0, horizon] in s; None: the paper's 2 s.
-    algorithm : str, optional
-        The master's algorithm at every point, as ``simulate`` takes it (default: the system's own,
-        else ordered Jacobi).
-    workers : int or None
-        Worker processes, >= 1 (1: this process); None (the default): one per core.
-    scheduler : str or None
-        A dask.distributed scheduler's address (``"tcp://host:8786"``) to run the points on its
-        workers instead; None (the default): this machine's processes.
-    progress : bool
-        True (the default): a bar counting the points where one can be seen, once the study has
-        lasted half a second (the notebook's own in Jupyter, stderr when it is a terminal);
-        False: none.
+    def __init__(self, controller: str = "apidsm", horizon: float | None = None):
+        self.controller, self.horizon = controller, horizon
 
-    Returns
-    -------
-    numpy structured array
-        The CSV's content: the varied values under their names, each result, and ``error``
-        (empty, or why the point has no results: a point that fails does not stop the others).
-    """
-    import contextlib
+    def system(self) -> System:
+        from .system import paper_system
 
-    from ..master.ssp import open_system
-    from ..studies.sweep import run_sweep
-    from .system import paper_system
+        return paper_system(self.controller)
 
-    if not vary:
-        raise UsageError("sweep() needs vary={'instance.variable': [values] or (start, stop, count)}")
-    with contextlib.ExitStack() as stack:
-        if system is None:
-            base = paper_system(controller)
-        elif isinstance(system, System):
-            base = system
-        else:
-            base = stack.enter_context(open_system(system))
-        base = base.override(stop_time=stop_time, step=step, parameters=parameters)
-        chosen = tuple(metrics) if metrics else default_metrics(base, horizon)
-        return run_sweep(base, vary, samples=samples, seed=seed, metrics=chosen, record=record, algorithm=algorithm,
-                         workers=workers, scheduler=scheduler, progress=progress)
+    def metrics(self, system: System) -> tuple[Metric, ...]:
+        return default_metrics(system, self.horizon)

@@ -55,10 +55,16 @@ def paper_law(identifiers: dict[str, str]) -> str | None:
     """The law ("apidsm", ...) of the paper's system whose instances have these model identifiers
     ({instance: modelIdentifier}): our TwoLinkArm as "plant" and one of our controller FMUs as
     "controller"; None for any other system.  The one test of "is this the paper's system?",
-    which decides where the paper's figures are computed (cosim run, cosim sweep)."""
+    which decides where the paper's figures are computed (cosim run, cosim sweep; law_of)."""
     if identifiers.get("plant") != PLANT_FMU:
         return None
     return next((law for law, name in CONTROLLER_FMUS.items() if name == identifiers.get("controller")), None)
+
+
+def law_of(system: System) -> str | None:
+    """The law of ``system`` if it is the paper's system (paper_law), else None: the one place the
+    paper's system is identified, once per command, from the FMUs' own descriptions."""
+    return paper_law(identifiers_of(system))
 
 
 def identifiers_of(system: System, instances=("plant", "controller")) -> dict[str, str]:

@@ -1,13 +1,106 @@
 """A sweep of any system on the study engine: its points (points.py) run as a Study (study.py),
 with a bar counting them, and the rows as a NumPy structured array, the Python API's result
-(cosim.sweep, which gives the defaults; the command line writes the table instead, table.py)."""
+(``sweep``; ``cosim.sweep`` is it with the paper's defaults handed in; the command line writes
+the table instead, table.py)."""
 from __future__ import annotations
+
+import contextlib
 
 import numpy as np
 
+from ..master.errors import UsageError
 from ..master.system import System
+from .metrics import DEFAULT
 from .points import make_points
 from .study import Study
+
+
+class Defaults:
+    """What a sweep uses where its caller says nothing: ``system()``, the system when none is
+    given (here: none; one must be given), and ``metrics(system)``, what each point reports when
+    no metrics are given (here: each recorded output's final and largest absolute value)."""
+
+    def system(self) -> System:
+        raise UsageError("sweep() needs a system: a System, an .ssp or .ssd file, a folder with one, or an .fmu")
+
+    def metrics(self, system: System) -> tuple:
+        return DEFAULT
+
+
+def sweep(system: System | str | None = None, vary: dict | None = None, *, samples: int | None = None, seed: int = 0,
+          metrics=None, record: list[str] | None = None, stop_time: float | None = None, step: float | None = None,
+          parameters: dict | None = None, algorithm: str | None = None, workers: int | None = None, scheduler: str | None = None,
+          progress: bool = True, defaults: Defaults | None = None) -> np.ndarray:
+    """A parameter study: every point a co-simulation, one row per point in the points' order.
+
+    Parameters
+    ----------
+    system : System, str or None
+        A ``System``, an ``.ssp``/``.ssd`` (or a folder with one), one ``.fmu``; None:
+        ``defaults.system()`` (``cosim.sweep``: the paper's system).
+    vary : dict
+        ``{"instance.variable": [v1, v2, ...]}`` or ``{"instance.variable": (start, stop, count)}``:
+        every combination (a grid, the first name varying slowest); or, with ``samples``,
+        ``{"instance.variable": (start, stop)}``: points of a Latin hypercube of ``seed`` drawn
+        from the ranges.
+    samples : int or None
+        The number of points of a Latin hypercube over ``vary``'s ranges (each ``(start, stop)``);
+        None (the default): the grid of every combination.
+    seed : int
+        The Latin hypercube's seed (default 0): the same seed, the same points.
+    metrics : list of Metric, optional
+        What each point reports (``cosim.studies.metrics``: ``per_output(function)`` makes one);
+        None: ``defaults.metrics(system)``, by default ``final`` and ``max_abs`` of each recorded
+        output (``record`` patterns, default every numeric output); ``cosim.sweep``'s: the paper's
+        figures for the paper's system.
+    record : list of str or None
+        Patterns of the outputs the default metrics read (``"plant.q*"``); None: every numeric
+        output.
+    stop_time : float or None
+        The end of each run in s, a whole number of steps; None: the system's.
+    step : float or None
+        The communication step in s, > 0; None: the system's.
+    parameters : dict or None
+        ``{"instance.variable": value}`` set at every point before the varied values.
+    algorithm : str, optional
+        The master's algorithm at every point, as ``simulate`` takes it (default: the system's own,
+        else ordered Jacobi).
+    workers : int or None
+        Worker processes, >= 1 (1: this process); None (the default): one per core.
+    scheduler : str or None
+        A dask.distributed scheduler's address (``"tcp://host:8786"``) to run the points on its
+        workers instead; None (the default): this machine's processes.
+    defaults : Defaults, optional
+        What the sweep uses where the arguments say nothing: the system when ``system`` is None,
+        the metrics when ``metrics`` is None.  ``cosim.sweep`` hands in the paper's
+        (cosim.paper.sweeps.PaperDefaults).
+    progress : bool
+        True (the default): a bar counting the points where one can be seen, once the study has
+        lasted half a second (the notebook's own in Jupyter, stderr when it is a terminal);
+        False: none.
+
+    Returns
+    -------
+    numpy structured array
+        The CSV's content: the varied values under their names, each result, and ``error``
+        (empty, or why the point has no results: a point that fails does not stop the others).
+    """
+    from ..master.ssp import open_system
+
+    defaults = defaults or Defaults()
+    if not vary:
+        raise UsageError("sweep() needs vary={'instance.variable': [values] or (start, stop, count)}")
+    with contextlib.ExitStack() as stack:
+        if system is None:
+            base = defaults.system()
+        elif isinstance(system, System):
+            base = system
+        else:
+            base = stack.enter_context(open_system(system))
+        base = base.override(stop_time=stop_time, step=step, parameters=parameters)
+        chosen = tuple(metrics) if metrics else defaults.metrics(base)
+        return run_sweep(base, vary, samples=samples, seed=seed, metrics=chosen, record=record, algorithm=algorithm,
+                         workers=workers, scheduler=scheduler, progress=progress)
 
 
 def run_sweep(system: System, vary, *, samples: int | None = None, seed: int = 0, metrics: tuple = (), record: list[str] | None = None,
