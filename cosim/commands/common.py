@@ -141,19 +141,21 @@ def supervised_run(system, algorithm: str, record, quiet: bool, output: Path | N
             writer.close()
             say_written(writer, partial=True)
 
+    quoted = None  # (instance, text) of a message the run's error quotes whole: not said twice
     try:  # a bar and the messages of --log-level all would share stderr's line: the messages win
         with master, Progress(enabled=not (quiet or streaming)) as progress, Watchdog(master, step_timeout, on_timeout):
             SIGNALS.watch(master)
             try:
                 result = master.run([o for o in (writer, figures, progress) if o is not None], keep_rows=keep_rows)
-            except CosimError:
+            except CosimError as exc:
+                quoted = (getattr(exc, "instance", None), getattr(exc, "detail", None))
                 say_written(writer, partial=True)
                 raise
             finally:
                 SIGNALS.watch(None)
     finally:
         if not streaming and LOG_LEVELS[level] is not None:
-            say_messages(master.messages(LOG_LEVELS[level]))
+            say_messages([m for m in master.messages(LOG_LEVELS[level]) if (m.instance, m.text) != quoted])
     if result.stop_requested:
         say_written(writer, partial=True)
         raise Interrupted(result.stopped, SIGNALS.exit_code, _partial_figures(figures, horizon, result, law))
