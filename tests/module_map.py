@@ -1,7 +1,11 @@
 """Which test files test which module: a test file tests a module it imports (from anywhere in
 it), one it is named after (test_ and the module's name), and the command whose name it runs
 (``"cosim", "run"`` in a subprocess's command line, ``cosim("run", ...)`` with conftest's fixture,
-or a file test_cli_run.py: cosim/commands/run.py, with cosim/cli.py).  Printed as the table of docs/testing.md's
+or a file test_cli_run.py: cosim/commands/run.py, with cosim/cli.py), and a module whose source
+file it names (cosim/supervise.py: the test of what the module does, through the command line
+or the FMUs, says where it lives).  A C source (the FMUs'
+libraries, the master's loop; the third-party headers left out) is tested by a test file that
+names it or a source that includes it (python_host.inc, say, by one that names fmi2_front.c).  Printed as the table of docs/testing.md's
 "Module to tests" (``python tests/module_map.py --write`` rewrites it there; tests/test_module_map.py
 fails while the page differs).  Many tests reach more modules than they import, through the
 command line or the master: the map names where to start reading, not all that runs."""
@@ -19,12 +23,41 @@ BEGIN, END = "<!-- module map: python tests/module_map.py --write -->", "<!-- en
 
 
 def modules() -> list[str]:
-    """Every module of the project's packages, dotted (packages' __init__ left out)."""
+    """Every module of the project's packages, dotted; a package's __init__ when it defines a
+    function or a class (cosim.master.algorithms: the registry), not when it only says what is
+    there."""
     found = []
     for package in PACKAGES:
         for path in sorted((ROOT / package).rglob("*.py")):
+            parts = path.relative_to(ROOT).with_suffix("").parts
             if path.stem != "__init__":
-                found.append(".".join(path.relative_to(ROOT).with_suffix("").parts))
+                found.append(".".join(parts))
+            elif any(isinstance(node, (ast.FunctionDef, ast.ClassDef)) for node in ast.parse(path.read_text()).body):
+                found.append(".".join(parts[:-1]))
+    return found
+
+
+C_SUFFIXES = (".c", ".inc", ".h")
+
+
+def c_sources() -> list[Path]:
+    """Every C source of the project's packages, but the third-party headers."""
+    return sorted(p for package in PACKAGES for p in (ROOT / package).rglob("*")
+                  if p.suffix in C_SUFFIXES and "third_party" not in p.parts)
+
+
+def includers(sources: list[Path]) -> dict[str, set[str]]:
+    """{file name: the names of the sources that include it, itself among them, transitively}."""
+    included = {p.name: set(re.findall(r'#include "([^"]+)"', p.read_text())) for p in sources}
+    found = {name: {name} for name in included}
+    changed = True
+    while changed:
+        changed = False
+        for name, inside in included.items():
+            for child in inside:
+                if child in found and not found[name] <= found[child]:
+                    found[child] |= found[name]
+                    changed = True
     return found
 
 
@@ -51,6 +84,9 @@ def module_map() -> dict[str, list[str]]:
             if module.rsplit(".", 1)[-1] == named:
                 table[module].add(test.name)
         text = test.read_text()
+        for module in known:
+            if f"{module.replace('.', '/')}.py" in text:
+                table[module].add(test.name)
         commands = set(re.findall(r'"cosim",\s*"([a-z][a-z-]*)"', text)) | set(re.findall(r'\bcosim\(\s*"([a-z][a-z-]*)"', text))
         if named.startswith("cli_"):
             commands.add(named.removeprefix("cli_"))
@@ -58,6 +94,12 @@ def module_map() -> dict[str, list[str]]:
             for module in (f"cosim.commands.{command.replace('-', '_')}", "cosim.cli", "cosim.__main__"):
                 if module in known:
                     table[module].add(test.name)
+    sources = c_sources()
+    through = includers(sources)
+    texts = {test.name: test.read_text() for test in tests}
+    for source in sources:
+        key = source.relative_to(ROOT).as_posix()
+        table[key] = {name for name, text in texts.items() if any(f in text for f in through[source.name])}
     return {m: sorted(t) for m, t in table.items()}
 
 

@@ -2,7 +2,8 @@
 own Fmi2Slave, nothing of this project, with a helper module and a data file) built on our
 libraries.  Judged by numbers computed here by hand, through FMPy alone, in one process with
 another user's FMU that has a module of the same name, by fmusim under ``env -i`` (a native host,
-nothing set), as FMI 3.0, and by its refusals."""
+nothing set), as FMI 3.0, with its requirements (--requirements: cosim/toolchain/requirements.py),
+and by its refusals."""
 import csv
 import json
 import re

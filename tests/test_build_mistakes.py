@@ -1,4 +1,4 @@
-"""The everyday mistakes of a modeller, caught when `cosim build-fmu` runs, each as one line naming
+"""The everyday mistakes of a modeller, caught when `cosim build-fmu` runs (cosim/toolchain/model_checks.py), each as one line naming
 the file, the line and the fix (exit 1, no traceback, no FMU left): where they built an FMU that
 failed on every host, or ended in a traceback.  And what is no mistake still builds: an import
 the model guards with ``try``, an installed package taken with --site-packages."""

@@ -1,7 +1,8 @@
 """Our FMUs on real other machines: Debian userlands made by debootstrap from Debian's archive
 (tests/chroots.py), each run as a foreign native host would run them, with nothing set.
 
-- bookworm with no Python at all: the self-contained FMUs (FMI 2.0 and 3.0) in a C host and in
+- bookworm with no Python at all: the self-contained FMUs (FMI 2.0 and 3.0; their Python:
+  cosim/toolchain/selfcontained.py) in a C host and in
   fmusim give the default FMUs' numbers to the bit, and OMSimulator's command line runs their
   closed loop;
 - trixie with only Debian's libpython3.13 (no .pyc in its standard library): the default FMUs

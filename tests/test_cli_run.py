@@ -239,8 +239,8 @@ def test_the_papers_system_shows_the_papers_figures_only_when_the_run_records_wh
     """The figures come in as an observer the command hands to the run; told by the columns
     (Observer.described) that the error is not recorded, it says nothing, and the run's summary
     stands in its place."""
-    partial = cosim("run", "--stop-time", "0.05", "--record", "plant.q[1]", "--record", "controller.tau[1]", "--record", "controller.tau[2]", "--fmu-dir", fmu_dir,
-                    cwd=tmp_path)
+    recorded = ["--record", "plant.q[1]", "--record", "controller.tau[1]", "--record", "controller.tau[2]"]
+    partial = cosim("run", "--stop-time", "0.05", *recorded, "--fmu-dir", fmu_dir, cwd=tmp_path)
     assert partial.returncode == 0, partial.stderr
     assert "IAE" not in partial.stdout and "ran 50 steps to t = 0.05 s; 3 outputs recorded" in partial.stdout
     whole = cosim("run", "--stop-time", "0.05", "--fmu-dir", fmu_dir, cwd=tmp_path)

@@ -272,7 +272,8 @@ def test_a_damaged_slave_library_is_a_null_instance_and_a_fatal_message_naming_t
 
 def test_a_state_given_to_fmi2freefmustate_itself_is_freed_with_a_note_and_then_refused(toy_fmus, new_instance):
     """fmusim 0.0.39 gives fmi2FreeFMUstate the state, not the variable's address: it is freed with
-    an fmi2OK note (fmusim stops at a warning), and a restore of it is then refused by name."""
+    an fmi2OK note (fmusim stops at a warning), and a restore of it is then refused by name (the
+    slave library's registry of the states it handed out, python_slave_states.inc)."""
     from fmpy.fmi2 import fmi2FMUstate
 
     inst = new_instance(toy_fmus["Integrator"], "i").initialize()

@@ -1,4 +1,7 @@
-"""The FMUs through fmpy only: the standard's rules, honest metadata, equality with fmu_src."""
+"""The FMUs through fmpy only: the standard's rules, honest metadata (the parameters as
+fmu_src/fields.py says them, the units of fmu_glue/units.py), equality with fmu_src (through the
+controllers' glue, fmu_glue/controller.py), each FMU
+carrying only the code its slave imports (cosim/toolchain/bundle.py)."""
 import html
 import math
 import re
@@ -11,14 +14,15 @@ from fmpy import read_model_description, simulate_fmu
 from fmpy.validation import validate_fmu
 from scipy.integrate import solve_ivp
 
+from cosim.toolchain.catalog import CONTROLLER_FMUS, PLANT_FMU
 from fmu_src.arm import Coefficients, gravity
 from fmu_src.control import advance
 from fmu_src.laws import LAWS, make_law
 from fmu_src.plant import Plant, PlantParams
 from fmu_src.trajectory import paper_reference
 
-CONTROLLERS = [law.fmu for law in LAWS.values()]
-ALL = ["TwoLinkArm"] + CONTROLLERS
+CONTROLLERS = list(CONTROLLER_FMUS.values())  # our FMUs by name (cosim/toolchain/catalog.py)
+ALL = [PLANT_FMU, *CONTROLLERS]
 LAW_OF = {law.fmu: law.key for law in LAWS.values()}
 Q = ["q[1]", "q[2]", "qdot[1]", "qdot[2]"]
 TAU = ["tau[1]", "tau[2]"]

@@ -1,5 +1,6 @@
-"""Runs that hang or are interrupted: they stop, say where, keep every row recorded so far in a
-CSV that parses to its last row, and leave no temporary folder behind."""
+"""Runs that hang or are interrupted (the command line's supervision, cosim/supervise.py): they
+stop, say where, keep every row recorded so far in a CSV that parses to its last row, and leave
+no temporary folder behind."""
 import os
 import signal
 import subprocess

@@ -1,5 +1,6 @@
 """docs/testing.md's module-to-tests table is the one tests/module_map.py makes from today's
-tests, and every module of the master has a test file of its own or one that imports it."""
+tests, and every module and C source has a test file of its own, one that imports it or one that
+names it."""
 import module_map
 
 
@@ -7,6 +8,7 @@ def test_the_pages_module_map_is_todays():
     assert module_map.page_section() == module_map.markdown(), "python tests/module_map.py --write"
 
 
-def test_every_module_of_the_master_has_tests_that_name_it():
-    untested = [m for m, tests in module_map.module_map().items() if m.startswith("cosim.master.") and not tests]
-    assert untested == []
+def test_every_module_and_c_source_has_tests_that_name_it():
+    table = module_map.module_map()
+    assert [m for m, tests in table.items() if not tests] == []
+    assert {"cosim/toolchain/shim/python_slave.c", "cosim/master/native/loop.c", "cosim.master.algorithms"} <= set(table)

@@ -1,6 +1,6 @@
 """`cosim sweep` and ``sweep()``: the rows, their order and their numbers against `cosim run`'s,
 the same file from 1 worker, 2 workers and a Dask cluster, a failing point, an interrupted sweep
-and its --resume, a system that is not ours, the plots and the mistakes."""
+and its --resume, a system that is not ours, the plots (cosim/paper/sweep_plots.py) and the mistakes."""
 import csv
 import io
 import json

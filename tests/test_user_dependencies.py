@@ -1,6 +1,6 @@
 """A pythonfmu model declares what its outputs depend on (``output_dependencies``, a class or
 instance attribute pythonfmu's own build ignores), `cosim build-fmu` writes it into the
-ModelStructure of both standards, and frank's feedback loop of two users' FMUs (a DC motor, whose
+ModelStructure of both standards (cosim/toolchain/structure.py), and frank's feedback loop of two users' FMUs (a DC motor, whose
 outputs are states, and a PI speed controller with direct feedthrough) then exports and runs with
 ordered Jacobi, equal to the loop written by hand with his classes.  Without the declaration the
 loop is an algebraic loop whose error names the ways out, and it exports and runs with Jacobi,

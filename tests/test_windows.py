@@ -1,5 +1,6 @@
-"""Our FMUs on Windows, under Wine (tests/wine.py), with python.org's CPython for Windows: a
-native Windows C host of ours (tests/native, cross-compiled by the pinned zig), started with
+"""Our FMUs on Windows, under Wine (tests/wine.py), with python.org's CPython for Windows (found by
+the front's Windows search, python_find_windows.inc): a native Windows C host of ours
+(tests/native, cross-compiled by the pinned zig), started with
 nothing set, running plant and controller in one process on a machine whose only CPython is 3.13
 (registered) or 3.11 (in the user's folder, not registered), and on one with none; Windows FMPy
 in a Windows CPython running the FMI 2.0 and FMI 3.0 FMUs and the paper's closed loop.
