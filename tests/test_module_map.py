@@ -11,4 +11,5 @@ def test_the_pages_module_map_is_todays():
 def test_every_module_and_c_source_has_tests_that_name_it():
     table = module_map.module_map()
     assert [m for m, tests in table.items() if not tests] == []
-    assert {"cosim/toolchain/shim/python_slave.c", "cosim/master/native/loop.c", "cosim.master.algorithms"} <= set(table)
+    sources = {p.relative_to(module_map.ROOT).as_posix() for p in module_map.c_sources()}
+    assert len(sources) >= 10 and sources <= set(table) and "cosim.master.algorithms" in table

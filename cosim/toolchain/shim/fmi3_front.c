@@ -445,6 +445,9 @@ static State3 *state_for(Instance3 *in, fmi3FMUState *FMUState, const char *func
     return state;
 }
 
+/* The state given, which must be one this library handed out, and the call begun; else refused by name. */
+#define OUR_STATE(function) State3 *state = ours(SELF, FMUState); if (!state) return not_ours(SELF, function); BEGIN
+
 fmi3Status fmi3GetFMUState(fmi3Instance instance, fmi3FMUState *FMUState)
 {
     fmi3Status status = fmi3Error;
@@ -464,9 +467,7 @@ fmi3Status fmi3GetFMUState(fmi3Instance instance, fmi3FMUState *FMUState)
 
 fmi3Status fmi3SetFMUState(fmi3Instance instance, fmi3FMUState FMUState)
 {
-    State3 *state = ours(SELF, FMUState);
-    if (!state) return not_ours(SELF, "fmi3SetFMUState");
-    BEGIN
+    OUR_STATE("fmi3SetFMUState")
     fmi3Status status = settle(inner_fmi2SetFMUstate(in->inner, state->inner));
     if (status <= fmi3Warning) in->time = state->time;
     return status;
@@ -495,9 +496,7 @@ fmi3Status fmi3FreeFMUState(fmi3Instance instance, fmi3FMUState *FMUState)
 
 fmi3Status fmi3SerializedFMUStateSize(fmi3Instance instance, fmi3FMUState FMUState, size_t *size)
 {
-    State3 *state = ours(SELF, FMUState);
-    if (!state) return not_ours(SELF, "fmi3SerializedFMUStateSize");
-    BEGIN
+    OUR_STATE("fmi3SerializedFMUStateSize")
     fmi3Status status = settle(inner_fmi2SerializedFMUstateSize(in->inner, state->inner, size));
     if (status <= fmi3Warning) *size += sizeof(double);
     return status;
@@ -505,9 +504,7 @@ fmi3Status fmi3SerializedFMUStateSize(fmi3Instance instance, fmi3FMUState FMUSta
 
 fmi3Status fmi3SerializeFMUState(fmi3Instance instance, fmi3FMUState FMUState, fmi3Byte serializedState[], size_t size)
 {
-    State3 *state = ours(SELF, FMUState);
-    if (!state) return not_ours(SELF, "fmi3SerializeFMUState");
-    BEGIN
+    OUR_STATE("fmi3SerializeFMUState")
     size_t inner_size = 0;
     fmi3Status status = settle(inner_fmi2SerializedFMUstateSize(in->inner, state->inner, &inner_size));
     if (status > fmi3Warning) return status;
@@ -542,80 +539,60 @@ fmi3Status fmi3DeserializeFMUState(fmi3Instance instance, const fmi3Byte seriali
 
 /* -- what this FMU does not offer (its modelDescription says so) ---------------------------------- */
 
-#define UNSUPPORTED(function) return refuse(instance, "%s is not supported by this FMU (a co-simulation FMU without event mode)", function)
+/* Each function's name and its parameters: defined from this one table, each refused by name.
+ * (Their parameters go unused: -Wall does not ask for them.) */
+#define UNSUPPORTED_FUNCTIONS(X) \
+    X(fmi3EnterEventMode, (fmi3Instance instance)) \
+    X(fmi3EnterStepMode, (fmi3Instance instance)) \
+    X(fmi3EnterConfigurationMode, (fmi3Instance instance)) \
+    X(fmi3ExitConfigurationMode, (fmi3Instance instance)) \
+    X(fmi3EvaluateDiscreteStates, (fmi3Instance instance)) \
+    X(fmi3EnterContinuousTimeMode, (fmi3Instance instance)) \
+    X(fmi3GetNumberOfVariableDependencies, (fmi3Instance instance, fmi3ValueReference valueReference, size_t *nDependencies)) \
+    X(fmi3GetVariableDependencies, (fmi3Instance instance, fmi3ValueReference dependent, size_t elementIndicesOfDependent[], \
+                                    fmi3ValueReference independents[], size_t elementIndicesOfIndependents[], \
+                                    fmi3DependencyKind dependencyKinds[], size_t nDependencies)) \
+    X(fmi3GetDirectionalDerivative, (fmi3Instance instance, const fmi3ValueReference unknowns[], size_t nUnknowns, \
+                                     const fmi3ValueReference knowns[], size_t nKnowns, const fmi3Float64 seed[], size_t nSeed, \
+                                     fmi3Float64 sensitivity[], size_t nSensitivity)) \
+    X(fmi3GetAdjointDerivative, (fmi3Instance instance, const fmi3ValueReference unknowns[], size_t nUnknowns, \
+                                 const fmi3ValueReference knowns[], size_t nKnowns, const fmi3Float64 seed[], size_t nSeed, \
+                                 fmi3Float64 sensitivity[], size_t nSensitivity)) \
+    X(fmi3GetIntervalDecimal, (fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences, \
+                               fmi3Float64 intervals[], fmi3IntervalQualifier qualifiers[])) \
+    X(fmi3GetIntervalFraction, (fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences, \
+                                fmi3UInt64 counters[], fmi3UInt64 resolutions[], fmi3IntervalQualifier qualifiers[])) \
+    X(fmi3GetShiftDecimal, (fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences, \
+                            fmi3Float64 shifts[])) \
+    X(fmi3GetShiftFraction, (fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences, \
+                             fmi3UInt64 counters[], fmi3UInt64 resolutions[])) \
+    X(fmi3SetIntervalDecimal, (fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences, \
+                               const fmi3Float64 intervals[])) \
+    X(fmi3SetIntervalFraction, (fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences, \
+                                const fmi3UInt64 counters[], const fmi3UInt64 resolutions[])) \
+    X(fmi3SetShiftDecimal, (fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences, \
+                            const fmi3Float64 shifts[])) \
+    X(fmi3SetShiftFraction, (fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences, \
+                             const fmi3UInt64 counters[], const fmi3UInt64 resolutions[])) \
+    X(fmi3UpdateDiscreteStates, (fmi3Instance instance, fmi3Boolean *discreteStatesNeedUpdate, fmi3Boolean *terminateSimulation, \
+                                 fmi3Boolean *nominalsOfContinuousStatesChanged, fmi3Boolean *valuesOfContinuousStatesChanged, \
+                                 fmi3Boolean *nextEventTimeDefined, fmi3Float64 *nextEventTime)) \
+    X(fmi3CompletedIntegratorStep, (fmi3Instance instance, fmi3Boolean noSetFMUStatePriorToCurrentPoint, \
+                                    fmi3Boolean *enterEventMode, fmi3Boolean *terminateSimulation)) \
+    X(fmi3SetTime, (fmi3Instance instance, fmi3Float64 time)) \
+    X(fmi3SetContinuousStates, (fmi3Instance instance, const fmi3Float64 continuousStates[], size_t nContinuousStates)) \
+    X(fmi3GetContinuousStateDerivatives, (fmi3Instance instance, fmi3Float64 derivatives[], size_t nContinuousStates)) \
+    X(fmi3GetEventIndicators, (fmi3Instance instance, fmi3Float64 eventIndicators[], size_t nEventIndicators)) \
+    X(fmi3GetContinuousStates, (fmi3Instance instance, fmi3Float64 continuousStates[], size_t nContinuousStates)) \
+    X(fmi3GetNominalsOfContinuousStates, (fmi3Instance instance, fmi3Float64 nominals[], size_t nContinuousStates)) \
+    X(fmi3GetNumberOfEventIndicators, (fmi3Instance instance, size_t *nEventIndicators)) \
+    X(fmi3GetNumberOfContinuousStates, (fmi3Instance instance, size_t *nContinuousStates)) \
+    X(fmi3GetOutputDerivatives, (fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences, \
+                                 const fmi3Int32 orders[], fmi3Float64 values[], size_t nValues)) \
+    X(fmi3ActivateModelPartition, (fmi3Instance instance, fmi3ValueReference clockReference, fmi3Float64 activationTime))
 
-fmi3Status fmi3EnterEventMode(fmi3Instance instance) { UNSUPPORTED("fmi3EnterEventMode"); }
-fmi3Status fmi3EnterStepMode(fmi3Instance instance) { UNSUPPORTED("fmi3EnterStepMode"); }
-fmi3Status fmi3EnterConfigurationMode(fmi3Instance instance) { UNSUPPORTED("fmi3EnterConfigurationMode"); }
-fmi3Status fmi3ExitConfigurationMode(fmi3Instance instance) { UNSUPPORTED("fmi3ExitConfigurationMode"); }
-fmi3Status fmi3EvaluateDiscreteStates(fmi3Instance instance) { UNSUPPORTED("fmi3EvaluateDiscreteStates"); }
-fmi3Status fmi3EnterContinuousTimeMode(fmi3Instance instance) { UNSUPPORTED("fmi3EnterContinuousTimeMode"); }
-
-fmi3Status fmi3GetNumberOfVariableDependencies(fmi3Instance instance, fmi3ValueReference valueReference, size_t *nDependencies)
-{ (void)valueReference; (void)nDependencies; UNSUPPORTED("fmi3GetNumberOfVariableDependencies"); }
-fmi3Status fmi3GetVariableDependencies(fmi3Instance instance, fmi3ValueReference dependent, size_t elementIndicesOfDependent[],
-                                       fmi3ValueReference independents[], size_t elementIndicesOfIndependents[],
-                                       fmi3DependencyKind dependencyKinds[], size_t nDependencies)
-{ (void)dependent; (void)elementIndicesOfDependent; (void)independents; (void)elementIndicesOfIndependents; (void)dependencyKinds;
-  (void)nDependencies; UNSUPPORTED("fmi3GetVariableDependencies"); }
-fmi3Status fmi3GetDirectionalDerivative(fmi3Instance instance, const fmi3ValueReference unknowns[], size_t nUnknowns,
-                                        const fmi3ValueReference knowns[], size_t nKnowns, const fmi3Float64 seed[], size_t nSeed,
-                                        fmi3Float64 sensitivity[], size_t nSensitivity)
-{ (void)unknowns; (void)nUnknowns; (void)knowns; (void)nKnowns; (void)seed; (void)nSeed; (void)sensitivity; (void)nSensitivity;
-  UNSUPPORTED("fmi3GetDirectionalDerivative"); }
-fmi3Status fmi3GetAdjointDerivative(fmi3Instance instance, const fmi3ValueReference unknowns[], size_t nUnknowns,
-                                    const fmi3ValueReference knowns[], size_t nKnowns, const fmi3Float64 seed[], size_t nSeed,
-                                    fmi3Float64 sensitivity[], size_t nSensitivity)
-{ (void)unknowns; (void)nUnknowns; (void)knowns; (void)nKnowns; (void)seed; (void)nSeed; (void)sensitivity; (void)nSensitivity;
-  UNSUPPORTED("fmi3GetAdjointDerivative"); }
-fmi3Status fmi3GetIntervalDecimal(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences,
-                                  fmi3Float64 intervals[], fmi3IntervalQualifier qualifiers[])
-{ (void)valueReferences; (void)nValueReferences; (void)intervals; (void)qualifiers; UNSUPPORTED("fmi3GetIntervalDecimal"); }
-fmi3Status fmi3GetIntervalFraction(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences,
-                                   fmi3UInt64 counters[], fmi3UInt64 resolutions[], fmi3IntervalQualifier qualifiers[])
-{ (void)valueReferences; (void)nValueReferences; (void)counters; (void)resolutions; (void)qualifiers; UNSUPPORTED("fmi3GetIntervalFraction"); }
-fmi3Status fmi3GetShiftDecimal(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences, fmi3Float64 shifts[])
-{ (void)valueReferences; (void)nValueReferences; (void)shifts; UNSUPPORTED("fmi3GetShiftDecimal"); }
-fmi3Status fmi3GetShiftFraction(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences,
-                                fmi3UInt64 counters[], fmi3UInt64 resolutions[])
-{ (void)valueReferences; (void)nValueReferences; (void)counters; (void)resolutions; UNSUPPORTED("fmi3GetShiftFraction"); }
-fmi3Status fmi3SetIntervalDecimal(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences,
-                                  const fmi3Float64 intervals[])
-{ (void)valueReferences; (void)nValueReferences; (void)intervals; UNSUPPORTED("fmi3SetIntervalDecimal"); }
-fmi3Status fmi3SetIntervalFraction(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences,
-                                   const fmi3UInt64 counters[], const fmi3UInt64 resolutions[])
-{ (void)valueReferences; (void)nValueReferences; (void)counters; (void)resolutions; UNSUPPORTED("fmi3SetIntervalFraction"); }
-fmi3Status fmi3SetShiftDecimal(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences,
-                               const fmi3Float64 shifts[])
-{ (void)valueReferences; (void)nValueReferences; (void)shifts; UNSUPPORTED("fmi3SetShiftDecimal"); }
-fmi3Status fmi3SetShiftFraction(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences,
-                                const fmi3UInt64 counters[], const fmi3UInt64 resolutions[])
-{ (void)valueReferences; (void)nValueReferences; (void)counters; (void)resolutions; UNSUPPORTED("fmi3SetShiftFraction"); }
-fmi3Status fmi3UpdateDiscreteStates(fmi3Instance instance, fmi3Boolean *discreteStatesNeedUpdate, fmi3Boolean *terminateSimulation,
-                                    fmi3Boolean *nominalsOfContinuousStatesChanged, fmi3Boolean *valuesOfContinuousStatesChanged,
-                                    fmi3Boolean *nextEventTimeDefined, fmi3Float64 *nextEventTime)
-{ (void)discreteStatesNeedUpdate; (void)terminateSimulation; (void)nominalsOfContinuousStatesChanged; (void)valuesOfContinuousStatesChanged;
-  (void)nextEventTimeDefined; (void)nextEventTime; UNSUPPORTED("fmi3UpdateDiscreteStates"); }
-fmi3Status fmi3CompletedIntegratorStep(fmi3Instance instance, fmi3Boolean noSetFMUStatePriorToCurrentPoint,
-                                       fmi3Boolean *enterEventMode, fmi3Boolean *terminateSimulation)
-{ (void)noSetFMUStatePriorToCurrentPoint; (void)enterEventMode; (void)terminateSimulation; UNSUPPORTED("fmi3CompletedIntegratorStep"); }
-fmi3Status fmi3SetTime(fmi3Instance instance, fmi3Float64 time) { (void)time; UNSUPPORTED("fmi3SetTime"); }
-fmi3Status fmi3SetContinuousStates(fmi3Instance instance, const fmi3Float64 continuousStates[], size_t nContinuousStates)
-{ (void)continuousStates; (void)nContinuousStates; UNSUPPORTED("fmi3SetContinuousStates"); }
-fmi3Status fmi3GetContinuousStateDerivatives(fmi3Instance instance, fmi3Float64 derivatives[], size_t nContinuousStates)
-{ (void)derivatives; (void)nContinuousStates; UNSUPPORTED("fmi3GetContinuousStateDerivatives"); }
-fmi3Status fmi3GetEventIndicators(fmi3Instance instance, fmi3Float64 eventIndicators[], size_t nEventIndicators)
-{ (void)eventIndicators; (void)nEventIndicators; UNSUPPORTED("fmi3GetEventIndicators"); }
-fmi3Status fmi3GetContinuousStates(fmi3Instance instance, fmi3Float64 continuousStates[], size_t nContinuousStates)
-{ (void)continuousStates; (void)nContinuousStates; UNSUPPORTED("fmi3GetContinuousStates"); }
-fmi3Status fmi3GetNominalsOfContinuousStates(fmi3Instance instance, fmi3Float64 nominals[], size_t nContinuousStates)
-{ (void)nominals; (void)nContinuousStates; UNSUPPORTED("fmi3GetNominalsOfContinuousStates"); }
-fmi3Status fmi3GetNumberOfEventIndicators(fmi3Instance instance, size_t *nEventIndicators)
-{ (void)nEventIndicators; UNSUPPORTED("fmi3GetNumberOfEventIndicators"); }
-fmi3Status fmi3GetNumberOfContinuousStates(fmi3Instance instance, size_t *nContinuousStates)
-{ (void)nContinuousStates; UNSUPPORTED("fmi3GetNumberOfContinuousStates"); }
-fmi3Status fmi3GetOutputDerivatives(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences,
-                                    const fmi3Int32 orders[], fmi3Float64 values[], size_t nValues)
-{ (void)valueReferences; (void)nValueReferences; (void)orders; (void)values; (void)nValues; UNSUPPORTED("fmi3GetOutputDerivatives"); }
-fmi3Status fmi3ActivateModelPartition(fmi3Instance instance, fmi3ValueReference clockReference, fmi3Float64 activationTime)
-{ (void)clockReference; (void)activationTime; UNSUPPORTED("fmi3ActivateModelPartition"); }
+#define REFUSED(function, parameters) \
+    fmi3Status function parameters \
+    { return refuse(instance, "%s is not supported by this FMU (a co-simulation FMU without event mode)", #function); }
+UNSUPPORTED_FUNCTIONS(REFUSED)
+#undef REFUSED

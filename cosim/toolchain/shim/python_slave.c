@@ -104,136 +104,10 @@ static PyObject *call(PyObject *object, const char *method, PyObject *a, PyObjec
     return name ? PyObject_CallMethodObjArgs(object, name, a, b, c, NULL) : NULL;
 }
 
-/* -- logging ----------------------------------------------------------------------------------- */
+/* -- answers: how a method's result, an exception and the slave's log become a call's status and
+ * its messages (python_slave_answers.inc) ------------------------------------------------------- */
 
-/* The text goes as the message itself, unformatted: the front, the only caller of this library,
- * escapes it for an FMI 2.0 host (fmi2_front.c); FMI 3.0's messages are plain text. */
-static void log_text(Instance *in, fmi2Status status, const char *category, const char *text)
-{
-    if (in->host.logger) in->host.logger(in->host.componentEnvironment, in->name, status, category, text);
-}
-
-/* The end of a call that returns `status`: the slave's queued messages handed to the host (all of
- * them with logging on, or when the call does not return fmi2OK; else none) and the queue emptied.
- * Returns `status`: a message's own status is its tag, not the call's. */
-static fmi2Status drain_log(Instance *in, fmi2Status status)
-{
-    Py_ssize_t n = in->log_queue ? PyList_Size(in->log_queue) : 0;
-    if (n <= 0) return status;
-    for (Py_ssize_t i = 0; (in->logging_on || status != fmi2OK) && i < n; ++i) {
-        PyObject *msg = PyList_GetItem(in->log_queue, i);
-        PyObject *said = attribute(msg, "status");
-        PyObject *category = attribute(msg, "category");
-        PyObject *text = attribute(msg, "msg");
-        PyObject *text_str = text ? PyObject_Str(text) : NULL;
-        PyObject *category_str = category && category != Py_None ? PyObject_Str(category) : NULL;
-        long s = said ? PyLong_AsLong(said) : (long)fmi2Error;
-        if (s < fmi2OK || s > fmi2Pending) s = fmi2Error;
-        const char *t = text_str ? PyUnicode_AsUTF8AndSize(text_str, NULL) : NULL;
-        const char *c = category_str ? PyUnicode_AsUTF8AndSize(category_str, NULL) : NULL;
-        PyErr_Clear();
-        log_text(in, (fmi2Status)s, c ? c : "logAll", t ? t : "(a message that is not text)");
-        Py_XDECREF(said); Py_XDECREF(category); Py_XDECREF(text); Py_XDECREF(text_str); Py_XDECREF(category_str);
-    }
-    PyList_SetSlice(in->log_queue, 0, n, NULL);
-    return status;
-}
-
-/* A status value of pythonfmu's Fmi2Status or PythonFMU3's Fmi3Status (each FMU has its own copy
- * of its package, so the enumeration is known by its name; the two agree from OK to Fatal), or -1. */
-static int status_value(PyObject *object)
-{
-    PyObject *type = PyObject_Type(object);
-    PyObject *name = type ? attribute(type, "__name__") : NULL;
-    const char *n = name ? PyUnicode_AsUTF8AndSize(name, NULL) : NULL;
-    long value = n && (strcmp(n, "Fmi2Status") == 0 || strcmp(n, "Fmi3Status") == 0) ? PyLong_AsLong(object) : -1;
-    Py_XDECREF(type); Py_XDECREF(name);
-    PyErr_Clear();
-    return value >= fmi2OK && value <= fmi2Fatal ? (int)value : -1;
-}
-
-/* The status a method's result answers: a status value itself, or a result whose `status` is one
- * (PythonFMU3's Fmi3StepResult); -1 for any other result (None, a truth value, the values read). */
-static int answered(PyObject *result)
-{
-    if (result == Py_None || result == Py_True || result == Py_False) return -1;  /* the usual answers, at once */
-    int status = status_value(result);
-    if (status >= 0) return status;
-    PyObject *inner = PyObject_HasAttr(result, interned("status")) ? attribute(result, "status") : NULL;
-    status = inner ? status_value(inner) : -1;
-    Py_XDECREF(inner);
-    PyErr_Clear();
-    return status;
-}
-
-/* The pending Python exception, cleared: its type name and text (either may be empty) into
- * `name` and `text`, and its traceback as Python prints it, a new string (NULL without one). */
-static char *take_exception(char *name, size_t name_size, char *text, size_t text_size)
-{
-    PyObject *type, *value, *traceback;
-    PyErr_Fetch(&type, &value, &traceback);
-    PyErr_NormalizeException(&type, &value, &traceback);
-    PyObject *said = value ? PyObject_Str(value) : NULL;
-    PyObject *type_name = type ? attribute(type, "__name__") : NULL;
-    const char *t = said ? PyUnicode_AsUTF8AndSize(said, NULL) : NULL;
-    const char *n = type_name ? PyUnicode_AsUTF8AndSize(type_name, NULL) : NULL;
-    PyErr_Clear();
-    snprintf(name, name_size, "%s", n ? n : "");
-    snprintf(text, text_size, "%s", t ? t : "");
-    char *printed = NULL;
-    PyObject *module = type && value ? PyImport_ImportModule("traceback") : NULL;
-    PyObject *lines = module ? call(module, "format_exception", type, value, traceback ? traceback : Py_None) : NULL;
-    PyObject *nothing = lines ? PyUnicode_FromString("") : NULL;
-    PyObject *whole = nothing ? call(nothing, "join", lines, NULL, NULL) : NULL;
-    const char *w = whole ? PyUnicode_AsUTF8AndSize(whole, NULL) : NULL;
-    if (w) {
-        size_t length = strlen(w);
-        while (length && w[length - 1] == '\n') --length;
-        if ((printed = malloc(length + 1))) { memcpy(printed, w, length); printed[length] = '\0'; }
-    }
-    PyErr_Clear();  /* no traceback module (or no memory for it): the type and the text still go */
-    Py_XDECREF(module); Py_XDECREF(lines); Py_XDECREF(nothing); Py_XDECREF(whole);
-    Py_XDECREF(said); Py_XDECREF(type_name); Py_XDECREF(type); Py_XDECREF(value); Py_XDECREF(traceback);
-    return printed;
-}
-
-/* The pending Python exception as fmi2Error, naming the FMI function, with its traceback; the
- * instance is in error from then on (the first error is the one named). */
-static fmi2Status exception(Instance *in, const char *function)
-{
-    char name[256], text[1600], first[2048];
-    char *printed = take_exception(name, sizeof name, text, sizeof text);
-    snprintf(first, sizeof first, "%s: the slave raised %s: %s", function, name[0] ? name : "an exception", text);
-    drain_log(in, fmi2Error);
-    size_t size = strlen(first) + (printed ? strlen(printed) : 0) + 2;
-    char *message = malloc(size);
-    if (message) snprintf(message, size, printed ? "%s\n%s" : "%s", first, printed);
-    log_text(in, fmi2Error, "logStatusError", message ? message : first);
-    free(message); free(printed);
-    if (!in->error_since) in->error_since = strdup(first);
-    return fmi2Error;
-}
-
-/* A call that would go on simulating, made while the instance is in error: refused. */
-static fmi2Status refused(Instance *in, const char *function)
-{
-    char message[2400];
-    snprintf(message, sizeof message, "%s refused: the instance is in error since %s (call fmi2Reset, or fmi2SetFMUstate with a "
-             "state saved before the error)", function, in->error_since);
-    log_text(in, fmi2Error, "logStatusError", message);
-    return fmi2Error;
-}
-#define GOING_ON(function) if (in->error_since) LEAVE(refused(in, function));
-
-/* The end of every call that entered Python: the result's fate (an exception, the status it
- * answers, else fmi2OK) and the log. */
-static fmi2Status finish(Instance *in, PyObject *result, const char *function)
-{
-    if (!result) return exception(in, function);
-    int status = answered(result);
-    Py_DECREF(result);
-    return drain_log(in, status < 0 ? fmi2OK : (fmi2Status)status);
-}
+#include "python_slave_answers.inc"
 
 #define GIL PyGILState_STATE gil_ = PyGILState_Ensure(); fmi2Status status_;
 #define ENTER Instance *in = (Instance *)c; GIL
@@ -241,61 +115,7 @@ static fmi2Status finish(Instance *in, PyObject *result, const char *function)
 
 /* -- instantiation ----------------------------------------------------------------------------- */
 
-/* The model identifier, of this library's file name; NULL with the reason in *problem. */
-static char *own_model_identifier(const char **problem)
-{
-    char own[4096];
-    *problem = "cannot tell the model identifier from this library's file name";
-    if (!plat_path_of((const void *)&own_model_identifier, own, sizeof own)) return NULL;
-    const char *base = plat_last_separator(own);
-    base = base ? base + 1 : own;
-    size_t n = strlen(base), suffix = strlen(INNER_SUFFIX);
-    if (n <= suffix || strcmp(base + n - suffix, INNER_SUFFIX) != 0) return NULL;
-    char *model = malloc(n - suffix + 1);
-    if (!model) { *problem = "out of memory"; return NULL; }
-    memcpy(model, base, n - suffix);
-    model[n - suffix] = '\0';
-    return model;
-}
-
-static int hex(char ch) { return ch >= '0' && ch <= '9' ? ch - '0' : ch >= 'a' && ch <= 'f' ? ch - 'a' + 10 : ch >= 'A' && ch <= 'F' ? ch - 'A' + 10 : -1; }
-
-/* fmuResourceLocation (file:///path, file:/path, file://localhost/path, %-escapes) -> a path;
- * NULL with the reason in *problem. */
-static char *resource_path(const char *uri, const char **problem)
-{
-    *problem = "no fmuResourceLocation given";
-    if (!uri) return NULL;
-    const char *p = uri;
-    if (strncmp(p, "file://localhost/", 17) == 0) p += 16;
-    else if (strncmp(p, "file:///", 8) == 0) p += 7;
-    else if (strncmp(p, "file:/", 6) == 0) p += 5;
-#if defined(_WIN32)
-    if (p[0] == '/' && p[1] && p[2] == ':') ++p;  /* file:///C:/... is C:/... */
-#endif
-    char *path = malloc(strlen(p) + 1), *out = path;
-    if (!path) { *problem = "out of memory"; return NULL; }
-    for (; *p; ++p) {
-        if (*p == '%' && hex(p[1]) >= 0 && hex(p[2]) >= 0) { *out++ = (char)(hex(p[1]) * 16 + hex(p[2])); p += 2; }
-        else *out++ = *p;
-    }
-    *out = '\0';
-    size_t n = strlen(path);
-    while (n > 1 && path[n - 1] == '/') path[--n] = '\0';
-    return path;
-}
-
-static char *first_line(const char *path)
-{
-    FILE *f = fopen(path, "r");
-    if (!f) return NULL;
-    char line[1024];
-    char *got = fgets(line, sizeof line, f);
-    fclose(f);
-    if (!got) return NULL;
-    line[strcspn(line, "\r\n")] = '\0';
-    return strdup(line);
-}
+#include "python_slave_paths.inc"  /* where the model and its Python come from */
 
 /* Before the fast path's memory goes: the slave that used it keeps copies of the values. */
 static void detach(Instance *in)
@@ -304,85 +124,6 @@ static void detach(Instance *in)
     PyObject *r = call(in->slave, "_fmi_detach", NULL, NULL, NULL);
     if (!r) PyErr_Clear();
     Py_XDECREF(r);
-}
-
-/* The running interpreter's minor version (3.12 -> 12), or -1 with a Python error. */
-static long running_minor(void)
-{
-    PyObject *version = PySys_GetObject("version_info");  /* borrowed */
-    PyObject *minor = version ? PySequence_GetItem(version, 1) : NULL;
-    long m = minor ? PyLong_AsLong(minor) : -1;
-    Py_XDECREF(minor);
-    return m;
-}
-
-/* `path` at the end of sys.path unless it is there already: 1, or -1 on an error. */
-static int append_path(PyObject *sys_path, const char *path)
-{
-    PyObject *entry = PyUnicode_FromString(path);
-    int present = entry ? PySequence_Contains(sys_path, entry) : -1;
-    if (present == 0) present = PyList_Append(sys_path, entry) == 0 ? 1 : -1;
-    Py_XDECREF(entry);
-    return present < 0 ? -1 : 1;
-}
-
-/* A self-contained FMU carries the standard-library modules its slave imports.  When the
- * interpreter it runs in is of that version but was started by another FMU (of ours, carrying
- * other modules, or a default one), its own folders go at the end of sys.path: the modules the
- * interpreter has are its own, the ones it lacks come from this FMU.  1, or -1 on an error. */
-static int append_own_stdlib(PyObject *sys_path)
-{
-    char own[4096];
-    if (!plat_path_of((const void *)&append_own_stdlib, own, sizeof own)) return 1;
-    long m = running_minor();
-    if (m < 0) return -1;
-    const char *separator = plat_last_separator(own);
-    int n = separator ? (int)(separator - own) : 0;
-    for (size_t i = 0; i < sizeof BUNDLED_STDLIB / sizeof BUNDLED_STDLIB[0]; ++i) {
-        char path[4200], part[128];
-        snprintf(part, sizeof part, BUNDLED_STDLIB[i], m);
-        snprintf(path, sizeof path, "%.*s/" BUNDLED_HOME "/%s", n, own, part);
-        if (plat_exists(path) && append_path(sys_path, path) < 0) return -1;
-    }
-    return 1;
-}
-
-/* The folders the FMU's resources/sys_path.txt lists, appended to sys.path (what the process has
- * comes first, what it lacks from them), those that are there: a line "site-packages" names a
- * folder of the resources (the model's pure-Python requirements, for any CPython); a line
- * "3.11 /a/path" a folder of the building machine's CPython 3.11 (cosim build-fmu
- * --site-packages), for a CPython 3.11 only; in a folder of the resources, "{python}" stands for
- * the running CPython and platform, "cp311-linux-x86_64" (a self-contained FMU's compiled
- * requirements, one folder for each Python it carries).  1, or -1 on an error. */
-static int append_listed_paths(PyObject *sys_path, const char *resources)
-{
-    char list[4200], line[4200], path[8400];
-    snprintf(list, sizeof list, "%s/sys_path.txt", resources);
-    FILE *f = fopen(list, "r");
-    if (!f) return 1;
-    long m = running_minor();
-    int result = m < 0 ? -1 : 1;
-    while (result > 0 && fgets(line, sizeof line, f)) {
-        line[strcspn(line, "\r\n")] = '\0';
-        int major = 0, minor = 0, used = 0;
-        if (sscanf(line, "%d.%d %n", &major, &minor, &used) == 2) {  /* then `used` is where the path begins */
-            if (major != 3 || minor != m) continue;
-            snprintf(path, sizeof path, "%s", line + used);
-        } else if (line[0] && line[0] != '#') {
-            char *python = strstr(line, "{python}");
-            if (python) {
-                *python = '\0';
-                snprintf(path, sizeof path, "%s/%scp3%ld-" PLAT_PYTHON_PLATFORM "%s", resources, line, m, python + strlen("{python}"));
-            } else {
-                snprintf(path, sizeof path, "%s/%s", resources, line);
-            }
-        } else {
-            continue;
-        }
-        if (plat_exists(path)) result = append_path(sys_path, path);
-    }
-    fclose(f);
-    return result;
 }
 
 /* Make the slave object from in->cls and in->kwargs and bind the fast path if it offers one. */
@@ -629,6 +370,16 @@ static int all_fast(const Instance *in, const fmi2ValueReference vr[], size_t nv
     return 1;
 }
 
+/* A getter's slow path (the GIL held): the slave's `method` on the value references, each value
+ * `v` of its list made the FMI value by `convert`. */
+#define SLOW_GET(fmi, method, convert) \
+    PyObject *values = call_get(in, method, vr, nvr); \
+    if (!values) LEAVE(exception(in, fmi)); \
+    for (size_t i = 0; i < nvr; ++i) { PyObject *v = PyList_GetItem(values, (Py_ssize_t)i); value[i] = convert; } \
+    Py_DECREF(values); \
+    if (PyErr_Occurred()) LEAVE(exception(in, fmi)); \
+    LEAVE(drain_log(in, fmi2OK));
+
 fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Real value[])
 {
     Instance *in = (Instance *)c;
@@ -645,12 +396,7 @@ fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
         return s;  /* a warning logged while refreshing is the call's status too */
     }
     GIL
-    PyObject *values = call_get(in, "get_real", vr, nvr);
-    if (!values) LEAVE(exception(in, "fmi2GetReal"));
-    for (size_t i = 0; i < nvr; ++i) value[i] = PyFloat_AsDouble(PyList_GetItem(values, (Py_ssize_t)i));
-    Py_DECREF(values);
-    if (PyErr_Occurred()) LEAVE(exception(in, "fmi2GetReal"));
-    LEAVE(drain_log(in, fmi2OK));
+    SLOW_GET("fmi2GetReal", "get_real", PyFloat_AsDouble(v))
 }
 
 fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Real value[])
@@ -674,27 +420,12 @@ fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
     LEAVE(call_set(in, "set_real", vr, nvr, values));
 }
 
-fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Integer value[])
-{
-    ENTER
-    PyObject *values = call_get(in, "get_integer", vr, nvr);
-    if (!values) LEAVE(exception(in, "fmi2GetInteger"));
-    for (size_t i = 0; i < nvr; ++i) value[i] = (fmi2Integer)PyLong_AsLong(PyList_GetItem(values, (Py_ssize_t)i));
-    Py_DECREF(values);
-    if (PyErr_Occurred()) LEAVE(exception(in, "fmi2GetInteger"));
-    LEAVE(drain_log(in, fmi2OK));
-}
-
-fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Boolean value[])
-{
-    ENTER
-    PyObject *values = call_get(in, "get_boolean", vr, nvr);
-    if (!values) LEAVE(exception(in, "fmi2GetBoolean"));
-    for (size_t i = 0; i < nvr; ++i) value[i] = PyObject_IsTrue(PyList_GetItem(values, (Py_ssize_t)i)) == 1;
-    Py_DECREF(values);
-    if (PyErr_Occurred()) LEAVE(exception(in, "fmi2GetBoolean"));
-    LEAVE(drain_log(in, fmi2OK));
-}
+#define GETTER(fmi, type, method, convert) \
+    fmi2Status fmi(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, type value[]) { ENTER SLOW_GET(#fmi, method, convert) }
+GETTER(fmi2GetInteger, fmi2Integer, "get_integer", (fmi2Integer)PyLong_AsLong(v))
+GETTER(fmi2GetBoolean, fmi2Boolean, "get_boolean", PyObject_IsTrue(v) == 1)
+#undef GETTER
+#undef SLOW_GET
 
 fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2String value[])
 {
