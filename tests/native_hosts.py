@@ -38,13 +38,13 @@ def compile_host(folder: Path, name: str, arch: str | None = None) -> Path:
     return exe
 
 
-def native_run(host, fmu, parameters, inputs, outputs, env, machine=None, runner=None):
+def native_run(host, fmu, parameters, inputs, outputs, env, machine=None, runner=None, logging_on=False):
     """Run one FMU in ``host``; ``machine``: the arguments of machines.command (keep, way);
-    ``runner``: as native_loop's."""
+    ``runner``: as native_loop's; ``logging_on``: instantiate it with debug logging on."""
     md = read_model_description(str(fmu))
     vr = {v.name: v.valueReference for v in md.modelVariables}
     args = [f"p:{vr[k]}={v!r}" for k, v in parameters.items()] + [f"i:{vr[k]}={v!r}" for k, v in inputs.items()]
-    args += [f"o:{vr[k]}" for k in outputs]
+    args += [f"o:{vr[k]}" for k in outputs] + (["log:on"] if logging_on else [])
     unzip = extract(str(fmu))
     try:
         command = [str(host)] if isinstance(host, (str, Path)) else list(host)

@@ -98,11 +98,16 @@ def test_simulate_tells_the_logger_once_each_and_keeps_them_on_the_result(talker
 @pytest.fixture(scope="module")
 def helpless(tmp_path_factory):
     """alice's Scaler built with its helper module, then the helper taken out of the FMU: a model
-    whose import fails in every host, fmi2Instantiate returning NULL."""
+    whose import fails in every host, fmi2Instantiate returning NULL.  Its script is alice's with
+    a line more, so that its modules' names (a digest of its sources) are its own: an FMU of the
+    same sources run before in this process would have left its helper there under them."""
+    import shutil
     import zipfile
 
     out = tmp_path_factory.mktemp("helpless")
-    built = build_user_fmu(USERS / "alice" / "Scaler.py", [USERS / "alice" / "model.py", USERS / "alice" / "offset.txt"], out / "whole")
+    alice = shutil.copytree(USERS / "alice", out / "alice")
+    (alice / "Scaler.py").write_text((alice / "Scaler.py").read_text() + "# helpless: its helper module is taken out\n")
+    built = build_user_fmu(alice / "Scaler.py", [alice / "model.py", alice / "offset.txt"], out / "whole")
     target = out / "Scaler.fmu"
     with zipfile.ZipFile(built) as src, zipfile.ZipFile(target, "w") as dst:
         for item in src.infolist():

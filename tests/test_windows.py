@@ -302,12 +302,16 @@ def users_fmus(tmp_path_factory):
 
 
 def test_a_users_fmu_runs_on_windows_with_its_module_its_data_its_warnings_and_its_traceback(windows_hosts, users_fmus):
+    """Its warnings reach a host with debug logging on; with it off, a step taken (fmi2OK) says
+    nothing, as pythonfmu's library has it, and a failed one says why with its traceback."""
     wine.require("py313")
     done = native_run(windows_hosts["fmi_host"], users_fmus["Scaler"], {}, {"u": 2.0}, ["y"], {}, runner=in_wine("py313"))
     assert done.returncode == 0, done.stderr[-3000:]
     rows = [[float(x) for x in line.split()] for line in done.stdout.splitlines()]
     assert rows[1:3] == [[STEP, 6.5], [2 * STEP, 6.5]] and rows == fmpy_run(users_fmus["Scaler"], {}, {"u": 2.0}, ["y"])
-    warned = native_run(windows_hosts["fmi_host"], users_fmus["Talker"], {}, {"u": 1.5}, ["y"], {}, runner=in_wine("py313"))
+    quiet = native_run(windows_hosts["fmi_host"], users_fmus["Talker"], {}, {"u": 1.5}, ["y"], {}, runner=in_wine("py313"))
+    assert quiet.returncode == 0 and "is above 1" not in quiet.stderr, quiet.stderr[-3000:]  # a step taken (fmi2OK), logging off: silent
+    warned = native_run(windows_hosts["fmi_host"], users_fmus["Talker"], {}, {"u": 1.5}, ["y"], {}, runner=in_wine("py313"), logging_on=True)
     assert warned.returncode == 0 and "status=1 WARNING] u = 1.5 is above 1" in warned.stderr, warned.stderr[-3000:]
     failed = native_run(windows_hosts["fmi_host"], users_fmus["Talker"], {}, {"u": -1.0}, ["y"], {}, runner=in_wine("py313"))
     assert failed.returncode == 2, failed.stderr[-3000:]

@@ -2,10 +2,11 @@
  * A minimal native FMI 2.0 co-simulation host, as Simulink or Dymola would be: it loads one
  * FMU's shared library with dlopen and drives it through the C API alone.
  *
- *   fmi_host UNZIPDIR MODEL_ID GUID STEPS STEP  [p:VR=VALUE ...] [i:VR=VALUE ...] [o:VR ...]
+ *   fmi_host UNZIPDIR MODEL_ID GUID STEPS STEP  [p:VR=VALUE ...] [i:VR=VALUE ...] [o:VR ...] [log:on]
  *
  * p: parameters set in initialization mode, i: inputs set before every step, o: outputs printed
- * (%.17g, one line per communication point, the time first).  Exit code 0 on success; on a bad
+ * (%.17g, one line per communication point, the time first); log:on instantiates with debug
+ * logging on (else off, as most hosts run).  Exit code 0 on success; on a bad
  * status the function name and the status are printed to stderr and the exit code is 2.
  */
 #include "host_os.h"
@@ -81,15 +82,17 @@ int main(int argc, char **argv)
     fmi2ValueReference pv[64], iv[64], ov[64];
     fmi2Real pval[64], ival[64], oval[64];
     size_t np = 0, ni = 0, no = 0;
+    fmi2Boolean logging_on = fmi2False;
     for (int a = 6; a < argc; ++a) {
         unsigned vr; double v;
         if (sscanf(argv[a], "p:%u=%lf", &vr, &v) == 2 && np < 64) { pv[np] = vr; pval[np++] = v; }
         else if (sscanf(argv[a], "i:%u=%lf", &vr, &v) == 2 && ni < 64) { iv[ni] = vr; ival[ni++] = v; }
         else if (sscanf(argv[a], "o:%u", &vr) == 1 && no < 64) { ov[no++] = vr; }
+        else if (strcmp(argv[a], "log:on") == 0) { logging_on = fmi2True; }
         else { fprintf(stderr, "bad argument %s\n", argv[a]); return 1; }
     }
     fmi2CallbackFunctions callbacks = {logger, calloc, free, NULL, NULL};
-    fmi2Component c = fmi2Instantiate("native", fmi2CoSimulation, guid, resources, &callbacks, fmi2False, fmi2False);
+    fmi2Component c = fmi2Instantiate("native", fmi2CoSimulation, guid, resources, &callbacks, fmi2False, logging_on);
     if (!c) { fprintf(stderr, "fmi2Instantiate returned NULL\n"); return 2; }
     CHECK(fmi2SetupExperiment(c, fmi2False, 0.0, 0.0, fmi2True, steps * h));
     CHECK(fmi2EnterInitializationMode(c));
