@@ -179,15 +179,20 @@ class Stepper:
         self.now, self.size = ctypes.c_double(), ctypes.c_double(run.h)
 
     def step(self, t: float) -> Outcome | None:
-        run, asked = self.run, self.asked
+        run = self.run
         self.now.value = t
         if run.watch_steps:
             run.watch(self.comp.instance, t)
         status = self.do_step(self.pointer, self.now, self.size, 1, *self.outputs)
         if run.watch_steps:
             run.watch(None)
+        return self.judge(status, t)
+
+    def judge(self, status: int, t: float) -> Outcome | None:
+        """What the step from ``t`` that returned ``status`` means: None (go on), or its Outcome."""
+        asked = self.asked
         if status > Status.WARNING or (asked is not None and (asked[0].value or asked[1].value)):
-            return step_outcome(run, self.comp, status if status > Status.WARNING else native.RETURNED_EARLY if asked[1].value
+            return step_outcome(self.run, self.comp, status if status > Status.WARNING else native.RETURNED_EARLY if asked[1].value
                                 else native.TERMINATE_ASKED, t)
         return None
 
@@ -202,6 +207,11 @@ def plan_loop(run: Run) -> Outcome:
     whole_row = record == list(range(run.slot_count))
     stops, add = run.stops, run.add
     t0, h, n = run.t0, run.h, run.n
+    if run.watch_steps:  # each step told to the watchdog: Stepper.step
+        stepping = [(stepper.step, None, None, None, None) for stepper in steppers]
+    else:  # the raw calls inline, the hot path: a step that asks for more is the Stepper's to judge
+        stepping = [(None, s.do_step, s.pointer, s.outputs, s) for s in steppers]
+    now, size = ctypes.c_double(), ctypes.c_double(h)
     for k in range(n + 1):
         t = t0 + k * h
         exchange(program, slots, t)
@@ -209,10 +219,18 @@ def plan_loop(run: Run) -> Outcome:
         if stops:
             return Outcome("stopped", t)
         if k < n:
-            for stepper in steppers:
-                ended = stepper.step(t)
-                if ended is not None:
-                    return ended
+            now.value = t
+            for watched, do_step, pointer, outputs, stepper in stepping:
+                if watched is not None:
+                    ended = watched(t)
+                    if ended is not None:
+                        return ended
+                    continue
+                status = do_step(pointer, now, size, 1, *outputs)
+                if status > Status.WARNING or stepper.asked is not None:
+                    ended = stepper.judge(status, t)
+                    if ended is not None:
+                        return ended
     return Outcome("done", t0 + n * h)
 
 

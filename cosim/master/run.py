@@ -138,8 +138,12 @@ class Run:
 
     # -- what the loops call ----------------------------------------------------------------
     def add(self, row: tuple) -> None:
-        """A recorded row; a block of them handed on when it is full."""
-        with self.lock:  # read anew at every row: deliver() hands over the list and starts another
+        """A recorded row; a block of them handed on when it is full.  Under the lock only with
+        ``watch_steps``: only a watchdog's thread delivers while the loop runs."""
+        if self.watch_steps:
+            with self.lock:  # read anew at every row: deliver() hands over the list and starts another
+                self.pending.append(row)
+        else:
             self.pending.append(row)
         if len(self.pending) >= BLOCK:
             self.deliver()
