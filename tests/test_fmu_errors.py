@@ -249,12 +249,12 @@ def test_a_damaged_slave_library_is_a_null_instance_and_a_fatal_message_naming_t
         expected = f"cannot load {inner}: "
     else:
         source = tmp_path / "empty.c"
-        source.write_text("int fmi2GetReal(void) { return 0; }\n")
+        source.write_text("int slave_get_real(void) { return 0; }\n")
         from cosim.toolchain.prebuilt import zig  # the pinned compiler the libraries are built with
 
         subprocess.run([*zig(), "cc", "-target", "x86_64-linux-gnu", "-shared", "-o", str(inner), str(source)], check=True,
                        capture_output=True)
-        expected = "the slave library lacks fmi2GetTypesPlatform"  # the first the front binds
+        expected = "the slave library lacks slave_instantiate"  # the first the front binds
     md = read_model_description(str(fmu_path))
     for _attempt in range(2):
         said = []

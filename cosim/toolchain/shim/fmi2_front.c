@@ -1,7 +1,9 @@
 /*
- * The Linux library of each of our FMUs, the one the host loads: it brings the Python the model
- * runs in, then forwards every FMI call to python_slave.c (shipped beside it as
- * <modelIdentifier>.python.so, which runs the Python slave) and makes the statuses honest.
+ * The library of each of our FMI 2.0 FMUs, the one the host loads: it brings the Python the model
+ * runs in, then serves every FMI call through the slave library's interface (slave_api.h;
+ * python_slave.c, shipped beside it as <modelIdentifier>.python.so, runs the Python slave), in
+ * FMI 2.0's words: the resource URI read as a path, the status queries answered from the slave
+ * library's time and termination, what the FMU does not offer refused by name.
  *
  * 1. Python for a host that has none.  The slave library leaves the Python C-API unresolved: it
  *    runs in the interpreter of the process that loads it (the stable ABI of 3.10, so any CPython
@@ -33,14 +35,23 @@
  * a self-contained build defines SELF_CONTAINED.
  */
 #include "python_host.inc"
+#include "fmi2Functions.h"
 
 typedef struct {
-    fmi2Component inner;
+    void *inner;
     fmi2CallbackFunctions host;      /* the host's callbacks */
-    fmi2CallbackFunctions to_inner;  /* ours, handed to the slave library (it keeps the pointer) */
+    char *name;
     fmi2Boolean logging_on;
     Categories chosen;               /* the categories the host chose, or none */
 } Shim;
+
+/* FMI 2.0's words for the slave library's messages. */
+static const SlaveNames NAMES = {
+    "fmi2", "fmi2Instantiate", "fmi2SetupExperiment", "fmi2EnterInitializationMode", "fmi2ExitInitializationMode",
+    "fmi2Terminate", "fmi2Reset", "fmi2DoStep", "fmi2GetReal", "fmi2SetReal", "fmi2GetInteger", "fmi2SetInteger",
+    "fmi2GetBoolean", "fmi2SetBoolean", "fmi2GetString", "fmi2SetString", "fmi2GetFMUstate", "fmi2SetFMUstate",
+    "fmi2FreeFMUstate", "fmi2SerializedFMUstateSize", "fmi2SerializeFMUstate", "fmi2DeSerializeFMUstate",
+};
 
 /* The message is a printf format (the standard's rule).  The slave library passes the plain text
  * as the message; the shim escapes its '%' so that a formatting host prints the text as it is.  (Hosts
@@ -68,18 +79,45 @@ static void forward_log(const fmi2CallbackFunctions *host, fmi2String instance, 
     free(escaped);
 }
 
-static void on_inner_log(fmi2ComponentEnvironment env, fmi2String instance, fmi2Status status,
-                         fmi2String category, fmi2String message, ...)
+static void on_inner_log(void *env, const char *instance, int status, const char *category, const char *message)
 {
     Shim *shim = (Shim *)env;
     if (status == fmi2OK && !shim->logging_on) return;
     if (!categories_pass(&shim->chosen, status >= fmi2Error, category)) return;
-    forward_log(&shim->host, instance, status, category, message);
+    forward_log(&shim->host, instance, (fmi2Status)status, category, message);
 }
+
+static int hex(char ch) { return ch >= '0' && ch <= '9' ? ch - '0' : ch >= 'a' && ch <= 'f' ? ch - 'a' + 10 : ch >= 'A' && ch <= 'F' ? ch - 'A' + 10 : -1; }
+
+/* fmuResourceLocation (file:///path, file:/path, file://localhost/path, %-escapes) -> a path;
+ * NULL with the reason in *problem. */
+static char *resource_path(const char *uri, const char **problem)
+{
+    *problem = "no fmuResourceLocation given";
+    if (!uri) return NULL;
+    const char *p = uri;
+    if (strncmp(p, "file://localhost/", 17) == 0) p += 16;
+    else if (strncmp(p, "file:///", 8) == 0) p += 7;
+    else if (strncmp(p, "file:/", 6) == 0) p += 5;
+#if defined(_WIN32)
+    if (p[0] == '/' && p[1] && p[2] == ':') ++p;  /* file:///C:/... is C:/... */
+#endif
+    char *path = malloc(strlen(p) + 1), *out = path;
+    if (!path) { *problem = "out of memory"; return NULL; }
+    for (; *p; ++p) {
+        if (*p == '%' && hex(p[1]) >= 0 && hex(p[2]) >= 0) { *out++ = (char)(hex(p[1]) * 16 + hex(p[2])); p += 2; }
+        else *out++ = *p;
+    }
+    *out = '\0';
+    size_t n = strlen(path);
+    while (n > 1 && path[n - 1] == '/') path[--n] = '\0';
+    return path;
+}
+
 
 #define SHIM ((Shim *)c)
 #define BEGIN Shim *shim = SHIM; adopt_thread();
-#define FORWARD(call) return call
+#define FORWARD(call) return (fmi2Status)(call)
 
 const char *fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }
 const char *fmi2GetVersion(void) { return fmi2Version; }
@@ -88,25 +126,38 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
                               fmi2String fmuResourceLocation, const fmi2CallbackFunctions *functions,
                               fmi2Boolean visible, fmi2Boolean loggingOn)
 {
+    (void)fmuGUID;
+    if (fmuType != fmi2CoSimulation) {
+        forward_log(functions, instanceName, fmi2Fatal, "logStatusFatal", "this FMU supports co-simulation only");
+        return NULL;
+    }
+    const char *no_resources = "";
+    char *resources = resource_path(fmuResourceLocation, &no_resources);
+    if (!resources) {
+        forward_log(functions, instanceName, fmi2Fatal, "logStatusFatal", no_resources);
+        return NULL;
+    }
     const char *problem = acquire_inner();
     if (problem) {
         forward_log(functions, instanceName, fmi2Fatal, "logStatusFatal", problem);
+        free(resources);
         return NULL;
     }
     Shim *shim = functions ? calloc(1, sizeof *shim) : NULL;
-    if (!shim) {
+    char *name = shim ? strdup(instanceName ? instanceName : "") : NULL;
+    if (!name) {
         if (functions) forward_log(functions, instanceName, fmi2Fatal, "logStatusFatal", "fmi2Instantiate: out of memory");
+        free(shim); free(resources);
         release_inner();
         return NULL;
     }
     shim->host = *functions;
-    shim->to_inner = *functions;
-    shim->to_inner.logger = on_inner_log;
-    shim->to_inner.componentEnvironment = shim;
+    shim->name = name;
     shim->logging_on = loggingOn;
-    shim->inner = inner_fmi2Instantiate(instanceName, fmuType, fmuGUID, fmuResourceLocation, &shim->to_inner, visible, loggingOn);
+    shim->inner = slave_instantiate(instanceName, resources, visible, loggingOn, on_inner_log, shim, &NAMES);
+    free(resources);
     if (!shim->inner) {
-        free(shim);
+        free(shim->name); free(shim);
         release_inner();
         return NULL;
     }
@@ -116,8 +167,9 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
 void fmi2FreeInstance(fmi2Component c)
 {
     if (!c) return;  /* no thread state adopted for the last call: the slave library takes the GIL as any thread may */
-    inner_fmi2FreeInstance(SHIM->inner);
+    slave_free(SHIM->inner);
     categories_clear(&SHIM->chosen);
+    free(SHIM->name);
     free(SHIM);
     release_inner();
 }
@@ -125,7 +177,7 @@ void fmi2FreeInstance(fmi2Component c)
 fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean loggingOn, size_t nCategories, const fmi2String categories[])
 {
     SHIM->logging_on = loggingOn;
-    inner_fmi2SetDebugLogging(SHIM->inner, loggingOn, 0, NULL);  /* whether a successful call's messages go at all */
+    slave_set_logging(SHIM->inner, loggingOn);  /* whether a successful call's messages go at all */
     if (categories_choose(&SHIM->chosen, loggingOn ? nCategories : 0, categories)) return fmi2OK;
     forward_log(&SHIM->host, "", fmi2Error, "logStatusError", "fmi2SetDebugLogging: out of memory for the categories");
     return fmi2Error;
@@ -133,50 +185,76 @@ fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean loggingOn, size_t nC
 
 fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefined, fmi2Real tolerance,
                                fmi2Real startTime, fmi2Boolean stopTimeDefined, fmi2Real stopTime)
-{ BEGIN FORWARD(inner_fmi2SetupExperiment(shim->inner, toleranceDefined, tolerance, startTime, stopTimeDefined, stopTime)); }
+{ BEGIN FORWARD(slave_setup(shim->inner, toleranceDefined, tolerance, startTime, stopTimeDefined, stopTime)); }
 
-fmi2Status fmi2EnterInitializationMode(fmi2Component c) { BEGIN FORWARD(inner_fmi2EnterInitializationMode(shim->inner)); }
-fmi2Status fmi2ExitInitializationMode(fmi2Component c) { BEGIN FORWARD(inner_fmi2ExitInitializationMode(shim->inner)); }
-fmi2Status fmi2Terminate(fmi2Component c) { BEGIN FORWARD(inner_fmi2Terminate(shim->inner)); }
-fmi2Status fmi2Reset(fmi2Component c) { BEGIN FORWARD(inner_fmi2Reset(shim->inner)); }
+fmi2Status fmi2EnterInitializationMode(fmi2Component c) { BEGIN FORWARD(slave_enter_initialization(shim->inner)); }
+fmi2Status fmi2ExitInitializationMode(fmi2Component c) { BEGIN FORWARD(slave_exit_initialization(shim->inner)); }
+fmi2Status fmi2Terminate(fmi2Component c) { BEGIN FORWARD(slave_terminate(shim->inner)); }
+fmi2Status fmi2Reset(fmi2Component c) { BEGIN FORWARD(slave_reset(shim->inner)); }
 
-#define GETSET(name, type) \
+/* fmi2Integer is int and fmi2String const char *, as the slave library takes them; fmi2Boolean
+ * is int too. */
+#define GETSET(name, type, call) \
     fmi2Status name(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, type value[]) \
-    { BEGIN FORWARD(inner_##name(shim->inner, vr, nvr, value)); }
-GETSET(fmi2GetReal, fmi2Real)
-GETSET(fmi2GetInteger, fmi2Integer)
-GETSET(fmi2GetBoolean, fmi2Boolean)
-GETSET(fmi2GetString, fmi2String)
-GETSET(fmi2SetReal, const fmi2Real)
-GETSET(fmi2SetInteger, const fmi2Integer)
-GETSET(fmi2SetBoolean, const fmi2Boolean)
-GETSET(fmi2SetString, const fmi2String)
+    { BEGIN FORWARD(call(shim->inner, vr, nvr, value)); }
+GETSET(fmi2GetReal, fmi2Real, slave_get_real)
+GETSET(fmi2GetInteger, fmi2Integer, slave_get_integer)
+GETSET(fmi2GetBoolean, fmi2Boolean, slave_get_boolean)
+GETSET(fmi2GetString, fmi2String, slave_get_string)
+GETSET(fmi2SetReal, const fmi2Real, slave_set_real)
+GETSET(fmi2SetInteger, const fmi2Integer, slave_set_integer)
+GETSET(fmi2SetBoolean, const fmi2Boolean, slave_set_boolean)
+GETSET(fmi2SetString, const fmi2String, slave_set_string)
 #undef GETSET
 
-fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *state) { BEGIN FORWARD(inner_fmi2GetFMUstate(shim->inner, state)); }
-fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate state) { BEGIN FORWARD(inner_fmi2SetFMUstate(shim->inner, state)); }
-fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *state) { BEGIN FORWARD(inner_fmi2FreeFMUstate(shim->inner, state)); }
+fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *state) { BEGIN FORWARD(slave_get_state(shim->inner, state)); }
+fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate state) { BEGIN FORWARD(slave_set_state(shim->inner, state)); }
+fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *state) { BEGIN FORWARD(slave_free_state(shim->inner, state)); }
 fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate state, size_t *size)
-{ BEGIN FORWARD(inner_fmi2SerializedFMUstateSize(shim->inner, state, size)); }
+{ BEGIN FORWARD(slave_state_size(shim->inner, state, size)); }
 fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate state, fmi2Byte bytes[], size_t size)
-{ BEGIN FORWARD(inner_fmi2SerializeFMUstate(shim->inner, state, bytes, size)); }
+{ BEGIN FORWARD(slave_serialize_state(shim->inner, state, (unsigned char *)bytes, size)); }
 fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte bytes[], size_t size, fmi2FMUstate *state)
-{ BEGIN FORWARD(inner_fmi2DeSerializeFMUstate(shim->inner, bytes, size, state)); }
+{ BEGIN FORWARD(slave_deserialize_state(shim->inner, (const unsigned char *)bytes, size, state)); }
+
+fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2Real communicationStepSize, fmi2Boolean noSetFMUStatePriorToCurrentPoint)
+{ (void)noSetFMUStatePriorToCurrentPoint; BEGIN FORWARD(slave_do_step(shim->inner, currentCommunicationPoint, communicationStepSize)); }
+fmi2Status fmi2CancelStep(fmi2Component c) { (void)c; return fmi2Error; }  /* fmi2DoStep never returns fmi2Pending */
+
+/* -- what our FMUs do not offer (their modelDescription says so) --------------------------------- */
+
+static fmi2Status unsupported(fmi2Component c, const char *function)
+{
+    char message[256];
+    snprintf(message, sizeof message, "%s is not supported by this FMU", function);
+    on_inner_log(SHIM, SHIM->name, fmi2Error, "logStatusError", message);
+    return fmi2Error;
+}
 
 fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReference vUnknown[], size_t nUnknown,
                                         const fmi2ValueReference vKnown[], size_t nKnown, const fmi2Real dvKnown[], fmi2Real dvUnknown[])
-{ BEGIN FORWARD(inner_fmi2GetDirectionalDerivative(shim->inner, vUnknown, nUnknown, vKnown, nKnown, dvKnown, dvUnknown)); }
+{ (void)vUnknown; (void)nUnknown; (void)vKnown; (void)nKnown; (void)dvKnown; (void)dvUnknown; return unsupported(c, "fmi2GetDirectionalDerivative"); }
 fmi2Status fmi2SetRealInputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Integer order[], const fmi2Real value[])
-{ BEGIN FORWARD(inner_fmi2SetRealInputDerivatives(shim->inner, vr, nvr, order, value)); }
+{ (void)vr; (void)nvr; (void)order; (void)value; return unsupported(c, "fmi2SetRealInputDerivatives"); }
 fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Integer order[], fmi2Real value[])
-{ BEGIN FORWARD(inner_fmi2GetRealOutputDerivatives(shim->inner, vr, nvr, order, value)); }
+{ (void)vr; (void)nvr; (void)order; (void)value; return unsupported(c, "fmi2GetRealOutputDerivatives"); }
 
-fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2Real communicationStepSize, fmi2Boolean noSetFMUStatePriorToCurrentPoint)
-{ BEGIN FORWARD(inner_fmi2DoStep(shim->inner, currentCommunicationPoint, communicationStepSize, noSetFMUStatePriorToCurrentPoint)); }
-fmi2Status fmi2CancelStep(fmi2Component c) { BEGIN FORWARD(inner_fmi2CancelStep(shim->inner)); }
+/* After a refused step (fmi2Discard) a master asks whether the slave wants to terminate and when
+ * it last stepped successfully; nothing else is known (no step is ever pending): fmi2Discard. */
+fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind s, fmi2Status *value) { (void)c; (void)s; (void)value; return fmi2Discard; }
+fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind s, fmi2Integer *value) { (void)c; (void)s; (void)value; return fmi2Discard; }
+fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind s, fmi2String *value) { (void)c; (void)s; (void)value; return fmi2Discard; }
 
-fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind s, fmi2Status *value) { BEGIN FORWARD(inner_fmi2GetStatus(shim->inner, s, value)); }
-fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind s, fmi2Real *value) { BEGIN FORWARD(inner_fmi2GetRealStatus(shim->inner, s, value)); }
-fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind s, fmi2Integer *value) { BEGIN FORWARD(inner_fmi2GetIntegerStatus(shim->inner, s, value)); }
-fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind s, fmi2Boolean *value) { BEGIN FORWARD(inner_fmi2GetBooleanStatus(shim->inner, s, value)); }
-fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind s, fmi2String *value) { BEGIN FORWARD(inner_fmi2GetStringStatus(shim->inner, s, value)); }
+fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind s, fmi2Real *value)
+{
+    if (s != fmi2LastSuccessfulTime) return fmi2Discard;
+    *value = slave_time(SHIM->inner);
+    return fmi2OK;
+}
+
+fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind s, fmi2Boolean *value)
+{
+    if (s != fmi2Terminated) return fmi2Discard;
+    *value = slave_terminated(SHIM->inner) ? fmi2True : fmi2False;
+    return fmi2OK;
+}

@@ -3,7 +3,7 @@
  * includes this file): bringing the Python the model runs in into the process, one interpreter
  * per process and one thread state per host thread, and loading the slave library
  * (python_slave.c, shipped as <modelIdentifier>.python.so, or .python.dll, beside the front
- * library), whose FMI 2.0 functions both fronts call.  See fmi2_front.c for the rules.  The
+ * library), whose interface (slave_api.h) both fronts call.  See fmi2_front.c for the rules.  The
  * system calls are platform.h's; where a machine keeps its Python is python_find_posix.inc's or
  * python_find_windows.inc's.
  */
@@ -15,7 +15,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "fmi2Functions.h"
+#include "slave_api.h"
 #include "python_build.h"
 
 #define OLDEST_MINOR 10  /* the stable ABI python_slave.c is built for */
@@ -25,46 +25,11 @@ static void *inner_lib = NULL;
 static int live_instances = 0;  /* the slave library is unloaded with the last instance */
 static plat_mutex lib_lock = PLAT_MUTEX_INIT;
 
-/* Every FMI 2.0 co-simulation function of the slave library, as one list: declared and bound from it. */
-#define FMI2_FUNCTIONS(X) \
-    X(fmi2GetTypesPlatform) \
-    X(fmi2GetVersion) \
-    X(fmi2SetDebugLogging) \
-    X(fmi2Instantiate) \
-    X(fmi2FreeInstance) \
-    X(fmi2SetupExperiment) \
-    X(fmi2EnterInitializationMode) \
-    X(fmi2ExitInitializationMode) \
-    X(fmi2Terminate) \
-    X(fmi2Reset) \
-    X(fmi2GetReal) \
-    X(fmi2GetInteger) \
-    X(fmi2GetBoolean) \
-    X(fmi2GetString) \
-    X(fmi2SetReal) \
-    X(fmi2SetInteger) \
-    X(fmi2SetBoolean) \
-    X(fmi2SetString) \
-    X(fmi2GetFMUstate) \
-    X(fmi2SetFMUstate) \
-    X(fmi2FreeFMUstate) \
-    X(fmi2SerializedFMUstateSize) \
-    X(fmi2SerializeFMUstate) \
-    X(fmi2DeSerializeFMUstate) \
-    X(fmi2GetDirectionalDerivative) \
-    X(fmi2SetRealInputDerivatives) \
-    X(fmi2GetRealOutputDerivatives) \
-    X(fmi2DoStep) \
-    X(fmi2CancelStep) \
-    X(fmi2GetStatus) \
-    X(fmi2GetRealStatus) \
-    X(fmi2GetIntegerStatus) \
-    X(fmi2GetBooleanStatus) \
-    X(fmi2GetStringStatus)
-
-#define INNER(name) static name##TYPE *inner_##name = NULL;
-FMI2_FUNCTIONS(INNER)
-#undef INNER
+/* The slave library's interface (slave_api.h), bound from it when the first instance comes: each
+ * function a pointer of its own name. */
+#define POINTER(name, result, parameters) static name##TYPE *name = NULL;
+SLAVE_FUNCTIONS(POINTER)
+#undef POINTER
 
 /* -- What this FMU knows of its build ------------------------------------------------------- */
 
@@ -429,13 +394,13 @@ static const char *load_inner(void)
         snprintf(problem, sizeof problem, "cannot load %s: %s", path, plat_error());
         return problem;
     }
-#define BIND(name) \
-    if (!(inner_##name = (name##TYPE *)plat_symbol(lib, #name))) { \
+#define BIND(name, result, parameters) \
+    if (!(name = (name##TYPE *)plat_symbol(lib, #name))) { \
         snprintf(problem, sizeof problem, "the slave library lacks %s", #name); \
         plat_unload(lib); \
         return problem; \
     }
-    FMI2_FUNCTIONS(BIND)
+    SLAVE_FUNCTIONS(BIND)
 #undef BIND
     inner_lib = lib;
     return NULL;

@@ -1,7 +1,9 @@
 /*
- * Our FMUs' Python slave behind the FMI 2.0 co-simulation API, on Linux and Windows: what pythonfmu's export
- * library does (import the slave module from the FMU's resources, instantiate the Fmi2Slave class
- * named after the model, call its methods, forward its log queue), written for speed.
+ * Our FMUs' Python slave behind the slave interface (slave_api.h), on Linux and Windows, for the
+ * front of either standard: what pythonfmu's export library does (import the slave module from
+ * the FMU's resources, instantiate the Fmi2Slave class named after the model, call its methods,
+ * forward its log queue), written for speed.  Below, the calls go by their FMI 2.0 names; an FMI
+ * 3.0 front's are its own, and so are the names in the messages (SlaveNames).
  *
  * Built with the stable ABI of 3.10 (python_abi.h), so one build serves any Python 3.10 or newer;
  * its C-API symbols resolve against the interpreter of the process, which the front
@@ -53,23 +55,25 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "fmi2Functions.h"
+#include "slave_api.h"
 #include "python_build.h"  /* INNER_SUFFIX, the kinds of value reference (written from the Python side's constants) */
 
 
 typedef struct {
     PyObject *slave, *cls, *kwargs, *log_queue, *strings;
     PyObject *do_step, *refresh;  /* the slave's bound methods of the hot path */
-    fmi2CallbackFunctions host;
+    SlaveLogger *log;     /* the front's, with its environment */
+    void *environment;
+    const SlaveNames *names;  /* the calling standard's words, for the messages */
     char *name;
     double *reals;        /* the fast path's values, by value reference */
     unsigned char *kinds; /* what each value reference is (the enum above) */
     unsigned char stale;  /* outputs must be recomputed before they are read */
     int terminated;       /* the last step asks to end the simulation: refused (as pythonfmu says), or said so */
-    double last_successful_time;
+    double time;          /* the independent variable: the start time, then the end of each step taken (its start, refused) */
     size_t count;         /* value references with a kind */
     char *error_since;    /* the exception that put the instance in error (its first line), or NULL */
-    int logging_on;       /* the host's debug logging (fmi2Instantiate, fmi2SetDebugLogging) */
+    int logging_on;       /* the host's debug logging (at instantiation, then slave_set_logging) */
 } Instance;
 
 /* -- names ------------------------------------------------------------------------------------- */
@@ -109,8 +113,9 @@ static PyObject *call(PyObject *object, const char *method, PyObject *a, PyObjec
 
 #include "python_slave_answers.inc"
 
-#define GIL PyGILState_STATE gil_ = PyGILState_Ensure(); fmi2Status status_;
+#define GIL PyGILState_STATE gil_ = PyGILState_Ensure(); int status_;
 #define ENTER Instance *in = (Instance *)c; GIL
+#define NAME(call) (in->names->call)
 #define LEAVE(status) do { status_ = (status); PyGILState_Release(gil_); return status_; } while (0)
 
 /* -- instantiation ----------------------------------------------------------------------------- */
@@ -136,7 +141,7 @@ static int make_slave(Instance *in)
     PyObject *queue = call(slave, "_get_log_queue", NULL, NULL, NULL);
     PyObject *do_step = queue ? attribute(slave, "do_step") : NULL;
     if (!do_step) { Py_XDECREF(queue); Py_DECREF(slave); return 0; }
-    detach(in);  /* fmi2Reset: the old slave keeps copies, our memory goes */
+    detach(in);  /* a reset: the old slave keeps copies, our memory goes */
     Py_XDECREF(in->slave); Py_XDECREF(in->log_queue); Py_XDECREF(in->do_step); Py_XDECREF(in->refresh);
     in->slave = slave;
     in->log_queue = queue;
@@ -166,35 +171,55 @@ static int make_slave(Instance *in)
     return (in->refresh = attribute(slave, "_fmi_refresh")) != NULL;
 }
 
-fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2String fmuGUID,
-                              fmi2String fmuResourceLocation, const fmi2CallbackFunctions *functions,
-                              fmi2Boolean visible, fmi2Boolean loggingOn)
+/* The exported functions: the interface, and nothing else. */
+#define EXPORTED(name, result, parameters) PLAT_EXPORT result name parameters;
+SLAVE_FUNCTIONS(EXPORTED)
+#undef EXPORTED
+
+/* ``resources`` as the slave is given it: its separators '/' (a Windows path's too, as a file URI
+ * has them) and none at its end; a new string. */
+static char *resources_folder(const char *resources)
 {
-    (void)fmuGUID;
+    char *folder = strdup(resources);
+    if (!folder) return NULL;
+#if defined(_WIN32)
+    for (char *p = folder; *p; ++p) if (*p == '\\') *p = '/';
+#endif
+    size_t n = strlen(folder);
+    while (n > 1 && folder[n - 1] == '/') folder[--n] = '\0';
+    return folder;
+}
+
+void *slave_instantiate(const char *instance, const char *resources_given, int visible, int logging_on,
+                        SlaveLogger *log, void *environment, const SlaveNames *names)
+{
     Instance *in = calloc(1, sizeof *in);
-    char *name = strdup(instanceName ? instanceName : "");
-    if (!in || !name || !functions) {
-        if (functions && functions->logger)
-            functions->logger(functions->componentEnvironment, instanceName, fmi2Fatal, "logStatusFatal", "fmi2Instantiate: out of memory");
-        free(in); free(name);
+    char *name = strdup(instance ? instance : "");
+    char *resources = resources_given ? resources_folder(resources_given) : NULL;
+    if (!in || !name || (resources_given && !resources)) {
+        char message[256];
+        snprintf(message, sizeof message, "%s: out of memory", names->instantiate);
+        if (log) log(environment, instance, SLAVE_FATAL, "logStatusFatal", message);
+        free(in); free(name); free(resources);
         return NULL;
     }
-    in->host = *functions;
+    in->log = log;
+    in->environment = environment;
+    in->names = names;
     in->name = name;
-    in->logging_on = loggingOn;
+    in->logging_on = logging_on;
     char problem[4200] = "";
-    const char *no_model = "", *no_resources = "";
-    char *model = own_model_identifier(&no_model), *resources = resource_path(fmuResourceLocation, &no_resources), *module = NULL;
-    if (fmuType != fmi2CoSimulation) snprintf(problem, sizeof problem, "this FMU supports co-simulation only");
-    else if (!model) snprintf(problem, sizeof problem, "%s", no_model);
-    else if (!resources) snprintf(problem, sizeof problem, "%s", no_resources);
+    const char *no_model = "";
+    char *model = own_model_identifier(&no_model), *module = NULL;
+    if (!model) snprintf(problem, sizeof problem, "%s", no_model);
+    else if (!resources) snprintf(problem, sizeof problem, "no resources folder given");
     if (!problem[0]) {
         char path[4096];
         snprintf(path, sizeof path, "%s/slavemodule.txt", resources);
         if (!(module = first_line(path))) snprintf(problem, sizeof problem, "cannot read %s", path);
     }
     if (problem[0]) {
-        log_text(in, fmi2Fatal, "logStatusFatal", problem);
+        log_text(in, SLAVE_FATAL, "logStatusFatal", problem);
         free(model); free(resources); free(module); free(in->name); free(in);
         return NULL;
     }
@@ -217,7 +242,7 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     }
     Py_XDECREF(folder);
     if (!ok) {
-        exception(in, "fmi2Instantiate");
+        exception(in, NAME(instantiate));
         free(in->error_since);
         Py_XDECREF(in->do_step); Py_XDECREF(in->refresh);
         Py_XDECREF(in->slave); Py_XDECREF(in->cls); Py_XDECREF(in->kwargs); Py_XDECREF(in->log_queue); Py_XDECREF(in->strings);
@@ -225,13 +250,13 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
         free(model); free(resources); free(module); free(in->reals); free(in->kinds); free(in->name); free(in);
         return NULL;
     }
-    drain_log(in, fmi2OK);
+    drain_log(in, SLAVE_OK);
     PyGILState_Release(gil);
     free(model); free(resources); free(module);
     return in;
 }
 
-void fmi2FreeInstance(fmi2Component c)
+void slave_free(void *c)
 {
     if (!c) return;
     Instance *in = (Instance *)c;
@@ -245,45 +270,43 @@ void fmi2FreeInstance(fmi2Component c)
 
 /* -- the simple calls --------------------------------------------------------------------------- */
 
-const char *fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }
-const char *fmi2GetVersion(void) { return fmi2Version; }
-
-fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean loggingOn, size_t nCategories, const fmi2String categories[])
+void slave_set_logging(void *c, int on)
 {
-    (void)nCategories; (void)categories;  /* the library in front filters the categories */
-    ((Instance *)c)->logging_on = loggingOn;
-    return fmi2OK;
+    ((Instance *)c)->logging_on = on;  /* the front filters the categories */
 }
 
-fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefined, fmi2Real tolerance,
-                               fmi2Real startTime, fmi2Boolean stopTimeDefined, fmi2Real stopTime)
+int slave_setup(void *c, int tolerance_defined, double tolerance, double start_time, int stop_defined, double stop_time)
 {
     ENTER
-    GOING_ON("fmi2SetupExperiment")
-    PyObject *stop = stopTimeDefined ? PyFloat_FromDouble(stopTime) : (Py_INCREF(Py_None), Py_None);
-    PyObject *tol = toleranceDefined ? PyFloat_FromDouble(tolerance) : (Py_INCREF(Py_None), Py_None);
-    in->last_successful_time = startTime;
-    PyObject *start = PyFloat_FromDouble(startTime);
+    GOING_ON(NAME(setup))
+    PyObject *stop = stop_defined ? PyFloat_FromDouble(stop_time) : (Py_INCREF(Py_None), Py_None);
+    PyObject *tol = tolerance_defined ? PyFloat_FromDouble(tolerance) : (Py_INCREF(Py_None), Py_None);
+    in->time = start_time;
+    PyObject *start = PyFloat_FromDouble(start_time);
     PyObject *r = start && stop && tol ? call(in->slave, "setup_experiment", start, stop, tol) : NULL;
     Py_XDECREF(start); Py_XDECREF(stop); Py_XDECREF(tol);
-    LEAVE(finish(in, r, "fmi2SetupExperiment"));
+    LEAVE(finish(in, r, NAME(setup)));
 }
 
-#define SIMPLE(fmi, method) \
-    fmi2Status fmi(fmi2Component c) { ENTER GOING_ON(#fmi) PyObject *r = call(in->slave, method, NULL, NULL, NULL); LEAVE(finish(in, r, #fmi)); }
-SIMPLE(fmi2EnterInitializationMode, "enter_initialization_mode")
-SIMPLE(fmi2ExitInitializationMode, "exit_initialization_mode")
-SIMPLE(fmi2Terminate, "terminate")
+#define SIMPLE(function, call_name, method) \
+    int function(void *c) { ENTER GOING_ON(NAME(call_name)) PyObject *r = call(in->slave, method, NULL, NULL, NULL); LEAVE(finish(in, r, NAME(call_name))); }
+SIMPLE(slave_enter_initialization, enter_initialization, "enter_initialization_mode")
+SIMPLE(slave_exit_initialization, exit_initialization, "exit_initialization_mode")
+SIMPLE(slave_terminate, terminate, "terminate")
 #undef SIMPLE
 
-fmi2Status fmi2Reset(fmi2Component c)
+int slave_reset(void *c)
 {
     ENTER
-    if (!make_slave(in)) LEAVE(exception(in, "fmi2Reset"));
+    if (!make_slave(in)) LEAVE(exception(in, NAME(reset)));
     free(in->error_since);
     in->error_since = NULL;  /* a new slave: out of error */
-    LEAVE(drain_log(in, fmi2OK));
+    in->time = 0.0;
+    LEAVE(drain_log(in, SLAVE_OK));
 }
+
+double slave_time(void *c) { return ((Instance *)c)->time; }
+int slave_terminated(void *c) { return ((Instance *)c)->terminated; }
 
 /* A step result other than True that is true (a PythonFMU3 model's Fmi3StepResult, through its
  * face, fmi2_face.py): whether it asks, the step taken, to end the simulation (its
@@ -297,48 +320,45 @@ static int ends_simulation(PyObject *result)
     return ends > 0;
 }
 
-fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2Real communicationStepSize, fmi2Boolean noSetFMUStatePriorToCurrentPoint)
+int slave_do_step(void *c, double current, double step)
 {
-    (void)noSetFMUStatePriorToCurrentPoint;
     ENTER
-    GOING_ON("fmi2DoStep")
-    PyObject *t = PyFloat_FromDouble(currentCommunicationPoint), *h = PyFloat_FromDouble(communicationStepSize);
+    GOING_ON(NAME(do_step))
+    PyObject *t = PyFloat_FromDouble(current), *h = PyFloat_FromDouble(step);
     PyObject *r = t && h ? PyObject_CallFunctionObjArgs(in->do_step, t, h, NULL) : NULL;
     Py_XDECREF(t); Py_XDECREF(h);
-    if (!r) LEAVE(exception(in, "fmi2DoStep"));
-    int status = answered(r), accepted = status >= 0 ? status <= fmi2Warning : PyObject_IsTrue(r);
+    if (!r) LEAVE(exception(in, NAME(do_step)));
+    int status = answered(r), accepted = status >= 0 ? status <= SLAVE_WARNING : PyObject_IsTrue(r);
     int ends = accepted > 0 && r != Py_True && ends_simulation(r);
     int none = r == Py_None;
     Py_DECREF(r);
-    if (accepted < 0) LEAVE(exception(in, "fmi2DoStep"));
-    if (status < 0) status = accepted ? fmi2OK : fmi2Discard;
+    if (accepted < 0) LEAVE(exception(in, NAME(do_step)));
+    if (status < 0) status = accepted ? SLAVE_OK : SLAVE_DISCARD;
     /* a step is taken whole or refused whole: refused, the slave is where the step began (which a
      * state restored since may have moved from the end of the last step taken) */
-    in->last_successful_time = currentCommunicationPoint + (accepted ? communicationStepSize : 0.0);
+    in->time = current + (accepted ? step : 0.0);
     in->terminated = !accepted || ends;
-    drain_log(in, (fmi2Status)status);
+    drain_log(in, status);
     if (none) {  /* pythonfmu's rule (a false answer is a refused step), and the reason said: the usual slip */
         char message[200];
-        snprintf(message, sizeof message, "fmi2DoStep at t = %.9g s: do_step returned None, which refuses the step "
-                 "(fmi2Discard): a do_step returns True for a step taken", currentCommunicationPoint);
-        log_text(in, fmi2Discard, "logStatusDiscard", message);
+        snprintf(message, sizeof message, "%s at t = %.9g s: do_step returned None, which refuses the step "
+                 "(%sDiscard): a do_step returns True for a step taken", NAME(do_step), current, NAME(standard));
+        log_text(in, SLAVE_DISCARD, "logStatusDiscard", message);
     }
-    LEAVE((fmi2Status)status);
+    LEAVE(status);
 }
-
-fmi2Status fmi2CancelStep(fmi2Component c) { (void)c; return fmi2Error; }  /* fmi2DoStep never returns fmi2Pending */
 
 /* -- values ------------------------------------------------------------------------------------ */
 
 /* The slow path: the slave's own method on lists, for whatever the fast path does not serve. */
-static PyObject *vr_list(const fmi2ValueReference vr[], size_t nvr)
+static PyObject *vr_list(const unsigned int vr[], size_t nvr)
 {
     PyObject *list = PyList_New((Py_ssize_t)nvr);
     for (size_t i = 0; list && i < nvr; ++i) PyList_SetItem(list, (Py_ssize_t)i, PyLong_FromUnsignedLong(vr[i]));
     return list;
 }
 
-static PyObject *call_get(Instance *in, const char *method, const fmi2ValueReference vr[], size_t nvr)
+static PyObject *call_get(Instance *in, const char *method, const unsigned int vr[], size_t nvr)
 {
     PyObject *vrs = vr_list(vr, nvr);
     PyObject *values = vrs ? call(in->slave, method, vrs, NULL, NULL) : NULL;
@@ -351,7 +371,7 @@ static PyObject *call_get(Instance *in, const char *method, const fmi2ValueRefer
     return values;
 }
 
-static fmi2Status call_set(Instance *in, const char *method, const fmi2ValueReference vr[], size_t nvr, PyObject *values)
+static int call_set(Instance *in, const char *method, const unsigned int vr[], size_t nvr, PyObject *values)
 {
     PyObject *vrs = vr_list(vr, nvr);
     PyObject *r = vrs && values ? call(in->slave, method, vrs, values, NULL) : NULL;
@@ -359,7 +379,7 @@ static fmi2Status call_set(Instance *in, const char *method, const fmi2ValueRefe
     return finish(in, r, method);
 }
 
-static int all_fast(const Instance *in, const fmi2ValueReference vr[], size_t nvr, int output)
+static int all_fast(const Instance *in, const unsigned int vr[], size_t nvr, int output)
 {
     if (!in->reals) return 0;
     for (size_t i = 0; i < nvr; ++i) {
@@ -378,31 +398,31 @@ static int all_fast(const Instance *in, const fmi2ValueReference vr[], size_t nv
     for (size_t i = 0; i < nvr; ++i) { PyObject *v = PyList_GetItem(values, (Py_ssize_t)i); value[i] = convert; } \
     Py_DECREF(values); \
     if (PyErr_Occurred()) LEAVE(exception(in, fmi)); \
-    LEAVE(drain_log(in, fmi2OK));
+    LEAVE(drain_log(in, SLAVE_OK));
 
-fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Real value[])
+int slave_get_real(void *c, const unsigned int vr[], size_t nvr, double value[])
 {
     Instance *in = (Instance *)c;
     if (all_fast(in, vr, nvr, 1)) {
-        fmi2Status s = fmi2OK;
+        int s = SLAVE_OK;
         if (in->stale) {
             PyGILState_STATE gil = PyGILState_Ensure();
             PyObject *r = PyObject_CallObject(in->refresh, NULL);
-            s = finish(in, r, "fmi2GetReal");
+            s = finish(in, r, NAME(get_real));
             PyGILState_Release(gil);
-            if (s > fmi2Warning) return s;
+            if (s > SLAVE_WARNING) return s;
         }
         for (size_t i = 0; i < nvr; ++i) value[i] = in->reals[vr[i]];
         return s;  /* a warning logged while refreshing is the call's status too */
     }
     GIL
-    SLOW_GET("fmi2GetReal", "get_real", PyFloat_AsDouble(v))
+    SLOW_GET(NAME(get_real), "get_real", PyFloat_AsDouble(v))
 }
 
-fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Real value[])
+int slave_set_real(void *c, const unsigned int vr[], size_t nvr, const double value[])
 {
     Instance *in = (Instance *)c;
-    if (in->error_since) return refused(in, "fmi2SetReal");
+    if (in->error_since) return refused(in, NAME(set_real));
     if (all_fast(in, vr, nvr, 0)) {
         size_t i = 0;
         while (i < nvr && isfinite(value[i])) ++i;
@@ -411,7 +431,7 @@ fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
                 in->reals[vr[i]] = value[i];
                 if (in->kinds[vr[i]] == KIND_INPUT) in->stale = 1;
             }
-            return fmi2OK;
+            return SLAVE_OK;
         }
     }
     GIL
@@ -420,18 +440,18 @@ fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
     LEAVE(call_set(in, "set_real", vr, nvr, values));
 }
 
-#define GETTER(fmi, type, method, convert) \
-    fmi2Status fmi(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, type value[]) { ENTER SLOW_GET(#fmi, method, convert) }
-GETTER(fmi2GetInteger, fmi2Integer, "get_integer", (fmi2Integer)PyLong_AsLong(v))
-GETTER(fmi2GetBoolean, fmi2Boolean, "get_boolean", PyObject_IsTrue(v) == 1)
+#define GETTER(function, call_name, type, method, convert) \
+    int function(void *c, const unsigned int vr[], size_t nvr, type value[]) { ENTER SLOW_GET(NAME(call_name), method, convert) }
+GETTER(slave_get_integer, get_integer, int, "get_integer", (int)PyLong_AsLong(v))
+GETTER(slave_get_boolean, get_boolean, int, "get_boolean", PyObject_IsTrue(v) == 1)
 #undef GETTER
 #undef SLOW_GET
 
-fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2String value[])
+int slave_get_string(void *c, const unsigned int vr[], size_t nvr, const char *value[])
 {
     ENTER
     PyObject *values = call_get(in, "get_string", vr, nvr);
-    if (!values) LEAVE(exception(in, "fmi2GetString"));
+    if (!values) LEAVE(exception(in, NAME(get_string)));
     PyList_SetSlice(in->strings, 0, PyList_Size(in->strings), NULL);  /* valid until the next call */
     for (size_t i = 0; i < nvr; ++i) {
         PyObject *bytes = PyUnicode_AsUTF8String(PyList_GetItem(values, (Py_ssize_t)i));
@@ -441,63 +461,24 @@ fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t 
         Py_DECREF(bytes);
     }
     Py_DECREF(values);
-    if (PyErr_Occurred()) LEAVE(exception(in, "fmi2GetString"));
-    LEAVE(drain_log(in, fmi2OK));
+    if (PyErr_Occurred()) LEAVE(exception(in, NAME(get_string)));
+    LEAVE(drain_log(in, SLAVE_OK));
 }
 
-#define SETTER(fmi, type, method, convert) \
-    fmi2Status fmi(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const type value[]) \
+#define SETTER(function, call_name, type, method, convert) \
+    int function(void *c, const unsigned int vr[], size_t nvr, type value[]) \
     { \
         ENTER \
-        GOING_ON(#fmi) \
+        GOING_ON(NAME(call_name)) \
         PyObject *values = PyList_New((Py_ssize_t)nvr); \
         for (size_t i = 0; values && i < nvr; ++i) PyList_SetItem(values, (Py_ssize_t)i, convert(value[i])); \
         LEAVE(call_set(in, method, vr, nvr, values)); \
     }
-SETTER(fmi2SetInteger, fmi2Integer, "set_integer", PyLong_FromLong)
-SETTER(fmi2SetBoolean, fmi2Boolean, "set_boolean", PyBool_FromLong)
-SETTER(fmi2SetString, fmi2String, "set_string", PyUnicode_FromString)
+SETTER(slave_set_integer, set_integer, const int, "set_integer", PyLong_FromLong)
+SETTER(slave_set_boolean, set_boolean, const int, "set_boolean", PyBool_FromLong)
+SETTER(slave_set_string, set_string, const char *const, "set_string", PyUnicode_FromString)
 #undef SETTER
 
 /* -- FMU state: python_slave_states.inc ---------------------------------------------------------- */
 
 #include "python_slave_states.inc"
-
-/* -- what our FMUs do not offer (their modelDescription says so) --------------------------------- */
-
-static fmi2Status unsupported(fmi2Component c, const char *function)
-{
-    Instance *in = (Instance *)c;
-    char message[256];
-    snprintf(message, sizeof message, "%s is not supported by this FMU", function);
-    log_text(in, fmi2Error, "logStatusError", message);
-    return fmi2Error;
-}
-
-fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReference vUnknown[], size_t nUnknown,
-                                        const fmi2ValueReference vKnown[], size_t nKnown, const fmi2Real dvKnown[], fmi2Real dvUnknown[])
-{ (void)vUnknown; (void)nUnknown; (void)vKnown; (void)nKnown; (void)dvKnown; (void)dvUnknown; return unsupported(c, "fmi2GetDirectionalDerivative"); }
-fmi2Status fmi2SetRealInputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Integer order[], const fmi2Real value[])
-{ (void)vr; (void)nvr; (void)order; (void)value; return unsupported(c, "fmi2SetRealInputDerivatives"); }
-fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Integer order[], fmi2Real value[])
-{ (void)vr; (void)nvr; (void)order; (void)value; return unsupported(c, "fmi2GetRealOutputDerivatives"); }
-
-/* After a refused step (fmi2Discard) a master asks whether the slave wants to terminate and when
- * it last stepped successfully; nothing else is known (no step is ever pending): fmi2Discard. */
-fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind s, fmi2Status *value) { (void)c; (void)s; (void)value; return fmi2Discard; }
-fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind s, fmi2Integer *value) { (void)c; (void)s; (void)value; return fmi2Discard; }
-fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind s, fmi2String *value) { (void)c; (void)s; (void)value; return fmi2Discard; }
-
-fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind s, fmi2Real *value)
-{
-    if (s != fmi2LastSuccessfulTime) return fmi2Discard;
-    *value = ((Instance *)c)->last_successful_time;
-    return fmi2OK;
-}
-
-fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind s, fmi2Boolean *value)
-{
-    if (s != fmi2Terminated) return fmi2Discard;
-    *value = ((Instance *)c)->terminated ? fmi2True : fmi2False;
-    return fmi2OK;
-}

@@ -1,7 +1,7 @@
 /*
  * How a call of the slave library ends (included by python_slave.c, whose Instance and name
  * helpers it uses): the slave's queued messages handed to the host, the status a method's result
- * answers (pythonfmu's rule, python_slave.c), a Python exception as fmi2Error with its traceback
+ * answers (pythonfmu's rule, python_slave.c), a Python exception as an Error with its traceback
  * (the instance in error from then on), and the refusal of a call made in error.
  */
 
@@ -9,31 +9,31 @@
 
 /* The text goes as the message itself, unformatted: the front, the only caller of this library,
  * escapes it for an FMI 2.0 host (fmi2_front.c); FMI 3.0's messages are plain text. */
-static void log_text(Instance *in, fmi2Status status, const char *category, const char *text)
+static void log_text(Instance *in, int status, const char *category, const char *text)
 {
-    if (in->host.logger) in->host.logger(in->host.componentEnvironment, in->name, status, category, text);
+    if (in->log) in->log(in->environment, in->name, status, category, text);
 }
 
 /* The end of a call that returns `status`: the slave's queued messages handed to the host (all of
- * them with logging on, or when the call does not return fmi2OK; else none) and the queue emptied.
+ * them with logging on, or when the call does not return OK; else none) and the queue emptied.
  * Returns `status`: a message's own status is its tag, not the call's. */
-static fmi2Status drain_log(Instance *in, fmi2Status status)
+static int drain_log(Instance *in, int status)
 {
     Py_ssize_t n = in->log_queue ? PyList_Size(in->log_queue) : 0;
     if (n <= 0) return status;
-    for (Py_ssize_t i = 0; (in->logging_on || status != fmi2OK) && i < n; ++i) {
+    for (Py_ssize_t i = 0; (in->logging_on || status != SLAVE_OK) && i < n; ++i) {
         PyObject *msg = PyList_GetItem(in->log_queue, i);
         PyObject *said = attribute(msg, "status");
         PyObject *category = attribute(msg, "category");
         PyObject *text = attribute(msg, "msg");
         PyObject *text_str = text ? PyObject_Str(text) : NULL;
         PyObject *category_str = category && category != Py_None ? PyObject_Str(category) : NULL;
-        long s = said ? PyLong_AsLong(said) : (long)fmi2Error;
-        if (s < fmi2OK || s > fmi2Pending) s = fmi2Error;
+        long s = said ? PyLong_AsLong(said) : (long)SLAVE_ERROR;
+        if (s < SLAVE_OK || s > SLAVE_PENDING) s = SLAVE_ERROR;
         const char *t = text_str ? PyUnicode_AsUTF8AndSize(text_str, NULL) : NULL;
         const char *c = category_str ? PyUnicode_AsUTF8AndSize(category_str, NULL) : NULL;
         PyErr_Clear();
-        log_text(in, (fmi2Status)s, c ? c : "logAll", t ? t : "(a message that is not text)");
+        log_text(in, (int)s, c ? c : "logAll", t ? t : "(a message that is not text)");
         Py_XDECREF(said); Py_XDECREF(category); Py_XDECREF(text); Py_XDECREF(text_str); Py_XDECREF(category_str);
     }
     PyList_SetSlice(in->log_queue, 0, n, NULL);
@@ -50,7 +50,7 @@ static int status_value(PyObject *object)
     long value = n && (strcmp(n, "Fmi2Status") == 0 || strcmp(n, "Fmi3Status") == 0) ? PyLong_AsLong(object) : -1;
     Py_XDECREF(type); Py_XDECREF(name);
     PyErr_Clear();
-    return value >= fmi2OK && value <= fmi2Fatal ? (int)value : -1;
+    return value >= SLAVE_OK && value <= SLAVE_FATAL ? (int)value : -1;
 }
 
 /* The status a method's result answers: a status value itself, or a result whose `status` is one
@@ -98,40 +98,40 @@ static char *take_exception(char *name, size_t name_size, char *text, size_t tex
     return printed;
 }
 
-/* The pending Python exception as fmi2Error, naming the FMI function, with its traceback; the
+/* The pending Python exception as an Error, naming the FMI function, with its traceback; the
  * instance is in error from then on (the first error is the one named). */
-static fmi2Status exception(Instance *in, const char *function)
+static int exception(Instance *in, const char *function)
 {
     char name[256], text[1600], first[2048];
     char *printed = take_exception(name, sizeof name, text, sizeof text);
     snprintf(first, sizeof first, "%s: the slave raised %s: %s", function, name[0] ? name : "an exception", text);
-    drain_log(in, fmi2Error);
+    drain_log(in, SLAVE_ERROR);
     size_t size = strlen(first) + (printed ? strlen(printed) : 0) + 2;
     char *message = malloc(size);
     if (message) snprintf(message, size, printed ? "%s\n%s" : "%s", first, printed);
-    log_text(in, fmi2Error, "logStatusError", message ? message : first);
+    log_text(in, SLAVE_ERROR, "logStatusError", message ? message : first);
     free(message); free(printed);
     if (!in->error_since) in->error_since = strdup(first);
-    return fmi2Error;
+    return SLAVE_ERROR;
 }
 
 /* A call that would go on simulating, made while the instance is in error: refused. */
-static fmi2Status refused(Instance *in, const char *function)
+static int refused(Instance *in, const char *function)
 {
     char message[2400];
-    snprintf(message, sizeof message, "%s refused: the instance is in error since %s (call fmi2Reset, or fmi2SetFMUstate with a "
-             "state saved before the error)", function, in->error_since);
-    log_text(in, fmi2Error, "logStatusError", message);
-    return fmi2Error;
+    snprintf(message, sizeof message, "%s refused: the instance is in error since %s (call %s, or %s with a "
+             "state saved before the error)", function, in->error_since, in->names->reset, in->names->set_state);
+    log_text(in, SLAVE_ERROR, "logStatusError", message);
+    return SLAVE_ERROR;
 }
 #define GOING_ON(function) if (in->error_since) LEAVE(refused(in, function));
 
 /* The end of every call that entered Python: the result's fate (an exception, the status it
- * answers, else fmi2OK) and the log. */
-static fmi2Status finish(Instance *in, PyObject *result, const char *function)
+ * answers, else OK) and the log. */
+static int finish(Instance *in, PyObject *result, const char *function)
 {
     if (!result) return exception(in, function);
     int status = answered(result);
     Py_DECREF(result);
-    return drain_log(in, status < 0 ? fmi2OK : (fmi2Status)status);
+    return drain_log(in, status < 0 ? SLAVE_OK : status);
 }

@@ -1,8 +1,7 @@
 /*
  * Where a slave's model and its Python come from (included by python_slave.c, before
- * fmi2Instantiate, which uses them): the model identifier, from this library's own file name; the
- * resources folder, from the fmuResourceLocation URI; the slave module named in the resources;
- * and the folders the FMU adds to sys.path (its own standard library when it is self-contained,
+ * slave_instantiate, which uses them): the model identifier, from this library's own file name;
+ * the slave module named in the resources; and the folders the FMU adds to sys.path (its own standard library when it is self-contained,
  * the ones its resources/sys_path.txt lists).
  */
 
@@ -21,33 +20,6 @@ static char *own_model_identifier(const char **problem)
     memcpy(model, base, n - suffix);
     model[n - suffix] = '\0';
     return model;
-}
-
-static int hex(char ch) { return ch >= '0' && ch <= '9' ? ch - '0' : ch >= 'a' && ch <= 'f' ? ch - 'a' + 10 : ch >= 'A' && ch <= 'F' ? ch - 'A' + 10 : -1; }
-
-/* fmuResourceLocation (file:///path, file:/path, file://localhost/path, %-escapes) -> a path;
- * NULL with the reason in *problem. */
-static char *resource_path(const char *uri, const char **problem)
-{
-    *problem = "no fmuResourceLocation given";
-    if (!uri) return NULL;
-    const char *p = uri;
-    if (strncmp(p, "file://localhost/", 17) == 0) p += 16;
-    else if (strncmp(p, "file:///", 8) == 0) p += 7;
-    else if (strncmp(p, "file:/", 6) == 0) p += 5;
-#if defined(_WIN32)
-    if (p[0] == '/' && p[1] && p[2] == ':') ++p;  /* file:///C:/... is C:/... */
-#endif
-    char *path = malloc(strlen(p) + 1), *out = path;
-    if (!path) { *problem = "out of memory"; return NULL; }
-    for (; *p; ++p) {
-        if (*p == '%' && hex(p[1]) >= 0 && hex(p[2]) >= 0) { *out++ = (char)(hex(p[1]) * 16 + hex(p[2])); p += 2; }
-        else *out++ = *p;
-    }
-    *out = '\0';
-    size_t n = strlen(path);
-    while (n > 1 && path[n - 1] == '/') path[--n] = '\0';
-    return path;
 }
 
 static char *first_line(const char *path)

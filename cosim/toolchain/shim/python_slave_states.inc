@@ -1,33 +1,37 @@
 /*
- * The slave library's FMU states (included by python_slave.c, whose Instance, ENTER/LEAVE, call
- * and log helpers it uses): fmi2GetFMUstate, fmi2SetFMUstate and fmi2FreeFMUstate, their
- * serialization, and the library's list of the states it handed out.  A state is the Python
- * slave's own object (its _get_fmu_state()); serialized, the bytes its class writes
- * (_fmu_state_to_bytes), which it alone reads back (_fmu_state_from_bytes).
+ * The FMU states (included by python_slave.c, whose Instance, ENTER/LEAVE, call and log helpers it
+ * uses): getting, setting and freeing them, their serialization, and the one list of the states
+ * the FMU handed out, whichever standard's front asks.  A state is the Python slave's own object
+ * (its _get_fmu_state()) with the instance's time beside it; serialized, the bytes its class
+ * writes (_fmu_state_to_bytes), which it alone reads back (_fmu_state_from_bytes), then the time's
+ * eight.
  */
 
+typedef struct {
+    PyObject *object;  /* its reference held */
+    double time;
+} Saved;
+
 /* Every state handed out is remembered until it is freed, so that a pointer that is not one of
- * them is refused by name instead of being taken for a Python object (a crash).  The list is the
+ * them is refused by name instead of being taken for a state (a crash).  The list is the
  * library's, not an instance's: a state may be restored into another instance of the FMU, and
  * outlives the instance that saved it.  Touched only with the GIL held.  One importer mistake is
- * common enough to be served: fmusim 0.0.39 hands fmi2FreeFMUstate (and fmi3FreeFMUState) the
- * state itself instead of its address. */
-static PyObject **states = NULL;  /* each holds its reference */
+ * common enough to be served: fmusim 0.0.39 hands the free function the state itself instead of
+ * its address. */
+static Saved **states = NULL;
 static size_t n_states = 0, states_capacity = 0;
 
-static Py_ssize_t state_index(const Instance *in, const void *state)
+static Py_ssize_t state_index(const void *state)
 {
-    (void)in;
     for (size_t i = 0; state && i < n_states; ++i) if (states[i] == state) return (Py_ssize_t)i;
     return -1;
 }
 
-static int remember_state(Instance *in, PyObject *state)
+static int remember_state(Saved *state)
 {
-    (void)in;
     if (n_states == states_capacity) {
         size_t capacity = states_capacity ? 2 * states_capacity : 4;
-        PyObject **grown = realloc(states, capacity * sizeof *grown);
+        Saved **grown = realloc(states, capacity * sizeof *grown);
         if (!grown) return 0;
         states = grown;
         states_capacity = capacity;
@@ -36,13 +40,13 @@ static int remember_state(Instance *in, PyObject *state)
     return 1;
 }
 
-/* Drops the state's reference; the list itself goes with its last state, because the front
- * unloads this library when its last instance is freed, and a list left allocated then would be
- * lost at every unload (48 bytes a time: tests/test_leaks.py). */
-static void forget_state(Instance *in, Py_ssize_t i)
+/* Frees the state; the list itself goes with its last state, because the front unloads this
+ * library when its last instance is freed, and a list left allocated then would be lost at every
+ * unload (48 bytes a time: tests/test_leaks.py). */
+static void forget_state(Py_ssize_t i)
 {
-    (void)in;
-    Py_DECREF(states[i]);
+    Py_DECREF(states[i]->object);
+    free(states[i]);
     states[i] = states[--n_states];
     if (n_states == 0) {
         free(states);
@@ -51,128 +55,161 @@ static void forget_state(Instance *in, Py_ssize_t i)
     }
 }
 
-static fmi2Status not_a_state(Instance *in, const char *function)
+static int not_a_state(Instance *in, const char *function)
 {
     char message[256];
     snprintf(message, sizeof message, "%s: the FMU state given is not one this FMU handed out (or it was freed)", function);
-    log_text(in, fmi2Error, "logStatusError", message);
-    return fmi2Error;
+    log_text(in, SLAVE_ERROR, "logStatusError", message);
+    return SLAVE_ERROR;
 }
 
-/* Put `saved` (a new reference) where *state points: over the state given there, which must be
- * this instance's, or as a new one. */
-static fmi2Status hand_out(Instance *in, fmi2FMUstate *state, PyObject *saved, const char *function)
+static int refuse_state(Instance *in, const char *function, const char *why)
+{
+    char message[512];
+    snprintf(message, sizeof message, "%s: %s", function, why);
+    log_text(in, SLAVE_ERROR, "logStatusError", message);
+    return SLAVE_ERROR;
+}
+
+/* Put `object` (a new reference) and `time` where *state points: over the state given there,
+ * which must be one of the list, or as a new one. */
+static int hand_out(Instance *in, void **state, PyObject *object, double time, const char *function)
 {
     if (*state) {
-        Py_ssize_t i = state_index(in, *state);
-        if (i < 0) { Py_DECREF(saved); return not_a_state(in, function); }
-        Py_DECREF(states[i]);  /* the standard: a given state is overwritten */
-        states[i] = saved;
-    } else if (!remember_state(in, saved)) {
-        Py_DECREF(saved);
-        log_text(in, fmi2Error, "logStatusError", "out of memory for one more FMU state");
-        return fmi2Error;
+        Py_ssize_t i = state_index(*state);
+        if (i < 0) { Py_DECREF(object); return not_a_state(in, function); }
+        Py_DECREF(states[i]->object);  /* the standard: a given state is overwritten */
+        states[i]->object = object;
+        states[i]->time = time;
+        return SLAVE_OK;
     }
+    Saved *saved = malloc(sizeof *saved);
+    if (!saved || !remember_state(saved)) {
+        free(saved);
+        Py_DECREF(object);
+        return refuse_state(in, function, "out of memory for one more FMU state");
+    }
+    saved->object = object;
+    saved->time = time;
     *state = saved;
-    return fmi2OK;
+    return SLAVE_OK;
 }
 
-fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *state)
+int slave_get_state(void *c, void **state)
 {
     ENTER
-    GOING_ON("fmi2GetFMUstate")  /* a state saved in error would restore as one saved before it */
-    if (!state) { log_text(in, fmi2Error, "logStatusError", "fmi2GetFMUstate: no place for the state given"); LEAVE(fmi2Error); }
-    PyObject *saved = call(in->slave, "_get_fmu_state", NULL, NULL, NULL);
-    if (!saved) LEAVE(exception(in, "fmi2GetFMUstate"));
-    fmi2Status status = hand_out(in, state, saved, "fmi2GetFMUstate");
+    GOING_ON(NAME(get_state))  /* a state saved in error would restore as one saved before it */
+    if (!state) LEAVE(refuse_state(in, NAME(get_state), "no place for the state given"));
+    if (*state && state_index(*state) < 0) LEAVE(not_a_state(in, NAME(get_state)));  /* before the slave's work */
+    PyObject *object = call(in->slave, "_get_fmu_state", NULL, NULL, NULL);
+    if (!object) LEAVE(exception(in, NAME(get_state)));
+    int status = hand_out(in, state, object, in->time, NAME(get_state));
     LEAVE(drain_log(in, status));
 }
 
-fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate state)
+int slave_set_state(void *c, void *state)
 {
     ENTER
-    if (state_index(in, state) < 0) LEAVE(not_a_state(in, "fmi2SetFMUstate"));
-    PyObject *r = call(in->slave, "_set_fmu_state", (PyObject *)state, NULL, NULL);
-    fmi2Status status = finish(in, r, "fmi2SetFMUstate");
-    if (status <= fmi2Warning && in->error_since) {  /* back at a state saved before the error */
-        free(in->error_since);
-        in->error_since = NULL;
+    Py_ssize_t i = state_index(state);
+    if (i < 0) LEAVE(not_a_state(in, NAME(set_state)));
+    PyObject *r = call(in->slave, "_set_fmu_state", states[i]->object, NULL, NULL);
+    int status = finish(in, r, NAME(set_state));
+    if (status <= SLAVE_WARNING) {
+        in->time = states[i]->time;
+        if (in->error_since) {  /* back at a state saved before the error */
+            free(in->error_since);
+            in->error_since = NULL;
+        }
     }
     LEAVE(status);
 }
 
-fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *state)
+int slave_free_state(void *c, void **state)
 {
     ENTER
-    if (!state) LEAVE(fmi2OK);
-    Py_ssize_t mistaken = state_index(in, (void *)state);  /* compared only: nothing read through it */
+    if (!state) LEAVE(SLAVE_OK);
+    Py_ssize_t mistaken = state_index((void *)state);  /* compared only: nothing read through it */
     if (mistaken >= 0) {
-        forget_state(in, mistaken);
-        /* freed as the host meant it: fmi2OK (fmusim stops at anything else), the note for a host that logs */
-        log_text(in, fmi2OK, "logAll", "fmi2FreeFMUstate was given the FMU state itself, not the address of "
-                 "the variable holding it; the state is freed, the variable still points to it");
-        LEAVE(fmi2OK);
+        forget_state(mistaken);
+        /* freed as the host meant it: OK (fmusim stops at anything else), the note for a host that logs */
+        char message[256];
+        snprintf(message, sizeof message, "%s was given the FMU state itself, not the address of the variable holding it; "
+                 "the state is freed, the variable still points to it", NAME(free_state));
+        log_text(in, SLAVE_OK, "logAll", message);
+        LEAVE(SLAVE_OK);
     }
-    if (!*state) LEAVE(fmi2OK);
-    Py_ssize_t i = state_index(in, *state);
-    if (i < 0) LEAVE(not_a_state(in, "fmi2FreeFMUstate"));
-    forget_state(in, i);
+    if (!*state) LEAVE(SLAVE_OK);
+    Py_ssize_t i = state_index(*state);
+    if (i < 0) LEAVE(not_a_state(in, NAME(free_state)));
+    forget_state(i);
     *state = NULL;
-    LEAVE(fmi2OK);
+    LEAVE(SLAVE_OK);
 }
 
-static PyObject *state_bytes(Instance *in, fmi2FMUstate state)
+/* The slave's bytes of a state of the list (a new reference), or NULL with a Python error. */
+static PyObject *state_bytes(Instance *in, Py_ssize_t i)
 {
-    return call(in->cls, "_fmu_state_to_bytes", (PyObject *)state, NULL, NULL);
+    return call(in->cls, "_fmu_state_to_bytes", states[i]->object, NULL, NULL);
 }
 
-fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate state, size_t *size)
+int slave_state_size(void *c, void *state, size_t *size)
 {
     ENTER
-    if (state_index(in, state) < 0) LEAVE(not_a_state(in, "fmi2SerializedFMUstateSize"));
-    PyObject *bytes = state_bytes(in, state);
-    if (!bytes) LEAVE(exception(in, "fmi2SerializedFMUstateSize"));
-    *size = (size_t)PyBytes_Size(bytes);
+    Py_ssize_t i = state_index(state);
+    if (i < 0) LEAVE(not_a_state(in, NAME(state_size)));
+    PyObject *bytes = state_bytes(in, i);
+    if (!bytes) LEAVE(exception(in, NAME(state_size)));
+    *size = (size_t)PyBytes_Size(bytes) + sizeof(double);
     Py_DECREF(bytes);
-    LEAVE(drain_log(in, fmi2OK));
+    LEAVE(drain_log(in, SLAVE_OK));
 }
 
-fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate state, fmi2Byte serializedState[], size_t size)
+int slave_serialize_state(void *c, void *state, unsigned char serialized[], size_t size)
 {
     ENTER
-    if (state_index(in, state) < 0) LEAVE(not_a_state(in, "fmi2SerializeFMUstate"));
-    PyObject *bytes = state_bytes(in, state);
-    if (!bytes) LEAVE(exception(in, "fmi2SerializeFMUstate"));
-    if ((size_t)PyBytes_Size(bytes) > size) {
+    Py_ssize_t i = state_index(state);
+    if (i < 0) LEAVE(not_a_state(in, NAME(serialize_state)));
+    PyObject *bytes = state_bytes(in, i);
+    if (!bytes) LEAVE(exception(in, NAME(serialize_state)));
+    size_t n = (size_t)PyBytes_Size(bytes);
+    if (n + sizeof(double) > size) {
         Py_DECREF(bytes);
-        log_text(in, fmi2Error, "logStatusError", "fmi2SerializeFMUstate: the buffer is smaller than fmi2SerializedFMUstateSize said");
-        LEAVE(fmi2Error);
+        char why[256];
+        snprintf(why, sizeof why, "a buffer of %zu bytes is smaller than the %zu %s said", size, n + sizeof(double), NAME(state_size));
+        LEAVE(refuse_state(in, NAME(serialize_state), why));
     }
-    memcpy(serializedState, PyBytes_AsString(bytes), (size_t)PyBytes_Size(bytes));
+    memcpy(serialized, PyBytes_AsString(bytes), n);
+    memcpy(serialized + n, &states[i]->time, sizeof(double));
     Py_DECREF(bytes);
-    LEAVE(drain_log(in, fmi2OK));
+    LEAVE(drain_log(in, SLAVE_OK));
 }
 
 /* Bytes that are not a state of this FMU: the slave said why (a ValueError); nothing of the
- * instance was touched, so it is an fmi2Error, not the end of the instance. */
-static fmi2Status refused_bytes(Instance *in)
+ * instance was touched, so it is an Error, not the end of the instance. */
+static int refused_bytes(Instance *in)
 {
-    if (!PyErr_ExceptionMatches(PyExc_ValueError)) return exception(in, "fmi2DeSerializeFMUstate");
-    char name[256], text[1600], message[2048];
+    if (!PyErr_ExceptionMatches(PyExc_ValueError)) return exception(in, NAME(deserialize_state));
+    char name[256], text[1600];
     take_exception(name, sizeof name, text, sizeof text);
-    snprintf(message, sizeof message, "fmi2DeSerializeFMUstate: %s", text[0] ? text : "the bytes are not a state of this FMU");
-    log_text(in, fmi2Error, "logStatusError", message);
-    return fmi2Error;
+    return refuse_state(in, NAME(deserialize_state), text[0] ? text : "the bytes are not a state of this FMU");
 }
 
-fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedState[], size_t size, fmi2FMUstate *state)
+int slave_deserialize_state(void *c, const unsigned char serialized[], size_t size, void **state)
 {
     ENTER
-    PyObject *bytes = PyBytes_FromStringAndSize(serializedState, (Py_ssize_t)size);
-    PyObject *saved = bytes ? call(in->cls, "_fmu_state_from_bytes", bytes, NULL, NULL) : NULL;
+    if (size < sizeof(double)) {
+        char why[128];
+        snprintf(why, sizeof why, "%zu bytes are not a serialized state of this FMU", size);
+        LEAVE(refuse_state(in, NAME(deserialize_state), why));
+    }
+    if (!state) LEAVE(refuse_state(in, NAME(deserialize_state), "no place for the state given"));
+    if (*state && state_index(*state) < 0) LEAVE(not_a_state(in, NAME(deserialize_state)));  /* before the slave's work */
+    PyObject *bytes = PyBytes_FromStringAndSize((const char *)serialized, (Py_ssize_t)(size - sizeof(double)));
+    PyObject *object = bytes ? call(in->cls, "_fmu_state_from_bytes", bytes, NULL, NULL) : NULL;
     Py_XDECREF(bytes);
-    if (!saved) LEAVE(refused_bytes(in));
-    fmi2Status status = hand_out(in, state, saved, "fmi2DeSerializeFMUstate");
+    if (!object) LEAVE(refused_bytes(in));
+    double time;
+    memcpy(&time, serialized + size - sizeof(double), sizeof(double));
+    int status = hand_out(in, state, object, time, NAME(deserialize_state));
     LEAVE(drain_log(in, status));
 }
-
