@@ -31,59 +31,12 @@ def sweep(system: System | str | None = None, vary: dict | None = None, *, sampl
           metrics=None, record: list[str] | None = None, stop_time: float | None = None, step: float | None = None,
           parameters: dict | None = None, algorithm: str | None = None, workers: int | None = None, scheduler: str | None = None,
           progress: bool = True, defaults: Defaults | None = None) -> np.ndarray:
-    """A parameter study: every point a co-simulation, one row per point in the points' order.
-
-    Parameters
-    ----------
-    system : System, str or None
-        A ``System``, an ``.ssp``/``.ssd`` (or a folder with one), one ``.fmu``; None:
-        ``defaults.system()`` (``cosim.sweep``: the paper's system).
-    vary : dict
-        ``{"instance.variable": [v1, v2, ...]}`` or ``{"instance.variable": (start, stop, count)}``:
-        every combination (a grid, the first name varying slowest); or, with ``samples``,
-        ``{"instance.variable": (start, stop)}``: points of a Latin hypercube of ``seed`` drawn
-        from the ranges.
-    samples : int or None
-        The number of points of a Latin hypercube over ``vary``'s ranges (each ``(start, stop)``);
-        None (the default): the grid of every combination.
-    seed : int
-        The Latin hypercube's seed (default 0): the same seed, the same points.
-    metrics : list of Metric, optional
-        What each point reports (``cosim.studies.metrics``: ``per_output(function)`` makes one);
-        None: ``defaults.metrics(system)``, by default ``final`` and ``max_abs`` of each recorded
-        output (``record`` patterns, default every numeric output); ``cosim.sweep``'s: the paper's
-        figures for the paper's system.
-    record : list of str or None
-        Patterns of the outputs the default metrics read (``"plant.q*"``); None: every numeric
-        output.
-    stop_time : float or None
-        The end of each run in s, a whole number of steps; None: the system's.
-    step : float or None
-        The communication step in s, > 0; None: the system's.
-    parameters : dict or None
-        ``{"instance.variable": value}`` set at every point before the varied values.
-    algorithm : str, optional
-        The master's algorithm at every point, as ``simulate`` takes it (default: the system's own,
-        else ordered Jacobi).
-    workers : int or None
-        Worker processes, >= 1 (1: this process); None (the default): one per core.
-    scheduler : str or None
-        A dask.distributed scheduler's address (``"tcp://host:8786"``) to run the points on its
-        workers instead; None (the default): this machine's processes.
-    defaults : Defaults, optional
-        What the sweep uses where the arguments say nothing: the system when ``system`` is None,
-        the metrics when ``metrics`` is None.  ``cosim.sweep`` hands in the paper's
-        (cosim.paper.sweeps.PaperDefaults).
-    progress : bool
-        True (the default): a bar counting the points where one can be seen, once the study has
-        lasted half a second (the notebook's own in Jupyter, stderr when it is a terminal);
-        False: none.
-
-    Returns
-    -------
-    numpy structured array
-        The CSV's content: the varied values under their names, each result, and ``error``
-        (empty, or why the point has no results: a point that fails does not stop the others).
+    """A parameter study of any system: every point a co-simulation, one row per point in the
+    points' order.  The arguments are ``cosim.sweep``'s (which documents them), but ``controller``
+    and ``horizon``, which are the paper's: what the sweep uses where the arguments say nothing
+    comes from ``defaults`` instead (a ``Defaults``: the system when ``system`` is None, the
+    metrics when ``metrics`` is None; by default, none and each recorded output's ``final`` and
+    ``max_abs``).
     """
     from ..master.ssp import open_system
 
