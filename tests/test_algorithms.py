@@ -5,7 +5,8 @@ judged against a loop written by hand on fmpy and by the invariant its scheme (s
 an oscillator) keeps; an algorithm written in a file of its own
 (tests/algorithms/extrapolating_jacobi.py), which makes its own exchange, runs in the Python loop
 with nothing else touched.  Judged against the exact solution of x' = g x (an integrator fed back
-through a gain), and by its convergence as the step shrinks."""
+through a gain), and by its convergence as the step shrinks.  The registry (cosim/master/plugins.py)
+finds each algorithm in its file."""
 import itertools
 import math
 import sys

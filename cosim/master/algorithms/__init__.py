@@ -18,12 +18,11 @@ passed to Master, needs no file here.
 """
 from __future__ import annotations
 
-import importlib
 import inspect
-import pkgutil
 from functools import cache
 
 from ..errors import UsageError
+from ..plugins import defined
 
 DEFAULT = "ordered-jacobi"
 """The algorithm of a system that names none."""
@@ -66,11 +65,7 @@ def native(algorithm) -> bool:
 @cache
 def registry() -> dict[str, type[FixedStep]]:
     """{name: the algorithm's class} of every module of this package that defines ALGORITHM."""
-    found = {}
-    for module in pkgutil.iter_modules(__path__):
-        made = getattr(importlib.import_module(f"{__name__}.{module.name}"), "ALGORITHM", None)
-        if made is not None:
-            found[made.name] = made
+    found = {made.name: made for made in defined(__name__, __path__, "ALGORITHM")}
     return dict(sorted(found.items(), key=lambda item: (item[0] != DEFAULT, item[0])))
 
 

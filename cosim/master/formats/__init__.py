@@ -7,12 +7,11 @@ one is a new file here, and ``--output`` and ``simulate(output=)`` take its suff
 """
 from __future__ import annotations
 
-import importlib
 import os
-import pkgutil
 from functools import cache
 
 from ..errors import UsageError
+from ..plugins import defined
 
 
 def _decimal(number: float) -> tuple[int, int]:
@@ -105,11 +104,7 @@ class Format:
 @cache
 def formats() -> dict[str, type[Format]]:
     """{suffix: Format} of every module of this package that defines FORMAT."""
-    found = {}
-    for module in pkgutil.iter_modules(__path__):
-        made = getattr(importlib.import_module(f"{__name__}.{module.name}"), "FORMAT", None)
-        if made is not None:
-            found[made.suffix] = made
+    found = {made.suffix: made for made in defined(__name__, __path__, "FORMAT")}
     return dict(sorted(found.items()))
 
 
