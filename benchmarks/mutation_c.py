@@ -1,4 +1,4 @@
-"""The mutation score of the C sources: the FMUs' front and slave libraries (cosim/toolchain/shim/)
+"""The mutation score of the C sources: the FMUs' front and slave libraries (cosim/runtime/shim/)
 and the master's C loop (cosim/master/native/loop.c).  mutmut mutates Python only and mull needs an
 LLVM toolchain of its own, so this is a small mutation runner of ours over the C text.
 
@@ -46,9 +46,9 @@ from mutation_score import copy_tracked  # this folder's: the same copy of the t
 
 ROOT = Path(__file__).resolve().parents[1]
 WORK = ROOT / "build" / "mutation-c"
-SOURCES = ("cosim/toolchain/shim/fmi2_front.c", "cosim/toolchain/shim/fmi3_front.c", "cosim/toolchain/shim/python_host.inc",
-           "cosim/toolchain/shim/python_find_posix.inc", "cosim/toolchain/shim/python_slave.c",
-           "cosim/toolchain/shim/python_slave_states.inc", "cosim/master/native/loop.c", "cosim/master/native/csv_rows.c")
+SOURCES = ("cosim/runtime/shim/fmi2_front.c", "cosim/runtime/shim/fmi3_front.c", "cosim/runtime/shim/python_host.inc",
+           "cosim/runtime/shim/python_find_posix.inc", "cosim/runtime/shim/python_slave.c",
+           "cosim/runtime/shim/python_slave_states.inc", "cosim/master/native/loop.c", "cosim/master/native/csv_rows.c")
 # the tests that load the libraries in this process or in a native host, in two stages: a mutant
 # that the first (about 40 s) lets through meets the second (other machines, other tools, other
 # Pythons: about 70 s for the libraries, 30 s for the loop)

@@ -10,7 +10,7 @@ corrupts its own interpreter (measured: a segfault at the next garbage collectio
 entry point is guarded: a problem (a SlaveError for bad input, or any other exception, reported
 as an internal error) is logged with status fmi2Error naming the variable, the value and the
 rule; the call answers ``Fmi2Status.error``, which the slave library `cosim build` puts in the
-FMU (cosim/toolchain/shim/python_slave.c, behind the fronts fmi2_front.c and fmi3_front.c)
+FMU (cosim/runtime/shim/python_slave.c, behind the fronts fmi2_front.c and fmi3_front.c)
 returns as the call's status (pythonfmu's rule: a call's status is what the method answers, not
 what it logged); and the instance stays in error: every later ``fmi2DoStep`` is refused
 (fmi2Error, with the first error repeated; a false answer, fmi2Discard, to pythonfmu's own
@@ -24,7 +24,7 @@ in ``reals`` (by value reference; only Real inputs and outputs are used), and th
 ``stale[0]`` says the outputs there must be recomputed (``_refresh``) before they are read:
 setting an input, a parameter or restoring sets it, and ``_step`` sets it when the outputs
 change with the step (or writes them itself: ``_publish``-style).  Our slave library
-(cosim/toolchain/shim/python_slave.c) swaps in memory of its own for both (``_fmi_attach``), so that it
+(cosim/runtime/shim/python_slave.c) swaps in memory of its own for both (``_fmi_attach``), so that it
 sets finite inputs and reads fresh outputs without entering Python; the methods below keep the
 same rules where another library runs the slave (pythonfmu's own, as `pythonfmu build` makes it).
 """

@@ -1,4 +1,4 @@
-"""cosim/toolchain/fmi_logging.py, which every FMU carries: a record goes to the queue of the
+"""cosim/runtime/fmi_logging.py, which every FMU carries: a record goes to the queue of the
 slave whose method runs innermost on the emitting thread, with the level as category and
 fmi2OK/fmi2Warning as status; a record outside any slave's call goes to no queue.  Here on
 pythonfmu's own Fmi2Slave, called directly (the FMUs run it through the slave library:
@@ -8,7 +8,7 @@ import threading
 
 from pythonfmu import Fmi2Slave
 
-from cosim.toolchain import fmi_logging
+from cosim.runtime import fmi_logging
 
 
 class Helper:

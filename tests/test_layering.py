@@ -62,6 +62,7 @@ LAYERS = (  # lowest first: a module may import its own layer and those below, n
     ("fmu_glue",),                       # the FMI glue of the slaves
     ("plant_fmu", "controller_fmu"),     # the slave scripts
     ("cosim.master",),                   # the co-simulation library: FMI and SSP only (and apart from the three above: see above)
+    ("cosim.runtime",),                  # what an FMU carries and runs: its libraries' C, the Python beside the model
     ("cosim.studies",),                    # studies of any system on the master: points, distribution, metrics, tables
     ("cosim.toolchain",),                # what builds our FMUs, and their catalog
     ("cosim.paper",),                    # the paper's application: its system, analysis, figures, studies
@@ -125,3 +126,11 @@ def test_the_loops_touch_nothing_private_of_the_master():
         assert private == [], f"{name} touches {private}"
     assert "cosim.master.execution" not in _runtime_imports(MASTER / "loops.py")
     assert not {"cosim.master.execution", "cosim.master.loops"} & _runtime_imports(MASTER / "run.py")
+
+
+@pytest.mark.parametrize("path", sorted((ROOT / "cosim" / "runtime").glob("*.py")), ids=lambda p: p.name)
+def test_what_an_fmu_carries_imports_nothing_of_the_project(path):
+    """cosim/runtime/ runs inside the FMUs, where the project is not installed: its Python imports
+    none of the project's packages (the FMUs carry the files alone)."""
+    ours = ("cosim", "fmu_src", "fmu_glue", "plant_fmu", "controller_fmu")
+    assert sorted(m for m in imports(path) if m.split(".")[0] in ours) == []

@@ -39,7 +39,7 @@ def test_run_shows_each_warning_once_with_its_instance_and_count(cosim, talker, 
 
 def test_a_python_error_record_is_a_warning_and_quiet_shows_none(cosim, talker, tmp_path):
     both = run(cosim, talker, tmp_path, "--set", "Talker.u=2.5")
-    # an ERROR record is a message of status Warning: the call goes on (cosim/toolchain/fmi_logging.py)
+    # an ERROR record is a message of status Warning: the call goes on (cosim/runtime/fmi_logging.py)
     assert both.stderr.splitlines() == ["Talker: warning: u = 2.5 is above 1 (300 times)",
                                         "Talker: warning: u = 2.5 is above 2 (300 times)"], both.stderr
     assert run(cosim, talker, tmp_path, "--set", "Talker.u=2.5", "--log-level", "error").stderr == ""

@@ -16,7 +16,7 @@ import machines
 import pytest
 from native_hosts import fmpy_loop, fmpy_run, native_loop, native_run
 
-NEWEST = int(re.search(r"#define NEWEST_MINOR (\d+)", (Path(__file__).parents[1] / "cosim/toolchain/shim/python_host.inc").read_text())[1])
+NEWEST = int(re.search(r"#define NEWEST_MINOR (\d+)", (Path(__file__).parents[1] / "cosim/runtime/shim/python_host.inc").read_text())[1])
 
 pytestmark = [pytest.mark.slow, pytest.mark.skipif(not sys.platform.startswith("linux"), reason="the FMUs' own libraries are Linux's")]
 

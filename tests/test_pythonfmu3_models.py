@@ -1,5 +1,5 @@
 """A PythonFMU3 model (its ``Fmi3Slave``, not a pythonfmu one) built by `cosim build-fmu
---fmi-version 3` onto our libraries (cosim/toolchain/fmi2_face.py drives it): erin's thermostat,
+--fmi-version 3` onto our libraries (cosim/runtime/fmi2_face.py drives it): erin's thermostat,
 with a helper module, Python's logging, an exception and an end of the simulation it asks for.
 Its numbers are those of PythonFMU3's own build, stepped by FMPy here; it runs in fmusim under
 ``env -i``, in our master, beside another FMU of a module of the same name, and self-contained
@@ -140,7 +140,7 @@ def test_an_fmi3_step_result_of_each_status_is_taken_as_pythonfmu3s_library_take
     fmi3Warning; fmi3Discard refuses it; fmi3Error and fmi3Fatal raise."""
     from pythonfmu3 import Fmi3Slave, Fmi3Status, Fmi3StepResult
 
-    from cosim.toolchain.fmi2_face import StepFailed, accepted
+    from cosim.runtime.fmi2_face import StepFailed, accepted
 
     slave = Fmi3Slave(instance_name="s")
     assert accepted(slave, True) is True and accepted(slave, False) is False and accepted(slave, None) is False

@@ -82,3 +82,16 @@ def test_a_damaged_memo_is_not_believed(tree):
     for memo in (cache.cache_root() / "digests").iterdir():
         memo.write_text("truncated")
     assert cache.build_digest() == expected
+
+
+def test_every_file_an_fmu_is_made_of_is_an_input():
+    """What an FMU carries (the libraries' binaries and sources, the Python beside the model:
+    cosim/runtime/) and what builds it (cosim/toolchain/): a change to any of them gets new FMUs,
+    a cached one is never stale."""
+    from cosim import runtime
+    from cosim.toolchain import shim
+
+    inputs = set(cache._build_inputs())
+    carried = [shim.PREBUILT / "x86_64-linux" / "front2.so", shim.SLAVE_SOURCE, runtime.FMI_LOGGING, runtime.FMI2_FACE,
+               shim.HERE / "include" / "slave_api.h", cache.ROOT / "cosim" / "toolchain" / "bundle.py", cache.ROOT / "fmu_glue" / "slave.py"]
+    assert [p for p in carried if p not in inputs] == []

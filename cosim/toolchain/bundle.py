@@ -27,6 +27,9 @@ import re
 import tempfile
 from pathlib import Path
 
+from ..runtime import FMI2_FACE as FACE_FILE
+from ..runtime import FMI_LOGGING as LOGGING_FILE
+
 BUNDLED = ("fmu_src", "fmu_glue", "pythonfmu")
 TRACED = ("fmu_src", "fmu_glue")  # carried only as far as the slave's imports reach
 SLAVE_MODULE = "resources/slavemodule.txt"
@@ -55,8 +58,8 @@ from .unit import BaseUnit, Unit
 from .._fmi_logging import install as _install_logging
 '''
 RUNTIMES = {"pythonfmu": PYTHONFMU_RUNTIME, "pythonfmu3": PYTHONFMU3_RUNTIME}
-FMI_LOGGING = (Path(__file__).parent / "fmi_logging.py").read_bytes()  # run by the FMUs, not by the project
-FMI2_FACE = (Path(__file__).parent / "fmi2_face.py").read_bytes()  # a PythonFMU3 model's, run by its FMU
+FMI_LOGGING = LOGGING_FILE.read_bytes()  # run by the FMUs, not by the project
+FMI2_FACE = FACE_FILE.read_bytes()  # a PythonFMU3 model's, run by its FMU
 
 def names(model_identifier: str, files: dict[str, bytes]) -> tuple[str, str]:
     """(slave module, package of the bundled code) for an FMU whose archive holds ``files``."""

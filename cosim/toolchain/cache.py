@@ -12,7 +12,7 @@ from pathlib import Path
 from ..master import usercache
 
 ROOT = Path(__file__).resolve().parents[2]
-INPUTS = ("fmu_src", "fmu_glue", "plant_fmu", "controller_fmu", "cosim/toolchain")
+INPUTS = ("fmu_src", "fmu_glue", "plant_fmu", "controller_fmu", "cosim/toolchain", "cosim/runtime")  # what builds an FMU, what it carries
 
 
 def cache_root() -> Path:

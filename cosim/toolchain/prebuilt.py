@@ -2,7 +2,7 @@
 architecture (for glibc 2.17) and for Windows x86_64, compiled with one pinned zig (``ziglang`` on
 PyPI).
 
-``python -m cosim.toolchain.prebuilt`` writes them into the package (``cosim/toolchain/shim/lib/``
+``python -m cosim.toolchain.prebuilt`` writes them into the package (``cosim/runtime/shim/lib/``
 and ``cosim/master/native/lib/``), where they are kept in the repository and travel in the
 wheel and the sdist: an install needs no C compiler and no Python headers, and ``cosim build``
 compiles nothing.  ``--check`` builds them into a temporary folder and compares the bytes with
@@ -50,9 +50,9 @@ class Library:
 
 FRONT_LINKS = {"linux": ("-ldl", "-lpthread"), "windows": ("-lpsapi", "-ladvapi32")}
 LIBRARIES = (
-    Library("toolchain/shim/lib/{platform}/front2{suffix}", (shim.FRONT_SOURCES[2],), FRONT_LINKS),
-    Library("toolchain/shim/lib/{platform}/front3{suffix}", (shim.FRONT_SOURCES[3],), FRONT_LINKS),
-    Library("toolchain/shim/lib/{platform}/python_slave{suffix}", (shim.SLAVE_SOURCE,),
+    Library("runtime/shim/lib/{platform}/front2{suffix}", (shim.FRONT_SOURCES[2],), FRONT_LINKS),
+    Library("runtime/shim/lib/{platform}/front3{suffix}", (shim.FRONT_SOURCES[3],), FRONT_LINKS),
+    Library("runtime/shim/lib/{platform}/python_slave{suffix}", (shim.SLAVE_SOURCE,),
             {"linux": ("-ldl",), "windows": (PYTHON3_IMPORTS,)}),
     Library("master/native/lib/{platform}/loop{suffix}", LOOP_SOURCES, {"linux": (), "windows": ()}, "-std=c11"),
 )

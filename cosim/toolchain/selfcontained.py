@@ -5,7 +5,7 @@ slave imports, under ``binaries/linux64/python/`` (a Python home: ``lib/libpytho
 Which modules: the ones the slave imports, found by tracing them.  A child process of the base
 interpreter, started as the FMU's library starts its own (isolated, without site-packages),
 imports the slave module and takes one instance through every method the FMU's library calls
-(cosim/toolchain/shim/python_slave.c); every module in ``sys.modules`` then that has a file in
+(cosim/runtime/shim/python_slave.c); every module in ``sys.modules`` then that has a file in
 the standard library goes in, extension modules included.  The ``encodings`` package goes in
 whole: which codec the interpreter needs at start-up depends on the host's locale.
 """

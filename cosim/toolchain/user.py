@@ -144,7 +144,7 @@ def with_log_categories(description: bytes) -> bytes:
     names, fmi_logging.CATEGORIES) among its LogCategories, after pythonfmu's own."""
     import xml.etree.ElementTree as ET
 
-    from .fmi_logging import CATEGORIES
+    from ..runtime.fmi_logging import CATEGORIES
 
     root = ET.fromstring(description)
     categories = root.find("LogCategories")

@@ -70,7 +70,7 @@ def architecture() -> str:
 
 
 def _machine() -> str:
-    """This machine's folder of prebuilt libraries (cosim/toolchain/shim's naming), or ""."""
+    """This machine's folder of prebuilt libraries (cosim/toolchain/shim.py's naming), or ""."""
     import sys
 
     if sys.platform.startswith("linux"):

@@ -1,4 +1,4 @@
-"""A PythonFMU3 ``Fmi3Slave`` as the slave library drives a slave (cosim/toolchain/shim/python_slave.c,
+"""A PythonFMU3 ``Fmi3Slave`` as the slave library drives a slave (cosim/runtime/shim/python_slave.c,
 which calls pythonfmu's ``Fmi2Slave`` methods): every FMU built from a PythonFMU3 model carries
 this file (as ``<package>/_fmi2_face.py``, beside its own copy of pythonfmu3) and runs it there;
 the slave script's model class is rebound to ``face(model)`` at its end.

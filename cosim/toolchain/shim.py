@@ -1,4 +1,6 @@
-"""The FMUs' libraries for Linux and Windows, prebuilt, in place of pythonfmu's.
+"""The FMUs' libraries for Linux and Windows, prebuilt, in place of pythonfmu's: which FMU gets
+which, and what each is told of its build.  Their sources and binaries are what an FMU carries
+(cosim/runtime/shim/).
 
 ``fmi2_front.c`` (FMI 2.0) or ``fmi3_front.c`` (FMI 3.0, the same Python behind the other
 standard's API) is the library the host loads; both include ``python_host.inc``, which brings a
@@ -9,7 +11,7 @@ thread for the whole process, and reports refused input as fmi2Error, not fmi2Fa
 path for Real inputs and outputs), on Python's stable ABI as ``include/python_abi.h`` declares it.
 
 The libraries are compiled once, by ``cosim/toolchain/prebuilt.py`` with a pinned zig for glibc
-2.17 and every architecture, and travel in the package (``lib/<platform>/``): the same bytes in
+2.17 and every architecture, and travel in the package (``cosim/runtime/shim/lib/<platform>/``): the same bytes in
 every FMU of a platform.  What differs per build (the build's Python, self-contained or not)
 goes into the FMU as ``<modelIdentifier>.python.cfg`` beside the library (``build_config``).
 """
@@ -20,10 +22,11 @@ import sysconfig
 from dataclasses import dataclass
 from pathlib import Path
 
-from ...master.errors import UsageError
-from ...master.native import architecture
+from ..master.errors import UsageError
+from ..master.native import architecture
+from ..runtime import BUNDLED_HOME, SHIM
 
-HERE = Path(__file__).parent
+HERE = SHIM
 FRONT_SOURCES = {2: HERE / "fmi2_front.c", 3: HERE / "fmi3_front.c"}
 SHARED_SOURCES = (HERE / "python_host.inc", HERE / "platform.h", HERE / "python_find_posix.inc", HERE / "python_find_windows.inc",
                   HERE / "python_slave_states.inc", HERE / "python_slave_answers.inc", HERE / "python_slave_paths.inc")
@@ -36,7 +39,6 @@ MACHINE = architecture()  # this machine's
 DEFAULT_ARCH = MACHINE if sys.platform.startswith("linux") and MACHINE in ARCHITECTURES else "x86_64"  # of an FMI 2.0 FMU's linux64
 INNER_STEM = ".python"  # the slave library's name: <modelIdentifier> + this + the library suffix
 BUILD_SUFFIX = ".python.cfg"  # what the library knows of the build: <modelIdentifier> + this
-BUNDLED_HOME = "python"  # a self-contained FMU's Python home, in binaries/<platform>/
 
 
 @dataclass(frozen=True)
@@ -112,7 +114,7 @@ class Libraries:
         libraries carries: python.org's on Windows (embed.py), the one --target-python named, else
         this machine's."""
         if self.target.system == "windows":
-            from .. import embed
+            from . import embed
 
             return embed.MINOR, "win-amd64"
         return (self.carried.minor if self.carried is not None else sys.version_info.minor), f"linux-{self.arch}"
@@ -165,7 +167,7 @@ def python_build_header() -> str:
     the same header, and so the same libraries, wherever it is written)."""
     from fmu_glue import slave
 
-    from ..fmi3 import TIME_VALUE_REFERENCE
+    from .fmi3 import TIME_VALUE_REFERENCE
 
     kinds = ", ".join(f"KIND_{name} = {getattr(slave, name)}" for name in ("SLOW", "INPUT", "INPUT_NO_FEEDTHROUGH", "OUTPUT"))
     return (f"#define BUNDLED_HOME {_c_string(BUNDLED_HOME)}\n"
@@ -196,7 +198,7 @@ def build_config(self_contained: bool, glibc_floor: str = "", target: Target = T
     here = (target.system == "windows") == (sys.platform == "win32")
     minor = sys.version_info.minor
     if self_contained and target.system == "windows":  # python.org's embeddable CPython (embed.py)
-        from .. import embed
+        from . import embed
 
         library, minor = embed.library(), embed.MINOR
     elif self_contained and carried is not None:  # another machine's CPython (cosim build --target-python)
