@@ -15,8 +15,9 @@ from fmi_helpers import copied_fmu
 from cosim.master.binaries import architecture_of, fits, in_archive, this_machine
 from cosim.master.component import Component
 from cosim.master.errors import ConfigurationError
+from cosim.toolchain import shim
 
-SHIM = Path(__file__).parents[1] / "cosim" / "toolchain" / "shim" / "lib"
+SHIM = shim.PREBUILT
 FMPY = Path(fmpy.__file__).parent
 LIBRARIES = [SHIM / "aarch64-linux" / "front2.so", SHIM / "x86_64-linux" / "front2.so", SHIM / "x86_64-windows" / "front2.dll",
              FMPY / "logging" / "win32" / "logging.dll", FMPY / "logging" / "darwin64" / "logging.dylib", Path(sys.executable).resolve()]

@@ -22,7 +22,7 @@ from native_hosts import compile_host, fmpy_loop, native_loop
 from test_leaks import PROBE
 
 from cosim.toolchain import prebuilt
-from cosim.toolchain.shim import MACHINE, TARGETS
+from cosim.toolchain.shim import MACHINE, PREBUILT, TARGETS
 
 pytestmark = [pytest.mark.slow, pytest.mark.skipif(not sys.platform.startswith("linux"), reason="the sanitizer builds are Linux's")]
 
@@ -60,7 +60,7 @@ def with_libraries(fmu: Path, libraries: Path, out: Path) -> Path:
     """A copy of ``fmu`` in ``out`` whose front and slave library for this machine are the ones
     under ``libraries``; nothing else of it changed."""
     target = TARGETS[f"{MACHINE}-linux"]
-    lib = libraries / "toolchain" / "shim" / "lib" / target.name
+    lib = libraries / PREBUILT.relative_to(prebuilt.ROOT) / target.name  # as prebuilt.LIBRARIES lays them out
     md = read_model_description(str(fmu))
     version = 3 if md.fmiVersion.startswith("3") else 2
     stem = f"binaries/{target.folder(version)}/{md.coSimulation.modelIdentifier}"
