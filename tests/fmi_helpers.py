@@ -112,6 +112,16 @@ def _reference_fmus():
 
 
 REFERENCE_FMUS = _reference_fmus()
+
+
+def reference_fmu(name: str):
+    """The Reference FMU ``name`` (Feedthrough, Stair, ...), or the test skipped saying where it was looked for."""
+    import pytest
+
+    path = REFERENCE_FMUS / f"{name}.fmu"
+    if not path.exists():
+        pytest.skip(f"the Reference FMUs are not here ({path}; set COSIM_REFERENCE_FMUS to a folder of them)")
+    return path
 TOY_FMUS = ("Gain", "Integrator", "Faulty", "Forgetful", "Crashing", "Chatty")  # tests/slaves/<name>.py, built by conftest's toy_fmus
 
 

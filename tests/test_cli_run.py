@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+from fmi_helpers import reference_fmu
 from fmpy.util import read_csv
 
 from cosim.paper.reference import simulate
@@ -117,15 +118,6 @@ def test_a_value_that_does_not_fit_the_variables_type_is_refused_before_the_run(
     assert done.returncode != 0 and len(lines) == 1, done.stderr
     instance, variable = assignment.split("=")[0].split(".")
     assert rule in lines[0] and f"'{instance}" in lines[0] and variable in lines[0]
-
-
-def reference_fmu(name):
-    from fmi_helpers import REFERENCE_FMUS
-
-    path = REFERENCE_FMUS / f"{name}.fmu"
-    if not path.exists():
-        pytest.skip(f"the Reference FMUs are not here ({path}; set COSIM_REFERENCE_FMUS to a folder of them)")
-    return path
 
 
 def test_run_takes_one_fmu_alone_as_fmpy_runs_it(cosim, tmp_path):

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 import scipy.io
 from buildingspy.io.outputfile import Reader
-from fmi_helpers import REFERENCE_FMUS
+from fmi_helpers import reference_fmu
 from fmpy import read_model_description
 from fmpy.util import read_csv
 
@@ -113,7 +113,7 @@ def test_a_run_stopped_early_leaves_a_whole_mat_file_of_every_row_it_reports(fmu
 
 
 def test_the_integer_boolean_and_enumeration_columns_of_a_reference_fmu_are_their_values(tmp_path):
-    fmu = str(REFERENCE_FMUS / "Feedthrough.fmu")
+    fmu = str(reference_fmu("Feedthrough"))
     record = ["Feedthrough.Int32_output", "Feedthrough.Boolean_output", "Feedthrough.Enumeration_output",
               "Feedthrough.Float64_fixed_parameter"]
     given = {"Feedthrough.Int32_input": 7, "Feedthrough.Boolean_input": True, "Feedthrough.Enumeration_input": 2,
@@ -128,7 +128,7 @@ def test_the_integer_boolean_and_enumeration_columns_of_a_reference_fmu_are_thei
 
 
 def test_a_string_column_is_refused_for_a_mat_file_before_the_run(tmp_path):
-    fmu = str(REFERENCE_FMUS / "Feedthrough.fmu")
+    fmu = str(reference_fmu("Feedthrough"))
     with pytest.raises(UsageError) as caught:
         simulate(fmu, stop_time=0.1, step=0.01, record=["Feedthrough.String_output", "Feedthrough.Int32_output"],
                  output=tmp_path / "s.mat", progress=False)
