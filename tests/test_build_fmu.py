@@ -13,7 +13,7 @@ import sysconfig
 from pathlib import Path
 
 import pytest
-from fmi_helpers import shared_tool
+from fmi_helpers import Instance, shared_tool
 from fmpy import extract, read_model_description, simulate_fmu
 from fmpy.fmi2 import FMU2Slave
 from fmpy.validation import validate_fmu
@@ -44,23 +44,14 @@ def test_a_users_model_builds_valid_and_gives_its_numbers_in_fmpy(built):
 
 def test_two_users_modules_of_one_name_stay_each_their_own_in_one_process(built):
     """Both FMUs bundle a module model.py; alive at once in one process, each runs its own."""
-    instances = []
-    for name, path in built.items():
-        md = read_model_description(str(path))
-        fmu = FMU2Slave(guid=md.guid, unzipDirectory=extract(str(path)), modelIdentifier=name, instanceName=name)
-        fmu.instantiate()
-        fmu.setupExperiment(startTime=0.0)
-        fmu.enterInitializationMode()
-        fmu.exitInitializationMode()
-        instances.append((fmu, {v.name: v.valueReference for v in md.modelVariables}))
+    scaler, ramp = instances = [Instance(path, name).initialize() for name, path in built.items()]
     for k in range(3):
-        for fmu, _ in instances:
-            fmu.doStep(k * 0.1, 0.1)
-    (scaler, svr), (ramp, rvr) = instances
-    assert scaler.getReal([svr["y"]]) == [3.5] and ramp.getReal([rvr["y"]]) == [pytest.approx(-0.6, abs=1e-15)]
-    for fmu, _ in instances:
-        fmu.terminate()
-        fmu.freeInstance()
+        for instance in instances:
+            instance.fmu.doStep(k * 0.1, 0.1)
+    assert scaler.get(["y"]) == [3.5] and ramp.get(["y"]) == [pytest.approx(-0.6, abs=1e-15)]
+    for instance in instances:
+        instance.fmu.terminate()
+        instance.free()
 
 
 def test_the_command_line_builds_it_and_runs_it(tmp_path):
@@ -193,23 +184,14 @@ def test_every_import_form_of_a_helper_reaches_the_fmus_own_copy_beside_another_
     paths = {"Scaler": build_user_fmu(src / "Scaler.py", [*tops, ALICE / "offset.txt"], tmp_path / "out"),
              "Ramp": build_user_fmu(tmp_path / "bob" / "Ramp.py", [tmp_path / "bob" / "model.py"], tmp_path / "out")}
     monkeypatch.setitem(sys.modules, "model", types.ModuleType("model"))  # the host's own module of that name stays the host's
-    instances = []
-    for name, path in paths.items():
-        md = read_model_description(str(path))
-        fmu = FMU2Slave(guid=md.guid, unzipDirectory=extract(str(path)), modelIdentifier=name, instanceName=name)
-        fmu.instantiate()
-        fmu.setupExperiment(startTime=0.0)
-        fmu.enterInitializationMode()
-        fmu.exitInitializationMode()
-        instances.append((fmu, {v.name: v.valueReference for v in md.modelVariables}))
-    (scaler, svr), (ramp, rvr) = instances
-    scaler.setReal([svr["u"]], [2.0])
-    for fmu, _ in instances:
-        fmu.doStep(0.0, 0.1)
-    assert scaler.getReal([svr["y"]]) == [6.5] and ramp.getReal([rvr["y"]]) == [pytest.approx(-0.2, abs=1e-15)]
-    for fmu, _ in instances:
-        fmu.terminate()
-        fmu.freeInstance()
+    scaler, ramp = instances = [Instance(path, name).initialize() for name, path in paths.items()]
+    scaler.set_reals(["u"], [2.0])
+    for instance in instances:
+        instance.fmu.doStep(0.0, 0.1)
+    assert scaler.get(["y"]) == [6.5] and ramp.get(["y"]) == [pytest.approx(-0.2, abs=1e-15)]
+    for instance in instances:
+        instance.fmu.terminate()
+        instance.free()
 
 
 def test_a_renamed_model_is_refused(tmp_path):
