@@ -142,12 +142,12 @@ class Master:
     def columns(self) -> list[str]:
         """"time", then each recorded variable: "instance.variable", an FMI 3.0 array's elements
         each ("instance.y[1]", "instance.y[2]")."""
-        return ["time"] + [column for ref, _, var in self.recorded for column in element_names(ref, var.shape)]
+        return [column.name for column in self.column_info]
 
     @property
     def column_kinds(self) -> list:
         """The Kind of each column after "time"."""
-        return [var.kind for _, _, var in self.recorded for _ in range(var.size)]
+        return [column.kind for column in self.column_info[1:]]
 
     @property
     def column_info(self) -> list[Column]:
@@ -304,16 +304,16 @@ class Master:
             raise UsageError("this Master has run already: a new run needs a new Master")
         s = self.system
         self._ran = True
-        self.result = result = Result(columns=self.columns, units=self.units)
+        described = self.column_info
+        self.result = result = Result(columns=[c.name for c in described], units=[c.unit for c in described])
         self._observers = list(observers) + ([_Keep(result)] if keep_rows else [])
         n = self._steps if self._steps is not None else step_count(s.start_time, s.stop_time, s.step)
         self._run = run = Run(list(self.components.values()), self._ops, self._record_slots, self._slot_count, result,
                               self._hand_on, self.watch_steps, self.native, self.algorithm, s.start_time, s.step, n)
         try:
-            columns = self.column_info
             for observer in self._observers:
                 if hasattr(observer, "described"):  # an observer need not subclass Observer
-                    observer.described(columns)
+                    observer.described(described)
             if self._steps is None:
                 self.initialize()
             plan.bind(self._ops)
