@@ -12,7 +12,8 @@ BEGIN, END = "<!-- algorithms: python tests/algorithm_list.py --write -->", "<!-
 
 
 def markdown() -> str:
-    from cosim.master.algorithms import DEFAULT, described, options, registry
+    from cosim.master.algorithms import DEFAULT, registry
+    from cosim.master.plugins import described, options
 
     lines = ["| `--algorithm` | options | what it does |", "|---|---|---|"]
     for name, factory in registry().items():

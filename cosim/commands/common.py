@@ -199,7 +199,8 @@ def algorithm_spec(text: str) -> str:
 
 
 def add_algorithm(p) -> None:
-    from ..master.algorithms import DEFAULT, options, registry, summary
+    from ..master.algorithms import DEFAULT, registry
+    from ..master.plugins import options, summary
 
     said = [f"{name}{' (the default, unless the system names another)' if name == DEFAULT else ''}"
             f"{''.join(f'[:{option}=...]' for option in options(factory))}: {summary(factory)[0].lower()}{summary(factory)[1:]}"

@@ -1,12 +1,13 @@
 """One FMU instance as the master sees it: variables learned from modelDescription.xml, and
 every FMI call passing through one choke point that turns a bad status into an FMUError.
-FMI 2.0 and FMI 3.0 co-simulation FMUs alike: what differs (the functions' names and arguments,
-how a refused step says why) is the component's ``standard`` (standards.py), the types kinds.py."""
+FMI 2.0 and FMI 3.0 FMUs alike, through their co-simulation interface or their model exchange
+one: what differs (the functions' names and arguments, how a refused step says why) is the
+component's ``standard`` (standards.py), the types kinds.py; a model exchange component steps
+through its ``integration`` (integration.py), which the loops call as they call a DoStep."""
 from __future__ import annotations
 
 import ctypes
 from dataclasses import dataclass, replace
-from enum import IntEnum
 from pathlib import Path
 
 import fmpy
@@ -19,28 +20,9 @@ from .binaries import unrunnable
 from .errors import ConfigurationError, FMUError, UsageError
 from .kinds import Kind, kind_of
 from .modellog import ModelLog, one_line
-from .standards import STANDARDS
+from .standards import MODEL_EXCHANGE, STANDARDS
+from .status import Status
 from .unpacked import model_description, unpack
-
-
-class Status(IntEnum):
-    """fmi2Status and fmi3Status (the same numbers): what an FMI function returned."""
-
-    OK = 0
-    WARNING = 1
-    DISCARD = 2
-    ERROR = 3
-    FATAL = 4
-    PENDING = 5  # FMI 2.0 only
-
-    @property
-    def label(self) -> str:
-        """The FMI 2.0 name: "fmi2OK", "fmi2Discard", ..."""
-        return self.label_in(2)
-
-    def label_in(self, version: int) -> str:
-        """The standard's name in FMI ``version``: "fmi3Discard", ..."""
-        return f"fmi{version}{'OK' if self is Status.OK else self.name.capitalize()}"
 
 
 @dataclass(frozen=True)
@@ -79,13 +61,35 @@ def _needed(name: str) -> bool:
 
 _IN_USE: set[str] = set()  # cached extraction folders a live Component of this process uses
 
+INTERFACES = {"cs": ("coSimulation", "co-simulation"), "me": ("modelExchange", "model exchange")}
+"""What ``interface`` takes: {word: (modelDescription.xml's element as FMPy names it, what a message calls it)}."""
+
+
+def offered(md) -> list[str]:
+    """The interfaces (``INTERFACES``' words) a model description offers, co-simulation first."""
+    return [word for word, (element, _) in INTERFACES.items() if getattr(md, element) is not None]
+
+
+def chosen_interface(md, interface: str | None) -> str | None:
+    """The interface a run uses of an FMU described by ``md``: ``interface`` when it offers it
+    (None when it does not), else its co-simulation interface, else model exchange."""
+    have = offered(md)
+    if interface is not None:
+        return interface if interface in have else None
+    return have[0] if have else None
+
 
 class Component:
-    """An instantiated FMU named ``instance``; ``time`` is kept for error messages."""
+    """An instantiated FMU named ``instance``; ``time`` is kept for error messages.  ``interface``:
+    "cs" or "me" (INTERFACES), None for co-simulation where the FMU offers it, else model
+    exchange; ``solver``: a model exchange component's (cosim.master.solvers.make's spec, or an
+    object like them; None: the default)."""
 
-    def __init__(self, instance: str, path: str):
+    def __init__(self, instance: str, path: str, interface: str | None = None, solver=None):
         self.instance = instance
         self.path = str(path)
+        self.asked_interface, self.solver = interface, solver
+        self.integration = None
         self._instantiated = False
         self.unzip_dir, self._temporary, self._claimed = None, False, False
         try:
@@ -121,13 +125,16 @@ class Component:
             self.md = read_model_description(self.unzip_dir) if self._temporary else model_description(self.unzip_dir)
         except Exception as exc:  # fmpy raises plain exceptions for invalid descriptions
             raise ConfigurationError(f"instance {instance!r}: cannot read FMU {self.path!r}: {exc}") from None
-        if self.md.coSimulation is None:
-            raise ConfigurationError(f"instance {instance!r}: {self.path!r} is not a co-simulation FMU")
         version = str(self.md.fmiVersion)
         if version.split(".")[0] not in ("2", "3"):
             raise ConfigurationError(f"instance {instance!r}: {self.path!r} is an FMI {version} FMU; this master runs FMI 2.0 and 3.0")
         self.fmi_version = int(version.split(".")[0])
-        self.standard = STANDARDS[self.fmi_version]
+        self.interface = chosen_interface(self.md, self.asked_interface)
+        if self.interface is None:
+            have = " and ".join(INTERFACES[word][1] for word in offered(self.md)) or "none"
+            wanted = INTERFACES[self.asked_interface][1] if self.asked_interface in INTERFACES else "co-simulation or model exchange"
+            raise ConfigurationError(f"instance {instance!r}: {self.path!r} has no {wanted} interface (its interfaces: {have})")
+        self.standard = (STANDARDS if self.interface == "cs" else MODEL_EXCHANGE)[self.fmi_version]
         self.variables = {}
         for v in self.md.modelVariables:
             shape = tuple(int(n) for n in (getattr(v, "shape", None) or ()))
@@ -139,7 +146,7 @@ class Component:
             deps = None if u.dependencies is None else tuple(d.name for d in u.dependencies)
             self.variables[u.variable.name] = replace(self.variables[u.variable.name], dependencies=deps)
         self.time = 0.0
-        model = self.md.coSimulation.modelIdentifier
+        model = getattr(self.md, self.standard.interface).modelIdentifier
         library = self.standard.library(model)
         problem = unrunnable(self.path, self.unzip_dir, library, model)
         if problem:
@@ -152,6 +159,12 @@ class Component:
         self.failed: Status | None = None  # None, ERROR or FATAL: what the standard still allows depends on it
         self.log = ModelLog(instance)
         self.step_outputs = self.standard.step_outputs()  # what DoStep writes beside its status (the loops pass them)
+        if self.interface == "me":
+            from . import solvers
+            from .integration import Integration
+
+            solver = self.solver if self.solver is not None else solvers.DEFAULT
+            self.integration = Integration(self, solvers.make(solver, f"instance {instance!r}: solver") if isinstance(solver, str) else solver)
         self._callbacks = fmi2CallbackFunctions()  # FMI 2.0's; FMPy makes FMI 3.0's logMessage itself and keeps it
         self._callbacks.logger = fmi2CallbackLoggerTYPE(self._on_log)
         self._callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
@@ -234,11 +247,28 @@ class Component:
     def discard_details(self) -> tuple[bool, float | None]:
         """After fmi2DoStep returned fmi2Discard: (does the FMU ask to terminate, its last
         successful time), each from fmi2Get*Status where the FMU supports it; after fmi3DoStep,
-        from its own terminateSimulation and lastSuccessfulTime."""
+        from its own terminateSimulation and lastSuccessfulTime; after a model exchange
+        component's step, from its integration (it refuses a step only when the FMU asks to end)."""
+        if self.integration is not None:
+            return True, self.integration.terminated_at
         return self.standard.discard_details(self.fmu, self.step_outputs)
 
+    def step_error(self, status: int, time: float) -> FMUError:
+        """The FMUError of a step from ``time`` that returned ``status``: a model exchange
+        component's names the call of its integration that failed, and when."""
+        if self.integration is not None and self.integration.fault is not None:
+            return self.integration.fault
+        return self.status_error(self.function_name("doStep"), status, time)
+
+    def step_function(self):
+        """What the loops call to step this component, with DoStep's arguments: the FMU's raw
+        DoStep (raw_function), or a model exchange component's integration, which stands in for it."""
+        if self.integration is not None:
+            return self.integration.do_step
+        return self.raw_function(self.function_name("doStep"))
+
     def instantiate(self, start_time: float, stop_time: float) -> None:
-        self.time = start_time
+        self.time, self.stop_time = start_time, stop_time
         try:
             self.standard.instantiate(self.fmu, self._callbacks, self._on_log3)
         except Exception as exc:  # FMPy's "Failed to instantiate model" says less than what the FMU logged
@@ -247,6 +277,13 @@ class Component:
                            one_line(logged) or str(exc), logged) from None
         self._instantiated = True
         self.standard.initialize(self.call, start_time, stop_time)
+
+    def end_initialization(self) -> None:
+        """ExitInitializationMode; a model exchange component then makes its initial event
+        iteration and readies its solver."""
+        self.call("exitInitializationMode")
+        if self.integration is not None:
+            self.integration.initialized(self.time, self.stop_time)
 
     def step_arguments(self) -> tuple:
         """What the raw DoStep takes after (component, t, h, noSetFMUStatePriorToCurrentPoint):
@@ -281,6 +318,8 @@ class Component:
         instance is gone; pythonfmu has already released it), no terminate after fmi2Error.
         A temporary extraction is removed in any case; a cached one stays for the next load."""
         try:
+            if self.integration is not None:
+                self.integration.close()
             if self._instantiated:
                 self._instantiated = False
                 if self.failed == Status.FATAL:

@@ -18,7 +18,7 @@ import fnmatch
 import math
 
 from . import algorithms, loops, plan
-from .component import Component
+from .component import INTERFACES, Component
 from .errors import ConfigurationError, UsageError
 from .kinds import element_names, kind_of, rule
 from .modellog import WARNING, Message, merged
@@ -126,14 +126,23 @@ class Master:
         self._observers: list[Observer] = []
         self.components: dict[str, Component] = {}
         try:
+            self._check_choices()
             for name, path in system.components.items():
-                self.components[name] = Component(name, path)
+                self.components[name] = Component(name, path, system.interface_of(name), system.solver_of(name))
                 self.components[name].log.stream = on_message
             self._check_connections()
             order = algorithm.order(self.components, system.connections)
             self._links = [(*self._endpoint(c.src), *self._endpoint(c.dst)) for c in order]
             self.recorded = self._recorded(record)
             self._ops, self._record_slots, self._slot_count = plan.build(self._links, self.recorded, algorithm)
+            fed = {id(op.comp) for op in self._ops if isinstance(op, plan.Set)}
+            for comp in self.components.values():
+                if comp.integration is not None:
+                    comp.integration.fed = id(comp) in fed
+                elif comp.instance in system.solvers:
+                    raise ConfigurationError(f"solver {system.solvers[comp.instance]!r} for instance {comp.instance!r}: it runs its "
+                                             "co-simulation interface, which integrates itself (a solver is for model exchange: "
+                                             f"interface {comp.instance}=me)")
         except BaseException:
             self.close()
             raise
@@ -186,6 +195,17 @@ class Master:
         if instance not in self.components:
             raise ConfigurationError(f"{ref!r}: no component named {instance!r} (have {', '.join(self.components)})")
         return self.components[instance], self.components[instance].variable(variable)
+
+    def _check_choices(self) -> None:
+        """The interfaces and solvers asked name components of the system (or "*") and known words."""
+        for what, chosen in (("interface", self.system.interfaces), ("solver", self.system.solvers)):
+            for instance, value in chosen.items():
+                if instance != "*" and instance not in self.system.components:
+                    raise ConfigurationError(f"{what} {value!r} for {instance!r}: no component named {instance!r} "
+                                             f"(have {', '.join(self.system.components)})")
+                if what == "interface" and value not in INTERFACES:
+                    raise UsageError(f"interface {value!r} for {instance!r} is not one of {', '.join(INTERFACES)} "
+                                     "(co-simulation, model exchange)")
 
     def _check_connections(self) -> None:
         fed = {}
@@ -291,7 +311,7 @@ class Master:
             comp, var = self._endpoint(ref)
             comp.set_value(var.name, _flat(value) if var.shape else value)
         for comp in self.components.values():
-            comp.call("exitInitializationMode")
+            comp.end_initialization()
         return n
 
     def run(self, observers: list[Observer] = (), keep_rows: bool = True) -> Result:

@@ -61,7 +61,7 @@ def c_loop(run: Run, entry) -> Outcome:
     comps = list(run.components)
     steppers = (native.Stepper * max(1, len(comps)))()
     for j, comp in enumerate(comps):
-        step = comp.raw_function(comp.function_name("doStep"))
+        step = comp.step_function()
         steppers[j] = comp.standard.stepper(native.address(step, comp.standard.step_prototype, keep), comp.pointer().value,
                                             comp.step_outputs)
     run.stepping = [comp.instance for comp in comps]
@@ -174,7 +174,7 @@ class Stepper:
 
     def __init__(self, run: Run, comp: Component):
         self.run, self.comp = run, comp
-        self.do_step, self.pointer = comp.raw_function(comp.function_name("doStep")), comp.pointer()
+        self.do_step, self.pointer = comp.step_function(), comp.pointer()
         self.outputs, self.asked = comp.step_arguments(), comp.standard.asked(comp.step_outputs)
         self.now, self.size = ctypes.c_double(), ctypes.c_double(run.h)
 
@@ -258,7 +258,7 @@ def step_outcome(run: Run, comp: Component, status: int, t: float) -> Outcome:
         raise FMUError(comp.instance, function, t, Status.OK.label_in(comp.fmi_version),
                        f"but it returned early (at t = {last:.9g} s), which this master does not allow (earlyReturnAllowed = false): "
                        "the FMU breaks the standard")
-    exc = comp.status_error(function, status, t)
+    exc = comp.step_error(status, t)
     if status != Status.DISCARD:
         raise exc
     terminate, last = comp.discard_details()

@@ -1,22 +1,24 @@
-"""What differs between FMI 2.0 and FMI 3.0 co-simulation, one class per standard, so that the
-rest of the master asks its component's standard instead of branching on the version: the
-functions' names and FMPy's wrappers of them, instantiation, what fmi3DoStep says beside its
-status (and how an FMI 2.0 FMU says it instead), the count of values FMI 3.0's transfers take,
-and the C prototypes the C loop calls through.  The types of each standard are in kinds.py."""
+"""What differs between FMI 2.0 and FMI 3.0, and between their co-simulation and model exchange
+interfaces, one class each, so that the rest of the master asks its component's standard instead
+of branching on the version: the functions' names and FMPy's wrappers of them, instantiation,
+what fmi3DoStep says beside its status (and how an FMI 2.0 FMU says it instead), the count of
+values FMI 3.0's transfers take, the C prototypes the C loop calls through, and the names of the
+model exchange calls.  The types of each standard are in kinds.py."""
 from __future__ import annotations
 
 import ctypes
 
 import fmpy
 from fmpy.fmi1 import FMICallException
-from fmpy.fmi2 import FMU2Slave, fmi2LastSuccessfulTime, fmi2Terminated
-from fmpy.fmi3 import FMU3Slave
+from fmpy.fmi2 import FMU2Model, FMU2Slave, fmi2LastSuccessfulTime, fmi2Terminated
+from fmpy.fmi3 import FMU3Model, FMU3Slave
 
 from . import native
 
 
 class Fmi2:
     version = 2
+    interface = "coSimulation"  # the modelDescription.xml element (and FMPy's attribute) of the interface
     slave = FMU2Slave  # FMPy's class of an instance
     transfer_prototype, step_prototype = native.TRANSFER, native.STEP
     loop_flag = 0  # loop.c's fmi3 field of an Op
@@ -124,4 +126,25 @@ class Fmi3(Fmi2):
         return native.Stepper(address, pointer, 1, *(ctypes.addressof(v) for v in outputs))
 
 
+class Fmi2ModelExchange(Fmi2):
+    """FMI 2.0's model exchange interface: instantiated as a model, stepped by the master's
+    integration (cosim/master/integration.py) through these names of its calls."""
+
+    interface = "modelExchange"
+    slave = FMU2Model
+    update = "newDiscreteStates"  # FMPy's wrapper of the event iteration's call
+    derivatives = "getDerivatives"
+
+
+class Fmi3ModelExchange(Fmi3):
+    """FMI 3.0's model exchange interface."""
+
+    interface = "modelExchange"
+    slave = FMU3Model
+    instantiate_function = "fmi3InstantiateModelExchange"
+    update = "updateDiscreteStates"
+    derivatives = "getContinuousStateDerivatives"
+
+
 STANDARDS = {2: Fmi2(), 3: Fmi3()}
+MODEL_EXCHANGE = {2: Fmi2ModelExchange(), 3: Fmi3ModelExchange()}

@@ -29,11 +29,22 @@ class System:
     stop_time: float = 10.0
     step: float = 1e-3
     algorithm: str | None = None  # the master algorithm it was made for (its SSP says so); None: ordered Jacobi
+    interfaces: dict[str, str] = field(default_factory=dict)  # instance (or "*", every one) -> "cs" or "me"; else cs where offered
+    solvers: dict[str, str] = field(default_factory=dict)  # instance (or "*") -> a model exchange solver's spec; else cvode
+
+    def interface_of(self, instance: str) -> str | None:
+        """The interface asked of ``instance`` ("cs", "me"), or None (co-simulation where offered)."""
+        return self.interfaces.get(instance, self.interfaces.get("*"))
+
+    def solver_of(self, instance: str) -> str | None:
+        """The solver asked of ``instance`` where it runs as model exchange, or None (the default)."""
+        return self.solvers.get(instance, self.solvers.get("*"))
 
     def copy(self, **changes) -> System:
         """A new System with ``changes`` (any of the fields), holding dicts and a list of its own,
         so that nothing done to the copy reaches this one."""
-        own = {"components": dict(self.components), "connections": list(self.connections), "parameters": dict(self.parameters)}
+        own = {"components": dict(self.components), "connections": list(self.connections), "parameters": dict(self.parameters),
+               "interfaces": dict(self.interfaces), "solvers": dict(self.solvers)}
         return dataclasses.replace(self, **{**own, **changes})
 
     def override(self, start_time: float | None = None, stop_time: float | None = None, step: float | None = None,

@@ -18,10 +18,9 @@ passed to Master, needs no file here.
 """
 from __future__ import annotations
 
-import inspect
 from functools import cache
 
-from ..errors import UsageError
+from .. import plugins
 from ..plugins import defined
 
 DEFAULT = "ordered-jacobi"
@@ -69,35 +68,7 @@ def registry() -> dict[str, type[FixedStep]]:
     return dict(sorted(found.items(), key=lambda item: (item[0] != DEFAULT, item[0])))
 
 
-def options(factory) -> list[str]:
-    """The options an algorithm takes: its keyword arguments."""
-    return [p.name for p in inspect.signature(factory).parameters.values() if p.kind is p.KEYWORD_ONLY or p.default is not p.empty]
-
-
-def described(factory) -> str:
-    """What an algorithm does: its docstring's first paragraph, on one line."""
-    return " ".join(inspect.getdoc(factory).split("\n\n")[0].split())
-
-
-def summary(factory) -> str:
-    """What an algorithm does, in its docstring's first sentence."""
-    return described(factory).split(". ")[0].rstrip(".")
-
-
 def make(spec: str, what: str = "algorithm") -> FixedStep:
     """A new algorithm from ``spec``: its name, then any options as ``:OPTION=VALUE`` ("jacobi",
     "gauss-seidel:order=plant,controller"); a UsageError naming ``what``, the value and the rule."""
-    name, *given = spec.split(":")
-    known = registry()
-    if name not in known:
-        said = f"{what} {name!r}" if spec == name else f"{what} {spec!r}: {name!r}"
-        raise UsageError(f"{said} is not one of {', '.join(known)}")
-    factory, allowed, chosen = known[name], options(known[name]), {}
-    for item in given:
-        option, equals, value = item.partition("=")
-        if not allowed:
-            raise UsageError(f"{what} {spec!r}: {name} takes no options")
-        if not equals or option not in allowed:
-            raise UsageError(f"{what} {spec!r}: {item!r} is not OPTION=VALUE of an option of {name} (its options: {', '.join(allowed)})")
-        chosen[option] = value
-    return factory(**chosen)
+    return plugins.make(spec, registry(), what)

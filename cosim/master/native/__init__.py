@@ -165,8 +165,9 @@ def request_stop(control: Control) -> None:
 
 def address(function, prototype, keep: list) -> int:
     """The C address of ``function``: a ctypes function's own, or that of a callback made for a
-    Python callable standing in for one (a test's spy), which gets its arguments as ctypes
-    objects again, as the raw functions take them (the callback is kept alive in ``keep``)."""
+    Python callable standing in for one (a model exchange component's integration, a test's
+    spy), which gets its arguments as ctypes objects again, as the raw functions take them (the
+    callback is kept alive in ``keep``)."""
     if isinstance(function, ctypes._CFuncPtr):
         return ctypes.cast(function, ctypes.c_void_p).value
     kinds = prototype._argtypes_
