@@ -36,7 +36,7 @@ def test_an_output_without_the_dependencies_attribute_depends_on_every_input(toy
 @pytest.mark.parametrize("make, words", [
     (lambda fmu, tmp: tmp / "missing.fmu", "instance 'x': FMU '{path}' does not exist"),
     (lambda fmu, tmp: edited_fmu(fmu, tmp / "me.fmu", lambda xml: xml[:xml.index(b"<CoSimulation")] + xml[xml.index(b"/>", xml.index(b"<CoSimulation")) + 2:]
-                              if b"<CoSimulation" in xml else xml), "is not a co-simulation FMU"),
+                              if b"<CoSimulation" in xml else xml), "has no co-simulation or model exchange interface (its interfaces: none)"),
     (lambda fmu, tmp: edited_fmu(fmu, tmp / "bad.fmu", lambda xml: xml.replace(b'fmiVersion="2.0"', b'fmiVersion="7.0"')),
      "instance 'x': cannot read FMU '{path}': "),
 ])

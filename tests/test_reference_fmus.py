@@ -151,13 +151,26 @@ def test_a_lone_fmus_time_grid_is_its_default_experiment_read_as_fmpy_reads_it(t
     assert ours["time"][0] == grid[0] and abs(ours["time"][-1] - grid[1]) < 1e-12
 
 
-def test_a_lone_fmu_without_co_simulation_is_refused_by_name(tmp_path):
+def test_a_lone_fmu_with_model_exchange_alone_runs_as_fmpy_runs_it(tmp_path):
+    """An FMU a tool exported for someone else's solver (its model exchange interface alone) runs
+    with nothing asked, as fmpy.simulate_fmu runs it (CVODE with FMPy's settings)."""
+    import re
+
+    from fmi_helpers import edited_fmu
+
+    path = edited_fmu(fmu("Dahlquist"), tmp_path / "me.fmu", lambda xml: re.sub(rb"<CoSimulation.*?</CoSimulation>", b"", xml, flags=re.S))
+    ours = simulate(path, progress=False)
+    theirs = simulate_fmu(str(path), output_interval=ours["time"][1])  # its DefaultExperiment's stepSize, our step
+    assert len(ours) == len(theirs) and ours["Dahlquist.x"] == pytest.approx(theirs["x"], rel=1e-12)
+
+
+def test_a_lone_fmu_without_either_interface_is_refused_by_name(tmp_path):
     import re
 
     from fmi_helpers import edited_fmu
 
     from cosim.master import UsageError
 
-    path = edited_fmu(fmu("Dahlquist"), tmp_path / "me.fmu", lambda xml: re.sub(rb"<CoSimulation.*?</CoSimulation>", b"", xml, flags=re.S))
-    with pytest.raises(UsageError, match=rf"^{re.escape(repr(str(path)))} is not a co-simulation FMU \(this master runs co-simulation FMUs only\)$"):
+    path = edited_fmu(fmu("Dahlquist"), tmp_path / "none.fmu", lambda xml: re.sub(rb"<(CoSimulation|ModelExchange)\b.*?</\1>", b"", xml, flags=re.S))
+    with pytest.raises(UsageError, match=rf"^{re.escape(repr(str(path)))} offers neither a co-simulation nor a model exchange interface$"):
         fmu_system(path)

@@ -5,11 +5,11 @@ import ast
 import ctypes
 from pathlib import Path
 
-from fmpy.fmi2 import FMU2Slave
-from fmpy.fmi3 import FMU3Slave
+from fmpy.fmi2 import FMU2Model, FMU2Slave
+from fmpy.fmi3 import FMU3Model, FMU3Slave
 
 from cosim.master import native
-from cosim.master.standards import STANDARDS
+from cosim.master.standards import MODEL_EXCHANGE, STANDARDS
 
 MASTER = Path(__file__).resolve().parents[1] / "cosim" / "master"
 
@@ -39,3 +39,18 @@ def test_each_standard_answers_as_its_text_says():
     assert (stepper.fmi3, stepper.terminate, stepper.last) == (1, ctypes.addressof(outputs[1]), ctypes.addressof(outputs[3]))
     assert two.stepper(1, 2, ()).fmi3 == 0 and (two.loop_flag, three.loop_flag) == (0, 1)
     assert (two.instantiate_function, three.instantiate_function) == ("fmi2Instantiate", "fmi3InstantiateCoSimulation")
+
+
+def test_each_model_exchange_interface_answers_as_its_text_says():
+    """FMI 2.0's model exchange calls are fmi2NewDiscreteStates and fmi2GetDerivatives, FMI 3.0's
+    fmi3UpdateDiscreteStates and fmi3GetContinuousStateDerivatives; a run the FMU asks to end says
+    so as each standard's DoStep says it (fmi2Discard; fmi3OK with terminateSimulation)."""
+    two, three = MODEL_EXCHANGE[2], MODEL_EXCHANGE[3]
+    assert (two.slave, three.slave) == (FMU2Model, FMU3Model) and (two.interface, three.interface) == ("modelExchange",) * 2
+    assert [two.function_name(two.update), two.function_name(two.derivatives)] == ["fmi2NewDiscreteStates", "fmi2GetDerivatives"]
+    assert [three.function_name(three.update), three.function_name(three.derivatives)] == \
+        ["fmi3UpdateDiscreteStates", "fmi3GetContinuousStateDerivatives"]
+    assert (two.instantiate_function, three.instantiate_function) == ("fmi2Instantiate", "fmi3InstantiateModelExchange")
+    assert two.ending((), 1.5) == 2 and STANDARDS[2].interface == "coSimulation"
+    outputs = three.step_outputs()
+    assert three.ending(outputs, 1.5) == 0 and three.discard_details(None, outputs) == (True, 1.5)

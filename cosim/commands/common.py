@@ -62,8 +62,21 @@ def paper_system_in(controller: str, fmu_dir: str, self_contained: bool = False,
     return paper_system(controller, fmus_in(fmu_dir, self_contained, fmi_version)[0].parent)
 
 
-def configure(system, stop_time, step, set_):
-    return system.override(stop_time=stop_time, step=step, parameters=parse_set(set_))
+def configure(system, stop_time, step, set_, interface: list[str] = (), solver: list[str] = ()):
+    """``system`` with the command line's time grid, overrides, interfaces and solvers."""
+    system = system.override(stop_time=stop_time, step=step, parameters=parse_set(set_))
+    if interface or solver:
+        system = system.copy(interfaces={**system.interfaces, **dict(map(per_instance, interface))},
+                             solvers={**system.solvers, **dict(map(per_instance, solver))})
+    return system
+
+
+def per_instance(text: str) -> tuple[str, str]:
+    """``[INSTANCE=]VALUE`` as (instance, value), "*" (every component) without an instance."""
+    instance, equals, value = text.partition("=")
+    if not equals or ":" in instance:  # "cvode:rtol=1e-6" has no instance: its '=' is an option's
+        return "*", text
+    return instance, value
 
 
 def interval_steps(output_interval: float | None, step: float) -> int:
@@ -206,6 +219,41 @@ def add_algorithm(p) -> None:
             f"{''.join(f'[:{option}=...]' for option in options(factory))}: {summary(factory)[0].lower()}{summary(factory)[1:]}"
             for name, factory in registry().items()]
     p.add_argument("--algorithm", type=algorithm_spec, metavar="NAME[:OPTION=VALUE...]", help="; ".join(said))
+
+
+def interface_choice(text: str) -> str:
+    """An argparse type: ``[INSTANCE=]cs|me``."""
+    from ..master.component import INTERFACES
+
+    if per_instance(text)[1] not in INTERFACES:
+        raise argparse.ArgumentTypeError(f"{text!r}: the interface is one of {', '.join(INTERFACES)} (co-simulation, model "
+                                         "exchange), for every component or as INSTANCE=me")
+    return text
+
+
+def solver_choice(text: str) -> str:
+    """An argparse type: ``[INSTANCE=]NAME[:OPTION=VALUE...]``, the solver checked (cosim.master.solvers.make)."""
+    from ..master.solvers import make
+
+    try:
+        make(per_instance(text)[1], "--solver")
+    except UsageError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+    return text
+
+
+def add_model_exchange(p) -> None:
+    from ..master.plugins import options, summary
+    from ..master.solvers import DEFAULT, registry
+
+    p.add_argument("--interface", action="append", default=[], type=interface_choice, metavar="[INSTANCE=]cs|me",
+                   help="run an FMU's co-simulation (cs) or model exchange (me) interface, every FMU's or INSTANCE's "
+                        "(repeatable; default: co-simulation where the FMU offers it, else model exchange)")
+    said = [f"{name}{' (the default)' if name == DEFAULT else ''}{''.join(f'[:{o}=...]' for o in options(factory))}: "
+            f"{summary(factory)}" for name, factory in registry().items()]
+    p.add_argument("--solver", action="append", default=[], type=solver_choice, metavar="[INSTANCE=]NAME[:OPTION=VALUE...]",
+                   help="what integrates a model exchange FMU between communication points, every one's or INSTANCE's "
+                        f"(repeatable): {'; '.join(said)}")
 
 
 def add_log_level(p) -> None:

@@ -13,6 +13,7 @@ from .common import (
     add_fmi_version,
     add_fmu_dir,
     add_log_level,
+    add_model_exchange,
     add_overrides,
     add_step_timeout,
     add_time_grid,
@@ -35,6 +36,7 @@ def register(sub) -> None:
     add_time_grid(p)
     add_overrides(p)
     add_algorithm(p)
+    add_model_exchange(p)
     p.add_argument("--output", metavar="FILE", help="write the recorded outputs at the communication points, in the format the "
                    "suffix names: .csv, or .mat (the Dymola/OpenModelica result file); - for CSV on standard output")
     p.add_argument("--output-interval", type=positive_float("--output-interval"), metavar="H",
@@ -54,7 +56,7 @@ def register(sub) -> None:
 def cmd_run(system: str | None, controller: str, stop_time: float | None, step: float | None, set_: list[str],
             algorithm: str | None, output: str | None, output_interval: float | None, record: list[str], fmu_dir: str,
             horizon: float | None, quiet: bool, step_timeout: float | None, fmi_version: int | None = None, plot: str | None = None,
-            log_level: str | None = None) -> int:
+            log_level: str | None = None, interface: list[str] = (), solver: list[str] = ()) -> int:
     from ..master.ssp import open_system
     from ..paper.report import ClosedLoopFigures, comparison_table, horizon_for
     from ..paper.system import law_of
@@ -71,7 +73,7 @@ def cmd_run(system: str | None, controller: str, stop_time: float | None, step: 
     say = sys.stderr if output == "-" else sys.stdout  # the rows alone on stdout
     with contextlib.ExitStack() as stack:
         sysdef = stack.enter_context(open_system(system)) if system else paper_system_in(controller or "apidsm", fmu_dir, fmi_version=fmi_version)
-        sysdef = configure(sysdef, stop_time, step, set_)
+        sysdef = configure(sysdef, stop_time, step, set_, interface, solver)
         interval = interval_steps(output_interval, sysdef.step)
         window = horizon_for(horizon, sysdef.start_time, sysdef.stop_time)
         law = law_of(sysdef)  # the paper's system gets the paper's figures, when its error and torque are recorded

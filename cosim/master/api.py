@@ -91,7 +91,8 @@ class _Columns(Observer):
 def simulate(system: str | os.PathLike | System, stop_time: float | None = None, step: float | None = None,
              parameters: dict | None = None, record: list[str] | None = None, algorithm=None,
              start_time: float | None = None, observers=(), output_interval: float | None = None,
-             progress: bool = True, output: str | os.PathLike | None = None) -> SimulationResult:
+             progress: bool = True, output: str | os.PathLike | None = None, interface: str | dict | None = None,
+             solver: str | dict | None = None) -> SimulationResult:
     """Co-simulate ``system`` with a fixed communication step; return what was recorded.
 
     Parameters
@@ -136,6 +137,15 @@ def simulate(system: str | os.PathLike | System, stop_time: float | None = None,
         names: ``.csv`` (as ``cosim run --output`` writes it) or ``.mat`` (the Dymola/OpenModelica
         result file: parameters in data_1, the rest in data_2, names, units and descriptions from
         the FMUs).  The file appears whole when the run ends, with every row before a failure.
+    interface : str or dict, optional
+        "cs" (co-simulation) or "me" (model exchange) for every FMU, or ``{"instance": "me"}``.
+        Default: the system's (an SSP's ``implementation``), else co-simulation where an FMU
+        offers it and model exchange where it offers only that.
+    solver : str or dict, optional
+        What integrates a model exchange FMU between communication points, as ``--solver``
+        takes it: a name of ``cosim.master.solvers.registry()`` with any options ("cvode:rtol=1e-8",
+        "rk4:step=1e-4", "euler"), for every model exchange FMU or as ``{"instance": spec}``.
+        Default: "cvode" with FMPy's settings.
 
     Returns
     -------
@@ -168,19 +178,35 @@ def simulate(system: str | os.PathLike | System, stop_time: float | None = None,
         output = check_writable(output, "output")
         formats.for_path(output, "output")
     if isinstance(system, System):
-        return _run(system, stop_time, step, parameters, record, algorithm, start_time, observers, output_interval, progress, output)
+        return _run(system, stop_time, step, parameters, record, algorithm, start_time, observers, output_interval, progress, output,
+                    interface, solver)
     from .ssp import open_system
 
     with open_system(system) as opened:
-        return _run(opened, stop_time, step, parameters, record, algorithm, start_time, observers, output_interval, progress, output)
+        return _run(opened, stop_time, step, parameters, record, algorithm, start_time, observers, output_interval, progress, output,
+                    interface, solver)
+
+
+def _per_instance(chosen, what: str) -> dict:
+    """``interface=`` or ``solver=`` as the System holds it: {instance or "*": value}."""
+    if chosen is None:
+        return {}
+    if isinstance(chosen, str):
+        return {"*": chosen}
+    if isinstance(chosen, dict) and all(isinstance(k, str) and isinstance(v, str) for k, v in chosen.items()):
+        return dict(chosen)
+    raise UsageError(f"{what}={chosen!r} must be a str or a dict of instance names to str")
 
 
 def _run(system: System, stop_time, step, parameters, record, algorithm, start_time, observers, output_interval,
-         progress: bool, output) -> SimulationResult:
+         progress: bool, output, interface, solver) -> SimulationResult:
     from .progress import Progress
     from .recording import ResultFile
 
     system = system.override(start_time=start_time, stop_time=stop_time, step=step, parameters=parameters)
+    if interface is not None or solver is not None:
+        system = system.copy(interfaces={**system.interfaces, **_per_instance(interface, "interface")},
+                             solvers={**system.solvers, **_per_instance(solver, "solver")})
     every = interval_steps(output_interval, system.step, ("output_interval", "the step"))
     if output is not None:
         observers = [*observers, ResultFile(output, every)]

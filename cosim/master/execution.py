@@ -136,6 +136,9 @@ class Master:
             self.recorded = self._recorded(record)
             self._ops, self._record_slots, self._slot_count = plan.build(self._links, self.recorded, algorithm)
             fed = {id(op.comp) for op in self._ops if isinstance(op, plan.Set)}
+            if "*" in system.solvers and all(comp.integration is None for comp in self.components.values()):
+                raise ConfigurationError(f"solver {system.solvers['*']!r}: no component runs as model exchange (a solver is for "
+                                         "model exchange FMUs: interface me, or INSTANCE=me)")
             for comp in self.components.values():
                 if comp.integration is not None:
                     comp.integration.fed = id(comp) in fed

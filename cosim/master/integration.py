@@ -31,8 +31,8 @@ from __future__ import annotations
 import ctypes
 import math
 
-from .status import Status
 from .errors import FMUError
+from .status import Status
 
 EVENT_ITERATIONS = 1000  # updates of the discrete states at one event before the FMU is said not to converge
 
@@ -104,6 +104,7 @@ class Integration:
         self.next_event: float | None = None  # the FMU's next time event
         self.fault: FMUError | None = None  # why the last step failed
         self.terminated_at: float | None = None  # where the FMU asked to end the run
+        self.events: list[tuple[float, str]] = []  # (time, "time", "state" or "step") of each event handled, in order
         self.horizon = 0.0
 
     def initialized(self, start: float, stop: float) -> None:
@@ -148,7 +149,7 @@ class Integration:
             return self._step(t, t + getattr(size, "value", size))
         except FMUError as exc:
             self.fault = exc
-        except Exception as exc:  # noqa: BLE001 - not ours to raise through a C caller: the run ends with it named
+        except Exception as exc:
             self.fault = FMUError(self.comp.instance, "the integration", self.comp.time, type(exc).__name__, str(exc))
         return Status.ERROR
 
@@ -171,6 +172,7 @@ class Integration:
                 if terminate:
                     return self._terminate(time)
             if state_event or time_event or step_event:
+                self.events.append((time, "state" if state_event else "time" if time_event else "step"))
                 comp.call("enterEventMode")
                 if self._update(time):
                     return self._terminate(time)
@@ -183,11 +185,7 @@ class Integration:
     def _terminate(self, t: float) -> int:
         """The FMU asked to end the run at ``t``: fmi2Discard with fmi2Terminated, or fmi3OK with terminateSimulation."""
         self.terminated_at = t
-        if self.comp.fmi_version == 3:
-            outputs = self.comp.step_outputs
-            outputs[1].value, outputs[3].value = True, t
-            return Status.OK
-        return Status.DISCARD
+        return self.comp.standard.ending(self.comp.step_outputs, t)
 
     def close(self) -> None:
         close_solver = getattr(self.solver, "close", None)

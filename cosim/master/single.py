@@ -1,5 +1,6 @@
 """One FMU as a system of its own, run as ``fmpy.simulate_fmu`` runs it: one component, named by
-the FMU's model identifier, nothing connected, and the time grid of its DefaultExperiment."""
+the FMU's model identifier (its co-simulation interface's, else its model exchange one's),
+nothing connected, and the time grid of its DefaultExperiment."""
 from __future__ import annotations
 
 from pathlib import Path
@@ -16,8 +17,9 @@ def fmu_system(path: str | Path) -> System:
     from fmpy.util import auto_interval
 
     md = read_fmu_description(path)
-    if md.coSimulation is None:
-        raise UsageError(f"{str(path)!r} is not a co-simulation FMU (this master runs co-simulation FMUs only)")
+    interface = md.coSimulation or md.modelExchange
+    if interface is None:
+        raise UsageError(f"{str(path)!r} offers neither a co-simulation nor a model exchange interface")
     experiment = md.defaultExperiment
     start = float(experiment.startTime) if experiment is not None and experiment.startTime is not None else 0.0
     stop = float(experiment.stopTime) if experiment is not None and experiment.stopTime is not None else start + 1.0
@@ -25,5 +27,5 @@ def fmu_system(path: str | Path) -> System:
         step = float(experiment.stepSize)
     else:
         step = float(auto_interval(stop - start))
-    return System(components={md.coSimulation.modelIdentifier: str(Path(path).absolute())}, connections=[],
+    return System(components={interface.modelIdentifier: str(Path(path).absolute())}, connections=[],
                   start_time=start, stop_time=stop, step=step)

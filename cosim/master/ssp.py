@@ -55,6 +55,10 @@ ssv:Integer (what FMI transfers, and what OMSimulator reads: it skips an ssv:Enu
 error), and read from an ssv:Enumeration's item name too."""
 
 
+IMPLEMENTATIONS = {"cs": "CoSimulation", "me": "ModelExchange"}
+"""ssd:Component's implementation attribute of each interface ("any", the default: ours to choose)."""
+
+
 def _ssp_type(v) -> str | None:
     return None if getattr(v, "shape", None) else SSP_TYPES.get(v.type)
 
@@ -171,6 +175,8 @@ def ssd_text(system: System, sources: dict[str, str], name: str = "system") -> s
     for instance, path in system.components.items():
         md = read_fmu_description(path)
         comp = ET.SubElement(elements, _q("ssd:Component"), name=instance, type=FMU_TYPE, source=sources[instance])
+        if system.interface_of(instance) is not None:
+            comp.set("implementation", IMPLEMENTATIONS[system.interface_of(instance)])
         connectors = ET.SubElement(comp, _q("ssd:Connectors"))
         for v in md.modelVariables:
             if v.causality in ("input", "output") and _ssp_type(v) and (_ssp_type(v) != "String" or f"{instance}.{v.name}" in connected):
@@ -309,7 +315,7 @@ def read_ssd(ssd: Path) -> System:
     if sysnode is None:
         raise UsageError(f"{ssd.name}: no ssd:System element")
     base = ssd.parent.resolve()
-    components, parameters = {}, {}
+    components, parameters, interfaces = {}, {}, {}
     for comp in sysnode.findall("ssd:Elements/ssd:Component", NS):
         name = _attribute(comp, "name", f"{ssd.name}: a Component")
         where = f"{ssd.name}: component {name!r}"
@@ -325,6 +331,12 @@ def read_ssd(ssd: Path) -> System:
         if not path.is_file():
             raise UsageError(f"{where}: source {source!r} does not exist")
         components[name] = str(path)
+        implementation = comp.get("implementation", "any")
+        chosen = {v: k for k, v in IMPLEMENTATIONS.items()}.get(implementation)
+        if chosen is not None:
+            interfaces[name] = chosen
+        elif implementation != "any":
+            raise UsageError(f"{where}: implementation {implementation!r} is not one of {', '.join(IMPLEMENTATIONS.values())} or any")
         for binding in comp.findall("ssd:ParameterBindings/ssd:ParameterBinding", NS):
             if binding.get("source"):
                 raise UsageError(f"{where}: parameter files (ParameterBinding source=) are not supported; bind values inline")
@@ -350,7 +362,7 @@ def read_ssd(ssd: Path) -> System:
             if element not in components:
                 raise UsageError(f"{ssd.name}: connection {ends[0]}.{ends[1]} -> {ends[2]}.{ends[3]}: no component named {element!r}")
         connections.append(Connection(f"{ends[0]}.{ends[1]}", f"{ends[2]}.{ends[3]}"))
-    system = System(components=components, connections=connections, parameters=parameters)
+    system = System(components=components, connections=connections, parameters=parameters, interfaces=interfaces)
     experiment = root.find("ssd:DefaultExperiment", NS)
     if experiment is not None:
         system.start_time = _parse_value("Real", experiment.get("startTime", "0"), f"{ssd.name}: DefaultExperiment startTime")

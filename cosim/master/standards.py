@@ -76,6 +76,11 @@ class Fmi2:
         """The values of the Real variables ``vrs`` (``count`` values in all)."""
         return call("getReal", vrs)
 
+    def ending(self, outputs: tuple, t: float) -> int:
+        """What a DoStep returns to end the run at ``t`` as the FMU asked (a model exchange
+        component's integration says it so): fmi2Discard, its terminate status said apart."""
+        return 2
+
     def stepper(self, address: int, pointer: int, outputs: tuple) -> native.Stepper:
         """The C loop's record of a component's DoStep."""
         return native.Stepper(address, pointer)
@@ -121,6 +126,11 @@ class Fmi3(Fmi2):
 
     def floats(self, call, vrs: list[int], count: int) -> list[float]:
         return call("getFloat64", vrs, count)
+
+    def ending(self, outputs: tuple, t: float) -> int:
+        """fmi3OK with terminateSimulation and lastSuccessfulTime ``t`` in DoStep's outputs."""
+        outputs[1].value, outputs[3].value = True, t
+        return 0
 
     def stepper(self, address: int, pointer: int, outputs: tuple) -> native.Stepper:
         return native.Stepper(address, pointer, 1, *(ctypes.addressof(v) for v in outputs))

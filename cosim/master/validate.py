@@ -1,10 +1,12 @@
 """`cosim validate`: FMPy's checks of an FMU plus ours, in two kinds.
 
 Errors break the FMI standard or make the FMU unusable: an unsafe archive or XML, what FMPy's
-validator finds (schema, units that are not defined, ...), not a co-simulation FMU, and - run,
-not read - an FMU that does not instantiate, initialize or step, or that claims
-canGetAndSetFMUstate (canSerializeFMUstate) and does not restore a saved (serialized) state
-exactly.  FMI 2.0 and FMI 3.0 FMUs alike: FMPy's validator knows both schemas.
+validator finds (schema, units that are not defined, ...), neither interface offered, and - run,
+not read - an FMU that does not instantiate, initialize or step (its co-simulation interface),
+or integrate through its events (its model exchange interface, by explicit Euler at the
+default experiment's step), or that claims canGetAndSetFMUstate (canSerializeFMUstate) and does
+not restore a saved (serialized) state exactly.  FMI 2.0 and FMI 3.0 FMUs alike: FMPy's
+validator knows both schemas.
 
 Warnings are what we recommend and the standard allows: output dependencies stated (without them
 an importer assumes every input feeds every output, and a plant-controller pair looks like an
@@ -46,8 +48,8 @@ def static_errors(path: str | Path) -> list[str]:
     if errors:
         return errors
     md = read_model_description(str(path))
-    if md.coSimulation is None:
-        errors.append("not a co-simulation FMU")
+    if md.coSimulation is None and md.modelExchange is None:
+        errors.append("offers neither a co-simulation nor a model exchange interface")
     defined = {u.name for u in md.unitDefinitions}
     for v in md.modelVariables:
         if v.unit and v.unit not in defined:
@@ -102,16 +104,57 @@ def dynamic_errors(path: str | Path, steps: int = 10, timeout: float = DYNAMIC_T
 
 
 def _dynamic(path: str | Path, steps: int = 10) -> list[str]:
-    """Instantiate, initialize with the start values, step; check a saved state restores exactly,
-    and a serialized one too where the FMU says it can serialize (FMI 2.0 or 3.0 alike)."""
+    """The dynamic checks of each interface the FMU offers, each problem naming the interface
+    when it offers both."""
     from fmpy import read_model_description
-
-    from .component import Component
 
     md = read_model_description(str(path))
     step = float(md.defaultExperiment.stepSize) if md.defaultExperiment and md.defaultExperiment.stepSize else 1e-3
+    both = md.coSimulation is not None and md.modelExchange is not None
+    problems = []
+    for part, check, said in ((md.coSimulation, _co_simulation, "co-simulation"), (md.modelExchange, _model_exchange, "model exchange")):
+        if part is not None:
+            problems += [f"{said}: {problem}" if both else problem for problem in check(path, md, steps, step)]
+    return problems
+
+
+def _model_exchange(path, md, steps: int, step: float) -> list[str]:
+    """Instantiate the model exchange interface, initialize, integrate ``steps`` steps by
+    explicit Euler through its events."""
+    from . import solvers
+    from .component import Component
+    from .status import Status
+
     try:
-        comp = Component(md.coSimulation.modelIdentifier, path)  # named as `cosim run` names a lone FMU's instance
+        comp = Component(md.modelExchange.modelIdentifier, path, "me", solvers.make("euler"))
+    except CosimError as exc:
+        return [f"its dynamic checks cannot run: {exc}"]
+    try:
+        comp.instantiate(0.0, steps * step)
+        comp.end_initialization()
+        step_once = comp.step_function()
+        for k in range(steps):
+            status = step_once(None, k * step, step, True)
+            if status > Status.WARNING:
+                if comp.discard_details()[0] and status == Status.DISCARD and not comp.log.errors:
+                    break  # it asked to end the simulation: a model may
+                raise comp.step_error(status, k * step)
+        return []
+    except CosimError as exc:
+        logged = getattr(exc, "logged", "")
+        return [str(exc) + ("".join(f"\n    {line}" for line in logged.splitlines()) if logged != getattr(exc, "detail", "") else "")]
+    finally:
+        comp.free()
+
+
+def _co_simulation(path, md, steps: int, step: float) -> list[str]:
+    """Instantiate the co-simulation interface, initialize with the start values, step; check a
+    saved state restores exactly, and a serialized one too where the FMU says it can serialize
+    (FMI 2.0 or 3.0 alike)."""
+    from .component import Component
+
+    try:
+        comp = Component(md.coSimulation.modelIdentifier, path, "cs")  # named as `cosim run` names a lone FMU's instance
     except CosimError as exc:  # a binary for another machine, say: the static checks ran, these cannot
         return [f"its dynamic checks cannot run: {exc}"]
     outputs = [v for v in comp.outputs if v.kind is not None and v.kind.family == "Float64"]

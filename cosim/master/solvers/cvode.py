@@ -21,8 +21,7 @@ FLAGS = {-1: "CV_TOO_MUCH_WORK", -2: "CV_TOO_MUCH_ACC", -3: "CV_ERR_FAILURE", -4
 def _sundials():
     """fmpy.sundials' modules (loading its libraries), or a UsageError where FMPy carries none for this machine."""
     try:
-        from fmpy.sundials import cvode, cvode_ls, nvector_serial, sundials_context, sundials_types, sunlinsol_dense, sunmatrix_dense
-        from fmpy.sundials import libraries
+        from fmpy.sundials import cvode, cvode_ls, libraries, nvector_serial, sundials_context, sundials_types, sunlinsol_dense, sunmatrix_dense
     except (ImportError, OSError) as exc:
         import fmpy
 
@@ -96,7 +95,7 @@ class CVode(Solver):
                 model.set_time(t)
                 self.lib[2].NV_DATA_S(ydot)[0] = 0.0
             return 0
-        except BaseException as exc:  # noqa: BLE001 - a callback from C must not raise: the fault ends the integration
+        except BaseException as exc:
             self.fault = exc
             return -1
 
@@ -108,7 +107,7 @@ class CVode(Solver):
                 model.set_states(self.lib[2].NV_DATA_S(y))
             model.indicators_into(gout)
             return 0
-        except BaseException as exc:  # noqa: BLE001
+        except BaseException as exc:
             self.fault = exc
             return -1
 
