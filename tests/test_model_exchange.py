@@ -3,6 +3,7 @@ Modelica Reference FMUs' model exchange interfaces, built from their sources for
 (tests/reference_build.py) and the prebuilt ones of shared/tools, against FMPy's own model
 exchange simulation with the same solver and output interval, against physics (a ball's bounce
 times), in both loops, beside co-simulation FMUs, and failing as a run fails."""
+import itertools
 import math
 
 import fmpy
@@ -112,7 +113,7 @@ def test_the_ball_bounces_when_physics_and_fmpy_say(version):
     master, _ = ours(path, 3.0, 0.01, solver="cvode:rtol=1e-8")
     bounces = [t for t, kind in master.components["m"].integration.events if kind == "state"]
     theirs = fmpy.simulate_fmu(str(path), fmi_type="ModelExchange", output_interval=0.01, stop_time=3.0, relative_tolerance=1e-8)
-    times = [a["time"] for a, b in zip(theirs[:-1], theirs[1:]) if a["time"] == b["time"] and a["v"] != b["v"]]
+    times = [a["time"] for a, b in itertools.pairwise(theirs) if a["time"] == b["time"] and a["v"] != b["v"]]
     assert len(bounces) >= 4 and len(bounces) == len(times)
     assert bounces == pytest.approx(times, rel=1e-9, abs=1e-12)
     first, speed = math.sqrt(2 / 9.81), math.sqrt(2 * 9.81)
