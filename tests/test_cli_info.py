@@ -54,6 +54,31 @@ def test_info_lists_every_variable_the_experiment_and_the_platforms(which, fmus,
             assert start in line, line
 
 
+@pytest.mark.parametrize("version", [2, 3])
+@pytest.mark.parametrize("interfaces", [None, "me"])
+def test_info_shows_the_model_exchange_interface_as_the_description_declares_it(cosim, tmp_path, version, interfaces):
+    """BouncingBall (both interfaces, or model exchange alone): its states and event indicators
+    counted from the XML here (FMI 2.0's attributes, FMI 3.0's ContinuousStateDerivative and
+    EventIndicator elements) and how a run picks the interface."""
+    import reference_build
+
+    fmu = reference_build.built("BouncingBall", version, interfaces)
+    root, _ = description(fmu)
+    if version == 2:
+        states, indicators = len(root.find("ModelStructure/Derivatives")), int(root.get("numberOfEventIndicators"))
+    else:
+        states, indicators = len(root.findall("ModelStructure/ContinuousStateDerivative")), len(root.findall("ModelStructure/EventIndicator"))
+    done = cosim("info", str(fmu), cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    lines = done.stdout.splitlines()
+    assert lines[0].startswith(f"{fmu.name}: FMI {root.get('fmiVersion')}, {'model exchange' if interfaces else 'co-simulation and model exchange'}")
+    (said,) = [line for line in lines if line.startswith("  model exchange:     ")]
+    needs = next(e for e in root if e.tag == "ModelExchange").get("needsCompletedIntegratorStep", "false") == "true"
+    assert said.startswith(f"  model exchange:     {states} continuous states, {indicators} event indicator{'s' * (indicators != 1)}"
+                           f"{', needs CompletedIntegratorStep' if needs else ''} (")
+    assert ("runs as model exchange" if interfaces else "runs with --interface me") in said
+
+
 def test_info_refuses_what_is_no_fmu_by_name(cosim, tmp_path):
     (tmp_path / "x.fmu").write_text("not a zip")
     for name, words in (("missing.fmu", "no such FMU file"), ("x.fmu", "is not an FMU: not a zip archive")):

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from .common import UsageError
+from .common import UsageError, counted
 
 
 def register(sub) -> None:
@@ -47,6 +47,15 @@ def describe(path: Path) -> list[str]:
     lines.append(f"  runs here:          {'no: ' + problem if problem else 'yes (' + this_machine() + ')'}")
     if md.coSimulation is not None:
         lines.append(f"  needs a tool:       {'yes' if md.coSimulation.needsExecutionTool else 'no'} (needsExecutionTool)")
+    if md.modelExchange is not None:
+        me = md.modelExchange
+        said = [counted(md.numberOfContinuousStates, "continuous state"), counted(md.numberOfEventIndicators, "event indicator")]
+        if me.needsCompletedIntegratorStep:
+            said.append("needs CompletedIntegratorStep")
+        if me.modelIdentifier != identifier:
+            said.append(f"modelIdentifier {me.modelIdentifier}")
+        run = "runs with --interface me" if md.coSimulation is not None else "runs as model exchange"
+        lines.append(f"  model exchange:     {', '.join(said)} ({run}, --solver chooses what integrates it)")
     experiment = md.defaultExperiment
     if experiment is not None:
         parts = [f"{name} {getattr(experiment, attr)}" for name, attr in (("start", "startTime"), ("stop", "stopTime"),
