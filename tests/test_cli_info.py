@@ -73,7 +73,8 @@ def test_info_shows_the_model_exchange_interface_as_the_description_declares_it(
     lines = done.stdout.splitlines()
     assert lines[0].startswith(f"{fmu.name}: FMI {root.get('fmiVersion')}, {'model exchange' if interfaces else 'co-simulation and model exchange'}")
     (said,) = [line for line in lines if line.startswith("  model exchange:     ")]
-    needs = next(e for e in root if e.tag == "ModelExchange").get("needsCompletedIntegratorStep", "false") == "true"
+    me = next(e for e in root if e.tag == "ModelExchange")  # FMI 2.0 says it the other way round
+    needs = me.get("completedIntegratorStepNotNeeded", "false") != "true" if version == 2 else me.get("needsCompletedIntegratorStep") == "true"
     assert said.startswith(f"  model exchange:     {states} continuous states, {indicators} event indicator{'s' * (indicators != 1)}"
                            f"{', needs CompletedIntegratorStep' if needs else ''} (")
     assert ("runs as model exchange" if interfaces else "runs with --interface me") in said
