@@ -305,3 +305,32 @@ def test_a_status_has_both_standards_names():
     from cosim.master.status import Status
 
     assert Status.DISCARD.label == "fmi2Discard" and Status.OK.label_in(3) == "fmi3OK" and Status(4).label_in(3) == "fmi3Fatal"
+
+
+# -- the command line -----------------------------------------------------------------------------
+def test_cosim_run_runs_an_fmu_that_offers_model_exchange_alone(cosim, tmp_path):
+    """The issue's first words: `cosim run VdP_me.fmu` said it was not a co-simulation FMU."""
+    import csv
+    import shutil
+
+    fmu = shutil.copy(reference_build.built("VanDerPol", 2, "me"), tmp_path / "VdP_me.fmu")
+    done = cosim("run", "VdP_me.fmu", "--output", "vdp.csv", cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    rows = list(csv.reader(open(tmp_path / "vdp.csv")))
+    theirs = fmpy.simulate_fmu(str(fmu), fmi_type="ModelExchange", output_interval=0.01)
+    assert rows[0] == ["time", "VanDerPol.x0", "VanDerPol.x1"] and len(rows) - 1 == len(theirs) == 2001
+    assert [float(v) for v in rows[-1][1:]] == pytest.approx([theirs["x0"][-1], theirs["x1"][-1]], rel=1e-9)
+    refused = cosim("run", "VdP_me.fmu", "--interface", "cs", cwd=tmp_path)
+    assert refused.returncode != 0 and "has no co-simulation interface (its interfaces: model exchange)" in refused.stderr
+
+
+def test_cosim_validate_checks_the_model_exchange_interface_by_running_it(cosim, tmp_path):
+    import shutil
+
+    shutil.copy(reference_build.built("BouncingBall", 3), tmp_path / "ball.fmu")
+    lying_ball(tmp_path)
+    good = cosim("validate", "ball.fmu", cwd=tmp_path)
+    assert good.returncode == 0 and good.stdout.strip() == "ball.fmu: ok", good.stdout + good.stderr
+    bad = cosim("validate", "lying.fmu", cwd=tmp_path)
+    assert bad.returncode != 0
+    assert "instance 'BouncingBall': fmi2GetEventIndicators returned fmi2Error at t = 0 s: Expected nz = 1 but was 2." in bad.stdout

@@ -265,3 +265,63 @@ def test_the_command_line_runs_a_users_declared_feedback_loop_with_our_ordered_j
     with open_system(archive) as system, Master(system, algorithm="ordered-jacobi") as m:
         r = m.run()
     assert_equal_to_ours(theirs, {round(t, 9): [w] for t, w in zip(r.column("time"), r.column("motor.omega"))})
+
+
+@pytest.fixture(scope="module")
+def exported_with_model_exchange(fmus, tmp_path_factory):
+    """The paper's loop through two model exchange FMUs (Reference Feedthroughs offering model
+    exchange alone: plant.q[1] -> controller.q[1], controller.tau[1] -> plant.tau[1]) and a
+    Reference VanDerPol beside it, written by write_ssp: the SSP's implementation attributes and
+    OMSimulator's solver annotations (its importer nests each model exchange FMU in a system of
+    its own, and needs at least two such solvers beside co-simulation FMUs)."""
+    import reference_build
+
+    from cosim.master.ssp import write_ssp
+    from cosim.master.system import Connection
+    from cosim.paper.system import paper_system
+
+    plain = paper_system("apidsm", str(fmus["TwoLinkArm"].parent))
+    plain.stop_time = STOP
+    ft = str(reference_build.built("Feedthrough", 2, "me"))
+    through = [Connection("plant.q[1]", "ft1.Float64_continuous_input"), Connection("ft1.Float64_continuous_output", "controller.q[1]"),
+               Connection("controller.tau[1]", "ft2.Float64_continuous_input"), Connection("ft2.Float64_continuous_output", "plant.tau[1]")]
+    mixed = plain.copy(components={**plain.components, "ft1": ft, "ft2": ft, "vdp": str(reference_build.built("VanDerPol", 2, "me"))},
+                       connections=[c for c in plain.connections if c.dst not in ("controller.q[1]", "plant.tau[1]")] + through,
+                       solvers={"vdp": "cvode:rtol=1e-10:max_steps=100000"})
+    out = tmp_path_factory.mktemp("exported-me")
+    return plain, write_ssp(mixed, out / "mixed.ssp", name="mixed")
+
+
+def test_the_python_api_runs_our_export_of_model_exchange_and_co_simulation_fmus(omsimulator, exported_with_model_exchange, tmp_path):
+    """Ours: the loop through the model exchange Feedthroughs equals the paper's loop to the bit
+    (each is an identity with direct feedthrough, exchanged in dependency order). OMSimulator's
+    run of the same SSP equals ours to 1e-9 rad at every point (its CSV's 12 digits), and its
+    VanDerPol under its CVODE at the tolerance the SSP gives (1e-10) equals ours (our CVODE at
+    rtol 1e-10) to 1e-6 (measured: 3.3e-9).  OMSimulator's command line refuses a model exchange
+    FMU in a system (it says the FMU "doesn't support co-simulation mode"); its Python API
+    imports it."""
+    from cosim.master.ssp import open_system
+
+    plain, archive = exported_with_model_exchange
+    with open_system(archive) as system:
+        assert system.interfaces == {"ft1": "me", "ft2": "me", "vdp": "me"} and system.solvers["vdp"].startswith("cvode:rtol=1e-10")
+        ours = Master(system).run()
+    alone = Master(plain).run()
+    assert all(ours.column(f"plant.{n}") == alone.column(f"plant.{n}") for n in Q)
+    _, api = omsimulator
+    work = tmp_path / "work"
+    work.mkdir()
+    done = subprocess.run([sys.executable, "-c", API_RUN, str(archive), str(STOP)], cwd=work, capture_output=True, text=True,
+                          timeout=600, env={"PYTHONPATH": str(api), "PATH": "/usr/bin:/bin"})
+    log = done.stdout + done.stderr
+    assert done.returncode == 0, log[-3000:]
+    assert "[fmi2Error]" not in log and "[fmi2Warning]" not in log, log[-3000:]
+    theirs = omsimulator_csv(work / "out.csv", "mixed")
+    by_time = {round(t, 9): [ours.column(f"plant.{n}")[k] for n in Q] for k, t in enumerate(ours.column("time"))}
+    assert_equal_to_ours(theirs, by_time)
+    with open(work / "out.csv", newline="") as f:
+        rows = list(csv.reader(f, skipinitialspace=True))
+    column = rows[0].index("mixed.vdp.x0")
+    vdp = {round(float(row[0]), 9): float(row[column]) for row in rows[1:]}
+    gap = max(abs(vdp[round(t, 9)] - x) for t, x in zip(ours.column("time"), ours.column("vdp.x0")))
+    assert gap < 1e-6, gap

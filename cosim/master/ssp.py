@@ -169,14 +169,15 @@ def ssd_text(system: System, sources: dict[str, str], name: str = "system") -> s
     _check_connections(system)
     connected = {end for c in system.connections for end in (c.src, c.dst)}
     enumerations = _Enumerations()
+    interfaces = _interfaces(system)
     root = ET.Element(_q("ssd:SystemStructureDescription"), version="1.0", name=name)
     sysnode = ET.SubElement(root, _q("ssd:System"), name=name)
     elements = ET.SubElement(sysnode, _q("ssd:Elements"))
     for instance, path in system.components.items():
         md = read_fmu_description(path)
         comp = ET.SubElement(elements, _q("ssd:Component"), name=instance, type=FMU_TYPE, source=sources[instance])
-        if system.interface_of(instance) is not None:
-            comp.set("implementation", IMPLEMENTATIONS[system.interface_of(instance)])
+        if instance in interfaces:
+            comp.set("implementation", IMPLEMENTATIONS[interfaces[instance]])
         connectors = ET.SubElement(comp, _q("ssd:Connectors"))
         for v in md.modelVariables:
             if v.causality in ("input", "output") and _ssp_type(v) and (_ssp_type(v) != "String" or f"{instance}.{v.name}" in connected):
@@ -197,14 +198,21 @@ def ssd_text(system: System, sources: dict[str, str], name: str = "system") -> s
             plist = ET.SubElement(pset, _q("ssv:Parameters"))
             for v, value in parameters:
                 _bound_value(ET.SubElement(plist, _q("ssv:Parameter"), name=v.name), instance, v, value)
+        if interfaces.get(instance) == "me":
+            _solver_annotations(comp, instance, system.solver_of(instance))
     connections = ET.SubElement(sysnode, _q("ssd:Connections")) if system.connections else None  # the schema: none is no element
     for c in system.connections:
         (se, sc), (ee, ec) = Connection.split(c.src), Connection.split(c.dst)
         ET.SubElement(connections, _q("ssd:Connection"), startElement=se, startConnector=sc, endElement=ee, endConnector=ec)
     oms = ET.SubElement(ET.SubElement(sysnode, _q("ssd:Annotations")), _q("ssc:Annotation"), type=OMS_ANNOTATION)
-    information = ET.SubElement(ET.SubElement(oms, _q("oms:Annotations")), _q("oms:SimulationInformation"))
-    ET.SubElement(information, _q("oms:FixedStepMaster"), description="oms-ma", stepSize=repr(system.step),
-                  absoluteTolerance="0.0001", relativeTolerance="0.0001")
+    oms_annotations = ET.SubElement(oms, _q("oms:Annotations"))
+    me = [instance for instance, interface in interfaces.items() if interface == "me"]
+    for instance in me:  # OMSimulator's solver of each (its importer nests each in a system of its own)
+        ET.SubElement(oms_annotations, _q("oms:SimulationInformation"), **_oms_solver(instance, system.solver_of(instance)))
+    if not me:  # its older form, which its importer of model exchange FMUs refuses beside the newer
+        information = ET.SubElement(oms_annotations, _q("oms:SimulationInformation"))
+        ET.SubElement(information, _q("oms:FixedStepMaster"), description="oms-ma", stepSize=repr(system.step),
+                      absoluteTolerance="0.0001", relativeTolerance="0.0001")
     enumerations.write(root)  # after the System, before the DefaultExperiment, as the schema orders them
     experiment = ET.SubElement(root, _q("ssd:DefaultExperiment"), startTime=repr(system.start_time), stopTime=repr(system.stop_time))
     annotations = ET.SubElement(experiment, _q("ssd:Annotations"))
@@ -216,6 +224,42 @@ def ssd_text(system: System, sources: dict[str, str], name: str = "system") -> s
         ET.SubElement(ours, _q("cosim:Algorithm"), name=system.algorithm)
     ET.indent(root)
     return '<?xml version="1.0" encoding="UTF-8"?>\n' + ET.tostring(root, encoding="unicode") + "\n"
+
+
+def _interfaces(system: System) -> dict[str, str]:
+    """{instance: "cs" or "me"} of the components whose interface is asked, or whose FMU offers
+    model exchange alone: what their implementation attribute says."""
+    from .component import chosen_interface
+
+    said = {}
+    for instance, path in system.components.items():
+        asked = system.interface_of(instance)
+        chosen = chosen_interface(read_fmu_description(path), asked)
+        if asked is not None or chosen == "me":
+            said[instance] = asked if chosen is None else chosen
+    return said
+
+
+def _oms_solver(instance: str, spec: str | None) -> dict:
+    """OMSimulator's SimulationInformation of a model exchange component's solver: its euler, or
+    its cvode (for our cvode, and for rk4, which it has not), with our relative tolerance."""
+    from . import solvers
+
+    made = solvers.make(spec or solvers.DEFAULT)
+    said = {"name": f"me_{instance}", "method": "euler" if made.name == "euler" else "cvode"}
+    if getattr(made, "rtol", None) is not None and spec:
+        said["tolerance"] = repr(made.rtol)
+    return said
+
+
+def _solver_annotations(comp, instance: str, spec: str | None) -> None:
+    """A model exchange component's annotations: OMSimulator's name of its solver, and ours, the
+    spec exactly (which OMSimulator's two solvers cannot all say)."""
+    annotations = ET.SubElement(comp, _q("ssd:Annotations"))
+    oms = ET.SubElement(ET.SubElement(annotations, _q("ssc:Annotation"), type=OMS_ANNOTATION), _q("oms:Annotations"))
+    ET.SubElement(oms, _q("oms:SimulationInformation"), name=f"me_{instance}")
+    if spec is not None:
+        ET.SubElement(ET.SubElement(annotations, _q("ssc:Annotation"), type=COSIM_ANNOTATION), _q("cosim:Solver"), spec=spec)
 
 
 def write_ssp(system: System, out: str | Path, name: str = "system") -> Path:
@@ -289,6 +333,16 @@ def _algorithm(annotation, where: str) -> str:
     return name
 
 
+def _solver(annotation, where: str) -> str:
+    from .solvers import make
+
+    spec = annotation.find("cosim:Solver", NS).get("spec")
+    if not spec:
+        raise UsageError(f"{where}: the {COSIM_ANNOTATION} annotation's Solver has no spec")
+    make(spec, f"{where}: the {COSIM_ANNOTATION} annotation's Solver spec")
+    return spec
+
+
 READ_KINDS = (*_KINDS, "Enumeration", "Binary")
 
 
@@ -315,7 +369,7 @@ def read_ssd(ssd: Path) -> System:
     if sysnode is None:
         raise UsageError(f"{ssd.name}: no ssd:System element")
     base = ssd.parent.resolve()
-    components, parameters, interfaces = {}, {}, {}
+    components, parameters, interfaces, solvers = {}, {}, {}, {}
     for comp in sysnode.findall("ssd:Elements/ssd:Component", NS):
         name = _attribute(comp, "name", f"{ssd.name}: a Component")
         where = f"{ssd.name}: component {name!r}"
@@ -337,6 +391,9 @@ def read_ssd(ssd: Path) -> System:
             interfaces[name] = chosen
         elif implementation != "any":
             raise UsageError(f"{where}: implementation {implementation!r} is not one of {', '.join(IMPLEMENTATIONS.values())} or any")
+        for annotation in comp.findall("ssd:Annotations/ssc:Annotation", NS):
+            if annotation.get("type") == COSIM_ANNOTATION and annotation.find("cosim:Solver", NS) is not None:
+                solvers[name] = _solver(annotation, where)
         for binding in comp.findall("ssd:ParameterBindings/ssd:ParameterBinding", NS):
             if binding.get("source"):
                 raise UsageError(f"{where}: parameter files (ParameterBinding source=) are not supported; bind values inline")
@@ -362,7 +419,7 @@ def read_ssd(ssd: Path) -> System:
             if element not in components:
                 raise UsageError(f"{ssd.name}: connection {ends[0]}.{ends[1]} -> {ends[2]}.{ends[3]}: no component named {element!r}")
         connections.append(Connection(f"{ends[0]}.{ends[1]}", f"{ends[2]}.{ends[3]}"))
-    system = System(components=components, connections=connections, parameters=parameters, interfaces=interfaces)
+    system = System(components=components, connections=connections, parameters=parameters, interfaces=interfaces, solvers=solvers)
     experiment = root.find("ssd:DefaultExperiment", NS)
     if experiment is not None:
         system.start_time = _parse_value("Real", experiment.get("startTime", "0"), f"{ssd.name}: DefaultExperiment startTime")
