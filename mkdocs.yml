@@ -18,6 +18,7 @@ nav:
   - Using the FMUs in other tools: other-tools.md
   - Your own model as an FMU: own-model.md
   - The command line: cli.md
+  - Model exchange FMUs: model-exchange.md
   - The Python API: python-api.md
   - The master's design: design.md
   - Reliability: reliability.md

@@ -334,3 +334,9 @@ def test_cosim_validate_checks_the_model_exchange_interface_by_running_it(cosim,
     bad = cosim("validate", "lying.fmu", cwd=tmp_path)
     assert bad.returncode != 0
     assert "instance 'BouncingBall': fmi2GetEventIndicators returned fmi2Error at t = 0 s: Expected nz = 1 but was 2." in bad.stdout
+
+
+def test_the_pages_table_of_solvers_is_the_registry_s():
+    import algorithm_list
+
+    assert algorithm_list.page_section("solvers") == algorithm_list.markdown("solvers"), "python tests/algorithm_list.py --write"
