@@ -43,7 +43,6 @@ def main() -> int:
     args = parser.parse_args()
 
     import pytest  # reference_build skips through pytest when there is no C compiler
-
     import reference_build
 
     try:

@@ -340,3 +340,19 @@ def test_the_pages_table_of_solvers_is_the_registry_s():
     import algorithm_list
 
     assert algorithm_list.page_section("solvers") == algorithm_list.markdown("solvers"), "python tests/algorithm_list.py --write"
+
+
+def test_cosim_export_writes_the_interface_and_the_solver_that_cosim_run_then_runs(cosim, tmp_path):
+    import shutil
+
+    ball = shutil.copy(reference_build.built("BouncingBall", 2), tmp_path / "ball.fmu")
+    done = cosim("export", "--fmu", f"b={ball}", "--interface", "b=me", "--solver", "b=rk4:step=0.001", "--out", "ball.ssp",
+                 "--stop-time", "1", cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    from cosim.master.ssp import open_system
+
+    with open_system(tmp_path / "ball.ssp") as system:
+        assert (system.interfaces, system.solvers) == ({"b": "me"}, {"b": "rk4:step=0.001"})
+        exported = Master(system).run().rows
+    _, direct = ours(ball, 1.0, 0.01, solver="rk4:step=0.001", interface="me", instance="b")
+    assert exported == direct.rows

@@ -11,6 +11,7 @@ from .common import (
     add_algorithm,
     add_fmi_version,
     add_fmu_dir,
+    add_model_exchange,
     add_overrides,
     add_self_contained,
     add_time_grid,
@@ -31,6 +32,7 @@ def register(sub) -> None:
     p.add_argument("--out", required=True, metavar="FILE.ssp", help="the archive to write (.ssp)")
     add_time_grid(p)
     add_algorithm(p)
+    add_model_exchange(p)
     add_overrides(p)
     add_fmu_dir(p)
     add_self_contained(p)
@@ -65,7 +67,7 @@ def _own_system(fmus: list[str], connect: list[str]):
 
 def cmd_export(controller: str | None, fmu: list[str], connect: list[str], name: str | None, out: str, stop_time: float | None,
                step: float | None, set_: list[str], fmu_dir: str, self_contained: bool, fmi_version: int | None = None,
-               algorithm: str | None = None) -> int:
+               algorithm: str | None = None, interface: list[str] = (), solver: list[str] = ()) -> int:
     from ..master.execution import Master
     from ..master.ssp import write_ssp
 
@@ -76,9 +78,10 @@ def cmd_export(controller: str | None, fmu: list[str], connect: list[str], name:
         raise UsageError("--connect connects the components given with --fmu")
     out_path = check_writable(out, "--out")
     if fmu:
-        system = configure(_own_system(fmu, connect), stop_time, step, set_)
+        system = configure(_own_system(fmu, connect), stop_time, step, set_, interface, solver)
     else:
-        system = configure(paper_system_in(controller or "apidsm", fmu_dir, self_contained, fmi_version), stop_time, step, set_)
+        system = configure(paper_system_in(controller or "apidsm", fmu_dir, self_contained, fmi_version), stop_time, step, set_,
+                           interface, solver)
     if algorithm is not None:
         system = system.copy(algorithm=algorithm)  # the archive names it, and cosim run of it runs it
     with Master(system) as master:  # what a run checks before its first step, the FMUs' own checks included

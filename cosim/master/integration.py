@@ -42,52 +42,72 @@ def close(a: float, b: float) -> bool:
     return math.isclose(a, b)
 
 
+VECTOR = [ctypes.c_void_p, ctypes.POINTER(ctypes.c_double), ctypes.c_size_t]  # (component, values[], count), in both standards
+
+
 class Continuous:
     """The FMU's continuous part, as a solver reads and writes it: ``nx`` states, ``nz`` event
-    indicators, through the FMU's own calls (each failure an FMUError naming it)."""
+    indicators, through the FMU's own C functions (their prototypes are the same in FMI 2.0 and
+    3.0), each failure an FMUError naming the call: the raw calls cost a third of FMPy's wrappers."""
 
     def __init__(self, comp):
         self.comp, self.instance = comp, comp.instance
         md = comp.md
         self.nx, self.nz = int(md.numberOfContinuousStates or 0), int(md.numberOfEventIndicators or 0)
         self.names = [d.variable.name for d in md.derivatives]
-        self.derivative_call = comp.standard.derivatives
         self.z = (ctypes.c_double * max(1, self.nz))()
+        self.pointer = None  # the instance, once there is one (start() comes after instantiation)
+        self.functions = {}
+        for call in ("setTime", "setContinuousStates", "getContinuousStates", "getNominalsOfContinuousStates", "getEventIndicators",
+                     comp.standard.derivatives):
+            name = comp.function_name(call)
+            function = comp.raw_function(name)
+            function.argtypes = [ctypes.c_void_p, ctypes.c_double] if call == "setTime" else VECTOR
+            self.functions[call] = (function, name)
+
+    def _call(self, call: str, *args) -> None:
+        function, name = self.functions[call]
+        if self.pointer is None:
+            self.pointer = self.comp.pointer()
+        status = function(self.pointer, *args)
+        if status > Status.WARNING:
+            raise self.comp.status_error(name, status)
 
     def set_time(self, t: float) -> None:
         self.comp.time = t
-        self.comp.call("setTime", t)
+        self._call("setTime", t)
 
     def states(self, x) -> None:
-        self.comp.call("getContinuousStates", x, self.nx)
+        self._call("getContinuousStates", x, self.nx)
 
     def set_states(self, x) -> None:
-        self.comp.call("setContinuousStates", x, self.nx)
+        self._call("setContinuousStates", x, self.nx)
 
     def nominals(self, x) -> None:
-        self.comp.call("getNominalsOfContinuousStates", x, self.nx)
+        self._call("getNominalsOfContinuousStates", x, self.nx)
 
     def derivatives(self, t: float, x, dx) -> None:
         """The derivatives at ``t`` and the states ``x`` into ``dx``; one that is not finite is a fault."""
         self.set_time(t)
         self.set_states(x)
-        self.comp.call(self.derivative_call, dx, self.nx)
+        call = self.comp.standard.derivatives
+        self._call(call, dx, self.nx)
         for i in range(self.nx):
             if not math.isfinite(dx[i]):
                 name = self.names[i] if i < len(self.names) else f"derivative {i + 1}"
-                raise FMUError(self.instance, self.comp.function_name(self.derivative_call), t,
-                               Status.OK.label_in(self.comp.fmi_version), f"but {name} = {dx[i]!r} is not finite")
+                raise FMUError(self.instance, self.functions[call][1], t, Status.OK.label_in(self.comp.fmi_version),
+                               f"but {name} = {dx[i]!r} is not finite")
 
     def indicators(self) -> list[float]:
         """The event indicators at the FMU's time and states."""
         if not self.nz:
             return []
-        self.comp.call("getEventIndicators", self.z, self.nz)
+        self._call("getEventIndicators", self.z, self.nz)
         return self.z[:self.nz]
 
     def indicators_into(self, z) -> None:
         if self.nz:
-            self.comp.call("getEventIndicators", z, self.nz)
+            self._call("getEventIndicators", z, self.nz)
 
 
 class Integration:
