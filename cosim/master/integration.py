@@ -48,7 +48,7 @@ VECTOR = [ctypes.c_void_p, ctypes.POINTER(ctypes.c_double), ctypes.c_size_t]  # 
 class Continuous:
     """The FMU's continuous part, as a solver reads and writes it: ``nx`` states, ``nz`` event
     indicators, through the FMU's own C functions (their prototypes are the same in FMI 2.0 and
-    3.0), each failure an FMUError naming the call: the raw calls cost a third of FMPy's wrappers."""
+    3.0), each failure an FMUError naming the call: a raw call costs less than half of FMPy's wrapper."""
 
     def __init__(self, comp):
         self.comp, self.instance = comp, comp.instance
