@@ -29,7 +29,8 @@ from ..runtime import BUNDLED_HOME, SHIM
 HERE = SHIM
 FRONT_SOURCES = {2: HERE / "fmi2_front.c", 3: HERE / "fmi3_front.c"}
 SHARED_SOURCES = (HERE / "python_host.inc", HERE / "platform.h", HERE / "python_find_posix.inc", HERE / "python_find_windows.inc",
-                  HERE / "python_slave_states.inc", HERE / "python_slave_answers.inc", HERE / "python_slave_paths.inc")
+                  HERE / "python_slave_states.inc", HERE / "python_slave_answers.inc", HERE / "python_slave_paths.inc",
+                  HERE / "python_slave_exchange.inc")
 SLAVE_SOURCE = HERE / "python_slave.c"
 INCLUDE = HERE / "include"  # python_abi.h, ours
 FMI_HEADERS = HERE / "third_party" / "fmi"  # the FMI 2.0 and 3.0 headers, the Modelica Association's

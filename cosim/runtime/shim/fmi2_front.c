@@ -24,7 +24,11 @@
  * 3. One Python thread state per host thread, kept.  The first call from a thread that has none
  *    (any native host's thread) gives it one that stays, so that each later call only takes the
  *    GIL (creating and destroying a thread state around every call was half the cost of a step).
- * 4. Statuses and messages.  The slave library's status is pythonfmu's: what the slave's method
+ * 4. Model exchange, for an FMU whose model offers it (its description then has a ModelExchange
+ *    element): fmi2Instantiate with fmi2ModelExchange, and the model exchange calls forwarded to
+ *    the slave library's (python_slave_exchange.inc), each refused on an instance made for the
+ *    other interface, as fmi2DoStep is on one made for model exchange.
+ * 5. Statuses and messages.  The slave library's status is pythonfmu's: what the slave's method
  *    answered, never what it logged (python_slave.c), and this library passes it on.  With debug
  *    logging off the slave library hands on only the messages of a call that does not return
  *    fmi2OK (the standard asks for a message then), and of those this library forwards the
@@ -43,6 +47,7 @@ typedef struct {
     char *name;
     fmi2Boolean logging_on;
     Categories chosen;               /* the categories the host chose, or none */
+    int model_exchange;              /* instantiated as fmi2ModelExchange */
 } Shim;
 
 /* FMI 2.0's words for the slave library's messages. */
@@ -51,6 +56,9 @@ static const SlaveNames NAMES = {
     "fmi2Terminate", "fmi2Reset", "fmi2DoStep", "fmi2GetReal", "fmi2SetReal", "fmi2GetInteger", "fmi2SetInteger",
     "fmi2GetBoolean", "fmi2SetBoolean", "fmi2GetString", "fmi2SetString", "fmi2GetFMUstate", "fmi2SetFMUstate",
     "fmi2FreeFMUstate", "fmi2SerializedFMUstateSize", "fmi2SerializeFMUstate", "fmi2DeSerializeFMUstate",
+    "fmi2SetTime", {"fmi2GetContinuousStates", "fmi2SetContinuousStates", "fmi2GetDerivatives", "fmi2GetEventIndicators",
+    "fmi2GetNominalsOfContinuousStates"}, "fmi2EnterEventMode", "fmi2EnterContinuousTimeMode", "fmi2NewDiscreteStates",
+    "fmi2CompletedIntegratorStep",
 };
 
 /* The message is a printf format (the standard's rule).  The slave library passes the plain text
@@ -127,8 +135,8 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
                               fmi2Boolean visible, fmi2Boolean loggingOn)
 {
     (void)fmuGUID;
-    if (fmuType != fmi2CoSimulation) {
-        forward_log(functions, instanceName, fmi2Fatal, "logStatusFatal", "this FMU supports co-simulation only");
+    if (fmuType != fmi2CoSimulation && fmuType != fmi2ModelExchange) {
+        forward_log(functions, instanceName, fmi2Fatal, "logStatusFatal", "fmi2Instantiate: fmuType is neither fmi2CoSimulation nor fmi2ModelExchange");
         return NULL;
     }
     const char *no_resources = "";
@@ -154,7 +162,8 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     shim->host = *functions;
     shim->name = name;
     shim->logging_on = loggingOn;
-    shim->inner = slave_instantiate(instanceName, resources, visible, loggingOn, on_inner_log, shim, &NAMES);
+    shim->model_exchange = fmuType == fmi2ModelExchange;
+    shim->inner = slave_instantiate(instanceName, resources, visible, loggingOn, on_inner_log, shim, &NAMES, fmuType == fmi2ModelExchange);
     free(resources);
     if (!shim->inner) {
         free(shim->name); free(shim);
@@ -218,8 +227,69 @@ fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte bytes[], size
 { BEGIN FORWARD(slave_deserialize_state(shim->inner, (const unsigned char *)bytes, size, state)); }
 
 fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2Real communicationStepSize, fmi2Boolean noSetFMUStatePriorToCurrentPoint)
-{ (void)noSetFMUStatePriorToCurrentPoint; BEGIN FORWARD(slave_do_step(shim->inner, currentCommunicationPoint, communicationStepSize)); }
+{
+    (void)noSetFMUStatePriorToCurrentPoint;
+    BEGIN
+    if (shim->model_exchange) {
+        on_inner_log(shim, shim->name, fmi2Error, "logStatusError", "fmi2DoStep: this instance was instantiated as "
+                     "fmi2ModelExchange, which its host integrates (fmi2SetTime, fmi2GetDerivatives, ...)");
+        return fmi2Error;
+    }
+    FORWARD(slave_do_step(shim->inner, currentCommunicationPoint, communicationStepSize));
+}
 fmi2Status fmi2CancelStep(fmi2Component c) { (void)c; return fmi2Error; }  /* fmi2DoStep never returns fmi2Pending */
+
+/* -- model exchange (an FMU whose model offers it: its description has a ModelExchange element) ---- */
+
+/* A model exchange call on an instance made for co-simulation: refused by name, as the standard's
+ * state machine has no place for it. */
+static fmi2Status not_exchange(fmi2Component c, const char *function)
+{
+    char message[256];
+    snprintf(message, sizeof message, "%s: this instance was instantiated as fmi2CoSimulation; model exchange calls need "
+             "one instantiated as fmi2ModelExchange", function);
+    on_inner_log(SHIM, SHIM->name, fmi2Error, "logStatusError", message);
+    return fmi2Error;
+}
+#define EXCHANGE(function) BEGIN if (!shim->model_exchange) return not_exchange(c, function);
+
+fmi2Status fmi2SetTime(fmi2Component c, fmi2Real time) { EXCHANGE("fmi2SetTime") FORWARD(slave_set_time(shim->inner, time)); }
+fmi2Status fmi2SetContinuousStates(fmi2Component c, const fmi2Real x[], size_t nx)
+{ EXCHANGE("fmi2SetContinuousStates") FORWARD(slave_vector(shim->inner, SLAVE_SET_STATES, (fmi2Real *)x, nx)); }  /* read, never written */
+fmi2Status fmi2GetContinuousStates(fmi2Component c, fmi2Real x[], size_t nx) { EXCHANGE("fmi2GetContinuousStates") FORWARD(slave_vector(shim->inner, SLAVE_STATES, x, nx)); }
+fmi2Status fmi2GetDerivatives(fmi2Component c, fmi2Real derivatives[], size_t nx)
+{ EXCHANGE("fmi2GetDerivatives") FORWARD(slave_vector(shim->inner, SLAVE_DERIVATIVES, derivatives, nx)); }
+fmi2Status fmi2GetEventIndicators(fmi2Component c, fmi2Real indicators[], size_t ni)
+{ EXCHANGE("fmi2GetEventIndicators") FORWARD(slave_vector(shim->inner, SLAVE_EVENT_INDICATORS, indicators, ni)); }
+fmi2Status fmi2GetNominalsOfContinuousStates(fmi2Component c, fmi2Real nominals[], size_t nx)
+{ EXCHANGE("fmi2GetNominalsOfContinuousStates") FORWARD(slave_vector(shim->inner, SLAVE_NOMINALS, nominals, nx)); }
+fmi2Status fmi2EnterEventMode(fmi2Component c) { EXCHANGE("fmi2EnterEventMode") FORWARD(slave_enter_mode(shim->inner, 1)); }
+fmi2Status fmi2EnterContinuousTimeMode(fmi2Component c) { EXCHANGE("fmi2EnterContinuousTimeMode") FORWARD(slave_enter_mode(shim->inner, 0)); }
+
+fmi2Status fmi2NewDiscreteStates(fmi2Component c, fmi2EventInfo *info)
+{
+    EXCHANGE("fmi2NewDiscreteStates")
+    SlaveEvents events;
+    int status = slave_update_discrete_states(shim->inner, &events);
+    info->newDiscreteStatesNeeded = events.need_update ? fmi2True : fmi2False;
+    info->terminateSimulation = events.terminate ? fmi2True : fmi2False;
+    info->nominalsOfContinuousStatesChanged = events.nominals_changed ? fmi2True : fmi2False;
+    info->valuesOfContinuousStatesChanged = events.values_changed ? fmi2True : fmi2False;
+    info->nextEventTimeDefined = events.next_event_defined ? fmi2True : fmi2False;
+    info->nextEventTime = events.next_event_time;
+    return (fmi2Status)status;
+}
+
+fmi2Status fmi2CompletedIntegratorStep(fmi2Component c, fmi2Boolean noSetFMUStatePriorToCurrentPoint, fmi2Boolean *enterEventMode,
+                                       fmi2Boolean *terminateSimulation)
+{
+    (void)noSetFMUStatePriorToCurrentPoint;
+    EXCHANGE("fmi2CompletedIntegratorStep")
+    int enter = 0, terminate = 0, status = slave_completed_integrator_step(shim->inner, &enter, &terminate);
+    *enterEventMode = enter ? fmi2True : fmi2False;
+    *terminateSimulation = terminate ? fmi2True : fmi2False;
+    return (fmi2Status)status;
+}
 
 /* -- what our FMUs do not offer (their modelDescription says so) --------------------------------- */
 

@@ -22,8 +22,12 @@
  *   the step taken) and slave_time; no event, no early return.
  * - FMU state and its serialization: the slave library's (which keeps the time with each state);
  *   fmi3Reset and fmi3Terminate: one to one.
- * - Everything else (model exchange, scheduled execution, derivatives, clocks, configuration
- *   mode, event mode): fmi3Error with a message; the modelDescription offers none of it.
+ * - fmi3InstantiateModelExchange, for an FMU whose model offers it (its description then has a
+ *   ModelExchange element), and the model exchange calls, forwarded to the slave library's
+ *   (python_slave_exchange.inc); each refused on an instance made for the other interface, as
+ *   fmi3DoStep is on a model exchange one.  fmi3GetNumberOf... count what the model answers.
+ * - Everything else (scheduled execution, derivatives, clocks, configuration mode, event mode in
+ *   co-simulation): fmi3Error with a message; the modelDescription offers none of it.
  * Statuses and messages as in the 2.0 front: the slave library's status is what the slave's
  * method answered (pythonfmu's rule, python_slave.c), and a call made of several returns the worst
  * of them; with logging off only the warnings and errors of a call that does not return fmi3OK
@@ -41,16 +45,20 @@ typedef struct {
     char *name;
     int logging_on;
     Categories chosen;               /* the categories the host chose, or none */
+    int model_exchange;              /* made by fmi3InstantiateModelExchange */
 } Instance3;
 
-/* FMI 3.0's words for the slave library's messages. */
-static const SlaveNames NAMES = {
-    "fmi3", "fmi3InstantiateCoSimulation", "fmi3EnterInitializationMode", "fmi3EnterInitializationMode",
-    "fmi3ExitInitializationMode", "fmi3Terminate", "fmi3Reset", "fmi3DoStep", "fmi3GetFloat64", "fmi3SetFloat64",
-    "fmi3GetInt32", "fmi3SetInt32", "fmi3GetBoolean", "fmi3SetBoolean", "fmi3GetString", "fmi3SetString",
-    "fmi3GetFMUState", "fmi3SetFMUState", "fmi3FreeFMUState", "fmi3SerializedFMUStateSize", "fmi3SerializeFMUState",
-    "fmi3DeserializeFMUState",
-};
+/* FMI 3.0's words for the slave library's messages, with the instantiation's function of each interface. */
+#define FMI3_NAMES(instantiate) { \
+    "fmi3", instantiate, "fmi3EnterInitializationMode", "fmi3EnterInitializationMode", \
+    "fmi3ExitInitializationMode", "fmi3Terminate", "fmi3Reset", "fmi3DoStep", "fmi3GetFloat64", "fmi3SetFloat64", \
+    "fmi3GetInt32", "fmi3SetInt32", "fmi3GetBoolean", "fmi3SetBoolean", "fmi3GetString", "fmi3SetString", \
+    "fmi3GetFMUState", "fmi3SetFMUState", "fmi3FreeFMUState", "fmi3SerializedFMUStateSize", "fmi3SerializeFMUState", \
+    "fmi3DeserializeFMUState", "fmi3SetTime", {"fmi3GetContinuousStates", "fmi3SetContinuousStates", \
+    "fmi3GetContinuousStateDerivatives", "fmi3GetEventIndicators", "fmi3GetNominalsOfContinuousStates"}, "fmi3EnterEventMode", \
+    "fmi3EnterContinuousTimeMode", "fmi3UpdateDiscreteStates", "fmi3CompletedIntegratorStep", }
+static const SlaveNames NAMES = FMI3_NAMES("fmi3InstantiateCoSimulation"), NAMES_ME = FMI3_NAMES("fmi3InstantiateModelExchange");
+#undef FMI3_NAMES
 
 static void host_log(Instance3 *in, fmi3Status status, const char *category, const char *message)
 {
@@ -99,24 +107,18 @@ fmi3Status fmi3SetDebugLogging(fmi3Instance instance, fmi3Boolean loggingOn, siz
     return fmi3Error;
 }
 
-fmi3Instance fmi3InstantiateCoSimulation(fmi3String instanceName, fmi3String instantiationToken, fmi3String resourcePath,
-                                         fmi3Boolean visible, fmi3Boolean loggingOn, fmi3Boolean eventModeUsed,
-                                         fmi3Boolean earlyReturnAllowed, const fmi3ValueReference requiredIntermediateVariables[],
-                                         size_t nRequiredIntermediateVariables, fmi3InstanceEnvironment instanceEnvironment,
-                                         fmi3LogMessageCallback logMessage, fmi3IntermediateUpdateCallback intermediateUpdate)
+/* An instance for either interface (`function` names it in the messages); NULL with the reason logged. */
+static fmi3Instance instantiate(const char *function, fmi3String instanceName, fmi3String resourcePath, fmi3Boolean visible,
+                                fmi3Boolean loggingOn, fmi3InstanceEnvironment instanceEnvironment, fmi3LogMessageCallback logMessage,
+                                int model_exchange)
 {
-    (void)earlyReturnAllowed; (void)requiredIntermediateVariables; (void)nRequiredIntermediateVariables; (void)intermediateUpdate;
     Instance3 probe = {0};
     probe.environment = instanceEnvironment;
     probe.log = logMessage;
-    if (eventModeUsed) {  /* early return is only allowed, never used: no need to refuse it */
-        host_log(&probe, fmi3Fatal, "logStatusFatal", "fmi3InstantiateCoSimulation: this FMU has no event mode "
-                 "(hasEventMode=\"false\"): instantiate it with eventModeUsed = fmi3False");
-        return NULL;
-    }
     if (!resourcePath) {
-        host_log(&probe, fmi3Fatal, "logStatusFatal", "fmi3InstantiateCoSimulation: no resourcePath given; this FMU "
-                 "runs the Python model in its resources folder");
+        char message[256];
+        snprintf(message, sizeof message, "%s: no resourcePath given; this FMU runs the Python model in its resources folder", function);
+        host_log(&probe, fmi3Fatal, "logStatusFatal", message);
         return NULL;
     }
     const char *problem = acquire_inner();
@@ -124,11 +126,12 @@ fmi3Instance fmi3InstantiateCoSimulation(fmi3String instanceName, fmi3String ins
         host_log(&probe, fmi3Fatal, "logStatusFatal", problem);
         return NULL;
     }
-    (void)instantiationToken;
     Instance3 *in = calloc(1, sizeof *in);
     char *name = strdup(instanceName ? instanceName : "");
     if (!in || !name) {
-        host_log(&probe, fmi3Fatal, "logStatusFatal", "fmi3InstantiateCoSimulation: out of memory");
+        char message[256];
+        snprintf(message, sizeof message, "%s: out of memory", function);
+        host_log(&probe, fmi3Fatal, "logStatusFatal", message);
         free(in); free(name);
         release_inner();
         return NULL;
@@ -136,7 +139,9 @@ fmi3Instance fmi3InstantiateCoSimulation(fmi3String instanceName, fmi3String ins
     *in = probe;
     in->name = name;
     in->logging_on = loggingOn;
-    in->inner = slave_instantiate(in->name, resourcePath, visible, loggingOn, on_inner_log, in, &NAMES);
+    in->model_exchange = model_exchange;
+    in->inner = slave_instantiate(in->name, resourcePath, visible, loggingOn, on_inner_log, in, model_exchange ? &NAMES_ME : &NAMES,
+                                  model_exchange);
     if (!in->inner) {
         free(in->name); free(in);
         release_inner();
@@ -145,13 +150,31 @@ fmi3Instance fmi3InstantiateCoSimulation(fmi3String instanceName, fmi3String ins
     return in;
 }
 
+fmi3Instance fmi3InstantiateCoSimulation(fmi3String instanceName, fmi3String instantiationToken, fmi3String resourcePath,
+                                         fmi3Boolean visible, fmi3Boolean loggingOn, fmi3Boolean eventModeUsed,
+                                         fmi3Boolean earlyReturnAllowed, const fmi3ValueReference requiredIntermediateVariables[],
+                                         size_t nRequiredIntermediateVariables, fmi3InstanceEnvironment instanceEnvironment,
+                                         fmi3LogMessageCallback logMessage, fmi3IntermediateUpdateCallback intermediateUpdate)
+{
+    (void)earlyReturnAllowed; (void)requiredIntermediateVariables; (void)nRequiredIntermediateVariables; (void)intermediateUpdate;
+    (void)instantiationToken;
+    if (eventModeUsed) {  /* early return is only allowed, never used: no need to refuse it */
+        Instance3 probe = {0};
+        probe.environment = instanceEnvironment;
+        probe.log = logMessage;
+        host_log(&probe, fmi3Fatal, "logStatusFatal", "fmi3InstantiateCoSimulation: this FMU has no event mode "
+                 "(hasEventMode=\"false\"): instantiate it with eventModeUsed = fmi3False");
+        return NULL;
+    }
+    return instantiate("fmi3InstantiateCoSimulation", instanceName, resourcePath, visible, loggingOn, instanceEnvironment, logMessage, 0);
+}
+
 fmi3Instance fmi3InstantiateModelExchange(fmi3String instanceName, fmi3String instantiationToken, fmi3String resourcePath,
                                           fmi3Boolean visible, fmi3Boolean loggingOn, fmi3InstanceEnvironment instanceEnvironment,
                                           fmi3LogMessageCallback logMessage)
 {
-    (void)instanceName; (void)instantiationToken; (void)resourcePath; (void)visible; (void)loggingOn;
-    if (logMessage) logMessage(instanceEnvironment, fmi3Fatal, "logStatusFatal", "this FMU supports co-simulation only");
-    return NULL;
+    (void)instantiationToken;
+    return instantiate("fmi3InstantiateModelExchange", instanceName, resourcePath, visible, loggingOn, instanceEnvironment, logMessage, 1);
 }
 
 fmi3Instance fmi3InstantiateScheduledExecution(fmi3String instanceName, fmi3String instantiationToken, fmi3String resourcePath,
@@ -311,6 +334,8 @@ fmi3Status fmi3DoStep(fmi3Instance instance, fmi3Float64 currentCommunicationPoi
 {
     (void)noSetFMUStatePriorToCurrentPoint;
     BEGIN
+    if (in->model_exchange) return refuse(instance, "fmi3DoStep: this instance was made by fmi3InstantiateModelExchange, which "
+                                                    "its host integrates (fmi3SetTime, fmi3GetContinuousStateDerivatives, ...)");
     fmi3Status status = settle(slave_do_step(in->inner, currentCommunicationPoint, communicationStepSize));
     if (eventHandlingNeeded) *eventHandlingNeeded = fmi3False;
     if (earlyReturn) *earlyReturn = fmi3False;
@@ -331,17 +356,68 @@ fmi3Status fmi3SerializeFMUState(fmi3Instance instance, fmi3FMUState FMUState, f
 fmi3Status fmi3DeserializeFMUState(fmi3Instance instance, const fmi3Byte serializedState[], size_t size, fmi3FMUState *FMUState)
 { BEGIN FORWARD(slave_deserialize_state(in->inner, serializedState, size, FMUState)); }
 
+/* -- model exchange (an FMU whose model offers it: its description has a ModelExchange element) ---- */
+
+#define EXCHANGE(function) \
+    BEGIN if (!in->model_exchange) return refuse(instance, "%s: this instance was made by fmi3InstantiateCoSimulation; model " \
+                                                 "exchange calls need one made by fmi3InstantiateModelExchange", function);
+
+fmi3Status fmi3SetTime(fmi3Instance instance, fmi3Float64 time) { EXCHANGE("fmi3SetTime") FORWARD(slave_set_time(in->inner, time)); }
+fmi3Status fmi3SetContinuousStates(fmi3Instance instance, const fmi3Float64 continuousStates[], size_t nContinuousStates)
+{ EXCHANGE("fmi3SetContinuousStates") FORWARD(slave_vector(in->inner, SLAVE_SET_STATES, (fmi3Float64 *)continuousStates, nContinuousStates)); }
+fmi3Status fmi3GetContinuousStates(fmi3Instance instance, fmi3Float64 continuousStates[], size_t nContinuousStates)
+{ EXCHANGE("fmi3GetContinuousStates") FORWARD(slave_vector(in->inner, SLAVE_STATES, continuousStates, nContinuousStates)); }
+fmi3Status fmi3GetContinuousStateDerivatives(fmi3Instance instance, fmi3Float64 derivatives[], size_t nContinuousStates)
+{ EXCHANGE("fmi3GetContinuousStateDerivatives") FORWARD(slave_vector(in->inner, SLAVE_DERIVATIVES, derivatives, nContinuousStates)); }
+fmi3Status fmi3GetEventIndicators(fmi3Instance instance, fmi3Float64 eventIndicators[], size_t nEventIndicators)
+{ EXCHANGE("fmi3GetEventIndicators") FORWARD(slave_vector(in->inner, SLAVE_EVENT_INDICATORS, eventIndicators, nEventIndicators)); }
+fmi3Status fmi3GetNominalsOfContinuousStates(fmi3Instance instance, fmi3Float64 nominals[], size_t nContinuousStates)
+{ EXCHANGE("fmi3GetNominalsOfContinuousStates") FORWARD(slave_vector(in->inner, SLAVE_NOMINALS, nominals, nContinuousStates)); }
+fmi3Status fmi3GetNumberOfContinuousStates(fmi3Instance instance, size_t *nContinuousStates)
+{ EXCHANGE("fmi3GetNumberOfContinuousStates") FORWARD(slave_count(in->inner, SLAVE_STATES, nContinuousStates)); }
+fmi3Status fmi3GetNumberOfEventIndicators(fmi3Instance instance, size_t *nEventIndicators)
+{ EXCHANGE("fmi3GetNumberOfEventIndicators") FORWARD(slave_count(in->inner, SLAVE_EVENT_INDICATORS, nEventIndicators)); }
+fmi3Status fmi3EnterEventMode(fmi3Instance instance) { EXCHANGE("fmi3EnterEventMode") FORWARD(slave_enter_mode(in->inner, 1)); }
+fmi3Status fmi3EnterContinuousTimeMode(fmi3Instance instance)
+{ EXCHANGE("fmi3EnterContinuousTimeMode") FORWARD(slave_enter_mode(in->inner, 0)); }
+
+fmi3Status fmi3UpdateDiscreteStates(fmi3Instance instance, fmi3Boolean *discreteStatesNeedUpdate, fmi3Boolean *terminateSimulation,
+                                    fmi3Boolean *nominalsOfContinuousStatesChanged, fmi3Boolean *valuesOfContinuousStatesChanged,
+                                    fmi3Boolean *nextEventTimeDefined, fmi3Float64 *nextEventTime)
+{
+    EXCHANGE("fmi3UpdateDiscreteStates")
+    SlaveEvents events;
+    int status = slave_update_discrete_states(in->inner, &events);
+    *discreteStatesNeedUpdate = events.need_update != 0;
+    *terminateSimulation = events.terminate != 0;
+    *nominalsOfContinuousStatesChanged = events.nominals_changed != 0;
+    *valuesOfContinuousStatesChanged = events.values_changed != 0;
+    *nextEventTimeDefined = events.next_event_defined != 0;
+    *nextEventTime = events.next_event_time;
+    return settle(status);
+}
+
+fmi3Status fmi3CompletedIntegratorStep(fmi3Instance instance, fmi3Boolean noSetFMUStatePriorToCurrentPoint, fmi3Boolean *enterEventMode,
+                                       fmi3Boolean *terminateSimulation)
+{
+    (void)noSetFMUStatePriorToCurrentPoint;
+    EXCHANGE("fmi3CompletedIntegratorStep")
+    int enter = 0, terminate = 0, status = slave_completed_integrator_step(in->inner, &enter, &terminate);
+    *enterEventMode = enter != 0;
+    *terminateSimulation = terminate != 0;
+    return settle(status);
+}
+#undef EXCHANGE
+
 /* -- what this FMU does not offer (its modelDescription says so) ---------------------------------- */
 
 /* Each function's name and its parameters: defined from this one table, each refused by name.
  * (Their parameters go unused: -Wall does not ask for them.) */
 #define UNSUPPORTED_FUNCTIONS(X) \
-    X(fmi3EnterEventMode, (fmi3Instance instance)) \
     X(fmi3EnterStepMode, (fmi3Instance instance)) \
     X(fmi3EnterConfigurationMode, (fmi3Instance instance)) \
     X(fmi3ExitConfigurationMode, (fmi3Instance instance)) \
     X(fmi3EvaluateDiscreteStates, (fmi3Instance instance)) \
-    X(fmi3EnterContinuousTimeMode, (fmi3Instance instance)) \
     X(fmi3GetNumberOfVariableDependencies, (fmi3Instance instance, fmi3ValueReference valueReference, size_t *nDependencies)) \
     X(fmi3GetVariableDependencies, (fmi3Instance instance, fmi3ValueReference dependent, size_t elementIndicesOfDependent[], \
                                     fmi3ValueReference independents[], size_t elementIndicesOfIndependents[], \
@@ -368,25 +444,12 @@ fmi3Status fmi3DeserializeFMUState(fmi3Instance instance, const fmi3Byte seriali
                             const fmi3Float64 shifts[])) \
     X(fmi3SetShiftFraction, (fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences, \
                              const fmi3UInt64 counters[], const fmi3UInt64 resolutions[])) \
-    X(fmi3UpdateDiscreteStates, (fmi3Instance instance, fmi3Boolean *discreteStatesNeedUpdate, fmi3Boolean *terminateSimulation, \
-                                 fmi3Boolean *nominalsOfContinuousStatesChanged, fmi3Boolean *valuesOfContinuousStatesChanged, \
-                                 fmi3Boolean *nextEventTimeDefined, fmi3Float64 *nextEventTime)) \
-    X(fmi3CompletedIntegratorStep, (fmi3Instance instance, fmi3Boolean noSetFMUStatePriorToCurrentPoint, \
-                                    fmi3Boolean *enterEventMode, fmi3Boolean *terminateSimulation)) \
-    X(fmi3SetTime, (fmi3Instance instance, fmi3Float64 time)) \
-    X(fmi3SetContinuousStates, (fmi3Instance instance, const fmi3Float64 continuousStates[], size_t nContinuousStates)) \
-    X(fmi3GetContinuousStateDerivatives, (fmi3Instance instance, fmi3Float64 derivatives[], size_t nContinuousStates)) \
-    X(fmi3GetEventIndicators, (fmi3Instance instance, fmi3Float64 eventIndicators[], size_t nEventIndicators)) \
-    X(fmi3GetContinuousStates, (fmi3Instance instance, fmi3Float64 continuousStates[], size_t nContinuousStates)) \
-    X(fmi3GetNominalsOfContinuousStates, (fmi3Instance instance, fmi3Float64 nominals[], size_t nContinuousStates)) \
-    X(fmi3GetNumberOfEventIndicators, (fmi3Instance instance, size_t *nEventIndicators)) \
-    X(fmi3GetNumberOfContinuousStates, (fmi3Instance instance, size_t *nContinuousStates)) \
     X(fmi3GetOutputDerivatives, (fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences, \
                                  const fmi3Int32 orders[], fmi3Float64 values[], size_t nValues)) \
     X(fmi3ActivateModelPartition, (fmi3Instance instance, fmi3ValueReference clockReference, fmi3Float64 activationTime))
 
 #define REFUSED(function, parameters) \
     fmi3Status function parameters \
-    { return refuse(instance, "%s is not supported by this FMU (a co-simulation FMU without event mode)", #function); }
+    { return refuse(instance, "%s is not supported by this FMU (no event mode in co-simulation, no clocks, no derivatives)", #function); }
 UNSUPPORTED_FUNCTIONS(REFUSED)
 #undef REFUSED

@@ -191,7 +191,7 @@ static char *resources_folder(const char *resources)
 }
 
 void *slave_instantiate(const char *instance, const char *resources_given, int visible, int logging_on,
-                        SlaveLogger *log, void *environment, const SlaveNames *names)
+                        SlaveLogger *log, void *environment, const SlaveNames *names, int model_exchange)
 {
     Instance *in = calloc(1, sizeof *in);
     char *name = strdup(instance ? instance : "");
@@ -239,6 +239,11 @@ void *slave_instantiate(const char *instance, const char *resources_given, int v
                                              "visible", visible ? Py_True : Py_False) : NULL;
         in->strings = in->kwargs ? PyList_New(0) : NULL;
         ok = in->strings && make_slave(in);
+        if (ok && model_exchange && PyObject_HasAttr(in->slave, interned("get_continuous_state_derivatives")) != 1) {
+            PyErr_Format(PyExc_TypeError, "the model %s offers no model exchange interface (it has no "
+                         "get_continuous_state_derivatives): instantiate it for co-simulation", model);
+            ok = 0;
+        }
     }
     Py_XDECREF(folder);
     if (!ok) {
@@ -482,3 +487,7 @@ SETTER(slave_set_string, set_string, const char *const, "set_string", PyUnicode_
 /* -- FMU state: python_slave_states.inc ---------------------------------------------------------- */
 
 #include "python_slave_states.inc"
+
+/* -- model exchange: python_slave_exchange.inc --------------------------------------------------- */
+
+#include "python_slave_exchange.inc"

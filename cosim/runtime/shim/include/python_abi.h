@@ -48,6 +48,7 @@ PyObject *Py_BuildValue(const char *, ...);
 PyObject *PyObject_GetAttrString(PyObject *, const char *);
 PyObject *PyObject_GetAttr(PyObject *, PyObject *);
 int PyObject_HasAttr(PyObject *, PyObject *);
+int PyObject_SetAttr(PyObject *, PyObject *, PyObject *);
 PyObject *PyObject_Type(PyObject *);
 PyObject *PyObject_Str(PyObject *);
 int PyObject_IsTrue(PyObject *);
@@ -82,6 +83,7 @@ int PyList_Insert(PyObject *, Py_ssize_t, PyObject *);
 int PyList_Append(PyObject *, PyObject *);
 int PyList_SetSlice(PyObject *, Py_ssize_t, Py_ssize_t, PyObject *);
 PyObject *PySequence_GetItem(PyObject *, Py_ssize_t);
+Py_ssize_t PySequence_Size(PyObject *);
 int PySequence_Contains(PyObject *, PyObject *);
 
 #endif
