@@ -85,10 +85,13 @@ class Plant:
 
         return f
 
-    def derivative(self, t: float, x: tuple, tau: Vec2) -> tuple:
-        """x' at time t for the commanded torque ``tau`` (saturated here, as the actuator does)."""
+    def derivative(self, t: float, x: tuple, tau: Vec2, payload: bool | None = None) -> tuple:
+        """x' at time t for the commanded torque ``tau`` (saturated here, as the actuator does);
+        ``payload``: whether the payload is on (None: as the time says, from payload_time on; a
+        model exchange host's solver may evaluate past the pick-up before its event is handled)."""
         applied = clip_torque(tau, self.params.tau_max)
-        return self._rhs(self.coefficients(t), applied)(t, x)
+        coeffs = self.coefficients(t) if payload is None else self._after if payload else self._before
+        return self._rhs(coeffs, applied)(t, x)
 
     def step(self, x: tuple, t: float, h: float, tau: Vec2) -> tuple:
         """The state at t + h, starting from ``x`` at t with ``tau`` held over the step."""

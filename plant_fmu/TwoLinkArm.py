@@ -1,4 +1,7 @@
-"""TwoLinkArm: the paper's two-link planar arm as an FMI 2.0 co-simulation slave.
+"""TwoLinkArm: the paper's two-link planar arm as an FMI 2.0 co-simulation slave, and as a model
+exchange one: its host's solver integrates q and qdot (the outputs are the states), the
+disturbance is evaluated at the time the host sets, and the payload's pick-up is a time event
+(the arm's coefficients change at the event, not within a solver's step).
 
 Inputs tau[1], tau[2] (N.m, saturated at tau_max inside, as an actuator does); outputs q[i]
 (rad) and qdot[i] (rad/s).  Over each communication step the input torque is held and the
@@ -31,8 +34,14 @@ class TwoLinkArm(Slave):
              ("qdot[1]", "rad/s", "velocity of joint 1"), ("qdot[2]", "rad/s", "velocity of joint 2")), INITIAL_STATE
         ):
             self.output(name, None, text, unit, initial_depends_on=(start,))  # written by _publish
+        for i in (1, 2):
+            self.continuous_state(f"q[{i}]", f"angular velocity of joint {i} (the derivative of q[{i}])", "rad/s", (f"qdot[{i}]",))
+        for i in (1, 2):
+            self.continuous_state(f"qdot[{i}]", f"angular acceleration of joint {i} (the derivative of qdot[{i}])", "rad/s2",
+                                  ("q[1]", "q[2]", "qdot[1]", "qdot[2]", "tau[1]", "tau[2]"))
         self._plant = None
         self._x = (0.0, 0.0, 0.0, 0.0)
+        self._payload = False  # model exchange: the payload's on (the pick-up's event handled)
         self._tau = tuple(self._inputs[f"tau[{i}]"] for i in (1, 2))
         self._out = tuple(vr for vr, _ in self._outputs)
 
@@ -74,10 +83,31 @@ class TwoLinkArm(Slave):
         reals[a], reals[b], reals[c], reals[d] = x
         self.stale[0] = 0
 
+    # -- model exchange ---------------------------------------------------------------------
+    def _continuous_states(self) -> list[float]:
+        return list(self._x)
+
+    def _set_continuous_states(self, values: list[float]) -> None:
+        if len(values) != 4 or not all(map(math.isfinite, values)):
+            raise SlaveError(f"continuous states {values!r} violate the rule: four finite numbers (q[1], q[2], qdot[1], qdot[2])")
+        self._x = tuple(values)
+        self._publish(self._x)
+
+    def _state_derivatives(self, time: float) -> list[float]:
+        reals, (i, j) = self.reals, self._tau
+        return list(self._plant.derivative(time, self._x, (reals[i], reals[j]), self._payload))
+
+    def _next_event(self, time: float) -> tuple[float | None, bool]:
+        """The pick-up: the payload is on from payload_time; before it, that is the next time event."""
+        picked = self._plant.params.payload_time
+        self._payload = time >= picked - 1e-12 * max(1.0, abs(picked))
+        return (None if self._payload else picked), False
+
     def _internal_state(self) -> dict:
-        return {"x": list(self._x)}
+        return {"x": list(self._x), "payload": self._payload, "time": self.time}
 
     def _restore_internal(self, state: dict) -> None:
         self._x = tuple(state["x"])
+        self._payload, self.time = state["payload"], state["time"]
         if self._plant is None:
             self._plant = Plant(self._params())

@@ -17,6 +17,9 @@ and dependencies.
   the same dependencies.
 - CoSimulation declares state saving and its serialization (the state is the slave's JSON,
   fmu_glue.slave.Slave._fmu_state_to_bytes), no event mode and no early return.
+- A model with continuous states (its FMI 2.0 description has ModelExchange) gets FMI 3.0's
+  ModelExchange, each derivative's ``derivative`` attribute naming its state by value reference,
+  and the ModelStructure's ContinuousStateDerivative elements.
 """
 from __future__ import annotations
 
@@ -44,6 +47,19 @@ def description(md2: Element, tool: str) -> Element:
             root.set(key, md2.get(key))
     root.set("generationTool", tool)
     cs2 = md2.find("CoSimulation")
+    me2 = md2.find("ModelExchange")
+    if me2 is not None:
+        SubElement(root, "ModelExchange", {
+            "modelIdentifier": me2.get("modelIdentifier"),
+            "needsExecutionTool": me2.get("needsExecutionTool", "false"),
+            "canBeInstantiatedOnlyOncePerProcess": "false",
+            "canGetAndSetFMUState": me2.get("canGetAndSetFMUstate", "false"),
+            "canSerializeFMUState": me2.get("canSerializeFMUstate", "false"),
+            "providesDirectionalDerivatives": "false",
+            "providesAdjointDerivatives": "false",
+            "needsCompletedIntegratorStep": "false" if me2.get("completedIntegratorStepNotNeeded") == "true" else "true",
+            "providesEvaluateDiscreteStates": "false",
+        })
     SubElement(root, "CoSimulation", {
         "modelIdentifier": cs2.get("modelIdentifier"),
         "needsExecutionTool": cs2.get("needsExecutionTool", "false"),
@@ -71,15 +87,16 @@ def description(md2: Element, tool: str) -> Element:
     variables = SubElement(root, "ModelVariables")
     SubElement(variables, "Float64", name="time", valueReference=str(TIME_VALUE_REFERENCE), causality="independent",
                variability="continuous", description="simulation time", unit="s")
-    vr_of_index = {}
+    vr_of_index = {str(index): scalar.get("valueReference") for index, scalar in enumerate(md2.find("ModelVariables"), start=1)}
     for index, scalar in enumerate(md2.find("ModelVariables"), start=1):
         kind = scalar[0]
-        vr_of_index[str(index)] = scalar.get("valueReference")
         assert int(scalar.get("valueReference")) < TIME_VALUE_REFERENCE, "time's value reference is beyond every other"
         variable = SubElement(variables, TYPES[kind.tag])
         for key in ("name", "valueReference", "description", "causality", "variability", "initial"):
             if scalar.get(key) is not None:
                 variable.set(key, scalar.get(key))
+        if kind.get("derivative") is not None:  # FMI 2.0 names the state by its index, FMI 3.0 by its value reference
+            variable.set("derivative", vr_of_index[kind.get("derivative")])
         for key in ("declaredType", "quantity", "unit", "displayUnit", "min", "max", "nominal", "start"):
             if kind.get(key) is None:
                 continue
@@ -89,7 +106,7 @@ def description(md2: Element, tool: str) -> Element:
                 variable.set(key, kind.get(key))
     structure = SubElement(root, "ModelStructure")
     structure2 = md2.find("ModelStructure")
-    for part, tag in (("Outputs", "Output"), ("InitialUnknowns", "InitialUnknown")):
+    for part, tag in (("Outputs", "Output"), ("Derivatives", "ContinuousStateDerivative"), ("InitialUnknowns", "InitialUnknown")):
         for unknown in structure2.findall(f"{part}/Unknown"):
             attributes = {"valueReference": vr_of_index[unknown.get("index")]}
             if unknown.get("dependencies") is not None:
