@@ -98,10 +98,14 @@ class TwoLinkArm(Slave):
         return list(self._plant.derivative(time, self._x, (reals[i], reals[j]), self._payload))
 
     def _next_event(self, time: float) -> tuple[float | None, bool]:
-        """The pick-up: the payload is on from payload_time; before it, that is the next time event."""
+        """The pick-up: the payload is on from payload_time; before it, that is the next time event.
+        At the pick-up the accelerations jump (the mass matrix changes), so the event says the
+        states changed: their values do not, but a host then restarts its integrator instead of
+        stepping on with a history from before the jump (fmusim's CVODE does only then: without
+        it, qdot[1] is 4.5e-4 rad/s off a millisecond after the pick-up, measured)."""
         picked = self._plant.params.payload_time
-        self._payload = time >= picked - 1e-12 * max(1.0, abs(picked))
-        return (None if self._payload else picked), False
+        was, self._payload = self._payload, time >= picked - 1e-12 * max(1.0, abs(picked))
+        return (None if self._payload else picked), self._payload != was
 
     def _internal_state(self) -> dict:
         return {"x": list(self._x), "payload": self._payload, "time": self.time}
