@@ -61,20 +61,6 @@ class Refused:
 REFUSED = Refused()
 
 
-class Events:
-    """What the event iteration's update answers (fmi2NewDiscreteStates, fmi3UpdateDiscreteStates),
-    in PythonFMU3's words (its Fmi3UpdateDiscreteStatesResult), which the slave library reads."""
-
-    __slots__ = ("discreteStatesNeedUpdate", "terminateSimulation", "nominalContinuousStatesChanged",
-                 "valuesOfContinuousStatesChanged", "nextEventTimeDefined", "nextEventTime")
-
-    def __init__(self, next_event_time: float | None = None, values_changed: bool = False):
-        self.discreteStatesNeedUpdate = self.terminateSimulation = self.nominalContinuousStatesChanged = False
-        self.valuesOfContinuousStatesChanged = values_changed
-        self.nextEventTimeDefined = next_event_time is not None
-        self.nextEventTime = 0.0 if next_event_time is None else next_event_time
-
-
 class SlaveError(Exception):
     """Bad input or an impossible state: the message names the variable, the value and the rule.
     Raised inside the slave; the guard of the FMI entry point logs it and stops the call."""
@@ -102,8 +88,7 @@ class Slave(Fmi2Slave):
         self.default_experiment = DefaultExperiment(start_time=0.0, stop_time=10.0, step_size=1e-3)
         self._error: str | None = None  # the first error; the instance refuses to step while set
         self.initializing = True  # until fmi2ExitInitializationMode: outputs follow the parameters
-        self._states: list[tuple[int, int, tuple[str, ...]]] = []  # model exchange: (state vr, derivative vr, what it depends on)
-        self.time = 0.0  # the independent variable, as a model exchange host sets it
+        self._states: list[tuple[int, int, tuple[str, ...]]] = []  # model exchange (fmu_glue.exchange): (state vr, derivative vr, its dependencies)
 
     # -- declaring variables ------------------------------------------------------------
     def _declare(self, name, start, causality, description, unit=None, variability=None, initial=None, getter=None, setter=None):
@@ -158,22 +143,6 @@ class Slave(Fmi2Slave):
         self._outputs.append((vr, compute))
         self._dependencies[name] = tuple(depends_on)
         self._initial_dependencies[name] = None if initial_depends_on is None else tuple(initial_depends_on)
-
-    def continuous_state(self, name: str, description: str, unit: str | None, depends_on: tuple[str, ...]) -> None:
-        """Make the output ``name`` a continuous state of the model exchange interface: its
-        derivative ``der(name)`` (a local variable of ``unit``) depends on the states and inputs
-        ``depends_on`` (ModelStructure/Derivatives).  The subclass gives the states' values
-        (``_continuous_states``, ``_set_continuous_states``) and their derivatives
-        (``_state_derivatives``); the order of the calls is the states' order."""
-        state = self._inputs.get(name) if name in self._inputs else next(vr for vr, _ in self._outputs if self.vars[vr].name == name)
-        derivative = f"der({name})"
-        vr = self._declare(derivative, 0.0, Fmi2Causality.local, description, unit, Fmi2Variability.continuous,
-                           Fmi2Initial.calculated, getter=lambda: self._derivative(derivative)).value_reference
-        self._states.append((state, vr, tuple(depends_on)))
-
-    def _derivative(self, derivative: str) -> float:
-        names = [self.vars[vr].name for _, vr, _ in self._states]
-        return self.get_continuous_state_derivatives()[names.index(derivative)]
 
     def value(self, name: str):
         """The current value of a parameter or an input, by name."""
@@ -321,45 +290,6 @@ class Slave(Fmi2Slave):
 
     def set_string(self, vrs, values):
         return self._guarded("fmi2SetString", super().set_string, vrs, values)
-
-    # -- model exchange (a subclass that declares continuous states: python_slave_exchange.inc) -----
-    def _continuous_states(self) -> list[float]:
-        raise NotImplementedError
-
-    def _set_continuous_states(self, values: list[float]) -> None:
-        raise NotImplementedError
-
-    def _state_derivatives(self, time: float) -> list[float]:
-        """The states' derivatives at ``time`` (the states and inputs as they are)."""
-        raise NotImplementedError
-
-    def _next_event(self, time: float) -> tuple[float | None, bool]:
-        """At an event at ``time``: (the next time event or None, whether the states' values changed)."""
-        return None, False
-
-    def set_time(self, time: float) -> None:
-        self.time = time
-        self.stale[0] = 1
-
-    def get_continuous_states(self) -> list[float]:
-        return self._values("fmi2GetContinuousStates", lambda _: self._continuous_states(), None)
-
-    def set_continuous_states(self, values) -> None:
-        return self._guarded("fmi2SetContinuousStates", self._set_continuous_states, list(values))
-
-    def get_continuous_state_derivatives(self) -> list[float]:
-        derivatives = self._values("fmi2GetDerivatives", lambda _: self._state_derivatives(self.time), None)
-        if not all(map(math.isfinite, derivatives)):
-            raise SlaveError(f"at t = {self.time:.9g} s: the derivatives {derivatives!r} are not finite (the state ran away)")
-        return derivatives
-
-    def update_discrete_states(self) -> Events:
-        try:
-            next_time, changed = self._next_event(self.time)
-        except Exception as exc:
-            raise SlaveError(self._described("fmi2NewDiscreteStates", exc)) from None
-        self.stale[0] = 1
-        return Events(next_time, changed)
 
     # -- model description ----------------------------------------------------------------
     def to_xml(self, model_options=None) -> Element:

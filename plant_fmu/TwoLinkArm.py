@@ -13,14 +13,15 @@ from __future__ import annotations
 
 import math
 
-from fmu_glue.slave import Slave, SlaveError
+from fmu_glue.exchange import ModelExchange
+from fmu_glue.slave import SlaveError
 from fmu_src import checks, fields
 from fmu_src.plant import Plant, PlantParams
 
 INITIAL_STATE = ("q0[1]", "q0[2]", "qdot0[1]", "qdot0[2]")  # what q[1], q[2], qdot[1], qdot[2] start from
 
 
-class TwoLinkArm(Slave):
+class TwoLinkArm(ModelExchange):
     description = "Two-link planar arm of Liang et al. (2022), Section 5, with disturbance, payload and saturation"
 
     def __init__(self, **kwargs):

@@ -114,7 +114,7 @@ def fmusim_run(plant, work, solver: str, interval: float):
 @pytest.mark.parametrize("version", [2, 3])
 def test_fmusim_with_nothing_set_integrates_the_plant_by_cvode_and_by_euler(fmus, fmus3, tmp_path, version):
     """fmusim, a native host, under ``env -i`` (constant torques 20 and 6 N m): its CVODE at 1e-10
-    within 1e-6 of the truth (scipy, 1e-12) at every point; its explicit Euler at 1 ms equal to
+    within 1e-6 of the truth (scipy, 1e-12) at every point (measured: 3.8e-8); its explicit Euler at 1 ms equal to
     Euler written out here on the Lagrangian (the payload on from the step at 2 s) to 1e-9
     (measured: 1.3e-13)."""
     plant = (fmus if version == 2 else fmus3)["TwoLinkArm"]
@@ -147,7 +147,7 @@ def test_fmusim_with_nothing_set_integrates_the_plant_by_cvode_and_by_euler(fmus
 def test_the_closed_loop_with_the_model_exchange_plant_is_the_monolithic_loop(fmus, fmus3, version):
     """Our master runs the plant's model exchange interface (CVODE at 1e-10) with the APIDSM
     controller's co-simulation one at 1 ms: within 1e-6 rad of the monolithic reference whose
-    plant takes 32 RK4 steps a millisecond, through the pick-up (measured: 3e-9 rad)."""
+    plant takes 32 RK4 steps a millisecond, through the pick-up (measured: 3.5e-8 rad)."""
     system = paper_system("apidsm", str((fmus if version == 2 else fmus3)["TwoLinkArm"].parent), fmi_version=version)
     system = system.copy(stop_time=STOP, interfaces={"plant": "me"}, solvers={"plant": "cvode:rtol=1e-10:max_step=0.001"})
     result = Master(system, record=["plant.q[1]", "plant.q[2]"]).run()
@@ -156,3 +156,155 @@ def test_the_closed_loop_with_the_model_exchange_plant_is_the_monolithic_loop(fm
     assert len(q) == len(reference.q)
     gap = np.abs(q - reference.q).max()
     assert gap < 1e-6, gap
+
+
+# -- the model exchange calls of our libraries, one by one ------------------------------------------
+def model(path, version: int, name: str = "arm"):
+    """(FMPy's model exchange instance of ``path``, instantiated with logging on, the messages it logs)."""
+    from fmpy import extract
+    from fmpy.fmi2 import FMU2Model
+    from fmpy.fmi3 import FMU3Model
+
+    md = fmpy.read_model_description(str(path))
+    messages = []
+    unzipped = extract(str(path))
+    if version == 2:
+        fmu = FMU2Model(guid=md.guid, unzipDirectory=unzipped, modelIdentifier=md.modelExchange.modelIdentifier, instanceName=name)
+        fmu.instantiate(loggingOn=True, callbacks=None)
+        fmu.setupExperiment(startTime=0.0)
+    else:
+        fmu = FMU3Model(guid=md.guid, unzipDirectory=unzipped, modelIdentifier=md.modelExchange.modelIdentifier, instanceName=name)
+        fmu.instantiate(loggingOn=True, logMessage=lambda env, status, category, message: messages.append(message.decode()))
+    return fmu, messages
+
+
+def initialized(fmu, version: int):
+    if version == 2:
+        fmu.enterInitializationMode()
+        fmu.exitInitializationMode()
+        info = fmu.newDiscreteStates()
+    else:
+        fmu.enterInitializationMode(startTime=0.0)
+        fmu.exitInitializationMode()
+        info = fmu.updateDiscreteStates()
+    fmu.enterContinuousTimeMode()
+    return info
+
+
+def vector(n=4):
+    import ctypes
+
+    return (ctypes.c_double * n)()
+
+
+@pytest.mark.parametrize("version", [2, 3])
+def test_each_model_exchange_call_answers_as_the_standard_says(fmus, fmus3, version):
+    """Initialization's event iteration names the pick-up as the next time event; the states are
+    the start angles; time, states and inputs set give the arm's own derivatives (fmu_src's
+    Plant.derivative, the torque clipped); the nominals are 1; there is no event indicator; a
+    state saved and restored gives the same derivatives again; the event at the pick-up switches
+    the payload on (the derivatives change, the states not)."""
+    from fmpy.fmi1 import FMICallException
+
+    from fmu_src.plant import Plant
+
+    fmu, _ = model((fmus if version == 2 else fmus3)["TwoLinkArm"], version)
+    try:
+        info = initialized(fmu, version)
+        assert (bool(info[4]), info[5]) == (True, 2.0) and not info[0] and not info[1]  # nextEventTimeDefined, nextEventTime
+        x = vector()
+        fmu.getContinuousStates(x, 4)
+        assert list(x) == [0.5, 1.5, 0.0, 0.0]
+        derivatives = fmu.getContinuousStateDerivatives if version == 3 else fmu.getDerivatives
+        tau = fmu.setReal if version == 2 else fmu.setFloat64
+        vr = {v.name: v.valueReference for v in fmpy.read_model_description(str((fmus if version == 2 else fmus3)["TwoLinkArm"])).modelVariables}
+        state = [0.3, 1.1, 0.4, -0.2]
+        fmu.setTime(1.25)
+        x[:] = state
+        fmu.setContinuousStates(x, 4)
+        tau([vr["tau[1]"], vr["tau[2]"]], [400.0, -7.0])
+        dx = vector()
+        derivatives(dx, 4)
+        expected = Plant(PlantParams()).derivative(1.25, tuple(state), (400.0, -7.0), payload=False)
+        assert list(dx) == list(expected)
+        nominals = vector()
+        fmu.getNominalsOfContinuousStates(nominals, 4)
+        assert list(nominals) == [1.0] * 4
+        saved = fmu.getFMUState()
+        fmu.setTime(2.0)
+        fmu.enterEventMode()
+        info = fmu.newDiscreteStates() if version == 2 else fmu.updateDiscreteStates()
+        assert not info[4] and info[3]  # no next time event; the states "changed": hosts restart their integrators
+        fmu.enterContinuousTimeMode()
+        after = vector()
+        derivatives(after, 4)
+        assert list(after) == list(Plant(PlantParams()).derivative(2.0, tuple(state), (400.0, -7.0), payload=True)) != list(dx)
+        fmu.setFMUState(saved)
+        again = vector()
+        derivatives(again, 4)
+        assert list(again) == list(dx)
+        fmu.freeFMUState(saved)
+        if version == 3:
+            assert fmu.getNumberOfContinuousStates() == 4 and fmu.getNumberOfEventIndicators() == 0
+        x[:] = [math.nan, 0.0, 0.0, 0.0]
+        with pytest.raises(FMICallException):
+            fmu.setContinuousStates(x, 4)
+    finally:
+        fmu.terminate()
+        fmu.freeInstance()
+
+
+@pytest.mark.parametrize("version", [2, 3])
+def test_a_call_of_the_other_interface_is_refused_by_name_and_a_controller_offers_no_model_exchange(fmus, fmus3, version):
+    """A model exchange call on a co-simulation instance, fmi2DoStep/fmi3DoStep on a model
+    exchange one: fmiXError with a message naming the call and the instance's interface; a
+    controller (its laws are sampled: co-simulation only) instantiated for model exchange: no
+    instance, and the message says why."""
+    import ctypes
+
+    from fmpy import extract
+    from fmpy.fmi2 import FMU2Model, FMU2Slave
+    from fmpy.fmi3 import FMU3Model, FMU3Slave
+
+    built = fmus if version == 2 else fmus3
+    md = fmpy.read_model_description(str(built["TwoLinkArm"]))
+    said = []
+
+    def logger(*args):
+        said.append(args[-1].decode() if isinstance(args[-1], bytes) else str(args[-1]))
+
+    def made(kind, path, identifier):
+        fmu = kind(guid=fmpy.read_model_description(str(path)).guid, unzipDirectory=extract(str(path)), modelIdentifier=identifier,
+                   instanceName="x")
+        if version == 2:
+            from fmpy.fmi2 import fmi2CallbackFunctions, fmi2CallbackLoggerTYPE
+
+            callbacks = fmi2CallbackFunctions()
+            callbacks.logger = fmi2CallbackLoggerTYPE(lambda env, name, status, category, message: said.append(message.decode()))
+            fmu._keep = callbacks
+            fmu.instantiate(callbacks=callbacks, loggingOn=True)
+        else:
+            fmu.instantiate(loggingOn=True, logMessage=lambda env, status, category, message: said.append(message.decode()))
+        return fmu
+
+    slave = made(FMU2Slave if version == 2 else FMU3Slave, built["TwoLinkArm"], md.coSimulation.modelIdentifier)
+    try:
+        set_time = getattr(slave.dll, f"fmi{version}SetTime")
+        assert set_time(ctypes.c_void_p(slave.component), ctypes.c_double(0.5)) == 3
+        assert said[-1].startswith(f"fmi{version}SetTime: this instance was ") and "model exchange calls need" in said[-1]
+    finally:
+        slave.freeInstance()
+    exchange = made(FMU2Model if version == 2 else FMU3Model, built["TwoLinkArm"], md.modelExchange.modelIdentifier)
+    try:
+        step = getattr(exchange.dll, f"fmi{version}DoStep")
+        args = [ctypes.c_void_p(exchange.component), ctypes.c_double(0.0), ctypes.c_double(1e-3), ctypes.c_int(1)]
+        if version == 3:
+            args += [ctypes.byref(ctypes.c_bool()) for _ in range(3)] + [ctypes.byref(ctypes.c_double())]
+        assert step(*args) == 3
+        assert said[-1].startswith(f"fmi{version}DoStep: this instance was") and "ModelExchange" in said[-1]
+    finally:
+        exchange.freeInstance()
+    controller = built["APIDSMController"]
+    with pytest.raises(Exception, match="[Ff]ailed to instantiate"):  # FMPy's words for a NULL instance
+        made(FMU2Model if version == 2 else FMU3Model, controller, "APIDSMController")
+    assert any("offers no model exchange interface" in line for line in said), said[-3:]
