@@ -305,6 +305,6 @@ def test_a_call_of_the_other_interface_is_refused_by_name_and_a_controller_offer
     finally:
         exchange.freeInstance()
     controller = built["APIDSMController"]
-    with pytest.raises(Exception, match="[Ff]ailed to instantiate"):  # FMPy's words for a NULL instance
+    with pytest.raises(Exception, match=r"[Ff]ailed to instantiate"):  # FMPy's words for a NULL instance
         made(FMU2Model if version == 2 else FMU3Model, controller, "APIDSMController")
     assert any("offers no model exchange interface" in line for line in said), said[-3:]

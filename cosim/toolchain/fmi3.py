@@ -88,7 +88,7 @@ def description(md2: Element, tool: str) -> Element:
     SubElement(variables, "Float64", name="time", valueReference=str(TIME_VALUE_REFERENCE), causality="independent",
                variability="continuous", description="simulation time", unit="s")
     vr_of_index = {str(index): scalar.get("valueReference") for index, scalar in enumerate(md2.find("ModelVariables"), start=1)}
-    for index, scalar in enumerate(md2.find("ModelVariables"), start=1):
+    for scalar in md2.find("ModelVariables"):
         kind = scalar[0]
         assert int(scalar.get("valueReference")) < TIME_VALUE_REFERENCE, "time's value reference is beyond every other"
         variable = SubElement(variables, TYPES[kind.tag])
