@@ -17,6 +17,7 @@ from pathlib import Path
 
 from ..master.errors import UsageError
 from .build import _finish, targets
+from .exchange import METHODS
 
 
 def module_names(files: list[Path]) -> tuple[str, ...]:
@@ -91,6 +92,9 @@ described = base.to_xml
 
 def to_xml(self, *args, **kwargs):  # the model as the builder instantiated it: its class's attribute, or its own
     declared["value"] = getattr(self, "output_dependencies", None)
+    declared["exchange"] = {"continuous_states": getattr(self, "continuous_states", None),
+                            "event_indicators": getattr(self, "event_indicators", 0),
+                            "methods": [m for m in given["methods"] if callable(getattr(self, m, None))]}
     return described(self, *args, **kwargs)
 
 
@@ -102,20 +106,23 @@ try:
 except Exception as exc:
     print(f"{type(exc).__name__}: {exc}", file=sys.stderr)
     sys.exit(1)
-try:
-    value = json.dumps(declared.get("value"), default=lambda o: sorted(o) if isinstance(o, (set, frozenset)) else repr(o))
-except (TypeError, ValueError):  # keys JSON cannot carry
-    value = json.dumps(repr(declared.get("value")))
-print(json.dumps({"path": path, "declared": json.loads(value)}))
+carried = {}
+for key in ("value", "exchange"):
+    try:
+        carried[key] = json.loads(json.dumps(declared.get(key), default=lambda o: sorted(o) if isinstance(o, (set, frozenset)) else repr(o)))
+    except (TypeError, ValueError):  # keys JSON cannot carry
+        carried[key] = repr(declared.get(key))
+print(json.dumps({"path": path, "declared": carried["value"], "exchange": carried["exchange"]}))
 """
 BASES = {"pythonfmu": "Fmi2Slave", "pythonfmu3": "Fmi3SlaveBase"}  # where each package's to_xml is defined
 
 
 def _pythonfmu_build(script: Path, out_dir: Path, files: list[Path], options: dict, paths: tuple[Path, ...] = (),
-                     package: str = "pythonfmu") -> tuple[Path, object]:
+                     package: str = "pythonfmu") -> tuple[Path, object, object]:
     """pythonfmu's (or ``package``'s) archive of the model, made by its builder in a process of
-    its own, and the model's output_dependencies as the builder's instance of it has them (None
-    when it has none; structure.py checks them): the builder imports the script and its modules
+    its own, the model's output_dependencies as the builder's instance of it has them (None
+    when it has none; structure.py checks them) and what it declares of a model exchange
+    interface (exchange.py checks it): the builder imports the script and its modules
     to read the model, and two models with a module of one name, built one after the other in one
     process, would otherwise meet in sys.modules (and leave their folders on this process's
     sys.path)."""
@@ -129,14 +136,14 @@ def _pythonfmu_build(script: Path, out_dir: Path, files: list[Path], options: di
         raise UsageError(f"{str(script)!r} is a {package} model, and {package} is not installed here, which builds its description: "
                          f"pip install {package}")
     given = {"script": str(script.resolve()), "dest": str(out_dir.resolve()), "files": [str(f.resolve()) for f in files],
-             "options": options, "paths": [str(p) for p in paths], "package": package, "base": BASES[package],
+             "options": options, "paths": [str(p) for p in paths], "package": package, "base": BASES[package], "methods": list(METHODS),
              "folders": list(dict.fromkeys(str(f.resolve().parent) for f in files if f.name in {f"{m}.py" for m in modules} | set(modules)))}
     done = subprocess.run([sys.executable, "-c", BUILDER, json.dumps(given)], capture_output=True, text=True, cwd=script.parent)
     if done.returncode != 0:
         said = (done.stderr.strip().splitlines() or [f"its builder ended with {done.returncode}"])[-1]
         raise UsageError(f"{package} cannot build {str(script)!r}: {said}")
     built = json.loads(done.stdout.strip().splitlines()[-1])
-    return Path(built["path"]), built["declared"]
+    return Path(built["path"]), built["declared"], built["exchange"]
 
 
 def with_log_categories(description: bytes) -> bytes:
@@ -174,13 +181,16 @@ def co_simulation_only(description: bytes) -> bytes:
     return ET.tostring(root, encoding="UTF-8", xml_declaration=True)
 
 
-def described(description: bytes, declared=None, where: str = "the model") -> bytes:
-    """pythonfmu's modelDescription.xml as a user's FMU has it: co-simulation only,
-    InitialUnknowns completed, the dependencies the model ``declared`` (structure.py), and the
-    logging categories."""
+def described(description: bytes, declared=None, where: str = "the model", exchange=None) -> bytes:
+    """pythonfmu's modelDescription.xml as a user's FMU has it: InitialUnknowns completed, a
+    model exchange interface where the model declares one (``exchange``: exchange.py; else
+    co-simulation only), the dependencies the model ``declared`` (structure.py), and the logging
+    categories."""
+    from .exchange import with_model_exchange
     from .structure import with_dependencies, with_initial_unknowns
 
-    return with_log_categories(with_dependencies(with_initial_unknowns(co_simulation_only(description)), declared, where))
+    made = with_model_exchange(with_initial_unknowns(co_simulation_only(description)), exchange, where)
+    return with_log_categories(with_dependencies(made, declared, where))
 
 
 def build_user_fmu(script: str | Path, files: list[str | Path] = (), out_dir: str | Path = ".", fmi_version: int = 2,
@@ -235,7 +245,9 @@ def _built(script: Path, files: list[Path], out_dir: Path, libraries, carried: d
         out_dir.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise UsageError(f"cannot create the output folder {str(out_dir)!r}: {exc.strerror}") from None
-    path, declared = _pythonfmu_build(script, out_dir, files, options, paths, package)
+    path, declared, exchange = _pythonfmu_build(script, out_dir, files, options, paths, package)
+    if package == "pythonfmu3":
+        exchange = None  # its model exchange methods are PythonFMU3's own, which fmi2_face.py does not carry: co-simulation
     try:
         if package == "pythonfmu3":
             with zipfile.ZipFile(path) as archive:
@@ -250,7 +262,8 @@ def _built(script: Path, files: list[Path], out_dir: Path, libraries, carried: d
         if identifier not in classes:
             raise UsageError(f"{str(script)!r}: the model is named {identifier!r} (its modelName), and no class of the script is: "
                              "the FMU instantiates the class named after its model, so leave modelName as the class's name")
-        _finish(path, identifier, libraries, describe=functools.partial(described, declared=declared, where=repr(str(script))),
+        _finish(path, identifier, libraries, describe=functools.partial(described, declared=declared, where=repr(str(script)),
+                                                                        exchange=exchange),
                 importable=paths, builder="cosim build-fmu", bundled=(package, *module_names(files)), traced=())
     except BaseException:
         path.unlink(missing_ok=True)  # pythonfmu's (PythonFMU3's) archive is not the FMU asked for
