@@ -27,6 +27,9 @@ from xml.etree.ElementTree import Element, SubElement
 
 from fmu_glue.units import unit_definitions
 
+from ..master.errors import UsageError
+from .exchange import event_indicator_names
+
 TIME_VALUE_REFERENCE = 1_000_000
 """The independent variable ``time`` (FMI 3.0 asks for one): a value reference beyond the slave's,
 served by the FMI 3.0 library itself (fmi3_front.c: it knows the time it stepped to)."""
@@ -106,10 +109,18 @@ def description(md2: Element, tool: str) -> Element:
                 variable.set(key, kind.get(key))
     structure = SubElement(root, "ModelStructure")
     structure2 = md2.find("ModelStructure")
+    indicators = int(md2.get("numberOfEventIndicators", "0"))
+    named = event_indicator_names(md2) or []
+    if len(named) != indicators:
+        raise UsageError(f"the model has {indicators} event indicators, and FMI 3.0 names the variable of each (its "
+                         "ModelStructure's EventIndicator): event_indicators = ('h',) and the like, not a count")
     for part, tag in (("Outputs", "Output"), ("Derivatives", "ContinuousStateDerivative"), ("InitialUnknowns", "InitialUnknown")):
         for unknown in structure2.findall(f"{part}/Unknown"):
             attributes = {"valueReference": vr_of_index[unknown.get("index")]}
             if unknown.get("dependencies") is not None:
                 attributes["dependencies"] = " ".join(vr_of_index[i] for i in unknown.get("dependencies").split())
             SubElement(structure, tag, attributes)
+    vr_of_name = {scalar.get("name"): scalar.get("valueReference") for scalar in md2.find("ModelVariables")}
+    for name in named:
+        SubElement(structure, "EventIndicator", valueReference=vr_of_name[name])
     return root

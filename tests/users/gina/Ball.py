@@ -15,7 +15,7 @@ class Ball(Fmi2Slave):
     default_experiment = DefaultExperiment(start_time=0.0, stop_time=3.0, step_size=1e-2)
     output_dependencies = {"h": (), "v": ()}
     continuous_states = {"h": "der(h)", "v": "der(v)"}
-    event_indicators = 1
+    event_indicators = ("h",)  # the variable each event indicator is (FMI 3.0 names it)
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
