@@ -68,7 +68,7 @@ def test_fmusim_with_nothing_set_bounces_the_users_ball_where_physics_does(balls
 @pytest.mark.parametrize("version", [2, 3])
 def test_our_master_runs_the_users_ball_through_either_interface(balls, version):
     """As model exchange (asked: the FMU offers both) equal to FMPy's CVODE run to 1e-9 on the
-    grid (measured: 9.9e-11 m; the bounce restarts CVODE from rows a rounding apart); as co-simulation, its own Euler (100 steps a communication step), bouncing within its
+    grid (measured: 9.9e-11 m); as co-simulation, its own Euler (100 steps a communication step), bouncing within its
     0.1 ms of the analytic times."""
     path = str(balls[version])
     me = Master(System({"Ball": path}, [], stop_time=3.0, step=1e-2, interfaces={"Ball": "me"})).run()
