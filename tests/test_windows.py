@@ -392,3 +392,50 @@ def test_a_pythonfmu3_model_built_by_us_runs_in_an_fmi3_c_host_on_windows(fmi3_h
     assert done.returncode == 0, done.stderr[-3000:]
     rows = [[float(x) for x in line.split()] for line in done.stdout.splitlines()]
     assert rows[0] == [0.0, 0.0] and rows[1:3] == [[STEP, 12.0], [2 * STEP, 12.0]]
+
+
+WINDOWS_MODEL_EXCHANGE = r"""
+import json, sys
+from fmpy import simulate_fmu
+out = {}
+for key, path in zip(("plant2", "plant3", "ball"), sys.argv[1:4]):
+    inputs = {"tau[1]": 20.0, "tau[2]": 6.0} if key != "ball" else {}
+    result = simulate_fmu(path, fmi_type="ModelExchange", solver="Euler", stop_time=0.5 if key != "ball" else 1.0, output_interval=1e-3,
+                          start_values=inputs)
+    out[key] = [[float(v) for v in row] for row in result]
+print(json.dumps(out))
+"""
+
+
+@pytest.fixture(scope="module")
+def windows_model_exchange(fmus, fmus3, tmp_path_factory):
+    """Windows FMPy (a Windows CPython 3.13 under Wine) integrating model exchange interfaces by
+    its explicit Euler: the plant's, FMI 2.0 and 3.0 (torques 20 and 6 N m, 0.5 s), and gina's
+    ball (tests/users/gina, built with cosim build-fmu: a user's model), 1 ms a step."""
+    from cosim.toolchain.user import build_user_fmu
+
+    wine.require("fmpy")
+    folder = tmp_path_factory.mktemp("windows-model-exchange")
+    ball = build_user_fmu(Path(__file__).parent / "users" / "gina" / "Ball.py", out_dir=folder / "ball")
+    script = folder / "run.py"
+    script.write_text(WINDOWS_MODEL_EXCHANGE)
+    python = wine.python_folder("fmpy", "3.13") / "python.exe"
+    done = wine.run("fmpy", [python, script, fmus["TwoLinkArm"], fmus3["TwoLinkArm"], ball], cwd=folder, timeout=1800)
+    assert done.returncode == 0, done.stderr[-3000:]
+    return json.loads(done.stdout.splitlines()[-1]), {"plant2": fmus["TwoLinkArm"], "plant3": fmus3["TwoLinkArm"], "ball": ball}
+
+
+@pytest.mark.parametrize("key", ["plant2", "plant3", "ball"])
+def test_windows_fmpy_integrates_our_model_exchange_interfaces_with_the_linux_numbers(windows_model_exchange, key):
+    """Every row Linux FMPy's Euler gives, to 1e-12 (the UCRT's sin and cos may differ from
+    glibc's in the last bit; the ball's arithmetic is the same on both)."""
+    from fmpy import simulate_fmu
+
+    windows, fmus = windows_model_exchange
+    inputs = {"tau[1]": 20.0, "tau[2]": 6.0} if key != "ball" else {}
+    linux = simulate_fmu(str(fmus[key]), fmi_type="ModelExchange", solver="Euler", stop_time=0.5 if key != "ball" else 1.0,
+                         output_interval=1e-3, start_values=inputs)
+    rows = np.array(windows[key])
+    assert rows.shape == (len(linux), len(linux.dtype.names))
+    for k, name in enumerate(linux.dtype.names):
+        np.testing.assert_allclose(rows[:, k], linux[name].astype(float), rtol=0, atol=1e-12, err_msg=f"{key} {name}")
