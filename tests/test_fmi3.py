@@ -211,8 +211,11 @@ def test_hostile_calls_are_refused_with_fmi3error_and_a_message(fmus3, instance3
     stranger = ctypes.c_void_p(ctypes.addressof(garbage))
     refused("fmi3SetFMUState", stranger)
     refused("fmi3EnterEventMode")
+    refused("fmi3EnterConfigurationMode")
     expected = ["q[1] = nan", "every variable of this FMU is a scalar", "is not a Float32 variable", "is the independent variable",
-                "not a serialized state of this FMU", "not one this FMU handed out", "is not supported by this FMU"]
+                "not a serialized state of this FMU", "not one this FMU handed out",
+                "made by fmi3InstantiateCoSimulation; model exchange calls need one made by fmi3InstantiateModelExchange",
+                "is not supported by this FMU"]
     for (call, status, messages), words in zip(cases, expected):
         assert status == 3 and any(words in m for m in messages), (call, status, messages, words)
     with pytest.raises(FMICallException):  # refused input leaves the instance in error (as in FMI 2.0) ...
@@ -252,10 +255,10 @@ def test_an_fmu_unzipped_where_the_path_holds_spaces_and_percents_finds_its_reso
     fmu.freeInstance()
 
 
-@pytest.mark.parametrize("interface", ["ModelExchange", "ScheduledExecution"])
-def test_model_exchange_and_scheduled_execution_are_refused_as_fatal_with_a_message(fmus3, interface):
-    """Our FMUs are co-simulation only: instantiating them for another interface gives NULL and a
-    fmi3Fatal message saying so (a host that tries is told why)."""
+@pytest.mark.parametrize("interface", ["ScheduledExecution"])
+def test_scheduled_execution_is_refused_as_fatal_with_a_message(fmus3, interface):
+    """Our FMUs offer no scheduled execution: instantiating them for it gives NULL and a fmi3Fatal
+    message saying so (a host that tries is told why; model exchange: test_plant_model_exchange.py)."""
     import ctypes
 
     from fmpy.fmi3 import fmi3LogMessageCallback
@@ -268,7 +271,8 @@ def test_model_exchange_and_scheduled_execution_are_refused_as_fatal_with_a_mess
     function.restype = ctypes.c_void_p
     tail = (None, None, None) if interface == "ScheduledExecution" else ()
     assert function(b"x", md.guid.encode(), b"/", False, True, None, log, *tail) is None
-    assert said == [(4, "this FMU supports co-simulation only")]
+    assert said == [(4, "fmi3InstantiateScheduledExecution: this FMU offers no scheduled execution (co-simulation, and model exchange "
+                         "where its model offers it)")]
     fmu.freeLibrary()
 
 

@@ -89,8 +89,13 @@ def test_initial_unknowns_declare_their_true_dependencies(fmus, name):
     parameters (the standard's knowns: inputs and variables with initial exact)."""
     md = read_model_description(str(fmus[name]))
     running = {u.variable.name: {d.name for d in u.dependencies} for u in md.outputs}
-    assert {u.variable.name for u in md.initialUnknowns} == set(running)
+    derivatives = {u.variable.name: {d.name for d in u.dependencies if d.causality == "input"} for u in md.derivatives}
+    assert {u.variable.name for u in md.initialUnknowns} == set(running) | set(derivatives)  # the plant's derivatives too
+    parameters = {v.name for v in md.modelVariables if v.causality == "parameter"}
     for u in md.initialUnknowns:
+        if u.variable.name in derivatives:  # the inputs it depends on while running, and every parameter (the states' starts)
+            assert {d.name for d in u.dependencies} == derivatives[u.variable.name] | parameters, u.variable.name
+            continue
         assert u.dependencies is not None, f"{u.variable.name}: no dependencies attribute"
         deps = {d.name for d in u.dependencies}
         inputs = {d.name for d in u.dependencies if d.causality == "input"}

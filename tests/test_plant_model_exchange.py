@@ -308,3 +308,23 @@ def test_a_call_of_the_other_interface_is_refused_by_name_and_a_controller_offer
     with pytest.raises(Exception, match=r"[Ff]ailed to instantiate"):  # FMPy's words for a NULL instance
         made(FMU2Model if version == 2 else FMU3Model, controller, "APIDSMController")
     assert any("offers no model exchange interface" in line for line in said), said[-3:]
+
+
+def test_the_glue_answers_by_the_names_the_slave_library_reads():
+    """fmu_glue.exchange's Events carries exactly the fields python_slave_exchange.inc reads of an
+    update's result (PythonFMU3's names), and ModelExchange defines every method the library calls
+    that the standard does not make optional."""
+    import re
+    from pathlib import Path
+
+    from cosim.runtime import SHIM
+    from fmu_glue.exchange import Events, ModelExchange
+
+    source = (Path(SHIM) / "python_slave_exchange.inc").read_text()
+    fields = re.search(r"const char \*fields\[\] = \{(.*?)\};", source, re.S).group(1)
+    read = re.findall(r'"(\w+)"', fields) + ["nextEventTime"]
+    assert sorted(read) == sorted(Events.__slots__)
+    methods = re.findall(r'"(get_\w+|set_\w+)"', re.search(r"VECTOR_METHODS\[\] = \{(.*?)\};", source, re.S).group(1))
+    assert {"get_continuous_states", "set_continuous_states", "get_continuous_state_derivatives"} <= set(methods)
+    for method in (*methods[:3], "set_time", "update_discrete_states"):
+        assert callable(getattr(ModelExchange, method)), method

@@ -184,7 +184,8 @@ fmi3Instance fmi3InstantiateScheduledExecution(fmi3String instanceName, fmi3Stri
 {
     (void)instanceName; (void)instantiationToken; (void)resourcePath; (void)visible; (void)loggingOn;
     (void)clockUpdate; (void)lockPreemption; (void)unlockPreemption;
-    if (logMessage) logMessage(instanceEnvironment, fmi3Fatal, "logStatusFatal", "this FMU supports co-simulation only");
+    if (logMessage) logMessage(instanceEnvironment, fmi3Fatal, "logStatusFatal", "fmi3InstantiateScheduledExecution: this FMU offers "
+                               "no scheduled execution (co-simulation, and model exchange where its model offers it)");
     return NULL;
 }
 
