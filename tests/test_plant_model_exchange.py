@@ -328,3 +328,28 @@ def test_the_glue_answers_by_the_names_the_slave_library_reads():
     assert {"get_continuous_states", "set_continuous_states", "get_continuous_state_derivatives"} <= set(methods)
     for method in (*methods[:3], "set_time", "update_discrete_states"):
         assert callable(getattr(ModelExchange, method)), method
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(not FMUSIM.exists() or not sys.platform.startswith("linux"), reason=f"fmusim is not here ({FMUSIM})")
+@pytest.mark.parametrize("version", [2, 3])
+def test_the_self_contained_plants_model_exchange_runs_on_a_machine_without_python(request, fmus, fmus3, tmp_path, version):
+    """The self-contained plant's model exchange interface, in fmusim on a machine with no CPython
+    at all (tests/machines.py), by Euler: the default FMU's numbers in the same host, to 1e-14 (its
+    CSV's 16 digits)."""
+    import machines
+
+    machines.require()
+    contained = request.getfixturevalue("self_contained_fmus" if version == 2 else "self_contained_fmus3")["TwoLinkArm"]
+    argv = [str(FMUSIM), "--interface-type", "me", "--solver", "euler", "--stop-time", "0.5", "--output-interval", "1e-3",
+            "--start-value", "tau[1]", "20", "--start-value", "tau[2]", "6", "--output-file", "out.csv"]
+    (tmp_path / "alone").mkdir()
+    done = machines.run([*argv, str(contained)], keep=None, cwd=tmp_path / "alone")
+    assert done.returncode == 0, (done.stdout + done.stderr)[-3000:]
+    (tmp_path / "here").mkdir()
+    default = subprocess.run(["env", "-i", *argv, str((fmus if version == 2 else fmus3)["TwoLinkArm"])], cwd=tmp_path / "here",
+                             capture_output=True, text=True, timeout=300)
+    assert default.returncode == 0, default.stderr[-3000:]
+    rows = [list(csv.reader(open(tmp_path / where / "out.csv", newline=""))) for where in ("alone", "here")]
+    assert rows[0][0] == rows[1][0] and len(rows[0]) == len(rows[1]) == 502
+    assert np.allclose(np.array(rows[0][1:], dtype=float), np.array(rows[1][1:], dtype=float), rtol=1e-14, atol=1e-14)
