@@ -353,3 +353,16 @@ def test_the_self_contained_plants_model_exchange_runs_on_a_machine_without_pyth
     rows = [list(csv.reader(open(tmp_path / where / "out.csv", newline=""))) for where in ("alone", "here")]
     assert rows[0][0] == rows[1][0] and len(rows[0]) == len(rows[1]) == 502
     assert np.allclose(np.array(rows[0][1:], dtype=float), np.array(rows[1][1:], dtype=float), rtol=1e-14, atol=1e-14)
+
+
+@pytest.mark.slow
+def test_table_3_with_the_model_exchange_plant_is_table_3(cosim, fmu_dir, tmp_path):
+    """`cosim run --interface plant=me` (CVODE at 1e-10, steps of at most 1 ms) prints the paper's
+    Table 3 lines that the co-simulation run prints, every digit."""
+    exchange = cosim("run", "--fmu-dir", fmu_dir, "--interface", "plant=me", "--solver", "plant=cvode:rtol=1e-10:max_step=0.001",
+                     "--quiet", cwd=tmp_path)
+    assert exchange.returncode == 0, exchange.stderr[-3000:]
+    co_simulation = cosim("run", "--fmu-dir", fmu_dir, "--quiet", cwd=tmp_path)
+    assert co_simulation.returncode == 0, co_simulation.stderr[-3000:]
+    table = [line for line in co_simulation.stdout.splitlines() if line.startswith("APIDSM")]
+    assert len(table) == 2 and [line for line in exchange.stdout.splitlines() if line.startswith("APIDSM")] == table
