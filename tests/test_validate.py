@@ -158,8 +158,8 @@ def test_the_dynamic_checks_of_fmi3_fmus_in_process(toy_fmus3, fmus3, monkeypatc
         return result
 
     monkeypatch.setattr(component.Component, "call", shifted)
-    assert validate._dynamic(fmus3["TwoLinkArm"]) == [
-        "canSerializeFMUstate: stepping again from a serialized and restored state gave different outputs"]
+    assert validate._dynamic(fmus3["TwoLinkArm"]) == [  # the plant offers both interfaces: the problem names which
+        "co-simulation: canSerializeFMUstate: stepping again from a serialized and restored state gave different outputs"]
 
 
 @pytest.mark.parametrize("standard", [2, 3])
