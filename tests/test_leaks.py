@@ -217,3 +217,76 @@ def test_what_a_slaves_methods_return_goes_when_the_call_ends(tmp_path):
             assert (returned.made, returned.alive) == (5 * cycle, 0)
     finally:
         inst.free()
+
+
+EXCHANGE_PROBE = r"""
+import ctypes, gc, json, os, sys
+from fmpy import extract, read_model_description
+from fmpy.fmi2 import FMU2Model, fmi2EventInfo
+
+class MallInfo2(ctypes.Structure):
+    _fields_ = [(n, ctypes.c_size_t) for n in
+                ("arena", "ordblks", "smblks", "hblks", "hblkhd", "usmblks", "fsmblks", "uordblks", "fordblks", "keepcost")]
+
+libc = ctypes.CDLL(None)
+libc.mallinfo2.restype = MallInfo2
+
+def in_use():
+    gc.collect()
+    info = libc.mallinfo2()
+    return info.uordblks + info.hblkhd, sys.getallocatedblocks()
+
+path, calls = sys.argv[1], int(sys.argv[2])
+md = read_model_description(path)
+fmu = FMU2Model(guid=md.guid, unzipDirectory=extract(path), modelIdentifier=md.modelExchange.modelIdentifier, instanceName="ball")
+fmu.instantiate()
+fmu.setupExperiment(startTime=0.0)
+fmu.enterInitializationMode()
+fmu.exitInitializationMode()
+fmu.newDiscreteStates()
+fmu.enterContinuousTimeMode()
+n, m = md.numberOfContinuousStates, md.numberOfEventIndicators
+x, dx, z, nominal = ((ctypes.c_double * n)(), (ctypes.c_double * n)(), (ctypes.c_double * max(1, m))(), (ctypes.c_double * n)())
+c, two, one = ctypes.c_void_p(fmu.component), ctypes.c_size_t(n), ctypes.c_size_t(m)
+info = fmi2EventInfo()
+enter, terminate = ctypes.c_int(), ctypes.c_int()
+d = fmu.dll
+
+def calls_once(k):
+    d.fmi2SetTime(c, ctypes.c_double(k * 1e-4))
+    d.fmi2GetContinuousStates(c, x, two)
+    d.fmi2SetContinuousStates(c, x, two)
+    d.fmi2GetDerivatives(c, dx, two)
+    d.fmi2GetEventIndicators(c, z, one)
+    d.fmi2GetNominalsOfContinuousStates(c, nominal, two)
+    d.fmi2CompletedIntegratorStep(c, 1, ctypes.byref(enter), ctypes.byref(terminate))
+    d.fmi2EnterEventMode(c)
+    d.fmi2NewDiscreteStates(c, ctypes.byref(info))
+    d.fmi2EnterContinuousTimeMode(c)
+
+for k in range(calls):
+    calls_once(k)
+before = in_use()
+for k in range(calls):
+    calls_once(k)
+after = in_use()
+fmu.terminate()
+fmu.freeInstance()
+print(json.dumps({"bytes": after[0] - before[0], "blocks": after[1] - before[1]}))
+"""
+
+
+@pytest.mark.parametrize("model", ["plant", "ball"])
+def test_the_model_exchange_calls_leak_nothing(fmus, tmp_path, model):
+    """Every model exchange call of the FMI 2.0 front, 20 000 times: on the plant (whose set_time
+    the slave library calls) and on gina's ball (a user's model, tests/users/gina, without one: its
+    attribute ``time`` is set): glibc's bytes in use and Python's blocks as before, after as many
+    calls of warm-up (a float kept per call would be 24 bytes a call, 480 KB)."""
+    from cosim.toolchain.user import build_user_fmu
+
+    fmu = fmus["TwoLinkArm"] if model == "plant" else build_user_fmu(Path(__file__).parent / "users" / "gina" / "Ball.py", out_dir=tmp_path)
+    done = subprocess.run([sys.executable, "-c", EXCHANGE_PROBE, str(fmu), "20000"], capture_output=True, text=True, timeout=600,
+                          cwd=tmp_path)
+    assert done.returncode == 0, done.stderr[-3000:]
+    measured = json.loads(done.stdout.splitlines()[-1])
+    assert measured["blocks"] <= 50 and measured["bytes"] <= 16_384, measured

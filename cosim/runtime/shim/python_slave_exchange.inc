@@ -36,7 +36,11 @@ int slave_set_time(void *c, double t)
     PyObject *value = PyFloat_FromDouble(t);
     in->time = t;
     if (!value) LEAVE(exception(in, NAME(set_time)));
-    if (offers(in, "set_time")) LEAVE(finish(in, call(in->slave, "set_time", value, NULL, NULL), NAME(set_time)));
+    if (offers(in, "set_time")) {
+        PyObject *r = call(in->slave, "set_time", value, NULL, NULL);
+        Py_DECREF(value);
+        LEAVE(finish(in, r, NAME(set_time)));
+    }
     int set = PyObject_SetAttr(in->slave, interned("time"), value);
     Py_DECREF(value);
     if (set != 0) LEAVE(exception(in, NAME(set_time)));
