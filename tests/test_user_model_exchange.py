@@ -111,3 +111,15 @@ def test_an_fmi3_build_asks_for_the_event_indicators_variables(tmp_path):
     with pytest.raises(UsageError, match=r"FMI 3.0 names the variable of each .*event_indicators = \('h',\)"):
         build_user_fmu(script, out_dir=tmp_path / "three", fmi_version=3)
 
+
+
+@pytest.mark.parametrize("solver", ["cvode", "euler"])
+def test_a_time_event_at_the_start_time_is_handled_before_anything_is_integrated(tmp_path, solver):
+    """gina's ticker names the start time itself as its first time event: the first step handles
+    it at once (the solver is not asked to integrate nothing), then one tick every 0.25 s; over
+    1 s at 0.1 s steps its count at each point is floor(t / 0.25) + 1 from the first step on,
+    as its co-simulation interface counts."""
+    ticker = build_user_fmu(GINA / "Ticker.py", out_dir=tmp_path)
+    me = Master(System({"t": str(ticker)}, [], stop_time=1.0, step=0.1, interfaces={"t": "me"}, solvers={"t": solver})).run()
+    cs = Master(System({"t": str(ticker)}, [], stop_time=1.0, step=0.1)).run()
+    assert [row[1] for row in me.rows[1:]] == [row[1] for row in cs.rows[1:]] == [math.floor(k / 2.5 + 1e-9) + 1 for k in range(1, 11)]

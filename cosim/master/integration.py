@@ -179,18 +179,26 @@ class Integration:
             if self._update(t):
                 return self._terminate(t)
             self._continuous(t)
-        time = t
+        time, immediate = t, 0
         while time < end and not close(time, end):
-            target = end
-            if self.next_event is not None and self.next_event < end and not close(self.next_event, end):
-                target = max(self.next_event, time)
-            time, state_event = solver.advance(time, target)
-            time_event = self.next_event is not None and close(time, self.next_event)
-            step_event = False
-            if self.needs_completed:
-                step_event, terminate = comp.call("completedIntegratorStep", True)
-                if terminate:
-                    return self._terminate(time)
+            due = self.next_event
+            if due is not None and (due <= time or close(due, time)):  # a time event now (at the start time, say): no integration first
+                immediate += 1
+                if immediate > EVENT_ITERATIONS:
+                    raise FMUError(comp.instance, comp.function_name(comp.standard.update), time, Status.OK.label_in(comp.fmi_version),
+                                   f"but its next time event is still {due!r} s, not after t = {time!r} s, after {EVENT_ITERATIONS} "
+                                   "events there")
+                state_event, time_event, step_event = False, True, False
+            else:
+                immediate = 0
+                target = due if due is not None and due < end and not close(due, end) else end
+                time, state_event = solver.advance(time, target)
+                time_event = due is not None and close(time, due)
+                step_event = False
+                if self.needs_completed:
+                    step_event, terminate = comp.call("completedIntegratorStep", True)
+                    if terminate:
+                        return self._terminate(time)
             if state_event or time_event or step_event:
                 self.events.append((time, "state" if state_event else "time" if time_event else "step"))
                 comp.call("enterEventMode")
