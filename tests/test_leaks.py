@@ -19,13 +19,8 @@ import pytest
 
 CYCLES = 300  # measured after as many again of warm-up
 
-PROBE = r"""
-import ctypes, gc, json, sys
-from fmpy import extract, read_model_description
-from fmpy.fmi1 import calloc, free
-from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE, fmi2CallbackFunctions,
-                       fmi2CallbackLoggerTYPE, fmi2FMUstate)
-from fmpy.fmi3 import FMU3Slave, fmi3FMUState
+MEASURED = r"""
+import ctypes, gc, json, os, sys
 
 class MallInfo2(ctypes.Structure):
     _fields_ = [(n, ctypes.c_size_t) for n in
@@ -35,10 +30,18 @@ libc = ctypes.CDLL(None)
 libc.mallinfo2.restype = MallInfo2
 
 def in_use():
-    import os
     gc.collect()
     info = libc.mallinfo2()
     return info.uordblks + info.hblkhd, sys.getallocatedblocks(), len(os.listdir("/proc/self/fd"))
+"""
+"""What a probe measures (glibc's bytes in use, Python's blocks, the open files), in the probe's process."""
+
+PROBE = MEASURED + r"""
+from fmpy import extract, read_model_description
+from fmpy.fmi1 import calloc, free
+from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE, fmi2CallbackFunctions,
+                       fmi2CallbackLoggerTYPE, fmi2FMUstate)
+from fmpy.fmi3 import FMU3Slave, fmi3FMUState
 
 def opened(path, i):
     md = read_model_description(path)
@@ -219,22 +222,9 @@ def test_what_a_slaves_methods_return_goes_when_the_call_ends(tmp_path):
         inst.free()
 
 
-EXCHANGE_PROBE = r"""
-import ctypes, gc, json, os, sys
+EXCHANGE_PROBE = MEASURED + r"""
 from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Model, fmi2EventInfo
-
-class MallInfo2(ctypes.Structure):
-    _fields_ = [(n, ctypes.c_size_t) for n in
-                ("arena", "ordblks", "smblks", "hblks", "hblkhd", "usmblks", "fsmblks", "uordblks", "fordblks", "keepcost")]
-
-libc = ctypes.CDLL(None)
-libc.mallinfo2.restype = MallInfo2
-
-def in_use():
-    gc.collect()
-    info = libc.mallinfo2()
-    return info.uordblks + info.hblkhd, sys.getallocatedblocks()
 
 path, calls = sys.argv[1], int(sys.argv[2])
 md = read_model_description(path)
@@ -272,7 +262,7 @@ for k in range(calls):
 after = in_use()
 fmu.terminate()
 fmu.freeInstance()
-print(json.dumps({"bytes": after[0] - before[0], "blocks": after[1] - before[1]}))
+print(json.dumps({"bytes": after[0] - before[0], "blocks": after[1] - before[1], "files": after[2] - before[2]}))
 """
 
 
@@ -289,4 +279,4 @@ def test_the_model_exchange_calls_leak_nothing(fmus, tmp_path, model):
                           cwd=tmp_path)
     assert done.returncode == 0, done.stderr[-3000:]
     measured = json.loads(done.stdout.splitlines()[-1])
-    assert measured["blocks"] <= 50 and measured["bytes"] <= 16_384, measured
+    assert measured["blocks"] <= 50 and measured["bytes"] <= 16_384 and measured["files"] == 0, measured
