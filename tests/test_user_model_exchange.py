@@ -123,3 +123,19 @@ def test_a_time_event_at_the_start_time_is_handled_before_anything_is_integrated
     me = Master(System({"t": str(ticker)}, [], stop_time=1.0, step=0.1, interfaces={"t": "me"}, solvers={"t": solver})).run()
     cs = Master(System({"t": str(ticker)}, [], stop_time=1.0, step=0.1)).run()
     assert [row[1] for row in me.rows[1:]] == [row[1] for row in cs.rows[1:]] == [math.floor(k / 2.5 + 1e-9) + 1 for k in range(1, 11)]
+
+
+def test_a_step_event_and_a_terminate_from_the_completed_integrator_step_are_handled_as_fmpy_handles_them(tmp_path):
+    """gina's marker asks for event mode from CompletedIntegratorStep at each mark (0.25, 0.5,
+    0.75 s of its clock) and to end at 0.875 s: under Euler at 0.125 s (every value exact in
+    binary) our master handles three step events, counts them at the points FMPy's Euler counts
+    them, and ends the run at 0.875 s with a last row there, the step to it completed; FMPy stops
+    there too (its last row is the one before)."""
+    marker = build_user_fmu(GINA / "Marker.py", out_dir=tmp_path)
+    assert fmpy.read_model_description(str(marker)).modelExchange.needsCompletedIntegratorStep
+    master = Master(System({"m": str(marker)}, [], stop_time=1.0, step=0.125, interfaces={"m": "me"}, solvers={"m": "euler"}))
+    me = master.run()
+    assert master.components["m"].integration.events == [(0.25, "step"), (0.5, "step"), (0.75, "step")]
+    assert me.terminated and me.rows[-1] == (0.875, 3, 0.875) and "asked to terminate at t = 0.875 s" in me.stopped
+    theirs = fmpy.simulate_fmu(str(marker), fmi_type="ModelExchange", solver="Euler", output_interval=0.125, record_events=False)
+    assert [(row["time"], row["marks"]) for row in theirs] == [(row[0], row[1]) for row in me.rows[:-1]]
