@@ -169,15 +169,17 @@ def ssd_text(system: System, sources: dict[str, str], name: str = "system") -> s
     _check_connections(system)
     connected = {end for c in system.connections for end in (c.src, c.dst)}
     enumerations = _Enumerations()
-    interfaces = _interfaces(system)
+    interfaces = {}  # instance -> "cs" or "me", where its implementation attribute says one
     root = ET.Element(_q("ssd:SystemStructureDescription"), version="1.0", name=name)
     sysnode = ET.SubElement(root, _q("ssd:System"), name=name)
     elements = ET.SubElement(sysnode, _q("ssd:Elements"))
     for instance, path in system.components.items():
         md = read_fmu_description(path)
         comp = ET.SubElement(elements, _q("ssd:Component"), name=instance, type=FMU_TYPE, source=sources[instance])
-        if instance in interfaces:
-            comp.set("implementation", IMPLEMENTATIONS[interfaces[instance]])
+        implementation = _implementation(system, instance, md)
+        if implementation is not None:
+            interfaces[instance] = implementation
+            comp.set("implementation", IMPLEMENTATIONS[implementation])
         connectors = ET.SubElement(comp, _q("ssd:Connectors"))
         for v in md.modelVariables:
             if v.causality in ("input", "output") and _ssp_type(v) and (_ssp_type(v) != "String" or f"{instance}.{v.name}" in connected):
@@ -226,18 +228,16 @@ def ssd_text(system: System, sources: dict[str, str], name: str = "system") -> s
     return '<?xml version="1.0" encoding="UTF-8"?>\n' + ET.tostring(root, encoding="unicode") + "\n"
 
 
-def _interfaces(system: System) -> dict[str, str]:
-    """{instance: "cs" or "me"} of the components whose interface is asked, or whose FMU offers
-    model exchange alone: what their implementation attribute says."""
+def _implementation(system: System, instance: str, md) -> str | None:
+    """"cs" or "me" where the component's interface is asked, or its FMU (described by ``md``)
+    offers model exchange alone: what its implementation attribute says; else None ("any")."""
     from .component import chosen_interface
 
-    said = {}
-    for instance, path in system.components.items():
-        asked = system.interface_of(instance)
-        chosen = chosen_interface(read_fmu_description(path), asked)
-        if asked is not None or chosen == "me":
-            said[instance] = asked if chosen is None else chosen
-    return said
+    asked = system.interface_of(instance)
+    chosen = chosen_interface(md, asked)
+    if asked is not None or chosen == "me":
+        return asked if chosen is None else chosen
+    return None
 
 
 def _oms_solver(instance: str, spec: str | None) -> dict:

@@ -118,6 +118,12 @@ def _dynamic(path: str | Path, steps: int = 10) -> list[str]:
     return problems
 
 
+def _with_log(exc: CosimError) -> str:
+    """A failed check's problem: the error, and beneath it what the FMU logged of it (a traceback included)."""
+    logged = getattr(exc, "logged", "")
+    return str(exc) + ("".join(f"\n    {line}" for line in logged.splitlines()) if logged != getattr(exc, "detail", "") else "")
+
+
 def _model_exchange(path, md, steps: int, step: float) -> list[str]:
     """Instantiate the model exchange interface, initialize, integrate ``steps`` steps by
     explicit Euler through its events."""
@@ -141,8 +147,7 @@ def _model_exchange(path, md, steps: int, step: float) -> list[str]:
                 raise comp.step_error(status, k * step)
         return []
     except CosimError as exc:
-        logged = getattr(exc, "logged", "")
-        return [str(exc) + ("".join(f"\n    {line}" for line in logged.splitlines()) if logged != getattr(exc, "detail", "") else "")]
+        return [_with_log(exc)]
     finally:
         comp.free()
 
@@ -161,7 +166,7 @@ def _co_simulation(path, md, steps: int, step: float) -> list[str]:
     problems = []
     try:
         comp.instantiate(0.0, steps * step)
-        comp.call("exitInitializationMode")
+        comp.end_initialization()
         for k in range(steps // 2):
             comp.time = k * step
             comp.call("doStep", k * step, step, True)
@@ -181,9 +186,8 @@ def _co_simulation(path, md, steps: int, step: float) -> list[str]:
                     problems.append("canSerializeFMUstate: stepping again from a serialized and restored state gave different outputs")
                 comp.call("freeFMUState", restored)
             comp.call("freeFMUState", state)
-    except CosimError as exc:  # with what the FMU logged of it beneath, a traceback included
-        logged = getattr(exc, "logged", "")
-        problems.append(str(exc) + ("".join(f"\n    {line}" for line in logged.splitlines()) if logged != getattr(exc, "detail", "") else ""))
+    except CosimError as exc:
+        problems.append(_with_log(exc))
     finally:
         comp.free()
     return problems
