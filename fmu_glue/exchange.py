@@ -49,7 +49,7 @@ class ModelExchange(Slave):
         ``depends_on`` (ModelStructure/Derivatives).  The subclass gives the states' values
         (``_continuous_states``, ``_set_continuous_states``) and their derivatives
         (``_state_derivatives``); the order of the calls is the states' order."""
-        state = self._inputs.get(name) if name in self._inputs else next(vr for vr, _ in self._outputs if self.vars[vr].name == name)
+        state = next(vr for vr, _ in self._outputs if self.vars[vr].name == name)
         derivative = f"der({name})"
         vr = self._declare(derivative, 0.0, Fmi2Causality.local, description, unit, Fmi2Variability.continuous,
                            Fmi2Initial.calculated, getter=lambda: self._derivative(derivative)).value_reference

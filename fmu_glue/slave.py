@@ -46,6 +46,23 @@ KINDS = {float: Real, int: Integer, bool: Boolean}
 SLOW, INPUT, INPUT_NO_FEEDTHROUGH, OUTPUT = 0, 1, 2, 3  # what a value reference is to python_slave.c
 
 
+SHARED_WITH_CO_SIMULATION = ("modelIdentifier", "needsExecutionTool", "canBeInstantiatedOnlyOncePerProcess",
+                             "canNotUseMemoryManagementFunctions", "canGetAndSetFMUstate", "canSerializeFMUstate")
+"""What FMI 2.0's ModelExchange element has of CoSimulation's attributes."""
+
+
+def insert_model_exchange(root: Element, completed_step_needed: bool) -> None:
+    """FMI 2.0's ModelExchange into the description ``root``, before its CoSimulation and with what
+    it shares of it (the same model identifier: the same library serves both): our FMUs' and a
+    user's model's (cosim/toolchain/exchange.py)."""
+    cs = root.find("CoSimulation")
+    attributes = {key: cs.get(key) for key in SHARED_WITH_CO_SIMULATION if cs.get(key) is not None}
+    attributes["completedIntegratorStepNotNeeded"] = "false" if completed_step_needed else "true"
+    exchange = Element("ModelExchange", attributes)
+    exchange.tail = cs.tail
+    root.insert(list(root).index(cs), exchange)
+
+
 class Refused:
     """A step refused with an error: false, so pythonfmu's own library refuses the step
     (fmi2Discard), and its ``status`` fmi2Error, which ours returns (python_slave.c reads a
@@ -307,11 +324,7 @@ class Slave(Fmi2Slave):
             if isinstance(value, float) and node[0].get("start") is not None:
                 node[0].set("start", repr(value))  # exact; pythonfmu writes 16 digits (5/3 -> ...667)
         if self._states:  # model exchange beside co-simulation: the same model identifier, the same library
-            cs = root.find("CoSimulation")
-            shared = ("modelIdentifier", "needsExecutionTool", "canBeInstantiatedOnlyOncePerProcess", "canNotUseMemoryManagementFunctions",
-                      "canGetAndSetFMUstate", "canSerializeFMUstate")  # what FMI 2.0's ModelExchange has of CoSimulation's
-            exchange = {key: cs.get(key) for key in shared if cs.get(key) is not None}
-            root.insert(list(root).index(cs), Element("ModelExchange", {**exchange, "completedIntegratorStepNotNeeded": "true"}))
+            insert_model_exchange(root, completed_step_needed=False)
             root.set("numberOfEventIndicators", "0")
             by_vr = {v.value_reference: v.name for v in self.vars.values()}
             for state, derivative, _ in self._states:

@@ -27,6 +27,8 @@ from __future__ import annotations
 
 import xml.etree.ElementTree as ET
 
+from fmu_glue.slave import insert_model_exchange
+
 from ..master.errors import UsageError
 
 STATES, INDICATORS = "continuous_states", "event_indicators"
@@ -35,9 +37,6 @@ METHODS = (*NEEDED, "get_event_indicators", "completed_integrator_step")
 """What the builder's probe reports of the model: which of these methods it has."""
 TOOL = "apidsm-cosim"
 """The VendorAnnotations Tool that names the event indicators' variables: <EventIndicator name="h"/> each."""
-SHARED = ("modelIdentifier", "needsExecutionTool", "canBeInstantiatedOnlyOncePerProcess", "canNotUseMemoryManagementFunctions",
-          "canGetAndSetFMUstate", "canSerializeFMUstate")
-"""What FMI 2.0's ModelExchange has of CoSimulation's attributes."""
 
 
 def checked(exchange: dict, variables: list, where: str) -> tuple[dict[str, str], int, tuple[str, ...]]:
@@ -88,12 +87,7 @@ def with_model_exchange(description: bytes, exchange: dict | None, where: str = 
     variables = list(root.find("ModelVariables"))
     states, indicators, names = checked(exchange, variables, where)
     index = {v.get("name"): i for i, v in enumerate(variables, start=1)}
-    cs = root.find("CoSimulation")
-    attributes = {key: cs.get(key) for key in SHARED if cs.get(key) is not None}
-    attributes["completedIntegratorStepNotNeeded"] = "false" if "completed_integrator_step" in exchange.get("methods", []) else "true"
-    me = ET.Element("ModelExchange", attributes)
-    me.tail = cs.tail
-    root.insert(list(root).index(cs), me)
+    insert_model_exchange(root, completed_step_needed="completed_integrator_step" in exchange.get("methods", []))
     root.set("numberOfEventIndicators", str(indicators))
     for state, derivative in states.items():
         variables[index[derivative] - 1][0].set("derivative", str(index[state]))
