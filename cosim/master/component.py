@@ -15,9 +15,11 @@ from fmpy import read_model_description
 from fmpy.fmi1 import FMICallException, calloc, free
 from fmpy.fmi2 import fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE
 
+from . import solvers
 from .archive import extract_archive, parse_xml, remove_temporary, temporary_folder
 from .binaries import unrunnable
 from .errors import ConfigurationError, FMUError, UsageError
+from .integration import Integration
 from .kinds import Kind, kind_of
 from .modellog import ModelLog, one_line
 from .standards import MODEL_EXCHANGE, STANDARDS
@@ -160,9 +162,6 @@ class Component:
         self.log = ModelLog(instance)
         self.step_outputs = self.standard.step_outputs()  # what DoStep writes beside its status (the loops pass them)
         if self.interface == "me":
-            from . import solvers
-            from .integration import Integration
-
             solver = self.solver if self.solver is not None else solvers.DEFAULT
             self.integration = Integration(self, solvers.make(solver, f"instance {instance!r}: solver") if isinstance(solver, str) else solver)
         self._callbacks = fmi2CallbackFunctions()  # FMI 2.0's; FMPy makes FMI 3.0's logMessage itself and keeps it

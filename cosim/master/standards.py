@@ -14,6 +14,7 @@ from fmpy.fmi2 import FMU2Model, FMU2Slave, fmi2LastSuccessfulTime, fmi2Terminat
 from fmpy.fmi3 import FMU3Model, FMU3Slave
 
 from . import native
+from .status import Status
 
 
 class Fmi2:
@@ -79,7 +80,7 @@ class Fmi2:
     def ending(self, outputs: tuple, t: float) -> int:
         """What a DoStep returns to end the run at ``t`` as the FMU asked (a model exchange
         component's integration says it so): fmi2Discard, its terminate status said apart."""
-        return 2
+        return Status.DISCARD
 
     def stepper(self, address: int, pointer: int, outputs: tuple) -> native.Stepper:
         """The C loop's record of a component's DoStep."""
@@ -130,7 +131,7 @@ class Fmi3(Fmi2):
     def ending(self, outputs: tuple, t: float) -> int:
         """fmi3OK with terminateSimulation and lastSuccessfulTime ``t`` in DoStep's outputs."""
         outputs[1].value, outputs[3].value = True, t
-        return 0
+        return Status.OK
 
     def stepper(self, address: int, pointer: int, outputs: tuple) -> native.Stepper:
         return native.Stepper(address, pointer, 1, *(ctypes.addressof(v) for v in outputs))

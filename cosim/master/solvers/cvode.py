@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import ctypes
 import math
+from types import SimpleNamespace
 
 from ..errors import FMUError, UsageError
 from . import Solver, number
@@ -18,8 +19,9 @@ FLAGS = {-1: "CV_TOO_MUCH_WORK", -2: "CV_TOO_MUCH_ACC", -3: "CV_ERR_FAILURE", -4
 """cvode.h's names of the failures a run can meet (CVodeGetReturnFlagName would allocate each name)."""
 
 
-def _sundials():
-    """fmpy.sundials' modules (loading its libraries), or a UsageError where FMPy carries none for this machine."""
+def _sundials() -> SimpleNamespace:
+    """fmpy.sundials' modules by name (loading its libraries), or a UsageError where FMPy carries
+    none for this machine."""
     try:
         from fmpy.sundials import cvode, cvode_ls, libraries, nvector_serial, sundials_context, sundials_types, sunlinsol_dense, sunmatrix_dense
     except (ImportError, OSError) as exc:
@@ -27,7 +29,8 @@ def _sundials():
 
         raise UsageError(f"solver cvode needs the SUNDIALS libraries FMPy ships, and FMPy {fmpy.__version__} has none for this "
                          f"machine ({fmpy.platform_tuple}: {exc}); choose --solver rk4:step=... or euler:step=...") from None
-    return cvode, cvode_ls, nvector_serial, sundials_context, sundials_types, sunlinsol_dense, sunmatrix_dense, libraries
+    return SimpleNamespace(cvode=cvode, cvode_ls=cvode_ls, nvector=nvector_serial, context=sundials_context, types=sundials_types,
+                           linsol=sunlinsol_dense, matrix=sunmatrix_dense, libraries=libraries)
 
 
 class CVode(Solver):
@@ -48,7 +51,9 @@ class CVode(Solver):
 
     def start(self, model, t: float, horizon: float) -> None:
         super().start(model, t, horizon)
-        cvode, cvode_ls, nvector, context, types, linsol, matrix, libraries = self.lib
+        lib = self.lib
+        cvode, cvode_ls, nvector, context, types, linsol, matrix = (lib.cvode, lib.cvode_ls, lib.nvector, lib.context, lib.types,
+                                                                    lib.linsol, lib.matrix)
         self.n = max(1, model.nx)  # a model without states integrates a dummy one, x' = 0, as FMPy does
         self.fault: BaseException | None = None
         self.message = ""
@@ -59,7 +64,7 @@ class CVode(Solver):
         self._tolerances()
         self.memory = cvode.CVodeCreate(CV_BDF, self.context)
         self._callbacks = (cvode.CVRhsFn(self._rhs), cvode.CVRootFn(self._roots), types.SUNErrHandlerFn(self._on_error))
-        libraries.sundials_core.SUNContext_ClearErrHandlers(self.context)  # ours alone: CVODE's message in the error, not on stderr
+        lib.libraries.sundials_core.SUNContext_ClearErrHandlers(self.context)  # ours alone: CVODE's message in the error, not on stderr
         context.SUNContext_PushErrHandler(self.context, self._callbacks[2], None)
         self._check(cvode.CVodeInit(self.memory, self._callbacks[0], t, self.x), "CVodeInit", t)
         self._check(cvode.CVodeSVtolerances(self.memory, self.rtol, self.abstol), "CVodeSVtolerances", t)
@@ -90,10 +95,10 @@ class CVode(Solver):
         try:
             model = self.model
             if model.nx:
-                model.derivatives(t, self.lib[2].NV_DATA_S(y), self.lib[2].NV_DATA_S(ydot))
+                model.derivatives(t, self.lib.nvector.NV_DATA_S(y), self.lib.nvector.NV_DATA_S(ydot))
             else:
                 model.set_time(t)
-                self.lib[2].NV_DATA_S(ydot)[0] = 0.0
+                self.lib.nvector.NV_DATA_S(ydot)[0] = 0.0
             return 0
         except BaseException as exc:
             self.fault = exc
@@ -104,7 +109,7 @@ class CVode(Solver):
             model = self.model
             model.set_time(t)
             if model.nx:
-                model.set_states(self.lib[2].NV_DATA_S(y))
+                model.set_states(self.lib.nvector.NV_DATA_S(y))
             model.indicators_into(gout)
             return 0
         except BaseException as exc:
@@ -119,7 +124,7 @@ class CVode(Solver):
             raise FMUError(self.model.instance, function, t, FLAGS.get(flag, f"flag {flag}"), self.message or "the solver cannot proceed")
 
     def advance(self, t: float, target: float) -> tuple[float, bool]:
-        model, cvode = self.model, self.lib[0]
+        model, cvode = self.model, self.lib.cvode
         if model.nx:
             model.states(self.px)
         reached = ctypes.c_double(0.0)
@@ -132,19 +137,19 @@ class CVode(Solver):
 
     def reset(self, t: float) -> None:
         self._tolerances()
-        self._check(self.lib[0].CVodeReInit(self.memory, t, self.x), "CVodeReInit", t)
+        self._check(self.lib.cvode.CVodeReInit(self.memory, t, self.x), "CVodeReInit", t)
 
     def close(self) -> None:
         """Free CVODE's memory and vectors (once)."""
         if self.memory is None:
             return
-        core = self.lib[7].sundials_core
-        self.lib[0].CVodeFree(ctypes.byref(ctypes.c_void_p(self.memory)))
+        core = self.lib.libraries.sundials_core
+        self.lib.cvode.CVodeFree(ctypes.byref(ctypes.c_void_p(self.memory)))
         self.memory = None
         core.SUNLinSolFree(ctypes.c_void_p(self.linear))  # c_void_p results come back as ints: passed as pointers again
         core.SUNMatDestroy(ctypes.c_void_p(self.matrix))
-        self.lib[2].N_VDestroy_Serial(self.x)
-        self.lib[2].N_VDestroy_Serial(self.abstol)
+        self.lib.nvector.N_VDestroy_Serial(self.x)
+        self.lib.nvector.N_VDestroy_Serial(self.abstol)
         core.SUNContext_Free(ctypes.byref(self.context))
 
 

@@ -20,7 +20,7 @@ class FixedStep(Solver):
         super().start(model, t, horizon)
         n = max(1, model.nx)
         self.x, self.work = (ctypes.c_double * n)(), (ctypes.c_double * n)()
-        self.z = list(model.indicators())
+        self.z = model.indicators()
 
     def advance(self, t: float, target: float) -> tuple[float, bool]:
         model = self.model
@@ -32,11 +32,11 @@ class FixedStep(Solver):
             model.set_states(self.x)
         else:
             model.set_time(reach)
-        before, self.z = self.z, list(model.indicators())
+        before, self.z = self.z, model.indicators()
         return reach, any((a < 0 <= b) or (a > 0 >= b) for a, b in zip(before, self.z))
 
     def reset(self, t: float) -> None:
-        self.z = list(self.model.indicators())
+        self.z = self.model.indicators()
 
     def increment(self, t: float, dt: float) -> None:
         """Take ``self.x`` (the states at ``t``) to the states at ``t + dt``."""

@@ -13,15 +13,18 @@ class RungeKutta4(FixedStep):
 
     name = "rk4"
 
+    def start(self, model, t: float, horizon: float) -> None:
+        super().start(model, t, horizon)
+        n = max(1, model.nx)
+        self.stage, self.k = (ctypes.c_double * n)(), [(ctypes.c_double * n)() for _ in range(4)]  # once, not at every step
+
     def increment(self, t: float, dt: float) -> None:
-        model, x, nx = self.model, self.x, self.model.nx
-        stage, k = (ctypes.c_double * nx)(), [(ctypes.c_double * nx)() for _ in range(4)]
-        for j, (c, a) in enumerate(((0.0, 0.0), (0.5, 0.5), (0.5, 0.5), (1.0, 1.0))):
+        model, x, nx, stage, k = self.model, self.x, self.model.nx, self.stage, self.k
+        for j, c in enumerate((0.0, 0.5, 0.5, 1.0)):  # each stage at t + c dt, from x + c dt k[j - 1]
             for i in range(nx):
-                stage[i] = x[i] + a * dt * k[j - 1][i] if j else x[i]
+                stage[i] = x[i] + c * dt * k[j - 1][i] if j else x[i]
             model.derivatives(t + c * dt, stage, k[j])
         for i in range(nx):
             x[i] += dt / 6.0 * (k[0][i] + 2.0 * k[1][i] + 2.0 * k[2][i] + k[3][i])
-
 
 SOLVER = RungeKutta4
