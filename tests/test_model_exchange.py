@@ -16,10 +16,13 @@ from cosim.master.execution import Master
 from cosim.master.system import Connection, System
 
 
-def ours(path, stop, step, solver=None, interface=None, native=None, parameters=None, instance="m"):
+def ours(path, stop, step, solver=None, interface=None, native=None, parameters=None, instance="m", events=False):
+    """(the Master, its result) of the FMU at ``path`` alone; ``events``: its integration keeps the events it handles."""
     system = System({instance: str(path)}, [], parameters=parameters or {}, start_time=0.0, stop_time=stop, step=step,
                     interfaces={instance: interface} if interface else {}, solvers={instance: solver} if solver else {})
     master = Master(system, native=native)
+    if events:
+        master.components[instance].integration.events = []
     return master, master.run()
 
 
@@ -110,7 +113,7 @@ def test_the_ball_bounces_when_physics_and_fmpy_say(version):
     finding locates it in FMPy (the same times to 1e-9), and the first at sqrt(2 h0 / 9.81) s and
     the next ones 2 e^k v1 / 9.81 apart, to CVODE's tolerance."""
     path = reference_build.built("BouncingBall", version, "me")
-    master, _ = ours(path, 3.0, 0.01, solver="cvode:rtol=1e-8")
+    master, _ = ours(path, 3.0, 0.01, solver="cvode:rtol=1e-8", events=True)
     bounces = [t for t, kind in master.components["m"].integration.events if kind == "state"]
     theirs = fmpy.simulate_fmu(str(path), fmi_type="ModelExchange", output_interval=0.01, stop_time=3.0, relative_tolerance=1e-8)
     times = [a["time"] for a, b in itertools.pairwise(theirs) if a["time"] == b["time"] and a["v"] != b["v"]]

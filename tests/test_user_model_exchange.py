@@ -134,6 +134,7 @@ def test_a_step_event_and_a_terminate_from_the_completed_integrator_step_are_han
     marker = build_user_fmu(GINA / "Marker.py", out_dir=tmp_path)
     assert fmpy.read_model_description(str(marker)).modelExchange.needsCompletedIntegratorStep
     master = Master(System({"m": str(marker)}, [], stop_time=1.0, step=0.125, interfaces={"m": "me"}, solvers={"m": "euler"}))
+    master.components["m"].integration.events = []  # asked for: the events it handles
     me = master.run()
     assert master.components["m"].integration.events == [(0.25, "step"), (0.5, "step"), (0.75, "step")]
     assert me.terminated and me.rows[-1] == (0.875, 3, 0.875) and "asked to terminate at t = 0.875 s" in me.stopped

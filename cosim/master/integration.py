@@ -124,7 +124,8 @@ class Integration:
         self.next_event: float | None = None  # the FMU's next time event
         self.fault: FMUError | None = None  # why the last step failed
         self.terminated_at: float | None = None  # where the FMU asked to end the run
-        self.events: list[tuple[float, str]] = []  # (time, "time", "state" or "step") of each event handled, in order
+        self.events: list[tuple[float, str]] | None = None  # given a list: (time, "time", "state" or "step") of each event handled
+        # (asked for, not kept by default: a model with a time event every sample would grow it without bound)
         self.horizon = 0.0
 
     def initialized(self, start: float, stop: float) -> None:
@@ -200,7 +201,8 @@ class Integration:
                     if terminate:
                         return self._terminate(time)
             if state_event or time_event or step_event:
-                self.events.append((time, "state" if state_event else "time" if time_event else "step"))
+                if self.events is not None:
+                    self.events.append((time, "state" if state_event else "time" if time_event else "step"))
                 comp.call("enterEventMode")
                 if self._update(time):
                     return self._terminate(time)
