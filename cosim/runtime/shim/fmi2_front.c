@@ -251,24 +251,24 @@ static fmi2Status not_exchange(fmi2Component c, const char *function)
     on_inner_log(SHIM, SHIM->name, fmi2Error, "logStatusError", message);
     return fmi2Error;
 }
-#define EXCHANGE(function) BEGIN if (!shim->model_exchange) return not_exchange(c, function);
+#define EXCHANGE BEGIN if (!shim->model_exchange) return not_exchange(c, __func__);  /* the calling function's own name */
 
-fmi2Status fmi2SetTime(fmi2Component c, fmi2Real time) { EXCHANGE("fmi2SetTime") FORWARD(slave_set_time(shim->inner, time)); }
+fmi2Status fmi2SetTime(fmi2Component c, fmi2Real time) { EXCHANGE FORWARD(slave_set_time(shim->inner, time)); }
 fmi2Status fmi2SetContinuousStates(fmi2Component c, const fmi2Real x[], size_t nx)
-{ EXCHANGE("fmi2SetContinuousStates") FORWARD(slave_vector(shim->inner, SLAVE_SET_STATES, (fmi2Real *)x, nx)); }  /* read, never written */
-fmi2Status fmi2GetContinuousStates(fmi2Component c, fmi2Real x[], size_t nx) { EXCHANGE("fmi2GetContinuousStates") FORWARD(slave_vector(shim->inner, SLAVE_STATES, x, nx)); }
+{ EXCHANGE FORWARD(slave_vector(shim->inner, SLAVE_SET_STATES, (fmi2Real *)x, nx)); }  /* read, never written */
+fmi2Status fmi2GetContinuousStates(fmi2Component c, fmi2Real x[], size_t nx) { EXCHANGE FORWARD(slave_vector(shim->inner, SLAVE_STATES, x, nx)); }
 fmi2Status fmi2GetDerivatives(fmi2Component c, fmi2Real derivatives[], size_t nx)
-{ EXCHANGE("fmi2GetDerivatives") FORWARD(slave_vector(shim->inner, SLAVE_DERIVATIVES, derivatives, nx)); }
+{ EXCHANGE FORWARD(slave_vector(shim->inner, SLAVE_DERIVATIVES, derivatives, nx)); }
 fmi2Status fmi2GetEventIndicators(fmi2Component c, fmi2Real indicators[], size_t ni)
-{ EXCHANGE("fmi2GetEventIndicators") FORWARD(slave_vector(shim->inner, SLAVE_EVENT_INDICATORS, indicators, ni)); }
+{ EXCHANGE FORWARD(slave_vector(shim->inner, SLAVE_EVENT_INDICATORS, indicators, ni)); }
 fmi2Status fmi2GetNominalsOfContinuousStates(fmi2Component c, fmi2Real nominals[], size_t nx)
-{ EXCHANGE("fmi2GetNominalsOfContinuousStates") FORWARD(slave_vector(shim->inner, SLAVE_NOMINALS, nominals, nx)); }
-fmi2Status fmi2EnterEventMode(fmi2Component c) { EXCHANGE("fmi2EnterEventMode") FORWARD(slave_enter_mode(shim->inner, 1)); }
-fmi2Status fmi2EnterContinuousTimeMode(fmi2Component c) { EXCHANGE("fmi2EnterContinuousTimeMode") FORWARD(slave_enter_mode(shim->inner, 0)); }
+{ EXCHANGE FORWARD(slave_vector(shim->inner, SLAVE_NOMINALS, nominals, nx)); }
+fmi2Status fmi2EnterEventMode(fmi2Component c) { EXCHANGE FORWARD(slave_enter_mode(shim->inner, 1)); }
+fmi2Status fmi2EnterContinuousTimeMode(fmi2Component c) { EXCHANGE FORWARD(slave_enter_mode(shim->inner, 0)); }
 
 fmi2Status fmi2NewDiscreteStates(fmi2Component c, fmi2EventInfo *info)
 {
-    EXCHANGE("fmi2NewDiscreteStates")
+    EXCHANGE
     SlaveEvents events;
     int status = slave_update_discrete_states(shim->inner, &events);
     info->newDiscreteStatesNeeded = events.need_update ? fmi2True : fmi2False;
@@ -284,7 +284,7 @@ fmi2Status fmi2CompletedIntegratorStep(fmi2Component c, fmi2Boolean noSetFMUStat
                                        fmi2Boolean *terminateSimulation)
 {
     (void)noSetFMUStatePriorToCurrentPoint;
-    EXCHANGE("fmi2CompletedIntegratorStep")
+    EXCHANGE
     int enter = 0, terminate = 0, status = slave_completed_integrator_step(shim->inner, &enter, &terminate);
     *enterEventMode = enter ? fmi2True : fmi2False;
     *terminateSimulation = terminate ? fmi2True : fmi2False;

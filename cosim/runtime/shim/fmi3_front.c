@@ -359,34 +359,34 @@ fmi3Status fmi3DeserializeFMUState(fmi3Instance instance, const fmi3Byte seriali
 
 /* -- model exchange (an FMU whose model offers it: its description has a ModelExchange element) ---- */
 
-#define EXCHANGE(function) \
+#define EXCHANGE /* the calling function's own name in the message */ \
     BEGIN if (!in->model_exchange) return refuse(instance, "%s: this instance was made by fmi3InstantiateCoSimulation; model " \
-                                                 "exchange calls need one made by fmi3InstantiateModelExchange", function);
+                                                 "exchange calls need one made by fmi3InstantiateModelExchange", __func__);
 
-fmi3Status fmi3SetTime(fmi3Instance instance, fmi3Float64 time) { EXCHANGE("fmi3SetTime") FORWARD(slave_set_time(in->inner, time)); }
+fmi3Status fmi3SetTime(fmi3Instance instance, fmi3Float64 time) { EXCHANGE FORWARD(slave_set_time(in->inner, time)); }
 fmi3Status fmi3SetContinuousStates(fmi3Instance instance, const fmi3Float64 continuousStates[], size_t nContinuousStates)
-{ EXCHANGE("fmi3SetContinuousStates") FORWARD(slave_vector(in->inner, SLAVE_SET_STATES, (fmi3Float64 *)continuousStates, nContinuousStates)); }
+{ EXCHANGE FORWARD(slave_vector(in->inner, SLAVE_SET_STATES, (fmi3Float64 *)continuousStates, nContinuousStates)); }
 fmi3Status fmi3GetContinuousStates(fmi3Instance instance, fmi3Float64 continuousStates[], size_t nContinuousStates)
-{ EXCHANGE("fmi3GetContinuousStates") FORWARD(slave_vector(in->inner, SLAVE_STATES, continuousStates, nContinuousStates)); }
+{ EXCHANGE FORWARD(slave_vector(in->inner, SLAVE_STATES, continuousStates, nContinuousStates)); }
 fmi3Status fmi3GetContinuousStateDerivatives(fmi3Instance instance, fmi3Float64 derivatives[], size_t nContinuousStates)
-{ EXCHANGE("fmi3GetContinuousStateDerivatives") FORWARD(slave_vector(in->inner, SLAVE_DERIVATIVES, derivatives, nContinuousStates)); }
+{ EXCHANGE FORWARD(slave_vector(in->inner, SLAVE_DERIVATIVES, derivatives, nContinuousStates)); }
 fmi3Status fmi3GetEventIndicators(fmi3Instance instance, fmi3Float64 eventIndicators[], size_t nEventIndicators)
-{ EXCHANGE("fmi3GetEventIndicators") FORWARD(slave_vector(in->inner, SLAVE_EVENT_INDICATORS, eventIndicators, nEventIndicators)); }
+{ EXCHANGE FORWARD(slave_vector(in->inner, SLAVE_EVENT_INDICATORS, eventIndicators, nEventIndicators)); }
 fmi3Status fmi3GetNominalsOfContinuousStates(fmi3Instance instance, fmi3Float64 nominals[], size_t nContinuousStates)
-{ EXCHANGE("fmi3GetNominalsOfContinuousStates") FORWARD(slave_vector(in->inner, SLAVE_NOMINALS, nominals, nContinuousStates)); }
+{ EXCHANGE FORWARD(slave_vector(in->inner, SLAVE_NOMINALS, nominals, nContinuousStates)); }
 fmi3Status fmi3GetNumberOfContinuousStates(fmi3Instance instance, size_t *nContinuousStates)
-{ EXCHANGE("fmi3GetNumberOfContinuousStates") FORWARD(slave_count(in->inner, SLAVE_STATES, nContinuousStates)); }
+{ EXCHANGE FORWARD(slave_count(in->inner, SLAVE_STATES, nContinuousStates)); }
 fmi3Status fmi3GetNumberOfEventIndicators(fmi3Instance instance, size_t *nEventIndicators)
-{ EXCHANGE("fmi3GetNumberOfEventIndicators") FORWARD(slave_count(in->inner, SLAVE_EVENT_INDICATORS, nEventIndicators)); }
-fmi3Status fmi3EnterEventMode(fmi3Instance instance) { EXCHANGE("fmi3EnterEventMode") FORWARD(slave_enter_mode(in->inner, 1)); }
+{ EXCHANGE FORWARD(slave_count(in->inner, SLAVE_EVENT_INDICATORS, nEventIndicators)); }
+fmi3Status fmi3EnterEventMode(fmi3Instance instance) { EXCHANGE FORWARD(slave_enter_mode(in->inner, 1)); }
 fmi3Status fmi3EnterContinuousTimeMode(fmi3Instance instance)
-{ EXCHANGE("fmi3EnterContinuousTimeMode") FORWARD(slave_enter_mode(in->inner, 0)); }
+{ EXCHANGE FORWARD(slave_enter_mode(in->inner, 0)); }
 
 fmi3Status fmi3UpdateDiscreteStates(fmi3Instance instance, fmi3Boolean *discreteStatesNeedUpdate, fmi3Boolean *terminateSimulation,
                                     fmi3Boolean *nominalsOfContinuousStatesChanged, fmi3Boolean *valuesOfContinuousStatesChanged,
                                     fmi3Boolean *nextEventTimeDefined, fmi3Float64 *nextEventTime)
 {
-    EXCHANGE("fmi3UpdateDiscreteStates")
+    EXCHANGE
     SlaveEvents events;
     int status = slave_update_discrete_states(in->inner, &events);
     *discreteStatesNeedUpdate = events.need_update != 0;
@@ -402,7 +402,7 @@ fmi3Status fmi3CompletedIntegratorStep(fmi3Instance instance, fmi3Boolean noSetF
                                        fmi3Boolean *terminateSimulation)
 {
     (void)noSetFMUStatePriorToCurrentPoint;
-    EXCHANGE("fmi3CompletedIntegratorStep")
+    EXCHANGE
     int enter = 0, terminate = 0, status = slave_completed_integrator_step(in->inner, &enter, &terminate);
     *enterEventMode = enter != 0;
     *terminateSimulation = terminate != 0;
