@@ -243,6 +243,45 @@ def test_an_fmpy_only_venv_on_arm64_runs_the_fmi2_and_the_fmi3_plant_with_x86_64
             np.testing.assert_allclose(got[str(paths[kind])][k], ours[name], rtol=0, atol=1e-12, err_msg=f"{kind} {name}")
 
 
+ARM_MODEL_EXCHANGE = r"""
+import sys, json
+from fmpy import simulate_fmu
+rows = {}
+for fmu in sys.argv[1:]:  # FMPy carries no SUNDIALS for aarch64 Linux: its Euler
+    r = simulate_fmu(fmu, fmi_type="ModelExchange", solver="Euler", stop_time=0.5, output_interval=1e-3, output=["q[1]", "q[2]"],
+                     start_values={"tau[1]": 20.0, "tau[2]": 6.0})
+    rows[fmu] = [list(map(float, r["q[1]"])), list(map(float, r["q[2]"]))]
+print(json.dumps(rows))
+"""
+
+
+def test_an_fmpy_only_venv_on_arm64_integrates_the_plants_model_exchange_interface_with_x86_64s_numbers(tmp_path, aarch64_fmus, fmus,
+                                                                                                          fmus3):
+    """The aarch64 libraries' model exchange calls (both fronts, the slave library): FMPy's Euler
+    on arm64 under qemu gives x86_64's numbers to 1e-12, FMI 2.0 and 3.0."""
+    import json
+
+    from fmpy import simulate_fmu
+
+    chroots.require("arm64-bookworm")
+    folder = tmp_path / "in"
+    folder.mkdir()
+    paths = {}
+    for kind, fmu in {"fmi2": aarch64_fmus["TwoLinkArm"], "fmi3": fmus3["TwoLinkArm"]}.items():
+        paths[kind] = folder / f"{kind}-{fmu.name}"
+        paths[kind].write_bytes(fmu.read_bytes())
+    (folder / "run.py").write_text(ARM_MODEL_EXCHANGE)
+    with chroots.mounted("arm64-bookworm", folder):
+        done = chroots.run("arm64-bookworm", [f"{chroots.FMPY_VENV}/bin/python", str(folder / "run.py"), *map(str, paths.values())])
+    assert done.returncode == 0, done.stderr[-3000:]
+    got = json.loads(done.stdout.splitlines()[-1])
+    for kind, default in (("fmi2", fmus["TwoLinkArm"]), ("fmi3", fmus3["TwoLinkArm"])):
+        ours = simulate_fmu(str(default), fmi_type="ModelExchange", solver="Euler", stop_time=0.5, output_interval=1e-3,
+                            output=["q[1]", "q[2]"], start_values={"tau[1]": 20.0, "tau[2]": 6.0})
+        for k, name in enumerate(("q[1]", "q[2]")):
+            np.testing.assert_allclose(got[str(paths[kind])][k], ours[name], rtol=0, atol=1e-12, err_msg=f"{kind} {name}")
+
+
 def test_the_aarch64_fmus_unpacked_hold_the_aarch64_libraries(aarch64_fmus, fmus3):
     from pathlib import Path
 
